@@ -1,0 +1,253 @@
+"""LOLA's sensors as sampled Drake systems: IMU, foot force/torque sensors, joint encoders.
+
+These are the only way the controllers see the robot (DESIGN.md). Each sensor
+samples the simulation plant at its own rate into discrete state, so its output
+is a held sample, as on the real robot.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import logging
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class ImuConfig:
+    """IMU model: sampled orientation and angular rate of the ``imu`` frame.
+
+    rate_hz: sampling rate. orientation_noise_std_rad: white noise on each axis of the
+    orientation (a small rotation). rate_noise_std_rad_per_s: white noise on the rate.
+    orientation_bias_rad, rate_bias_rad_per_s: constant biases (roll, pitch, yaw axes).
+    latency_s: transport delay, rounded to whole samples. seed: noise seed.
+    """
+
+    rate_hz: float = 1000.0
+    orientation_noise_std_rad: float = 0.0
+    rate_noise_std_rad_per_s: float = 0.0
+    orientation_bias_rad: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rate_bias_rad_per_s: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    latency_s: float = 0.0
+    seed: int = 0
+
+
+def _frame_in_body(plant: MultibodyPlant, frame_name: str):
+    frame = plant.GetFrameByName(frame_name)
+    return frame.body(), frame.GetFixedPoseInBodyFrame()
+
+
+class ImuSensor(LeafSystem):
+    """Samples the upper body's ``imu`` frame: orientation in W and angular rate in the frame.
+
+    Inputs: ``body_poses``, ``body_spatial_velocities`` (the plant's output ports).
+    Outputs: ``orientation_wxyz`` (4, quaternion of R_WI), ``rpy_rad`` (3, roll-pitch-yaw
+    of R_WI), ``angular_velocity_I_rad_per_s`` (3, w_WI expressed in I).
+    """
+
+    def __init__(self, plant: MultibodyPlant, config: ImuConfig, frame_name: str = "imu"):
+        super().__init__()
+        self._config = config
+        self._period_s = 1.0 / config.rate_hz
+        self._delay_samples = int(round(config.latency_s / self._period_s))
+        self._body, self._X_BI = _frame_in_body(plant, frame_name)
+        self._body_index = int(self._body.index())
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._velocities_port = self.DeclareAbstractInputPort(
+            "body_spatial_velocities", plant.get_body_spatial_velocities_output_port().Allocate())
+        # One sample = [qw, qx, qy, qz, wx, wy, wz]; the buffer holds delay + 1 samples.
+        n = 7 * (self._delay_samples + 1)
+        x0 = np.zeros(n)
+        x0[0::7] = 1.0
+        self._state = self.DeclareDiscreteState(x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
+        self.DeclareForcedDiscreteUpdateEvent(self._UpdateSample)
+        self.DeclareVectorOutputPort("orientation_wxyz", 4, self._CalcOrientation,
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("rpy_rad", 3, self._CalcRpy,
+                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("angular_velocity_I_rad_per_s", 3, self._CalcRate,
+                                     prerequisites_of_calc={self.xd_ticket()})
+
+    def _true_sample(self, context) -> tuple[RotationMatrix, np.ndarray]:
+        X_WB = self._poses_port.Eval(context)[self._body_index]
+        V_WB = self._velocities_port.Eval(context)[self._body_index]
+        R_WI = X_WB.rotation().multiply(self._X_BI.rotation())
+        w_WI_I = R_WI.inverse().multiply(V_WB.rotational())
+        return R_WI, w_WI_I
+
+    def _UpdateSample(self, context, discrete_state):
+        R_WI, w_I = self._true_sample(context)
+        cfg = self._config
+        step_index = int(round(context.get_time() / self._period_s))
+        rng = np.random.default_rng((cfg.seed, step_index))
+        dtheta = np.asarray(cfg.orientation_bias_rad, dtype=float) + (
+            cfg.orientation_noise_std_rad * rng.standard_normal(3))
+        if np.any(dtheta):
+            angle = float(np.linalg.norm(dtheta))
+            from pydrake.common.eigen_geometry import AngleAxis
+            R_WI = R_WI.multiply(RotationMatrix(AngleAxis(angle, dtheta / angle)))
+        w = w_I + np.asarray(cfg.rate_bias_rad_per_s, dtype=float) + (
+            cfg.rate_noise_std_rad_per_s * rng.standard_normal(3))
+        sample = np.concatenate([R_WI.ToQuaternion().wxyz(), w])
+        old = context.get_discrete_state(self._state).get_value()
+        new = np.empty_like(old)
+        new[7:] = old[:-7]
+        new[:7] = sample
+        discrete_state.get_mutable_vector(self._state).set_value(new)
+
+    def _output_sample(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state).get_value()[-7:]
+
+    def _CalcOrientation(self, context, output: BasicVector):
+        output.SetFromVector(self._output_sample(context)[:4])
+
+    def _CalcRpy(self, context, output: BasicVector):
+        q = self._output_sample(context)[:4]
+        output.SetFromVector(RollPitchYaw(Quaternion(q / np.linalg.norm(q))).vector())
+
+    def _CalcRate(self, context, output: BasicVector):
+        output.SetFromVector(self._output_sample(context)[4:])
+
+
+class FootForceSensors(LeafSystem):
+    """A 6-axis force/torque sensor per foot: the contact wrench on the foot (heel part and
+    toe), about the sole frame origin, expressed in the sole frame.
+
+    Inputs: ``contact_results``, ``body_poses``. Outputs: ``right_wrench``, ``left_wrench``:
+    [tau_x, tau_y, tau_z, f_x, f_y, f_z] (N m, N) of the ground on the foot.
+    """
+
+    def __init__(self, plant: MultibodyPlant, scene_graph=None, rate_hz: float = 1000.0):
+        super().__init__()
+        self._period_s = 1.0 / rate_hz
+        self._sides = ("right", "left")
+        self._sole = {}
+        self._body_side: dict[int, str] = {}
+        for side in self._sides:
+            body, X_FS = _frame_in_body(plant, f"{side}_sole")
+            self._sole[side] = (int(body.index()), X_FS)
+            self._body_side[int(plant.GetBodyByName(FOOT_BODIES[side]).index())] = side
+            self._body_side[int(plant.GetBodyByName(TOE_BODIES[side]).index())] = side
+        # Geometry id -> side, for hydroelastic contact surfaces.
+        self._geometry_side = {}
+        for body_index, side in self._body_side.items():
+            body = plant.get_body(_body_index(body_index))
+            for gid in plant.GetCollisionGeometriesForBody(body):
+                self._geometry_side[gid] = side
+        self._contacts_port = self.DeclareAbstractInputPort(
+            "contact_results", AbstractValue.Make(ContactResults()))
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._state = self.DeclareDiscreteState(12)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
+        self.DeclareForcedDiscreteUpdateEvent(self._UpdateSample)
+        self.DeclareVectorOutputPort(
+            "right_wrench", 6, lambda c, o: o.SetFromVector(
+                c.get_discrete_state(self._state).get_value()[:6]),
+            prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "left_wrench", 6, lambda c, o: o.SetFromVector(
+                c.get_discrete_state(self._state).get_value()[6:]),
+            prerequisites_of_calc={self.xd_ticket()})
+
+    def measure(self, context) -> dict[str, np.ndarray]:
+        """The true contact wrenches now, {side: (6,)} in the sole frames."""
+        results: ContactResults = self._contacts_port.Eval(context)
+        poses = self._poses_port.Eval(context)
+        # Accumulate force and torque about the world origin, in W.
+        f_W = {s: np.zeros(3) for s in self._sides}
+        t_W = {s: np.zeros(3) for s in self._sides}
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            f_B = info.contact_force()  # on body B, in W
+            p = info.contact_point()
+            a, b = int(info.bodyA_index()), int(info.bodyB_index())
+            for body, sign in ((b, 1.0), (a, -1.0)):
+                side = self._body_side.get(body)
+                if side is not None:
+                    f_W[side] += sign * f_B
+                    t_W[side] += np.cross(p, sign * f_B)
+        for i in range(results.num_hydroelastic_contacts()):
+            info = results.hydroelastic_contact_info(i)
+            surface = info.contact_surface()
+            F = info.F_Ac_W()  # on the body of geometry M, at the centroid, in W
+            p_c = surface.centroid()
+            for gid, sign in ((surface.id_M(), 1.0), (surface.id_N(), -1.0)):
+                side = self._geometry_side.get(gid)
+                if side is not None:
+                    f = sign * F.translational()
+                    f_W[side] += f
+                    t_W[side] += sign * F.rotational() + np.cross(p_c, f)
+        out = {}
+        for side in self._sides:
+            body_index, X_FS = self._sole[side]
+            X_WS = poses[body_index].multiply(X_FS)
+            p_WS = X_WS.translation()
+            R_SW = X_WS.rotation().inverse()
+            tau_S_W = t_W[side] - np.cross(p_WS, f_W[side])
+            out[side] = np.concatenate([R_SW.multiply(tau_S_W), R_SW.multiply(f_W[side])])
+        return out
+
+    def _UpdateSample(self, context, discrete_state):
+        w = self.measure(context)
+        discrete_state.get_mutable_vector(self._state).set_value(
+            np.concatenate([w["right"], w["left"]]))
+
+
+def _body_index(i: int):
+    from pydrake.multibody.tree import BodyIndex
+    return BodyIndex(i)
+
+
+class JointEncoders(LeafSystem):
+    """Joint encoders: sampled positions and velocities of LOLA's 24 joints in JOINT_NAMES order.
+
+    Input: ``plant_state`` (the plant's state output). Outputs: ``position_rad`` (24),
+    ``velocity_rad_per_s`` (24). resolution_rad quantizes the positions (0: off).
+    """
+
+    def __init__(self, plant: MultibodyPlant, rate_hz: float = 1000.0,
+                 resolution_rad: float = 0.0):
+        super().__init__()
+        nq = plant.num_positions()
+        self._q_index = np.array(
+            [plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
+        self._v_index = nq + np.array(
+            [plant.GetJointByName(n).velocity_start() for n in JOINT_NAMES])
+        self._resolution = resolution_rad
+        self._state_port = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities())
+        n = len(JOINT_NAMES)
+        self._state = self.DeclareDiscreteState(2 * n)
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / rate_hz, 0.0, self._UpdateSample)
+        self.DeclareForcedDiscreteUpdateEvent(self._UpdateSample)
+        self.DeclareVectorOutputPort(
+            "position_rad", n, lambda c, o: o.SetFromVector(
+                c.get_discrete_state(self._state).get_value()[:n]),
+            prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "velocity_rad_per_s", n, lambda c, o: o.SetFromVector(
+                c.get_discrete_state(self._state).get_value()[n:]),
+            prerequisites_of_calc={self.xd_ticket()})
+
+    def _UpdateSample(self, context, discrete_state):
+        x = self._state_port.Eval(context)
+        q = x[self._q_index]
+        if self._resolution > 0:
+            q = np.round(q / self._resolution) * self._resolution
+        discrete_state.get_mutable_vector(self._state).set_value(
+            np.concatenate([q, x[self._v_index]]))
+
+
+__all__ = ["ImuConfig", "ImuSensor", "FootForceSensors", "JointEncoders", "BASE_BODY"]
