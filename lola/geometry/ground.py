@@ -1,0 +1,743 @@
+"""Invalid area of the next foothold in the ground plane (paper 6.1, Fig. 8-11).
+
+Everything here lives in the world ground plane (x, y in metres, z up is dropped). The
+invalid area of the next foothold is a union of convex polygons (paper eq. 8):
+
+1. **Kinematic limits** (6.1.1, Fig. 8): the reachable polygon, LOLA's seven inequalities
+   (``REACHABLE_A``, ``REACHABLE_B`` in :mod:`lola.robot.parameters`) placed at the stance
+   foot, and its complement inside the search area as one convex piece per reachable edge
+   (:func:`kinematic_invalid_polygons`).
+2. **Obstacles** (6.1.2, Fig. 9): every SSV of the environment projected to the ground as a
+   convex polygon that contains the projection (:func:`ssv_ground_polygon`).
+3. **Large obstacles** (6.1.3, Fig. 10): an SSV taller than the step-over height also blocks
+   the region behind it as seen from the stance foot; its polygon is enlarged to the convex
+   "shadow" (:func:`enlarge_large_obstacle`).
+4. **Foot geometry** (6.1.4, Fig. 11): every obstacle polygon is grown by the reflected foot
+   outline at the planned foot yaw, so the foothold can be tested as one point
+   (:func:`enlarge_by_foot`).
+
+:func:`invalid_area` does all of it in one call (the safe-regions system calls it once per
+step). The heavy lifting is in numba kernels working on vertex arrays; :class:`ConvexPolygon`
+objects are only built on demand (see :class:`InvalidArea`), because building one costs far
+more than computing it.
+
+Conventions: the foothold point is the origin of the foot frame (below the ankle, on the
+sole, ``FOOT_OUTLINE_M``). Polygons are counter-clockwise. A swing side of ``"left"`` means
+the left foot swings, so the stance foot is the right one and the reachable area lies on
+the stance foot's +y side; ``"right"`` mirrors it to the stance foot's -y side.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+import logging
+import math
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from numba import njit
+
+from lola.geometry.polygon import ConvexPolygon, _clip_halfplane, _clip_polygon
+from lola.robot.parameters import FOOT_OUTLINE_M, REACHABLE_A, REACHABLE_B
+
+__all__ = [
+    "MAX_STEP_OVER_HEIGHT_M",
+    "DEFAULT_N_CIRCLE",
+    "MIN_SSV_RADIUS_M",
+    "GroundObstacle",
+    "InvalidArea",
+    "circumscribed_area_factor",
+    "default_search_area",
+    "enlarge_by_foot",
+    "enlarge_large_obstacle",
+    "invalid_area",
+    "kinematic_invalid_polygons",
+    "obstacle_polygons",
+    "reachable_polygon",
+    "ssv_ground_polygon",
+    "ssv_top_m",
+]
+
+logger = logging.getLogger(__name__)
+
+#: Height [m] above the ground up to which an obstacle can be stepped over. An SSV whose
+#: top (highest core point + radius) is higher is a *large obstacle* (paper 6.1.3).
+#: Estimate (LOLA.md gives no value); a parameter of every function that uses it.
+MAX_STEP_OVER_HEIGHT_M = 0.15
+#: Sides of the regular polygon circumscribed around each projected SSV disc.
+DEFAULT_N_CIRCLE = 8
+#: SSV radii below this [m] are raised to it so that every ground polygon has positive
+#: area (a zero-radius point or line would project to a point or segment).
+MIN_SSV_RADIUS_M = 1e-6
+#: Default margin [m] of the search area around the reachable polygon's bounding box.
+DEFAULT_SEARCH_MARGIN_M = 0.05
+
+_KINDS = {"point": 1, "line": 2, "triangle": 3}
+_REL_TOL = 1e-12  # relative collinearity/area tolerance (as in lola.geometry.polygon)
+
+
+# ============================================================================ kernels
+@njit(cache=True)
+def _hull_ccw(pts, n, out):
+    """Convex hull (Andrew's monotone chain) of ``pts[:n]`` into ``out``, counter-clockwise,
+    collinear and duplicate points dropped (tolerance relative to the squared extent).
+    Returns the vertex count (< 3 for a degenerate set). ``out`` needs n + 1 rows."""
+    if n == 0:
+        return 0
+    # lexicographic (x, y) insertion sort on a copy: n is small (<= a few hundred)
+    p = pts[:n].copy()
+    for i in range(1, n):
+        x = p[i, 0]
+        y = p[i, 1]
+        j = i - 1
+        while j >= 0 and (p[j, 0] > x or (p[j, 0] == x and p[j, 1] > y)):
+            p[j + 1, 0] = p[j, 0]
+            p[j + 1, 1] = p[j, 1]
+            j -= 1
+        p[j + 1, 0] = x
+        p[j + 1, 1] = y
+    ext = max(p[n - 1, 0] - p[0, 0], np.max(p[:, 1]) - np.min(p[:, 1]))
+    eps = _REL_TOL * ext * ext
+    m = 0
+    for i in range(n):  # lower chain
+        while m >= 2:
+            cr = (out[m - 1, 0] - out[m - 2, 0]) * (p[i, 1] - out[m - 2, 1]) - (
+                out[m - 1, 1] - out[m - 2, 1]
+            ) * (p[i, 0] - out[m - 2, 0])
+            if cr <= eps:
+                m -= 1
+            else:
+                break
+        out[m, 0] = p[i, 0]
+        out[m, 1] = p[i, 1]
+        m += 1
+    lower = m + 1
+    for i in range(n - 2, -1, -1):  # upper chain
+        while m >= lower:
+            cr = (out[m - 1, 0] - out[m - 2, 0]) * (p[i, 1] - out[m - 2, 1]) - (
+                out[m - 1, 1] - out[m - 2, 1]
+            ) * (p[i, 0] - out[m - 2, 0])
+            if cr <= eps:
+                m -= 1
+            else:
+                break
+        out[m, 0] = p[i, 0]
+        out[m, 1] = p[i, 1]
+        m += 1
+    return m - 1 if m > 1 else m  # the last point repeats the first
+
+
+@njit(cache=True)
+def _area(v, n):
+    """Signed (ccw positive) area of the polygon ``v[:n]`` [m^2]."""
+    s = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        s += v[i, 0] * v[j, 1] - v[j, 0] * v[i, 1]
+    return 0.5 * s
+
+
+@njit(cache=True)
+def _is_proper(v, n):
+    """True if ``v[:n]`` has positive area by the relative tolerance of ConvexPolygon."""
+    if n < 3:
+        return False
+    ext = max(np.max(v[:n, 0]) - np.min(v[:n, 0]), np.max(v[:n, 1]) - np.min(v[:n, 1]))
+    return _area(v, n) > _REL_TOL * ext * ext
+
+
+@njit(cache=True)
+def _separated(v1, n1, v2, n2):
+    """True if an edge line of either ccw convex polygon strictly separates them (SAT).
+    Touching polygons count as intersecting."""
+    for rep in range(2):
+        a = v1 if rep == 0 else v2
+        na = n1 if rep == 0 else n2
+        o = v2 if rep == 0 else v1
+        no = n2 if rep == 0 else n1
+        for i in range(na):
+            j = i + 1 if i + 1 < na else 0
+            nx = a[j, 1] - a[i, 1]
+            ny = a[i, 0] - a[j, 0]
+            b = nx * a[i, 0] + ny * a[i, 1]
+            all_out = True
+            for k in range(no):
+                if nx * o[k, 0] + ny * o[k, 1] <= b:
+                    all_out = False
+                    break
+            if all_out:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _circumscribed(core, k, radius, n_circle, out):
+    """Hull of the regular ``n_circle``-gons with inradius ``radius`` around the ``k`` points
+    ``core[:k]`` (ground xy) into ``out`` (>= k*n_circle + 1 rows); returns the count."""
+    R = radius / math.cos(math.pi / n_circle)
+    pts = np.empty((k * n_circle, 2))
+    for c in range(n_circle):
+        th = (c + 0.5) * 2.0 * math.pi / n_circle
+        dx = R * math.cos(th)
+        dy = R * math.sin(th)
+        for i in range(k):
+            pts[i * n_circle + c, 0] = core[i, 0] + dx
+            pts[i * n_circle + c, 1] = core[i, 1] + dy
+    return _hull_ccw(pts, k * n_circle, out)
+
+
+@njit(cache=True)
+def _shadow(v, n, sx, sy, lox, loy, hix, hiy, out):
+    """Obstacle ``v[:n]`` (ccw) plus the region behind it seen from s, cut at the box
+    [lo, hi] (which must contain the obstacle). Writes into ``out`` (>= n + 8 rows).
+
+    The set S = {x : segment [s, x] meets the obstacle} is the intersection of the cone
+    from s spanned by the obstacle (two half-planes through s and the two tangent
+    vertices) with the inner half-planes of the obstacle edges that face s; S ∩ box is
+    computed exactly by clipping the box. Returns (count, status): status 1 means s is
+    inside (or on the boundary of) the obstacle, then ``out`` holds the obstacle itself."""
+    cap = n + 8
+    buf0 = np.empty((cap, 2))
+    buf1 = np.empty((cap, 2))
+    buf0[0, 0] = lox
+    buf0[0, 1] = loy
+    buf0[1, 0] = hix
+    buf0[1, 1] = loy
+    buf0[2, 0] = hix
+    buf0[2, 1] = hiy
+    buf0[3, 0] = lox
+    buf0[3, 1] = hiy
+    m = 4
+    ext = max(hix - lox, hiy - loy)
+    facing = np.zeros(n, dtype=np.bool_)
+    nf = 0
+    cx = 0.0
+    cy = 0.0
+    for i in range(n):
+        cx += v[i, 0] / n
+        cy += v[i, 1] / n
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        ax = v[j, 1] - v[i, 1]
+        ay = v[i, 0] - v[j, 0]
+        b = ax * v[i, 0] + ay * v[i, 1]
+        L = math.sqrt(ax * ax + ay * ay)
+        if ax * sx + ay * sy - b > 1e-12 * L * ext:
+            facing[i] = True
+            nf += 1
+            m = _clip_halfplane(buf0, m, ax, ay, b, buf1)
+            buf0, buf1 = buf1, buf0
+    if nf == 0:
+        out[:n] = v[:n]
+        return n, 1
+    for i in range(n):
+        ip = i - 1 if i > 0 else n - 1
+        if facing[i] != facing[ip]:  # vertex i is a tangent vertex (chain start or end)
+            dx = v[i, 0] - sx
+            dy = v[i, 1] - sy
+            ax = dy
+            ay = -dx
+            if ax * (cx - sx) + ay * (cy - sy) > 0.0:
+                ax = -ax
+                ay = -ay
+            m = _clip_halfplane(buf0, m, ax, ay, ax * sx + ay * sy, buf1)
+            buf0, buf1 = buf1, buf0
+    out[:m] = buf0[:m]
+    return m, 0
+
+
+@njit(cache=True)
+def _minkowski(v, n, w, k, out):
+    """Minkowski sum of the convex polygons ``v[:n]`` and ``w[:k]`` (hull of all pairwise
+    vertex sums, exact) into ``out`` (>= n*k + 1 rows); returns the count."""
+    pts = np.empty((n * k, 2))
+    for i in range(n):
+        for j in range(k):
+            pts[i * k + j, 0] = v[i, 0] + w[j, 0]
+            pts[i * k + j, 1] = v[i, 1] + w[j, 1]
+    return _hull_ccw(pts, n * k, out)
+
+
+@njit(cache=True)
+def _obstacles_kernel(cores, counts, radii, large, n_circle, sx, sy, search, neg_foot, reach):
+    """All obstacles at once. cores (N, 3, 2) ground xy of the core points, counts (N,)
+    core point counts, radii (N,), large (N,) bool, search (S, 2) and reach (R, 2) ccw,
+    neg_foot (F, 2) the reflected foot outline at the foot yaw.
+
+    Returns raw (N, cr, 2), raw_n (N,), enl (N, ce, 2), enl_n (N,), keep (N,), status (N,):
+    the ground polygon, the large- and foot-enlarged polygon, whether the latter meets
+    the reachable polygon, and the shadow status (1: stance foot inside the obstacle)."""
+    N = cores.shape[0]
+    F = neg_foot.shape[0]
+    cr = 3 * n_circle + 1
+    cs = cr + 8
+    ce = cs * F + 1
+    raw = np.empty((N, cr, 2))
+    raw_n = np.zeros(N, dtype=np.int64)
+    enl = np.empty((N, ce, 2))
+    enl_n = np.zeros(N, dtype=np.int64)
+    keep = np.zeros(N, dtype=np.bool_)
+    status = np.zeros(N, dtype=np.int64)
+    slox = np.min(search[:, 0])
+    sloy = np.min(search[:, 1])
+    shix = np.max(search[:, 0])
+    shiy = np.max(search[:, 1])
+    sh = np.empty((cs, 2))
+    for o in range(N):
+        nr = _circumscribed(cores[o], counts[o], radii[o], n_circle, raw[o])
+        raw_n[o] = nr
+        if large[o]:
+            lox = min(slox, np.min(raw[o, :nr, 0]))
+            loy = min(sloy, np.min(raw[o, :nr, 1]))
+            hix = max(shix, np.max(raw[o, :nr, 0]))
+            hiy = max(shiy, np.max(raw[o, :nr, 1]))
+            ns, st = _shadow(raw[o], nr, sx, sy, lox, loy, hix, hiy, sh)
+            status[o] = st
+        else:
+            ns = nr
+            sh[:nr] = raw[o, :nr]
+        ne = _minkowski(sh, ns, neg_foot, F, enl[o])
+        enl_n[o] = ne
+        keep[o] = ne >= 3 and not _separated(enl[o], ne, reach, reach.shape[0])
+    return raw, raw_n, enl, enl_n, keep, status
+
+
+@njit(cache=True)
+def _kinematic_kernel(reach, search):
+    """Complement of the ccw reachable polygon ``reach`` (R, 2) inside the ccw convex
+    ``search`` polygon: piece i = search ∩ (outside edge i) ∩ (cone from the vertex mean c
+    of ``reach`` through the edge's end vertices). The cones partition the plane and inside
+    cone i the reachable polygon is the triangle (c, v_i, v_i+1), so the pieces tile the
+    complement. Returns (R, cap, 2) buffers and (R,) counts (0 for an empty piece)."""
+    R = reach.shape[0]
+    S = search.shape[0]
+    cap = S + 4
+    out = np.empty((R, cap, 2))
+    cnt = np.zeros(R, dtype=np.int64)
+    cx = 0.0
+    cy = 0.0
+    for i in range(R):
+        cx += reach[i, 0] / R
+        cy += reach[i, 1] / R
+    buf0 = np.empty((cap, 2))
+    buf1 = np.empty((cap, 2))
+    for i in range(R):
+        j = i + 1 if i + 1 < R else 0
+        buf0[:S] = search
+        m = S
+        # outside edge i: -(n . x) <= -(n . v_i), n = outward normal (dy, -dx)
+        nx = reach[j, 1] - reach[i, 1]
+        ny = reach[i, 0] - reach[j, 0]
+        m = _clip_halfplane(buf0, m, -nx, -ny, -(nx * reach[i, 0] + ny * reach[i, 1]), buf1)
+        buf0, buf1 = buf1, buf0
+        # left of the ray c -> v_i: (u_y, -u_x) . (x - c) <= 0
+        ux = reach[i, 0] - cx
+        uy = reach[i, 1] - cy
+        m = _clip_halfplane(buf0, m, uy, -ux, uy * cx - ux * cy, buf1)
+        buf0, buf1 = buf1, buf0
+        # right of the ray c -> v_j: (-w_y, w_x) . (x - c) <= 0
+        wx = reach[j, 0] - cx
+        wy = reach[j, 1] - cy
+        m = _clip_halfplane(buf0, m, -wy, wx, -wy * cx + wx * cy, buf1)
+        buf0, buf1 = buf1, buf0
+        if _is_proper(buf0, m):
+            out[i, :m] = buf0[:m]
+            cnt[i] = m
+    return out, cnt
+
+
+def _local_reachable_vertices() -> np.ndarray:
+    """Vertices (ccw) of the reachable polygon in the stance-foot frame (x forward, y toward
+    the swing side) from REACHABLE_A x <= REACHABLE_B."""
+    box = np.array([[-10.0, -10.0], [10.0, -10.0], [10.0, 10.0], [-10.0, 10.0]])
+    buf, n = _clip_polygon(box, np.asarray(REACHABLE_A, float), np.asarray(REACHABLE_B, float), 16)
+    hull = np.empty((n + 1, 2))
+    m = _hull_ccw(buf[:n].copy(), n, hull)
+    if m < 3:
+        raise ValueError("REACHABLE_A, REACHABLE_B define an empty or degenerate polygon")
+    return hull[:m].copy()
+
+
+_REACH_LOCAL = _local_reachable_vertices()
+_REACH_LOCAL.setflags(write=False)
+
+
+# ============================================================================ helpers
+def _point2(x: Any, name: str) -> np.ndarray:
+    p = np.asarray(x, dtype=float).reshape(-1)
+    if p.shape[0] < 2 or p.shape[0] > 3 or not np.all(np.isfinite(p)):
+        raise ValueError(f"{name} must be a finite (2,) point (or (3,), z dropped), got {x!r}")
+    return p[:2]
+
+
+def _finite_angle(a: float, name: str) -> float:
+    a = float(a)
+    if not math.isfinite(a):
+        raise ValueError(f"{name} must be finite, got {a}")
+    return a
+
+
+def _rot(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _check_n_circle(n_circle: int) -> int:
+    n = int(n_circle)
+    if n != n_circle or n < 3:
+        raise ValueError(f"n_circle must be an integer >= 3, got {n_circle!r}")
+    return n
+
+
+def _ssv_arrays(ssv: Any) -> tuple[np.ndarray, float, float]:
+    """(core points (k, 3) [m], radius [m] floored at MIN_SSV_RADIUS_M, top z [m])."""
+    kind = getattr(ssv, "kind", None)
+    if kind not in _KINDS:
+        raise ValueError(f"SSV kind must be one of {sorted(_KINDS)}, got {kind!r}")
+    pts = np.asarray(ssv.points_m, dtype=float)
+    k = _KINDS[kind]
+    if pts.shape != (k, 3):
+        raise ValueError(f"a {kind} SSV needs points_m of shape ({k}, 3), got {pts.shape}")
+    r = float(ssv.radius_m)
+    if not (np.all(np.isfinite(pts)) and math.isfinite(r)) or r < 0.0:
+        raise ValueError(f"SSV points_m/radius_m must be finite and radius >= 0, got r={r}")
+    top = float(np.max(pts[:, 2])) + r
+    return pts, max(r, MIN_SSV_RADIUS_M), top
+
+
+def _neg_foot(foot_yaw_rad: float, foot_outline: Any) -> np.ndarray:
+    """Reflected foot outline at the given yaw: {-R(yaw) f} for f in the outline [m]."""
+    f = np.asarray(foot_outline, dtype=float)
+    if f.ndim != 2 or f.shape[1] != 2 or f.shape[0] < 1 or not np.all(np.isfinite(f)):
+        raise ValueError(f"foot_outline must be a finite (m, 2) array, got shape {f.shape}")
+    return np.ascontiguousarray(-(f @ _rot(foot_yaw_rad).T))
+
+
+def _as_vertices(poly: Any, name: str) -> np.ndarray:
+    if isinstance(poly, ConvexPolygon):
+        return np.ascontiguousarray(poly.vertices)
+    raise ValueError(f"{name} must be a ConvexPolygon, got {type(poly).__name__}")
+
+
+def _polygon(v: np.ndarray) -> ConvexPolygon:
+    return ConvexPolygon._from_ccw(v)
+
+
+def circumscribed_area_factor(n_circle: int = DEFAULT_N_CIRCLE) -> float:
+    """Bound on area(ground polygon) / area(exact ground projection) of an SSV:
+    ``1 / cos(pi / n_circle)`` (1.0824 for 8 sides).
+
+    Why: the projection of an SSV is K ⊕ D_r (K the projected core: point, segment or
+    triangle; D_r the disc of the radius), our polygon is K ⊕ P with P the regular n-gon
+    circumscribed around D_r. By Steiner's formula area(K ⊕ B) = area(K) + 2 V(K, B) +
+    area(B) with the mixed area V monotone in B. P ⊂ D_r / cos(pi/n) gives
+    V(K, P) <= V(K, D_r) / cos(pi/n), and area(P) = n r^2 tan(pi/n) <= pi r^2 / cos(pi/n).
+    Hence area(K ⊕ P) <= area(K ⊕ D_r) / cos(pi/n). (For a sphere the factor is the smaller
+    n tan(pi/n) / pi = 1.0548 for 8 sides.)"""
+    n = _check_n_circle(n_circle)
+    return 1.0 / math.cos(math.pi / n)
+
+
+# ============================================================================ 6.1.1
+def _reachable_vertices(stance_xy, stance_yaw_rad, swing_side) -> np.ndarray:
+    c = _point2(stance_xy, "stance_xy")
+    yaw = _finite_angle(stance_yaw_rad, "stance_yaw_rad")
+    if swing_side == "left":
+        local = _REACH_LOCAL
+    elif swing_side == "right":
+        local = (_REACH_LOCAL * np.array([1.0, -1.0]))[::-1]  # mirroring flips the order
+    else:
+        raise ValueError(f"swing_side must be 'left' or 'right', got {swing_side!r}")
+    return np.ascontiguousarray(local @ _rot(yaw).T + c)
+
+
+def reachable_polygon(stance_xy, stance_yaw_rad: float, swing_side: str) -> ConvexPolygon:
+    """Kinematically reachable area of the next foothold in the world ground plane [m]
+    (paper Fig. 8): ``REACHABLE_A p <= REACHABLE_B`` with p the foothold in the stance-foot
+    frame (origin ``stance_xy``, rotated by ``stance_yaw_rad``), x forward and y toward the
+    swing side. ``swing_side`` "left": p_y along the stance foot's +y; "right": along -y."""
+    return _polygon(_reachable_vertices(stance_xy, stance_yaw_rad, swing_side))
+
+
+def default_search_area(reachable: ConvexPolygon,
+                        margin_m: float = DEFAULT_SEARCH_MARGIN_M) -> ConvexPolygon:
+    """Search area A (paper eq. 9): the axis-aligned bounding box of ``reachable`` grown by
+    ``margin_m`` [m] on every side, in the world ground plane."""
+    return _polygon(_search_box(_as_vertices(reachable, "reachable"), margin_m))
+
+
+def _search_box(reach_v: np.ndarray, margin_m: float) -> np.ndarray:
+    margin_m = float(margin_m)
+    if not math.isfinite(margin_m) or margin_m < 0.0:
+        raise ValueError(f"margin_m must be finite and >= 0, got {margin_m}")
+    lo = reach_v.min(axis=0) - margin_m
+    hi = reach_v.max(axis=0) + margin_m
+    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+
+
+def _kinematic_vertex_list(search_v: np.ndarray, reach_v: np.ndarray) -> list[np.ndarray]:
+    out, cnt = _kinematic_kernel(reach_v, search_v)
+    return [out[i, : cnt[i]].copy() for i in range(len(cnt)) if cnt[i] >= 3]
+
+
+def kinematic_invalid_polygons(search_area: ConvexPolygon,
+                               reachable: ConvexPolygon) -> list[ConvexPolygon]:
+    """The part of ``search_area`` outside ``reachable`` as convex polygons (paper eq. 10),
+    at most one per reachable edge: piece i is the search area outside edge i and inside the
+    cone from the reachable polygon's vertex mean through the edge's two vertices. The
+    pieces and the reachable polygon tile the search area (shared boundaries only); empty
+    pieces are left out."""
+    return [_polygon(v) for v in _kinematic_vertex_list(
+        _as_vertices(search_area, "search_area"), _as_vertices(reachable, "reachable"))]
+
+
+# ============================================================================ 6.1.2
+def ssv_top_m(ssv: Any) -> float:
+    """Highest point of the SSV above the ground [m]: max core z + radius."""
+    return _ssv_arrays(ssv)[2]
+
+
+def ssv_ground_polygon(ssv: Any, n_circle: int = DEFAULT_N_CIRCLE) -> ConvexPolygon:
+    """Convex polygon containing the ground projection of an SSV (paper Fig. 9) [m].
+
+    ``ssv`` is any object with ``kind`` ("point", "line" or "triangle"), ``points_m``
+    (k, 3) world-frame core points and ``radius_m``. The polygon is the convex hull of the
+    regular ``n_circle``-gons (inradius = radius, so each contains its disc) around every
+    projected core point: a circumscribed polygon for a sphere, a capsule-shaped hull for a
+    line, a rounded triangle for a triangle. It equals K ⊕ P (projected core ⊕ n-gon) and
+    its area exceeds the exact projection's by at most the factor
+    :func:`circumscribed_area_factor` (1.082 for 8 sides). Radii below MIN_SSV_RADIUS_M
+    are raised to it."""
+    n = _check_n_circle(n_circle)
+    pts, r, _ = _ssv_arrays(ssv)
+    core = np.ascontiguousarray(pts[:, :2])
+    out = np.empty((len(core) * n + 1, 2))
+    m = _circumscribed(core, len(core), r, n, out)
+    return _polygon(out[:m])
+
+
+@dataclass(frozen=True, eq=False)
+class GroundObstacle:
+    """One SSV reduced to the ground (world ground plane, metres).
+
+    index: position of the SSV in the input sequence.
+    polygon: ground polygon of the SSV (:func:`ssv_ground_polygon`).
+    top_m: highest point of the SSV [m].
+    is_large: top_m > max_step_over_height_m (it blocks the region behind it).
+    enlarged: polygon grown by the shadow (if large) and by the reflected foot: the
+        footholds at the given foot yaw that are invalid because of this SSV.
+    """
+
+    index: int
+    polygon: ConvexPolygon
+    top_m: float
+    is_large: bool
+    enlarged: ConvexPolygon
+
+
+def _run_obstacles(ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
+                   max_step_over_height_m, foot_outline):
+    """Shared path of obstacle_polygons and invalid_area: returns kernel outputs + tops."""
+    n = _check_n_circle(n_circle)
+    h = float(max_step_over_height_m)
+    if not math.isfinite(h):
+        raise ValueError(f"max_step_over_height_m must be finite, got {h}")
+    s = _point2(stance_xy, "stance_xy")
+    neg_foot = _neg_foot(_finite_angle(foot_yaw_rad, "foot_yaw_rad"), foot_outline)
+    ssvs = list(ssvs)
+    N = len(ssvs)
+    cores = np.zeros((N, 3, 2))
+    counts = np.empty(N, dtype=np.int64)
+    radii = np.empty(N)
+    tops = np.empty(N)
+    for i, ssv in enumerate(ssvs):
+        pts, r, top = _ssv_arrays(ssv)
+        k = len(pts)
+        cores[i, :k] = pts[:, :2]
+        counts[i] = k
+        radii[i] = r
+        tops[i] = top
+    large = tops > h
+    raw, raw_n, enl, enl_n, keep, status = _obstacles_kernel(
+        cores, counts, radii, large, n, s[0], s[1], search_v, neg_foot, reach_v)
+    for i in np.flatnonzero(status):
+        logger.warning(
+            "stance foot %s is inside the ground polygon of large obstacle SSV %d; "
+            "its shadow is left out (only the obstacle itself is invalid)", s, i)
+    return raw, raw_n, enl, enl_n, keep, tops, large
+
+
+def obstacle_polygons(ssvs: Iterable[Any], reachable: ConvexPolygon, stance_xy,
+                      foot_yaw_rad: float, *, n_circle: int = DEFAULT_N_CIRCLE,
+                      max_step_over_height_m: float = MAX_STEP_OVER_HEIGHT_M,
+                      foot_outline=FOOT_OUTLINE_M,
+                      search_area: ConvexPolygon | None = None) -> list[GroundObstacle]:
+    """Ground polygons of the SSVs that matter for the next foothold (paper 6.1.2-6.1.4).
+
+    An SSV is kept iff its final invalid polygon (the ground polygon, enlarged by the
+    shadow if it is large, then by the reflected foot at ``foot_yaw_rad``) intersects
+    ``reachable``: an obstacle just outside the reachable area still matters if the foot
+    would overlap it, and a tall one between the stance foot and the reachable area still
+    casts its shadow into it. Shadows are cut at the bounding box of ``search_area``
+    (default: :func:`default_search_area` of ``reachable``) and the obstacle."""
+    reach_v = _as_vertices(reachable, "reachable")
+    search_v = (_search_box(reach_v, DEFAULT_SEARCH_MARGIN_M) if search_area is None
+                else _as_vertices(search_area, "search_area"))
+    raw, raw_n, enl, enl_n, keep, tops, large = _run_obstacles(
+        ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
+        max_step_over_height_m, foot_outline)
+    return [
+        GroundObstacle(int(i), _polygon(raw[i, : raw_n[i]]), float(tops[i]), bool(large[i]),
+                       _polygon(enl[i, : enl_n[i]]))
+        for i in np.flatnonzero(keep)
+    ]
+
+
+# ============================================================================ 6.1.3
+def enlarge_large_obstacle(polygon: ConvexPolygon, stance_xy,
+                           bound: ConvexPolygon) -> ConvexPolygon:
+    """Large obstacle grown by the region it makes inaccessible (paper Fig. 10) [m].
+
+    The inaccessible region behind the obstacle O seen from the stance foot s is
+    S = {x : the segment [s, x] meets O}. S is convex and unbounded: the cone from s spanned
+    by O (bounded by the rays from s through O's two tangent vertices) intersected with the
+    inner half-planes of O's edges that face s. The result is S cut at the axis-aligned
+    bounding box of ``bound`` (normally the search area) and O, computed exactly by
+    clipping that box. It contains O and stays convex. If s is inside O, a warning is
+    logged and O is returned unchanged."""
+    v = _as_vertices(polygon, "polygon")
+    s = _point2(stance_xy, "stance_xy")
+    bv = _as_vertices(bound, "bound")
+    lo = np.minimum(bv.min(axis=0), v.min(axis=0))
+    hi = np.maximum(bv.max(axis=0), v.max(axis=0))
+    out = np.empty((len(v) + 8, 2))
+    m, status = _shadow(v, len(v), s[0], s[1], lo[0], lo[1], hi[0], hi[1], out)
+    if status:
+        logger.warning("stance foot %s is inside the large obstacle; shadow left out", s)
+        return polygon
+    return _polygon(out[:m])
+
+
+# ============================================================================ 6.1.4
+def enlarge_by_foot(polygon: ConvexPolygon, foot_yaw_rad: float,
+                    foot_outline=FOOT_OUTLINE_M) -> ConvexPolygon:
+    """Obstacle grown by the foot (paper Fig. 11) [m]: O ⊕ (-R(yaw) F), F the foot outline
+    in the foot frame (``FOOT_OUTLINE_M``), yaw the planned world foot yaw. This is exactly
+    the set of foothold points (foot frame origins) at which the foot at that yaw overlaps
+    O, so the foothold can be checked as one point."""
+    v = _as_vertices(polygon, "polygon")
+    w = _neg_foot(_finite_angle(foot_yaw_rad, "foot_yaw_rad"), foot_outline)
+    out = np.empty((len(v) * len(w) + 1, 2))
+    m = _minkowski(v, len(v), w, len(w), out)
+    return _polygon(out[:m])
+
+
+# ============================================================================ all of 6.1
+@dataclass(frozen=True, eq=False)
+class InvalidArea:
+    """Invalid area of the next foothold (paper eq. 8), world ground plane, metres.
+
+    Stored as ccw vertex arrays (cheap to make); the ConvexPolygon views are built on
+    first access and cached.
+
+    search_area_vertices: (4, 2) search area A.
+    reachable_vertices: (7, 2) reachable polygon.
+    kinematic_vertices: one (n, 2) array per non-empty kinematic invalid piece.
+    obstacle_vertices: raw ground polygon of every kept SSV.
+    enlarged_vertices: the same SSVs grown by shadow (large ones) and reflected foot.
+    obstacle_indices: index of each kept SSV in the input sequence.
+    obstacle_is_large: whether each kept SSV is a large obstacle.
+    foot_yaw_rad: foot yaw the enlargement was made for.
+    """
+
+    search_area_vertices: np.ndarray
+    reachable_vertices: np.ndarray
+    kinematic_vertices: tuple[np.ndarray, ...]
+    obstacle_vertices: tuple[np.ndarray, ...]
+    enlarged_vertices: tuple[np.ndarray, ...]
+    obstacle_indices: tuple[int, ...]
+    obstacle_is_large: tuple[bool, ...]
+    foot_yaw_rad: float
+
+    @cached_property
+    def search_area(self) -> ConvexPolygon:
+        """Search area A."""
+        return _polygon(self.search_area_vertices)
+
+    @cached_property
+    def reachable(self) -> ConvexPolygon:
+        """Kinematically reachable polygon."""
+        return _polygon(self.reachable_vertices)
+
+    @cached_property
+    def kinematic(self) -> tuple[ConvexPolygon, ...]:
+        """Kinematic invalid pieces (search area minus reachable polygon)."""
+        return tuple(_polygon(v) for v in self.kinematic_vertices)
+
+    @cached_property
+    def obstacles(self) -> tuple[ConvexPolygon, ...]:
+        """Raw ground polygons of the kept SSVs."""
+        return tuple(_polygon(v) for v in self.obstacle_vertices)
+
+    @cached_property
+    def enlarged(self) -> tuple[ConvexPolygon, ...]:
+        """Kept SSVs enlarged by shadow (large ones) and foot: invalid for the foothold."""
+        return tuple(_polygon(v) for v in self.enlarged_vertices)
+
+    @cached_property
+    def all(self) -> tuple[ConvexPolygon, ...]:
+        """All invalid polygons: kinematic pieces, then enlarged obstacles."""
+        return self.kinematic + self.enlarged
+
+    @property
+    def all_vertices(self) -> tuple[np.ndarray, ...]:
+        """Vertex arrays of :attr:`all`, in the same order."""
+        return self.kinematic_vertices + self.enlarged_vertices
+
+    def is_invalid(self, points) -> np.ndarray:
+        """(m,) bool: points (m, 2) [m] outside the search area or inside any invalid
+        polygon (boundaries count as invalid)."""
+        p = np.atleast_2d(np.asarray(points, dtype=float))
+        bad = ~_inside(self.search_area_vertices, p, 0.0)
+        for v in self.all_vertices:
+            bad |= _inside(v, p, 0.0)
+        return bad
+
+
+def _inside(v: np.ndarray, p: np.ndarray, tol: float) -> np.ndarray:
+    e = np.roll(v, -1, axis=0) - v
+    cr = e[None, :, 0] * (p[:, None, 1] - v[None, :, 1]) - e[None, :, 1] * (
+        p[:, None, 0] - v[None, :, 0])
+    return np.all(cr >= -tol, axis=1)
+
+
+def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad: float,
+                 obstacle_ssvs: Sequence[Any] = (),
+                 search_area: ConvexPolygon | None = None, *,
+                 max_step_over_height_m: float = MAX_STEP_OVER_HEIGHT_M,
+                 n_circle: int = DEFAULT_N_CIRCLE,
+                 foot_outline=FOOT_OUTLINE_M) -> InvalidArea:
+    """The invalid area of the next foothold (paper 6.1): kinematic pieces around the
+    stance foot (``stance_xy`` [m], ``stance_yaw_rad``, ``swing_side`` "left"/"right")
+    plus the obstacle SSVs that matter (see :func:`obstacle_polygons`) enlarged by their
+    shadow if taller than ``max_step_over_height_m`` and by the foot at ``foot_yaw_rad``.
+    ``search_area`` defaults to :func:`default_search_area` of the reachable polygon."""
+    reach_v = _reachable_vertices(stance_xy, stance_yaw_rad, swing_side)
+    search_v = (_search_box(reach_v, DEFAULT_SEARCH_MARGIN_M) if search_area is None
+                else _as_vertices(search_area, "search_area"))
+    kin = tuple(_kinematic_vertex_list(search_v, reach_v))
+    raw, raw_n, enl, enl_n, keep, _, large = _run_obstacles(
+        obstacle_ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
+        max_step_over_height_m, foot_outline)
+    idx = np.flatnonzero(keep)
+    return InvalidArea(
+        search_area_vertices=search_v,
+        reachable_vertices=reach_v,
+        kinematic_vertices=kin,
+        obstacle_vertices=tuple(raw[i, : raw_n[i]].copy() for i in idx),
+        enlarged_vertices=tuple(enl[i, : enl_n[i]].copy() for i in idx),
+        obstacle_indices=tuple(int(i) for i in idx),
+        obstacle_is_large=tuple(bool(large[i]) for i in idx),
+        foot_yaw_rad=float(foot_yaw_rad),
+    )
