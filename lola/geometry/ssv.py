@@ -1,0 +1,701 @@
+"""Swept-sphere volumes (SSVs) and their exact distances (paper 4.1).
+
+An SSV is the set of points within ``radius_m`` of a convex *core*: a point
+(sphere), a segment (capsule, "line-SSV") or a triangle ("triangle-SSV").
+Robot segments (R) and obstacles (E) are unions of SSVs.
+
+Distances are exact (closed-form closest points of the cores, no iteration):
+
+* signed distance ``d = core_distance - r_a - r_b`` [m]; ``d < 0`` means the
+  volumes overlap (by ``-d`` along the core normal when the cores are apart;
+  intersecting cores give ``d = -r_a - r_b``);
+* witness points: when ``d >= 0`` they lie on the two volume *surfaces* and
+  ``|p_a - p_b| == d``; when ``d < 0`` (penetration) they are the closest points
+  of the two *cores* (``|p_a - p_b| == core_distance``; equal points when the
+  cores intersect).
+
+All points are in one common frame (usually world W). The kernels are numba
+(``@njit(cache=True)``) and allocation-free; :class:`PackedSSVs` holds many SSVs
+as flat arrays for batched queries (robot segments against the environment).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+from typing import Iterable, Sequence
+
+import numpy as np
+from numba import njit
+
+#: Kind codes used in packed arrays.
+KIND_POINT = 0
+KIND_LINE = 1
+KIND_TRIANGLE = 2
+
+_KIND_CODE = {"point": KIND_POINT, "line": KIND_LINE, "triangle": KIND_TRIANGLE}
+_KIND_NAME = ("point", "line", "triangle")
+_KIND_NPOINTS = (1, 2, 3)
+
+#: Segments shorter than this [m] are rejected by :func:`LineSSV`.
+MIN_SEGMENT_LENGTH_M = 1e-9
+#: Relative tolerance of the rotation check in ``transformed`` (|R^T R - I|).
+ROTATION_TOLERANCE = 1e-6
+
+
+# ---------------------------------------------------------------------------
+# numba kernels on 3-tuples (no heap allocation)
+# ---------------------------------------------------------------------------
+
+
+@njit(cache=True, inline="always")
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True, inline="always")
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True, inline="always")
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True, inline="always")
+def _axpy(a, s, d):
+    """a + s * d"""
+    return (a[0] + s * d[0], a[1] + s * d[1], a[2] + s * d[2])
+
+
+@njit(cache=True, inline="always")
+def _dist2(a, b):
+    dx = a[0] - b[0]
+    dy = a[1] - b[1]
+    dz = a[2] - b[2]
+    return dx * dx + dy * dy + dz * dz
+
+
+@njit(cache=True, inline="always")
+def _clamp01(x):
+    if x < 0.0:
+        return 0.0
+    if x > 1.0:
+        return 1.0
+    return x
+
+
+@njit(cache=True, inline="always")
+def _row(P, i):
+    return (P[i, 0], P[i, 1], P[i, 2])
+
+
+@njit(cache=True)
+def _closest_on_segment(p, a, b):
+    """Closest point to p on segment [a, b] (a degenerate segment gives a)."""
+    ab = _sub(b, a)
+    den = _dot(ab, ab)
+    if den <= 0.0:
+        return a
+    t = _clamp01(_dot(_sub(p, a), ab) / den)
+    return _axpy(a, t, ab)
+
+
+@njit(cache=True)
+def _segment_segment(p1, q1, p2, q2):
+    """Closest points (x on [p1,q1], y on [p2,q2]) and their squared distance.
+
+    Minimises |p1 + s d1 - p2 - t d2|^2 over s, t in [0, 1]. Parallel segments
+    fix s = 0 and clamp; the resulting distance is exact (the distance between
+    parallel lines is constant on the overlap).
+    """
+    d1 = _sub(q1, p1)
+    d2 = _sub(q2, p2)
+    r = _sub(p1, p2)
+    a = _dot(d1, d1)
+    e = _dot(d2, d2)
+    f = _dot(d2, r)
+    s = 0.0
+    t = 0.0
+    if a <= 0.0 and e <= 0.0:
+        s = 0.0
+        t = 0.0
+    elif a <= 0.0:
+        s = 0.0
+        t = _clamp01(f / e)
+    else:
+        c = _dot(d1, r)
+        if e <= 0.0:
+            t = 0.0
+            s = _clamp01(-c / a)
+        else:
+            b = _dot(d1, d2)
+            den = a * e - b * b
+            if den > 1e-13 * a * e:
+                s = _clamp01((b * f - c * e) / den)
+            else:
+                s = 0.0
+            t = (b * s + f) / e
+            if t < 0.0:
+                t = 0.0
+                s = _clamp01(-c / a)
+            elif t > 1.0:
+                t = 1.0
+                s = _clamp01((b - c) / a)
+    x = _axpy(p1, s, d1)
+    y = _axpy(p2, t, d2)
+    return _dist2(x, y), x, y
+
+
+@njit(cache=True)
+def _closest_on_triangle(p, a, b, c):
+    """Closest point to p on triangle (a, b, c), by Voronoi regions.
+
+    A degenerate (collinear) triangle falls back to the closest of its edges.
+    """
+    ab = _sub(b, a)
+    ac = _sub(c, a)
+    ap = _sub(p, a)
+    d1 = _dot(ab, ap)
+    d2 = _dot(ac, ap)
+    if d1 <= 0.0 and d2 <= 0.0:
+        return a
+    bp = _sub(p, b)
+    d3 = _dot(ab, bp)
+    d4 = _dot(ac, bp)
+    if d3 >= 0.0 and d4 <= d3:
+        return b
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0 and d1 - d3 > 0.0:
+        return _axpy(a, d1 / (d1 - d3), ab)
+    cp = _sub(p, c)
+    d5 = _dot(ab, cp)
+    d6 = _dot(ac, cp)
+    if d6 >= 0.0 and d5 <= d6:
+        return c
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0 and d2 - d6 > 0.0:
+        return _axpy(a, d2 / (d2 - d6), ac)
+    va = d3 * d6 - d5 * d4
+    e1 = d4 - d3
+    e2 = d5 - d6
+    if va <= 0.0 and e1 >= 0.0 and e2 >= 0.0 and e1 + e2 > 0.0:
+        return _axpy(b, e1 / (e1 + e2), _sub(c, b))
+    den = va + vb + vc  # = |ab x ac|^2 (Lagrange identity)
+    scale = _dot(ab, ab) + _dot(ac, ac)
+    if den <= 1e-20 * scale * scale:
+        # Degenerate triangle: closest of the three edges.
+        x0 = _closest_on_segment(p, a, b)
+        x1 = _closest_on_segment(p, b, c)
+        x2 = _closest_on_segment(p, c, a)
+        best = x0
+        bd = _dist2(p, x0)
+        d = _dist2(p, x1)
+        if d < bd:
+            best = x1
+            bd = d
+        d = _dist2(p, x2)
+        if d < bd:
+            best = x2
+        return best
+    v = vb / den
+    w = vc / den
+    return (a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w)
+
+
+@njit(cache=True)
+def _segment_pierces_triangle(p0, p1, a, b, c):
+    """Whether segment [p0,p1] crosses the plane of (a,b,c) inside the triangle.
+
+    Returns (hit, point). A segment lying in the plane returns hit = False; that
+    coplanar case is covered by the edge/vertex distances of the callers.
+    """
+    n = _cross(_sub(b, a), _sub(c, a))
+    s0 = _dot(n, _sub(p0, a))
+    s1 = _dot(n, _sub(p1, a))
+    if (s0 > 0.0 and s1 > 0.0) or (s0 < 0.0 and s1 < 0.0) or s0 == s1:
+        return False, p0
+    t = s0 / (s0 - s1)
+    x = _axpy(p0, t, _sub(p1, p0))
+    if _dot(n, _cross(_sub(b, a), _sub(x, a))) < 0.0:
+        return False, x
+    if _dot(n, _cross(_sub(c, b), _sub(x, b))) < 0.0:
+        return False, x
+    if _dot(n, _cross(_sub(a, c), _sub(x, c))) < 0.0:
+        return False, x
+    return True, x
+
+
+@njit(cache=True)
+def _segment_triangle(p0, p1, a, b, c):
+    """Closest points (x on segment, y on triangle) and squared distance."""
+    hit, x = _segment_pierces_triangle(p0, p1, a, b, c)
+    if hit:
+        return 0.0, x, x
+    bd, bx, by = _segment_segment(p0, p1, a, b)
+    d, x, y = _segment_segment(p0, p1, b, c)
+    if d < bd:
+        bd, bx, by = d, x, y
+    d, x, y = _segment_segment(p0, p1, c, a)
+    if d < bd:
+        bd, bx, by = d, x, y
+    y = _closest_on_triangle(p0, a, b, c)
+    d = _dist2(p0, y)
+    if d < bd:
+        bd, bx, by = d, p0, y
+    y = _closest_on_triangle(p1, a, b, c)
+    d = _dist2(p1, y)
+    if d < bd:
+        bd, bx, by = d, p1, y
+    return bd, bx, by
+
+
+@njit(cache=True)
+def _triangle_triangle(a0, a1, a2, b0, b1, b2):
+    """Closest points (x on A, y on B) and squared distance of two triangles.
+
+    Intersection: some edge of one triangle pierces the other (non-coplanar),
+    or, for coplanar overlap, an edge-edge or vertex-face distance is zero.
+    Otherwise the minimum is attained by an edge-edge or vertex-face pair.
+    """
+    hit, x = _segment_pierces_triangle(a0, a1, b0, b1, b2)
+    if hit:
+        return 0.0, x, x
+    hit, x = _segment_pierces_triangle(a1, a2, b0, b1, b2)
+    if hit:
+        return 0.0, x, x
+    hit, x = _segment_pierces_triangle(a2, a0, b0, b1, b2)
+    if hit:
+        return 0.0, x, x
+    hit, x = _segment_pierces_triangle(b0, b1, a0, a1, a2)
+    if hit:
+        return 0.0, x, x
+    hit, x = _segment_pierces_triangle(b1, b2, a0, a1, a2)
+    if hit:
+        return 0.0, x, x
+    hit, x = _segment_pierces_triangle(b2, b0, a0, a1, a2)
+    if hit:
+        return 0.0, x, x
+    bd = np.inf
+    bx = a0
+    by = b0
+    for i in range(3):
+        if i == 0:
+            pa, qa = a0, a1
+        elif i == 1:
+            pa, qa = a1, a2
+        else:
+            pa, qa = a2, a0
+        for j in range(3):
+            if j == 0:
+                pb, qb = b0, b1
+            elif j == 1:
+                pb, qb = b1, b2
+            else:
+                pb, qb = b2, b0
+            d, x, y = _segment_segment(pa, qa, pb, qb)
+            if d < bd:
+                bd, bx, by = d, x, y
+    for i in range(3):
+        if i == 0:
+            v = a0
+        elif i == 1:
+            v = a1
+        else:
+            v = a2
+        y = _closest_on_triangle(v, b0, b1, b2)
+        d = _dist2(v, y)
+        if d < bd:
+            bd, bx, by = d, v, y
+    for i in range(3):
+        if i == 0:
+            v = b0
+        elif i == 1:
+            v = b1
+        else:
+            v = b2
+        x = _closest_on_triangle(v, a0, a1, a2)
+        d = _dist2(v, x)
+        if d < bd:
+            bd, bx, by = d, x, v
+    return bd, bx, by
+
+
+@njit(cache=True)
+def _core_closest_ordered(Pa, ka, Pb, kb):
+    """Core closest points for ka <= kb. Returns (dist2, x_a, x_b)."""
+    a0 = _row(Pa, 0)
+    b0 = _row(Pb, 0)
+    if ka == KIND_POINT:
+        if kb == KIND_POINT:
+            return _dist2(a0, b0), a0, b0
+        if kb == KIND_LINE:
+            y = _closest_on_segment(a0, b0, _row(Pb, 1))
+            return _dist2(a0, y), a0, y
+        y = _closest_on_triangle(a0, b0, _row(Pb, 1), _row(Pb, 2))
+        return _dist2(a0, y), a0, y
+    if ka == KIND_LINE:
+        if kb == KIND_LINE:
+            return _segment_segment(a0, _row(Pa, 1), b0, _row(Pb, 1))
+        return _segment_triangle(a0, _row(Pa, 1), b0, _row(Pb, 1), _row(Pb, 2))
+    return _triangle_triangle(a0, _row(Pa, 1), _row(Pa, 2), b0, _row(Pb, 1), _row(Pb, 2))
+
+
+@njit(cache=True)
+def core_closest_points(Pa, ka, Pb, kb):
+    """Closest points of two SSV cores (numba; callable from other kernels).
+
+    Pa, Pb: (>=k, 3) arrays of core points (rows beyond the kind's count are
+    ignored); ka, kb: kind codes. Returns (core_distance_m, x_a, x_b) with x_a,
+    x_b as 3-tuples on the cores.
+    """
+    if ka <= kb:
+        d2, xa, xb = _core_closest_ordered(Pa, ka, Pb, kb)
+    else:
+        d2, xb, xa = _core_closest_ordered(Pb, kb, Pa, ka)
+    return math.sqrt(d2), xa, xb
+
+
+@njit(cache=True)
+def ssv_distance_kernel(Pa, ka, ra, Pb, kb, rb):
+    """Signed SSV distance and witness points (numba; see module docstring).
+
+    Returns (d_m, w_a, w_b) with w_a, w_b as 3-tuples: on the volume surfaces
+    when d_m >= 0, on the cores when d_m < 0.
+    """
+    dc, xa, xb = core_closest_points(Pa, ka, Pb, kb)
+    d = dc - ra - rb
+    if d >= 0.0 and dc > 0.0:
+        u = _sub(xb, xa)
+        sa = ra / dc
+        sb = -rb / dc
+        return d, _axpy(xa, sa, u), _axpy(xb, sb, u)
+    return d, xa, xb
+
+
+@njit(cache=True)
+def _pairwise_kernel(Pa, ka, ra, Pb, kb, rb, out):
+    for i in range(Pa.shape[0]):
+        for j in range(Pb.shape[0]):
+            dc, xa, xb = core_closest_points(Pa[i], ka[i], Pb[j], kb[j])
+            out[i, j] = dc - ra[i] - rb[j]
+
+
+@njit(cache=True)
+def _min_kernel(Pa, ka, ra, ca, Ba, Pb, kb, rb, cb, Bb, wa, wb):
+    """Minimum signed distance over all pairs, with bounding-sphere culling.
+
+    ca, cb: bounding-sphere centres; Ba, Bb: bounding radii (incl. SSV radius).
+    Writes witness points into wa, wb; returns (d, i, j).
+    """
+    best = np.inf
+    bi = -1
+    bj = -1
+    bxa = (0.0, 0.0, 0.0)
+    bxb = (0.0, 0.0, 0.0)
+    bdc = 0.0
+    for i in range(Pa.shape[0]):
+        ci = _row(ca, i)
+        for j in range(Pb.shape[0]):
+            lb = math.sqrt(_dist2(ci, _row(cb, j))) - Ba[i] - Bb[j]
+            if lb >= best:
+                continue
+            dc, xa, xb = core_closest_points(Pa[i], ka[i], Pb[j], kb[j])
+            d = dc - ra[i] - rb[j]
+            if d < best:
+                best = d
+                bi = i
+                bj = j
+                bxa = xa
+                bxb = xb
+                bdc = dc
+    if bi >= 0:
+        if best >= 0.0 and bdc > 0.0:
+            u = _sub(bxb, bxa)
+            bxa = _axpy(bxa, ra[bi] / bdc, u)
+            bxb = _axpy(bxb, -rb[bj] / bdc, u)
+        for k in range(3):
+            wa[k] = bxa[k]
+            wb[k] = bxb[k]
+    return best, bi, bj
+
+
+@njit(cache=True)
+def _bounding_spheres(P, kind, radius, centers, bounds):
+    for i in range(P.shape[0]):
+        n = kind[i] + 1
+        cx = 0.0
+        cy = 0.0
+        cz = 0.0
+        for k in range(n):
+            cx += P[i, k, 0]
+            cy += P[i, k, 1]
+            cz += P[i, k, 2]
+        c = (cx / n, cy / n, cz / n)
+        rmax = 0.0
+        for k in range(n):
+            d = _dist2(c, _row(P[i], k))
+            if d > rmax:
+                rmax = d
+        centers[i, 0] = c[0]
+        centers[i, 1] = c[1]
+        centers[i, 2] = c[2]
+        # Small relative pad keeps the culling bound conservative under rounding.
+        bounds[i] = math.sqrt(rmax) * (1.0 + 1e-12) + radius[i] + 1e-12
+
+
+# ---------------------------------------------------------------------------
+# Python API
+# ---------------------------------------------------------------------------
+
+
+def _as_points(points: np.ndarray | Sequence, n: int, what: str) -> np.ndarray:
+    arr = np.array(points, dtype=np.float64)
+    if arr.shape != (n, 3):
+        raise ValueError(f"{what}: expected points of shape ({n}, 3), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{what}: points must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _check_radius(radius_m: float, what: str) -> float:
+    r = float(radius_m)
+    if not math.isfinite(r) or r < 0.0:
+        raise ValueError(f"{what}: radius_m must be finite and >= 0, got {radius_m!r}")
+    return r
+
+
+def _check_rigid(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    R = np.asarray(R, dtype=np.float64)
+    p = np.asarray(p, dtype=np.float64).reshape(-1)
+    if R.shape != (3, 3) or p.shape != (3,):
+        raise ValueError(f"rigid transform: need R (3, 3) and p (3,), got {R.shape}, {p.shape}")
+    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(p))):
+        raise ValueError("rigid transform: R and p must be finite")
+    if (
+        np.max(np.abs(R.T @ R - np.eye(3))) > ROTATION_TOLERANCE
+        or abs(np.linalg.det(R) - 1.0) > ROTATION_TOLERANCE
+    ):
+        raise ValueError(f"rigid transform: R is not a rotation matrix: {R.tolist()}")
+    return R, p
+
+
+@dataclass(frozen=True, eq=False)
+class SSV:
+    """A swept-sphere volume: points within ``radius_m`` of a convex core.
+
+    kind: "point", "line" (segment) or "triangle".
+    points_m: (1, 3), (2, 3) or (3, 3) core points [m], in the frame the SSV is
+        expressed in (world W for the environment, body frame for robot
+        segments before posing). Stored read-only.
+    radius_m: sphere radius [m], >= 0.
+
+    Build with :func:`PointSSV`, :func:`LineSSV`, :func:`TriangleSSV`, which
+    also reject degenerate cores.
+    """
+
+    kind: str
+    points_m: np.ndarray
+    radius_m: float
+    _padded: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.kind not in _KIND_CODE:
+            raise ValueError(f"SSV kind must be 'point', 'line' or 'triangle', got {self.kind!r}")
+        n = _KIND_NPOINTS[_KIND_CODE[self.kind]]
+        pts = _as_points(self.points_m, n, f"{self.kind} SSV")
+        pts.setflags(write=False)
+        object.__setattr__(self, "points_m", pts)
+        object.__setattr__(self, "radius_m", _check_radius(self.radius_m, f"{self.kind} SSV"))
+        padded = np.empty((3, 3))
+        padded[:n] = pts
+        padded[n:] = pts[n - 1]
+        padded.setflags(write=False)
+        object.__setattr__(self, "_padded", padded)
+
+    @property
+    def kind_code(self) -> int:
+        """Kind as an integer code (KIND_POINT, KIND_LINE, KIND_TRIANGLE)."""
+        return _KIND_CODE[self.kind]
+
+    def transformed(self, R: np.ndarray, p: np.ndarray) -> "SSV":
+        """This SSV with every core point x replaced by ``R @ x + p``.
+
+        R: (3, 3) rotation matrix (checked), p: (3,) translation [m]. Used to
+        express a body-frame SSV in the world: ``ssv_B.transformed(R_WB, p_WB)``.
+        """
+        R, p = _check_rigid(R, p)
+        return SSV(self.kind, self.points_m @ R.T + p, self.radius_m)
+
+    def __repr__(self) -> str:
+        return f"SSV({self.kind!r}, points_m={self.points_m.tolist()}, radius_m={self.radius_m})"
+
+
+def PointSSV(center: Sequence[float] | np.ndarray, radius_m: float) -> SSV:
+    """Sphere of ``radius_m`` [m] around ``center`` (3,) [m]."""
+    return SSV("point", np.asarray(center, dtype=np.float64).reshape(1, -1), radius_m)
+
+
+def LineSSV(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, radius_m: float) -> SSV:
+    """Capsule of ``radius_m`` [m] around segment [a, b] (3,) [m].
+
+    Raises ValueError when |b - a| < MIN_SEGMENT_LENGTH_M (use PointSSV).
+    """
+    pts = np.array([np.asarray(a, dtype=np.float64).reshape(-1), np.asarray(b, dtype=np.float64).reshape(-1)])
+    ssv = SSV("line", pts, radius_m)
+    if np.linalg.norm(ssv.points_m[1] - ssv.points_m[0]) < MIN_SEGMENT_LENGTH_M:
+        raise ValueError(f"LineSSV: degenerate segment, a == b == {ssv.points_m[0].tolist()}")
+    return ssv
+
+
+def TriangleSSV(
+    a: Sequence[float] | np.ndarray,
+    b: Sequence[float] | np.ndarray,
+    c: Sequence[float] | np.ndarray,
+    radius_m: float,
+) -> SSV:
+    """Triangle (a, b, c) (each (3,) [m]) swept by a sphere of ``radius_m`` [m].
+
+    Raises ValueError when the corners are (nearly) collinear: twice the area
+    must exceed 1e-9 times the longest squared edge (use LineSSV/PointSSV).
+    """
+    pts = np.array([np.asarray(x, dtype=np.float64).reshape(-1) for x in (a, b, c)])
+    ssv = SSV("triangle", pts, radius_m)
+    q = ssv.points_m
+    area2 = np.linalg.norm(np.cross(q[1] - q[0], q[2] - q[0]))
+    longest2 = max(np.sum((q[1] - q[0]) ** 2), np.sum((q[2] - q[1]) ** 2), np.sum((q[0] - q[2]) ** 2))
+    if longest2 < MIN_SEGMENT_LENGTH_M**2 or area2 <= 1e-9 * longest2:
+        raise ValueError(f"TriangleSSV: degenerate (collinear) corners {q.tolist()}")
+    return ssv
+
+
+def ssv_distance(a: SSV, b: SSV) -> tuple[float, np.ndarray, np.ndarray]:
+    """Signed distance [m] between two SSVs and witness points (3,) [m].
+
+    Returns (d, p_a, p_b): d = core distance - a.radius_m - b.radius_m. For
+    d >= 0, p_a and p_b lie on the volume surfaces and |p_a - p_b| = d; for
+    d < 0 (overlap) they are the closest points of the cores. Both SSVs must
+    be expressed in the same frame.
+    """
+    d, wa, wb = ssv_distance_kernel(a._padded, a.kind_code, a.radius_m, b._padded, b.kind_code, b.radius_m)
+    return float(d), np.array(wa), np.array(wb)
+
+
+@dataclass(frozen=True, eq=False)
+class PackedSSVs:
+    """Many SSVs as flat arrays, for batched numba queries.
+
+    points_m: (n, 3, 3) core points [m]; a point uses row 0, a line rows 0-1
+        (unused rows repeat the last point).
+    kind: (n,) int64 kind codes (KIND_POINT, KIND_LINE, KIND_TRIANGLE).
+    radius_m: (n,) radii [m].
+    center_m, bound_radius_m: (n, 3), (n,) bounding sphere of each SSV
+        (centroid of the core points, max core-point distance + radius), used to
+        skip pairs in :func:`min_distance_packed`.
+    All arrays are read-only.
+    """
+
+    points_m: np.ndarray
+    kind: np.ndarray
+    radius_m: np.ndarray
+    center_m: np.ndarray
+    bound_radius_m: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.kind.shape[0])
+
+    @staticmethod
+    def from_arrays(points_m: np.ndarray, kind: np.ndarray, radius_m: np.ndarray) -> "PackedSSVs":
+        """Pack raw arrays (checked: shapes, finite, kind codes, radii >= 0).
+
+        Rows of ``points_m`` beyond each kind's point count are overwritten
+        with the last used point. Degenerate cores are allowed here (the
+        kernels handle them as the lower-dimensional shape).
+        """
+        P = np.array(points_m, dtype=np.float64)
+        k = np.array(kind, dtype=np.int64).reshape(-1)
+        r = np.array(radius_m, dtype=np.float64).reshape(-1)
+        n = k.shape[0]
+        if P.shape != (n, 3, 3) or r.shape != (n,):
+            raise ValueError(
+                f"PackedSSVs: need points (n, 3, 3), kind (n,), radius (n,); got {P.shape}, {k.shape}, {r.shape}"
+            )
+        if np.any((k < 0) | (k > 2)):
+            raise ValueError(f"PackedSSVs: kind codes must be 0, 1 or 2, got {np.unique(k).tolist()}")
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(r))) or np.any(r < 0.0):
+            raise ValueError("PackedSSVs: points must be finite and radii finite and >= 0")
+        P[k == KIND_POINT, 1:] = P[k == KIND_POINT, 0:1]
+        P[k == KIND_LINE, 2] = P[k == KIND_LINE, 1]
+        return PackedSSVs._build(P, k, r)
+
+    @staticmethod
+    def _build(P: np.ndarray, k: np.ndarray, r: np.ndarray) -> "PackedSSVs":
+        centers = np.empty((k.shape[0], 3))
+        bounds = np.empty(k.shape[0])
+        _bounding_spheres(P, k, r, centers, bounds)
+        for arr in (P, k, r, centers, bounds):
+            arr.setflags(write=False)
+        return PackedSSVs(P, k, r, centers, bounds)
+
+    def transformed(self, R: np.ndarray, p: np.ndarray) -> "PackedSSVs":
+        """All SSVs with core points x replaced by ``R @ x + p`` (R rotation)."""
+        R, p = _check_rigid(R, p)
+        P = self.points_m @ R.T + p
+        c = self.center_m @ R.T + p
+        for arr in (P, c):
+            arr.setflags(write=False)
+        return PackedSSVs(P, self.kind, self.radius_m, c, self.bound_radius_m)
+
+    def unpack(self) -> list[SSV]:
+        """The packed SSVs as a list of :class:`SSV`."""
+        return [
+            SSV(_KIND_NAME[k], self.points_m[i, : _KIND_NPOINTS[k]], float(self.radius_m[i]))
+            for i, k in enumerate(self.kind.tolist())
+        ]
+
+
+def pack_ssvs(ssvs: Iterable[SSV]) -> PackedSSVs:
+    """Pack SSVs (all in one frame) into a :class:`PackedSSVs` (order kept)."""
+    ssvs = list(ssvs)
+    n = len(ssvs)
+    P = np.empty((n, 3, 3))
+    k = np.empty(n, dtype=np.int64)
+    r = np.empty(n)
+    for i, s in enumerate(ssvs):
+        if not isinstance(s, SSV):
+            raise ValueError(f"pack_ssvs: element {i} is not an SSV: {s!r}")
+        P[i] = s._padded
+        k[i] = s.kind_code
+        r[i] = s.radius_m
+    return PackedSSVs._build(P, k, r)
+
+
+def pairwise_distances_packed(a: PackedSSVs, b: PackedSSVs) -> np.ndarray:
+    """(len(a), len(b)) signed distances [m] between every pair a[i], b[j]."""
+    out = np.empty((len(a), len(b)))
+    if out.size:
+        _pairwise_kernel(a.points_m, a.kind, a.radius_m, b.points_m, b.kind, b.radius_m, out)
+    return out
+
+
+def min_distance_packed(
+    a: PackedSSVs, b: PackedSSVs
+) -> tuple[float, int, int, np.ndarray, np.ndarray]:
+    """Smallest signed distance [m] between any a[i] and any b[j].
+
+    Returns (d, i, j, p_a, p_b) with witness points (3,) [m] as in
+    :func:`ssv_distance`. Pairs whose bounding spheres are farther apart than
+    the best distance so far are skipped (exact, the bound is conservative).
+    If either set is empty: (inf, -1, -1, zeros(3), zeros(3)).
+    """
+    wa = np.zeros(3)
+    wb = np.zeros(3)
+    if len(a) == 0 or len(b) == 0:
+        return math.inf, -1, -1, wa, wb
+    d, i, j = _min_kernel(
+        a.points_m, a.kind, a.radius_m, a.center_m, a.bound_radius_m,
+        b.points_m, b.kind, b.radius_m, b.center_m, b.bound_radius_m,
+        wa, wb,
+    )
+    return float(d), int(i), int(j), wa, wb
