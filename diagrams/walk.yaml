@@ -1,0 +1,17 @@
+# LOLA walking on flat ground (issue: LOLA walks in simulation).
+# Every field is optional; the defaults live in lola/diagram.py (Scenario).
+plant:
+  time_step: 0.001
+  discrete_contact_approximation: sap
+walk:
+  pattern: straight
+  steps: 20
+  step_length_m: 0.30
+  step_time_s: 0.8
+  double_support_ratio: 0.2
+  com_height_m: 0.9
+  swing_height_m: 0.05
+imu:
+  rate_hz: 1000.0
+  orientation_noise_std_rad: 0.0
+  latency_s: 0.0

@@ -1,0 +1,94 @@
+"""LOLA walks on flat ground under its own hierarchical controller (paper 3.1, 3.2).
+
+    python experiments/walk.py --steps 20 --step-length 0.30
+    python experiments/walk.py --no-meshcat --steps 20 --step-length 0.30 --report r.json
+    python experiments/walk.py --pattern in_place --duration 20
+    python experiments/walk.py --turn 90          # turn in place by 90 degrees
+    python experiments/walk.py --side 6           # 6 side steps
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
+from lola.experiment import (  # noqa: E402
+    add_common_arguments, save_html, simulate, start_meshcat, walk_report, write_json)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_arguments(parser, REPO / "diagrams" / "walk.yaml")
+    parser.add_argument("--pattern", choices=["in_place", "straight", "turn", "side"])
+    parser.add_argument("--steps", type=int, help="number of steps")
+    parser.add_argument("--step-length", type=float, help="step length (m), straight walking")
+    parser.add_argument("--turn", type=float, metavar="DEG", help="turn by DEG degrees")
+    parser.add_argument("--side", type=int, metavar="N", help="N side steps")
+    parser.add_argument("--side-step", type=float, default=None, help="side step width (m)")
+    parser.add_argument("--no-contact-force-control", action="store_true",
+                        help="switch the stabilizer off (pure position control)")
+    parser.add_argument("--push-impulse", type=float, help="push at the upper body (N s)")
+    parser.add_argument("--push-time", type=float, help="push start time (s)")
+    parser.add_argument("--push-direction", type=float, help="push direction (deg, 0 = +x)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+
+    scenario = load_scenario(args.scenario, text=args.scenario_text)
+    w = scenario.walk
+    if args.pattern:
+        w.pattern = args.pattern
+    if args.turn is not None:
+        w.pattern, w.turn_deg = "turn", args.turn
+    if args.side is not None:
+        w.pattern, w.steps = "side", args.side
+    if args.side_step is not None:
+        w.side_step_m = args.side_step
+    if args.step_length is not None:
+        w.pattern, w.step_length_m = "straight", args.step_length
+    if args.steps is not None:
+        w.steps = args.steps
+    if args.no_contact_force_control:
+        scenario.local_control.contact_force_control.enabled = False
+    if args.push_impulse is not None:
+        scenario.push.impulse_Ns = args.push_impulse
+    if args.push_time is not None:
+        scenario.push.time_s = args.push_time
+    if args.push_direction is not None:
+        scenario.push.direction_deg = args.push_direction
+    if args.test:
+        w.steps = min(w.steps, 4)
+    meshcat = None if args.no_meshcat else start_meshcat()
+    walk = build_walk_diagram(scenario, meshcat=meshcat)
+    duration = args.duration or scenario.simulation_time_s or (
+        walk.ideal_motion.motion.t_end_s + 1.0)
+    if args.test:
+        duration = min(duration, 5.0)
+    sim = simulate(walk, duration, record=args.html is not None)
+    report = walk_report(walk, sim)
+    report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
+                          "step_length_m": w.step_length_m,
+                          "contact_force_control": scenario.local_control.contact_force_control.enabled,
+                          "push_impulse_Ns": scenario.push.impulse_Ns}
+    print(f"fell: {report['fell']}  distance: {report['distance_m']:.3f} m "
+          f"(commanded {report['commanded_distance_m']:.3f} m)  "
+          f"max inclination: {report['max_inclination_rad']:.4f} rad  "
+          f"real-time factor: {report['real_time_factor']:.2f}")
+    if args.report:
+        write_json(args.report, report)
+    if args.html and meshcat is not None:
+        save_html(meshcat, args.html)
+    if args.plots:
+        from lola.visualization.walk_plots import plot_walk
+        plot_walk(walk, args.plots)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

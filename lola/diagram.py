@@ -1,0 +1,281 @@
+"""Scenario dataclasses, loading, and assembly of LOLA's walking Diagram (paper Fig. 2).
+
+``load_scenario(path, overrides)`` reads a YAML file under ``diagrams/`` with
+``yaml_load_typed`` (unknown keys are errors); ``build_walk_diagram(scenario)`` wires the
+plant, the sensors, the control hierarchy and the visualisation, every system named.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import logging
+import math
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Role
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.systems.framework import DiagramBuilder
+
+from lola.control.contact_force_control import ContactForceControlConfig
+from lola.planning import step_source
+from lola.planning.types import WalkingParameters
+from lola.robot.model import add_ground, add_lola, standing_configuration
+from lola.robot.parameters import BASE_BODY
+from lola.systems.ideal_motion_system import IdealMotionPlanner
+from lola.systems.local_control import LocalControl, LocalControlConfig
+from lola.systems.monitor import FallCriteria, Monitor
+from lola.systems.push import Push, PushConfig
+from lola.systems.sensors import FootForceSensors, ImuConfig, ImuSensor, JointEncoders
+
+_log = logging.getLogger(__name__)
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+DIAGRAMS_DIR = REPO_ROOT / "diagrams"
+
+#: Discrete contact approximations of the SAP family (required by PD-controlled actuators).
+SAP_FAMILY = ("sap", "similar", "lagged")
+
+
+@dataclass
+class WalkCommand:
+    """The step source's command (until the step planner exists).
+
+    pattern: "in_place", "straight", "turn" or "side". steps: number of steps.
+    step_length_m: forward step length (straight). turn_deg: total turn (turn).
+    side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
+    step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters.
+    start_delay_s: standing time before the first step.
+    """
+
+    pattern: str = "straight"
+    steps: int = 20
+    step_length_m: float = 0.30
+    turn_deg: float = 90.0
+    side_step_m: float = 0.10
+    side_direction: str = "left"
+    step_time_s: float = 0.8
+    double_support_ratio: float = 0.2
+    com_height_m: float = 0.9
+    swing_height_m: float = 0.05
+    start_delay_s: float = 1.0
+
+
+@dataclass
+class BoxObstacle:
+    """A box obstacle on the ground. center_m: box centre in W; size_m: extents; yaw_deg."""
+
+    name: str = "obstacle"
+    center_m: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.1])
+    size_m: list[float] = field(default_factory=lambda: [0.1, 0.4, 0.2])
+    yaw_deg: float = 0.0
+
+
+@dataclass
+class VisualizationConfig:
+    """meshcat: start Drake's Meshcat (localhost). publish_period_s: visualizer period."""
+
+    meshcat: bool = True
+    publish_period_s: float = 1.0 / 30.0
+
+
+@dataclass
+class Scenario:
+    """Everything that defines a walking run. Fields left out of the YAML keep these
+    defaults."""
+
+    #: Simulated time (s); None = the walking pattern's end plus 1 s.
+    simulation_time_s: float | None = None
+    #: The plant: 1 ms discrete steps with a SAP-family contact solver.
+    plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(
+        time_step=0.001, discrete_contact_approximation="sap",
+        contact_model="hydroelastic_with_fallback"))
+    #: Initial knee flexion of the standing pose (rad): LOLA walks with bent knees.
+    initial_knee_bend_rad: float = 0.35
+    imu: ImuConfig = field(default_factory=ImuConfig)
+    foot_sensor_rate_hz: float = 1000.0
+    encoder_rate_hz: float = 1000.0
+    walk: WalkCommand = field(default_factory=WalkCommand)
+    local_control: LocalControlConfig = field(default_factory=LocalControlConfig)
+    push: PushConfig = field(default_factory=PushConfig)
+    obstacles: list[BoxObstacle] = field(default_factory=list)
+    fall: FallCriteria = field(default_factory=FallCriteria)
+    visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
+    #: Monitor sampling period (s) for the report and plots.
+    monitor_period_s: float = 0.005
+
+
+def load_scenario(path: str | Path | None = None, *, text: str | None = None,
+                  defaults: Scenario | None = None) -> Scenario:
+    """Load a Scenario from a YAML file, then apply ``text`` (YAML) on top of it."""
+    scenario = defaults if defaults is not None else Scenario()
+    if path is not None:
+        path = Path(path)
+        if not path.exists():
+            raise ValueError(f"scenario file not found: {path}")
+        scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=scenario)
+    if text:
+        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+    validate_scenario(scenario)
+    return scenario
+
+
+def validate_scenario(s: Scenario) -> None:
+    """Raise ValueError for values that would break a run."""
+    if s.plant.discrete_contact_approximation not in SAP_FAMILY:
+        raise ValueError(
+            "plant.discrete_contact_approximation must be one of "
+            f"{SAP_FAMILY} (PD-controlled actuators need SAP), got "
+            f"{s.plant.discrete_contact_approximation!r}")
+    if not s.plant.time_step > 0:
+        raise ValueError("plant.time_step must be > 0 (a discrete plant)")
+    w = s.walk
+    if w.pattern not in ("in_place", "straight", "turn", "side"):
+        raise ValueError(f"walk.pattern must be in_place, straight, turn or side, got "
+                         f"{w.pattern!r}")
+    if w.steps < 0:
+        raise ValueError("walk.steps must be >= 0")
+    if not (0.0 < w.double_support_ratio < 1.0):
+        raise ValueError("walk.double_support_ratio must be in (0, 1)")
+    if w.step_time_s <= 0.2:
+        raise ValueError("walk.step_time_s must be > 0.2 s")
+    for name, value in (("step_length_m", w.step_length_m), ("turn_deg", w.turn_deg),
+                        ("side_step_m", w.side_step_m), ("com_height_m", w.com_height_m)):
+        if not math.isfinite(value):
+            raise ValueError(f"walk.{name} must be finite")
+    for o in s.obstacles:
+        if len(o.center_m) != 3 or len(o.size_m) != 3 or min(o.size_m) <= 0:
+            raise ValueError(f"obstacle {o.name!r}: center_m and size_m need 3 values, sizes > 0")
+
+
+def walking_parameters(command: WalkCommand) -> WalkingParameters:
+    """p_wp from the step source."""
+    common = dict(step_time_s=command.step_time_s,
+                  double_support_ratio=command.double_support_ratio,
+                  com_height_m=command.com_height_m,
+                  swing_height_m=command.swing_height_m)
+    if command.pattern == "in_place":
+        return step_source.walk_in_place(command.steps, **common)
+    if command.pattern == "straight":
+        return step_source.walk_straight(command.steps, command.step_length_m, **common)
+    if command.pattern == "turn":
+        return step_source.turn(math.radians(command.turn_deg), command.steps, **common)
+    return step_source.side_step(command.steps, command.side_step_m, command.side_direction,
+                                 **common)
+
+
+@dataclass
+class WalkDiagram:
+    """The built diagram and handles to its parts."""
+
+    diagram: object
+    plant: object
+    scene_graph: object
+    lola: object
+    local_control: LocalControl
+    ideal_motion: IdealMotionPlanner
+    monitor: Monitor
+    meshcat: Meshcat | None
+    walking_parameters: WalkingParameters
+    scenario: Scenario
+    q0: np.ndarray
+
+
+def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> WalkDiagram:
+    """Assemble LOLA's walking Diagram from a scenario."""
+    validate_scenario(scenario)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    lola = add_lola(plant)
+    add_ground(plant)
+    for o in scenario.obstacles:
+        _add_box_obstacle(plant, o)
+    plant.Finalize()
+    if plant.get_discrete_contact_approximation().name.lower() not in SAP_FAMILY:
+        raise RuntimeError("the plant must use a SAP-family discrete contact approximation")
+
+    q0 = standing_configuration(plant, knee_bend_rad=scenario.initial_knee_bend_rad)
+    plant.SetDefaultPositions(q0)
+
+    params = walking_parameters(scenario.walk)
+    ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
+        params, t0_s=0.0))
+    imu = builder.AddNamedSystem("imu", ImuSensor(plant, scenario.imu))
+    fts = builder.AddNamedSystem("foot_force_sensors", FootForceSensors(
+        plant, rate_hz=scenario.foot_sensor_rate_hz))
+    enc = builder.AddNamedSystem("joint_encoders", JointEncoders(
+        plant, rate_hz=scenario.encoder_rate_hz))
+    local = builder.AddNamedSystem("local_control", LocalControl(
+        scenario.local_control, ideal.motion, q0))
+    push = builder.AddNamedSystem("push", Push(plant, BASE_BODY, scenario.push))
+    monitor = builder.AddNamedSystem("monitor", Monitor(
+        plant, period_s=scenario.monitor_period_s, fall=scenario.fall))
+
+    builder.Connect(plant.get_body_poses_output_port(), imu.get_input_port(0))
+    builder.Connect(plant.get_body_spatial_velocities_output_port(), imu.get_input_port(1))
+    builder.Connect(plant.get_contact_results_output_port(), fts.get_input_port(0))
+    builder.Connect(plant.get_body_poses_output_port(), fts.get_input_port(1))
+    builder.Connect(plant.get_state_output_port(), enc.get_input_port(0))
+    builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
+    builder.Connect(imu.GetOutputPort("orientation_wxyz"),
+                    local.GetInputPort("imu_orientation_wxyz"))
+    builder.Connect(imu.GetOutputPort("angular_velocity_I_rad_per_s"),
+                    local.GetInputPort("imu_angular_velocity"))
+    for side in ("right", "left"):
+        builder.Connect(fts.GetOutputPort(f"{side}_wrench"), local.GetInputPort(f"{side}_wrench"))
+        builder.Connect(fts.GetOutputPort(f"{side}_wrench"),
+                        monitor.GetInputPort(f"{side}_wrench"))
+    builder.Connect(enc.GetOutputPort("position_rad"), local.GetInputPort("joint_position"))
+    desired_port = plant.get_desired_state_input_port(lola)
+    builder.Connect(local.GetOutputPort("desired_state"), desired_port)
+    builder.Connect(push.get_output_port(0), plant.get_applied_spatial_force_input_port())
+    builder.Connect(plant.get_body_poses_output_port(), monitor.GetInputPort("body_poses"))
+    builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
+
+    if meshcat is not None:
+        params_v = MeshcatVisualizerParams()
+        params_v.role = Role.kIllustration
+        params_v.publish_period = scenario.visualization.publish_period_s
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params_v)
+        from lola.visualization.walking_overlay import WalkingOverlay
+        overlay = builder.AddNamedSystem("walking_overlay", WalkingOverlay(
+            meshcat, plant, params, ideal.motion,
+            period_s=scenario.visualization.publish_period_s))
+        builder.Connect(plant.get_state_output_port(), overlay.GetInputPort("plant_state"))
+        for side in ("right", "left"):
+            builder.Connect(fts.GetOutputPort(f"{side}_wrench"),
+                            overlay.GetInputPort(f"{side}_wrench"))
+        builder.Connect(plant.get_body_poses_output_port(), overlay.GetInputPort("body_poses"))
+
+    diagram = builder.Build()
+    diagram.set_name("lola_walk")
+    if not _is_connected(diagram, plant, desired_port):
+        raise RuntimeError("the plant's desired-state input port is not connected")
+    return WalkDiagram(diagram, plant, scene_graph, lola, local, ideal, monitor, meshcat,
+                       params, scenario, q0)
+
+
+def _is_connected(diagram, plant, port) -> bool:
+    key = (plant, port.get_index())
+    for (sys_in, idx_in) in diagram.connection_map().keys():
+        if sys_in is plant and idx_in == port.get_index():
+            return True
+    return False
+
+
+def _add_box_obstacle(plant, o: BoxObstacle) -> None:
+    from pydrake.geometry import Box, ProximityProperties, AddRigidHydroelasticProperties
+    from pydrake.geometry import AddContactMaterial
+    from pydrake.multibody.plant import CoulombFriction
+    X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(o.yaw_deg)), o.center_m)
+    box = Box(*o.size_m)
+    props = ProximityProperties()
+    AddContactMaterial(friction=CoulombFriction(0.8, 0.8), properties=props)
+    AddRigidHydroelasticProperties(0.01, props)
+    body = plant.world_body()
+    plant.RegisterCollisionGeometry(body, X, box, o.name, props)
+    plant.RegisterVisualGeometry(body, X, box, o.name, [0.85, 0.45, 0.2, 1.0])

@@ -1,0 +1,146 @@
+"""Running a walking scenario: simulate, measure, write the report, replay and plots.
+
+Shared by the experiment scripts (``experiments/walk.py``, ``experiments/push_recovery.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams
+from pydrake.systems.analysis import Simulator
+
+from lola.diagram import Scenario, WalkDiagram, build_walk_diagram
+from lola.systems.timing import TIMING
+
+_log = logging.getLogger(__name__)
+
+
+def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path) -> None:
+    """The flags every experiment takes (DESIGN.md)."""
+    parser.add_argument("--scenario", type=Path, default=default_scenario,
+                        help="scenario YAML file (default: %(default)s)")
+    parser.add_argument("--scenario-text", default="",
+                        help="YAML applied on top of the scenario, e.g. '{walk: {steps: 4}}'")
+    parser.add_argument("--no-meshcat", action="store_true", help="run headless")
+    parser.add_argument("--report", type=Path, help="write a JSON report here")
+    parser.add_argument("--html", type=Path, help="save a self-contained Meshcat replay")
+    parser.add_argument("--plots", type=Path, help="write PNG plots into this folder")
+    parser.add_argument("--test", action="store_true", help="a short run for tests")
+    parser.add_argument("--duration", type=float, help="simulated time (s)")
+
+
+def start_meshcat() -> Meshcat:
+    """Drake's Meshcat server, on localhost only."""
+    params = MeshcatParams()
+    params.host = "localhost"
+    meshcat = Meshcat(params)
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
+
+
+def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
+    """Run the simulation for duration_s (stopping early after a fall). Returns the timing
+    facts: wall time, simulated time, real-time factor."""
+    TIMING.clear()
+    simulator = Simulator(walk.diagram)
+    simulator.set_publish_every_time_step(False)
+    context = simulator.get_mutable_context()
+    walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)
+    simulator.Initialize()
+    if record and walk.meshcat is not None:
+        walk.meshcat.StartRecording(set_visualizations_while_recording=False)
+    t_wall0 = time.perf_counter()
+    chunk_s = 0.25
+    t = 0.0
+    while t < duration_s - 1e-9:
+        t = min(duration_s, t + chunk_s)
+        simulator.AdvanceTo(t)
+        if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
+            break
+    wall_s = time.perf_counter() - t_wall0
+    if record and walk.meshcat is not None:
+        walk.meshcat.StopRecording()
+        walk.meshcat.PublishRecording()
+    sim_s = context.get_time()
+    return {"wall_s": wall_s, "sim_s": sim_s,
+            "real_time_factor": sim_s / wall_s if wall_s > 0 else math.inf}
+
+
+def walk_report(walk: WalkDiagram, sim: dict) -> dict:
+    """The report's common part (README documents every key)."""
+    m = walk.monitor
+    params = walk.walking_parameters
+    motion = walk.ideal_motion.motion
+    starts = list(motion.step_start_times_s)
+    steps = [{"index": i, "foot": f.foot, "x": f.x_m, "y": f.y_m, "yaw": f.yaw_rad,
+              "t_start": float(starts[i]) if i < len(starts) else None}
+             for i, f in enumerate(params.steps)]
+    soles = {s: np.asarray(m.soles[s]) for s in ("right", "left")}
+    # Distance: travel of the feet's midpoint, from start to end of the run.
+    mid = 0.5 * (soles["right"][:, :2] + soles["left"][:, :2])
+    distance = float(np.linalg.norm(mid[-1] - mid[0])) if len(mid) else 0.0
+    commanded = _commanded_distance(params)
+    cop_inside = np.asarray(m.cop_inside, dtype=bool)
+    yaw = np.asarray(m.rpy_WB)[:, 2] if m.rpy_WB else np.zeros(1)
+    return {
+        "fell": m.fell,
+        "fall_time_s": m.fall_time_s,
+        "duration_s": sim["sim_s"],
+        "distance_m": distance,
+        "commanded_distance_m": commanded,
+        "yaw_change_rad": float(np.unwrap(yaw)[-1] - yaw[0]),
+        "steps": steps,
+        "max_inclination_rad": m.max_inclination_rad(),
+        "cop_inside_support_share": float(cop_inside.mean()) if cop_inside.size else None,
+        "min_cop_margin_m": float(np.min(m.cop_margin_m)) if m.cop_margin_m else None,
+        "real_time_factor": sim["real_time_factor"],
+        "wall_time_s": sim["wall_s"],
+        "timing_us": TIMING.summary(),
+    }
+
+
+def _commanded_distance(params) -> float:
+    start = 0.5 * (params.initial_right.xy + params.initial_left.xy)
+    last = {"right": params.initial_right.xy, "left": params.initial_left.xy}
+    for f in params.steps:
+        last[f.foot] = f.xy
+    end = 0.5 * (last["right"] + last["left"])
+    return float(np.linalg.norm(end - start))
+
+
+def write_json(path: Path, data: dict) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(_jsonable(data), indent=2))
+
+
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def save_html(meshcat: Meshcat, path: Path) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(meshcat.StaticHtml())
+    print(f"replay written to {path}")

@@ -1,0 +1,151 @@
+"""Local control as a Drake system (paper 3.2): contact force control, then velocity-level
+inverse kinematics with nullspace optimisation, at 1 kHz.
+
+Reads only sensors (IMU, foot force/torque sensors; encoders at start-up) and the
+planned/adapted motion. Writes the desired joint state for LOLA's joint controllers.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import logging
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from lola.control.contact_force_control import (
+    ContactForceControlConfig,
+    ContactForceControlState,
+    foot_offsets,
+    update_contact_force_control,
+)
+from lola.control.inverse_kinematics import IkConfig, VelocityIK
+from lola.robot.parameters import NUM_JOINTS
+from lola.systems.timing import timed
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class LocalControlConfig:
+    """rate_hz: control rate. contact_force_control: the stabilizer. ik: the inverse
+    kinematics (task gains, nullspace weights)."""
+
+    rate_hz: float = 1000.0
+    contact_force_control: ContactForceControlConfig = field(
+        default_factory=ContactForceControlConfig)
+    ik: IkConfig = field(default_factory=IkConfig)
+
+
+def _skew_to_vector(S: np.ndarray) -> np.ndarray:
+    return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
+
+
+def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np.ndarray:
+    """Small-angle rotation vector (W axes, rad) taking the desired to the measured upper
+    body orientation; its x, y components are the inclination error."""
+    R_err = R_WB_measured @ R_WB_desired.T
+    angle_axis = _skew_to_vector(R_err)
+    return angle_axis
+
+
+class LocalControl(LeafSystem):
+    """Inputs: ``motion`` (abstract; anything with ``sample(t) -> TaskSpaceSample``),
+    ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, in the IMU frame),
+    ``right_wrench``, ``left_wrench`` (6 each), ``joint_position`` (24).
+    Output: ``desired_state`` (48: joint positions then velocities, JOINT_NAMES order).
+    """
+
+    def __init__(self, config: LocalControlConfig, motion_example, q0_full: np.ndarray):
+        super().__init__()
+        self._config = config
+        self._dt_s = 1.0 / config.rate_hz
+        self._ik = VelocityIK(config.ik)
+        self._ik.reset(q0_full)
+        self._nq = self._ik.num_positions
+        self._mass_kg = self._ik.total_mass_kg
+        self._R_BI = self._ik.imu_rotation_in_body()
+        self._motion_port = self.DeclareAbstractInputPort(
+            "motion", AbstractValue.Make(motion_example))
+        self._imu_q_port = self.DeclareVectorInputPort("imu_orientation_wxyz", 4)
+        self._imu_w_port = self.DeclareVectorInputPort("imu_angular_velocity", 3)
+        self._wrench_ports = {
+            "right": self.DeclareVectorInputPort("right_wrench", 6),
+            "left": self.DeclareVectorInputPort("left_wrench", 6),
+        }
+        self._encoder_port = self.DeclareVectorInputPort("joint_position", NUM_JOINTS)
+        # Discrete state: [q_d (nq), v_joints_d (24), stabilizer (6)].
+        x0 = np.concatenate([q0_full, np.zeros(NUM_JOINTS), np.zeros(6)])
+        self._state = self.DeclareDiscreteState(x0)
+        self.DeclarePeriodicDiscreteUpdateEvent(self._dt_s, 0.0, self._Update)
+        self.DeclareVectorOutputPort(
+            "desired_state", 2 * NUM_JOINTS, self._CalcDesiredState,
+            prerequisites_of_calc={self.xd_ticket()})
+        self._last_diagnostics: dict = {}
+
+    @property
+    def ik(self) -> VelocityIK:
+        return self._ik
+
+    @property
+    def last_diagnostics(self) -> dict:
+        return self._last_diagnostics
+
+    def joint_positions_from_state(self, x: np.ndarray) -> np.ndarray:
+        return self._ik.joint_positions(x[: self._nq])
+
+    @timed("local_control")
+    def _Update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).get_value()
+        q_d = x[: self._nq]
+        cfc = ContactForceControlState.from_vector(x[self._nq + NUM_JOINTS:])
+        t = context.get_time()
+        motion = self._motion_port.Eval(context)
+        target = motion.sample(t)
+        quat = self._imu_q_port.Eval(context)
+        w_I = self._imu_w_port.Eval(context)
+        R_WI = _quat_to_R(quat)
+        R_WB = R_WI @ self._R_BI.T
+        incl = inclination_error(R_WB, target.R_WB)
+        rate = R_WI @ w_I - target.w_WB
+        feet = target.feet
+        cfc, diag = update_contact_force_control(
+            cfc, self._config.contact_force_control, self._dt_s,
+            p_WCoP_ref=target.p_WCoP_ref,
+            p_WS={s: feet[s].p_WS for s in feet},
+            R_WS={s: feet[s].R_WS for s in feet},
+            planned_contact={s: feet[s].in_contact for s in feet},
+            measured_wrench_S={s: self._wrench_ports[s].Eval(context) for s in feet},
+            inclination_rad=incl[:2],
+            inclination_rate_rad_per_s=rate[:2],
+            total_normal_force_N=self._mass_kg * 9.81,
+        )
+        diag["inclination_rad"] = incl[:2]
+        self._last_diagnostics = diag
+        self._ik.reset(q_d)
+        q_joints, v_joints = self._ik.step(target, self._dt_s, foot_offsets=foot_offsets(cfc))
+        q_new = self._ik.q_d
+        if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_joints))):
+            _log.error("local control produced a non-finite command at t=%.3f s; holding", t)
+            q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
+        discrete_state.get_mutable_vector(self._state).set_value(
+            np.concatenate([q_new, v_joints, cfc.to_vector()]))
+
+    def _CalcDesiredState(self, context, output):
+        x = context.get_discrete_state(self._state).get_value()
+        q_j = self._ik.joint_positions(x[: self._nq])
+        v_j = x[self._nq: self._nq + NUM_JOINTS]
+        output.SetFromVector(np.concatenate([q_j, v_j]))
+
+
+def _quat_to_R(q: np.ndarray) -> np.ndarray:
+    n = float(np.linalg.norm(q))
+    if not np.isfinite(n) or n < 1e-9:
+        return np.eye(3)
+    w, x, y, z = q / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])

@@ -1,0 +1,134 @@
+"""Evaluation monitor: records what happened in a run, for the report and the plots.
+
+This is the experimenter's view, not the controller's: it may read the plant's true
+state (it feeds nothing back).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from lola.geometry.polygon import ConvexPolygon
+from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
+
+
+@dataclass
+class FallCriteria:
+    """A fall: the upper body inclination above max_inclination_rad or its height below
+    min_height_m."""
+
+    max_inclination_rad: float = 0.6
+    min_height_m: float = 0.8
+
+
+class Monitor(LeafSystem):
+    """Periodically records the true base pose, CoM, sole poses, sensor wrenches and the
+    measured CoP; detects falls.
+
+    Inputs: ``body_poses``, ``plant_state``, ``right_wrench``, ``left_wrench``.
+    """
+
+    def __init__(self, plant: MultibodyPlant, period_s: float = 0.005,
+                 fall: FallCriteria | None = None):
+        super().__init__()
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._fall = fall or FallCriteria()
+        self._base = int(plant.GetBodyByName(BASE_BODY).index())
+        self._soles = {}
+        for side in ("right", "left"):
+            frame = plant.GetFrameByName(f"{side}_sole")
+            self._soles[side] = (int(frame.body().index()), frame.GetFixedPoseInBodyFrame())
+        self._poses_port = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._state_port = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities())
+        self._wrench_ports = {s: self.DeclareVectorInputPort(f"{s}_wrench", 6)
+                              for s in ("right", "left")}
+        self.DeclarePeriodicPublishEvent(period_s, 0.0, self._Record)
+        self.reset()
+
+    def reset(self) -> None:
+        self.t = []
+        self.p_WB = []
+        self.rpy_WB = []
+        self.p_WCoM = []
+        self.soles = {"right": [], "left": []}
+        self.cop_W = []
+        self.cop_inside = []
+        self.cop_margin_m = []
+        self.wrench = {"right": [], "left": []}
+        self.state = []
+        self.fall_time_s: float | None = None
+
+    def _Record(self, context):
+        t = context.get_time()
+        poses = self._poses_port.Eval(context)
+        x = self._state_port.Eval(context)
+        X_WB = poses[self._base]
+        R = X_WB.rotation().matrix()
+        incl = math.acos(max(-1.0, min(1.0, R[2, 2])))
+        self._plant.SetPositionsAndVelocities(self._plant_context, x)
+        p_com = self._plant.CalcCenterOfMassPositionInWorld(self._plant_context)
+        self.t.append(t)
+        self.p_WB.append(X_WB.translation().copy())
+        self.rpy_WB.append(_rpy(R))
+        self.p_WCoM.append(p_com)
+        self.state.append(np.array(x))
+        cop_num = np.zeros(2)
+        fz_total = 0.0
+        support_pts = []
+        for side in ("right", "left"):
+            body, X_FS = self._soles[side]
+            X_WS = poses[body].multiply(X_FS)
+            self.soles[side].append(
+                np.concatenate([X_WS.translation(), _rpy(X_WS.rotation().matrix())]))
+            w = np.asarray(self._wrench_ports[side].Eval(context))
+            self.wrench[side].append(w.copy())
+            R_WS = X_WS.rotation().matrix()
+            tau_W, f_W = R_WS @ w[:3], R_WS @ w[3:]
+            fz = f_W[2]
+            if fz > 20.0:
+                p = X_WS.translation()
+                # CoP of this foot on its sole plane (W axes, sole height).
+                cop = np.array([p[0] - tau_W[1] / fz, p[1] + tau_W[0] / fz])
+                cop_num += fz * cop
+                fz_total += fz
+                corners = (R_WS[:2, :2] @ FOOT_OUTLINE_M.T).T + p[:2]
+                support_pts.append(corners)
+        if fz_total > 20.0:
+            cop = cop_num / fz_total
+            hull = ConvexPolygon(np.vstack(support_pts))
+            margin = float(np.min(hull.b - hull.A @ cop))
+            self.cop_W.append(cop)
+            self.cop_inside.append(margin >= -1e-3)
+            self.cop_margin_m.append(margin)
+        if self.fall_time_s is None and (
+                incl > self._fall.max_inclination_rad
+                or X_WB.translation()[2] < self._fall.min_height_m):
+            self.fall_time_s = t
+        return EventStatus.Succeeded()
+
+    @property
+    def fell(self) -> bool:
+        return self.fall_time_s is not None
+
+    def max_inclination_rad(self) -> float:
+        if not self.rpy_WB:
+            return 0.0
+        rpy = np.asarray(self.rpy_WB)
+        return float(np.max(np.hypot(rpy[:, 0], rpy[:, 1])))
+
+
+def _rpy(R: np.ndarray) -> np.ndarray:
+    roll = math.atan2(R[2, 1], R[2, 2])
+    pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
+    yaw = math.atan2(R[1, 0], R[0, 0])
+    return np.array([roll, pitch, yaw])
