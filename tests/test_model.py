@@ -1,0 +1,273 @@
+"""Tests of the LOLA model (models/lola.sdf) and lola.robot.model."""
+
+from __future__ import annotations
+
+import logging
+
+import numpy as np
+import pytest
+from pydrake.geometry import Box, Capsule, Cylinder, Role, Sphere
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from lola.robot import make_model
+from lola.robot import parameters as P
+from lola.robot.model import (
+    MODEL_URL,
+    actuated_joint_positions,
+    add_ground,
+    add_lola,
+    desired_state,
+    foot_centre_in_sole_m,
+    lola_joint_names,
+    model_directory,
+    sole_contact_parameters,
+    standing_configuration,
+)
+from lola.robot.ssv_model import ROBOT_SSVS, make_ssv
+
+
+@pytest.fixture(scope="module")
+def plant_only():
+    """A finalized plant with LOLA and the ground, with a SceneGraph."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback",
+                             discrete_contact_approximation="sap"), builder)
+    instance = add_lola(plant)
+    add_ground(plant)
+    plant.Finalize()
+    diagram = builder.Build()
+    return diagram, plant, scene_graph, instance
+
+
+def test_parses_through_package_url():
+    plant = MultibodyPlant(1e-3)
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(model_directory() / "package.xml"))
+    instances = parser.AddModelsFromUrl(MODEL_URL)
+    assert len(instances) == 1
+    plant.Finalize()
+    assert plant.num_actuators() == 24
+    # Floating base: the upper body is the only free body and it is not welded.
+    bases = plant.GetFloatingBaseBodies()
+    assert [plant.get_body(b).name() for b in bases] == [P.BASE_BODY]
+    assert plant.num_positions() == 7 + 24 and plant.num_velocities() == 6 + 24
+
+
+def test_sdf_is_up_to_date():
+    assert make_model.sdf_path().read_text() == make_model.make_sdf()
+
+
+def test_actuators_in_joint_order_with_pd_gains(plant_only):
+    _, plant, _, instance = plant_only
+    indices = plant.GetJointActuatorIndices(instance)
+    joints = [plant.get_joint_actuator(i).joint().name() for i in indices]
+    assert tuple(joints) == P.JOINT_NAMES == lola_joint_names()
+    for i, spec in zip(indices, P.JOINTS):
+        act = plant.get_joint_actuator(i)
+        assert act.has_controller()
+        gains = act.get_controller_gains()
+        assert gains.p > 0.0 and gains.d > 0.0
+        assert act.effort_limit() == pytest.approx(spec.effort_limit_Nm)
+        assert act.default_reflected_inertia() > 0.0
+
+
+def test_joints_follow_the_table(plant_only):
+    _, plant, _, instance = plant_only
+    for spec in P.JOINTS:
+        joint = plant.GetJointByName(spec.name, instance)
+        assert joint.type_name() == "revolute"
+        assert joint.parent_body().name() == spec.parent
+        assert joint.child_body().name() == spec.child
+        np.testing.assert_allclose(joint.revolute_axis(), spec.axis, atol=1e-12)
+        assert joint.position_lower_limits()[0] == pytest.approx(spec.lower_rad, abs=1e-6)
+        assert joint.position_upper_limits()[0] == pytest.approx(spec.upper_rad, abs=1e-6)
+
+
+def test_mass_and_com(plant_only):
+    _, plant, _, instance = plant_only
+    ctx = plant.CreateDefaultContext()
+    mass = plant.CalcTotalMass(ctx, [instance])
+    assert 55.0 <= mass <= 65.0
+    plant.SetPositions(ctx, standing_configuration(plant))
+    com = plant.CalcCenterOfMassPositionInWorld(ctx, [instance])
+    assert 0.9 <= com[2] <= 1.1
+    # Every body has positive mass and a positive-definite inertia.
+    for body_index in plant.GetBodyIndices(instance):
+        body = plant.get_body(body_index)
+        assert body.default_mass() > 0.0
+        inertia = body.default_rotational_inertia().CopyToFullMatrix3()
+        assert np.all(np.linalg.eigvalsh(inertia) > 0.0)
+
+
+def _max_z_of_shape(shape, X_WG: RigidTransform) -> float:
+    """Highest world z of a primitive shape at pose X_WG (independent oracle)."""
+    R, p = X_WG.rotation().matrix(), X_WG.translation()
+    if isinstance(shape, Sphere):
+        return p[2] + shape.radius()
+    if isinstance(shape, Box):
+        half = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+        return float(np.max((corners * half) @ R.T[:, 2] + p[2]))
+    if isinstance(shape, (Capsule, Cylinder)):
+        axis_z = R[2, 2] * shape.length() / 2
+        if isinstance(shape, Capsule):
+            return p[2] + abs(axis_z) + shape.radius()
+        return p[2] + abs(axis_z) + shape.radius() * np.hypot(R[2, 0], R[2, 1])
+    raise AssertionError(f"unexpected shape {shape}")
+
+
+def test_standing_height_and_frames(plant_only):
+    diagram, plant, scene_graph, instance = plant_only
+    ctx = diagram.CreateDefaultContext()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    plant.SetPositions(pctx, standing_configuration(plant))
+    inspector = scene_graph.model_inspector()
+    head = plant.GetBodyByName("head", instance)
+    X_WH = plant.EvalBodyPoseInWorld(pctx, head)
+    top = -np.inf
+    for gid in (plant.GetVisualGeometriesForBody(head)
+                + plant.GetCollisionGeometriesForBody(head)):
+        X_HG = inspector.GetPoseInFrame(gid)
+        top = max(top, _max_z_of_shape(inspector.GetShape(gid), X_WH @ X_HG))
+    soles = {s: plant.GetFrameByName(f"{s}_sole", instance).CalcPoseInWorld(pctx)
+             for s in ("right", "left")}
+    sole_z = np.mean([X.translation()[2] for X in soles.values()])
+    assert 1.75 <= top - sole_z <= 1.85
+    for side, X_WS in soles.items():
+        # Soles flat on z = 0, 0.18 m apart, directly below the ankle (F/T) frame.
+        assert X_WS.translation()[2] == pytest.approx(0.0, abs=1e-9)
+        np.testing.assert_allclose(X_WS.rotation().matrix(), np.eye(3), atol=1e-9)
+        X_WF = plant.GetFrameByName(f"{side}_ft_sensor", instance).CalcPoseInWorld(pctx)
+        np.testing.assert_allclose(X_WF.translation() - X_WS.translation(),
+                                   [0.0, 0.0, P.ANKLE_HEIGHT_M], atol=1e-9)
+        assert plant.GetFrameByName(f"{side}_sole", instance).body().name() == f"{side}_foot"
+    assert soles["left"].translation()[1] - soles["right"].translation()[1] == pytest.approx(
+        P.HIP_SPACING_M)
+    imu = plant.GetFrameByName("imu", instance)
+    assert imu.body().name() == P.BASE_BODY
+
+
+@pytest.mark.parametrize("knee_bend_rad", [0.0, 0.5])
+def test_standing_configuration_is_flat_and_balanced(plant_only, knee_bend_rad):
+    _, plant, _, instance = plant_only
+    q = standing_configuration(plant, knee_bend_rad=knee_bend_rad, com_offset_x_m=0.01)
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    centre = np.zeros(2)
+    for side, sign in (("right", 1.0), ("left", -1.0)):
+        X_WS = plant.GetFrameByName(f"{side}_sole", instance).CalcPoseInWorld(ctx)
+        assert X_WS.translation()[2] == pytest.approx(0.0, abs=1e-9)
+        np.testing.assert_allclose(X_WS.rotation().matrix(), np.eye(3), atol=1e-9)
+        centre += 0.5 * (X_WS.translation()[:2] + foot_centre_in_sole_m())
+        knee = plant.GetJointByName(f"{side}_knee_flexion", instance).get_angle(ctx)
+        assert knee == pytest.approx(sign * knee_bend_rad, abs=1e-12)
+    X_WB = plant.EvalBodyPoseInWorld(ctx, plant.GetBodyByName(P.BASE_BODY, instance))
+    np.testing.assert_allclose(X_WB.rotation().matrix(), np.eye(3), atol=1e-12)
+    com = plant.CalcCenterOfMassPositionInWorld(ctx, [instance])
+    assert com[0] == pytest.approx(centre[0] + 0.01, abs=1e-6)
+    assert com[1] == pytest.approx(centre[1], abs=1e-9)
+    qa = actuated_joint_positions(plant, q, instance)
+    assert np.all(qa >= P.LOWER_LIMITS_RAD) and np.all(qa <= P.UPPER_LIMITS_RAD)
+
+
+def test_collision_filters_and_no_self_contact_when_standing(plant_only):
+    diagram, plant, scene_graph, instance = plant_only
+    inspector = scene_graph.model_inspector()
+
+    def gid(body: str, index: int = 0):
+        return plant.GetCollisionGeometriesForBody(plant.GetBodyByName(body, instance))[index]
+
+    assert inspector.CollisionFiltered(gid("right_thigh"), gid("right_shank"))
+    assert inspector.CollisionFiltered(gid("right_shank"), gid("right_foot"))
+    assert inspector.CollisionFiltered(gid("upper_body"), gid("right_upper_arm"))
+    assert not inspector.CollisionFiltered(gid("right_thigh"), gid("left_thigh"))
+    assert not inspector.CollisionFiltered(gid("right_shank"), gid("left_shank"))
+    assert not inspector.CollisionFiltered(gid("right_foot"), gid("left_foot"))
+    assert not inspector.CollisionFiltered(gid("right_forearm"), gid("upper_body"))
+
+
+def test_no_self_contact_when_standing():
+    """At the standing configuration no two robot geometries are within 5 mm."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), builder)
+    instance = add_lola(plant)
+    plant.Finalize()
+    diagram = builder.Build()
+    ctx = diagram.CreateDefaultContext()
+    pctx = plant.GetMyMutableContextFromRoot(ctx)
+    for knee_bend_rad in (0.0, 0.6):
+        plant.SetPositions(pctx, standing_configuration(plant, knee_bend_rad, model_instance=instance))
+        query = plant.get_geometry_query_input_port().Eval(pctx)
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.005)
+        inspector = scene_graph.model_inspector()
+        close = [(inspector.GetName(p.id_A), inspector.GetName(p.id_B), p.distance) for p in pairs]
+        assert close == []
+
+
+def test_ssv_model_geometry_matches_sdf(plant_only):
+    _, plant, scene_graph, instance = plant_only
+    inspector = scene_graph.model_inspector()
+    for body_name in {s.body for s in ROBOT_SSVS}:
+        body = plant.GetBodyByName(body_name, instance)
+        shapes = [inspector.GetShape(g) for g in plant.GetCollisionGeometriesForBody(body)]
+        n_ssv = sum(isinstance(s, (Sphere, Capsule)) for s in shapes)
+        assert n_ssv == sum(s.body == body_name for s in ROBOT_SSVS)
+    with pytest.raises(ValueError):
+        make_ssv("head", "line", [[0, 0, 0]], 0.1)
+    with pytest.raises(ValueError):
+        make_ssv("head", "point", [[0, 0, 0]], -0.1)
+
+
+def test_sole_contact_fallback(tmp_path, caplog):
+    with caplog.at_level(logging.WARNING, logger="lola.robot.model"):
+        params = sole_contact_parameters(tmp_path / "missing.json")
+    assert params.stiffness_N_per_m == P.SOLE_STIFFNESS_N_PER_M_ESTIMATE
+    assert "estimate" in caplog.text
+    default = sole_contact_parameters()
+    assert default.stiffness_N_per_m > 0.0 and default.damping_Ns_per_m > 0.0
+
+
+def test_stands_one_second_with_sap():
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback",
+                             discrete_contact_approximation="sap"), builder)
+    instance = add_lola(plant)
+    add_ground(plant)
+    plant.Finalize()
+    q0 = standing_configuration(plant)
+    source = builder.AddSystem(ConstantVectorSource(desired_state(plant, q0, instance)))
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    pctx = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    plant.SetPositions(pctx, q0)
+    simulator.AdvanceTo(1.0)
+    q = plant.GetPositions(pctx)
+    base = plant.GetBodyByName(P.BASE_BODY, instance)
+    X_WB = plant.EvalBodyPoseInWorld(pctx, base)
+    # Did not fall: base within 5 mm of where it started, upright within 10 mrad.
+    assert np.linalg.norm(X_WB.translation() - q0[4:7]) < 5e-3
+    tilt = np.arccos(np.clip(X_WB.rotation().matrix()[2, 2], -1.0, 1.0))
+    assert tilt < 0.01
+    err = actuated_joint_positions(plant, q, instance) - actuated_joint_positions(plant, q0,
+                                                                                 instance)
+    assert np.max(np.abs(err)) < 5e-3
+    contact = plant.get_contact_results_output_port().Eval(pctx)
+    # Normal force magnitudes (the sign of F_Ac_W depends on the pair's order).
+    fz = sum(abs(contact.hydroelastic_contact_info(i).F_Ac_W().translational()[2])
+             for i in range(contact.num_hydroelastic_contacts()))
+    fz += sum(abs(contact.point_pair_contact_info(i).contact_force()[2])
+              for i in range(contact.num_point_pair_contacts()))
+    weight = plant.CalcTotalMass(pctx, [instance]) * 9.81
+    assert fz == pytest.approx(weight, rel=0.02)
