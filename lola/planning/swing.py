@@ -1,0 +1,98 @@
+"""Swing-foot trajectories for ideal motion planning (paper 3.2).
+
+During single support the swing foot's sole frame moves from its lift-off pose to the
+footstep pose: x, y and yaw along quintic (minimum-jerk) polynomials with zero velocity
+and acceleration at both ends; z rises along one quintic to the apex
+``max(z_start, z_end) + swing_height_m`` and falls along a second quintic to z_end,
+both with zero velocity and acceleration at their ends (so z is C2, the apex is
+exactly the maximum, and the foot lifts off and touches down with zero velocity and
+acceleration). Feet stay flat (roll = pitch = 0) on flat and raised footholds.
+
+All positions are in W (metres), times in seconds, yaw in radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def min_jerk(s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Quintic blend h(s) = 10 s^3 - 15 s^4 + 6 s^5 and its first two derivatives in s.
+
+    s is clipped to [0, 1]; h(0) = 0, h(1) = 1, h' = h'' = 0 at both ends.
+    """
+    s = np.clip(np.asarray(s, dtype=float), 0.0, 1.0)
+    s2 = s * s
+    s3 = s2 * s
+    h = s3 * (10.0 - 15.0 * s + 6.0 * s2)
+    dh = 30.0 * s2 * (1.0 - 2.0 * s + s2)
+    ddh = 60.0 * s * (1.0 - 3.0 * s + 2.0 * s2)
+    return h, dh, ddh
+
+
+def blend(t_s: np.ndarray, t_start_s: float, duration_s: float, a, b):
+    """Minimum-jerk blend from value(s) a to b over [t_start_s, t_start_s + duration_s].
+
+    a, b: scalars or (k,) arrays. Returns value, first and second time derivative,
+    each (n,) or (n, k); constant a before and b after the interval.
+    """
+    if duration_s <= 0.0:
+        raise ValueError(f"blend: duration_s must be positive, got {duration_s}")
+    t = np.asarray(t_s, dtype=float)
+    h, dh, ddh = min_jerk((t - t_start_s) / duration_s)
+    a = np.asarray(a, dtype=float)
+    d = np.asarray(b, dtype=float) - a
+    if d.ndim == 0:
+        return a + d * h, d * dh / duration_s, d * ddh / duration_s**2
+    return (
+        a + h[:, None] * d,
+        (dh / duration_s)[:, None] * d,
+        (ddh / duration_s**2)[:, None] * d,
+    )
+
+
+def swing_trajectory(
+    t_s: np.ndarray,
+    t_liftoff_s: float,
+    t_touchdown_s: float,
+    start_xyz_yaw: np.ndarray,
+    end_xyz_yaw: np.ndarray,
+    swing_height_m: float,
+    apex_share: float = 0.5,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Sole-frame trajectory of a swing foot, sampled at times ``t_s`` (clipped to the swing).
+
+    start_xyz_yaw, end_xyz_yaw: (4,) lift-off and touch-down sole pose (x, y, z in W, yaw;
+    the yaw difference is taken as given, so unwrap it beforehand). swing_height_m: apex
+    height above max(z_start, z_end). apex_share: share of the swing time at which the
+    apex is reached, in (0, 1).
+    Returns p (n, 3), v (n, 3), a (n, 3), yaw (n,), yaw rate (n,), yaw acceleration (n,).
+    """
+    duration = t_touchdown_s - t_liftoff_s
+    if not duration > 0.0:
+        raise ValueError(f"swing_trajectory: touch-down must follow lift-off, got {duration} s")
+    if not 0.0 < apex_share < 1.0:
+        raise ValueError(f"swing_trajectory: apex_share must be in (0, 1), got {apex_share}")
+    if not swing_height_m >= 0.0:
+        raise ValueError(f"swing_trajectory: swing_height_m must be >= 0, got {swing_height_m}")
+    t = np.asarray(t_s, dtype=float)
+    a = np.asarray(start_xyz_yaw, dtype=float)
+    b = np.asarray(end_xyz_yaw, dtype=float)
+    n = t.shape[0]
+    p = np.empty((n, 3))
+    v = np.empty((n, 3))
+    acc = np.empty((n, 3))
+    # horizontal position and yaw: one quintic over the whole swing
+    hv, hd, hdd = blend(t, t_liftoff_s, duration, np.r_[a[:2], a[3]], np.r_[b[:2], b[3]])
+    p[:, :2], v[:, :2], acc[:, :2] = hv[:, :2], hd[:, :2], hdd[:, :2]
+    yaw, yaw_rate, yaw_acc = hv[:, 2], hd[:, 2], hdd[:, 2]
+    # height: rise to the apex, then fall
+    z_apex = max(a[2], b[2]) + swing_height_m
+    t_apex = t_liftoff_s + apex_share * duration
+    rising = t < t_apex
+    zr, zrd, zrdd = blend(t, t_liftoff_s, apex_share * duration, a[2], z_apex)
+    zf, zfd, zfdd = blend(t, t_apex, (1.0 - apex_share) * duration, z_apex, b[2])
+    p[:, 2] = np.where(rising, zr, zf)
+    v[:, 2] = np.where(rising, zrd, zfd)
+    acc[:, 2] = np.where(rising, zrdd, zfdd)
+    return p, v, acc, yaw, yaw_rate, yaw_acc
