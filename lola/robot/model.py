@@ -63,6 +63,9 @@ TIME_STEP_S = 1e-3
 CONTACT_MODEL = "hydroelastic_with_fallback"
 DISCRETE_CONTACT_APPROXIMATION = "sap"
 
+#: Point-contact stiffness of the floor [N/m] (effectively rigid).
+GROUND_POINT_STIFFNESS_N_PER_M = 1e8
+
 _SOLE_JSON = Path(__file__).resolve().parent / "sole_contact.json"
 
 
@@ -103,6 +106,11 @@ def add_lola(plant: MultibodyPlant, parser: Parser | None = None) -> ModelInstan
 def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0.58, 1.0)):
     """Add the floor z = 0: a rigid hydroelastic half-space with Coulomb ``friction``.
 
+    The floor is rigid in every contact model, so that the robot's own
+    compliance decides the contact: relaxation time 0 (SAP adds the two
+    geometries' relaxation times; Drake's default 0.1 s would otherwise
+    dominate the sole damping), Hunt-Crossley dissipation 0 and a point-contact
+    stiffness far above the robot's (point stiffnesses combine in series).
     Registers collision (and, if ``plant`` has a SceneGraph, visual) geometry
     on the world body; returns the collision ``GeometryId``.
     """
@@ -110,7 +118,9 @@ def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0
         raise ValueError(f"ground friction must be positive, got {friction}")
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
-    AddContactMaterial(friction=CoulombFriction(friction, friction), properties=props)
+    AddContactMaterial(dissipation=0.0, point_stiffness=GROUND_POINT_STIFFNESS_N_PER_M,
+                       friction=CoulombFriction(friction, friction), properties=props)
+    props.AddProperty("material", "relaxation_time", 0.0)
     X_WG = RigidTransform()
     gid = plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(), "ground", props)
     if plant.geometry_source_is_registered():
