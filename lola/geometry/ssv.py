@@ -205,15 +205,13 @@ def _closest_on_triangle(p, a, b, c):
 
 
 @njit(cache=True)
-def _segment_pierces_triangle(p0, p1, a, b, c):
-    """Whether segment [p0,p1] crosses the plane of (a,b,c) inside the triangle.
+def _pierce(p0, p1, s0, s1, a, b, c, n):
+    """Whether segment [p0,p1] crosses the plane of triangle (a,b,c) inside it.
 
-    Returns (hit, point). A segment lying in the plane returns hit = False; that
+    n: (b - a) x (c - a); s0, s1: n . (p0 - a), n . (p1 - a). Returns
+    (hit, point). A segment lying in the plane returns hit = False; that
     coplanar case is covered by the edge/vertex distances of the callers.
     """
-    n = _cross(_sub(b, a), _sub(c, a))
-    s0 = _dot(n, _sub(p0, a))
-    s1 = _dot(n, _sub(p1, a))
     if (s0 > 0.0 and s1 > 0.0) or (s0 < 0.0 and s1 < 0.0) or s0 == s1:
         return False, p0
     t = s0 / (s0 - s1)
@@ -230,7 +228,8 @@ def _segment_pierces_triangle(p0, p1, a, b, c):
 @njit(cache=True)
 def _segment_triangle(p0, p1, a, b, c):
     """Closest points (x on segment, y on triangle) and squared distance."""
-    hit, x = _segment_pierces_triangle(p0, p1, a, b, c)
+    n = _cross(_sub(b, a), _sub(c, a))
+    hit, x = _pierce(p0, p1, _dot(n, _sub(p0, a)), _dot(n, _sub(p1, a)), a, b, c, n)
     if hit:
         return 0.0, x, x
     bd, bx, by = _segment_segment(p0, p1, a, b)
@@ -259,24 +258,36 @@ def _triangle_triangle(a0, a1, a2, b0, b1, b2):
     or, for coplanar overlap, an edge-edge or vertex-face distance is zero.
     Otherwise the minimum is attained by an edge-edge or vertex-face pair.
     """
-    hit, x = _segment_pierces_triangle(a0, a1, b0, b1, b2)
-    if hit:
-        return 0.0, x, x
-    hit, x = _segment_pierces_triangle(a1, a2, b0, b1, b2)
-    if hit:
-        return 0.0, x, x
-    hit, x = _segment_pierces_triangle(a2, a0, b0, b1, b2)
-    if hit:
-        return 0.0, x, x
-    hit, x = _segment_pierces_triangle(b0, b1, a0, a1, a2)
-    if hit:
-        return 0.0, x, x
-    hit, x = _segment_pierces_triangle(b1, b2, a0, a1, a2)
-    if hit:
-        return 0.0, x, x
-    hit, x = _segment_pierces_triangle(b2, b0, a0, a1, a2)
-    if hit:
-        return 0.0, x, x
+    na = _cross(_sub(a1, a0), _sub(a2, a0))
+    nb = _cross(_sub(b1, b0), _sub(b2, b0))
+    # Signed plane offsets (scaled by |n|) of each vertex w.r.t. the other plane.
+    sa0 = _dot(nb, _sub(a0, b0))
+    sa1 = _dot(nb, _sub(a1, b0))
+    sa2 = _dot(nb, _sub(a2, b0))
+    sb0 = _dot(na, _sub(b0, a0))
+    sb1 = _dot(na, _sub(b1, a0))
+    sb2 = _dot(na, _sub(b2, a0))
+    a_one_side = (sa0 > 0.0 and sa1 > 0.0 and sa2 > 0.0) or (sa0 < 0.0 and sa1 < 0.0 and sa2 < 0.0)
+    b_one_side = (sb0 > 0.0 and sb1 > 0.0 and sb2 > 0.0) or (sb0 < 0.0 and sb1 < 0.0 and sb2 < 0.0)
+    if not (a_one_side or b_one_side):
+        hit, x = _pierce(a0, a1, sa0, sa1, b0, b1, b2, nb)
+        if hit:
+            return 0.0, x, x
+        hit, x = _pierce(a1, a2, sa1, sa2, b0, b1, b2, nb)
+        if hit:
+            return 0.0, x, x
+        hit, x = _pierce(a2, a0, sa2, sa0, b0, b1, b2, nb)
+        if hit:
+            return 0.0, x, x
+        hit, x = _pierce(b0, b1, sb0, sb1, a0, a1, a2, na)
+        if hit:
+            return 0.0, x, x
+        hit, x = _pierce(b1, b2, sb1, sb2, a0, a1, a2, na)
+        if hit:
+            return 0.0, x, x
+        hit, x = _pierce(b2, b0, sb2, sb0, a0, a1, a2, na)
+        if hit:
+            return 0.0, x, x
     bd = np.inf
     bx = a0
     by = b0
@@ -323,38 +334,58 @@ def _triangle_triangle(a0, a1, a2, b0, b1, b2):
 
 
 @njit(cache=True)
-def _core_closest_ordered(Pa, ka, Pb, kb):
+def _core_closest_ordered(a0, a1, a2, ka, b0, b1, b2, kb):
     """Core closest points for ka <= kb. Returns (dist2, x_a, x_b)."""
-    a0 = _row(Pa, 0)
-    b0 = _row(Pb, 0)
     if ka == KIND_POINT:
         if kb == KIND_POINT:
             return _dist2(a0, b0), a0, b0
         if kb == KIND_LINE:
-            y = _closest_on_segment(a0, b0, _row(Pb, 1))
+            y = _closest_on_segment(a0, b0, b1)
             return _dist2(a0, y), a0, y
-        y = _closest_on_triangle(a0, b0, _row(Pb, 1), _row(Pb, 2))
+        y = _closest_on_triangle(a0, b0, b1, b2)
         return _dist2(a0, y), a0, y
     if ka == KIND_LINE:
         if kb == KIND_LINE:
-            return _segment_segment(a0, _row(Pa, 1), b0, _row(Pb, 1))
-        return _segment_triangle(a0, _row(Pa, 1), b0, _row(Pb, 1), _row(Pb, 2))
-    return _triangle_triangle(a0, _row(Pa, 1), _row(Pa, 2), b0, _row(Pb, 1), _row(Pb, 2))
+            return _segment_segment(a0, a1, b0, b1)
+        return _segment_triangle(a0, a1, b0, b1, b2)
+    return _triangle_triangle(a0, a1, a2, b0, b1, b2)
+
+
+@njit(cache=True)
+def _core_closest_tuples(a0, a1, a2, ka, b0, b1, b2, kb):
+    """Core distance and closest points from core points given as 3-tuples."""
+    if ka <= kb:
+        d2, xa, xb = _core_closest_ordered(a0, a1, a2, ka, b0, b1, b2, kb)
+    else:
+        d2, xb, xa = _core_closest_ordered(b0, b1, b2, kb, a0, a1, a2, ka)
+    return math.sqrt(d2), xa, xb
+
+
+@njit(cache=True, inline="always")
+def _packed_pair(Pa, i, ka, Pb, j, kb):
+    return _core_closest_tuples(
+        (Pa[i, 0, 0], Pa[i, 0, 1], Pa[i, 0, 2]),
+        (Pa[i, 1, 0], Pa[i, 1, 1], Pa[i, 1, 2]),
+        (Pa[i, 2, 0], Pa[i, 2, 1], Pa[i, 2, 2]),
+        ka,
+        (Pb[j, 0, 0], Pb[j, 0, 1], Pb[j, 0, 2]),
+        (Pb[j, 1, 0], Pb[j, 1, 1], Pb[j, 1, 2]),
+        (Pb[j, 2, 0], Pb[j, 2, 1], Pb[j, 2, 2]),
+        kb,
+    )
 
 
 @njit(cache=True)
 def core_closest_points(Pa, ka, Pb, kb):
     """Closest points of two SSV cores (numba; callable from other kernels).
 
-    Pa, Pb: (>=k, 3) arrays of core points (rows beyond the kind's count are
-    ignored); ka, kb: kind codes. Returns (core_distance_m, x_a, x_b) with x_a,
-    x_b as 3-tuples on the cores.
+    Pa, Pb: (3, 3) arrays of core points, rows beyond the kind's count
+    repeating the last point (as in :class:`PackedSSVs`); ka, kb: kind codes.
+    Returns (core_distance_m, x_a, x_b) with x_a, x_b as 3-tuples on the cores.
     """
-    if ka <= kb:
-        d2, xa, xb = _core_closest_ordered(Pa, ka, Pb, kb)
-    else:
-        d2, xb, xa = _core_closest_ordered(Pb, kb, Pa, ka)
-    return math.sqrt(d2), xa, xb
+    return _core_closest_tuples(
+        _row(Pa, 0), _row(Pa, 1), _row(Pa, 2), ka, _row(Pb, 0), _row(Pb, 1), _row(Pb, 2), kb
+    )
 
 
 @njit(cache=True)
@@ -378,7 +409,7 @@ def ssv_distance_kernel(Pa, ka, ra, Pb, kb, rb):
 def _pairwise_kernel(Pa, ka, ra, Pb, kb, rb, out):
     for i in range(Pa.shape[0]):
         for j in range(Pb.shape[0]):
-            dc, xa, xb = core_closest_points(Pa[i], ka[i], Pb[j], kb[j])
+            dc, xa, xb = _packed_pair(Pa, i, ka[i], Pb, j, kb[j])
             out[i, j] = dc - ra[i] - rb[j]
 
 
@@ -401,7 +432,7 @@ def _min_kernel(Pa, ka, ra, ca, Ba, Pb, kb, rb, cb, Bb, wa, wb):
             lb = math.sqrt(_dist2(ci, _row(cb, j))) - Ba[i] - Bb[j]
             if lb >= best:
                 continue
-            dc, xa, xb = core_closest_points(Pa[i], ka[i], Pb[j], kb[j])
+            dc, xa, xb = _packed_pair(Pa, i, ka[i], Pb, j, kb[j])
             d = dc - ra[i] - rb[j]
             if d < best:
                 best = d
@@ -445,6 +476,58 @@ def _bounding_spheres(P, kind, radius, centers, bounds):
         bounds[i] = math.sqrt(rmax) * (1.0 + 1e-12) + radius[i] + 1e-12
 
 
+@njit(cache=True)
+def _rotation_error(R):
+    """max |R^T R - I| + |det R - 1| (0 for a rotation); inf if not finite."""
+    err = 0.0
+    for i in range(3):
+        for j in range(3):
+            if not math.isfinite(R[i, j]):
+                return np.inf
+            m = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j]
+            e = abs(m - (1.0 if i == j else 0.0))
+            if e > err:
+                err = e
+    det = (
+        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    )
+    return err + abs(det - 1.0)
+
+
+@njit(cache=True)
+def _transform_rows(X, R, p, out):
+    """out[..., :] = R @ X[..., :] + p for X of shape (n, m, 3) (rows of points)."""
+    for i in range(X.shape[0]):
+        for k in range(X.shape[1]):
+            x0 = X[i, k, 0]
+            x1 = X[i, k, 1]
+            x2 = X[i, k, 2]
+            for r in range(3):
+                out[i, k, r] = R[r, 0] * x0 + R[r, 1] * x1 + R[r, 2] * x2 + p[r]
+
+
+@njit(cache=True)
+def _check_and_pad(P, k, r):
+    """Validate packed arrays in place (pads unused rows). Returns an error code:
+    0 ok, 1 bad kind code, 2 non-finite point, 3 bad radius."""
+    for i in range(P.shape[0]):
+        if k[i] < 0 or k[i] > 2:
+            return 1
+        if not (math.isfinite(r[i]) and r[i] >= 0.0):
+            return 3
+        n = k[i] + 1
+        for m in range(n):
+            for c in range(3):
+                if not math.isfinite(P[i, m, c]):
+                    return 2
+        for m in range(n, 3):
+            for c in range(3):
+                P[i, m, c] = P[i, n - 1, c]
+    return 0
+
+
 # ---------------------------------------------------------------------------
 # Python API
 # ---------------------------------------------------------------------------
@@ -467,16 +550,13 @@ def _check_radius(radius_m: float, what: str) -> float:
 
 
 def _check_rigid(R: np.ndarray, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    R = np.asarray(R, dtype=np.float64)
-    p = np.asarray(p, dtype=np.float64).reshape(-1)
+    R = np.ascontiguousarray(R, dtype=np.float64)
+    p = np.ascontiguousarray(p, dtype=np.float64).reshape(-1)
     if R.shape != (3, 3) or p.shape != (3,):
         raise ValueError(f"rigid transform: need R (3, 3) and p (3,), got {R.shape}, {p.shape}")
-    if not (np.all(np.isfinite(R)) and np.all(np.isfinite(p))):
-        raise ValueError("rigid transform: R and p must be finite")
-    if (
-        np.max(np.abs(R.T @ R - np.eye(3))) > ROTATION_TOLERANCE
-        or abs(np.linalg.det(R) - 1.0) > ROTATION_TOLERANCE
-    ):
+    if not (math.isfinite(p[0]) and math.isfinite(p[1]) and math.isfinite(p[2])):
+        raise ValueError(f"rigid transform: p must be finite, got {p.tolist()}")
+    if not _rotation_error(R) <= ROTATION_TOLERANCE:
         raise ValueError(f"rigid transform: R is not a rotation matrix: {R.tolist()}")
     return R, p
 
@@ -619,14 +699,14 @@ class PackedSSVs:
         n = k.shape[0]
         if P.shape != (n, 3, 3) or r.shape != (n,):
             raise ValueError(
-                f"PackedSSVs: need points (n, 3, 3), kind (n,), radius (n,); got {P.shape}, {k.shape}, {r.shape}"
+                "PackedSSVs: need points (n, 3, 3), kind (n,), radius (n,); "
+                f"got {P.shape}, {k.shape}, {r.shape}"
             )
-        if np.any((k < 0) | (k > 2)):
+        err = _check_and_pad(P, k, r)
+        if err == 1:
             raise ValueError(f"PackedSSVs: kind codes must be 0, 1 or 2, got {np.unique(k).tolist()}")
-        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(r))) or np.any(r < 0.0):
+        if err:
             raise ValueError("PackedSSVs: points must be finite and radii finite and >= 0")
-        P[k == KIND_POINT, 1:] = P[k == KIND_POINT, 0:1]
-        P[k == KIND_LINE, 2] = P[k == KIND_LINE, 1]
         return PackedSSVs._build(P, k, r)
 
     @staticmethod
@@ -641,8 +721,10 @@ class PackedSSVs:
     def transformed(self, R: np.ndarray, p: np.ndarray) -> "PackedSSVs":
         """All SSVs with core points x replaced by ``R @ x + p`` (R rotation)."""
         R, p = _check_rigid(R, p)
-        P = self.points_m @ R.T + p
-        c = self.center_m @ R.T + p
+        P = np.empty_like(self.points_m)
+        _transform_rows(self.points_m, R, p, P)
+        c = np.empty_like(self.center_m)
+        _transform_rows(self.center_m.reshape(-1, 1, 3), R, p, c.reshape(-1, 1, 3))
         for arr in (P, c):
             arr.setflags(write=False)
         return PackedSSVs(P, self.kind, self.radius_m, c, self.bound_radius_m)
