@@ -1,0 +1,746 @@
+"""Velocity-level inverse kinematics of LOLA (paper 3.2; Whitney 1969, Liegeois 1977).
+
+Task space (18 coordinates, all in the world frame W):
+
+====  ==========================================  ======
+rows  task                                        unit
+====  ==========================================  ======
+0-2   whole-robot CoM position                    m
+3-5   upper-body orientation (angular velocity)   rad
+6-8   right sole orientation                      rad
+9-11  right sole position                         m
+12-14 left sole orientation                       rad
+15-17 left sole position                          m
+====  ==========================================  ======
+
+The generalized velocities are Drake's ``v`` of the internal model (30: floating base
+angular velocity w_WB and translational velocity v_WB in W, then the 24 joints).
+
+Resolved-rate control with feedback on the task error (closed-loop inverse kinematics):
+``xdot_cmd = xdot_target + K e`` with ``e = x_target - x(q_d)`` (orientation errors as
+rotation vectors of ``R_target R^T`` in W), and
+
+``qdot = J^+ xdot_cmd + (I - J^+ J) qdot_0``,
+
+``J^+ = J^T (J J^T + lambda^2 I)^-1`` a damped pseudo-inverse. Damping (Nakamura and
+Hanafusa 1986 / Chiaverini 1997): ``lambda^2 = 0`` while the smallest singular value
+sigma_min of J is at least ``damping_threshold``; below it
+``lambda^2 = damping_max^2 (1 - (sigma_min / damping_threshold)^2)``. sigma_min is
+estimated every cycle by warm-started inverse iteration on ``J J^T`` (a few triangular
+solves with its Cholesky factor), so the undamped solution is exact away from
+singularities and stays finite at and beyond them (unreachable targets). The feedback
+term removes the residual drift: with any lambda, ``J J^+`` is positive definite and the
+error decays.
+
+``qdot_0`` is the nullspace motion (lola.control.nullspace): ``-alpha * grad H`` with
+``H = w_limits H_limits + w_collision H_collision + w_posture H_posture``, plus a
+velocity-level term that minimises the vertical angular momentum about the CoM with the
+shoulder-flexion joints and the pelvis rotation (Schwienbacher et al. 2011).
+
+The IK integrates its own desired velocities open loop in its internal model (the
+floating base of this model is virtual, as on LOLA): ``q_d <- q_d + qdot dt``
+(quaternion integrated exactly), joints clamped to the software limits (5 deg inside the
+hardware limits), joint velocities limited by uniform scaling of ``qdot``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import logging
+import math
+
+import numpy as np
+from numba import njit
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from lola.control import nullspace as ns
+from lola.planning.types import SIDES, FootState, TaskSpaceSample
+from lola.robot.parameters import (
+    BASE_BODY,
+    COM_HEIGHT_M,
+    DEG,
+    HIP_SPACING_M,
+    JOINT_NAMES,
+    NUM_JOINTS,
+)
+from lola.robot.ssv_model import ROBOT_SSVS
+
+logger = logging.getLogger(__name__)
+
+NUM_TASKS = 18
+_PART_SIZES = (3, 3, 3, 9, 9, 9, 3, 3, 3, 3, 3, 3)
+_TARGET_SIZE = sum(_PART_SIZES)
+#: Leg segments whose SSVs are checked left against right for self-collision.
+LEG_SEGMENTS = ("thigh", "shank", "foot", "toe")
+
+
+@dataclass
+class VelocityIKConfig:
+    """Gains and nullspace weights of :class:`VelocityIK`.
+
+    com_gain_per_s, body_orientation_gain_per_s, foot_position_gain_per_s,
+    foot_orientation_gain_per_s: feedback gains K on the task errors [1/s] (the
+    effective gain is limited to 1/dt so the discrete loop cannot overshoot).
+    damping_max, damping_threshold: lambda_max and the sigma_min threshold of the
+    damped pseudo-inverse (mixed task units m and rad; see the module docstring).
+    nullspace_gain_per_s: alpha of ``qdot_0 = -alpha grad H`` [1/s].
+    w_limits, w_collision, w_posture: weights of the cost terms (0 switches a term off).
+    w_momentum: share in [0, 1] of the vertical angular momentum cancelled each cycle by
+    the nullspace (0 = off, 1 = all that the selected joints can cancel).
+    limit_band_rad: the joint-limit barrier acts within this distance of a software limit.
+    collision_activation_m: leg SSV pairs closer than this are pushed apart.
+    momentum_regularization: mu of the momentum term [(kg m^2)^2], keeps it finite when
+    the selected joints have little effect.
+    momentum_joints: joints that cancel the vertical angular momentum.
+    max_joint_velocity_rad_s: joint speed limit (estimate; LOLA's is not published),
+    enforced by scaling the whole qdot.
+    posture_weights, posture_nominal_rad: per-joint posture term (joint name -> weight,
+    nominal angle); joints not named have weight 0.
+    compute_diagnostics: compute the leg-to-leg SSV distance and the momentum of the
+    output each cycle even when the terms are off (for experiments; costs ~30 us).
+    """
+
+    com_gain_per_s: float = 50.0
+    body_orientation_gain_per_s: float = 50.0
+    foot_position_gain_per_s: float = 50.0
+    foot_orientation_gain_per_s: float = 50.0
+    damping_max: float = 0.05
+    damping_threshold: float = 0.05
+    nullspace_gain_per_s: float = 1.0
+    w_limits: float = 0.1
+    w_collision: float = 0.01
+    w_posture: float = 1.0
+    w_momentum: float = 0.5
+    limit_band_rad: float = 5.0 * DEG
+    collision_activation_m: float = 0.05
+    momentum_regularization: float = 1e-4
+    momentum_joints: tuple[str, ...] = (
+        "right_shoulder_flexion", "left_shoulder_flexion", "pelvis_rotation")
+    max_joint_velocity_rad_s: float = 10.0
+    posture_weights: dict = field(default_factory=lambda: {
+        "head_pan": 2.0, "head_tilt": 2.0,
+        "right_toe_flexion": 2.0, "left_toe_flexion": 2.0,
+        "right_shoulder_flexion": 1.0, "left_shoulder_flexion": 1.0,
+        "right_shoulder_adduction": 1.0, "left_shoulder_adduction": 1.0,
+        "right_elbow_flexion": 1.0, "left_elbow_flexion": 1.0,
+        "pelvis_rotation": 0.5, "pelvis_adduction": 0.5,
+    })
+    posture_nominal_rad: dict = field(default_factory=lambda: {
+        "right_shoulder_adduction": -10.0 * DEG, "left_shoulder_adduction": -10.0 * DEG,
+        "right_elbow_flexion": -20.0 * DEG, "left_elbow_flexion": 20.0 * DEG,
+    })
+    compute_diagnostics: bool = False
+
+
+@dataclass
+class IKDiagnostics:
+    """What the last :meth:`VelocityIK.step` saw and did.
+
+    task_error: e (18,) [m, rad] before the step. sigma_min: estimated smallest singular
+    value of J. damping_sq: lambda^2 used. lz_task, lz: vertical angular momentum about
+    the CoM [kg m^2/s] of the task solution without / with the momentum term (lz is NaN
+    if neither the term nor diagnostics are on). min_leg_distance_m: smallest left-right
+    leg SSV distance (NaN if not computed); min_thigh_shank_distance_m: the same over the
+    pairs in the collision cost (with a thigh or shank). min_limit_margin_rad: smallest distance of a
+    joint to its software limit. velocity_scale: factor applied for the speed limit.
+    held: the step held q_d because of bad input.
+    """
+
+    task_error: np.ndarray
+    sigma_min: float = math.nan
+    damping_sq: float = 0.0
+    lz_task: float = math.nan
+    lz: float = math.nan
+    min_leg_distance_m: float = math.nan
+    min_thigh_shank_distance_m: float = math.nan
+    min_limit_margin_rad: float = math.nan
+    velocity_scale: float = 1.0
+    held: bool = False
+
+
+# --- numba kernels -----------------------------------------------------------
+
+
+@njit(cache=True)
+def _cholesky(M: np.ndarray, shift: float) -> np.ndarray:
+    """Lower Cholesky factor of M + shift I (pivots floored at 1e-300)."""
+    n = M.shape[0]
+    L = np.zeros_like(M)
+    for j in range(n):
+        s = M[j, j] + shift
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if s < 1e-300:
+            s = 1e-300
+        ljj = math.sqrt(s)
+        L[j, j] = ljj
+        for i in range(j + 1, n):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / ljj
+    return L
+
+
+@njit(cache=True)
+def _chol_solve_inplace(L: np.ndarray, X: np.ndarray) -> None:
+    """Solve (L L^T) X = X for all columns of X, in place."""
+    n = L.shape[0]
+    for c in range(X.shape[1]):
+        for i in range(n):
+            s = X[i, c]
+            for k in range(i):
+                s -= L[i, k] * X[k, c]
+            X[i, c] = s / L[i, i]
+        for i in range(n - 1, -1, -1):
+            s = X[i, c]
+            for k in range(i + 1, n):
+                s -= L[k, i] * X[k, c]
+            X[i, c] = s / L[i, i]
+
+
+@njit(cache=True)
+def damped_least_squares(
+    J: np.ndarray, R: np.ndarray, x_warm: np.ndarray, threshold: float, lam_max: float
+) -> tuple[np.ndarray, float, float]:
+    """``Y = J^T (J J^T + lambda^2 I)^-1 R`` with adaptive damping.
+
+    J: (m, n); R: (m, k); x_warm: (m,) start vector of the inverse iteration for the
+    smallest eigenvalue of J J^T, overwritten with the new estimate's eigenvector.
+    Returns (Y (n, k), lambda^2, sigma_min).
+    """
+    m, n = J.shape
+    M = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            M[i, j] = s
+            M[j, i] = s
+    # Smallest eigenvalue of M by inverse iteration (warm start, 3 sweeps).
+    scale = 0.0
+    for i in range(m):
+        scale = max(scale, M[i, i])
+    L = _cholesky(M, 1e-12 * (scale + 1e-30))
+    x = x_warm.reshape(m, 1).copy()
+    nx = math.sqrt(np.sum(x * x))
+    if not nx > 0.0 or not math.isfinite(nx):
+        x[:, 0] = 1.0
+        nx = math.sqrt(m)
+    x /= nx
+    rq = 0.0
+    for _ in range(3):
+        y = x.copy()
+        _chol_solve_inplace(L, y)
+        rq = np.sum(x * y)  # x^T M^-1 x <= 1 / sigma_min^2
+        ny = math.sqrt(np.sum(y * y))
+        x = y / ny
+    x_warm[:] = x[:, 0]
+    sig2 = 1.0 / rq if rq > 0.0 else 0.0
+    thr2 = threshold * threshold
+    lam2 = 0.0
+    if sig2 < thr2:
+        lam2 = lam_max * lam_max * (1.0 - sig2 / thr2)
+    if lam2 > 0.0:
+        L = _cholesky(M, lam2)
+    X = R.copy()
+    _chol_solve_inplace(L, X)
+    Y = np.zeros((n, R.shape[1]))
+    for c in range(R.shape[1]):
+        for k in range(n):
+            s = 0.0
+            for i in range(m):
+                s += J[i, k] * X[i, c]
+            Y[k, c] = s
+    return Y, lam2, math.sqrt(max(sig2, 0.0))
+
+
+@njit(cache=True)
+def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """Rotation vector (3,) [rad] of R_target R^T, in W: the rotation taking R to R_target."""
+    E = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            E[i, j] = R_target[i, 0] * R[j, 0] + R_target[i, 1] * R[j, 1] + R_target[i, 2] * R[j, 2]
+    tr = E[0, 0] + E[1, 1] + E[2, 2]
+    # Quaternion of E (Shepperd), w >= 0.
+    if tr > 0.0:
+        s = math.sqrt(tr + 1.0) * 2.0
+        w = 0.25 * s
+        x = (E[2, 1] - E[1, 2]) / s
+        y = (E[0, 2] - E[2, 0]) / s
+        z = (E[1, 0] - E[0, 1]) / s
+    elif E[0, 0] > E[1, 1] and E[0, 0] > E[2, 2]:
+        s = math.sqrt(1.0 + E[0, 0] - E[1, 1] - E[2, 2]) * 2.0
+        w = (E[2, 1] - E[1, 2]) / s
+        x = 0.25 * s
+        y = (E[0, 1] + E[1, 0]) / s
+        z = (E[0, 2] + E[2, 0]) / s
+    elif E[1, 1] > E[2, 2]:
+        s = math.sqrt(1.0 + E[1, 1] - E[0, 0] - E[2, 2]) * 2.0
+        w = (E[0, 2] - E[2, 0]) / s
+        x = (E[0, 1] + E[1, 0]) / s
+        y = 0.25 * s
+        z = (E[1, 2] + E[2, 1]) / s
+    else:
+        s = math.sqrt(1.0 + E[2, 2] - E[0, 0] - E[1, 1]) * 2.0
+        w = (E[1, 0] - E[0, 1]) / s
+        x = (E[0, 2] + E[2, 0]) / s
+        y = (E[1, 2] + E[2, 1]) / s
+        z = 0.25 * s
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    nv = math.sqrt(x * x + y * y + z * z)
+    out = np.zeros(3)
+    if nv < 1e-15:
+        return out
+    angle = 2.0 * math.atan2(nv, w)
+    out[0] = angle * x / nv
+    out[1] = angle * y / nv
+    out[2] = angle * z / nv
+    return out
+
+
+@njit(cache=True)
+def integrate_quaternion(q_wxyz: np.ndarray, w_W: np.ndarray, dt_s: float) -> np.ndarray:
+    """Quaternion of exp([w_W] dt) R(q): rotation by the world-frame rate w_W over dt."""
+    th = math.sqrt(w_W[0] ** 2 + w_W[1] ** 2 + w_W[2] ** 2) * dt_s
+    if th < 1e-12:
+        dw, dx, dy, dz = 1.0, 0.5 * w_W[0] * dt_s, 0.5 * w_W[1] * dt_s, 0.5 * w_W[2] * dt_s
+    else:
+        sh = math.sin(0.5 * th) / th * dt_s
+        dw, dx, dy, dz = math.cos(0.5 * th), sh * w_W[0], sh * w_W[1], sh * w_W[2]
+    w, x, y, z = q_wxyz[0], q_wxyz[1], q_wxyz[2], q_wxyz[3]
+    out = np.empty(4)
+    out[0] = dw * w - dx * x - dy * y - dz * z
+    out[1] = dw * x + dx * w + dy * z - dz * y
+    out[2] = dw * y - dx * z + dy * w + dz * x
+    out[3] = dw * z + dx * y - dy * x + dz * w
+    n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    return out / n
+
+
+def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
+    """R = Rz(yaw) Ry(pitch) Rx(roll) (Drake's RollPitchYaw convention)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
+        math.cos(y), math.sin(y)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
+# --- the IK ------------------------------------------------------------------
+
+
+class VelocityIK:
+    """LOLA's velocity-level IK on an internal model (see the module docstring).
+
+    plant: a finalized MultibodyPlant that holds LOLA (``lola.robot.model.add_lola``) and
+    nothing else that moves; it is the controller's own model, never the simulation's.
+    q0: initial desired configuration (plant positions: 7 floating base, quaternion
+    first, then the joints in the plant's order), e.g. a standing configuration.
+    config: gains and nullspace weights.
+    """
+
+    def __init__(self, plant: MultibodyPlant, q0: np.ndarray,
+                 config: VelocityIKConfig | None = None) -> None:
+        if not plant.is_finalized():
+            raise ValueError("the IK's plant must be finalized")
+        self.plant = plant
+        self.config = config if config is not None else VelocityIKConfig()
+        self.context = plant.CreateDefaultContext()
+        nq, nv = plant.num_positions(), plant.num_velocities()
+        if nv != 6 + NUM_JOINTS or nq != 7 + NUM_JOINTS:
+            raise ValueError(f"expected LOLA's 31 positions / 30 velocities, got {nq} / {nv}")
+        base = plant.GetBodyByName(BASE_BODY)
+        if not base.is_floating_base_body():
+            raise ValueError(f"{BASE_BODY} must be the floating base")
+        self._bq = base.floating_positions_start()
+        self._bv = base.floating_velocities_start_in_v()
+        self._qj = np.array([plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
+        self._vj = np.array([plant.GetJointByName(n).velocity_start() for n in JOINT_NAMES])
+        self._world = plant.world_frame()
+        self._base_frame = base.body_frame()
+        self._sole = {s: plant.GetFrameByName(f"{s}_sole") for s in SIDES}
+        self._lower = ns.SOFTWARE_LOWER_RAD.copy()
+        self._upper = ns.SOFTWARE_UPPER_RAD.copy()
+        cfg = self.config
+        self._band = np.full(NUM_JOINTS, cfg.limit_band_rad)
+        idx = {n: i for i, n in enumerate(JOINT_NAMES)}
+        for name in list(cfg.posture_weights) + list(cfg.posture_nominal_rad) + list(
+                cfg.momentum_joints):
+            if name not in idx:
+                raise ValueError(f"unknown joint {name!r} in the IK config")
+        self._posture_w = np.zeros(NUM_JOINTS)
+        self._posture_nom = np.zeros(NUM_JOINTS)
+        for n, w in cfg.posture_weights.items():
+            self._posture_w[idx[n]] = w
+        for n, a in cfg.posture_nominal_rad.items():
+            self._posture_nom[idx[n]] = a
+        self._mom_v = np.array([self._vj[idx[n]] for n in cfg.momentum_joints], dtype=int)
+        self._K = np.concatenate([
+            np.full(3, cfg.com_gain_per_s), np.full(3, cfg.body_orientation_gain_per_s),
+            np.full(3, cfg.foot_orientation_gain_per_s), np.full(3, cfg.foot_position_gain_per_s),
+            np.full(3, cfg.foot_orientation_gain_per_s), np.full(3, cfg.foot_position_gain_per_s),
+        ])
+        self._setup_leg_ssvs()
+        self._J = np.zeros((NUM_TASKS, nv))
+        flat = np.zeros(_TARGET_SIZE)
+        self._target_flat = flat
+        offs = np.cumsum((0,) + _PART_SIZES)
+        self._target_views = [flat[a:b].reshape((3, 3) if b - a == 9 else (3,))
+                              for a, b in zip(offs[:-1], offs[1:])]
+        self._target_xdot = flat[36:54]
+        self._x_warm = np.ones(NUM_TASKS)
+        self._zero3 = np.zeros(3)
+        self._nan_steps = 0
+        self.diagnostics = IKDiagnostics(task_error=np.zeros(NUM_TASKS))
+        self.reset(q0)
+
+    # -- state ---------------------------------------------------------------
+
+    def reset(self, q0: np.ndarray) -> None:
+        """Restart the integration from configuration q0 (plant positions, 31)."""
+        q0 = np.asarray(q0, dtype=float).copy()
+        if q0.shape != (self.plant.num_positions(),) or not np.all(np.isfinite(q0)):
+            raise ValueError(f"q0 must be {self.plant.num_positions()} finite numbers")
+        quat = q0[self._bq:self._bq + 4]
+        nrm = np.linalg.norm(quat)
+        if nrm < 1e-9:
+            raise ValueError("q0 has a zero base quaternion")
+        q0[self._bq:self._bq + 4] = quat / nrm
+        q0[self._qj] = np.clip(q0[self._qj], self._lower, self._upper)
+        self._q = q0
+        self._v = np.zeros(self.plant.num_velocities())
+        self.plant.SetPositions(self.context, self._q)
+
+    @property
+    def q_desired(self) -> np.ndarray:
+        """The desired configuration q_d (plant positions, 31), a copy."""
+        return self._q.copy()
+
+    @property
+    def v_desired(self) -> np.ndarray:
+        """The last desired generalized velocity (plant velocities, 30), a copy."""
+        return self._v.copy()
+
+    @property
+    def q_joints(self) -> np.ndarray:
+        """Desired joint angles (24,) in ``parameters.JOINTS`` order [rad]."""
+        return self._q[self._qj].copy()
+
+    @property
+    def joint_velocity_indices(self) -> np.ndarray:
+        """Index into v of each joint of ``parameters.JOINTS``."""
+        return self._vj.copy()
+
+    # -- kinematics ----------------------------------------------------------
+
+    def _setup_leg_ssvs(self) -> None:
+        plant = self.plant
+        bodies: list[str] = []
+        pts: list[np.ndarray] = []
+        radius: list[float] = []
+        side_of: list[str] = []
+        for s in ROBOT_SSVS:
+            parts = s.body.split("_", 1)
+            if len(parts) == 2 and parts[0] in SIDES and parts[1] in LEG_SEGMENTS:
+                bodies.append(s.body)
+                p = s.points_m
+                pts.append(np.vstack([p[0], p[-1]]))  # a point SSV: a == b
+                radius.append(s.radius_m)
+                side_of.append(parts[0])
+        self._ssv_body_names = tuple(dict.fromkeys(bodies))
+        self._ssv_frames = [plant.GetBodyByName(b).body_frame() for b in self._ssv_body_names]
+        body_idx = {b: i for i, b in enumerate(self._ssv_body_names)}
+        self._ssv_body = np.array([body_idx[b] for b in bodies], dtype=int)
+        self._ssv_points_B = np.array(pts)  # (n, 2, 3)
+        self._ssv_radius = np.array(radius)
+        # Per body: the SSV rows, for one CalcPointsPositions call per body.
+        self._ssv_rows = [np.where(self._ssv_body == i)[0] for i in range(len(self._ssv_frames))]
+        self._ssv_P_B = [self._ssv_points_B[r].reshape(-1, 3).T.copy() for r in self._ssv_rows]
+        pairs = [(i, j) for i in range(len(bodies)) for j in range(len(bodies))
+                 if side_of[i] == "left" and side_of[j] == "right"]
+        self._ssv_pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        movable = [b.split("_", 1)[1] in ("thigh", "shank") for b in bodies]
+        self._ssv_pair_in_cost = np.array([movable[i] or movable[j] for i, j in pairs],
+                                          dtype=bool)
+        self._ssv_a0 = np.zeros((len(bodies), 3))
+        self._ssv_a1 = np.zeros((len(bodies), 3))
+
+    def leg_distances(self) -> tuple[np.ndarray, ...]:
+        """Left-vs-right leg SSV distances at the current q_d.
+
+        Returns (d (m,) [m], witness on the left SSV (m, 3), witness on the right SSV
+        (m, 3), unit normal right -> left (m, 3), core segment parameters (m, 2)), points
+        in W; pairs as :attr:`leg_ssv_pairs`.
+        """
+        plant, ctx, W = self.plant, self.context, self._world
+        for rows, frame, P_B in zip(self._ssv_rows, self._ssv_frames, self._ssv_P_B):
+            P_W = plant.CalcPointsPositions(ctx, frame, P_B, W).T.reshape(-1, 2, 3)
+            self._ssv_a0[rows] = P_W[:, 0]
+            self._ssv_a1[rows] = P_W[:, 1]
+        return ns.capsule_pair_distances(self._ssv_a0, self._ssv_a1, self._ssv_radius,
+                                         self._ssv_pairs)
+
+    @property
+    def leg_ssv_pairs(self) -> list[tuple[str, str]]:
+        """(left body, right body) of each pair of :meth:`leg_distances`."""
+        names = [self._ssv_body_names[b] for b in self._ssv_body]
+        return [(names[i], names[j]) for i, j in self._ssv_pairs]
+
+    @property
+    def leg_ssv_pair_in_cost(self) -> np.ndarray:
+        """Mask of the pairs in the collision cost: those with a thigh or shank. Foot and
+        toe pairs are fixed by the sole tasks (and the posture-held toes), so the
+        nullspace cannot move them apart."""
+        return self._ssv_pair_in_cost.copy()
+
+    def _collision_gradient_v(self) -> tuple[np.ndarray, float, float]:
+        """dH_collision/dv (30,), the smallest leg distance and the smallest distance of
+        the pairs in the cost [m]."""
+        d, _, _, nrm, st = self.leg_distances()
+        mask = self._ssv_pair_in_cost
+        d_cost = np.where(mask, d, np.inf)
+        grad = np.zeros(self.plant.num_velocities())
+        act = np.nonzero(d_cost < self.config.collision_activation_m)[0]
+        if act.size:
+            _, dHdd = ns.collision_cost(d[act], self.config.collision_activation_m)
+            for k, g in zip(act, dHdd):
+                i, j = self._ssv_pairs[k]
+                Ja = self._core_point_jacobian(i, st[k, 0])
+                Jb = self._core_point_jacobian(j, st[k, 1])
+                grad += g * (nrm[k] @ (Ja - Jb))
+        return grad, float(d.min()), float(d_cost.min())
+
+    def _core_point_jacobian(self, ssv: int, s: float) -> np.ndarray:
+        """Translational Jacobian (3, 30) w.r.t. v, in W, of the point a0 + s (a1 - a0)
+        of SSV ``ssv``'s core segment, fixed on its body."""
+        P = self._ssv_points_B[ssv]
+        p_B = P[0] + s * (P[1] - P[0])
+        frame = self._ssv_frames[self._ssv_body[ssv]]
+        return self.plant.CalcJacobianTranslationalVelocity(
+            self.context, JacobianWrtVariable.kV, frame, p_B, self._world, self._world)
+
+    def _lz(self, v: np.ndarray, p_WCoM: np.ndarray) -> float:
+        """Vertical angular momentum about the CoM [kg m^2/s] of velocity v."""
+        self.plant.SetVelocities(self.context, v)
+        return self.plant.CalcSpatialMomentumInWorldAboutPoint(
+            self.context, p_WCoM).rotational()[2]
+
+    def task_pose(self) -> dict:
+        """Current task-space values of q_d: {"com": p (3,), "body": R, "right": (R, p),
+        "left": (R, p)} in W [m]."""
+        plant, ctx = self.plant, self.context
+        out = {"com": plant.CalcCenterOfMassPositionInWorld(ctx),
+               "body": self._base_frame.CalcPoseInWorld(ctx).rotation().matrix()}
+        for s in SIDES:
+            X = self._sole[s].CalcPoseInWorld(ctx)
+            out[s] = (X.rotation().matrix(), X.translation())
+        return out
+
+    # -- the cycle -----------------------------------------------------------
+
+    def step(self, target: TaskSpaceSample, dt_s: float,
+             foot_offsets: dict | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """One IK cycle: integrate q_d toward the target over dt_s.
+
+        target: task-space sample (CoM, upper-body orientation, sole poses and their
+        velocities, in W). dt_s: cycle time [s] (> 0). foot_offsets: optional
+        {side: (dp_W (3,) [m], drpy_W (3,) [rad])} added to the target sole poses
+        (position plus world-axes roll-pitch-yaw rotation applied on the left of R_WS),
+        e.g. from contact force control; their rate is not fed forward.
+        Returns (q_joints_desired (24,) [rad], v_joints_desired (24,) [rad/s]) in
+        ``parameters.JOINTS`` order. A non-finite target or offset holds q_d (zero
+        velocity) and logs a warning.
+        """
+        if not (dt_s > 0.0 and math.isfinite(dt_s)):
+            raise ValueError(f"dt_s must be positive and finite, got {dt_s}")
+        parsed = self._parse_target(target, foot_offsets)
+        if parsed is None:
+            return self._hold("non-finite task-space target or foot offset")
+        x_pos, x_rot, xdot = parsed
+        cfg = self.config
+        plant, ctx, W, kV = self.plant, self.context, self._world, JacobianWrtVariable.kV
+        J = self._J
+
+        # Task values and Jacobians at q_d (the context already holds q_d).
+        p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)
+        e = np.empty(NUM_TASKS)
+        e[0:3] = x_pos[0] - p_com
+        R_WB = self._base_frame.CalcPoseInWorld(ctx).rotation().matrix()
+        J[3:6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._base_frame, self._zero3,
+                                                   W, W)[0:3]
+        e[3:6] = rotation_error(x_rot[0], R_WB)
+        for k, s in enumerate(SIDES):
+            r = 6 + 6 * k
+            X = self._sole[s].CalcPoseInWorld(ctx)
+            J[r:r + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._sole[s], self._zero3,
+                                                           W, W)
+            e[r:r + 3] = rotation_error(x_rot[1 + k], X.rotation().matrix())
+            e[r + 3:r + 6] = x_pos[1 + k] - X.translation()
+        K = np.minimum(self._K, 1.0 / dt_s)
+        xdot_cmd = xdot + K * e
+
+        # Nullspace gradient terms (joint space, then mapped to v).
+        qj = self._q[self._qj]
+        nv = plant.num_velocities()
+        grad_j = np.zeros(NUM_JOINTS)
+        if cfg.w_limits > 0.0:
+            grad_j += cfg.w_limits * ns.joint_limit_cost(qj, self._lower, self._upper,
+                                                         self._band)[1]
+        if cfg.w_posture > 0.0:
+            grad_j += cfg.w_posture * ns.posture_cost(qj, self._posture_nom, self._posture_w)[1]
+        grad_v = np.zeros(nv)
+        grad_v[self._vj] = grad_j
+        min_dist = min_dist_cost = math.nan
+        if cfg.w_collision > 0.0:
+            g_c, min_dist, min_dist_cost = self._collision_gradient_v()
+            grad_v += cfg.w_collision * g_c
+        elif cfg.compute_diagnostics:
+            d_all = self.leg_distances()[0]
+            min_dist = float(d_all.min())
+            min_dist_cost = float(np.min(d_all[self._ssv_pair_in_cost]))
+        qdot0 = -cfg.nullspace_gain_per_s * grad_v
+
+        # qdot = qdot0 + J^+ (xdot_cmd - J qdot0); with the momentum columns J^+ J S.
+        use_mom = cfg.w_momentum > 0.0 and self._mom_v.size > 0
+        nm = self._mom_v.size if use_mom else 0
+        R = np.empty((NUM_TASKS, 1 + nm))
+        R[:, 0] = xdot_cmd - J @ qdot0
+        if use_mom:
+            R[:, 1:] = J[:, self._mom_v]
+        Y, lam2, sig_min = damped_least_squares(J, R, self._x_warm, cfg.damping_threshold,
+                                                cfg.damping_max)
+        qdot = qdot0 + Y[:, 0]
+        lz_task = lz = math.nan
+        if use_mom:
+            NS = -Y[:, 1:]
+            NS[self._mom_v, np.arange(nm)] += 1.0  # N S = S - J^+ J S
+            lz_task = self._lz(qdot, p_com)
+            b = np.array([self._lz(NS[:, c], p_com) for c in range(nm)])
+            z = ns.momentum_compensation(lz_task, b, min(cfg.w_momentum, 1.0),
+                                         cfg.momentum_regularization)
+            qdot = qdot + NS @ z
+            lz = lz_task + float(b @ z)  # linear in qdot
+        if not np.all(np.isfinite(qdot)):
+            return self._hold("non-finite IK solution")
+
+        # Joint speed limit by uniform scaling.
+        vmax = np.max(np.abs(qdot[self._vj]))
+        scale = 1.0
+        if vmax > cfg.max_joint_velocity_rad_s:
+            scale = cfg.max_joint_velocity_rad_s / vmax
+            qdot = qdot * scale
+        if use_mom:
+            lz *= scale
+        elif cfg.compute_diagnostics:
+            lz = lz_task = self._lz(qdot, p_com)
+
+        # Integrate: base quaternion exactly, translation and joints explicitly; clamp.
+        q = self._q
+        q_new = q.copy()
+        bq, bv = self._bq, self._bv
+        q_new[bq:bq + 4] = integrate_quaternion(q[bq:bq + 4], qdot[bv:bv + 3], dt_s)
+        q_new[bq + 4:bq + 7] = q[bq + 4:bq + 7] + dt_s * qdot[bv + 3:bv + 6]
+        qj_new = np.clip(qj + dt_s * qdot[self._vj], self._lower, self._upper)
+        q_new[self._qj] = qj_new
+        qdot[self._vj] = (qj_new - qj) / dt_s  # consistent with the clamp
+        self._q = q_new
+        self._v = qdot
+        plant.SetPositions(ctx, q_new)
+
+        d = self.diagnostics
+        d.task_error = e
+        d.sigma_min = sig_min
+        d.damping_sq = lam2
+        d.lz_task = lz_task
+        d.lz = lz
+        d.min_leg_distance_m = min_dist
+        d.min_thigh_shank_distance_m = min_dist_cost
+        d.min_limit_margin_rad = float(np.min(np.minimum(qj_new - self._lower,
+                                                         self._upper - qj_new)))
+        d.velocity_scale = scale
+        d.held = False
+        if self._nan_steps:
+            logger.warning("IK input finite again after %d held cycles", self._nan_steps)
+            self._nan_steps = 0
+        return qj_new.copy(), qdot[self._vj].copy()
+
+    def _hold(self, why: str) -> tuple[np.ndarray, np.ndarray]:
+        if self._nan_steps == 0:
+            logger.warning("IK holds the last desired configuration: %s", why)
+        self._nan_steps += 1
+        self._v = np.zeros(self.plant.num_velocities())
+        self.plant.SetPositions(self.context, self._q)
+        self.diagnostics.held = True
+        return self._q[self._qj].copy(), np.zeros(NUM_JOINTS)
+
+    def _parse_target(self, target: TaskSpaceSample, foot_offsets: dict | None):
+        """(positions [com, right, left], rotations [body, right, left], xdot (18,)) views
+        into one buffer, or None if anything is non-finite."""
+        feet = target.feet
+        try:
+            fr: FootState = feet["right"]
+            fl: FootState = feet["left"]
+        except (KeyError, TypeError):
+            raise ValueError("target.feet must hold the 'right' and 'left' FootState") from None
+        parts = (target.p_WCoM, fr.p_WS, fl.p_WS, target.R_WB, fr.R_WS, fl.R_WS,
+                 target.v_WCoM, target.w_WB, fr.w_WS, fr.v_WS, fl.w_WS, fl.v_WS)
+        views = self._target_views
+        try:
+            for view, part in zip(views, parts):
+                if np.shape(part) != view.shape:
+                    raise ValueError(f"shape {np.shape(part)}, expected {view.shape}")
+                view[...] = part
+        except (ValueError, TypeError) as err:
+            raise ValueError(f"malformed task-space target: {err}") from None
+        flat = self._target_flat
+        if not np.isfinite(flat).all():
+            return None
+        x_pos = [views[0], views[1], views[2]]
+        x_rot = [views[3], views[4], views[5]]
+        if foot_offsets:
+            for s, off in foot_offsets.items():
+                if s not in SIDES:
+                    raise ValueError(f"foot_offsets key must be 'right' or 'left', got {s!r}")
+                dp = np.asarray(off[0], float).reshape(3)
+                drpy = np.asarray(off[1], float).reshape(3)
+                if not (np.isfinite(dp).all() and np.isfinite(drpy).all()):
+                    return None
+                k = 1 + SIDES.index(s)
+                x_pos[k] = x_pos[k] + dp
+                x_rot[k] = _rpy_matrix(drpy) @ x_rot[k]
+        return x_pos, x_rot, self._target_xdot
+
+
+# --- standing ----------------------------------------------------------------
+
+
+def standing_target(com_height_m: float = COM_HEIGHT_M, feet_y_m: float = HIP_SPACING_M / 2,
+                    com_x_m: float = 0.0) -> TaskSpaceSample:
+    """A static double-support target: soles flat at z = 0, x = 0, y = -+feet_y_m; CoM at
+    (com_x_m, 0, com_height_m); upper body upright; all velocities zero (W, m)."""
+    z3 = np.zeros(3)
+    feet = {s: FootState(np.array([0.0, (-1.0 if s == "right" else 1.0) * feet_y_m, 0.0]),
+                         np.eye(3), z3.copy(), z3.copy(), True) for s in SIDES}
+    return TaskSpaceSample(
+        t_s=0.0, p_WCoM=np.array([com_x_m, 0.0, com_height_m]), v_WCoM=z3.copy(),
+        R_WB=np.eye(3), w_WB=z3.copy(), feet=feet, p_WCoP_ref=np.array([com_x_m, 0.0, 0.0]),
+        support="double", step_index=-1, phase=0.0)
+
+
+def settle(ik: VelocityIK, target: TaskSpaceSample, iterations: int = 600,
+           dt_s: float = 0.005) -> float:
+    """Run ``ik`` on a static target (its velocities are used as given; pass zero ones) for
+    ``iterations`` cycles of dt_s; returns the largest remaining task error (m, rad)."""
+    for _ in range(iterations):
+        ik.step(target, dt_s)
+    ik.step(target, dt_s)
+    return float(np.max(np.abs(ik.diagnostics.task_error)))
