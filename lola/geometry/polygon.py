@@ -124,6 +124,27 @@ class ConvexPolygon:
         return obj
 
     @classmethod
+    def _from_clean(cls, vertices, A, b, props=None) -> "ConvexPolygon":
+        """Internal fast path: trusted strictly convex CCW ``vertices`` (n, 2) with their
+        matching unit normals ``A`` and offsets ``b`` (row i: edge i -> i+1) and optionally
+        ``props = (area, cx, cy)``. No checks; the arrays are taken over (made read-only)."""
+        obj = cls.__new__(cls)
+        v = np.asarray(vertices, dtype=float)
+        A = np.asarray(A, dtype=float)
+        b = np.asarray(b, dtype=float)
+        if props is None:
+            props = _area_centroid(v)
+        c = np.array((props[1], props[2]))
+        for arr in (v, A, b, c):
+            arr.setflags(write=False)
+        obj._vertices = v
+        obj._A = A
+        obj._b = b
+        obj._area = float(props[0])
+        obj._centroid = c
+        return obj
+
+    @classmethod
     def from_halfplanes(cls, A, b) -> "ConvexPolygon":
         """Polygon ``{x : A @ x <= b}``. Rows are normalised; redundant rows are allowed
         (they are dropped: the result has one row per edge). Raises ``ValueError`` if a row
@@ -282,6 +303,23 @@ def _as_point(x, where: str) -> np.ndarray:
 
 
 # ===================================================================== numba kernels
+@njit(cache=True)
+def _area_centroid(v):
+    """Area [m^2] and centroid of the CCW polygon ``v`` (shoelace)."""
+    n = v.shape[0]
+    s = 0.0
+    cx = 0.0
+    cy = 0.0
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        cr = v[i, 0] * v[j, 1] - v[j, 0] * v[i, 1]
+        s += cr
+        cx += (v[i, 0] + v[j, 0]) * cr
+        cy += (v[i, 1] + v[j, 1]) * cr
+    area = 0.5 * s
+    return area, cx / (6.0 * area), cy / (6.0 * area)
+
+
 @njit(cache=True, inline="always")
 def _closest_on_segment(px, py, ax, ay, bx, by):
     """Closest point on segment [a, b] to p; returns (qx, qy, squared distance, t)."""

@@ -1,0 +1,337 @@
+"""Closest valid foothold (paper 6.2): sampling (6.2.1), geometric testing (6.2.2) and safe
+regions (6.2.3, Algorithm 1).
+
+A point is *valid* if it lies in the closed ``search_area`` and in no ``invalid`` polygon's
+interior (the boundary of an invalid polygon is valid). All coordinates are in the caller's
+ground-plane frame, in metres. Every method returns ``x`` itself when ``x`` is valid.
+
+- ``"safe_regions"``: Algorithm 1 (:func:`lola.geometry.safe_regions.find_convex_regions`)
+  then the closest point in the regions. Options: ``first_seed`` (the ideal foothold, default
+  none: grid seeds only; an invalid first seed is logged and dropped here, never raised),
+  ``seed_spacing`` [m], ``refine``.
+- ``"geometric"``: for every edge (invalid polygons and search area) the closest point of
+  its valid part: the edge is clipped to the search area, the open intervals covered by the
+  other invalid polygons' interiors are removed, and the valid parameter nearest to the
+  unconstrained projection is taken (distance along a line grows with ``|t - t*|``, so this
+  is the closest valid point of that edge). The best over all edges is the exact closest
+  valid point, since it lies on the valid area's boundary.
+- ``"sampling"``: grid of spacing ``grid_spacing_m`` (default 0.01 m) over the search area's
+  bounding box, the closest valid grid point.
+
+Returns ``None`` if no valid point exists. Malformed input (NaN in ``x``, a degenerate
+polygon, an unknown method or option) raises ``ValueError``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+
+from lola.geometry.polygon import ConvexPolygon, _closest_on_segment
+from lola.geometry.safe_regions import (
+    DEFAULT_SEED_SPACING_M,
+    _check_point,
+    _check_polygon,
+    _valid,
+    closest_point_in_regions,
+    find_convex_regions,
+    pack_polygons,
+)
+
+__all__ = ["find_safe_foothold", "random_scene", "METHODS", "DEFAULT_GRID_SPACING_M"]
+
+log = logging.getLogger(__name__)
+
+METHODS = ("safe_regions", "geometric", "sampling")
+#: Default grid spacing of the sampling method [m].
+DEFAULT_GRID_SPACING_M = 0.01
+_MAX_SAMPLES = 25_000_000
+#: Parallel-line / interval tolerance of the geometric method.
+_EPS = 1e-12
+
+
+# ===================================================================== kernels
+@njit(cache=True)
+def _nearest_valid_t(tstar, t0, t1, lo, hi, m):
+    """Nearest t to tstar in [t0, t1] minus the union of the open intervals (lo_i, hi_i),
+    i < m. Returns (t, found)."""
+    # insertion sort of the intervals by lo
+    for i in range(1, m):
+        a = lo[i]
+        b = hi[i]
+        j = i - 1
+        while j >= 0 and lo[j] > a:
+            lo[j + 1] = lo[j]
+            hi[j + 1] = hi[j]
+            j -= 1
+        lo[j + 1] = a
+        hi[j + 1] = b
+    # merge overlapping open intervals (touching ones leave their common point valid)
+    k = 0
+    for i in range(m):
+        if k > 0 and lo[i] < hi[k - 1]:
+            if hi[i] > hi[k - 1]:
+                hi[k - 1] = hi[i]
+        else:
+            lo[k] = lo[i]
+            hi[k] = hi[i]
+            k += 1
+    tc = min(max(tstar, t0), t1)
+    best_t = 0.0
+    best_d = np.inf
+    # the valid set is a union of closed intervals between the merged forbidden ones
+    start = t0
+    for i in range(k + 1):
+        end = t1 if i == k else min(lo[i], t1)
+        if end >= start:
+            t = min(max(tc, start), end)
+            d = abs(t - tstar)
+            if d < best_d:
+                best_d = d
+                best_t = t
+        if i < k:
+            start = max(start, hi[i])
+            if start > t1:
+                break
+    return best_t, best_d < np.inf
+
+
+@njit(cache=True)
+def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
+    """Exact closest valid point to p (paper 6.2.2). Returns (qx, qy, found)."""
+    ns = sb.shape[0]
+    if _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
+        return px, py, True
+    P = on.shape[0]
+    lo = np.empty(P)
+    hi = np.empty(P)
+    best = np.inf
+    bqx = 0.0
+    bqy = 0.0
+    for owner in range(-1, P):
+        m_edges = ns if owner < 0 else on[owner]
+        for e in range(m_edges):
+            f = e + 1 if e + 1 < m_edges else 0
+            if owner < 0:
+                ax, ay, bx, by = sV[e, 0], sV[e, 1], sV[f, 0], sV[f, 1]
+            else:
+                ax, ay = oV[owner, e, 0], oV[owner, e, 1]
+                bx, by = oV[owner, f, 0], oV[owner, f, 1]
+            dx = bx - ax
+            dy = by - ay
+            # clip [0, 1] to the closed search area
+            t0 = 0.0
+            t1 = 1.0
+            ok = True
+            for i in range(ns):
+                if owner < 0 and i == e:
+                    continue
+                num = sb[i] - (sA[i, 0] * ax + sA[i, 1] * ay)
+                den = sA[i, 0] * dx + sA[i, 1] * dy
+                if abs(den) < _EPS:
+                    if num < -1e-12:
+                        ok = False
+                        break
+                    continue
+                t = num / den
+                if den > 0.0:
+                    t1 = min(t1, t)
+                else:
+                    t0 = max(t0, t)
+            if not ok or t0 > t1:
+                continue
+            # open intervals of the edge inside the other invalid polygons' interiors
+            m = 0
+            for k in range(P):
+                if k == owner:
+                    continue
+                l = -np.inf
+                h = np.inf
+                inside = True
+                for i in range(on[k]):
+                    num = ob[k, i] - (oA[k, i, 0] * ax + oA[k, i, 1] * ay)
+                    den = oA[k, i, 0] * dx + oA[k, i, 1] * dy
+                    if abs(den) < _EPS:
+                        if num <= 1e-12:
+                            inside = False
+                            break
+                        continue
+                    t = num / den
+                    if den > 0.0:
+                        h = min(h, t)
+                    else:
+                        l = max(l, t)
+                if inside and l < h:
+                    lo[m] = l
+                    hi[m] = h
+                    m += 1
+            L2 = dx * dx + dy * dy
+            tstar = ((px - ax) * dx + (py - ay) * dy) / L2 if L2 > 0.0 else 0.0
+            t, found = _nearest_valid_t(tstar, t0, t1, lo, hi, m)
+            if not found:
+                continue
+            qx = ax + t * dx
+            qy = ay + t * dy
+            d2 = (qx - px) ** 2 + (qy - py) ** 2
+            if d2 < best:
+                best = d2
+                bqx = qx
+                bqy = qy
+    return bqx, bqy, best < np.inf
+
+
+@njit(cache=True)
+def _sampling_kernel(px, py, lo_x, lo_y, nx, ny, h, sA, sb, oA, ob, on):
+    """Closest valid point of the grid lo + h * (i, j), i < nx, j < ny, to p."""
+    ns = sb.shape[0]
+    if _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
+        return px, py, True
+    best = np.inf
+    bqx = 0.0
+    bqy = 0.0
+    for j in range(ny):
+        y = lo_y + j * h
+        dy2 = (y - py) ** 2
+        if dy2 >= best:
+            continue
+        for i in range(nx):
+            x = lo_x + i * h
+            d2 = (x - px) ** 2 + dy2
+            if d2 >= best:
+                continue
+            if _valid(x, y, sA, sb, ns, oA, ob, on, 0.0):
+                best = d2
+                bqx = x
+                bqy = y
+    return bqx, bqy, best < np.inf
+
+
+# ===================================================================== public API
+def find_safe_foothold(
+    x,
+    search_area: ConvexPolygon,
+    invalid: Sequence[ConvexPolygon],
+    method: str = "safe_regions",
+    **options,
+) -> "np.ndarray | None":
+    """Closest valid foothold [m] to ``x`` (2,) (module doc), or ``None`` if the valid area
+    is empty. ``method``: ``"safe_regions"`` (options ``first_seed``, ``seed_spacing``,
+    ``refine``), ``"geometric"`` (no options) or ``"sampling"`` (option
+    ``grid_spacing_m``)."""
+    x = _check_point(x, "x")
+    search_area = _check_polygon(search_area, "search_area")
+    invalid = [_check_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)]
+    if method not in METHODS:
+        raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
+    allowed = {
+        "safe_regions": {"first_seed", "seed_spacing", "refine"},
+        "geometric": set(),
+        "sampling": {"grid_spacing_m"},
+    }[method]
+    unknown = set(options) - allowed
+    if unknown:
+        raise ValueError(f"method {method!r} has no options {sorted(unknown)}")
+    sV = np.ascontiguousarray(search_area.vertices)
+    sA = np.ascontiguousarray(search_area.A)
+    sb = np.ascontiguousarray(search_area.b)
+    oV, oA, ob, on = pack_polygons(invalid)
+
+    if method == "geometric":
+        qx, qy, found = _geometric_kernel(x[0], x[1], sV, sA, sb, oV, oA, ob, on)
+        return np.array((qx, qy)) if found else None
+
+    if method == "sampling":
+        h = options.get("grid_spacing_m", DEFAULT_GRID_SPACING_M)
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
+            raise ValueError(f"grid_spacing_m must be a positive finite number, got {h}")
+        lo = sV.min(axis=0)
+        hi = sV.max(axis=0)
+        nx = int(math.floor((hi[0] - lo[0]) / h)) + 1
+        ny = int(math.floor((hi[1] - lo[1]) / h)) + 1
+        if nx * ny > _MAX_SAMPLES:
+            raise ValueError(f"grid_spacing_m {h} m gives {nx * ny} samples (limit {_MAX_SAMPLES})")
+        qx, qy, found = _sampling_kernel(
+            x[0], x[1], lo[0], lo[1], nx, ny, float(h), sA, sb, oA, ob, on
+        )
+        return np.array((qx, qy)) if found else None
+
+    # safe regions
+    if _valid(x[0], x[1], sA, sb, sA.shape[0], oA, ob, on, 0.0):
+        return x.copy()
+    first = options.get("first_seed")
+    if first is not None:
+        first = _check_point(first, "first_seed")
+        if not _valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on, 1e-9):
+            log.warning("find_safe_foothold: first_seed %s is not valid; using grid seeds only",
+                        first.tolist())
+            first = None
+    regions = find_convex_regions(
+        search_area,
+        invalid,
+        first,
+        seed_spacing=options.get("seed_spacing", DEFAULT_SEED_SPACING_M),
+        refine=options.get("refine", True),
+    )
+    if not regions:
+        return None
+    q, _ = closest_point_in_regions(regions, x)
+    return q
+
+
+def random_scene(
+    rng: np.random.Generator,
+    kind: str = "mixed",
+    n_obstacles: "int | None" = None,
+) -> tuple[ConvexPolygon, list[ConvexPolygon]]:
+    """A random test/benchmark scene ``(search_area, invalid)`` in metres.
+
+    kind: ``"rectangle"`` (a random rectangle 0.2-0.6 m wide), ``"reachable"`` (the
+    reachable polygon ``REACHABLE_A x <= REACHABLE_B`` of ``lola.robot.parameters``),
+    ``"limits"`` (a box 0.1 m larger than the reachable polygon, the unreachable part as
+    one convex invalid polygon per reachable edge, overlapping at the corners), or
+    ``"mixed"`` (one of the three at random). Obstacles: ``n_obstacles`` (default 1-8)
+    convex hulls of 3-8 random points, 0.03-0.2 m in size, centred in the search area's
+    bounding box (they may overlap each other and the limits)."""
+    from lola.robot.parameters import REACHABLE_A, REACHABLE_B
+
+    if kind == "mixed":
+        kind = ("rectangle", "reachable", "limits")[int(rng.integers(3))]
+    invalid: list[ConvexPolygon] = []
+    if kind == "rectangle":
+        w, hgt = rng.uniform(0.2, 0.6, 2)
+        c = rng.uniform(-0.2, 0.2, 2)
+        search = ConvexPolygon(c + np.array([[-w, -hgt], [w, -hgt], [w, hgt], [-w, hgt]]) / 2)
+    elif kind in ("reachable", "limits"):
+        reach = ConvexPolygon.from_halfplanes(REACHABLE_A, REACHABLE_B)
+        if kind == "reachable":
+            search = reach
+        else:
+            lo = reach.vertices.min(axis=0) - 0.1
+            hi = reach.vertices.max(axis=0) + 0.1
+            search = ConvexPolygon([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
+            for a, b in zip(reach.A, reach.b):
+                # the part of the box beyond this edge of the reachable polygon
+                piece = ConvexPolygon.from_halfplanes(
+                    np.vstack((search.A, -a)), np.concatenate((search.b, [-b]))
+                )
+                invalid.append(piece)
+    else:
+        raise ValueError(f"unknown scene kind {kind!r}")
+    lo = search.vertices.min(axis=0)
+    hi = search.vertices.max(axis=0)
+    n = int(rng.integers(1, 9)) if n_obstacles is None else int(n_obstacles)
+    for _ in range(n):
+        while True:
+            size = rng.uniform(0.03, 0.2)
+            c = rng.uniform(lo, hi)
+            pts = c + rng.uniform(-0.5, 0.5, size=(int(rng.integers(3, 9)), 2)) * size
+            try:
+                invalid.append(ConvexPolygon(pts))
+                break
+            except ValueError:
+                continue
+    return search, invalid

@@ -1,0 +1,658 @@
+"""Safe regions: paper Algorithm 1 (6.2.3) and the closest point in a set of convex regions.
+
+``find_convex_regions`` divides the valid area ``A_S = search_area - union(invalid)`` into
+convex valid regions ``C_V`` (possibly overlapping). The invalid polygons exclude their
+*interiors*: a region may touch an invalid polygon's boundary. All coordinates are in the
+caller's ground-plane frame, in metres.
+
+Algorithm (per seed ``p``, paper Fig. 12): start with the search area; repeat: take the
+active invalid polygon whose boundary is closest to ``p``, add the supporting line of its
+closest edge (oriented to keep ``p``) as an inequality, clip the region, and deactivate
+every invalid polygon whose interior no longer meets the region; stop when none is active.
+The closest edge of a convex polygon that does not contain ``p`` separates ``p`` from it
+(at a vertex, of the two adjacent edges the one ``p`` violates most), so each added line
+removes its polygon, and a region needs at most one line per invalid polygon.
+
+Seeds: ``first_seed`` (the ideal foothold), then a grid of spacing ``seed_spacing`` over the
+search area; a seed is skipped if invalid or already inside a found region ("remove C_Vk
+from A_S"). Refinement (not in the paper, on by default): a region grown from ``p``
+contains the whole cell of ``p`` in the arrangement of all edge lines (invalid polygons and
+search area), so Algorithm 1 covers ``A_S`` exactly if every valid cell holds a seed.
+Every bounded cell has a corner at the intersection of two lines, inside one of the four
+quadrants the two lines form; after the grid, extra seeds are therefore tried at distance
+``REFINE_OFFSET_M`` along the four quadrant bisectors of every line intersection inside the
+search area. Valid area missed this way lies in cells thinner than ``REFINE_OFFSET_M``
+(negligible). The grid seeds make the regions big; the refinement closes slivers that the
+grid misses (measured: without it, some random scenes have only 90-98 % coverage).
+
+Speed: all loops are numba kernels over packed arrays (polygons as padded vertex / normal /
+offset arrays). ``PackedRegions`` is the precomputed form used by
+``closest_point_in_regions``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from typing import Sequence
+
+import numpy as np
+from numba import njit
+
+from lola.geometry.polygon import (
+    ConvexPolygon,
+    _area_centroid,
+    _clip_halfplane,
+    _closest_on_segment,
+)
+
+__all__ = [
+    "find_convex_regions",
+    "closest_point_in_regions",
+    "PackedRegions",
+    "pack_polygons",
+    "DEFAULT_SEED_SPACING_M",
+    "REFINE_OFFSET_M",
+]
+
+log = logging.getLogger(__name__)
+
+#: Default seed grid spacing [m] (brief: 0.02 m).
+DEFAULT_SEED_SPACING_M = 0.02
+#: Distance of the refinement seeds from their line intersection [m].
+REFINE_OFFSET_M = 1e-6
+#: Regions with a smaller area are dropped [m^2].
+MIN_REGION_AREA_M2 = 1e-12
+#: Overlap depth [m] under which an invalid polygon counts as separated from a region.
+_SEP_TOL_M = 1e-12
+#: Tolerance [m] for accepting the user's first seed as valid.
+_FIRST_SEED_TOL_M = 1e-9
+#: Seed grids larger than this are refused (spacing too fine for the search area).
+_MAX_GRID_SEEDS = 4_000_000
+
+
+# ===================================================================== packing
+def pack_polygons(polygons: Sequence[ConvexPolygon]):
+    """Pack polygons into padded arrays ``(V, A, b, n)``: ``V`` (P, N, 2) vertices, ``A``
+    (P, N, 2) unit outward normals, ``b`` (P, N) offsets, ``n`` (P,) int64 vertex counts."""
+    P = len(polygons)
+    N = max((p.n_edges for p in polygons), default=3)
+    V = np.zeros((P, N, 2))
+    A = np.zeros((P, N, 2))
+    b = np.zeros((P, N))
+    n = np.zeros(P, dtype=np.int64)
+    for k, p in enumerate(polygons):
+        m = p.n_edges
+        V[k, :m] = p.vertices
+        A[k, :m] = p.A
+        b[k, :m] = p.b
+        n[k] = m
+    return V, A, b, n
+
+
+def _check_polygon(p, name: str) -> ConvexPolygon:
+    if isinstance(p, ConvexPolygon):
+        return p
+    try:
+        return ConvexPolygon(p)
+    except ValueError as err:
+        raise ValueError(f"{name}: {err}") from None
+
+
+def _check_point(x, name: str) -> np.ndarray:
+    try:
+        x = np.asarray(x, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} is not a numeric point") from None
+    if x.shape != (2,):
+        raise ValueError(f"{name} must have shape (2,), got {x.shape}")
+    if not np.all(np.isfinite(x)):
+        raise ValueError(f"{name} contains NaN or inf: {x}")
+    return x
+
+
+# ===================================================================== kernels
+@njit(cache=True)
+def _valid(px, py, sA, sb, ns, oA, ob, on, tol):
+    """True if p is in the closed search area and in no invalid polygon's interior
+    (interior shrunk by ``tol``; the search area grown by ``tol``)."""
+    for i in range(ns):
+        if sA[i, 0] * px + sA[i, 1] * py - sb[i] > tol:
+            return False
+    for k in range(on.shape[0]):
+        inside = True
+        for i in range(on[k]):
+            if oA[k, i, 0] * px + oA[k, i, 1] * py - ob[k, i] >= -tol:
+                inside = False
+                break
+        if inside:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _separated(V, n, W, m, tol):
+    """True if the convex polygons V[:n] and W[:m] (both CCW) have disjoint interiors up to
+    an overlap depth ``tol`` (separating-axis test over the edge normals of both)."""
+    for pass_ in range(2):
+        if pass_ == 0:
+            P, np_, Q, nq = V, n, W, m
+        else:
+            P, np_, Q, nq = W, m, V, n
+        for i in range(np_):
+            j = i + 1 if i + 1 < np_ else 0
+            ex = P[j, 0] - P[i, 0]
+            ey = P[j, 1] - P[i, 1]
+            L = math.sqrt(ex * ex + ey * ey)
+            if L < 1e-12:
+                continue
+            nx = ey / L
+            ny = -ex / L
+            c = nx * P[i, 0] + ny * P[i, 1]
+            lo = np.inf
+            for k in range(nq):
+                d = nx * Q[k, 0] + ny * Q[k, 1] - c
+                if d < lo:
+                    lo = d
+            if lo >= -tol:
+                return True
+    return False
+
+
+@njit(cache=True)
+def _clean_convex(src, n, dst):
+    """Copy the convex CCW polygon src[:n] to dst without (near-)duplicate and collinear
+    vertices (same relative tolerance as ConvexPolygon). Returns the vertex count."""
+    if n < 3:
+        return 0
+    xmin = np.inf
+    xmax = -np.inf
+    ymin = np.inf
+    ymax = -np.inf
+    for i in range(n):
+        xmin = min(xmin, src[i, 0])
+        xmax = max(xmax, src[i, 0])
+        ymin = min(ymin, src[i, 1])
+        ymax = max(ymax, src[i, 1])
+    ext = max(xmax - xmin, ymax - ymin)
+    eps = 1e-12 * ext * ext
+    m = n
+    for i in range(n):
+        dst[i, 0] = src[i, 0]
+        dst[i, 1] = src[i, 1]
+    changed = True
+    while changed and m >= 3:
+        changed = False
+        i = 0
+        while i < m and m >= 3:
+            a = i - 1 if i > 0 else m - 1
+            c = i + 1 if i + 1 < m else 0
+            cr = (dst[i, 0] - dst[a, 0]) * (dst[c, 1] - dst[a, 1]) - (dst[i, 1] - dst[a, 1]) * (
+                dst[c, 0] - dst[a, 0]
+            )
+            if cr <= eps:
+                for k in range(i, m - 1):
+                    dst[k, 0] = dst[k + 1, 0]
+                    dst[k, 1] = dst[k + 1, 1]
+                m -= 1
+                changed = True
+            else:
+                i += 1
+    if m < 3:
+        return 0
+    return m
+
+
+@njit(cache=True)
+def _edges_Ab(v, n, A, b):
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        ex = v[j, 0] - v[i, 0]
+        ey = v[j, 1] - v[i, 1]
+        L = math.sqrt(ex * ex + ey * ey)
+        A[i, 0] = ey / L
+        A[i, 1] = -ex / L
+        b[i] = A[i, 0] * v[i, 0] + A[i, 1] * v[i, 1]
+
+
+@njit(cache=True)
+def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp):
+    """Algorithm 1, lines 6-12, for one seed: grow the convex valid region around (sx, sy)
+    inside the search area sV[:ns]. Writes the (uncleaned) region into ``buf`` and returns
+    its vertex count (0 if degenerate)."""
+    n = ns
+    for i in range(ns):
+        buf[i, 0] = sV[i, 0]
+        buf[i, 1] = sV[i, 1]
+    P = on.shape[0]
+    active = active0.copy()
+    n_active = 0
+    for k in range(P):
+        if active[k]:
+            n_active += 1
+    n_lines = 0
+    while n_active > 0:
+        # closest boundary (edge segment) of the active invalid polygons
+        best = np.inf
+        bk = -1
+        be = -1
+        bt = 0.0
+        for k in range(P):
+            if not active[k]:
+                continue
+            m = on[k]
+            # cheap lower bound of the distance: the largest violated inequality
+            lb = -np.inf
+            for i in range(m):
+                r = oA[k, i, 0] * sx + oA[k, i, 1] * sy - ob[k, i]
+                if r > lb:
+                    lb = r
+            if lb > 0.0 and lb * lb >= best:
+                continue
+            for i in range(m):
+                j = i + 1 if i + 1 < m else 0
+                _, _, d2, t = _closest_on_segment(
+                    sx, sy, oV[k, i, 0], oV[k, i, 1], oV[k, j, 0], oV[k, j, 1]
+                )
+                if d2 < best:
+                    best = d2
+                    bk = k
+                    be = i
+                    bt = t
+        # lazy deactivation (same result as testing all after each cut): the closest
+        # active polygon must still meet the region, else it is inactive
+        if n_lines > 0 and _separated(oV[bk], on[bk], buf, n, _SEP_TOL_M):
+            active[bk] = False
+            n_active -= 1
+            continue
+        m = on[bk]
+        e = be
+        res = oA[bk, e, 0] * sx + oA[bk, e, 1] * sy - ob[bk, e]
+        # closest point at a vertex: of the two adjacent edges take the more violated one
+        if bt <= 0.0 or bt >= 1.0:
+            e2 = (e - 1 + m) % m if bt <= 0.0 else (e + 1) % m
+            res2 = oA[bk, e2, 0] * sx + oA[bk, e2, 1] * sy - ob[bk, e2]
+            if res2 > res:
+                e = e2
+                res = res2
+        if res < 0.0:  # round-off (seed on the boundary): most violated edge
+            for i in range(m):
+                r = oA[bk, i, 0] * sx + oA[bk, i, 1] * sy - ob[bk, i]
+                if r > res:
+                    res = r
+                    e = i
+        # region side of the edge line: oA . x >= ob  <=>  -oA . x <= -ob
+        n = _clip_halfplane(buf, n, -oA[bk, e, 0], -oA[bk, e, 1], -ob[bk, e], tmp)
+        for i in range(n):
+            buf[i, 0] = tmp[i, 0]
+            buf[i, 1] = tmp[i, 1]
+        active[bk] = False
+        n_active -= 1
+        n_lines += 1
+        if n < 3:
+            return 0
+        # cheap part of "remove all inactive boundaries": polygons beyond the new line
+        la0 = -oA[bk, e, 0]
+        la1 = -oA[bk, e, 1]
+        lb0 = -ob[bk, e]
+        for k in range(P):
+            if active[k]:
+                beyond = True
+                for i in range(on[k]):
+                    if la0 * oV[k, i, 0] + la1 * oV[k, i, 1] - lb0 < -_SEP_TOL_M:
+                        beyond = False
+                        break
+                if beyond:
+                    active[k] = False
+                    n_active -= 1
+    return n
+
+
+@njit(cache=True)
+def _in_regions(px, py, RA, Rb, Rn, R):
+    for r in range(R):
+        inside = True
+        for i in range(Rn[r]):
+            if RA[r, i, 0] * px + RA[r, i, 1] * py > Rb[r, i]:
+                inside = False
+                break
+        if inside:
+            return True
+    return False
+
+
+@njit(cache=True)
+def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
+              RV, RA, Rb, Rn, RS, R, buf, tmp, clean):
+    """Algorithm 1, lines 5-14, for one seed: skip it if invalid or already covered, else
+    grow its region and store it at index R (``RS[R] = (area, cx, cy)``). The region
+    arrays must have room for index R. Returns (new R, grown?)."""
+    ns = sV.shape[0]
+    if not _valid(px, py, sA, sb, ns, oA, ob, on, tol):
+        return R, False
+    if _in_regions(px, py, RA, Rb, Rn, R):
+        return R, False
+    n = _grow_region(px, py, sV, ns, oV, oA, ob, on, active0, buf, tmp)
+    n = _clean_convex(buf, n, clean)
+    if n < 3:
+        return R, True
+    area, cx, cy = _area_centroid(clean[:n])
+    if area < min_area:
+        return R, True
+    for i in range(n):
+        RV[R, i, 0] = clean[i, 0]
+        RV[R, i, 1] = clean[i, 1]
+    _edges_Ab(clean, n, RA[R], Rb[R])
+    Rn[R] = n
+    RS[R, 0] = area
+    RS[R, 1] = cx
+    RS[R, 2] = cy
+    return R + 1, True
+
+
+@njit(cache=True)
+def _find_regions_kernel(
+    seeds, first_tol, sV, sA, sb, oV, oA, ob, on, refine, refine_offset, min_area
+):
+    """Algorithm 1 over ``seeds`` (row 0 checked with tolerance ``first_tol``), then the
+    refinement seeds. Returns the packed regions (V, A, b, n), their (area, cx, cy) and the
+    number of seeds grown."""
+    ns = sV.shape[0]
+    P = on.shape[0]
+    # invalid polygons that meet the search area's interior
+    active0 = np.zeros(P, dtype=np.bool_)
+    for k in range(P):
+        active0[k] = not _separated(oV[k], on[k], sV, ns, _SEP_TOL_M)
+    nmax = ns + P + 2
+    cap = 16
+    RV = np.zeros((cap, nmax, 2))
+    RA = np.zeros((cap, nmax, 2))
+    Rb = np.zeros((cap, nmax))
+    Rn = np.zeros(cap, dtype=np.int64)
+    RS = np.zeros((cap, 3))
+    R = 0
+    buf = np.empty((2 * nmax + 8, 2))
+    tmp = np.empty((2 * nmax + 8, 2))
+    clean = np.empty((2 * nmax + 8, 2))
+    n_grown = 0
+
+    # lines for the refinement: search-area edges and edges of active invalid polygons
+    n_lines = ns
+    for k in range(P):
+        if active0[k]:
+            n_lines += on[k]
+    LA = np.empty((n_lines, 2))
+    Lb = np.empty(n_lines)
+    q = 0
+    for i in range(ns):
+        LA[q, 0] = sA[i, 0]
+        LA[q, 1] = sA[i, 1]
+        Lb[q] = sb[i]
+        q += 1
+    for k in range(P):
+        if active0[k]:
+            for i in range(on[k]):
+                LA[q, 0] = oA[k, i, 0]
+                LA[q, 1] = oA[k, i, 1]
+                Lb[q] = ob[k, i]
+                q += 1
+
+    n_pairs = (n_lines * (n_lines - 1)) // 2 if refine else 0
+    n_seeds = seeds.shape[0]
+    li = 0
+    lj = 0
+    for s in range(n_seeds + n_pairs):
+        if R + 4 >= cap:  # room for the (up to 4) regions of this step
+            cap *= 2
+            RV2 = np.zeros((cap, nmax, 2))
+            RA2 = np.zeros((cap, nmax, 2))
+            Rb2 = np.zeros((cap, nmax))
+            Rn2 = np.zeros(cap, dtype=np.int64)
+            RS2 = np.zeros((cap, 3))
+            RV2[:R] = RV[:R]
+            RA2[:R] = RA[:R]
+            Rb2[:R] = Rb[:R]
+            Rn2[:R] = Rn[:R]
+            RS2[:R] = RS[:R]
+            RV, RA, Rb, Rn, RS = RV2, RA2, Rb2, Rn2, RS2
+        if s < n_seeds:
+            tol = first_tol if s == 0 else 0.0
+            R, grown = _try_seed(seeds[s, 0], seeds[s, 1], tol, sV, sA, sb, oV, oA, ob, on,
+                                 active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
+            n_grown += grown
+            continue
+        # refinement: next pair of lines (li, lj)
+        lj += 1
+        if lj >= n_lines:
+            li += 1
+            lj = li + 1
+        a0 = LA[li, 0]
+        a1 = LA[li, 1]
+        c0 = LA[lj, 0]
+        c1 = LA[lj, 1]
+        det = a0 * c1 - a1 * c0
+        if abs(det) < 1e-9:
+            continue
+        vx = (Lb[li] * c1 - a1 * Lb[lj]) / det
+        vy = (a0 * Lb[lj] - Lb[li] * c0) / det
+        # a corner of a valid cell is a (closed) valid point
+        if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
+            continue
+        # all four candidates are covered if v is deep enough inside a found region
+        deep = False
+        for r in range(R):
+            inside = True
+            for i in range(Rn[r]):
+                if RA[r, i, 0] * vx + RA[r, i, 1] * vy - Rb[r, i] > -2.0 * refine_offset:
+                    inside = False
+                    break
+            if inside:
+                deep = True
+                break
+        if deep:
+            continue
+        for quad in range(4):
+            s1 = 1.0 if (quad & 1) == 0 else -1.0
+            s2 = 1.0 if (quad & 2) == 0 else -1.0
+            # quadrant bisector: sum of the signed unit line directions
+            bx = s1 * -a1 + s2 * -c1
+            by = s1 * a0 + s2 * c0
+            L = math.sqrt(bx * bx + by * by)
+            px = vx + refine_offset * bx / L
+            py = vy + refine_offset * by / L
+            R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
+                                 active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
+            n_grown += grown
+    return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
+
+
+@njit(cache=True)
+def _grid_seeds(first, has_first, lo_x, lo_y, hi_x, hi_y, h, sA, sb):
+    """First seed (if any) followed by the grid points (spacing h, centred in the bounding
+    box, half a spacing or more from its sides) inside the search area."""
+    nx = max(1, int(math.ceil((hi_x - lo_x) / h - 1e-9)))
+    ny = max(1, int(math.ceil((hi_y - lo_y) / h - 1e-9)))
+    ox = lo_x + 0.5 * ((hi_x - lo_x) - (nx - 1) * h)
+    oy = lo_y + 0.5 * ((hi_y - lo_y) - (ny - 1) * h)
+    out = np.empty((nx * ny + 1, 2))
+    m = 0
+    if has_first:
+        out[0, 0] = first[0]
+        out[0, 1] = first[1]
+        m = 1
+    ns = sb.shape[0]
+    for j in range(ny):
+        y = oy + j * h
+        for i in range(nx):
+            x = ox + i * h
+            inside = True
+            for r in range(ns):
+                if sA[r, 0] * x + sA[r, 1] * y > sb[r]:
+                    inside = False
+                    break
+            if inside:
+                out[m, 0] = x
+                out[m, 1] = y
+                m += 1
+    return out[:m]
+
+
+@njit(cache=True)
+def _closest_in_packed(data, counts, px, py):
+    """Closest point to p in the union of the packed convex regions.
+    ``data[r, i] = (vx, vy, ax, ay, b)``. Returns (qx, qy, region index)."""
+    best = np.inf
+    bi = -1
+    bqx = px
+    bqy = py
+    for r in range(counts.shape[0]):
+        n = counts[r]
+        worst = -np.inf
+        for i in range(n):
+            res = data[r, i, 2] * px + data[r, i, 3] * py - data[r, i, 4]
+            if res > worst:
+                worst = res
+        if worst <= 0.0:
+            return px, py, r
+        # the largest violation is a lower bound of the distance to the region
+        if worst * worst >= best:
+            continue
+        for i in range(n):
+            j = i + 1 if i + 1 < n else 0
+            qx, qy, d2, _ = _closest_on_segment(
+                px, py, data[r, i, 0], data[r, i, 1], data[r, j, 0], data[r, j, 1]
+            )
+            if d2 < best:
+                best = d2
+                bqx = qx
+                bqy = qy
+                bi = r
+    return bqx, bqy, bi
+
+
+# ===================================================================== public API
+class PackedRegions:
+    """Convex regions packed for fast closest-point queries.
+
+    ``data`` (R, N, 5): per region and edge i: vertex i (x, y) [m], unit outward normal of
+    edge i -> i+1, offset b [m]; ``counts`` (R,) vertex counts; ``regions`` the polygons.
+    """
+
+    __slots__ = ("data", "counts", "regions")
+
+    def __init__(self, regions: Sequence[ConvexPolygon]) -> None:
+        regions = tuple(_check_polygon(r, f"regions[{i}]") for i, r in enumerate(regions))
+        if not regions:
+            raise ValueError("PackedRegions: no regions (the valid area is empty)")
+        V, A, b, n = pack_polygons(regions)
+        self.data = np.ascontiguousarray(np.concatenate((V, A, b[:, :, None]), axis=2))
+        self.counts = n
+        self.regions = regions
+        self.data.setflags(write=False)
+        self.counts.setflags(write=False)
+
+    def __len__(self) -> int:
+        return len(self.regions)
+
+    def closest_point(self, x) -> tuple[np.ndarray, int]:
+        """Closest point [m] to ``x`` (2,) in the union of the regions and its region index
+        (``x`` itself and the first region containing it if ``x`` is inside one)."""
+        if len(x) != 2:
+            raise ValueError(f"closest_point_in_regions: x must have 2 entries, got {len(x)}")
+        px = float(x[0])
+        py = float(x[1])
+        if not (math.isfinite(px) and math.isfinite(py)):
+            raise ValueError(f"closest_point_in_regions: x contains NaN or inf: {x}")
+        qx, qy, r = _closest_in_packed(self.data, self.counts, px, py)
+        return np.array((qx, qy)), r
+
+
+_PACK_CACHE: dict[tuple, PackedRegions] = {}
+_PACK_CACHE_SIZE = 16
+
+
+def _packed(regions) -> PackedRegions:
+    if isinstance(regions, PackedRegions):
+        return regions
+    key = tuple(map(id, regions))
+    pk = _PACK_CACHE.get(key)
+    if pk is not None:
+        return pk
+    pk = PackedRegions(regions)  # raises ValueError on an empty list
+    if len(_PACK_CACHE) >= _PACK_CACHE_SIZE:
+        _PACK_CACHE.pop(next(iter(_PACK_CACHE)))
+    # the cached PackedRegions holds the polygons, so their ids cannot be reused meanwhile
+    _PACK_CACHE[key] = pk
+    return pk
+
+
+def closest_point_in_regions(
+    regions: "Sequence[ConvexPolygon] | PackedRegions", x
+) -> tuple[np.ndarray, int]:
+    """Closest point [m] to ``x`` (2,) in the union of convex ``regions`` (exact Euclidean
+    projection onto each region, best of all) and the index of its region.
+
+    ``regions``: a list of ConvexPolygon (packed on first use and cached by the identity of
+    its polygons) or a :class:`PackedRegions`. Raises ``ValueError`` if ``regions`` is empty
+    (no valid point exists) or ``x`` contains NaN/inf.
+    """
+    return _packed(regions).closest_point(x)
+
+
+def find_convex_regions(
+    search_area: ConvexPolygon,
+    invalid: Sequence[ConvexPolygon],
+    first_seed,
+    seed_spacing: float = DEFAULT_SEED_SPACING_M,
+    refine: bool = True,
+) -> list[ConvexPolygon]:
+    """Paper Algorithm 1: convex valid regions covering ``search_area`` minus the interiors
+    of the ``invalid`` polygons (frame of the inputs, metres).
+
+    first_seed: the ideal foothold (2,) [m], grown first; ``None`` for grid seeds only.
+    seed_spacing: seed grid spacing [m].
+    refine: add the line-intersection seeds that close slivers the grid misses (module doc).
+
+    Returns the regions (possibly overlapping; ``[]`` if the valid area is empty or has
+    zero area). Raises ``ValueError`` for NaN/degenerate input, a non-positive spacing, or
+    a ``first_seed`` that is outside the search area or inside an invalid polygon while the
+    valid area is not empty.
+    """
+    search_area = _check_polygon(search_area, "search_area")
+    invalid = [_check_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)]
+    if not (isinstance(seed_spacing, (int, float)) and math.isfinite(seed_spacing)
+            and seed_spacing > 0.0):
+        raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing}")
+    has_first = first_seed is not None
+    first = _check_point(first_seed, "first_seed") if has_first else np.zeros(2)
+    sV = np.ascontiguousarray(search_area.vertices)
+    sA = np.ascontiguousarray(search_area.A)
+    sb = np.ascontiguousarray(search_area.b)
+    oV, oA, ob, on = pack_polygons(invalid)
+    lo = sV.min(axis=0)
+    hi = sV.max(axis=0)
+    n_grid = math.ceil((hi[0] - lo[0]) / seed_spacing) * math.ceil((hi[1] - lo[1]) / seed_spacing)
+    if n_grid > _MAX_GRID_SEEDS:
+        raise ValueError(
+            f"seed_spacing {seed_spacing} m gives {n_grid} grid seeds over the search area "
+            f"(limit {_MAX_GRID_SEEDS})"
+        )
+    first_ok = True
+    if has_first:
+        first_ok = bool(_valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on,
+                               _FIRST_SEED_TOL_M))
+    seeds = _grid_seeds(first, has_first and first_ok, lo[0], lo[1], hi[0], hi[1],
+                        float(seed_spacing), sA, sb)
+    RV, RA, Rb, Rn, RS, _ = _find_regions_kernel(
+        seeds, _FIRST_SEED_TOL_M if (has_first and first_ok) else 0.0, sV, sA, sb,
+        oV, oA, ob, on, bool(refine), REFINE_OFFSET_M, MIN_REGION_AREA_M2,
+    )
+    if not first_ok and len(Rn) > 0:
+        where = ("outside the search area"
+                 if not search_area.contains(first, tol=_FIRST_SEED_TOL_M)
+                 else "inside an invalid polygon")
+        raise ValueError(f"first_seed {first.tolist()} is not valid: it is {where}")
+    return [
+        ConvexPolygon._from_clean(RV[r, : Rn[r]], RA[r, : Rn[r]], Rb[r, : Rn[r]], RS[r])
+        for r in range(len(Rn))
+    ]
