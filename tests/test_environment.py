@@ -62,8 +62,12 @@ def test_add_move_update_remove_and_version() -> None:
     assert [o.id for o in env.obstacles] == [1, "wall"]
     env.remove_obstacle(1)
     assert env.version == 6 and [o.id for o in env.obstacles] == ["wall"]
-    for bad in (lambda: env.remove_obstacle(1), lambda: env.move_obstacle(1, np.eye(3), np.zeros(3)),
-                lambda: env.update_obstacle(7, [PointSSV([0, 0, 0], 0.1)]), lambda: env.obstacle(1)):
+    for bad in (
+        lambda: env.remove_obstacle(1),
+        lambda: env.move_obstacle(1, np.eye(3), np.zeros(3)),
+        lambda: env.update_obstacle(7, [PointSSV([0, 0, 0], 0.1)]),
+        lambda: env.obstacle(1),
+    ):
         with pytest.raises(ValueError, match="no obstacle"):
             bad()
     assert env.version == 6  # failed calls change nothing
@@ -133,7 +137,8 @@ def test_flat_surface_and_containment() -> None:
     # Oracle: inside a convex polygon iff the point is left of all edges (angles sum 2 pi).
     for (x, y), got in zip(pts, inside):
         v = hexa[:, :2] - [x, y]
-        a = np.arctan2(np.roll(v, -1, 0)[:, 1], np.roll(v, -1, 0)[:, 0]) - np.arctan2(v[:, 1], v[:, 0])
+        w = np.roll(v, -1, 0)
+        a = np.arctan2(w[:, 1], w[:, 0]) - np.arctan2(v[:, 1], v[:, 0])
         a = (a + np.pi) % (2 * np.pi) - np.pi
         assert got == (abs(np.sum(a)) > np.pi)
 
@@ -228,7 +233,8 @@ def test_solid_box_is_box_grown_by_radius(radius_m: float) -> None:
     rng = np.random.default_rng(2)
     R = rot_z(yaw)
     inside = center + (rng.uniform(-0.5, 0.5, size=(600, 3)) * size) @ R.T
-    corners = center + (np.array(np.meshgrid([-.5, .5], [-.5, .5], [-.5, .5])).reshape(3, -1).T * size) @ R.T
+    unit_corners = np.array(np.meshgrid([-0.5, 0.5], [-0.5, 0.5], [-0.5, 0.5])).reshape(3, -1).T
+    corners = center + (unit_corners * size) @ R.T
     pts = np.vstack([inside, corners])
     D = pairwise_distances_packed(pack_ssvs([PointSSV(p, 0.0) for p in pts]), env.packed())
     assert np.all(D.min(axis=1) <= 1e-12)

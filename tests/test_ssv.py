@@ -337,7 +337,9 @@ def test_transformed_preserves_distance() -> None:
 
 def _random_set(rng: np.random.Generator, n: int, spread: float) -> list[SSV]:
     kinds = ["point", "line", "triangle"]
-    return [random_ssv(rng, kinds[rng.integers(3)], rng.uniform(-spread, spread, 3)) for _ in range(n)]
+    return [
+        random_ssv(rng, kinds[rng.integers(3)], rng.uniform(-spread, spread, 3)) for _ in range(n)
+    ]
 
 
 def test_packed_pairwise_and_min() -> None:
@@ -385,6 +387,17 @@ def test_packed_from_arrays_transform_and_empty() -> None:
         PackedSSVs.from_arrays(np.zeros((1, 3, 3)), [3], [0.1])
     with pytest.raises(ValueError, match="radii"):
         PackedSSVs.from_arrays(np.zeros((1, 3, 3)), [0], [-0.1])
+    bad = np.zeros((1, 3, 3))
+    bad[0, 1, 2] = np.nan
+    with pytest.raises(ValueError, match="finite"):
+        PackedSSVs.from_arrays(bad, [1], [0.1])
+    PackedSSVs.from_arrays(bad, [0], [0.1])  # unused row of a point: ignored, padded
+    with pytest.raises(ValueError, match="need points"):
+        PackedSSVs.from_arrays(np.zeros((2, 3, 3)), [0], [0.1])
+    with pytest.raises(ValueError, match="rotation"):
+        p.transformed(np.diag([1.0, 1.0, -1.0]), np.zeros(3))
+    with pytest.raises(ValueError, match="finite"):
+        p.transformed(np.eye(3), [0.0, np.inf, 0.0])
 
 
 def test_packed_degenerate_rows_are_handled() -> None:

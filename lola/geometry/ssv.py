@@ -201,7 +201,11 @@ def _closest_on_triangle(p, a, b, c):
         return best
     v = vb / den
     w = vc / den
-    return (a[0] + ab[0] * v + ac[0] * w, a[1] + ab[1] * v + ac[1] * w, a[2] + ab[2] * v + ac[2] * w)
+    return (
+        a[0] + ab[0] * v + ac[0] * w,
+        a[1] + ab[1] * v + ac[1] * w,
+        a[2] + ab[2] * v + ac[2] * w,
+    )
 
 
 @njit(cache=True)
@@ -617,12 +621,14 @@ def PointSSV(center: Sequence[float] | np.ndarray, radius_m: float) -> SSV:
     return SSV("point", np.asarray(center, dtype=np.float64).reshape(1, -1), radius_m)
 
 
-def LineSSV(a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, radius_m: float) -> SSV:
+def LineSSV(
+    a: Sequence[float] | np.ndarray, b: Sequence[float] | np.ndarray, radius_m: float
+) -> SSV:
     """Capsule of ``radius_m`` [m] around segment [a, b] (3,) [m].
 
     Raises ValueError when |b - a| < MIN_SEGMENT_LENGTH_M (use PointSSV).
     """
-    pts = np.array([np.asarray(a, dtype=np.float64).reshape(-1), np.asarray(b, dtype=np.float64).reshape(-1)])
+    pts = np.array([np.asarray(x, dtype=np.float64).reshape(-1) for x in (a, b)])
     ssv = SSV("line", pts, radius_m)
     if np.linalg.norm(ssv.points_m[1] - ssv.points_m[0]) < MIN_SEGMENT_LENGTH_M:
         raise ValueError(f"LineSSV: degenerate segment, a == b == {ssv.points_m[0].tolist()}")
@@ -644,7 +650,7 @@ def TriangleSSV(
     ssv = SSV("triangle", pts, radius_m)
     q = ssv.points_m
     area2 = np.linalg.norm(np.cross(q[1] - q[0], q[2] - q[0]))
-    longest2 = max(np.sum((q[1] - q[0]) ** 2), np.sum((q[2] - q[1]) ** 2), np.sum((q[0] - q[2]) ** 2))
+    longest2 = float(np.max(np.sum((np.roll(q, -1, axis=0) - q) ** 2, axis=1)))
     if longest2 < MIN_SEGMENT_LENGTH_M**2 or area2 <= 1e-9 * longest2:
         raise ValueError(f"TriangleSSV: degenerate (collinear) corners {q.tolist()}")
     return ssv
@@ -658,7 +664,9 @@ def ssv_distance(a: SSV, b: SSV) -> tuple[float, np.ndarray, np.ndarray]:
     d < 0 (overlap) they are the closest points of the cores. Both SSVs must
     be expressed in the same frame.
     """
-    d, wa, wb = ssv_distance_kernel(a._padded, a.kind_code, a.radius_m, b._padded, b.kind_code, b.radius_m)
+    d, wa, wb = ssv_distance_kernel(
+        a._padded, a.kind_code, a.radius_m, b._padded, b.kind_code, b.radius_m
+    )
     return float(d), np.array(wa), np.array(wb)
 
 
@@ -704,7 +712,9 @@ class PackedSSVs:
             )
         err = _check_and_pad(P, k, r)
         if err == 1:
-            raise ValueError(f"PackedSSVs: kind codes must be 0, 1 or 2, got {np.unique(k).tolist()}")
+            raise ValueError(
+                f"PackedSSVs: kind codes must be 0, 1 or 2, got {np.unique(k).tolist()}"
+            )
         if err:
             raise ValueError("PackedSSVs: points must be finite and radii finite and >= 0")
         return PackedSSVs._build(P, k, r)

@@ -19,7 +19,6 @@ packed SSV arrays until the next change. Frames: world W, z up, metres.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-import logging
 import math
 from typing import Iterable, Sequence, Union
 
@@ -33,8 +32,6 @@ from lola.geometry.ssv import (
     min_distance_packed,
     pack_ssvs,
 )
-
-logger = logging.getLogger(__name__)
 
 ObjectId = Union[int, str]
 
@@ -142,7 +139,9 @@ class SteppableSurface:
         else:
             n = np.array(self.normal, dtype=np.float64).reshape(-1)
             if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-12:
-                raise ValueError(f"{what}: normal must be a finite non-zero 3-vector, got {self.normal!r}")
+                raise ValueError(
+                    f"{what}: normal must be a finite non-zero 3-vector, got {self.normal!r}"
+                )
             n = n / np.linalg.norm(n)
         if n[2] <= MIN_SURFACE_NORMAL_Z:
             raise ValueError(
@@ -156,21 +155,24 @@ class SteppableSurface:
             )
         # Convexity of the xy projection: only left turns, winding once.
         exy = E[:, :2]
-        turn = exy[:, 0] * np.roll(exy, -1, axis=0)[:, 1] - exy[:, 1] * np.roll(exy, -1, axis=0)[:, 0]
+        enext = np.roll(exy, -1, axis=0)
+        turn = exy[:, 0] * enext[:, 1] - exy[:, 1] * enext[:, 0]
         lxy = np.linalg.norm(exy, axis=1)
         scale = lxy * np.roll(lxy, -1)
         if np.any(turn < -1e-12 * scale) or np.any(lxy < 1e-12):
             raise ValueError(f"{what}: polygon is not convex (seen from above)")
-        ang = np.arctan2(turn, np.sum(exy * np.roll(exy, -1, axis=0), axis=1))
-        if abs(np.sum(ang) - 2.0 * math.pi) > 1e-6:
-            raise ValueError(f"{what}: polygon is self-intersecting (winds {np.sum(ang) / (2 * math.pi):.2f} times)")
+        winding = np.sum(np.arctan2(turn, np.sum(exy * enext, axis=1))) / (2.0 * math.pi)
+        if abs(winding - 1.0) > 1e-6:
+            raise ValueError(f"{what}: polygon is self-intersecting (winds {winding:.2f} times)")
         C.setflags(write=False)
         n.setflags(write=False)
         object.__setattr__(self, "corners_m", C)
         object.__setattr__(self, "normal", n)
         r = float(self.edge_radius_m)
         if not math.isfinite(r) or r < 0.0:
-            raise ValueError(f"{what}: edge_radius_m must be finite and >= 0, got {self.edge_radius_m!r}")
+            raise ValueError(
+                f"{what}: edge_radius_m must be finite and >= 0, got {self.edge_radius_m!r}"
+            )
         object.__setattr__(self, "edge_radius_m", r)
         object.__setattr__(
             self, "_edges", tuple(LineSSV(C[i], C[(i + 1) % n_c], r) for i in range(n_c))
@@ -431,8 +433,10 @@ def box_obstacle(
     """
     c = np.array(center, dtype=np.float64).reshape(-1)
     sz = np.array(size, dtype=np.float64).reshape(-1)
-    if c.shape != (3,) or sz.shape != (3,) or not (np.all(np.isfinite(c)) and np.all(np.isfinite(sz))):
-        raise ValueError(f"box_obstacle: center and size must be finite 3-vectors, got {center!r}, {size!r}")
+    if c.shape != (3,) or sz.shape != (3,) or not np.all(np.isfinite(np.r_[c, sz])):
+        raise ValueError(
+            f"box_obstacle: center and size must be finite 3-vectors, got {center!r}, {size!r}"
+        )
     if np.any(sz <= 0.0):
         raise ValueError(f"box_obstacle: size must be positive, got {sz.tolist()}")
     if not math.isfinite(yaw):
@@ -443,7 +447,9 @@ def box_obstacle(
     if solid is None:
         solid = r > 0.0
     if solid and r == 0.0:
-        raise ValueError("box_obstacle: a solid box needs radius_m > 0 (zero-radius triangles have no volume)")
+        raise ValueError(
+            "box_obstacle: a solid box needs radius_m > 0 (zero-radius triangles have no volume)"
+        )
     h = 0.5 * sz
     R = _rotation_z(yaw)
 
@@ -476,7 +482,8 @@ def box_obstacle(
         if n_fill > MAX_BOX_FILL_SLICES:
             raise ValueError(
                 f"box_obstacle: radius_m {r} m needs {n_fill} fill slices for a solid box of "
-                f"size {sz.tolist()} (max {MAX_BOX_FILL_SLICES}); increase radius_m or pass solid=False"
+                f"size {sz.tolist()} (max {MAX_BOX_FILL_SLICES}); "
+                "increase radius_m or pass solid=False"
             )
         for m in range(n_fill):
             zk = -band + (m + 0.5) * 2.0 * band / n_fill
