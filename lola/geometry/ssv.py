@@ -28,6 +28,23 @@ from typing import Iterable, Sequence
 import numpy as np
 from numba import njit
 
+__all__ = [
+    "KIND_LINE",
+    "KIND_POINT",
+    "KIND_TRIANGLE",
+    "LineSSV",
+    "PackedSSVs",
+    "PointSSV",
+    "SSV",
+    "TriangleSSV",
+    "core_closest_points",
+    "min_distance_packed",
+    "pack_ssvs",
+    "pairwise_distances_packed",
+    "ssv_distance",
+    "ssv_distance_kernel",
+]
+
 #: Kind codes used in packed arrays.
 KIND_POINT = 0
 KIND_LINE = 1
