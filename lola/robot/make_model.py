@@ -15,7 +15,7 @@ PD controller (``drake:controller_gains``, used by Drake's SAP-family discrete
 solvers as implicit joint-level position control) and a motor reflected
 inertia (``drake:rotor_inertia`` * ``drake:gear_ratio``^2). Derivative gains
 are chosen for critical damping of the joint with its reflected inertia plus
-the rigid distal subtree's inertia about the joint axis.
+the inertia it moves (``PD_DAMPING_RATIO``, ``STANCE_LOADED_JOINTS``).
 """
 
 from __future__ import annotations
@@ -59,23 +59,31 @@ SMALL_LINK_MASSES_KG = {
 #: gear ratio). Reflected inertia = rotor * ratio^2. Estimates for LOLA's
 #: harmonic-drive and roller-screw joints.
 ACTUATOR_DATA = {
-    "pelvis_rotation": (5000.0, 3.0e-5, 100.0),
-    "pelvis_adduction": (8000.0, 4.0e-5, 100.0),
-    "hip_rotation": (5000.0, 3.0e-5, 100.0),
-    "hip_adduction": (8000.0, 4.0e-5, 100.0),
-    "hip_flexion": (8000.0, 4.0e-5, 100.0),
-    "knee_flexion": (8000.0, 4.0e-5, 100.0),
-    "ankle_adduction": (6000.0, 3.0e-5, 100.0),
-    "ankle_flexion": (8000.0, 4.0e-5, 100.0),
-    "toe_flexion": (2000.0, 2.0e-6, 100.0),
+    "pelvis_rotation": (8000.0, 3.0e-5, 100.0),
+    "pelvis_adduction": (15000.0, 4.0e-5, 100.0),
+    "hip_rotation": (8000.0, 3.0e-5, 100.0),
+    "hip_adduction": (15000.0, 4.0e-5, 100.0),
+    "hip_flexion": (20000.0, 4.0e-5, 100.0),
+    "knee_flexion": (20000.0, 4.0e-5, 100.0),
+    "ankle_adduction": (15000.0, 3.0e-5, 100.0),
+    "ankle_flexion": (20000.0, 4.0e-5, 100.0),
+    "toe_flexion": (3000.0, 2.0e-6, 100.0),
     "shoulder_flexion": (1500.0, 1.0e-5, 100.0),
     "shoulder_adduction": (1500.0, 1.0e-5, 100.0),
     "elbow_flexion": (800.0, 5.0e-6, 100.0),
     "head_pan": (300.0, 2.0e-6, 100.0),
     "head_tilt": (300.0, 2.0e-6, 100.0),
 }
-#: Damping ratio of the joint PD loops (with the distal subtree's inertia).
+#: Damping ratio of the joint PD loops. The inertia each loop is damped for is
+#: the reflected inertia plus the rigid distal subtree's inertia about the
+#: axis; for the pelvis and leg joints, which carry the rest of the robot when
+#: a foot is on the ground, the larger of the distal and proximal inertias.
+#: (With distal inertias only, the robot's sway on its soles rang for seconds.)
 PD_DAMPING_RATIO = 1.0
+STANCE_LOADED_JOINTS = frozenset({
+    "pelvis_rotation", "pelvis_adduction", "hip_rotation", "hip_adduction", "hip_flexion",
+    "knee_flexion", "ankle_adduction", "ankle_flexion", "toe_flexion",
+})
 
 # --- Sole contact (hydroelastic, compliant) ----------------------------------
 #: Target vertical sole stiffness per foot (heel part + toe) [N/m] and damping
@@ -349,17 +357,27 @@ def _children(links: dict[str, Link]) -> dict[str, list[str]]:
     return kids
 
 
-def subtree_inertia_about_axis(links: dict[str, Link], joint: P.JointSpec) -> float:
-    """Inertia [kg m^2] of the rigid distal subtree of ``joint`` about its axis at q = 0."""
+def subtree_inertia_about_axis(
+    links: dict[str, Link], joint: P.JointSpec, distal: bool = True
+) -> float:
+    """Inertia [kg m^2] about ``joint``'s axis at q = 0 of the bodies on one side of it.
+
+    ``distal``: the rigid subtree the joint carries; otherwise all the other
+    bodies (the proximal side, e.g. the whole robot above a stance ankle).
+    """
     kids = _children(links)
     origin = np.array(links[joint.child].pose_m)
     axis = np.array(joint.axis) / np.linalg.norm(joint.axis)
-    total = 0.0
+    subtree = set()
     stack = [joint.child]
     while stack:
         name = stack.pop()
+        subtree.add(name)
         stack.extend(kids[name])
-        link = links[name]
+    total = 0.0
+    for name, link in links.items():
+        if (name in subtree) != distal:
+            continue
         r = np.array(link.pose_m) + np.array(link.inertial.com_m) - origin
         r_perp = r - axis * (r @ axis)
         total += axis @ link.inertial.inertia_kgm2 @ axis + link.inertial.mass_kg * (r_perp @ r_perp)
@@ -379,7 +397,10 @@ def actuator_gains(links: dict[str, Link]) -> dict[str, tuple[float, float, floa
     out = {}
     for j in P.JOINTS:
         kp, rotor, ratio = ACTUATOR_DATA[joint_base_name(j.name)]
-        inertia = rotor * ratio**2 + subtree_inertia_about_axis(links, j)
+        side_inertia = subtree_inertia_about_axis(links, j)
+        if joint_base_name(j.name) in STANCE_LOADED_JOINTS:
+            side_inertia = max(side_inertia, subtree_inertia_about_axis(links, j, distal=False))
+        inertia = rotor * ratio**2 + side_inertia
         kd = 2.0 * PD_DAMPING_RATIO * math.sqrt(kp * inertia)
         out[j.name] = (kp, kd, rotor, ratio)
     return out

@@ -225,16 +225,21 @@ def identify_sole_contact(
 def standing_real_time_factor(
     duration_s: float = 5.0, time_step_s: float = 1e-3, approximation: str = "sap"
 ) -> dict:
-    """Real-time factor of LOLA standing (plant + constant desired state only)."""
+    """Real-time factor of LOLA standing (plant + constant desired state only).
+
+    Reports wall-clock and process-CPU-time factors (the latter is less
+    sensitive to other load on the machine).
+    """
     sim = build_standing_sim(time_step_s, approximation)
     pctx = sim.plant.GetMyMutableContextFromRoot(sim.simulator.get_mutable_context())
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.simulator.AdvanceTo(duration_s)
-    wall = time.perf_counter() - t0
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     q = sim.plant.GetPositions(pctx)
     base_drift = float(np.linalg.norm(q[4:7] - sim.q0[4:7]))
     err = actuated_joint_positions(sim.plant, q, sim.instance) - actuated_joint_positions(
         sim.plant, sim.q0, sim.instance)
     return {"approximation": approximation, "time_step_s": time_step_s,
             "duration_s": duration_s, "wall_s": wall, "real_time_factor": duration_s / wall,
+            "cpu_s": cpu, "cpu_real_time_factor": duration_s / cpu,
             "base_drift_m": base_drift, "max_joint_error_rad": float(np.max(np.abs(err)))}
