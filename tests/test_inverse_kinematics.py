@@ -416,3 +416,16 @@ def test_capsule_distances_match_ssv_module():
         if d[k] > 0:
             assert np.linalg.norm(wa[k] - wb[k]) == pytest.approx(d[k], abs=1e-9)
             np.testing.assert_allclose(nrm[k], (wa[k] - wb[k]) / d[k], atol=1e-7)
+
+
+def test_builds_its_own_model_and_maps_joints(plant, q_stand):
+    ik = VelocityIK(VelocityIKConfig(w_momentum=0.0))
+    assert ik.plant is not plant and ik.num_positions == 31
+    assert ik.total_mass_kg == pytest.approx(plant.CalcTotalMass(plant.CreateDefaultContext()))
+    ik.reset(q_stand)
+    qj = ik.joint_positions(q_stand)
+    for i, name in enumerate(JOINT_NAMES):
+        assert qj[i] == q_stand[plant.GetJointByName(name).position_start()]
+    q_out, _ = ik.step(standing_target(), 1e-3)
+    np.testing.assert_allclose(q_out, qj, atol=1e-6)  # standing is a fixed point
+    np.testing.assert_array_equal(ik.joint_positions(ik.q_d), q_out)

@@ -133,6 +133,10 @@ class VelocityIKConfig:
     compute_diagnostics: bool = False
 
 
+#: Name used by lola.systems.local_control.
+IkConfig = VelocityIKConfig
+
+
 @dataclass
 class IKDiagnostics:
     """What the last :meth:`VelocityIK.step` saw and did.
@@ -337,18 +341,43 @@ def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
 # --- the IK ------------------------------------------------------------------
 
 
+def build_ik_plant() -> MultibodyPlant:
+    """A finalized continuous MultibodyPlant holding only LOLA (no scene graph): the IK's
+    internal model."""
+    from lola.robot.model import add_lola
+
+    plant = MultibodyPlant(0.0)
+    add_lola(plant)
+    plant.Finalize()
+    return plant
+
+
+
 class VelocityIK:
     """LOLA's velocity-level IK on an internal model (see the module docstring).
 
     plant: a finalized MultibodyPlant that holds LOLA (``lola.robot.model.add_lola``) and
     nothing else that moves; it is the controller's own model, never the simulation's.
+    ``VelocityIK(config)`` or ``VelocityIK()`` builds that plant itself.
     q0: initial desired configuration (plant positions: 7 floating base, quaternion
-    first, then the joints in the plant's order), e.g. a standing configuration.
+    first, then the joints in the plant's order), e.g. a standing configuration; default
+    ``lola.robot.model.standing_configuration(plant, knee_bend_rad=0.5)`` (call
+    :meth:`reset` to start elsewhere).
     config: gains and nullspace weights.
     """
 
-    def __init__(self, plant: MultibodyPlant, q0: np.ndarray,
+    def __init__(self, plant: MultibodyPlant | VelocityIKConfig | None = None,
+                 q0: np.ndarray | None = None,
                  config: VelocityIKConfig | None = None) -> None:
+        if plant is None or isinstance(plant, VelocityIKConfig):
+            if plant is not None and config is not None:
+                raise ValueError("pass the config once")
+            config = plant if plant is not None else config
+            plant = build_ik_plant()
+        if q0 is None:
+            from lola.robot.model import standing_configuration
+
+            q0 = standing_configuration(plant, knee_bend_rad=0.5)
         if not plant.is_finalized():
             raise ValueError("the IK's plant must be finalized")
         self.plant = plant
@@ -428,6 +457,33 @@ class VelocityIK:
     def v_desired(self) -> np.ndarray:
         """The last desired generalized velocity (plant velocities, 30), a copy."""
         return self._v.copy()
+
+    @property
+    def q_d(self) -> np.ndarray:
+        """Alias of :attr:`q_desired`."""
+        return self._q.copy()
+
+    @property
+    def num_positions(self) -> int:
+        """Size of q_d (31)."""
+        return self.plant.num_positions()
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Mass of the internal model [kg]."""
+        return float(self.plant.CalcTotalMass(self.context))
+
+    def imu_rotation_in_body(self) -> np.ndarray:
+        """R_BI (3x3): orientation of the ``imu`` frame in the upper-body frame."""
+        X = self.plant.GetFrameByName("imu").CalcPose(self.context, self._base_frame)
+        return X.rotation().matrix().copy()
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """The 24 joint angles [rad] of plant positions q, in ``parameters.JOINTS`` order."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.plant.num_positions(),):
+            raise ValueError(f"q must have {self.plant.num_positions()} entries, got {q.shape}")
+        return q[self._qj].copy()
 
     @property
     def q_joints(self) -> np.ndarray:
