@@ -427,5 +427,6 @@ def test_builds_its_own_model_and_maps_joints(plant, q_stand):
     for i, name in enumerate(JOINT_NAMES):
         assert qj[i] == q_stand[plant.GetJointByName(name).position_start()]
     q_out, _ = ik.step(standing_target(), 1e-3)
-    np.testing.assert_allclose(q_out, qj, atol=1e-6)  # standing is a fixed point
+    np.testing.assert_allclose(q_out, qj, atol=1e-4)  # only slow nullspace motion
+    assert task_errors(plant, ik.q_d, standing_target())[0] < 1e-6
     np.testing.assert_array_equal(ik.joint_positions(ik.q_d), q_out)
