@@ -432,3 +432,39 @@ def test_invalid_area_without_obstacles_and_custom_search_area():
     assert ia.obstacles == () and ia.enlarged == ()
     assert ia.search_area.area == pytest.approx(search.area)
     assert sum(p.area for p in ia.all) == pytest.approx(search.area - reach.area, rel=1e-9)
+
+
+def test_real_ssvs_packed_and_unpacked_give_the_same_invalid_area():
+    ssv_mod = pytest.importorskip("lola.geometry.ssv")
+    ssvs = [
+        ssv_mod.PointSSV([0.25, 0.3, 0.05], 0.04),
+        ssv_mod.LineSSV([0.0, 0.2, 0.0], [0.1, 0.35, 0.3], 0.03),
+        ssv_mod.TriangleSSV([0.3, 0.2, 0.0], [0.35, 0.25, 0.0], [0.3, 0.3, 0.1], 0.02),
+    ]
+    a = ground.invalid_area([0.0, 0.0], 0.0, "left", 0.2, ssvs)
+    b = ground.invalid_area([0.0, 0.0], 0.0, "left", 0.2, ssv_mod.pack_ssvs(ssvs))
+    assert a.obstacle_indices == b.obstacle_indices == (0, 1, 2)
+    assert a.obstacle_is_large == b.obstacle_is_large == (False, True, False)
+    for u, v in zip(a.all_vertices, b.all_vertices):
+        assert np.array_equal(u, v)
+    for s, p in zip(ssvs, a.obstacles):
+        assert np.allclose(p.vertices, ground.ssv_ground_polygon(s).vertices)
+    V, A, bb, n = a.packed()
+    assert V.shape[0] == len(a.all) and np.all(n == [p.n_edges for p in a.all])
+    for k, p in enumerate(a.all):
+        assert np.allclose(A[k, : n[k]], p.A) and np.allclose(bb[k, : n[k]], p.b)
+
+
+def test_invalid_area_bad_input():
+    with pytest.raises(ValueError, match="swing_side"):
+        ground.invalid_area([0, 0], 0.0, "up", 0.0)
+    with pytest.raises(ValueError, match="stance_xy"):
+        ground.invalid_area([0, np.inf], 0.0, "left", 0.0)
+    with pytest.raises(ValueError, match="foot_yaw_rad"):
+        ground.invalid_area([0, 0], 0.0, "left", np.nan)
+    with pytest.raises(ValueError, match="SSV 1"):
+        ground.invalid_area([0, 0], 0.0, "left", 0.0,
+                            [FakeSSV("point", np.zeros((1, 3)), 0.1),
+                             FakeSSV("point", np.full((1, 3), np.nan), 0.1)])
+    with pytest.raises(ValueError, match="SSV 0"):
+        ground.invalid_area([0, 0], 0.0, "left", 0.0, [FakeSSV("blob", np.zeros((1, 3)), 0.1)])

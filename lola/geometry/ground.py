@@ -260,15 +260,16 @@ def _minkowski(v, n, w, k, out):
 
 
 @njit(cache=True)
-def _obstacles_kernel(cores, counts, radii, large, n_circle, sx, sy, search, neg_foot, reach):
-    """All obstacles at once. cores (N, 3, 2) ground xy of the core points, counts (N,)
-    core point counts, radii (N,), large (N,) bool, search (S, 2) and reach (R, 2) ccw,
-    neg_foot (F, 2) the reflected foot outline at the foot yaw.
+def _obstacles_kernel(P, radii, h, n_circle, sx, sy, search, neg_foot, reach):
+    """All obstacles at once. P (N, 3, 3) core points [m] padded to three rows (unused rows
+    repeat a used point), radii (N,) [m] (already floored), h the step-over height [m],
+    search (S, 2) and reach (R, 2) ccw, neg_foot (F, 2) the reflected foot at the foot yaw.
 
-    Returns raw (N, cr, 2), raw_n (N,), enl (N, ce, 2), enl_n (N,), keep (N,), status (N,):
-    the ground polygon, the large- and foot-enlarged polygon, whether the latter meets
-    the reachable polygon, and the shadow status (1: stance foot inside the obstacle)."""
-    N = cores.shape[0]
+    Returns raw (N, cr, 2), raw_n (N,), enl (N, ce, 2), enl_n (N,), keep (N,), status (N,),
+    tops (N,): the ground polygon, the large- and foot-enlarged polygon, whether the latter
+    meets the reachable polygon, the shadow status (1: stance foot inside the obstacle) and
+    the SSV top [m]. An SSV is large iff top > h."""
+    N = P.shape[0]
     F = neg_foot.shape[0]
     cr = 3 * n_circle + 1
     cs = cr + 8
@@ -279,15 +280,23 @@ def _obstacles_kernel(cores, counts, radii, large, n_circle, sx, sy, search, neg
     enl_n = np.zeros(N, dtype=np.int64)
     keep = np.zeros(N, dtype=np.bool_)
     status = np.zeros(N, dtype=np.int64)
+    tops = np.empty(N)
     slox = np.min(search[:, 0])
     sloy = np.min(search[:, 1])
     shix = np.max(search[:, 0])
     shiy = np.max(search[:, 1])
     sh = np.empty((cs, 2))
+    core = np.empty((3, 2))
     for o in range(N):
-        nr = _circumscribed(cores[o], counts[o], radii[o], n_circle, raw[o])
+        top = P[o, 0, 2]
+        for i in range(3):
+            core[i, 0] = P[o, i, 0]
+            core[i, 1] = P[o, i, 1]
+            top = max(top, P[o, i, 2])
+        tops[o] = top + radii[o]
+        nr = _circumscribed(core, 3, radii[o], n_circle, raw[o])
         raw_n[o] = nr
-        if large[o]:
+        if tops[o] > h:
             lox = min(slox, np.min(raw[o, :nr, 0]))
             loy = min(sloy, np.min(raw[o, :nr, 1]))
             hix = max(shix, np.max(raw[o, :nr, 0]))
@@ -300,7 +309,57 @@ def _obstacles_kernel(cores, counts, radii, large, n_circle, sx, sy, search, neg
         ne = _minkowski(sh, ns, neg_foot, F, enl[o])
         enl_n[o] = ne
         keep[o] = ne >= 3 and not _separated(enl[o], ne, reach, reach.shape[0])
-    return raw, raw_n, enl, enl_n, keep, status
+    return raw, raw_n, enl, enl_n, keep, status, tops
+
+
+@njit(cache=True)
+def _transform(local, c, s, mirror, cx, cy):
+    """World vertices of the stance-frame polygon ``local`` (ccw): rotate by (c, s) =
+    (cos, sin) of the yaw after mirroring y if ``mirror`` (order reversed to stay ccw)."""
+    n = local.shape[0]
+    out = np.empty((n, 2))
+    for i in range(n):
+        k = n - 1 - i if mirror else i
+        x = local[k, 0]
+        y = -local[k, 1] if mirror else local[k, 1]
+        out[i, 0] = cx + c * x - s * y
+        out[i, 1] = cy + s * x + c * y
+    return out
+
+
+@njit(cache=True)
+def _box(v, margin):
+    """ccw axis-aligned bounding box of ``v`` grown by ``margin`` [m]."""
+    lox = np.min(v[:, 0]) - margin
+    loy = np.min(v[:, 1]) - margin
+    hix = np.max(v[:, 0]) + margin
+    hiy = np.max(v[:, 1]) + margin
+    out = np.empty((4, 2))
+    out[0, 0] = lox
+    out[0, 1] = loy
+    out[1, 0] = hix
+    out[1, 1] = loy
+    out[2, 0] = hix
+    out[2, 1] = hiy
+    out[3, 0] = lox
+    out[3, 1] = hiy
+    return out
+
+
+@njit(cache=True)
+def _edges_Ab(v, n):
+    """Unit outward normals (n, 2) and offsets (n,) of the ccw polygon ``v[:n]``."""
+    A = np.empty((n, 2))
+    b = np.empty(n)
+    for i in range(n):
+        j = i + 1 if i + 1 < n else 0
+        ax = v[j, 1] - v[i, 1]
+        ay = v[i, 0] - v[j, 0]
+        L = math.sqrt(ax * ax + ay * ay)
+        A[i, 0] = ax / L
+        A[i, 1] = ay / L
+        b[i] = A[i, 0] * v[i, 0] + A[i, 1] * v[i, 1]
+    return A, b
 
 
 @njit(cache=True)
@@ -347,6 +406,46 @@ def _kinematic_kernel(reach, search):
     return out, cnt
 
 
+@njit(cache=True)
+def _bad_ssv(P, r):
+    """Index of the first SSV with a non-finite point or radius or a negative radius, or -1."""
+    for o in range(P.shape[0]):
+        if not (math.isfinite(r[o]) and r[o] >= 0.0):
+            return o
+        for i in range(3):
+            for k in range(3):
+                if not math.isfinite(P[o, i, k]):
+                    return o
+    return -1
+
+
+@njit(cache=True)
+def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, h,
+                         n_circle, foot, foot_yaw):
+    """Everything of :func:`invalid_area` on arrays. ``search_in`` (S, 2) ccw, or an empty
+    array for the default box (reachable bounding box grown by ``margin``)."""
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    reach = _transform(local, c, s, mirror, cx, cy)
+    if search_in.shape[0] == 0:
+        search = _box(reach, margin)
+    else:
+        search = search_in
+    kin, kin_n = _kinematic_kernel(reach, search)
+    fc = math.cos(foot_yaw)
+    fs = math.sin(foot_yaw)
+    neg_foot = np.empty_like(foot)
+    for i in range(foot.shape[0]):
+        neg_foot[i, 0] = -(fc * foot[i, 0] - fs * foot[i, 1])
+        neg_foot[i, 1] = -(fs * foot[i, 0] + fc * foot[i, 1])
+    rmin = np.empty_like(radii)
+    for o in range(radii.shape[0]):
+        rmin[o] = max(radii[o], MIN_SSV_RADIUS_M)
+    raw, raw_n, enl, enl_n, keep, status, tops = _obstacles_kernel(
+        P, rmin, h, n_circle, cx, cy, search, neg_foot, reach)
+    return reach, search, kin, kin_n, raw, raw_n, enl, enl_n, keep, status, tops
+
+
 def _local_reachable_vertices() -> np.ndarray:
     """Vertices (ccw) of the reachable polygon in the stance-foot frame (x forward, y toward
     the swing side) from REACHABLE_A x <= REACHABLE_B."""
@@ -369,6 +468,29 @@ def _point2(x: Any, name: str) -> np.ndarray:
     if p.shape[0] < 2 or p.shape[0] > 3 or not np.all(np.isfinite(p)):
         raise ValueError(f"{name} must be a finite (2,) point (or (3,), z dropped), got {x!r}")
     return p[:2]
+
+
+def _xy(x: Any, name: str) -> tuple[float, float]:
+    """(x, y) of a point given as (2,) or (3,) (z dropped), checked finite."""
+    try:
+        n = len(x)
+        px, py = float(x[0]), float(x[1])
+    except (TypeError, ValueError, IndexError):
+        raise ValueError(f"{name} must be a (2,) point, got {x!r}") from None
+    if n not in (2, 3) or not (math.isfinite(px) and math.isfinite(py)):
+        raise ValueError(f"{name} must be a finite (2,) point (or (3,), z dropped), got {x!r}")
+    return px, py
+
+
+def _foot_array(foot_outline: Any) -> np.ndarray:
+    f = np.ascontiguousarray(foot_outline, dtype=float)
+    if f.ndim != 2 or f.shape[1] != 2 or f.shape[0] < 1 or not np.all(np.isfinite(f)):
+        raise ValueError(f"foot_outline must be a finite (m, 2) array, got shape {f.shape}")
+    return f
+
+
+_FOOT_DEFAULT = _foot_array(FOOT_OUTLINE_M)
+_EMPTY_SEARCH = np.empty((0, 2))
 
 
 def _finite_angle(a: float, name: str) -> float:
@@ -408,20 +530,27 @@ def _ssv_arrays(ssv: Any) -> tuple[np.ndarray, float, float]:
 
 def _neg_foot(foot_yaw_rad: float, foot_outline: Any) -> np.ndarray:
     """Reflected foot outline at the given yaw: {-R(yaw) f} for f in the outline [m]."""
-    f = np.asarray(foot_outline, dtype=float)
-    if f.ndim != 2 or f.shape[1] != 2 or f.shape[0] < 1 or not np.all(np.isfinite(f)):
-        raise ValueError(f"foot_outline must be a finite (m, 2) array, got shape {f.shape}")
+    f = _foot_array(foot_outline)
     return np.ascontiguousarray(-(f @ _rot(foot_yaw_rad).T))
 
 
 def _as_vertices(poly: Any, name: str) -> np.ndarray:
     if isinstance(poly, ConvexPolygon):
-        return np.ascontiguousarray(poly.vertices)
+        return np.array(poly.vertices, dtype=float)  # writeable copy (one numba type)
     raise ValueError(f"{name} must be a ConvexPolygon, got {type(poly).__name__}")
 
 
 def _polygon(v: np.ndarray) -> ConvexPolygon:
+    """ConvexPolygon of vertices that the kernels made ccw, strictly convex, positive area."""
+    v = np.ascontiguousarray(v)
+    if _FROM_CLEAN is not None:
+        A, b = _edges_Ab(v, v.shape[0])
+        return _FROM_CLEAN(v, A, b)
     return ConvexPolygon._from_ccw(v)
+
+
+# Fast trusted constructor of lola.geometry.polygon when present (skips the re-hull).
+_FROM_CLEAN = getattr(ConvexPolygon, "_from_clean", None)
 
 
 def circumscribed_area_factor(n_circle: int = DEFAULT_N_CIRCLE) -> float:
@@ -443,13 +572,10 @@ def circumscribed_area_factor(n_circle: int = DEFAULT_N_CIRCLE) -> float:
 def _reachable_vertices(stance_xy, stance_yaw_rad, swing_side) -> np.ndarray:
     c = _point2(stance_xy, "stance_xy")
     yaw = _finite_angle(stance_yaw_rad, "stance_yaw_rad")
-    if swing_side == "left":
-        local = _REACH_LOCAL
-    elif swing_side == "right":
-        local = (_REACH_LOCAL * np.array([1.0, -1.0]))[::-1]  # mirroring flips the order
-    else:
+    local = _REACH_LOCAL
+    if swing_side not in ("left", "right"):
         raise ValueError(f"swing_side must be 'left' or 'right', got {swing_side!r}")
-    return np.ascontiguousarray(local @ _rot(yaw).T + c)
+    return _transform(local, math.cos(yaw), math.sin(yaw), swing_side == "right", c[0], c[1])
 
 
 def reachable_polygon(stance_xy, stance_yaw_rad: float, swing_side: str) -> ConvexPolygon:
@@ -471,9 +597,7 @@ def _search_box(reach_v: np.ndarray, margin_m: float) -> np.ndarray:
     margin_m = float(margin_m)
     if not math.isfinite(margin_m) or margin_m < 0.0:
         raise ValueError(f"margin_m must be finite and >= 0, got {margin_m}")
-    lo = reach_v.min(axis=0) - margin_m
-    hi = reach_v.max(axis=0) + margin_m
-    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
+    return _box(reach_v, margin_m)
 
 
 def _kinematic_vertex_list(search_v: np.ndarray, reach_v: np.ndarray) -> list[np.ndarray]:
@@ -536,36 +660,63 @@ class GroundObstacle:
     enlarged: ConvexPolygon
 
 
+def _pack_ssvs(ssvs: Any) -> tuple[np.ndarray, np.ndarray]:
+    """Core points padded to (N, 3, 3) (unused rows repeat the last used point) and radii
+    (N,) (checked finite, >= 0), from a sequence of SSV-like objects or a
+    :class:`lola.geometry.ssv.PackedSSVs` (anything with 3-D ``points_m`` and ``radius_m``
+    arrays, already padded that way)."""
+    pts = getattr(ssvs, "points_m", None)
+    if isinstance(pts, np.ndarray) and pts.ndim == 3:
+        P = np.ascontiguousarray(pts, dtype=float)
+        r = np.asarray(ssvs.radius_m, dtype=float).reshape(-1)
+        if P.shape[1:] != (3, 3) or r.shape != (P.shape[0],):
+            raise ValueError(f"packed SSVs need points (N, 3, 3) and radii (N,), got "
+                             f"{P.shape} and {r.shape}")
+    else:
+        if not isinstance(ssvs, (list, tuple)):
+            ssvs = list(ssvs)
+        N = len(ssvs)
+        P = np.empty((N, 3, 3))
+        r = np.empty(N)
+        for i, ssv in enumerate(ssvs):
+            k = _KINDS.get(getattr(ssv, "kind", None))
+            if k is None:
+                raise ValueError(f"SSV {i}: kind must be one of {sorted(_KINDS)}, "
+                                 f"got {getattr(ssv, 'kind', None)!r}")
+            q = ssv.points_m
+            if not isinstance(q, np.ndarray):
+                q = np.asarray(q, dtype=float)
+            if q.shape != (k, 3):
+                raise ValueError(f"SSV {i}: a {ssv.kind} SSV needs points_m of shape ({k}, 3), "
+                                 f"got {q.shape}")
+            P[i, :k] = q
+            P[i, k:] = q[k - 1]
+            r[i] = ssv.radius_m
+    bad = _bad_ssv(P, r)
+    if bad >= 0:
+        raise ValueError(f"SSV {bad}: points_m/radius_m must be finite and radius >= 0")
+    return P, r
+
+
 def _run_obstacles(ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
                    max_step_over_height_m, foot_outline):
-    """Shared path of obstacle_polygons and invalid_area: returns kernel outputs + tops."""
+    """Shared path of obstacle_polygons and invalid_area: the kernel outputs + large flags."""
     n = _check_n_circle(n_circle)
     h = float(max_step_over_height_m)
     if not math.isfinite(h):
         raise ValueError(f"max_step_over_height_m must be finite, got {h}")
     s = _point2(stance_xy, "stance_xy")
     neg_foot = _neg_foot(_finite_angle(foot_yaw_rad, "foot_yaw_rad"), foot_outline)
-    ssvs = list(ssvs)
-    N = len(ssvs)
-    cores = np.zeros((N, 3, 2))
-    counts = np.empty(N, dtype=np.int64)
-    radii = np.empty(N)
-    tops = np.empty(N)
-    for i, ssv in enumerate(ssvs):
-        pts, r, top = _ssv_arrays(ssv)
-        k = len(pts)
-        cores[i, :k] = pts[:, :2]
-        counts[i] = k
-        radii[i] = r
-        tops[i] = top
-    large = tops > h
-    raw, raw_n, enl, enl_n, keep, status = _obstacles_kernel(
-        cores, counts, radii, large, n, s[0], s[1], search_v, neg_foot, reach_v)
-    for i in np.flatnonzero(status):
-        logger.warning(
-            "stance foot %s is inside the ground polygon of large obstacle SSV %d; "
-            "its shadow is left out (only the obstacle itself is invalid)", s, i)
-    return raw, raw_n, enl, enl_n, keep, tops, large
+    P, radii = _pack_ssvs(ssvs)
+    radii = np.maximum(radii, MIN_SSV_RADIUS_M)
+    raw, raw_n, enl, enl_n, keep, status, tops = _obstacles_kernel(
+        P, radii, h, n, s[0], s[1], search_v, neg_foot, reach_v)
+    if status.any():
+        for i in np.flatnonzero(status):
+            logger.warning(
+                "stance foot %s is inside the ground polygon of large obstacle SSV %d; "
+                "its shadow is left out (only the obstacle itself is invalid)", s, i)
+    return raw, raw_n, enl, enl_n, keep, tops, tops > h
 
 
 def obstacle_polygons(ssvs: Iterable[Any], reachable: ConvexPolygon, stance_xy,
@@ -638,8 +789,10 @@ def enlarge_by_foot(polygon: ConvexPolygon, foot_yaw_rad: float,
 class InvalidArea:
     """Invalid area of the next foothold (paper eq. 8), world ground plane, metres.
 
-    Stored as ccw vertex arrays (cheap to make); the ConvexPolygon views are built on
-    first access and cached.
+    Stored as ccw vertex arrays (cheap to make; treat them as read-only); the
+    ConvexPolygon views (``search_area``, ``reachable``, ``kinematic``, ``obstacles``,
+    ``enlarged``, ``all``) are built on first access and cached, and :meth:`packed` gives
+    the padded arrays for numba consumers.
 
     search_area_vertices: (4, 2) search area A.
     reachable_vertices: (7, 2) reachable polygon.
@@ -695,6 +848,24 @@ class InvalidArea:
         """Vertex arrays of :attr:`all`, in the same order."""
         return self.kinematic_vertices + self.enlarged_vertices
 
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:attr:`all` as padded arrays ``(V, A, b, n)`` (the layout of
+        ``lola.geometry.safe_regions.pack_polygons``): V (P, N, 2) vertices, A (P, N, 2)
+        unit outward normals, b (P, N) offsets [m], n (P,) int64 vertex counts."""
+        polys = self.all_vertices
+        P = len(polys)
+        N = max((len(v) for v in polys), default=3)
+        V = np.zeros((P, N, 2))
+        A = np.zeros((P, N, 2))
+        b = np.zeros((P, N))
+        n = np.zeros(P, dtype=np.int64)
+        for k, v in enumerate(polys):
+            m = len(v)
+            V[k, :m] = v
+            A[k, :m], b[k, :m] = _edges_Ab(v, m)
+            n[k] = m
+        return V, A, b, n
+
     def is_invalid(self, points) -> np.ndarray:
         """(m,) bool: points (m, 2) [m] outside the search area or inside any invalid
         polygon (boundaries count as invalid)."""
@@ -713,7 +884,7 @@ def _inside(v: np.ndarray, p: np.ndarray, tol: float) -> np.ndarray:
 
 
 def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad: float,
-                 obstacle_ssvs: Sequence[Any] = (),
+                 obstacle_ssvs: Sequence[Any] | Any = (),
                  search_area: ConvexPolygon | None = None, *,
                  max_step_over_height_m: float = MAX_STEP_OVER_HEIGHT_M,
                  n_circle: int = DEFAULT_N_CIRCLE,
@@ -722,22 +893,40 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
     stance foot (``stance_xy`` [m], ``stance_yaw_rad``, ``swing_side`` "left"/"right")
     plus the obstacle SSVs that matter (see :func:`obstacle_polygons`) enlarged by their
     shadow if taller than ``max_step_over_height_m`` and by the foot at ``foot_yaw_rad``.
-    ``search_area`` defaults to :func:`default_search_area` of the reachable polygon."""
-    reach_v = _reachable_vertices(stance_xy, stance_yaw_rad, swing_side)
-    search_v = (_search_box(reach_v, DEFAULT_SEARCH_MARGIN_M) if search_area is None
-                else _as_vertices(search_area, "search_area"))
-    kin = tuple(_kinematic_vertex_list(search_v, reach_v))
-    raw, raw_n, enl, enl_n, keep, _, large = _run_obstacles(
-        obstacle_ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
-        max_step_over_height_m, foot_outline)
-    idx = np.flatnonzero(keep)
+    ``search_area`` defaults to :func:`default_search_area` of the reachable polygon.
+    ``obstacle_ssvs``: SSV-like objects (``kind``, ``points_m``, ``radius_m``) or a
+    :class:`lola.geometry.ssv.PackedSSVs` (faster: no per-SSV Python work)."""
+    cx, cy = _xy(stance_xy, "stance_xy")
+    yaw = _finite_angle(stance_yaw_rad, "stance_yaw_rad")
+    fyaw = _finite_angle(foot_yaw_rad, "foot_yaw_rad")
+    if swing_side not in ("left", "right"):
+        raise ValueError(f"swing_side must be 'left' or 'right', got {swing_side!r}")
+    n = _check_n_circle(n_circle)
+    h = float(max_step_over_height_m)
+    if not math.isfinite(h):
+        raise ValueError(f"max_step_over_height_m must be finite, got {h}")
+    foot = (_FOOT_DEFAULT if foot_outline is FOOT_OUTLINE_M
+            else _foot_array(foot_outline))
+    search_in = (_EMPTY_SEARCH if search_area is None
+                 else _as_vertices(search_area, "search_area"))
+    P, radii = _pack_ssvs(obstacle_ssvs)
+    (reach_v, search_v, kin, kin_n, raw, raw_n, enl, enl_n, keep, status, tops) = \
+        _invalid_area_kernel(_REACH_LOCAL, cx, cy, yaw, swing_side == "right", search_in,
+                             DEFAULT_SEARCH_MARGIN_M, P, radii, h, n, foot, fyaw)
+    if status.any():
+        for i in np.flatnonzero(status):
+            logger.warning(
+                "stance foot (%.3f, %.3f) is inside the ground polygon of large obstacle "
+                "SSV %d; its shadow is left out (only the obstacle itself is invalid)",
+                cx, cy, i)
+    idx = np.flatnonzero(keep).tolist()
     return InvalidArea(
         search_area_vertices=search_v,
         reachable_vertices=reach_v,
-        kinematic_vertices=kin,
-        obstacle_vertices=tuple(raw[i, : raw_n[i]].copy() for i in idx),
-        enlarged_vertices=tuple(enl[i, : enl_n[i]].copy() for i in idx),
-        obstacle_indices=tuple(int(i) for i in idx),
-        obstacle_is_large=tuple(bool(large[i]) for i in idx),
-        foot_yaw_rad=float(foot_yaw_rad),
+        kinematic_vertices=tuple(kin[i, : kin_n[i]] for i in range(len(kin_n)) if kin_n[i]),
+        obstacle_vertices=tuple(raw[i, : raw_n[i]] for i in idx),
+        enlarged_vertices=tuple(enl[i, : enl_n[i]] for i in idx),
+        obstacle_indices=tuple(idx),
+        obstacle_is_large=tuple(bool(tops[i] > h) for i in idx),
+        foot_yaw_rad=fyaw,
     )
