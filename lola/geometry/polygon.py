@@ -42,33 +42,60 @@ def _as_points(vertices) -> np.ndarray:
 def _convex_hull_ccw(pts: np.ndarray) -> np.ndarray:
     """Convex hull (Andrew's monotone chain), counter-clockwise, collinear/duplicate
     points removed (with a tolerance relative to the squared extent of ``pts``)."""
-    pts = np.unique(pts, axis=0)  # lexicographic sort + exact duplicate removal
-    if len(pts) < 3:
+    pts = np.ascontiguousarray(pts, dtype=float)
+    hull, n_distinct = _hull_kernel(pts, _REL_COLLINEAR_TOL)
+    if n_distinct < 3:
         raise ValueError(
-            f"ConvexPolygon: need at least 3 distinct points, got {len(pts)} distinct"
+            f"ConvexPolygon: need at least 3 distinct points, got {n_distinct} distinct"
         )
-    extent = float(np.max(np.ptp(pts, axis=0)))
-    eps = _REL_COLLINEAR_TOL * extent * extent
-
-    def half(points):
-        chain: list[np.ndarray] = []
-        for p in points:
-            while len(chain) >= 2:
-                o, a = chain[-2], chain[-1]
-                cross = (a[0] - o[0]) * (p[1] - o[1]) - (a[1] - o[1]) * (p[0] - o[0])
-                if cross <= eps:
-                    chain.pop()
-                else:
-                    break
-            chain.append(p)
-        return chain
-
-    lower = half(pts)
-    upper = half(pts[::-1])
-    hull = np.array(lower[:-1] + upper[:-1])
     if len(hull) < 3:
         raise ValueError("ConvexPolygon: all points are collinear (zero area)")
     return hull
+
+
+@njit(cache=True)
+def _hull_kernel(pts, rel_tol):
+    """Monotone-chain hull of ``pts`` (m, 2): (CCW hull vertices, number of distinct
+    points). Starts at the lexicographically smallest point."""
+    m = pts.shape[0]
+    o1 = np.argsort(pts[:, 1], kind="mergesort")
+    o2 = np.argsort(pts[o1, 0], kind="mergesort")
+    order = o1[o2]
+    srt = np.empty((m, 2))
+    n = 0
+    for k in range(m):
+        p = pts[order[k]]
+        if n > 0 and p[0] == srt[n - 1, 0] and p[1] == srt[n - 1, 1]:
+            continue
+        srt[n, 0] = p[0]
+        srt[n, 1] = p[1]
+        n += 1
+    out = np.empty((2 * n + 1, 2))
+    if n < 3:
+        return out[:0], n
+    ext = max(np.max(srt[:n, 0]) - np.min(srt[:n, 0]), np.max(srt[:n, 1]) - np.min(srt[:n, 1]))
+    eps = rel_tol * ext * ext
+    h = 0
+    for half in range(2):
+        start = h
+        for kk in range(n):
+            k = kk if half == 0 else n - 1 - kk
+            px = srt[k, 0]
+            py = srt[k, 1]
+            while h - start >= 2:
+                ox = out[h - 2, 0]
+                oy = out[h - 2, 1]
+                ax = out[h - 1, 0]
+                ay = out[h - 1, 1]
+                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= eps:
+                    h -= 1
+                else:
+                    break
+            out[h, 0] = px
+            out[h, 1] = py
+            h += 1
+        h -= 1  # the last point of each chain starts the other one
+    return out[:h].copy(), n
 
 
 def _signed_area(v: np.ndarray) -> float:
