@@ -59,6 +59,7 @@ import math
 import numpy as np
 from numba import njit
 
+from lola.geometry.polygon import ConvexPolygon
 from lola.planning.swing import blend, swing_trajectory
 from lola.planning.three_mass import GRAVITY_M_PER_S2, ThreeMassModel, track_zmp_lq
 from lola.planning.types import (
@@ -69,6 +70,7 @@ from lola.planning.types import (
     WalkingParameters,
     other_side,
 )
+from lola.robot.parameters import FOOT_OUTLINE_M
 
 logger = logging.getLogger(__name__)
 
@@ -103,7 +105,7 @@ class IdealMotionOptions:
     cop_heel_to_toe_m: float = 0.0
     swing_apex_share: float = 0.5
     zmp_weight: float = 1.0
-    jerk_weight_s6: float = 1e-8
+    jerk_weight_s6: float = 1e-10
     final_weights: tuple[float, float, float] = (1e6, 1e6, 1e4)
     consistent_start_stop: bool = True
 
@@ -414,6 +416,22 @@ def _sin2_bump(t: np.ndarray, t_start: float, duration: float, odd: bool = False
     return b
 
 
+def _warn_outside_support(times, cop, fp, fyaw, masks) -> None:
+    """Log a warning if the CoP reference leaves the double-support polygon where the
+    start/stop bumps act (masks: grid points of each bump)."""
+    idx = np.flatnonzero(np.any(np.array(masks), axis=0))[::10]
+    for i in idx:
+        pts = []
+        for s in SIDES:
+            c, sn = math.cos(fyaw[s][i]), math.sin(fyaw[s][i])
+            pts.append(FOOT_OUTLINE_M @ np.array([[c, -sn], [sn, c]]).T + fp[s][i, :2])
+        if ConvexPolygon(np.vstack(pts)).signed_distance(cop[i, :2]) > 0.0:
+            logger.warning("plan_ideal_motion: start/stop weight shift puts the CoP reference "
+                           "outside the feet at t = %.3f s (%s); lengthen the standing phase or "
+                           "the first double support", times[i], cop[i, :2])
+            return
+
+
 def plan_ideal_motion(
     params: WalkingParameters,
     t0_s: float = 0.0,
@@ -610,10 +628,7 @@ def plan_ideal_motion(
                 states[:, :, ax] += coef[j] * sj[:, :, ax]
                 jerks[:, ax] += coef[j] * uj[:, ax]
                 cop[:, ax] += coef[j] * bases[j]
-        max_bump = float(np.max(np.abs(cop[:, :2] - np.column_stack(
-            [np.interp(times, knots_t, knots_p[:, k]) for k in range(2)]))))
-        if max_bump > 0.05:
-            logger.warning("plan_ideal_motion: start/stop CoP weight shift of %.3f m", max_bump)
+        _warn_outside_support(times, cop, fp, fyaw, [b > 0.0 for b in bases])
 
     # --- assemble ----------------------------------------------------------------------
     zmp = np.column_stack([c0[:, None] * states[:, 0, :] + c2[:, None] * states[:, 2, :] + d,
