@@ -48,7 +48,8 @@ def main(argv: list[str] | None = None) -> int:
                                       approx.strip())
         timings.append(r)
         print(f"standing {r['duration_s']:g} s, {approx}: real-time factor "
-              f"{r['real_time_factor']:.2f} (CPU time: {r['cpu_real_time_factor']:.2f}), base drift {r['base_drift_m'] * 1e3:.2f} mm, "
+              f"{r['real_time_factor']:.2f} (CPU time: {r['cpu_real_time_factor']:.2f}), "
+              f"base drift {r['base_drift_m'] * 1e3:.2f} mm, "
               f"max joint error {r['max_joint_error_rad'] * 1e3:.2f} mrad")
     if args.report:
         args.report.write_text(json.dumps({"sole_contact": result, "standing": timings},

@@ -206,7 +206,8 @@ def test_no_self_contact_when_standing():
     ctx = diagram.CreateDefaultContext()
     pctx = plant.GetMyMutableContextFromRoot(ctx)
     for knee_bend_rad in (0.0, 0.6):
-        plant.SetPositions(pctx, standing_configuration(plant, knee_bend_rad, model_instance=instance))
+        q = standing_configuration(plant, knee_bend_rad, model_instance=instance)
+        plant.SetPositions(pctx, q)
         query = plant.get_geometry_query_input_port().Eval(pctx)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(max_distance=0.005)
         inspector = scene_graph.model_inspector()
@@ -271,3 +272,33 @@ def test_stands_one_second_with_sap():
               for i in range(contact.num_point_pair_contacts()))
     weight = plant.CalcTotalMass(pctx, [instance]) * 9.81
     assert fz == pytest.approx(weight, rel=0.02)
+
+
+def test_sole_identification_matches_the_design():
+    """Identified sole stiffness and damping vs the hydroelastic design values.
+
+    Oracle: a compliant box of thickness t and modulus E pressed flat by delta
+    over area A gives F = 2 E A delta / t; SAP's linear dissipation gives
+    d = relaxation_time * k.
+    """
+    from lola.robot.sole_identification import identify_sole_contact
+
+    result = identify_sole_contact(settle_s=0.5, bounce_s=0.2)
+    k_design = (2.0 * make_model.SOLE_HYDROELASTIC_MODULUS_PA * make_model.SOLE_AREA_M2
+                / make_model.S.SOLE_THICKNESS_M)
+    assert result["k_c_N_per_m"] == pytest.approx(k_design, rel=0.05)
+    for side in ("right", "left"):
+        fit = result["least_squares_fit"][side]
+        assert fit["k_N_per_m"] == pytest.approx(k_design, rel=0.05)
+        assert fit["d_Ns_per_m"] == pytest.approx(
+            make_model.SOLE_RELAXATION_TIME_S * fit["k_N_per_m"], rel=0.1)
+        static = result["static"][side]
+        assert static["force_N"] == pytest.approx(result["robot_mass_kg"] * 9.81 / 2, rel=0.02)
+    # The bounce is underdamped and its damping is of the design's order.
+    assert 0.1 < result["bounce"]["zeta"] < 0.9
+    assert result["d_c_Ns_per_m"] == pytest.approx(
+        make_model.SOLE_RELAXATION_TIME_S * k_design, rel=0.3)
+    # The committed parameters agree with a fresh identification.
+    committed = sole_contact_parameters()
+    assert committed.stiffness_N_per_m == pytest.approx(result["k_c_N_per_m"], rel=0.02)
+    assert committed.damping_Ns_per_m == pytest.approx(result["d_c_Ns_per_m"], rel=0.1)

@@ -291,7 +291,8 @@ def build_links() -> dict[str, Link]:
                           (0, 0, -P.SHANK_LENGTH_M / 2), C["link"])],
                  _ssv_collisions(f"{side}_shank")))
         add(Link(f"{side}_ankle_link", (0.0, y, Z_ANKLE_M),
-                 Inertial(small["ankle_link"], (0, 0, 0), sphere_inertia(small["ankle_link"], 0.03)),
+                 Inertial(small["ankle_link"], (0, 0, 0),
+                          sphere_inertia(small["ankle_link"], 0.03)),
                  [_visual("ankle", _sphere(0.04), (0, 0, 0), C["joint"])]))
         # Foot heel part: origin on the ankle axes; sole layer below.
         hl = P.FOOT_HEEL_LENGTH_M
@@ -326,7 +327,8 @@ def build_links() -> dict[str, Link]:
                  [_visual("shoulder", _sphere(0.055), (0, 0, 0), C["joint"])]))
         ua = S.UPPER_ARM_LENGTH_M
         add(Link(f"{side}_upper_arm", (0.0, ya, Z_SHOULDER_M),
-                 Inertial(m["upper_arm"], (0, 0, -0.13), cylinder_inertia(m["upper_arm"], 0.04, ua)),
+                 Inertial(m["upper_arm"], (0, 0, -0.13),
+                          cylinder_inertia(m["upper_arm"], 0.04, ua)),
                  [_visual("upper_arm", _cyl(0.04, ua - 0.05), (0, 0, -ua / 2), C["link"])],
                  _ssv_collisions(f"{side}_upper_arm")))
         fa = S.FOREARM_LENGTH_M
@@ -337,7 +339,8 @@ def build_links() -> dict[str, Link]:
                   _visual("hand", _sphere(0.04), (0, 0, -fa + 0.04), C["joint"])],
                  _ssv_collisions(f"{side}_forearm")))
     add(Link("head_pan_link", (0.0, 0.0, Z_HEAD_PAN_M),
-             Inertial(small["head_pan_link"], (0, 0, 0), sphere_inertia(small["head_pan_link"], 0.03)),
+             Inertial(small["head_pan_link"], (0, 0, 0),
+                      sphere_inertia(small["head_pan_link"], 0.03)),
              [_visual("neck", _cyl(0.035, 0.04), (0, 0, 0.02), C["joint"])]))
     hd = S.HEAD_SIZE_M
     hd_c = (0.0, 0.0, -S.HEAD_BOX_BOTTOM_BELOW_TILT_M + hd[2] / 2)
@@ -380,7 +383,8 @@ def subtree_inertia_about_axis(
             continue
         r = np.array(link.pose_m) + np.array(link.inertial.com_m) - origin
         r_perp = r - axis * (r @ axis)
-        total += axis @ link.inertial.inertia_kgm2 @ axis + link.inertial.mass_kg * (r_perp @ r_perp)
+        total += axis @ link.inertial.inertia_kgm2 @ axis
+        total += link.inertial.mass_kg * (r_perp @ r_perp)
     return float(total)
 
 

@@ -111,11 +111,14 @@ def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0
     geometries' relaxation times; Drake's default 0.1 s would otherwise
     dominate the sole damping), Hunt-Crossley dissipation 0 and a point-contact
     stiffness far above the robot's (point stiffnesses combine in series).
-    Registers collision (and, if ``plant`` has a SceneGraph, visual) geometry
-    on the world body; returns the collision ``GeometryId``.
+    Registers collision and visual geometry on the world body of ``plant``
+    (which must have a SceneGraph); returns the collision ``GeometryId``.
     """
     if not friction > 0.0:
         raise ValueError(f"ground friction must be positive, got {friction}")
+    if not plant.geometry_source_is_registered():
+        raise ValueError("add_ground needs a plant registered with a SceneGraph "
+                         "(e.g. made by AddMultibodyPlant)")
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
     AddContactMaterial(dissipation=0.0, point_stiffness=GROUND_POINT_STIFFNESS_N_PER_M,
@@ -123,9 +126,8 @@ def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0
     props.AddProperty("material", "relaxation_time", 0.0)
     X_WG = RigidTransform()
     gid = plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(), "ground", props)
-    if plant.geometry_source_is_registered():
-        plant.RegisterVisualGeometry(plant.world_body(), X_WG, HalfSpace(), "ground_visual",
-                                     np.asarray(color, dtype=float))
+    plant.RegisterVisualGeometry(plant.world_body(), X_WG, HalfSpace(), "ground_visual",
+                                 np.asarray(color, dtype=float))
     return gid
 
 

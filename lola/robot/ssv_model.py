@@ -139,7 +139,8 @@ def _build() -> tuple[RobotSSV, ...]:
         out.append(_line(f"{side}_upper_arm", (0.0, 0.0, -0.03),
                          (0.0, 0.0, -(UPPER_ARM_LENGTH_M - 0.03)), 0.045))
         out.append(_line(f"{side}_forearm", (0.0, 0.0, -0.03),
-                         (0.0, 0.0, -(FOREARM_LENGTH_M - 0.04)), 0.04))
+                         (0.0, 0.0, -(FOREARM_LENGTH_M - 0.08)), 0.04))
+        out.append(_point(f"{side}_forearm", (0.0, 0.0, -(FOREARM_LENGTH_M - 0.04)), 0.045))
     # Head (origin on the tilt axis): a lateral capsule.
     z_h = -HEAD_BOX_BOTTOM_BELOW_TILT_M + HEAD_SIZE_M[2] / 2
     out.append(_line("head", (0.0, -0.03, z_h), (0.0, 0.03, z_h), 0.085))
