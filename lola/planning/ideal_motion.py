@@ -418,17 +418,23 @@ def _sin2_bump(t: np.ndarray, t_start: float, duration: float, odd: bool = False
 
 def _warn_outside_support(times, cop, fp, fyaw, masks) -> None:
     """Log a warning if the CoP reference leaves the double-support polygon where the
-    start/stop bumps act (masks: grid points of each bump)."""
-    idx = np.flatnonzero(np.any(np.array(masks), axis=0))[::10]
-    for i in idx:
+    start/stop bumps act (masks: grid points of each bump; the feet stand still there)."""
+    for mask in masks:
+        idx = np.flatnonzero(mask)
+        if len(idx) == 0:
+            continue
+        i = idx[0]
         pts = []
         for s in SIDES:
             c, sn = math.cos(fyaw[s][i]), math.sin(fyaw[s][i])
             pts.append(FOOT_OUTLINE_M @ np.array([[c, -sn], [sn, c]]).T + fp[s][i, :2])
-        if ConvexPolygon(np.vstack(pts)).signed_distance(cop[i, :2]) > 0.0:
+        poly = ConvexPolygon(np.vstack(pts))
+        outside = np.max(cop[idx, :2] @ poly.A.T - poly.b, axis=1) > 0.0
+        if np.any(outside):
+            j = idx[np.argmax(outside)]
             logger.warning("plan_ideal_motion: start/stop weight shift puts the CoP reference "
                            "outside the feet at t = %.3f s (%s); lengthen the standing phase or "
-                           "the first double support", times[i], cop[i, :2])
+                           "the first double support", times[j], cop[j, :2])
             return
 
 
