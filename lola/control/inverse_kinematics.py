@@ -43,7 +43,6 @@ floating base of this model is virtual, as on LOLA): ``q_d <- q_d + qdot dt``
 hardware limits), joint velocities limited by uniform scaling of ``qdot``.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 import logging
@@ -87,7 +86,9 @@ class VelocityIKConfig:
     nullspace_gain_per_s: alpha of ``qdot_0 = -alpha grad H`` [1/s].
     w_limits, w_collision, w_posture: weights of the cost terms (0 switches a term off).
     w_momentum: share in [0, 1] of the vertical angular momentum cancelled each cycle by
-    the nullspace (0 = off, 1 = all that the selected joints can cancel).
+    the nullspace (0 = off, 1 = all that the selected joints can cancel). When the limit
+    term is on, the momentum motion fades out as it drives a joint into its limit band
+    (``nullspace.yield_to_limits``): joint limits take precedence.
     limit_band_rad: the joint-limit barrier acts within this distance of a software limit.
     collision_activation_m: leg SSV pairs closer than this are pushed apart.
     momentum_regularization: mu of the momentum term [(kg m^2)^2], keeps it finite when
@@ -108,10 +109,10 @@ class VelocityIKConfig:
     damping_max: float = 0.05
     damping_threshold: float = 0.05
     nullspace_gain_per_s: float = 1.0
-    w_limits: float = 0.1
+    w_limits: float = 1.0
     w_collision: float = 0.01
     w_posture: float = 1.0
-    w_momentum: float = 0.5
+    w_momentum: float = 1.0
     limit_band_rad: float = 5.0 * DEG
     collision_activation_m: float = 0.05
     momentum_regularization: float = 1e-4
@@ -683,7 +684,13 @@ class VelocityIK:
             b = np.array([self._lz(NS[:, c], p_com) for c in range(nm)])
             z = ns.momentum_compensation(lz_task, b, min(cfg.w_momentum, 1.0),
                                          cfg.momentum_regularization)
-            qdot = qdot + NS @ z
+            dq_mom = NS @ z
+            if cfg.w_limits > 0.0:  # the momentum term yields near the joint limits
+                s_lo, s_hi = ns.limit_activation(qj, self._lower, self._upper, self._band)
+                fade = ns.yield_to_limits(dq_mom[self._vj], s_lo, s_hi)
+                dq_mom *= fade
+                z = z * fade
+            qdot = qdot + dq_mom
             lz = lz_task + float(b @ z)  # linear in qdot
         if not np.all(np.isfinite(qdot)):
             return self._hold("non-finite IK solution")

@@ -64,6 +64,24 @@ def joint_limit_cost(
     return h, grad
 
 
+def limit_activation(
+    q: np.ndarray, lower: np.ndarray, upper: np.ndarray, band: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(s_lo, s_hi) per joint of :func:`joint_limit_cost`: 0 outside the band, 1 at the
+    lower / upper limit."""
+    b = np.minimum(band, 0.5 * (upper - lower))
+    return np.maximum(0.0, (lower + b - q) / b), np.maximum(0.0, (q - (upper - b)) / b)
+
+
+def yield_to_limits(dq: np.ndarray, s_lo: np.ndarray, s_hi: np.ndarray) -> float:
+    """Scale in [0, 1] for a joint motion dq so that it fades out near the limits it
+    moves toward: the smallest ``1 - s`` over joints inside a band that dq moves deeper
+    into (1 if none)."""
+    toward = np.concatenate([(1.0 - s_lo)[(dq < 0.0) & (s_lo > 0.0)],
+                             (1.0 - s_hi)[(dq > 0.0) & (s_hi > 0.0)]])
+    return float(np.clip(toward.min(), 0.0, 1.0)) if toward.size else 1.0
+
+
 def joint_limit_margins_rad(
     q_joints: np.ndarray,
     lower: np.ndarray = SOFTWARE_LOWER_RAD,

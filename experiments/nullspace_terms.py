@@ -1,0 +1,167 @@
+"""Effect of the IK's nullspace terms over a walk, replayed in the IK alone (paper 3.2).
+
+The ideal motion of a straight walk (``walk_straight(n, step_length)`` ->
+``plan_ideal_motion``) is fed to :class:`lola.control.inverse_kinematics.VelocityIK`
+at 1 kHz, once with all nullspace terms on and once with each of the joint-limit,
+self-collision and angular-momentum terms off (the others on). Reported per run:
+
+- smallest joint-limit margin [rad]: distance of a joint to its software limit, over the
+  walk, for the leg and pelvis joints (the ones the walk moves) and for all joints;
+- smallest leg-to-leg SSV distance [m]: over all left-right leg pairs, and over the
+  pairs with a thigh or shank (the ones the collision term acts on);
+- vertical angular momentum about the CoM of the IK's output velocity [kg m^2/s]
+  (max |L_z| and RMS): what would yaw the upper body of the real robot;
+- task error (max, m/rad) and the IK step time (median, 99th percentile, ms).
+
+    python experiments/nullspace_terms.py --report nullspace_terms.json
+    python experiments/nullspace_terms.py --test          # 4 steps, fast
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from lola.control import nullspace as ns  # noqa: E402
+from lola.control.inverse_kinematics import (  # noqa: E402
+    VelocityIK,
+    VelocityIKConfig,
+    build_ik_plant,
+    settle,
+)
+from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
+from lola.planning.step_source import walk_straight  # noqa: E402
+from lola.planning.types import TaskSpaceSample  # noqa: E402
+from lola.robot.model import standing_configuration  # noqa: E402
+from lola.robot.parameters import JOINT_NAMES  # noqa: E402
+
+#: Joints moved by walking: pelvis and legs (not the posture-held toes).
+WALK_JOINTS = np.array([i for i, n in enumerate(JOINT_NAMES)
+                        if n.startswith("pelvis") or (("hip" in n or "knee" in n or "ankle" in n))])
+
+
+def static(sample: TaskSpaceSample) -> TaskSpaceSample:
+    """The sample with all velocities zero (for settling on the first pose)."""
+    z = np.zeros(3)
+    from lola.planning.types import FootState
+
+    feet = {s: FootState(f.p_WS, f.R_WS, z, z, f.in_contact) for s, f in sample.feet.items()}
+    return TaskSpaceSample(sample.t_s, sample.p_WCoM, z, sample.R_WB, z, feet,
+                           sample.p_WCoP_ref, sample.support, sample.step_index, sample.phase)
+
+
+def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
+    """Replay ``motion`` from q0 in a VelocityIK with ``config``; the metrics."""
+    ik = VelocityIK(plant, q0, config)
+    mask = ik.leg_ssv_pair_in_cost
+    n = int(math.floor((motion.t_end_s - motion.t0_s) / dt_s)) + 1
+    margin_walk = margin_all = d_all = d_cost = math.inf
+    lz = np.empty(n)
+    err_pos = err_rot = 0.0
+    times = np.empty(n)
+    worst_joint = ""
+    for k in range(n):
+        t = motion.t0_s + k * dt_s
+        target = motion.sample(t)
+        t0 = time.perf_counter()
+        qj, _ = ik.step(target, dt_s)
+        times[k] = time.perf_counter() - t0
+        dg = ik.diagnostics
+        m = ns.joint_limit_margins_rad(qj)
+        if m[WALK_JOINTS].min() < margin_walk:
+            margin_walk = float(m[WALK_JOINTS].min())
+            worst_joint = JOINT_NAMES[int(WALK_JOINTS[np.argmin(m[WALK_JOINTS])])]
+        margin_all = min(margin_all, float(m.min()))
+        d = ik.leg_distances()[0]  # after the step, at the new q_d
+        d_all = min(d_all, float(d.min()))
+        d_cost = min(d_cost, float(d[mask].min()))
+        lz[k] = dg.lz
+        e = dg.task_error
+        if k > 0:
+            err_pos = max(err_pos, float(np.abs(e[[0, 1, 2, 9, 10, 11, 15, 16, 17]]).max()))
+            err_rot = max(err_rot, float(np.abs(e[[3, 4, 5, 6, 7, 8, 12, 13, 14]]).max()))
+    return {
+        "min_limit_margin_walk_joints_rad": margin_walk,
+        "min_limit_margin_walk_joint": worst_joint,
+        "min_limit_margin_all_joints_rad": margin_all,
+        "min_leg_distance_m": d_all,
+        "min_thigh_shank_distance_m": d_cost,
+        "max_abs_lz_kgm2_per_s": float(np.max(np.abs(lz))),
+        "rms_lz_kgm2_per_s": float(np.sqrt(np.mean(lz ** 2))),
+        "max_task_position_error_m": err_pos,
+        "max_task_orientation_error_rad": err_rot,
+        "step_time_median_ms": float(np.median(times) * 1e3),
+        "step_time_p99_ms": float(np.percentile(times, 99) * 1e3),
+        "cycles": n,
+    }
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--steps", type=int, default=20, help="number of steps")
+    parser.add_argument("--step-length", type=float, default=0.30, help="step length (m)")
+    parser.add_argument("--dt", type=float, default=1e-3, help="IK cycle (s)")
+    parser.add_argument("--report", type=Path, help="write the JSON summary here")
+    parser.add_argument("--test", action="store_true", help="short run (4 steps)")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    n_steps = 4 if args.test else args.steps
+
+    params = walk_straight(n_steps, args.step_length)
+    motion = plan_ideal_motion(params)
+    plant = build_ik_plant()
+    base = VelocityIKConfig(compute_diagnostics=True)
+    # Start on the walk's first pose, settled with all terms on.
+    ik0 = VelocityIK(plant, standing_configuration(plant, knee_bend_rad=0.5), base)
+    err = settle(ik0, static(motion.sample(motion.t0_s)), 1500, 0.005)
+    q0 = ik0.q_desired
+    off = {"limits": "w_limits", "collision": "w_collision", "momentum": "w_momentum"}
+    runs = {"all_on": run(plant, q0, motion, base, args.dt)}
+    for name, field in off.items():
+        cfg = VelocityIKConfig(compute_diagnostics=True, **{field: 0.0})
+        runs[f"{name}_off"] = run(plant, q0, motion, cfg, args.dt)
+    on = runs["all_on"]
+    pairs = {
+        "limits": {"metric": "min_limit_margin_walk_joints_rad",
+                   "on": on["min_limit_margin_walk_joints_rad"],
+                   "off": runs["limits_off"]["min_limit_margin_walk_joints_rad"]},
+        "collision": {"metric": "min_thigh_shank_distance_m",
+                      "on": on["min_thigh_shank_distance_m"],
+                      "off": runs["collision_off"]["min_thigh_shank_distance_m"],
+                      "all_pairs_on": on["min_leg_distance_m"],
+                      "all_pairs_off": runs["collision_off"]["min_leg_distance_m"]},
+        "momentum": {"metric": "max_abs_lz_kgm2_per_s",
+                     "on": on["max_abs_lz_kgm2_per_s"],
+                     "off": runs["momentum_off"]["max_abs_lz_kgm2_per_s"],
+                     "rms_on": on["rms_lz_kgm2_per_s"],
+                     "rms_off": runs["momentum_off"]["rms_lz_kgm2_per_s"]},
+    }
+    pairs["limits"]["better_with_term"] = pairs["limits"]["on"] > pairs["limits"]["off"]
+    pairs["collision"]["better_with_term"] = pairs["collision"]["on"] > pairs["collision"]["off"]
+    pairs["momentum"]["better_with_term"] = pairs["momentum"]["on"] < pairs["momentum"]["off"]
+    report = {
+        "walk": {"steps": n_steps, "step_length_m": args.step_length, "dt_s": args.dt,
+                 "duration_s": motion.t_end_s - motion.t0_s, "initial_settle_error": err},
+        "pairs": pairs,
+        "runs": runs,
+    }
+    text = json.dumps(report, indent=2)
+    print(text)
+    if args.report:
+        args.report.write_text(text + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
