@@ -430,3 +430,16 @@ def test_builds_its_own_model_and_maps_joints(plant, q_stand):
     np.testing.assert_allclose(q_out, qj, atol=1e-4)  # only slow nullspace motion
     assert task_errors(plant, ik.q_d, standing_target())[0] < 1e-6
     np.testing.assert_array_equal(ik.joint_positions(ik.q_d), q_out)
+
+
+def test_limit_activation_and_yield():
+    lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([1.0, 1.0, 1.0])
+    band = np.full(3, 0.2)
+    q = np.array([-0.95, 0.0, 0.9])
+    s_lo, s_hi = ns.limit_activation(q, lo, hi, band)
+    np.testing.assert_allclose(s_lo, [0.75, 0.0, 0.0])
+    np.testing.assert_allclose(s_hi, [0.0, 0.0, 0.5])
+    h, _ = ns.joint_limit_cost(q, lo, hi, band)
+    assert h == pytest.approx(0.75 ** 2 + 0.5 ** 2)
+    assert ns.yield_to_limits(np.array([-1.0, 5.0, 1.0]), s_lo, s_hi) == pytest.approx(0.25)
+    assert ns.yield_to_limits(np.array([1.0, 5.0, -1.0]), s_lo, s_hi) == 1.0  # moving away
