@@ -78,11 +78,14 @@ ACTUATOR_DATA = {
 #: the reflected inertia plus the rigid distal subtree's inertia about the
 #: axis; for the pelvis and leg joints, which carry the rest of the robot when
 #: a foot is on the ground, the larger of the distal and proximal inertias.
-#: (With distal inertias only, the robot's sway on its soles rang for seconds.)
+#: The robot's sway on its compliant soles (about 1.3 Hz) is damped mainly by
+#: the soles, little by the joints: a pitch-rate kick decayed by about 2x in
+#: 3 s with these gains, 1.2x with distal-only damping. The toe is damped for
+#: its own (distal) inertia so that it can follow fast toe-off motions.
 PD_DAMPING_RATIO = 1.0
 STANCE_LOADED_JOINTS = frozenset({
     "pelvis_rotation", "pelvis_adduction", "hip_rotation", "hip_adduction", "hip_flexion",
-    "knee_flexion", "ankle_adduction", "ankle_flexion", "toe_flexion",
+    "knee_flexion", "ankle_adduction", "ankle_flexion",
 })
 
 # --- Sole contact (hydroelastic, compliant) ----------------------------------
