@@ -170,8 +170,8 @@ def test_gait_phase_and_contacts_follow_the_schedule():
         s = motion.sample(starts[k] + (r + 0.5 * (1 - r)) * T)
         assert s.support == other_side(st.foot) and s.step_index == k
         assert not s.feet[st.foot].in_contact and s.feet[other_side(st.foot)].in_contact
-        assert motion.feet[st.foot].in_contact[np.searchsorted(motion.times_s, starts[k] + 0.7 * T)] \
-            == False  # noqa: E712
+        i_mid_swing = np.searchsorted(motion.times_s, starts[k] + 0.7 * T)
+        assert not motion.feet[st.foot].in_contact[i_mid_swing]
     s = motion.sample(motion.t_end_s - 0.1)
     assert (s.support, s.step_index) == ("double", len(p.steps))
 
@@ -380,3 +380,19 @@ def _params(**kw):
 def test_invalid_input_raises(make):
     with pytest.raises(ValueError):
         make()
+
+
+def test_start_weight_shift_makes_the_start_consistent(caplog):
+    p = ss.walk_straight(4, 0.3)
+    plain = plan_ideal_motion(p, options=IdealMotionOptions(consistent_start_stop=False))
+    shifted = plan_ideal_motion(p)
+    err = [np.max(np.abs(m.zmp_W[:, :2] - m.cop_ref_W[:, :2])) for m in (plain, shifted)]
+    assert err[0] > 3e-3 > 1e-4 > err[1]
+    # the shift goes toward the swing foot first (the CoM is pushed onto the stance foot)
+    i = np.searchsorted(shifted.times_s, 0.5)
+    assert shifted.cop_ref_W[i, 1] < -0.01  # right (swing) foot side
+    # an impossible start is reported, not hidden
+    with caplog.at_level("WARNING", logger="lola.planning.ideal_motion"):
+        plan_ideal_motion(ss.walk_straight(4, 0.3, 0.5, double_support_ratio=0.05),
+                          initial_phase_s=0.2)
+    assert any("outside the feet" in r.message for r in caplog.records)

@@ -13,7 +13,7 @@ Timing convention (all times in s, absolute simulation time):
   (``ratio = double_support_ratio``) in which the CoP reference moves linearly from the
   previous stance foot to the stance foot of step k (the foot that is not
   ``steps[k].foot``); then single support on that stance foot while the swing foot
-  ``steps[k].foot`` moves from its lift-off pose to ``steps[k]`` (lib:
+  ``steps[k].foot`` moves from its lift-off pose to ``steps[k]`` (see
   :mod:`lola.planning.swing`). Step k+1 starts when step k ends.
 - after the last step: final phase of ``options.final_phase_s`` (default 2.0 s), double
   support, ``step_index = len(steps)``; the CoP reference moves to the middle of the feet
@@ -24,7 +24,8 @@ CoP reference points on a foot are at ``cop_offset_x_m`` ahead of the sole origi
 (along the foot's x); in single support the CoP moves from ``-cop_heel_to_toe_m / 2``
 to ``+cop_heel_to_toe_m / 2`` about that point. For a standing start the walk starts
 from the middle of the feet; when continuing, from the end point of the previous
-single support, which is assumed to have been on ``steps[0].foot`` (alternating feet).
+single support, which is assumed to have been on ``steps[0].foot`` (alternating feet;
+with no steps at all, from the middle of the feet).
 
 CoM: the upper-body point mass of the three-mass model (:mod:`lola.planning.three_mass`)
 has a height ``z_b(t) = z_ground(t) + offset`` with the offset chosen so that the whole
@@ -453,7 +454,7 @@ def plan_ideal_motion(
     initial_com_state: state of the three-mass model's upper-body mass (not the whole
     CoM) at t0_s, as :class:`UpperBodyState` or ``(p_xy, v_xy[, a_xy])``; None for a
     standing start at rest (static balance over the middle of the feet).
-    initial_phase_s: length of the initial double-support phase (default: 
+    initial_phase_s: length of the initial double-support phase (default:
     ``options.standing_phase_s`` for a standing start, 0 when continuing).
     model: three-mass model (default: lumped from lola.robot.parameters).
     Raises ValueError on invalid parameters.

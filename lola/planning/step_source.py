@@ -87,8 +87,8 @@ def step_violations(stance: Footstep, foothold: Footstep) -> list[str]:
     viol = lp.REACHABLE_A @ np.array([x, y]) - lp.REACHABLE_B
     for i in np.flatnonzero(viol > LIMIT_TOL):
         a = lp.REACHABLE_A[i]
-        out.append(f"reachable area row {i} ({a[0]:+.0f} x {a[1]:+.0f} y <= {lp.REACHABLE_B[i]:.2f})"
-                   f" violated by {viol[i]:.3f} m at x={x:.3f}, y={y:.3f}")
+        out.append(f"reachable area row {i} ({a[0]:+.0f} x {a[1]:+.0f} y <= "
+                   f"{lp.REACHABLE_B[i]:.2f}) violated by {viol[i]:.3f} m at x={x:.3f}, y={y:.3f}")
     if abs(dyaw) > lp.MAX_STEP_YAW_RAD + LIMIT_TOL:
         out.append(f"yaw change {math.degrees(dyaw):.1f} deg exceeds "
                    f"{math.degrees(lp.MAX_STEP_YAW_RAD):.1f} deg")
