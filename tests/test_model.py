@@ -302,3 +302,15 @@ def test_sole_identification_matches_the_design():
     committed = sole_contact_parameters()
     assert committed.stiffness_N_per_m == pytest.approx(result["k_c_N_per_m"], rel=0.02)
     assert committed.damping_Ns_per_m == pytest.approx(result["d_c_Ns_per_m"], rel=0.1)
+
+
+def test_ground_and_scenery_properties():
+    from lola.robot.model import rigid_contact_properties
+
+    props = rigid_contact_properties(0.7)
+    assert props.GetProperty("material", "relaxation_time") == 0.0
+    assert props.GetProperty("material", "coulomb_friction").dynamic_friction() == 0.7
+    with pytest.raises(ValueError):
+        rigid_contact_properties(0.0)
+    with pytest.raises(ValueError):
+        add_ground(MultibodyPlant(1e-3))  # no SceneGraph

@@ -103,27 +103,37 @@ def add_lola(plant: MultibodyPlant, parser: Parser | None = None) -> ModelInstan
     return instances[0]
 
 
-def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0.58, 1.0)):
-    """Add the floor z = 0: a rigid hydroelastic half-space with Coulomb ``friction``.
+def rigid_contact_properties(friction: float = 1.0) -> ProximityProperties:
+    """Proximity properties of rigid scenery (floor, obstacles, steps) for this model.
 
-    The floor is rigid in every contact model, so that the robot's own
-    compliance decides the contact: relaxation time 0 (SAP adds the two
-    geometries' relaxation times; Drake's default 0.1 s would otherwise
-    dominate the sole damping), Hunt-Crossley dissipation 0 and a point-contact
-    stiffness far above the robot's (point stiffnesses combine in series).
-    Registers collision and visual geometry on the world body of ``plant``
-    (which must have a SceneGraph); returns the collision ``GeometryId``.
+    Rigid hydroelastic, relaxation time 0 and Hunt-Crossley dissipation 0 (the
+    robot's soles then alone set the contact damping: SAP adds the two
+    relaxation times, and Drake's default of 0.1 s would swamp the sole's
+    0.006 s), point-contact stiffness ``GROUND_POINT_STIFFNESS_N_PER_M``,
+    Coulomb ``friction`` (static = dynamic).
     """
-    if not friction > 0.0:
-        raise ValueError(f"ground friction must be positive, got {friction}")
-    if not plant.geometry_source_is_registered():
-        raise ValueError("add_ground needs a plant registered with a SceneGraph "
-                         "(e.g. made by AddMultibodyPlant)")
+    if not (friction > 0.0 and math.isfinite(friction)):
+        raise ValueError(f"friction must be positive, got {friction}")
     props = ProximityProperties()
     AddRigidHydroelasticProperties(props)
     AddContactMaterial(dissipation=0.0, point_stiffness=GROUND_POINT_STIFFNESS_N_PER_M,
                        friction=CoulombFriction(friction, friction), properties=props)
     props.AddProperty("material", "relaxation_time", 0.0)
+    return props
+
+
+def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0.58, 1.0)):
+    """Add the floor z = 0: a rigid hydroelastic half-space with Coulomb ``friction``.
+
+    The floor is rigid in every contact model (:func:`rigid_contact_properties`),
+    so that the robot's own compliance decides the contact.
+    Registers collision and visual geometry on the world body of ``plant``
+    (which must have a SceneGraph); returns the collision ``GeometryId``.
+    """
+    if not plant.geometry_source_is_registered():
+        raise ValueError("add_ground needs a plant registered with a SceneGraph "
+                         "(e.g. made by AddMultibodyPlant)")
+    props = rigid_contact_properties(friction)
     X_WG = RigidTransform()
     gid = plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(), "ground", props)
     plant.RegisterVisualGeometry(plant.world_body(), X_WG, HalfSpace(), "ground_visual",
