@@ -348,6 +348,15 @@ class IdealMotion:
             ("double", n, self.final_phase_start_s, self.t_end_s - self.final_phase_start_s, None))
         self._out_len = 57
         self._sample_kernel = _sample_kernel
+        # an IdealMotion is shared as a Drake abstract value: freeze its arrays
+        arrays = [self.times_s, self.step_start_times_s, self.step_liftoff_times_s,
+                  self.step_end_times_s, self.com_W, self.com_vel_W, self.cop_ref_W, self.zmp_W,
+                  self.upper_body_W, self.upper_body_vel_W, self.upper_body_acc_W,
+                  self._ub_states, self._ub_jerks, self.body_yaw_rad, self._P, self._V, self._COP]
+        for f in feet.values():
+            arrays += [f.p_WS, f.v_WS, f.a_WS, f.yaw_rad, f.yaw_rate_rad_per_s, f.in_contact]
+        for a in arrays:
+            a.flags.writeable = False
 
     # -- queries ------------------------------------------------------------------------
 
