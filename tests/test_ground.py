@@ -98,17 +98,26 @@ def _tiles(search, reach, pieces, rng):
 
 @pytest.mark.parametrize("side", ["left", "right"])
 @pytest.mark.parametrize("stance", STANCES)
-def test_kinematic_pieces_tile_the_search_area(side, stance):
+@pytest.mark.parametrize("margin", [0.05, 0.0])
+def test_kinematic_pieces_tile_the_search_area(side, stance, margin):
     rng = np.random.default_rng(2)
     c, yaw = stance
     reach = ground.reachable_polygon(c, yaw, side)
-    search = ground.default_search_area(reach, 0.05)
+    search = ground.default_search_area(reach, margin)
     lo, hi = search.vertices.min(axis=0), search.vertices.max(axis=0)
-    assert np.allclose(lo, reach.vertices.min(axis=0) - 0.05)
-    assert np.allclose(hi, reach.vertices.max(axis=0) + 0.05)
+    assert np.allclose(lo, reach.vertices.min(axis=0) - margin)
+    assert np.allclose(hi, reach.vertices.max(axis=0) + margin)
     pieces = ground.kinematic_invalid_polygons(search, reach)
     assert 1 <= len(pieces) <= 7
+    for p in pieces:  # clean polygons: no tiny edges, unit normals
+        e = np.roll(p.vertices, -1, axis=0) - p.vertices
+        assert np.all(np.linalg.norm(e, axis=1) > 1e-9)
+        assert np.allclose(np.linalg.norm(p.A, axis=1), 1.0)
     _tiles(search, reach, pieces, rng)
+    ia = ground.invalid_area(c, yaw, side, 0.0, [], search_area=search)
+    assert len(ia.kinematic) == len(pieces)
+    for p, q in zip(ia.kinematic, pieces):
+        assert np.allclose(p.vertices, q.vertices)
 
 
 def test_kinematic_pieces_with_a_search_area_cutting_the_reachable_polygon():

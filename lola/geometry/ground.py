@@ -243,8 +243,8 @@ def _shadow(v, n, sx, sy, lox, loy, hix, hiy, out):
                 ay = -ay
             m = _clip_halfplane(buf0, m, ax, ay, ax * sx + ay * sy, buf1)
             buf0, buf1 = buf1, buf0
-    out[:m] = buf0[:m]
-    return m, 0
+    # clean (clipping can leave near-duplicate or collinear vertices)
+    return _hull_ccw(buf0, m, out), 0
 
 
 @njit(cache=True)
@@ -400,8 +400,9 @@ def _kinematic_kernel(reach, search):
         wy = reach[j, 1] - cy
         m = _clip_halfplane(buf0, m, -wy, wx, -wy * cx + wx * cy, buf1)
         buf0, buf1 = buf1, buf0
-        if _is_proper(buf0, m):
-            out[i, :m] = buf0[:m]
+        m = _hull_ccw(buf0, m, buf1)  # clean near-duplicate / collinear vertices
+        if _is_proper(buf1, m):
+            out[i, :m] = buf1[:m]
             cnt[i] = m
     return out, cnt
 
@@ -443,7 +444,59 @@ def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii
         rmin[o] = max(radii[o], MIN_SSV_RADIUS_M)
     raw, raw_n, enl, enl_n, keep, status, tops = _obstacles_kernel(
         P, rmin, h, n_circle, cx, cy, search, neg_foot, reach)
-    return reach, search, kin, kin_n, raw, raw_n, enl, enl_n, keep, status, tops
+    # pack: all invalid polygons (kinematic pieces, then kept enlarged SSVs) padded with
+    # normals and offsets; the kept raw polygons; ints = [counts (Pn), raw counts (K),
+    # SSV indices (K), shadow status (K), large flags (K)]
+    n_kin = 0
+    Nmax = 3
+    for i in range(kin_n.shape[0]):
+        if kin_n[i] > 0:
+            n_kin += 1
+            Nmax = max(Nmax, kin_n[i])
+    K = 0
+    Rmax = 3
+    for o in range(keep.shape[0]):
+        if keep[o]:
+            K += 1
+            Nmax = max(Nmax, enl_n[o])
+            Rmax = max(Rmax, raw_n[o])
+    Pn = n_kin + K
+    V = np.zeros((Pn, Nmax, 2))
+    A = np.zeros((Pn, Nmax, 2))
+    b = np.zeros((Pn, Nmax))
+    rawk = np.zeros((K, Rmax, 2))
+    ints = np.zeros(Pn + 4 * K, dtype=np.int64)
+    q = 0
+    for i in range(kin_n.shape[0]):
+        m = kin_n[i]
+        if m > 0:
+            V[q, :m] = kin[i, :m]
+            ints[q] = m
+            q += 1
+    k = 0
+    for o in range(keep.shape[0]):
+        if keep[o]:
+            m = enl_n[o]
+            V[q, :m] = enl[o, :m]
+            ints[q] = m
+            rawk[k, : raw_n[o]] = raw[o, : raw_n[o]]
+            ints[Pn + k] = raw_n[o]
+            ints[Pn + K + k] = o
+            ints[Pn + 2 * K + k] = status[o]
+            ints[Pn + 3 * K + k] = 1 if tops[o] > h else 0
+            q += 1
+            k += 1
+    for q in range(Pn):
+        m = ints[q]
+        for i in range(m):
+            j = i + 1 if i + 1 < m else 0
+            ax = V[q, j, 1] - V[q, i, 1]
+            ay = V[q, i, 0] - V[q, j, 0]
+            L = math.sqrt(ax * ax + ay * ay)
+            A[q, i, 0] = ax / L
+            A[q, i, 1] = ay / L
+            b[q, i] = A[q, i, 0] * V[q, i, 0] + A[q, i, 1] * V[q, i, 1]
+    return reach, search, V, A, b, rawk, ints, n_kin
 
 
 def _local_reachable_vertices() -> np.ndarray:
@@ -545,6 +598,13 @@ def _polygon(v: np.ndarray) -> ConvexPolygon:
     v = np.ascontiguousarray(v)
     if _FROM_CLEAN is not None:
         A, b = _edges_Ab(v, v.shape[0])
+        return _FROM_CLEAN(v, A, b)
+    return ConvexPolygon._from_ccw(v)
+
+
+def _polygon_Ab(v: np.ndarray, A: np.ndarray, b: np.ndarray) -> ConvexPolygon:
+    """ConvexPolygon of kernel output with its normals and offsets already computed."""
+    if _FROM_CLEAN is not None:
         return _FROM_CLEAN(v, A, b)
     return ConvexPolygon._from_ccw(v)
 
@@ -789,16 +849,18 @@ def enlarge_by_foot(polygon: ConvexPolygon, foot_yaw_rad: float,
 class InvalidArea:
     """Invalid area of the next foothold (paper eq. 8), world ground plane, metres.
 
-    Stored as ccw vertex arrays (cheap to make; treat them as read-only); the
+    Stored as arrays (cheap to make; treat them as read-only). The invalid polygons
+    (kinematic pieces first, then the enlarged SSVs) are padded arrays in the layout of
+    ``lola.geometry.safe_regions.pack_polygons``; :meth:`packed` returns them. The
     ConvexPolygon views (``search_area``, ``reachable``, ``kinematic``, ``obstacles``,
-    ``enlarged``, ``all``) are built on first access and cached, and :meth:`packed` gives
-    the padded arrays for numba consumers.
+    ``enlarged``, ``all``) are built on first access and cached.
 
-    search_area_vertices: (4, 2) search area A.
-    reachable_vertices: (7, 2) reachable polygon.
-    kinematic_vertices: one (n, 2) array per non-empty kinematic invalid piece.
-    obstacle_vertices: raw ground polygon of every kept SSV.
-    enlarged_vertices: the same SSVs grown by shadow (large ones) and reflected foot.
+    search_area_vertices: (S, 2) search area A (ccw).
+    reachable_vertices: (7, 2) reachable polygon (ccw).
+    invalid_V, invalid_A, invalid_b, invalid_n: (P, N, 2) vertices, (P, N, 2) unit outward
+        normals, (P, N) offsets, (P,) vertex counts of all invalid polygons.
+    n_kinematic: the first n_kinematic of them are the kinematic pieces.
+    obstacle_vertices: raw ground polygon (n, 2) of every kept SSV.
     obstacle_indices: index of each kept SSV in the input sequence.
     obstacle_is_large: whether each kept SSV is a large obstacle.
     foot_yaw_rad: foot yaw the enlargement was made for.
@@ -806,12 +868,40 @@ class InvalidArea:
 
     search_area_vertices: np.ndarray
     reachable_vertices: np.ndarray
-    kinematic_vertices: tuple[np.ndarray, ...]
+    invalid_V: np.ndarray
+    invalid_A: np.ndarray
+    invalid_b: np.ndarray
+    invalid_n: np.ndarray
+    n_kinematic: int
     obstacle_vertices: tuple[np.ndarray, ...]
-    enlarged_vertices: tuple[np.ndarray, ...]
     obstacle_indices: tuple[int, ...]
     obstacle_is_large: tuple[bool, ...]
     foot_yaw_rad: float
+
+    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """All invalid polygons as padded arrays ``(V, A, b, n)``: V (P, N, 2) vertices,
+        A (P, N, 2) unit outward normals, b (P, N) offsets [m], n (P,) int64 counts."""
+        return self.invalid_V, self.invalid_A, self.invalid_b, self.invalid_n
+
+    @property
+    def all_vertices(self) -> tuple[np.ndarray, ...]:
+        """(n, 2) vertices of every invalid polygon: kinematic pieces, then enlarged SSVs."""
+        return tuple(self.invalid_V[k, :m] for k, m in enumerate(self.invalid_n.tolist()))
+
+    @property
+    def kinematic_vertices(self) -> tuple[np.ndarray, ...]:
+        """Vertices of the kinematic pieces."""
+        return self.all_vertices[: self.n_kinematic]
+
+    @property
+    def enlarged_vertices(self) -> tuple[np.ndarray, ...]:
+        """Vertices of the enlarged SSVs."""
+        return self.all_vertices[self.n_kinematic:]
+
+    def _views(self, lo: int, hi: int) -> tuple[ConvexPolygon, ...]:
+        V, A, b, n = self.packed()
+        return tuple(_polygon_Ab(V[k, : n[k]], A[k, : n[k]], b[k, : n[k]])
+                     for k in range(lo, hi))
 
     @cached_property
     def search_area(self) -> ConvexPolygon:
@@ -826,7 +916,7 @@ class InvalidArea:
     @cached_property
     def kinematic(self) -> tuple[ConvexPolygon, ...]:
         """Kinematic invalid pieces (search area minus reachable polygon)."""
-        return tuple(_polygon(v) for v in self.kinematic_vertices)
+        return self._views(0, self.n_kinematic)
 
     @cached_property
     def obstacles(self) -> tuple[ConvexPolygon, ...]:
@@ -836,35 +926,12 @@ class InvalidArea:
     @cached_property
     def enlarged(self) -> tuple[ConvexPolygon, ...]:
         """Kept SSVs enlarged by shadow (large ones) and foot: invalid for the foothold."""
-        return tuple(_polygon(v) for v in self.enlarged_vertices)
+        return self._views(self.n_kinematic, len(self.invalid_n))
 
     @cached_property
     def all(self) -> tuple[ConvexPolygon, ...]:
         """All invalid polygons: kinematic pieces, then enlarged obstacles."""
         return self.kinematic + self.enlarged
-
-    @property
-    def all_vertices(self) -> tuple[np.ndarray, ...]:
-        """Vertex arrays of :attr:`all`, in the same order."""
-        return self.kinematic_vertices + self.enlarged_vertices
-
-    def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:attr:`all` as padded arrays ``(V, A, b, n)`` (the layout of
-        ``lola.geometry.safe_regions.pack_polygons``): V (P, N, 2) vertices, A (P, N, 2)
-        unit outward normals, b (P, N) offsets [m], n (P,) int64 vertex counts."""
-        polys = self.all_vertices
-        P = len(polys)
-        N = max((len(v) for v in polys), default=3)
-        V = np.zeros((P, N, 2))
-        A = np.zeros((P, N, 2))
-        b = np.zeros((P, N))
-        n = np.zeros(P, dtype=np.int64)
-        for k, v in enumerate(polys):
-            m = len(v)
-            V[k, :m] = v
-            A[k, :m], b[k, :m] = _edges_Ab(v, m)
-            n[k] = m
-        return V, A, b, n
 
     def is_invalid(self, points) -> np.ndarray:
         """(m,) bool: points (m, 2) [m] outside the search area or inside any invalid
@@ -910,23 +977,29 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
     search_in = (_EMPTY_SEARCH if search_area is None
                  else _as_vertices(search_area, "search_area"))
     P, radii = _pack_ssvs(obstacle_ssvs)
-    (reach_v, search_v, kin, kin_n, raw, raw_n, enl, enl_n, keep, status, tops) = \
-        _invalid_area_kernel(_REACH_LOCAL, cx, cy, yaw, swing_side == "right", search_in,
-                             DEFAULT_SEARCH_MARGIN_M, P, radii, h, n, foot, fyaw)
-    if status.any():
-        for i in np.flatnonzero(status):
+    reach_v, search_v, V, A, b, raw, ints, n_kin = _invalid_area_kernel(
+        _REACH_LOCAL, cx, cy, yaw, swing_side == "right", search_in, DEFAULT_SEARCH_MARGIN_M,
+        P, radii, h, n, foot, fyaw)
+    Pn = V.shape[0]
+    K = raw.shape[0]
+    raw_n = ints[Pn: Pn + K].tolist()
+    idx = tuple(ints[Pn + K: Pn + 2 * K].tolist())
+    if K and ints[Pn + 2 * K: Pn + 3 * K].any():
+        for k in np.flatnonzero(ints[Pn + 2 * K: Pn + 3 * K]):
             logger.warning(
                 "stance foot (%.3f, %.3f) is inside the ground polygon of large obstacle "
                 "SSV %d; its shadow is left out (only the obstacle itself is invalid)",
-                cx, cy, i)
-    idx = np.flatnonzero(keep).tolist()
+                cx, cy, idx[k])
     return InvalidArea(
         search_area_vertices=search_v,
         reachable_vertices=reach_v,
-        kinematic_vertices=tuple(kin[i, : kin_n[i]] for i in range(len(kin_n)) if kin_n[i]),
-        obstacle_vertices=tuple(raw[i, : raw_n[i]] for i in idx),
-        enlarged_vertices=tuple(enl[i, : enl_n[i]] for i in idx),
-        obstacle_indices=tuple(idx),
-        obstacle_is_large=tuple(bool(tops[i] > h) for i in idx),
+        invalid_V=V,
+        invalid_A=A,
+        invalid_b=b,
+        invalid_n=ints[:Pn],
+        n_kinematic=int(n_kin),
+        obstacle_vertices=tuple(raw[k, : raw_n[k]] for k in range(K)),
+        obstacle_indices=idx,
+        obstacle_is_large=tuple(x == 1 for x in ints[Pn + 3 * K:].tolist()),
         foot_yaw_rad=fyaw,
     )

@@ -1,0 +1,67 @@
+"""Benchmark of lola.geometry.ground.invalid_area (paper 6.1): time per call.
+
+Usage: python experiments/bench_ground.py [--report FILE] [--test]
+Prints the best-of-repeats time per call [us] for a scene with 4 obstacle SSVs (a low
+sphere, a low capsule, a tall triangle, one far away), given as SSV objects and as
+PackedSSVs, without and with building the ConvexPolygon views; writes a JSON summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import timeit
+
+import numpy as np
+
+from lola.geometry import ground
+from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV, pack_ssvs
+
+
+def scene():
+    return [
+        PointSSV([0.30, 0.30, 0.05], 0.05),
+        LineSSV([0.00, 0.25, 0.05], [0.10, 0.35, 0.10], 0.03),
+        TriangleSSV([0.20, 0.10, 0.0], [0.25, 0.15, 0.30], [0.30, 0.10, 0.0], 0.02),
+        PointSSV([2.0, 2.0, 0.0], 0.05),
+    ]
+
+
+def best_us(fn, number: int, repeat: int) -> float:
+    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__)
+    ap.add_argument("--report", help="write a JSON summary here")
+    ap.add_argument("--test", action="store_true", help="short run")
+    args = ap.parse_args()
+    number, repeat = (50, 3) if args.test else (2000, 7)
+    ssvs = scene()
+    packed = pack_ssvs(ssvs)
+    args_ = ([0.0, 0.0], 0.0, "left", 0.1)
+    ground.invalid_area(*args_, ssvs)  # compile / load the numba cache
+    res = {
+        "invalid_area_4_ssv_objects_us": best_us(
+            lambda: ground.invalid_area(*args_, ssvs), number, repeat),
+        "invalid_area_4_packed_ssvs_us": best_us(
+            lambda: ground.invalid_area(*args_, packed), number, repeat),
+        "invalid_area_no_obstacles_us": best_us(
+            lambda: ground.invalid_area(*args_, ()), number, repeat),
+        "invalid_area_4_ssvs_plus_polygon_views_us": best_us(
+            lambda: ground.invalid_area(*args_, ssvs).all, max(number // 4, 1), repeat),
+        "invalid_area_4_ssvs_plus_packed_us": best_us(
+            lambda: ground.invalid_area(*args_, ssvs).packed(), max(number // 4, 1), repeat),
+    }
+    ia = ground.invalid_area(*args_, ssvs)
+    res["kept_obstacles"] = list(ia.obstacle_indices)
+    res["n_invalid_polygons"] = len(ia.all_vertices)
+    for k, v in res.items():
+        print(f"{k}: {v:.1f}" if isinstance(v, float) else f"{k}: {v}")
+    if args.report:
+        with open(args.report, "w") as f:
+            json.dump(res, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()
