@@ -12,7 +12,6 @@ import argparse
 import json
 import timeit
 
-import numpy as np
 
 from lola.geometry import ground
 from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV, pack_ssvs

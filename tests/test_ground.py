@@ -282,6 +282,10 @@ def test_large_obstacle_covers_exactly_the_region_behind_it(case):
     pts = np.column_stack((centre + rng.uniform(-0.08, 0.08, size=(3, 2)), np.full(3, 0.3)))
     ssv = FakeSSV(kind, pts[: {"point": 1, "line": 2, "triangle": 3}[kind]], 0.03)
     obst = ground.ssv_ground_polygon(ssv)
+    check_shadow(obst, c, search, reach)
+
+
+def check_shadow(obst, c, search, reach):
     big = ground.enlarge_large_obstacle(obst, c, search)
     assert np.all(big.contains(obst.vertices, tol=1e-9))
     lo, hi = search.vertices.min(axis=0), search.vertices.max(axis=0)
@@ -296,6 +300,17 @@ def test_large_obstacle_covers_exactly_the_region_behind_it(case):
     # ... and nothing else (inside the search box)
     strictly = big.contains(g, tol=-1e-9)
     assert np.all(segment_meets_polygon(c, g[strictly], obst, 1e-6))
+
+
+@pytest.mark.parametrize("gap_m", [1e-2, 1e-4])
+def test_large_obstacle_right_next_to_the_stance_foot(gap_m):
+    c = np.array([0.0, 0.0])
+    reach = ground.reachable_polygon(c, 0.0, "left")
+    search = ground.default_search_area(reach)
+    # a wall just beside the stance foot: seen under almost 180 degrees
+    wall = ConvexPolygon([[-0.15, gap_m], [0.3, gap_m], [0.3, gap_m + 0.05],
+                          [-0.15, gap_m + 0.05]])
+    check_shadow(wall, c, search, reach)
 
 
 def test_large_obstacle_with_stance_foot_inside_is_left_unchanged(caplog):
