@@ -41,20 +41,18 @@ from lola.control.inverse_kinematics import (  # noqa: E402
 )
 from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
 from lola.planning.step_source import walk_straight  # noqa: E402
-from lola.planning.types import TaskSpaceSample  # noqa: E402
+from lola.planning.types import FootState, TaskSpaceSample  # noqa: E402
 from lola.robot.model import standing_configuration  # noqa: E402
 from lola.robot.parameters import JOINT_NAMES  # noqa: E402
 
 #: Joints moved by walking: pelvis and legs (not the posture-held toes).
 WALK_JOINTS = np.array([i for i, n in enumerate(JOINT_NAMES)
-                        if n.startswith("pelvis") or (("hip" in n or "knee" in n or "ankle" in n))])
+                        if n.startswith("pelvis") or "hip" in n or "knee" in n or "ankle" in n])
 
 
 def static(sample: TaskSpaceSample) -> TaskSpaceSample:
     """The sample with all velocities zero (for settling on the first pose)."""
     z = np.zeros(3)
-    from lola.planning.types import FootState
-
     feet = {s: FootState(f.p_WS, f.R_WS, z, z, f.in_contact) for s, f in sample.feet.items()}
     return TaskSpaceSample(sample.t_s, sample.p_WCoM, z, sample.R_WB, z, feet,
                            sample.p_WCoP_ref, sample.support, sample.step_index, sample.phase)
@@ -70,6 +68,10 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
     err_pos = err_rot = 0.0
     times = np.empty(n)
     worst_joint = ""
+    worst_time, worst_phase = math.nan, None
+    sf = [JOINT_NAMES.index(n) for n in ("right_shoulder_flexion", "left_shoulder_flexion")]
+    pr = JOINT_NAMES.index("pelvis_rotation")
+    max_sf = max_pr = 0.0
     for k in range(n):
         t = motion.t0_s + k * dt_s
         target = motion.sample(t)
@@ -81,7 +83,11 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
         if m[WALK_JOINTS].min() < margin_walk:
             margin_walk = float(m[WALK_JOINTS].min())
             worst_joint = JOINT_NAMES[int(WALK_JOINTS[np.argmin(m[WALK_JOINTS])])]
+            worst_time = t
+            worst_phase = (target.support, target.step_index, round(target.phase, 3))
         margin_all = min(margin_all, float(m.min()))
+        max_sf = max(max_sf, float(np.abs(qj[sf]).max()))
+        max_pr = max(max_pr, abs(float(qj[pr])))
         d = ik.leg_distances()[0]  # after the step, at the new q_d
         d_all = min(d_all, float(d.min()))
         d_cost = min(d_cost, float(d[mask].min()))
@@ -93,11 +99,15 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
     return {
         "min_limit_margin_walk_joints_rad": margin_walk,
         "min_limit_margin_walk_joint": worst_joint,
+        "min_limit_margin_time_s": worst_time,
+        "min_limit_margin_phase": worst_phase,
         "min_limit_margin_all_joints_rad": margin_all,
         "min_leg_distance_m": d_all,
         "min_thigh_shank_distance_m": d_cost,
         "max_abs_lz_kgm2_per_s": float(np.max(np.abs(lz))),
         "rms_lz_kgm2_per_s": float(np.sqrt(np.mean(lz ** 2))),
+        "max_abs_shoulder_flexion_rad": max_sf,
+        "max_abs_pelvis_rotation_rad": max_pr,
         "max_task_position_error_m": err_pos,
         "max_task_orientation_error_rad": err_rot,
         "step_time_median_ms": float(np.median(times) * 1e3),
