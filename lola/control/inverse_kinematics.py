@@ -147,8 +147,8 @@ class IKDiagnostics:
     the CoM [kg m^2/s] of the task solution without / with the momentum term (lz is NaN
     if neither the term nor diagnostics are on). min_leg_distance_m: smallest left-right
     leg SSV distance (NaN if not computed); min_thigh_shank_distance_m: the same over the
-    pairs in the collision cost (with a thigh or shank). min_limit_margin_rad: smallest distance of a
-    joint to its software limit. velocity_scale: factor applied for the speed limit.
+    pairs in the collision cost (with a thigh or shank). min_limit_margin_rad: smallest
+    distance of a joint to its software limit. velocity_scale: factor applied for the speed limit.
     held: the step held q_d because of bad input.
     """
 
