@@ -2,8 +2,12 @@
 regions (6.2.3, Algorithm 1).
 
 A point is *valid* if it lies in the closed ``search_area`` and in no ``invalid`` polygon's
-interior (the boundary of an invalid polygon is valid). All coordinates are in the caller's
-ground-plane frame, in metres. Every method returns ``x`` itself when ``x`` is valid.
+interior (the boundary of an invalid polygon is valid), and, more precisely, in the closure
+of the valid area's interior: a seam between two touching invalid polygons (e.g. the
+tiles of the unreachable area) or an invalid polygon's edge lying on the search-area
+boundary is not valid. All coordinates are in the caller's ground-plane frame, in metres.
+Every method returns ``x`` itself when ``x`` is valid (the sampling method only when ``x``
+is strictly outside every invalid polygon; grid points must be too).
 
 - ``"safe_regions"``: Algorithm 1 (:func:`lola.geometry.safe_regions.find_convex_regions`)
   then the closest point in the regions. Options: ``first_seed`` (the ideal foothold, default
@@ -24,6 +28,7 @@ polygon, an unknown method or option) raises ``ValueError``.
 
 from __future__ import annotations
 
+import functools
 import logging
 import math
 from typing import Sequence
@@ -57,8 +62,9 @@ _EPS = 1e-12
 # ===================================================================== kernels
 @njit(cache=True)
 def _nearest_valid_t(tstar, t0, t1, lo, hi, m):
-    """Nearest t to tstar in [t0, t1] minus the union of the open intervals (lo_i, hi_i),
-    i < m. Returns (t, found)."""
+    """Nearest t to tstar in the closure of [t0, t1] minus the union of the open intervals
+    (lo_i, hi_i), i < m, keeping only valid pieces longer than ``_EPS`` (isolated points
+    are not in the closure of the valid interior). Returns (t, found)."""
     # insertion sort of the intervals by lo
     for i in range(1, m):
         a = lo[i]
@@ -70,41 +76,64 @@ def _nearest_valid_t(tstar, t0, t1, lo, hi, m):
             j -= 1
         lo[j + 1] = a
         hi[j + 1] = b
-    # merge overlapping open intervals (touching ones leave their common point valid)
+    # merge overlapping or touching forbidden intervals
     k = 0
     for i in range(m):
-        if k > 0 and lo[i] < hi[k - 1]:
+        if k > 0 and lo[i] <= hi[k - 1] + _EPS:
             if hi[i] > hi[k - 1]:
                 hi[k - 1] = hi[i]
         else:
             lo[k] = lo[i]
             hi[k] = hi[i]
             k += 1
-    tc = min(max(tstar, t0), t1)
     best_t = 0.0
     best_d = np.inf
-    # the valid set is a union of closed intervals between the merged forbidden ones
+    # the valid pieces are the closed gaps between the merged forbidden intervals
     start = t0
     for i in range(k + 1):
         end = t1 if i == k else min(lo[i], t1)
-        if end >= start:
-            t = min(max(tc, start), end)
+        if end - start > _EPS:
+            t = min(max(tstar, start), end)
             d = abs(t - tstar)
             if d < best_d:
                 best_d = d
                 best_t = t
         if i < k:
             start = max(start, hi[i])
-            if start > t1:
+            if start >= t1:
                 break
     return best_t, best_d < np.inf
 
 
 @njit(cache=True)
+def _strictly_valid(px, py, sA, sb, oA, ob, on):
+    """p in the closed search area and strictly outside every invalid polygon (by more
+    than ``_EPS``): then p is in the closure of the valid area's interior."""
+    for i in range(sb.shape[0]):
+        if sA[i, 0] * px + sA[i, 1] * py - sb[i] > 0.0:
+            return False
+    for k in range(on.shape[0]):
+        worst = -np.inf
+        for i in range(on[k]):
+            r = oA[k, i, 0] * px + oA[k, i, 1] * py - ob[k, i]
+            if r > worst:
+                worst = r
+        if worst <= _EPS:
+            return False
+    return True
+
+
+@njit(cache=True)
 def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
-    """Exact closest valid point to p (paper 6.2.2). Returns (qx, qy, found)."""
+    """Exact closest valid point to p (paper 6.2.2). Returns (qx, qy, found).
+
+    A boundary point counts as valid if the valid area continues on the free side of its
+    edge (outside an invalid polygon's edge, inside a search-area edge): points on a seam
+    between two touching invalid polygons, or on an invalid polygon's edge lying along the
+    search-area boundary, are excluded (they are not in the closure of the valid
+    interior)."""
     ns = sb.shape[0]
-    if _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
+    if _strictly_valid(px, py, sA, sb, oA, ob, on):
         return px, py, True
     P = on.shape[0]
     lo = np.empty(P)
@@ -118,9 +147,11 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
             f = e + 1 if e + 1 < m_edges else 0
             if owner < 0:
                 ax, ay, bx, by = sV[e, 0], sV[e, 1], sV[f, 0], sV[f, 1]
+                fx, fy = -sA[e, 0], -sA[e, 1]  # free side: into the search area
             else:
                 ax, ay = oV[owner, e, 0], oV[owner, e, 1]
                 bx, by = oV[owner, f, 0], oV[owner, f, 1]
+                fx, fy = oA[owner, e, 0], oA[owner, e, 1]  # free side: out of the polygon
             dx = bx - ax
             dy = by - ay
             # clip [0, 1] to the closed search area
@@ -133,7 +164,8 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
                 num = sb[i] - (sA[i, 0] * ax + sA[i, 1] * ay)
                 den = sA[i, 0] * dx + sA[i, 1] * dy
                 if abs(den) < _EPS:
-                    if num < -1e-12:
+                    # parallel: outside, or on the boundary with the free side leaving it
+                    if num < -_EPS or (num <= _EPS and sA[i, 0] * fx + sA[i, 1] * fy > _EPS):
                         ok = False
                         break
                     continue
@@ -144,7 +176,7 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
                     t0 = max(t0, t)
             if not ok or t0 > t1:
                 continue
-            # open intervals of the edge inside the other invalid polygons' interiors
+            # intervals of the edge whose free side lies in another invalid polygon
             m = 0
             for k in range(P):
                 if k == owner:
@@ -156,10 +188,12 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
                     num = ob[k, i] - (oA[k, i, 0] * ax + oA[k, i, 1] * ay)
                     den = oA[k, i, 0] * dx + oA[k, i, 1] * dy
                     if abs(den) < _EPS:
-                        if num <= 1e-12:
-                            inside = False
-                            break
-                        continue
+                        if num > _EPS:
+                            continue  # strictly inside this half-plane along the edge
+                        if num >= -_EPS and oA[k, i, 0] * fx + oA[k, i, 1] * fy < -_EPS:
+                            continue  # on its line, the free side enters polygon k
+                        inside = False
+                        break
                     t = num / den
                     if den > 0.0:
                         h = min(h, t)
@@ -187,8 +221,7 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
 @njit(cache=True)
 def _sampling_kernel(px, py, lo_x, lo_y, nx, ny, h, sA, sb, oA, ob, on):
     """Closest valid point of the grid lo + h * (i, j), i < nx, j < ny, to p."""
-    ns = sb.shape[0]
-    if _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
+    if _strictly_valid(px, py, sA, sb, oA, ob, on):
         return px, py, True
     best = np.inf
     bqx = 0.0
@@ -203,7 +236,7 @@ def _sampling_kernel(px, py, lo_x, lo_y, nx, ny, h, sA, sb, oA, ob, on):
             d2 = (x - px) ** 2 + dy2
             if d2 >= best:
                 continue
-            if _valid(x, y, sA, sb, ns, oA, ob, on, 0.0):
+            if _strictly_valid(x, y, sA, sb, oA, ob, on):
                 best = d2
                 bqx = x
                 bqy = y
@@ -260,7 +293,7 @@ def find_safe_foothold(
         return np.array((qx, qy)) if found else None
 
     # safe regions
-    if _valid(x[0], x[1], sA, sb, sA.shape[0], oA, ob, on, 0.0):
+    if _strictly_valid(x[0], x[1], sA, sb, oA, ob, on):
         return x.copy()
     first = options.get("first_seed")
     if first is not None:
@@ -282,6 +315,23 @@ def find_safe_foothold(
     return q
 
 
+@functools.lru_cache(maxsize=1)
+def _limit_scene() -> tuple[ConvexPolygon, ConvexPolygon, tuple[ConvexPolygon, ...]]:
+    """(reachable polygon, box 0.1 m around it, one invalid piece per reachable edge)."""
+    from lola.robot.parameters import REACHABLE_A, REACHABLE_B
+
+    reach = ConvexPolygon.from_halfplanes(REACHABLE_A, REACHABLE_B)
+    lo = reach.vertices.min(axis=0) - 0.1
+    hi = reach.vertices.max(axis=0) + 0.1
+    box = ConvexPolygon([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
+    pieces = []
+    for a, b in zip(reach.A, reach.b):
+        # the part of the box beyond this edge of the reachable polygon
+        pieces.append(ConvexPolygon.from_halfplanes(np.vstack((box.A, -a)),
+                                                    np.concatenate((box.b, [-b]))))
+    return reach, box, tuple(pieces)
+
+
 def random_scene(
     rng: np.random.Generator,
     kind: str = "mixed",
@@ -296,8 +346,6 @@ def random_scene(
     ``"mixed"`` (one of the three at random). Obstacles: ``n_obstacles`` (default 1-8)
     convex hulls of 3-8 random points, 0.03-0.2 m in size, centred in the search area's
     bounding box (they may overlap each other and the limits)."""
-    from lola.robot.parameters import REACHABLE_A, REACHABLE_B
-
     if kind == "mixed":
         kind = ("rectangle", "reachable", "limits")[int(rng.integers(3))]
     invalid: list[ConvexPolygon] = []
@@ -306,19 +354,10 @@ def random_scene(
         c = rng.uniform(-0.2, 0.2, 2)
         search = ConvexPolygon(c + np.array([[-w, -hgt], [w, -hgt], [w, hgt], [-w, hgt]]) / 2)
     elif kind in ("reachable", "limits"):
-        reach = ConvexPolygon.from_halfplanes(REACHABLE_A, REACHABLE_B)
-        if kind == "reachable":
-            search = reach
-        else:
-            lo = reach.vertices.min(axis=0) - 0.1
-            hi = reach.vertices.max(axis=0) + 0.1
-            search = ConvexPolygon([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
-            for a, b in zip(reach.A, reach.b):
-                # the part of the box beyond this edge of the reachable polygon
-                piece = ConvexPolygon.from_halfplanes(
-                    np.vstack((search.A, -a)), np.concatenate((search.b, [-b]))
-                )
-                invalid.append(piece)
+        reach, box, pieces = _limit_scene()
+        search = reach if kind == "reachable" else box
+        if kind == "limits":
+            invalid.extend(pieces)
     else:
         raise ValueError(f"unknown scene kind {kind!r}")
     lo = search.vertices.min(axis=0)
