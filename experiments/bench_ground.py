@@ -1,7 +1,7 @@
 """Benchmark of lola.geometry.ground.invalid_area (paper 6.1): time per call.
 
 Usage: python experiments/bench_ground.py [--report FILE] [--test]
-Prints the best-of-repeats time per call [us] for a scene with 4 obstacle SSVs (a low
+Prints the best-of-repeats CPU time per call [us] for a scene with 4 obstacle SSVs (a low
 sphere, a low capsule, a tall triangle, one far away), given as SSV objects and as
 PackedSSVs, without and with building the ConvexPolygon views; writes a JSON summary.
 """
@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import time
 import timeit
 
 
@@ -27,7 +28,10 @@ def scene():
 
 
 def best_us(fn, number: int, repeat: int) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number * 1e6
+    """Best-of-repeats CPU time per call [us] (process time: on a shared, loaded machine
+    the wall time also counts the time other processes hold the core)."""
+    t = timeit.repeat(fn, number=number, repeat=repeat, timer=time.process_time)
+    return min(t) / number * 1e6
 
 
 def main() -> None:
