@@ -100,6 +100,8 @@ class IdealMotionOptions:
     """
 
     standing_phase_s: float = 1.0
+    #: Length of the anticipatory weight shift at the end of the standing phase (s).
+    start_shift_s: float = 1.0
     final_phase_s: float = 2.0
     final_shift_s: float = 0.4
     cop_offset_x_m: float = 0.0
@@ -625,7 +627,10 @@ def plan_ideal_motion(
     if opts.consistent_start_stop:
         bases = []
         if t_init > 0.0:
-            bases += [_sin2_bump(times, t0_s, t_init), _sin2_bump(times, t0_s, t_init, True)]
+            # The anticipatory weight shift happens just before the first step.
+            t_shift = min(t_init, opts.start_shift_s)
+            t_b = t0_s + t_init - t_shift
+            bases += [_sin2_bump(times, t_b, t_shift), _sin2_bump(times, t_b, t_shift, True)]
         t_settle = t_final + opts.final_shift_s
         bases.append(_sin2_bump(times, t_settle, t_end - t_settle))
         zmp0 = c0[:, None] * states[:, 0, :] + c2[:, None] * states[:, 2, :]
