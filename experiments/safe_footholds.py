@@ -1,0 +1,1014 @@
+"""Benchmark of the safe-foothold geometry (paper 6.1, 6.2, Table 1).
+
+Random scenes: a stance foot (random position, yaw and swing side), 1-8 random obstacles
+around it (spheres, capsules, triangles and boxes as SSVs of E; some tall enough to cast a
+shadow, some overlapping each other and the kinematic limits), the invalid area of the
+next foothold (``lola.geometry.ground.invalid_area``), a valid ideal foothold x_id and an
+invalid requested foothold x_m = x_id + dx. For every scene:
+
+- the three methods of ``lola.geometry.safe_foothold.find_safe_foothold`` (safe_regions
+  seeded at x_id, geometric, sampling): time per call and error against an exact
+  reference computed here independently (closest valid point among the projections of x_m
+  onto every edge, every vertex and every edge-edge intersection, first valid by
+  distance), itself cross-checked against a fine brute-force grid;
+- Drake's IRIS (``pydrake.geometry.optimization.Iris``) seeded at x_id with the invalid
+  polygons as obstacles and the search area as domain: time, share of the valid area its
+  single region covers, whether it contains the seed; next to it the coverage of the safe
+  regions (all, and the first one, grown from x_id);
+
+then paper Table 1: "Comp. A_s" (invalid_area + find_convex_regions for scenes with 4
+obstacles) and "Find closest point" (closest_point_in_regions), with the paper's numbers.
+
+    python experiments/safe_footholds.py                      # 1000 scenes
+    python experiments/safe_footholds.py --scenes 200 --obstacles 4 --report r.json
+    python experiments/safe_footholds.py --test --plots /tmp/plots
+
+Times are wall-clock ``time.perf_counter_ns`` of single calls in this process after a
+warm-up (numba compilation), with the garbage collector off while timing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gc
+import json
+import logging
+import math
+import platform
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+import numpy as np  # noqa: E402
+from numba import njit  # noqa: E402
+
+from lola.geometry.ground import InvalidArea, invalid_area, ssv_ground_polygon  # noqa: E402
+from lola.geometry.polygon import ConvexPolygon  # noqa: E402
+from lola.geometry.safe_foothold import DEFAULT_GRID_SPACING_M, find_safe_foothold  # noqa: E402
+from lola.geometry.safe_regions import (  # noqa: E402
+    DEFAULT_SEED_SPACING_M,
+    PackedRegions,
+    closest_point_in_regions,
+    find_convex_regions,
+)
+from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV  # noqa: E402
+from lola.robot.parameters import MAX_STEP_YAW_RAD  # noqa: E402
+from lola.visualization.ground_plots import foot_outline_world, save_ground_plot  # noqa: E402
+from lola.world.environment import box_obstacle  # noqa: E402
+
+log = logging.getLogger("safe_footholds")
+
+METHODS = ("safe_regions", "geometric", "sampling")
+#: Paper Table 1 (i7-4770S, QNX), microseconds.
+PAPER_TABLE1_US = {"comp_A_s": (600.0, 2000.0), "find_closest_point": (4.0, 250.0)}
+#: Acceptance targets of the issue on this machine, microseconds (avg, max).
+TARGET_US = {"comp_A_s": (150.0, 600.0), "find_closest_point": (2.0, 20.0)}
+#: Error bounds of the issue: safe regions within 1 mm of the exact distance.
+SAFE_REGIONS_ERROR_BOUND_M = 1e-3
+#: Validity tolerance [m] of the reference (points on a boundary are valid).
+VALID_TOL_M = 1e-9
+#: Spacing [m] of the brute-force grid that cross-checks the reference.
+FINE_GRID_M = 5e-4
+#: Spacing [m] of the grid that measures valid-area coverage.
+COVERAGE_GRID_M = 1e-3
+#: Obstacle kinds of the random scenes.
+KINDS = ("sphere", "capsule", "triangle", "box")
+
+
+# ============================================================================ scenes
+@dataclass
+class Scene:
+    """One benchmark scene (world ground plane, metres)."""
+
+    index: int
+    stance_xy: np.ndarray
+    stance_yaw_rad: float
+    swing_side: str
+    foot_yaw_rad: float
+    ssvs: list[SSV]
+    kinds: list[str]
+    area: InvalidArea
+    search: ConvexPolygon
+    invalid: list[ConvexPolygon]
+    x_ideal: np.ndarray
+    x_requested: np.ndarray
+
+    @property
+    def n_obstacles(self) -> int:
+        return len(self.kinds)
+
+
+def _rot2(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+def _random_obstacle(rng: np.random.Generator, kind: str, centre_xy: np.ndarray,
+                     obj_id: int) -> list[SSV]:
+    """SSVs of one random obstacle near ``centre_xy`` (world, m)."""
+    cx, cy = centre_xy
+    if kind == "sphere":
+        r = rng.uniform(0.01, 0.045)
+        return [PointSSV([cx, cy, rng.uniform(r, 0.22)], r)]
+    if kind == "capsule":
+        r = rng.uniform(0.005, 0.03)
+        length = rng.uniform(0.03, 0.22)
+        th = rng.uniform(-math.pi, math.pi)
+        d = 0.5 * length * np.array([math.cos(th), math.sin(th)])
+        za, zb = rng.uniform(r, 0.25, 2)
+        return [LineSSV([cx - d[0], cy - d[1], za], [cx + d[0], cy + d[1], zb], r)]
+    if kind == "triangle":
+        r = rng.uniform(0.0, 0.015)
+        while True:
+            pts = np.column_stack((centre_xy + rng.uniform(-0.08, 0.08, (3, 2)),
+                                   rng.uniform(0.0, 0.2, 3)))
+            try:
+                return [TriangleSSV(pts[0], pts[1], pts[2], r)]
+            except ValueError:
+                continue
+    if kind == "box":
+        size = [rng.uniform(0.03, 0.15), rng.uniform(0.03, 0.15), rng.uniform(0.02, 0.25)]
+        ob = box_obstacle(obj_id, [cx, cy, 0.5 * size[2]], size, rng.uniform(-math.pi, math.pi),
+                          0.0, solid=False)
+        return list(ob.ssvs)
+    raise ValueError(f"unknown obstacle kind {kind!r}")
+
+
+def _poly_arrays(polys: Sequence[np.ndarray]):
+    """Pack CCW vertex arrays into (A (P, N, 2), b (P, N), n (P,)) with padding rows
+    A = 0, b = 1 (always satisfied); normals computed here from the vertices."""
+    P = len(polys)
+    N = max((len(v) for v in polys), default=1)
+    A = np.zeros((P, N, 2))
+    b = np.ones((P, N))
+    n = np.zeros(P, dtype=np.int64)
+    for k, v in enumerate(polys):
+        e = np.roll(v, -1, axis=0) - v
+        L = np.hypot(e[:, 0], e[:, 1])
+        nrm = np.column_stack((e[:, 1], -e[:, 0])) / L[:, None]
+        A[k, : len(v)] = nrm
+        b[k, : len(v)] = np.einsum("ij,ij->i", nrm, v)
+        n[k] = len(v)
+    return A, b, n
+
+
+def _valid_points(p: np.ndarray, sA, sb, A, b, tol: float = VALID_TOL_M) -> np.ndarray:
+    """(m,) bool: in the closed search area (sA, sb) and not deeper than ``tol`` inside any
+    invalid polygon (A, b)."""
+    ok = np.all(p @ sA.T - sb <= tol, axis=1)
+    if A.shape[0]:
+        res = np.einsum("pnk,mk->mpn", A, p) - b[None]  # (m, P, N)
+        ok &= ~np.any(np.all(res < -tol, axis=2), axis=1)
+    return ok
+
+
+def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
+               max_tries: int = 200) -> tuple[Scene, int]:
+    """A random scene with ``n_obstacles`` obstacles and a non-empty valid area; returns
+    (scene, number of rejected draws)."""
+    rejected = 0
+    for _ in range(max_tries):
+        stance = rng.uniform(-1.0, 1.0, 2)
+        stance_yaw = float(rng.uniform(-math.pi, math.pi))
+        side = "left" if rng.random() < 0.5 else "right"
+        sgn = 1.0 if side == "left" else -1.0
+        foot_yaw = stance_yaw + float(rng.uniform(-MAX_STEP_YAW_RAD, MAX_STEP_YAW_RAD))
+        R = _rot2(stance_yaw)
+        stance_foot = ConvexPolygon(foot_outline_world(stance, stance_yaw))
+        ssvs: list[SSV] = []
+        kinds: list[str] = []
+        for o in range(n_obstacles):
+            for _attempt in range(50):
+                kind = KINDS[int(rng.integers(len(KINDS)))]
+                local = np.array([rng.uniform(-0.3, 0.5), sgn * rng.uniform(0.05, 0.5)])
+                obst = _random_obstacle(rng, kind, R @ local + stance, o)
+                # the robot stands on the stance foot: no obstacle may overlap it
+                if all(stance_foot.intersection(ssv_ground_polygon(s)) is None for s in obst):
+                    ssvs.extend(obst)
+                    kinds.append(kind)
+                    break
+        area = invalid_area(stance, stance_yaw, side, foot_yaw, ssvs)
+        search = area.search_area
+        invalid = list(area.all)
+        sA, sb = search.A, search.b
+        A, b, _ = _poly_arrays(area.all_vertices)
+        # ideal foothold: a random valid point of the reachable polygon
+        reach = area.reachable_vertices
+        lo, hi = reach.min(axis=0), reach.max(axis=0)
+        cand = rng.uniform(lo, hi, (400, 2))
+        inside_reach = np.all(cand @ area.reachable.A.T - area.reachable.b < -1e-6, axis=1)
+        cand = cand[inside_reach]
+        ok = _valid_points(cand, sA, sb, A, b, tol=-1e-6)  # strictly valid (margin 1 um)
+        if not np.any(ok):
+            rejected += 1
+            continue
+        x_id = cand[np.flatnonzero(ok)[0]]
+        # requested foothold: x_id moved by up to 0.25 m, invalid
+        x_req = None
+        for _k in range(200):
+            rad = 0.25 * math.sqrt(rng.random())
+            th = rng.uniform(-math.pi, math.pi)
+            q = x_id + rad * np.array([math.cos(th), math.sin(th)])
+            if not _valid_points(q[None], sA, sb, A, b, tol=-1e-6)[0]:
+                x_req = q
+                break
+        if x_req is None:
+            rejected += 1
+            continue
+        return Scene(index, stance, stance_yaw, side, foot_yaw, ssvs, kinds, area, search,
+                     invalid, x_id, x_req), rejected
+    raise RuntimeError(f"no valid scene with {n_obstacles} obstacles in {max_tries} draws")
+
+
+# ============================================================================ reference
+#: Perturbation [m] of the robust validity test (see :func:`robust_valid`).
+PERTURB_M = 1e-7
+_UNIFORM_DIRS = np.column_stack((np.cos(np.arange(32) * 2 * np.pi / 32 + 0.05),
+                                 np.sin(np.arange(32) * 2 * np.pi / 32 + 0.05)))
+
+
+def _strictly_valid(p: np.ndarray, sA, sb, A, b) -> np.ndarray:
+    """(m,) bool: in the closed search area and outside every closed invalid polygon."""
+    ok = np.all(p @ sA.T - sb <= 0.0, axis=1)
+    if A.shape[0]:
+        res = np.einsum("pnk,mk->mpn", A, p) - b[None]  # (m, P, N)
+        ok &= np.all(np.max(res, axis=2) > 0.0, axis=1)
+    return ok
+
+
+def robust_valid(q: np.ndarray, dirs: np.ndarray | None, sA, sb, A, b) -> np.ndarray:
+    """(m,) bool: q (m, 2) is a limit of strictly valid points, tested as: some point
+    q + PERTURB_M * u is strictly valid, u one of 32 uniform directions or of the
+    candidate's own directions ``dirs`` (m, K, 2) (edge normals, wedge bisectors).
+
+    This is the right notion of "valid" for the closest point: the open-interior rule
+    ("the boundary of an invalid polygon is valid") would also accept the seams between
+    invalid polygons that share an edge (the kinematic pieces tile the unreachable area),
+    which lie inside the union of the invalid polygons."""
+    m = q.shape[0]
+    U = np.broadcast_to(_UNIFORM_DIRS, (m, 32, 2))
+    D = U if dirs is None else np.concatenate((dirs, U), axis=1)
+    pts = (q[:, None, :] + PERTURB_M * D).reshape(-1, 2)
+    return _strictly_valid(pts, sA, sb, A, b).reshape(m, -1).any(axis=1)
+
+
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.hypot(v[..., 0], v[..., 1]), 1e-300)[..., None]
+
+
+def reference_closest(x: np.ndarray, search_v: np.ndarray,
+                      polys_v: Sequence[np.ndarray]) -> np.ndarray | None:
+    """Exact closest valid point to ``x`` (independent of lola.geometry.safe_foothold).
+
+    The valid set V is the closure of (search area minus the invalid polygons). Its
+    closest point to an invalid x lies on an edge e of some polygon; on e the valid part
+    is a union of closed intervals whose ends are vertices or intersections of e with
+    other edges, and the distance along e is convex, so the answer is the projection of x
+    onto e or one of those ends. All candidates are sorted by distance and the first one
+    that passes :func:`robust_valid` is returned (None if none does)."""
+    sA, sb, _ = _poly_arrays([search_v])
+    sA, sb = sA[0], sb[0]
+    A, b, _ = _poly_arrays(polys_v)
+    if _strictly_valid(x[None], sA, sb, A, b)[0]:
+        return x.copy()
+    loops = [search_v] + list(polys_v)
+    segs_a = np.vstack(loops)
+    segs_b = np.vstack([np.roll(v, -1, axis=0) for v in loops])
+    d = segs_b - segs_a
+    nrm = _unit(np.column_stack((d[:, 1], -d[:, 0])))
+    prev_n = np.vstack([np.roll(nrm[o:o + len(v)], 1, axis=0)
+                        for o, v in zip(np.cumsum([0] + [len(v) for v in loops])[:-1], loops)])
+    L2 = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", x - segs_a, d) / L2, 0.0, 1.0)
+    proj = segs_a + t[:, None] * d
+    seg_dist = np.hypot(*(proj - x).T)
+
+    def first_valid(points, dirs, bound):
+        dist = np.hypot(*(points - x).T)
+        order = np.argsort(dist, kind="stable")
+        order = order[dist[order] <= bound]
+        for k in range(0, len(order), 256):
+            idx = order[k:k + 256]
+            ok = robust_valid(points[idx], dirs[idx], sA, sb, A, b)
+            if np.any(ok):
+                j = idx[np.flatnonzero(ok)[0]]
+                return points[j], float(dist[j])
+        return None, math.inf
+
+    # projections (both sides of the edge) and vertices (outward corner bisector)
+    dirs_p = np.stack((nrm, -nrm, _unit(d), -_unit(d)), axis=1)
+    corner = _unit(nrm + prev_n)
+    dirs_v = np.stack((corner, -corner, nrm, prev_n), axis=1)
+    best, best_d = first_valid(np.vstack((proj, segs_a)), np.vstack((dirs_p, dirs_v)),
+                               math.inf)
+    # edge-edge intersections not farther than the best so far
+    keep = np.flatnonzero(seg_dist <= best_d + 1e-12)
+    if len(keep) >= 2:
+        i, j = np.triu_indices(len(keep), 1)
+        i, j = keep[i], keep[j]
+        den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
+        ok = np.abs(den) > 1e-15
+        i, j, den = i[ok], j[ok], den[ok]
+        w = segs_a[j] - segs_a[i]
+        s = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
+        u = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
+        hit = (s >= -1e-12) & (s <= 1 + 1e-12) & (u >= -1e-12) & (u <= 1 + 1e-12)
+        i, j, s = i[hit], j[hit], s[hit]
+        pts = segs_a[i] + s[:, None] * d[i]
+        di, dj = _unit(d[i]), _unit(d[j])
+        dirs_x = np.stack((_unit(di + dj), _unit(di - dj), _unit(-di + dj), _unit(-di - dj)),
+                          axis=1)
+        q, qd = first_valid(pts, dirs_x, best_d)
+        if q is not None and qd < best_d:
+            best, best_d = q, qd
+    return best
+
+
+@njit(cache=True)
+def _valid_one(px, py, sA, sb, A, b, n, tol):
+    for i in range(sb.shape[0]):
+        if sA[i, 0] * px + sA[i, 1] * py - sb[i] > tol:
+            return False
+    for k in range(n.shape[0]):
+        inside = True
+        for i in range(n[k]):
+            if A[k, i, 0] * px + A[k, i, 1] * py - b[k, i] >= -tol:
+                inside = False
+                break
+        if inside:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _strict_valid_one(px, py, sA, sb, A, b, n):
+    """In the closed search area and strictly outside every closed invalid polygon."""
+    for i in range(sb.shape[0]):
+        if sA[i, 0] * px + sA[i, 1] * py - sb[i] > 0.0:
+            return False
+    for k in range(n.shape[0]):
+        inside = True
+        for i in range(n[k]):
+            if A[k, i, 0] * px + A[k, i, 1] * py - b[k, i] > 0.0:
+                inside = False
+                break
+        if inside:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _in_convex(px, py, A, b, n, tol):
+    for i in range(n):
+        if A[i, 0] * px + A[i, 1] * py - b[i] > tol:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _fine_grid_closest(px, py, radius, h, sA, sb, A, b, n):
+    """Brute force: closest valid point of the grid x + h * (i, j) within ``radius``."""
+    m = int(math.ceil(radius / h))
+    best = np.inf
+    bx = 0.0
+    by = 0.0
+    for j in range(-m, m + 1):
+        dy = j * h
+        if dy * dy >= best:
+            continue
+        for i in range(-m, m + 1):
+            dx = i * h
+            d2 = dx * dx + dy * dy
+            if d2 >= best:
+                continue
+            if _strict_valid_one(px + dx, py + dy, sA, sb, A, b, n):
+                best = d2
+                bx = px + dx
+                by = py + dy
+    return bx, by, best
+
+
+@njit(cache=True)
+def _coverage_counts(lox, loy, nx, ny, h, sA, sb, A, b, n, RA, Rb, Rn, IA, Ib, has_iris):
+    """Counts over the cell centres of a grid: [valid, valid in the union of the regions,
+    valid in region 0, valid in IRIS, points deep (1 um) inside both a region and an
+    invalid polygon (or outside the search area), the same for IRIS]."""
+    out = np.zeros(6, dtype=np.int64)
+    R = Rn.shape[0]
+    for j in range(ny):
+        y = loy + (j + 0.5) * h
+        for i in range(nx):
+            x = lox + (i + 0.5) * h
+            if _strict_valid_one(x, y, sA, sb, A, b, n):
+                out[0] += 1
+                for r in range(R):
+                    if _in_convex(x, y, RA[r], Rb[r], Rn[r], 0.0):
+                        out[1] += 1
+                        break
+                if R > 0 and _in_convex(x, y, RA[0], Rb[0], Rn[0], 0.0):
+                    out[2] += 1
+                if has_iris and _in_convex(x, y, IA, Ib, Ib.shape[0], 0.0):
+                    out[3] += 1
+            elif not _valid_one(x, y, sA, sb, A, b, n, 1e-6):
+                for r in range(R):
+                    if _in_convex(x, y, RA[r], Rb[r], Rn[r], -1e-6):
+                        out[4] += 1
+                        break
+                if has_iris and _in_convex(x, y, IA, Ib, Ib.shape[0], -1e-6):
+                    out[5] += 1
+    return out
+
+
+def n_redundant(polys: Sequence[np.ndarray], tol: float = 1e-9) -> int:
+    """Number of polygons contained in another polygon of the list (their removal would not
+    change the invalid area): e.g. the faces of a box project onto the same rectangle."""
+    A, b, n = _poly_arrays(polys)
+    count = 0
+    for i, v in enumerate(polys):
+        for j in range(len(polys)):
+            if j != i and np.all(v @ A[j, : n[j]].T - b[j, : n[j]] <= tol):
+                if j > i or not np.all(polys[j] @ A[i, : n[i]].T - b[i, : n[i]] <= tol):
+                    count += 1  # identical pairs count once
+                    break
+    return count
+
+
+@njit(cache=True)
+def _grid_closest_all(px, py, lox, loy, nx, ny, h, sA, sb, A, b, n):
+    best = np.inf
+    bx = 0.0
+    by = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            x = lox + i * h
+            y = loy + j * h
+            d2 = (x - px) ** 2 + (y - py) ** 2
+            if d2 < best and _strict_valid_one(x, y, sA, sb, A, b, n):
+                best = d2
+                bx = x
+                by = y
+    return bx, by, best
+
+
+def _same_grid_closest(x, sV, h, sA, sb, A, b, n) -> np.ndarray | None:
+    """Brute force over every point lo + h * (i, j) of the search area's bounding box (the
+    grid of the sampling method): the closest strictly valid one."""
+    lo = sV.min(axis=0)
+    hi = sV.max(axis=0)
+    nx = int(math.floor((hi[0] - lo[0]) / h)) + 1
+    ny = int(math.floor((hi[1] - lo[1]) / h)) + 1
+    gx, gy, g2 = _grid_closest_all(x[0], x[1], lo[0], lo[1], nx, ny, h, sA, sb, A, b, n)
+    return None if not math.isfinite(g2) else np.array((gx, gy))
+
+
+# ============================================================================ timing
+def _stats(values: Sequence[float]) -> dict:
+    a = np.asarray(values, dtype=float)
+    if a.size == 0:
+        return {"n": 0}
+    return {"n": int(a.size), "avg": float(a.mean()), "min": float(a.min()),
+            "p50": float(np.percentile(a, 50)),
+            "p99": float(np.percentile(a, 99)), "max": float(a.max())}
+
+
+def _time_call(fn: Callable[[], Any]) -> tuple[Any, float]:
+    """(result, elapsed µs) of one call."""
+    t0 = time.perf_counter_ns()
+    out = fn()
+    return out, (time.perf_counter_ns() - t0) * 1e-3
+
+
+class _NoGC:
+    def __enter__(self):
+        gc.collect()
+        gc.disable()
+
+    def __exit__(self, *exc):
+        gc.enable()
+
+
+def _iris_region(scene: Scene):
+    """(ConvexPolygon or None, elapsed µs total, elapsed µs of the Iris call, error)."""
+    from pydrake.geometry.optimization import HPolyhedron, Iris, IrisOptions, VPolytope
+
+    t0 = time.perf_counter_ns()
+    obstacles = [VPolytope(np.asfortranarray(v.T)) for v in scene.area.all_vertices]
+    domain = HPolyhedron(scene.search.A, scene.search.b)
+    t1 = time.perf_counter_ns()
+    try:
+        region = Iris(obstacles, scene.x_ideal, domain, IrisOptions())
+    except Exception as err:  # noqa: BLE001 (IRIS failures are results, not crashes)
+        t2 = time.perf_counter_ns()
+        return None, (t2 - t0) * 1e-3, (t2 - t1) * 1e-3, str(err)
+    t2 = time.perf_counter_ns()
+    try:
+        poly = ConvexPolygon.from_halfplanes(region.A(), region.b())
+    except ValueError as err:
+        return None, (t2 - t0) * 1e-3, (t2 - t1) * 1e-3, f"degenerate IRIS region: {err}"
+    return poly, (t2 - t0) * 1e-3, (t2 - t1) * 1e-3, None
+
+
+def _method_options(method: str, scene: Scene) -> dict:
+    if method == "safe_regions":
+        return {"first_seed": scene.x_ideal}
+    return {}
+
+
+# ============================================================================ runs
+def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
+    """Times, errors, IRIS and coverage for every scene."""
+    times = {m: [] for m in METHODS}
+    excess = {m: [] for m in METHODS}
+    point_err = {m: [] for m in METHODS}
+    bad_answers = {m: 0 for m in METHODS}
+    none_answers = {m: 0 for m in METHODS}
+    iris_total, iris_call = [], []
+    iris_cov, iris_seed, iris_fail, iris_err_msgs, iris_invalid = [], [], 0, [], []
+    sr_cov, sr_first_cov, sr_n_regions, sr_invalid = [], [], [], []
+    sr_nr_cov, sr_nr_n, redundant = [], [], []
+    ref_gap, ref_closer, sampling_closer, sampling_grid_mismatch = [], 0, 0, 0
+    per_scene: list[dict] = []
+    h_sampling = DEFAULT_GRID_SPACING_M
+    for sc in scenes:
+        sV = np.asarray(sc.search.vertices)
+        sA, sb = np.asarray(sc.search.A), np.asarray(sc.search.b)
+        A, b, n = _poly_arrays(sc.area.all_vertices)
+        redundant.append(n_redundant(sc.area.all_vertices))
+        ref = reference_closest(sc.x_requested, sV, sc.area.all_vertices)
+        d_ref = float(np.linalg.norm(ref - sc.x_requested))
+        # cross-check of the reference with a fine brute-force grid around x
+        gx, gy, g2 = _fine_grid_closest(sc.x_requested[0], sc.x_requested[1],
+                                        d_ref + 3 * FINE_GRID_M, FINE_GRID_M, sA, sb, A, b, n)
+        d_grid = math.sqrt(g2)
+        ref_gap.append(d_grid - d_ref)
+        if d_grid < d_ref - 1e-9:
+            ref_closer += 1
+        answers = {}
+        with _NoGC():
+            for m in METHODS:
+                opts = _method_options(m, sc)
+                for _ in range(reps):
+                    q, us = _time_call(lambda: find_safe_foothold(
+                        sc.x_requested, sc.search, sc.invalid, method=m, **opts))
+                    times[m].append(us)
+                answers[m] = q
+        for m in METHODS:
+            q = answers[m]
+            if q is None:
+                none_answers[m] += 1
+                continue
+            if not robust_valid(np.asarray(q, dtype=float)[None], None, sA, sb, A, b)[0]:
+                bad_answers[m] += 1
+            dq = float(np.linalg.norm(q - sc.x_requested))
+            excess[m].append(dq - d_ref)
+            point_err[m].append(float(np.linalg.norm(q - ref)))
+            if m == "sampling":
+                if dq < d_ref - 1e-9:
+                    sampling_closer += 1
+                # brute force over the sampling method's own grid (lo + h * (i, j))
+                g = _same_grid_closest(sc.x_requested, sV, h_sampling, sA, sb, A, b, n)
+                if g is None or abs(math.dist(g, sc.x_requested) - dq) > 1e-12:
+                    sampling_grid_mismatch += 1
+        # safe regions and IRIS, coverage of the valid area
+        regions = find_convex_regions(sc.search, sc.invalid, sc.x_ideal)
+        regions_nr = find_convex_regions(sc.search, sc.invalid, sc.x_ideal, refine=False)
+        with _NoGC():
+            iris, t_tot, t_call, err = _iris_region(sc)
+        iris_total.append(t_tot)
+        iris_call.append(t_call)
+        if iris is None:
+            iris_fail += 1
+            if len(iris_err_msgs) < 5:
+                iris_err_msgs.append(err)
+        RA, Rb, Rn = _poly_arrays([np.asarray(r.vertices) for r in regions])
+        IA = np.asarray(iris.A) if iris is not None else np.zeros((1, 2))
+        Ib = np.asarray(iris.b) if iris is not None else np.ones(1)
+        lo = sV.min(axis=0)
+        hi = sV.max(axis=0)
+        nx = int(math.ceil((hi[0] - lo[0]) / COVERAGE_GRID_M))
+        ny = int(math.ceil((hi[1] - lo[1]) / COVERAGE_GRID_M))
+        cnt = _coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
+                               RA, Rb, Rn, IA, Ib, iris is not None)
+        n_valid = max(int(cnt[0]), 1)
+        RA2, Rb2, Rn2 = _poly_arrays([np.asarray(r.vertices) for r in regions_nr])
+        cnt_nr = _coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
+                                  RA2, Rb2, Rn2, IA, Ib, False)
+        sr_nr_cov.append(cnt_nr[1] / n_valid)
+        sr_nr_n.append(len(regions_nr))
+        sr_cov.append(cnt[1] / n_valid)
+        sr_first_cov.append(cnt[2] / n_valid)
+        sr_n_regions.append(len(regions))
+        sr_invalid.append(int(cnt[4]))
+        if iris is not None:
+            iris_cov.append(cnt[3] / n_valid)
+            iris_seed.append(bool(iris.contains(sc.x_ideal)))
+            iris_invalid.append(int(cnt[5]))
+        per_scene.append({
+            "index": sc.index, "n_obstacles": sc.n_obstacles, "n_ssvs": len(sc.ssvs),
+            "n_invalid_polygons": len(sc.invalid), "d_ref_m": d_ref,
+            "answers": {m: (None if answers[m] is None else np.asarray(answers[m]).tolist())
+                        for m in METHODS},
+            "reference": ref.tolist(), "regions": regions, "iris": iris,
+            "valid_area_m2": cnt[0] * COVERAGE_GRID_M ** 2,
+            "coverage_safe_regions": sr_cov[-1],
+            "coverage_iris": iris_cov[-1] if iris is not None else None,
+        })
+    out = {"methods": {}, "iris": {}, "coverage": {}, "reference_check": {}}
+    for m in METHODS:
+        out["methods"][m] = {
+            "time_us": _stats(times[m]),
+            "distance_excess_m": _stats(excess[m]),
+            "point_error_m": _stats(point_err[m]),
+            "n_invalid_answers": bad_answers[m],
+            "n_none_answers": none_answers[m],
+        }
+    out["methods"]["sampling"]["grid_spacing_m"] = h_sampling
+    out["methods"]["sampling"]["n_differs_from_brute_force_grid"] = sampling_grid_mismatch
+    out["methods"]["sampling"]["share_within_grid_spacing"] = float(
+        np.mean(np.asarray(excess["sampling"]) <= h_sampling)) if excess["sampling"] else None
+    out["methods"]["safe_regions"]["seed_spacing_m"] = DEFAULT_SEED_SPACING_M
+    out["iris"] = {
+        "time_us": _stats(iris_total),
+        "iris_call_time_us": _stats(iris_call),
+        "coverage_of_valid_area": _stats(iris_cov),
+        "contains_seed_share": float(np.mean(iris_seed)) if iris_seed else None,
+        "n_failed": iris_fail,
+        "failures": iris_err_msgs,
+        "n_scenes_with_invalid_points": int(np.count_nonzero(iris_invalid)),
+    }
+    out["coverage"] = {
+        "grid_m": COVERAGE_GRID_M,
+        "safe_regions": _stats(sr_cov),
+        "safe_regions_share_scenes_full": float(np.mean(np.asarray(sr_cov) >= 0.999)),
+        "safe_regions_first_region": _stats(sr_first_cov),
+        "safe_regions_without_refinement": _stats(sr_nr_cov),
+        "n_regions_without_refinement": _stats(sr_nr_n),
+        "iris_single_region": _stats(iris_cov),
+        "n_regions": _stats(sr_n_regions),
+        "n_scenes_regions_with_invalid_points": int(np.count_nonzero(sr_invalid)),
+    }
+    out["invalid_polygons"] = {
+        "n": _stats([len(s.invalid) for s in scenes]),
+        "n_edges": _stats([sum(len(v) for v in s.area.all_vertices) for s in scenes]),
+        "n_contained_in_another": _stats(redundant),
+    }
+    out["reference_check"] = {
+        "fine_grid_m": FINE_GRID_M,
+        "n_scenes": len(ref_gap),
+        "n_grid_closer_than_reference": ref_closer,
+        "n_sampling_closer_than_reference": sampling_closer,
+        "grid_minus_reference_m": _stats(ref_gap),
+    }
+    return out, per_scene
+
+
+def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
+               rng: np.random.Generator) -> dict:
+    """Paper Table 1: Comp. A_s and Find closest point.
+
+    Comp. A_s per scene is the best of ``reps`` calls (the other processes of this machine
+    only add time); avg and max are over scenes. All single calls are kept as well.
+    Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
+    average; the max is over single calls."""
+    total, t_area, t_polys, t_regions, t_norefine = [], [], [], [], []
+    best_total = []
+    loop_avg, single, single_list, t_pack = [], [], [], []
+    n_regions = []
+    for sc in scenes:
+        scene_times = []
+        with _NoGC():
+            for _ in range(reps):
+                t0 = time.perf_counter_ns()
+                area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                    sc.foot_yaw_rad, sc.ssvs)
+                t1 = time.perf_counter_ns()
+                polys = area.all
+                search = area.search_area
+                t2 = time.perf_counter_ns()
+                regions = find_convex_regions(search, polys, sc.x_ideal)
+                t3 = time.perf_counter_ns()
+                find_convex_regions(search, polys, sc.x_ideal, refine=False)
+                t_norefine.append((time.perf_counter_ns() - t3) * 1e-3)
+                scene_times.append((t3 - t0) * 1e-3)
+                t_area.append((t1 - t0) * 1e-3)
+                t_polys.append((t2 - t1) * 1e-3)
+                t_regions.append((t3 - t2) * 1e-3)
+        total.extend(scene_times)
+        best_total.append(min(scene_times))
+        n_regions.append(len(regions))
+        if not regions:
+            continue
+        packed, us = _time_call(lambda: PackedRegions(regions))
+        t_pack.append(us)
+        # query points: random points of the search area's bounding box grown by 5 cm
+        lo = area.search_area_vertices.min(axis=0) - 0.05
+        hi = area.search_area_vertices.max(axis=0) + 0.05
+        pts = rng.uniform(lo, hi, (queries, 2))
+        closest_point_in_regions(regions, pts[0])  # pack the list once (cached)
+        with _NoGC():
+            for p in pts:
+                best = math.inf
+                for _rep in range(3):
+                    t0 = time.perf_counter_ns()
+                    for _ in range(loop):
+                        closest_point_in_regions(packed, p)
+                    best = min(best, (time.perf_counter_ns() - t0) * 1e-3 / loop)
+                loop_avg.append(best)
+                for _ in range(3):
+                    _, us = _time_call(lambda: closest_point_in_regions(packed, p))
+                    single.append(us)
+                    _, us = _time_call(lambda: closest_point_in_regions(regions, p))
+                    single_list.append(us)
+    comp = {"avg_us": float(np.mean(best_total)), "max_us": float(np.max(best_total)),
+            "best_of_reps_us": _stats(best_total), "all_calls_us": _stats(total),
+            "breakdown_us": {"invalid_area": _stats(t_area),
+                             "convex_polygons": _stats(t_polys),
+                             "find_convex_regions": _stats(t_regions),
+                             "find_convex_regions_without_refinement": _stats(t_norefine)},
+            "n_regions": _stats(n_regions),
+            "paper_avg_us": PAPER_TABLE1_US["comp_A_s"][0],
+            "paper_max_us": PAPER_TABLE1_US["comp_A_s"][1],
+            "target_avg_us": TARGET_US["comp_A_s"][0], "target_max_us": TARGET_US["comp_A_s"][1]}
+    cp = {"avg_us": float(np.mean(loop_avg)), "max_us": float(np.max(single)),
+          "loop_avg_us": _stats(loop_avg), "single_call_us": _stats(single),
+          "single_call_region_list_us": _stats(single_list),
+          "pack_regions_us": _stats(t_pack),
+          "paper_avg_us": PAPER_TABLE1_US["find_closest_point"][0],
+          "paper_max_us": PAPER_TABLE1_US["find_closest_point"][1],
+          "target_avg_us": TARGET_US["find_closest_point"][0],
+          "target_max_us": TARGET_US["find_closest_point"][1]}
+    return {"comp_A_s": comp, "find_closest_point": cp}
+
+
+def warm_up(scenes: Sequence[Scene]) -> float:
+    """Run every timed function on a few scenes (numba compilation); returns seconds."""
+    t0 = time.perf_counter()
+    for sc in scenes[:3]:
+        for m in METHODS:
+            find_safe_foothold(sc.x_requested, sc.search, sc.invalid, method=m,
+                               **_method_options(m, sc))
+        area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side, sc.foot_yaw_rad,
+                            sc.ssvs)
+        regions = find_convex_regions(area.search_area, area.all, sc.x_ideal)
+        if regions:
+            packed = PackedRegions(regions)
+            for _ in range(100):
+                closest_point_in_regions(packed, sc.x_requested)
+        _iris_region(sc)
+        sV = np.asarray(sc.search.vertices)
+        A, b, n = _poly_arrays(sc.area.all_vertices)
+        _fine_grid_closest(sc.x_requested[0], sc.x_requested[1], 0.01, FINE_GRID_M,
+                           np.asarray(sc.search.A), np.asarray(sc.search.b), A, b, n)
+        RA, Rb, Rn = _poly_arrays([np.asarray(r.vertices) for r in regions] or [sV])
+        _coverage_counts(sV[0, 0], sV[0, 1], 2, 2, 0.01, np.asarray(sc.search.A),
+                         np.asarray(sc.search.b), A, b, n, RA, Rb, Rn, np.zeros((1, 2)),
+                         np.ones(1), False)
+    return time.perf_counter() - t0
+
+
+# ============================================================================ output
+def _machine() -> dict:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    import numba
+    import pydrake
+
+    try:
+        import os
+        n_cpu = len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        n_cpu = None
+    return {"cpu": cpu, "cpus_available": n_cpu, "python": platform.python_version(),
+            "numpy": np.__version__, "numba": numba.__version__,
+            "drake": getattr(pydrake, "__version__", "unknown"), "platform": platform.platform()}
+
+
+def format_table(report: dict) -> str:
+    L = []
+    cfg = report["config"]
+    L.append(f"Safe-foothold benchmark: {cfg['scenes']} scenes, {cfg['obstacles'][0]}-"
+             f"{cfg['obstacles'][1]} obstacles, seed {cfg['seed']}  ({report['machine']['cpu']})")
+    sc = report["scenes"]
+    L.append(f"  SSVs per scene {sc['n_ssvs']['avg']:.1f} avg / {sc['n_ssvs']['max']:.0f} max, "
+             f"invalid polygons {sc['n_invalid_polygons']['avg']:.1f} avg / "
+             f"{sc['n_invalid_polygons']['max']:.0f} max, distance x_m -> valid "
+             f"{1e3 * sc['d_ref_m']['avg']:.1f} mm avg")
+    ip = report["invalid_polygons"]
+    L.append(f"  invalid polygon edges {ip['n_edges']['avg']:.0f} avg / {ip['n_edges']['max']:.0f}"
+             f" max; polygons contained in another {ip['n_contained_in_another']['avg']:.1f} avg"
+             f" / {ip['n_contained_in_another']['max']:.0f} max")
+    L.append("")
+    L.append(f"{'method':<14}{'avg µs':>10}{'p99 µs':>10}{'max µs':>10}"
+             f"{'err avg mm':>12}{'err max mm':>12}{'invalid':>9}")
+    for m in METHODS:
+        r = report["methods"][m]
+        t, e = r["time_us"], r["distance_excess_m"]
+        L.append(f"{m:<14}{t['avg']:>10.1f}{t['p99']:>10.1f}{t['max']:>10.1f}"
+                 f"{1e3 * e['avg']:>12.4f}{1e3 * e['max']:>12.4f}{r['n_invalid_answers']:>9d}")
+    ir = report["iris"]
+    L.append(f"{'IRIS':<14}{ir['time_us']['avg']:>10.1f}{ir['time_us']['p99']:>10.1f}"
+             f"{ir['time_us']['max']:>10.1f}{'(one region)':>24}")
+    L.append("  (err = distance to the answer minus exact distance to the valid area; invalid ="
+             " answers inside an invalid polygon)")
+    smp = report["methods"]["sampling"]
+    L.append(f"  sampling grid {1e3 * smp['grid_spacing_m']:.0f} mm: "
+             f"{100 * smp['share_within_grid_spacing']:.1f} % of answers within one spacing of "
+             f"the exact distance; differs from a brute-force search of its grid in "
+             f"{smp['n_differs_from_brute_force_grid']} scenes")
+    rc = report["reference_check"]
+    L.append(f"  reference vs {1e3 * rc['fine_grid_m']:.1f} mm brute-force grid: "
+             f"{rc['n_grid_closer_than_reference']} of {rc['n_scenes']} grids closer than the "
+             f"reference, grid - reference {1e3 * rc['grid_minus_reference_m']['avg']:.3f} mm avg"
+             f" / {1e3 * rc['grid_minus_reference_m']['max']:.3f} mm max")
+    L.append("")
+    cov = report["coverage"]
+    L.append(f"Coverage of the valid area ({1e3 * cov['grid_m']:.0f} mm grid)   "
+             f"{'avg':>7}{'min':>8}{'p50':>8}")
+    for key, label in (("safe_regions", "safe regions (all)"),
+                       ("safe_regions_first_region", "safe regions (first, at x_id)"),
+                       ("safe_regions_without_refinement", "safe regions (refine=False)"),
+                       ("iris_single_region", "IRIS (single region at x_id)")):
+        s = cov[key]
+        if s.get("n", 0):
+            L.append(f"  {label:<38}{100 * s['avg']:>6.1f}%{100 * s['min']:>7.1f}%"
+                     f"{100 * s['p50']:>7.1f}%")
+    L.append(f"  safe regions per scene {cov['n_regions']['avg']:.1f} avg / "
+             f"{cov['n_regions']['max']:.0f} max; scenes fully covered (>= 99.9 %) "
+             f"{100 * cov['safe_regions_share_scenes_full']:.1f} %")
+    seed = ir["contains_seed_share"]
+    L.append(f"  IRIS: contains the seed in {100 * seed:.1f} % of scenes, failed in "
+             f"{ir['n_failed']}, Iris() call alone {ir['iris_call_time_us']['avg']:.0f} µs avg")
+    L.append("")
+    t1 = report["table1"]
+    L.append(f"Paper Table 1 ({t1['n_scenes']} scenes with {t1['n_obstacles']} obstacles)"
+             f"{'avg µs':>10}{'max µs':>10}   paper avg/max (i7-4770S)   target avg/max")
+    c = t1["comp_A_s"]
+    L.append(f"  {'Comp. A_s':<44}{c['avg_us']:>10.1f}{c['max_us']:>10.1f}"
+             f"   {c['paper_avg_us']:>6.0f} / {c['paper_max_us']:<6.0f}"
+             f"             {c['target_avg_us']:.0f} / {c['target_max_us']:.0f}")
+    f = t1["find_closest_point"]
+    L.append(f"  {'Find closest point':<44}{f['avg_us']:>10.2f}{f['max_us']:>10.2f}"
+             f"   {f['paper_avg_us']:>6.0f} / {f['paper_max_us']:<6.0f}"
+             f"             {f['target_avg_us']:.0f} / {f['target_max_us']:.0f}")
+    bd = c["breakdown_us"]
+    L.append(f"  Comp. A_s breakdown avg/max µs: invalid_area {bd['invalid_area']['avg']:.1f}/"
+             f"{bd['invalid_area']['max']:.1f}, ConvexPolygon views "
+             f"{bd['convex_polygons']['avg']:.1f}/{bd['convex_polygons']['max']:.1f}, "
+             f"find_convex_regions {bd['find_convex_regions']['avg']:.1f}/"
+             f"{bd['find_convex_regions']['max']:.1f} (refine=False "
+             f"{bd['find_convex_regions_without_refinement']['avg']:.1f}/"
+             f"{bd['find_convex_regions_without_refinement']['max']:.1f}); "
+             f"all calls avg {c['all_calls_us']['avg']:.1f} / max {c['all_calls_us']['max']:.1f}")
+    L.append(f"  Table 1 scenes: {t1['n_ssvs']['avg']:.1f} SSVs, "
+             f"{t1['n_invalid_polygons']['avg']:.1f} invalid polygons avg")
+    L.append(f"  Find closest point: loop avg {f['loop_avg_us']['avg']:.2f} µs, single call "
+             f"avg {f['single_call_us']['avg']:.2f} / p99 {f['single_call_us']['p99']:.2f} / "
+             f"max {f['single_call_us']['max']:.2f} µs (PackedRegions); region list "
+             f"avg {f['single_call_region_list_us']['avg']:.2f} / max "
+             f"{f['single_call_region_list_us']['max']:.2f} µs")
+    acc = report["acceptance"]
+    L.append("  targets met: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acc.items()))
+    return "\n".join(L)
+
+
+def write_plots(out_dir: Path, scenes: Sequence[Scene], per_scene: Sequence[dict],
+                n: int = 4) -> list[Path]:
+    """Example scene pictures: the scenes with the most obstacles first."""
+    order = sorted(range(len(scenes)), key=lambda i: (-scenes[i].n_obstacles, i))[:n]
+    paths = []
+    for i in order:
+        sc, ps = scenes[i], per_scene[i]
+        ans = {f"{m}": ps["answers"][m] for m in METHODS}
+        ans["exact reference"] = ps["reference"]
+        extra = {"IRIS region (seed x_id)": ps["iris"]} if ps["iris"] is not None else None
+        title = (f"scene {sc.index}: {sc.n_obstacles} obstacles ({', '.join(sc.kinds)}), "
+                 f"{len(ps['regions'])} safe regions, coverage "
+                 f"{100 * ps['coverage_safe_regions']:.1f} % (IRIS "
+                 + (f"{100 * ps['coverage_iris']:.1f} %)" if ps["coverage_iris"] is not None
+                    else "failed)"))
+        p = save_ground_plot(
+            out_dir / f"safe_footholds_scene_{sc.index:04d}.png", sc.area, ps["regions"],
+            sc.x_ideal, ps["answers"]["safe_regions"],
+            (sc.stance_xy[0], sc.stance_xy[1], sc.stance_yaw_rad),
+            x_requested=sc.x_requested, answers=ans, extra_regions=extra, title=title)
+        paths.append(p)
+    return paths
+
+
+def _obstacle_range(text: str) -> tuple[int, int]:
+    try:
+        parts = [int(p) for p in text.split("-")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--obstacles must be N or LO-HI, got {text!r}") from None
+    lo, hi = (parts[0], parts[0]) if len(parts) == 1 else (parts[0], parts[1])
+    if len(parts) > 2 or lo < 1 or hi < lo or hi > 8:
+        raise argparse.ArgumentTypeError(f"--obstacles must lie in 1-8 with LO <= HI, got {text!r}")
+    return lo, hi
+
+
+def main(argv: Sequence[str] | None = None) -> dict:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--scenes", type=int, default=1000, help="number of random scenes")
+    parser.add_argument("--obstacles", type=_obstacle_range, default=(1, 8),
+                        help="obstacles per scene, N or LO-HI within 1-8 (default 1-8)")
+    parser.add_argument("--table1-obstacles", type=int, default=4,
+                        help="obstacles per scene for paper Table 1 (default 4)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument("--reps", type=int, default=3, help="timed calls per scene and method")
+    parser.add_argument("--report", type=Path, help="write the JSON report here")
+    parser.add_argument("--plots", type=Path, help="write example scene pictures here")
+    parser.add_argument("--test", action="store_true", help="a short run for tests")
+    args = parser.parse_args(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    logging.getLogger("lola.geometry.ground").setLevel(logging.ERROR)  # shadow warnings
+    n_scenes = 12 if args.test else args.scenes
+    if n_scenes < 1:
+        parser.error("--scenes must be >= 1")
+    reps = 1 if args.test else args.reps
+    queries, loop = (5, 20) if args.test else (20, 200)
+
+    rng = np.random.default_rng(args.seed)
+    t0 = time.perf_counter()
+    scenes, rejected = [], 0
+    for i in range(n_scenes):
+        k = int(rng.integers(args.obstacles[0], args.obstacles[1] + 1))
+        sc, rej = make_scene(rng, k, i)
+        scenes.append(sc)
+        rejected += rej
+    rng_t1 = np.random.default_rng(args.seed + 1_000_003)
+    t1_scenes = []
+    for i in range(n_scenes):
+        sc, rej = make_scene(rng_t1, args.table1_obstacles, i)
+        t1_scenes.append(sc)
+    t_gen = time.perf_counter() - t0
+    t_warm = warm_up(scenes)
+    print(f"{n_scenes} + {n_scenes} scenes in {t_gen:.1f} s, warm-up {t_warm:.1f} s",
+          flush=True)
+
+    t0 = time.perf_counter()
+    res, per_scene = run_methods(scenes, reps)
+    t_methods = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    table1 = run_table1(t1_scenes, reps, queries, loop, np.random.default_rng(args.seed + 7))
+    t_table1 = time.perf_counter() - t0
+    table1["n_scenes"] = len(t1_scenes)
+    table1["n_obstacles"] = args.table1_obstacles
+    table1["n_ssvs"] = _stats([len(s.ssvs) for s in t1_scenes])
+    table1["n_invalid_polygons"] = _stats([len(s.invalid) for s in t1_scenes])
+
+    c, f = table1["comp_A_s"], table1["find_closest_point"]
+    report = {
+        "config": {"scenes": n_scenes, "obstacles": list(args.obstacles), "seed": args.seed,
+                   "reps": reps, "test": args.test, "table1_obstacles": args.table1_obstacles,
+                   "closest_point_queries_per_scene": queries, "closest_point_loop": loop,
+                   "gc_disabled_while_timing": True},
+        "machine": _machine(),
+        "scenes": {
+            "n": n_scenes, "rejected_draws": rejected,
+            "n_obstacles": _stats([s.n_obstacles for s in scenes]),
+            "n_ssvs": _stats([len(s.ssvs) for s in scenes]),
+            "n_invalid_polygons": _stats([len(s.invalid) for s in scenes]),
+            "kinds": {k: int(sum(s.kinds.count(k) for s in scenes)) for k in KINDS},
+            "d_ref_m": _stats([p["d_ref_m"] for p in per_scene]),
+            "valid_area_m2": _stats([p["valid_area_m2"] for p in per_scene]),
+        },
+        **res,
+        "table1": table1,
+        "acceptance": {
+            "comp_A_s_avg": c["avg_us"] <= TARGET_US["comp_A_s"][0],
+            "comp_A_s_max": c["max_us"] <= TARGET_US["comp_A_s"][1],
+            "find_closest_point_avg": f["avg_us"] <= TARGET_US["find_closest_point"][0],
+            "find_closest_point_max": f["max_us"] <= TARGET_US["find_closest_point"][1],
+            "safe_regions_error_within_1mm": (
+                res["methods"]["safe_regions"]["distance_excess_m"]["max"]
+                <= SAFE_REGIONS_ERROR_BOUND_M),
+        },
+        "wall_time_s": {"generate": t_gen, "warm_up": t_warm, "methods": t_methods,
+                        "table1": t_table1},
+    }
+    print(format_table(report), flush=True)
+    if args.plots:
+        paths = write_plots(args.plots, scenes, per_scene, n=3 if args.test else 6)
+        report["plots"] = [str(p) for p in paths]
+        print(f"plots: {', '.join(str(p) for p in paths)}")
+    if args.report:
+        args.report.parent.mkdir(parents=True, exist_ok=True)
+        args.report.write_text(json.dumps(report, indent=2))
+        print(f"report: {args.report}")
+    return report
+
+
+if __name__ == "__main__":
+    main()
