@@ -5,7 +5,6 @@
 plant, the sensors, the control hierarchy and the visualisation, every system named.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 import logging
@@ -181,6 +180,9 @@ class WalkDiagram:
     walking_parameters: WalkingParameters
     scenario: Scenario
     q0: np.ndarray
+    stabilizer_log: object = None
+    #: The Simulator of the last run (set by lola.experiment.simulate).
+    simulator: object = None
 
 
 def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> WalkDiagram:
@@ -195,15 +197,14 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     for o in scenario.obstacles:
         _add_box_obstacle(plant, o)
     plant.Finalize()
-    if plant.get_discrete_contact_approximation().name.lower() not in SAP_FAMILY:
+    if plant.get_discrete_contact_approximation().name.lower().lstrip("k") not in SAP_FAMILY:
         raise RuntimeError("the plant must use a SAP-family discrete contact approximation")
-
-    q0 = standing_configuration(plant, knee_bend_rad=scenario.initial_knee_bend_rad)
-    plant.SetDefaultPositions(q0)
 
     params = walking_parameters(scenario.walk)
     ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
-        params, t0_s=0.0))
+        params, t0_s=0.0, standing_phase_s=scenario.walk.start_delay_s))
+    q0 = initial_configuration(plant, scenario, ideal.motion.sample(0.0))
+    plant.SetDefaultPositions(q0)
     imu = builder.AddNamedSystem("imu", ImuSensor(plant, scenario.imu))
     fts = builder.AddNamedSystem("foot_force_sensors", FootForceSensors(
         plant, rate_hz=scenario.foot_sensor_rate_hz))
@@ -251,12 +252,31 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
                             overlay.GetInputPort(f"{side}_wrench"))
         builder.Connect(plant.get_body_poses_output_port(), overlay.GetInputPort("body_poses"))
 
+    from pydrake.systems.primitives import LogVectorOutput
+    stabilizer_log = LogVectorOutput(local.GetOutputPort("stabilizer_state"), builder,
+                                     publish_period=scenario.monitor_period_s)
+    stabilizer_log.set_name("stabilizer_log")
     diagram = builder.Build()
     diagram.set_name("lola_walk")
     if not _is_connected(diagram, plant, desired_port):
         raise RuntimeError("the plant's desired-state input port is not connected")
     return WalkDiagram(diagram, plant, scene_graph, lola, local, ideal, monitor, meshcat,
-                       params, scenario, q0)
+                       params, scenario, q0, stabilizer_log)
+
+
+def initial_configuration(plant, scenario: Scenario, target) -> np.ndarray:
+    """The robot's initial configuration: the IK's solution of the pattern's first
+    task-space target (so the plan and the robot agree at t = 0), started from the
+    standing pose with bent knees."""
+    from lola.control.inverse_kinematics import VelocityIK, settle
+
+    q_stand = standing_configuration(plant, knee_bend_rad=scenario.initial_knee_bend_rad)
+    ik = VelocityIK(scenario.local_control.ik)
+    ik.reset(q_stand)
+    error = settle(ik, target, iterations=400, dt_s=0.005)
+    if error > 1e-3:
+        raise RuntimeError(f"the initial pose is not reachable (task error {error:.4f})")
+    return ik.q_d.copy()
 
 
 def _is_connected(diagram, plant, port) -> bool:

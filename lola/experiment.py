@@ -50,7 +50,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     facts: wall time, simulated time, real-time factor."""
     TIMING.clear()
     simulator = Simulator(walk.diagram)
-    simulator.set_publish_every_time_step(False)
+    walk.simulator = simulator
     context = simulator.get_mutable_context()
     walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)
     simulator.Initialize()

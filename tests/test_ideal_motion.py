@@ -233,7 +233,10 @@ def test_com_ends_at_rest_over_final_feet(name):
     motion = _motion(name)
     s = motion.sample(motion.t_end_s)
     mid = 0.5 * (s.feet["right"].p_WS + s.feet["left"].p_WS)
-    np.testing.assert_allclose(s.p_WCoM[:2], mid[:2], atol=1e-3)
+    # The CoP reference point of each foot lies cop_offset_x_m ahead of its sole origin.
+    off = motion.options.cop_offset_x_m
+    ahead = np.mean([s.feet[f].R_WS[:, 0] for f in ("right", "left")], axis=0)
+    np.testing.assert_allclose(s.p_WCoM[:2], mid[:2] + off * ahead[:2], atol=1e-3)
     assert s.p_WCoM[2] == pytest.approx(mid[2] + motion.params.com_height_m, abs=1e-6)
     assert np.linalg.norm(s.v_WCoM) < 1e-3
     # the final steps really were placed
@@ -249,7 +252,8 @@ def test_standing_start_at_rest():
     motion = _motion("straight")
     s = motion.sample(motion.t0_s)
     np.testing.assert_allclose(s.v_WCoM, 0.0, atol=1e-12)
-    np.testing.assert_allclose(s.p_WCoM[:2], [0.0, 0.0], atol=1e-12)
+    off = motion.options.cop_offset_x_m  # standing over the feet's CoP reference points
+    np.testing.assert_allclose(s.p_WCoM[:2], [off, 0.0], atol=1e-12)
     early = motion.sample(motion.t0_s - 1.0)
     np.testing.assert_allclose(early.p_WCoM, s.p_WCoM)
 
@@ -351,7 +355,8 @@ def test_empty_pattern_stands_still():
     motion = plan_ideal_motion(WalkingParameters(right, left, ()))
     for t in np.linspace(0.0, motion.t_end_s, 50):
         s = motion.sample(t)
-        np.testing.assert_allclose(s.p_WCoM[:2], 0.0, atol=1e-9)
+        np.testing.assert_allclose(s.p_WCoM[:2], [motion.options.cop_offset_x_m, 0.0],
+                                   atol=1e-9)
         assert s.support == "double"
 
 
@@ -394,5 +399,5 @@ def test_start_weight_shift_makes_the_start_consistent(caplog):
     # an impossible start is reported, not hidden
     with caplog.at_level("WARNING", logger="lola.planning.ideal_motion"):
         plan_ideal_motion(ss.walk_straight(4, 0.3, 0.5, double_support_ratio=0.05),
-                          initial_phase_s=0.2)
+                          initial_phase_s=0.05)
     assert any("outside the feet" in r.message for r in caplog.records)

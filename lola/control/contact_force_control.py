@@ -22,7 +22,6 @@ give them); modifications are expressed in the world frame's axes (roll about x_
 pitch about y_W, height along z_W) and added to the desired sole pose.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 

@@ -71,7 +71,7 @@ from lola.planning.types import (
     WalkingParameters,
     other_side,
 )
-from lola.robot.parameters import FOOT_OUTLINE_M
+from lola.robot.parameters import ANKLE_FROM_HEEL_M, FOOT_LENGTH_M, FOOT_OUTLINE_M
 
 logger = logging.getLogger(__name__)
 
@@ -104,7 +104,7 @@ class IdealMotionOptions:
     start_shift_s: float = 1.0
     final_phase_s: float = 2.0
     final_shift_s: float = 0.4
-    cop_offset_x_m: float = 0.0
+    cop_offset_x_m: float = FOOT_LENGTH_M / 2 - ANKLE_FROM_HEEL_M  # the foot centre
     cop_heel_to_toe_m: float = 0.0
     swing_apex_share: float = 0.5
     zmp_weight: float = 1.0

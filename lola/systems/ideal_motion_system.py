@@ -18,10 +18,11 @@ import time
 class IdealMotionPlanner(LeafSystem):
     """Output ``ideal_motion``: the planned IdealMotion (planned once from p_wp)."""
 
-    def __init__(self, params: WalkingParameters, t0_s: float = 0.0):
+    def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
+                 standing_phase_s: float | None = None):
         super().__init__()
         t = time.perf_counter()
-        self._motion = plan_ideal_motion(params, t0_s=t0_s)
+        self._motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
         TIMING.record("ideal_motion", (time.perf_counter() - t) * 1e6)
         self._params = params
         self.DeclareAbstractOutputPort(

@@ -5,7 +5,6 @@ Reads only sensors (IMU, foot force/torque sensors; encoders at start-up) and th
 planned/adapted motion. Writes the desired joint state for LOLA's joint controllers.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 import logging
@@ -82,6 +81,9 @@ class LocalControl(LeafSystem):
         self.DeclareVectorOutputPort(
             "desired_state", 2 * NUM_JOINTS, self._CalcDesiredState,
             prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "stabilizer_state", 6, self._CalcStabilizerState,
+            prerequisites_of_calc={self.xd_ticket()})
         self._last_diagnostics: dict = {}
 
     @property
@@ -131,6 +133,10 @@ class LocalControl(LeafSystem):
             q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
         discrete_state.get_mutable_vector(self._state).set_value(
             np.concatenate([q_new, v_joints, cfc.to_vector()]))
+
+    def _CalcStabilizerState(self, context, output):
+        x = context.get_discrete_state(self._state).get_value()
+        output.SetFromVector(x[self._nq + NUM_JOINTS:])
 
     def _CalcDesiredState(self, context, output):
         x = context.get_discrete_state(self._state).get_value()

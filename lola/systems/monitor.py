@@ -4,7 +4,6 @@ This is the experimenter's view, not the controller's: it may read the plant's t
 state (it feeds nothing back).
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass
 import math

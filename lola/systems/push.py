@@ -1,6 +1,5 @@
 """The push: an external force on the upper body (paper section 7)."""
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math

@@ -5,7 +5,6 @@ samples the simulation plant at its own rate into discrete state, so its output
 is a held sample, as on the real robot.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 import logging
