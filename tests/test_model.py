@@ -294,10 +294,11 @@ def test_sole_identification_matches_the_design():
             make_model.SOLE_RELAXATION_TIME_S * fit["k_N_per_m"], rel=0.1)
         static = result["static"][side]
         assert static["force_N"] == pytest.approx(result["robot_mass_kg"] * 9.81 / 2, rel=0.02)
-    # The bounce is underdamped and its damping is of the design's order.
-    assert 0.1 < result["bounce"]["zeta"] < 0.9
-    assert result["d_c_Ns_per_m"] == pytest.approx(
-        make_model.SOLE_RELAXATION_TIME_S * k_design, rel=0.3)
+    # The bounce's damping ratio: Kelvin-Voigt tau omega / 2 plus the implicit
+    # (backward-Euler-like) step's numerical damping, dt omega / 2.
+    omega = result["bounce"]["omega_n_rad_per_s"]
+    zeta_expected = (make_model.SOLE_RELAXATION_TIME_S + result["time_step_s"]) * omega / 2
+    assert result["bounce"]["zeta"] == pytest.approx(zeta_expected, rel=0.15)
     # The committed parameters agree with a fresh identification.
     committed = sole_contact_parameters()
     assert committed.stiffness_N_per_m == pytest.approx(result["k_c_N_per_m"], rel=0.02)

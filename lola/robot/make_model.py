@@ -67,7 +67,7 @@ ACTUATOR_DATA = {
     "knee_flexion": (20000.0, 4.0e-5, 100.0),
     "ankle_adduction": (15000.0, 3.0e-5, 100.0),
     "ankle_flexion": (20000.0, 4.0e-5, 100.0),
-    "toe_flexion": (3000.0, 2.0e-6, 100.0),
+    "toe_flexion": (15000.0, 2.0e-6, 100.0),
     "shoulder_flexion": (1500.0, 1.0e-5, 100.0),
     "shoulder_adduction": (1500.0, 1.0e-5, 100.0),
     "elbow_flexion": (800.0, 5.0e-6, 100.0),
@@ -89,20 +89,46 @@ STANCE_LOADED_JOINTS = frozenset({
 })
 
 # --- Sole contact (hydroelastic, compliant) ----------------------------------
-#: Target vertical sole stiffness per foot (heel part + toe) [N/m] and damping
-#: [N s/m] (LOLA.md estimates). The hydroelastic modulus is derived from it:
-#: a compliant box's pressure rises from 0 on its surface to E at half its
-#: smallest size, so a flat box of thickness t pressed by delta over area A
-#: gives F = 2 E A delta / t.
+#: Design vertical sole stiffness per foot (heel part + toe) [N/m] and damping
+#: [N s/m]; see SOLE_DESIGN_NOTE. The hydroelastic modulus is derived from
+#: them: a compliant box's pressure rises from 0 on its surface to E at half
+#: its smallest size, so a flat box of thickness t pressed by delta over area
+#: A gives F = 2 E A delta / t.
+SOLE_STIFFNESS_DESIGN_N_PER_M = 5.0e6
+SOLE_DAMPING_DESIGN_NS_PER_M = 1.0e4
+SOLE_DESIGN_NOTE = """
+The LOLA.md estimate (5e5 N/m, 3e3 N s/m per foot) makes the sole so soft in
+rotation that the robot, holding its joints, tips over its foot edges long
+before the CoM reaches them: leaning slowly backwards on both feet it tipped
+with the CoM 3.6 cm inside the heel edge (a Winkler-foundation estimate gives a
+margin growing like (F / k)^(1/3), so worse on one foot and across the narrow
+foot). With 5e6 N/m the margin is about 0.9 cm (2e6: 1.8 cm), the static
+sinkage 0.06 mm (double support), and the vertical bounce frequency
+sqrt(2 k / m) about 410 rad/s (fine for SAP at 1 ms and for an RK4 prediction
+model at 4 ms, |lambda dt| about 1.6). Rubber 5 mm thick (E about 3 MPa) over
+the sole area would be stiffer still. d = 1e4 N s/m gives a vertical damping
+ratio of about 0.4, as the estimate's pair did (SAP: tau = d / k = 2 ms).
+"""
 SOLE_AREA_M2 = P.FOOT_LENGTH_M * P.FOOT_WIDTH_M
-SOLE_HYDROELASTIC_MODULUS_PA = (
-    P.SOLE_STIFFNESS_N_PER_M_ESTIMATE * S.SOLE_THICKNESS_M / (2.0 * SOLE_AREA_M2)
-)
-#: SAP's linear (Kelvin-Voigt) dissipation: d = relaxation_time * k.
-SOLE_RELAXATION_TIME_S = P.SOLE_DAMPING_NS_PER_M_ESTIMATE / P.SOLE_STIFFNESS_N_PER_M_ESTIMATE
-#: Hunt-Crossley dissipation (TAMSI, lagged, similar): d = F * d_hc, here for
-#: the static load of half the robot's weight on one foot.
-SOLE_HUNT_CROSSLEY_S_PER_M = P.SOLE_DAMPING_NS_PER_M_ESTIMATE / (0.5 * 60.0 * 9.81)
+
+
+def sole_material(stiffness_N_per_m: float, damping_Ns_per_m: float) -> tuple[float, float, float]:
+    """(hydroelastic modulus [Pa], relaxation time [s], Hunt-Crossley [s/m]) of the sole boxes.
+
+    Relaxation time: SAP's linear (Kelvin-Voigt) dissipation, d = tau k.
+    Hunt-Crossley (TAMSI, lagged, similar): d = F d_hc, matched at the static
+    load of half the robot's weight on one foot.
+    """
+    modulus = stiffness_N_per_m * S.SOLE_THICKNESS_M / (2.0 * SOLE_AREA_M2)
+    weight = sum(P.SEGMENT_MASSES_KG.values()) + sum(
+        P.SEGMENT_MASSES_KG[k] for k in ("hip_links", "thigh", "shank", "foot", "toe",
+                                         "upper_arm", "forearm"))
+    return (modulus, damping_Ns_per_m / stiffness_N_per_m,
+            damping_Ns_per_m / (0.5 * weight * 9.81))
+
+
+SOLE_HYDROELASTIC_MODULUS_PA, SOLE_RELAXATION_TIME_S, SOLE_HUNT_CROSSLEY_S_PER_M = sole_material(
+    SOLE_STIFFNESS_DESIGN_N_PER_M, SOLE_DAMPING_DESIGN_NS_PER_M)
 SOLE_FRICTION = 0.9
 #: SSV (self-)collision geometry: point contact.
 SSV_POINT_STIFFNESS_N_PER_M = 2.0e5
