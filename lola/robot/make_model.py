@@ -481,10 +481,15 @@ HEADER = """<?xml version="1.0"?>
     {side}_ft_sensor  on {side}_foot, at the ankle axes (6-axis F/T sensor).
     imu               on upper_body, 0.15 m above its origin (pelvis joint).
 
-  Contact: each foot's heel part and toe carry a compliant hydroelastic box
-  (the rubber sole, 0.02 m thick); everything else is the swept-sphere model
-  (spheres, capsules) with point contact. Adjacent segments are filtered.
-  Actuators: PD (drake:controller_gains), effort limits, reflected inertia.
+  Contact (use contact_model "hydroelastic_with_fallback" and a SAP-family
+  discrete solver): each foot's heel part and toe carry a compliant
+  hydroelastic box (the rubber sole, 0.02 m thick) designed for {k_sole:g} N/m
+  and {d_sole:g} N s/m per foot (identified values: lola/robot/sole_contact.json;
+  reasons: make_model.SOLE_DESIGN_NOTE); the floor must be rigid with zero
+  relaxation time (lola.robot.model.add_ground). Everything else is the
+  swept-sphere model (spheres, capsules) with point contact; adjacent segments
+  are filtered. Actuators: PD (drake:controller_gains), effort limits,
+  reflected inertia (drake:rotor_inertia, drake:gear_ratio).
 -->
 """
 
@@ -493,7 +498,9 @@ def make_sdf() -> str:
     """The SDF text of the LOLA model."""
     links = build_links()
     gains = actuator_gains(links)
-    lines = [HEADER, '<sdf version="1.9" xmlns:drake="http://drake.mit.edu">',
+    header = HEADER.replace("{k_sole:g}", f"{SOLE_STIFFNESS_DESIGN_N_PER_M:g}").replace(
+        "{d_sole:g}", f"{SOLE_DAMPING_DESIGN_NS_PER_M:g}")
+    lines = [header, '<sdf version="1.9" xmlns:drake="http://drake.mit.edu">',
              f'<model name="{MODEL_NAME}">']
     for link in links.values():
         lines.append(f'  <link name="{link.name}">')
