@@ -260,3 +260,33 @@ def test_pack_cache_follows_the_list_content():
     q, k = closest_point_in_regions(regions, [3.5, 0.5])
     np.testing.assert_allclose(q, [3.5, 0.5])
     assert k == 1
+
+
+def test_packed_inputs_and_outputs_match_list_api():
+    from lola.geometry.safe_regions import find_convex_regions_packed, pack_polygons
+
+    rng = np.random.default_rng(7)
+    for _ in range(100):
+        search, invalid = random_scene(rng)
+        regions = find_convex_regions(search, invalid, None)
+        packed = find_convex_regions_packed(search, pack_polygons(invalid), None)
+        if not regions:
+            assert packed is None
+            continue
+        assert len(packed) == len(regions)
+        for r, q in zip(regions, packed.regions):
+            np.testing.assert_array_equal(r.vertices, q.vertices)
+            np.testing.assert_array_equal(r.A, q.A)
+            assert r.area == pytest.approx(q.area)
+            np.testing.assert_allclose(r.centroid, ConvexPolygon(r.vertices).centroid,
+                                       atol=1e-12)
+        x = rng.uniform(-0.5, 0.5, 2)
+        np.testing.assert_array_equal(closest_point_in_regions(regions, x)[0],
+                                      closest_point_in_regions(packed, x)[0])
+    V, A, b, n = pack_polygons(invalid)
+    with pytest.raises(ValueError, match="shapes"):
+        find_convex_regions(search, (V, A, b[:, :1], n), None)
+    V2 = V.copy()
+    V2[0, 0, 0] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        find_convex_regions(search, (V2, A, b, n), None)

@@ -154,17 +154,20 @@ class ConvexPolygon:
     def _from_clean(cls, vertices, A, b, props=None) -> "ConvexPolygon":
         """Internal fast path: trusted strictly convex CCW ``vertices`` (n, 2) with their
         matching unit normals ``A`` and offsets ``b`` (row i: edge i -> i+1) and optionally
-        ``props = (area, cx, cy)``. No checks; the arrays are taken over (made read-only)."""
+        ``props = (area, cx, cy)``. No checks; the float64 arrays are taken over (made
+        read-only)."""
         obj = cls.__new__(cls)
-        v = np.asarray(vertices, dtype=float)
+        vertices = np.asarray(vertices, dtype=float)  # no copy for float64 arrays
         A = np.asarray(A, dtype=float)
         b = np.asarray(b, dtype=float)
         if props is None:
-            props = _area_centroid(v)
+            props = _area_centroid(vertices)
         c = np.array((props[1], props[2]))
-        for arr in (v, A, b, c):
-            arr.setflags(write=False)
-        obj._vertices = v
+        c.flags.writeable = False
+        vertices.flags.writeable = False
+        A.flags.writeable = False
+        b.flags.writeable = False
+        obj._vertices = vertices
         obj._A = A
         obj._b = b
         obj._area = float(props[0])

@@ -48,6 +48,7 @@ from lola.geometry.polygon import (
 
 __all__ = [
     "find_convex_regions",
+    "find_convex_regions_packed",
     "closest_point_in_regions",
     "PackedRegions",
     "pack_polygons",
@@ -322,16 +323,43 @@ def _in_regions(px, py, RA, Rb, Rn, R):
 
 
 @njit(cache=True)
+def _grow_store(RV, RA, Rb, Rn, RS, R):
+    """Double the capacity of the region store."""
+    cap = 2 * RV.shape[0]
+    RV2 = np.zeros((cap, RV.shape[1], 2))
+    RA2 = np.zeros((cap, RV.shape[1], 2))
+    Rb2 = np.zeros((cap, RV.shape[1]))
+    Rn2 = np.zeros(cap, dtype=np.int64)
+    RS2 = np.zeros((cap, 3))
+    RV2[:R] = RV[:R]
+    RA2[:R] = RA[:R]
+    Rb2[:R] = Rb[:R]
+    Rn2[:R] = Rn[:R]
+    RS2[:R] = RS[:R]
+    return RV2, RA2, Rb2, Rn2, RS2, cap
+
+
+@njit(cache=True)
+def _in_regions_margin(px, py, RA, Rb, Rn, R, margin):
+    """True if p is inside some region by at least ``margin`` [m]."""
+    for r in range(R):
+        inside = True
+        for i in range(Rn[r]):
+            if RA[r, i, 0] * px + RA[r, i, 1] * py - Rb[r, i] > -margin:
+                inside = False
+                break
+        if inside:
+            return True
+    return False
+
+
+@njit(cache=True)
 def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
               RV, RA, Rb, Rn, RS, R, buf, tmp, clean):
-    """Algorithm 1, lines 5-14, for one seed: skip it if invalid or already covered, else
-    grow its region and store it at index R (``RS[R] = (area, cx, cy)``). The region
-    arrays must have room for index R. Returns (new R, grown?)."""
+    """Algorithm 1, lines 6-14, for one valid, uncovered seed: grow its region and store it
+    at index R (``RS[R] = (area, cx, cy)``) unless degenerate. The region arrays must have
+    room for index R. Returns (new R, grown?)."""
     ns = sV.shape[0]
-    if not _valid(px, py, sA, sb, ns, oA, ob, on, tol):
-        return R, False
-    if _in_regions(px, py, RA, Rb, Rn, R):
-        return R, False
     n = _grow_region(px, py, sV, ns, oV, oA, ob, on, active0, buf, tmp)
     n = _clean_convex(buf, n, clean)
     if n < 3:
@@ -392,77 +420,75 @@ def _find_regions_kernel(
     for k in range(P):
         if active0[k]:
             for i in range(on[k]):
-                LA[q, 0] = oA[k, i, 0]
-                LA[q, 1] = oA[k, i, 1]
-                Lb[q] = ob[k, i]
-                q += 1
+                a0 = oA[k, i, 0]
+                a1 = oA[k, i, 1]
+                c = ob[k, i]
+                dup = False  # the same line (either orientation) is already listed
+                for r in range(q):
+                    if (abs(LA[r, 0] - a0) < 1e-12 and abs(LA[r, 1] - a1) < 1e-12
+                            and abs(Lb[r] - c) < 1e-12) or (
+                            abs(LA[r, 0] + a0) < 1e-12 and abs(LA[r, 1] + a1) < 1e-12
+                            and abs(Lb[r] + c) < 1e-12):
+                        dup = True
+                        break
+                if not dup:
+                    LA[q, 0] = a0
+                    LA[q, 1] = a1
+                    Lb[q] = c
+                    q += 1
+    n_lines = q
 
-    n_pairs = (n_lines * (n_lines - 1)) // 2 if refine else 0
-    n_seeds = seeds.shape[0]
-    li = 0
-    lj = 0
-    for s in range(n_seeds + n_pairs):
-        if R + 4 >= cap:  # room for the (up to 4) regions of this step
-            cap *= 2
-            RV2 = np.zeros((cap, nmax, 2))
-            RA2 = np.zeros((cap, nmax, 2))
-            Rb2 = np.zeros((cap, nmax))
-            Rn2 = np.zeros(cap, dtype=np.int64)
-            RS2 = np.zeros((cap, 3))
-            RV2[:R] = RV[:R]
-            RA2[:R] = RA[:R]
-            Rb2[:R] = Rb[:R]
-            Rn2[:R] = Rn[:R]
-            RS2[:R] = RS[:R]
-            RV, RA, Rb, Rn, RS = RV2, RA2, Rb2, Rn2, RS2
-        if s < n_seeds:
-            tol = first_tol if s == 0 else 0.0
-            R, grown = _try_seed(seeds[s, 0], seeds[s, 1], tol, sV, sA, sb, oV, oA, ob, on,
-                                 active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
-            n_grown += grown
+    # 1) the seed grid, first seed first
+    for s in range(seeds.shape[0]):
+        px = seeds[s, 0]
+        py = seeds[s, 1]
+        if not _valid(px, py, sA, sb, ns, oA, ob, on, first_tol if s == 0 else 0.0):
             continue
-        # refinement: next pair of lines (li, lj)
-        lj += 1
-        if lj >= n_lines:
-            li += 1
-            lj = li + 1
+        if _in_regions(px, py, RA, Rb, Rn, R):
+            continue
+        if R == cap:
+            RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
+        R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
+                             active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
+        n_grown += grown
+    if not refine:
+        return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
+    # 2) refinement seeds around the line intersections
+    for li in range(n_lines):
         a0 = LA[li, 0]
         a1 = LA[li, 1]
-        c0 = LA[lj, 0]
-        c1 = LA[lj, 1]
-        det = a0 * c1 - a1 * c0
-        if abs(det) < 1e-9:
-            continue
-        vx = (Lb[li] * c1 - a1 * Lb[lj]) / det
-        vy = (a0 * Lb[lj] - Lb[li] * c0) / det
-        # a corner of a valid cell is a (closed) valid point
-        if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
-            continue
-        # all four candidates are covered if v is deep enough inside a found region
-        deep = False
-        for r in range(R):
-            inside = True
-            for i in range(Rn[r]):
-                if RA[r, i, 0] * vx + RA[r, i, 1] * vy - Rb[r, i] > -2.0 * refine_offset:
-                    inside = False
-                    break
-            if inside:
-                deep = True
-                break
-        if deep:
-            continue
-        for quad in range(4):
-            s1 = 1.0 if (quad & 1) == 0 else -1.0
-            s2 = 1.0 if (quad & 2) == 0 else -1.0
-            # quadrant bisector: sum of the signed unit line directions
-            bx = s1 * -a1 + s2 * -c1
-            by = s1 * a0 + s2 * c0
-            L = math.sqrt(bx * bx + by * by)
-            px = vx + refine_offset * bx / L
-            py = vy + refine_offset * by / L
-            R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
-                                 active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
-            n_grown += grown
+        for lj in range(li + 1, n_lines):
+            c0 = LA[lj, 0]
+            c1 = LA[lj, 1]
+            det = a0 * c1 - a1 * c0
+            if abs(det) < 1e-9:
+                continue
+            vx = (Lb[li] * c1 - a1 * Lb[lj]) / det
+            vy = (a0 * Lb[lj] - Lb[li] * c0) / det
+            # a corner of a valid cell is a (closed) valid point
+            if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
+                continue
+            # all four candidates are covered if v is deep enough inside a found region
+            if _in_regions_margin(vx, vy, RA, Rb, Rn, R, 2.0 * refine_offset):
+                continue
+            for quad in range(4):
+                s1 = 1.0 if (quad & 1) == 0 else -1.0
+                s2 = 1.0 if (quad & 2) == 0 else -1.0
+                # quadrant bisector: sum of the signed unit line directions
+                bx = s1 * -a1 + s2 * -c1
+                by = s1 * a0 + s2 * c0
+                L = math.sqrt(bx * bx + by * by)
+                px = vx + refine_offset * bx / L
+                py = vy + refine_offset * by / L
+                if not _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
+                    continue
+                if _in_regions(px, py, RA, Rb, Rn, R):
+                    continue
+                if R == cap:
+                    RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
+                R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
+                                     active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
+                n_grown += grown
     return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
 
 
@@ -532,27 +558,50 @@ def _closest_in_packed(data, counts, px, py):
 
 # ===================================================================== public API
 class PackedRegions:
-    """Convex regions packed for fast closest-point queries.
+    """Convex regions packed for fast closest-point queries (immutable).
 
     ``data`` (R, N, 5): per region and edge i: vertex i (x, y) [m], unit outward normal of
-    edge i -> i+1, offset b [m]; ``counts`` (R,) vertex counts; ``regions`` the polygons.
+    edge i -> i+1, offset b [m]; ``counts`` (R,) vertex counts; ``regions`` the polygons
+    (built on first access when made by :func:`find_convex_regions_packed`).
     """
 
-    __slots__ = ("data", "counts", "regions")
+    __slots__ = ("data", "counts", "_regions", "_props")
 
     def __init__(self, regions: Sequence[ConvexPolygon]) -> None:
         regions = tuple(_check_polygon(r, f"regions[{i}]") for i, r in enumerate(regions))
         if not regions:
             raise ValueError("PackedRegions: no regions (the valid area is empty)")
         V, A, b, n = pack_polygons(regions)
-        self.data = np.ascontiguousarray(np.concatenate((V, A, b[:, :, None]), axis=2))
-        self.counts = n
-        self.regions = regions
+        self._set(np.concatenate((V, A, b[:, :, None]), axis=2), n, regions, None)
+
+    def _set(self, data, counts, regions, props) -> None:
+        self.data = np.ascontiguousarray(data)
+        self.counts = np.ascontiguousarray(counts, dtype=np.int64)
         self.data.setflags(write=False)
         self.counts.setflags(write=False)
+        self._regions = regions
+        self._props = props
+
+    @classmethod
+    def _from_arrays(cls, RV, RA, Rb, Rn, RS) -> "PackedRegions":
+        obj = cls.__new__(cls)
+        obj._set(np.concatenate((RV, RA, Rb[:, :, None]), axis=2), Rn, None, RS)
+        return obj
+
+    @property
+    def regions(self) -> tuple[ConvexPolygon, ...]:
+        """The regions as ConvexPolygon (same order as the packed rows)."""
+        if self._regions is None:
+            d, n, S = self.data, self.counts, self._props
+            self._regions = tuple(
+                ConvexPolygon._from_clean(d[r, : n[r], 0:2].copy(), d[r, : n[r], 2:4].copy(),
+                                          d[r, : n[r], 4].copy(), S[r])
+                for r in range(len(n))
+            )
+        return self._regions
 
     def __len__(self) -> int:
-        return len(self.regions)
+        return int(self.counts.shape[0])
 
     def closest_point(self, x) -> tuple[np.ndarray, int]:
         """Closest point [m] to ``x`` (2,) in the union of the regions and its region index
@@ -571,6 +620,13 @@ _PACK_CACHE: dict[tuple, PackedRegions] = {}
 _PACK_CACHE_SIZE = 16
 
 
+def _cache_put(key: tuple, pk: PackedRegions) -> None:
+    if len(_PACK_CACHE) >= _PACK_CACHE_SIZE:
+        _PACK_CACHE.pop(next(iter(_PACK_CACHE)))
+    # the cached PackedRegions holds the polygons, so their ids cannot be reused meanwhile
+    _PACK_CACHE[key] = pk
+
+
 def _packed(regions) -> PackedRegions:
     if isinstance(regions, PackedRegions):
         return regions
@@ -579,10 +635,7 @@ def _packed(regions) -> PackedRegions:
     if pk is not None:
         return pk
     pk = PackedRegions(regions)  # raises ValueError on an empty list
-    if len(_PACK_CACHE) >= _PACK_CACHE_SIZE:
-        _PACK_CACHE.pop(next(iter(_PACK_CACHE)))
-    # the cached PackedRegions holds the polygons, so their ids cannot be reused meanwhile
-    _PACK_CACHE[key] = pk
+    _cache_put(key, pk)
     return pk
 
 
@@ -593,42 +646,53 @@ def closest_point_in_regions(
     projection onto each region, best of all) and the index of its region.
 
     ``regions``: a list of ConvexPolygon (packed on first use and cached by the identity of
-    its polygons) or a :class:`PackedRegions`. Raises ``ValueError`` if ``regions`` is empty
-    (no valid point exists) or ``x`` contains NaN/inf.
+    its polygons; lists returned by :func:`find_convex_regions` are cached already) or a
+    :class:`PackedRegions`. Raises ``ValueError`` if ``regions`` is empty (no valid point
+    exists) or ``x`` contains NaN/inf.
     """
     return _packed(regions).closest_point(x)
 
 
-def find_convex_regions(
-    search_area: ConvexPolygon,
-    invalid: Sequence[ConvexPolygon],
-    first_seed,
-    seed_spacing: float = DEFAULT_SEED_SPACING_M,
-    refine: bool = True,
-) -> list[ConvexPolygon]:
-    """Paper Algorithm 1: convex valid regions covering ``search_area`` minus the interiors
-    of the ``invalid`` polygons (frame of the inputs, metres).
+def _check_packed(invalid, name="invalid"):
+    try:
+        V, A, b, n = invalid
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected packed arrays (V, A, b, n)") from None
+    V = np.ascontiguousarray(V, dtype=float)
+    A = np.ascontiguousarray(A, dtype=float)
+    b = np.ascontiguousarray(b, dtype=float)
+    n = np.ascontiguousarray(n, dtype=np.int64)
+    P = n.shape[0] if n.ndim == 1 else -1
+    if (P < 0 or V.ndim != 3 or V.shape[0] != P or V.shape[2] != 2 or A.shape != V.shape
+            or b.shape != V.shape[:2]):
+        raise ValueError(f"{name}: packed arrays have inconsistent shapes "
+                         f"V {V.shape}, A {A.shape}, b {b.shape}, n {n.shape}")
+    if P and (n.min() < 3 or n.max() > V.shape[1]):
+        raise ValueError(f"{name}: vertex counts must be in [3, {V.shape[1]}], got {n.tolist()}")
+    for k in range(P):
+        m = n[k]
+        if not (np.all(np.isfinite(V[k, :m])) and np.all(np.isfinite(A[k, :m]))
+                and np.all(np.isfinite(b[k, :m]))):
+            raise ValueError(f"{name}: polygon {k} contains NaN or inf")
+    return V, A, b, n
 
-    first_seed: the ideal foothold (2,) [m], grown first; ``None`` for grid seeds only.
-    seed_spacing: seed grid spacing [m].
-    refine: add the line-intersection seeds that close slivers the grid misses (module doc).
 
-    Returns the regions (possibly overlapping; ``[]`` if the valid area is empty or has
-    zero area). Raises ``ValueError`` for NaN/degenerate input, a non-positive spacing, or
-    a ``first_seed`` that is outside the search area or inside an invalid polygon while the
-    valid area is not empty.
-    """
+def _regions_arrays(search_area, invalid, first_seed, seed_spacing, refine):
+    """Validated inputs -> kernel output (RV, RA, Rb, Rn, RS)."""
     search_area = _check_polygon(search_area, "search_area")
-    invalid = [_check_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)]
+    if isinstance(invalid, tuple) and len(invalid) == 4 and isinstance(invalid[0], np.ndarray):
+        oV, oA, ob, on = _check_packed(invalid)
+    else:
+        oV, oA, ob, on = pack_polygons(
+            [_check_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)])
     if not (isinstance(seed_spacing, (int, float)) and math.isfinite(seed_spacing)
             and seed_spacing > 0.0):
         raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing}")
     has_first = first_seed is not None
     first = _check_point(first_seed, "first_seed") if has_first else np.zeros(2)
-    sV = np.ascontiguousarray(search_area.vertices)
-    sA = np.ascontiguousarray(search_area.A)
-    sb = np.ascontiguousarray(search_area.b)
-    oV, oA, ob, on = pack_polygons(invalid)
+    sV = search_area.vertices
+    sA = search_area.A
+    sb = search_area.b
     lo = sV.min(axis=0)
     hi = sV.max(axis=0)
     n_grid = math.ceil((hi[0] - lo[0]) / seed_spacing) * math.ceil((hi[1] - lo[1]) / seed_spacing)
@@ -652,7 +716,58 @@ def find_convex_regions(
                  if not search_area.contains(first, tol=_FIRST_SEED_TOL_M)
                  else "inside an invalid polygon")
         raise ValueError(f"first_seed {first.tolist()} is not valid: it is {where}")
-    return [
-        ConvexPolygon._from_clean(RV[r, : Rn[r]], RA[r, : Rn[r]], Rb[r, : Rn[r]], RS[r])
-        for r in range(len(Rn))
-    ]
+    return RV, RA, Rb, Rn, RS
+
+
+def find_convex_regions(
+    search_area: ConvexPolygon,
+    invalid: Sequence[ConvexPolygon],
+    first_seed,
+    seed_spacing: float = DEFAULT_SEED_SPACING_M,
+    refine: bool = True,
+) -> list[ConvexPolygon]:
+    """Paper Algorithm 1: convex valid regions covering ``search_area`` minus the interiors
+    of the ``invalid`` polygons (frame of the inputs, metres).
+
+    invalid: ConvexPolygons (or anything ConvexPolygon accepts), or packed arrays
+        ``(V, A, b, n)`` as from :func:`pack_polygons` / ``InvalidArea.packed()``.
+    first_seed: the ideal foothold (2,) [m], grown first; ``None`` for grid seeds only.
+    seed_spacing: seed grid spacing [m].
+    refine: add the line-intersection seeds that close slivers the grid misses (module doc).
+
+    Returns the regions (possibly overlapping; ``[]`` if the valid area is empty or has
+    zero area); the first one contains ``first_seed`` unless its region is degenerate.
+    Raises ``ValueError`` for NaN/degenerate input, a non-positive spacing, or a
+    ``first_seed`` that is outside the search area or inside an invalid polygon while the
+    valid area is not empty.
+    """
+    RV, RA, Rb, Rn, RS = _regions_arrays(search_area, invalid, first_seed, seed_spacing,
+                                         refine)
+    if len(Rn) == 0:
+        return []
+    pk = PackedRegions._from_arrays(RV, RA, Rb, Rn, RS)
+    for arr in (RV, RA, Rb):
+        arr.setflags(write=False)
+    # row slices RV[r, :n] are C-contiguous views: no copies
+    regions = [ConvexPolygon._from_clean(RV[r, :n], RA[r, :n], Rb[r, :n], RS[r])
+               for r, n in enumerate(Rn.tolist())]
+    pk._regions = tuple(regions)
+    _cache_put(tuple(map(id, regions)), pk)
+    return regions
+
+
+def find_convex_regions_packed(
+    search_area: ConvexPolygon,
+    invalid,
+    first_seed,
+    seed_spacing: float = DEFAULT_SEED_SPACING_M,
+    refine: bool = True,
+) -> "PackedRegions | None":
+    """:func:`find_convex_regions` returning a :class:`PackedRegions` (no per-region Python
+    objects until ``.regions`` is read), or ``None`` if there is no region. Same inputs and
+    errors; the fast form for the real-time path."""
+    RV, RA, Rb, Rn, RS = _regions_arrays(search_area, invalid, first_seed, seed_spacing,
+                                         refine)
+    if len(Rn) == 0:
+        return None
+    return PackedRegions._from_arrays(RV, RA, Rb, Rn, RS)
