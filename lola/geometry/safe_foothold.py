@@ -36,7 +36,7 @@ from typing import Sequence
 import numpy as np
 from numba import njit
 
-from lola.geometry.polygon import ConvexPolygon, _closest_on_segment
+from lola.geometry.polygon import ConvexPolygon
 from lola.geometry.safe_regions import (
     DEFAULT_SEED_SPACING_M,
     _check_point,

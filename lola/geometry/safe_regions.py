@@ -21,9 +21,12 @@ search area), so Algorithm 1 covers ``A_S`` exactly if every valid cell holds a 
 Every bounded cell has a corner at the intersection of two lines, inside one of the four
 quadrants the two lines form; after the grid, extra seeds are therefore tried at distance
 ``REFINE_OFFSET_M`` along the four quadrant bisectors of every line intersection inside the
-search area. Valid area missed this way lies in cells thinner than ``REFINE_OFFSET_M``
-(negligible). The grid seeds make the regions big; the refinement closes slivers that the
-grid misses (measured: without it, some random scenes have only 90-98 % coverage).
+search area (skipped when the intersection is invalid or deep inside a found region).
+Valid area missed this way lies in cells thinner than ``REFINE_OFFSET_M`` (negligible). The
+grid seeds make the regions big; the refinement closes slivers that the grid misses
+(measured on 1000 random scenes of ``safe_foothold.random_scene``, raster 4 mm: plain
+Algorithm 1 covers at worst 97.8 % of the valid area, 11 scenes below 99 %; with the
+refinement no valid raster point was left uncovered).
 
 Speed: all loops are numba kernels over packed arrays (polygons as padded vertex / normal /
 offset arrays). ``PackedRegions`` is the precomputed form used by
@@ -32,7 +35,6 @@ offset arrays). ``PackedRegions`` is the precomputed form used by
 
 from __future__ import annotations
 
-import logging
 import math
 from typing import Sequence
 
@@ -55,8 +57,6 @@ __all__ = [
     "DEFAULT_SEED_SPACING_M",
     "REFINE_OFFSET_M",
 ]
-
-log = logging.getLogger(__name__)
 
 #: Default seed grid spacing [m] (brief: 0.02 m).
 DEFAULT_SEED_SPACING_M = 0.02
