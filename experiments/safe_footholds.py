@@ -329,7 +329,7 @@ def reference_closest(x: np.ndarray, search_v: np.ndarray,
     return best
 
 
-@njit(cache=True)
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
 def _valid_one(px, py, sA, sb, A, b, n, tol):
     for i in range(sb.shape[0]):
         if sA[i, 0] * px + sA[i, 1] * py - sb[i] > tol:
@@ -345,7 +345,7 @@ def _valid_one(px, py, sA, sb, A, b, n, tol):
     return True
 
 
-@njit(cache=True)
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
 def _strict_valid_one(px, py, sA, sb, A, b, n):
     """In the closed search area and strictly outside every closed invalid polygon."""
     for i in range(sb.shape[0]):
@@ -362,7 +362,7 @@ def _strict_valid_one(px, py, sA, sb, A, b, n):
     return True
 
 
-@njit(cache=True)
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
 def _in_convex(px, py, A, b, n, tol):
     for i in range(n):
         if A[i, 0] * px + A[i, 1] * py - b[i] > tol:
@@ -370,7 +370,7 @@ def _in_convex(px, py, A, b, n, tol):
     return True
 
 
-@njit(cache=True)
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
 def _fine_grid_closest(px, py, radius, h, sA, sb, A, b, n):
     """Brute force: closest valid point of the grid x + h * (i, j) within ``radius``."""
     m = int(math.ceil(radius / h))
@@ -393,7 +393,7 @@ def _fine_grid_closest(px, py, radius, h, sA, sb, A, b, n):
     return bx, by, best
 
 
-@njit(cache=True)
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
 def _coverage_counts(lox, loy, nx, ny, h, sA, sb, A, b, n, RA, Rb, Rn, IA, Ib, has_iris):
     """Counts over the cell centres of a grid: [valid, valid in the union of the regions,
     valid in region 0, valid in IRIS, points deep (1 um) inside both a region and an
@@ -438,7 +438,7 @@ def n_redundant(polys: Sequence[np.ndarray], tol: float = 1e-9) -> int:
     return count
 
 
-@njit(cache=True)
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
 def _grid_closest_all(px, py, lox, loy, nx, ny, h, sA, sb, A, b, n):
     best = np.inf
     bx = 0.0
@@ -676,13 +676,14 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is over single calls."""
     total, t_area, t_polys, t_regions, t_norefine = [], [], [], [], []
-    best_total = []
+    best_total, best_cpu, loop_cpu = [], [], []
     loop_avg, single, single_list, t_pack = [], [], [], []
     n_regions = []
     for sc in scenes:
-        scene_times = []
+        scene_times, scene_cpu = [], []
         with _NoGC():
             for _ in range(reps):
+                c0 = time.thread_time_ns()
                 t0 = time.perf_counter_ns()
                 area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
                                     sc.foot_yaw_rad, sc.ssvs)
@@ -692,6 +693,7 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                 t2 = time.perf_counter_ns()
                 regions = find_convex_regions(search, polys, sc.x_ideal)
                 t3 = time.perf_counter_ns()
+                scene_cpu.append((time.thread_time_ns() - c0) * 1e-3)
                 find_convex_regions(search, polys, sc.x_ideal, refine=False)
                 t_norefine.append((time.perf_counter_ns() - t3) * 1e-3)
                 scene_times.append((t3 - t0) * 1e-3)
@@ -700,6 +702,7 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                 t_regions.append((t3 - t2) * 1e-3)
         total.extend(scene_times)
         best_total.append(min(scene_times))
+        best_cpu.append(min(scene_cpu))
         n_regions.append(len(regions))
         if not regions:
             continue
@@ -712,13 +715,16 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
         closest_point_in_regions(regions, pts[0])  # pack the list once (cached)
         with _NoGC():
             for p in pts:
-                best = math.inf
+                best = best_c = math.inf
                 for _rep in range(3):
+                    c0 = time.thread_time_ns()
                     t0 = time.perf_counter_ns()
                     for _ in range(loop):
                         closest_point_in_regions(packed, p)
                     best = min(best, (time.perf_counter_ns() - t0) * 1e-3 / loop)
+                    best_c = min(best_c, (time.thread_time_ns() - c0) * 1e-3 / loop)
                 loop_avg.append(best)
+                loop_cpu.append(best_c)
                 for _ in range(3):
                     _, us = _time_call(lambda: closest_point_in_regions(packed, p))
                     single.append(us)
@@ -726,6 +732,7 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                     single_list.append(us)
     comp = {"avg_us": float(np.mean(best_total)), "max_us": float(np.max(best_total)),
             "best_of_reps_us": _stats(best_total), "all_calls_us": _stats(total),
+            "cpu_time_best_of_reps_us": _stats(best_cpu),
             "breakdown_us": {"invalid_area": _stats(t_area),
                              "convex_polygons": _stats(t_polys),
                              "find_convex_regions": _stats(t_regions),
@@ -736,6 +743,7 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
             "target_avg_us": TARGET_US["comp_A_s"][0], "target_max_us": TARGET_US["comp_A_s"][1]}
     cp = {"avg_us": float(np.mean(loop_avg)), "max_us": float(np.max(single)),
           "loop_avg_us": _stats(loop_avg), "single_call_us": _stats(single),
+          "cpu_time_loop_avg_us": _stats(loop_cpu),
           "single_call_region_list_us": _stats(single_list),
           "pack_regions_us": _stats(t_pack),
           "paper_avg_us": PAPER_TABLE1_US["find_closest_point"][0],
@@ -870,6 +878,10 @@ def format_table(report: dict) -> str:
              f"{bd['find_convex_regions_without_refinement']['avg']:.1f}/"
              f"{bd['find_convex_regions_without_refinement']['max']:.1f}); "
              f"all calls avg {c['all_calls_us']['avg']:.1f} / max {c['all_calls_us']['max']:.1f}")
+    L.append(f"  thread CPU time (not counting time other processes take): Comp. A_s "
+             f"{c['cpu_time_best_of_reps_us']['avg']:.1f} avg / "
+             f"{c['cpu_time_best_of_reps_us']['max']:.1f} max, find closest point "
+             f"{f['cpu_time_loop_avg_us']['avg']:.2f} avg µs")
     L.append(f"  Table 1 scenes: {t1['n_ssvs']['avg']:.1f} SSVs, "
              f"{t1['n_invalid_polygons']['avg']:.1f} invalid polygons avg")
     L.append(f"  Find closest point: loop avg {f['loop_avg_us']['avg']:.2f} µs, single call "
@@ -882,21 +894,40 @@ def format_table(report: dict) -> str:
     return "\n".join(L)
 
 
+def pick_plot_scenes(scenes: Sequence[Scene], per_scene: Sequence[dict], n: int) -> list[int]:
+    """Indices of example scenes: the scenes whose valid area is at least 15 % of the search
+    area and that need at least two safe regions, spread over the obstacle counts (most
+    regions first for each count); filled up with the other scenes."""
+    good: dict[int, list[int]] = {}
+    for i, (sc, ps) in enumerate(zip(scenes, per_scene)):
+        if ps["valid_area_m2"] >= 0.15 * sc.search.area and len(ps["regions"]) >= 2:
+            good.setdefault(sc.n_obstacles, []).append(i)
+    for k in good:
+        good[k].sort(key=lambda i: -len(per_scene[i]["regions"]))
+    out: list[int] = []
+    while len(out) < n and any(good.values()):
+        for k in sorted(good, reverse=True):
+            if good[k] and len(out) < n:
+                out.append(good[k].pop(0))
+    out += [i for i in range(len(scenes)) if i not in out][: n - len(out)]
+    return out
+
+
 def write_plots(out_dir: Path, scenes: Sequence[Scene], per_scene: Sequence[dict],
                 n: int = 4) -> list[Path]:
-    """Example scene pictures: the scenes with the most obstacles first."""
-    order = sorted(range(len(scenes)), key=lambda i: (-scenes[i].n_obstacles, i))[:n]
+    """Example scene pictures with the three methods' answers and the IRIS region."""
     paths = []
-    for i in order:
+    for i in pick_plot_scenes(scenes, per_scene, n):
         sc, ps = scenes[i], per_scene[i]
         ans = {f"{m}": ps["answers"][m] for m in METHODS}
         ans["exact reference"] = ps["reference"]
-        extra = {"IRIS region (seed x_id)": ps["iris"]} if ps["iris"] is not None else None
+        extra = {"IRIS region (seed $x_{id}$)": ps["iris"]} if ps["iris"] is not None else None
+        iris = (f"{100 * ps['coverage_iris']:.1f} %" if ps["coverage_iris"] is not None
+                else "failed")
         title = (f"scene {sc.index}: {sc.n_obstacles} obstacles ({', '.join(sc.kinds)}), "
-                 f"{len(ps['regions'])} safe regions, coverage "
-                 f"{100 * ps['coverage_safe_regions']:.1f} % (IRIS "
-                 + (f"{100 * ps['coverage_iris']:.1f} %)" if ps["coverage_iris"] is not None
-                    else "failed)"))
+                 f"{len(sc.ssvs)} SSVs\n{len(ps['regions'])} safe regions covering "
+                 f"{100 * ps['coverage_safe_regions']:.1f} % of the valid area, "
+                 f"IRIS {iris}; $|x_m - x_m^*|$ = {1e3 * ps['d_ref_m']:.1f} mm")
         p = save_ground_plot(
             out_dir / f"safe_footholds_scene_{sc.index:04d}.png", sc.area, ps["regions"],
             sc.x_ideal, ps["answers"]["safe_regions"],

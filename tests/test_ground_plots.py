@@ -85,9 +85,11 @@ def test_plot_rejects_bad_input(area):
 
 @pytest.fixture(scope="module")
 def meshcat():
-    from pydrake.geometry import Meshcat
+    from pydrake.geometry import Meshcat, MeshcatParams
 
-    return Meshcat()
+    params = MeshcatParams()
+    params.host = "localhost"
+    return Meshcat(params)
 
 
 def test_draw_ssvs_paths(meshcat):
