@@ -288,14 +288,13 @@ def _is_connected(diagram, plant, port) -> bool:
 
 
 def _add_box_obstacle(plant, o: BoxObstacle) -> None:
-    from pydrake.geometry import Box, ProximityProperties, AddRigidHydroelasticProperties
-    from pydrake.geometry import AddContactMaterial
-    from pydrake.multibody.plant import CoulombFriction
+    """A rigid box welded to the world (scenery), with the model's rigid contact properties."""
+    from pydrake.geometry import Box
+
+    from lola.robot.model import rigid_contact_properties
+
     X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(o.yaw_deg)), o.center_m)
     box = Box(*o.size_m)
-    props = ProximityProperties()
-    AddContactMaterial(friction=CoulombFriction(0.8, 0.8), properties=props)
-    AddRigidHydroelasticProperties(0.01, props)
     body = plant.world_body()
-    plant.RegisterCollisionGeometry(body, X, box, o.name, props)
+    plant.RegisterCollisionGeometry(body, X, box, o.name, rigid_contact_properties(0.8))
     plant.RegisterVisualGeometry(body, X, box, o.name, [0.85, 0.45, 0.2, 1.0])

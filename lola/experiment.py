@@ -100,10 +100,25 @@ def walk_report(walk: WalkDiagram, sim: dict) -> dict:
         "max_inclination_rad": m.max_inclination_rad(),
         "cop_inside_support_share": float(cop_inside.mean()) if cop_inside.size else None,
         "min_cop_margin_m": float(np.min(m.cop_margin_m)) if m.cop_margin_m else None,
+        "min_joint_limit_margin_rad": _min_or_none(m.joint_limit_margin_rad),
+        "min_leg_distance_m": _min_or_none(m.leg_distance_m),
+        "max_abs_vertical_angular_momentum_kgm2_per_s": _max_abs_or_none(
+            m.vertical_angular_momentum),
+        "rms_vertical_angular_momentum_kgm2_per_s": (
+            float(np.sqrt(np.mean(np.square(m.vertical_angular_momentum))))
+            if m.vertical_angular_momentum else None),
         "real_time_factor": sim["real_time_factor"],
         "wall_time_s": sim["wall_s"],
         "timing_us": TIMING.summary(),
     }
+
+
+def _min_or_none(values) -> float | None:
+    return float(np.min(values)) if len(values) else None
+
+
+def _max_abs_or_none(values) -> float | None:
+    return float(np.max(np.abs(values))) if len(values) else None
 
 
 def _commanded_distance(params) -> float:

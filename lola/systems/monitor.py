@@ -14,6 +14,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
+from lola.control.nullspace import joint_limit_margins_rad
 from lola.geometry.polygon import ConvexPolygon
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
 
@@ -52,6 +53,16 @@ class Monitor(LeafSystem):
         self._wrench_ports = {s: self.DeclareVectorInputPort(f"{s}_wrench", 6)
                               for s in ("right", "left")}
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._Record)
+        from lola.control.inverse_kinematics import VelocityIK
+        from lola.robot.parameters import JOINT_NAMES
+        # A kinematic evaluator (not a controller) for leg-to-leg SSV distances.
+        self._kinematics = VelocityIK()
+        self._q_joint_index = np.array(
+            [plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
+        self._leg_and_pelvis = np.array(
+            [i for i, n in enumerate(JOINT_NAMES)
+             if not n.startswith(("head", "right_shoulder", "left_shoulder", "right_elbow",
+                                  "left_elbow"))])
         self.reset()
 
     def reset(self) -> None:
@@ -65,6 +76,9 @@ class Monitor(LeafSystem):
         self.cop_margin_m = []
         self.wrench = {"right": [], "left": []}
         self.state = []
+        self.joint_limit_margin_rad = []
+        self.leg_distance_m = []
+        self.vertical_angular_momentum = []
         self.fall_time_s: float | None = None
 
     def _Record(self, context):
@@ -81,6 +95,13 @@ class Monitor(LeafSystem):
         self.rpy_WB.append(_rpy(R))
         self.p_WCoM.append(p_com)
         self.state.append(np.array(x))
+        q = x[: self._plant.num_positions()]
+        margins = joint_limit_margins_rad(q[self._q_joint_index])
+        self.joint_limit_margin_rad.append(float(np.min(margins[self._leg_and_pelvis])))
+        self._kinematics.reset(q)
+        self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances()[0])))
+        L = self._plant.CalcSpatialMomentumInWorldAboutPoint(self._plant_context, p_com)
+        self.vertical_angular_momentum.append(float(L.rotational()[2]))
         cop_num = np.zeros(2)
         fz_total = 0.0
         support_pts = []

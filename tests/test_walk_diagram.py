@@ -1,0 +1,51 @@
+"""The walking Diagram: scenario loading, assembly checks, and a short walk that does not fall."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def test_scenario_loads_and_rejects_bad_input(tmp_path):
+    s = load_scenario(DIAGRAMS_DIR / "walk.yaml")
+    assert s.plant.time_step == pytest.approx(0.001)
+    assert s.plant.discrete_contact_approximation == "sap"
+    with pytest.raises(Exception, match="unknown"):
+        load_scenario(DIAGRAMS_DIR / "walk.yaml", text="{walk: {stepz: 3}}")
+    with pytest.raises(ValueError, match="SAP"):
+        load_scenario(text="{plant: {discrete_contact_approximation: tamsi}}")
+    with pytest.raises(ValueError, match="pattern"):
+        load_scenario(text="{walk: {pattern: moonwalk}}")
+    with pytest.raises(ValueError, match="not found"):
+        load_scenario(tmp_path / "missing.yaml")
+
+
+def test_diagram_names_every_system_and_connects_the_desired_state():
+    s = load_scenario(DIAGRAMS_DIR / "walk.yaml", text="{walk: {steps: 2}}")
+    walk = build_walk_diagram(s)
+    names = {sys_.get_name() for sys_ in walk.diagram.GetSystems()}
+    for required in ("plant", "scene_graph", "imu", "foot_force_sensors", "joint_encoders",
+                     "ideal_motion", "local_control", "push", "monitor"):
+        assert required in names
+    assert walk.plant.get_desired_state_input_port(walk.lola).size() == 48
+
+
+def test_short_walk_does_not_fall(tmp_path):
+    report = tmp_path / "r.json"
+    subprocess.run([sys.executable, str(REPO / "experiments" / "walk.py"), "--no-meshcat",
+                    "--test", "--report", str(report)], check=True, cwd=tmp_path,
+                   timeout=900)
+    r = json.loads(report.read_text())
+    assert r["fell"] is False
+    assert r["duration_s"] >= 4.9
+    assert r["cop_inside_support_share"] > 0.99
+    for key in ("fall_time_s", "distance_m", "steps", "max_inclination_rad",
+                "real_time_factor", "timing_us"):
+        assert key in r
+    assert {"avg", "p99", "max"} <= set(r["timing_us"]["local_control"])
