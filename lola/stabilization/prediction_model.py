@@ -61,6 +61,7 @@ simulation of the Newton iterations only does arithmetic.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import functools
 import logging
 import math
 
@@ -95,9 +96,11 @@ MID_SOLE_OFFSET_M = 0.5 * lp.FOOT_LENGTH_M - lp.ANKLE_FROM_HEEL_M
 _INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1}
 
 
+@functools.lru_cache(maxsize=1)
 def default_sole_contact() -> tuple[float, float]:
     """(k_c [N/m], d_c [N s/m]) per foot: identified values from
-    ``lola.robot.model.sole_contact_parameters`` when available, else LOLA.md's estimate."""
+    ``lola.robot.model.sole_contact_parameters`` when available, else LOLA.md's estimate.
+    Read once per process (``default_sole_contact.cache_clear()`` to re-read)."""
     try:
         from lola.robot.model import sole_contact_parameters
 
@@ -115,7 +118,10 @@ class PredictionModelConfig:
     sole_stiffness_N_per_m, sole_damping_Ns_per_m: k_c, d_c per foot (None: from
     :func:`default_sole_contact`). stabilizer_kp_Nm_per_rad, stabilizer_kd_Nms_per_rad,
     stabilizer_max_torque_Nm: the saturated PD T_s modelling contact force control, per
-    direction (x, y). dt_s: integration step [s]. integrator: "rk4" or
+    direction (x, y). dt_s: integration step [s] (RK4 at 5 ms gives the same optimal ΔL as
+    at 1 ms within about 1 mm on the synthetic walking cases, at a fifth of the cost; the
+    contact mode, about 90-130 rad/s with k_c = 5e5 N/m, stays well inside RK4's
+    stability limit 2.8 / dt). integrator: "rk4" or
     "semi_implicit_euler". gravity_m_per_s2: g. bilateral_contacts: contacts pull as well
     as push and act without penetration (tests only).
     """
@@ -125,7 +131,7 @@ class PredictionModelConfig:
     stabilizer_kp_Nm_per_rad: tuple[float, float] = (2000.0, 2000.0)
     stabilizer_kd_Nms_per_rad: tuple[float, float] = (200.0, 200.0)
     stabilizer_max_torque_Nm: tuple[float, float] = (60.0, 40.0)
-    dt_s: float = 0.004
+    dt_s: float = 0.005
     integrator: str = "rk4"
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
     bilateral_contacts: bool = False
@@ -807,7 +813,7 @@ def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, S
 def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n_steps,
                method, zref, Q, Sz, sp):
     """Projected Gauss-Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
-    ΔL0. Returns (ΔL, J, iterations, cost evaluations)."""
+    ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations)."""
     dL = min(max(dL0, lo), hi)
     J, g, H = _planar_eval(x0, ax, dL, h_fd, True, D, par, dt, n_steps, method, zref, Q, Sz,
                            sp)
@@ -842,7 +848,7 @@ def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n
             alpha *= 0.5
         if not accepted or abs(alpha * step) < tol:
             break
-    return dL, J, it, n_eval
+    return dL, J, g, H, it, n_eval
 
 
 # ------------------------------------------------------------------ spatial model
@@ -851,7 +857,7 @@ def _ry(ca, sa, p0, p1, p2):
     return ca * p0 + sa * p2, p1, -sa * p0 + ca * p2
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
     """Accelerations (z̈, φ̈x, φ̈y) of the spatial model (eq. 13) at stage sample ``j``,
     x = (z, φx, φy, ż, φ̇x, φ̇y). R = R_y(φx) R_x(−φy): with B = R_x(−φy),
@@ -960,7 +966,7 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
             (c02 * q0 + c12 * q1 + c22 * q2) / det)
 
 
-@njit(cache=True, error_model="numpy", inline="always")
+@njit(cache=True, error_model="numpy")
 def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, method):
     """One integration step of the spatial model from x (6,) into out (6,); y: work (6,)."""
     j = 2 * k
@@ -1195,12 +1201,13 @@ class PredictionProblem:
     def planar_newton(self, axis: int, z0, dL0: float, lo: float, hi: float, zref, Q, Sz,
                       sp: float, max_iter: int = 5, tol: float = 1e-4,
                       max_step: float = 0.15, h_fd: float = 1e-4):
-        """Gauss-Newton on ΔL in [lo, hi]: (ΔL, J, iterations, cost evaluations)."""
-        dL, J, it, ne = _gn_planar(_state(z0, 4), int(axis), float(dL0), float(lo), float(hi),
+        """Gauss-Newton on ΔL in [lo, hi]: (ΔL, J, dJ/dΔL, d²J/dΔL², iterations,
+        cost evaluations)."""
+        dL, J, g, H, it, ne = _gn_planar(_state(z0, 4), int(axis), float(dL0), float(lo), float(hi),
                                    int(max_iter), float(tol), float(max_step), float(h_fd),
                                    self.D, self.par, self.dt_s, self.n_steps, self.method,
                                    zref, Q, Sz, float(sp))
-        return float(dL), float(J), int(it), int(ne)
+        return float(dL), float(J), float(g), float(H), int(it), int(ne)
 
     def spatial_eval(self, z0, dL, zref, Q, Sz, Sp, want_derivatives: bool = True,
                      h_fd: float = 1e-4):

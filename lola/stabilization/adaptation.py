@@ -1,0 +1,141 @@
+"""Model-predictive trajectory adaptation (paper 5.3): footstep modification by direct
+shooting and Newton's method.
+
+For the modified step (the stepping decision of
+:meth:`~lola.stabilization.prediction_model.PredictionTrajectories.step_choice`: the
+current swing foot, or the next step's foot once the swing foot is on the ground or about
+to land) the final swing-foot position is displaced by ``ΔL`` (heading axes of T) through
+the quintic of eq. (2). The prediction model (3) is integrated from the observer's state
+``z0`` over the horizon and the cost (4)
+
+    J(ΔL) = Δz(t_f)ᵀ S_z Δz(t_f) + s_p ΔL² + ∫ Δzᵀ Q Δz dt,   Δz = z − z_ref,
+
+(``z_ref``: upright, at the static sinkage) is minimised over ``ΔL`` inside the kinematic
+range (eq. 5) by projected Gauss-Newton: gradient and Hessian come from the
+forward-difference sensitivity ``∂z/∂ΔL`` (one extra simulation run in lock-step), with
+backtracking (Armijo) and a step limit, warm-started from the previous solution. For the
+planar models this is done separately in x and y (1D each).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import math
+
+import numpy as np
+
+from lola.stabilization.prediction_model import PredictionModelConfig, PredictionProblem
+
+__all__ = ["AdaptationConfig", "PlanarOptimum", "cost_matrices", "optimize_planar",
+           "spatial_cost_matrices"]
+
+
+@dataclass(frozen=True)
+class AdaptationConfig:
+    """Settings of the trajectory adaptation (both directions).
+
+    horizon_s: prediction horizon [s] (about until the end of the next step).
+    model: the prediction models' parameters.
+    q_weights: diagonal of Q for [z, φ, ż, φ̇] (per second), per direction (x, y).
+    terminal_weights: diagonal of S_z, per direction. step_weights_per_m2: s_p (x, y).
+    delta_L_limits_m: kinematic range of ΔL in the heading axes, ((x_lo, x_hi), (y_lo, y_hi)).
+    max_iterations: Newton iterations per optimisation. tolerance_m: stop when the step
+    is smaller. max_step_m: step limit per iteration. fd_step_m: finite-difference step of
+    the sensitivities. min_time_to_touchdown_s: a step that lands sooner is not modified
+    any more (the next one is). penalty_weight_per_m2: β of eq. (15).
+    """
+
+    horizon_s: float = 1.0
+    model: PredictionModelConfig = field(default_factory=PredictionModelConfig)
+    q_weights: tuple[tuple[float, float, float, float], ...] = (
+        (0.0, 1.0, 0.0, 0.05), (0.0, 1.0, 0.0, 0.05))
+    terminal_weights: tuple[tuple[float, float, float, float], ...] = (
+        (0.0, 2.0, 0.0, 0.2), (0.0, 2.0, 0.0, 0.2))
+    step_weights_per_m2: tuple[float, float] = (0.02, 0.02)
+    delta_L_limits_m: tuple[tuple[float, float], tuple[float, float]] = (
+        (-0.25, 0.25), (-0.15, 0.15))
+    max_iterations: int = 6
+    tolerance_m: float = 5e-4
+    max_step_m: float = 0.15
+    fd_step_m: float = 1e-4
+    min_time_to_touchdown_s: float = 0.05
+    penalty_weight_per_m2: float = 100.0
+
+    def __post_init__(self) -> None:
+        if not (self.horizon_s > 0.0 and math.isfinite(self.horizon_s)):
+            raise ValueError(f"AdaptationConfig: horizon_s must be positive, got {self.horizon_s}")
+        for name in ("q_weights", "terminal_weights"):
+            w = getattr(self, name)
+            if len(w) != 2 or any(len(r) != 4 for r in w) or not all(
+                    math.isfinite(v) and v >= 0.0 for r in w for v in r):
+                raise ValueError(f"AdaptationConfig: {name} must be two rows of four "
+                                 f"non-negative numbers, got {w}")
+        if len(self.step_weights_per_m2) != 2 or not all(
+                math.isfinite(v) and v > 0.0 for v in self.step_weights_per_m2):
+            raise ValueError("AdaptationConfig: step_weights_per_m2 must be two positive "
+                             f"numbers, got {self.step_weights_per_m2}")
+        lim = self.delta_L_limits_m
+        if len(lim) != 2 or any(len(r) != 2 or not r[0] <= 0.0 <= r[1] for r in lim):
+            raise ValueError("AdaptationConfig: delta_L_limits_m must be ((lo, hi), (lo, hi)) "
+                             f"with lo <= 0 <= hi, got {lim}")
+        if self.max_iterations < 1 or not (self.tolerance_m > 0 and self.max_step_m > 0
+                                           and self.fd_step_m > 0):
+            raise ValueError("AdaptationConfig: max_iterations >= 1 and positive tolerance, "
+                             "step limit and fd step required")
+        if not (self.penalty_weight_per_m2 > 0 and math.isfinite(self.penalty_weight_per_m2)):
+            raise ValueError("AdaptationConfig: penalty_weight_per_m2 must be positive")
+
+
+def cost_matrices(config: AdaptationConfig, axis: int, z_static_m: float):
+    """(z_ref (4,), Q (4, 4), S_z (4, 4), s_p) of cost (4) for direction ``axis``."""
+    zref = np.array([z_static_m, 0.0, 0.0, 0.0])
+    Q = np.diag(np.asarray(config.q_weights[axis], dtype=float))
+    Sz = np.diag(np.asarray(config.terminal_weights[axis], dtype=float))
+    return zref, Q, Sz, float(config.step_weights_per_m2[axis])
+
+
+def spatial_cost_matrices(config: AdaptationConfig, z_static_m: float):
+    """(z_ref (6,), Q (6, 6), S_z (6, 6), S_p (2, 2)) of cost (14) (without the penalty) for
+    the spatial model: the x weights on φx, the y weights on φy, the mean on z."""
+    qx, qy = config.q_weights
+    sx, sy = config.terminal_weights
+    Q = np.diag([0.5 * (qx[0] + qy[0]), qx[1], qy[1], 0.5 * (qx[2] + qy[2]), qx[3], qy[3]])
+    Sz = np.diag([0.5 * (sx[0] + sy[0]), sx[1], sy[1], 0.5 * (sx[2] + sy[2]), sx[3], sy[3]])
+    zref = np.array([z_static_m, 0.0, 0.0, 0.0, 0.0, 0.0])
+    Sp = np.diag(np.asarray(config.step_weights_per_m2, dtype=float))
+    return zref, Q, Sz, Sp
+
+
+@dataclass(frozen=True)
+class PlanarOptimum:
+    """Result of the 1D optimisation in one direction.
+
+    delta_L_m: optimum ΔL [m]; cost: J there; gradient, hessian: Gauss-Newton derivatives
+    of J there; iterations, evaluations: Newton iterations and cost evaluations.
+    """
+
+    delta_L_m: float
+    cost: float
+    gradient: float
+    hessian: float
+    iterations: int
+    evaluations: int
+
+
+def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
+                    warm_start_m: float = 0.0, matrices=None) -> PlanarOptimum:
+    """Minimise J(ΔL) of the planar model in direction ``axis`` (eq. 5) over the kinematic
+    range ``config.delta_L_limits_m[axis]``, starting at ``warm_start_m``."""
+    zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
+                       if matrices is None else matrices)
+    lo, hi = config.delta_L_limits_m[axis]
+    if problem.mod_foot < 0:  # nothing to modify: ΔL has no effect
+        J, g, H = problem.planar_eval(axis, z0, 0.0, zref, Q, Sz, sp, False)
+        return PlanarOptimum(0.0, float(J), 0.0, 2.0 * sp, 0, 1)
+    w0 = float(warm_start_m) if math.isfinite(warm_start_m) else 0.0
+    dL, J, g, H, it, ne = problem.planar_newton(axis, z0, w0, lo, hi, zref, Q, Sz, sp,
+                                                max_iter=config.max_iterations,
+                                                tol=config.tolerance_m,
+                                                max_step=config.max_step_m,
+                                                h_fd=config.fd_step_m)
+    return PlanarOptimum(dL, J, g, H, it, ne)

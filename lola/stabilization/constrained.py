@@ -1,0 +1,385 @@
+"""Footstep modification within safe regions (paper 6.3) and the adaptation entry point.
+
+:class:`FootstepAdapter` ``.adapt(mode, ...)`` runs one trajectory adaptation (about
+100 Hz): the stepping decision, the optimisation of ``ΔL = [ΔL_x, ΔL_y]`` (heading axes
+of T) and its restriction to the safe regions ``A_S`` of the next foothold (convex
+polygons in world ground coordinates). Modes:
+
+- ``"off"``: no modification (ΔL = 0).
+- ``"unconstrained"``: the planar x and y optima (5.3) inside the kinematic range of
+  ΔL, then projected onto the kinematically reachable area of the stance foot
+  (``lola.robot.parameters.REACHABLE_A/B``); obstacles are ignored.
+- ``"projected"`` (6.3.1): the planar optima projected onto the closest point of the safe
+  regions (``lola.geometry.safe_regions.closest_point_in_regions``).
+- ``"penalty"`` (6.3.2): the spatial model (13) with cost (14) plus the penalty (15)
+  ``h = β |x_m − x_p|²`` (``x_p`` the closest valid point of ``x_m = x_id + Δx``);
+  Gauss-Newton on Δx started from the projection of the warm start; the result is
+  verified and projected if still invalid.
+- ``"exact"`` (beyond the paper): a quadratic model of the planar costs at the
+  unconstrained optimum (Gauss-Newton Hessians and gradients) is minimised in each safe
+  region with Drake's ``MathematicalProgram`` (a QP: ``A x <= b`` of the region and the
+  kinematic range); every candidate (snapped exactly into its region) and the projected
+  solution are evaluated with the true cost (the simulated planar models) and the best
+  is taken, so its true cost is never above the projected solution's.
+
+Empty or missing safe regions (in the modes that need them) keep the ideal foothold
+(ΔL = 0) with a logged warning; so does the absence of a step to modify.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import logging
+import math
+import time
+from typing import Sequence
+
+import numpy as np
+
+from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.safe_regions import closest_point_in_regions
+from lola.robot import parameters as lp
+from lola.stabilization.adaptation import (
+    AdaptationConfig,
+    cost_matrices,
+    optimize_planar,
+    spatial_cost_matrices,
+)
+from lola.stabilization.prediction_model import (
+    FootOffsets,
+    PredictionProblem,
+    PredictionTrajectories,
+    StepChoice,
+)
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["MODES", "AdaptationResult", "FootstepAdapter", "reachable_region_W"]
+
+MODES = ("off", "unconstrained", "projected", "penalty", "exact")
+
+
+def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> ConvexPolygon:
+    """Kinematically reachable area (paper Fig. 8, ``REACHABLE_A/B``) of the next foothold in
+    W, for the stance foot at ``stance_xy_W`` with yaw ``stance_yaw_W`` and the swing foot
+    ``swing_foot`` (0 right, 1 left; y of the table points toward the swing side)."""
+    A = np.array(lp.REACHABLE_A, dtype=float)
+    if swing_foot == 0:
+        A[:, 1] *= -1.0
+    c, s = math.cos(stance_yaw_W), math.sin(stance_yaw_W)
+    R = np.array([[c, -s], [s, c]])
+    A_W = A @ R.T
+    p = np.asarray(stance_xy_W, dtype=float).reshape(2)
+    return ConvexPolygon.from_halfplanes(A_W, lp.REACHABLE_B + A_W @ p)
+
+
+@dataclass(frozen=True)
+class AdaptationResult:
+    """One adaptation.
+
+    mode: the mode run. delta_L_unconstrained_m: (2,) the optimiser's ΔL before any
+    restriction to safe regions (heading axes of T) [m]. delta_L_m: (2,) the final ΔL*.
+    foothold_W: (2,) modified foothold x_m* = x_id + R ΔL* (sole origin, W) [m]. x_id_W:
+    (2,) ideal foothold. foot: modified foot (0 right, 1 left, -1 none); t_touchdown_s:
+    its touch-down. cost_unconstrained, cost: true costs (the planar sum J_x + J_y, or the
+    spatial J_s in the penalty mode) of the unconstrained and final ΔL (None if not
+    evaluated). candidates: ((label, ΔL (2,), true cost), ...) evaluated by the exact mode
+    (and the projected solution). iterations, evaluations: Newton iterations and cost
+    evaluations (each of one nominal and its sensitivity simulations). projected: the
+    optimiser's result was moved (into a safe region / the reachable area). region_index:
+    the safe region containing the foothold (-1 if none used). note: why ΔL = 0, if so.
+    compute_time_s: wall time of adapt().
+    """
+
+    mode: str
+    delta_L_unconstrained_m: np.ndarray
+    delta_L_m: np.ndarray
+    foothold_W: np.ndarray
+    x_id_W: np.ndarray
+    foot: int
+    t_touchdown_s: float
+    cost_unconstrained: float | None
+    cost: float | None
+    candidates: tuple = ()
+    iterations: int = 0
+    evaluations: int = 0
+    projected: bool = False
+    region_index: int = -1
+    note: str = ""
+    compute_time_s: float = 0.0
+
+
+class _RateLimitedLog:
+    def __init__(self, interval_s: float = 1.0) -> None:
+        self.interval_s = interval_s
+        self._last: dict[str, float] = {}
+
+    def warning(self, key: str, msg: str, *args) -> None:
+        now = time.monotonic()
+        if now - self._last.get(key, -math.inf) >= self.interval_s:
+            self._last[key] = now
+            logger.warning(msg, *args)
+
+
+@dataclass
+class _Warm:
+    key: tuple = ()
+    planar: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    spatial: np.ndarray = field(default_factory=lambda: np.zeros(2))
+
+
+class FootstepAdapter:
+    """Trajectory adaptation with safe regions: call :meth:`adapt` at about 100 Hz.
+
+    Keeps the warm start (the previous solution of the same step) between calls.
+    """
+
+    def __init__(self, config: AdaptationConfig | None = None,
+                 log_interval_s: float = 1.0) -> None:
+        self.config = AdaptationConfig() if config is None else config
+        self._log = _RateLimitedLog(log_interval_s)
+        self._warm = _Warm()
+        self._reach_cache: tuple | None = None
+        self._qp_solver = None
+
+    def reset(self) -> None:
+        """Forget the warm start."""
+        self._warm = _Warm()
+
+    # ----------------------------------------------------------------------- helpers
+    def _rot(self, tr: PredictionTrajectories) -> np.ndarray:
+        c, s = math.cos(tr.yaw_W), math.sin(tr.yaw_W)
+        return np.array([[c, -s], [s, c]])  # heading axes -> W
+
+    def _reachable(self, step: StepChoice) -> ConvexPolygon:
+        key = (step.foot, float(step.stance_xy_W[0]), float(step.stance_xy_W[1]),
+               float(step.stance_yaw_W))
+        if self._reach_cache is None or self._reach_cache[0] != key:
+            self._reach_cache = (key, reachable_region_W(step.stance_xy_W, step.stance_yaw_W,
+                                                         step.foot))
+        return self._reach_cache[1]
+
+    def _planar_true_cost(self, problem, z0x, z0y, dL, mats) -> float:
+        Jx, _, _ = problem.planar_eval(0, z0x, float(dL[0]), *mats[0], False)
+        Jy, _, _ = problem.planar_eval(1, z0y, float(dL[1]), *mats[1], False)
+        return float(Jx + Jy)
+
+    @staticmethod
+    def _state(z, name: str) -> np.ndarray:
+        x = np.asarray(z, dtype=float).reshape(-1)
+        if x.shape[0] != 4 or not np.all(np.isfinite(x)):
+            raise ValueError(f"adapt: {name} must be 4 finite numbers [z, phi, zdot, phidot], "
+                             f"got {z}")
+        return x
+
+    # ----------------------------------------------------------------------- main
+    def adapt(self, mode: str, z0_x, z0_y, trajectories: PredictionTrajectories,
+              x_id=None, regions: Sequence[ConvexPolygon] | None = None,
+              t_s: float | None = None, *, offsets: FootOffsets | None = None,
+              disturbance_torque_Nm=(0.0, 0.0)) -> AdaptationResult:
+        """One adaptation at time ``t_s`` (default the start of ``trajectories``).
+
+        mode: one of :data:`MODES`. z0_x, z0_y: observer states [z, φ, ż, φ̇] of the x and
+        y models. trajectories: the ideal motion in T. x_id: ideal foothold (2,) in W of
+        the modified step (default the trajectories' own). regions: safe regions of that
+        foothold (W). offsets: the feet's current modifications. disturbance_torque_Nm:
+        constant torques (x, y) on φ over the horizon (e.g. the observer's τ_d).
+        """
+        t_wall = time.perf_counter()
+        if mode not in MODES:
+            raise ValueError(f"adapt: mode must be one of {MODES}, got {mode!r}")
+        cfg = self.config
+        z0x = self._state(z0_x, "z0_x")
+        z0y = self._state(z0_y, "z0_y")
+        tr = trajectories
+        t_s = float(tr.t_s[0]) if t_s is None else float(t_s)
+        if not math.isfinite(t_s):
+            raise ValueError(f"adapt: t_s is not finite: {t_s}")
+        step = tr.step_choice(t_s, cfg.min_time_to_touchdown_s)
+        R = self._rot(tr)
+        zero = np.zeros(2)
+
+        def result(dLu, dL, x_id_, **kw):
+            return AdaptationResult(
+                mode=mode, delta_L_unconstrained_m=np.asarray(dLu, dtype=float),
+                delta_L_m=np.asarray(dL, dtype=float),
+                foothold_W=np.asarray(x_id_, dtype=float) + R @ np.asarray(dL, dtype=float),
+                x_id_W=np.asarray(x_id_, dtype=float),
+                foot=-1 if step is None else step.foot,
+                t_touchdown_s=math.inf if step is None else step.t_touchdown_s,
+                compute_time_s=time.perf_counter() - t_wall, **kw)
+
+        if x_id is None:
+            x_id = step.x_id_W if step is not None else np.zeros(2)
+        x_id = np.asarray(x_id, dtype=float).reshape(2)
+        if not np.all(np.isfinite(x_id)):
+            raise ValueError(f"adapt: x_id is not finite: {x_id}")
+        if step is None:
+            self._log.warning("nostep", "adapt: no step to modify after t=%.3f s within the "
+                              "trajectories; keeping the ideal foothold", t_s)
+            return result(zero, zero, x_id, cost_unconstrained=None, cost=None,
+                          note="no step to modify")
+        if mode == "off":
+            return result(zero, zero, x_id, cost_unconstrained=None, cost=None, note="off")
+        needs_regions = mode in ("projected", "penalty", "exact")
+        if needs_regions and (regions is None or len(regions) == 0):
+            self._log.warning("noregion", "adapt(%s): no safe region for the next foothold; "
+                              "keeping the ideal foothold (dL = 0)", mode)
+            return result(zero, zero, x_id, cost_unconstrained=None, cost=None,
+                          note="no safe region")
+        key = (step.foot, round(step.t_touchdown_s, 3))
+        if self._warm.key != key:
+            self._warm = _Warm(key=key)
+        problem = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets,
+                                    disturbance_torque_Nm)
+        z_st = problem.static_sinkage_m()
+        if mode == "penalty":
+            return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st)
+        mats = (cost_matrices(cfg, 0, z_st), cost_matrices(cfg, 1, z_st))
+        ox = optimize_planar(problem, 0, z0x, cfg, self._warm.planar[0], mats[0])
+        oy = optimize_planar(problem, 1, z0y, cfg, self._warm.planar[1], mats[1])
+        u = np.array([ox.delta_L_m, oy.delta_L_m])
+        self._warm.planar = u.copy()
+        J_u = ox.cost + oy.cost
+        its = ox.iterations + oy.iterations
+        nev = ox.evaluations + oy.evaluations
+        x_u = x_id + R @ u
+        if mode == "unconstrained":
+            reach = self._reachable(step)
+            x_p = reach.closest_point(x_u)
+            moved = bool(np.linalg.norm(x_p - x_u) > 1e-12)
+            dL = R.T @ (x_p - x_id) if moved else u
+            J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if moved else J_u
+            return result(u, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
+                          evaluations=nev + (2 if moved else 0), projected=moved)
+        x_p, idx = closest_point_in_regions(regions, x_u)
+        moved = bool(np.linalg.norm(x_p - x_u) > 1e-12)
+        dL_p = R.T @ (x_p - x_id) if moved else u
+        if not moved:  # the unconstrained optimum is valid: it is the constrained one too
+            return result(u, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
+                          evaluations=nev, projected=False, region_index=int(idx),
+                          candidates=(("unconstrained", u, J_u),) if mode == "exact" else ())
+        J_p = self._planar_true_cost(problem, z0x, z0y, dL_p, mats)
+        nev += 2
+        if mode == "projected":
+            return result(u, dL_p, x_id, cost_unconstrained=J_u, cost=J_p, iterations=its,
+                          evaluations=nev, projected=True, region_index=int(idx))
+        # exact: QP of the quadratic model in every region, best true cost wins
+        cands = [("projected", dL_p, J_p, int(idx))]
+        H = np.diag([max(ox.hessian, 2.0 * mats[0][3]), max(oy.hessian, 2.0 * mats[1][3])])
+        g = np.array([ox.gradient, oy.gradient])
+        lin = g - H @ u  # model m(d) = ½ dᵀ H d + linᵀ d + const
+        for i, reg in enumerate(regions):
+            d = self._solve_region_qp(H, lin, reg, x_id, R)
+            if d is None:
+                continue
+            x_c = reg.closest_point(x_id + R @ d)  # exactly inside region i
+            d = R.T @ (x_c - x_id)
+            J_c = self._planar_true_cost(problem, z0x, z0y, d, mats)
+            nev += 2
+            cands.append((f"region {i}", d, J_c, i))
+        best = min(cands, key=lambda c: c[2])
+        return result(u, best[1], x_id, cost_unconstrained=J_u, cost=best[2], iterations=its,
+                      evaluations=nev, projected=True, region_index=best[3],
+                      candidates=tuple((c[0], c[1], c[2]) for c in cands))
+
+    # ----------------------------------------------------------------------- exact
+    def _solve_region_qp(self, H, lin, region: ConvexPolygon, x_id, R):
+        """argmin ½ dᵀ H d + linᵀ d  s.t.  A (x_id + R d) <= b, d in the kinematic range."""
+        from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
+
+        if self._qp_solver is None:
+            clarabel = ClarabelSolver()
+            self._qp_solver = clarabel if clarabel.available() else OsqpSolver()
+        prog = MathematicalProgram()
+        d = prog.NewContinuousVariables(2, "d")
+        prog.AddQuadraticCost(H, lin, d, is_convex=True)
+        A = region.A @ R
+        prog.AddLinearConstraint(A, np.full(A.shape[0], -np.inf), region.b - region.A @ x_id,
+                                 d)
+        (xlo, xhi), (ylo, yhi) = self.config.delta_L_limits_m
+        prog.AddBoundingBoxConstraint([xlo, ylo], [xhi, yhi], d)
+        res = self._qp_solver.Solve(prog)
+        if not res.is_success():
+            # the region may lie outside the kinematic range: retry without the box
+            prog = MathematicalProgram()
+            d = prog.NewContinuousVariables(2, "d")
+            prog.AddQuadraticCost(H, lin, d, is_convex=True)
+            prog.AddLinearConstraint(A, np.full(A.shape[0], -np.inf),
+                                     region.b - region.A @ x_id, d)
+            res = self._qp_solver.Solve(prog)
+            if not res.is_success():
+                return None
+        sol = np.asarray(res.GetSolution(d), dtype=float)
+        return sol if np.all(np.isfinite(sol)) else None
+
+    # ----------------------------------------------------------------------- penalty
+    def _penalty(self, problem: PredictionProblem, z0x, z0y, x_id, regions, R, result,
+                 z_st):
+        cfg = self.config
+        zref, Q, Sz, Sp = spatial_cost_matrices(cfg, z_st)
+        z0s = np.array([0.5 * (z0x[0] + z0y[0]), z0x[1], z0y[1], 0.5 * (z0x[2] + z0y[2]),
+                        z0x[3], z0y[3]])
+        beta = cfg.penalty_weight_per_m2
+        lo = np.array([cfg.delta_L_limits_m[0][0], cfg.delta_L_limits_m[1][0]])
+        hi = np.array([cfg.delta_L_limits_m[0][1], cfg.delta_L_limits_m[1][1]])
+
+        def total(d):
+            J, g, H = problem.spatial_eval(z0s, d, zref, Q, Sz, Sp, True, cfg.fd_step_m)
+            x_m = x_id + R @ d
+            x_p, idx = closest_point_in_regions(regions, x_m)
+            e = x_m - x_p
+            dist = float(np.hypot(e[0], e[1]))
+            if dist > 0.0:
+                at_vertex = bool(np.min(np.hypot(*(regions[idx].vertices - x_p).T)) < 1e-9)
+                n = e / dist
+                Hh = np.eye(2) if at_vertex else np.outer(n, n)
+                J = J + beta * dist * dist
+                g = g + 2.0 * beta * (R.T @ e)
+                H = H + 2.0 * beta * (R.T @ Hh @ R)
+            return float(J), np.asarray(g), np.asarray(H)
+
+        # start: the warm start, projected onto the safe regions
+        x0, _ = closest_point_in_regions(regions, x_id + R @ self._warm.spatial)
+        d = np.clip(R.T @ (x0 - x_id), lo, hi)
+        J, g, H = total(d)
+        nev = 1
+        it = 0
+        while it < cfg.max_iterations:
+            it += 1
+            Hs = 0.5 * (H + H.T) + 1e-9 * np.eye(2)
+            try:
+                step = -np.linalg.solve(Hs, g)
+            except np.linalg.LinAlgError:
+                step = -g / max(float(np.trace(Hs)), 1e-9)
+            nrm = float(np.hypot(step[0], step[1]))
+            if nrm > cfg.max_step_m:
+                step *= cfg.max_step_m / nrm
+            step = np.clip(d + step, lo, hi) - d
+            if float(np.hypot(step[0], step[1])) < cfg.tolerance_m:
+                break
+            alpha = 1.0
+            accepted = False
+            while alpha > 0.1:
+                cand = d + alpha * step
+                Jn, gn, Hn = total(cand)
+                nev += 1
+                if Jn <= J + 1e-4 * alpha * float(g @ step):
+                    d, J, g, H = cand, Jn, gn, Hn
+                    accepted = True
+                    break
+                alpha *= 0.5
+            if not accepted:
+                break
+        self._warm.spatial = d.copy()
+        # verify, project if needed; report the spatial cost without the penalty
+        x_m = x_id + R @ d
+        x_p, idx = closest_point_in_regions(regions, x_m)
+        moved = bool(np.linalg.norm(x_p - x_m) > 1e-12)
+        d_final = R.T @ (x_p - x_id) if moved else d
+        J_u = float(problem.spatial_eval(z0s, d, zref, Q, Sz, Sp, False)[0])
+        J_f = float(problem.spatial_eval(z0s, d_final, zref, Q, Sz, Sp, False)[0]) \
+            if moved else J_u
+        return result(d, d_final, x_id, cost_unconstrained=J_u, cost=J_f, iterations=it,
+                      evaluations=nev + (2 if moved else 1), projected=moved,
+                      region_index=int(idx))

@@ -1,0 +1,357 @@
+"""State observer of the prediction models (paper 5.2).
+
+An extended Kalman filter per direction (x sagittal, y frontal) on the nonlinear planar
+model (1) of :mod:`lola.stabilization.prediction_model`, with the IMU's absolute
+inclination and inclination rate ``(φ_m, φ̇_m)`` as measurements. Model errors and
+external disturbances are compensated by augmenting the state with a disturbance torque
+``τ_d`` on φ, modelled as a random walk:
+
+    x = [z, φ, ż, φ̇, τ_d],   x_{k+1} = f_RK4(x_k; τ_d) + w_k,   y_k = [φ, φ̇] + v_k.
+
+The model's inputs (the ideal trajectories in T and the current foot modifications) are
+taken at the half steps of each filter step from a
+:class:`~lola.stabilization.prediction_model.PredictionTrajectories`. The Jacobian of the
+propagation is a central finite difference; the measurement update is sequential per
+channel (Joseph form). Inclinations are in the heading axes of T (``φ_x`` forward tilt,
+``φ_y`` tilt toward +y; see :func:`inclinations_from_orientation`).
+
+Measurement rejection: a channel that is NaN/inf or out of range
+(``|φ| > max_abs_inclination_rad``, ``|φ̇| > max_abs_rate_rad_per_s``) is not used; the
+filter then only predicts, and a warning is logged at most every ``warning_interval_s``.
+A non-finite estimate (which should not happen) resets the filter to the upright state
+with an error log. The output is never NaN.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+import logging
+import math
+
+import numpy as np
+from numba import njit
+
+from lola.stabilization.prediction_model import (
+    FootOffsets,
+    PredictionModelConfig,
+    PredictionTrajectories,
+    _INTEGRATORS,
+    _offset_samples,
+    _planar_coeffs,
+    _planar_step,
+    _resample,
+)
+
+logger = logging.getLogger(__name__)
+
+__all__ = ["InclinationObserver", "ObserverConfig", "ObserverEstimate",
+           "inclinations_from_orientation"]
+
+_NX = 5
+
+
+def inclinations_from_orientation(R_WB: np.ndarray, w_WB: np.ndarray | None = None,
+                                  yaw_rad: float | None = None):
+    """Inclinations (φ_x, φ_y) [rad] of the upper body and, if ``w_WB`` (angular velocity in
+    W [rad/s]) is given, their rates, in the heading axes of yaw ``yaw_rad`` (default the
+    body's own yaw). Convention of the prediction models: ``R_tilt = R_y(φ_x) R_x(−φ_y)``,
+    so the body z axis in heading axes is (sin φ_x cos φ_y, sin φ_y, cos φ_x cos φ_y).
+    Returns (phi (2,), phidot (2,) or None)."""
+    R = np.asarray(R_WB, dtype=float).reshape(3, 3)
+    yaw = math.atan2(R[1, 0], R[0, 0]) if yaw_rad is None else float(yaw_rad)
+    c, s = math.cos(yaw), math.sin(yaw)
+    Rz_T = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])  # W -> heading axes
+    ez = Rz_T @ R[:, 2]
+    phi_y = math.asin(max(-1.0, min(1.0, ez[1])))
+    phi_x = math.atan2(ez[0], ez[2])
+    phi = np.array([phi_x, phi_y])
+    if w_WB is None:
+        return phi, None
+    w = Rz_T @ np.asarray(w_WB, dtype=float).reshape(3)
+    # ω = φ̇x e_y + R_y(φx) (−φ̇y e_x) (+ yaw rate about z, ignored)
+    ca = math.cos(phi_x)
+    phidot_y = -w[0] / ca if abs(ca) > 1e-6 else 0.0
+    return phi, np.array([w[1], phidot_y])
+
+
+@dataclass(frozen=True)
+class ObserverConfig:
+    """EKF settings (both directions share them).
+
+    dt_s: filter step [s] (the IMU rate). model: prediction model parameters (contacts,
+    stabilizer; its dt_s and integrator are not used, the filter steps one RK4 of dt_s).
+    process_noise_std: per sqrt(s) of [z (m), φ (rad), ż (m/s), φ̇ (rad/s)].
+    disturbance_random_walk_Nm: std of τ_d's random walk per sqrt(s) [N m].
+    inclination_noise_std_rad, rate_noise_std_rad_per_s: measurement noise.
+    initial_std: P0 standard deviations of [z, φ, ż, φ̇, τ_d].
+    max_abs_inclination_rad, max_abs_rate_rad_per_s: measurements beyond are rejected.
+    max_abs_disturbance_Nm: the τ_d estimate is clamped to this.
+    warning_interval_s: at most one rejection warning per interval (per observer).
+    """
+
+    dt_s: float = 0.001
+    model: PredictionModelConfig = field(default_factory=PredictionModelConfig)
+    process_noise_std: tuple[float, float, float, float] = (1e-3, 1e-3, 0.05, 0.2)
+    disturbance_random_walk_Nm: float = 200.0
+    inclination_noise_std_rad: float = 2e-3
+    rate_noise_std_rad_per_s: float = 1e-2
+    initial_std: tuple[float, float, float, float, float] = (1e-3, 0.02, 0.01, 0.1, 20.0)
+    max_abs_inclination_rad: float = 0.8
+    max_abs_rate_rad_per_s: float = 10.0
+    max_abs_disturbance_Nm: float = 300.0
+    warning_interval_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (self.dt_s > 0.0 and math.isfinite(self.dt_s)):
+            raise ValueError(f"ObserverConfig: dt_s must be positive, got {self.dt_s}")
+        vals = (*self.process_noise_std, self.disturbance_random_walk_Nm,
+                self.inclination_noise_std_rad, self.rate_noise_std_rad_per_s,
+                *self.initial_std, self.max_abs_inclination_rad, self.max_abs_rate_rad_per_s,
+                self.max_abs_disturbance_Nm)
+        if not all(math.isfinite(v) and v >= 0.0 for v in vals):
+            raise ValueError(f"ObserverConfig: noise and limits must be finite and >= 0: {vals}")
+        if self.inclination_noise_std_rad <= 0.0 or self.rate_noise_std_rad_per_s <= 0.0:
+            raise ValueError("ObserverConfig: measurement noise std must be > 0")
+
+
+@dataclass(frozen=True)
+class ObserverEstimate:
+    """Observer output at t_s.
+
+    z: (2, 4) model states [z (m), φ (rad), ż (m/s), φ̇ (rad/s)] for the x (row 0) and y
+    (row 1) models (the z0 of the adaptation). disturbance_Nm: (2,) τ_d estimates.
+    std: (2, 5) standard deviations of [z, φ, ż, φ̇, τ_d]. used: (2, 2) whether the φ and φ̇
+    measurements of each direction were used in this update. n_rejected: samples
+    rejected since the start.
+    """
+
+    t_s: float
+    z: np.ndarray
+    disturbance_Nm: np.ndarray
+    std: np.ndarray
+    used: np.ndarray
+    n_rejected: int
+
+    @property
+    def z_x(self) -> np.ndarray:
+        return self.z[0]
+
+    @property
+    def z_y(self) -> np.ndarray:
+        return self.z[1]
+
+
+@njit(cache=True, error_model="numpy")
+def _propagate(x, ax, D, par, dt, method, tau_max):
+    """One model step of the augmented state (τ_d constant)."""
+    p = par.copy()
+    td = x[4]
+    if td > tau_max:
+        td = tau_max
+    elif td < -tau_max:
+        td = -tau_max
+    p[12 + ax] = td
+    z, ph, zd, phd = _planar_step(x[0], x[1], x[2], x[3], 0, ax, 0.0, D, p, dt, method)
+    out = np.empty(5)
+    out[0] = z
+    out[1] = ph
+    out[2] = zd
+    out[3] = phd
+    out[4] = td
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _mat_abat(A, B):
+    """A B Aᵀ for small square matrices (numba without BLAS)."""
+    n = A.shape[0]
+    T = np.zeros((n, n))
+    for i in range(n):
+        for k in range(n):
+            a = A[i, k]
+            if a != 0.0:
+                for j in range(n):
+                    T[i, j] += a * B[k, j]
+    out = np.zeros((n, n))
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += T[i, k] * A[j, k]
+            out[i, j] = acc
+    return out
+
+
+@njit(cache=True, error_model="numpy")
+def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
+    """EKF predict + sequential update. Returns (x, P)."""
+    xn = _propagate(x, ax, D, par, dt, method, tau_max)
+    F = np.empty((5, 5))
+    eps = np.array([1e-6, 1e-5, 1e-5, 1e-4, 1e-2])
+    for i in range(5):
+        xp = x.copy()
+        xm = x.copy()
+        xp[i] += eps[i]
+        xm[i] -= eps[i]
+        fp = _propagate(xp, ax, D, par, dt, method, tau_max)
+        fm = _propagate(xm, ax, D, par, dt, method, tau_max)
+        for r in range(5):
+            F[r, i] = (fp[r] - fm[r]) / (2.0 * eps[i])
+    Pn = _mat_abat(F, P)
+    for i in range(5):
+        Pn[i, i] += Qd[i]
+    # sequential scalar updates: channel 0 -> state 1 (φ), channel 1 -> state 3 (φ̇)
+    for ch in range(2):
+        if not valid[ch]:
+            continue
+        si = 1 if ch == 0 else 3
+        S = Pn[si, si] + Rm[ch]
+        K = Pn[:, si] / S
+        innov = y[ch] - xn[si]
+        for r in range(5):
+            xn[r] += K[r] * innov
+        # Joseph form: (I - K h) P (I - K h)^T + K R K^T with h = e_si
+        IKH = np.eye(5)
+        for r in range(5):
+            IKH[r, si] -= K[r]
+        Pn = _mat_abat(IKH, Pn)
+        for r in range(5):
+            for c in range(5):
+                Pn[r, c] += K[r] * Rm[ch] * K[c]
+    # symmetrize
+    for r in range(5):
+        for c in range(r + 1, 5):
+            m = 0.5 * (Pn[r, c] + Pn[c, r])
+            Pn[r, c] = m
+            Pn[c, r] = m
+    if xn[4] > tau_max:
+        xn[4] = tau_max
+    elif xn[4] < -tau_max:
+        xn[4] = -tau_max
+    return xn, Pn
+
+
+class InclinationObserver:
+    """EKF state observer for the x and y prediction models (paper 5.2).
+
+    Call :meth:`update` at every IMU sample with the measured inclinations and rates in
+    the heading axes of T, the ideal trajectories and the current foot modifications.
+    """
+
+    def __init__(self, config: ObserverConfig | None = None) -> None:
+        self.config = ObserverConfig() if config is None else config
+        c = self.config
+        k_c, d_c = c.model.contact()
+        self._kc, self._dc = k_c, d_c
+        self._method = _INTEGRATORS[c.model.integrator]
+        q = np.array([*c.process_noise_std, c.disturbance_random_walk_Nm]) ** 2 * c.dt_s
+        self._Qd = q
+        self._Rm = np.array([c.inclination_noise_std_rad ** 2, c.rate_noise_std_rad_per_s ** 2])
+        self._last_warning_t = -np.inf
+        self._n_rejected = 0
+        self._n_rejected_reported = 0
+        self._t = None
+        self._used = np.zeros((2, 2), dtype=bool)
+        self.reset()
+
+    def reset(self, z_x=None, z_y=None) -> None:
+        """Restart at the given states [z, φ, ż, φ̇] (default upright at rest), τ_d = 0."""
+        c = self.config
+        self._x = np.zeros((2, _NX))
+        for d, z0 in enumerate((z_x, z_y)):
+            if z0 is not None:
+                z0 = np.asarray(z0, dtype=float).reshape(4)
+                if not np.all(np.isfinite(z0)):
+                    raise ValueError(f"InclinationObserver.reset: non-finite state {z0}")
+                self._x[d, :4] = z0
+        P0 = np.diag(np.asarray(c.initial_std, dtype=float) ** 2)
+        self._P = np.stack((P0.copy(), P0.copy()))
+
+    def _par(self, tr: PredictionTrajectories) -> np.ndarray:
+        m = self.config.model
+        kp, kd, tm = (m.stabilizer_kp_Nm_per_rad, m.stabilizer_kd_Nms_per_rad,
+                      m.stabilizer_max_torque_Nm)
+        return np.array([tr.m_body_kg, tr.m_foot_kg, self._kc, self._dc, m.gravity_m_per_s2,
+                         1.0 if m.bilateral_contacts else 0.0, kp[0], kd[0], tm[0], kp[1],
+                         kd[1], tm[1], 0.0, 0.0])
+
+    def _valid(self, phi: float, rate: float) -> np.ndarray:
+        c = self.config
+        v = np.array([math.isfinite(phi) and abs(phi) <= c.max_abs_inclination_rad,
+                      math.isfinite(rate) and abs(rate) <= c.max_abs_rate_rad_per_s])
+        return v
+
+    def update(self, t_s: float, phi_m, phidot_m, trajectories: PredictionTrajectories,
+               offsets: FootOffsets | None = None, dt_s: float | None = None
+               ) -> ObserverEstimate:
+        """One filter step ending at ``t_s``.
+
+        phi_m, phidot_m: (2,) measured inclinations [rad] and rates [rad/s] (x, y), NaN for
+        a missing sample. trajectories: the ideal motion (the model's inputs). offsets:
+        foot modifications (default none). dt_s: step length (default config.dt_s).
+        """
+        c = self.config
+        dt = c.dt_s if dt_s is None else float(dt_s)
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"InclinationObserver.update: dt_s must be positive, got {dt}")
+        if not math.isfinite(t_s):
+            raise ValueError(f"InclinationObserver.update: t_s is not finite: {t_s}")
+        phi_m = np.asarray(phi_m, dtype=float).reshape(2)
+        phidot_m = np.asarray(phidot_m, dtype=float).reshape(2)
+        t0 = float(t_s) - dt
+        S, G = _resample(float(trajectories.t_s[0]), trajectories.dt_s, trajectories.r_T,
+                         trajectories.v_T, trajectories.a_T, trajectories.ground_z_T, t0, dt,
+                         3)
+        off = FootOffsets() if offsets is None else offsets
+        mod = np.zeros((2, 2, 6))
+        for f in range(2):
+            for d in range(2):
+                t_end = float(off.t_end_s[f])
+                mod[f, d, 0] = t0
+                mod[f, d, 1] = t_end if t_end > t0 else t0
+                mod[f, d, 2] = off.position[f, d]
+                mod[f, d, 3] = off.velocity[f, d]
+                mod[f, d, 4] = off.acceleration[f, d]
+                mod[f, d, 5] = off.target[f, d] if t_end > t0 else off.position[f, d]
+        base, basis = _offset_samples(mod, -1, t0, dt, 3)
+        D = _planar_coeffs(S, G, base, basis, -1, float(trajectories.m_body_kg),
+                           float(trajectories.m_foot_kg))
+        par = self._par(trajectories)
+        used = np.zeros((2, 2), dtype=bool)
+        rejected = False
+        for d in range(2):
+            valid = self._valid(float(phi_m[d]), float(phidot_m[d]))
+            used[d] = valid
+            rejected |= not bool(valid.all())
+            y = np.where(valid, np.array([phi_m[d], phidot_m[d]]), 0.0)
+            x, P = _ekf_step(self._x[d], self._P[d], d, D, par, dt, self._method, self._Qd,
+                             y, valid, self._Rm, c.max_abs_disturbance_Nm)
+            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+                logger.error("observer: non-finite estimate in direction %s at t=%.3f s; "
+                             "resetting to upright", "xy"[d], t_s)
+                x = np.zeros(_NX)
+                P = np.diag(np.asarray(c.initial_std, dtype=float) ** 2)
+            self._x[d] = x
+            self._P[d] = P
+        if rejected:
+            self._n_rejected += 1
+            if t_s - self._last_warning_t >= c.warning_interval_s:
+                logger.warning(
+                    "observer: rejected IMU sample(s) at t=%.3f s (phi=%s, rate=%s; "
+                    "limits %.2f rad, %.1f rad/s); %d rejected since last warning; "
+                    "predicting only", t_s, phi_m, phidot_m, c.max_abs_inclination_rad,
+                    c.max_abs_rate_rad_per_s, self._n_rejected - self._n_rejected_reported)
+                self._last_warning_t = t_s
+                self._n_rejected_reported = self._n_rejected
+        self._t = float(t_s)
+        self._used = used
+        return self.estimate
+
+    @property
+    def estimate(self) -> ObserverEstimate:
+        """The current estimate (copies)."""
+        std = np.sqrt(np.maximum(np.stack((np.diag(self._P[0]), np.diag(self._P[1]))), 0.0))
+        return ObserverEstimate(
+            t_s=-math.inf if self._t is None else self._t,
+            z=self._x[:, :4].copy(), disturbance_Nm=self._x[:, 4].copy(), std=std,
+            used=self._used.copy(), n_rejected=self._n_rejected)
