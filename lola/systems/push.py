@@ -48,14 +48,23 @@ class Push(LeafSystem):
             raise ValueError("push impulse_Ns must be finite")
         self._config = config
         self._body_index = plant.GetBodyByName(body_name).index()
+        self._no_push = [self._make(np.zeros(3))]
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._CalcForce)
 
-    def _CalcForce(self, context, output):
+    def _make(self, force_W_N: np.ndarray) -> ExternallyAppliedSpatialForce:
         f = ExternallyAppliedSpatialForce()
         f.body_index = self._body_index
         f.p_BoBq_B = np.asarray(self._config.p_BQ_m, dtype=float)
-        f.F_Bq_W = SpatialForce(np.zeros(3), self._config.force_W_N(context.get_time()))
-        output.set_value([f])
+        f.F_Bq_W = SpatialForce(np.zeros(3), force_W_N)
+        return f
+
+    def _CalcForce(self, context, output):
+        t = context.get_time()
+        c = self._config
+        if c.impulse_Ns == 0.0 or not (c.time_s <= t < c.time_s + c.duration_s):
+            output.set_value(self._no_push)
+        else:
+            output.set_value([self._make(c.force_W_N(t))])

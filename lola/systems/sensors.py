@@ -8,6 +8,7 @@ is a held sample, as on the real robot.
 
 from dataclasses import dataclass, field
 import logging
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -40,6 +41,49 @@ class ImuConfig:
     seed: int = 0
 
 
+_NOISE_BLOCK = 1000
+
+
+def _expmap(theta: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the rotation vector theta (Rodrigues)."""
+    angle = math.sqrt(theta[0] ** 2 + theta[1] ** 2 + theta[2] ** 2)
+    if angle < 1e-12:
+        return np.eye(3)
+    k = theta / angle
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+def _quaternion_wxyz(R: np.ndarray) -> np.ndarray:
+    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix (Shepperd's method)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
+                      (R[1, 0] - R[0, 1]) / s])
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s,
+                      (R[0, 2] + R[2, 0]) / s])
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s,
+                      (R[1, 2] + R[2, 1]) / s])
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
+                      (R[1, 2] + R[2, 1]) / s, 0.25 * s])
+    if q[0] < 0.0:
+        q = -q
+    return q / math.sqrt(float(q @ q))
+
+
+def _cross(a, b) -> np.ndarray:
+    """3-vector cross product (np.cross is slow for single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def _frame_in_body(plant: MultibodyPlant, frame_name: str):
     frame = plant.GetFrameByName(frame_name)
     return frame.body(), frame.GetFixedPoseInBodyFrame()
@@ -59,6 +103,13 @@ class ImuSensor(LeafSystem):
         self._period_s = 1.0 / config.rate_hz
         self._delay_samples = int(round(config.latency_s / self._period_s))
         self._body, self._X_BI = _frame_in_body(plant, frame_name)
+        self._R_BI = self._X_BI.rotation().matrix()
+        self._orientation_bias = np.asarray(config.orientation_bias_rad, dtype=float)
+        self._rate_bias = np.asarray(config.rate_bias_rad_per_s, dtype=float)
+        self._has_noise = bool(config.orientation_noise_std_rad or config.rate_noise_std_rad_per_s
+                               or np.any(self._orientation_bias) or np.any(self._rate_bias))
+        self._noise_block_index = -1
+        self._noise_block = None
         self._body_index = int(self._body.index())
         self._poses_port = self.DeclareAbstractInputPort(
             "body_poses", AbstractValue.Make([RigidTransform()]))
@@ -78,31 +129,36 @@ class ImuSensor(LeafSystem):
         self.DeclareVectorOutputPort("angular_velocity_I_rad_per_s", 3, self._CalcRate,
                                      prerequisites_of_calc={self.xd_ticket()})
 
-    def _true_sample(self, context) -> tuple[RotationMatrix, np.ndarray]:
+    def _true_sample(self, context) -> tuple[np.ndarray, np.ndarray]:
         X_WB = self._poses_port.Eval(context)[self._body_index]
         V_WB = self._velocities_port.Eval(context)[self._body_index]
-        R_WI = X_WB.rotation().multiply(self._X_BI.rotation())
-        w_WI_I = R_WI.inverse().multiply(V_WB.rotational())
+        R_WI = X_WB.rotation().matrix() @ self._R_BI
+        w_WI_I = R_WI.T @ V_WB.rotational()
         return R_WI, w_WI_I
+
+    def _noise(self, step_index: int) -> np.ndarray:
+        """(6,) standard normal samples for this sample index: a deterministic function of
+        (seed, index), drawn in blocks so the per-sample cost is an array lookup."""
+        block, i = divmod(step_index, _NOISE_BLOCK)
+        if self._noise_block_index != block:
+            rng = np.random.default_rng((self._config.seed, block))
+            self._noise_block = rng.standard_normal((_NOISE_BLOCK, 6))
+            self._noise_block_index = block
+        return self._noise_block[i]
 
     def _UpdateSample(self, context, discrete_state):
         R_WI, w_I = self._true_sample(context)
-        cfg = self._config
-        step_index = int(round(context.get_time() / self._period_s))
-        rng = np.random.default_rng((cfg.seed, step_index))
-        dtheta = np.asarray(cfg.orientation_bias_rad, dtype=float) + (
-            cfg.orientation_noise_std_rad * rng.standard_normal(3))
-        if np.any(dtheta):
-            angle = float(np.linalg.norm(dtheta))
-            from pydrake.common.eigen_geometry import AngleAxis
-            R_WI = R_WI.multiply(RotationMatrix(AngleAxis(angle, dtheta / angle)))
-        w = w_I + np.asarray(cfg.rate_bias_rad_per_s, dtype=float) + (
-            cfg.rate_noise_std_rad_per_s * rng.standard_normal(3))
-        sample = np.concatenate([R_WI.ToQuaternion().wxyz(), w])
+        if self._has_noise:
+            step_index = int(round(context.get_time() / self._period_s))
+            n = self._noise(step_index)
+            dtheta = self._orientation_bias + self._config.orientation_noise_std_rad * n[:3]
+            w_I = w_I + self._rate_bias + self._config.rate_noise_std_rad_per_s * n[3:]
+            R_WI = R_WI @ _expmap(dtheta)
         old = context.get_discrete_state(self._state).get_value()
         new = np.empty_like(old)
         new[7:] = old[:-7]
-        new[:7] = sample
+        new[:4] = _quaternion_wxyz(R_WI)
+        new[4:7] = w_I
         discrete_state.get_mutable_vector(self._state).set_value(new)
 
     def _output_sample(self, context) -> np.ndarray:
@@ -176,7 +232,7 @@ class FootForceSensors(LeafSystem):
                 side = self._body_side.get(body)
                 if side is not None:
                     f_W[side] += sign * f_B
-                    t_W[side] += np.cross(p, sign * f_B)
+                    t_W[side] += _cross(p, sign * f_B)
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
@@ -187,14 +243,14 @@ class FootForceSensors(LeafSystem):
                 if side is not None:
                     f = sign * F.translational()
                     f_W[side] += f
-                    t_W[side] += sign * F.rotational() + np.cross(p_c, f)
+                    t_W[side] += sign * F.rotational() + _cross(p_c, f)
         out = {}
         for side in self._sides:
             body_index, X_FS = self._sole[side]
             X_WS = poses[body_index].multiply(X_FS)
             p_WS = X_WS.translation()
             R_SW = X_WS.rotation().inverse()
-            tau_S_W = t_W[side] - np.cross(p_WS, f_W[side])
+            tau_S_W = t_W[side] - _cross(p_WS, f_W[side])
             out[side] = np.concatenate([R_SW.multiply(tau_S_W), R_SW.multiply(f_W[side])])
         return out
 
