@@ -203,7 +203,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     params = walking_parameters(scenario.walk)
     ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
         params, t0_s=0.0, standing_phase_s=scenario.walk.start_delay_s))
-    q0 = initial_configuration(plant, scenario, ideal.motion.sample(0.0))
+    q0 = initial_configuration(plant, scenario, ideal.initial_plan.sample(0.0))
     plant.SetDefaultPositions(q0)
     imu = builder.AddNamedSystem("imu", ImuSensor(plant, scenario.imu))
     fts = builder.AddNamedSystem("foot_force_sensors", FootForceSensors(
@@ -211,7 +211,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     enc = builder.AddNamedSystem("joint_encoders", JointEncoders(
         plant, rate_hz=scenario.encoder_rate_hz))
     local = builder.AddNamedSystem("local_control", LocalControl(
-        scenario.local_control, ideal.motion, q0))
+        scenario.local_control, ideal.initial_plan, q0))
     push = builder.AddNamedSystem("push", Push(plant, BASE_BODY, scenario.push))
     monitor = builder.AddNamedSystem("monitor", Monitor(
         plant, period_s=scenario.monitor_period_s, fall=scenario.fall))
@@ -236,6 +236,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     builder.Connect(push.get_output_port(0), plant.get_applied_spatial_force_input_port())
     builder.Connect(plant.get_body_poses_output_port(), monitor.GetInputPort("body_poses"))
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
+    builder.Connect(ideal.GetOutputPort("ideal_motion"), monitor.GetInputPort("ideal_motion"))
 
     if meshcat is not None:
         params_v = MeshcatVisualizerParams()
@@ -244,8 +245,8 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params_v)
         from lola.visualization.walking_overlay import WalkingOverlay
         overlay = builder.AddNamedSystem("walking_overlay", WalkingOverlay(
-            meshcat, plant, params, ideal.motion,
-            period_s=scenario.visualization.publish_period_s))
+            meshcat, plant, params, period_s=scenario.visualization.publish_period_s))
+        builder.Connect(ideal.GetOutputPort("ideal_motion"), overlay.GetInputPort("ideal_motion"))
         builder.Connect(plant.get_state_output_port(), overlay.GetInputPort("plant_state"))
         for side in ("right", "left"):
             builder.Connect(fts.GetOutputPort(f"{side}_wrench"),

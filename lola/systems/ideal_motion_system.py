@@ -1,39 +1,98 @@
-"""The ideal motion planning module as a Drake system (paper 3.2).
+"""The ideal motion planning module as a Drake system (paper 3.2, 8.2).
 
-Holds the ideal walking pattern (an ``IdealMotion``: w_id(t), CoP reference, gait phase)
-planned from the walking parameters p_wp, and outputs it as an abstract value.
+Plans the ideal walking pattern (w_id(t), CoP reference, gait phase) from the walking
+parameters p_wp, and plans it anew once per physical step: at the start of every step
+the plan continues from the feet where they really landed (the footstep modification of
+the step that just ended) and from the previous plan's CoM state.
 """
 
-from __future__ import annotations
+import logging
+import time
 
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from lola.planning.ideal_motion import plan_ideal_motion
+from lola.planning.motion import FootstepModification, PlannedMotion, replan_at_step
 from lola.planning.types import WalkingParameters
 from lola.systems.timing import TIMING
-import time
+
+_log = logging.getLogger(__name__)
 
 
 class IdealMotionPlanner(LeafSystem):
-    """Output ``ideal_motion``: the planned IdealMotion (planned once from p_wp)."""
+    """Input ``footstep_modification`` (abstract FootstepModification or None; optional).
+    Output ``ideal_motion``: the current PlannedMotion.
+
+    replan_per_step: plan anew at each step start (else one plan for the whole walk).
+    check_period_s: how often the step start is checked (the plan's grid, 5 ms).
+    """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
-                 standing_phase_s: float | None = None):
+                 standing_phase_s: float | None = None, *, replan_per_step: bool = True,
+                 check_period_s: float = 0.005):
         super().__init__()
         t = time.perf_counter()
-        self._motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
+        motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
         TIMING.record("ideal_motion", (time.perf_counter() - t) * 1e6)
+        self._initial = PlannedMotion(motion, 0, tuple(params.steps))
         self._params = params
-        self.DeclareAbstractOutputPort(
-            "ideal_motion", lambda: AbstractValue.Make(self._motion),
-            lambda context, output: output.set_value(self._motion))
+        self._replan = replan_per_step
+        self._period_s = check_period_s
+        self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
+        self._modification_port = self.DeclareAbstractInputPort(
+            "footstep_modification", AbstractValue.Make(_NO_MODIFICATION))
+        self.DeclareStateOutputPort("ideal_motion", self._plan_index)
+        if replan_per_step and len(params.steps) > 0:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(check_period_s, 0.0, self._Replan)
+
+    @property
+    def initial_plan(self) -> PlannedMotion:
+        """The plan at t = 0."""
+        return self._initial
 
     @property
     def motion(self):
-        """The planned IdealMotion."""
-        return self._motion
+        """The IdealMotion of the first plan."""
+        return self._initial.motion
 
     @property
     def walking_parameters(self) -> WalkingParameters:
         return self._params
+
+    def plan(self, context) -> PlannedMotion:
+        """The current plan in ``context``."""
+        return context.get_abstract_state(self._plan_index).get_value()
+
+    def _Replan(self, context, state):
+        plan: PlannedMotion = context.get_abstract_state(self._plan_index).get_value()
+        t = context.get_time()
+        m = plan.motion
+        starts = m.step_start_times_s
+        # Replan when a step of this plan other than its first starts now.
+        if len(starts) < 2:
+            return
+        k = m.gait_phase(t)[1]
+        if k <= 0 or k >= len(starts) or not (
+                0.0 <= t - float(starts[k]) < self._period_s - 1e-9):
+            return
+        mod = None
+        if self._modification_port.HasValue(context):
+            mod = self._modification_port.Eval(context)
+            if not isinstance(mod, FootstepModification):
+                mod = None
+        t0 = time.perf_counter()
+        try:
+            new_plan = replan_at_step(plan, mod, t)
+        except ValueError as err:
+            _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
+            return
+        TIMING.record("ideal_motion", (time.perf_counter() - t0) * 1e6)
+        state.get_mutable_abstract_state(self._plan_index).set_value(new_plan)
+
+
+class _NoModification:
+    """Placeholder value of an unconnected modification input."""
+
+
+_NO_MODIFICATION = _NoModification()

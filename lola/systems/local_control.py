@@ -20,6 +20,7 @@ from lola.control.contact_force_control import (
     update_contact_force_control,
 )
 from lola.control.inverse_kinematics import IkConfig, VelocityIK
+from lola.planning.motion import FootstepModification, adapted_sample
 from lola.robot.parameters import NUM_JOINTS
 from lola.systems.timing import timed
 
@@ -50,7 +51,8 @@ def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np
 
 
 class LocalControl(LeafSystem):
-    """Inputs: ``motion`` (abstract; anything with ``sample(t) -> TaskSpaceSample``),
+    """Inputs: ``motion`` (abstract PlannedMotion), ``footstep_modification`` (abstract
+    FootstepModification; optional: unconnected means none),
     ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, in the IMU frame),
     ``right_wrench``, ``left_wrench`` (6 each), ``joint_position`` (24).
     Output: ``desired_state`` (48: joint positions then velocities, JOINT_NAMES order).
@@ -67,6 +69,8 @@ class LocalControl(LeafSystem):
         self._R_BI = self._ik.imu_rotation_in_body()
         self._motion_port = self.DeclareAbstractInputPort(
             "motion", AbstractValue.Make(motion_example))
+        self._modification_port = self.DeclareAbstractInputPort(
+            "footstep_modification", AbstractValue.Make(object()))
         self._imu_q_port = self.DeclareVectorInputPort("imu_orientation_wxyz", 4)
         self._imu_w_port = self.DeclareVectorInputPort("imu_angular_velocity", 3)
         self._wrench_ports = {
@@ -103,8 +107,13 @@ class LocalControl(LeafSystem):
         q_d = x[: self._nq]
         cfc = ContactForceControlState.from_vector(x[self._nq + NUM_JOINTS:])
         t = context.get_time()
-        motion = self._motion_port.Eval(context)
-        target = motion.sample(t)
+        plan = self._motion_port.Eval(context)
+        modification = None
+        if self._modification_port.HasValue(context):
+            value = self._modification_port.Eval(context)
+            if isinstance(value, FootstepModification):
+                modification = value
+        target = adapted_sample(plan, modification, t)
         quat = self._imu_q_port.Eval(context)
         w_I = self._imu_w_port.Eval(context)
         R_WI = _quat_to_R(quat)

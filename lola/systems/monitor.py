@@ -52,6 +52,10 @@ class Monitor(LeafSystem):
             "plant_state", plant.num_positions() + plant.num_velocities())
         self._wrench_ports = {s: self.DeclareVectorInputPort(f"{s}_wrench", 6)
                               for s in ("right", "left")}
+        self._plan_port = self.DeclareAbstractInputPort("ideal_motion",
+                                                        AbstractValue.Make(object()))
+        self._modification_port = self.DeclareAbstractInputPort(
+            "footstep_modification", AbstractValue.Make(object()))
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._Record)
         from lola.control.inverse_kinematics import VelocityIK
         from lola.robot.parameters import JOINT_NAMES
@@ -80,6 +84,14 @@ class Monitor(LeafSystem):
         self.leg_distance_m = []
         self.vertical_angular_momentum = []
         self.fall_time_s: float | None = None
+        # The commanded motion w_ad(t) (ideal plan plus modification) at the record times.
+        self.com_ideal = []
+        self.cop_ref = []
+        self.feet_target = {"right": [], "left": []}
+        self.feet_ideal = {"right": [], "left": []}
+        self.plan = None
+        self.modification = None
+        self.modifications = {}
 
     def _Record(self, context):
         t = context.get_time()
@@ -95,6 +107,7 @@ class Monitor(LeafSystem):
         self.rpy_WB.append(_rpy(R))
         self.p_WCoM.append(p_com)
         self.state.append(np.array(x))
+        self._record_motion(context, t)
         q = x[: self._plant.num_positions()]
         margins = joint_limit_margins_rad(q[self._q_joint_index])
         self.joint_limit_margin_rad.append(float(np.min(margins[self._leg_and_pelvis])))
@@ -135,6 +148,28 @@ class Monitor(LeafSystem):
                 or X_WB.translation()[2] < self._fall.min_height_m):
             self.fall_time_s = t
         return EventStatus.Succeeded()
+
+    def _record_motion(self, context, t: float) -> None:
+        from lola.planning.motion import FootstepModification, adapted_sample
+
+        plan = self._plan_port.Eval(context) if self._plan_port.HasValue(context) else None
+        if plan is None or not hasattr(plan, "sample"):
+            return
+        mod = None
+        if self._modification_port.HasValue(context):
+            value = self._modification_port.Eval(context)
+            if isinstance(value, FootstepModification):
+                mod = value
+                self.modifications[value.step_index] = value
+        ideal = plan.sample(t)
+        target = adapted_sample(plan, mod, t)
+        self.com_ideal.append(ideal.p_WCoM.copy())
+        self.cop_ref.append(ideal.p_WCoP_ref.copy())
+        for side in ("right", "left"):
+            self.feet_target[side].append(target.feet[side].p_WS.copy())
+            self.feet_ideal[side].append(ideal.feet[side].p_WS.copy())
+        self.plan = plan
+        self.modification = mod
 
     @property
     def fell(self) -> bool:

@@ -38,7 +38,8 @@ def plot_walk(walk, out_dir: Path) -> list[Path]:
     fig, ax = plt.subplots(figsize=(9, 5))
     for f in (params.initial_right, params.initial_left, *params.steps):
         _footprint(ax, f.x_m, f.y_m, f.yaw_rad, FOOT_COLORS[f.foot], lw=1.0, alpha=0.8)
-    ref = np.array([motion.sample(ti).p_WCoP_ref[:2] for ti in t])
+    ref = np.asarray(m.cop_ref)[:, :2] if m.cop_ref else np.array(
+        [motion.sample(ti).p_WCoP_ref[:2] for ti in t])
     ax.plot(ref[:, 0], ref[:, 1], color="tab:cyan", lw=1.2, label="CoP reference")
     if len(cop):
         ax.plot(cop[:, 0], cop[:, 1], ".", color="tab:orange", ms=1.5, label="CoP measured")
@@ -60,7 +61,8 @@ def plot_walk(walk, out_dir: Path) -> list[Path]:
     axes[0].plot(t, np.degrees(rpy[:, 1]), label="pitch")
     axes[0].set_ylabel("upper body [deg]")
     axes[0].legend(fontsize=8)
-    com_ref = np.array([motion.sample(ti).p_WCoM for ti in t])
+    com_ref = np.asarray(m.com_ideal) if m.com_ideal else np.array(
+        [motion.sample(ti).p_WCoM for ti in t])
     axes[1].plot(t, com[:, 0], label="CoM x true")
     axes[1].plot(t, com_ref[:, 0], "--", label="CoM x ideal")
     axes[1].plot(t, com[:, 1], label="CoM y true")

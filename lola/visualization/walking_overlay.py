@@ -32,15 +32,15 @@ def draw_footholds(meshcat: Meshcat, path: str, footsteps, colors=FOOT_COLORS,
 
 
 class WalkingOverlay(LeafSystem):
-    """Inputs: ``plant_state``, ``body_poses``, ``right_wrench``, ``left_wrench``."""
+    """Inputs: ``plant_state``, ``body_poses``, ``right_wrench``, ``left_wrench``,
+    ``ideal_motion`` (PlannedMotion)."""
 
     def __init__(self, meshcat: Meshcat, plant: MultibodyPlant, params: WalkingParameters,
-                 motion, period_s: float = 1.0 / 30.0):
+                 period_s: float = 1.0 / 30.0):
         super().__init__()
         self._meshcat = meshcat
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
-        self._motion = motion
         self._soles = {}
         for side in ("right", "left"):
             frame = plant.GetFrameByName(f"{side}_sole")
@@ -50,6 +50,8 @@ class WalkingOverlay(LeafSystem):
         self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self.DeclareVectorInputPort("right_wrench", 6)
         self.DeclareVectorInputPort("left_wrench", 6)
+        self._plan_port = self.DeclareAbstractInputPort("ideal_motion",
+                                                        AbstractValue.Make(object()))
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._Publish)
         draw_footholds(meshcat, f"{PREFIX}/planned_footholds", params.steps)
         meshcat.SetObject(f"{PREFIX}/com", Sphere(0.03), Rgba(0.1, 0.8, 0.1, 1.0))
@@ -69,7 +71,7 @@ class WalkingOverlay(LeafSystem):
         p_com = self._plant.CalcCenterOfMassPositionInWorld(self._plant_context)
         self._set(f"{PREFIX}/com", p_com, t)
         self._set(f"{PREFIX}/com_ground", [p_com[0], p_com[1], 0.002], t)
-        ref = self._motion.sample(t).p_WCoP_ref
+        ref = self._plan_port.Eval(context).sample(t).p_WCoP_ref
         self._set(f"{PREFIX}/cop_reference", [ref[0], ref[1], 0.003], t)
         poses = self.get_input_port(1).Eval(context)
         num = np.zeros(2)

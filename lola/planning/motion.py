@@ -1,0 +1,203 @@
+"""The motion the local control executes: the ideal motion of the current plan plus the
+trajectory adaptation's footstep modification (paper 3.2, 5.3, 8.2).
+
+- :class:`PlannedMotion`: one plan of the ideal motion, made once per physical step, with
+  the global index of its first step (the walk's step list is global; each replanning
+  starts from the feet where they really landed and keeps the steps still to come).
+- :class:`FootstepModification`: the adaptation's modification of one step's final
+  swing-foot position by ΔL (world x, y), blended in by the quintic of eq. (2).
+- :func:`adapted_sample`: w_ad(t) = w_id(t) with the modified swing foot.
+- :func:`replan_at_step`: the next plan at the start of a step, from the landed feet, with
+  the remaining ideal footholds pulled into the kinematically reachable area (so the
+  modifications fade out over the next steps once the disturbance has decayed).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+import logging
+
+import numpy as np
+
+from lola.planning.ideal_motion import IdealMotion, IdealMotionOptions, plan_ideal_motion
+from lola.planning.types import Footstep, FootState, TaskSpaceSample, WalkingParameters
+from lola.stabilization.quintic import quintic_coefficients, quintic_evaluate
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PlannedMotion:
+    """An IdealMotion and the global index of its first step.
+
+    all_steps: the walk's ideal footholds (global list). landed: the footholds really
+    placed so far (global index -> Footstep), including modifications.
+    """
+
+    motion: IdealMotion
+    first_step_index: int
+    all_steps: tuple[Footstep, ...]
+    landed: tuple[tuple[int, Footstep], ...] = ()
+    plan_id: int = 0
+
+    def global_step(self, local_index: int) -> int:
+        return self.first_step_index + local_index
+
+    def step_times(self, global_index: int) -> tuple[float, float, float] | None:
+        """(start, lift-off, touch-down) times of a global step if it is in this plan."""
+        k = global_index - self.first_step_index
+        m = self.motion
+        if 0 <= k < len(m.params.steps):
+            return (float(m.step_start_times_s[k]), float(m.step_liftoff_times_s[k]),
+                    float(m.step_end_times_s[k]))
+        return None
+
+    def planned_step(self, global_index: int) -> Footstep | None:
+        """The foothold of a global step as this plan places it."""
+        k = global_index - self.first_step_index
+        steps = self.motion.params.steps
+        return steps[k] if 0 <= k < len(steps) else None
+
+    def sample(self, t_s: float) -> TaskSpaceSample:
+        """w_id(t) with the global step index."""
+        s = self.motion.sample(t_s)
+        return replace(s, step_index=self.global_step(s.step_index))
+
+
+@dataclass(frozen=True)
+class FootstepModification:
+    """The modification of global step ``step_index`` (placing ``foot``): its final position
+    moves by ``delta_L_W`` (m, world x, y) through quintics from the current modification
+    state at ``t0_s`` to ``delta_L_W`` at touch-down ``t1_s``.
+
+    coefficients: (2, 6) quintic coefficients (x, y) in powers of (t - t0_s).
+    delta_L_unconstrained_W: the optimum before the safe-region constraint (for plots).
+    """
+
+    step_index: int
+    foot: str
+    t0_s: float
+    t1_s: float
+    coefficients: np.ndarray
+    delta_L_W: np.ndarray
+    delta_L_unconstrained_W: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    mode: str = "off"
+
+    @staticmethod
+    def blend(step_index: int, foot: str, t0_s: float, t1_s: float, d0, v0, a0, delta_L_W,
+              delta_L_unconstrained_W=None, mode: str = "off") -> "FootstepModification":
+        """The quintic from (d0, v0, a0) (each (2,)) at t0 to delta_L_W at t1."""
+        T = max(float(t1_s) - float(t0_s), 0.0)
+        c = np.array([quintic_coefficients(float(d0[i]), float(v0[i]), float(a0[i]),
+                                           float(delta_L_W[i]), T) for i in range(2)])
+        du = delta_L_W if delta_L_unconstrained_W is None else delta_L_unconstrained_W
+        return FootstepModification(step_index, foot, float(t0_s), float(t1_s), c,
+                                    np.asarray(delta_L_W, dtype=float).copy(),
+                                    np.asarray(du, dtype=float).copy(), mode)
+
+    def evaluate(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Offset position, velocity, acceleration (each (2,), W) at t_s."""
+        p = np.empty(2)
+        v = np.empty(2)
+        a = np.empty(2)
+        for i in range(2):
+            p[i], v[i], a[i] = quintic_evaluate(self.coefficients[i], self.t0_s, self.t1_s,
+                                                float(t_s))
+        return p, v, a
+
+
+def adapted_sample(plan: PlannedMotion, modification: FootstepModification | None,
+                   t_s: float) -> TaskSpaceSample:
+    """w_ad(t): the plan's sample with the modification added to its swing foot.
+
+    The offset acts only on a step that this plan still has to place (a plan made after
+    the step landed already contains the landed foothold) and only from that step's
+    lift-off on: a stance foot is never moved.
+    """
+    s = plan.sample(t_s)
+    if modification is None:
+        return s
+    times = plan.step_times(modification.step_index)
+    if times is None:
+        return s
+    _, t_lift, _ = times
+    if t_s < t_lift:
+        return s
+    d, v, _ = modification.evaluate(t_s)
+    f = s.feet[modification.foot]
+    p = f.p_WS.copy()
+    p[:2] += d
+    vel = f.v_WS.copy()
+    vel[:2] += v
+    feet = dict(s.feet)
+    feet[modification.foot] = FootState(p, f.R_WS, vel, f.w_WS, f.in_contact)
+    return replace(s, feet=feet)
+
+
+def landed_foothold(plan: PlannedMotion, modification: FootstepModification | None,
+                    global_index: int) -> Footstep | None:
+    """Where global step ``global_index`` is placed: the plan's foothold plus the final
+    modification if it applies to that step."""
+    step = plan.planned_step(global_index)
+    if step is None:
+        return None
+    if modification is not None and modification.step_index == global_index:
+        d = modification.delta_L_W
+        step = replace(step, x_m=step.x_m + float(d[0]), y_m=step.y_m + float(d[1]))
+    return step
+
+
+def replan_at_step(plan: PlannedMotion, modification: FootstepModification | None,
+                   t_s: float, *, reach_margin_m: float = 0.0,
+                   options: IdealMotionOptions | None = None) -> PlannedMotion:
+    """The plan at the start of the next step (at t_s, both feet on the ground).
+
+    The feet stand where they landed (the modified foothold of the step that just ended);
+    the remaining ideal footholds are kept, each pulled into the kinematically reachable
+    area of the foot before it if needed (a logged projection). The CoM continues from the
+    previous plan's upper-body state.
+    """
+    from lola.geometry.ground import reachable_polygon
+
+    m = plan.motion
+    local = m.gait_phase(t_s)[1]
+    next_global = plan.global_step(local)  # the step starting now
+    feet = {"right": m.params.initial_right, "left": m.params.initial_left}
+    landed = dict(plan.landed)
+    for g in range(plan.first_step_index, next_global):
+        f = landed_foothold(plan, modification, g)
+        if f is not None:
+            feet[f.foot] = f
+            landed[g] = f
+    remaining = []
+    last = dict(feet)
+    for g in range(next_global, len(plan.all_steps)):
+        step = plan.all_steps[g]
+        stance = last["left" if step.foot == "right" else "right"]
+        reach = reachable_polygon(stance.xy, stance.yaw_rad, step.foot)
+        if not reach.contains(step.xy, tol=1e-9):
+            xy = reach.closest_point(step.xy)
+            _log.info("step %d pulled into the reachable area: (%.3f, %.3f) -> (%.3f, %.3f)",
+                      g, step.x_m, step.y_m, xy[0], xy[1])
+            step = replace(step, x_m=float(xy[0]), y_m=float(xy[1]))
+        remaining.append(step)
+        last[step.foot] = step
+    params = WalkingParameters(feet["right"], feet["left"], tuple(remaining),
+                               m.params.double_support_ratio, m.params.com_height_m,
+                               m.params.swing_height_m)
+    motion = plan_ideal_motion(params, t0_s=t_s, initial_com_state=m.upper_body_state(t_s),
+                               dt_s=m.dt_s, initial_phase_s=0.0,
+                               options=options if options is not None else m.options)
+    return PlannedMotion(motion, next_global, plan.all_steps, tuple(sorted(landed.items())),
+                         plan.plan_id + 1)
+
+
+def executed_footholds(plan: PlannedMotion, modification: FootstepModification | None
+                       ) -> dict[int, Footstep]:
+    """All footholds placed or planned, by global index (landed ones as executed)."""
+    out = dict(plan.landed)
+    for g in range(plan.first_step_index, len(plan.all_steps)):
+        f = landed_foothold(plan, modification, g)
+        if f is not None:
+            out[g] = f
+    return out
