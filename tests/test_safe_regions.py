@@ -286,6 +286,9 @@ def test_packed_inputs_and_outputs_match_list_api():
     V, A, b, n = pack_polygons(invalid)
     with pytest.raises(ValueError, match="shapes"):
         find_convex_regions(search, (V, A, b[:, :1], n), None)
+    # a tuple of four vertex arrays is a list of polygons, not packed arrays
+    quad = tuple(np.array([[0, 0], [1, 0], [0, 1]]) * 0.01 + 0.1 * i for i in range(4))
+    assert find_convex_regions(search, quad, None)
     V2 = V.copy()
     V2[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):

@@ -680,7 +680,8 @@ def _check_packed(invalid, name="invalid"):
 def _regions_arrays(search_area, invalid, first_seed, seed_spacing, refine):
     """Validated inputs -> kernel output (RV, RA, Rb, Rn, RS)."""
     search_area = _check_polygon(search_area, "search_area")
-    if isinstance(invalid, tuple) and len(invalid) == 4 and isinstance(invalid[0], np.ndarray):
+    if (isinstance(invalid, tuple) and len(invalid) == 4 and isinstance(invalid[0], np.ndarray)
+            and invalid[0].ndim == 3):
         oV, oA, ob, on = _check_packed(invalid)
     else:
         oV, oA, ob, on = pack_polygons(
