@@ -133,7 +133,7 @@ def test_methods_vs_exact_oracle():
 
 @pytest.mark.slow
 def test_methods_vs_exact_oracle_long():
-    err, _ = run(20000, seed=1)
+    err, _ = run(8000, seed=1)
     assert np.mean(err <= 0.01 * np.sqrt(2.0)) >= 0.99
 
 

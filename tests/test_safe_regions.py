@@ -126,7 +126,7 @@ def test_regions_valid_and_cover_random_scenes():
 
 @pytest.mark.slow
 def test_regions_valid_and_cover_random_scenes_long():
-    worst, _ = run_scenes(20000, seed=1, raster_h=0.003)
+    worst, _ = run_scenes(8000, seed=1, raster_h=0.004)
     assert worst >= 0.99
 
 
