@@ -70,7 +70,7 @@ def quintic_evaluate(c: np.ndarray, t0: float, t1: float, t: float):
     T = t1 - t0
     if T < MIN_DURATION_S:
         return c[0], 0.0, 0.0  # constant target (see quintic_coefficients)
-    if t <= t0:
+    if t < t0:
         return c[0], 0.0, 0.0
     if t >= t1:
         return _poly(c, T), 0.0, 0.0

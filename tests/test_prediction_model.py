@@ -1,0 +1,320 @@
+"""Prediction models (paper 5.1, 6.3.2) and the quintic modification (eq. 2)."""
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from lola.planning.three_mass import ThreeMassModel
+from lola.stabilization import prediction_model as pm
+from lola.stabilization.prediction_model import (
+    PredictionModelConfig,
+    PredictionProblem,
+    PredictionTrajectories,
+    synthetic_stepping_trajectories,
+)
+from lola.stabilization.quintic import QuinticOffset
+
+K_C = 5e5
+D_C = 3e3
+G = 9.81
+
+
+def _standing(duration_s=3.0, width=0.18, sway=0.0, length=0.0):
+    # one very long step: both feet stay on the ground for the whole duration
+    return synthetic_stepping_trajectories(duration_s=duration_s, step_time_s=100.0,
+                                           step_length_m=length, step_width_m=width,
+                                           sway_m=sway, swing_height_m=0.0)
+
+
+# ------------------------------------------------------------------ quintic
+@pytest.mark.parametrize("seed", range(5))
+def test_quintic_boundary_conditions(seed):
+    rng = np.random.default_rng(seed)
+    d0, v0, a0, target = rng.normal(0, [0.05, 0.3, 2.0, 0.1])
+    t0, T = 0.3, rng.uniform(0.1, 0.7)
+    q = QuinticOffset(t0, t0 + T, d0, v0, a0, target)
+    p, v, a = q.evaluate(t0)
+    assert (p, v, a) == pytest.approx((d0, v0, a0), abs=1e-12)
+    # just inside the interval: the right derivatives
+    p, v, a = q.evaluate(t0 + T - 1e-9)  # the polynomial itself at touch-down
+    assert (p, v, a) == pytest.approx((target, 0.0, 0.0), abs=1e-5)
+    for t in (t0 + T, t0 + T + 0.5):  # constant after touch-down
+        assert q.evaluate(t) == pytest.approx((target, 0.0, 0.0), abs=1e-12)
+    assert q.evaluate(t0 - 0.2) == pytest.approx((d0, 0.0, 0.0), abs=1e-12)
+    # velocity and acceleration are the derivatives of the position (central differences)
+    h = 1e-5
+    for t in np.linspace(t0 + 0.01, t0 + T - 0.01, 7):
+        pm_, _, _ = q.evaluate(t - h)
+        pp_, _, _ = q.evaluate(t + h)
+        p_, v_, a_ = q.evaluate(t)
+        assert v_ == pytest.approx((pp_ - pm_) / (2 * h), rel=1e-5, abs=1e-7)
+        assert a_ == pytest.approx((pp_ - 2 * p_ + pm_) / h**2, rel=1e-3, abs=1e-4)
+
+
+def test_quintic_is_linear_in_target():
+    a = QuinticOffset(0.0, 0.6, 0.02, 0.1, -0.5, 0.0)
+    b = QuinticOffset(0.0, 0.6, 0.0, 0.0, 0.0, 1.0)
+    c = QuinticOffset(0.0, 0.6, 0.02, 0.1, -0.5, 0.17)
+    for t in np.linspace(-0.1, 0.8, 19):
+        assert np.allclose(np.add(a.evaluate(t), 0.17 * np.array(b.evaluate(t))),
+                           c.evaluate(t), atol=1e-12)
+
+
+def test_quintic_rejects_nan():
+    with pytest.raises(ValueError):
+        QuinticOffset(0.0, 1.0, 0.0, math.nan, 0.0, 0.1)
+
+
+# ------------------------------------------------------------------ equations of motion
+def _sympy_planar_oracle():
+    """Euler-Lagrange equations of the planar model derived symbolically (independent of the
+    module's hand derivation): returns a function of the point data -> (zdd, phidd)."""
+    t = sp.symbols("t")
+    z = sp.Function("z")(t)
+    phi = sp.Function("phi")(t)
+    m = sp.symbols("m0:3")
+    a = [sp.Function(f"a{i}")(t) for i in range(3)]
+    b = [sp.Function(f"b{i}")(t) for i in range(3)]
+    g = sp.symbols("g")
+    c, s = sp.cos(phi), sp.sin(phi)
+    T = 0
+    V = 0
+    for i in range(3):
+        px = c * a[i] + s * b[i]
+        pz = -s * a[i] + c * b[i] + z
+        T += m[i] * (sp.diff(px, t) ** 2 + sp.diff(pz, t) ** 2) / 2
+        V += m[i] * g * pz
+    L = T - V
+    Qz, Qphi = sp.symbols("Qz Qphi")
+    eqs = [sp.diff(sp.diff(L, sp.diff(q, t)), t) - sp.diff(L, q) - Q
+           for q, Q in ((z, Qz), (phi, Qphi))]
+    zdd, phidd = sp.symbols("zdd phidd")
+    syms = {}
+    subs = []
+    for i in range(3):
+        for k, f in enumerate((a[i], b[i])):
+            names = sp.symbols(f"p{i}{k} v{i}{k} w{i}{k}")
+            syms[(i, k)] = names
+            subs += [(sp.diff(f, t, 2), names[2]), (sp.diff(f, t), names[1]), (f, names[0])]
+    subs = [(sp.diff(z, t, 2), zdd), (sp.diff(phi, t, 2), phidd)] + subs
+    zd_, phid_, z_, phi_ = sp.symbols("zd phid z_ phi_")
+    subs += [(sp.diff(z, t), zd_), (sp.diff(phi, t), phid_), (z, z_), (phi, phi_)]
+    eqs = [sp.expand(e.subs(subs)) for e in eqs]
+    # the equations are linear in the accelerations: M [zdd, phidd] = -rest
+    M = sp.Matrix([[sp.diff(e, v) for v in (zdd, phidd)] for e in eqs])
+    rest = sp.Matrix([e.subs({zdd: 0, phidd: 0}) for e in eqs])
+    args = [z_, phi_, zd_, phid_, g, Qz, Qphi, *m] + [x for i in range(3) for k in range(2)
+                                                      for x in syms[(i, k)]]
+    fM = sp.lambdify(args, M, "numpy")
+    fr = sp.lambdify(args, rest, "numpy")
+
+    def oracle(*vals):
+        return np.linalg.solve(np.array(fM(*vals), dtype=float),
+                               -np.array(fr(*vals), dtype=float).reshape(2))
+
+    return oracle
+
+
+def test_planar_rhs_matches_symbolic_lagrangian():
+    oracle = _sympy_planar_oracle()
+    rng = np.random.default_rng(3)
+    for trial in range(6):
+        mb, mf = 44.0, 8.0
+        S = np.zeros((1, 5, 3, 3))
+        S[0] = rng.normal(0, 0.3, (5, 3, 3))
+        S[0, 0, 0, 2] += 0.9  # upper body up high
+        G_ = rng.normal(0, 0.01, (1, 2))
+        base = np.zeros((1, 2, 2, 3))
+        basis = np.zeros((1, 2, 3))
+        D = pm._planar_coeffs(S, G_, base, basis, -1, mb, mf)
+        z, phi, zd, phid = rng.normal(0, [0.01, 0.1, 0.05, 0.5])
+        par = np.array([mb, mf, K_C, D_C, G, 0.0, 300.0, 30.0, 1e9, 300.0, 30.0, 1e9, 5.0,
+                        -3.0])
+        for ax in (0, 1):
+            zdd, phidd = pm.planar_rhs(z, phi, zd, phid, 0, ax, 0.0, D, par)
+            # independent generalized forces: contact forces at the contact points + T_s
+            c, s = math.cos(phi), math.sin(phi)
+            Qz = 0.0
+            Qphi = -300.0 * phi - 30.0 * phid + (5.0 if ax == 0 else -3.0)
+            for f in range(2):
+                a, ad = S[0, 3 + f, 0, ax], S[0, 3 + f, 1, ax]
+                b, bd = S[0, 3 + f, 0, 2], S[0, 3 + f, 1, 2]
+                pz = -s * a + c * b + z
+                pzd = -s * ad + c * bd + phid * (-c * a - s * b) + zd
+                pen = G_[0, f] - pz
+                F = max(0.0, K_C * pen - D_C * pzd) if pen > 0 else 0.0
+                Qz += F
+                Qphi += F * (-c * a - s * b)  # ∂p_z/∂φ
+            pts = []
+            for i in range(3):
+                for k in (ax, 2):
+                    pts += [S[0, i, 0, k], S[0, i, 1, k], S[0, i, 2, k]]
+            ref = oracle(z, phi, zd, phid, G, Qz, Qphi, mb, mf, mf, *pts)
+            assert zdd == pytest.approx(ref[0], rel=1e-9, abs=1e-9)
+            assert phidd == pytest.approx(ref[1], rel=1e-9, abs=1e-9)
+
+
+def test_static_equilibrium_standing():
+    tr = _standing()
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C)
+    pp = PredictionProblem(tr, 0.0, 2.5, cfg)
+    z_static = -tr.total_mass_kg * G / (2 * K_C)
+    assert pp.static_sinkage_m() == pytest.approx(z_static)
+    for ax in (0, 1):
+        X = pp.simulate_planar(ax, [0.0, 0.0, 0.0, 0.0])
+        assert X[-1, 0] == pytest.approx(z_static, rel=1e-6)
+        assert np.max(np.abs(X[:, 1])) < 1e-9
+        assert abs(X[-1, 2]) < 1e-6
+        assert np.all(X[:, 0] <= 1e-12)  # it only sinks in
+    Xs = pp.simulate_spatial(np.zeros(6))
+    assert Xs[-1, 0] == pytest.approx(z_static, rel=1e-6)
+    assert np.max(np.abs(Xs[:, 1:3])) < 1e-9
+    # a tilted start in y settles upright again (contacts and T_s stabilise)
+    X = pp.simulate_planar(1, [z_static, 0.03, 0.0, 0.0])
+    assert abs(X[-1, 1]) < 2e-3
+
+
+def _energy(tr, X, ax, k_c, m_b, m_f, unilateral=False):
+    """Kinetic + gravitational + spring energy for constant point positions (independent)."""
+    r = tr.r_T[:, 0, :]  # constant in time
+    E = np.zeros(len(X))
+    for n_, (z, phi, zd, phid) in enumerate(X):
+        c, s = math.cos(phi), math.sin(phi)
+        e = 0.0
+        for i in range(5):
+            a, b = r[i, ax], r[i, 2]
+            uh, uz = c * a + s * b, -s * a + c * b
+            pz = uz + z
+            if i < 3:
+                m = m_b if i == 0 else m_f
+                vx, vz = phid * uz, -phid * uh + zd  # ṗ = φ̇ w + ż e_z, w = (u_z, -u_h)
+                e += 0.5 * m * (vx * vx + vz * vz) + m * G * pz
+            else:
+                pen = tr.ground_z_T[i - 3, 0] - pz
+                if unilateral:
+                    pen = max(pen, 0.0)
+                e += 0.5 * k_c * pen * pen
+        E[n_] = e
+    return E
+
+
+def test_energy_conserved_without_damping_and_decreasing_with_damping():
+    tr = _standing()
+    free = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=0.0,
+                                 stabilizer_kp_Nm_per_rad=(0.0, 0.0),
+                                 stabilizer_kd_Nms_per_rad=(0.0, 0.0),
+                                 stabilizer_max_torque_Nm=(0.0, 0.0),
+                                 bilateral_contacts=True, dt_s=0.001)
+    pp = PredictionProblem(tr, 0.0, 2.0, free)
+    z0 = [-0.001, 0.05, 0.01, 0.0]
+    X = pp.simulate_planar(1, z0)
+    E = _energy(tr, X, 1, K_C, tr.m_body_kg, tr.m_foot_kg)
+    e_kin = 0.5 * tr.total_mass_kg * 0.9**2 * np.max(X[:, 3] ** 2)  # scale of the motion
+    assert e_kin > 1.0
+    assert np.max(np.abs(E - E[0])) < 1e-5 * e_kin
+    assert np.max(np.abs(X[:, 1])) > 0.04  # it really oscillates
+    # with damping (and unilateral contacts) the energy never increases
+    damped = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C,
+                                   stabilizer_kp_Nm_per_rad=(0.0, 0.0),
+                                   stabilizer_kd_Nms_per_rad=(0.0, 0.0),
+                                   stabilizer_max_torque_Nm=(0.0, 0.0), dt_s=0.001)
+    X = PredictionProblem(tr, 0.0, 2.0, damped).simulate_planar(1, z0)
+    E = _energy(tr, X, 1, K_C, tr.m_body_kg, tr.m_foot_kg, unilateral=True)
+    assert np.all(np.diff(E) <= 1e-6)
+    assert E[-1] < E[0] - 1.0
+
+
+def test_spatial_matches_planar_when_decoupled():
+    # sagittal: every point at y = 0 (feet side by side at zero width, no sway)
+    tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.1, step_width_m=0.0,
+                                         sway_m=0.0)
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C)
+    step = tr.step_choice(0.3)
+    pp = PredictionProblem(tr, 0.3, 1.0, cfg, step)
+    z0 = [-0.001, 0.02, 0.0, 0.3]
+    Xp = pp.simulate_planar(0, z0, 0.07)
+    Xs = pp.simulate_spatial([z0[0], z0[1], 0.0, z0[2], z0[3], 0.0], (0.07, 0.0))
+    assert np.allclose(Xs[:, [0, 1, 3, 4]], Xp, atol=1e-9)
+    assert np.max(np.abs(Xs[:, [2, 5]])) < 1e-12
+    # frontal: every point at x = 0 (contact at the sole origin, CoM above it)
+    n = 301
+    t = np.arange(n) * 0.005
+    com = np.zeros((n, 3))
+    com[:, 2] = 0.9
+    com[:, 1] = 0.03 * np.sin(2 * np.pi * t / 1.6)
+    pS = np.zeros((2, n, 3))
+    pS[0, :, 1], pS[1, :, 1] = -0.09, 0.09
+    contact = np.ones((2, n), dtype=bool)
+    tr2 = PredictionTrajectories.from_world_samples(t, com, pS, np.zeros((2, n)), contact,
+                                                    yaw_W=0.0, origin_W=np.zeros(3),
+                                                    mid_sole_offset_m=0.0)
+    pp2 = PredictionProblem(tr2, 0.0, 1.2, cfg)
+    z0 = [-0.001, 0.03, 0.0, -0.2]
+    Xp = pp2.simulate_planar(1, z0)
+    Xs = pp2.simulate_spatial([z0[0], 0.0, z0[1], z0[2], 0.0, z0[3]])
+    assert np.allclose(Xs[:, [0, 2, 3, 5]], Xp, atol=1e-9)
+
+
+def test_swing_foot_modification_moves_the_contact():
+    # massless feet: moving the swing foot acts only through its contact after touch-down
+    tr = synthetic_stepping_trajectories(duration_s=3.0, step_length_m=0.15,
+                                         masses=ThreeMassModel(52.0, 0.0))
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C)
+    step = tr.step_choice(0.3)
+    assert step.foot == 1 and step.swinging  # the left foot swings first
+    pp = PredictionProblem(tr, 0.3, 1.0, cfg, step)
+    f = step.foot
+    j_td = int(round(2 * (step.t_touchdown_s - 0.3) / pp.dt_s))
+    for ax in (0, 1):
+        beta = pp.D[ax, :, pm._D_BASIS + 2 * f]
+        assert beta[0] == pytest.approx(0.0, abs=1e-12)
+        assert np.all(beta[j_td:] == pytest.approx(1.0, abs=1e-12))
+        assert np.all(pp.D[ax, :, pm._D_BASIS + 2 * (1 - f)] == 0.0)
+    # a forward modification of the swing foot changes the prediction only after touch-down
+    z0 = [pp.static_sinkage_m(), 0.0, 0.0, 0.0]
+    X0 = pp.simulate_planar(0, z0, 0.0)
+    X1 = pp.simulate_planar(0, z0, 0.1)
+    k_td = int(round((step.t_touchdown_s - 0.3) / pp.dt_s))
+    # (identical until the tilted robot's swing foot reaches the ground, shortly before
+    # the planned touch-down)
+    k_early = k_td - int(round(0.05 / pp.dt_s))
+    assert np.allclose(X0[:k_early], X1[:k_early], atol=1e-9)
+    assert np.max(np.abs(X0[k_td + 5:, 1] - X1[k_td + 5:, 1])) > 1e-3
+
+
+def test_step_choice():
+    tr = synthetic_stepping_trajectories(duration_s=3.0, step_time_s=0.8,
+                                         double_support_ratio=0.2, step_length_m=0.1)
+    # double support at the start: the left foot lifts first
+    s0 = tr.step_choice(0.05)
+    assert s0.foot == 1 and not s0.swinging
+    assert s0.t_liftoff_s == pytest.approx(0.16, abs=0.006)
+    assert s0.t_touchdown_s == pytest.approx(0.8, abs=0.006)
+    # swinging: the same foot
+    s1 = tr.step_choice(0.5)
+    assert s1.foot == 1 and s1.swinging
+    # about to land: the next step (right foot)
+    s2 = tr.step_choice(0.78, min_time_to_touchdown_s=0.05)
+    assert s2.foot == 0 and s2.t_touchdown_s == pytest.approx(1.6, abs=0.006)
+    k_td = int(round(s2.t_touchdown_s / tr.dt_s))
+    assert np.allclose(s2.stance_xy_W, tr.p_WS[1, k_td])
+    assert np.allclose(s2.x_id_W, tr.p_WS[0, k_td])
+    assert tr.step_choice(2.95) is None
+
+
+def test_bad_inputs():
+    tr = _standing(1.0)
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C)
+    pp = PredictionProblem(tr, 0.0, 0.5, cfg)
+    with pytest.raises(ValueError):
+        pp.simulate_planar(0, [0.0, math.nan, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        pp.simulate_planar(0, [0.0, 0.0])
+    with pytest.raises(ValueError):
+        PredictionModelConfig(integrator="euler")
+    with pytest.raises(ValueError):
+        PredictionTrajectories.from_world_samples(
+            np.arange(5) * 0.01, np.full((5, 3), np.nan), np.zeros((2, 5, 3)),
+            np.zeros((2, 5)), np.ones((2, 5), bool))
