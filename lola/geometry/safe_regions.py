@@ -28,9 +28,20 @@ grid seeds make the regions big; the refinement closes slivers that the grid mis
 Algorithm 1 covers at worst 97.8 % of the valid area, 11 scenes below 99 %; with the
 refinement no valid raster point was left uncovered).
 
+Bad input and empty results (choices): NaN/inf or degenerate polygons, a non-positive or
+too fine ``seed_spacing`` and NaN in ``first_seed`` raise ``ValueError``. A ``first_seed``
+outside the search area or inside an invalid polygon (tolerance 1e-9 m) raises
+``ValueError`` only if the valid area is not empty; if it is empty (or of zero area: only
+seams and touching boundaries are left) the result is ``[]``. Regions thinner than
+``MIN_REGION_AREA_M2`` (e.g. grown from a seed on a seam) are dropped.
+``closest_point_in_regions([], x)`` raises ``ValueError`` (there is no valid point);
+``lola.geometry.safe_foothold.find_safe_foothold`` returns ``None`` instead.
+
 Speed: all loops are numba kernels over packed arrays (polygons as padded vertex / normal /
-offset arrays). ``PackedRegions`` is the precomputed form used by
-``closest_point_in_regions``.
+offset arrays). ``find_convex_regions_packed`` returns the precomputed
+:class:`PackedRegions` directly (also accepts packed invalid polygons, e.g.
+``InvalidArea.packed()``); lists returned by ``find_convex_regions`` are pre-registered in
+the packing cache of ``closest_point_in_regions``.
 """
 
 from __future__ import annotations
