@@ -1,0 +1,129 @@
+"""State observer (paper 5.2): EKF on the nonlinear planar models."""
+
+import logging
+import math
+
+import numpy as np
+import pytest
+
+from lola.stabilization.observer import (
+    InclinationObserver,
+    ObserverConfig,
+    inclinations_from_orientation,
+)
+from lola.stabilization.prediction_model import (
+    PredictionModelConfig,
+    PredictionProblem,
+    synthetic_stepping_trajectories,
+)
+
+MODEL = PredictionModelConfig(sole_stiffness_N_per_m=5e5, sole_damping_Ns_per_m=3e3,
+                              dt_s=0.001)
+TAU = (10.0, -8.0)  # true constant disturbance torques [N m] (unknown to the observer)
+
+
+@pytest.fixture(scope="module")
+def truth():
+    tr = synthetic_stepping_trajectories(duration_s=2.6, step_length_m=0.1)
+    pp = PredictionProblem(tr, 0.2, 2.0, MODEL, disturbance_torque_Nm=TAU)
+    z0 = np.array([pp.static_sinkage_m(), 0.02, 0.0, 0.1])
+    X = np.stack([pp.simulate_planar(ax, z0) for ax in (0, 1)])
+    return tr, pp.times_s, X
+
+
+def _run(truth, corrupt=None, seed=0):
+    tr, t, X = truth
+    rng = np.random.default_rng(seed)
+    obs = InclinationObserver(ObserverConfig(model=MODEL))
+    est = []
+    for k in range(1, len(t)):
+        phi = X[:, k, 1] + rng.normal(0, 2e-3, 2)
+        rate = X[:, k, 3] + rng.normal(0, 1e-2, 2)
+        if corrupt is not None:
+            corrupt(k, phi, rate)
+        e = obs.update(t[k], phi, rate, tr)
+        est.append(e)
+    return obs, est
+
+
+def test_observer_converges_and_estimates_the_disturbance(truth):
+    tr, t, X = truth
+    obs, est = _run(truth)
+    Z = np.stack([e.z for e in est])  # (n, 2, 4)
+    tau = np.stack([e.disturbance_Nm for e in est])
+    last = slice(-1000, None)  # the last second
+    err = Z[last] - np.transpose(X[:, 1:], (1, 0, 2))[last]
+    assert np.sqrt(np.mean(err[:, :, 1] ** 2)) < 5e-4  # inclination [rad], noise 2e-3
+    assert np.sqrt(np.mean(err[:, :, 3] ** 2)) < 1e-2  # rate [rad/s], noise 1e-2
+    assert np.sqrt(np.mean(err[:, :, 0] ** 2)) < 1e-4  # z [m], never measured
+    assert np.mean(tau[last], axis=0) == pytest.approx(TAU, rel=0.15)
+    assert est[-1].n_rejected == 0 and est[-1].used.all()
+
+
+def test_observer_rejects_nan_and_out_of_range_samples(truth, caplog):
+    tr, t, X = truth
+
+    def corrupt(k, phi, rate):
+        if 500 <= k < 600:
+            phi[0] = math.nan
+        if 700 <= k < 720:
+            rate[1] = 50.0  # beyond max_abs_rate_rad_per_s
+        if 900 <= k < 905:
+            phi[:] = math.nan
+            rate[:] = math.inf
+
+    with caplog.at_level(logging.WARNING, logger="lola.stabilization.observer"):
+        obs, est = _run(truth, corrupt)
+    Z = np.stack([e.z for e in est])
+    assert np.all(np.isfinite(Z))
+    assert not est[550 - 1].used[0, 0] and est[550 - 1].used[0, 1]
+    assert not est[710 - 1].used[1, 1]
+    assert est[-1].n_rejected == 100 + 20 + 5
+    warnings = [r for r in caplog.records if "rejected" in r.getMessage()]
+    assert 1 <= len(warnings) <= 2  # rate-limited (one per second of samples)
+    # during the gaps the prediction holds the estimate close to the truth
+    truthZ = np.transpose(X[:, 1:], (1, 0, 2))
+    assert np.max(np.abs(Z[500:600, 0, 1] - truthZ[500:600, 0, 1])) < 5e-3
+    assert np.max(np.abs(Z[-500:, :, 1] - truthZ[-500:, :, 1])) < 2e-3
+
+
+def test_observer_rejects_bad_time_step(truth):
+    tr, _, _ = truth
+    obs = InclinationObserver(ObserverConfig(model=MODEL))
+    with pytest.raises(ValueError):
+        obs.update(0.1, [0.0, 0.0], [0.0, 0.0], tr, dt_s=0.0)
+    with pytest.raises(ValueError):
+        obs.reset(z_x=[0.0, math.nan, 0.0, 0.0])
+
+
+def _Ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+
+
+def _Rx(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[1, 0, 0], [0, c, -s], [0, s, c]])
+
+
+def _Rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+
+
+@pytest.mark.parametrize("yaw", [0.0, 0.7, -2.5])
+def test_inclinations_from_orientation(yaw):
+    px, py = 0.12, -0.07
+    R = _Rz(yaw) @ _Ry(px) @ _Rx(-py)
+    phi, rate = inclinations_from_orientation(R, np.zeros(3), yaw)
+    assert phi == pytest.approx([px, py], abs=1e-12)
+    # forward tilt makes the body z axis lean toward +x of the heading
+    ez = _Rz(-yaw) @ R[:, 2]
+    assert ez[0] > 0 and ez[1] < 0
+    # rates from a finite-difference angular velocity
+    dpx, dpy, h = 0.3, -0.2, 1e-6
+    R2 = _Rz(yaw) @ _Ry(px + dpx * h) @ _Rx(-(py + dpy * h))
+    W = (R2 - R) / h @ R.T  # skew(ω) in W
+    w = np.array([W[2, 1], W[0, 2], W[1, 0]])
+    _, rate = inclinations_from_orientation(R, w, yaw)
+    assert rate == pytest.approx([dpx, dpy], abs=1e-5)
