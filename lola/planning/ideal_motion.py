@@ -360,6 +360,13 @@ class IdealMotion:
         for a in arrays:
             a.flags.writeable = False
 
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        # Immutable (frozen arrays): Drake copies abstract values on state updates; share.
+        return self
+
     # -- queries ------------------------------------------------------------------------
 
     def gait_phase(self, t_s: float) -> tuple[str, int, float, str | None]:

@@ -40,6 +40,13 @@ class PlannedMotion:
     landed: tuple[tuple[int, Footstep], ...] = ()
     plan_id: int = 0
 
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        # Immutable: Drake copies abstract values on every state update; share instead.
+        return self
+
     def global_step(self, local_index: int) -> int:
         return self.first_step_index + local_index
 
@@ -82,6 +89,13 @@ class FootstepModification:
     delta_L_W: np.ndarray
     delta_L_unconstrained_W: np.ndarray = field(default_factory=lambda: np.zeros(2))
     mode: str = "off"
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        # Immutable: Drake copies abstract values on every state update; share instead.
+        return self
 
     @staticmethod
     def blend(step_index: int, foot: str, t0_s: float, t1_s: float, d0, v0, a0, delta_L_W,
