@@ -162,14 +162,15 @@ def landed_foothold(plan: PlannedMotion, modification: FootstepModification | No
 
 
 def replan_at_step(plan: PlannedMotion, modification: FootstepModification | None,
-                   t_s: float, *, reach_margin_m: float = 0.0,
+                   t_s: float, *, horizon_steps: int | None = None,
                    options: IdealMotionOptions | None = None) -> PlannedMotion:
     """The plan at the start of the next step (at t_s, both feet on the ground).
 
     The feet stand where they landed (the modified foothold of the step that just ended);
     the remaining ideal footholds are kept, each pulled into the kinematically reachable
     area of the foot before it if needed (a logged projection). The CoM continues from the
-    previous plan's upper-body state.
+    previous plan's upper-body state. horizon_steps: plan only this many steps ahead (the
+    paper's n_steps; None: all remaining).
     """
     from lola.geometry.ground import reachable_polygon
 
@@ -185,7 +186,9 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
             landed[g] = f
     remaining = []
     last = dict(feet)
-    for g in range(next_global, len(plan.all_steps)):
+    last_global = len(plan.all_steps) if horizon_steps is None else min(
+        len(plan.all_steps), next_global + int(horizon_steps))
+    for g in range(next_global, last_global):
         step = plan.all_steps[g]
         stance = last["left" if step.foot == "right" else "right"]
         reach = reachable_polygon(stance.xy, stance.yaw_rad, step.foot)

@@ -25,12 +25,13 @@ class IdealMotionPlanner(LeafSystem):
     Output ``ideal_motion``: the current PlannedMotion.
 
     replan_per_step: plan anew at each step start (else one plan for the whole walk).
+    horizon_steps: n_steps of the paper: each replanning plans this many steps ahead.
     check_period_s: how often the step start is checked (the plan's grid, 5 ms).
     """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
                  standing_phase_s: float | None = None, *, replan_per_step: bool = True,
-                 check_period_s: float = 0.005):
+                 check_period_s: float = 0.005, horizon_steps: int = 4):
         super().__init__()
         t = time.perf_counter()
         motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
@@ -39,6 +40,7 @@ class IdealMotionPlanner(LeafSystem):
         self._params = params
         self._replan = replan_per_step
         self._period_s = check_period_s
+        self._horizon_steps = horizon_steps
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(_NO_MODIFICATION))
@@ -74,7 +76,7 @@ class IdealMotionPlanner(LeafSystem):
             return
         k = m.gait_phase(t)[1]
         if k <= 0 or k >= len(starts) or not (
-                0.0 <= t - float(starts[k]) < self._period_s - 1e-9):
+                -1e-6 <= t - float(starts[k]) < self._period_s - 1e-6):
             return
         mod = None
         if self._modification_port.HasValue(context):
@@ -83,7 +85,8 @@ class IdealMotionPlanner(LeafSystem):
                 mod = None
         t0 = time.perf_counter()
         try:
-            new_plan = replan_at_step(plan, mod, t)
+            new_plan = replan_at_step(plan, mod, float(starts[k]),
+                                      horizon_steps=self._horizon_steps)
         except ValueError as err:
             _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
             return

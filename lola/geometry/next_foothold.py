@@ -1,0 +1,70 @@
+"""The safe regions of the next foothold, computed once before each physical step
+(paper 6.1, 6.2, 6.4): invalid area around the stance foot, then Algorithm 1 seeded at the
+ideal foothold."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import logging
+import time
+
+import numpy as np
+
+from lola.geometry.ground import InvalidArea, invalid_area
+from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.safe_regions import find_convex_regions
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class SafeRegions:
+    """The safe regions C_V of one step's foothold (world ground plane, m).
+
+    step_index: global step index. foot: the foot placed. x_id: ideal foothold (2,).
+    stance_xy, stance_yaw_rad: the stance foot they were computed around.
+    regions: convex valid regions (empty: no valid foothold; keep the ideal one).
+    invalid: the invalid area (search area, kinematic pieces, obstacles, enlarged).
+    compute_time_us: wall time of invalid area plus Algorithm 1.
+    """
+
+    step_index: int
+    foot: str
+    x_id: np.ndarray
+    stance_xy: np.ndarray
+    stance_yaw_rad: float
+    foot_yaw_rad: float
+    regions: tuple[ConvexPolygon, ...]
+    invalid: InvalidArea | None
+    compute_time_us: float
+
+    def __copy__(self):
+        return self
+
+    def __deepcopy__(self, memo):
+        return self  # immutable; shared as a Drake abstract value
+
+
+def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, stance_xy,
+                         stance_yaw_rad: float, obstacle_ssvs,
+                         seed_spacing_m: float = 0.02, **invalid_options) -> SafeRegions:
+    """Invalid area and safe regions for placing ``foot`` near ``x_id`` from the stance
+    foot at ``stance_xy``/``stance_yaw_rad``. A first seed that is not valid (the ideal
+    foothold inside an obstacle or out of reach) falls back to grid seeds, logged."""
+    t0 = time.perf_counter()
+    x_id = np.asarray(x_id, dtype=float)
+    ia = invalid_area(stance_xy, stance_yaw_rad, foot, foot_yaw_rad, obstacle_ssvs,
+                      **invalid_options)
+    packed = ia.packed()
+    try:
+        regions = find_convex_regions(ia.search_area, packed, x_id, seed_spacing_m)
+    except ValueError as err:
+        _log.warning("step %d: ideal foothold (%.3f, %.3f) is not valid (%s); seeding on "
+                     "the grid only", step_index, x_id[0], x_id[1], err)
+        regions = find_convex_regions(ia.search_area, packed, None, seed_spacing_m)
+    if not regions:
+        _log.warning("step %d: no valid foothold in reach; the ideal foothold is kept",
+                     step_index)
+    dt_us = (time.perf_counter() - t0) * 1e6
+    return SafeRegions(step_index, foot, x_id.copy(), np.asarray(stance_xy, float).copy(),
+                       float(stance_yaw_rad), float(foot_yaw_rad), tuple(regions), ia, dt_us)

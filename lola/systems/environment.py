@@ -1,0 +1,102 @@
+"""The environment as the controllers see it (paper 4.1, 4.2), and the safe regions of the
+next foothold computed from it once per physical step (paper 6.1, 6.2)."""
+
+from dataclasses import dataclass, field
+import logging
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from lola.geometry.next_foothold import SafeRegions, compute_safe_regions
+from lola.planning.motion import PlannedMotion
+from lola.systems.timing import TIMING
+from lola.world.environment import EnvironmentModel, box_obstacle
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass
+class SafeRegionsConfig:
+    """seed_spacing_m: Algorithm 1's seed grid. max_step_over_height_m: taller obstacles
+    shadow the area behind them. n_circle: sides of the polygons around SSV discs.
+    check_period_s: how often a new step (a new plan) is looked for."""
+
+    seed_spacing_m: float = 0.02
+    max_step_over_height_m: float = 0.15
+    n_circle: int = 8
+    check_period_s: float = 0.005
+
+
+def environment_from_boxes(boxes) -> EnvironmentModel:
+    """E from the scenario's box obstacles (``center_m``, ``size_m``, ``yaw_deg``, ``name``)."""
+    env = EnvironmentModel()
+    for i, b in enumerate(boxes):
+        env.add_obstacle(box_obstacle(i, b.center_m, b.size_m, math.radians(b.yaw_deg),
+                                      name=b.name))
+    return env
+
+
+class KnownEnvironment(LeafSystem):
+    """The scenario's environment model E (paper 7.3, experiment 1: the obstacle is given,
+    not seen). Output ``environment``: an EnvironmentModel snapshot (constant)."""
+
+    def __init__(self, environment: EnvironmentModel):
+        super().__init__()
+        self._env = environment.copy()
+        self.DeclareAbstractOutputPort(
+            "environment", lambda: AbstractValue.Make(self._env),
+            lambda context, output: output.set_value(self._env))
+
+    @property
+    def environment(self) -> EnvironmentModel:
+        return self._env
+
+
+class SafeRegionsSystem(LeafSystem):
+    """Computes the safe regions of the next foothold once per physical step.
+
+    Inputs: ``ideal_motion`` (PlannedMotion), ``environment`` (EnvironmentModel).
+    Output: ``safe_regions`` (SafeRegions of the plan's first step; None before any).
+    """
+
+    def __init__(self, config: SafeRegionsConfig, initial_plan: PlannedMotion,
+                 environment: EnvironmentModel):
+        super().__init__()
+        self._config = config
+        self._plan_port = self.DeclareAbstractInputPort(
+            "ideal_motion", AbstractValue.Make(initial_plan))
+        self._env_port = self.DeclareAbstractInputPort(
+            "environment", AbstractValue.Make(environment))
+        initial = self.compute(initial_plan, environment)
+        self._regions_index = self.DeclareAbstractState(AbstractValue.Make(initial))
+        self._plan_id_index = self.DeclareDiscreteState(np.array([initial_plan.plan_id]))
+        self.DeclareStateOutputPort("safe_regions", self._regions_index)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(config.check_period_s, 0.0, self._Update)
+
+    def compute(self, plan: PlannedMotion, environment: EnvironmentModel) -> SafeRegions | None:
+        """The safe regions of the plan's first step (None if the plan has no steps)."""
+        m = plan.motion
+        if not m.params.steps:
+            return None
+        step = m.params.steps[0]
+        stance = m.params.initial_left if step.foot == "right" else m.params.initial_right
+        result = compute_safe_regions(
+            plan.first_step_index, step.foot, step.xy, step.yaw_rad, stance.xy,
+            stance.yaw_rad, environment.packed(), self._config.seed_spacing_m,
+            max_step_over_height_m=self._config.max_step_over_height_m,
+            n_circle=self._config.n_circle)
+        TIMING.record("safe_regions", result.compute_time_us)
+        return result
+
+    def _Update(self, context, state):
+        plan = self._plan_port.Eval(context)
+        last_id = int(context.get_discrete_state(self._plan_id_index).get_value()[0])
+        if plan.plan_id == last_id:
+            return
+        state.get_mutable_discrete_state().get_mutable_vector(self._plan_id_index).set_value(
+            [plan.plan_id])
+        env = self._env_port.Eval(context)
+        state.get_mutable_abstract_state(self._regions_index).set_value(
+            self.compute(plan, env))
