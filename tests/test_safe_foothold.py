@@ -128,7 +128,7 @@ def test_methods_vs_exact_oracle():
     # narrower than the grid (the paper's "strong dependence on the grid size").
     h = 0.01
     assert np.mean(err <= h * np.sqrt(2.0)) >= 0.99
-    assert np.median(err) <= 0.5 * h
+    assert np.median(err) <= 0.75 * h  # grid points on invalid boundaries are excluded
 
 
 @pytest.mark.slow

@@ -316,8 +316,9 @@ def find_safe_foothold(
 
 
 @functools.lru_cache(maxsize=1)
-def _limit_scene() -> tuple[ConvexPolygon, ConvexPolygon, tuple[ConvexPolygon, ...]]:
-    """(reachable polygon, box 0.1 m around it, one invalid piece per reachable edge)."""
+def _limit_scene():
+    """(reachable polygon, box 0.1 m around it, one overlapping invalid piece per reachable
+    edge, one invalid tile per reachable edge)."""
     from lola.robot.parameters import REACHABLE_A, REACHABLE_B
 
     reach = ConvexPolygon.from_halfplanes(REACHABLE_A, REACHABLE_B)
@@ -329,7 +330,19 @@ def _limit_scene() -> tuple[ConvexPolygon, ConvexPolygon, tuple[ConvexPolygon, .
         # the part of the box beyond this edge of the reachable polygon
         pieces.append(ConvexPolygon.from_halfplanes(np.vstack((box.A, -a)),
                                                     np.concatenate((box.b, [-b]))))
-    return reach, box, tuple(pieces)
+    # tiles: the same area cut by the cones from the centroid through the vertices, so that
+    # neighbouring tiles touch along seams (as lola.geometry.ground builds them)
+    c = reach.centroid
+    v = reach.vertices
+    tiles = []
+    for i, (a, b) in enumerate(zip(reach.A, reach.b)):
+        u = v[i] - c
+        w = v[(i + 1) % len(v)] - c
+        rows = np.vstack((box.A, -a, [u[1], -u[0]], [-w[1], w[0]]))
+        offs = np.concatenate((box.b, [-b, u[1] * c[0] - u[0] * c[1],
+                                       -w[1] * c[0] + w[0] * c[1]]))
+        tiles.append(ConvexPolygon.from_halfplanes(rows, offs))
+    return reach, box, tuple(pieces), tuple(tiles)
 
 
 def random_scene(
@@ -342,22 +355,25 @@ def random_scene(
     kind: ``"rectangle"`` (a random rectangle 0.2-0.6 m wide), ``"reachable"`` (the
     reachable polygon ``REACHABLE_A x <= REACHABLE_B`` of ``lola.robot.parameters``),
     ``"limits"`` (a box 0.1 m larger than the reachable polygon, the unreachable part as
-    one convex invalid polygon per reachable edge, overlapping at the corners), or
-    ``"mixed"`` (one of the three at random). Obstacles: ``n_obstacles`` (default 1-8)
+    one convex invalid polygon per reachable edge, overlapping at the corners), ``"tiles"``
+    (the same box, the unreachable part tiled by cones from the reachable polygon's
+    centroid: the tiles touch along seams), or ``"mixed"`` (one of the four at random). Obstacles: ``n_obstacles`` (default 1-8)
     convex hulls of 3-8 random points, 0.03-0.2 m in size, centred in the search area's
     bounding box (they may overlap each other and the limits)."""
     if kind == "mixed":
-        kind = ("rectangle", "reachable", "limits")[int(rng.integers(3))]
+        kind = ("rectangle", "reachable", "limits", "tiles")[int(rng.integers(4))]
     invalid: list[ConvexPolygon] = []
     if kind == "rectangle":
         w, hgt = rng.uniform(0.2, 0.6, 2)
         c = rng.uniform(-0.2, 0.2, 2)
         search = ConvexPolygon(c + np.array([[-w, -hgt], [w, -hgt], [w, hgt], [-w, hgt]]) / 2)
-    elif kind in ("reachable", "limits"):
-        reach, box, pieces = _limit_scene()
+    elif kind in ("reachable", "limits", "tiles"):
+        reach, box, pieces, tiles = _limit_scene()
         search = reach if kind == "reachable" else box
         if kind == "limits":
             invalid.extend(pieces)
+        elif kind == "tiles":
+            invalid.extend(tiles)
     else:
         raise ValueError(f"unknown scene kind {kind!r}")
     lo = search.vertices.min(axis=0)

@@ -228,10 +228,13 @@ def _edges_Ab(v, n, A, b):
 
 
 @njit(cache=True)
-def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp):
+def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut):
     """Algorithm 1, lines 6-12, for one seed: grow the convex valid region around (sx, sy)
-    inside the search area sV[:ns]. Writes the (uncleaned) region into ``buf`` and returns
-    its vertex count (0 if degenerate)."""
+    inside the search area sV[:ns]. Writes the (uncleaned) region into ``buf`` and the
+    index of the edge whose line was added for polygon k into ``cut[k]`` (-1: none).
+    Returns the region's vertex count (0 if degenerate)."""
+    for k in range(on.shape[0]):
+        cut[k] = -1
     n = ns
     for i in range(ns):
         buf[i, 0] = sV[i, 0]
@@ -301,6 +304,7 @@ def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp):
         active[bk] = False
         n_active -= 1
         n_lines += 1
+        cut[bk] = e
         if n < 3:
             return 0
         # cheap part of "remove all inactive boundaries": polygons beyond the new line
@@ -365,13 +369,26 @@ def _in_regions_margin(px, py, RA, Rb, Rn, R, margin):
 
 
 @njit(cache=True)
+def _add_cut_lines(cut, line_of, in_set, order, n_set):
+    """Append the lines cut by the last region (``cut``) to the refinement line set."""
+    for k in range(cut.shape[0]):
+        if cut[k] >= 0:
+            li = line_of[k, cut[k]]
+            if li >= 0 and not in_set[li]:
+                in_set[li] = True
+                order[n_set] = li
+                n_set += 1
+    return n_set
+
+
+@njit(cache=True)
 def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
-              RV, RA, Rb, Rn, RS, R, buf, tmp, clean):
+              RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut):
     """Algorithm 1, lines 6-14, for one valid, uncovered seed: grow its region and store it
     at index R (``RS[R] = (area, cx, cy)``) unless degenerate. The region arrays must have
     room for index R. Returns (new R, grown?)."""
     ns = sV.shape[0]
-    n = _grow_region(px, py, sV, ns, oV, oA, ob, on, active0, buf, tmp)
+    n = _grow_region(px, py, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut)
     n = _clean_convex(buf, n, clean)
     if n < 3:
         return R, True
@@ -415,13 +432,16 @@ def _find_regions_kernel(
     clean = np.empty((2 * nmax + 8, 2))
     n_grown = 0
 
-    # lines for the refinement: search-area edges and edges of active invalid polygons
+    cut = np.empty(P, dtype=np.int64)
+    # Lines for the refinement (deduplicated, either orientation): search-area edges and
+    # edges of active invalid polygons; line_of[k, e] = line of edge e of polygon k.
     n_lines = ns
     for k in range(P):
         if active0[k]:
             n_lines += on[k]
     LA = np.empty((n_lines, 2))
     Lb = np.empty(n_lines)
+    line_of = np.full((P, oA.shape[1]), -1, dtype=np.int64)
     q = 0
     for i in range(ns):
         LA[q, 0] = sA[i, 0]
@@ -434,20 +454,58 @@ def _find_regions_kernel(
                 a0 = oA[k, i, 0]
                 a1 = oA[k, i, 1]
                 c = ob[k, i]
-                dup = False  # the same line (either orientation) is already listed
+                line_of[k, i] = q
                 for r in range(q):
                     if (abs(LA[r, 0] - a0) < 1e-12 and abs(LA[r, 1] - a1) < 1e-12
                             and abs(Lb[r] - c) < 1e-12) or (
                             abs(LA[r, 0] + a0) < 1e-12 and abs(LA[r, 1] + a1) < 1e-12
                             and abs(Lb[r] + c) < 1e-12):
-                        dup = True
+                        line_of[k, i] = r
                         break
-                if not dup:
+                if line_of[k, i] == q:
                     LA[q, 0] = a0
                     LA[q, 1] = a1
                     Lb[q] = c
                     q += 1
     n_lines = q
+    # The refinement only needs the lines that can bound the uncovered valid area: the
+    # search-area lines, lines of edges not strictly inside another invalid polygon (a
+    # superset of the valid area's boundary) and lines cut by a found region (added as the
+    # regions appear). in_set / order: membership and enumeration order of that set.
+    in_set = np.zeros(n_lines, dtype=np.bool_)
+    order = np.empty(n_lines, dtype=np.int64)
+    n_set = 0
+    for i in range(ns):
+        in_set[i] = True
+        order[n_set] = i
+        n_set += 1
+    for k in range(P):
+        if not active0[k]:
+            continue
+        m = on[k]
+        for e in range(m):
+            li = line_of[k, e]
+            if in_set[li]:
+                continue
+            f = e + 1 if e + 1 < m else 0
+            hidden = False
+            for k2 in range(P):
+                if k2 == k:
+                    continue
+                strictly = True
+                for i in range(on[k2]):
+                    r0 = oA[k2, i, 0] * oV[k, e, 0] + oA[k2, i, 1] * oV[k, e, 1] - ob[k2, i]
+                    r1 = oA[k2, i, 0] * oV[k, f, 0] + oA[k2, i, 1] * oV[k, f, 1] - ob[k2, i]
+                    if r0 > -1e-12 or r1 > -1e-12:
+                        strictly = False
+                        break
+                if strictly:
+                    hidden = True
+                    break
+            if not hidden:
+                in_set[li] = True
+                order[n_set] = li
+                n_set += 1
 
     # 1) the seed grid, first seed first
     for s in range(seeds.shape[0]):
@@ -459,28 +517,41 @@ def _find_regions_kernel(
             continue
         if R == cap:
             RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
+        R0 = R
         R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
-                             active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
+                             active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
         n_grown += grown
+        if R > R0:
+            n_set = _add_cut_lines(cut, line_of, in_set, order, n_set)
     if not refine:
         return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
-    # 2) refinement seeds around the line intersections
-    for li in range(n_lines):
-        a0 = LA[li, 0]
-        a1 = LA[li, 1]
-        for lj in range(li + 1, n_lines):
-            c0 = LA[lj, 0]
-            c1 = LA[lj, 1]
+    # 2) refinement seeds around the intersections of pairs of lines of the set (pairs
+    # (i, j), i < j, by increasing j: lines appended by new regions are paired too)
+    bx_lo = np.min(sV[:, 0]) - 1e-9
+    bx_hi = np.max(sV[:, 0]) + 1e-9
+    by_lo = np.min(sV[:, 1]) - 1e-9
+    by_hi = np.max(sV[:, 1]) + 1e-9
+    jj = 1
+    while jj < n_set:
+        lj = order[jj]
+        c0 = LA[lj, 0]
+        c1 = LA[lj, 1]
+        for ii in range(jj):
+            li = order[ii]
+            a0 = LA[li, 0]
+            a1 = LA[li, 1]
             det = a0 * c1 - a1 * c0
             if abs(det) < 1e-9:
                 continue
             vx = (Lb[li] * c1 - a1 * Lb[lj]) / det
             vy = (a0 * Lb[lj] - Lb[li] * c0) / det
-            # a corner of a valid cell is a (closed) valid point
-            if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
-                continue
+            if vx < bx_lo or vx > bx_hi or vy < by_lo or vy > by_hi:
+                continue  # outside the search area's bounding box
             # all four candidates are covered if v is deep enough inside a found region
             if _in_regions_margin(vx, vy, RA, Rb, Rn, R, 2.0 * refine_offset):
+                continue
+            # a corner of a valid cell is a (closed) valid point
+            if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
                 continue
             for quad in range(4):
                 s1 = 1.0 if (quad & 1) == 0 else -1.0
@@ -491,15 +562,19 @@ def _find_regions_kernel(
                 L = math.sqrt(bx * bx + by * by)
                 px = vx + refine_offset * bx / L
                 py = vy + refine_offset * by / L
-                if not _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
-                    continue
                 if _in_regions(px, py, RA, Rb, Rn, R):
+                    continue
+                if not _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
                     continue
                 if R == cap:
                     RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
-                R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
-                                     active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean)
+                R0 = R
+                R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on, active0,
+                                     min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
                 n_grown += grown
+                if R > R0:
+                    n_set = _add_cut_lines(cut, line_of, in_set, order, n_set)
+        jj += 1
     return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
 
 
@@ -680,10 +755,12 @@ def _check_packed(invalid, name="invalid"):
                          f"V {V.shape}, A {A.shape}, b {b.shape}, n {n.shape}")
     if P and (n.min() < 3 or n.max() > V.shape[1]):
         raise ValueError(f"{name}: vertex counts must be in [3, {V.shape[1]}], got {n.tolist()}")
-    for k in range(P):
-        m = n[k]
-        if not (np.all(np.isfinite(V[k, :m])) and np.all(np.isfinite(A[k, :m]))
-                and np.all(np.isfinite(b[k, :m]))):
+    if P:
+        used = np.arange(V.shape[1]) < n[:, None]  # (P, N) mask of the real rows
+        bad = ~(np.isfinite(V).all(axis=2) & np.isfinite(A).all(axis=2) & np.isfinite(b))
+        bad &= used
+        if bad.any():
+            k = int(np.flatnonzero(bad.any(axis=1))[0])
             raise ValueError(f"{name}: polygon {k} contains NaN or inf")
     return V, A, b, n
 
