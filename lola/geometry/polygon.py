@@ -127,12 +127,7 @@ class ConvexPolygon:
         lengths = np.hypot(edges[:, 0], edges[:, 1])
         A = np.column_stack((edges[:, 1], -edges[:, 0])) / lengths[:, None]
         b = np.einsum("ij,ij->i", A, hull)
-        # centroid of a polygon (shoelace)
-        x, y = hull[:, 0], hull[:, 1]
-        xn, yn = np.roll(x, -1), np.roll(y, -1)
-        cr = x * yn - xn * y
-        cx = float(np.sum((x + xn) * cr)) / (6.0 * area)
-        cy = float(np.sum((y + yn) * cr)) / (6.0 * area)
+        _, cx, cy = _area_centroid(hull)
         for arr in (hull, A, b):
             arr.setflags(write=False)
         self._vertices = hull
