@@ -9,8 +9,8 @@ boundary is not valid. All coordinates are in the caller's ground-plane frame, i
 Every method returns ``x`` itself when ``x`` is valid (the sampling method only when ``x``
 is strictly outside every invalid polygon; grid points must be too).
 
-- ``"safe_regions"``: Algorithm 1 (:func:`lola.geometry.safe_regions.find_convex_regions`)
-  then the closest point in the regions. Options: ``first_seed`` (the ideal foothold, default
+- ``"safe_regions"``: Algorithm 1 (:func:`lola.geometry.safe_regions.find_convex_regions`,
+  packed form) then the closest point in the regions. Options: ``first_seed`` (the ideal foothold, default
   none: grid seeds only; an invalid first seed is logged and dropped here, never raised),
   ``seed_spacing`` [m], ``refine``.
 - ``"geometric"``: for every edge (invalid polygons and search area) the closest point of
@@ -42,8 +42,7 @@ from lola.geometry.safe_regions import (
     _check_point,
     _check_polygon,
     _valid,
-    closest_point_in_regions,
-    find_convex_regions,
+    find_convex_regions_packed,
     pack_polygons,
 )
 
@@ -302,16 +301,16 @@ def find_safe_foothold(
             log.warning("find_safe_foothold: first_seed %s is not valid; using grid seeds only",
                         first.tolist())
             first = None
-    regions = find_convex_regions(
+    packed = find_convex_regions_packed(
         search_area,
-        invalid,
+        (oV, oA, ob, on),
         first,
         seed_spacing=options.get("seed_spacing", DEFAULT_SEED_SPACING_M),
         refine=options.get("refine", True),
     )
-    if not regions:
+    if packed is None:
         return None
-    q, _ = closest_point_in_regions(regions, x)
+    q, _ = packed.closest_point(x)
     return q
 
 

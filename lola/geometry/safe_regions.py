@@ -755,14 +755,22 @@ def _check_packed(invalid, name="invalid"):
                          f"V {V.shape}, A {A.shape}, b {b.shape}, n {n.shape}")
     if P and (n.min() < 3 or n.max() > V.shape[1]):
         raise ValueError(f"{name}: vertex counts must be in [3, {V.shape[1]}], got {n.tolist()}")
-    if P:
-        used = np.arange(V.shape[1]) < n[:, None]  # (P, N) mask of the real rows
-        bad = ~(np.isfinite(V).all(axis=2) & np.isfinite(A).all(axis=2) & np.isfinite(b))
-        bad &= used
-        if bad.any():
-            k = int(np.flatnonzero(bad.any(axis=1))[0])
-            raise ValueError(f"{name}: polygon {k} contains NaN or inf")
+    k = _first_nonfinite(V, A, b, n)
+    if k >= 0:
+        raise ValueError(f"{name}: polygon {k} contains NaN or inf")
     return V, A, b, n
+
+
+@njit(cache=True)
+def _first_nonfinite(V, A, b, n):
+    """Index of the first packed polygon with a NaN/inf in its used rows, or -1."""
+    for k in range(n.shape[0]):
+        for i in range(n[k]):
+            if not (math.isfinite(V[k, i, 0]) and math.isfinite(V[k, i, 1])
+                    and math.isfinite(A[k, i, 0]) and math.isfinite(A[k, i, 1])
+                    and math.isfinite(b[k, i])):
+                return k
+    return -1
 
 
 def _regions_arrays(search_area, invalid, first_seed, seed_spacing, refine):
