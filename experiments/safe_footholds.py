@@ -228,23 +228,29 @@ def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
 # ============================================================================ reference
 #: Perturbation [m] of the robust validity test (see :func:`robust_valid`).
 PERTURB_M = 1e-7
+#: Margin [m] the perturbed point must keep from every boundary (round-off is ~1e-16 m).
+PERTURB_MARGIN_M = 1e-11
 _UNIFORM_DIRS = np.column_stack((np.cos(np.arange(32) * 2 * np.pi / 32 + 0.05),
                                  np.sin(np.arange(32) * 2 * np.pi / 32 + 0.05)))
 
 
-def _strictly_valid(p: np.ndarray, sA, sb, A, b) -> np.ndarray:
-    """(m,) bool: in the closed search area and outside every closed invalid polygon."""
-    ok = np.all(p @ sA.T - sb <= 0.0, axis=1)
+def _strictly_valid(p: np.ndarray, sA, sb, A, b, margin: float = 0.0) -> np.ndarray:
+    """(m,) bool: in the search area and outside every closed invalid polygon, both by
+    more than ``margin`` [m]."""
+    ok = np.all(p @ sA.T - sb < -margin, axis=1) if margin > 0 else np.all(
+        p @ sA.T - sb <= 0.0, axis=1)
     if A.shape[0]:
         res = np.einsum("pnk,mk->mpn", A, p) - b[None]  # (m, P, N)
-        ok &= np.all(np.max(res, axis=2) > 0.0, axis=1)
+        ok &= np.all(np.max(res, axis=2) > margin, axis=1)
     return ok
 
 
 def robust_valid(q: np.ndarray, dirs: np.ndarray | None, sA, sb, A, b) -> np.ndarray:
     """(m,) bool: q (m, 2) is a limit of strictly valid points, tested as: some point
-    q + PERTURB_M * u is strictly valid, u one of 32 uniform directions or of the
-    candidate's own directions ``dirs`` (m, K, 2) (edge normals, wedge bisectors).
+    q + PERTURB_M * u is valid with the margin PERTURB_MARGIN_M (so that a move along an
+    edge line, which round-off could put on either side, never counts), u one of 32
+    uniform directions or of the candidate's own directions ``dirs`` (m, K, 2) (edge
+    normals, wedge bisectors).
 
     This is the right notion of "valid" for the closest point: the open-interior rule
     ("the boundary of an invalid polygon is valid") would also accept the seams between
@@ -254,7 +260,7 @@ def robust_valid(q: np.ndarray, dirs: np.ndarray | None, sA, sb, A, b) -> np.nda
     U = np.broadcast_to(_UNIFORM_DIRS, (m, 32, 2))
     D = U if dirs is None else np.concatenate((dirs, U), axis=1)
     pts = (q[:, None, :] + PERTURB_M * D).reshape(-1, 2)
-    return _strictly_valid(pts, sA, sb, A, b).reshape(m, -1).any(axis=1)
+    return _strictly_valid(pts, sA, sb, A, b, PERTURB_MARGIN_M).reshape(m, -1).any(axis=1)
 
 
 def _unit(v: np.ndarray) -> np.ndarray:
@@ -301,9 +307,10 @@ def reference_closest(x: np.ndarray, search_v: np.ndarray,
         return None, math.inf
 
     # projections (both sides of the edge) and vertices (outward corner bisector)
-    dirs_p = np.stack((nrm, -nrm, _unit(d), -_unit(d)), axis=1)
+    # (moves off the candidate's own lines only: a move along a line keeps round-off luck)
+    dirs_p = np.stack((nrm, -nrm), axis=1)
     corner = _unit(nrm + prev_n)
-    dirs_v = np.stack((corner, -corner, nrm, prev_n), axis=1)
+    dirs_v = np.stack((corner, -corner), axis=1)
     best, best_d = first_valid(np.vstack((proj, segs_a)), np.vstack((dirs_p, dirs_v)),
                                math.inf)
     # edge-edge intersections not farther than the best so far
@@ -534,7 +541,11 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
     ref_gap, ref_closer, sampling_closer, sampling_grid_mismatch = [], 0, 0, 0
     per_scene: list[dict] = []
     h_sampling = DEFAULT_GRID_SPACING_M
+    t_start = time.perf_counter()
     for sc in scenes:
+        if sc.index and sc.index % 100 == 0:
+            print(f"  scene {sc.index}/{len(scenes)} ({time.perf_counter() - t_start:.0f} s)",
+                  file=sys.stderr, flush=True)
         sV = np.asarray(sc.search.vertices)
         sA, sb = np.asarray(sc.search.A), np.asarray(sc.search.b)
         A, b, n = _poly_arrays(sc.area.all_vertices)
