@@ -130,14 +130,14 @@ def test_planar_rhs_matches_symbolic_lagrangian():
         basis = np.zeros((1, 2, 3))
         D = pm._planar_coeffs(S, G_, base, basis, -1, mb, mf)
         z, phi, zd, phid = rng.normal(0, [0.01, 0.1, 0.05, 0.5])
-        par = np.array([mb, mf, K_C, D_C, G, 0.0, 300.0, 30.0, 1e9, 300.0, 30.0, 1e9, 5.0,
+        par = np.array([mb, mf, K_C, D_C, G, 0.0, 300.0, 30.0, 0.5, 300.0, 30.0, 0.5, 5.0,
                         -3.0])
         for ax in (0, 1):
             zdd, phidd = pm.planar_rhs(z, phi, zd, phid, 0, ax, 0.0, D, par)
             # independent generalized forces: contact forces at the contact points + T_s
             c, s = math.cos(phi), math.sin(phi)
             Qz = 0.0
-            Qphi = -300.0 * phi - 30.0 * phid + (5.0 if ax == 0 else -3.0)
+            Qphi = 5.0 if ax == 0 else -3.0
             for f in range(2):
                 a, ad = S[0, 3 + f, 0, ax], S[0, 3 + f, 1, ax]
                 b, bd = S[0, 3 + f, 0, 2], S[0, 3 + f, 1, 2]
@@ -147,6 +147,9 @@ def test_planar_rhs_matches_symbolic_lagrangian():
                 F = max(0.0, K_C * pen - D_C * pzd) if pen > 0 else 0.0
                 Qz += F
                 Qphi += F * (-c * a - s * b)  # ∂p_z/∂φ
+            # T_s: saturated PD whose limit scales with the normal force share
+            share = min(1.0, Qz / ((mb + 2 * mf) * G))
+            Qphi += float(np.clip(-300.0 * phi - 30.0 * phid, -0.5 * share, 0.5 * share))
             pts = []
             for i in range(3):
                 for k in (ax, 2):

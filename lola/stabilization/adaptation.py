@@ -11,10 +11,13 @@ the quintic of eq. (2). The prediction model (3) is integrated from the observer
     J(ΔL) = Δz(t_f)ᵀ S_z Δz(t_f) + s_p ΔL² + ∫ Δzᵀ Q Δz dt,   Δz = z − z_ref,
 
 (``z_ref``: upright, at the static sinkage) is minimised over ``ΔL`` inside the kinematic
-range (eq. 5) by projected Gauss-Newton: gradient and Hessian come from the
-forward-difference sensitivity ``∂z/∂ΔL`` (one extra simulation run in lock-step), with
-backtracking (Armijo) and a step limit, warm-started from the previous solution. For the
-planar models this is done separately in x and y (1D each).
+range (eq. 5) by a projected Newton method: the gradient comes from the forward-difference
+sensitivity ``∂z/∂ΔL`` (one extra simulation run in lock-step); the curvature is the
+Gauss-Newton one at the first iterate and then the secant of the last two gradients (a
+finite-difference Hessian; Gauss-Newton alone overestimates the curvature several times
+on this cost), with backtracking (Armijo) and a step limit, warm-started from the
+previous solution (a coarse scan of J picks the start for a new step). For the planar
+models this is done separately in x and y (1D each).
 """
 
 from __future__ import annotations
@@ -36,30 +39,39 @@ class AdaptationConfig:
 
     horizon_s: prediction horizon [s] (about until the end of the next step).
     model: the prediction models' parameters.
-    q_weights: diagonal of Q for [z, φ, ż, φ̇] (per second), per direction (x, y).
+    q_weights: diagonal of Q for [z, φ, ż, φ̇] (per second), per direction (x, y). The
+    small weight on z makes a predicted loss of ground contact (free fall) expensive; without
+    it a prediction that leaves the ground looks stable.
     terminal_weights: diagonal of S_z, per direction. step_weights_per_m2: s_p (x, y).
     delta_L_limits_m: kinematic range of ΔL in the heading axes, ((x_lo, x_hi), (y_lo, y_hi)).
     max_iterations: Newton iterations per optimisation. tolerance_m: stop when the step
     is smaller. max_step_m: step limit per iteration. fd_step_m: finite-difference step of
     the sensitivities. min_time_to_touchdown_s: a step that lands sooner is not modified
     any more (the next one is). penalty_weight_per_m2: β of eq. (15).
+    scan_points: without a warm start (a new step), J is first evaluated at this many
+    points evenly spread over the kinematic range and Newton starts at the best (the cost
+    is not convex: unilateral contacts and predicted falls make it piecewise smooth with
+    cliffs). rescan_gradient: if Newton stops with |dJ/dΔL| above this (stuck at a kink or
+    cliff), the scan is run and Newton restarted from its best point once.
     """
 
     horizon_s: float = 1.0
     model: PredictionModelConfig = field(default_factory=PredictionModelConfig)
     q_weights: tuple[tuple[float, float, float, float], ...] = (
-        (0.0, 1.0, 0.0, 0.05), (0.0, 1.0, 0.0, 0.05))
+        (10.0, 1.0, 0.0, 0.05), (10.0, 1.0, 0.0, 0.05))
     terminal_weights: tuple[tuple[float, float, float, float], ...] = (
-        (0.0, 2.0, 0.0, 0.2), (0.0, 2.0, 0.0, 0.2))
+        (10.0, 2.0, 0.0, 0.2), (10.0, 2.0, 0.0, 0.2))
     step_weights_per_m2: tuple[float, float] = (0.02, 0.02)
     delta_L_limits_m: tuple[tuple[float, float], tuple[float, float]] = (
         (-0.25, 0.25), (-0.15, 0.15))
-    max_iterations: int = 6
+    max_iterations: int = 8
     tolerance_m: float = 5e-4
     max_step_m: float = 0.15
     fd_step_m: float = 1e-4
     min_time_to_touchdown_s: float = 0.05
     penalty_weight_per_m2: float = 100.0
+    scan_points: int = 7
+    rescan_gradient: float = 0.02
 
     def __post_init__(self) -> None:
         if not (self.horizon_s > 0.0 and math.isfinite(self.horizon_s)):
@@ -123,19 +135,40 @@ class PlanarOptimum:
 
 
 def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
-                    warm_start_m: float = 0.0, matrices=None) -> PlanarOptimum:
+                    warm_start_m: float | None = None, matrices=None) -> PlanarOptimum:
     """Minimise J(ΔL) of the planar model in direction ``axis`` (eq. 5) over the kinematic
-    range ``config.delta_L_limits_m[axis]``, starting at ``warm_start_m``."""
+    range ``config.delta_L_limits_m[axis]``, starting at ``warm_start_m`` (None: a coarse
+    scan picks the start; see :class:`AdaptationConfig`). ``evaluations`` counts cost
+    evaluations with sensitivities (Newton) and without (scan)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
     lo, hi = config.delta_L_limits_m[axis]
     if problem.mod_foot < 0:  # nothing to modify: ΔL has no effect
         J, g, H = problem.planar_eval(axis, z0, 0.0, zref, Q, Sz, sp, False)
         return PlanarOptimum(0.0, float(J), 0.0, 2.0 * sp, 0, 1)
-    w0 = float(warm_start_m) if math.isfinite(warm_start_m) else 0.0
-    dL, J, g, H, it, ne = problem.planar_newton(axis, z0, w0, lo, hi, zref, Q, Sz, sp,
-                                                max_iter=config.max_iterations,
-                                                tol=config.tolerance_m,
-                                                max_step=config.max_step_m,
-                                                h_fd=config.fd_step_m)
-    return PlanarOptimum(dL, J, g, H, it, ne)
+    def newton(start):
+        return problem.planar_newton(axis, z0, start, lo, hi, zref, Q, Sz, sp,
+                                     max_iter=config.max_iterations, tol=config.tolerance_m,
+                                     max_step=config.max_step_m, h_fd=config.fd_step_m)
+
+    def scan(extra):
+        pts = list(np.linspace(lo, hi, config.scan_points)) + list(extra)
+        costs = [problem.planar_eval(axis, z0, p, zref, Q, Sz, sp, False)[0] for p in pts]
+        k = int(np.argmin(costs))
+        return float(pts[k]), len(pts)
+
+    n_scan = 0
+    if warm_start_m is None or not math.isfinite(warm_start_m):
+        w0, n_scan = scan([0.0]) if config.scan_points > 0 else (0.0, 0)
+    else:
+        w0 = float(warm_start_m)
+    dL, J, g, H, it, ne = newton(w0)
+    if abs(g) > config.rescan_gradient and config.scan_points > 0 and n_scan == 0:
+        s0, n_scan = scan([dL])
+        if abs(s0 - dL) > config.tolerance_m:
+            dL2, J2, g2, H2, it2, ne2 = newton(s0)
+            it += it2
+            ne += ne2
+            if J2 < J:
+                dL, J, g, H = dL2, J2, g2, H2
+    return PlanarOptimum(dL, J, g, H, it, ne + n_scan)

@@ -124,8 +124,8 @@ class _RateLimitedLog:
 @dataclass
 class _Warm:
     key: tuple = ()
-    planar: np.ndarray = field(default_factory=lambda: np.zeros(2))
-    spatial: np.ndarray = field(default_factory=lambda: np.zeros(2))
+    planar: np.ndarray | None = None  # None: no previous solution for this step
+    spatial: np.ndarray | None = None
 
 
 class FootstepAdapter:
@@ -236,8 +236,9 @@ class FootstepAdapter:
         if mode == "penalty":
             return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st)
         mats = (cost_matrices(cfg, 0, z_st), cost_matrices(cfg, 1, z_st))
-        ox = optimize_planar(problem, 0, z0x, cfg, self._warm.planar[0], mats[0])
-        oy = optimize_planar(problem, 1, z0y, cfg, self._warm.planar[1], mats[1])
+        wp = (None, None) if self._warm.planar is None else self._warm.planar
+        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0])
+        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1])
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
         J_u = ox.cost + oy.cost
@@ -339,13 +340,24 @@ class FootstepAdapter:
                 H = H + 2.0 * beta * (R.T @ Hh @ R)
             return float(J), np.asarray(g), np.asarray(H)
 
-        # start: the warm start, projected onto the safe regions
-        x0, _ = closest_point_in_regions(regions, x_id + R @ self._warm.spatial)
+        # start: the warm start, or for a new step the planar optima, projected onto the
+        # safe regions (the closest valid point, 6.3.2)
+        it = 0
+        nev = 0
+        start = self._warm.spatial
+        if start is None:
+            ox = optimize_planar(problem, 0, z0x, cfg, None, cost_matrices(cfg, 0, z_st))
+            oy = optimize_planar(problem, 1, z0y, cfg, None, cost_matrices(cfg, 1, z_st))
+            start = np.array([ox.delta_L_m, oy.delta_L_m])
+            it += ox.iterations + oy.iterations
+            nev += ox.evaluations + oy.evaluations
+        x0, _ = closest_point_in_regions(regions, x_id + R @ start)
         d = np.clip(R.T @ (x0 - x_id), lo, hi)
         J, g, H = total(d)
-        nev = 1
-        it = 0
-        while it < cfg.max_iterations:
+        nev += 1
+        n_newton = 0
+        while n_newton < cfg.max_iterations:
+            n_newton += 1
             it += 1
             Hs = 0.5 * (H + H.T) + 1e-9 * np.eye(2)
             try:

@@ -33,9 +33,12 @@ Projecting Newton's law of every mass on the DoFs (d'Alembert / Kane: the Jacobi
     h_z = Σ m_i (−s ä_i + c b̈_i − 2 φ̇ (c ȧ_i + s ḃ_i) + φ̇² (s a_i − c b_i) + g)
     h_φ = Σ m_i (b_i ä_i − a_i b̈_i + 2 φ̇ (a_i ȧ_i + b_i ḃ_i) − g u_h,i)
     λ_p = [Σ F_f, −Σ F_f u_h(c_f)]           (vertical contact forces F_f at c_f)
-    T_s = [0, sat(−k_p φ − k_d φ̇, T_max) + τ_d]
+    T_s = [0, sat(−k_p φ − k_d φ̇, T_max min(1, Σ F_f / (M g))) + τ_d]
 
 (``τ_d`` an optional constant disturbance torque, e.g. the observer's estimate). The
+saturation limit of the contact force control's torque scales with the normal force
+(the CoP can only move inside the feet), so there is no stabilising torque without
+ground contact (otherwise a prediction that leaves the ground would look stable). The
 contact force of foot f, with penetration ``δ = g_f − p_z(c_f)`` below its ground height
 ``g_f`` and ``δ̇ = −ṗ_z(c_f)``, is ``F_f = max(0, k_c δ + d_c δ̇)`` if ``δ > 0``, else 0
 (``bilateral=True`` drops both conditions; for tests). Every contact is a separate spring
@@ -584,6 +587,18 @@ def _contact_force(pen, pzd, kc, dc, bil):
     return F if F > 0.0 else 0.0
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _support_share(total_force, weight, bil):
+    """min(1, ΣF / (M g)): the stabilising torque's limit scales with the normal force (the
+    CoP can only move within the feet), so T_s vanishes without ground contact."""
+    if bil:
+        return 1.0
+    r = total_force / weight
+    if r < 0.0:
+        return 0.0
+    return r if r < 1.0 else 1.0
+
+
 # ------------------------------------------------------------------ planar model
 #: Layout of the per-stage planar data D[ax, j, :] (see :func:`_planar_coeffs`).
 _D_POLY = 0  # 9 sums x 3 polynomial coefficients in ΔL
@@ -684,7 +699,7 @@ def planar_rhs(z, phi, zd, phid, j, ax, dL, D, par):
         + mtot * g
     h2 = K + 2.0 * phid * L - g * uh0
     Q1 = 0.0
-    Q2 = _sat(-par[6 + 3 * ax] * phi - par[7 + 3 * ax] * phid, par[8 + 3 * ax]) + par[12 + ax]
+    Q2 = par[12 + ax]
     for f in range(2):
         o = _D_CONTACT + 5 * f
         a = D[ax, j, o] + dL * D[ax, j, _D_BASIS + 2 * f]
@@ -697,6 +712,8 @@ def planar_rhs(z, phi, zd, phid, j, ax, dL, D, par):
         F = _contact_force(pen, pzd, kc, dc, bil)
         Q1 += F
         Q2 -= F * uh
+    Q2 += _sat(-par[6 + 3 * ax] * phi - par[7 + 3 * ax] * phid,
+               par[8 + 3 * ax] * _support_share(Q1, mtot * g, bil))
     r1 = Q1 - h1
     r2 = Q2 - h2
     # M_p = [[mtot, -uh0], [-uh0, In]]
@@ -812,16 +829,22 @@ def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, S
 @njit(cache=True, error_model="numpy")
 def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n_steps,
                method, zref, Q, Sz, sp):
-    """Projected Gauss-Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
+    """Projected Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
     ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations)."""
     dL = min(max(dL0, lo), hi)
     J, g, H = _planar_eval(x0, ax, dL, h_fd, True, D, par, dt, n_steps, method, zref, Q, Sz,
                            sp)
     n_eval = 1
     it = 0
+    Hsec = -1.0  # secant curvature from the last two gradients (<= 0: unavailable)
     while it < max_iter:
         it += 1
-        Hs = H if H > 1e-12 else 1e-12
+        # the Gauss-Newton curvature ignores the residual term and can be far too large on
+        # this cost; the secant of two exact (forward-difference) gradients is used once
+        # available and positive
+        Hs = Hsec if Hsec > 0.0 else H
+        if Hs < 1e-12:
+            Hs = 1e-12
         step = -g / Hs
         if step > max_step:
             step = max_step
@@ -839,6 +862,8 @@ def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n
                                       zref, Q, Sz, sp)
             n_eval += 1
             if Jn <= J + 1e-4 * alpha * g * step:
+                dd = cand - dL
+                Hsec = (gn - g) / dd if abs(dd) > 1e-9 else -1.0
                 dL = cand
                 J = Jn
                 g = gn
@@ -885,6 +910,7 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
     q0 = 0.0
     q1 = 0.0
     q2 = 0.0
+    ftot = 0.0
     for i in range(5):
         rx = S[j, i, 0, 0]
         ry = S[j, i, 0, 1]
@@ -949,11 +975,13 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
             pen = G[j, f] - (uz + z)
             pzd = Rvz + w1 * j1z + w2 * j2z + zd
             F = _contact_force(pen, pzd, kc, dc, bil)
+            ftot += F
             q0 += F
             q1 += j1z * F
             q2 += j2z * F
-    q1 += _sat(-par[6] * x[1] - par[7] * w1, par[8]) + par[12]
-    q2 += _sat(-par[9] * x[2] - par[10] * w2, par[11]) + par[13]
+    share = _support_share(ftot, (mb + 2.0 * mf) * g, bil)
+    q1 += _sat(-par[6] * x[1] - par[7] * w1, par[8] * share) + par[12]
+    q2 += _sat(-par[9] * x[2] - par[10] * w2, par[11] * share) + par[13]
     c00 = M11 * M22 - M12 * M12
     c01 = M02 * M12 - M01 * M22
     c02 = M01 * M12 - M02 * M11

@@ -1,0 +1,188 @@
+"""Trajectory adaptation (paper 5.3) and footstep modification within safe regions (6.3)."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lola.geometry.polygon import ConvexPolygon
+from lola.stabilization.adaptation import AdaptationConfig, cost_matrices, optimize_planar
+from lola.stabilization.constrained import MODES, FootstepAdapter, reachable_region_W
+from lola.stabilization.prediction_model import (
+    PredictionModelConfig,
+    PredictionProblem,
+    synthetic_stepping_trajectories,
+)
+
+MODEL = PredictionModelConfig(sole_stiffness_N_per_m=5e5, sole_damping_Ns_per_m=3e3)
+CFG = AdaptationConfig(model=MODEL)
+
+
+@pytest.fixture(scope="module")
+def walk():
+    return synthetic_stepping_trajectories(duration_s=3.0, step_length_m=0.15)
+
+
+def _z0(problem, phi, rate):
+    return np.array([problem.static_sinkage_m(), phi, 0.0, rate])
+
+
+@pytest.mark.parametrize("t_s, phi, rate", [(0.3, 0.02, 0.4), (0.5, -0.01, -0.3),
+                                            (0.05, 0.0, 0.25)])
+def test_newton_finds_the_scan_minimum_x(walk, t_s, phi, rate):
+    step = walk.step_choice(t_s)
+    pp = PredictionProblem(walk, t_s, CFG.horizon_s, MODEL, step)
+    z0 = _z0(pp, phi, rate)
+    mats = cost_matrices(CFG, 0, pp.static_sinkage_m())
+    lo, hi = CFG.delta_L_limits_m[0]
+    grid = np.arange(lo, hi + 1e-12, 0.001)
+    J = np.array([pp.planar_eval(0, z0, d, *mats, False)[0] for d in grid])
+    opt = optimize_planar(pp, 0, z0, CFG, None, mats)  # cold start: coarse scan + Newton
+    # fixed-step contact events leave ripples of about 1-2 % on J (dips between the Newton
+    # tolerance's points); the optimum must match the scan's to within them
+    assert opt.cost <= 1.02 * J.min()
+    assert abs(opt.delta_L_m - grid[np.argmin(J)]) < 0.01
+    # the cost it reports is the true cost there
+    assert opt.cost == pytest.approx(pp.planar_eval(0, z0, opt.delta_L_m, *mats, False)[0])
+    # warm starts near the optimum (as at 100 Hz) converge to the same point
+    for w in (-0.02, 0.02):
+        opt2 = optimize_planar(pp, 0, z0, CFG, opt.delta_L_m + w, mats)
+        assert abs(opt2.delta_L_m - opt.delta_L_m) < 0.002
+
+
+def test_push_direction_gives_step_direction(walk):
+    t_s = 0.3  # left foot swinging
+    step = walk.step_choice(t_s)
+    pp = PredictionProblem(walk, t_s, CFG.horizon_s, MODEL, step)
+    ox_f = optimize_planar(pp, 0, _z0(pp, 0.0, 0.6), CFG)
+    ox_b = optimize_planar(pp, 0, _z0(pp, 0.0, -0.6), CFG)
+    ox_0 = optimize_planar(pp, 0, _z0(pp, 0.0, 0.0), CFG)
+    assert ox_f.delta_L_m > ox_0.delta_L_m + 0.05
+    assert ox_b.delta_L_m < ox_0.delta_L_m - 0.05
+    oy_l = optimize_planar(pp, 1, _z0(pp, 0.0, 0.3), CFG)
+    oy_0 = optimize_planar(pp, 1, _z0(pp, 0.0, 0.0), CFG)
+    assert oy_l.delta_L_m > oy_0.delta_L_m + 0.02
+
+
+def test_kinematic_range_clamps(walk):
+    cfg = AdaptationConfig(model=MODEL, delta_L_limits_m=((-0.05, 0.05), (-0.05, 0.05)))
+    step = walk.step_choice(0.3)
+    pp = PredictionProblem(walk, 0.3, cfg.horizon_s, MODEL, step)
+    opt = optimize_planar(pp, 0, _z0(pp, 0.02, 0.6), cfg)
+    assert opt.delta_L_m == pytest.approx(0.05)
+
+
+def _box(cx, cy, hx, hy):
+    return ConvexPolygon([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy],
+                          [cx - hx, cy + hy]])
+
+
+def _scenarios(walk):
+    """(t_s, z0_x, z0_y, regions) with the unconstrained optimum often outside."""
+    rng = np.random.default_rng(7)
+    out = []
+    for k in range(8):
+        t_s = float(rng.uniform(0.2, 0.6))
+        step = walk.step_choice(t_s)
+        x = step.x_id_W
+        regions = []
+        for _ in range(int(rng.integers(1, 4))):
+            c = x + rng.uniform([-0.3, -0.15], [0.35, 0.15])
+            regions.append(_box(c[0], c[1], rng.uniform(0.03, 0.12), rng.uniform(0.03, 0.1)))
+        zx = np.array([-5.9e-4, rng.uniform(-0.02, 0.03), 0.0, rng.uniform(-0.4, 0.6)])
+        zy = np.array([-5.9e-4, rng.uniform(-0.02, 0.02), 0.0, rng.uniform(-0.3, 0.3)])
+        out.append((t_s, zx, zy, regions))
+    return out
+
+
+def _inside_any(regions, p):
+    return any(r.contains(p, tol=1e-7) for r in regions)
+
+
+def test_constrained_results_lie_in_safe_regions(walk):
+    ad = FootstepAdapter(CFG)
+    n_projected = 0
+    for t_s, zx, zy, regions in _scenarios(walk):
+        for mode in ("projected", "penalty", "exact"):
+            ad.reset()
+            r = ad.adapt(mode, zx, zy, walk, None, regions, t_s)
+            assert np.all(np.isfinite(r.foothold_W)) and np.all(np.isfinite(r.delta_L_m))
+            assert _inside_any(regions, r.foothold_W), (mode, r)
+            assert r.foothold_W == pytest.approx(
+                r.x_id_W + walk.heading_to_world(r.delta_L_m), abs=1e-12)
+            n_projected += r.projected
+        r = ad.adapt("unconstrained", zx, zy, walk, None, regions, t_s)
+        step = walk.step_choice(t_s)
+        reach = reachable_region_W(step.stance_xy_W, step.stance_yaw_W, step.foot)
+        assert reach.contains(r.foothold_W, tol=1e-7)
+    assert n_projected >= 5  # the scenarios do exercise the restriction
+
+
+def test_exact_never_worse_than_projected(walk):
+    ad = FootstepAdapter(CFG)
+    better = 0
+    for t_s, zx, zy, regions in _scenarios(walk):
+        rp = ad.adapt("projected", zx, zy, walk, None, regions, t_s)
+        re = ad.adapt("exact", zx, zy, walk, None, regions, t_s)
+        assert re.cost <= rp.cost + 1e-12
+        assert re.cost_unconstrained <= re.cost + 1e-9 or not re.projected
+        if rp.projected:
+            labels = [c[0] for c in re.candidates]
+            assert "projected" in labels
+            # the reported candidate costs are the true (simulated) costs
+            best = min(re.candidates, key=lambda c: c[2])
+            assert best[2] == pytest.approx(re.cost)
+        better += re.cost < rp.cost - 1e-9
+    assert better >= 1  # stepping into another region pays off at least once
+
+
+def test_penalty_matches_spatial_optimum_when_unconstrained(walk):
+    # one huge region: the penalty never acts, so the result is the spatial optimum
+    t_s = 0.3
+    step = walk.step_choice(t_s)
+    regions = [_box(step.x_id_W[0], step.x_id_W[1], 1.0, 1.0)]
+    zx = np.array([-5.9e-4, 0.01, 0.0, 0.3])
+    zy = np.array([-5.9e-4, 0.0, 0.0, 0.1])
+    r = FootstepAdapter(CFG).adapt("penalty", zx, zy, walk, None, regions, t_s)
+    assert not r.projected
+    pp = PredictionProblem(walk, t_s, CFG.horizon_s, MODEL, step)
+    from lola.stabilization.adaptation import spatial_cost_matrices
+
+    zref, Q, Sz, Sp = spatial_cost_matrices(CFG, pp.static_sinkage_m())
+    z0s = [zx[0], zx[1], zy[1], zx[2], zx[3], zy[3]]
+    J0 = pp.spatial_eval(z0s, r.delta_L_m, zref, Q, Sz, Sp, False)[0]
+    for d in ([0.005, 0], [-0.005, 0], [0, 0.005], [0, -0.005]):
+        Jd = pp.spatial_eval(z0s, r.delta_L_m + np.array(d), zref, Q, Sz, Sp, False)[0]
+        assert J0 <= Jd * 1.01  # a local optimum (to the Newton tolerance on a kinky cost)
+
+
+def test_off_empty_regions_and_bad_input(walk, caplog):
+    ad = FootstepAdapter(CFG)
+    zx = np.array([-5.9e-4, 0.02, 0.0, 0.4])
+    zy = np.zeros(4)
+    r = ad.adapt("off", zx, zy, walk, None, None, 0.3)
+    assert np.all(r.delta_L_m == 0) and r.foothold_W == pytest.approx(r.x_id_W)
+    for mode in ("projected", "penalty", "exact"):
+        r = ad.adapt(mode, zx, zy, walk, None, [], 0.3)
+        assert np.all(r.delta_L_m == 0) and r.note == "no safe region"
+        assert r.foothold_W == pytest.approx(walk.step_choice(0.3).x_id_W)
+    assert any("no safe region" in rec.getMessage() for rec in caplog.records)
+    # no step left to modify
+    r = ad.adapt("projected", zx, zy, walk, None, [_box(0, 0, 1, 1)], 2.95)
+    assert r.foot == -1 and np.all(r.delta_L_m == 0)
+    with pytest.raises(ValueError):
+        ad.adapt("magic", zx, zy, walk, None, None, 0.3)
+    with pytest.raises(ValueError):
+        ad.adapt("projected", [0, math.nan, 0, 0], zy, walk, None, None, 0.3)
+    assert set(MODES) == {"off", "unconstrained", "projected", "penalty", "exact"}
+
+
+def test_stepping_decision_switches_to_next_step(walk):
+    ad = FootstepAdapter(CFG)
+    zx = np.array([-5.9e-4, 0.02, 0.0, 0.4])
+    zy = np.zeros(4)
+    big = [_box(0.3, 0.0, 1.0, 1.0)]
+    r1 = ad.adapt("projected", zx, zy, walk, None, big, 0.5)
+    r2 = ad.adapt("projected", zx, zy, walk, None, big, 0.79)  # swing foot about to land
+    assert r1.foot == 1 and r2.foot == 0
+    assert r2.t_touchdown_s > r1.t_touchdown_s
