@@ -51,8 +51,10 @@ class AdaptationConfig:
     scan_points: without a warm start (a new step), J is first evaluated at this many
     points evenly spread over the kinematic range and Newton starts at the best (the cost
     is not convex: unilateral contacts and predicted falls make it piecewise smooth with
-    cliffs). rescan_gradient: if Newton stops with |dJ/dΔL| above this (stuck at a kink or
-    cliff), the scan is run and Newton restarted from its best point once.
+    cliffs). rescan_cost_ratio, rescan_min_cost: with a warm start, if the optimum's cost
+    rose above this ratio of the previous call's (a disturbance arrived; the optimum may
+    have jumped to another basin) and above the minimum, the scan is run and Newton
+    restarted from its best point.
     """
 
     horizon_s: float = 1.0
@@ -70,8 +72,9 @@ class AdaptationConfig:
     fd_step_m: float = 1e-4
     min_time_to_touchdown_s: float = 0.05
     penalty_weight_per_m2: float = 100.0
-    scan_points: int = 7
-    rescan_gradient: float = 0.02
+    scan_points: int = 5
+    rescan_cost_ratio: float = 2.0
+    rescan_min_cost: float = 2e-3
 
     def __post_init__(self) -> None:
         if not (self.horizon_s > 0.0 and math.isfinite(self.horizon_s)):
@@ -135,10 +138,12 @@ class PlanarOptimum:
 
 
 def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
-                    warm_start_m: float | None = None, matrices=None) -> PlanarOptimum:
+                    warm_start_m: float | None = None, matrices=None,
+                    previous_cost: float | None = None) -> PlanarOptimum:
     """Minimise J(ΔL) of the planar model in direction ``axis`` (eq. 5) over the kinematic
     range ``config.delta_L_limits_m[axis]``, starting at ``warm_start_m`` (None: a coarse
-    scan picks the start; see :class:`AdaptationConfig`). ``evaluations`` counts cost
+    scan picks the start; see :class:`AdaptationConfig`). previous_cost: the cost found by
+    the previous call for this step (decides the rescan). ``evaluations`` counts cost
     evaluations with sensitivities (Newton) and without (scan)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
@@ -163,7 +168,8 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     else:
         w0 = float(warm_start_m)
     dL, J, g, H, it, ne = newton(w0)
-    if abs(g) > config.rescan_gradient and config.scan_points > 0 and n_scan == 0:
+    if (n_scan == 0 and config.scan_points > 0 and previous_cost is not None
+            and J > config.rescan_min_cost and J > config.rescan_cost_ratio * previous_cost):
         s0, n_scan = scan([dL])
         if abs(s0 - dL) > config.tolerance_m:
             dL2, J2, g2, H2, it2, ne2 = newton(s0)

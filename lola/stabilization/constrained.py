@@ -125,6 +125,7 @@ class _RateLimitedLog:
 class _Warm:
     key: tuple = ()
     planar: np.ndarray | None = None  # None: no previous solution for this step
+    planar_cost: tuple = (None, None)
     spatial: np.ndarray | None = None
 
 
@@ -237,10 +238,12 @@ class FootstepAdapter:
             return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st)
         mats = (cost_matrices(cfg, 0, z_st), cost_matrices(cfg, 1, z_st))
         wp = (None, None) if self._warm.planar is None else self._warm.planar
-        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0])
-        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1])
+        pc = self._warm.planar_cost
+        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0])
+        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1])
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
+        self._warm.planar_cost = (ox.cost, oy.cost)
         J_u = ox.cost + oy.cost
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
