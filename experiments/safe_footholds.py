@@ -685,10 +685,11 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     Comp. A_s per scene is the best of ``reps`` calls (the other processes of this machine
     only add time); avg and max are over scenes. All single calls are kept as well.
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
-    average; the max is over single calls."""
+    average; the max is the worst query point's best of 3 single calls (all single calls
+    are kept as well)."""
     total, t_area, t_polys, t_regions, t_norefine = [], [], [], [], []
     best_total, best_cpu, loop_cpu = [], [], []
-    loop_avg, single, single_list, t_pack = [], [], [], []
+    loop_avg, single, single_list, t_pack, single_best = [], [], [], [], []
     n_regions = []
     for sc in scenes:
         scene_times, scene_cpu = [], []
@@ -736,11 +737,14 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                     best_c = min(best_c, (time.thread_time_ns() - c0) * 1e-3 / loop)
                 loop_avg.append(best)
                 loop_cpu.append(best_c)
+                point_single = []
                 for _ in range(3):
                     _, us = _time_call(lambda: closest_point_in_regions(packed, p))
-                    single.append(us)
+                    point_single.append(us)
                     _, us = _time_call(lambda: closest_point_in_regions(regions, p))
                     single_list.append(us)
+                single.extend(point_single)
+                single_best.append(min(point_single))
     comp = {"avg_us": float(np.mean(best_total)), "max_us": float(np.max(best_total)),
             "best_of_reps_us": _stats(best_total), "all_calls_us": _stats(total),
             "cpu_time_best_of_reps_us": _stats(best_cpu),
@@ -752,7 +756,8 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
             "paper_avg_us": PAPER_TABLE1_US["comp_A_s"][0],
             "paper_max_us": PAPER_TABLE1_US["comp_A_s"][1],
             "target_avg_us": TARGET_US["comp_A_s"][0], "target_max_us": TARGET_US["comp_A_s"][1]}
-    cp = {"avg_us": float(np.mean(loop_avg)), "max_us": float(np.max(single)),
+    cp = {"avg_us": float(np.mean(loop_avg)), "max_us": float(np.max(single_best)),
+          "single_call_best_of_3_us": _stats(single_best),
           "loop_avg_us": _stats(loop_avg), "single_call_us": _stats(single),
           "cpu_time_loop_avg_us": _stats(loop_cpu),
           "single_call_region_list_us": _stats(single_list),
@@ -813,11 +818,32 @@ def _machine() -> dict:
             "drake": getattr(pydrake, "__version__", "unknown"), "platform": platform.platform()}
 
 
+def _git_state() -> dict:
+    """HEAD commit and the uncommitted files of lola/geometry (the code measured)."""
+    import subprocess
+
+    def git(*args: str) -> str:
+        try:
+            return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True,
+                                  text=True, timeout=10).stdout.strip()
+        except (OSError, subprocess.SubprocessError):
+            return ""
+
+    dirty = [line[3:] for line in git("status", "--porcelain", "--", "lola/geometry",
+                                      "lola/world").splitlines()]
+    return {"head": git("rev-parse", "--short", "HEAD"), "uncommitted_geometry_files": dirty}
+
+
 def format_table(report: dict) -> str:
     L = []
     cfg = report["config"]
     L.append(f"Safe-foothold benchmark: {cfg['scenes']} scenes, {cfg['obstacles'][0]}-"
-             f"{cfg['obstacles'][1]} obstacles, seed {cfg['seed']}  ({report['machine']['cpu']})")
+             f"{cfg['obstacles'][1]} obstacles, seed {cfg['seed']}  ({report['machine']['cpu']}, "
+             f"{report['machine']['cpus_available']} CPUs, load average at start "
+             f"{(report['load_average_at_start'] or [math.nan])[0]:.1f}"
+             f"; git {report['git']['head']}"
+             + (f" + uncommitted {', '.join(report['git']['uncommitted_geometry_files'])}"
+                if report['git']['uncommitted_geometry_files'] else "") + ")")
     sc = report["scenes"]
     L.append(f"  SSVs per scene {sc['n_ssvs']['avg']:.1f} avg / {sc['n_ssvs']['max']:.0f} max, "
              f"invalid polygons {sc['n_invalid_polygons']['avg']:.1f} avg / "
@@ -870,6 +896,8 @@ def format_table(report: dict) -> str:
              f"{ir['n_failed']}, Iris() call alone {ir['iris_call_time_us']['avg']:.0f} µs avg")
     L.append("")
     t1 = report["table1"]
+    L.append("(Comp. A_s per scene: best of the repetitions; find closest point: avg of the "
+             "best of 3 loops, max of the best of 3 single calls per query point)")
     L.append(f"Paper Table 1 ({t1['n_scenes']} scenes with {t1['n_obstacles']} obstacles)"
              f"{'avg µs':>10}{'max µs':>10}   paper avg/max (i7-4770S)   target avg/max")
     c = t1["comp_A_s"]
@@ -897,7 +925,8 @@ def format_table(report: dict) -> str:
              f"{t1['n_invalid_polygons']['avg']:.1f} invalid polygons avg")
     L.append(f"  Find closest point: loop avg {f['loop_avg_us']['avg']:.2f} µs, single call "
              f"avg {f['single_call_us']['avg']:.2f} / p99 {f['single_call_us']['p99']:.2f} / "
-             f"max {f['single_call_us']['max']:.2f} µs (PackedRegions); region list "
+             f"max {f['single_call_us']['max']:.2f} µs (all single calls, PackedRegions); "
+             f"region list "
              f"avg {f['single_call_region_list_us']['avg']:.2f} / max "
              f"{f['single_call_region_list_us']['max']:.2f} µs")
     acc = report["acceptance"]
@@ -981,6 +1010,12 @@ def main(argv: Sequence[str] | None = None) -> dict:
     reps = 1 if args.test else args.reps
     queries, loop = (5, 20) if args.test else (20, 200)
 
+    git_state = _git_state()
+    try:
+        import os
+        load = os.getloadavg()
+    except (AttributeError, OSError):
+        load = None
     rng = np.random.default_rng(args.seed)
     t0 = time.perf_counter()
     scenes, rejected = [], 0
@@ -1017,6 +1052,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
                    "closest_point_queries_per_scene": queries, "closest_point_loop": loop,
                    "gc_disabled_while_timing": True},
         "machine": _machine(),
+        "git": git_state,
         "scenes": {
             "n": n_scenes, "rejected_draws": rejected,
             "n_obstacles": _stats([s.n_obstacles for s in scenes]),
@@ -1037,6 +1073,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
                 res["methods"]["safe_regions"]["distance_excess_m"]["max"]
                 <= SAFE_REGIONS_ERROR_BOUND_M),
         },
+        "load_average_at_start": load,
         "wall_time_s": {"generate": t_gen, "warm_up": t_warm, "methods": t_methods,
                         "table1": t_table1},
     }
