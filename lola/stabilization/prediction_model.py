@@ -607,6 +607,63 @@ _D_BASIS = 37  # per foot (β, β̇): the foot moves by ΔL β(t) (zero if not m
 _D_SIZE = 41
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D):
+    """Write D[:, j] from the stage samples S[jj], G[jj] and the offsets base[j], basis[j]
+    (see :func:`_planar_coeffs`)."""
+    for ax in range(2):
+        for q in range(_D_SIZE):
+            D[ax, j, q] = 0.0
+        for i in range(5):
+            a = S[jj, i, 0, ax]
+            ad = S[jj, i, 1, ax]
+            add = S[jj, i, 2, ax]
+            bt = 0.0
+            btd = 0.0
+            btdd = 0.0
+            if i >= 1:
+                f = (i - 1) % 2
+                a += base[j, f, ax, 0]
+                ad += base[j, f, ax, 1]
+                add += base[j, f, ax, 2]
+                if f == mod_foot:
+                    bt = basis[j, ax, 0]
+                    btd = basis[j, ax, 1]
+                    btdd = basis[j, ax, 2]
+            b = S[jj, i, 0, 2]
+            bd = S[jj, i, 1, 2]
+            bdd = S[jj, i, 2, 2]
+            if i < 3:
+                m = mb if i == 0 else mf
+                D[ax, j, 0] += m * a
+                D[ax, j, 1] += m * bt
+                D[ax, j, 3] += m * ad
+                D[ax, j, 4] += m * btd
+                D[ax, j, 6] += m * add
+                D[ax, j, 7] += m * btdd
+                D[ax, j, 9] += m * b
+                D[ax, j, 12] += m * bd
+                D[ax, j, 15] += m * bdd
+                D[ax, j, 18] += m * (a * a + b * b)
+                D[ax, j, 19] += m * 2.0 * a * bt
+                D[ax, j, 20] += m * bt * bt
+                D[ax, j, 21] += m * (b * add - a * bdd)
+                D[ax, j, 22] += m * (b * btdd - bt * bdd)
+                D[ax, j, 24] += m * (a * ad + b * bd)
+                D[ax, j, 25] += m * (a * btd + bt * ad)
+                D[ax, j, 26] += m * bt * btd
+            else:
+                f = i - 3
+                o = _D_CONTACT + 5 * f
+                D[ax, j, o] = a
+                D[ax, j, o + 1] = ad
+                D[ax, j, o + 2] = b
+                D[ax, j, o + 3] = bd
+                D[ax, j, o + 4] = G[jj, f]
+                D[ax, j, _D_BASIS + 2 * f] = bt
+                D[ax, j, _D_BASIS + 2 * f + 1] = btd
+
+
 @njit(cache=True, error_model="numpy")
 def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf):
     """Per-stage data D (2 directions, n_half, 41) of the planar models.
@@ -617,57 +674,41 @@ def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf):
     coordinate in T; D[ax, j, 27 + 5 f + (0..4)] = (a, ȧ, b, ḃ, ground) of foot f's contact
     point at ΔL = 0; D[ax, j, 37 + 2 f + (0, 1)] = (β, β̇) of foot f (zero if not modified)."""
     n_half = S.shape[0]
-    D = np.zeros((2, n_half, _D_SIZE))
-    for ax in range(2):
-        for j in range(n_half):
-            for i in range(5):
-                a = S[j, i, 0, ax]
-                ad = S[j, i, 1, ax]
-                add = S[j, i, 2, ax]
-                bt = 0.0
-                btd = 0.0
-                btdd = 0.0
-                if i >= 1:
-                    f = (i - 1) % 2
-                    a += base[j, f, ax, 0]
-                    ad += base[j, f, ax, 1]
-                    add += base[j, f, ax, 2]
-                    if f == mod_foot:
-                        bt = basis[j, ax, 0]
-                        btd = basis[j, ax, 1]
-                        btdd = basis[j, ax, 2]
-                b = S[j, i, 0, 2]
-                bd = S[j, i, 1, 2]
-                bdd = S[j, i, 2, 2]
-                if i < 3:
-                    m = mb if i == 0 else mf
-                    D[ax, j, 0] += m * a
-                    D[ax, j, 1] += m * bt
-                    D[ax, j, 3] += m * ad
-                    D[ax, j, 4] += m * btd
-                    D[ax, j, 6] += m * add
-                    D[ax, j, 7] += m * btdd
-                    D[ax, j, 9] += m * b
-                    D[ax, j, 12] += m * bd
-                    D[ax, j, 15] += m * bdd
-                    D[ax, j, 18] += m * (a * a + b * b)
-                    D[ax, j, 19] += m * 2.0 * a * bt
-                    D[ax, j, 20] += m * bt * bt
-                    D[ax, j, 21] += m * (b * add - a * bdd)
-                    D[ax, j, 22] += m * (b * btdd - bt * bdd)
-                    D[ax, j, 24] += m * (a * ad + b * bd)
-                    D[ax, j, 25] += m * (a * btd + bt * ad)
-                    D[ax, j, 26] += m * bt * btd
-                else:
-                    f = i - 3
-                    o = _D_CONTACT + 5 * f
-                    D[ax, j, o] = a
-                    D[ax, j, o + 1] = ad
-                    D[ax, j, o + 2] = b
-                    D[ax, j, o + 3] = bd
-                    D[ax, j, o + 4] = G[j, f]
-                    D[ax, j, _D_BASIS + 2 * f] = bt
-                    D[ax, j, _D_BASIS + 2 * f + 1] = btd
+    D = np.empty((2, n_half, _D_SIZE))
+    for j in range(n_half):
+        _planar_stage(S, G, j, base, basis, j, mod_foot, mb, mf, D)
+    return D
+
+
+@njit(cache=True, error_model="numpy")
+def _planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, base, basis, mod_foot,
+                 mb, mf):
+    """:func:`_planar_coeffs` fused with :func:`_resample` (no intermediate stage samples)."""
+    n = r.shape[1]
+    S = np.empty((1, _NPTS, 3, 3))
+    G = np.empty((1, 2))
+    D = np.empty((2, n_half, _D_SIZE))
+    for j in range(n_half):
+        x = (t_start + 0.5 * dt * j - t0) / dt_grid
+        k = int(math.floor(x))
+        if k < 0:
+            k = 0
+        elif k > n - 2:
+            k = n - 2
+        w = x - k
+        if w < 0.0:
+            w = 0.0
+        elif w > 1.0:
+            w = 1.0
+        w0 = 1.0 - w
+        for i in range(_NPTS):
+            for c in range(3):
+                S[0, i, 0, c] = w0 * r[i, k, c] + w * r[i, k + 1, c]
+                S[0, i, 1, c] = w0 * v[i, k, c] + w * v[i, k + 1, c]
+                S[0, i, 2, c] = w0 * a[i, k, c] + w * a[i, k + 1, c]
+        for f in range(2):
+            G[0, f] = w0 * ground[f, k] + w * ground[f, k + 1]
+        _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D)
     return D
 
 
@@ -1154,8 +1195,8 @@ class PredictionProblem:
         self.step = step
         self.method = _INTEGRATORS[config.integrator]
         n_half = 2 * self.n_steps + 1
-        self.S, self.G = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                                   tr.ground_z_T, self.t_s, dt, n_half)
+        self._n_half = n_half
+        self._S = None
         off = FootOffsets() if offsets is None else offsets
         mod = np.zeros((2, 2, 6))
         for f in range(2):
@@ -1185,8 +1226,9 @@ class PredictionProblem:
                     mod[f, d, 4] = 0.0
         self.mod = mod
         self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
-        self.D = _planar_coeffs(self.S, self.G, self.base, self.basis, self.mod_foot,
-                                float(tr.m_body_kg), float(tr.m_foot_kg))
+        self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
+                              tr.ground_z_T, self.t_s, dt, n_half, self.base, self.basis,
+                              self.mod_foot, float(tr.m_body_kg), float(tr.m_foot_kg))
         k_c, d_c = config.contact()
         kp, kd, tm = (config.stabilizer_kp_Nm_per_rad, config.stabilizer_kd_Nms_per_rad,
                       config.stabilizer_max_torque_Nm)
@@ -1194,6 +1236,15 @@ class PredictionProblem:
                              1.0 if config.bilateral_contacts else 0.0,
                              kp[0], kd[0], tm[0], kp[1], kd[1], tm[1],
                              float(disturbance_torque_Nm[0]), float(disturbance_torque_Nm[1])])
+
+    def _stage_samples(self):
+        """Resampled trajectories (S, G) at the half steps (computed on first use: only the
+        spatial model needs them)."""
+        if self._S is None:
+            tr = self.trajectories
+            self._S = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
+                                tr.ground_z_T, self.t_s, self.dt_s, self._n_half)
+        return self._S
 
     @property
     def times_s(self) -> np.ndarray:
@@ -1215,7 +1266,8 @@ class PredictionProblem:
     def simulate_spatial(self, z0, dL=(0.0, 0.0)) -> np.ndarray:
         """States (n_steps + 1, 6) [z, φx, φy, ż, φ̇x, φ̇y] of the spatial model."""
         x0 = _state(z0, 6)
-        return _simulate_spatial(x0, float(dL[0]), float(dL[1]), self.S, self.G, self.base,
+        S, G = self._stage_samples()
+        return _simulate_spatial(x0, float(dL[0]), float(dL[1]), S, G, self.base,
                                  self.basis, self.mod_foot, self.par, self.dt_s, self.n_steps,
                                  self.method)
 
@@ -1241,7 +1293,8 @@ class PredictionProblem:
                      h_fd: float = 1e-4):
         """(J_s, gradient (2,), Gauss-Newton Hessian (2, 2)) of cost (14) without penalty."""
         return _spatial_eval(_state(z0, 6), float(dL[0]), float(dL[1]), float(h_fd),
-                             bool(want_derivatives), self.S, self.G, self.base, self.basis,
+                             bool(want_derivatives), *self._stage_samples(), self.base,
+                             self.basis,
                              self.mod_foot, self.par, self.dt_s, self.n_steps, self.method,
                              zref, Q, Sz, Sp)
 
