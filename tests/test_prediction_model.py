@@ -321,3 +321,38 @@ def test_bad_inputs():
         PredictionTrajectories.from_world_samples(
             np.arange(5) * 0.01, np.full((5, 3), np.nan), np.zeros((2, 5, 3)),
             np.zeros((2, 5)), np.ones((2, 5), bool))
+
+
+def test_build_from_ideal_motion():
+    from lola.planning.ideal_motion import plan_ideal_motion
+    from lola.planning.types import Footstep, WalkingParameters
+    from lola.stabilization.prediction_model import build_prediction_trajectories
+
+    steps, x = [], 0.0
+    for k in range(4):
+        foot = "left" if k % 2 == 0 else "right"
+        x += 0.15
+        steps.append(Footstep(foot, x, 0.09 if foot == "left" else -0.09))
+    motion = plan_ideal_motion(WalkingParameters(Footstep("right", 0.0, -0.09),
+                                                 Footstep("left", 0.0, 0.09), tuple(steps)))
+    tr = build_prediction_trajectories(motion, motion.times_s[0], motion.t_end_s)
+
+    class SampleOnly:  # the generic path through motion.sample()
+        sample = motion.sample
+        model = motion.model
+
+    tr2 = build_prediction_trajectories(SampleOnly(), motion.times_s[0], motion.t_end_s)
+    assert np.allclose(tr.r_T, tr2.r_T, atol=1e-12)
+    assert np.array_equal(tr.in_contact, tr2.in_contact)
+    assert tr.m_body_kg == motion.model.upper_body_mass_kg
+    # the upper-body mass follows from the CoM as the planner's own upper-body trajectory
+    ub_T = tr.r_T[0] + tr.origin_W  # yaw 0 here
+    idx = np.searchsorted(motion.times_s, tr.t_s)
+    assert np.allclose(ub_T, motion.upper_body_W[idx], atol=1e-6)
+    # undisturbed, the prediction of the planned motion stays close to upright
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C)
+    for t_s in (1.2, 1.6, 2.0):
+        pp = PredictionProblem(tr, t_s, 1.0, cfg, tr.step_choice(t_s))
+        z0 = [pp.static_sinkage_m(), 0.0, 0.0, 0.0]
+        for ax in (0, 1):
+            assert np.max(np.abs(pp.simulate_planar(ax, z0)[:, 1])) < 0.02

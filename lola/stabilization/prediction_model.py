@@ -427,6 +427,28 @@ def build_prediction_trajectories(
             if isinstance(cand, ThreeMassModel):
                 masses = cand
                 break
+    feet = getattr(motion, "feet", None)
+    times = getattr(motion, "times_s", None)
+    if (times is not None and getattr(motion, "com_W", None) is not None
+            and isinstance(feet, dict) and all(
+                hasattr(feet.get(sd), a) for sd in FOOT_INDEX
+                for a in ("p_WS", "yaw_rad", "in_contact"))):
+        # fast path: interpolate the plan's arrays (lola.planning.ideal_motion.IdealMotion)
+        times = np.asarray(times, dtype=float)
+        tc = np.clip(t, times[0], times[-1])
+        lin = lambda arr: np.column_stack(  # noqa: E731
+            [np.interp(tc, times, arr[:, c]) for c in range(arr.shape[1])])
+        com = lin(np.asarray(motion.com_W, dtype=float))
+        pS = np.stack([lin(np.asarray(feet[sd].p_WS, dtype=float)) for sd in FOOT_INDEX])
+        yaw = np.stack([np.interp(tc, times, np.asarray(feet[sd].yaw_rad, dtype=float))
+                        for sd in FOOT_INDEX])
+        idx = np.clip(np.searchsorted(times, tc, side="right") - 1, 0, len(times) - 1)
+        contact = np.stack([np.asarray(feet[sd].in_contact, dtype=bool)[idx]
+                            for sd in FOOT_INDEX])
+        by = getattr(motion, "body_yaw_rad", None)
+        yaw_b0 = float(np.interp(tc[0], times, by)) if by is not None else float(yaw[:, 0].mean())
+        return PredictionTrajectories.from_world_samples(
+            t, com, pS, yaw, contact, masses=masses, yaw_W=yaw_b0 if yaw_W is None else yaw_W)
     com = np.empty((n, 3))
     pS = np.empty((2, n, 3))
     yaw = np.empty((2, n))
