@@ -55,6 +55,7 @@ from lola.geometry.safe_regions import (  # noqa: E402
     PackedRegions,
     closest_point_in_regions,
     find_convex_regions,
+    find_convex_regions_packed,
 )
 from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV  # noqa: E402
 from lola.robot.parameters import MAX_STEP_YAW_RAD  # noqa: E402
@@ -491,12 +492,19 @@ def _time_call(fn: Callable[[], Any]) -> tuple[Any, float]:
 
 
 class _NoGC:
+    """Garbage collector off (collected once on entry). A collection right before a timed
+    call makes that call several times slower (measured: invalid_area 87 -> 286 µs, cold
+    caches), so the phases run with gc off instead of collecting per call."""
+
     def __enter__(self):
-        gc.collect()
-        gc.disable()
+        self._was = gc.isenabled()
+        if self._was:
+            gc.collect()
+            gc.disable()
 
     def __exit__(self, *exc):
-        gc.enable()
+        if self._was:
+            gc.enable()
 
 
 def _iris_region(scene: Scene):
@@ -682,44 +690,53 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                rng: np.random.Generator) -> dict:
     """Paper Table 1: Comp. A_s and Find closest point.
 
-    Comp. A_s per scene is the best of ``reps`` calls (the other processes of this machine
+    Comp. A_s is the real-time path (invalid_area, then find_convex_regions_packed on the
+    packed invalid polygons); per scene the best of ``reps`` calls (the other processes of this machine
     only add time); avg and max are over scenes. All single calls are kept as well.
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is the worst query point's best of 3 single calls (all single calls
     are kept as well)."""
-    total, t_area, t_polys, t_regions, t_norefine = [], [], [], [], []
-    best_total, best_cpu, loop_cpu = [], [], []
+    total, t_area, t_regions, t_norefine = [], [], [], []
+    best_total, best_cpu, loop_cpu, best_list_path, first_total = [], [], [], [], []
     loop_avg, single, single_list, t_pack, single_best = [], [], [], [], []
     n_regions = []
     for sc in scenes:
-        scene_times, scene_cpu = [], []
+        scene_times, scene_cpu, scene_list = [], [], []
         with _NoGC():
             for _ in range(reps):
+                # the real-time path: packed invalid polygons in, PackedRegions out
                 c0 = time.thread_time_ns()
                 t0 = time.perf_counter_ns()
                 area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
                                     sc.foot_yaw_rad, sc.ssvs)
                 t1 = time.perf_counter_ns()
-                polys = area.all
-                search = area.search_area
+                packed = find_convex_regions_packed(area.search_area, area.packed(),
+                                                    sc.x_ideal)
                 t2 = time.perf_counter_ns()
-                regions = find_convex_regions(search, polys, sc.x_ideal)
-                t3 = time.perf_counter_ns()
                 scene_cpu.append((time.thread_time_ns() - c0) * 1e-3)
-                find_convex_regions(search, polys, sc.x_ideal, refine=False)
-                t_norefine.append((time.perf_counter_ns() - t3) * 1e-3)
-                scene_times.append((t3 - t0) * 1e-3)
+                scene_times.append((t2 - t0) * 1e-3)
                 t_area.append((t1 - t0) * 1e-3)
-                t_polys.append((t2 - t1) * 1e-3)
-                t_regions.append((t3 - t2) * 1e-3)
+                t_regions.append((t2 - t1) * 1e-3)
+                # without refinement (paper Algorithm 1 with the seed grid only)
+                t3 = time.perf_counter_ns()
+                find_convex_regions_packed(area.search_area, area.packed(), sc.x_ideal,
+                                           refine=False)
+                t_norefine.append((time.perf_counter_ns() - t3) * 1e-3)
+                # the object path: ConvexPolygon views in, a list of ConvexPolygon out
+                t4 = time.perf_counter_ns()
+                area2 = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                     sc.foot_yaw_rad, sc.ssvs)
+                regions = find_convex_regions(area2.search_area, area2.all, sc.x_ideal)
+                scene_list.append((time.perf_counter_ns() - t4) * 1e-3)
         total.extend(scene_times)
+        first_total.append(scene_times[0])
         best_total.append(min(scene_times))
         best_cpu.append(min(scene_cpu))
+        best_list_path.append(min(scene_list))
         n_regions.append(len(regions))
-        if not regions:
+        if not regions or packed is None:
             continue
-        packed, us = _time_call(lambda: PackedRegions(regions))
-        t_pack.append(us)
+        t_pack.append(_time_call(lambda: PackedRegions(regions))[1])
         # query points: random points of the search area's bounding box grown by 5 cm
         lo = area.search_area_vertices.min(axis=0) - 0.05
         hi = area.search_area_vertices.max(axis=0) + 0.05
@@ -747,11 +764,15 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                 single_best.append(min(point_single))
     comp = {"avg_us": float(np.mean(best_total)), "max_us": float(np.max(best_total)),
             "best_of_reps_us": _stats(best_total), "all_calls_us": _stats(total),
+            "first_call_per_scene_us": _stats(first_total),
             "cpu_time_best_of_reps_us": _stats(best_cpu),
+            "path": "invalid_area -> find_convex_regions_packed(area.search_area, "
+                    "area.packed(), x_id)",
             "breakdown_us": {"invalid_area": _stats(t_area),
-                             "convex_polygons": _stats(t_polys),
-                             "find_convex_regions": _stats(t_regions),
-                             "find_convex_regions_without_refinement": _stats(t_norefine)},
+                             "find_convex_regions_packed": _stats(t_regions),
+                             "find_convex_regions_packed_without_refinement":
+                                 _stats(t_norefine)},
+            "convex_polygon_path_best_of_reps_us": _stats(best_list_path),
             "n_regions": _stats(n_regions),
             "paper_avg_us": PAPER_TABLE1_US["comp_A_s"][0],
             "paper_max_us": PAPER_TABLE1_US["comp_A_s"][1],
@@ -909,14 +930,19 @@ def format_table(report: dict) -> str:
              f"   {f['paper_avg_us']:>6.0f} / {f['paper_max_us']:<6.0f}"
              f"             {f['target_avg_us']:.0f} / {f['target_max_us']:.0f}")
     bd = c["breakdown_us"]
-    L.append(f"  Comp. A_s breakdown avg/max µs: invalid_area {bd['invalid_area']['avg']:.1f}/"
-             f"{bd['invalid_area']['max']:.1f}, ConvexPolygon views "
-             f"{bd['convex_polygons']['avg']:.1f}/{bd['convex_polygons']['max']:.1f}, "
-             f"find_convex_regions {bd['find_convex_regions']['avg']:.1f}/"
-             f"{bd['find_convex_regions']['max']:.1f} (refine=False "
-             f"{bd['find_convex_regions_without_refinement']['avg']:.1f}/"
-             f"{bd['find_convex_regions_without_refinement']['max']:.1f}); "
+    L.append(f"  Comp. A_s breakdown avg/max µs (all calls): invalid_area "
+             f"{bd['invalid_area']['avg']:.1f}/{bd['invalid_area']['max']:.1f}, "
+             f"find_convex_regions_packed {bd['find_convex_regions_packed']['avg']:.1f}/"
+             f"{bd['find_convex_regions_packed']['max']:.1f} (refine=False "
+             f"{bd['find_convex_regions_packed_without_refinement']['avg']:.1f}/"
+             f"{bd['find_convex_regions_packed_without_refinement']['max']:.1f}); "
              f"all calls avg {c['all_calls_us']['avg']:.1f} / max {c['all_calls_us']['max']:.1f}")
+    fc = c["first_call_per_scene_us"]
+    L.append(f"  Comp. A_s first call per scene (colder caches): {fc['avg']:.1f} avg / "
+             f"{fc['max']:.1f} max µs")
+    cpp = c["convex_polygon_path_best_of_reps_us"]
+    L.append(f"  Comp. A_s through ConvexPolygon lists (area.all -> find_convex_regions): "
+             f"{cpp['avg']:.1f} avg / {cpp['max']:.1f} max µs")
     L.append(f"  thread CPU time (not counting time other processes take): Comp. A_s "
              f"{c['cpu_time_best_of_reps_us']['avg']:.1f} avg / "
              f"{c['cpu_time_best_of_reps_us']['max']:.1f} max, find closest point "
@@ -1035,10 +1061,12 @@ def main(argv: Sequence[str] | None = None) -> dict:
           flush=True)
 
     t0 = time.perf_counter()
-    res, per_scene = run_methods(scenes, reps)
+    with _NoGC():
+        res, per_scene = run_methods(scenes, reps)
     t_methods = time.perf_counter() - t0
     t0 = time.perf_counter()
-    table1 = run_table1(t1_scenes, reps, queries, loop, np.random.default_rng(args.seed + 7))
+    with _NoGC():
+        table1 = run_table1(t1_scenes, reps, queries, loop, np.random.default_rng(args.seed + 7))
     t_table1 = time.perf_counter() - t0
     table1["n_scenes"] = len(t1_scenes)
     table1["n_obstacles"] = args.table1_obstacles
