@@ -28,7 +28,7 @@ Empty or missing safe regions (in the modes that need them) keep the ideal footh
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import logging
 import math
 import time
