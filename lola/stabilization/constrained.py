@@ -293,8 +293,10 @@ class FootstepAdapter:
         from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
 
         if self._qp_solver is None:
-            clarabel = ClarabelSolver()
-            self._qp_solver = clarabel if clarabel.available() else OsqpSolver()
+            # OSQP: about 100 us per region here (Clarabel about 240 us); its tolerance does
+            # not matter since every candidate is snapped exactly into its region
+            osqp = OsqpSolver()
+            self._qp_solver = osqp if osqp.available() else ClarabelSolver()
         prog = MathematicalProgram()
         d = prog.NewContinuousVariables(2, "d")
         prog.AddQuadraticCost(H, lin, d, is_convex=True)
