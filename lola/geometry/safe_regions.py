@@ -245,35 +245,37 @@ def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut):
     for k in range(P):
         if active[k]:
             n_active += 1
+    # closest boundary point (edge segment) of every active invalid polygon: the seed is
+    # fixed, so it is computed once and the loop takes the polygons by increasing distance
+    pd2 = np.empty(P)
+    pe = np.empty(P, dtype=np.int64)
+    pt = np.empty(P)
+    for k in range(P):
+        if not active[k]:
+            continue
+        m = on[k]
+        best = np.inf
+        for i in range(m):
+            j = i + 1 if i + 1 < m else 0
+            _, _, d2, t = _closest_on_segment(
+                sx, sy, oV[k, i, 0], oV[k, i, 1], oV[k, j, 0], oV[k, j, 1]
+            )
+            if d2 < best:
+                best = d2
+                pe[k] = i
+                pt[k] = t
+        pd2[k] = best
     n_lines = 0
     while n_active > 0:
-        # closest boundary (edge segment) of the active invalid polygons
+        # closest boundary of the active invalid polygons
         best = np.inf
         bk = -1
-        be = -1
-        bt = 0.0
         for k in range(P):
-            if not active[k]:
-                continue
-            m = on[k]
-            # cheap lower bound of the distance: the largest violated inequality
-            lb = -np.inf
-            for i in range(m):
-                r = oA[k, i, 0] * sx + oA[k, i, 1] * sy - ob[k, i]
-                if r > lb:
-                    lb = r
-            if lb > 0.0 and lb * lb >= best:
-                continue
-            for i in range(m):
-                j = i + 1 if i + 1 < m else 0
-                _, _, d2, t = _closest_on_segment(
-                    sx, sy, oV[k, i, 0], oV[k, i, 1], oV[k, j, 0], oV[k, j, 1]
-                )
-                if d2 < best:
-                    best = d2
-                    bk = k
-                    be = i
-                    bt = t
+            if active[k] and pd2[k] < best:
+                best = pd2[k]
+                bk = k
+        be = pe[bk]
+        bt = pt[bk]
         # lazy deactivation (same result as testing all after each cut): the closest
         # active polygon must still meet the region, else it is inactive
         if n_lines > 0 and _separated(oV[bk], on[bk], buf, n, _SEP_TOL_M):
