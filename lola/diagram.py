@@ -27,6 +27,8 @@ from lola.systems.ideal_motion_system import IdealMotionPlanner
 from lola.systems.local_control import LocalControl, LocalControlConfig
 from lola.systems.monitor import FallCriteria, Monitor
 from lola.systems.push import Push, PushConfig
+from lola.systems.environment import (
+    KnownEnvironment, SafeRegionsConfig, SafeRegionsSystem, environment_from_boxes)
 from lola.systems.sensors import FootForceSensors, ImuConfig, ImuSensor, JointEncoders
 
 _log = logging.getLogger(__name__)
@@ -73,6 +75,42 @@ class BoxObstacle:
 
 
 @dataclass
+class ObserverSettings:
+    """The state observer (paper 5.2): rate and the EKF's measurement noise model."""
+
+    rate_hz: float = 1000.0
+    inclination_noise_std_rad: float = 2e-3
+    rate_noise_std_rad_per_s: float = 1e-2
+
+
+@dataclass
+class AdaptationSettings:
+    """The trajectory adaptation (paper 5.3, 6.3).
+
+    mode: off, unconstrained, projected, penalty or exact. rate_hz: adaptation rate.
+    horizon_s: prediction horizon. step_weight_per_m2: s_p of cost (4).
+    penalty_weight_per_m2: beta of the penalty (15).
+    """
+
+    mode: str = "projected"
+    rate_hz: float = 100.0
+    horizon_s: float = 1.0
+    step_weight_per_m2: float = 0.02
+    penalty_weight_per_m2: float = 100.0
+
+
+@dataclass
+class RobustWalkingConfig:
+    """Robust walking (paper 5, 6): observer, safe regions, trajectory adaptation.
+    enabled: add these systems to the diagram (off: pure walking, as in walk.yaml)."""
+
+    enabled: bool = False
+    observer: ObserverSettings = field(default_factory=ObserverSettings)
+    adaptation: AdaptationSettings = field(default_factory=AdaptationSettings)
+    safe_regions: SafeRegionsConfig = field(default_factory=SafeRegionsConfig)
+
+
+@dataclass
 class VisualizationConfig:
     """meshcat: start Drake's Meshcat (localhost). publish_period_s: visualizer period."""
 
@@ -100,6 +138,7 @@ class Scenario:
     local_control: LocalControlConfig = field(default_factory=LocalControlConfig)
     push: PushConfig = field(default_factory=PushConfig)
     obstacles: list[BoxObstacle] = field(default_factory=list)
+    robust: RobustWalkingConfig = field(default_factory=RobustWalkingConfig)
     fall: FallCriteria = field(default_factory=FallCriteria)
     visualization: VisualizationConfig = field(default_factory=VisualizationConfig)
     #: Monitor sampling period (s) for the report and plots.
@@ -147,6 +186,12 @@ def validate_scenario(s: Scenario) -> None:
     for o in s.obstacles:
         if len(o.center_m) != 3 or len(o.size_m) != 3 or min(o.size_m) <= 0:
             raise ValueError(f"obstacle {o.name!r}: center_m and size_m need 3 values, sizes > 0")
+    modes = ("off", "unconstrained", "projected", "penalty", "exact")
+    if s.robust.adaptation.mode not in modes:
+        raise ValueError(f"robust.adaptation.mode must be one of {modes}, got "
+                         f"{s.robust.adaptation.mode!r}")
+    if not s.robust.adaptation.rate_hz > 0 or not s.robust.observer.rate_hz > 0:
+        raise ValueError("robust: rates must be > 0")
 
 
 def walking_parameters(command: WalkCommand) -> WalkingParameters:
@@ -181,6 +226,11 @@ class WalkDiagram:
     scenario: Scenario
     q0: np.ndarray
     stabilizer_log: object = None
+    #: Robust walking systems (None unless scenario.robust.enabled).
+    observer: object = None
+    adaptation: object = None
+    safe_regions: object = None
+    environment: object = None
     #: The Simulator of the last run (set by lola.experiment.simulate).
     simulator: object = None
 
@@ -257,12 +307,98 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     stabilizer_log = LogVectorOutput(local.GetOutputPort("stabilizer_state"), builder,
                                      publish_period=scenario.monitor_period_s)
     stabilizer_log.set_name("stabilizer_log")
+    robust = None
+    if scenario.robust.enabled:
+        robust = _add_robust_walking(builder, scenario, ideal, imu, local, monitor, q0)
+        if meshcat is not None:
+            from lola.visualization.push_overlay import PushRecoveryOverlay
+            # The robot's SSV collision model (proximity geometry), as in paper Fig. 16.
+            proximity = MeshcatVisualizerParams()
+            proximity.role = Role.kProximity
+            proximity.prefix = "ssv_model"
+            proximity.publish_period = scenario.visualization.publish_period_s
+            MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, proximity)
+            overlay2 = builder.AddNamedSystem("push_recovery_overlay", PushRecoveryOverlay(
+                meshcat, scenario.push, period_s=scenario.visualization.publish_period_s,
+                base_body_index=int(plant.GetBodyByName(BASE_BODY).index())))
+            _, adaptation_sys, regions_sys, _ = robust
+            builder.Connect(regions_sys.GetOutputPort("safe_regions"),
+                            overlay2.GetInputPort("safe_regions"))
+            builder.Connect(adaptation_sys.GetOutputPort("footstep_modification"),
+                            overlay2.GetInputPort("footstep_modification"))
+            builder.Connect(plant.get_body_poses_output_port(),
+                            overlay2.GetInputPort("body_poses"))
+
     diagram = builder.Build()
     diagram.set_name("lola_walk")
     if not _is_connected(diagram, plant, desired_port):
         raise RuntimeError("the plant's desired-state input port is not connected")
-    return WalkDiagram(diagram, plant, scene_graph, lola, local, ideal, monitor, meshcat,
+    walk = WalkDiagram(diagram, plant, scene_graph, lola, local, ideal, monitor, meshcat,
                        params, scenario, q0, stabilizer_log)
+    if robust is not None:
+        walk.observer, walk.adaptation, walk.safe_regions, walk.environment = robust
+    return walk
+
+
+def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor, q0):
+    """Known environment, safe regions, state observer and trajectory adaptation (paper
+    Fig. 2 and 13), connected to the ideal motion and the local control."""
+    from lola.stabilization.adaptation import AdaptationConfig
+    from lola.stabilization.observer import ObserverConfig
+    from lola.stabilization.prediction_model import PredictionModelConfig
+    from lola.systems.stabilization import (
+        StateObserverSystem, TrajectoryAdaptationConfig, TrajectoryAdaptationSystem)
+
+    r = scenario.robust
+    cfc = scenario.local_control.contact_force_control
+    # The prediction model's stabilizing torque T_s models the contact force control.
+    kp = cfc.inclination_kp_Nm_per_rad if cfc.enabled else 0.0
+    kd = cfc.inclination_kd_Nms_per_rad if cfc.enabled else 0.0
+    # Its saturation is what the feet can produce: the weight at the edge of the sole (the
+    # CoP can move half a foot length forward and half a foot width sideways), 80 % of it.
+    from lola.robot.parameters import FOOT_LENGTH_M, FOOT_WIDTH_M, SEGMENT_MASSES_KG
+    weight_N = 9.81 * sum(SEGMENT_MASSES_KG.values())
+    t_max = (0.8 * weight_N * 0.5 * FOOT_LENGTH_M, 0.8 * weight_N * 0.5 * FOOT_WIDTH_M)
+    model = PredictionModelConfig(
+        stabilizer_kp_Nm_per_rad=(kp, kp), stabilizer_kd_Nms_per_rad=(kd, kd),
+        stabilizer_max_torque_Nm=(min(t_max[0], cfc.max_moment_Nm),
+                                  min(t_max[1], cfc.max_moment_Nm)))
+    env = environment_from_boxes(scenario.obstacles)
+    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
+    regions = builder.AddNamedSystem("safe_regions", SafeRegionsSystem(
+        r.safe_regions, ideal.initial_plan, env))
+    observer = builder.AddNamedSystem("state_observer", StateObserverSystem(
+        ObserverConfig(dt_s=1.0 / r.observer.rate_hz, model=model,
+                       inclination_noise_std_rad=r.observer.inclination_noise_std_rad,
+                       rate_noise_std_rad_per_s=r.observer.rate_noise_std_rad_per_s),
+        ideal.initial_plan, R_BI=local.ik.imu_rotation_in_body()))
+    a = r.adaptation
+    w = (a.step_weight_per_m2, a.step_weight_per_m2)
+    adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
+        TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz),
+        AdaptationConfig(horizon_s=a.horizon_s, model=model, step_weights_per_m2=w,
+                         penalty_weight_per_m2=a.penalty_weight_per_m2),
+        ideal.initial_plan, regions.compute(ideal.initial_plan, env)))
+    builder.Connect(known.GetOutputPort("environment"), regions.GetInputPort("environment"))
+    builder.Connect(ideal.GetOutputPort("ideal_motion"), regions.GetInputPort("ideal_motion"))
+    builder.Connect(ideal.GetOutputPort("ideal_motion"), observer.GetInputPort("ideal_motion"))
+    builder.Connect(imu.GetOutputPort("orientation_wxyz"),
+                    observer.GetInputPort("imu_orientation_wxyz"))
+    builder.Connect(imu.GetOutputPort("angular_velocity_I_rad_per_s"),
+                    observer.GetInputPort("imu_angular_velocity"))
+    builder.Connect(ideal.GetOutputPort("ideal_motion"), adaptation.GetInputPort("ideal_motion"))
+    builder.Connect(observer.GetOutputPort("estimate"), adaptation.GetInputPort("estimate"))
+    builder.Connect(regions.GetOutputPort("safe_regions"),
+                    adaptation.GetInputPort("safe_regions"))
+    mod = adaptation.GetOutputPort("footstep_modification")
+    for sink in (local, ideal, observer, monitor):
+        builder.Connect(mod, sink.GetInputPort("footstep_modification"))
+    from pydrake.systems.primitives import LogVectorOutput
+    log = LogVectorOutput(observer.GetOutputPort("estimate"), builder,
+                          publish_period=scenario.monitor_period_s)
+    log.set_name("observer_log")
+    observer.log = log
+    return observer, adaptation, regions, env
 
 
 def initial_configuration(plant, scenario: Scenario, target) -> np.ndarray:

@@ -42,6 +42,13 @@ class ContactForceControlConfig:
     leak_time_constant_s: modifications decay to zero with this time constant.
     max_rotation_rad, max_height_m: saturation of the modifications.
     contact_threshold_N: a foot with less normal force is not treated as in contact.
+    landing_compensation: while a foot swings, rotate its target about the stance foot by
+    the negative inclination error (weighted by ``swing_weight``), so it lands flat and
+    where planned on the real, tilted robot; the offset then leaks out in stance, which
+    brings the upper body back upright (our addition; the paper adapts the final foot
+    orientation in the trajectory adaptation, Wittmann et al. 2015b).
+    max_landing_rotation_rad: saturation of that rotation. landing_time_constant_s: its
+    first-order filter.
     """
 
     enabled: bool = True
@@ -54,29 +61,43 @@ class ContactForceControlConfig:
     max_rotation_rad: float = 0.15
     max_height_m: float = 0.03
     contact_threshold_N: float = 30.0
+    landing_compensation: bool = True
+    max_landing_rotation_rad: float = 0.35
+    landing_time_constant_s: float = 0.02
 
 
 @dataclass
 class ContactForceControlState:
-    """Per-foot modifications: rotation (roll, pitch) in rad and height in m."""
+    """Per-foot modifications: rotation (roll, pitch about the W axes, rad) and position
+    offset (W, m; z is the height of the force control, x and y come from the landing
+    compensation)."""
 
     rotation_rad: dict
-    height_m: dict
+    position_m: dict
 
     @staticmethod
     def zero() -> "ContactForceControlState":
         return ContactForceControlState(
-            {s: np.zeros(2) for s in SIDES}, {s: 0.0 for s in SIDES})
+            {s: np.zeros(2) for s in SIDES}, {s: np.zeros(3) for s in SIDES})
+
+    @property
+    def height_m(self) -> dict:
+        return {s: float(self.position_m[s][2]) for s in SIDES}
 
     def to_vector(self) -> np.ndarray:
-        return np.array([*self.rotation_rad["right"], self.height_m["right"],
-                         *self.rotation_rad["left"], self.height_m["left"]])
+        """[rot_right (2), pos_right (3), rot_left (2), pos_left (3)]."""
+        return np.concatenate([self.rotation_rad["right"], self.position_m["right"],
+                               self.rotation_rad["left"], self.position_m["left"]])
 
     @staticmethod
     def from_vector(x: np.ndarray) -> "ContactForceControlState":
+        x = np.asarray(x, dtype=float)
         return ContactForceControlState(
-            {"right": np.array(x[0:2]), "left": np.array(x[3:5])},
-            {"right": float(x[2]), "left": float(x[5])})
+            {"right": x[0:2].copy(), "left": x[5:7].copy()},
+            {"right": x[2:5].copy(), "left": x[7:10].copy()})
+
+
+STATE_SIZE = 10
 
 
 def desired_foot_wrenches(
@@ -142,6 +163,17 @@ def inclination_moment(
     return m
 
 
+def _rotation_xy(theta_xy: np.ndarray) -> np.ndarray:
+    """Rotation matrix of the small rotation vector (theta_x, theta_y, 0) (Rodrigues)."""
+    th = np.array([theta_xy[0], theta_xy[1], 0.0])
+    a = float(np.linalg.norm(th))
+    if a < 1e-12:
+        return np.eye(3)
+    k = th / a
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(a) * K + (1.0 - np.cos(a)) * (K @ K)
+
+
 def update_contact_force_control(
     state: ContactForceControlState,
     config: ContactForceControlConfig,
@@ -155,11 +187,13 @@ def update_contact_force_control(
     inclination_rad: np.ndarray,
     inclination_rate_rad_per_s: np.ndarray,
     total_normal_force_N: float,
+    swing_weight: dict | None = None,
 ) -> tuple[ContactForceControlState, dict]:
     """One stabilizer cycle. Returns the new state and diagnostics.
 
     measured_wrench_S: {side: (6,) [tau; f] about the sole origin in the sole frame}.
     R_WS: desired sole orientations (to express the measured wrenches in W axes).
+    swing_weight: {side: 0..1} weight of the landing compensation of a swinging foot.
     """
     if not config.enabled:
         return ContactForceControlState.zero(), {}
@@ -167,7 +201,8 @@ def update_contact_force_control(
             inclination_rate_rad_per_s))):
         inclination_rad = np.zeros(2)
         inclination_rate_rad_per_s = np.zeros(2)
-    moment = inclination_moment(inclination_rad, inclination_rate_rad_per_s, config)
+    incl = np.asarray(inclination_rad[:2], dtype=float)
+    moment = inclination_moment(incl, inclination_rate_rad_per_s, config)
     f_d, tau_d = desired_foot_wrenches(
         p_WCoP_ref, p_WS, planned_contact, total_normal_force_N, moment)
     measured = {}
@@ -181,28 +216,44 @@ def update_contact_force_control(
                for s in SIDES}
     leak = dt_s / config.leak_time_constant_s
     rot = {}
-    height = {}
+    pos = {}
     for s in SIDES:
         r = state.rotation_rad[s] * (1.0 - leak)
-        if contact[s]:
-            err = tau_d[s] - measured[s][0][:2]
-            r = r - config.torque_gain_rad_per_Nms * err * dt_s
-        rot[s] = np.clip(r, -config.max_rotation_rad, config.max_rotation_rad)
-        height[s] = state.height_m[s] * (1.0 - leak)
+        p = state.position_m[s] * (1.0 - leak)
+        other = "left" if s == "right" else "right"
+        if not planned_contact[s] and config.landing_compensation and planned_contact[other]:
+            # Swing: land flat and where planned on the tilted robot.
+            w = 1.0 if swing_weight is None else float(swing_weight.get(s, 1.0))
+            theta = -w * np.clip(incl, -config.max_landing_rotation_rad,
+                                 config.max_landing_rotation_rad)
+            rel = np.asarray(p_WS[s], dtype=float) - np.asarray(p_WS[other], dtype=float)
+            p_target = _rotation_xy(theta) @ rel - rel
+            a = min(1.0, dt_s / config.landing_time_constant_s)
+            r = state.rotation_rad[s] + a * (theta - state.rotation_rad[s])
+            p = state.position_m[s] + a * (p_target - state.position_m[s])
+            limit = config.max_landing_rotation_rad
+        else:
+            if contact[s]:
+                err = tau_d[s] - measured[s][0][:2]
+                r = r - config.torque_gain_rad_per_Nms * err * dt_s
+            limit = max(config.max_rotation_rad, config.max_landing_rotation_rad
+                        if config.landing_compensation else 0.0)
+        rot[s] = np.clip(r, -limit, limit)
+        pos[s] = p
     if contact["right"] and contact["left"]:
         err = (f_d["left"] - f_d["right"]) - (measured["left"][1][2] - measured["right"][1][2])
         dz = config.force_gain_m_per_Ns * err * dt_s
-        height["left"] -= 0.5 * dz
-        height["right"] += 0.5 * dz
+        pos["left"][2] -= 0.5 * dz
+        pos["right"][2] += 0.5 * dz
     for s in SIDES:
-        height[s] = float(np.clip(height[s], -config.max_height_m, config.max_height_m))
+        pos[s][2] = float(np.clip(pos[s][2], -config.max_height_m, config.max_height_m))
     diagnostics = {"moment_Nm": moment, "desired_force_N": f_d, "desired_torque_Nm": tau_d,
                    "contact": contact}
-    return ContactForceControlState(rot, height), diagnostics
+    return ContactForceControlState(rot, pos), diagnostics
 
 
 def foot_offsets(state: ContactForceControlState) -> dict:
     """The modifications as IK foot offsets: {side: (dp_W (3,), drpy_W (3,))}."""
-    return {s: (np.array([0.0, 0.0, state.height_m[s]]),
+    return {s: (np.asarray(state.position_m[s], dtype=float).copy(),
                 np.array([state.rotation_rad[s][0], state.rotation_rad[s][1], 0.0]))
             for s in SIDES}

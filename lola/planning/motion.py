@@ -50,6 +50,27 @@ class PlannedMotion:
     def global_step(self, local_index: int) -> int:
         return self.first_step_index + local_index
 
+    def prediction_trajectories(self, grid_dt_s: float = 0.005):
+        """The plan's trajectories in the frame T for the prediction models (paper 5.1),
+        over the whole plan; built on first use and shared (the plan is immutable)."""
+        cached = self.__dict__.get("_prediction_trajectories")
+        if cached is None or cached[0] != grid_dt_s:
+            from lola.stabilization.prediction_model import build_prediction_trajectories
+
+            m = self.motion
+            tr = build_prediction_trajectories(m, m.t0_s, m.t_end_s, grid_dt_s)
+            cached = (grid_dt_s, tr)
+            object.__setattr__(self, "_prediction_trajectories", cached)
+        return cached[1]
+
+    def global_step_at_touchdown(self, t_touchdown_s: float, tol_s: float = 1e-6) -> int | None:
+        """The global index of the step of this plan that touches down at t_touchdown_s."""
+        ends = self.motion.step_end_times_s
+        for k, t in enumerate(ends):
+            if abs(float(t) - t_touchdown_s) <= tol_s:
+                return self.first_step_index + k
+        return None
+
     def step_times(self, global_index: int) -> tuple[float, float, float] | None:
         """(start, lift-off, touch-down) times of a global step if it is in this plan."""
         k = global_index - self.first_step_index

@@ -69,6 +69,8 @@ class SafeRegionsSystem(LeafSystem):
             "ideal_motion", AbstractValue.Make(initial_plan))
         self._env_port = self.DeclareAbstractInputPort(
             "environment", AbstractValue.Make(environment))
+        #: Every SafeRegions computed, by global step index (for plots and reports).
+        self.history: dict = {}
         initial = self.compute(initial_plan, environment)
         self._regions_index = self.DeclareAbstractState(AbstractValue.Make(initial))
         self._plan_id_index = self.DeclareDiscreteState(np.array([initial_plan.plan_id]))
@@ -88,6 +90,7 @@ class SafeRegionsSystem(LeafSystem):
             max_step_over_height_m=self._config.max_step_over_height_m,
             n_circle=self._config.n_circle)
         TIMING.record("safe_regions", result.compute_time_us)
+        self.history[result.step_index] = result
         return result
 
     def _Update(self, context, state):

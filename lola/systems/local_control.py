@@ -15,6 +15,7 @@ from pydrake.systems.framework import LeafSystem
 
 from lola.control.contact_force_control import (
     ContactForceControlConfig,
+    STATE_SIZE as CFC_STATE_SIZE,
     ContactForceControlState,
     foot_offsets,
     update_contact_force_control,
@@ -79,14 +80,14 @@ class LocalControl(LeafSystem):
         }
         self._encoder_port = self.DeclareVectorInputPort("joint_position", NUM_JOINTS)
         # Discrete state: [q_d (nq), v_joints_d (24), stabilizer (6)].
-        x0 = np.concatenate([q0_full, np.zeros(NUM_JOINTS), np.zeros(6)])
+        x0 = np.concatenate([q0_full, np.zeros(NUM_JOINTS), np.zeros(CFC_STATE_SIZE)])
         self._state = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt_s, 0.0, self._Update)
         self.DeclareVectorOutputPort(
             "desired_state", 2 * NUM_JOINTS, self._CalcDesiredState,
             prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort(
-            "stabilizer_state", 6, self._CalcStabilizerState,
+            "stabilizer_state", CFC_STATE_SIZE, self._CalcStabilizerState,
             prerequisites_of_calc={self.xd_ticket()})
         self._last_diagnostics: dict = {}
 
@@ -131,6 +132,7 @@ class LocalControl(LeafSystem):
             inclination_rad=incl[:2],
             inclination_rate_rad_per_s=rate[:2],
             total_normal_force_N=self._mass_kg * 9.81,
+            swing_weight=_swing_weights(plan, t, feet),
         )
         diag["inclination_rad"] = incl[:2]
         self._last_diagnostics = diag
@@ -152,6 +154,21 @@ class LocalControl(LeafSystem):
         q_j = self._ik.joint_positions(x[: self._nq])
         v_j = x[self._nq: self._nq + NUM_JOINTS]
         output.SetFromVector(np.concatenate([q_j, v_j]))
+
+
+def _swing_weights(plan, t_s: float, feet: dict) -> dict:
+    """Landing-compensation weight of each swinging foot: 0 at lift-off rising smoothly to
+    1 at mid-swing (a stance foot: 0)."""
+    out = {}
+    support, k, _, swing = plan.motion.gait_phase(t_s)
+    for side in feet:
+        out[side] = 0.0
+    if swing is not None and 0 <= k < len(plan.motion.step_liftoff_times_s):
+        t_lift = float(plan.motion.step_liftoff_times_s[k])
+        t_td = float(plan.motion.step_end_times_s[k])
+        s = min(1.0, max(0.0, (t_s - t_lift) / max(0.5 * (t_td - t_lift), 1e-6)))
+        out[swing] = s * s * (3.0 - 2.0 * s)
+    return out
 
 
 def _quat_to_R(q: np.ndarray) -> np.ndarray:

@@ -1,0 +1,29 @@
+# Push recovery among obstacles (paper 7.2 and experiment 1 of 7.3, Fig. 14-21).
+# LOLA walks in place; a box stands close in front of its left foot; a push in the walking
+# direction comes at t = 5 s. The box limits the first modified step (left), the next step
+# (right) makes the large modification.
+plant:
+  time_step: 0.001
+  discrete_contact_approximation: sap
+walk:
+  pattern: in_place
+  steps: 14
+  step_time_s: 0.8
+  double_support_ratio: 0.2
+  com_height_m: 0.9
+  swing_height_m: 0.05
+push:
+  impulse_Ns: 40.0
+  duration_s: 0.1
+  time_s: 5.0
+  direction_deg: 0.0
+obstacles:
+  - name: box
+    center_m: [0.33, 0.12, 0.10]
+    size_m: [0.08, 0.20, 0.20]
+    yaw_deg: 0.0
+robust:
+  enabled: true
+  adaptation:
+    mode: projected
+    rate_hz: 100.0

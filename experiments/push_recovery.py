@@ -1,0 +1,105 @@
+"""Push recovery among obstacles: paper 7.2 and experiment 1 of 7.3 (Fig. 14-21).
+
+LOLA walks in place with a box close in front of its left foot; at t = 5 s a push in the
+walking direction hits its upper body. The trajectory adaptation modifies the next
+footholds within the safe regions: the box limits the first modified step, the next step
+makes the large modification.
+
+    python experiments/push_recovery.py                        # Meshcat view (localhost)
+    python experiments/push_recovery.py --no-meshcat --report r.json --plots out/
+    python experiments/push_recovery.py --adaptation unconstrained   # steps into the box
+    python experiments/push_recovery.py --adaptation off              # falls
+    python experiments/push_recovery.py --no-obstacle --impulse 45 --push-direction 90
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
+from lola.experiment import (  # noqa: E402
+    add_common_arguments, save_html, simulate, start_meshcat, write_json)
+from lola.push_recovery import push_recovery_report  # noqa: E402
+
+MODES = ("off", "unconstrained", "projected", "penalty", "exact")
+
+
+def parse_args(argv=None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_common_arguments(parser, REPO / "diagrams" / "push_recovery.yaml")
+    parser.add_argument("--adaptation", choices=MODES, help="footstep adaptation mode "
+                        "(default: the scenario's, projected)")
+    parser.add_argument("--impulse", type=float, help="push impulse (N s)")
+    parser.add_argument("--push-time", type=float, help="push start (s)")
+    parser.add_argument("--push-duration", type=float, help="push duration (s)")
+    parser.add_argument("--push-direction", type=float, help="push direction (deg, 0 = +x)")
+    parser.add_argument("--no-obstacle", action="store_true", help="remove the obstacles")
+    parser.add_argument("--imu-noise", type=float, metavar="RAD",
+                        help="IMU orientation noise std (rad); rate noise 10x per s")
+    return parser.parse_args(argv)
+
+
+def scenario_from_args(args):
+    scenario = load_scenario(args.scenario, text=args.scenario_text)
+    if args.adaptation:
+        scenario.robust.adaptation.mode = args.adaptation
+    if args.impulse is not None:
+        scenario.push.impulse_Ns = args.impulse
+    if args.push_time is not None:
+        scenario.push.time_s = args.push_time
+    if args.push_duration is not None:
+        scenario.push.duration_s = args.push_duration
+    if args.push_direction is not None:
+        scenario.push.direction_deg = args.push_direction
+    if args.no_obstacle:
+        scenario.obstacles = []
+    if args.imu_noise is not None:
+        scenario.imu.orientation_noise_std_rad = args.imu_noise
+        scenario.imu.rate_noise_std_rad_per_s = 10.0 * args.imu_noise
+    return scenario
+
+
+def run(args) -> dict:
+    scenario = scenario_from_args(args)
+    meshcat = None if args.no_meshcat else start_meshcat()
+    walk = build_walk_diagram(scenario, meshcat=meshcat)
+    if meshcat is not None:
+        from lola.visualization.push_overlay import add_static_scene
+        add_static_scene(meshcat, walk)
+    duration = args.duration or scenario.simulation_time_s or (
+        walk.ideal_motion.motion.t_end_s + 0.5)
+    if args.test:
+        duration = min(duration, scenario.push.time_s + 2.5)
+    sim = simulate(walk, duration, record=args.html is not None)
+    report = push_recovery_report(walk, sim)
+    print(f"adaptation: {report['adaptation']}  fell: {report['fell']}  "
+          f"collisions: {len(report['collisions'])}  "
+          f"min clearance: {report['min_obstacle_clearance_m']}  "
+          f"max inclination error: {report['max_inclination_error_rad']:.4f} rad  "
+          f"real-time factor: {report['real_time_factor']:.2f}")
+    if args.report:
+        write_json(args.report, report)
+    if args.html and meshcat is not None:
+        save_html(meshcat, args.html)
+    if args.plots:
+        from lola.visualization.push_plots import plot_push_recovery
+        for p in plot_push_recovery(walk, report, args.plots):
+            print(f"plot: {p}")
+    return report
+
+
+def main(argv=None) -> int:
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    run(parse_args(argv))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

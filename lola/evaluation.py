@@ -1,0 +1,72 @@
+"""Evaluation of a push-recovery run (the experimenter's view, from the true state):
+foot-obstacle collisions and clearance, inclination errors, executed footholds."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lola.geometry.polygon import ConvexPolygon
+from lola.robot.parameters import FOOT_OUTLINE_M
+
+
+def foot_polygon(x_m: float, y_m: float, yaw_rad: float) -> ConvexPolygon:
+    """The foot outline (heel part and toe) on the ground at a sole pose."""
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    R = np.array([[c, -s], [s, c]])
+    return ConvexPolygon(FOOT_OUTLINE_M @ R.T + np.array([x_m, y_m]))
+
+
+def box_footprint(center_m, size_m, yaw_deg: float) -> ConvexPolygon:
+    """The ground footprint of a box obstacle."""
+    hx, hy = 0.5 * size_m[0], 0.5 * size_m[1]
+    c, s = math.cos(math.radians(yaw_deg)), math.sin(math.radians(yaw_deg))
+    R = np.array([[c, -s], [s, c]])
+    corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ R.T
+    return ConvexPolygon(corners + np.asarray(center_m[:2], dtype=float))
+
+
+def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
+    """Distance between two convex polygons (m): the closest points of disjoint convex
+    polygons include a vertex of one of them. Negative when they overlap (minus the depth
+    of the deepest vertex inside the other polygon)."""
+    inter = a.intersection(b)
+    if inter is not None and inter.area > 1e-12:
+        depth = max([-b.signed_distance(v) for v in a.vertices]
+                    + [-a.signed_distance(v) for v in b.vertices] + [0.0])
+        return -depth
+    return float(min([max(b.signed_distance(v), 0.0) for v in a.vertices]
+                     + [max(a.signed_distance(v), 0.0) for v in b.vertices]))
+
+
+def foot_obstacle_contacts(times_s, soles: dict, footprints: list[ConvexPolygon],
+                           heights_m: list[float], ground_clearance_m: float = 0.005):
+    """Per foot and sample, clearance between the foot outline and each obstacle footprint,
+    counted only while the sole is lower than the obstacle's top.
+
+    soles: {side: (n, 6) [x, y, z, roll, pitch, yaw]}. Returns (min clearance (m),
+    collisions: list of {"foot", "t_s", "obstacle", "overlap_m"} per stance phase that
+    overlapped an obstacle footprint on the ground).
+    """
+    min_clear = math.inf
+    collisions = []
+    for side, arr in soles.items():
+        arr = np.asarray(arr)
+        in_collision = False
+        for i, row in enumerate(arr):
+            fp = foot_polygon(row[0], row[1], row[5])
+            for j, (ob, h) in enumerate(zip(footprints, heights_m)):
+                if row[2] > h:
+                    continue
+                c = polygon_clearance_m(fp, ob)
+                min_clear = min(min_clear, c)
+                if c < 0.0 and row[2] < ground_clearance_m:
+                    if not in_collision:
+                        collisions.append({"foot": side, "t_s": float(times_s[i]),
+                                           "obstacle": j, "overlap_m": -c})
+                    in_collision = True
+                    break
+            else:
+                in_collision = False
+    return (None if min_clear == math.inf else float(min_clear)), collisions

@@ -1,0 +1,82 @@
+"""The push-recovery report (experiments/push_recovery.py): what happened, measured."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from lola.evaluation import box_footprint, foot_obstacle_contacts
+from lola.experiment import walk_report
+from lola.planning.motion import executed_footholds
+from lola.stabilization.observer import inclinations_from_orientation
+
+
+def _rpy_to_R(rpy) -> np.ndarray:
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
+                              math.cos(y), math.sin(y))
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def push_recovery_report(walk, sim: dict) -> dict:
+    """walk_report plus collisions, clearance, inclination errors, push, adaptation and the
+    ideal and executed foothold of every step."""
+    report = walk_report(walk, sim)
+    s = walk.scenario
+    m = walk.monitor
+    t = np.asarray(m.t)
+    soles = {side: np.asarray(m.soles[side]) for side in ("right", "left")}
+    footprints = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
+    heights = [o.center_m[2] + 0.5 * o.size_m[2] for o in s.obstacles]
+    clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights)
+    # Inclination errors (true state) in the heading axes, against upright.
+    incl = np.array([inclinations_from_orientation(_rpy_to_R(rpy))[0] for rpy in m.rpy_WB])
+    report["collisions"] = collisions
+    report["min_obstacle_clearance_m"] = clearance
+    report["max_inclination_error_rad"] = float(np.max(np.abs(incl))) if len(incl) else 0.0
+    report["max_inclination_error_x_rad"] = float(np.max(np.abs(incl[:, 0]))) if len(incl) else 0.0
+    report["max_inclination_error_y_rad"] = float(np.max(np.abs(incl[:, 1]))) if len(incl) else 0.0
+    report["push"] = {"impulse_ns": s.push.impulse_Ns, "duration_s": s.push.duration_s,
+                      "direction_deg": s.push.direction_deg, "time_s": s.push.time_s}
+    report["adaptation"] = s.robust.adaptation.mode if s.robust.enabled else "off"
+    plan = m.plan
+    executed = executed_footholds(plan, m.modification) if plan is not None else {}
+    steps = []
+    for i, ideal in enumerate(walk.walking_parameters.steps):
+        e = executed.get(i)
+        mod = m.modifications.get(i)
+        steps.append({
+            "index": i, "foot": ideal.foot,
+            "ideal": {"x": ideal.x_m, "y": ideal.y_m, "yaw": ideal.yaw_rad},
+            "executed": None if e is None else {"x": e.x_m, "y": e.y_m, "yaw": e.yaw_rad},
+            "delta_L_m": None if mod is None else [float(v) for v in mod.delta_L_W],
+            "delta_L_unconstrained_m": None if mod is None else [
+                float(v) for v in mod.delta_L_unconstrained_W],
+        })
+    report["footholds"] = steps
+    report["modified_steps"] = [st["index"] for st in steps
+                                if st["delta_L_m"] is not None
+                                and np.linalg.norm(st["delta_L_m"]) > 0.01]
+    obs_log = getattr(walk.observer, "log", None) if walk.observer is not None else None
+    if obs_log is not None and walk.simulator is not None:
+        log = obs_log.FindLog(walk.simulator.get_context())
+        tl, data = log.sample_times(), log.data()
+        if len(tl) and len(t):
+            est_x = np.interp(t, tl, data[1])
+            est_y = np.interp(t, tl, data[5])
+            err = np.stack([est_x - incl[:, 0], est_y - incl[:, 1]], axis=1)
+            mask = t > 0.05
+            report["observer_inclination_rms_error_rad"] = [
+                float(np.sqrt(np.mean(err[mask, k] ** 2))) for k in range(2)]
+            report["observer_max_disturbance_Nm"] = [float(np.max(np.abs(data[8]))),
+                                                     float(np.max(np.abs(data[9])))]
+    adaptation = walk.adaptation
+    if adaptation is not None and adaptation.history:
+        times_us = [h[4].compute_time_s * 1e6 for h in adaptation.history]
+        report["adapt_compute_us"] = {"avg": float(np.mean(times_us)),
+                                      "max": float(np.max(times_us)),
+                                      "count": len(times_us)}
+    return report

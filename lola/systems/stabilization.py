@@ -1,0 +1,221 @@
+"""Robust walking as Drake systems (paper 5, 6.3): the state observer (1 kHz) and the
+model-predictive trajectory adaptation within safe regions (about 100 Hz).
+
+The algorithms live in ``lola.stabilization``; these systems feed them the IMU, the plan
+and the safe regions, and hold their results. The EKF and the optimiser's warm start are
+kept on the system objects (one simulation per diagram); everything the rest of the
+diagram reads is in the context.
+"""
+
+from dataclasses import dataclass, field
+import logging
+import math
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+
+from lola.planning.motion import FootstepModification, PlannedMotion
+from lola.stabilization.adaptation import AdaptationConfig
+from lola.stabilization.constrained import MODES, FootstepAdapter
+from lola.stabilization.observer import (
+    InclinationObserver,
+    ObserverConfig,
+    inclinations_from_orientation,
+)
+from lola.stabilization.prediction_model import FootOffsets
+from lola.systems.timing import timed
+
+_log = logging.getLogger(__name__)
+
+FOOT_INDEX = {"right": 0, "left": 1}
+
+
+def foot_offsets_T(modification: FootstepModification | None, trajectories, t_s: float
+                   ) -> FootOffsets:
+    """The feet's current modification state in the heading axes of T."""
+    if modification is None:
+        return FootOffsets()
+    f = FOOT_INDEX[modification.foot]
+    p, v, a = modification.evaluate(t_s)
+    pos = np.zeros((2, 2))
+    vel = np.zeros((2, 2))
+    acc = np.zeros((2, 2))
+    target = np.zeros((2, 2))
+    t_end = np.full(2, -np.inf)
+    pos[f] = trajectories.world_to_heading(p)
+    vel[f] = trajectories.world_to_heading(v)
+    acc[f] = trajectories.world_to_heading(a)
+    target[f] = trajectories.world_to_heading(modification.delta_L_W)
+    t_end[f] = modification.t1_s
+    return FootOffsets(pos, vel, acc, target, t_end)
+
+
+def _quat_to_R(q: np.ndarray) -> np.ndarray | None:
+    q = np.asarray(q, dtype=float)
+    n = float(np.linalg.norm(q))
+    if not (math.isfinite(n) and n > 1e-9):
+        return None
+    w, x, y, z = q / n
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+class StateObserverSystem(LeafSystem):
+    """The EKF state observer (paper 5.2) at the IMU rate.
+
+    Inputs: ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, IMU frame),
+    ``ideal_motion`` (PlannedMotion), ``footstep_modification`` (optional).
+    Output ``estimate`` (10): [z0_x (z, phi, zdot, phidot), z0_y (...), tau_d_x, tau_d_y]
+    in the heading axes of T (m, rad, m/s, rad/s, N m).
+    """
+
+    def __init__(self, config: ObserverConfig, initial_plan: PlannedMotion,
+                 R_BI: np.ndarray = np.eye(3)):
+        super().__init__()
+        self._config = config
+        self._observer = InclinationObserver(config)
+        self._R_BI = np.asarray(R_BI, dtype=float)
+        self._imu_q = self.DeclareVectorInputPort("imu_orientation_wxyz", 4)
+        self._imu_w = self.DeclareVectorInputPort("imu_angular_velocity", 3)
+        self._plan_port = self.DeclareAbstractInputPort(
+            "ideal_motion", AbstractValue.Make(initial_plan))
+        self._mod_port = self.DeclareAbstractInputPort(
+            "footstep_modification", AbstractValue.Make(object()))
+        self._state = self.DeclareDiscreteState(10)
+        self.DeclarePeriodicDiscreteUpdateEvent(config.dt_s, 0.0, self._Update)
+        self.DeclareInitializationDiscreteUpdateEvent(self._Initialize)
+        self.DeclareStateOutputPort("estimate", self._state)
+
+    def _Initialize(self, context, discrete_state):
+        self._observer.reset()
+        discrete_state.get_mutable_vector(self._state).set_value(np.zeros(10))
+
+    @timed("state_observer")
+    def _Update(self, context, discrete_state):
+        t = context.get_time()
+        plan: PlannedMotion = self._plan_port.Eval(context)
+        tr = plan.prediction_trajectories()
+        mod = None
+        if self._mod_port.HasValue(context):
+            v = self._mod_port.Eval(context)
+            mod = v if isinstance(v, FootstepModification) else None
+        R_WI = _quat_to_R(self._imu_q.Eval(context))
+        w_I = np.asarray(self._imu_w.Eval(context), dtype=float)
+        if R_WI is None:
+            phi = np.full(2, np.nan)
+            phidot = np.full(2, np.nan)
+        else:
+            R_WB = R_WI @ self._R_BI.T
+            phi, phidot = inclinations_from_orientation(R_WB, R_WI @ w_I, tr.yaw_W)
+        if not (tr.t_s[0] <= t <= tr.t_s[-1]):
+            return  # outside the plan's span (before the first sample)
+        est = self._observer.update(t, phi, phidot, tr, foot_offsets_T(mod, tr, t))
+        discrete_state.get_mutable_vector(self._state).set_value(
+            np.concatenate([est.z[0], est.z[1], est.disturbance_Nm]))
+
+
+@dataclass
+class TrajectoryAdaptationConfig:
+    """mode: off, unconstrained, projected, penalty or exact (paper 6.3; exact is ours).
+    rate_hz: adaptation rate (the paper: Adapt runs during each step, about 100 Hz).
+    use_disturbance_estimate: feed the observer's disturbance torque into the prediction."""
+
+    mode: str = "projected"
+    rate_hz: float = 100.0
+    use_disturbance_estimate: bool = False
+
+
+class TrajectoryAdaptationSystem(LeafSystem):
+    """Model-predictive footstep adaptation within safe regions (paper 5.3, 6.3).
+
+    Inputs: ``ideal_motion`` (PlannedMotion), ``estimate`` (10, from the observer),
+    ``safe_regions`` (SafeRegions). Output ``footstep_modification``: the current
+    FootstepModification (abstract).
+    """
+
+    def __init__(self, config: TrajectoryAdaptationConfig, adaptation: AdaptationConfig,
+                 initial_plan: PlannedMotion, initial_regions):
+        super().__init__()
+        if config.mode not in MODES:
+            raise ValueError(f"trajectory adaptation mode must be one of {MODES}, got "
+                             f"{config.mode!r}")
+        self._config = config
+        self._adapter = FootstepAdapter(adaptation)
+        self._plan_port = self.DeclareAbstractInputPort(
+            "ideal_motion", AbstractValue.Make(initial_plan))
+        self._estimate_port = self.DeclareVectorInputPort("estimate", 10)
+        self._regions_port = self.DeclareAbstractInputPort(
+            "safe_regions", AbstractValue.Make(initial_regions))
+        self._mod_index = self.DeclareAbstractState(AbstractValue.Make(_NONE))
+        self.DeclareStateOutputPort("footstep_modification", self._mod_index)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / config.rate_hz, 0.0, self._Update)
+        #: (t, step_index, delta_L_unconstrained_W (2,), delta_L_W (2,), result) per update.
+        self.history: list = []
+
+    @timed("trajectory_adaptation")
+    def _Update(self, context, state):
+        if self._config.mode == "off":
+            return
+        t = context.get_time()
+        plan: PlannedMotion = self._plan_port.Eval(context)
+        regions = self._regions_port.Eval(context)
+        tr = plan.prediction_trajectories()
+        if not (tr.t_s[0] <= t < tr.t_s[-1] - self._adapter.config.horizon_s * 0.0):
+            return
+        est = np.asarray(self._estimate_port.Eval(context), dtype=float)
+        current = state.get_abstract_state(self._mod_index).get_value()
+        current = current if isinstance(current, FootstepModification) else None
+        choice = tr.step_choice(t, self._adapter.config.min_time_to_touchdown_s)
+        if choice is None:
+            return
+        step = plan.global_step_at_touchdown(choice.t_touchdown_s)
+        if step is None:
+            return
+        if current is not None and current.step_index != step and t < current.t1_s:
+            return  # the previous modification is still landing
+        region_list = None
+        x_id = None
+        if regions is not None and getattr(regions, "step_index", None) == step:
+            region_list = list(regions.regions)
+            x_id = regions.x_id
+        elif self._config.mode in ("projected", "penalty", "exact"):
+            return  # wait for this step's safe regions (computed at its start)
+        tau = est[8:10] if self._config.use_disturbance_estimate else (0.0, 0.0)
+        offsets = foot_offsets_T(current if current is not None and current.step_index == step
+                                 else None, tr, t)
+        try:
+            result = self._adapter.adapt(self._config.mode, est[0:4], est[4:8], tr, x_id,
+                                         region_list, t, offsets=offsets,
+                                         disturbance_torque_Nm=tau)
+        except ValueError as err:
+            _log.warning("adaptation at t=%.3f s failed (%s); keeping the modification", t, err)
+            return
+        if result.foot < 0:
+            return
+        dL_W = tr.heading_to_world(result.delta_L_m)
+        dLu_W = tr.heading_to_world(result.delta_L_unconstrained_m)
+        times = plan.step_times(step)
+        t0 = max(t, times[1]) if times is not None else t
+        if current is not None and current.step_index == step:
+            d0, v0, a0 = current.evaluate(t0)
+        else:
+            d0 = v0 = a0 = np.zeros(2)
+        foot = "right" if result.foot == 0 else "left"
+        mod = FootstepModification.blend(step, foot, t0, result.t_touchdown_s, d0, v0, a0,
+                                         dL_W, dLu_W, self._config.mode)
+        state.get_mutable_abstract_state(self._mod_index).set_value(mod)
+        self.history.append((t, step, dLu_W, dL_W, result))
+
+
+class _NoModification:
+    """The value before any modification (the adaptation's output is then ignored)."""
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+_NONE = _NoModification()
