@@ -27,6 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lola.robot.parameters import FOOT_OUTLINE_M
+
 SIDES = ("right", "left")
 
 
@@ -42,6 +44,8 @@ class ContactForceControlConfig:
     leak_time_constant_s: modifications decay to zero with this time constant.
     max_rotation_rad, max_height_m: saturation of the modifications.
     contact_threshold_N: a foot with less normal force is not treated as in contact.
+    cop_margin_m: desired foot torques are limited so that the CoP stays this far inside
+    the sole (anti-windup of the torque control at the foot's edge).
     landing_compensation: while a foot swings, rotate its target about the stance foot by
     the negative inclination error (weighted by ``swing_weight``), so it lands flat and
     where planned on the real, tilted robot; the offset then leaks out in stance, which
@@ -61,6 +65,7 @@ class ContactForceControlConfig:
     max_rotation_rad: float = 0.15
     max_height_m: float = 0.03
     contact_threshold_N: float = 30.0
+    cop_margin_m: float = 0.02
     landing_compensation: bool = True
     max_landing_rotation_rad: float = 0.35
     landing_time_constant_s: float = 0.02
@@ -163,6 +168,16 @@ def inclination_moment(
     return m
 
 
+def _achievable_torque(fz_N: float, margin_m: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) torque (x, y) about the sole origin (N m) with the CoP inside the
+    foot outline shrunk by margin_m, at normal force fz_N."""
+    f = max(float(fz_N), 0.0)
+    x_lo, y_lo = FOOT_OUTLINE_M.min(axis=0) + margin_m
+    x_hi, y_hi = FOOT_OUTLINE_M.max(axis=0) - margin_m
+    # tau_x = y_cop * f, tau_y = -x_cop * f
+    return np.array([y_lo * f, -x_hi * f]), np.array([y_hi * f, -x_lo * f])
+
+
 def _rotation_xy(theta_xy: np.ndarray) -> np.ndarray:
     """Rotation matrix of the small rotation vector (theta_x, theta_y, 0) (Rodrigues)."""
     th = np.array([theta_xy[0], theta_xy[1], 0.0])
@@ -234,7 +249,12 @@ def update_contact_force_control(
             limit = config.max_landing_rotation_rad
         else:
             if contact[s]:
-                err = tau_d[s] - measured[s][0][:2]
+                # Anti-windup: ask only for torques the foot can produce with its CoP a
+                # margin inside the sole, at the measured normal force.
+                fz = measured[s][1][2]
+                tau_lim = _achievable_torque(fz, config.cop_margin_m)
+                tau_c = np.clip(tau_d[s], tau_lim[0], tau_lim[1])
+                err = tau_c - measured[s][0][:2]
                 r = r - config.torque_gain_rad_per_Nms * err * dt_s
             limit = max(config.max_rotation_rad, config.max_landing_rotation_rad
                         if config.landing_compensation else 0.0)

@@ -25,7 +25,7 @@ class SafeRegions:
     stance_xy, stance_yaw_rad: the stance foot they were computed around.
     regions: convex valid regions (empty: no valid foothold; keep the ideal one).
     invalid: the invalid area (search area, kinematic pieces, obstacles, enlarged).
-    compute_time_us: wall time of invalid area plus Algorithm 1.
+    compute_time_us, compute_cpu_time_us: wall and CPU time of invalid area plus Algorithm 1.
     """
 
     step_index: int
@@ -37,6 +37,7 @@ class SafeRegions:
     regions: tuple[ConvexPolygon, ...]
     invalid: InvalidArea | None
     compute_time_us: float
+    compute_cpu_time_us: float = 0.0
 
     def __copy__(self):
         return self
@@ -52,6 +53,7 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
     foot at ``stance_xy``/``stance_yaw_rad``. A first seed that is not valid (the ideal
     foothold inside an obstacle or out of reach) falls back to grid seeds, logged."""
     t0 = time.perf_counter()
+    c0 = time.thread_time()
     x_id = np.asarray(x_id, dtype=float)
     ia = invalid_area(stance_xy, stance_yaw_rad, foot, foot_yaw_rad, obstacle_ssvs,
                       **invalid_options)
@@ -66,5 +68,7 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
         _log.warning("step %d: no valid foothold in reach; the ideal foothold is kept",
                      step_index)
     dt_us = (time.perf_counter() - t0) * 1e6
+    cpu_us = (time.thread_time() - c0) * 1e6
     return SafeRegions(step_index, foot, x_id.copy(), np.asarray(stance_xy, float).copy(),
-                       float(stance_yaw_rad), float(foot_yaw_rad), tuple(regions), ia, dt_us)
+                       float(stance_yaw_rad), float(foot_yaw_rad), tuple(regions), ia, dt_us,
+                       cpu_us)

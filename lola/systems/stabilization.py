@@ -10,6 +10,7 @@ diagram reads is in the context.
 from dataclasses import dataclass, field
 import logging
 import math
+import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -155,6 +156,9 @@ class TrajectoryAdaptationSystem(LeafSystem):
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / config.rate_hz, 0.0, self._Update)
         #: (t, step_index, delta_L_unconstrained_W (2,), delta_L_W (2,), result) per update.
         self.history: list = []
+        #: CPU and wall time of each adapt() call (µs), for experiments/timing.py.
+        self.cpu_times_us: list = []
+        self.wall_times_us: list = []
 
     @timed("trajectory_adaptation")
     def _Update(self, context, state):
@@ -187,6 +191,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         tau = est[8:10] if self._config.use_disturbance_estimate else (0.0, 0.0)
         offsets = foot_offsets_T(current if current is not None and current.step_index == step
                                  else None, tr, t)
+        cpu0 = time.thread_time()
         try:
             result = self._adapter.adapt(self._config.mode, est[0:4], est[4:8], tr, x_id,
                                          region_list, t, offsets=offsets,
@@ -194,6 +199,8 @@ class TrajectoryAdaptationSystem(LeafSystem):
         except ValueError as err:
             _log.warning("adaptation at t=%.3f s failed (%s); keeping the modification", t, err)
             return
+        self.cpu_times_us.append((time.thread_time() - cpu0) * 1e6)
+        self.wall_times_us.append(result.compute_time_s * 1e6)
         if result.foot < 0:
             return
         dL_W = tr.heading_to_world(result.delta_L_m)

@@ -1,0 +1,102 @@
+"""Paper Table 1 measured over a push-recovery run: Comp. A_s (safe regions from E, once
+per step), Find closest point (in the safe regions), Adapt (one trajectory adaptation),
+avg and max in µs, with at most 4 obstacles.
+
+    python experiments/timing.py --report timing.json [--adaptation projected] [--test]
+
+CPU time (time.thread_time) is reported beside wall time: on a loaded machine the wall
+time includes waiting for a core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from lola.diagram import build_walk_diagram  # noqa: E402
+from lola.experiment import simulate, write_json  # noqa: E402
+from lola.geometry.safe_regions import PackedRegions, closest_point_in_regions  # noqa: E402
+
+PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
+            "Adapt": (1000.0, 2500.0)}
+TARGET_US = {"Comp. A_s": (150.0, 600.0), "Find closest point": (2.0, 20.0),
+             "Adapt": (500.0, 1200.0)}
+
+
+def _stats(values) -> dict:
+    a = np.asarray(values, dtype=float)
+    return {"avg": float(a.mean()), "max": float(a.max()), "p99": float(np.percentile(a, 99)),
+            "count": int(a.size)} if a.size else {"avg": None, "max": None, "count": 0}
+
+
+def closest_point_times(regions_by_step, n_queries: int = 2000, seed: int = 0):
+    """Per-call wall time (µs) of closest_point_in_regions on every step's regions, for
+    random query points around the ideal foothold (the numba kernel, warmed up)."""
+    rng = np.random.default_rng(seed)
+    single = []
+    for sr in regions_by_step:
+        if not sr.regions:
+            continue
+        packed = PackedRegions(list(sr.regions))
+        pts = sr.x_id + rng.uniform(-0.3, 0.3, size=(n_queries, 2))
+        closest_point_in_regions(packed, pts[0])
+        for p in pts:
+            t0 = time.perf_counter_ns()
+            closest_point_in_regions(packed, p)
+            single.append((time.perf_counter_ns() - t0) / 1e3)
+    return single
+
+
+def main(argv=None) -> int:
+    sys.path.insert(0, str(REPO / "experiments"))
+    import push_recovery as P
+
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--report", type=Path, help="write the table as JSON")
+    parser.add_argument("--adaptation", default="projected")
+    parser.add_argument("--test", action="store_true", help="a short run")
+    parser.add_argument("--scenario", type=Path, default=REPO / "diagrams" / "push_recovery.yaml")
+    args = parser.parse_args(argv)
+    pargs = P.parse_args(["--no-meshcat", "--scenario", str(args.scenario),
+                          "--adaptation", args.adaptation] + (["--test"] if args.test else []))
+    scenario = P.scenario_from_args(pargs)
+    if len(scenario.obstacles) > 4:
+        raise ValueError("Table 1 is for at most 4 obstacles")
+    walk = build_walk_diagram(scenario)
+    duration = scenario.push.time_s + (2.0 if args.test else 4.0)
+    simulate(walk, duration)
+    regions = list(walk.safe_regions.history.values())
+    rows = {
+        "Comp. A_s": {"wall": _stats([r.compute_time_us for r in regions[1:]]),
+                      "cpu": _stats([r.compute_cpu_time_us for r in regions[1:]])},
+        "Find closest point": {"wall": _stats(closest_point_times(regions))},
+        "Adapt": {"wall": _stats(walk.adaptation.wall_times_us[5:]),
+                  "cpu": _stats(walk.adaptation.cpu_times_us[5:])},
+    }
+    print(f"{'method':<20} {'avg [us]':>10} {'max [us]':>10} {'cpu avg':>9} {'cpu max':>9}"
+          f" {'paper avg/max':>15} {'target avg/max':>15}")
+    for name, row in rows.items():
+        w, c = row["wall"], row.get("cpu", {})
+        fmt = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
+        print(f"{name:<20} {fmt(w['avg']):>10} {fmt(w['max']):>10} {fmt(c.get('avg')):>9} "
+              f"{fmt(c.get('max')):>9} {PAPER_US[name][0]:>7.0f}/{PAPER_US[name][1]:<7.0f}"
+              f" {TARGET_US[name][0]:>7.0f}/{TARGET_US[name][1]:<7.0f}")
+    out = {"rows": rows, "paper_us": PAPER_US, "target_us": TARGET_US,
+           "obstacles": len(scenario.obstacles), "adaptation": args.adaptation,
+           "simulated_s": duration}
+    if args.report:
+        write_json(args.report, out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
