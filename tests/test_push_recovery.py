@@ -32,8 +32,7 @@ def test_push_recovery_diagram_has_the_robust_walking_systems():
 def test_observer_rejects_nan_imu_samples_and_holds_its_estimate(caplog):
     walk = _walk()
     obs: StateObserverSystem = walk.observer
-    context = walk.diagram.CreateDefaultContext()
-    oc = obs.GetMyMutableContextFromRoot(context)
+    oc = obs.CreateDefaultContext()
     obs.GetInputPort("imu_orientation_wxyz").FixValue(oc, np.full(4, np.nan))
     obs.GetInputPort("imu_angular_velocity").FixValue(oc, np.full(3, np.nan))
     obs.GetInputPort("ideal_motion").FixValue(oc, walk.ideal_motion.initial_plan)
