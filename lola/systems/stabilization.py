@@ -32,11 +32,17 @@ _log = logging.getLogger(__name__)
 FOOT_INDEX = {"right": 0, "left": 1}
 
 
-def foot_offsets_T(modification: FootstepModification | None, trajectories, t_s: float
-                   ) -> FootOffsets:
-    """The feet's current modification state in the heading axes of T."""
+def foot_offsets_T(modification: FootstepModification | None, trajectories, t_s: float,
+                   plan: PlannedMotion | None = None) -> FootOffsets:
+    """The feet's current modification state in the heading axes of T, relative to the
+    plan the trajectories were built from: a modification of a step that this plan already
+    contains as landed (or one not yet lifted off) is no offset."""
     if modification is None:
         return FootOffsets()
+    if plan is not None:
+        times = plan.step_times(modification.step_index)
+        if times is None or t_s < times[1]:
+            return FootOffsets()
     f = FOOT_INDEX[modification.foot]
     p, v, a = modification.evaluate(t_s)
     pos = np.zeros((2, 2))
@@ -114,7 +120,7 @@ class StateObserverSystem(LeafSystem):
             phi, phidot = inclinations_from_orientation(R_WB, R_WI @ w_I, tr.yaw_W)
         if not (tr.t_s[0] <= t <= tr.t_s[-1]):
             return  # outside the plan's span (before the first sample)
-        est = self._observer.update(t, phi, phidot, tr, foot_offsets_T(mod, tr, t))
+        est = self._observer.update(t, phi, phidot, tr, foot_offsets_T(mod, tr, t, plan))
         discrete_state.get_mutable_vector(self._state).set_value(
             np.concatenate([est.z[0], est.z[1], est.disturbance_Nm]))
 
@@ -190,7 +196,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
             return  # wait for this step's safe regions (computed at its start)
         tau = est[8:10] if self._config.use_disturbance_estimate else (0.0, 0.0)
         offsets = foot_offsets_T(current if current is not None and current.step_index == step
-                                 else None, tr, t)
+                                 else None, tr, t, plan)
         cpu0 = time.thread_time()
         try:
             result = self._adapter.adapt(self._config.mode, est[0:4], est[4:8], tr, x_id,
