@@ -246,19 +246,26 @@ def _strictly_valid(p: np.ndarray, sA, sb, A, b, margin: float = 0.0) -> np.ndar
     return ok
 
 
-def robust_valid(q: np.ndarray, dirs: np.ndarray | None, sA, sb, A, b) -> np.ndarray:
+def robust_valid(q: np.ndarray, dirs: np.ndarray | None, sA, sb, A, b,
+                 n_uniform: int = 32) -> np.ndarray:
     """(m,) bool: q (m, 2) is a limit of strictly valid points, tested as: some point
     q + PERTURB_M * u is valid with the margin PERTURB_MARGIN_M (so that a move along an
-    edge line, which round-off could put on either side, never counts), u one of 32
-    uniform directions or of the candidate's own directions ``dirs`` (m, K, 2) (edge
-    normals, wedge bisectors).
+    edge line, which round-off could put on either side, never counts), u one of
+    ``n_uniform`` uniform directions or of the candidate's own directions ``dirs``
+    (m, K, 2) (edge normals, wedge bisectors). A valid wedge narrower than
+    360 / n_uniform degrees is found only through ``dirs``.
 
     This is the right notion of "valid" for the closest point: the open-interior rule
     ("the boundary of an invalid polygon is valid") would also accept the seams between
     invalid polygons that share an edge (the kinematic pieces tile the unreachable area),
     which lie inside the union of the invalid polygons."""
     m = q.shape[0]
-    U = np.broadcast_to(_UNIFORM_DIRS, (m, 32, 2))
+    if n_uniform == 32:
+        base = _UNIFORM_DIRS
+    else:
+        th = np.arange(n_uniform) * 2 * np.pi / n_uniform + 0.05
+        base = np.column_stack((np.cos(th), np.sin(th)))
+    U = np.broadcast_to(base, (m, len(base), 2))
     D = U if dirs is None else np.concatenate((dirs, U), axis=1)
     pts = (q[:, None, :] + PERTURB_M * D).reshape(-1, 2)
     return _strictly_valid(pts, sA, sb, A, b, PERTURB_MARGIN_M).reshape(m, -1).any(axis=1)
@@ -581,7 +588,8 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
             if q is None:
                 none_answers[m] += 1
                 continue
-            if not robust_valid(np.asarray(q, dtype=float)[None], None, sA, sb, A, b)[0]:
+            if not robust_valid(np.asarray(q, dtype=float)[None], None, sA, sb, A, b,
+                                n_uniform=3600)[0]:
                 bad_answers[m] += 1
             dq = float(np.linalg.norm(q - sc.x_requested))
             excess[m].append(dq - d_ref)
@@ -846,13 +854,14 @@ def _git_state() -> dict:
     def git(*args: str) -> str:
         try:
             return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True,
-                                  text=True, timeout=10).stdout.strip()
+                                  text=True, timeout=10).stdout.rstrip("\n")
         except (OSError, subprocess.SubprocessError):
             return ""
 
     dirty = [line[3:] for line in git("status", "--porcelain", "--", "lola/geometry",
                                       "lola/world").splitlines()]
-    return {"head": git("rev-parse", "--short", "HEAD"), "uncommitted_geometry_files": dirty}
+    return {"head": git("rev-parse", "--short", "HEAD").strip(),
+            "uncommitted_geometry_files": dirty}
 
 
 def format_table(report: dict) -> str:

@@ -83,8 +83,10 @@ def test_errors_within_bounds(run):
     rc = report["reference_check"]
     assert rc["n_grid_closer_than_reference"] == 0
     assert rc["n_sampling_closer_than_reference"] == 0
-    # brute force at 0.5 mm finds a valid point within a grid diagonal of the reference
-    assert rc["grid_minus_reference_m"]["max"] <= math.sqrt(2.0) * rc["fine_grid_m"]
+    # brute force at 0.5 mm finds a valid point near the reference (a few grid spacings
+    # at most: at a narrow valid corner the nearest grid point can be farther)
+    assert rc["grid_minus_reference_m"]["p50"] <= math.sqrt(2.0) * rc["fine_grid_m"]
+    assert rc["grid_minus_reference_m"]["max"] <= 5.0 * rc["fine_grid_m"]
 
 
 def test_coverage_is_sane(run):
