@@ -57,7 +57,7 @@ from lola.geometry.safe_regions import (  # noqa: E402
     find_convex_regions,
     find_convex_regions_packed,
 )
-from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV  # noqa: E402
+from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV, pack_ssvs  # noqa: E402
 from lola.robot.parameters import MAX_STEP_YAW_RAD  # noqa: E402
 from lola.visualization.ground_plots import foot_outline_world, save_ground_plot  # noqa: E402
 from lola.world.environment import box_obstacle  # noqa: E402
@@ -704,12 +704,13 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is the worst query point's best of 3 single calls (all single calls
     are kept as well)."""
-    total, t_area, t_regions, t_norefine = [], [], [], []
+    total, t_area, t_regions, t_norefine, t_area_packed = [], [], [], [], []
     best_total, best_cpu, loop_cpu, best_list_path, first_total = [], [], [], [], []
     loop_avg, single, single_list, t_pack, single_best = [], [], [], [], []
     n_regions = []
     for sc in scenes:
         scene_times, scene_cpu, scene_list = [], [], []
+        packed_ssvs = pack_ssvs(sc.ssvs)  # E keeps its SSVs packed (EnvironmentModel.packed)
         with _NoGC():
             for _ in range(reps):
                 # the real-time path: packed invalid polygons in, PackedRegions out
@@ -736,6 +737,11 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                                      sc.foot_yaw_rad, sc.ssvs)
                 regions = find_convex_regions(area2.search_area, area2.all, sc.x_ideal)
                 scene_list.append((time.perf_counter_ns() - t4) * 1e-3)
+                # invalid_area from packed SSVs
+                t5 = time.perf_counter_ns()
+                invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side, sc.foot_yaw_rad,
+                             packed_ssvs)
+                t_area_packed.append((time.perf_counter_ns() - t5) * 1e-3)
         total.extend(scene_times)
         first_total.append(scene_times[0])
         best_total.append(min(scene_times))
@@ -777,6 +783,7 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
             "path": "invalid_area -> find_convex_regions_packed(area.search_area, "
                     "area.packed(), x_id)",
             "breakdown_us": {"invalid_area": _stats(t_area),
+                             "invalid_area_from_packed_ssvs": _stats(t_area_packed),
                              "find_convex_regions_packed": _stats(t_regions),
                              "find_convex_regions_packed_without_refinement":
                                  _stats(t_norefine)},
@@ -940,7 +947,9 @@ def format_table(report: dict) -> str:
              f"             {f['target_avg_us']:.0f} / {f['target_max_us']:.0f}")
     bd = c["breakdown_us"]
     L.append(f"  Comp. A_s breakdown avg/max µs (all calls): invalid_area "
-             f"{bd['invalid_area']['avg']:.1f}/{bd['invalid_area']['max']:.1f}, "
+             f"{bd['invalid_area']['avg']:.1f}/{bd['invalid_area']['max']:.1f} (from "
+             f"PackedSSVs {bd['invalid_area_from_packed_ssvs']['avg']:.1f}/"
+             f"{bd['invalid_area_from_packed_ssvs']['max']:.1f}), "
              f"find_convex_regions_packed {bd['find_convex_regions_packed']['avg']:.1f}/"
              f"{bd['find_convex_regions_packed']['max']:.1f} (refine=False "
              f"{bd['find_convex_regions_packed_without_refinement']['avg']:.1f}/"
