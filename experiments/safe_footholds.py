@@ -699,7 +699,8 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     """Paper Table 1: Comp. A_s and Find closest point.
 
     Comp. A_s is the real-time path (invalid_area, then find_convex_regions_packed on the
-    packed invalid polygons); per scene the best of ``reps`` calls (the other processes of this machine
+    packed invalid polygons); per scene the best of ``reps`` calls (the other processes of
+    this machine
     only add time); avg and max are over scenes. All single calls are kept as well.
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is the worst query point's best of 3 single calls (all single calls
@@ -896,8 +897,9 @@ def format_table(report: dict) -> str:
     for m in METHODS:
         r = report["methods"][m]
         t, e = r["time_us"], r["distance_excess_m"]
+        e_avg, e_max = (0.0 if abs(v) < 1e-12 else v for v in (e["avg"], e["max"]))
         L.append(f"{m:<14}{t['avg']:>10.1f}{t['p99']:>10.1f}{t['max']:>10.1f}"
-                 f"{1e3 * e['avg']:>12.4f}{1e3 * e['max']:>12.4f}{r['n_invalid_answers']:>9d}")
+                 f"{1e3 * e_avg:>12.4f}{1e3 * e_max:>12.4f}{r['n_invalid_answers']:>9d}")
     ir = report["iris"]
     L.append(f"{'IRIS':<14}{ir['time_us']['avg']:>10.1f}{ir['time_us']['p99']:>10.1f}"
              f"{ir['time_us']['max']:>10.1f}{'(one region)':>24}")
