@@ -700,8 +700,8 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
 
     Comp. A_s is the real-time path (invalid_area, then find_convex_regions_packed on the
     packed invalid polygons); per scene the best of ``reps`` calls (the other processes of
-    this machine
-    only add time); avg and max are over scenes. All single calls are kept as well.
+    this machine only add time); avg and max are over scenes. All single calls are kept as
+    well.
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is the worst query point's best of 3 single calls (all single calls
     are kept as well)."""
