@@ -48,7 +48,10 @@ def test_report_keys_and_json(run):
         for k in ("avg", "p99", "max"):
             assert r["time_us"][k] > 0.0
         assert r["time_us"]["n"] == on_disk["config"]["scenes"] * on_disk["config"]["reps"]
-        assert r["n_none_answers"] == 0
+        assert r["distance_excess_m"]["n"] + r["n_none_answers"] == on_disk["config"]["scenes"]
+        # sampling may miss a valid area thinner than its grid (then None), the others not
+        if m != "sampling":
+            assert r["n_none_answers"] == 0
     t1 = on_disk["table1"]
     for row in ("comp_A_s", "find_closest_point"):
         assert t1[row]["avg_us"] > 0.0 and t1[row]["max_us"] >= 0.0
