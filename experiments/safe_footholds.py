@@ -815,6 +815,10 @@ def warm_up(scenes: Sequence[Scene]) -> float:
                                **_method_options(m, sc))
         area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side, sc.foot_yaw_rad,
                             sc.ssvs)
+        invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side, sc.foot_yaw_rad,
+                     pack_ssvs(sc.ssvs))  # read-only packed arrays: their own numba types
+        find_convex_regions_packed(area.search_area, area.packed(), sc.x_ideal)
+        find_convex_regions_packed(area.search_area, area.packed(), sc.x_ideal, refine=False)
         regions = find_convex_regions(area.search_area, area.all, sc.x_ideal)
         if regions:
             packed = PackedRegions(regions)
