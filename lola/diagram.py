@@ -94,6 +94,9 @@ class AdaptationSettings:
 
     mode: str = "projected"
     rate_hz: float = 100.0
+    #: Kinematic range of the modification along x and y (m); y = [0, 0] adapts x only.
+    delta_L_x_limits_m: list[float] = field(default_factory=lambda: [-0.25, 0.25])
+    delta_L_y_limits_m: list[float] = field(default_factory=lambda: [-0.15, 0.15])
     horizon_s: float = 1.0
     step_weight_per_m2: float = 0.02
     penalty_weight_per_m2: float = 100.0
@@ -377,7 +380,9 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
     adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
         TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz),
         AdaptationConfig(horizon_s=a.horizon_s, model=model, step_weights_per_m2=w,
-                         penalty_weight_per_m2=a.penalty_weight_per_m2),
+                         penalty_weight_per_m2=a.penalty_weight_per_m2,
+                         delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
+                                           tuple(a.delta_L_y_limits_m))),
         ideal.initial_plan, regions.compute(ideal.initial_plan, env)))
     builder.Connect(known.GetOutputPort("environment"), regions.GetInputPort("environment"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), regions.GetInputPort("ideal_motion"))

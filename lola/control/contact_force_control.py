@@ -23,7 +23,7 @@ pitch about y_W, height along z_W) and added to the desired sole pose.
 """
 
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -46,11 +46,14 @@ class ContactForceControlConfig:
     contact_threshold_N: a foot with less normal force is not treated as in contact.
     cop_margin_m: desired foot torques are limited so that the CoP stays this far inside
     the sole (anti-windup of the torque control at the foot's edge).
-    landing_compensation: while a foot swings, rotate its target about the stance foot by
+    landing_compensation (off by default; measured: with it, walking in place survives a
+    21 N s push without adaptation less often than without it): while a foot swings, rotate its target about the stance foot by
     the negative inclination error (weighted by ``swing_weight``), so it lands flat and
     where planned on the real, tilted robot; the offset then leaks out in stance, which
     brings the upper body back upright (our addition; the paper adapts the final foot
     orientation in the trajectory adaptation, Wittmann et al. 2015b).
+    landing_compensation_axes: weights of the roll (about x) and pitch (about y) parts;
+    measured: the roll part makes the lateral motion diverge after a push, so it is off.
     max_landing_rotation_rad: saturation of that rotation. landing_time_constant_s: its
     first-order filter.
     """
@@ -66,7 +69,8 @@ class ContactForceControlConfig:
     max_height_m: float = 0.03
     contact_threshold_N: float = 30.0
     cop_margin_m: float = 0.02
-    landing_compensation: bool = True
+    landing_compensation: bool = False
+    landing_compensation_axes: list[float] = field(default_factory=lambda: [0.0, 1.0])
     max_landing_rotation_rad: float = 0.35
     landing_time_constant_s: float = 0.02
 
@@ -241,6 +245,7 @@ def update_contact_force_control(
             w = 1.0 if swing_weight is None else float(swing_weight.get(s, 1.0))
             theta = -w * np.clip(incl, -config.max_landing_rotation_rad,
                                  config.max_landing_rotation_rad)
+            theta = theta * np.asarray(config.landing_compensation_axes, dtype=float)
             rel = np.asarray(p_WS[s], dtype=float) - np.asarray(p_WS[other], dtype=float)
             p_target = _rotation_xy(theta) @ rel - rel
             a = min(1.0, dt_s / config.landing_time_constant_s)
