@@ -883,6 +883,21 @@ class InvalidArea:
         A (P, N, 2) unit outward normals, b (P, N) offsets [m], n (P,) int64 counts."""
         return self.invalid_V, self.invalid_A, self.invalid_b, self.invalid_n
 
+    def packed_obstacles(self, drop_contained: bool = True
+                         ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The enlarged obstacle polygons only, packed like :meth:`packed`, without those
+        contained in another one (they change nothing in the invalid area). With the
+        reachable polygon as the domain this is the same valid area as the search area
+        minus :meth:`packed`, described by fewer, shorter boundaries."""
+        V, A, b, n = self.packed()
+        k = self.n_kinematic
+        V, A, b, n = V[k:], A[k:], b[k:], n[k:]
+        if drop_contained and len(n) > 1:
+            keep = _not_contained(V, A, b, n)
+            V, A, b, n = V[keep], A[keep], b[keep], n[keep]
+        return (np.ascontiguousarray(V), np.ascontiguousarray(A), np.ascontiguousarray(b),
+                np.ascontiguousarray(n))
+
     @property
     def all_vertices(self) -> tuple[np.ndarray, ...]:
         """(n, 2) vertices of every invalid polygon: kinematic pieces, then enlarged SSVs."""
@@ -941,6 +956,29 @@ class InvalidArea:
         for v in self.all_vertices:
             bad |= _inside(v, p, 0.0)
         return bad
+
+
+@njit(cache=True)
+def _not_contained(V, A, b, n):
+    """Mask of the polygons not contained in another (of two equal ones the first stays)."""
+    P = n.shape[0]
+    keep = np.ones(P, dtype=np.bool_)
+    for i in range(P):
+        for j in range(P):
+            if i == j or not keep[j]:
+                continue
+            inside = True
+            for v in range(n[i]):
+                for e in range(n[j]):
+                    if A[j, e, 0] * V[i, v, 0] + A[j, e, 1] * V[i, v, 1] > b[j, e] + 1e-12:
+                        inside = False
+                        break
+                if not inside:
+                    break
+            if inside:
+                keep[i] = False
+                break
+    return keep
 
 
 def _inside(v: np.ndarray, p: np.ndarray, tol: float) -> np.ndarray:

@@ -12,7 +12,7 @@ import numpy as np
 
 from lola.geometry.ground import InvalidArea, invalid_area
 from lola.geometry.polygon import ConvexPolygon
-from lola.geometry.safe_regions import find_convex_regions
+from lola.geometry.safe_regions import PackedRegions, find_convex_regions_packed
 
 _log = logging.getLogger(__name__)
 
@@ -46,6 +46,16 @@ class SafeRegions:
         return self  # immutable; shared as a Drake abstract value
 
 
+def safe_regions_packed(ia: InvalidArea, x_id, seed_spacing_m: float = 0.02,
+                        refine: bool = True) -> PackedRegions | None:
+    """Algorithm 1 on an invalid area, the fast way: the reachable polygon is the domain
+    and only the (not contained) enlarged obstacles are invalid polygons. The valid area
+    is the same as the search area minus all of ``ia`` (kinematic pieces included), with
+    fewer boundaries to test. None if there is no valid region."""
+    return find_convex_regions_packed(ia.reachable, ia.packed_obstacles(), x_id,
+                                      seed_spacing_m, refine)
+
+
 def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, stance_xy,
                          stance_yaw_rad: float, obstacle_ssvs,
                          seed_spacing_m: float = 0.02, **invalid_options) -> SafeRegions:
@@ -57,13 +67,13 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
     x_id = np.asarray(x_id, dtype=float)
     ia = invalid_area(stance_xy, stance_yaw_rad, foot, foot_yaw_rad, obstacle_ssvs,
                       **invalid_options)
-    packed = ia.packed()
     try:
-        regions = find_convex_regions(ia.search_area, packed, x_id, seed_spacing_m)
+        packed = safe_regions_packed(ia, x_id, seed_spacing_m)
     except ValueError as err:
         _log.warning("step %d: ideal foothold (%.3f, %.3f) is not valid (%s); seeding on "
                      "the grid only", step_index, x_id[0], x_id[1], err)
-        regions = find_convex_regions(ia.search_area, packed, None, seed_spacing_m)
+        packed = safe_regions_packed(ia, None, seed_spacing_m)
+    regions = [] if packed is None else list(packed.regions)
     if not regions:
         _log.warning("step %d: no valid foothold in reach; the ideal foothold is kept",
                      step_index)
