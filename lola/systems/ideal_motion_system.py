@@ -74,9 +74,10 @@ class IdealMotionPlanner(LeafSystem):
         # Replan when a step of this plan other than its first starts now.
         if len(starts) < 2:
             return
-        k = m.gait_phase(t)[1]
-        if k <= 0 or k >= len(starts) or not (
-                -1e-6 <= t - float(starts[k]) < self._period_s - 1e-6):
+        # The step in progress (robust to rounding of t at the step start): replan as soon
+        # as a step of this plan other than its first has started, at that step's start.
+        k = m.gait_phase(t + 1e-6)[1]
+        if k <= 0 or k >= len(starts):
             return
         mod = None
         if self._modification_port.HasValue(context):
