@@ -98,6 +98,10 @@ class AdaptationSettings:
     delta_L_x_limits_m: list[float] = field(default_factory=lambda: [-0.25, 0.25])
     delta_L_y_limits_m: list[float] = field(default_factory=lambda: [-0.15, 0.15])
     horizon_s: float = 1.0
+    #: Diagonals of Q (running, per s) and S_z (terminal) of cost (4) on [z, phi, zdot,
+    #: phidot], the same for x and y.
+    q_weights: list[float] = field(default_factory=lambda: [10.0, 1.0, 0.0, 0.05])
+    terminal_weights: list[float] = field(default_factory=lambda: [0.0, 2.0, 0.0, 0.2])
     step_weight_per_m2: float = 0.02
     penalty_weight_per_m2: float = 100.0
 
@@ -380,6 +384,9 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
     adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
         TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz),
         AdaptationConfig(horizon_s=a.horizon_s, model=model, step_weights_per_m2=w,
+                         q_weights=(tuple(a.q_weights), tuple(a.q_weights)),
+                         terminal_weights=(tuple(a.terminal_weights),
+                                           tuple(a.terminal_weights)),
                          penalty_weight_per_m2=a.penalty_weight_per_m2,
                          delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
                                            tuple(a.delta_L_y_limits_m))),
