@@ -13,7 +13,7 @@ walk:
   com_height_m: 0.9
   swing_height_m: 0.05
 push:
-  impulse_Ns: 40.0
+  impulse_Ns: 25.0
   duration_s: 0.1
   time_s: 5.0
   direction_deg: 0.0

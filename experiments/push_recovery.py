@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, save_html, simulate, start_meshcat, write_json)
+    add_common_arguments, simulate, start_meshcat, write_outputs)
 from lola.push_recovery import push_recovery_report  # noqa: E402
 
 MODES = ("off", "unconstrained", "projected", "penalty", "exact")
@@ -84,14 +84,8 @@ def run(args) -> dict:
           f"min clearance: {report['min_obstacle_clearance_m']}  "
           f"max inclination error: {report['max_inclination_error_rad']:.4f} rad  "
           f"real-time factor: {report['real_time_factor']:.2f}")
-    if args.report:
-        write_json(args.report, report)
-    if args.html and meshcat is not None:
-        save_html(meshcat, args.html)
-    if args.plots:
-        from lola.visualization.push_plots import plot_push_recovery
-        for p in plot_push_recovery(walk, report, args.plots):
-            print(f"plot: {p}")
+    from lola.visualization.push_plots import plot_push_recovery
+    write_outputs(args, walk, report, plot_push_recovery)
     return report
 
 

@@ -19,7 +19,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, save_html, simulate, start_meshcat, walk_report, write_json)
+    add_common_arguments, simulate, start_meshcat, walk_report, write_outputs)
 
 
 def main(argv=None) -> int:
@@ -80,13 +80,8 @@ def main(argv=None) -> int:
           f"(commanded {report['commanded_distance_m']:.3f} m)  "
           f"max inclination: {report['max_inclination_rad']:.4f} rad  "
           f"real-time factor: {report['real_time_factor']:.2f}")
-    if args.report:
-        write_json(args.report, report)
-    if args.html and meshcat is not None:
-        save_html(meshcat, args.html)
-    if args.plots:
-        from lola.visualization.walk_plots import plot_walk
-        plot_walk(walk, args.plots)
+    from lola.visualization.walk_plots import plot_walk
+    write_outputs(args, walk, report, lambda w_, r_, d: plot_walk(w_, d))
     return 0
 
 

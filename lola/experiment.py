@@ -159,3 +159,15 @@ def save_html(meshcat: Meshcat, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(meshcat.StaticHtml())
     print(f"replay written to {path}")
+
+
+def write_outputs(args, walk: WalkDiagram, report: dict, plot=None) -> None:
+    """The common outputs of an experiment: ``--report`` JSON, ``--html`` replay, and
+    ``--plots`` through ``plot(walk, report, out_dir) -> [paths]``."""
+    if args.report:
+        write_json(args.report, report)
+    if args.html and walk.meshcat is not None:
+        save_html(walk.meshcat, args.html)
+    if args.plots and plot is not None:
+        for p in plot(walk, report, args.plots):
+            print(f"plot: {p}")

@@ -9,16 +9,8 @@ import numpy as np
 from lola.evaluation import box_footprint, foot_obstacle_contacts
 from lola.experiment import walk_report
 from lola.planning.motion import executed_footholds
+from lola.rotations import rpy_to_matrix
 from lola.stabilization.observer import inclinations_from_orientation
-
-
-def _rpy_to_R(rpy) -> np.ndarray:
-    r, p, y = rpy
-    cr, sr, cp, sp, cy, sy = (math.cos(r), math.sin(r), math.cos(p), math.sin(p),
-                              math.cos(y), math.sin(y))
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
 
 
 def push_recovery_report(walk, sim: dict) -> dict:
@@ -33,7 +25,7 @@ def push_recovery_report(walk, sim: dict) -> dict:
     heights = [o.center_m[2] + 0.5 * o.size_m[2] for o in s.obstacles]
     clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights)
     # Inclination errors (true state) in the heading axes, against upright.
-    incl = np.array([inclinations_from_orientation(_rpy_to_R(rpy))[0] for rpy in m.rpy_WB])
+    incl = np.array([inclinations_from_orientation(rpy_to_matrix(rpy))[0] for rpy in m.rpy_WB])
     report["collisions"] = collisions
     report["min_obstacle_clearance_m"] = clearance
     report["max_inclination_error_rad"] = float(np.max(np.abs(incl))) if len(incl) else 0.0

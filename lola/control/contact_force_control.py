@@ -28,6 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from lola.robot.parameters import FOOT_OUTLINE_M
+from lola.rotations import rotation_vector_to_matrix
 
 SIDES = ("right", "left")
 
@@ -182,17 +183,6 @@ def _achievable_torque(fz_N: float, margin_m: float) -> tuple[np.ndarray, np.nda
     return np.array([y_lo * f, -x_hi * f]), np.array([y_hi * f, -x_lo * f])
 
 
-def _rotation_xy(theta_xy: np.ndarray) -> np.ndarray:
-    """Rotation matrix of the small rotation vector (theta_x, theta_y, 0) (Rodrigues)."""
-    th = np.array([theta_xy[0], theta_xy[1], 0.0])
-    a = float(np.linalg.norm(th))
-    if a < 1e-12:
-        return np.eye(3)
-    k = th / a
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(a) * K + (1.0 - np.cos(a)) * (K @ K)
-
-
 def update_contact_force_control(
     state: ContactForceControlState,
     config: ContactForceControlConfig,
@@ -247,7 +237,7 @@ def update_contact_force_control(
                                  config.max_landing_rotation_rad)
             theta = theta * np.asarray(config.landing_compensation_axes, dtype=float)
             rel = np.asarray(p_WS[s], dtype=float) - np.asarray(p_WS[other], dtype=float)
-            p_target = _rotation_xy(theta) @ rel - rel
+            p_target = rotation_vector_to_matrix([theta[0], theta[1], 0.0]) @ rel - rel
             a = min(1.0, dt_s / config.landing_time_constant_s)
             r = state.rotation_rad[s] + a * (theta - state.rotation_rad[s])
             p = state.position_m[s] + a * (p_target - state.position_m[s])

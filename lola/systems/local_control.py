@@ -23,6 +23,7 @@ from lola.control.contact_force_control import (
 from lola.control.inverse_kinematics import IkConfig, VelocityIK
 from lola.planning.motion import FootstepModification, adapted_sample
 from lola.robot.parameters import NUM_JOINTS
+from lola.rotations import quaternion_to_matrix, skew_to_vector
 from lola.systems.timing import timed
 
 _log = logging.getLogger(__name__)
@@ -39,15 +40,11 @@ class LocalControlConfig:
     ik: IkConfig = field(default_factory=IkConfig)
 
 
-def _skew_to_vector(S: np.ndarray) -> np.ndarray:
-    return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
-
-
 def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np.ndarray:
     """Small-angle rotation vector (W axes, rad) taking the desired to the measured upper
     body orientation; its x, y components are the inclination error."""
     R_err = R_WB_measured @ R_WB_desired.T
-    angle_axis = _skew_to_vector(R_err)
+    angle_axis = skew_to_vector(R_err)
     return angle_axis
 
 
@@ -117,7 +114,10 @@ class LocalControl(LeafSystem):
         target = adapted_sample(plan, modification, t)
         quat = self._imu_q_port.Eval(context)
         w_I = self._imu_w_port.Eval(context)
-        R_WI = _quat_to_R(quat)
+        R_WI = quaternion_to_matrix(quat)
+        if R_WI is None:  # a NaN or zero IMU sample: no inclination feedback this cycle
+            R_WI = target.R_WB @ self._R_BI
+            w_I = np.zeros(3)
         R_WB = R_WI @ self._R_BI.T
         incl = inclination_error(R_WB, target.R_WB)
         rate = R_WI @ w_I - target.w_WB
@@ -169,15 +169,3 @@ def _swing_weights(plan, t_s: float, feet: dict) -> dict:
         s = min(1.0, max(0.0, (t_s - t_lift) / max(0.5 * (t_td - t_lift), 1e-6)))
         out[swing] = s * s * (3.0 - 2.0 * s)
     return out
-
-
-def _quat_to_R(q: np.ndarray) -> np.ndarray:
-    n = float(np.linalg.norm(q))
-    if not np.isfinite(n) or n < 1e-9:
-        return np.eye(3)
-    w, x, y, z = q / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])

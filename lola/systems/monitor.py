@@ -16,6 +16,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 
 from lola.control.nullspace import joint_limit_margins_rad
 from lola.geometry.polygon import ConvexPolygon
+from lola.rotations import matrix_to_rpy
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
 
 
@@ -104,7 +105,7 @@ class Monitor(LeafSystem):
         p_com = self._plant.CalcCenterOfMassPositionInWorld(self._plant_context)
         self.t.append(t)
         self.p_WB.append(X_WB.translation().copy())
-        self.rpy_WB.append(_rpy(R))
+        self.rpy_WB.append(matrix_to_rpy(R))
         self.p_WCoM.append(p_com)
         self.state.append(np.array(x))
         self._record_motion(context, t)
@@ -122,7 +123,7 @@ class Monitor(LeafSystem):
             body, X_FS = self._soles[side]
             X_WS = poses[body].multiply(X_FS)
             self.soles[side].append(
-                np.concatenate([X_WS.translation(), _rpy(X_WS.rotation().matrix())]))
+                np.concatenate([X_WS.translation(), matrix_to_rpy(X_WS.rotation().matrix())]))
             w = np.asarray(self._wrench_ports[side].Eval(context))
             self.wrench[side].append(w.copy())
             R_WS = X_WS.rotation().matrix()
@@ -180,10 +181,3 @@ class Monitor(LeafSystem):
             return 0.0
         rpy = np.asarray(self.rpy_WB)
         return float(np.max(np.hypot(rpy[:, 0], rpy[:, 1])))
-
-
-def _rpy(R: np.ndarray) -> np.ndarray:
-    roll = math.atan2(R[2, 1], R[2, 2])
-    pitch = -math.asin(max(-1.0, min(1.0, R[2, 0])))
-    yaw = math.atan2(R[1, 0], R[0, 0])
-    return np.array([roll, pitch, yaw])

@@ -17,6 +17,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from lola.rotations import cross3, matrix_to_quaternion, rotation_vector_to_matrix
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
 
 _log = logging.getLogger(__name__)
@@ -42,46 +43,6 @@ class ImuConfig:
 
 
 _NOISE_BLOCK = 1000
-
-
-def _expmap(theta: np.ndarray) -> np.ndarray:
-    """Rotation matrix of the rotation vector theta (Rodrigues)."""
-    angle = math.sqrt(theta[0] ** 2 + theta[1] ** 2 + theta[2] ** 2)
-    if angle < 1e-12:
-        return np.eye(3)
-    k = theta / angle
-    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
-
-
-def _quaternion_wxyz(R: np.ndarray) -> np.ndarray:
-    """Unit quaternion [w, x, y, z] (w >= 0) of a rotation matrix (Shepperd's method)."""
-    tr = R[0, 0] + R[1, 1] + R[2, 2]
-    if tr > 0.0:
-        s = 2.0 * math.sqrt(1.0 + tr)
-        q = np.array([0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s,
-                      (R[1, 0] - R[0, 1]) / s])
-    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
-        q = np.array([(R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s,
-                      (R[0, 2] + R[2, 0]) / s])
-    elif R[1, 1] > R[2, 2]:
-        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
-        q = np.array([(R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s,
-                      (R[1, 2] + R[2, 1]) / s])
-    else:
-        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
-        q = np.array([(R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s,
-                      (R[1, 2] + R[2, 1]) / s, 0.25 * s])
-    if q[0] < 0.0:
-        q = -q
-    return q / math.sqrt(float(q @ q))
-
-
-def _cross(a, b) -> np.ndarray:
-    """3-vector cross product (np.cross is slow for single vectors)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                     a[0] * b[1] - a[1] * b[0]])
 
 
 def _frame_in_body(plant: MultibodyPlant, frame_name: str):
@@ -153,11 +114,11 @@ class ImuSensor(LeafSystem):
             n = self._noise(step_index)
             dtheta = self._orientation_bias + self._config.orientation_noise_std_rad * n[:3]
             w_I = w_I + self._rate_bias + self._config.rate_noise_std_rad_per_s * n[3:]
-            R_WI = R_WI @ _expmap(dtheta)
+            R_WI = R_WI @ rotation_vector_to_matrix(dtheta)
         old = context.get_discrete_state(self._state).get_value()
         new = np.empty_like(old)
         new[7:] = old[:-7]
-        new[:4] = _quaternion_wxyz(R_WI)
+        new[:4] = matrix_to_quaternion(R_WI)
         new[4:7] = w_I
         discrete_state.get_mutable_vector(self._state).set_value(new)
 
@@ -232,7 +193,7 @@ class FootForceSensors(LeafSystem):
                 side = self._body_side.get(body)
                 if side is not None:
                     f_W[side] += sign * f_B
-                    t_W[side] += _cross(p, sign * f_B)
+                    t_W[side] += cross3(p, sign * f_B)
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
@@ -243,14 +204,14 @@ class FootForceSensors(LeafSystem):
                 if side is not None:
                     f = sign * F.translational()
                     f_W[side] += f
-                    t_W[side] += sign * F.rotational() + _cross(p_c, f)
+                    t_W[side] += sign * F.rotational() + cross3(p_c, f)
         out = {}
         for side in self._sides:
             body_index, X_FS = self._sole[side]
             X_WS = poses[body_index].multiply(X_FS)
             p_WS = X_WS.translation()
             R_SW = X_WS.rotation().inverse()
-            tau_S_W = t_W[side] - _cross(p_WS, f_W[side])
+            tau_S_W = t_W[side] - cross3(p_WS, f_W[side])
             out[side] = np.concatenate([R_SW.multiply(tau_S_W), R_SW.multiply(f_W[side])])
         return out
 

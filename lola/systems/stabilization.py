@@ -25,6 +25,7 @@ from lola.stabilization.observer import (
     inclinations_from_orientation,
 )
 from lola.stabilization.prediction_model import FootOffsets
+from lola.rotations import quaternion_to_matrix
 from lola.systems.timing import timed
 
 _log = logging.getLogger(__name__)
@@ -56,19 +57,6 @@ def foot_offsets_T(modification: FootstepModification | None, trajectories, t_s:
     target[f] = trajectories.world_to_heading(modification.delta_L_W)
     t_end[f] = modification.t1_s
     return FootOffsets(pos, vel, acc, target, t_end)
-
-
-def _quat_to_R(q: np.ndarray) -> np.ndarray | None:
-    q = np.asarray(q, dtype=float)
-    n = float(np.linalg.norm(q))
-    if not (math.isfinite(n) and n > 1e-9):
-        return None
-    w, x, y, z = q / n
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
 
 
 class StateObserverSystem(LeafSystem):
@@ -110,7 +98,7 @@ class StateObserverSystem(LeafSystem):
         if self._mod_port.HasValue(context):
             v = self._mod_port.Eval(context)
             mod = v if isinstance(v, FootstepModification) else None
-        R_WI = _quat_to_R(self._imu_q.Eval(context))
+        R_WI = quaternion_to_matrix(self._imu_q.Eval(context))
         w_I = np.asarray(self._imu_w.Eval(context), dtype=float)
         if R_WI is None:
             phi = np.full(2, np.nan)

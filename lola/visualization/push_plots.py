@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lola.push_recovery import _rpy_to_R  # noqa: E402
+from lola.rotations import rpy_to_matrix  # noqa: E402
 from lola.stabilization.observer import inclinations_from_orientation  # noqa: E402
 from lola.visualization.ground_plots import plot_ground_polygons  # noqa: E402
 
@@ -35,7 +35,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
     a0.set_ylabel("push force [N]")
     a0.set_title(f"push {s.push.impulse_Ns:.0f} N s at {s.push.time_s:.1f} s, "
                  f"{s.push.direction_deg:.0f} deg; adaptation: {report['adaptation']}")
-    incl = np.array([inclinations_from_orientation(_rpy_to_R(r))[0] for r in m.rpy_WB])
+    incl = np.array([inclinations_from_orientation(rpy_to_matrix(r))[0] for r in m.rpy_WB])
     a1.plot(t, np.degrees(incl[:, 0]), label="phi_x (true)", color="tab:blue")
     a1.plot(t, np.degrees(incl[:, 1]), label="phi_y (true)", color="tab:red")
     log = getattr(walk.observer, "log", None) if walk.observer is not None else None
