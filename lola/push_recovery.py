@@ -60,9 +60,13 @@ def push_recovery_report(walk, sim: dict) -> dict:
             est_x = np.interp(t, tl, data[1])
             est_y = np.interp(t, tl, data[5])
             err = np.stack([est_x - incl[:, 0], est_y - incl[:, 1]], axis=1)
-            mask = t > 0.05
+            # Until a fall (afterwards the model no longer describes the robot).
+            t_stop = m.fall_time_s if m.fall_time_s is not None else math.inf
+            mask = (t > 0.05) & (t < t_stop)
             report["observer_inclination_rms_error_rad"] = [
                 float(np.sqrt(np.mean(err[mask, k] ** 2))) for k in range(2)]
+            report["observer_inclination_max_error_rad"] = [
+                float(np.max(np.abs(err[mask, k]))) for k in range(2)]
             report["observer_max_disturbance_Nm"] = [float(np.max(np.abs(data[8]))),
                                                      float(np.max(np.abs(data[9])))]
     adaptation = walk.adaptation
