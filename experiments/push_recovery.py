@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, simulate, start_meshcat, write_outputs)
+    add_common_arguments, linger, simulate, start_meshcat, write_outputs)
 from lola.push_recovery import push_recovery_report  # noqa: E402
 
 MODES = ("off", "unconstrained", "projected", "penalty", "exact")
@@ -77,7 +77,7 @@ def run(args) -> dict:
         walk.ideal_motion.motion.t_end_s + 0.5)
     if args.test:
         duration = min(duration, scenario.push.time_s + 2.5)
-    sim = simulate(walk, duration, record=args.html is not None)
+    sim = simulate(walk, duration, record=meshcat is not None)
     report = push_recovery_report(walk, sim)
     print(f"adaptation: {report['adaptation']}  fell: {report['fell']}  "
           f"collisions: {len(report['collisions'])}  "
@@ -86,6 +86,7 @@ def run(args) -> dict:
           f"real-time factor: {report['real_time_factor']:.2f}")
     from lola.visualization.push_plots import plot_push_recovery
     write_outputs(args, walk, report, plot_push_recovery)
+    linger(args, walk)
     return report
 
 

@@ -19,7 +19,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, simulate, start_meshcat, walk_report, write_outputs)
+    add_common_arguments, linger, simulate, start_meshcat, walk_report, write_outputs)
 
 
 def main(argv=None) -> int:
@@ -70,7 +70,7 @@ def main(argv=None) -> int:
         walk.ideal_motion.motion.t_end_s + 1.0)
     if args.test:
         duration = min(duration, 5.0)
-    sim = simulate(walk, duration, record=args.html is not None)
+    sim = simulate(walk, duration, record=meshcat is not None)
     report = walk_report(walk, sim)
     report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
                           "step_length_m": w.step_length_m,
@@ -82,6 +82,7 @@ def main(argv=None) -> int:
           f"real-time factor: {report['real_time_factor']:.2f}")
     from lola.visualization.walk_plots import plot_walk
     write_outputs(args, walk, report, lambda w_, r_, d: plot_walk(w_, d))
+    linger(args, walk)
     return 0
 
 

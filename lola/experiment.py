@@ -34,6 +34,9 @@ def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path
     parser.add_argument("--plots", type=Path, help="write PNG plots into this folder")
     parser.add_argument("--test", action="store_true", help="a short run for tests")
     parser.add_argument("--duration", type=float, help="simulated time (s)")
+    parser.add_argument("--linger", type=float, default=None, metavar="S",
+                        help="keep the Meshcat server (and its replay) up for S seconds after "
+                             "the run (default: until Enter in a terminal, else 0)")
 
 
 def start_meshcat() -> Meshcat:
@@ -55,7 +58,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)
     simulator.Initialize()
     if record and walk.meshcat is not None:
-        walk.meshcat.StartRecording(set_visualizations_while_recording=False)
+        walk.meshcat.StartRecording(set_visualizations_while_recording=True)
     t_wall0 = time.perf_counter()
     chunk_s = 0.25
     t = 0.0
@@ -171,3 +174,19 @@ def write_outputs(args, walk: WalkDiagram, report: dict, plot=None) -> None:
     if args.plots and plot is not None:
         for p in plot(walk, report, args.plots):
             print(f"plot: {p}")
+
+
+def linger(args, walk: WalkDiagram) -> None:
+    """Keep Meshcat alive after the run so the replay can be watched (see --linger)."""
+    import sys
+
+    if walk.meshcat is None or args.test:
+        return
+    if args.linger is not None:
+        if args.linger > 0:
+            print(f"Meshcat stays up for {args.linger:.0f} s: {walk.meshcat.web_url()}")
+            time.sleep(args.linger)
+        return
+    if sys.stdin is not None and sys.stdin.isatty():
+        input(f"Replay at {walk.meshcat.web_url()} (the slider in the controls). "
+              "Press Enter to exit. ")

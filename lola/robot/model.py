@@ -139,7 +139,10 @@ def add_ground(plant: MultibodyPlant, friction: float = 1.0, color=(0.6, 0.62, 0
     props = rigid_contact_properties(friction)
     X_WG = RigidTransform()
     gid = plant.RegisterCollisionGeometry(plant.world_body(), X_WG, HalfSpace(), "ground", props)
-    plant.RegisterVisualGeometry(plant.world_body(), X_WG, HalfSpace(), "ground_visual",
+    # Meshcat does not draw half-spaces: the visual floor is a large thin box below z = 0.
+    from pydrake.geometry import Box
+    plant.RegisterVisualGeometry(plant.world_body(), RigidTransform([0.0, 0.0, -0.005]),
+                                 Box(20.0, 20.0, 0.01), "ground_visual",
                                  np.asarray(color, dtype=float))
     return gid
 
