@@ -27,3 +27,11 @@ robust:
   adaptation:
     mode: projected
     rate_hz: 100.0
+    # x only: the lateral modification destabilised walking in place in our tests.
+    delta_L_y_limits_m: [0.0, 0.0]
+local_control:
+  contact_force_control:
+    # The swing foot lands flat on the tilted robot (pitch part only; the roll part made
+    # the lateral motion diverge).
+    landing_compensation: true
+    landing_compensation_axes: [0.0, 1.0]

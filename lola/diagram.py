@@ -104,6 +104,9 @@ class AdaptationSettings:
     terminal_weights: list[float] = field(default_factory=lambda: [0.0, 2.0, 0.0, 0.2])
     step_weight_per_m2: float = 0.02
     penalty_weight_per_m2: float = 100.0
+    #: The prediction model's stabilizing torque T_s saturates at this share of what the
+    #: feet can produce (the weight at the sole's edge).
+    stabilizer_torque_share: float = 0.8
 
 
 @dataclass
@@ -362,10 +365,11 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
     kp = cfc.inclination_kp_Nm_per_rad if cfc.enabled else 0.0
     kd = cfc.inclination_kd_Nms_per_rad if cfc.enabled else 0.0
     # Its saturation is what the feet can produce: the weight at the edge of the sole (the
-    # CoP can move half a foot length forward and half a foot width sideways), 80 % of it.
+    # CoP can move half a foot length forward and half a foot width sideways), a share of it.
     from lola.robot.parameters import FOOT_LENGTH_M, FOOT_WIDTH_M, SEGMENT_MASSES_KG
     weight_N = 9.81 * sum(SEGMENT_MASSES_KG.values())
-    t_max = (0.8 * weight_N * 0.5 * FOOT_LENGTH_M, 0.8 * weight_N * 0.5 * FOOT_WIDTH_M)
+    share = r.adaptation.stabilizer_torque_share
+    t_max = (share * weight_N * 0.5 * FOOT_LENGTH_M, share * weight_N * 0.5 * FOOT_WIDTH_M)
     model = PredictionModelConfig(
         stabilizer_kp_Nm_per_rad=(kp, kp), stabilizer_kd_Nms_per_rad=(kd, kd),
         stabilizer_max_torque_Nm=(min(t_max[0], cfc.max_moment_Nm),
