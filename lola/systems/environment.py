@@ -27,6 +27,20 @@ class SafeRegionsConfig:
     max_step_over_height_m: float = 0.15
     n_circle: int = 8
     check_period_s: float = 0.005
+    #: The foot outline is enlarged by this on every side for the obstacle enlargement: a
+    #: margin for the execution error of the landing foot.
+    foot_margin_m: float = 0.02
+
+
+def enlarged_foot_outline(margin_m: float) -> np.ndarray:
+    """The foot outline (sole frame, a rectangle) grown by margin_m on every side."""
+    from lola.robot.parameters import FOOT_OUTLINE_M
+
+    if margin_m <= 0.0:
+        return FOOT_OUTLINE_M
+    lo = FOOT_OUTLINE_M.min(axis=0) - margin_m
+    hi = FOOT_OUTLINE_M.max(axis=0) + margin_m
+    return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
 
 
 def environment_from_boxes(boxes) -> EnvironmentModel:
@@ -88,7 +102,8 @@ class SafeRegionsSystem(LeafSystem):
             plan.first_step_index, step.foot, step.xy, step.yaw_rad, stance.xy,
             stance.yaw_rad, environment.packed(), self._config.seed_spacing_m,
             max_step_over_height_m=self._config.max_step_over_height_m,
-            n_circle=self._config.n_circle)
+            n_circle=self._config.n_circle,
+            foot_outline=enlarged_foot_outline(self._config.foot_margin_m))
         TIMING.record("safe_regions", result.compute_time_us)
         self.history[result.step_index] = result
         return result
