@@ -41,13 +41,14 @@ def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
 
 
 def foot_obstacle_contacts(times_s, soles: dict, footprints: list[ConvexPolygon],
-                           heights_m: list[float], ground_clearance_m: float = 0.005):
+                           heights_m: list[float], ground_clearance_m: float = 0.001):
     """Per foot and sample, clearance between the foot outline and each obstacle footprint,
-    counted only while the sole is lower than the obstacle's top.
+    counted only while the sole is lower than the obstacle's top (then an overlap means
+    the foot is inside the box: a collision, on the ground or in the swing).
 
-    soles: {side: (n, 6) [x, y, z, roll, pitch, yaw]}. Returns (min clearance (m),
-    collisions: list of {"foot", "t_s", "obstacle", "overlap_m"} per stance phase that
-    overlapped an obstacle footprint on the ground).
+    soles: {side: (n, 6) [x, y, z, roll, pitch, yaw]}. ground_clearance_m: overlaps smaller
+    than this are not counted (numerical contact). Returns (min clearance (m), collisions:
+    list of {"foot", "t_s", "obstacle", "overlap_m"}, one per contiguous overlap).
     """
     min_clear = math.inf
     collisions = []
@@ -61,7 +62,7 @@ def foot_obstacle_contacts(times_s, soles: dict, footprints: list[ConvexPolygon]
                     continue
                 c = polygon_clearance_m(fp, ob)
                 min_clear = min(min_clear, c)
-                if c < 0.0 and row[2] < ground_clearance_m:
+                if c < -ground_clearance_m:
                     if not in_collision:
                         collisions.append({"foot": side, "t_s": float(times_s[i]),
                                            "obstacle": j, "overlap_m": -c})
