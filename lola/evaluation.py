@@ -28,14 +28,17 @@ def box_footprint(center_m, size_m, yaw_deg: float) -> ConvexPolygon:
 
 
 def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
-    """Distance between two convex polygons (m): the closest points of disjoint convex
-    polygons include a vertex of one of them. Negative when they overlap (minus the depth
-    of the deepest vertex inside the other polygon)."""
+    """Signed distance between two convex polygons (m): the distance when apart (the closest
+    points of disjoint convex polygons include a vertex of one of them), minus the
+    penetration depth when they overlap (the smallest translation that separates them, by
+    the separating-axis theorem over both polygons' edge normals)."""
     inter = a.intersection(b)
     if inter is not None and inter.area > 1e-12:
-        depth = max([-b.signed_distance(v) for v in a.vertices]
-                    + [-a.signed_distance(v) for v in b.vertices] + [0.0])
-        return -depth
+        depth = math.inf
+        for n in np.vstack([a.A, b.A]):
+            pa, pb = a.vertices @ n, b.vertices @ n
+            depth = min(depth, pa.max() - pb.min(), pb.max() - pa.min())
+        return -float(depth)
     return float(min([max(b.signed_distance(v), 0.0) for v in a.vertices]
                      + [max(a.signed_distance(v), 0.0) for v in b.vertices]))
 
