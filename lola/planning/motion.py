@@ -141,6 +141,15 @@ class FootstepModification:
         return p, v, a
 
 
+def modification_from_port(port, context) -> FootstepModification | None:
+    """The FootstepModification on an optional abstract input port (None if the port is
+    unconnected or holds anything else, e.g. before the first adaptation)."""
+    if not port.HasValue(context):
+        return None
+    value = port.Eval(context)
+    return value if isinstance(value, FootstepModification) else None
+
+
 def adapted_sample(plan: PlannedMotion, modification: FootstepModification | None,
                    t_s: float) -> TaskSpaceSample:
     """w_ad(t): the plan's sample with the modification added to its swing foot.

@@ -13,7 +13,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
 from lola.planning.ideal_motion import plan_ideal_motion
-from lola.planning.motion import FootstepModification, PlannedMotion, replan_at_step
+from lola.planning.motion import PlannedMotion, modification_from_port, replan_at_step
 from lola.planning.types import WalkingParameters
 from lola.systems.timing import TIMING
 
@@ -43,7 +43,7 @@ class IdealMotionPlanner(LeafSystem):
         self._horizon_steps = horizon_steps
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
         self._modification_port = self.DeclareAbstractInputPort(
-            "footstep_modification", AbstractValue.Make(_NO_MODIFICATION))
+            "footstep_modification", AbstractValue.Make(object()))
         self.DeclareStateOutputPort("ideal_motion", self._plan_index)
         if replan_per_step and len(params.steps) > 0:
             self.DeclarePeriodicUnrestrictedUpdateEvent(check_period_s, 0.0, self._Replan)
@@ -79,11 +79,7 @@ class IdealMotionPlanner(LeafSystem):
         k = m.gait_phase(t + 1e-6)[1]
         if k <= 0 or k >= len(starts):
             return
-        mod = None
-        if self._modification_port.HasValue(context):
-            mod = self._modification_port.Eval(context)
-            if not isinstance(mod, FootstepModification):
-                mod = None
+        mod = modification_from_port(self._modification_port, context)
         t0 = time.perf_counter()
         try:
             new_plan = replan_at_step(plan, mod, float(starts[k]),
@@ -93,10 +89,3 @@ class IdealMotionPlanner(LeafSystem):
             return
         TIMING.record("ideal_motion", (time.perf_counter() - t0) * 1e6)
         state.get_mutable_abstract_state(self._plan_index).set_value(new_plan)
-
-
-class _NoModification:
-    """Placeholder value of an unconnected modification input."""
-
-
-_NO_MODIFICATION = _NoModification()

@@ -21,7 +21,7 @@ from lola.control.contact_force_control import (
     update_contact_force_control,
 )
 from lola.control.inverse_kinematics import IkConfig, VelocityIK
-from lola.planning.motion import FootstepModification, adapted_sample
+from lola.planning.motion import adapted_sample, modification_from_port
 from lola.robot.parameters import NUM_JOINTS
 from lola.rotations import quaternion_to_matrix, skew_to_vector
 from lola.systems.timing import timed
@@ -96,9 +96,6 @@ class LocalControl(LeafSystem):
     def last_diagnostics(self) -> dict:
         return self._last_diagnostics
 
-    def joint_positions_from_state(self, x: np.ndarray) -> np.ndarray:
-        return self._ik.joint_positions(x[: self._nq])
-
     @timed("local_control")
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()
@@ -106,11 +103,7 @@ class LocalControl(LeafSystem):
         cfc = ContactForceControlState.from_vector(x[self._nq + NUM_JOINTS:])
         t = context.get_time()
         plan = self._motion_port.Eval(context)
-        modification = None
-        if self._modification_port.HasValue(context):
-            value = self._modification_port.Eval(context)
-            if isinstance(value, FootstepModification):
-                modification = value
+        modification = modification_from_port(self._modification_port, context)
         target = adapted_sample(plan, modification, t)
         quat = self._imu_q_port.Eval(context)
         w_I = self._imu_w_port.Eval(context)

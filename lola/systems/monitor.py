@@ -17,6 +17,7 @@ from pydrake.systems.framework import EventStatus, LeafSystem
 from lola.control.nullspace import joint_limit_margins_rad
 from lola.geometry.polygon import ConvexPolygon
 from lola.rotations import matrix_to_rpy
+from lola.systems.sensors import measured_cop_W
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
 
 
@@ -80,7 +81,6 @@ class Monitor(LeafSystem):
         self.cop_inside = []
         self.cop_margin_m = []
         self.wrench = {"right": [], "left": []}
-        self.state = []
         self.joint_limit_margin_rad = []
         self.leg_distance_m = []
         self.vertical_angular_momentum = []
@@ -107,7 +107,6 @@ class Monitor(LeafSystem):
         self.p_WB.append(X_WB.translation().copy())
         self.rpy_WB.append(matrix_to_rpy(R))
         self.p_WCoM.append(p_com)
-        self.state.append(np.array(x))
         self._record_motion(context, t)
         q = x[: self._plant.num_positions()]
         margins = joint_limit_margins_rad(q[self._q_joint_index])
@@ -116,30 +115,19 @@ class Monitor(LeafSystem):
         self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances()[0])))
         L = self._plant.CalcSpatialMomentumInWorldAboutPoint(self._plant_context, p_com)
         self.vertical_angular_momentum.append(float(L.rotational()[2]))
-        cop_num = np.zeros(2)
-        fz_total = 0.0
-        support_pts = []
+        X_WS, wrenches = {}, {}
         for side in ("right", "left"):
             body, X_FS = self._soles[side]
-            X_WS = poses[body].multiply(X_FS)
-            self.soles[side].append(
-                np.concatenate([X_WS.translation(), matrix_to_rpy(X_WS.rotation().matrix())]))
-            w = np.asarray(self._wrench_ports[side].Eval(context))
-            self.wrench[side].append(w.copy())
-            R_WS = X_WS.rotation().matrix()
-            tau_W, f_W = R_WS @ w[:3], R_WS @ w[3:]
-            fz = f_W[2]
-            if fz > 20.0:
-                p = X_WS.translation()
-                # CoP of this foot on its sole plane (W axes, sole height).
-                cop = np.array([p[0] - tau_W[1] / fz, p[1] + tau_W[0] / fz])
-                cop_num += fz * cop
-                fz_total += fz
-                corners = (R_WS[:2, :2] @ FOOT_OUTLINE_M.T).T + p[:2]
-                support_pts.append(corners)
-        if fz_total > 20.0:
-            cop = cop_num / fz_total
-            hull = ConvexPolygon(np.vstack(support_pts))
+            X_WS[side] = poses[body].multiply(X_FS)
+            self.soles[side].append(np.concatenate(
+                [X_WS[side].translation(), matrix_to_rpy(X_WS[side].rotation().matrix())]))
+            wrenches[side] = np.asarray(self._wrench_ports[side].Eval(context)).copy()
+            self.wrench[side].append(wrenches[side])
+        cop, loaded = measured_cop_W(X_WS, wrenches)
+        if cop is not None:
+            corners = [(X_WS[s].rotation().matrix()[:2, :2] @ FOOT_OUTLINE_M.T).T
+                       + X_WS[s].translation()[:2] for s in loaded]
+            hull = ConvexPolygon(np.vstack(corners))
             margin = float(np.min(hull.b - hull.A @ cop))
             self.cop_W.append(cop)
             self.cop_inside.append(margin >= -1e-3)
@@ -151,17 +139,14 @@ class Monitor(LeafSystem):
         return EventStatus.Succeeded()
 
     def _record_motion(self, context, t: float) -> None:
-        from lola.planning.motion import FootstepModification, adapted_sample
+        from lola.planning.motion import adapted_sample, modification_from_port
 
         plan = self._plan_port.Eval(context) if self._plan_port.HasValue(context) else None
         if plan is None or not hasattr(plan, "sample"):
             return
-        mod = None
-        if self._modification_port.HasValue(context):
-            value = self._modification_port.Eval(context)
-            if isinstance(value, FootstepModification):
-                mod = value
-                self.modifications[value.step_index] = value
+        mod = modification_from_port(self._modification_port, context)
+        if mod is not None:
+            self.modifications[mod.step_index] = mod
         ideal = plan.sample(t)
         target = adapted_sample(plan, mod, t)
         self.com_ideal.append(ideal.p_WCoM.copy())

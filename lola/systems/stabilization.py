@@ -16,7 +16,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
-from lola.planning.motion import FootstepModification, PlannedMotion
+from lola.planning.motion import FootstepModification, PlannedMotion, modification_from_port
 from lola.stabilization.adaptation import AdaptationConfig
 from lola.stabilization.constrained import MODES, FootstepAdapter
 from lola.stabilization.observer import (
@@ -94,10 +94,7 @@ class StateObserverSystem(LeafSystem):
         t = context.get_time()
         plan: PlannedMotion = self._plan_port.Eval(context)
         tr = plan.prediction_trajectories()
-        mod = None
-        if self._mod_port.HasValue(context):
-            v = self._mod_port.Eval(context)
-            mod = v if isinstance(v, FootstepModification) else None
+        mod = modification_from_port(self._mod_port, context)
         R_WI = quaternion_to_matrix(self._imu_q.Eval(context))
         w_I = np.asarray(self._imu_w.Eval(context), dtype=float)
         if R_WI is None:
@@ -145,7 +142,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         self._estimate_port = self.DeclareVectorInputPort("estimate", 10)
         self._regions_port = self.DeclareAbstractInputPort(
             "safe_regions", AbstractValue.Make(initial_regions))
-        self._mod_index = self.DeclareAbstractState(AbstractValue.Make(_NONE))
+        self._mod_index = self.DeclareAbstractState(AbstractValue.Make(object()))
         self.DeclareStateOutputPort("footstep_modification", self._mod_index)
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / config.rate_hz, 0.0, self._Update)
         #: (t, step_index, delta_L_unconstrained_W (2,), delta_L_W (2,), result) per update.
@@ -162,7 +159,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         plan: PlannedMotion = self._plan_port.Eval(context)
         regions = self._regions_port.Eval(context)
         tr = plan.prediction_trajectories()
-        if not (tr.t_s[0] <= t < tr.t_s[-1] - self._adapter.config.horizon_s * 0.0):
+        if not (tr.t_s[0] <= t < tr.t_s[-1]):
             return
         est = np.asarray(self._estimate_port.Eval(context), dtype=float)
         current = state.get_abstract_state(self._mod_index).get_value()
@@ -210,13 +207,3 @@ class TrajectoryAdaptationSystem(LeafSystem):
                                          dL_W, dLu_W, self._config.mode)
         state.get_mutable_abstract_state(self._mod_index).set_value(mod)
         self.history.append((t, step, dLu_W, dL_W, result))
-
-
-class _NoModification:
-    """The value before any modification (the adaptation's output is then ignored)."""
-
-    def __deepcopy__(self, memo):
-        return self
-
-
-_NONE = _NoModification()

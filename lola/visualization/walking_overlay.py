@@ -12,6 +12,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from lola.planning.types import WalkingParameters
+from lola.systems.sensors import measured_cop_W
 from lola.robot.parameters import ANKLE_FROM_HEEL_M, FOOT_LENGTH_M, FOOT_WIDTH_M
 
 FOOT_COLORS = {"right": Rgba(0.2, 0.4, 0.9, 0.45), "left": Rgba(0.9, 0.3, 0.3, 0.45)}
@@ -74,19 +75,10 @@ class WalkingOverlay(LeafSystem):
         ref = self._plan_port.Eval(context).sample(t).p_WCoP_ref
         self._set(f"{PREFIX}/cop_reference", [ref[0], ref[1], 0.003], t)
         poses = self.get_input_port(1).Eval(context)
-        num = np.zeros(2)
-        fz_total = 0.0
-        for k, side in enumerate(("right", "left")):
-            body, X_FS = self._soles[side]
-            X_WS = poses[body].multiply(X_FS)
-            w = self.get_input_port(2 + k).Eval(context)
-            R = X_WS.rotation().matrix()
-            tau, f = R @ w[:3], R @ w[3:]
-            if f[2] > 20.0:
-                p = X_WS.translation()
-                num += f[2] * np.array([p[0] - tau[1] / f[2], p[1] + tau[0] / f[2]])
-                fz_total += f[2]
-        if fz_total > 20.0:
-            cop = num / fz_total
+        X_WS = {side: poses[body].multiply(X_FS) for side, (body, X_FS) in self._soles.items()}
+        wrenches = {side: self.get_input_port(2 + k).Eval(context)
+                    for k, side in enumerate(("right", "left"))}
+        cop, _ = measured_cop_W(X_WS, wrenches)
+        if cop is not None:
             self._set(f"{PREFIX}/cop_measured", [cop[0], cop[1], 0.01], t)
         return EventStatus.Succeeded()
