@@ -11,6 +11,13 @@ invalid requested foothold x_m = x_id + dx. For every scene:
   reference computed here independently (closest valid point among the projections of x_m
   onto every edge, every vertex and every edge-edge intersection, first valid by
   distance), itself cross-checked against a fine brute-force grid;
+- sampling in detail: its plain grid (``refine_levels=0``) against a brute-force search of
+  that grid, and its error bound (lola.geometry.safe_foothold module doc: for every disk
+  B(c, h/sqrt2) inside the valid area, |x - q| <= |x - c| + h/sqrt2) against an
+  independent disk oracle (:func:`sampling_bound`); the share of answers within one grid
+  spacing h of the exact distance, over all scenes and over the scenes whose valid area
+  near the exact point holds a disk of diameter h ("fat"; in slivers thinner than the grid
+  sampling may answer far away or None);
 - Drake's IRIS (``pydrake.geometry.optimization.Iris``) seeded at x_id with the invalid
   polygons as obstacles and the search area as domain: time, share of the valid area its
   single region covers, whether it contains the seed; next to it the coverage of the safe
@@ -49,7 +56,11 @@ from numba import njit  # noqa: E402
 
 from lola.geometry.ground import InvalidArea, invalid_area, ssv_ground_polygon  # noqa: E402
 from lola.geometry.polygon import ConvexPolygon  # noqa: E402
-from lola.geometry.safe_foothold import DEFAULT_GRID_SPACING_M, find_safe_foothold  # noqa: E402
+from lola.geometry.safe_foothold import (  # noqa: E402
+    DEFAULT_GRID_SPACING_M,
+    DEFAULT_REFINE_LEVELS,
+    find_safe_foothold,
+)
 from lola.geometry.safe_regions import (  # noqa: E402
     DEFAULT_SEED_SPACING_M,
     PackedRegions,
@@ -454,16 +465,18 @@ def n_redundant(polys: Sequence[np.ndarray], tol: float = 1e-9) -> int:
 
 
 @njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _grid_closest_all(px, py, lox, loy, nx, ny, h, sA, sb, A, b, n):
+def _grid_closest_all(px, py, i0, i1, j0, j1, h, sA, sb, A, b, n):
+    """Brute force: the closest strictly valid point of p + h * (i, j), i0 <= i <= i1,
+    j0 <= j <= j1 (every point tested)."""
     best = np.inf
     bx = 0.0
     by = 0.0
-    for j in range(ny):
-        for i in range(nx):
-            x = lox + i * h
-            y = loy + j * h
+    for j in range(j0, j1 + 1):
+        for i in range(i0, i1 + 1):
+            x = px + i * h
+            y = py + j * h
             d2 = (x - px) ** 2 + (y - py) ** 2
-            if d2 < best and _strict_valid_one(x, y, sA, sb, A, b, n):
+            if _strict_valid_one(x, y, sA, sb, A, b, n) and d2 < best:
                 best = d2
                 bx = x
                 by = y
@@ -471,14 +484,103 @@ def _grid_closest_all(px, py, lox, loy, nx, ny, h, sA, sb, A, b, n):
 
 
 def _same_grid_closest(x, sV, h, sA, sb, A, b, n) -> np.ndarray | None:
-    """Brute force over every point lo + h * (i, j) of the search area's bounding box (the
-    grid of the sampling method): the closest strictly valid one."""
+    """Brute force over the grid of the sampling method without refinement: every point
+    x + h * (i, j) of the search area's bounding box; the closest strictly valid one (x
+    itself if it is strictly valid)."""
+    if _strict_valid_one(x[0], x[1], sA, sb, A, b, n):
+        return x.copy()
     lo = sV.min(axis=0)
     hi = sV.max(axis=0)
-    nx = int(math.floor((hi[0] - lo[0]) / h)) + 1
-    ny = int(math.floor((hi[1] - lo[1]) / h)) + 1
-    gx, gy, g2 = _grid_closest_all(x[0], x[1], lo[0], lo[1], nx, ny, h, sA, sb, A, b, n)
+    i0, i1 = math.ceil((lo[0] - x[0]) / h), math.floor((hi[0] - x[0]) / h)
+    j0, j1 = math.ceil((lo[1] - x[1]) / h), math.floor((hi[1] - x[1]) / h)
+    gx, gy, g2 = _grid_closest_all(x[0], x[1], i0, i1, j0, j1, h, sA, sb, A, b, n)
     return None if not math.isfinite(g2) else np.array((gx, gy))
+
+
+def _pack_vertices(polys: Sequence[np.ndarray]) -> np.ndarray:
+    """(P, N, 2) vertex arrays padded like :func:`_poly_arrays`."""
+    N = max((len(v) for v in polys), default=1)
+    V = np.zeros((len(polys), N, 2))
+    for k, v in enumerate(polys):
+        V[k, : len(v)] = v
+    return V
+
+
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
+def _disk_in_valid(cx, cy, r, sA, sb, V, A, b, n):
+    """The disk B(c, r) lies in the valid area: inside the search area by r, and at least r
+    from every invalid polygon (exact point-polygon distance)."""
+    for i in range(sb.shape[0]):
+        if sA[i, 0] * cx + sA[i, 1] * cy - sb[i] > -r:
+            return False
+    for k in range(n.shape[0]):
+        worst = -np.inf
+        for i in range(n[k]):
+            worst = max(worst, A[k, i, 0] * cx + A[k, i, 1] * cy - b[k, i])
+        if worst >= r:
+            continue
+        if worst <= 0.0:
+            return False
+        for i in range(n[k]):
+            j = i + 1 if i + 1 < n[k] else 0
+            ax = V[k, i, 0]
+            ay = V[k, i, 1]
+            ex = V[k, j, 0] - ax
+            ey = V[k, j, 1] - ay
+            t = min(1.0, max(0.0, ((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey)))
+            if (ax + t * ex - cx) ** 2 + (ay + t * ey - cy) ** 2 < r * r:
+                return False
+    return True
+
+
+@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
+def _nearest_disk_centre(px, py, inner, limit, f, r, sA, sb, V, A, b, n):
+    """Smallest |c - p| in [inner, limit] over c = p + f * (i, j) with B(c, r) in the valid
+    area, inf if none (rings of growing max(|i|, |j|) until no closer point can follow)."""
+    m = int(math.ceil(limit / f))
+    best = np.inf
+    for ring in range(int(inner / (f * math.sqrt(2.0))), m + 1):
+        if (ring * f) ** 2 >= best:
+            break
+        for j in range(-ring, ring + 1):
+            step = 1 if (j == -ring or j == ring or ring == 0) else 2 * ring
+            i = -ring
+            while i <= ring:
+                d2 = (i * f) ** 2 + (j * f) ** 2
+                if inner * inner <= d2 < best and d2 <= limit * limit and _disk_in_valid(
+                        px + i * f, py + j * f, r, sA, sb, V, A, b, n):
+                    best = d2
+                i += step
+    return math.sqrt(best)
+
+
+#: Spacing [m] of the candidate disk centres of the sampling-bound oracle.
+DISK_GRID_M = 5e-4
+
+
+def sampling_bound(x: np.ndarray, q: np.ndarray | None, d_ref: float, h: float, sV, sA, sb,
+                   V, A, b, n) -> tuple[bool, bool]:
+    """(bound holds, fat) for one sampling answer q (None: no answer), by an oracle
+    independent of the method: the guarantee of lola.geometry.safe_foothold is that no disk
+    of radius r > h / sqrt(2) inside the valid area has its centre closer to x than
+    |x - q| - h / sqrt(2) (for q None: there is no such disk at all); candidate centres
+    are the points x + DISK_GRID_M * (i, j) (a subset: a violation found is a real one).
+    fat: the valid area holds a disk of diameter h whose centre (a candidate point) is at
+    most d_ref + h from x, i.e. the valid area near the exact point is one spacing wide.
+    A disk inside the valid area has its centre at least d_ref + radius from x, so only
+    that annulus is searched."""
+    rho = h / math.sqrt(2.0)
+    r = rho * (1.0 + 1e-6)
+    if q is None:
+        limit = float(np.max(np.hypot(*(sV - x).T))) + r
+    else:
+        limit = max(float(np.linalg.norm(q - x)) - rho - 1e-9, 0.0)
+    c = _nearest_disk_centre(x[0], x[1], max(d_ref + r - 1e-9, 0.0), limit, DISK_GRID_M, r,
+                             sA, sb, V, A, b, n)
+    holds = not math.isfinite(c) if q is None else not c < limit
+    fat = _nearest_disk_centre(x[0], x[1], max(d_ref + 0.5 * h - 1e-9, 0.0), d_ref + h,
+                               DISK_GRID_M, 0.5 * h, sA, sb, V, A, b, n) <= d_ref + h
+    return holds, bool(fat)
 
 
 # ============================================================================ timing
@@ -554,6 +656,8 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
     sr_cov, sr_first_cov, sr_n_regions, sr_invalid = [], [], [], []
     sr_nr_cov, sr_nr_n, redundant = [], [], []
     ref_gap, ref_closer, sampling_closer, sampling_grid_mismatch = [], 0, 0, 0
+    smp_err, smp_plain_err, smp_fat, smp_bound, smp_plain_bound = [], [], [], [], []
+    smp_refined_farther = 0
     per_scene: list[dict] = []
     h_sampling = DEFAULT_GRID_SPACING_M
     t_start = time.perf_counter()
@@ -594,13 +698,28 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
             dq = float(np.linalg.norm(q - sc.x_requested))
             excess[m].append(dq - d_ref)
             point_err[m].append(float(np.linalg.norm(q - ref)))
-            if m == "sampling":
-                if dq < d_ref - 1e-9:
-                    sampling_closer += 1
-                # brute force over the sampling method's own grid (lo + h * (i, j))
-                g = _same_grid_closest(sc.x_requested, sV, h_sampling, sA, sb, A, b, n)
-                if g is None or abs(math.dist(g, sc.x_requested) - dq) > 1e-12:
-                    sampling_grid_mismatch += 1
+            if m == "sampling" and dq < d_ref - 1e-9:
+                sampling_closer += 1
+        # sampling: the plain grid (refine_levels=0) against brute force over that grid; the
+        # refined answer never farther; the error bound by the independent disk oracle
+        x = sc.x_requested
+        q_plain = find_safe_foothold(x, sc.search, sc.invalid, method="sampling",
+                                     refine_levels=0)
+        g = _same_grid_closest(x, sV, h_sampling, sA, sb, A, b, n)
+        if (g is None) != (q_plain is None) or (
+                g is not None and abs(math.dist(g, x) - math.dist(q_plain, x)) > 1e-12):
+            sampling_grid_mismatch += 1
+        q_ref = answers["sampling"]
+        if q_ref is not None and (q_plain is None
+                                  or math.dist(q_ref, x) > math.dist(q_plain, x) + 1e-12):
+            smp_refined_farther += 1
+        Vv = _pack_vertices(sc.area.all_vertices)
+        for q, errs, bounds in ((q_ref, smp_err, smp_bound),
+                                (q_plain, smp_plain_err, smp_plain_bound)):
+            errs.append(math.inf if q is None else math.dist(q, x) - d_ref)
+            ok, fat = sampling_bound(x, q, d_ref, h_sampling, sV, sA, sb, Vv, A, b, n)
+            bounds.append(ok)
+        smp_fat.append(fat)
         # safe regions and IRIS, coverage of the valid area
         regions = find_convex_regions(sc.search, sc.invalid, sc.x_ideal)
         regions_nr = find_convex_regions(sc.search, sc.invalid, sc.x_ideal, refine=False)
@@ -654,10 +773,31 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
             "n_invalid_answers": bad_answers[m],
             "n_none_answers": none_answers[m],
         }
-    out["methods"]["sampling"]["grid_spacing_m"] = h_sampling
-    out["methods"]["sampling"]["n_differs_from_brute_force_grid"] = sampling_grid_mismatch
-    out["methods"]["sampling"]["share_within_grid_spacing"] = float(
-        np.mean(np.asarray(excess["sampling"]) <= h_sampling)) if excess["sampling"] else None
+    fat = np.asarray(smp_fat, dtype=bool)
+
+    def _shares(err, bound):
+        err = np.asarray(err, dtype=float)
+        return {
+            "share_within_grid_spacing": float(np.mean(err <= h_sampling)),
+            "share_within_grid_spacing_where_fat": (
+                float(np.mean(err[fat] <= h_sampling)) if fat.any() else None),
+            "max_error_where_fat_m": float(np.max(err[fat])) if fat.any() else None,
+            "max_error_m": float(np.max(err)),
+            "n_bound_violations": int(np.count_nonzero(~np.asarray(bound, dtype=bool))),
+        }
+
+    smp = out["methods"]["sampling"]
+    smp["grid_spacing_m"] = h_sampling
+    smp["refine_levels"] = DEFAULT_REFINE_LEVELS
+    # None answers count as not within; fat: a disk of diameter h inside the valid area
+    # with its centre within d* + h of x (see sampling_bound)
+    smp.update(_shares(smp_err, smp_bound))
+    smp["n_fat_scenes"] = int(np.count_nonzero(fat))
+    smp["plain_grid"] = _shares(smp_plain_err, smp_plain_bound)
+    smp["plain_grid"]["n_differs_from_brute_force_grid"] = sampling_grid_mismatch
+    smp["n_differs_from_brute_force_grid"] = sampling_grid_mismatch
+    smp["n_refined_farther_than_plain_grid"] = smp_refined_farther
+    smp["disk_oracle_grid_m"] = DISK_GRID_M
     out["methods"]["safe_regions"]["seed_spacing_m"] = DEFAULT_SEED_SPACING_M
     out["iris"] = {
         "time_us": _stats(iris_total),
@@ -910,10 +1050,22 @@ def format_table(report: dict) -> str:
     L.append("  (err = distance to the answer minus exact distance to the valid area; invalid ="
              " answers inside an invalid polygon)")
     smp = report["methods"]["sampling"]
-    L.append(f"  sampling grid {1e3 * smp['grid_spacing_m']:.0f} mm: "
-             f"{100 * smp['share_within_grid_spacing']:.1f} % of answers within one spacing of "
-             f"the exact distance; differs from a brute-force search of its grid in "
-             f"{smp['n_differs_from_brute_force_grid']} scenes")
+    pg = smp["plain_grid"]
+    fat_pct = (lambda v: "n/a" if v is None else f"{100 * v:.1f} %")
+    L.append(f"  sampling grid {1e3 * smp['grid_spacing_m']:.0f} mm + {smp['refine_levels']} "
+             f"refinement levels: error within one spacing in "
+             f"{100 * smp['share_within_grid_spacing']:.1f} % of all scenes, in "
+             f"{fat_pct(smp['share_within_grid_spacing_where_fat'])} of the "
+             f"{smp['n_fat_scenes']} where the valid area near x* holds a disk of diameter "
+             f"h (max {1e3 * (smp['max_error_where_fat_m'] or 0.0):.1f} mm there); "
+             f"bound |x - q| <= |x - c| + h/sqrt2 violated in {smp['n_bound_violations']}")
+    L.append(f"  plain grid (refine_levels=0, the paper's method): within one spacing in "
+             f"{100 * pg['share_within_grid_spacing']:.1f} % / where fat "
+             f"{fat_pct(pg['share_within_grid_spacing_where_fat'])} (max "
+             f"{1e3 * (pg['max_error_where_fat_m'] or 0.0):.1f} mm), bound violated in "
+             f"{pg['n_bound_violations']}; differs from a brute-force search of its grid in "
+             f"{smp['n_differs_from_brute_force_grid']} scenes; refined farther than plain in "
+             f"{smp['n_refined_farther_than_plain_grid']}")
     rc = report["reference_check"]
     L.append(f"  reference vs {1e3 * rc['fine_grid_m']:.1f} mm brute-force grid: "
              f"{rc['n_grid_closer_than_reference']} of {rc['n_scenes']} grids closer than the "
@@ -1124,6 +1276,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
             "safe_regions_error_within_1mm": (
                 res["methods"]["safe_regions"]["distance_excess_m"]["max"]
                 <= SAFE_REGIONS_ERROR_BOUND_M),
+            # sampling: its proven bound in every scene; within one spacing wherever the
+            # valid area near the exact point is one spacing wide (not in slivers)
+            "sampling_bound_holds": res["methods"]["sampling"]["n_bound_violations"] == 0,
+            "sampling_error_within_grid_spacing_where_fat": (
+                res["methods"]["sampling"]["share_within_grid_spacing_where_fat"] in (None, 1.0)),
         },
         "load_average_at_start": load,
         "wall_time_s": {"generate": t_gen, "warm_up": t_warm, "methods": t_methods,

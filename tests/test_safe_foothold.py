@@ -10,9 +10,11 @@ touching invalid polygons do not count).
 """
 
 import logging
+import math
 
 import numpy as np
 import pytest
+from numba import njit
 
 from lola.geometry import ConvexPolygon
 from lola.geometry.safe_foothold import find_safe_foothold, random_scene
@@ -90,17 +92,109 @@ def random_query(rng, search, invalid):
     return rng.uniform(lo, hi)
 
 
-def run(n_scenes, seed):
+def pack_vertices(polys):
+    """(V, A, b, n) padded arrays of the polygons (A unit outward normals, A x <= b)."""
+    N = max((p.n_edges for p in polys), default=3)
+    V = np.zeros((len(polys), N, 2))
+    A = np.zeros((len(polys), N, 2))
+    b = np.ones((len(polys), N))
+    n = np.zeros(len(polys), dtype=np.int64)
+    for k, p in enumerate(polys):
+        V[k, : p.n_edges] = p.vertices
+        A[k, : p.n_edges] = p.A
+        b[k, : p.n_edges] = p.b
+        n[k] = p.n_edges
+    return V, A, b, n
+
+
+@njit(cache=False)
+def _disk_inside(cx, cy, r, sA, sb, V, A, b, n):
+    """The disk B(c, r) lies in the valid area: inside the search area by r and at least r
+    away from every invalid polygon (exact point-polygon distance)."""
+    for i in range(sb.shape[0]):
+        if sA[i, 0] * cx + sA[i, 1] * cy - sb[i] > -r:
+            return False
+    for k in range(n.shape[0]):
+        worst = -np.inf
+        for i in range(n[k]):
+            worst = max(worst, A[k, i, 0] * cx + A[k, i, 1] * cy - b[k, i])
+        if worst >= r:
+            continue  # an edge line separates by r already
+        if worst <= 0.0:
+            return False  # centre inside the polygon
+        for i in range(n[k]):
+            j = i + 1 if i + 1 < n[k] else 0
+            ax, ay = V[k, i, 0], V[k, i, 1]
+            ex, ey = V[k, j, 0] - ax, V[k, j, 1] - ay
+            t = min(1.0, max(0.0, ((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey)))
+            if (ax + t * ex - cx) ** 2 + (ay + t * ey - cy) ** 2 < r * r:
+                return False
+    return True
+
+
+@njit(cache=False)
+def nearest_disk_centre(px, py, inner, limit, f, r, sA, sb, V, A, b, n):
+    """Smallest |c - p| in [inner, limit] over the points c = p + f (i, j) with B(c, r) in
+    the valid area (inf if none): rings of growing max(|i|, |j|), stopped when no closer
+    can follow. (A disk in the valid area has |c - p| >= d* + r: a valid ``inner``.)"""
+    m = int(math.ceil(limit / f))
+    best = np.inf
+    for ring in range(int(inner / (f * math.sqrt(2.0))), m + 1):
+        if (ring * f) ** 2 >= best:
+            break
+        for j in range(-ring, ring + 1):
+            step = 1 if (j == -ring or j == ring or ring == 0) else 2 * ring
+            i = -ring
+            while i <= ring:
+                d2 = (i * f) ** 2 + (j * f) ** 2
+                if inner * inner <= d2 < best and d2 <= limit * limit and _disk_inside(
+                        px + i * f, py + j * f, r, sA, sb, V, A, b, n):
+                    best = d2
+                i += step
+    return math.sqrt(best)
+
+
+#: Spacing [m] of the grid of candidate disk centres in the sampling-bound checks.
+DISK_GRID_M = 5e-4
+
+
+def sampling_bound_check(x, q, d_ref, search, invalid, h):
+    """(theorem holds, fat): the sampling guarantee of lola.geometry.safe_foothold checked
+    independently: no disk of radius r > h / sqrt(2) inside the valid area has its centre
+    closer to x than |x - q| - h / sqrt(2) (for q None: no such disk anywhere); fat: the
+    valid area holds a disk of diameter h whose centre is within d_ref + h of x."""
+    V, A, b, n = pack_vertices(invalid)
+    sA, sb = search.A, search.b
+    rho = h / math.sqrt(2.0)
+    r = rho * (1.0 + 1e-6)
+    ext = float(np.max(np.ptp(search.vertices, axis=0))) + float(np.max(
+        np.abs(x - search.centroid)))
+    dq = math.inf if q is None else float(np.linalg.norm(q - x))
+    limit = ext + 1.0 if q is None else max(dq - rho - 1e-9, 0.0)
+    inner = max(d_ref + r - 1e-9, 0.0)
+    c = nearest_disk_centre(x[0], x[1], inner, limit, DISK_GRID_M, r, sA, sb, V, A, b, n)
+    holds = not (c < limit) if q is not None else not math.isfinite(c)
+    fat = nearest_disk_centre(x[0], x[1], max(d_ref + 0.5 * h - 1e-9, 0.0), d_ref + h,
+                              DISK_GRID_M, 0.5 * h, sA, sb, V, A, b, n) <= d_ref + h
+    return holds, fat
+
+
+def run(n_scenes, seed, check_sampling_bound=False):
+    """Errors of the sampling answers (inf for None), number of scenes with a valid point,
+    and per scene whether the sampling guarantee held and whether the valid area is fat
+    (sampling_bound_check; only with ``check_sampling_bound``)."""
     rng = np.random.default_rng(seed)
     err_sampling = []
+    holds, fat = [], []
     n_checked = 0
+    h = 0.01
     for _ in range(n_scenes):
         search, invalid = random_scene(rng)
         x = random_query(rng, search, invalid)
         ref = exact_closest(x, search, invalid)
         geo = find_safe_foothold(x, search, invalid, method="geometric")
         reg = find_safe_foothold(x, search, invalid, method="safe_regions")
-        smp = find_safe_foothold(x, search, invalid, method="sampling", grid_spacing_m=0.01)
+        smp = find_safe_foothold(x, search, invalid, method="sampling", grid_spacing_m=h)
         if ref is None:
             assert geo is None and reg is None and smp is None
             continue
@@ -111,30 +205,69 @@ def run(n_scenes, seed):
         assert reg is not None and is_valid(reg, search, invalid)[0]
         assert abs(np.linalg.norm(reg - x) - d_ref) <= 1e-3
         if smp is not None:
-            assert is_valid(smp, search, invalid)[0]
+            assert strictly_valid(smp, search, invalid)[0]
             assert np.linalg.norm(smp - x) >= d_ref - 1e-9
             err_sampling.append(np.linalg.norm(smp - x) - d_ref)
         else:
             err_sampling.append(np.inf)
-    return np.array(err_sampling), n_checked
+        if check_sampling_bound:
+            ok, is_fat = sampling_bound_check(x, smp, d_ref, search, invalid, h)
+            holds.append(ok)
+            fat.append(is_fat)
+    return np.array(err_sampling), n_checked, np.array(holds, bool), np.array(fat, bool)
 
 
 def test_methods_vs_exact_oracle():
-    err, n = run(2000, seed=0)
+    err, n, holds, fat = run(2000, seed=0, check_sampling_bound=True)
     assert n > 1900
-    # Where the valid area is locally a half-plane, the grid cell around the exact point has
-    # a valid corner, so the error is at most the cell diagonal (h * sqrt(2), not h: about
-    # 10 % of the errors exceed h); it is larger only at sharp valid corners and in slivers
-    # narrower than the grid (the paper's "strong dependence on the grid size").
     h = 0.01
-    assert np.mean(err <= h * np.sqrt(2.0)) >= 0.99
-    assert np.median(err) <= 0.75 * h  # grid points on invalid boundaries are excluded
+    # the guarantee of the sampling method (module doc of safe_foothold), checked by an
+    # independent disk oracle: it holds in every scene
+    assert holds.all(), np.flatnonzero(~holds)
+    # where the valid area near the exact point is at least one spacing wide (a disk of
+    # diameter h within d* + h of x), the refined sampling stays within one spacing; where
+    # it is thinner (slivers, sharp corners) sampling may answer farther away or None
+    assert fat.sum() > 0.8 * n
+    assert np.all(err[fat] <= h), (np.flatnonzero(fat & (err > h)), err[fat].max())
+    assert np.mean(err <= h) >= 0.98
+    assert np.median(err) <= 0.1 * h
 
 
 @pytest.mark.slow
 def test_methods_vs_exact_oracle_long():
-    err, _ = run(8000, seed=1)
-    assert np.mean(err <= 0.01 * np.sqrt(2.0)) >= 0.99
+    err, n, holds, fat = run(8000, seed=1, check_sampling_bound=True)
+    assert holds.all()
+    assert np.all(err[fat] <= 0.01)
+    assert np.mean(err <= 0.01) >= 0.98
+
+
+def test_sampling_refinement_off_is_the_plain_grid():
+    """refine_levels=0: the closest strictly valid point of the grid x + h (i, j) (brute
+    force over that grid); the refined answer is never farther."""
+    rng = np.random.default_rng(5)
+    h = 0.02
+    for _ in range(200):
+        search, invalid = random_scene(rng)
+        x = random_query(rng, search, invalid)
+        q0 = find_safe_foothold(x, search, invalid, method="sampling", grid_spacing_m=h,
+                                refine_levels=0)
+        q5 = find_safe_foothold(x, search, invalid, method="sampling", grid_spacing_m=h)
+        lo, hi = search.vertices.min(axis=0), search.vertices.max(axis=0)
+        i = np.arange(np.ceil((lo[0] - x[0]) / h), np.floor((hi[0] - x[0]) / h) + 1)
+        j = np.arange(np.ceil((lo[1] - x[1]) / h), np.floor((hi[1] - x[1]) / h) + 1)
+        g = np.stack(np.meshgrid(x[0] + i * h, x[1] + j * h), -1).reshape(-1, 2)
+        g = g[strictly_valid(g, search, invalid)] if len(g) else g
+        if strictly_valid(x, search, invalid)[0]:
+            np.testing.assert_array_equal(q0, x)
+            continue
+        if len(g) == 0:
+            assert q0 is None and q5 is None
+            continue
+        d_grid = np.min(np.linalg.norm(g - x, axis=1))
+        assert np.linalg.norm(q0 - x) == pytest.approx(d_grid, abs=1e-12)
+        assert np.linalg.norm(q5 - x) <= d_grid + 1e-12
+    with pytest.raises(ValueError, match="refine_levels"):
+        find_safe_foothold([2.0, 0.0], search, [], method="sampling", refine_levels=-1)
 
 
 def test_valid_point_returned_unchanged():

@@ -74,15 +74,22 @@ def test_errors_within_bounds(run):
     assert m["safe_regions"]["distance_excess_m"]["max"] <= 1e-3
     assert m["safe_regions"]["distance_excess_m"]["min"] >= -1e-9
     assert m["geometric"]["distance_excess_m"]["max"] <= 1e-6
-    # sampling: it finds the closest valid point of its grid (brute force over the grid),
-    # which is never closer than the exact reference; mostly within one grid spacing of the
-    # exact distance (an answer at a narrow valid corner can be farther: a few cells)
-    h = m["sampling"]["grid_spacing_m"]
-    assert m["sampling"]["n_differs_from_brute_force_grid"] == 0
-    assert m["sampling"]["distance_excess_m"]["min"] >= -1e-9
-    assert m["sampling"]["distance_excess_m"]["p50"] <= h
-    assert m["sampling"]["share_within_grid_spacing"] >= 0.75
-    assert m["sampling"]["distance_excess_m"]["max"] <= 3.0 * h
+    # sampling: without refinement it finds the closest valid point of its grid (brute
+    # force over the grid), the refinement never moves farther, neither is closer than the
+    # exact reference; its proven bound (no disk of radius h/sqrt2 in the valid area with
+    # centre c such that |x - q| > |x - c| + h/sqrt2) holds in every scene, and wherever
+    # the valid area near the exact point holds a disk of diameter h the error is within h
+    smp = m["sampling"]
+    h = smp["grid_spacing_m"]
+    assert smp["n_differs_from_brute_force_grid"] == 0
+    assert smp["n_refined_farther_than_plain_grid"] == 0
+    assert smp["distance_excess_m"]["min"] >= -1e-9
+    assert smp["distance_excess_m"]["p50"] <= h
+    assert smp["n_bound_violations"] == 0 and smp["plain_grid"]["n_bound_violations"] == 0
+    assert smp["n_fat_scenes"] >= 1
+    assert smp["share_within_grid_spacing_where_fat"] == 1.0
+    assert report["acceptance"]["sampling_bound_holds"]
+    assert report["acceptance"]["sampling_error_within_grid_spacing_where_fat"]
     rc = report["reference_check"]
     assert rc["n_grid_closer_than_reference"] == 0
     assert rc["n_sampling_closer_than_reference"] == 0

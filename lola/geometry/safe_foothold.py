@@ -19,8 +19,30 @@ is strictly outside every invalid polygon; grid points must be too).
   unconstrained projection is taken (distance along a line grows with ``|t - t*|``, so this
   is the closest valid point of that edge). The best over all edges is the exact closest
   valid point, since it lies on the valid area's boundary.
-- ``"sampling"``: grid of spacing ``grid_spacing_m`` (default 0.01 m) over the search area's
-  bounding box, the closest valid grid point.
+- ``"sampling"`` (paper 6.2.1, "discretize the area around the modified foothold"): the grid
+  ``x + h (i, j)`` of spacing ``h = grid_spacing_m`` (default 0.01 m) anchored at ``x``,
+  clipped to the search area's bounding box, searched in rings of growing
+  ``max(|i|, |j|)`` until no closer point can follow; the closest strictly valid grid point
+  is the coarse answer (``refine_levels=0``: the paper's method). Then ``refine_levels``
+  (default 5) refinements near the best sample: on the grids ``x + (h / 2^k) (i, j)``,
+  k = 1, 2, ..., the best point moves to the closest strictly valid point of its 5 x 5
+  neighbourhood while that is closer (at most 16 moves per level).
+
+  Guarantee of the sampling method (V the valid area, d* the exact distance from ``x`` to
+  V, q the answer, rho = h / sqrt(2) the grid's covering radius: every disk of radius rho
+  contains a grid point): q is strictly valid and ``|x - q| >= d*``; and for every disk
+  B(c, rho) inside V, ``|x - q| <= |x - c| + rho`` (the grid point in that disk is
+  sampled; the refinement only shortens the distance; strictly: for every disk of radius
+  r > rho, so that the grid point in it is strictly valid). Hence the error ``|x - q| - d*``
+  is at most ``h * sqrt(2)`` when V contains a disk of radius rho touching the exact
+  closest point q* (q* on a straight stretch of boundary with valid area at least
+  ``h * sqrt(2)`` deep behind it), and at most ``|q* - c| + rho`` for any such disk B(c,
+  rho) near q*. There is no bound where the valid area near q* is thinner than the grid
+  (a sliver or a sharp corner): the answer may then lie far from q*, or be ``None`` if no
+  grid point is valid at all. Measured on 1000 random scenes of
+  ``experiments/safe_footholds.py`` (h = 1 cm): with the refinement the error stays within
+  h wherever V holds a disk of diameter h whose centre is at most d* + h from x, and in
+  99.5 % of all scenes; without it (the paper's grid) in 97.3 % and 93.5 %.
 
 Returns ``None`` if no valid point exists. Malformed input (NaN in ``x``, a degenerate
 polygon, an unknown method or option) raises ``ValueError``.
@@ -46,7 +68,8 @@ from lola.geometry.safe_regions import (
     pack_polygons,
 )
 
-__all__ = ["find_safe_foothold", "random_scene", "METHODS", "DEFAULT_GRID_SPACING_M"]
+__all__ = ["find_safe_foothold", "random_scene", "METHODS", "DEFAULT_GRID_SPACING_M",
+           "DEFAULT_REFINE_LEVELS"]
 
 log = logging.getLogger(__name__)
 
@@ -54,6 +77,10 @@ METHODS = ("safe_regions", "geometric", "sampling")
 #: Default grid spacing of the sampling method [m].
 DEFAULT_GRID_SPACING_M = 0.01
 _MAX_SAMPLES = 25_000_000
+#: Default number of refinement levels of the sampling method (spacing halved per level).
+DEFAULT_REFINE_LEVELS = 5
+#: Moves per refinement level at most (each strictly decreases the distance).
+_MAX_REFINE_MOVES = 16
 #: Parallel-line / interval tolerance of the geometric method.
 _EPS = 1e-12
 
@@ -218,28 +245,73 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
 
 
 @njit(cache=True)
-def _sampling_kernel(px, py, lo_x, lo_y, nx, ny, h, sA, sb, oA, ob, on):
-    """Closest valid point of the grid lo + h * (i, j), i < nx, j < ny, to p."""
+def _sampling_kernel(px, py, lo_x, lo_y, hi_x, hi_y, h, levels, sA, sb, oA, ob, on):
+    """Sampling (paper 6.2.1) around p: the closest strictly valid point of the grid
+    p + h * (i, j) inside the box [lo, hi], then ``levels`` refinements (module doc).
+    Returns (qx, qy, found, d2 of the best grid point before the refinement)."""
     if _strictly_valid(px, py, sA, sb, oA, ob, on):
-        return px, py, True
+        return px, py, True, 0.0
+    i0 = int(math.ceil((lo_x - px) / h))
+    i1 = int(math.floor((hi_x - px) / h))
+    j0 = int(math.ceil((lo_y - py) / h))
+    j1 = int(math.floor((hi_y - py) / h))
+    rmax = max(max(abs(i0), abs(i1)), max(abs(j0), abs(j1)))
     best = np.inf
     bqx = 0.0
     bqy = 0.0
-    for j in range(ny):
-        y = lo_y + j * h
-        dy2 = (y - py) ** 2
-        if dy2 >= best:
-            continue
-        for i in range(nx):
-            x = lo_x + i * h
-            d2 = (x - px) ** 2 + dy2
-            if d2 >= best:
+    # rings max(|i|, |j|) = r by increasing r: a point of ring r is >= r * h away from p
+    for r in range(1, rmax + 1):
+        if (r * h) * (r * h) >= best:
+            break
+        for j in range(max(-r, j0), min(r, j1) + 1):
+            dy = j * h
+            dy2 = dy * dy
+            if dy2 >= best:
                 continue
-            if _strictly_valid(x, y, sA, sb, oA, ob, on):
-                best = d2
-                bqx = x
-                bqy = y
-    return bqx, bqy, best < np.inf
+            full = j == -r or j == r
+            step = 1 if full else 2 * r
+            i = -r
+            while i <= r:
+                if i0 <= i <= i1:
+                    dx = i * h
+                    d2 = dx * dx + dy2
+                    if d2 < best and _strictly_valid(px + dx, py + dy, sA, sb, oA, ob, on):
+                        best = d2
+                        bqx = px + dx
+                        bqy = py + dy
+                i += step
+    coarse = best
+    if best == np.inf:
+        return bqx, bqy, False, coarse
+    # refinement: nested grids p + (h / 2^k) * (i, j), each searched in the 5 x 5
+    # neighbourhood of the current best point (moving while it improves)
+    s = h
+    for _lev in range(levels):
+        s *= 0.5
+        for _move in range(_MAX_REFINE_MOVES):
+            nb = best
+            nqx = bqx
+            nqy = bqy
+            for j in range(-2, 3):
+                qy = bqy + j * s
+                dy2 = (qy - py) ** 2
+                if dy2 >= nb:
+                    continue
+                for i in range(-2, 3):
+                    if i == 0 and j == 0:
+                        continue
+                    qx = bqx + i * s
+                    d2 = (qx - px) ** 2 + dy2
+                    if d2 < nb and _strictly_valid(qx, qy, sA, sb, oA, ob, on):
+                        nb = d2
+                        nqx = qx
+                        nqy = qy
+            if nb >= best:
+                break
+            best = nb
+            bqx = nqx
+            bqy = nqy
+    return bqx, bqy, True, coarse
 
 
 # ===================================================================== public API
@@ -252,8 +324,8 @@ def find_safe_foothold(
 ) -> "np.ndarray | None":
     """Closest valid foothold [m] to ``x`` (2,) (module doc), or ``None`` if the valid area
     is empty. ``method``: ``"safe_regions"`` (options ``first_seed``, ``seed_spacing``,
-    ``refine``), ``"geometric"`` (no options) or ``"sampling"`` (option
-    ``grid_spacing_m``)."""
+    ``refine``), ``"geometric"`` (no options) or ``"sampling"`` (options
+    ``grid_spacing_m``, ``refine_levels``; its error bound is in the module doc)."""
     x = _check_point(x, "x")
     search_area = _check_polygon(search_area, "search_area")
     invalid = [_check_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)]
@@ -262,7 +334,7 @@ def find_safe_foothold(
     allowed = {
         "safe_regions": {"first_seed", "seed_spacing", "refine"},
         "geometric": set(),
-        "sampling": {"grid_spacing_m"},
+        "sampling": {"grid_spacing_m", "refine_levels"},
     }[method]
     unknown = set(options) - allowed
     if unknown:
@@ -280,14 +352,18 @@ def find_safe_foothold(
         h = options.get("grid_spacing_m", DEFAULT_GRID_SPACING_M)
         if not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
             raise ValueError(f"grid_spacing_m must be a positive finite number, got {h}")
+        levels = options.get("refine_levels", DEFAULT_REFINE_LEVELS)
+        if isinstance(levels, bool) or not isinstance(levels, (int, np.integer)) or levels < 0:
+            raise ValueError(f"refine_levels must be an integer >= 0, got {levels!r}")
         lo = sV.min(axis=0)
         hi = sV.max(axis=0)
-        nx = int(math.floor((hi[0] - lo[0]) / h)) + 1
-        ny = int(math.floor((hi[1] - lo[1]) / h)) + 1
-        if nx * ny > _MAX_SAMPLES:
+        # grid p + h (i, j) in the bounding box: a window of the full grid around x
+        nx = math.floor((hi[0] - x[0]) / h) - math.ceil((lo[0] - x[0]) / h) + 1
+        ny = math.floor((hi[1] - x[1]) / h) - math.ceil((lo[1] - x[1]) / h) + 1
+        if max(nx, 0) * max(ny, 0) > _MAX_SAMPLES:
             raise ValueError(f"grid_spacing_m {h} m gives {nx * ny} samples (limit {_MAX_SAMPLES})")
-        qx, qy, found = _sampling_kernel(
-            x[0], x[1], lo[0], lo[1], nx, ny, float(h), sA, sb, oA, ob, on
+        qx, qy, found, _ = _sampling_kernel(
+            x[0], x[1], lo[0], lo[1], hi[0], hi[1], float(h), int(levels), sA, sb, oA, ob, on
         )
         return np.array((qx, qy)) if found else None
 
