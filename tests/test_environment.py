@@ -271,3 +271,37 @@ def test_hollow_box_and_box_validation() -> None:
         box_obstacle(3, center, [1.0, 0.0, 1.0])
     with pytest.raises(ValueError, match="finite"):
         box_obstacle(3, [0, np.nan, 0], size)
+
+
+def test_convex_obstacles_are_grouped_in_the_packed_ssvs() -> None:
+    """Boxes are flagged convex; E's packed SSVs mark each convex obstacle's SSVs with one
+    group id (lola.geometry.ground.invalid_area makes one polygon of them); other
+    obstacles and the edges of steppable surfaces are -1."""
+    env = EnvironmentModel()
+    box = box_obstacle("box", [0.3, 0.2, 0.1], [0.1, 0.2, 0.2], 0.3)
+    assert box.convex and len(box.ssvs) == 12
+    env.add_obstacle(Obstacle("balls", (PointSSV([0, 0, 1], 0.1), PointSSV([1, 0, 1], 0.1))))
+    env.add_obstacle(box)
+    env.add_surface(SteppableSurface("step", square(0.1, 2.0)))
+    env.add_obstacle(box_obstacle("box2", [0.8, 0.2, 0.1], [0.1, 0.2, 0.2]))
+    g = env.packed().group
+    assert g.tolist() == [-1, -1] + [1] * 12 + [2] * 12 + [-1] * 4  # obstacles, then edges
+    assert not g.flags.writeable
+    # the flag survives moves and updates (unless changed), and is a bool
+    env.move_obstacle("box", rot_z(0.5), [0.1, 0.0, 0.0])
+    assert env.obstacle("box").convex
+    env.update_obstacle("box", env.obstacle("box").ssvs[:6])
+    assert env.obstacle("box").convex
+    env.update_obstacle("box", env.obstacle("box").ssvs, convex=False)
+    assert not env.obstacle("box").convex
+    assert np.count_nonzero(env.packed().group >= 0) == 12
+    with pytest.raises(ValueError, match="convex"):
+        Obstacle("x", (PointSSV([0, 0, 0], 0.1),), convex="yes")
+    # invalid_area takes E itself: per-SSV for -1, one polygon per convex obstacle
+    from lola.geometry.ground import invalid_area
+
+    e2 = EnvironmentModel([box_obstacle(0, [0.15, 0.3, 0.05], [0.1, 0.1, 0.1])])
+    ia = invalid_area([0.0, 0.0], 0.0, "left", 0.0, e2)
+    assert ia.obstacle_n_ssvs == (12,)
+    ia_list = invalid_area([0.0, 0.0], 0.0, "left", 0.0, list(e2.all_ssvs()))
+    assert set(ia_list.obstacle_n_ssvs) == {1} and len(ia_list.obstacles) > 1

@@ -492,3 +492,162 @@ def test_invalid_area_bad_input():
                              FakeSSV("point", np.full((1, 3), np.nan), 0.1)])
     with pytest.raises(ValueError, match="SSV 0"):
         ground.invalid_area([0, 0], 0.0, "left", 0.0, [FakeSSV("blob", np.zeros((1, 3)), 0.1)])
+
+
+# ----------------------------------------------------------------------------- kernels
+def test_minkowski_merge_equals_the_hull_of_all_vertex_sums():
+    """The O(n + k) edge merge against the hull of the n * k pairwise sums, also for points,
+    segments and parallel edges."""
+    rng = np.random.default_rng(31)
+    for _ in range(3000):
+        polys = []
+        for n in rng.integers(1, 10, size=2):
+            pts = rng.normal(size=(n, 2)) * rng.uniform(0.01, 1.0)
+            if rng.random() < 0.3:
+                pts = np.round(pts, 1)  # parallel edges and repeated points
+            out = np.empty((n + 1, 2))
+            m = ground._hull_ccw(pts, n, out)
+            v = out[:m]
+            polys.append(v[np.r_[True, np.any(np.diff(v, axis=0) != 0, axis=1)]])
+        v, w = polys
+        if rng.random() < 0.3:
+            w = -(FOOT_OUTLINE_M @ rot(rng.uniform(-3, 3)).T)
+        got = np.empty((len(v) + len(w) + 1, 2))
+        m1 = ground._minkowski(v, len(v), w, len(w), got)
+        ref = np.empty((len(v) * len(w) + 1, 2))
+        m2 = ground._minkowski_hull(v, len(v), w, len(w), ref)
+        if m2 < 3:
+            assert m1 < 3
+            continue
+        assert m1 == m2
+        k = int(np.argmin(np.linalg.norm(got[:m1] - ref[0], axis=1)))
+        np.testing.assert_allclose(np.roll(got[:m1], -k, axis=0), ref[:m2], atol=1e-12)
+
+
+# ----------------------------------------------------------------------------- convex groups
+def _box_scene(rng, n_boxes=4, tall=None):
+    """E with random boxes around a stance foot (none overlapping the stance foot), the
+    stance pose and the foot yaw."""
+    from lola.visualization.ground_plots import foot_outline_world
+    from lola.world.environment import EnvironmentModel, box_obstacle
+
+    c = rng.uniform(-1.0, 1.0, 2)
+    yaw = rng.uniform(-math.pi, math.pi)
+    foot = ConvexPolygon(foot_outline_world(c, yaw))
+    env = EnvironmentModel()
+    while len(env.obstacles) < n_boxes:
+        h = rng.uniform(0.02, 0.25) if tall is None else (0.3 if tall else 0.1)
+        size = [rng.uniform(0.03, 0.15), rng.uniform(0.03, 0.15), h]
+        centre = c + rot(yaw) @ [rng.uniform(-0.3, 0.5), rng.uniform(0.0, 0.5)]
+        ob = box_obstacle(len(env.obstacles), [*centre, 0.5 * h], size,
+                          rng.uniform(-math.pi, math.pi), rng.choice([0.0, 0.01]),
+                          solid=False)
+        if all(foot.intersection(ground.ssv_ground_polygon(s)) is None for s in ob.ssvs):
+            env.add_obstacle(ob)
+    return env, c, yaw, yaw + rng.uniform(-0.3, 0.3)
+
+
+@pytest.mark.parametrize("tall", [None, True, False])
+def test_convex_obstacle_is_one_polygon_with_the_same_invalid_area(tall):
+    """A box flagged convex (box_obstacle) gives one polygon instead of 12 per-SSV ones, and
+    exactly the same invalid area (its top face covers its footprint, so the shadow of the
+    hull is the union of the per-SSV shadows)."""
+    rng = np.random.default_rng(41 if tall is None else 42 + tall)
+    n_per, n_grp = 0, 0
+    for _ in range(25):
+        env, c, yaw, fyaw = _box_scene(rng, tall=tall)
+        per_ssv = ground.invalid_area(c, yaw, "left", fyaw, list(env.all_ssvs()))
+        grouped = ground.invalid_area(c, yaw, "left", fyaw, env)
+        assert grouped.obstacle_n_ssvs == (12,) * len(grouped.obstacles)
+        assert set(grouped.obstacle_indices) <= {12 * k for k in range(4)}
+        assert per_ssv.obstacle_n_ssvs == (1,) * len(per_ssv.obstacles)
+        n_per += len(per_ssv.enlarged)
+        n_grp += len(grouped.enlarged)
+        lo = per_ssv.search_area_vertices.min(axis=0)
+        hi = per_ssv.search_area_vertices.max(axis=0)
+        p = rng.uniform(lo, hi, size=(3000, 2))
+        assert np.array_equal(per_ssv.is_invalid(p), grouped.is_invalid(p))
+        # the group's ground polygon is the box footprint (grown by the SSV radius)
+        for k, v in zip(grouped.obstacle_indices, grouped.obstacles):
+            ob = env.obstacles[k // 12]
+            corners = np.vstack([s.points_m[:, :2] for s in ob.ssvs])
+            r = ob.ssvs[0].radius_m
+            foot = ConvexPolygon(corners)
+            assert np.all(v.contains(corners, tol=1e-12))
+            if r == 0.0:
+                assert v.n_edges == 4  # the exact rectangle
+                assert v.area == pytest.approx(foot.area, rel=1e-12)
+            else:  # rectangle + circumscribed octagon of the radius (Steiner)
+                octagon = 8 * r * r * math.tan(math.pi / 8)
+                grown = foot.area + r * sum(np.linalg.norm(np.roll(foot.vertices, -1, 0)
+                                                           - foot.vertices, axis=1))
+                assert grown + math.pi * r * r <= v.area <= grown / math.cos(math.pi / 8) \
+                    + octagon + 1e-12
+    assert n_grp * 8 <= n_per  # ~12 times fewer polygons
+
+
+def test_convex_group_of_mixed_ssvs_is_the_hull_of_their_polygons():
+    ssvs = [FakeSSV("point", np.array([[0.3, 0.3, 0.05]]), 0.04),
+            FakeSSV("line", np.array([[0.2, 0.25, 0.05], [0.35, 0.4, 0.1]]), 0.02),
+            FakeSSV("triangle", np.array([[0.25, 0.3, 0.0], [0.3, 0.35, 0.0],
+                                          [0.22, 0.38, 0.12]]), 0.0)]
+    ia = ground.invalid_area([0.0, 0.0], 0.0, "left", 0.2, ssvs, convex_groups=[5, 5, 5])
+    assert ia.obstacle_indices == (0,) and ia.obstacle_n_ssvs == (3,)
+    hull = ConvexPolygon(np.vstack([ground.ssv_ground_polygon(s).vertices for s in ssvs]))
+    np.testing.assert_allclose(ia.obstacles[0].area, hull.area, rtol=1e-12)
+    assert np.all(hull.contains(ia.obstacles[0].vertices, tol=1e-12))
+    # two groups and an SSV on its own, groups given out of order
+    ia2 = ground.invalid_area([0.0, 0.0], 0.0, "left", 0.2, ssvs, convex_groups=[1, -1, 1])
+    assert ia2.obstacle_indices == (0, 1) and ia2.obstacle_n_ssvs == (2, 1)
+    with pytest.raises(ValueError, match="convex_groups"):
+        ground.invalid_area([0.0, 0.0], 0.0, "left", 0.2, ssvs, convex_groups=[1, 1])
+    with pytest.raises(ValueError, match="convex_groups"):
+        ground.invalid_area([0.0, 0.0], 0.0, "left", 0.2, ssvs, convex_groups=[0.5, 1, 1])
+
+
+def test_convex_group_partly_tall_is_conservative():
+    """A convex obstacle only partly above the step-over height: the shadow of the whole
+    hull covers the per-SSV shadows (a superset: safe)."""
+    ssvs = [FakeSSV("triangle", np.array([[0.1, 0.25, 0.0], [0.2, 0.25, 0.0],
+                                          [0.15, 0.3, 0.0]]), 0.0),  # low part
+            FakeSSV("point", np.array([[0.2, 0.3, 0.3]]), 0.02)]  # tall part
+    per = ground.invalid_area([0.0, 0.0], 0.0, "left", 0.0, ssvs)
+    grp = ground.invalid_area([0.0, 0.0], 0.0, "left", 0.0, ssvs, convex_groups=[0, 0])
+    assert grp.obstacle_is_large == (True,)
+    rng = np.random.default_rng(5)
+    lo, hi = per.search_area_vertices.min(axis=0), per.search_area_vertices.max(axis=0)
+    p = rng.uniform(lo, hi, size=(20000, 2))
+    a, b = per.is_invalid(p), grp.is_invalid(p)
+    assert np.all(b[a]) and np.count_nonzero(b & ~a) > 100
+
+
+@pytest.mark.parametrize("grouped", [False, True])
+def test_shadow_is_not_cut_short_next_to_the_search_area(grouped):
+    """A tall obstacle whose shadow leaves the search area's bounding box: a foothold in the
+    reachable area whose foot reaches into the shadow only beyond that box is invalid too
+    (the shadows are cut at the box grown by the foot's extent; cut at the box itself, 10
+    of these footholds were missed)."""
+    c = np.array([0.0, 0.0])
+    ia0 = ground.invalid_area(c, 0.0, "left", 0.0, [])
+    lo = ia0.search_area_vertices.min(axis=0)
+    hi = ia0.search_area_vertices.max(axis=0)
+    # a post 7 cm inside the search area's +x side: its shadow runs out of the box
+    post = FakeSSV("point", np.array([[hi[0] - 0.07, 0.2, 0.4]]), 0.02)
+    ia = ground.invalid_area(c, 0.0, "left", 0.0, [post],
+                             convex_groups=[0] if grouped else None)
+    obst = ground.ssv_ground_polygon(post)
+    g = np.stack(np.meshgrid(np.linspace(lo[0], hi[0], 120), np.linspace(lo[1], hi[1], 120)),
+                 -1).reshape(-1, 2)
+    g = g[ia.reachable.contains(g, tol=-1e-9)]  # (outside it everything is invalid)
+    u = np.linspace(0.0, 1.0, 21)
+    fl = FOOT_OUTLINE_M
+    foot_pts = np.array([[x, y] for x in fl[0, 0] + u * (fl[1, 0] - fl[0, 0])
+                         for y in fl[0, 1] + u * (fl[2, 1] - fl[1, 1])])
+    q = (g[:, None, :] + foot_pts[None]).reshape(-1, 2)
+    hit = segment_meets_polygon(c, q, obst, -1e-9).reshape(len(g), -1)
+    in_box = ia.search_area.contains(q, tol=0.0).reshape(len(g), -1)
+    oracle = hit.any(axis=1)
+    only_beyond = oracle & ~np.any(hit & in_box, axis=1)
+    assert only_beyond.sum() >= 5
+    got = ia.is_invalid(g)
+    assert np.all(got[oracle]), g[oracle & ~got]

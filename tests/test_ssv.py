@@ -396,6 +396,19 @@ def test_packed_from_arrays_transform_and_empty() -> None:
         PackedSSVs.from_arrays(np.zeros((2, 3, 3)), [0], [0.1])
     with pytest.raises(ValueError, match="rotation"):
         p.transformed(np.diag([1.0, 1.0, -1.0]), np.zeros(3))
+    # convex-obstacle group ids: optional, checked, kept by transforms
+    assert p.group is None
+    grp = pack_ssvs(ssvs, [0, 0, 0, -1, 1, 1, 2, -1])
+    assert grp.group.tolist() == [0, 0, 0, -1, 1, 1, 2, -1] and not grp.group.flags.writeable
+    assert grp.transformed(R, t).group is grp.group
+    assert PackedSSVs.from_arrays(np.array(p.points_m), p.kind, p.radius_m,
+                                  group=grp.group).group.tolist() == grp.group.tolist()
+    with pytest.raises(ValueError, match="group"):
+        pack_ssvs(ssvs, [0, 1])
+    with pytest.raises(ValueError, match="group"):
+        pack_ssvs(ssvs, [0.5] * 8)
+    with pytest.raises(ValueError, match="group"):
+        pack_ssvs(ssvs, [-2] * 8)
     with pytest.raises(ValueError, match="finite"):
         p.transformed(np.eye(3), [0.0, np.inf, 0.0])
 

@@ -8,16 +8,21 @@ invalid area of the next foothold is a union of convex polygons (paper eq. 8):
    foot, and its complement inside the search area as one convex piece per reachable edge
    (:func:`kinematic_invalid_polygons`).
 2. **Obstacles** (6.1.2, Fig. 9): every SSV of the environment projected to the ground as a
-   convex polygon that contains the projection (:func:`ssv_ground_polygon`).
+   convex polygon that contains the projection (:func:`ssv_ground_polygon`). An obstacle
+   known to be convex (``Obstacle.convex`` of E, e.g. a box: 12 triangle SSVs) gives one
+   polygon instead, the hull of its SSVs' polygons (the projection of a convex body is the
+   hull of the projections of its parts), see :func:`invalid_area`.
 3. **Large obstacles** (6.1.3, Fig. 10): an SSV taller than the step-over height also blocks
    the region behind it as seen from the stance foot; its polygon is enlarged to the convex
-   "shadow" (:func:`enlarge_large_obstacle`).
+   "shadow" (:func:`enlarge_large_obstacle`), cut at the search area's bounding box grown
+   by the foot's extent (so the next step changes nothing inside the search area).
 4. **Foot geometry** (6.1.4, Fig. 11): every obstacle polygon is grown by the reflected foot
    outline at the planned foot yaw, so the foothold can be tested as one point
    (:func:`enlarge_by_foot`).
 
 :func:`invalid_area` does all of it in one call (the safe-regions system calls it once per
-step). The heavy lifting is in numba kernels working on vertex arrays; :class:`ConvexPolygon`
+step). The heavy lifting is in numba kernels working on vertex arrays (Minkowski sums by
+merging the edge sequences, O(n + k)); :class:`ConvexPolygon`
 objects are only built on demand (see :class:`InvalidArea`), because building one costs far
 more than computing it.
 
@@ -67,8 +72,10 @@ logger = logging.getLogger(__name__)
 MAX_STEP_OVER_HEIGHT_M = 0.15
 #: Sides of the regular polygon circumscribed around each projected SSV disc.
 DEFAULT_N_CIRCLE = 8
-#: SSV radii below this [m] are raised to it so that every ground polygon has positive
-#: area (a zero-radius point or line would project to a point or segment).
+#: SSV radii below this [m] are raised to it where the projection of the core has no area
+#: (a point, a line, a vertical triangle): every ground polygon has positive area. A core
+#: whose projection has an area (a flat triangle, a box) with a smaller radius keeps its
+#: exact projection.
 MIN_SSV_RADIUS_M = 1e-6
 #: Default margin [m] of the search area around the reachable polygon's bounding box.
 DEFAULT_SEARCH_MARGIN_M = 0.05
@@ -172,19 +179,43 @@ def _separated(v1, n1, v2, n2):
 
 
 @njit(cache=True)
-def _circumscribed(core, k, radius, n_circle, out):
-    """Hull of the regular ``n_circle``-gons with inradius ``radius`` around the ``k`` points
-    ``core[:k]`` (ground xy) into ``out`` (>= k*n_circle + 1 rows); returns the count."""
+def _ngon(radius, n_circle, out):
+    """Regular ``n_circle``-gon with inradius ``radius`` around the origin (ccw, starting at
+    the angle pi / n_circle) into ``out``; returns n_circle."""
     R = radius / math.cos(math.pi / n_circle)
-    pts = np.empty((k * n_circle, 2))
     for c in range(n_circle):
         th = (c + 0.5) * 2.0 * math.pi / n_circle
-        dx = R * math.cos(th)
-        dy = R * math.sin(th)
-        for i in range(k):
-            pts[i * n_circle + c, 0] = core[i, 0] + dx
-            pts[i * n_circle + c, 1] = core[i, 1] + dy
-    return _hull_ccw(pts, k * n_circle, out)
+        out[c, 0] = R * math.cos(th)
+        out[c, 1] = R * math.sin(th)
+    return n_circle
+
+
+@njit(cache=True)
+def _circumscribed(core, k, radius, n_circle, out):
+    """Hull of the regular ``n_circle``-gons with inradius ``radius`` around the ``k`` points
+    ``core[:k]`` (ground xy) into ``out`` (>= k + n_circle + 1 rows); returns the count.
+    Computed as hull(core) ⊕ n-gon (the hull of a union of translates of a convex set is
+    the hull of the translation vectors plus that set)."""
+    hull = np.empty((k + 1, 2))
+    m = _hull_ccw(core, k, hull)
+    gon = np.empty((n_circle, 2))
+    _ngon(radius, n_circle, gon)
+    return _minkowski(hull, m, gon, n_circle, out)
+
+
+@njit(cache=True)
+def _core_polygon(core, k, radius, n_circle, out):
+    """Ground polygon of core points ``core[:k]`` swept by ``radius`` [m] into ``out``
+    (>= k + n_circle + 1 rows): :func:`_circumscribed`; for a radius below
+    MIN_SSV_RADIUS_M the exact hull of the core points if it has positive area (e.g. a
+    flat triangle, a box), else the circumscribed polygon of radius MIN_SSV_RADIUS_M
+    (e.g. a vertical triangle, whose projection is a segment)."""
+    if radius < MIN_SSV_RADIUS_M:
+        m = _hull_ccw(core, k, out)
+        if _is_proper(out, m):
+            return m
+        radius = MIN_SSV_RADIUS_M
+    return _circumscribed(core, k, radius, n_circle, out)
 
 
 @njit(cache=True)
@@ -249,8 +280,110 @@ def _shadow(v, n, sx, sy, lox, loy, hix, hiy, out):
 
 @njit(cache=True)
 def _minkowski(v, n, w, k, out):
-    """Minkowski sum of the convex polygons ``v[:n]`` and ``w[:k]`` (hull of all pairwise
-    vertex sums, exact) into ``out`` (>= n*k + 1 rows); returns the count."""
+    """Minkowski sum of the convex ccw polygons ``v[:n]`` and ``w[:k]`` (each may also be a
+    point, n = 1, or a segment, n = 2; no repeated vertices) into ``out`` (>= n + k + 1
+    rows); returns the count. Exact: the edges of both merged by angle from the lowest
+    vertices (O(n + k)), then collinear and duplicate vertices dropped with the relative
+    tolerance of :func:`_hull_ccw`."""
+    if n == 0 or k == 0:
+        return 0
+    i0 = 0
+    for i in range(1, n):
+        if v[i, 1] < v[i0, 1] or (v[i, 1] == v[i0, 1] and v[i, 0] < v[i0, 0]):
+            i0 = i
+    j0 = 0
+    for j in range(1, k):
+        if w[j, 1] < w[j0, 1] or (w[j, 1] == w[j0, 1] and w[j, 0] < w[j0, 0]):
+            j0 = j
+    buf = np.empty((n + k, 2))
+    i = 0
+    j = 0
+    m = 0
+    # n and k edges (a point has none: its side never advances by choice)
+    ni = n if n > 1 else 0
+    nj = k if k > 1 else 0
+    while True:
+        a = (i0 + i) % n
+        b = (j0 + j) % k
+        buf[m, 0] = v[a, 0] + w[b, 0]
+        buf[m, 1] = v[a, 1] + w[b, 1]
+        m += 1
+        if i >= ni and j >= nj:
+            break
+        if i >= ni:
+            j += 1
+        elif j >= nj:
+            i += 1
+        else:
+            a1 = (a + 1) % n
+            b1 = (b + 1) % k
+            epx = v[a1, 0] - v[a, 0]
+            epy = v[a1, 1] - v[a, 1]
+            eqx = w[b1, 0] - w[b, 0]
+            eqy = w[b1, 1] - w[b, 1]
+            cr = epx * eqy - epy * eqx
+            if cr > 0.0:
+                i += 1
+            elif cr < 0.0:
+                j += 1
+            else:
+                i += 1
+                j += 1
+        if i >= ni and j >= nj:
+            break  # back at the start vertex
+    # drop collinear / duplicate vertices (cyclically, as _hull_ccw would)
+    xmin = np.inf
+    xmax = -np.inf
+    ymin = np.inf
+    ymax = -np.inf
+    for q in range(m):
+        xmin = min(xmin, buf[q, 0])
+        xmax = max(xmax, buf[q, 0])
+        ymin = min(ymin, buf[q, 1])
+        ymax = max(ymax, buf[q, 1])
+    ext = max(xmax - xmin, ymax - ymin)
+    eps = _REL_TOL * ext * ext
+    cnt = 0
+    for q in range(m):  # a chain with left turns only (monotone-chain rule)
+        while cnt >= 2:
+            cr = (out[cnt - 1, 0] - out[cnt - 2, 0]) * (buf[q, 1] - out[cnt - 2, 1]) - (
+                out[cnt - 1, 1] - out[cnt - 2, 1]) * (buf[q, 0] - out[cnt - 2, 0])
+            if cr <= eps:
+                cnt -= 1
+            else:
+                break
+        if cnt == 1 and abs(buf[q, 0] - out[0, 0]) + abs(buf[q, 1] - out[0, 1]) <= 0.0:
+            continue
+        out[cnt, 0] = buf[q, 0]
+        out[cnt, 1] = buf[q, 1]
+        cnt += 1
+    # close the loop: the last vertices against the first
+    changed = True
+    while changed and cnt >= 3:
+        changed = False
+        # vertex cnt-1 between cnt-2 and 0
+        cr = (out[cnt - 1, 0] - out[cnt - 2, 0]) * (out[0, 1] - out[cnt - 2, 1]) - (
+            out[cnt - 1, 1] - out[cnt - 2, 1]) * (out[0, 0] - out[cnt - 2, 0])
+        if cr <= eps:
+            cnt -= 1
+            changed = True
+            continue
+        # vertex 0 between cnt-1 and 1
+        cr = (out[0, 0] - out[cnt - 1, 0]) * (out[1, 1] - out[cnt - 1, 1]) - (
+            out[0, 1] - out[cnt - 1, 1]) * (out[1, 0] - out[cnt - 1, 0])
+        if cr <= eps:
+            for q in range(cnt - 1):
+                out[q, 0] = out[q + 1, 0]
+                out[q, 1] = out[q + 1, 1]
+            cnt -= 1
+            changed = True
+    return cnt
+
+
+@njit(cache=True)
+def _minkowski_hull(v, n, w, k, out):
+    """The former Minkowski sum: hull of all n * k pairwise vertex sums (``out`` >= n*k + 1
+    rows). Kept as the reference of :func:`_minkowski` in the tests."""
     pts = np.empty((n * k, 2))
     for i in range(n):
         for j in range(k):
@@ -260,56 +393,131 @@ def _minkowski(v, n, w, k, out):
 
 
 @njit(cache=True)
-def _obstacles_kernel(P, radii, h, n_circle, sx, sy, search, neg_foot, reach):
-    """All obstacles at once. P (N, 3, 3) core points [m] padded to three rows (unused rows
-    repeat a used point), radii (N,) [m] (already floored), h the step-over height [m],
-    search (S, 2) and reach (R, 2) ccw, neg_foot (F, 2) the reflected foot at the foot yaw.
-
-    Returns raw (N, cr, 2), raw_n (N,), enl (N, ce, 2), enl_n (N,), keep (N,), status (N,),
-    tops (N,): the ground polygon, the large- and foot-enlarged polygon, whether the latter
-    meets the reachable polygon, the shadow status (1: stance foot inside the obstacle) and
-    the SSV top [m]. An SSV is large iff top > h."""
-    N = P.shape[0]
-    F = neg_foot.shape[0]
-    cr = 3 * n_circle + 1
-    cs = cr + 8
-    ce = cs * F + 1
-    raw = np.empty((N, cr, 2))
-    raw_n = np.zeros(N, dtype=np.int64)
-    enl = np.empty((N, ce, 2))
-    enl_n = np.zeros(N, dtype=np.int64)
-    keep = np.zeros(N, dtype=np.bool_)
-    status = np.zeros(N, dtype=np.int64)
-    tops = np.empty(N)
-    slox = np.min(search[:, 0])
-    sloy = np.min(search[:, 1])
-    shix = np.max(search[:, 0])
-    shiy = np.max(search[:, 1])
-    sh = np.empty((cs, 2))
-    core = np.empty((3, 2))
+def _items(group):
+    """Obstacle items of the SSVs: every SSV with group -1 is an item of its own (the
+    paper's per-SSV polygons); SSVs sharing a group id >= 0 form one item (a convex
+    obstacle). Returns (first (K,) index of each item's first SSV, count (K,), members
+    (N,) the SSV indices ordered by item, start (K + 1,) offsets into members)."""
+    N = group.shape[0]
+    item = np.empty(N, dtype=np.int64)
+    first = np.empty(N, dtype=np.int64)
+    count = np.zeros(N, dtype=np.int64)
+    K = 0
     for o in range(N):
-        top = P[o, 0, 2]
-        for i in range(3):
-            core[i, 0] = P[o, i, 0]
-            core[i, 1] = P[o, i, 1]
-            top = max(top, P[o, i, 2])
-        tops[o] = top + radii[o]
-        nr = _circumscribed(core, 3, radii[o], n_circle, raw[o])
-        raw_n[o] = nr
-        if tops[o] > h:
-            lox = min(slox, np.min(raw[o, :nr, 0]))
-            loy = min(sloy, np.min(raw[o, :nr, 1]))
-            hix = max(shix, np.max(raw[o, :nr, 0]))
-            hiy = max(shiy, np.max(raw[o, :nr, 1]))
-            ns, st = _shadow(raw[o], nr, sx, sy, lox, loy, hix, hiy, sh)
-            status[o] = st
+        g = group[o]
+        it = -1
+        if g >= 0:
+            if o > 0 and group[o - 1] == g:
+                it = item[o - 1]  # the usual layout: a group's SSVs are consecutive
+            else:
+                for q in range(K):
+                    if group[first[q]] == g:
+                        it = q
+                        break
+        if it < 0:
+            it = K
+            first[K] = o
+            K += 1
+        item[o] = it
+        count[it] += 1
+    start = np.zeros(K + 1, dtype=np.int64)
+    for q in range(K):
+        start[q + 1] = start[q] + count[q]
+    fill = start[:K].copy()
+    members = np.empty(N, dtype=np.int64)
+    for o in range(N):
+        members[fill[item[o]]] = o
+        fill[item[o]] += 1
+    return first[:K].copy(), count[:K].copy(), members, start
+
+
+@njit(cache=True)
+def _obstacles_kernel(P, radii, group, h, n_circle, sx, sy, search, neg_foot, reach):
+    """All obstacles at once. P (N, 3, 3) core points [m] padded to three rows (unused rows
+    repeat a used point), radii (N,) [m] (>= 0), group (N,) convex-obstacle ids
+    (:func:`_items`; -1: the SSV on its own), h the step-over height [m], search (S, 2)
+    and reach (R, 2) ccw, neg_foot (F, 2) the reflected foot at the foot yaw (ccw convex).
+
+    Per item (an SSV on its own, or a convex obstacle: all SSVs of one group) returns raw
+    (K, cr, 2), raw_n (K,), enl (K, ce, 2), enl_n (K,), keep (K,), status (K,), tops (K,),
+    first (K,), count (K,): the ground polygon (for a group the hull of its SSVs' ground
+    polygons), the large- and foot-enlarged polygon, whether the latter meets the
+    reachable polygon, the shadow status (1: stance foot inside the obstacle), the top
+    [m] (highest SSV top), the index of the item's first SSV and its SSV count. An item is
+    large iff top > h; a large group casts the shadow of its whole hull."""
+    first, count, members, start = _items(group)
+    K = first.shape[0]
+    F = neg_foot.shape[0]
+    maxc = 1
+    for q in range(K):
+        maxc = max(maxc, count[q])
+    cr = maxc * (3 + n_circle) + 1
+    cs = cr + 8
+    ce = cs + F + 1
+    raw = np.empty((K, cr, 2))
+    raw_n = np.zeros(K, dtype=np.int64)
+    enl = np.empty((K, ce, 2))
+    enl_n = np.zeros(K, dtype=np.int64)
+    keep = np.zeros(K, dtype=np.bool_)
+    status = np.zeros(K, dtype=np.int64)
+    tops = np.empty(K)
+    # shadows are cut at the search area's bounding box grown by the foot's extent: a
+    # foothold p in the search area is invalid iff p + f meets the shadow for some foot
+    # point f, and such p + f lie in that grown box, so the cut changes nothing there
+    fx = 0.0
+    fy = 0.0
+    for i in range(F):
+        fx = max(fx, abs(neg_foot[i, 0]))
+        fy = max(fy, abs(neg_foot[i, 1]))
+    slox = np.min(search[:, 0]) - fx
+    sloy = np.min(search[:, 1]) - fy
+    shix = np.max(search[:, 0]) + fx
+    shiy = np.max(search[:, 1]) + fy
+    sh = np.empty((cs, 2))
+    core = np.empty((3 * maxc, 2))
+    pts = np.empty((maxc * (3 + n_circle + 1), 2))
+    one = np.empty((3 + n_circle + 1, 2))
+    for q in range(K):
+        top = -np.inf
+        same_r = True
+        r0 = radii[members[start[q]]]
+        nc = 0
+        for t in range(start[q], start[q + 1]):
+            o = members[t]
+            for i in range(3):
+                core[nc, 0] = P[o, i, 0]
+                core[nc, 1] = P[o, i, 1]
+                nc += 1
+                top = max(top, P[o, i, 2] + radii[o])
+            if radii[o] != r0:
+                same_r = False
+        tops[q] = top
+        if same_r:
+            nr = _core_polygon(core, nc, r0, n_circle, raw[q])
+        else:  # hull of the members' own ground polygons
+            npts = 0
+            for t in range(start[q], start[q + 1]):
+                o = members[t]
+                m1 = _core_polygon(core[3 * (t - start[q]): 3 * (t - start[q]) + 3], 3,
+                                   radii[o], n_circle, one)
+                pts[npts: npts + m1] = one[:m1]
+                npts += m1
+            nr = _hull_ccw(pts, npts, raw[q])
+        raw_n[q] = nr
+        if tops[q] > h:
+            lox = min(slox, np.min(raw[q, :nr, 0]))
+            loy = min(sloy, np.min(raw[q, :nr, 1]))
+            hix = max(shix, np.max(raw[q, :nr, 0]))
+            hiy = max(shiy, np.max(raw[q, :nr, 1]))
+            ns, st = _shadow(raw[q], nr, sx, sy, lox, loy, hix, hiy, sh)
+            status[q] = st
         else:
             ns = nr
-            sh[:nr] = raw[o, :nr]
-        ne = _minkowski(sh, ns, neg_foot, F, enl[o])
-        enl_n[o] = ne
-        keep[o] = ne >= 3 and not _separated(enl[o], ne, reach, reach.shape[0])
-    return raw, raw_n, enl, enl_n, keep, status, tops
+            sh[:nr] = raw[q, :nr]
+        ne = _minkowski(sh, ns, neg_foot, F, enl[q])
+        enl_n[q] = ne
+        keep[q] = ne >= 3 and not _separated(enl[q], ne, reach, reach.shape[0])
+    return raw, raw_n, enl, enl_n, keep, status, tops, first, count
 
 
 @njit(cache=True)
@@ -421,10 +629,11 @@ def _bad_ssv(P, r):
 
 
 @njit(cache=True)
-def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, h,
+def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h,
                          n_circle, foot, foot_yaw):
     """Everything of :func:`invalid_area` on arrays. ``search_in`` (S, 2) ccw, or an empty
-    array for the default box (reachable bounding box grown by ``margin``)."""
+    array for the default box (reachable bounding box grown by ``margin``); ``group`` the
+    convex-obstacle ids of the SSVs (-1: on its own)."""
     c = math.cos(yaw)
     s = math.sin(yaw)
     reach = _transform(local, c, s, mirror, cx, cy)
@@ -435,18 +644,18 @@ def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii
     kin, kin_n = _kinematic_kernel(reach, search)
     fc = math.cos(foot_yaw)
     fs = math.sin(foot_yaw)
-    neg_foot = np.empty_like(foot)
+    neg = np.empty_like(foot)
     for i in range(foot.shape[0]):
-        neg_foot[i, 0] = -(fc * foot[i, 0] - fs * foot[i, 1])
-        neg_foot[i, 1] = -(fs * foot[i, 0] + fc * foot[i, 1])
-    rmin = np.empty_like(radii)
-    for o in range(radii.shape[0]):
-        rmin[o] = max(radii[o], MIN_SSV_RADIUS_M)
-    raw, raw_n, enl, enl_n, keep, status, tops = _obstacles_kernel(
-        P, rmin, h, n_circle, cx, cy, search, neg_foot, reach)
-    # pack: all invalid polygons (kinematic pieces, then kept enlarged SSVs) padded with
-    # normals and offsets; the kept raw polygons; ints = [counts (Pn), raw counts (K),
-    # SSV indices (K), shadow status (K), large flags (K)]
+        neg[i, 0] = -(fc * foot[i, 0] - fs * foot[i, 1])
+        neg[i, 1] = -(fs * foot[i, 0] + fc * foot[i, 1])
+    neg_foot = np.empty((foot.shape[0] + 1, 2))
+    nf = _hull_ccw(neg, foot.shape[0], neg_foot)  # any vertex order in, ccw convex out
+    neg_foot = neg_foot[:nf]
+    raw, raw_n, enl, enl_n, keep, status, tops, first, count = _obstacles_kernel(
+        P, radii, group, h, n_circle, cx, cy, search, neg_foot, reach)
+    # pack: all invalid polygons (kinematic pieces, then kept enlarged obstacles) padded
+    # with normals and offsets; the kept raw polygons; ints = [counts (Pn), raw counts (K),
+    # first SSV indices (K), shadow status (K), large flags (K), SSV counts (K)]
     n_kin = 0
     Nmax = 3
     for i in range(kin_n.shape[0]):
@@ -465,7 +674,7 @@ def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii
     A = np.zeros((Pn, Nmax, 2))
     b = np.zeros((Pn, Nmax))
     rawk = np.zeros((K, Rmax, 2))
-    ints = np.zeros(Pn + 4 * K, dtype=np.int64)
+    ints = np.zeros(Pn + 5 * K, dtype=np.int64)
     q = 0
     for i in range(kin_n.shape[0]):
         m = kin_n[i]
@@ -481,9 +690,10 @@ def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii
             ints[q] = m
             rawk[k, : raw_n[o]] = raw[o, : raw_n[o]]
             ints[Pn + k] = raw_n[o]
-            ints[Pn + K + k] = o
+            ints[Pn + K + k] = first[o]
             ints[Pn + 2 * K + k] = status[o]
             ints[Pn + 3 * K + k] = 1 if tops[o] > h else 0
+            ints[Pn + 4 * K + k] = count[o]
             q += 1
             k += 1
     for q in range(Pn):
@@ -566,7 +776,7 @@ def _check_n_circle(n_circle: int) -> int:
 
 
 def _ssv_arrays(ssv: Any) -> tuple[np.ndarray, float, float]:
-    """(core points (k, 3) [m], radius [m] floored at MIN_SSV_RADIUS_M, top z [m])."""
+    """(core points (k, 3) [m], radius [m] (>= 0), top z [m])."""
     kind = getattr(ssv, "kind", None)
     if kind not in _KINDS:
         raise ValueError(f"SSV kind must be one of {sorted(_KINDS)}, got {kind!r}")
@@ -578,13 +788,17 @@ def _ssv_arrays(ssv: Any) -> tuple[np.ndarray, float, float]:
     if not (np.all(np.isfinite(pts)) and math.isfinite(r)) or r < 0.0:
         raise ValueError(f"SSV points_m/radius_m must be finite and radius >= 0, got r={r}")
     top = float(np.max(pts[:, 2])) + r
-    return pts, max(r, MIN_SSV_RADIUS_M), top
+    return pts, r, top
 
 
 def _neg_foot(foot_yaw_rad: float, foot_outline: Any) -> np.ndarray:
-    """Reflected foot outline at the given yaw: {-R(yaw) f} for f in the outline [m]."""
+    """Reflected foot outline at the given yaw: the ccw hull of {-R(yaw) f} for f in the
+    outline [m] (any vertex order in)."""
     f = _foot_array(foot_outline)
-    return np.ascontiguousarray(-(f @ _rot(foot_yaw_rad).T))
+    neg = np.ascontiguousarray(-(f @ _rot(foot_yaw_rad).T))
+    out = np.empty((len(neg) + 1, 2))
+    m = _hull_ccw(neg, len(neg), out)
+    return np.ascontiguousarray(out[:m])
 
 
 def _as_vertices(poly: Any, name: str) -> np.ndarray:
@@ -691,26 +905,31 @@ def ssv_ground_polygon(ssv: Any, n_circle: int = DEFAULT_N_CIRCLE) -> ConvexPoly
     projected core point: a circumscribed polygon for a sphere, a capsule-shaped hull for a
     line, a rounded triangle for a triangle. It equals K ⊕ P (projected core ⊕ n-gon) and
     its area exceeds the exact projection's by at most the factor
-    :func:`circumscribed_area_factor` (1.082 for 8 sides). Radii below MIN_SSV_RADIUS_M
-    are raised to it."""
+    :func:`circumscribed_area_factor` (1.082 for 8 sides). For a radius below
+    MIN_SSV_RADIUS_M the polygon is the exact projection (the hull of the projected core
+    points) if that has positive area, else the circumscribed polygon with the radius
+    raised to MIN_SSV_RADIUS_M (a vertical segment or triangle, a point)."""
     n = _check_n_circle(n_circle)
     pts, r, _ = _ssv_arrays(ssv)
     core = np.ascontiguousarray(pts[:, :2])
-    out = np.empty((len(core) * n + 1, 2))
-    m = _circumscribed(core, len(core), r, n, out)
+    out = np.empty((len(core) + n + 1, 2))
+    m = _core_polygon(core, len(core), r, n, out)
     return _polygon(out[:m])
 
 
 @dataclass(frozen=True, eq=False)
 class GroundObstacle:
-    """One SSV reduced to the ground (world ground plane, metres).
+    """One SSV, or one convex obstacle (a group of SSVs), reduced to the ground (world
+    ground plane, metres).
 
-    index: position of the SSV in the input sequence.
-    polygon: ground polygon of the SSV (:func:`ssv_ground_polygon`).
-    top_m: highest point of the SSV [m].
+    index: position of the SSV (of a group: its first SSV) in the input sequence.
+    polygon: ground polygon of the SSV (:func:`ssv_ground_polygon`); of a group the hull of
+        its SSVs' ground polygons.
+    top_m: highest point of the SSV (of the group's SSVs) [m].
     is_large: top_m > max_step_over_height_m (it blocks the region behind it).
     enlarged: polygon grown by the shadow (if large) and by the reflected foot: the
         footholds at the given foot yaw that are invalid because of this SSV.
+    n_ssvs: number of SSVs merged into this polygon (1 unless a convex group).
     """
 
     index: int
@@ -718,20 +937,34 @@ class GroundObstacle:
     top_m: float
     is_large: bool
     enlarged: ConvexPolygon
+    n_ssvs: int = 1
 
 
-def _pack_ssvs(ssvs: Any) -> tuple[np.ndarray, np.ndarray]:
-    """Core points padded to (N, 3, 3) (unused rows repeat the last used point) and radii
-    (N,) (checked finite, >= 0), from a sequence of SSV-like objects or a
-    :class:`lola.geometry.ssv.PackedSSVs` (anything with 3-D ``points_m`` and ``radius_m``
-    arrays, already padded that way)."""
+def _pack_ssvs(ssvs: Any, convex_groups: Any = None
+               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Core points padded to (N, 3, 3) (unused rows repeat the last used point), radii
+    (N,) (checked finite, >= 0) and convex-group ids (N,) int64, from
+
+    - a sequence of SSV-like objects (``kind``, ``points_m``, ``radius_m``): groups -1;
+    - a :class:`lola.geometry.ssv.PackedSSVs` (anything with 3-D ``points_m`` and
+      ``radius_m`` arrays, already padded that way): groups from its ``group`` array if it
+      has one, else -1;
+    - an environment model (anything with a ``packed()`` method returning such packed
+      SSVs, e.g. :class:`lola.world.environment.EnvironmentModel`): its packed SSVs.
+
+    ``convex_groups`` (N,) ints, if given, replaces the groups: SSVs that share an id >= 0
+    are one convex obstacle (see :func:`invalid_area`)."""
+    if not isinstance(ssvs, (list, tuple)) and callable(getattr(ssvs, "packed", None)):
+        ssvs = ssvs.packed()
     pts = getattr(ssvs, "points_m", None)
+    group = None
     if isinstance(pts, np.ndarray) and pts.ndim == 3:
         P = np.ascontiguousarray(pts, dtype=float)
         r = np.asarray(ssvs.radius_m, dtype=float).reshape(-1)
         if P.shape[1:] != (3, 3) or r.shape != (P.shape[0],):
             raise ValueError(f"packed SSVs need points (N, 3, 3) and radii (N,), got "
                              f"{P.shape} and {r.shape}")
+        group = getattr(ssvs, "group", None)
     else:
         if not isinstance(ssvs, (list, tuple)):
             ssvs = list(ssvs)
@@ -755,52 +988,66 @@ def _pack_ssvs(ssvs: Any) -> tuple[np.ndarray, np.ndarray]:
     bad = _bad_ssv(P, r)
     if bad >= 0:
         raise ValueError(f"SSV {bad}: points_m/radius_m must be finite and radius >= 0")
-    return P, r
+    if convex_groups is not None:
+        group = convex_groups
+    if group is None:
+        g = np.full(P.shape[0], -1, dtype=np.int64)
+    else:
+        g = np.asarray(group)
+        if g.shape != (P.shape[0],) or not np.issubdtype(g.dtype, np.integer):
+            raise ValueError(f"convex_groups must be {P.shape[0]} integers (one per SSV), got "
+                             f"shape {g.shape} dtype {g.dtype}")
+        g = np.ascontiguousarray(g, dtype=np.int64)
+    return P, r, g
 
 
 def _run_obstacles(ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
-                   max_step_over_height_m, foot_outline):
-    """Shared path of obstacle_polygons and invalid_area: the kernel outputs + large flags."""
+                   max_step_over_height_m, foot_outline, convex_groups=None):
+    """The kernel outputs per obstacle item (an SSV, or a convex group) + large flags."""
     n = _check_n_circle(n_circle)
     h = float(max_step_over_height_m)
     if not math.isfinite(h):
         raise ValueError(f"max_step_over_height_m must be finite, got {h}")
     s = _point2(stance_xy, "stance_xy")
     neg_foot = _neg_foot(_finite_angle(foot_yaw_rad, "foot_yaw_rad"), foot_outline)
-    P, radii = _pack_ssvs(ssvs)
-    radii = np.maximum(radii, MIN_SSV_RADIUS_M)
-    raw, raw_n, enl, enl_n, keep, status, tops = _obstacles_kernel(
-        P, radii, h, n, s[0], s[1], search_v, neg_foot, reach_v)
+    P, radii, group = _pack_ssvs(ssvs, convex_groups)
+    raw, raw_n, enl, enl_n, keep, status, tops, first, count = _obstacles_kernel(
+        P, radii, group, h, n, s[0], s[1], search_v, neg_foot, reach_v)
     if status.any():
         for i in np.flatnonzero(status):
             logger.warning(
                 "stance foot %s is inside the ground polygon of large obstacle SSV %d; "
-                "its shadow is left out (only the obstacle itself is invalid)", s, i)
-    return raw, raw_n, enl, enl_n, keep, tops, tops > h
+                "its shadow is left out (only the obstacle itself is invalid)", s, first[i])
+    return raw, raw_n, enl, enl_n, keep, tops, tops > h, first, count
 
 
 def obstacle_polygons(ssvs: Iterable[Any], reachable: ConvexPolygon, stance_xy,
                       foot_yaw_rad: float, *, n_circle: int = DEFAULT_N_CIRCLE,
                       max_step_over_height_m: float = MAX_STEP_OVER_HEIGHT_M,
                       foot_outline=FOOT_OUTLINE_M,
-                      search_area: ConvexPolygon | None = None) -> list[GroundObstacle]:
-    """Ground polygons of the SSVs that matter for the next foothold (paper 6.1.2-6.1.4).
+                      search_area: ConvexPolygon | None = None,
+                      convex_groups=None) -> list[GroundObstacle]:
+    """Ground polygons of the SSVs that matter for the next foothold (paper 6.1.2-6.1.4);
+    ``ssvs`` and ``convex_groups`` as in :func:`invalid_area` (a convex group is one
+    polygon).
 
     An SSV is kept iff its final invalid polygon (the ground polygon, enlarged by the
     shadow if it is large, then by the reflected foot at ``foot_yaw_rad``) intersects
     ``reachable``: an obstacle just outside the reachable area still matters if the foot
     would overlap it, and a tall one between the stance foot and the reachable area still
     casts its shadow into it. Shadows are cut at the bounding box of ``search_area``
-    (default: :func:`default_search_area` of ``reachable``) and the obstacle."""
+    (default: :func:`default_search_area` of ``reachable``) grown by the foot's extent
+    and of the obstacle: inside the search area the foot-enlarged polygon is then the
+    same as with the unbounded shadow."""
     reach_v = _as_vertices(reachable, "reachable")
     search_v = (_search_box(reach_v, DEFAULT_SEARCH_MARGIN_M) if search_area is None
                 else _as_vertices(search_area, "search_area"))
-    raw, raw_n, enl, enl_n, keep, tops, large = _run_obstacles(
+    raw, raw_n, enl, enl_n, keep, tops, large, first, count = _run_obstacles(
         ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
-        max_step_over_height_m, foot_outline)
+        max_step_over_height_m, foot_outline, convex_groups)
     return [
-        GroundObstacle(int(i), _polygon(raw[i, : raw_n[i]]), float(tops[i]), bool(large[i]),
-                       _polygon(enl[i, : enl_n[i]]))
+        GroundObstacle(int(first[i]), _polygon(raw[i, : raw_n[i]]), float(tops[i]),
+                       bool(large[i]), _polygon(enl[i, : enl_n[i]]), int(count[i]))
         for i in np.flatnonzero(keep)
     ]
 
@@ -839,7 +1086,7 @@ def enlarge_by_foot(polygon: ConvexPolygon, foot_yaw_rad: float,
     O, so the foothold can be checked as one point."""
     v = _as_vertices(polygon, "polygon")
     w = _neg_foot(_finite_angle(foot_yaw_rad, "foot_yaw_rad"), foot_outline)
-    out = np.empty((len(v) * len(w) + 1, 2))
+    out = np.empty((len(v) + len(w) + 1, 2))
     m = _minkowski(v, len(v), w, len(w), out)
     return _polygon(out[:m])
 
@@ -860,10 +1107,12 @@ class InvalidArea:
     invalid_V, invalid_A, invalid_b, invalid_n: (P, N, 2) vertices, (P, N, 2) unit outward
         normals, (P, N) offsets, (P,) vertex counts of all invalid polygons.
     n_kinematic: the first n_kinematic of them are the kinematic pieces.
-    obstacle_vertices: raw ground polygon (n, 2) of every kept SSV.
-    obstacle_indices: index of each kept SSV in the input sequence.
-    obstacle_is_large: whether each kept SSV is a large obstacle.
+    obstacle_vertices: raw ground polygon (n, 2) of every kept obstacle item (an SSV, or a
+        convex group of SSVs: the hull of their ground polygons).
+    obstacle_indices: index of each kept SSV (of a group: its first SSV) in the input.
+    obstacle_is_large: whether each kept item is a large obstacle.
     foot_yaw_rad: foot yaw the enlargement was made for.
+    obstacle_n_ssvs: number of SSVs of each kept item (1 unless a convex group).
     """
 
     search_area_vertices: np.ndarray
@@ -877,6 +1126,7 @@ class InvalidArea:
     obstacle_indices: tuple[int, ...]
     obstacle_is_large: tuple[bool, ...]
     foot_yaw_rad: float
+    obstacle_n_ssvs: tuple[int, ...] = ()
 
     def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """All invalid polygons as padded arrays ``(V, A, b, n)``: V (P, N, 2) vertices,
@@ -993,14 +1243,29 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
                  search_area: ConvexPolygon | None = None, *,
                  max_step_over_height_m: float = MAX_STEP_OVER_HEIGHT_M,
                  n_circle: int = DEFAULT_N_CIRCLE,
-                 foot_outline=FOOT_OUTLINE_M) -> InvalidArea:
+                 foot_outline=FOOT_OUTLINE_M,
+                 convex_groups=None) -> InvalidArea:
     """The invalid area of the next foothold (paper 6.1): kinematic pieces around the
     stance foot (``stance_xy`` [m], ``stance_yaw_rad``, ``swing_side`` "left"/"right")
     plus the obstacle SSVs that matter (see :func:`obstacle_polygons`) enlarged by their
     shadow if taller than ``max_step_over_height_m`` and by the foot at ``foot_yaw_rad``.
     ``search_area`` defaults to :func:`default_search_area` of the reachable polygon.
-    ``obstacle_ssvs``: SSV-like objects (``kind``, ``points_m``, ``radius_m``) or a
-    :class:`lola.geometry.ssv.PackedSSVs` (faster: no per-SSV Python work)."""
+
+    ``obstacle_ssvs``: SSV-like objects (``kind``, ``points_m``, ``radius_m``), a
+    :class:`lola.geometry.ssv.PackedSSVs` (faster: no per-SSV Python work) or the
+    environment model E itself (:class:`lola.world.environment.EnvironmentModel`: its
+    cached ``packed()`` SSVs, with the convex obstacles grouped).
+
+    Convex obstacles: SSVs sharing a group id >= 0 (``convex_groups``, one int per SSV,
+    or the ``group`` array of packed SSVs; -1 = on its own) are one convex obstacle and
+    give one polygon: the hull of their ground polygons (exact for a convex body: the
+    union of the projections of its parts is the projection of the body, which is convex),
+    large if its highest SSV is, then shadowed and foot-enlarged once. For a box (12
+    triangle SSVs, whose top face covers the footprint) this is the same invalid area as
+    the paper's per-SSV polygons with 1 polygon instead of 12; for a convex obstacle only
+    partly taller than the step-over height the shadow of the whole hull is a superset of
+    the per-SSV shadows (conservative). SSVs with group -1 get the paper's per-SSV
+    polygons (paper 6.1.2, footnote 2)."""
     cx, cy = _xy(stance_xy, "stance_xy")
     yaw = _finite_angle(stance_yaw_rad, "stance_yaw_rad")
     fyaw = _finite_angle(foot_yaw_rad, "foot_yaw_rad")
@@ -1014,10 +1279,10 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
             else _foot_array(foot_outline))
     search_in = (_EMPTY_SEARCH if search_area is None
                  else _as_vertices(search_area, "search_area"))
-    P, radii = _pack_ssvs(obstacle_ssvs)
+    P, radii, group = _pack_ssvs(obstacle_ssvs, convex_groups)
     reach_v, search_v, V, A, b, raw, ints, n_kin = _invalid_area_kernel(
         _REACH_LOCAL, cx, cy, yaw, swing_side == "right", search_in, DEFAULT_SEARCH_MARGIN_M,
-        P, radii, h, n, foot, fyaw)
+        P, radii, group, h, n, foot, fyaw)
     Pn = V.shape[0]
     K = raw.shape[0]
     raw_n = ints[Pn: Pn + K].tolist()
@@ -1038,6 +1303,7 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
         n_kinematic=int(n_kin),
         obstacle_vertices=tuple(raw[k, : raw_n[k]] for k in range(K)),
         obstacle_indices=idx,
-        obstacle_is_large=tuple(x == 1 for x in ints[Pn + 3 * K:].tolist()),
+        obstacle_is_large=tuple(x == 1 for x in ints[Pn + 3 * K: Pn + 4 * K].tolist()),
         foot_yaw_rad=fyaw,
+        obstacle_n_ssvs=tuple(ints[Pn + 4 * K:].tolist()),
     )

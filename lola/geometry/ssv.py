@@ -698,6 +698,10 @@ class PackedSSVs:
     center_m, bound_radius_m: (n, 3), (n,) bounding sphere of each SSV
         (centroid of the core points, max core-point distance + radius), used to
         skip pairs in :func:`min_distance_packed`.
+    group: (n,) int64 convex-obstacle ids or None: SSVs that share an id >= 0 belong to
+        one convex obstacle (their union is convex), -1 = not known to be part of one.
+        Used by :func:`lola.geometry.ground.invalid_area` (one ground polygon per convex
+        obstacle); distances ignore it.
     All arrays are read-only.
     """
 
@@ -706,13 +710,16 @@ class PackedSSVs:
     radius_m: np.ndarray
     center_m: np.ndarray
     bound_radius_m: np.ndarray
+    group: np.ndarray | None = None
 
     def __len__(self) -> int:
         return int(self.kind.shape[0])
 
     @staticmethod
-    def from_arrays(points_m: np.ndarray, kind: np.ndarray, radius_m: np.ndarray) -> "PackedSSVs":
-        """Pack raw arrays (checked: shapes, finite, kind codes, radii >= 0).
+    def from_arrays(points_m: np.ndarray, kind: np.ndarray, radius_m: np.ndarray,
+                    group=None) -> "PackedSSVs":
+        """Pack raw arrays (checked: shapes, finite, kind codes, radii >= 0; ``group`` (n,)
+        ints or None, see the class doc).
 
         Rows of ``points_m`` beyond each kind's point count are overwritten
         with the last used point. Degenerate cores are allowed here (the
@@ -734,16 +741,17 @@ class PackedSSVs:
             )
         if err:
             raise ValueError("PackedSSVs: points must be finite and radii finite and >= 0")
-        return PackedSSVs._build(P, k, r)
+        return PackedSSVs._build(P, k, r, group)
 
     @staticmethod
-    def _build(P: np.ndarray, k: np.ndarray, r: np.ndarray) -> "PackedSSVs":
+    def _build(P: np.ndarray, k: np.ndarray, r: np.ndarray, group=None) -> "PackedSSVs":
         centers = np.empty((k.shape[0], 3))
         bounds = np.empty(k.shape[0])
         _bounding_spheres(P, k, r, centers, bounds)
-        for arr in (P, k, r, centers, bounds):
+        g = _check_group(group, k.shape[0])
+        for arr in (P, k, r, centers, bounds) + ((g,) if g is not None else ()):
             arr.setflags(write=False)
-        return PackedSSVs(P, k, r, centers, bounds)
+        return PackedSSVs(P, k, r, centers, bounds, g)
 
     def transformed(self, R: np.ndarray, p: np.ndarray) -> "PackedSSVs":
         """All SSVs with core points x replaced by ``R @ x + p`` (R rotation)."""
@@ -754,7 +762,7 @@ class PackedSSVs:
         _transform_rows(self.center_m.reshape(-1, 1, 3), R, p, c.reshape(-1, 1, 3))
         for arr in (P, c):
             arr.setflags(write=False)
-        return PackedSSVs(P, self.kind, self.radius_m, c, self.bound_radius_m)
+        return PackedSSVs(P, self.kind, self.radius_m, c, self.bound_radius_m, self.group)
 
     def unpack(self) -> list[SSV]:
         """The packed SSVs as a list of :class:`SSV`."""
@@ -764,8 +772,21 @@ class PackedSSVs:
         ]
 
 
-def pack_ssvs(ssvs: Iterable[SSV]) -> PackedSSVs:
-    """Pack SSVs (all in one frame) into a :class:`PackedSSVs` (order kept)."""
+def _check_group(group, n: int) -> np.ndarray | None:
+    if group is None:
+        return None
+    g = np.array(group).reshape(-1) if np.ndim(group) else np.array([group])
+    if g.shape != (n,) or not (np.issubdtype(g.dtype, np.integer) or g.size == 0):
+        raise ValueError(f"PackedSSVs: group must be {n} integers, got {np.shape(group)} "
+                         f"of {g.dtype}")
+    if g.size and g.min() < -1:
+        raise ValueError("PackedSSVs: group ids must be >= 0 (or -1: no group)")
+    return g.astype(np.int64)
+
+
+def pack_ssvs(ssvs: Iterable[SSV], group=None) -> PackedSSVs:
+    """Pack SSVs (all in one frame) into a :class:`PackedSSVs` (order kept); ``group``: (n,)
+    convex-obstacle ids or None (see :class:`PackedSSVs`)."""
     ssvs = list(ssvs)
     n = len(ssvs)
     P = np.empty((n, 3, 3))
@@ -777,7 +798,7 @@ def pack_ssvs(ssvs: Iterable[SSV]) -> PackedSSVs:
         P[i] = s._padded
         k[i] = s.kind_code
         r[i] = s.radius_m
-    return PackedSSVs._build(P, k, r)
+    return PackedSSVs._build(P, k, r, group)
 
 
 def pairwise_distances_packed(a: PackedSSVs, b: PackedSSVs) -> np.ndarray:

@@ -60,11 +60,17 @@ class Obstacle:
 
     id: unique key in the model (int or str); ssvs: non-empty tuple of SSVs,
     world frame W [m]; name: free text for logs and visualisation.
+    convex: the union of the SSVs is convex (e.g. a box, :func:`box_obstacle`); then the
+    ground projection of the obstacle is the convex hull of its SSVs' projections, and
+    the invalid area of the next foothold uses one polygon for the whole obstacle
+    instead of one per SSV (:func:`lola.geometry.ground.invalid_area`). Default False:
+    the paper's per-SSV polygons (right for any shape).
     """
 
     id: ObjectId
     ssvs: tuple[SSV, ...]
     name: str = ""
+    convex: bool = False
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "id", _check_id(self.id, "Obstacle"))
@@ -75,10 +81,14 @@ class Obstacle:
             if not isinstance(s, SSV):
                 raise ValueError(f"Obstacle {self.id!r}: not an SSV: {s!r}")
         object.__setattr__(self, "ssvs", ssvs)
+        if not isinstance(self.convex, (bool, np.bool_)):
+            raise ValueError(f"Obstacle {self.id!r}: convex must be a bool, got {self.convex!r}")
+        object.__setattr__(self, "convex", bool(self.convex))
 
     def transformed(self, R: np.ndarray, p: np.ndarray) -> "Obstacle":
         """The obstacle with every SSV point x replaced by ``R @ x + p`` (world frame)."""
-        return Obstacle(self.id, tuple(s.transformed(R, p) for s in self.ssvs), self.name)
+        return Obstacle(self.id, tuple(s.transformed(R, p) for s in self.ssvs), self.name,
+                        self.convex)
 
 
 @dataclass(frozen=True, eq=False)
@@ -295,10 +305,13 @@ class EnvironmentModel:
         except KeyError:
             raise ValueError(f"EnvironmentModel: no obstacle with id {obj_id!r}") from None
 
-    def update_obstacle(self, obj_id: ObjectId, ssvs: Sequence[SSV]) -> None:
-        """Replace the SSVs (world frame) of an existing obstacle."""
+    def update_obstacle(self, obj_id: ObjectId, ssvs: Sequence[SSV],
+                        convex: bool | None = None) -> None:
+        """Replace the SSVs (world frame) of an existing obstacle; ``convex`` None keeps
+        its flag (see :class:`Obstacle`)."""
         old = self.obstacle(obj_id)
-        self._obstacles[obj_id] = Obstacle(obj_id, tuple(ssvs), old.name)
+        self._obstacles[obj_id] = Obstacle(obj_id, tuple(ssvs), old.name,
+                                           old.convex if convex is None else convex)
         self._changed()
 
     def move_obstacle(self, obj_id: ObjectId, R: np.ndarray, p: np.ndarray) -> None:
@@ -368,13 +381,18 @@ class EnvironmentModel:
         if self._cache is None or self._cache_version != self._version:
             ssvs: list[SSV] = []
             owners: list[ObjectId] = []
-            for o in self._obstacles.values():
+            group: list[int] = []  # convex obstacles: their index; otherwise -1
+            for k, o in enumerate(self._obstacles.values()):
                 ssvs.extend(o.ssvs)
                 owners.extend([o.id] * len(o.ssvs))
+                group.extend([k if o.convex else -1] * len(o.ssvs))
             for s in self._surfaces.values():
+                # the edges of a surface one can step onto: never one convex obstacle
                 ssvs.extend(s.edge_ssvs)
                 owners.extend([s.id] * len(s.edge_ssvs))
-            self._cache = (tuple(ssvs), tuple(owners), pack_ssvs(ssvs))
+                group.extend([-1] * len(s.edge_ssvs))
+            self._cache = (tuple(ssvs), tuple(owners),
+                           pack_ssvs(ssvs, np.array(group, dtype=np.int64)))
             self._cache_version = self._version
         return self._cache
 
@@ -387,7 +405,8 @@ class EnvironmentModel:
         return self._refresh()[1]
 
     def packed(self) -> PackedSSVs:
-        """:meth:`all_ssvs` packed for numba queries; cached until the next change."""
+        """:meth:`all_ssvs` packed for numba queries; cached until the next change. Its
+        ``group`` marks the SSVs of each convex obstacle (:class:`Obstacle` ``convex``)."""
         return self._refresh()[2]
 
     def min_distance(
@@ -420,7 +439,8 @@ def box_obstacle(
     own x, y, z axes [m]; yaw: rotation about W's z axis [rad]; radius_m: SSV
     radius [m] (inflation of the box).
 
-    The 6 faces are 12 triangles of radius ``radius_m``. With ``radius_m > 0``
+    The obstacle is flagged ``convex`` (its ground projection is one rectangle: see
+    :class:`Obstacle`). The 6 faces are 12 triangles of radius ``radius_m``. With ``radius_m > 0``
     (and ``solid`` None or True) interior slices (2 triangles each, spanning the
     box, normal to its shortest side) fill the part of the box farther than
     ``radius_m`` from the faces, so the SSV union is exactly the box grown by
@@ -493,4 +513,4 @@ def box_obstacle(
                 p[i], p[j], p[k] = a * h[i], b * h[j], zk
                 corners.append(p)
             rect(*corners)
-    return Obstacle(obj_id, tuple(tris), name)
+    return Obstacle(obj_id, tuple(tris), name, convex=True)
