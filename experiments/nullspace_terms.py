@@ -1,19 +1,28 @@
 """Effect of the IK's nullspace terms over a walk, replayed in the IK alone (paper 3.2).
 
-The ideal motion of a straight walk (``walk_straight(n, step_length)`` ->
-``plan_ideal_motion``) is fed to :class:`lola.control.inverse_kinematics.VelocityIK`
-at 1 kHz, once with all nullspace terms on and once with each of the joint-limit,
-self-collision and angular-momentum terms off (the others on). Reported per run:
+The ideal motion of a walk (straight by default; ``--turn`` / ``--side`` as in
+experiments/walk.py) is fed, as in local control, through the swing foot's reactive
+self-collision avoidance (:mod:`lola.control.collision_avoidance`) to
+:class:`lola.control.inverse_kinematics.VelocityIK` at 1 kHz, once with all terms on and
+once with each of the joint-limit, self-collision (``w_collision = 0``: the nullspace
+term and the swing-foot offset) and angular-momentum terms off (the others on).
+``--collision-parts`` adds a run with only the nullspace part of the self-collision
+avoidance (swing-foot offset off). Reported per run:
 
 - smallest joint-limit margin [rad]: distance of a joint to its software limit, over the
-  walk, for the leg and pelvis joints (the ones the walk moves) and for all joints;
-- smallest leg-to-leg SSV distance [m]: over all left-right leg pairs, and over the
-  pairs with a thigh or shank (the ones the collision term acts on);
+  walk, for the leg and pelvis joints (the ones the walk moves) and for all joints, and
+  the share of cycles with a walk joint clamped at a limit;
+- smallest leg-to-leg SSV distance [m]: over all left-right leg pairs (all are in the
+  swing foot's collision cost), and over the pairs with a thigh or shank (the ones the
+  nullspace term acts on);
 - vertical angular momentum about the CoM of the IK's output velocity [kg m^2/s]
   (max |L_z| and RMS): what would yaw the upper body of the real robot;
-- task error (max, m/rad) and the IK step time (median, 99th percentile, ms).
+- task error (max, m/rad), the largest collision-avoidance offset of the swing foot, the
+  largest sole position error at touch-down (the landing foothold), and the IK step time
+  (median, 99th percentile, ms).
 
     python experiments/nullspace_terms.py --report nullspace_terms.json
+    python experiments/nullspace_terms.py --turn 90 --steps 6
     python experiments/nullspace_terms.py --test          # 4 steps, fast
 """
 
@@ -33,14 +42,19 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.control import nullspace as ns  # noqa: E402
+from lola.control.collision_avoidance import (  # noqa: E402
+    CollisionAvoidanceConfig,
+    SelfCollisionAvoidance,
+    swing_phase,
+)
 from lola.control.inverse_kinematics import (  # noqa: E402
     VelocityIK,
     VelocityIKConfig,
     build_ik_plant,
     settle,
 )
+from lola.diagram import WalkCommand, walking_parameters  # noqa: E402
 from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
-from lola.planning.step_source import walk_straight  # noqa: E402
 from lola.planning.types import FootState, TaskSpaceSample  # noqa: E402
 from lola.robot.model import standing_configuration  # noqa: E402
 from lola.robot.parameters import JOINT_NAMES  # noqa: E402
@@ -58,9 +72,16 @@ def static(sample: TaskSpaceSample) -> TaskSpaceSample:
                            sample.p_WCoP_ref, sample.support, sample.step_index, sample.phase)
 
 
-def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
-    """Replay ``motion`` from q0 in a VelocityIK with ``config``; the metrics."""
+def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float,
+        avoidance: CollisionAvoidanceConfig | None = None) -> dict:
+    """Replay ``motion`` from q0 in a VelocityIK with ``config``, the swing foot's reactive
+    self-collision avoidance in front of it as in local control; the metrics."""
     ik = VelocityIK(plant, q0, config)
+    rca = SelfCollisionAvoidance(avoidance or CollisionAvoidanceConfig(), ik)
+    rca_state = rca.initial_state()
+    max_offset = np.zeros(6)
+    ends = np.asarray(motion.step_end_times_s)
+    touchdown_error = 0.0
     mask = ik.leg_ssv_pair_in_cost
     n = int(math.floor((motion.t_end_s - motion.t0_s) / dt_s)) + 1
     margin_walk = margin_all = d_all = d_cost = math.inf
@@ -72,12 +93,19 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
     sf = [JOINT_NAMES.index(n) for n in ("right_shoulder_flexion", "left_shoulder_flexion")]
     pr = JOINT_NAMES.index("pelvis_rotation")
     max_sf = max_pr = 0.0
+    clamped = 0
     for k in range(n):
         t = motion.t0_s + k * dt_s
         target = motion.sample(t)
         t0 = time.perf_counter()
-        qj, _ = ik.step(target, dt_s)
+        rca_state, target_mod = rca.update(rca_state, target, swing_phase(motion, t), t, dt_s)
+        qj, _ = ik.step(target_mod, dt_s)
         times[k] = time.perf_counter() - t0
+        max_offset = np.maximum(max_offset, np.abs(rca.diagnostics.offset))
+        if np.any(np.abs(ends - t) < 0.5 * dt_s):  # touch-down: the sole on its foothold
+            pose = ik.task_pose()
+            touchdown_error = max(touchdown_error, *(
+                float(np.linalg.norm(pose[s][1] - target.feet[s].p_WS)) for s in ("right", "left")))
         dg = ik.diagnostics
         m = ns.joint_limit_margins_rad(qj)
         if m[WALK_JOINTS].min() < margin_walk:
@@ -86,6 +114,7 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
             worst_time = t
             worst_phase = (target.support, target.step_index, round(target.phase, 3))
         margin_all = min(margin_all, float(m.min()))
+        clamped += bool(m[WALK_JOINTS].min() <= 1e-12)
         max_sf = max(max_sf, float(np.abs(qj[sf]).max()))
         max_pr = max(max_pr, abs(float(qj[pr])))
         d = ik.leg_distances()[0]  # after the step, at the new q_d
@@ -102,6 +131,7 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
         "min_limit_margin_time_s": worst_time,
         "min_limit_margin_phase": worst_phase,
         "min_limit_margin_all_joints_rad": margin_all,
+        "limit_clamped_share": clamped / n,
         "min_leg_distance_m": d_all,
         "min_thigh_shank_distance_m": d_cost,
         "max_abs_lz_kgm2_per_s": float(np.max(np.abs(lz))),
@@ -110,6 +140,9 @@ def run(plant, q0, motion, config: VelocityIKConfig, dt_s: float) -> dict:
         "max_abs_pelvis_rotation_rad": max_pr,
         "max_task_position_error_m": err_pos,
         "max_task_orientation_error_rad": err_rot,
+        "max_abs_collision_offset": {"rotation_W_rad": max_offset[0:3].tolist(),
+                                     "position_W_m": max_offset[3:6].tolist()},
+        "max_sole_error_at_touchdown_m": touchdown_error,
         "step_time_median_ms": float(np.median(times) * 1e3),
         "step_time_p99_ms": float(np.percentile(times, 99) * 1e3),
         "cycles": n,
@@ -121,15 +154,23 @@ def main(argv=None) -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=20, help="number of steps")
     parser.add_argument("--step-length", type=float, default=0.30, help="step length (m)")
+    parser.add_argument("--turn", type=float, metavar="DEG", help="turn by DEG degrees")
+    parser.add_argument("--side", type=int, metavar="N", help="N side steps")
     parser.add_argument("--dt", type=float, default=1e-3, help="IK cycle (s)")
+    parser.add_argument("--collision-parts", action="store_true",
+                        help="also run the self-collision avoidance's nullspace part alone")
     parser.add_argument("--report", type=Path, help="write the JSON summary here")
     parser.add_argument("--test", action="store_true", help="short run (4 steps)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     n_steps = 4 if args.test else args.steps
 
-    params = walk_straight(n_steps, args.step_length)
-    motion = plan_ideal_motion(params)
+    command = WalkCommand(pattern="straight", steps=n_steps, step_length_m=args.step_length)
+    if args.turn is not None:
+        command.pattern, command.turn_deg = "turn", args.turn
+    if args.side is not None:
+        command.pattern, command.steps = "side", args.side
+    motion = plan_ideal_motion(walking_parameters(command))
     plant = build_ik_plant()
     base = VelocityIKConfig(compute_diagnostics=True)
     # Start on the walk's first pose, settled with all terms on.
@@ -141,27 +182,37 @@ def main(argv=None) -> int:
     for name, field in off.items():
         cfg = VelocityIKConfig(compute_diagnostics=True, **{field: 0.0})
         runs[f"{name}_off"] = run(plant, q0, motion, cfg, args.dt)
+    if args.collision_parts:
+        runs["collision_nullspace_only"] = run(plant, q0, motion, base, args.dt,
+                                               CollisionAvoidanceConfig(enabled=False))
     on = runs["all_on"]
     pairs = {
         "limits": {"metric": "min_limit_margin_walk_joints_rad",
                    "on": on["min_limit_margin_walk_joints_rad"],
-                   "off": runs["limits_off"]["min_limit_margin_walk_joints_rad"]},
-        "collision": {"metric": "min_thigh_shank_distance_m",
-                      "on": on["min_thigh_shank_distance_m"],
-                      "off": runs["collision_off"]["min_thigh_shank_distance_m"],
-                      "all_pairs_on": on["min_leg_distance_m"],
-                      "all_pairs_off": runs["collision_off"]["min_leg_distance_m"]},
+                   "off": runs["limits_off"]["min_limit_margin_walk_joints_rad"],
+                   "clamped_share_on": on["limit_clamped_share"],
+                   "clamped_share_off": runs["limits_off"]["limit_clamped_share"]},
+        "collision": {"metric": "min_leg_distance_m",
+                      "on": on["min_leg_distance_m"],
+                      "off": runs["collision_off"]["min_leg_distance_m"],
+                      "thigh_shank_on": on["min_thigh_shank_distance_m"],
+                      "thigh_shank_off": runs["collision_off"]["min_thigh_shank_distance_m"]},
         "momentum": {"metric": "max_abs_lz_kgm2_per_s",
                      "on": on["max_abs_lz_kgm2_per_s"],
                      "off": runs["momentum_off"]["max_abs_lz_kgm2_per_s"],
                      "rms_on": on["rms_lz_kgm2_per_s"],
                      "rms_off": runs["momentum_off"]["rms_lz_kgm2_per_s"]},
     }
-    pairs["limits"]["better_with_term"] = pairs["limits"]["on"] > pairs["limits"]["off"]
+    # The IK clamps at the software limits, so both margins can be 0: then the share of
+    # cycles spent clamped decides.
+    lim = pairs["limits"]
+    lim["better_with_term"] = lim["on"] > lim["off"] or (
+        lim["on"] == lim["off"] and lim["clamped_share_on"] < lim["clamped_share_off"])
     pairs["collision"]["better_with_term"] = pairs["collision"]["on"] > pairs["collision"]["off"]
     pairs["momentum"]["better_with_term"] = pairs["momentum"]["on"] < pairs["momentum"]["off"]
     report = {
-        "walk": {"steps": n_steps, "step_length_m": args.step_length, "dt_s": args.dt,
+        "walk": {"pattern": command.pattern, "steps": command.steps,
+                 "step_length_m": args.step_length, "turn_deg": args.turn, "dt_s": args.dt,
                  "duration_s": motion.t_end_s - motion.t0_s, "initial_settle_error": err},
         "pairs": pairs,
         "runs": runs,

@@ -33,9 +33,20 @@ term removes the residual drift: with any lambda, ``J J^+`` is positive definite
 error decays.
 
 ``qdot_0`` is the nullspace motion (lola.control.nullspace): ``-alpha * grad H`` with
-``H = w_limits H_limits + w_collision H_collision + w_posture H_posture``, plus a
-velocity-level term that minimises the vertical angular momentum about the CoM with the
-shoulder-flexion joints and the pelvis rotation (Schwienbacher et al. 2011).
+``H = w_limits H_limits + w_posture H_posture``; then, each as its own nullspace column
+``N (.)`` with ``N = I - J^+ J``, the self-collision motion ``-alpha w_collision grad
+H_collision`` (leg SSV pairs with a thigh or shank closer than ``collision_activation_m``)
+and a velocity-level term that minimises the vertical angular momentum about the CoM with
+the shoulder-flexion joints and the pelvis rotation (Schwienbacher et al. 2011). Both
+yield to the joint limits (``nullspace.yield_to_limits``): a motion that would drive a
+joint deeper into its limit band fades out. The self-collision term has little authority
+here (with both soles, the CoM and the upper body prescribed, only the pelvis joints move
+the legs relative to each other: ``|N grad d| / |grad d|`` is about 1 % for the thigh
+pair); the swing foot's reactive collision avoidance
+(:mod:`lola.control.collision_avoidance`) modifies the swing foot's target instead and
+uses :meth:`VelocityIK.collision_task_gradient`. The kinematics (task values, task
+Jacobian, leg SSV distances and their gradients) are computed once per configuration and
+shared by both.
 
 The IK integrates its own desired velocities open loop in its internal model (the
 floating base of this model is virtual, as on LOLA): ``q_d <- q_d + qdot dt``
@@ -84,13 +95,17 @@ class VelocityIKConfig:
     damping_max, damping_threshold: lambda_max and the sigma_min threshold of the
     damped pseudo-inverse (mixed task units m and rad; see the module docstring).
     nullspace_gain_per_s: alpha of ``qdot_0 = -alpha grad H`` [1/s].
-    w_limits, w_collision, w_posture: weights of the cost terms (0 switches a term off).
+    w_limits, w_collision, w_posture: weights of the cost terms (0 switches a term off;
+    w_collision = 0 also switches off the swing foot's reactive collision avoidance,
+    lola.control.collision_avoidance).
     w_momentum: share in [0, 1] of the vertical angular momentum cancelled each cycle by
     the nullspace (0 = off, 1 = all that the selected joints can cancel). When the limit
     term is on, the momentum motion fades out as it drives a joint into its limit band
     (``nullspace.yield_to_limits``): joint limits take precedence.
     limit_band_rad: the joint-limit barrier acts within this distance of a software limit.
-    collision_activation_m: leg SSV pairs closer than this are pushed apart.
+    collision_activation_m: leg SSV pairs closer than this are pushed apart (the thigh
+    capsules' tops are about 0.04-0.047 m apart below the hips in any stance, so with 0.05
+    the thigh pair is always active, weakly).
     momentum_regularization: mu of the momentum term [(kg m^2)^2], keeps it finite when
     the selected joints have little effect.
     momentum_joints: joints that cancel the vertical angular momentum.
@@ -110,7 +125,7 @@ class VelocityIKConfig:
     damping_threshold: float = 0.05
     nullspace_gain_per_s: float = 1.0
     w_limits: float = 1.0
-    w_collision: float = 0.01
+    w_collision: float = 3.0
     w_posture: float = 1.0
     w_momentum: float = 1.0
     limit_band_rad: float = 5.0 * DEG
@@ -263,6 +278,34 @@ def damped_least_squares(
 
 
 @njit(cache=True)
+def pair_distance_gradients(pairs, act, nrm, st, a0, a1, ssv_body, origin_W, Jw, Jv):
+    """d(d_k)/dv (len(act), nv) of leg SSV pair distances: ``n^T (v_a - v_b)`` of the core
+    witness points ``a0 + s (a1 - a0)`` fixed on their bodies, from the body Jacobians at
+    the body origins (Jw, Jv: (n_bodies, 3, nv) in W): ``v_p = v_o + w x (p - o)`` and
+    ``n . (w x r) = w . (r x n)``."""
+    nv = Jw.shape[2]
+    G = np.zeros((act.shape[0], nv))
+    for row in range(act.shape[0]):
+        k = act[row]
+        n0, n1, n2 = nrm[k, 0], nrm[k, 1], nrm[k, 2]
+        for side in range(2):
+            ssv = pairs[k, side]
+            sgn = 1.0 if side == 0 else -1.0
+            s = st[k, side]
+            b = ssv_body[ssv]
+            r0 = a0[ssv, 0] + s * (a1[ssv, 0] - a0[ssv, 0]) - origin_W[b, 0]
+            r1 = a0[ssv, 1] + s * (a1[ssv, 1] - a0[ssv, 1]) - origin_W[b, 1]
+            r2 = a0[ssv, 2] + s * (a1[ssv, 2] - a0[ssv, 2]) - origin_W[b, 2]
+            c0 = r1 * n2 - r2 * n1  # r x n
+            c1 = r2 * n0 - r0 * n2
+            c2 = r0 * n1 - r1 * n0
+            for j in range(nv):
+                G[row, j] += sgn * (n0 * Jv[b, 0, j] + n1 * Jv[b, 1, j] + n2 * Jv[b, 2, j]
+                                    + c0 * Jw[b, 0, j] + c1 * Jw[b, 1, j] + c2 * Jw[b, 2, j])
+    return G
+
+
+@njit(cache=True)
 def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (3,) [rad] of R_target R^T, in W: the rotation taking R to R_target."""
     E = np.empty((3, 3))
@@ -325,6 +368,11 @@ def integrate_quaternion(q_wxyz: np.ndarray, w_W: np.ndarray, dt_s: float) -> np
     out[3] = dw * z + dx * y - dy * x + dz * w
     n = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
     return out / n
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    """[r]x: the matrix of the cross product r x ."""
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
 
 
 def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
@@ -420,6 +468,14 @@ class VelocityIK:
         ])
         self._setup_leg_ssvs()
         self._J = np.zeros((NUM_TASKS, nv))
+        # Per-configuration caches (cleared whenever q_d changes, see _set_q).
+        self._kin = None
+        self._legs = None
+        self._coll = None
+        nb = len(self._ssv_frames)
+        self._body_Jw = np.zeros((nb, 3, nv))
+        self._body_Jv = np.zeros((nb, 3, nv))
+        self._body_J_done = np.zeros(nb, dtype=bool)
         flat = np.zeros(_TARGET_SIZE)
         self._target_flat = flat
         offs = np.cumsum((0,) + _PART_SIZES)
@@ -445,9 +501,17 @@ class VelocityIK:
             raise ValueError("q0 has a zero base quaternion")
         q0[self._bq:self._bq + 4] = quat / nrm
         q0[self._qj] = np.clip(q0[self._qj], self._lower, self._upper)
-        self._q = q0
         self._v = np.zeros(self.plant.num_velocities())
-        self.plant.SetPositions(self.context, self._q)
+        self._set_q(q0)
+
+    def _set_q(self, q: np.ndarray) -> None:
+        """Set q_d (and the internal model's context) and drop the kinematics caches."""
+        self._q = q
+        self.plant.SetPositions(self.context, q)
+        self._kin = None
+        self._legs = None
+        self._coll = None
+        self._body_J_done[:] = False
 
     @property
     def q_desired(self) -> np.ndarray:
@@ -518,32 +582,45 @@ class VelocityIK:
         self._ssv_body = np.array([body_idx[b] for b in bodies], dtype=int)
         self._ssv_points_B = np.array(pts)  # (n, 2, 3)
         self._ssv_radius = np.array(radius)
-        # Per body: the SSV rows, for one CalcPointsPositions call per body.
+        # Per body: the SSV rows, for one CalcPointsPositions call per body; the last
+        # column of each point set is the body origin (for shifting body Jacobians).
         self._ssv_rows = [np.where(self._ssv_body == i)[0] for i in range(len(self._ssv_frames))]
-        self._ssv_P_B = [self._ssv_points_B[r].reshape(-1, 3).T.copy() for r in self._ssv_rows]
+        self._ssv_P_B = [np.hstack([self._ssv_points_B[r].reshape(-1, 3).T, np.zeros((3, 1))])
+                         for r in self._ssv_rows]
+        # A foot body carries its sole frame: its Jacobian is the sole task's, shifted.
+        self._ssv_body_sole = [next((s for s in SIDES if b == f"{s}_foot"), None)
+                               for b in self._ssv_body_names]
         pairs = [(i, j) for i in range(len(bodies)) for j in range(len(bodies))
                  if side_of[i] == "left" and side_of[j] == "right"]
         self._ssv_pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
         movable = [b.split("_", 1)[1] in ("thigh", "shank") for b in bodies]
         self._ssv_pair_in_cost = np.array([movable[i] or movable[j] for i, j in pairs],
                                           dtype=bool)
+        self._ssv_pair_all = np.ones(len(pairs), dtype=bool)
         self._ssv_a0 = np.zeros((len(bodies), 3))
         self._ssv_a1 = np.zeros((len(bodies), 3))
+        self._ssv_origin_W = np.zeros((len(self._ssv_frames), 3))
 
     def leg_distances(self) -> tuple[np.ndarray, ...]:
         """Left-vs-right leg SSV distances at the current q_d.
 
         Returns (d (m,) [m], witness on the left SSV (m, 3), witness on the right SSV
         (m, 3), unit normal right -> left (m, 3), core segment parameters (m, 2)), points
-        in W; pairs as :attr:`leg_ssv_pairs`.
+        in W; pairs as :attr:`leg_ssv_pairs`. Computed once per configuration (do not
+        modify the arrays).
         """
-        plant, ctx, W = self.plant, self.context, self._world
-        for rows, frame, P_B in zip(self._ssv_rows, self._ssv_frames, self._ssv_P_B):
-            P_W = plant.CalcPointsPositions(ctx, frame, P_B, W).T.reshape(-1, 2, 3)
-            self._ssv_a0[rows] = P_W[:, 0]
-            self._ssv_a1[rows] = P_W[:, 1]
-        return ns.capsule_pair_distances(self._ssv_a0, self._ssv_a1, self._ssv_radius,
-                                         self._ssv_pairs)
+        if self._legs is None:
+            plant, ctx, W = self.plant, self.context, self._world
+            for b, (rows, frame, P_B) in enumerate(
+                    zip(self._ssv_rows, self._ssv_frames, self._ssv_P_B)):
+                P = plant.CalcPointsPositions(ctx, frame, P_B, W)
+                self._ssv_origin_W[b] = P[:, -1]
+                P_W = P[:, :-1].T.reshape(-1, 2, 3)
+                self._ssv_a0[rows] = P_W[:, 0]
+                self._ssv_a1[rows] = P_W[:, 1]
+            self._legs = ns.capsule_pair_distances(self._ssv_a0, self._ssv_a1,
+                                                   self._ssv_radius, self._ssv_pairs)
+        return self._legs
 
     @property
     def leg_ssv_pairs(self) -> list[tuple[str, str]]:
@@ -553,36 +630,122 @@ class VelocityIK:
 
     @property
     def leg_ssv_pair_in_cost(self) -> np.ndarray:
-        """Mask of the pairs in the collision cost: those with a thigh or shank. Foot and
-        toe pairs are fixed by the sole tasks (and the posture-held toes), so the
-        nullspace cannot move them apart."""
+        """Mask of the pairs in the nullspace collision cost: those with a thigh or shank.
+        Foot and toe pairs are fixed by the sole tasks (and the posture-held toes), so the
+        nullspace cannot move them apart (the swing foot's reactive collision avoidance,
+        :mod:`lola.control.collision_avoidance`, can: it uses all pairs)."""
         return self._ssv_pair_in_cost.copy()
 
-    def _collision_gradient_v(self) -> tuple[np.ndarray, float, float]:
-        """dH_collision/dv (30,), the smallest leg distance and the smallest distance of
-        the pairs in the cost [m]."""
-        d, _, _, nrm, st = self.leg_distances()
-        mask = self._ssv_pair_in_cost
-        d_cost = np.where(mask, d, np.inf)
-        grad = np.zeros(self.plant.num_velocities())
-        act = np.nonzero(d_cost < self.config.collision_activation_m)[0]
-        if act.size:
-            _, dHdd = ns.collision_cost(d[act], self.config.collision_activation_m)
-            for k, g in zip(act, dHdd):
-                i, j = self._ssv_pairs[k]
-                Ja = self._core_point_jacobian(i, st[k, 0])
-                Jb = self._core_point_jacobian(j, st[k, 1])
-                grad += g * (nrm[k] @ (Ja - Jb))
-        return grad, float(d.min()), float(d_cost.min())
+    def leg_pair_gradients(self, pairs: np.ndarray) -> np.ndarray:
+        """d(d_k)/dv (len(pairs), 30) of the leg SSV pair distances ``pairs`` (indices
+        into :meth:`leg_distances`) at q_d: ``n^T (v_a - v_b)`` of the core witness points
+        fixed on their bodies (exact since ``n^T (w x n) = 0`` for the radii)."""
+        pairs = np.asarray(pairs, dtype=np.int64).reshape(-1)
+        _, _, _, nrm, st = self.leg_distances()
+        bodies = np.unique(self._ssv_body[self._ssv_pairs[pairs].reshape(-1)])
+        for b in bodies:
+            if not self._body_J_done[b]:
+                self._fill_body_jacobian(int(b))
+        return pair_distance_gradients(self._ssv_pairs, pairs, nrm, st, self._ssv_a0,
+                                       self._ssv_a1, self._ssv_body, self._ssv_origin_W,
+                                       self._body_Jw, self._body_Jv)
 
-    def _core_point_jacobian(self, ssv: int, s: float) -> np.ndarray:
-        """Translational Jacobian (3, 30) w.r.t. v, in W, of the point a0 + s (a1 - a0)
-        of SSV ``ssv``'s core segment, fixed on its body."""
-        P = self._ssv_points_B[ssv]
-        p_B = P[0] + s * (P[1] - P[0])
-        frame = self._ssv_frames[self._ssv_body[ssv]]
-        return self.plant.CalcJacobianTranslationalVelocity(
-            self.context, JacobianWrtVariable.kV, frame, p_B, self._world, self._world)
+    def _fill_body_jacobian(self, b: int) -> None:
+        """J_w, J_v (3, 30) of leg-SSV body ``b`` at its origin, in W, into the per-
+        configuration cache: from the sole task's Jacobian for a foot, else one Drake call."""
+        side = self._ssv_body_sole[b]
+        if side is not None:
+            _, J, _, soles = self._kinematics()
+            r = 6 + 6 * SIDES.index(side)
+            Jw = J[r:r + 3]
+            # v_origin = v_sole + w x (p_origin - p_sole)
+            self._body_Jv[b] = J[r + 3:r + 6] - _skew(self._ssv_origin_W[b] - soles[side][1]) @ Jw
+            self._body_Jw[b] = Jw
+        else:
+            Js = self.plant.CalcJacobianSpatialVelocity(
+                self.context, JacobianWrtVariable.kV, self._ssv_frames[b], self._zero3,
+                self._world, self._world)
+            self._body_Jw[b] = Js[0:3]
+            self._body_Jv[b] = Js[3:6]
+        self._body_J_done[b] = True
+
+    def _collision_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(active pair indices, dH/dd of those pairs [1/m], their dd/dv (n_act, 30)) over
+        all leg pairs closer than ``collision_activation_m``; once per configuration."""
+        if self._coll is None:
+            d = self.leg_distances()[0]
+            act = np.nonzero(d < self.config.collision_activation_m)[0]
+            if act.size:
+                dHdd = ns.collision_cost(d[act], self.config.collision_activation_m)[1]
+                G = self.leg_pair_gradients(act)
+            else:
+                dHdd, G = np.zeros(0), np.zeros((0, self.plant.num_velocities()))
+            self._coll = (act, dHdd, G)
+        return self._coll
+
+    def collision_gradient_v(self, mask: np.ndarray | None = None
+                             ) -> tuple[np.ndarray, float, np.ndarray]:
+        """dH_collision/dv (30,) over the leg pairs in ``mask`` (default: all), the smallest
+        distance of those pairs [m] and the indices of the active pairs (closer than
+        ``collision_activation_m``); H as :func:`lola.control.nullspace.collision_cost`."""
+        d = self.leg_distances()[0]
+        act, dHdd, G = self._collision_terms()
+        if mask is None:
+            return dHdd @ G if act.size else np.zeros(G.shape[1]), float(d.min()), act
+        keep = mask[act]
+        grad = dHdd[keep] @ G[keep] if np.any(keep) else np.zeros(G.shape[1])
+        return grad, float(np.min(d[mask])), act[keep]
+
+    def collision_task_gradient(self) -> tuple[np.ndarray, float]:
+        """dH_collision/dx (18,) over all leg pairs with respect to the task coordinates
+        (rows as the module docstring; orientation rows per rotation vector in W), through
+        the minimum-norm IK map ``dq = J^+ dx``: ``(J^+)^T dH/dv``. Also the smallest leg
+        pair distance [m]. Zero when no pair is closer than ``collision_activation_m``."""
+        g_v, d_min, act = self.collision_gradient_v()
+        if act.size == 0:
+            return np.zeros(NUM_TASKS), d_min
+        J = self._kinematics()[1]
+        JJt = J @ J.T
+        JJt[np.diag_indices_from(JJt)] += 1e-9 * (np.trace(JJt) + 1e-30)
+        return np.linalg.solve(JJt, J @ g_v), d_min
+
+    def limit_yield(self, dx: np.ndarray) -> float:
+        """Scale in [0, 1] for a task-space change dx (18,): 1 unless its minimum-norm joint
+        motion ``J^+ dx`` drives a joint deeper into its limit band, then
+        :func:`lola.control.nullspace.yield_to_limits` (0 at the limit). Always 1 with the
+        limit term off. Joint limits take precedence over task modifications."""
+        if not self.config.w_limits > 0.0:
+            return 1.0
+        J = self._kinematics()[1]
+        JJt = J @ J.T
+        JJt[np.diag_indices_from(JJt)] += 1e-9 * (np.trace(JJt) + 1e-30)
+        dq = J.T @ np.linalg.solve(JJt, dx)
+        qj = self._q[self._qj]
+        s_lo, s_hi = ns.limit_activation(qj, self._lower, self._upper, self._band)
+        return ns.yield_to_limits(dq[self._vj], s_lo, s_hi)
+
+    def _kinematics(self):
+        """(p_WCoM, J (18, 30), R_WB, {side: (R_WS, p_WS)}) at q_d: the task values and
+        the task Jacobian (rows as the module docstring), computed once per
+        configuration."""
+        if self._kin is None:
+            plant, ctx, W, kV = self.plant, self.context, self._world, JacobianWrtVariable.kV
+            J = np.empty((NUM_TASKS, plant.num_velocities()))
+            p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
+            J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)
+            R_WB = self._base_frame.CalcPoseInWorld(ctx).rotation().matrix()
+            J[3:6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._base_frame,
+                                                       self._zero3, W, W)[0:3]
+            soles = {}
+            for k, s in enumerate(SIDES):
+                r = 6 + 6 * k
+                X = self._sole[s].CalcPoseInWorld(ctx)
+                J[r:r + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._sole[s],
+                                                               self._zero3, W, W)
+                soles[s] = (X.rotation().matrix(), X.translation())
+            self._J = J
+            self._kin = (p_com, J, R_WB, soles)
+        return self._kin
 
     def _lz(self, v: np.ndarray, p_WCoM: np.ndarray) -> float:
         """Vertical angular momentum about the CoM [kg m^2/s] of velocity v."""
@@ -623,25 +786,18 @@ class VelocityIK:
             return self._hold("non-finite task-space target or foot offset")
         x_pos, x_rot, xdot = parsed
         cfg = self.config
-        plant, ctx, W, kV = self.plant, self.context, self._world, JacobianWrtVariable.kV
-        J = self._J
+        plant = self.plant
 
         # Task values and Jacobians at q_d (the context already holds q_d).
-        p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
-        J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)
+        p_com, J, R_WB, soles = self._kinematics()
         e = np.empty(NUM_TASKS)
         e[0:3] = x_pos[0] - p_com
-        R_WB = self._base_frame.CalcPoseInWorld(ctx).rotation().matrix()
-        J[3:6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._base_frame, self._zero3,
-                                                   W, W)[0:3]
         e[3:6] = rotation_error(x_rot[0], R_WB)
         for k, s in enumerate(SIDES):
             r = 6 + 6 * k
-            X = self._sole[s].CalcPoseInWorld(ctx)
-            J[r:r + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._sole[s], self._zero3,
-                                                           W, W)
-            e[r:r + 3] = rotation_error(x_rot[1 + k], X.rotation().matrix())
-            e[r + 3:r + 6] = x_pos[1 + k] - X.translation()
+            R_WS, p_WS = soles[s]
+            e[r:r + 3] = rotation_error(x_rot[1 + k], R_WS)
+            e[r + 3:r + 6] = x_pos[1 + k] - p_WS
         K = np.minimum(self._K, 1.0 / dt_s)
         xdot_cmd = xdot + K * e
 
@@ -654,39 +810,51 @@ class VelocityIK:
                                                          self._band)[1]
         if cfg.w_posture > 0.0:
             grad_j += cfg.w_posture * ns.posture_cost(qj, self._posture_nom, self._posture_w)[1]
-        grad_v = np.zeros(nv)
-        grad_v[self._vj] = grad_j
+        qdot0 = np.zeros(nv)
+        qdot0[self._vj] = -cfg.nullspace_gain_per_s * grad_j
+        # Self-collision: its own nullspace column, so that it can yield to the limits.
         min_dist = min_dist_cost = math.nan
-        if cfg.w_collision > 0.0:
-            g_c, min_dist, min_dist_cost = self._collision_gradient_v()
-            grad_v += cfg.w_collision * g_c
-        elif cfg.compute_diagnostics:
+        qdot_c = None
+        if cfg.w_collision > 0.0 or cfg.compute_diagnostics:
             d_all = self.leg_distances()[0]
             min_dist = float(d_all.min())
             min_dist_cost = float(np.min(d_all[self._ssv_pair_in_cost]))
-        qdot0 = -cfg.nullspace_gain_per_s * grad_v
+        if cfg.w_collision > 0.0 and min_dist_cost < cfg.collision_activation_m:
+            g_c = self.collision_gradient_v(self._ssv_pair_in_cost)[0]
+            qdot_c = -cfg.nullspace_gain_per_s * cfg.w_collision * g_c
 
-        # qdot = qdot0 + J^+ (xdot_cmd - J qdot0); with the momentum columns J^+ J S.
+        # qdot = qdot0 + J^+ (xdot_cmd - J qdot0); with the collision column N qdot_c and
+        # the momentum columns N S (N = I - J^+ J).
         use_mom = cfg.w_momentum > 0.0 and self._mom_v.size > 0
         nm = self._mom_v.size if use_mom else 0
-        R = np.empty((NUM_TASKS, 1 + nm))
+        nc = 0 if qdot_c is None else 1
+        R = np.empty((NUM_TASKS, 1 + nc + nm))
         R[:, 0] = xdot_cmd - J @ qdot0
+        if nc:
+            R[:, 1] = J @ qdot_c
         if use_mom:
-            R[:, 1:] = J[:, self._mom_v]
+            R[:, 1 + nc:] = J[:, self._mom_v]
         Y, lam2, sig_min = damped_least_squares(J, R, self._x_warm, cfg.damping_threshold,
                                                 cfg.damping_max)
         qdot = qdot0 + Y[:, 0]
+        s_lo = s_hi = None
+        if cfg.w_limits > 0.0 and (nc or use_mom):
+            s_lo, s_hi = ns.limit_activation(qj, self._lower, self._upper, self._band)
+        if nc:
+            dq_c = qdot_c - Y[:, 1]
+            if s_lo is not None:  # the collision motion yields near the joint limits
+                dq_c *= ns.yield_to_limits(dq_c[self._vj], s_lo, s_hi)
+            qdot = qdot + dq_c
         lz_task = lz = math.nan
         if use_mom:
-            NS = -Y[:, 1:]
+            NS = -Y[:, 1 + nc:]
             NS[self._mom_v, np.arange(nm)] += 1.0  # N S = S - J^+ J S
             lz_task = self._lz(qdot, p_com)
             b = np.array([self._lz(NS[:, c], p_com) for c in range(nm)])
             z = ns.momentum_compensation(lz_task, b, min(cfg.w_momentum, 1.0),
                                          cfg.momentum_regularization)
             dq_mom = NS @ z
-            if cfg.w_limits > 0.0:  # the momentum term yields near the joint limits
-                s_lo, s_hi = ns.limit_activation(qj, self._lower, self._upper, self._band)
+            if s_lo is not None:  # the momentum term yields near the joint limits
                 fade = ns.yield_to_limits(dq_mom[self._vj], s_lo, s_hi)
                 dq_mom *= fade
                 z = z * fade
@@ -715,9 +883,8 @@ class VelocityIK:
         qj_new = np.clip(qj + dt_s * qdot[self._vj], self._lower, self._upper)
         q_new[self._qj] = qj_new
         qdot[self._vj] = (qj_new - qj) / dt_s  # consistent with the clamp
-        self._q = q_new
         self._v = qdot
-        plant.SetPositions(ctx, q_new)
+        self._set_q(q_new)
 
         d = self.diagnostics
         d.task_error = e
@@ -741,7 +908,7 @@ class VelocityIK:
             logger.warning("IK holds the last desired configuration: %s", why)
         self._nan_steps += 1
         self._v = np.zeros(self.plant.num_velocities())
-        self.plant.SetPositions(self.context, self._q)
+        self._set_q(self._q)
         self.diagnostics.held = True
         return self._q[self._qj].copy(), np.zeros(NUM_JOINTS)
 

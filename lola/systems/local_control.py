@@ -1,5 +1,6 @@
-"""Local control as a Drake system (paper 3.2): contact force control, then velocity-level
-inverse kinematics with nullspace optimisation, at 1 kHz.
+"""Local control as a Drake system (paper 3.2): reactive (self-)collision avoidance and
+contact force control modify the adapted motion, then velocity-level inverse kinematics
+with nullspace optimisation, at 1 kHz.
 
 Reads only sensors (IMU, foot force/torque sensors; encoders at start-up) and the
 planned/adapted motion. Writes the desired joint state for LOLA's joint controllers.
@@ -13,6 +14,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 
+from lola.control.collision_avoidance import (
+    STATE_SIZE as RCA_STATE_SIZE,
+    CollisionAvoidanceConfig,
+    SelfCollisionAvoidance,
+    swing_phase,
+)
 from lola.control.contact_force_control import (
     ContactForceControlConfig,
     STATE_SIZE as CFC_STATE_SIZE,
@@ -32,12 +39,15 @@ _log = logging.getLogger(__name__)
 @dataclass
 class LocalControlConfig:
     """rate_hz: control rate. contact_force_control: the stabilizer. ik: the inverse
-    kinematics (task gains, nullspace weights)."""
+    kinematics (task gains, nullspace weights). collision_avoidance: the swing foot's
+    reactive self-collision avoidance (on only while ``ik.w_collision > 0``)."""
 
     rate_hz: float = 1000.0
     contact_force_control: ContactForceControlConfig = field(
         default_factory=ContactForceControlConfig)
     ik: IkConfig = field(default_factory=IkConfig)
+    collision_avoidance: CollisionAvoidanceConfig = field(
+        default_factory=CollisionAvoidanceConfig)
 
 
 def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np.ndarray:
@@ -65,6 +75,7 @@ class LocalControl(LeafSystem):
         self._nq = self._ik.num_positions
         self._mass_kg = self._ik.total_mass_kg
         self._R_BI = self._ik.imu_rotation_in_body()
+        self._rca = SelfCollisionAvoidance(config.collision_avoidance, self._ik)
         self._motion_port = self.DeclareAbstractInputPort(
             "motion", AbstractValue.Make(motion_example))
         self._modification_port = self.DeclareAbstractInputPort(
@@ -76,8 +87,12 @@ class LocalControl(LeafSystem):
             "left": self.DeclareVectorInputPort("left_wrench", 6),
         }
         self._encoder_port = self.DeclareVectorInputPort("joint_position", NUM_JOINTS)
-        # Discrete state: [q_d (nq), v_joints_d (24), stabilizer (6)].
-        x0 = np.concatenate([q0_full, np.zeros(NUM_JOINTS), np.zeros(CFC_STATE_SIZE)])
+        # Discrete state: [q_d (nq), v_joints_d (24), stabilizer (6), collision avoidance
+        # (13)].
+        self._cfc_slice = slice(self._nq + NUM_JOINTS, self._nq + NUM_JOINTS + CFC_STATE_SIZE)
+        self._rca_slice = slice(self._cfc_slice.stop, self._cfc_slice.stop + RCA_STATE_SIZE)
+        x0 = np.concatenate([q0_full, np.zeros(NUM_JOINTS), np.zeros(CFC_STATE_SIZE),
+                             self._rca.initial_state()])
         self._state = self.DeclareDiscreteState(x0)
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt_s, 0.0, self._Update)
         self.DeclareVectorOutputPort(
@@ -100,11 +115,15 @@ class LocalControl(LeafSystem):
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()
         q_d = x[: self._nq]
-        cfc = ContactForceControlState.from_vector(x[self._nq + NUM_JOINTS:])
+        cfc = ContactForceControlState.from_vector(x[self._cfc_slice])
         t = context.get_time()
         plan = self._motion_port.Eval(context)
         modification = modification_from_port(self._modification_port, context)
         target = adapted_sample(plan, modification, t)
+        # Reactive collision avoidance on the internal model at q_d (w_ad -> w_ad').
+        self._ik.reset(q_d)
+        rca, target = self._rca.update(x[self._rca_slice], target,
+                                       swing_phase(plan.motion, t), t, self._dt_s)
         quat = self._imu_q_port.Eval(context)
         w_I = self._imu_w_port.Eval(context)
         R_WI = quaternion_to_matrix(quat)
@@ -128,19 +147,19 @@ class LocalControl(LeafSystem):
             swing_weight=_swing_weights(plan, t, feet),
         )
         diag["inclination_rad"] = incl[:2]
+        diag["collision_avoidance_offset"] = self._rca.diagnostics.offset
         self._last_diagnostics = diag
-        self._ik.reset(q_d)
         q_joints, v_joints = self._ik.step(target, self._dt_s, foot_offsets=foot_offsets(cfc))
         q_new = self._ik.q_d
         if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_joints))):
             _log.error("local control produced a non-finite command at t=%.3f s; holding", t)
             q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
         discrete_state.get_mutable_vector(self._state).set_value(
-            np.concatenate([q_new, v_joints, cfc.to_vector()]))
+            np.concatenate([q_new, v_joints, cfc.to_vector(), rca]))
 
     def _CalcStabilizerState(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
-        output.SetFromVector(x[self._nq + NUM_JOINTS:])
+        output.SetFromVector(x[self._cfc_slice])
 
     def _CalcDesiredState(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
