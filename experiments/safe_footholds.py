@@ -71,7 +71,8 @@ from lola.geometry.safe_regions import (  # noqa: E402
 from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV, pack_ssvs  # noqa: E402
 from lola.robot.parameters import MAX_STEP_YAW_RAD  # noqa: E402
 from lola.visualization.ground_plots import foot_outline_world, save_ground_plot  # noqa: E402
-from lola.world.environment import box_obstacle  # noqa: E402
+from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed  # noqa: E402
+from lola.world.environment import EnvironmentModel, Obstacle, box_obstacle  # noqa: E402
 
 log = logging.getLogger("safe_footholds")
 
@@ -104,6 +105,7 @@ class Scene:
     foot_yaw_rad: float
     ssvs: list[SSV]
     kinds: list[str]
+    env: EnvironmentModel
     area: InvalidArea
     search: ConvexPolygon
     invalid: list[ConvexPolygon]
@@ -194,6 +196,7 @@ def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
         stance_foot = ConvexPolygon(foot_outline_world(stance, stance_yaw))
         ssvs: list[SSV] = []
         kinds: list[str] = []
+        env = EnvironmentModel()
         for o in range(n_obstacles):
             for _attempt in range(50):
                 kind = KINDS[int(rng.integers(len(KINDS)))]
@@ -203,6 +206,9 @@ def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
                 if all(stance_foot.intersection(ssv_ground_polygon(s)) is None for s in obst):
                     ssvs.extend(obst)
                     kinds.append(kind)
+                    # E: a box is one convex obstacle (box_obstacle flags it), the others
+                    # one SSV each
+                    env.add_obstacle(Obstacle(o, tuple(obst), kind, convex=kind == "box"))
                     break
         area = invalid_area(stance, stance_yaw, side, foot_yaw, ssvs)
         search = area.search_area
@@ -232,7 +238,7 @@ def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
         if x_req is None:
             rejected += 1
             continue
-        return Scene(index, stance, stance_yaw, side, foot_yaw, ssvs, kinds, area, search,
+        return Scene(index, stance, stance_yaw, side, foot_yaw, ssvs, kinds, env, area, search,
                      invalid, x_id, x_req), rejected
     raise RuntimeError(f"no valid scene with {n_obstacles} obstacles in {max_tries} draws")
 
@@ -838,57 +844,88 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
                rng: np.random.Generator) -> dict:
     """Paper Table 1: Comp. A_s and Find closest point.
 
-    Comp. A_s is the real-time path (invalid_area, then find_convex_regions_packed on the
-    packed invalid polygons); per scene the best of ``reps`` calls (the other processes of
-    this machine only add time); avg and max are over scenes. All single calls are kept as
-    well.
+    Comp. A_s is the robot's real-time call, ``compute_safe_regions`` as
+    ``SafeRegionsSystem.compute`` makes it, from the environment model E (its cached packed
+    SSVs: a box is one convex obstacle) and the stance foot: invalid area, then Algorithm 1
+    with the reachable polygon as the domain and the enlarged obstacles as invalid
+    polygons, then the regions as ConvexPolygon objects. Per scene the best of ``reps``
+    calls (the other processes of this machine only add time); avg and max are over
+    scenes. All single calls are kept as well, and the parts and other paths are timed
+    next to it: invalid_area from E, safe_regions_packed; the paper's construction (per-SSV
+    polygons from the SSV list, search area with the kinematic pieces as invalid polygons,
+    the path this row measured before) with and without refinement; the ConvexPolygon-list
+    API (find_convex_regions) on that.
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is the worst query point's best of 3 single calls (all single calls
     are kept as well)."""
-    total, t_area, t_regions, t_norefine, t_area_packed = [], [], [], [], []
+    total, t_area, t_regions, t_norefine, t_area_ssvs = [], [], [], [], []
     best_total, best_cpu, loop_cpu, best_list_path, first_total = [], [], [], [], []
     loop_avg, single, single_list, t_pack, single_best = [], [], [], [], []
-    n_regions = []
+    best_parts, best_paper, best_paper_nr = [], [], []
+    n_regions, n_polys_E, n_polys_ssv, t_pack_E = [], [], [], []
     for sc in scenes:
-        scene_times, scene_cpu, scene_list = [], [], []
-        packed_ssvs = pack_ssvs(sc.ssvs)  # E keeps its SSVs packed (EnvironmentModel.packed)
+        scene_times, scene_cpu, scene_list, scene_parts, scene_paper, scene_paper_nr = (
+            [], [], [], [], [], [])
+        env = sc.env
+        # E keeps its SSVs packed, rebuilt when E changes (EnvironmentModel.packed): done
+        # here, timed on its own; the calls below use that cache (the same E every call)
+        t_pack_E.append(_time_call(env.packed)[1])
         with _NoGC():
             for _ in range(reps):
-                # the real-time path: packed invalid polygons in, PackedRegions out
+                # the robot's real-time call: from E and the stance foot to the regions
                 c0 = time.thread_time_ns()
                 t0 = time.perf_counter_ns()
-                area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
-                                    sc.foot_yaw_rad, sc.ssvs)
+                sr = compute_safe_regions(0, sc.swing_side, sc.x_ideal, sc.foot_yaw_rad,
+                                          sc.stance_xy, sc.stance_yaw_rad, env)
                 t1 = time.perf_counter_ns()
-                packed = find_convex_regions_packed(area.search_area, area.packed(),
-                                                    sc.x_ideal)
-                t2 = time.perf_counter_ns()
                 scene_cpu.append((time.thread_time_ns() - c0) * 1e-3)
-                scene_times.append((t2 - t0) * 1e-3)
-                t_area.append((t1 - t0) * 1e-3)
-                t_regions.append((t2 - t1) * 1e-3)
-                # without refinement (paper Algorithm 1 with the seed grid only)
+                scene_times.append((t1 - t0) * 1e-3)
+                # its parts: invalid area from E, Algorithm 1 (packed regions)
+                t2 = time.perf_counter_ns()
+                area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                    sc.foot_yaw_rad, env)
                 t3 = time.perf_counter_ns()
-                find_convex_regions_packed(area.search_area, area.packed(), sc.x_ideal,
-                                           refine=False)
-                t_norefine.append((time.perf_counter_ns() - t3) * 1e-3)
-                # the object path: ConvexPolygon views in, a list of ConvexPolygon out
+                packed = safe_regions_packed(area, sc.x_ideal)
                 t4 = time.perf_counter_ns()
+                t_area.append((t3 - t2) * 1e-3)
+                t_regions.append((t4 - t3) * 1e-3)
+                scene_parts.append((t4 - t2) * 1e-3)
+                # the paper's construction: per-SSV polygons, search area + kinematic pieces
+                t5 = time.perf_counter_ns()
+                area_s = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                      sc.foot_yaw_rad, sc.ssvs)
+                t6 = time.perf_counter_ns()
+                find_convex_regions_packed(area_s.search_area, area_s.packed(), sc.x_ideal)
+                t7 = time.perf_counter_ns()
+                t_area_ssvs.append((t6 - t5) * 1e-3)
+                scene_paper.append((t7 - t5) * 1e-3)
+                # ... without refinement (paper Algorithm 1 with the seed grid only)
+                t8 = time.perf_counter_ns()
+                area_s = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                      sc.foot_yaw_rad, sc.ssvs)
+                find_convex_regions_packed(area_s.search_area, area_s.packed(), sc.x_ideal,
+                                           refine=False)
+                t9 = time.perf_counter_ns()
+                scene_paper_nr.append((t9 - t8) * 1e-3)
+                t_norefine.append((t9 - t8) * 1e-3)
+                # the object path: ConvexPolygon views in, a list of ConvexPolygon out
+                t10 = time.perf_counter_ns()
                 area2 = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
                                      sc.foot_yaw_rad, sc.ssvs)
-                regions = find_convex_regions(area2.search_area, area2.all, sc.x_ideal)
-                scene_list.append((time.perf_counter_ns() - t4) * 1e-3)
-                # invalid_area from packed SSVs
-                t5 = time.perf_counter_ns()
-                invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side, sc.foot_yaw_rad,
-                             packed_ssvs)
-                t_area_packed.append((time.perf_counter_ns() - t5) * 1e-3)
+                find_convex_regions(area2.search_area, area2.all, sc.x_ideal)
+                scene_list.append((time.perf_counter_ns() - t10) * 1e-3)
         total.extend(scene_times)
         first_total.append(scene_times[0])
         best_total.append(min(scene_times))
         best_cpu.append(min(scene_cpu))
         best_list_path.append(min(scene_list))
+        best_parts.append(min(scene_parts))
+        best_paper.append(min(scene_paper))
+        best_paper_nr.append(min(scene_paper_nr))
+        regions = list(sr.regions)
         n_regions.append(len(regions))
+        n_polys_E.append(len(area.invalid_n))
+        n_polys_ssv.append(len(area_s.invalid_n))
         if not regions or packed is None:
             continue
         t_pack.append(_time_call(lambda: PackedRegions(regions))[1])
@@ -921,15 +958,23 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
             "best_of_reps_us": _stats(best_total), "all_calls_us": _stats(total),
             "first_call_per_scene_us": _stats(first_total),
             "cpu_time_best_of_reps_us": _stats(best_cpu),
-            "path": "invalid_area -> find_convex_regions_packed(area.search_area, "
-                    "area.packed(), x_id)",
-            "breakdown_us": {"invalid_area": _stats(t_area),
-                             "invalid_area_from_packed_ssvs": _stats(t_area_packed),
-                             "find_convex_regions_packed": _stats(t_regions),
-                             "find_convex_regions_packed_without_refinement":
-                                 _stats(t_norefine)},
+            "path": "compute_safe_regions(step, foot, x_id, foot_yaw, stance_xy, stance_yaw, E)"
+                    " = invalid_area(E) -> safe_regions_packed (reachable polygon as the "
+                    "domain, enlarged obstacles) -> ConvexPolygon regions",
+            "breakdown_us": {"invalid_area_from_E": _stats(t_area),
+                             "safe_regions_packed": _stats(t_regions),
+                             "invalid_area_from_ssv_list_per_ssv": _stats(t_area_ssvs)},
+            "parts_best_of_reps_us": _stats(best_parts),
+            "pack_E_after_a_change_us": _stats(t_pack_E),
+            "paper_construction_best_of_reps_us": _stats(best_paper),
+            "paper_construction_without_refinement_best_of_reps_us": _stats(best_paper_nr),
+            "paper_construction_path": "invalid_area(SSV list, per-SSV polygons) -> "
+                                       "find_convex_regions_packed(search_area, all "
+                                       "invalid polygons incl. kinematic pieces, x_id)",
             "convex_polygon_path_best_of_reps_us": _stats(best_list_path),
             "n_regions": _stats(n_regions),
+            "n_invalid_polygons_from_E": _stats(n_polys_E),
+            "n_invalid_polygons_per_ssv": _stats(n_polys_ssv),
             "paper_avg_us": PAPER_TABLE1_US["comp_A_s"][0],
             "paper_max_us": PAPER_TABLE1_US["comp_A_s"][1],
             "target_avg_us": TARGET_US["comp_A_s"][0], "target_max_us": TARGET_US["comp_A_s"][1]}
@@ -957,6 +1002,8 @@ def warm_up(scenes: Sequence[Scene]) -> float:
                             sc.ssvs)
         invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side, sc.foot_yaw_rad,
                      pack_ssvs(sc.ssvs))  # read-only packed arrays: their own numba types
+        compute_safe_regions(0, sc.swing_side, sc.x_ideal, sc.foot_yaw_rad, sc.stance_xy,
+                             sc.stance_yaw_rad, sc.env)
         find_convex_regions_packed(area.search_area, area.packed(), sc.x_ideal)
         find_convex_regions_packed(area.search_area, area.packed(), sc.x_ideal, refine=False)
         regions = find_convex_regions(area.search_area, area.all, sc.x_ideal)
@@ -1103,28 +1150,37 @@ def format_table(report: dict) -> str:
     L.append(f"  {'Find closest point':<44}{f['avg_us']:>10.2f}{f['max_us']:>10.2f}"
              f"   {f['paper_avg_us']:>6.0f} / {f['paper_max_us']:<6.0f}"
              f"             {f['target_avg_us']:.0f} / {f['target_max_us']:.0f}")
+    L.append("  Comp. A_s = compute_safe_regions from E and the stance foot (the robot's "
+             "call: invalid area, Algorithm 1 on the reachable polygon, ConvexPolygon "
+             "regions)")
     bd = c["breakdown_us"]
-    L.append(f"  Comp. A_s breakdown avg/max µs (all calls): invalid_area "
-             f"{bd['invalid_area']['avg']:.1f}/{bd['invalid_area']['max']:.1f} (from "
-             f"PackedSSVs {bd['invalid_area_from_packed_ssvs']['avg']:.1f}/"
-             f"{bd['invalid_area_from_packed_ssvs']['max']:.1f}), "
-             f"find_convex_regions_packed {bd['find_convex_regions_packed']['avg']:.1f}/"
-             f"{bd['find_convex_regions_packed']['max']:.1f} (refine=False "
-             f"{bd['find_convex_regions_packed_without_refinement']['avg']:.1f}/"
-             f"{bd['find_convex_regions_packed_without_refinement']['max']:.1f}); "
-             f"all calls avg {c['all_calls_us']['avg']:.1f} / max {c['all_calls_us']['max']:.1f}")
+    pt, pp, pn = (c["parts_best_of_reps_us"], c["paper_construction_best_of_reps_us"],
+                  c["paper_construction_without_refinement_best_of_reps_us"])
+    L.append(f"  parts avg/max µs (all calls): invalid_area(E) {bd['invalid_area_from_E']['avg']:.1f}"
+             f"/{bd['invalid_area_from_E']['max']:.1f}, safe_regions_packed "
+             f"{bd['safe_regions_packed']['avg']:.1f}/{bd['safe_regions_packed']['max']:.1f}; "
+             f"both, best of reps {pt['avg']:.1f}/{pt['max']:.1f}")
+    L.append(f"  paper construction (per-SSV polygons, search area + kinematic pieces; "
+             f"{c['n_invalid_polygons_per_ssv']['avg']:.1f} invalid polygons avg vs "
+             f"{c['n_invalid_polygons_from_E']['avg']:.1f} from E): {pp['avg']:.1f} avg / "
+             f"{pp['max']:.1f} max µs, refine=False {pn['avg']:.1f} / {pn['max']:.1f}; "
+             f"invalid_area from the SSV list {bd['invalid_area_from_ssv_list_per_ssv']['avg']:.1f}"
+             f" avg")
     fc = c["first_call_per_scene_us"]
     L.append(f"  Comp. A_s first call per scene (colder caches): {fc['avg']:.1f} avg / "
-             f"{fc['max']:.1f} max µs")
+             f"{fc['max']:.1f} max µs; all calls {c['all_calls_us']['avg']:.1f} avg / "
+             f"{c['all_calls_us']['max']:.1f} max; packing E once after a change of E "
+             f"(before the calls) {c['pack_E_after_a_change_us']['avg']:.1f} avg / "
+             f"{c['pack_E_after_a_change_us']['max']:.1f} max")
     cpp = c["convex_polygon_path_best_of_reps_us"]
-    L.append(f"  Comp. A_s through ConvexPolygon lists (area.all -> find_convex_regions): "
-             f"{cpp['avg']:.1f} avg / {cpp['max']:.1f} max µs")
+    L.append(f"  paper construction through ConvexPolygon lists (area.all -> find_convex_regions):"
+             f" {cpp['avg']:.1f} avg / {cpp['max']:.1f} max µs")
     L.append(f"  thread CPU time (not counting time other processes take): Comp. A_s "
              f"{c['cpu_time_best_of_reps_us']['avg']:.1f} avg / "
              f"{c['cpu_time_best_of_reps_us']['max']:.1f} max, find closest point "
              f"{f['cpu_time_loop_avg_us']['avg']:.2f} avg µs")
     L.append(f"  Table 1 scenes: {t1['n_ssvs']['avg']:.1f} SSVs, "
-             f"{t1['n_invalid_polygons']['avg']:.1f} invalid polygons avg")
+             f"{c['n_regions']['avg']:.1f} safe regions avg")
     L.append(f"  Find closest point: loop avg {f['loop_avg_us']['avg']:.2f} µs, single call "
              f"avg {f['single_call_us']['avg']:.2f} / p99 {f['single_call_us']['p99']:.2f} / "
              f"max {f['single_call_us']['max']:.2f} µs (all single calls, PackedRegions); "

@@ -44,6 +44,7 @@ import numpy as np
 from numba import njit
 
 from lola.geometry.polygon import ConvexPolygon, _clip_halfplane, _clip_polygon
+from lola.geometry.ssv import PackedSSVs
 from lola.robot.parameters import FOOT_OUTLINE_M, REACHABLE_A, REACHABLE_B
 
 __all__ = [
@@ -956,6 +957,14 @@ def _pack_ssvs(ssvs: Any, convex_groups: Any = None
     are one convex obstacle (see :func:`invalid_area`)."""
     if not isinstance(ssvs, (list, tuple)) and callable(getattr(ssvs, "packed", None)):
         ssvs = ssvs.packed()
+    if isinstance(ssvs, PackedSSVs) and (convex_groups is None or ssvs.group is None):
+        # checked on construction (finite, radii >= 0, int64 groups): no copies, no checks
+        n = len(ssvs)
+        g = ssvs.group if convex_groups is None else None
+        if g is None:
+            g = (np.full(n, -1, dtype=np.int64) if convex_groups is None
+                 else _groups(convex_groups, n))
+        return ssvs.points_m, ssvs.radius_m, g
     pts = getattr(ssvs, "points_m", None)
     group = None
     if isinstance(pts, np.ndarray) and pts.ndim == 3:
@@ -991,14 +1000,16 @@ def _pack_ssvs(ssvs: Any, convex_groups: Any = None
     if convex_groups is not None:
         group = convex_groups
     if group is None:
-        g = np.full(P.shape[0], -1, dtype=np.int64)
-    else:
-        g = np.asarray(group)
-        if g.shape != (P.shape[0],) or not np.issubdtype(g.dtype, np.integer):
-            raise ValueError(f"convex_groups must be {P.shape[0]} integers (one per SSV), got "
-                             f"shape {g.shape} dtype {g.dtype}")
-        g = np.ascontiguousarray(g, dtype=np.int64)
-    return P, r, g
+        return P, r, np.full(P.shape[0], -1, dtype=np.int64)
+    return P, r, _groups(group, P.shape[0])
+
+
+def _groups(group: Any, n: int) -> np.ndarray:
+    g = np.asarray(group)
+    if g.shape != (n,) or not (np.issubdtype(g.dtype, np.integer) or g.size == 0):
+        raise ValueError(f"convex_groups must be {n} integers (one per SSV), got "
+                         f"shape {g.shape} dtype {g.dtype}")
+    return np.ascontiguousarray(g, dtype=np.int64)
 
 
 def _run_obstacles(ssvs, reach_v, search_v, stance_xy, foot_yaw_rad, n_circle,
@@ -1140,13 +1151,12 @@ class InvalidArea:
         reachable polygon as the domain this is the same valid area as the search area
         minus :meth:`packed`, described by fewer, shorter boundaries."""
         V, A, b, n = self.packed()
-        k = self.n_kinematic
-        V, A, b, n = V[k:], A[k:], b[k:], n[k:]
-        if drop_contained and len(n) > 1:
-            keep = _not_contained(V, A, b, n)
-            V, A, b, n = V[keep], A[keep], b[keep], n[keep]
-        return (np.ascontiguousarray(V), np.ascontiguousarray(A), np.ascontiguousarray(b),
-                np.ascontiguousarray(n))
+        return _obstacles_only(V, A, b, n, self.n_kinematic, drop_contained)
+
+    @cached_property
+    def reachable_Ab(self) -> tuple[np.ndarray, np.ndarray]:
+        """Unit outward normals (7, 2) and offsets (7,) of the reachable polygon."""
+        return _edges_Ab(self.reachable_vertices, self.reachable_vertices.shape[0])
 
     @property
     def all_vertices(self) -> tuple[np.ndarray, ...]:
@@ -1206,6 +1216,34 @@ class InvalidArea:
         for v in self.all_vertices:
             bad |= _inside(v, p, 0.0)
         return bad
+
+
+@njit(cache=True)
+def _obstacles_only(V, A, b, n, k, drop_contained):
+    """Copies of the packed polygons k, k+1, ... without those contained in another one
+    (if ``drop_contained``)."""
+    P = n.shape[0] - k
+    keep = np.ones(P, dtype=np.bool_)
+    if drop_contained and P > 1:
+        keep = _not_contained(V[k:], A[k:], b[k:], n[k:])
+    m = 0
+    for i in range(P):
+        if keep[i]:
+            m += 1
+    N = V.shape[1]
+    V2 = np.empty((m, N, 2))
+    A2 = np.empty((m, N, 2))
+    b2 = np.empty((m, N))
+    n2 = np.empty(m, dtype=np.int64)
+    q = 0
+    for i in range(P):
+        if keep[i]:
+            V2[q] = V[k + i]
+            A2[q] = A[k + i]
+            b2[q] = b[k + i]
+            n2[q] = n[k + i]
+            q += 1
+    return V2, A2, b2, n2
 
 
 @njit(cache=True)
@@ -1285,14 +1323,17 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
         P, radii, group, h, n, foot, fyaw)
     Pn = V.shape[0]
     K = raw.shape[0]
-    raw_n = ints[Pn: Pn + K].tolist()
-    idx = tuple(ints[Pn + K: Pn + 2 * K].tolist())
-    if K and ints[Pn + 2 * K: Pn + 3 * K].any():
-        for k in np.flatnonzero(ints[Pn + 2 * K: Pn + 3 * K]):
-            logger.warning(
-                "stance foot (%.3f, %.3f) is inside the ground polygon of large obstacle "
-                "SSV %d; its shadow is left out (only the obstacle itself is invalid)",
-                cx, cy, idx[k])
+    il = ints.tolist()
+    raw_n = il[Pn: Pn + K]
+    idx = tuple(il[Pn + K: Pn + 2 * K])
+    status = il[Pn + 2 * K: Pn + 3 * K]
+    if any(status):
+        for k, st in enumerate(status):
+            if st:
+                logger.warning(
+                    "stance foot (%.3f, %.3f) is inside the ground polygon of large obstacle "
+                    "SSV %d; its shadow is left out (only the obstacle itself is invalid)",
+                    cx, cy, idx[k])
     return InvalidArea(
         search_area_vertices=search_v,
         reachable_vertices=reach_v,
@@ -1301,9 +1342,9 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
         invalid_b=b,
         invalid_n=ints[:Pn],
         n_kinematic=int(n_kin),
-        obstacle_vertices=tuple(raw[k, : raw_n[k]] for k in range(K)),
+        obstacle_vertices=tuple([raw[k, : raw_n[k]] for k in range(K)]),
         obstacle_indices=idx,
-        obstacle_is_large=tuple(x == 1 for x in ints[Pn + 3 * K: Pn + 4 * K].tolist()),
+        obstacle_is_large=tuple([x == 1 for x in il[Pn + 3 * K: Pn + 4 * K]]),
         foot_yaw_rad=fyaw,
-        obstacle_n_ssvs=tuple(ints[Pn + 4 * K:].tolist()),
+        obstacle_n_ssvs=tuple(il[Pn + 4 * K:]),
     )

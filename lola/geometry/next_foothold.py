@@ -6,13 +6,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import logging
+import math
 import time
 
 import numpy as np
 
 from lola.geometry.ground import InvalidArea, invalid_area
 from lola.geometry.polygon import ConvexPolygon
-from lola.geometry.safe_regions import PackedRegions, find_convex_regions_packed
+from lola.geometry.safe_regions import (
+    PackedRegions,
+    _check_point,
+    _regions_checked,
+)
 
 _log = logging.getLogger(__name__)
 
@@ -51,9 +56,20 @@ def safe_regions_packed(ia: InvalidArea, x_id, seed_spacing_m: float = 0.02,
     """Algorithm 1 on an invalid area, the fast way: the reachable polygon is the domain
     and only the (not contained) enlarged obstacles are invalid polygons. The valid area
     is the same as the search area minus all of ``ia`` (kinematic pieces included), with
-    fewer boundaries to test. None if there is no valid region."""
-    return find_convex_regions_packed(ia.reachable, ia.packed_obstacles(), x_id,
-                                      seed_spacing_m, refine)
+    fewer boundaries to test. None if there is no valid region. Same result and errors as
+    ``find_convex_regions_packed(ia.reachable, ia.packed_obstacles(), x_id, ...)``, without
+    re-checking the kernel-made arrays of ``ia``."""
+    if not (isinstance(seed_spacing_m, (int, float)) and math.isfinite(seed_spacing_m)
+            and seed_spacing_m > 0.0):
+        raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing_m}")
+    first = None if x_id is None else _check_point(x_id, "first_seed")
+    rA, rb = ia.reachable_Ab
+    data, counts, props = _regions_checked(ia.reachable_vertices, rA, rb,
+                                           ia.packed_obstacles(), first,
+                                           float(seed_spacing_m), bool(refine))
+    if len(counts) == 0:
+        return None
+    return PackedRegions._from_data(data, counts, props)
 
 
 def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, stance_xy,

@@ -170,6 +170,20 @@ class ConvexPolygon:
         return obj
 
     @classmethod
+    def _from_readonly(cls, vertices, A, b, props) -> "ConvexPolygon":
+        """Internal fastest path: like :meth:`_from_clean` for float64 arrays that are read-only
+        already (e.g. row views of a read-only array) and ``props = (area, cx, cy)``."""
+        obj = cls.__new__(cls)
+        c = np.array(props[1:3])
+        c.setflags(write=False)
+        obj._vertices = vertices
+        obj._A = A
+        obj._b = b
+        obj._area = float(props[0])
+        obj._centroid = c
+        return obj
+
+    @classmethod
     def from_halfplanes(cls, A, b) -> "ConvexPolygon":
         """Polygon ``{x : A @ x <= b}``. Rows are normalised; redundant rows are allowed
         (they are dropped: the result has one row per edge). Raises ``ValueError`` if a row

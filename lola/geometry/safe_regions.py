@@ -676,16 +676,30 @@ class PackedRegions:
         obj._set(np.concatenate((RV, RA, Rb[:, :, None]), axis=2), Rn, None, RS)
         return obj
 
+    @classmethod
+    def _from_data(cls, data, counts, props) -> "PackedRegions":
+        """From kernel output (taken over, made read-only): data (R, N, 5), counts (R,),
+        props (R, 3)."""
+        obj = cls.__new__(cls)
+        obj._set(data, counts, None, props)
+        return obj
+
     @property
     def regions(self) -> tuple[ConvexPolygon, ...]:
         """The regions as ConvexPolygon (same order as the packed rows)."""
         if self._regions is None:
-            d, n, S = self.data, self.counts, self._props
-            self._regions = tuple(
-                ConvexPolygon._from_clean(d[r, : n[r], 0:2].copy(), d[r, : n[r], 2:4].copy(),
-                                          d[r, : n[r], 4].copy(), S[r])
-                for r in range(len(n))
-            )
+            d = self.data
+            RV = np.ascontiguousarray(d[:, :, 0:2])
+            RA = np.ascontiguousarray(d[:, :, 2:4])
+            Rb = np.ascontiguousarray(d[:, :, 4])
+            for arr in (RV, RA, Rb):
+                arr.setflags(write=False)
+            S = self._props.tolist()
+            # row slices RV[r, :n] are read-only C-contiguous views of the three copies
+            self._regions = tuple([
+                ConvexPolygon._from_readonly(RV[r, :n], RA[r, :n], Rb[r, :n], S[r])
+                for r, n in enumerate(self.counts.tolist())
+            ])
         return self._regions
 
     def __len__(self) -> int:
@@ -755,9 +769,9 @@ def _check_packed(invalid, name="invalid"):
             or b.shape != V.shape[:2]):
         raise ValueError(f"{name}: packed arrays have inconsistent shapes "
                          f"V {V.shape}, A {A.shape}, b {b.shape}, n {n.shape}")
-    if P and (n.min() < 3 or n.max() > V.shape[1]):
-        raise ValueError(f"{name}: vertex counts must be in [3, {V.shape[1]}], got {n.tolist()}")
     k = _first_nonfinite(V, A, b, n)
+    if k == -2:
+        raise ValueError(f"{name}: vertex counts must be in [3, {V.shape[1]}], got {n.tolist()}")
     if k >= 0:
         raise ValueError(f"{name}: polygon {k} contains NaN or inf")
     return V, A, b, n
@@ -765,7 +779,11 @@ def _check_packed(invalid, name="invalid"):
 
 @njit(cache=True)
 def _first_nonfinite(V, A, b, n):
-    """Index of the first packed polygon with a NaN/inf in its used rows, or -1."""
+    """Index of the first packed polygon with a NaN/inf in its used rows, -2 if a vertex
+    count is outside [3, V.shape[1]], else -1."""
+    for k in range(n.shape[0]):
+        if n[k] < 3 or n[k] > V.shape[1]:
+            return -2
     for k in range(n.shape[0]):
         for i in range(n[k]):
             if not (math.isfinite(V[k, i, 0]) and math.isfinite(V[k, i, 1])
@@ -775,8 +793,43 @@ def _first_nonfinite(V, A, b, n):
     return -1
 
 
+@njit(cache=True)
+def _regions_all(first, has_first, sV, sA, sb, oV, oA, ob, on, h, refine, refine_offset,
+                 min_area, first_tol, max_seeds):
+    """Everything of :func:`find_convex_regions` after the input checks, in one kernel.
+    Returns (data (R, N, 5) = per region and edge (vx, vy, ax, ay, b), counts (R,),
+    props (R, 3) = (area, cx, cy), status, n_grid): status 0 ok, 1 the first seed is not
+    valid (it was left out), 2 too many grid seeds (nothing computed)."""
+    lo_x = np.min(sV[:, 0])
+    lo_y = np.min(sV[:, 1])
+    hi_x = np.max(sV[:, 0])
+    hi_y = np.max(sV[:, 1])
+    n_grid = int(math.ceil((hi_x - lo_x) / h)) * int(math.ceil((hi_y - lo_y) / h))
+    if n_grid > max_seeds:
+        return (np.zeros((0, 3, 5)), np.zeros(0, dtype=np.int64), np.zeros((0, 3)), 2,
+                n_grid)
+    first_ok = True
+    if has_first:
+        first_ok = _valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on, first_tol)
+    seeds = _grid_seeds(first, has_first and first_ok, lo_x, lo_y, hi_x, hi_y, h, sA, sb)
+    RV, RA, Rb, Rn, RS, _ = _find_regions_kernel(
+        seeds, first_tol if (has_first and first_ok) else 0.0, sV, sA, sb, oV, oA, ob, on,
+        refine, refine_offset, min_area)
+    R = Rn.shape[0]
+    N = RV.shape[1]
+    data = np.empty((R, N, 5))
+    for r in range(R):
+        for i in range(N):
+            data[r, i, 0] = RV[r, i, 0]
+            data[r, i, 1] = RV[r, i, 1]
+            data[r, i, 2] = RA[r, i, 0]
+            data[r, i, 3] = RA[r, i, 1]
+            data[r, i, 4] = Rb[r, i]
+    return data, Rn.copy(), RS.copy(), 0 if first_ok else 1, n_grid
+
+
 def _regions_arrays(search_area, invalid, first_seed, seed_spacing, refine):
-    """Validated inputs -> kernel output (RV, RA, Rb, Rn, RS)."""
+    """Validated inputs -> kernel output (data (R, N, 5), counts (R,), props (R, 3))."""
     search_area = _check_polygon(search_area, "search_area")
     if (isinstance(invalid, tuple) and len(invalid) == 4 and isinstance(invalid[0], np.ndarray)
             and invalid[0].ndim == 3):
@@ -787,35 +840,39 @@ def _regions_arrays(search_area, invalid, first_seed, seed_spacing, refine):
     if not (isinstance(seed_spacing, (int, float)) and math.isfinite(seed_spacing)
             and seed_spacing > 0.0):
         raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing}")
-    has_first = first_seed is not None
-    first = _check_point(first_seed, "first_seed") if has_first else np.zeros(2)
-    sV = search_area.vertices
-    sA = search_area.A
-    sb = search_area.b
-    lo = sV.min(axis=0)
-    hi = sV.max(axis=0)
-    n_grid = math.ceil((hi[0] - lo[0]) / seed_spacing) * math.ceil((hi[1] - lo[1]) / seed_spacing)
-    if n_grid > _MAX_GRID_SEEDS:
+    first = _check_point(first_seed, "first_seed") if first_seed is not None else None
+    return _regions_checked(search_area.vertices, search_area.A, search_area.b,
+                            (oV, oA, ob, on), first, float(seed_spacing), bool(refine),
+                            search_area)
+
+
+def _regions_checked(sV, sA, sb, invalid, first, seed_spacing, refine, search_area=None):
+    """Algorithm 1 on checked inputs: the domain's ccw vertices, unit outward normals and
+    offsets, packed invalid polygons, the first seed ((2,) finite or None). Returns
+    (data, counts, props); raises the ValueErrors of :func:`find_convex_regions` for too
+    fine a spacing and an invalid first seed."""
+    oV, oA, ob, on = invalid
+    has_first = first is not None
+    data, counts, props, status, n_grid = _regions_all(
+        first if has_first else _NO_POINT, has_first, sV, sA, sb, oV, oA, ob, on,
+        seed_spacing, refine, REFINE_OFFSET_M, MIN_REGION_AREA_M2, _FIRST_SEED_TOL_M,
+        _MAX_GRID_SEEDS)
+    if status == 2:
         raise ValueError(
             f"seed_spacing {seed_spacing} m gives {n_grid} grid seeds over the search area "
             f"(limit {_MAX_GRID_SEEDS})"
         )
-    first_ok = True
-    if has_first:
-        first_ok = bool(_valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on,
-                               _FIRST_SEED_TOL_M))
-    seeds = _grid_seeds(first, has_first and first_ok, lo[0], lo[1], hi[0], hi[1],
-                        float(seed_spacing), sA, sb)
-    RV, RA, Rb, Rn, RS, _ = _find_regions_kernel(
-        seeds, _FIRST_SEED_TOL_M if (has_first and first_ok) else 0.0, sV, sA, sb,
-        oV, oA, ob, on, bool(refine), REFINE_OFFSET_M, MIN_REGION_AREA_M2,
-    )
-    if not first_ok and len(Rn) > 0:
+    if status == 1 and len(counts) > 0:
+        if search_area is None:
+            search_area = ConvexPolygon._from_clean(sV, sA, sb)
         where = ("outside the search area"
                  if not search_area.contains(first, tol=_FIRST_SEED_TOL_M)
                  else "inside an invalid polygon")
         raise ValueError(f"first_seed {first.tolist()} is not valid: it is {where}")
-    return RV, RA, Rb, Rn, RS
+    return data, counts, props
+
+
+_NO_POINT = np.zeros(2)
 
 
 def find_convex_regions(
@@ -840,16 +897,20 @@ def find_convex_regions(
     ``first_seed`` that is outside the search area or inside an invalid polygon while the
     valid area is not empty.
     """
-    RV, RA, Rb, Rn, RS = _regions_arrays(search_area, invalid, first_seed, seed_spacing,
-                                         refine)
-    if len(Rn) == 0:
+    data, counts, props = _regions_arrays(search_area, invalid, first_seed, seed_spacing,
+                                          refine)
+    if len(counts) == 0:
         return []
-    pk = PackedRegions._from_arrays(RV, RA, Rb, Rn, RS)
+    pk = PackedRegions._from_data(data, counts, props)
+    RV = np.ascontiguousarray(data[:, :, 0:2])
+    RA = np.ascontiguousarray(data[:, :, 2:4])
+    Rb = np.ascontiguousarray(data[:, :, 4])
     for arr in (RV, RA, Rb):
         arr.setflags(write=False)
-    # row slices RV[r, :n] are C-contiguous views: no copies
-    regions = [ConvexPolygon._from_clean(RV[r, :n], RA[r, :n], Rb[r, :n], RS[r])
-               for r, n in enumerate(Rn.tolist())]
+    # row slices RV[r, :n] are read-only C-contiguous views: no copies
+    S = props.tolist()
+    regions = [ConvexPolygon._from_readonly(RV[r, :n], RA[r, :n], Rb[r, :n], S[r])
+               for r, n in enumerate(counts.tolist())]
     pk._regions = tuple(regions)
     _cache_put(tuple(map(id, regions)), pk)
     return regions
@@ -865,8 +926,8 @@ def find_convex_regions_packed(
     """:func:`find_convex_regions` returning a :class:`PackedRegions` (no per-region Python
     objects until ``.regions`` is read), or ``None`` if there is no region. Same inputs and
     errors; the fast form for the real-time path."""
-    RV, RA, Rb, Rn, RS = _regions_arrays(search_area, invalid, first_seed, seed_spacing,
-                                         refine)
-    if len(Rn) == 0:
+    data, counts, props = _regions_arrays(search_area, invalid, first_seed, seed_spacing,
+                                          refine)
+    if len(counts) == 0:
         return None
-    return PackedRegions._from_arrays(RV, RA, Rb, Rn, RS)
+    return PackedRegions._from_data(data, counts, props)
