@@ -3,19 +3,25 @@
 Usage: python experiments/bench_ground.py [--report FILE] [--test]
 Prints the best-of-repeats CPU time per call [us] for a scene with 4 obstacle SSVs (a low
 sphere, a low capsule, a tall triangle, one far away), given as SSV objects and as
-PackedSSVs, without and with building the ConvexPolygon views; writes a JSON summary.
+PackedSSVs, without and with building the ConvexPolygon views; and for an environment
+model E with two boxes (12 triangle SSVs each, flagged convex: one polygon per box) next to
+the same SSVs as a plain list (the paper's per-SSV polygons); writes a JSON summary.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
+import sys
 import time
 import timeit
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lola.geometry import ground
-from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV, pack_ssvs
+from lola.geometry import ground  # noqa: E402
+from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV, pack_ssvs  # noqa: E402
+from lola.world.environment import EnvironmentModel, box_obstacle  # noqa: E402
 
 
 def scene():
@@ -56,9 +62,20 @@ def main() -> None:
         "invalid_area_4_ssvs_plus_packed_us": best_us(
             lambda: ground.invalid_area(*args_, ssvs).packed(), max(number // 4, 1), repeat),
     }
+    env = EnvironmentModel([box_obstacle(0, [0.25, 0.3, 0.1], [0.1, 0.15, 0.2], 0.4),
+                            box_obstacle(1, [0.05, 0.35, 0.05], [0.08, 0.08, 0.1], -0.2)])
+    box_ssvs = list(env.all_ssvs())
+    ground.invalid_area(*args_, env)
+    res["invalid_area_2_boxes_from_E_us"] = best_us(
+        lambda: ground.invalid_area(*args_, env), number, repeat)
+    res["invalid_area_2_boxes_per_ssv_us"] = best_us(
+        lambda: ground.invalid_area(*args_, box_ssvs), number, repeat)
     ia = ground.invalid_area(*args_, ssvs)
     res["kept_obstacles"] = list(ia.obstacle_indices)
     res["n_invalid_polygons"] = len(ia.all_vertices)
+    res["n_obstacle_polygons_2_boxes_from_E"] = len(ground.invalid_area(*args_, env).enlarged)
+    res["n_obstacle_polygons_2_boxes_per_ssv"] = len(
+        ground.invalid_area(*args_, box_ssvs).enlarged)
     for k, v in res.items():
         print(f"{k}: {v:.1f}" if isinstance(v, float) else f"{k}: {v}")
     if args.report:
