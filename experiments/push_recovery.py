@@ -36,6 +36,9 @@ def parse_args(argv=None) -> argparse.Namespace:
     add_common_arguments(parser, REPO / "diagrams" / "push_recovery.yaml")
     parser.add_argument("--adaptation", choices=MODES, help="footstep adaptation mode "
                         "(default: the scenario's, projected)")
+    parser.add_argument("--compare-with", choices=MODES, action="append",
+                        help="also run this mode at every adaptation on the same inputs and "
+                        "report the difference (repeatable; e.g. projected in a penalty run)")
     parser.add_argument("--impulse", type=float, help="push impulse (N s)")
     parser.add_argument("--push-time", type=float, help="push start (s)")
     parser.add_argument("--push-duration", type=float, help="push duration (s)")
@@ -50,6 +53,8 @@ def scenario_from_args(args):
     scenario = load_scenario(args.scenario, text=args.scenario_text)
     if args.adaptation:
         scenario.robust.adaptation.mode = args.adaptation
+    if args.compare_with:
+        scenario.robust.adaptation.compare_with = list(args.compare_with)
     if args.impulse is not None:
         scenario.push.impulse_Ns = args.impulse
     if args.push_time is not None:

@@ -49,6 +49,9 @@ class WalkCommand:
     side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
     step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters.
     start_delay_s: standing time before the first step.
+    remaining_steps_follow_modification: after a modified step, the remaining footholds
+    move with it (the command is relative to the real stance foot); False keeps them
+    fixed in W (the ideal motion then walks back to them).
     """
 
     pattern: str = "straight"
@@ -62,6 +65,7 @@ class WalkCommand:
     com_height_m: float = 0.9
     swing_height_m: float = 0.05
     start_delay_s: float = 1.0
+    remaining_steps_follow_modification: bool = False
 
 
 @dataclass
@@ -94,7 +98,8 @@ class AdaptationSettings:
 
     mode: str = "projected"
     rate_hz: float = 100.0
-    #: Kinematic range of the modification along x and y (m); y = [0, 0] adapts x only.
+    #: Range of the modification along x and y (m), on top of the reachable area of the
+    #: stance foot (which bounds it per step); y = [0, 0] adapts x only.
     delta_L_x_limits_m: list[float] = field(default_factory=lambda: [-0.25, 0.25])
     delta_L_y_limits_m: list[float] = field(default_factory=lambda: [-0.15, 0.15])
     horizon_s: float = 1.0
@@ -104,6 +109,13 @@ class AdaptationSettings:
     terminal_weights: list[float] = field(default_factory=lambda: [0.0, 2.0, 0.0, 0.2])
     step_weight_per_m2: float = 0.02
     penalty_weight_per_m2: float = 100.0
+    #: With a warm start, the coarse scan of J is run again when the optimum's cost rose
+    #: above this ratio of the previous call's (0: whenever the cost is above the scan
+    #: threshold of AdaptationConfig).
+    rescan_cost_ratio: float = 2.0
+    #: Modes also run at every update on the same inputs, recorded for the report's
+    #: comparison only (e.g. [projected] in a penalty run).
+    compare_with: list[str] = field(default_factory=list)
     #: The prediction model's stabilizing torque T_s saturates at this share of what the
     #: feet can produce (the weight at the sole's edge).
     stabilizer_torque_share: float = 0.8
@@ -262,7 +274,8 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
 
     params = walking_parameters(scenario.walk)
     ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
-        params, t0_s=0.0, standing_phase_s=scenario.walk.start_delay_s))
+        params, t0_s=0.0, standing_phase_s=scenario.walk.start_delay_s,
+        shift_remaining=scenario.walk.remaining_steps_follow_modification))
     q0 = initial_configuration(plant, scenario, ideal.initial_plan.sample(0.0))
     plant.SetDefaultPositions(q0)
     imu = builder.AddNamedSystem("imu", ImuSensor(plant, scenario.imu))
@@ -370,7 +383,13 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
     weight_N = 9.81 * sum(SEGMENT_MASSES_KG.values())
     share = r.adaptation.stabilizer_torque_share
     t_max = (share * weight_N * 0.5 * FOOT_LENGTH_M, share * weight_N * 0.5 * FOOT_WIDTH_M)
+    # The controller's landing compensation (roll, pitch weights) acts on (φ_y, φ_x).
+    lc = cfc.landing_compensation_axes
+    landing = (float(lc[1]), float(lc[0])) if (cfc.enabled and cfc.landing_compensation) \
+        else (0.0, 0.0)
     model = PredictionModelConfig(
+        landing_compensation=landing,
+        landing_leak_time_constant_s=cfc.leak_time_constant_s,
         stabilizer_kp_Nm_per_rad=(kp, kp), stabilizer_kd_Nms_per_rad=(kd, kd),
         stabilizer_max_torque_Nm=(min(t_max[0], cfc.max_moment_Nm),
                                   min(t_max[1], cfc.max_moment_Nm)))
@@ -386,12 +405,14 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
     a = r.adaptation
     w = (a.step_weight_per_m2, a.step_weight_per_m2)
     adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
-        TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz),
+        TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz,
+                                   compare_with=tuple(a.compare_with)),
         AdaptationConfig(horizon_s=a.horizon_s, model=model, step_weights_per_m2=w,
                          q_weights=(tuple(a.q_weights), tuple(a.q_weights)),
                          terminal_weights=(tuple(a.terminal_weights),
                                            tuple(a.terminal_weights)),
                          penalty_weight_per_m2=a.penalty_weight_per_m2,
+                         rescan_cost_ratio=a.rescan_cost_ratio,
                          delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
                                            tuple(a.delta_L_y_limits_m))),
         ideal.initial_plan, regions.compute(ideal.initial_plan, env)))

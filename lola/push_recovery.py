@@ -75,4 +75,54 @@ def push_recovery_report(walk, sim: dict) -> dict:
         report["adapt_compute_us"] = {"avg": float(np.mean(times_us)),
                                       "max": float(np.max(times_us)),
                                       "count": len(times_us)}
+        if report["adaptation"] == "exact":
+            report["exact_vs_projected"] = exact_cost_reduction(adaptation.history)
+    if adaptation is not None and adaptation.comparisons:
+        report["mode_comparison"] = mode_comparison(adaptation.comparisons)
     return report
+
+
+def exact_cost_reduction(history) -> dict:
+    """How much lower the exact mode's true cost is than the projected solution's, over
+    the adaptations of a run. The projected solution is one of the exact mode's candidates
+    (when the unconstrained optimum is valid both are that optimum: reduction 0)."""
+    J_p, J_e = [], []
+    for _, _, _, _, r in history:
+        if r.cost is None:
+            continue
+        proj = [c[2] for c in r.candidates if c[0] == "projected"]
+        J_p.append(proj[0] if proj else r.cost)
+        J_e.append(r.cost)
+    if not J_e:
+        return {"instants": 0}
+    J_p, J_e = np.asarray(J_p), np.asarray(J_e)
+    red = J_p - J_e
+    rel = red / np.maximum(J_p, 1e-12)
+    return {"instants": int(len(J_e)), "instants_lower": int(np.sum(red > 1e-12)),
+            "never_higher": bool(np.all(red >= -1e-12)),
+            "cost_reduction_mean": float(np.mean(red)), "cost_reduction_max": float(np.max(red)),
+            "relative_reduction_mean": float(np.mean(rel)),
+            "relative_reduction_max": float(np.max(rel)),
+            "projected_cost_mean": float(np.mean(J_p)), "exact_cost_mean": float(np.mean(J_e))}
+
+
+def mode_comparison(comparisons) -> dict:
+    """Per compared mode: the distance between the applied mode's modified foothold and the
+    compared mode's, at every adaptation (same inputs) and at the last adaptation of each
+    step (the foothold each would have landed on)."""
+    out: dict = {}
+    for mode in sorted({c[2] for c in comparisons}):
+        rows = [c for c in comparisons if c[2] == mode]
+        d = np.array([float(np.linalg.norm(a.foothold_W - b.foothold_W)) for _, _, _, a, b in rows])
+        last: dict = {}
+        for t, step, _, a, b in rows:
+            last[step] = (a, b)
+        per_step = [{"index": int(k), "applied_m": [float(v) for v in a.foothold_W],
+                     "compared_m": [float(v) for v in b.foothold_W],
+                     "difference_m": float(np.linalg.norm(a.foothold_W - b.foothold_W))}
+                    for k, (a, b) in sorted(last.items())]
+        out[mode] = {"instants": int(len(d)), "foothold_difference_mean_m": float(np.mean(d)),
+                     "foothold_difference_max_m": float(np.max(d)),
+                     "foothold_difference_rms_m": float(np.sqrt(np.mean(d ** 2))),
+                     "per_step": per_step}
+    return out

@@ -151,9 +151,18 @@ def test_penalty_matches_spatial_optimum_when_unconstrained(walk):
     zref, Q, Sz, Sp = spatial_cost_matrices(CFG, pp.static_sinkage_m())
     z0s = [zx[0], zx[1], zy[1], zx[2], zx[3], zy[3]]
     J0 = pp.spatial_eval(z0s, r.delta_L_m, zref, Q, Sz, Sp, False)[0]
+    from lola.stabilization.constrained import reachable_region_W
+
+    reach = reachable_region_W(step.stance_xy_W, step.stance_yaw_W, step.foot)
+    checked = 0
     for d in ([0.005, 0], [-0.005, 0], [0, 0.005], [0, -0.005]):
-        Jd = pp.spatial_eval(z0s, r.delta_L_m + np.array(d), zref, Q, Sz, Sp, False)[0]
+        dL = r.delta_L_m + np.array(d)
+        if not reach.contains(step.x_id_W + dL):
+            continue  # outside the kinematic range the optimiser searches
+        checked += 1
+        Jd = pp.spatial_eval(z0s, dL, zref, Q, Sz, Sp, False)[0]
         assert J0 <= Jd * 1.01  # a local optimum (to the Newton tolerance on a kinky cost)
+    assert checked >= 3
 
 
 def test_off_empty_regions_and_bad_input(walk, caplog):

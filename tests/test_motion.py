@@ -70,3 +70,20 @@ def test_after_a_modified_step_the_plan_starts_from_the_landed_foot_and_fades_ba
         t = float(new.motion.step_start_times_s[k - 1])
         new = replan_at_step(new, None, t, horizon_steps=4)
     assert new.motion.params.steps[0].x_m == pytest.approx(plan.all_steps[3].x_m, abs=1e-9)
+
+
+def test_with_shift_remaining_the_plan_continues_beside_the_landed_foot():
+    plan = _plan()
+    _, lift, touch = plan.step_times(0)
+    foot = plan.all_steps[0].foot
+    mod = FootstepModification.blend(0, foot, lift, touch, np.zeros(2), np.zeros(2),
+                                     np.zeros(2), np.array([0.2, 0.03]))
+    t1 = float(plan.motion.step_start_times_s[1])
+    new = replan_at_step(plan, mod, t1, horizon_steps=4, shift_remaining=True)
+    for g in range(1, len(plan.all_steps)):  # every later foothold moved with the step
+        assert new.all_steps[g].x_m == pytest.approx(plan.all_steps[g].x_m + 0.2)
+        assert new.all_steps[g].y_m == pytest.approx(plan.all_steps[g].y_m + 0.03)
+    assert new.all_steps[0].x_m == plan.all_steps[0].x_m  # the plan's record is ideal
+    # no modification: nothing moves
+    same = replan_at_step(plan, None, t1, horizon_steps=4, shift_remaining=True)
+    assert [s.x_m for s in same.all_steps] == [s.x_m for s in plan.all_steps]

@@ -131,3 +131,31 @@ def test_inclinations_from_orientation(yaw):
     w = np.array([W[2, 1], W[0, 2], W[1, 0]])
     _, rate = inclinations_from_orientation(R, w, yaw)
     assert rate == pytest.approx([dpx, dpy], abs=1e-5)
+
+
+@pytest.mark.parametrize("phi", [-0.2, 0.05, 0.3])
+def test_state_is_reexpressed_when_the_frame_moves(phi):
+    """One configuration, two frames T: the points' heights agree after the re-expression,
+    and so do their vertical velocities."""
+    from lola.stabilization.observer import reexpress_in_frame
+
+    def rot(p):
+        c, s = math.cos(p), math.sin(p)
+        return np.array([[c, s], [-s, c]])
+
+    def rot_d(p):
+        c, s = math.cos(p), math.sin(p)
+        return np.array([[-s, c], [-c, -s]])
+
+    x1 = np.array([0.004, phi, -0.03, 0.4, 7.0])
+    delta = np.array([0.17, 0.02])  # origin of T2 in T1 (along h, up)
+    x2 = reexpress_in_frame(x1, *delta)
+    assert x2[1] == x1[1] and x2[3] == x1[3] and x2[4] == x1[4]
+    for r2 in (np.array([0.3, 0.9]), np.array([-0.1, 0.05]), np.zeros(2)):
+        r1 = r2 + delta
+        p1 = rot(phi) @ r1 + np.array([0.0, x1[0]])  # in the inertial frame of T1
+        p2 = rot(phi) @ r2 + np.array([0.0, x2[0]]) + delta  # same frame, from T2
+        assert p2[1] == pytest.approx(p1[1], abs=1e-12)
+        v1 = x1[3] * rot_d(phi) @ r1 + np.array([0.0, x1[2]])
+        v2 = x2[3] * rot_d(phi) @ r2 + np.array([0.0, x2[2]])
+        assert v2[1] == pytest.approx(v1[1], abs=1e-12)

@@ -356,3 +356,32 @@ def test_build_from_ideal_motion():
         z0 = [pp.static_sinkage_m(), 0.0, 0.0, 0.0]
         for ax in (0, 1):
             assert np.max(np.abs(pp.simulate_planar(ax, z0)[:, 1])) < 0.02
+
+
+def test_landing_compensation_lands_the_swing_foot_where_planned():
+    """With the controller's landing compensation modelled, the swing foot's contact point,
+    rotated with the tilted robot, is where the plan puts it (pivot at the origin of T)."""
+    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    step = tr.step_choice(0.3)
+    t = 0.3 + 0.0025 * np.arange(481)
+    phi = (0.12, -0.05)
+    theta = pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5)
+    f = step.foot
+    k_mid = np.argmin(abs(t - 0.5 * (step.t_liftoff_s + step.t_touchdown_s)))
+    np.testing.assert_allclose(theta[k_mid, f], phi)  # full weight from mid-swing
+    assert np.all(theta[t < step.t_touchdown_s, 1 - f] == 0.0)  # the stance foot is not rotated
+    k_after = np.argmin(abs(t - (step.t_touchdown_s + 0.5)))
+    np.testing.assert_allclose(theta[k_after, f], np.asarray(phi) * math.exp(-1.0), rtol=0.02)
+    # points rotated back by the model's R(φ) land on the planned (h, z) of the plan
+    S = np.zeros((3, 5, 3, 3))
+    S[:, 3 + f, 0] = [0.3, 0.1, 0.02]  # swing contact point
+    S[:, 4 - f, 0] = 0.0  # stance contact at the origin of T
+    th = np.zeros((3, 2, 2))
+    th[:, f, 0] = 0.12
+    out = pm.compensate_stage_samples(S, th, 0.01)
+    c, s = math.cos(0.12), math.sin(0.12)
+    h, z = out[1, 3 + f, 0, 0], out[1, 3 + f, 0, 2]
+    assert c * h + s * z == pytest.approx(0.3, abs=1e-12)
+    assert -s * h + c * z == pytest.approx(0.02, abs=1e-12)
+    assert out[1, 3 + f, 0, 1] == pytest.approx(0.1)  # y untouched by the x rotation
+    assert np.array_equal(pm.compensate_stage_samples(S, np.zeros((3, 2, 2)), 0.01), S)

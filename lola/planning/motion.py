@@ -193,14 +193,18 @@ def landed_foothold(plan: PlannedMotion, modification: FootstepModification | No
 
 def replan_at_step(plan: PlannedMotion, modification: FootstepModification | None,
                    t_s: float, *, horizon_steps: int | None = None,
-                   options: IdealMotionOptions | None = None) -> PlannedMotion:
+                   options: IdealMotionOptions | None = None,
+                   shift_remaining: bool = False) -> PlannedMotion:
     """The plan at the start of the next step (at t_s, both feet on the ground).
 
-    The feet stand where they landed (the modified foothold of the step that just ended);
-    the remaining ideal footholds are kept, each pulled into the kinematically reachable
-    area of the foot before it if needed (a logged projection). The CoM continues from the
-    previous plan's upper-body state. horizon_steps: plan only this many steps ahead (the
-    paper's n_steps; None: all remaining).
+    The feet stand where they landed (the modified foothold of the step that just ended).
+    shift_remaining: the remaining ideal footholds move with the step that just ended by
+    its modification (the command is relative, as a step planner would plan it from the
+    real stance foot: walking in place continues beside the landed foot); False keeps them
+    fixed in W. Each is then pulled into the kinematically reachable area of the foot
+    before it if needed (a logged projection). The CoM continues from the previous plan's
+    upper-body state. horizon_steps: plan only this many steps ahead (the paper's n_steps;
+    None: all remaining).
     """
     from lola.geometry.ground import reachable_polygon
 
@@ -214,12 +218,21 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
         if f is not None:
             feet[f.foot] = f
             landed[g] = f
+    all_steps = plan.all_steps
+    ended = next_global - 1
+    if (shift_remaining and modification is not None and modification.step_index == ended
+            and ended >= plan.first_step_index):
+        d = modification.delta_L_W
+        if float(np.hypot(d[0], d[1])) > 0.0:
+            all_steps = all_steps[:next_global] + tuple(
+                replace(st, x_m=st.x_m + float(d[0]), y_m=st.y_m + float(d[1]))
+                for st in all_steps[next_global:])
     remaining = []
     last = dict(feet)
-    last_global = len(plan.all_steps) if horizon_steps is None else min(
-        len(plan.all_steps), next_global + int(horizon_steps))
+    last_global = len(all_steps) if horizon_steps is None else min(
+        len(all_steps), next_global + int(horizon_steps))
     for g in range(next_global, last_global):
-        step = plan.all_steps[g]
+        step = all_steps[g]
         stance = last["left" if step.foot == "right" else "right"]
         reach = reachable_polygon(stance.xy, stance.yaw_rad, step.foot)
         if not reach.contains(step.xy, tol=1e-9):
@@ -235,8 +248,8 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     motion = plan_ideal_motion(params, t0_s=t_s, initial_com_state=m.upper_body_state(t_s),
                                dt_s=m.dt_s, initial_phase_s=0.0,
                                options=options if options is not None else m.options)
-    return PlannedMotion(motion, next_global, plan.all_steps, tuple(sorted(landed.items())),
-                         plan.plan_id + 1)
+    return PlannedMotion(motion, next_global, tuple(all_steps),
+                         tuple(sorted(landed.items())), plan.plan_id + 1)
 
 
 def executed_footholds(plan: PlannedMotion, modification: FootstepModification | None

@@ -139,15 +139,18 @@ class PlanarOptimum:
 
 def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
                     warm_start_m: float | None = None, matrices=None,
-                    previous_cost: float | None = None) -> PlanarOptimum:
+                    previous_cost: float | None = None,
+                    limits_m: tuple[float, float] | None = None) -> PlanarOptimum:
     """Minimise J(ΔL) of the planar model in direction ``axis`` (eq. 5) over the kinematic
-    range ``config.delta_L_limits_m[axis]``, starting at ``warm_start_m`` (None: a coarse
-    scan picks the start; see :class:`AdaptationConfig`). previous_cost: the cost found by
-    the previous call for this step (decides the rescan). ``evaluations`` counts cost
-    evaluations with sensitivities (Newton) and without (scan)."""
+    range ``limits_m`` (default ``config.delta_L_limits_m[axis]``), starting at
+    ``warm_start_m`` (None: a coarse scan picks the start; see :class:`AdaptationConfig`).
+    previous_cost: the cost found by the previous call for this step (decides the rescan).
+    ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
-    lo, hi = config.delta_L_limits_m[axis]
+    lo, hi = config.delta_L_limits_m[axis] if limits_m is None else limits_m
+    if warm_start_m is not None and math.isfinite(warm_start_m):
+        warm_start_m = min(max(float(warm_start_m), lo), hi)
     if problem.mod_foot < 0:  # nothing to modify: ΔL has no effect
         J, g, H = problem.planar_eval(axis, z0, 0.0, zref, Q, Sz, sp, False)
         return PlanarOptimum(0.0, float(J), 0.0, 2.0 * sp, 0, 1)

@@ -7,7 +7,8 @@ polygons in world ground coordinates). Modes:
 
 - ``"off"``: no modification (ΔL = 0).
 - ``"unconstrained"``: the planar x and y optima (5.3) inside the kinematic range of
-  ΔL, then projected onto the kinematically reachable area of the stance foot
+  ΔL (the extent of the reachable area around the ideal foothold, within the configured
+  ``delta_L_limits_m``), then projected onto the kinematically reachable area of the stance foot
   (``lola.robot.parameters.REACHABLE_A/B``); obstacles are ignored.
 - ``"projected"`` (6.3.1): the planar optima projected onto the closest point of the safe
   regions (``lola.geometry.safe_regions.closest_point_in_regions``).
@@ -160,6 +161,16 @@ class FootstepAdapter:
                                                          step.foot))
         return self._reach_cache[1]
 
+    def _kinematic_range(self, step: StepChoice, x_id, R) -> np.ndarray:
+        """(2, 2) range [[x_lo, x_hi], [y_lo, y_hi]] of ΔL (heading axes) for this step:
+        the reachable area's extent around x_id (eq. 5 with the kinematic limits of
+        Fig. 8) within the configured ``delta_L_limits_m``, always containing 0."""
+        v = (self._reachable(step).vertices - x_id) @ R  # vertices in heading axes
+        cfg = np.asarray(self.config.delta_L_limits_m, dtype=float)
+        lo = np.minimum(np.maximum(v.min(axis=0), cfg[:, 0]), 0.0)
+        hi = np.maximum(np.minimum(v.max(axis=0), cfg[:, 1]), 0.0)
+        return np.column_stack([lo, hi])
+
     def _planar_true_cost(self, problem, z0x, z0y, dL, mats) -> float:
         Jx, _, _ = problem.planar_eval(0, z0x, float(dL[0]), *mats[0], False)
         Jy, _, _ = problem.planar_eval(1, z0y, float(dL[1]), *mats[1], False)
@@ -232,15 +243,16 @@ class FootstepAdapter:
         if self._warm.key != key:
             self._warm = _Warm(key=key)
         problem = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets,
-                                    disturbance_torque_Nm)
+                                    disturbance_torque_Nm, inclination_rad=(z0x[1], z0y[1]))
         z_st = problem.static_sinkage_m()
+        limits = self._kinematic_range(step, x_id, R)
         if mode == "penalty":
-            return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st)
+            return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st, limits)
         mats = (cost_matrices(cfg, 0, z_st), cost_matrices(cfg, 1, z_st))
         wp = (None, None) if self._warm.planar is None else self._warm.planar
         pc = self._warm.planar_cost
-        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0])
-        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1])
+        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(limits[0]))
+        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(limits[1]))
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
         self._warm.planar_cost = (ox.cost, oy.cost)
@@ -274,7 +286,7 @@ class FootstepAdapter:
         g = np.array([ox.gradient, oy.gradient])
         lin = g - H @ u  # model m(d) = ½ dᵀ H d + linᵀ d + const
         for i, reg in enumerate(regions):
-            d = self._solve_region_qp(H, lin, reg, x_id, R)
+            d = self._solve_region_qp(H, lin, reg, x_id, R, limits)
             if d is None:
                 continue
             x_c = reg.closest_point(x_id + R @ d)  # exactly inside region i
@@ -288,8 +300,9 @@ class FootstepAdapter:
                       candidates=tuple((c[0], c[1], c[2]) for c in cands))
 
     # ----------------------------------------------------------------------- exact
-    def _solve_region_qp(self, H, lin, region: ConvexPolygon, x_id, R):
-        """argmin ½ dᵀ H d + linᵀ d  s.t.  A (x_id + R d) <= b, d in the kinematic range."""
+    def _solve_region_qp(self, H, lin, region: ConvexPolygon, x_id, R, limits):
+        """argmin ½ dᵀ H d + linᵀ d  s.t.  A (x_id + R d) <= b, d in the kinematic range
+        ``limits`` ((2, 2): x and y bounds)."""
         from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver
 
         if self._qp_solver is None:
@@ -303,7 +316,7 @@ class FootstepAdapter:
         A = region.A @ R
         prog.AddLinearConstraint(A, np.full(A.shape[0], -np.inf), region.b - region.A @ x_id,
                                  d)
-        (xlo, xhi), (ylo, yhi) = self.config.delta_L_limits_m
+        (xlo, xhi), (ylo, yhi) = limits
         prog.AddBoundingBoxConstraint([xlo, ylo], [xhi, yhi], d)
         res = self._qp_solver.Solve(prog)
         if not res.is_success():
@@ -321,14 +334,13 @@ class FootstepAdapter:
 
     # ----------------------------------------------------------------------- penalty
     def _penalty(self, problem: PredictionProblem, z0x, z0y, x_id, regions, R, result,
-                 z_st):
+                 z_st, limits):
         cfg = self.config
         zref, Q, Sz, Sp = spatial_cost_matrices(cfg, z_st)
         z0s = np.array([0.5 * (z0x[0] + z0y[0]), z0x[1], z0y[1], 0.5 * (z0x[2] + z0y[2]),
                         z0x[3], z0y[3]])
         beta = cfg.penalty_weight_per_m2
-        lo = np.array([cfg.delta_L_limits_m[0][0], cfg.delta_L_limits_m[1][0]])
-        hi = np.array([cfg.delta_L_limits_m[0][1], cfg.delta_L_limits_m[1][1]])
+        lo, hi = limits[:, 0].copy(), limits[:, 1].copy()
 
         def total(d):
             J, g, H = problem.spatial_eval(z0s, d, zref, Q, Sz, Sp, True, cfg.fd_step_m)
@@ -351,8 +363,10 @@ class FootstepAdapter:
         nev = 0
         start = self._warm.spatial
         if start is None:
-            ox = optimize_planar(problem, 0, z0x, cfg, None, cost_matrices(cfg, 0, z_st))
-            oy = optimize_planar(problem, 1, z0y, cfg, None, cost_matrices(cfg, 1, z_st))
+            ox = optimize_planar(problem, 0, z0x, cfg, None, cost_matrices(cfg, 0, z_st),
+                                 limits_m=tuple(limits[0]))
+            oy = optimize_planar(problem, 1, z0y, cfg, None, cost_matrices(cfg, 1, z_st),
+                                 limits_m=tuple(limits[1]))
             start = np.array([ox.delta_L_m, oy.delta_L_m])
             it += ox.iterations + oy.iterations
             nev += ox.evaluations + oy.evaluations

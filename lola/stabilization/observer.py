@@ -15,6 +15,13 @@ propagation is a central finite difference; the measurement update is sequential
 channel (Joseph form). Inclinations are in the heading axes of T (``φ_x`` forward tilt,
 ``φ_y`` tilt toward +y; see :func:`inclinations_from_orientation`).
 
+Frame changes: each ideal-motion plan has its own frame T (origin under its first stance
+foot). When the trajectories of a new plan arrive, the state is re-expressed in the new T
+(:func:`reexpress_in_frame`): the same configuration rotated about another origin has
+another vertical offset, ``z₂ = z₁ − sin φ Δh + (cos φ − 1) Δz`` and
+``ż₂ = ż₁ − φ̇ (cos φ Δh + sin φ Δz)`` for an origin shift (Δh, Δz) along the direction;
+φ, φ̇ and τ_d are frame independent.
+
 Measurement rejection: a channel that is NaN/inf or out of range
 (``|φ| > max_abs_inclination_rad``, ``|φ̇| > max_abs_rate_rad_per_s``) is not used; the
 filter then only predicts, and a warning is logged at most every ``warning_interval_s``.
@@ -40,12 +47,14 @@ from lola.stabilization.prediction_model import (
     _planar_coeffs,
     _planar_step,
     _resample,
+    compensate_stage_samples,
+    landing_compensation_angles,
 )
 
 logger = logging.getLogger(__name__)
 
 __all__ = ["InclinationObserver", "ObserverConfig", "ObserverEstimate",
-           "inclinations_from_orientation"]
+           "inclinations_from_orientation", "reexpress_in_frame"]
 
 _NX = 5
 
@@ -231,6 +240,17 @@ def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
     return xn, Pn
 
 
+def reexpress_in_frame(x: np.ndarray, delta_h_m: float, delta_z_m: float) -> np.ndarray:
+    """State [z, φ, ż, φ̇, ...] of one direction re-expressed for a frame T whose origin is
+    shifted by (delta_h_m along the direction, delta_z_m up): the horizontal part of the
+    shift, second order in φ, is neglected like the model's horizontal translation."""
+    out = np.array(x, dtype=float, copy=True)
+    c, s = math.cos(out[1]), math.sin(out[1])
+    out[0] = x[0] - s * delta_h_m + (c - 1.0) * delta_z_m
+    out[2] = x[2] - x[3] * (c * delta_h_m + s * delta_z_m)
+    return out
+
+
 class InclinationObserver:
     """EKF state observer for the x and y prediction models (paper 5.2).
 
@@ -252,6 +272,7 @@ class InclinationObserver:
         self._n_rejected_reported = 0
         self._t = None
         self._used = np.zeros((2, 2), dtype=bool)
+        self._frame = None  # (origin_W (3,), yaw_W) of the trajectories last used
         self.reset()
 
     def reset(self, z_x=None, z_y=None) -> None:
@@ -266,6 +287,19 @@ class InclinationObserver:
                 self._x[d, :4] = z0
         P0 = np.diag(np.asarray(c.initial_std, dtype=float) ** 2)
         self._P = np.stack((P0.copy(), P0.copy()))
+        self._frame = None
+
+    def _follow_frame(self, tr: PredictionTrajectories) -> None:
+        """Re-express the state when the trajectories' frame T has moved."""
+        origin = np.asarray(tr.origin_W, dtype=float)
+        if self._frame is not None:
+            o_prev, _ = self._frame
+            d_W = origin - o_prev
+            if float(np.abs(d_W).max()) > 1e-9:
+                d_T = tr.world_to_heading(d_W[:2])
+                for d in range(2):
+                    self._x[d] = reexpress_in_frame(self._x[d], float(d_T[d]), float(d_W[2]))
+        self._frame = (origin.copy(), float(tr.yaw_W))
 
     def _par(self, tr: PredictionTrajectories) -> np.ndarray:
         m = self.config.model
@@ -298,6 +332,7 @@ class InclinationObserver:
             raise ValueError(f"InclinationObserver.update: t_s is not finite: {t_s}")
         phi_m = np.asarray(phi_m, dtype=float).reshape(2)
         phidot_m = np.asarray(phidot_m, dtype=float).reshape(2)
+        self._follow_frame(trajectories)
         t0 = float(t_s) - dt
         S, G = _resample(float(trajectories.t_s[0]), trajectories.dt_s, trajectories.r_T,
                          trajectories.v_T, trajectories.a_T, trajectories.ground_z_T, t0, dt,
@@ -313,6 +348,12 @@ class InclinationObserver:
                 mod[f, d, 3] = off.velocity[f, d]
                 mod[f, d, 4] = off.acceleration[f, d]
                 mod[f, d, 5] = off.target[f, d] if t_end > t0 else off.position[f, d]
+        w = np.asarray(c.model.landing_compensation, dtype=float)
+        if np.any(w):  # the swing feet land where planned (as in the prediction)
+            theta = landing_compensation_angles(
+                trajectories, t0 + 0.5 * dt * np.arange(3), self._x[:, 1], w,
+                c.model.landing_leak_time_constant_s)
+            S = compensate_stage_samples(S, theta, 0.5 * dt)
         base, basis = _offset_samples(mod, -1, t0, dt, 3)
         D = _planar_coeffs(S, G, base, basis, -1, float(trajectories.m_body_kg),
                            float(trajectories.m_foot_kg))

@@ -127,6 +127,13 @@ class PredictionModelConfig:
     stability limit 2.8 / dt). integrator: "rk4" or
     "semi_implicit_euler". gravity_m_per_s2: g. bilateral_contacts: contacts pull as well
     as push and act without penetration (tests only).
+    landing_compensation: weights (x, y) of the contact force control's landing
+    compensation (:class:`lola.control.contact_force_control.ContactForceControlConfig`;
+    0 = off): a swinging foot's target is rotated about the stance foot by the negative
+    inclination so that it lands flat and where planned on the tilted robot; the model
+    rotates the swing foot's points likewise (see :func:`landing_compensation_angles`).
+    landing_leak_time_constant_s: after touch-down that rotation decays with this time
+    constant (the controller's leak).
     """
 
     sole_stiffness_N_per_m: float | None = None
@@ -138,6 +145,8 @@ class PredictionModelConfig:
     integrator: str = "rk4"
     gravity_m_per_s2: float = GRAVITY_M_PER_S2
     bilateral_contacts: bool = False
+    landing_compensation: tuple[float, float] = (0.0, 0.0)
+    landing_leak_time_constant_s: float = 0.5
 
     def __post_init__(self) -> None:
         if self.integrator not in _INTEGRATORS:
@@ -150,6 +159,12 @@ class PredictionModelConfig:
             v = getattr(self, name)
             if len(v) != 2 or not all(math.isfinite(x) and x >= 0.0 for x in v):
                 raise ValueError(f"{name} must be two finite non-negative numbers, got {v}")
+        if len(self.landing_compensation) != 2 or not all(
+                math.isfinite(w) and w >= 0.0 for w in self.landing_compensation):
+            raise ValueError("landing_compensation must be two finite non-negative weights, "
+                             f"got {self.landing_compensation}")
+        if not (self.landing_leak_time_constant_s > 0.0):
+            raise ValueError("landing_leak_time_constant_s must be positive")
         for name in ("sole_stiffness_N_per_m", "sole_damping_Ns_per_m"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0.0):
@@ -619,6 +634,75 @@ def _support_share(total_force, weight, bil):
     if r < 0.0:
         return 0.0
     return r if r < 1.0 else 1.0
+
+
+# ------------------------------------------------------------ landing compensation
+def swing_weight(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float) -> np.ndarray:
+    """The controller's landing-compensation weight of a swinging foot: 0 at lift-off,
+    rising linearly to 1 at mid-swing (``lola.systems.local_control``)."""
+    half = max(0.5 * (t_touchdown_s - t_liftoff_s), 1e-6)
+    return np.clip((np.asarray(t_s, dtype=float) - t_liftoff_s) / half, 0.0, 1.0)
+
+
+def landing_compensation_angles(trajectories: "PredictionTrajectories", t_s: np.ndarray,
+                                inclination_rad, weights, leak_time_constant_s: float
+                                ) -> np.ndarray:
+    """Rotation angles θ[j, f, d] (rad) of foot f's points about the stance foot in the
+    plane of direction d at the times ``t_s[j]``: during a swing ``w_d s(t) φ_d`` (the
+    inclination taken constant over the horizon, s the swing weight), decaying as
+    ``exp(-(t - t_td) / τ)`` after its touch-down; 0 for a foot on the ground since
+    before the data."""
+    tr = trajectories
+    t = np.asarray(t_s, dtype=float)
+    phi = np.asarray(inclination_rad, dtype=float).reshape(2) * np.asarray(
+        weights, dtype=float).reshape(2)
+    out = np.zeros((t.shape[0], 2, 2))
+    if not np.any(phi):
+        return out
+    for f in range(2):
+        amp = np.zeros(t.shape[0])
+        for k_lo, k_td in tr._swings[f]:
+            t_lo = tr._time(k_lo) if k_lo >= 0 else tr.t_s[0] - 1.0
+            t_td = tr._time(k_td) if k_td >= 0 else math.inf
+            during = (t >= t_lo) & (t < t_td)
+            amp = np.where(during, swing_weight(t, t_lo, t_td) if k_lo >= 0 else 1.0, amp)
+            after = t >= t_td
+            if np.any(after):
+                amp = np.where(after, np.exp(-(t - t_td) / leak_time_constant_s), amp)
+        out[:, f, :] = amp[:, None] * phi[None, :]
+    return out
+
+
+def compensate_stage_samples(S: np.ndarray, theta: np.ndarray, dt_half_s: float) -> np.ndarray:
+    """Stage samples S[j, point, (p, v, a), xyz] with each foot's mass and contact point
+    rotated by −θ[j, f, d] about the other foot's contact point in the (h, z) plane of
+    direction d (x: d = 0, y: d = 1); velocities and accelerations of the moved points by
+    finite differences over the stage spacing ``dt_half_s``."""
+    if not np.any(theta):
+        return S
+    out = S.copy()
+    n = S.shape[0]
+    for f in range(2):
+        pivot = S[:, 3 + (1 - f), 0, :]  # (n, 3) the other foot's contact point
+        for i in (1 + f, 3 + f):
+            p = out[:, i, 0, :].copy()
+            for d in range(2):
+                th = -theta[:, f, d]
+                c, s_ = np.cos(th), np.sin(th)
+                rh = p[:, d] - pivot[:, d]
+                rz = p[:, 2] - pivot[:, 2]
+                # R(x) = [[c, s], [-s, c]] acting on (h, z): the model's rotation by x
+                p[:, d] = pivot[:, d] + c * rh + s_ * rz
+                p[:, 2] = pivot[:, 2] - s_ * rh + c * rz
+            moved = np.abs(p - S[:, i, 0, :]).max(axis=1) > 0.0
+            if not np.any(moved) or n < 3:
+                continue
+            v = np.gradient(p, dt_half_s, axis=0, edge_order=2)
+            a = np.gradient(v, dt_half_s, axis=0, edge_order=2)
+            out[:, i, 0, :] = p
+            out[:, i, 1, :] = np.where(moved[:, None], v, S[:, i, 1, :])
+            out[:, i, 2, :] = np.where(moved[:, None], a, S[:, i, 2, :])
+    return out
 
 
 # ------------------------------------------------------------------ planar model
@@ -1203,7 +1287,8 @@ class PredictionProblem:
     def __init__(self, trajectories: PredictionTrajectories, t_s: float, horizon_s: float,
                  config: PredictionModelConfig, step: StepChoice | None = None,
                  offsets: FootOffsets | None = None,
-                 disturbance_torque_Nm: tuple[float, float] = (0.0, 0.0)) -> None:
+                 disturbance_torque_Nm: tuple[float, float] = (0.0, 0.0),
+                 inclination_rad: tuple[float, float] = (0.0, 0.0)) -> None:
         tr = trajectories
         if not math.isfinite(t_s):
             raise ValueError(f"PredictionProblem: t_s is not finite: {t_s}")
@@ -1248,9 +1333,25 @@ class PredictionProblem:
                     mod[f, d, 4] = 0.0
         self.mod = mod
         self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
-        self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                              tr.ground_z_T, self.t_s, dt, n_half, self.base, self.basis,
-                              self.mod_foot, float(tr.m_body_kg), float(tr.m_foot_kg))
+        w = np.asarray(config.landing_compensation, dtype=float)
+        phi0 = np.asarray(inclination_rad, dtype=float).reshape(2)
+        if np.any(w * phi0 != 0.0):
+            # the swing feet land where planned on the tilted robot (the controller's
+            # landing compensation): the stage samples are rotated, then reduced
+            S, G = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
+                             tr.ground_z_T, self.t_s, dt, n_half)
+            t_half = self.t_s + 0.5 * dt * np.arange(n_half)
+            theta = landing_compensation_angles(tr, t_half, phi0, w,
+                                                config.landing_leak_time_constant_s)
+            S = compensate_stage_samples(S, theta, 0.5 * dt)
+            self._S = (S, G)
+            self.D = _planar_coeffs(S, G, self.base, self.basis, self.mod_foot,
+                                    float(tr.m_body_kg), float(tr.m_foot_kg))
+        else:
+            self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
+                                  tr.ground_z_T, self.t_s, dt, n_half, self.base,
+                                  self.basis, self.mod_foot, float(tr.m_body_kg),
+                                  float(tr.m_foot_kg))
         k_c, d_c = config.contact()
         kp, kd, tm = (config.stabilizer_kp_Nm_per_rad, config.stabilizer_kd_Nms_per_rad,
                       config.stabilizer_max_torque_Nm)

@@ -27,11 +27,14 @@ class IdealMotionPlanner(LeafSystem):
     replan_per_step: plan anew at each step start (else one plan for the whole walk).
     horizon_steps: n_steps of the paper: each replanning plans this many steps ahead.
     check_period_s: how often the step start is checked (the plan's grid, 5 ms).
+    shift_remaining: after a modified step the remaining footholds move with it
+    (:func:`lola.planning.motion.replan_at_step`).
     """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
                  standing_phase_s: float | None = None, *, replan_per_step: bool = True,
-                 check_period_s: float = 0.005, horizon_steps: int = 4):
+                 check_period_s: float = 0.005, horizon_steps: int = 4,
+                 shift_remaining: bool = False):
         super().__init__()
         t = time.perf_counter()
         motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
@@ -41,6 +44,7 @@ class IdealMotionPlanner(LeafSystem):
         self._replan = replan_per_step
         self._period_s = check_period_s
         self._horizon_steps = horizon_steps
+        self._shift_remaining = shift_remaining
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
@@ -83,7 +87,8 @@ class IdealMotionPlanner(LeafSystem):
         t0 = time.perf_counter()
         try:
             new_plan = replan_at_step(plan, mod, float(starts[k]),
-                                      horizon_steps=self._horizon_steps)
+                                      horizon_steps=self._horizon_steps,
+                                      shift_remaining=self._shift_remaining)
         except ValueError as err:
             _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
             return

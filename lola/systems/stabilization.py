@@ -114,11 +114,15 @@ class StateObserverSystem(LeafSystem):
 class TrajectoryAdaptationConfig:
     """mode: off, unconstrained, projected, penalty or exact (paper 6.3; exact is ours).
     rate_hz: adaptation rate (the paper: Adapt runs during each step, about 100 Hz).
-    use_disturbance_estimate: feed the observer's disturbance torque into the prediction."""
+    use_disturbance_estimate: feed the observer's disturbance torque into the prediction.
+    compare_with: modes also run at every update on the same inputs, for comparison only
+    (their results are recorded in ``comparisons``, never applied; their time is not in
+    the timing)."""
 
     mode: str = "projected"
     rate_hz: float = 100.0
     use_disturbance_estimate: bool = False
+    compare_with: tuple = ()
 
 
 class TrajectoryAdaptationSystem(LeafSystem):
@@ -132,11 +136,14 @@ class TrajectoryAdaptationSystem(LeafSystem):
     def __init__(self, config: TrajectoryAdaptationConfig, adaptation: AdaptationConfig,
                  initial_plan: PlannedMotion, initial_regions):
         super().__init__()
-        if config.mode not in MODES:
-            raise ValueError(f"trajectory adaptation mode must be one of {MODES}, got "
-                             f"{config.mode!r}")
+        for m in (config.mode, *config.compare_with):
+            if m not in MODES:
+                raise ValueError(f"trajectory adaptation mode must be one of {MODES}, got "
+                                 f"{m!r}")
         self._config = config
         self._adapter = FootstepAdapter(adaptation)
+        self._shadows = {m: FootstepAdapter(adaptation) for m in config.compare_with
+                         if m != config.mode}
         self._plan_port = self.DeclareAbstractInputPort(
             "ideal_motion", AbstractValue.Make(initial_plan))
         self._estimate_port = self.DeclareVectorInputPort("estimate", 10)
@@ -150,6 +157,9 @@ class TrajectoryAdaptationSystem(LeafSystem):
         #: CPU and wall time of each adapt() call (µs), for experiments/timing.py.
         self.cpu_times_us: list = []
         self.wall_times_us: list = []
+        #: (t, step_index, mode, AdaptationResult of the applied mode, of ``mode``) per
+        #: update and compared mode.
+        self.comparisons: list = []
 
     @timed("trajectory_adaptation")
     def _Update(self, context, state):
@@ -192,6 +202,14 @@ class TrajectoryAdaptationSystem(LeafSystem):
             return
         self.cpu_times_us.append((time.thread_time() - cpu0) * 1e6)
         self.wall_times_us.append(result.compute_time_s * 1e6)
+        for m, shadow in self._shadows.items():
+            try:
+                other = shadow.adapt(m, est[0:4], est[4:8], tr, x_id, region_list, t,
+                                     offsets=offsets, disturbance_torque_Nm=tau)
+            except ValueError as err:
+                _log.warning("comparison adaptation (%s) at t=%.3f s failed (%s)", m, t, err)
+                continue
+            self.comparisons.append((t, step, m, result, other))
         if result.foot < 0:
             return
         dL_W = tr.heading_to_world(result.delta_L_m)
