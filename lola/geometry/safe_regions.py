@@ -513,9 +513,9 @@ def _find_regions_kernel(
     for s in range(seeds.shape[0]):
         px = seeds[s, 0]
         py = seeds[s, 1]
-        if not _valid(px, py, sA, sb, ns, oA, ob, on, first_tol if s == 0 else 0.0):
-            continue
         if _in_regions(px, py, RA, Rb, Rn, R):
+            continue
+        if not _valid(px, py, sA, sb, ns, oA, ob, on, first_tol if s == 0 else 0.0):
             continue
         if R == cap:
             RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
@@ -549,6 +549,13 @@ def _find_regions_kernel(
             vy = (a0 * Lb[lj] - Lb[li] * c0) / det
             if vx < bx_lo or vx > bx_hi or vy < by_lo or vy > by_hi:
                 continue  # outside the search area's bounding box
+            outside = False
+            for r in range(ns):
+                if sA[r, 0] * vx + sA[r, 1] * vy - sb[r] > 1e-9:
+                    outside = True  # outside the search area (then not valid either)
+                    break
+            if outside:
+                continue
             # all four candidates are covered if v is deep enough inside a found region
             if _in_regions_margin(vx, vy, RA, Rb, Rn, R, 2.0 * refine_offset):
                 continue
