@@ -293,3 +293,61 @@ def test_packed_inputs_and_outputs_match_list_api():
     V2[0, 0, 0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         find_convex_regions(search, (V2, A, b, n), None)
+
+
+def test_robot_path_from_E_matches_the_public_api_and_covers_the_valid_area():
+    """next_foothold.safe_regions_packed (the robot's call: the reachable polygon as the
+    domain, the enlarged obstacles of an invalid area made from E, arrays not re-checked)
+    gives the regions of the public find_convex_regions_packed on the same input; they
+    avoid the full invalid area (kinematic pieces included) and cover its valid area."""
+    from lola.geometry.ground import invalid_area
+    from lola.geometry.next_foothold import safe_regions_packed
+    from lola.geometry.safe_regions import find_convex_regions_packed
+    from lola.geometry.ssv import LineSSV, PointSSV
+    from lola.world.environment import EnvironmentModel, Obstacle, box_obstacle
+
+    rng = np.random.default_rng(12)
+    n_checked = 0
+    for _ in range(60):
+        c = rng.uniform(-1.0, 1.0, 2)
+        yaw = rng.uniform(-math.pi, math.pi)
+        R = np.array([[math.cos(yaw), -math.sin(yaw)], [math.sin(yaw), math.cos(yaw)]])
+        env = EnvironmentModel()
+        for k in range(4):
+            p = c + R @ [rng.uniform(-0.2, 0.5), rng.uniform(0.15, 0.5)]
+            kind = rng.integers(3)
+            if kind == 0:
+                h = rng.uniform(0.05, 0.3)
+                env.add_obstacle(box_obstacle(k, [*p, h / 2], [*rng.uniform(0.03, 0.12, 2), h],
+                                              rng.uniform(-3, 3)))
+            elif kind == 1:
+                env.add_obstacle(Obstacle(k, (PointSSV([*p, 0.05], 0.03),)))
+            else:
+                q = p + rng.uniform(-0.1, 0.1, 2)
+                env.add_obstacle(Obstacle(k, (LineSSV([*p, 0.02], [*q, 0.25], 0.02),)))
+        ia = invalid_area(c, yaw, "left", yaw + rng.uniform(-0.3, 0.3), env)
+        # a valid first seed of the full invalid area, by rejection
+        search, invalid = ia.search_area, list(ia.all)
+        lo, hi = search.vertices.min(axis=0), search.vertices.max(axis=0)
+        first = None
+        for _ in range(200):
+            x = rng.uniform(lo, hi)
+            if ia.reachable.contains(x, tol=-1e-6) and not ia.is_invalid(x[None])[0]:
+                first = x
+                break
+        if first is None:
+            continue
+        got = safe_regions_packed(ia, first)
+        ref = find_convex_regions_packed(ia.reachable, ia.packed_obstacles(), first)
+        assert np.array_equal(got.data, ref.data) and np.array_equal(got.counts, ref.counts)
+        regions = list(got.regions)
+        assert regions[0].contains(first, tol=1e-9)
+        check_regions_valid(rng, search, invalid, regions)
+        n_valid, n_cov = coverage(search, invalid, regions, 0.004)
+        assert n_valid > 0 and n_cov >= 0.99 * n_valid
+        n_checked += 1
+        # an invalid first seed: the same error as the public API
+        bad = ia.enlarged[0].centroid if ia.enlarged else lo - 1.0
+        with pytest.raises(ValueError, match="first_seed"):
+            safe_regions_packed(ia, bad)
+    assert n_checked >= 40

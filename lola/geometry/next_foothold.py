@@ -76,8 +76,11 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
                          stance_yaw_rad: float, obstacle_ssvs,
                          seed_spacing_m: float = 0.02, **invalid_options) -> SafeRegions:
     """Invalid area and safe regions for placing ``foot`` near ``x_id`` from the stance
-    foot at ``stance_xy``/``stance_yaw_rad``. A first seed that is not valid (the ideal
-    foothold inside an obstacle or out of reach) falls back to grid seeds, logged."""
+    foot at ``stance_xy``/``stance_yaw_rad``. ``obstacle_ssvs``: the environment model E,
+    its ``packed()`` SSVs (convex obstacles such as boxes then give one polygon each) or a
+    plain SSV list (one polygon per SSV); see ``lola.geometry.ground.invalid_area``. A
+    first seed that is not valid (the ideal foothold inside an obstacle or out of reach)
+    falls back to grid seeds, logged."""
     t0 = time.perf_counter()
     c0 = time.thread_time()
     x_id = np.asarray(x_id, dtype=float)
