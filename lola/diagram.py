@@ -117,8 +117,10 @@ class AdaptationSettings:
     #: comparison only (e.g. [projected] in a penalty run).
     compare_with: list[str] = field(default_factory=list)
     #: The prediction model's stabilizing torque T_s saturates at this share of what the
-    #: feet can produce (the weight at the sole's edge).
-    stabilizer_torque_share: float = 0.8
+    #: feet can produce (the weight at the sole's edge). 1.0 measured best: the pitch
+    #: predicted over the 1 s horizon from 5.2 s of the default push run is within
+    #: 0.041 rad RMS of the simulated robot's (0.099 rad with 0.8).
+    stabilizer_torque_share: float = 1.0
 
 
 @dataclass

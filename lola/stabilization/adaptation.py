@@ -151,9 +151,12 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     lo, hi = config.delta_L_limits_m[axis] if limits_m is None else limits_m
     if warm_start_m is not None and math.isfinite(warm_start_m):
         warm_start_m = min(max(float(warm_start_m), lo), hi)
-    if problem.mod_foot < 0:  # nothing to modify: ΔL has no effect
-        J, g, H = problem.planar_eval(axis, z0, 0.0, zref, Q, Sz, sp, False)
-        return PlanarOptimum(0.0, float(J), 0.0, 2.0 * sp, 0, 1)
+    if problem.mod_foot < 0 or hi - lo <= config.tolerance_m:
+        # nothing to modify (ΔL has no effect) or no range to search: one evaluation
+        d = 0.0 if problem.mod_foot < 0 else min(max(0.0, lo), hi)
+        J, g, H = problem.planar_eval(axis, z0, d, zref, Q, Sz, sp, problem.mod_foot >= 0)
+        return PlanarOptimum(d, float(J), float(g) if problem.mod_foot >= 0 else 0.0,
+                             float(H) if problem.mod_foot >= 0 else 2.0 * sp, 0, 1)
     def newton(start):
         return problem.planar_newton(axis, z0, start, lo, hi, zref, Q, Sz, sp,
                                      max_iter=config.max_iterations, tol=config.tolerance_m,
