@@ -142,11 +142,30 @@ class FootstepAdapter:
         self._log = _RateLimitedLog(log_interval_s)
         self._warm = _Warm()
         self._reach_cache: tuple | None = None
+        self._range_cache: tuple | None = None
         self._qp_solver = None
 
     def reset(self) -> None:
         """Forget the warm start."""
         self._warm = _Warm()
+
+    def warm_up(self, modes: Sequence[str] = ("projected",)) -> None:
+        """Run ``modes`` once on a synthetic walk (tilted, so that every kernel is used),
+        so that compiling or loading the compiled kernels does not fall into the first
+        adaptations of a run; then forget the warm start."""
+        from lola.stabilization.prediction_model import synthetic_stepping_trajectories
+
+        tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.1)
+        step = tr.step_choice(0.3)
+        if step is None:
+            return
+        x, y = step.x_id_W
+        region = ConvexPolygon([[x - 0.05, y - 0.05], [x + 0.02, y - 0.05],
+                                [x + 0.02, y + 0.05], [x - 0.05, y + 0.05]])
+        for z in (np.array([0.0, 0.05, 0.0, 0.2]), np.zeros(4)):  # tilted and upright
+            for mode in modes:
+                self.adapt(mode, z, 0.5 * z, tr, None, [region], 0.3)
+                self.reset()
 
     # ----------------------------------------------------------------------- helpers
     def _rot(self, tr: PredictionTrajectories) -> np.ndarray:
@@ -165,11 +184,18 @@ class FootstepAdapter:
         """(2, 2) range [[x_lo, x_hi], [y_lo, y_hi]] of ΔL (heading axes) for this step:
         the reachable area's extent around x_id (eq. 5 with the kinematic limits of
         Fig. 8) within the configured ``delta_L_limits_m``, always containing 0."""
+        key = (step.foot, float(step.stance_xy_W[0]), float(step.stance_xy_W[1]),
+               float(step.stance_yaw_W), float(x_id[0]), float(x_id[1]), float(R[1, 0]))
+        if self._range_cache is not None and self._range_cache[0] == key:
+            return self._range_cache[1]
         v = (self._reachable(step).vertices - x_id) @ R  # vertices in heading axes
         cfg = np.asarray(self.config.delta_L_limits_m, dtype=float)
         lo = np.minimum(np.maximum(v.min(axis=0), cfg[:, 0]), 0.0)
         hi = np.maximum(np.minimum(v.max(axis=0), cfg[:, 1]), 0.0)
-        return np.column_stack([lo, hi])
+        out = np.column_stack([lo, hi])
+        out.setflags(write=False)
+        self._range_cache = (key, out)
+        return out
 
     def _planar_true_cost(self, problem, z0x, z0y, dL, mats) -> float:
         Jx, _, _ = problem.planar_eval(0, z0x, float(dL[0]), *mats[0], False)

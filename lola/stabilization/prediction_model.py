@@ -279,6 +279,13 @@ class PredictionTrajectories:
                 ends.insert(0, (-1, int(later[0]) if later.size else -1))
             swings.append(tuple(ends))
         object.__setattr__(self, "_swings", tuple(swings))
+        rows = [(f, self.t_s[0] + k_lo * (self.t_s[-1] - self.t_s[0]) / (n - 1) if k_lo >= 0
+                 else -math.inf,
+                 self.t_s[0] + k_td * (self.t_s[-1] - self.t_s[0]) / (n - 1) if k_td >= 0
+                 else math.inf)
+                for f in range(2) for k_lo, k_td in swings[f]]
+        #: (m, 3) swing phases (foot, t_liftoff, t_touchdown) [s]; ±inf outside the data.
+        object.__setattr__(self, "swing_table", np.array(rows, dtype=float).reshape(-1, 3))
         object.__setattr__(self, "dt_s", float((self.t_s[-1] - self.t_s[0]) / (n - 1)))
         for name in ("t_s", "r_T", "v_T", "a_T", "ground_z_T", "p_WS", "yaw_WS"):
             object.__setattr__(self, name, np.ascontiguousarray(getattr(self, name),
@@ -649,27 +656,41 @@ def landing_compensation_angles(trajectories: "PredictionTrajectories", t_s: np.
                                 ) -> np.ndarray:
     """Rotation angles θ[j, f, d] (rad) of foot f's points about the stance foot in the
     plane of direction d at the times ``t_s[j]``: during a swing ``w_d s(t) φ_d`` (the
-    inclination taken constant over the horizon, s the swing weight), decaying as
+    inclination taken constant over the horizon, s the :func:`swing_weight`), decaying as
     ``exp(-(t - t_td) / τ)`` after its touch-down; 0 for a foot on the ground since
     before the data."""
     tr = trajectories
-    t = np.asarray(t_s, dtype=float)
+    t = np.ascontiguousarray(t_s, dtype=float)
     phi = np.asarray(inclination_rad, dtype=float).reshape(2) * np.asarray(
         weights, dtype=float).reshape(2)
-    out = np.zeros((t.shape[0], 2, 2))
     if not np.any(phi):
-        return out
-    for f in range(2):
-        amp = np.zeros(t.shape[0])
-        for k_lo, k_td in tr._swings[f]:
-            t_lo = tr._time(k_lo) if k_lo >= 0 else tr.t_s[0] - 1.0
-            t_td = tr._time(k_td) if k_td >= 0 else math.inf
-            during = (t >= t_lo) & (t < t_td)
-            amp = np.where(during, swing_weight(t, t_lo, t_td) if k_lo >= 0 else 1.0, amp)
-            after = t >= t_td
-            if np.any(after):
-                amp = np.where(after, np.exp(-(t - t_td) / leak_time_constant_s), amp)
-        out[:, f, :] = amp[:, None] * phi[None, :]
+        return np.zeros((t.shape[0], 2, 2))
+    return _compensation_angles(t, tr.swing_table, phi, float(leak_time_constant_s))
+
+
+@njit(cache=True, error_model="numpy")
+def _compensation_angles(t, swings, phi, tau):
+    """Kernel of :func:`landing_compensation_angles`; swings[k] = (foot, t_lo, t_td) in
+    time order per foot (t_lo = -inf: swinging before the data)."""
+    n = t.shape[0]
+    out = np.zeros((n, 2, 2))
+    for k in range(swings.shape[0]):
+        f = int(swings[k, 0])
+        t_lo = swings[k, 1]
+        t_td = swings[k, 2]
+        half = 0.5 * (t_td - t_lo)
+        if not half > 1e-6:
+            half = 1e-6
+        for j in range(n):
+            tj = t[j]
+            if tj < t_lo:
+                continue
+            if tj < t_td:
+                w = 1.0 if t_lo == -np.inf else min(1.0, max(0.0, (tj - t_lo) / half))
+            else:
+                w = math.exp(-(tj - t_td) / tau)
+            out[j, f, 0] = w * phi[0]
+            out[j, f, 1] = w * phi[1]
     return out
 
 
@@ -677,31 +698,71 @@ def compensate_stage_samples(S: np.ndarray, theta: np.ndarray, dt_half_s: float)
     """Stage samples S[j, point, (p, v, a), xyz] with each foot's mass and contact point
     rotated by −θ[j, f, d] about the other foot's contact point in the (h, z) plane of
     direction d (x: d = 0, y: d = 1); velocities and accelerations of the moved points by
-    finite differences over the stage spacing ``dt_half_s``."""
-    if not np.any(theta):
+    second-order finite differences over the stage spacing ``dt_half_s``."""
+    if not np.any(theta) or S.shape[0] < 3:
         return S
-    out = S.copy()
+    return _compensate(np.array(S, dtype=float, order="C"),
+                       np.ascontiguousarray(theta, dtype=float), float(dt_half_s))
+
+
+@njit(cache=True, error_model="numpy")
+def _diff2(p, h, out):
+    """Second-order finite-difference derivative of p (n, 3) with spacing h into out."""
+    n = p.shape[0]
+    for c in range(3):
+        out[0, c] = (-3.0 * p[0, c] + 4.0 * p[1, c] - p[2, c]) / (2.0 * h)
+        out[n - 1, c] = (3.0 * p[n - 1, c] - 4.0 * p[n - 2, c] + p[n - 3, c]) / (2.0 * h)
+        for j in range(1, n - 1):
+            out[j, c] = (p[j + 1, c] - p[j - 1, c]) / (2.0 * h)
+
+
+@njit(cache=True, error_model="numpy")
+def _compensate(S, theta, h):
+    """In place: S is overwritten (the moved points' rows are computed from the unmoved
+    samples of the other foot, which this foot's pass does not touch)."""
+    out = S
     n = S.shape[0]
+    p = np.empty((n, 3))
+    v = np.empty((n, 3))
+    a = np.empty((n, 3))
     for f in range(2):
-        pivot = S[:, 3 + (1 - f), 0, :]  # (n, 3) the other foot's contact point
+        moving = False
+        for j in range(n):
+            if theta[j, f, 0] != 0.0 or theta[j, f, 1] != 0.0:
+                moving = True
+                break
+        if not moving:
+            continue
+        o = 3 + (1 - f)  # the other foot's contact point: the pivot
         for i in (1 + f, 3 + f):
-            p = out[:, i, 0, :].copy()
-            for d in range(2):
-                th = -theta[:, f, d]
-                c, s_ = np.cos(th), np.sin(th)
-                rh = p[:, d] - pivot[:, d]
-                rz = p[:, 2] - pivot[:, 2]
-                # R(x) = [[c, s], [-s, c]] acting on (h, z): the model's rotation by x
-                p[:, d] = pivot[:, d] + c * rh + s_ * rz
-                p[:, 2] = pivot[:, 2] - s_ * rh + c * rz
-            moved = np.abs(p - S[:, i, 0, :]).max(axis=1) > 0.0
-            if not np.any(moved) or n < 3:
-                continue
-            v = np.gradient(p, dt_half_s, axis=0, edge_order=2)
-            a = np.gradient(v, dt_half_s, axis=0, edge_order=2)
-            out[:, i, 0, :] = p
-            out[:, i, 1, :] = np.where(moved[:, None], v, S[:, i, 1, :])
-            out[:, i, 2, :] = np.where(moved[:, None], a, S[:, i, 2, :])
+            for j in range(n):
+                ph = S[j, i, 0, 0]
+                py = S[j, i, 0, 1]
+                pz = S[j, i, 0, 2]
+                for d in range(2):
+                    th = -theta[j, f, d]
+                    c = math.cos(th)
+                    s_ = math.sin(th)
+                    rh = (ph if d == 0 else py) - S[j, o, 0, d]
+                    rz = pz - S[j, o, 0, 2]
+                    # the model's rotation R(x) = [[c, s], [-s, c]] on (h, z)
+                    nh = S[j, o, 0, d] + c * rh + s_ * rz
+                    pz = S[j, o, 0, 2] - s_ * rh + c * rz
+                    if d == 0:
+                        ph = nh
+                    else:
+                        py = nh
+                p[j, 0] = ph
+                p[j, 1] = py
+                p[j, 2] = pz
+            _diff2(p, h, v)
+            _diff2(v, h, a)
+            for j in range(n):
+                if theta[j, f, 0] != 0.0 or theta[j, f, 1] != 0.0:
+                    for c3 in range(3):
+                        out[j, i, 0, c3] = p[j, c3]
+                        out[j, i, 1, c3] = v[j, c3]
+                        out[j, i, 2, c3] = a[j, c3]
     return out
 
 
@@ -1343,7 +1404,7 @@ class PredictionProblem:
             t_half = self.t_s + 0.5 * dt * np.arange(n_half)
             theta = landing_compensation_angles(tr, t_half, phi0, w,
                                                 config.landing_leak_time_constant_s)
-            S = compensate_stage_samples(S, theta, 0.5 * dt)
+            S = _compensate(S, theta, 0.5 * dt)  # S is this problem's own copy
             self._S = (S, G)
             self.D = _planar_coeffs(S, G, self.base, self.basis, self.mod_foot,
                                     float(tr.m_body_kg), float(tr.m_foot_kg))

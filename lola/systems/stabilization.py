@@ -144,6 +144,8 @@ class TrajectoryAdaptationSystem(LeafSystem):
         self._adapter = FootstepAdapter(adaptation)
         self._shadows = {m: FootstepAdapter(adaptation) for m in config.compare_with
                          if m != config.mode}
+        if config.mode != "off":
+            self._adapter.warm_up((config.mode,))
         self._plan_port = self.DeclareAbstractInputPort(
             "ideal_motion", AbstractValue.Make(initial_plan))
         self._estimate_port = self.DeclareVectorInputPort("estimate", 10)
