@@ -22,7 +22,10 @@ Every bounded cell has a corner at the intersection of two lines, inside one of 
 quadrants the two lines form; after the grid, extra seeds are therefore tried at distance
 ``REFINE_OFFSET_M`` along the four quadrant bisectors of every line intersection inside the
 search area (skipped when the intersection is invalid or deep inside a found region).
-Valid area missed this way lies in cells thinner than ``REFINE_OFFSET_M`` (negligible). The
+Valid area missed this way lies in cells thinner than ``REFINE_OFFSET_M`` (negligible).
+Only intersections that can be corners of the uncovered valid area are tried: on a line
+that bounds no region so far (an edge line, not a search-area or cut line) only those within
+the extent of its edges. The
 grid seeds make the regions big; the refinement closes slivers that the grid misses
 (measured on 1000 random scenes of ``safe_foothold.random_scene``, raster 4 mm: plain
 Algorithm 1 covers at worst 97.8 % of the valid area, 11 scenes below 99 %; with the
@@ -371,12 +374,15 @@ def _in_regions_margin(px, py, RA, Rb, Rn, R, margin):
 
 
 @njit(cache=True)
-def _add_cut_lines(cut, line_of, in_set, order, n_set):
-    """Append the lines cut by the last region (``cut``) to the refinement line set."""
+def _add_cut_lines(cut, line_of, in_set, full, order, n_set):
+    """Append the lines cut by the last region (``cut``) to the refinement line set as
+    full lines; a line already in the set as an edge line only (its intersections were
+    taken on its segments) is appended once more, to be paired again as a full line."""
     for k in range(cut.shape[0]):
         if cut[k] >= 0:
             li = line_of[k, cut[k]]
-            if li >= 0 and not in_set[li]:
+            if li >= 0 and not full[li]:
+                full[li] = True
                 in_set[li] = True
                 order[n_set] = li
                 n_set += 1
@@ -444,11 +450,17 @@ def _find_regions_kernel(
     LA = np.empty((n_lines, 2))
     Lb = np.empty(n_lines)
     line_of = np.full((P, oA.shape[1]), -1, dtype=np.int64)
+    # extent [t_lo, t_hi] of a line's edges along its direction (-a1, a0), and whether it
+    # bounds a region (search-area lines, cut lines): see the refinement below
+    t_lo = np.full(n_lines, np.inf)
+    t_hi = np.full(n_lines, -np.inf)
+    full = np.zeros(n_lines, dtype=np.bool_)
     q = 0
     for i in range(ns):
         LA[q, 0] = sA[i, 0]
         LA[q, 1] = sA[i, 1]
         Lb[q] = sb[i]
+        full[q] = True
         q += 1
     for k in range(P):
         if active0[k]:
@@ -469,13 +481,20 @@ def _find_regions_kernel(
                     LA[q, 1] = a1
                     Lb[q] = c
                     q += 1
+                li = line_of[k, i]
+                j = i + 1 if i + 1 < on[k] else 0
+                for vv in (i, j):
+                    t = -LA[li, 1] * oV[k, vv, 0] + LA[li, 0] * oV[k, vv, 1]
+                    t_lo[li] = min(t_lo[li], t)
+                    t_hi[li] = max(t_hi[li], t)
     n_lines = q
     # The refinement only needs the lines that can bound the uncovered valid area: the
     # search-area lines, lines of edges not strictly inside another invalid polygon (a
     # superset of the valid area's boundary) and lines cut by a found region (added as the
-    # regions appear). in_set / order: membership and enumeration order of that set.
+    # regions appear). in_set / order: membership and enumeration order of that set (a
+    # line appears twice if it became a cut line after it was paired as an edge line).
     in_set = np.zeros(n_lines, dtype=np.bool_)
-    order = np.empty(n_lines, dtype=np.int64)
+    order = np.empty(2 * n_lines, dtype=np.int64)
     n_set = 0
     for i in range(ns):
         in_set[i] = True
@@ -524,11 +543,15 @@ def _find_regions_kernel(
                              active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
         n_grown += grown
         if R > R0:
-            n_set = _add_cut_lines(cut, line_of, in_set, order, n_set)
+            n_set = _add_cut_lines(cut, line_of, in_set, full, order, n_set)
     if not refine:
         return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
     # 2) refinement seeds around the intersections of pairs of lines of the set (pairs
-    # (i, j), i < j, by increasing j: lines appended by new regions are paired too)
+    # (i, j), i < j, by increasing j: lines appended by new regions are paired too). A
+    # corner of the uncovered valid area U is where two pieces of its boundary meet; a
+    # piece lies on a region's boundary (a full line: search area or cut) or on the valid
+    # area's boundary, i.e. on an edge segment. So on a line that is not full only the
+    # intersections within the extent of its edges can be corners of U.
     bx_lo = np.min(sV[:, 0]) - 1e-9
     bx_hi = np.max(sV[:, 0]) + 1e-9
     by_lo = np.min(sV[:, 1]) - 1e-9
@@ -547,6 +570,14 @@ def _find_regions_kernel(
                 continue
             vx = (Lb[li] * c1 - a1 * Lb[lj]) / det
             vy = (a0 * Lb[lj] - Lb[li] * c0) / det
+            if not full[li]:
+                t = -a1 * vx + a0 * vy
+                if t < t_lo[li] - 1e-9 or t > t_hi[li] + 1e-9:
+                    continue
+            if not full[lj]:
+                t = -c1 * vx + c0 * vy
+                if t < t_lo[lj] - 1e-9 or t > t_hi[lj] + 1e-9:
+                    continue
             if vx < bx_lo or vx > bx_hi or vy < by_lo or vy > by_hi:
                 continue  # outside the search area's bounding box
             outside = False
@@ -582,7 +613,7 @@ def _find_regions_kernel(
                                      min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
                 n_grown += grown
                 if R > R0:
-                    n_set = _add_cut_lines(cut, line_of, in_set, order, n_set)
+                    n_set = _add_cut_lines(cut, line_of, in_set, full, order, n_set)
         jj += 1
     return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
 
