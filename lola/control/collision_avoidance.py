@@ -42,14 +42,15 @@ Units: m, rad, s. Offsets and gradients in W unless stated.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 import math
 from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
+from lola.control.inverse_kinematics import _task_change_yield
 from lola.planning.types import SIDES, FootState, TaskSpaceSample
-from lola.rotations import rotation_vector_to_matrix
 
 #: [offset (6), offset rate (6), lift-off time of the swing it belongs to (1)]; offset
 #: and rate in W as [rotation vector (3), position (3)].
@@ -143,12 +144,9 @@ def offset_target(grad_W: np.ndarray, R_WH: np.ndarray, gain: np.ndarray,
     """delta* (6,) in W [rotation vector, position] = -K dH/dx, K and the bounds per
     heading-frame axis. grad_W: dH/dx of the swing foot (6,) [rotation (1/rad), position
     (1/m)] in W."""
-    out = np.empty(6)
-    for a in (0, 3):
-        g_H = R_WH.T @ grad_W[a:a + 3]
-        d_H = np.clip(-gain[a:a + 3] * g_H, -bound[a:a + 3], bound[a:a + 3])
-        out[a:a + 3] = R_WH @ d_H
-    return out
+    g_H = (grad_W.reshape(2, 3) @ R_WH).reshape(6)  # R_WH^T g per block
+    d_H = np.clip(-gain * g_H, -bound, bound).reshape(2, 3)
+    return (d_H @ R_WH.T).reshape(6)
 
 
 def apply_offset(target: TaskSpaceSample, foot: str, offset: np.ndarray,
@@ -157,9 +155,77 @@ def apply_offset(target: TaskSpaceSample, foot: str, offset: np.ndarray,
     ``foot`` (rotation on the left, in W) and ``rate`` (6,) to its twist."""
     f = target.feet[foot]
     feet = dict(target.feet)
-    feet[foot] = FootState(f.p_WS + offset[3:6], rotation_vector_to_matrix(offset[0:3]) @ f.R_WS,
+    feet[foot] = FootState(f.p_WS + offset[3:6], _rotation_vector_to_matrix(offset[0:3]) @ f.R_WS,
                            f.v_WS + rate[3:6], f.w_WS + rate[0:3], f.in_contact)
-    return replace(target, feet=feet)
+    t = target  # dataclasses.replace, spelled out (it is per control cycle)
+    return TaskSpaceSample(t.t_s, t.p_WCoM, t.v_WCoM, t.R_WB, t.w_WB, feet, t.p_WCoP_ref,
+                           t.support, t.step_index, t.phase, t.extras)
+
+
+@njit(cache=True)
+def _rotation_vector_to_matrix(theta):
+    """R of a rotation vector (Rodrigues)."""
+    angle = math.sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2])
+    R = np.eye(3)
+    if angle < 1e-12:
+        return R
+    k0, k1, k2 = theta[0] / angle, theta[1] / angle, theta[2] / angle
+    s, c = math.sin(angle), 1.0 - math.cos(angle)
+    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+    KK = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for m in range(3):
+                KK[i, j] += K[i, m] * K[m, j]
+    return R + s * K + c * KK
+
+
+@njit(cache=True)
+def _filter_step(x, goal, om, dt):
+    """Critically damped second-order filter of the offset x[0:6] (rate x[6:12]) toward
+    goal, one semi-implicit Euler step, in place."""
+    for i in range(6):
+        x[6 + i] += dt * (om * om * (goal[i] - x[i]) - 2.0 * om * x[6 + i])
+        x[i] += dt * x[6 + i]
+
+
+@njit(cache=True)
+def _offset_cycle(x, grad_S, R_WS, gain, bound, om, dt, w, dw, limits_on, L, J, r, q, qj_idx,
+                  vj_idx, lower, upper, band):
+    """The numerical part of :meth:`SelfCollisionAvoidance.update`: the goal offset
+    (:func:`offset_target`), its growth limited by the joint-limit bands
+    (``VelocityIK.limit_yield``), one filter step (:func:`_filter_step`) on x in place,
+    then (applied offset, applied rate) = (w x, w xdot + dw x)."""
+    yaw = math.atan2(R_WS[1, 0], R_WS[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    goal = np.empty(6)
+    for a in (0, 3):
+        gx = c * grad_S[a] + s * grad_S[a + 1]  # R_WH^T g
+        gy = -s * grad_S[a] + c * grad_S[a + 1]
+        gz = grad_S[a + 2]
+        dx = min(max(-gain[a] * gx, -bound[a]), bound[a])
+        dy = min(max(-gain[a + 1] * gy, -bound[a + 1]), bound[a + 1])
+        dz = min(max(-gain[a + 2] * gz, -bound[a + 2]), bound[a + 2])
+        goal[a] = c * dx - s * dy  # R_WH d
+        goal[a + 1] = s * dx + c * dy
+        goal[a + 2] = dz
+    if limits_on:
+        step = np.zeros(J.shape[0])
+        moved = False
+        for i in range(6):
+            step[r + i] = goal[i] - x[i]
+            moved = moved or step[r + i] != 0.0
+        if moved:
+            f = _task_change_yield(L, J, step, q, qj_idx, vj_idx, lower, upper, band)
+            for i in range(6):
+                goal[i] = x[i] + f * (goal[i] - x[i])
+    _filter_step(x, goal, om, dt)
+    applied = np.empty(6)
+    applied_rate = np.empty(6)
+    for i in range(6):
+        applied[i] = w * x[i]
+        applied_rate[i] = w * x[6 + i] + dw * x[i]
+    return applied, applied_rate
 
 
 @dataclass
@@ -222,29 +288,21 @@ class SelfCollisionAvoidance:
         if x[12] != swing.t_liftoff_s:  # a new swing: start from rest
             x[:] = 0.0
             x[12] = swing.t_liftoff_s
+        w, dw = swing_window(swing, t_s, self.config)
+        diag.window = w
+        T = swing.t_touchdown_s - swing.t_liftoff_s
+        if w <= 0.0 and t_s >= swing.t_liftoff_s + (1.0 - self.config.early_share) * T:
+            return x, target  # closed until touch-down: the offset is not needed any more
         grad, d_min = self.ik.collision_task_gradient()
         diag.min_leg_distance_m = d_min
         r = 6 + 6 * SIDES.index(swing.foot)
-        f = target.feet[swing.foot]
-        goal = offset_target(grad[r:r + 6], heading_rotation(f.R_WS), self._gain, self._bound)
-        # Joint limits take precedence: the offset does not grow into a joint's limit band.
-        off = x[0:6]
-        step = np.zeros(18)
-        step[r:r + 6] = goal - off
-        if np.any(step):
-            goal = off + self.ik.limit_yield(step) * (goal - off)
-        # Critically damped filter toward goal (semi-implicit Euler).
-        om = 1.0 / self.config.time_constant_s
-        rate = x[6:12]
-        rate += dt_s * (om * om * (goal - off) - 2.0 * om * rate)
-        off += dt_s * rate
-        w, dw = swing_window(swing, t_s, self.config)
-        diag.window = w
-        if w <= 0.0:
-            return x, target
-        applied = w * off
-        applied_rate = w * rate + dw * off
-        if not (np.any(applied) or np.any(applied_rate)):
+        ik = self.ik
+        applied, applied_rate = _offset_cycle(
+            x, grad[r:r + 6], target.feet[swing.foot].R_WS, self._gain, self._bound,
+            1.0 / self.config.time_constant_s, dt_s, w, dw, ik.config.w_limits > 0.0,
+            ik._jjt(), ik._kinematics()[1], r, ik._q, ik._qj, ik._vj, ik._lower, ik._upper,
+            ik._band)
+        if w <= 0.0 or not (np.any(applied) or np.any(applied_rate)):
             return x, target
         diag.offset = applied
         return x, apply_offset(target, swing.foot, applied, applied_rate)

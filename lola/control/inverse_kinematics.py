@@ -370,6 +370,228 @@ def integrate_quaternion(q_wxyz: np.ndarray, w_W: np.ndarray, dt_s: float) -> np
     return out / n
 
 
+@njit(cache=True)
+def _yield(dq, vj, s_lo, s_hi):
+    """:func:`lola.control.nullspace.yield_to_limits` of the joint part ``dq[vj]``."""
+    f = 1.0
+    for i in range(vj.shape[0]):
+        d = dq[vj[i]]
+        if d < 0.0 and s_lo[i] > 0.0:
+            f = min(f, 1.0 - s_lo[i])
+        elif d > 0.0 and s_hi[i] > 0.0:
+            f = min(f, 1.0 - s_hi[i])
+    return min(1.0, max(0.0, f))
+
+
+@njit(cache=True)
+def _ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj_idx, bq, bv,
+              lower, upper, band, w_limits, posture_nom, posture_w, w_posture, alpha,
+              qdot_c, has_c, mom_v, use_mom, w_mom, mu, a_z, x_warm, thr, lam_max, v_max,
+              diag_lz):
+    """The numerical part of :meth:`VelocityIK.step` (see there and the module docstring):
+    task errors, nullspace terms, damped least squares, momentum term, speed limit and
+    integration with the joint clamp. x_pos: (3, 3) rows CoM, right, left sole; x_rot:
+    (3, 3, 3) body, right, left; R_S, p_S: the soles' current poses (right, left).
+    Returns (ok, q_new, qdot, e, lam2, sig_min, lz_task, lz, scale); ok False: a
+    non-finite solution (nothing integrated)."""
+    nv = J.shape[1]
+    nj = qj_idx.shape[0]
+    e = np.empty(18)
+    for i in range(3):
+        e[i] = x_pos[0, i] - p_com[i]
+    e[3:6] = rotation_error(x_rot[0], R_WB)
+    for k in range(2):
+        r = 6 + 6 * k
+        e[r:r + 3] = rotation_error(x_rot[1 + k], R_S[k])
+        for i in range(3):
+            e[r + 3 + i] = x_pos[1 + k, i] - p_S[k, i]
+    xdot_cmd = np.empty(18)
+    for i in range(18):
+        xdot_cmd[i] = xdot[i] + min(K[i], 1.0 / dt) * e[i]
+    # Limit and posture gradients, limit activations.
+    qj = np.empty(nj)
+    for i in range(nj):
+        qj[i] = q[qj_idx[i]]
+    qdot0 = np.zeros(nv)
+    s_lo = np.zeros(nj)
+    s_hi = np.zeros(nj)
+    for i in range(nj):
+        g = 0.0
+        b = min(band[i], 0.5 * (upper[i] - lower[i]))
+        if b > 0.0:
+            lo = (lower[i] + b - qj[i]) / b
+            hi = (qj[i] - (upper[i] - b)) / b
+            s_lo[i] = max(0.0, lo)
+            s_hi[i] = max(0.0, hi)
+            if w_limits > 0.0:
+                if lo > 0.0:
+                    g -= w_limits * 2.0 * lo / b
+                elif hi > 0.0:
+                    g += w_limits * 2.0 * hi / b
+        if w_posture > 0.0:
+            g += w_posture * posture_w[i] * (qj[i] - posture_nom[i])
+        qdot0[vj_idx[i]] = -alpha * g
+    nm = mom_v.shape[0] if use_mom else 0
+    nc = 1 if has_c else 0
+    R = np.empty((18, 1 + nc + nm))
+    for i in range(18):
+        s = 0.0
+        for j in range(nv):
+            s += J[i, j] * qdot0[j]
+        R[i, 0] = xdot_cmd[i] - s
+        if nc:
+            s = 0.0
+            for j in range(nv):
+                s += J[i, j] * qdot_c[j]
+            R[i, 1] = s
+        for c in range(nm):
+            R[i, 1 + nc + c] = J[i, mom_v[c]]
+    Y, lam2, sig_min = damped_least_squares(J, R, x_warm, thr, lam_max)
+    qdot = qdot0 + Y[:, 0]
+    if nc:
+        dq_c = qdot_c - Y[:, 1]
+        if w_limits > 0.0:  # the collision motion yields near the joint limits
+            dq_c *= _yield(dq_c, vj_idx, s_lo, s_hi)
+        qdot += dq_c
+    lz_task = math.nan
+    lz = math.nan
+    if nm:
+        NS = -Y[:, 1 + nc:]
+        for c in range(nm):
+            NS[mom_v[c], c] += 1.0  # N S = S - J^+ J S
+        lz_task = 0.0
+        for j in range(nv):
+            lz_task += a_z[j] * qdot[j]
+        bvec = np.zeros(nm)
+        for c in range(nm):
+            for j in range(nv):
+                bvec[c] += a_z[j] * NS[j, c]
+        den = 0.0
+        for c in range(nm):
+            den += bvec[c] * bvec[c]
+        z = -w_mom * bvec * lz_task / (den + mu)
+        dq_mom = np.zeros(nv)
+        for j in range(nv):
+            for c in range(nm):
+                dq_mom[j] += NS[j, c] * z[c]
+        if w_limits > 0.0:  # the momentum term yields near the joint limits
+            fade = _yield(dq_mom, vj_idx, s_lo, s_hi)
+            dq_mom *= fade
+            z = z * fade
+        qdot += dq_mom
+        lz = lz_task
+        for c in range(nm):
+            lz += bvec[c] * z[c]
+    for j in range(nv):
+        if not math.isfinite(qdot[j]):
+            return False, q, qdot, e, lam2, sig_min, lz_task, lz, 1.0
+    vmax = 0.0
+    for i in range(nj):
+        vmax = max(vmax, abs(qdot[vj_idx[i]]))
+    scale = 1.0
+    if vmax > v_max:
+        scale = v_max / vmax
+        qdot *= scale
+    if nm:
+        lz *= scale
+    elif diag_lz:
+        lz_task = 0.0
+        for j in range(nv):
+            lz_task += a_z[j] * qdot[j]
+        lz = lz_task
+    q_new = q.copy()
+    q_new[bq:bq + 4] = integrate_quaternion(q[bq:bq + 4], qdot[bv:bv + 3], dt)
+    for i in range(3):
+        q_new[bq + 4 + i] = q[bq + 4 + i] + dt * qdot[bv + 3 + i]
+    for i in range(nj):
+        v = qj[i] + dt * qdot[vj_idx[i]]
+        v = min(max(v, lower[i]), upper[i])
+        q_new[qj_idx[i]] = v
+        qdot[vj_idx[i]] = (v - qj[i]) / dt  # consistent with the clamp
+    return True, q_new, qdot, e, lam2, sig_min, lz_task, lz, scale
+
+
+@njit(cache=True)
+def _jjt_factor(J):
+    """Lower Cholesky factor of J J^T + 1e-9 trace(J J^T) I (the minimum-norm map)."""
+    m, n = J.shape
+    M = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            M[i, j] = s
+            M[j, i] = s
+    tr = 0.0
+    for i in range(m):
+        tr += M[i, i]
+    return _cholesky(M, 1e-9 * (tr + 1e-30))
+
+
+@njit(cache=True)
+def _task_gradient(L, J, g_v):
+    """(J J^T)^-1 J g_v with the factor L of :func:`_jjt_factor`: (J^+)^T g_v."""
+    m, n = J.shape
+    x = np.zeros((m, 1))
+    for i in range(m):
+        s = 0.0
+        for k in range(n):
+            s += J[i, k] * g_v[k]
+        x[i, 0] = s
+    _chol_solve_inplace(L, x)
+    return x[:, 0]
+
+
+@njit(cache=True)
+def _task_change_yield(L, J, dx, q, qj_idx, vj_idx, lower, upper, band):
+    """yield_to_limits of the joint motion J^+ dx (see VelocityIK.limit_yield)."""
+    m, n = J.shape
+    x = dx.copy().reshape(m, 1)
+    _chol_solve_inplace(L, x)
+    dq = np.zeros(n)
+    for k in range(n):
+        s = 0.0
+        for i in range(m):
+            s += J[i, k] * x[i, 0]
+        dq[k] = s
+    nj = qj_idx.shape[0]
+    s_lo = np.zeros(nj)
+    s_hi = np.zeros(nj)
+    for i in range(nj):
+        b = min(band[i], 0.5 * (upper[i] - lower[i]))
+        qi = q[qj_idx[i]]
+        s_lo[i] = max(0.0, (lower[i] + b - qi) / b)
+        s_hi[i] = max(0.0, (qi - (upper[i] - b)) / b)
+    return _yield(dq, vj_idx, s_lo, s_hi)
+
+
+@njit(cache=True)
+def _leg_points(P_list, rows_list, a0, a1, origin_W):
+    """Scatter the CalcPointsPositions results of the leg-SSV bodies (3, 2 k + 1: the
+    SSVs' end points, then the body origin) into the SSV end points and body origins."""
+    for b in range(len(P_list)):
+        P = P_list[b]
+        rows = rows_list[b]
+        nc = P.shape[1]
+        for i in range(3):
+            origin_W[b, i] = P[i, nc - 1]
+        for r in range(rows.shape[0]):
+            for i in range(3):
+                a0[rows[r], i] = P[i, 2 * r]
+                a1[rows[r], i] = P[i, 2 * r + 1]
+
+
+def _quaternion_matrix(q_wxyz: np.ndarray) -> np.ndarray:
+    """R of a unit quaternion [w, x, y, z]."""
+    w, x, y, z = q_wxyz
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+    ])
+
+
 def _skew(r: np.ndarray) -> np.ndarray:
     """[r]x: the matrix of the cross product r x ."""
     return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
@@ -467,11 +689,19 @@ class VelocityIK:
             np.full(3, cfg.foot_orientation_gain_per_s), np.full(3, cfg.foot_position_gain_per_s),
         ])
         self._setup_leg_ssvs()
+        self._mass_kg = float(plant.CalcTotalMass(self.context))
+        self._zero_v = np.zeros(nv)
+        self._axes4 = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                                [0.0, 0.0, 0.0, 1.0]])
+        self._R_S = np.zeros((2, 3, 3))
+        self._p_S = np.zeros((2, 3))
         self._J = np.zeros((NUM_TASKS, nv))
+        self._a_z = np.zeros(nv)
         # Per-configuration caches (cleared whenever q_d changes, see _set_q).
         self._kin = None
         self._legs = None
         self._coll = None
+        self._jjt_L = None
         nb = len(self._ssv_frames)
         self._body_Jw = np.zeros((nb, 3, nv))
         self._body_Jv = np.zeros((nb, 3, nv))
@@ -482,6 +712,9 @@ class VelocityIK:
         self._target_views = [flat[a:b].reshape((3, 3) if b - a == 9 else (3,))
                               for a, b in zip(offs[:-1], offs[1:])]
         self._target_xdot = flat[36:54]
+        self._target_shapes = tuple(v.shape for v in self._target_views)
+        self._target_pos = flat[0:9].reshape(3, 3)
+        self._target_rot = flat[9:36].reshape(3, 3, 3)
         self._x_warm = np.ones(NUM_TASKS)
         self._zero3 = np.zeros(3)
         self._nan_steps = 0
@@ -511,6 +744,7 @@ class VelocityIK:
         self._kin = None
         self._legs = None
         self._coll = None
+        self._jjt_L = None
         self._body_J_done[:] = False
 
     @property
@@ -600,6 +834,7 @@ class VelocityIK:
         self._ssv_a0 = np.zeros((len(bodies), 3))
         self._ssv_a1 = np.zeros((len(bodies), 3))
         self._ssv_origin_W = np.zeros((len(self._ssv_frames), 3))
+        self._ssv_rows_t = tuple(np.asarray(r, dtype=np.int64) for r in self._ssv_rows)
 
     def leg_distances(self) -> tuple[np.ndarray, ...]:
         """Left-vs-right leg SSV distances at the current q_d.
@@ -611,13 +846,9 @@ class VelocityIK:
         """
         if self._legs is None:
             plant, ctx, W = self.plant, self.context, self._world
-            for b, (rows, frame, P_B) in enumerate(
-                    zip(self._ssv_rows, self._ssv_frames, self._ssv_P_B)):
-                P = plant.CalcPointsPositions(ctx, frame, P_B, W)
-                self._ssv_origin_W[b] = P[:, -1]
-                P_W = P[:, :-1].T.reshape(-1, 2, 3)
-                self._ssv_a0[rows] = P_W[:, 0]
-                self._ssv_a1[rows] = P_W[:, 1]
+            P = tuple(plant.CalcPointsPositions(ctx, frame, P_B, W)
+                      for frame, P_B in zip(self._ssv_frames, self._ssv_P_B))
+            _leg_points(P, self._ssv_rows_t, self._ssv_a0, self._ssv_a1, self._ssv_origin_W)
             self._legs = ns.capsule_pair_distances(self._ssv_a0, self._ssv_a1,
                                                    self._ssv_radius, self._ssv_pairs)
         return self._legs
@@ -704,10 +935,7 @@ class VelocityIK:
         g_v, d_min, act = self.collision_gradient_v()
         if act.size == 0:
             return np.zeros(NUM_TASKS), d_min
-        J = self._kinematics()[1]
-        JJt = J @ J.T
-        JJt[np.diag_indices_from(JJt)] += 1e-9 * (np.trace(JJt) + 1e-30)
-        return np.linalg.solve(JJt, J @ g_v), d_min
+        return _task_gradient(self._jjt(), self._kinematics()[1], g_v), d_min
 
     def limit_yield(self, dx: np.ndarray) -> float:
         """Scale in [0, 1] for a task-space change dx (18,): 1 unless its minimum-norm joint
@@ -716,42 +944,53 @@ class VelocityIK:
         limit term off. Joint limits take precedence over task modifications."""
         if not self.config.w_limits > 0.0:
             return 1.0
-        J = self._kinematics()[1]
-        JJt = J @ J.T
-        JJt[np.diag_indices_from(JJt)] += 1e-9 * (np.trace(JJt) + 1e-30)
-        dq = J.T @ np.linalg.solve(JJt, dx)
-        qj = self._q[self._qj]
-        s_lo, s_hi = ns.limit_activation(qj, self._lower, self._upper, self._band)
-        return ns.yield_to_limits(dq[self._vj], s_lo, s_hi)
+        return _task_change_yield(self._jjt(), self._kinematics()[1],
+                                  np.asarray(dx, dtype=float), self._q, self._qj, self._vj,
+                                  self._lower, self._upper, self._band)
+
+    def _jjt(self) -> np.ndarray:
+        """Cholesky factor of J J^T (+ 1e-9 of its trace), once per configuration."""
+        if self._jjt_L is None:
+            self._jjt_L = _jjt_factor(self._kinematics()[1])
+        return self._jjt_L
 
     def _kinematics(self):
         """(p_WCoM, J (18, 30), R_WB, {side: (R_WS, p_WS)}) at q_d: the task values and
-        the task Jacobian (rows as the module docstring), computed once per
-        configuration."""
+        the task Jacobian (rows as the module docstring), computed once per configuration.
+        Also sets ``self._a_z``: the vertical angular momentum about the CoM per unit
+        velocity, ``L_z = a_z . v`` [kg m^2].
+
+        The CoM Jacobian and the momentum row come from the mass matrix: with the floating
+        base's velocities [w_WB, v_WBo] in W first, the base rows of ``M v`` are the whole
+        robot's spatial momentum about Bo in W, ``[L_Bo; P]``, so ``J_CoM = M[3:6] / m``
+        and ``L_CoM = L_Bo - (p_WCoM - p_WBo) x P``.
+        """
         if self._kin is None:
             plant, ctx, W, kV = self.plant, self.context, self._world, JacobianWrtVariable.kV
             J = np.empty((NUM_TASKS, plant.num_velocities()))
             p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
-            J[0:3] = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, W, W)
-            R_WB = self._base_frame.CalcPoseInWorld(ctx).rotation().matrix()
-            J[3:6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._base_frame,
-                                                       self._zero3, W, W)[0:3]
+            M = plant.CalcMassMatrix(ctx)
+            bv = self._bv
+            Mb = M[bv:bv + 6]
+            J[0:3] = Mb[3:6] * (1.0 / self._mass_kg)
+            r = p_com - self._q[self._bq + 4:self._bq + 7]
+            self._a_z = Mb[2] - (r[0] * Mb[4] - r[1] * Mb[3])
+            # The upper body is the floating base: its orientation is q's quaternion, its
+            # angular velocity v[bv:bv + 3] (so those task rows are [I 0]).
+            R_WB = _quaternion_matrix(self._q[self._bq:self._bq + 4])
+            J[3:6] = 0.0
+            J[3:6, bv:bv + 3] = np.eye(3)
             soles = {}
             for k, s in enumerate(SIDES):
                 r = 6 + 6 * k
-                X = self._sole[s].CalcPoseInWorld(ctx)
+                # The sole origin and its unit axes in W, in one call: p_WS and R_WS.
+                P = plant.CalcPointsPositions(ctx, self._sole[s], self._axes4, W)
                 J[r:r + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._sole[s],
                                                                self._zero3, W, W)
-                soles[s] = (X.rotation().matrix(), X.translation())
+                soles[s] = (P[:, 1:4] - P[:, 0:1], P[:, 0].copy())
             self._J = J
             self._kin = (p_com, J, R_WB, soles)
         return self._kin
-
-    def _lz(self, v: np.ndarray, p_WCoM: np.ndarray) -> float:
-        """Vertical angular momentum about the CoM [kg m^2/s] of velocity v."""
-        self.plant.SetVelocities(self.context, v)
-        return self.plant.CalcSpatialMomentumInWorldAboutPoint(
-            self.context, p_WCoM).rotational()[2]
 
     def task_pose(self) -> dict:
         """Current task-space values of q_d: {"com": p (3,), "body": R, "right": (R, p),
@@ -786,35 +1025,13 @@ class VelocityIK:
             return self._hold("non-finite task-space target or foot offset")
         x_pos, x_rot, xdot = parsed
         cfg = self.config
-        plant = self.plant
 
         # Task values and Jacobians at q_d (the context already holds q_d).
         p_com, J, R_WB, soles = self._kinematics()
-        e = np.empty(NUM_TASKS)
-        e[0:3] = x_pos[0] - p_com
-        e[3:6] = rotation_error(x_rot[0], R_WB)
-        for k, s in enumerate(SIDES):
-            r = 6 + 6 * k
-            R_WS, p_WS = soles[s]
-            e[r:r + 3] = rotation_error(x_rot[1 + k], R_WS)
-            e[r + 3:r + 6] = x_pos[1 + k] - p_WS
-        K = np.minimum(self._K, 1.0 / dt_s)
-        xdot_cmd = xdot + K * e
-
-        # Nullspace gradient terms (joint space, then mapped to v).
-        qj = self._q[self._qj]
-        nv = plant.num_velocities()
-        grad_j = np.zeros(NUM_JOINTS)
-        if cfg.w_limits > 0.0:
-            grad_j += cfg.w_limits * ns.joint_limit_cost(qj, self._lower, self._upper,
-                                                         self._band)[1]
-        if cfg.w_posture > 0.0:
-            grad_j += cfg.w_posture * ns.posture_cost(qj, self._posture_nom, self._posture_w)[1]
-        qdot0 = np.zeros(nv)
-        qdot0[self._vj] = -cfg.nullspace_gain_per_s * grad_j
         # Self-collision: its own nullspace column, so that it can yield to the limits.
         min_dist = min_dist_cost = math.nan
-        qdot_c = None
+        qdot_c = self._zero_v
+        has_c = False
         if cfg.w_collision > 0.0 or cfg.compute_diagnostics:
             d_all = self.leg_distances()[0]
             min_dist = float(d_all.min())
@@ -822,67 +1039,23 @@ class VelocityIK:
         if cfg.w_collision > 0.0 and min_dist_cost < cfg.collision_activation_m:
             g_c = self.collision_gradient_v(self._ssv_pair_in_cost)[0]
             qdot_c = -cfg.nullspace_gain_per_s * cfg.w_collision * g_c
-
-        # qdot = qdot0 + J^+ (xdot_cmd - J qdot0); with the collision column N qdot_c and
-        # the momentum columns N S (N = I - J^+ J).
+            has_c = True
+        R_S = self._R_S
+        p_S = self._p_S
+        for k, s in enumerate(SIDES):
+            R_S[k], p_S[k] = soles[s]
         use_mom = cfg.w_momentum > 0.0 and self._mom_v.size > 0
-        nm = self._mom_v.size if use_mom else 0
-        nc = 0 if qdot_c is None else 1
-        R = np.empty((NUM_TASKS, 1 + nc + nm))
-        R[:, 0] = xdot_cmd - J @ qdot0
-        if nc:
-            R[:, 1] = J @ qdot_c
-        if use_mom:
-            R[:, 1 + nc:] = J[:, self._mom_v]
-        Y, lam2, sig_min = damped_least_squares(J, R, self._x_warm, cfg.damping_threshold,
-                                                cfg.damping_max)
-        qdot = qdot0 + Y[:, 0]
-        s_lo = s_hi = None
-        if cfg.w_limits > 0.0 and (nc or use_mom):
-            s_lo, s_hi = ns.limit_activation(qj, self._lower, self._upper, self._band)
-        if nc:
-            dq_c = qdot_c - Y[:, 1]
-            if s_lo is not None:  # the collision motion yields near the joint limits
-                dq_c *= ns.yield_to_limits(dq_c[self._vj], s_lo, s_hi)
-            qdot = qdot + dq_c
-        lz_task = lz = math.nan
-        if use_mom:
-            NS = -Y[:, 1 + nc:]
-            NS[self._mom_v, np.arange(nm)] += 1.0  # N S = S - J^+ J S
-            lz_task = self._lz(qdot, p_com)
-            b = np.array([self._lz(NS[:, c], p_com) for c in range(nm)])
-            z = ns.momentum_compensation(lz_task, b, min(cfg.w_momentum, 1.0),
-                                         cfg.momentum_regularization)
-            dq_mom = NS @ z
-            if s_lo is not None:  # the momentum term yields near the joint limits
-                fade = ns.yield_to_limits(dq_mom[self._vj], s_lo, s_hi)
-                dq_mom *= fade
-                z = z * fade
-            qdot = qdot + dq_mom
-            lz = lz_task + float(b @ z)  # linear in qdot
-        if not np.all(np.isfinite(qdot)):
+        ok, q_new, qdot, e, lam2, sig_min, lz_task, lz, scale = _ik_cycle(
+            J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, self._K, dt_s, self._q, self._qj,
+            self._vj, self._bq, self._bv, self._lower, self._upper, self._band,
+            float(cfg.w_limits), self._posture_nom, self._posture_w, float(cfg.w_posture),
+            float(cfg.nullspace_gain_per_s), qdot_c, has_c, self._mom_v, use_mom,
+            min(float(cfg.w_momentum), 1.0), float(cfg.momentum_regularization), self._a_z,
+            self._x_warm, float(cfg.damping_threshold), float(cfg.damping_max),
+            float(cfg.max_joint_velocity_rad_s), bool(cfg.compute_diagnostics))
+        if not ok:
             return self._hold("non-finite IK solution")
-
-        # Joint speed limit by uniform scaling.
-        vmax = np.max(np.abs(qdot[self._vj]))
-        scale = 1.0
-        if vmax > cfg.max_joint_velocity_rad_s:
-            scale = cfg.max_joint_velocity_rad_s / vmax
-            qdot = qdot * scale
-        if use_mom:
-            lz *= scale
-        elif cfg.compute_diagnostics:
-            lz = lz_task = self._lz(qdot, p_com)
-
-        # Integrate: base quaternion exactly, translation and joints explicitly; clamp.
-        q = self._q
-        q_new = q.copy()
-        bq, bv = self._bq, self._bv
-        q_new[bq:bq + 4] = integrate_quaternion(q[bq:bq + 4], qdot[bv:bv + 3], dt_s)
-        q_new[bq + 4:bq + 7] = q[bq + 4:bq + 7] + dt_s * qdot[bv + 3:bv + 6]
-        qj_new = np.clip(qj + dt_s * qdot[self._vj], self._lower, self._upper)
-        q_new[self._qj] = qj_new
-        qdot[self._vj] = (qj_new - qj) / dt_s  # consistent with the clamp
+        qj_new = q_new[self._qj]
         self._v = qdot
         self._set_q(q_new)
 
@@ -923,20 +1096,26 @@ class VelocityIK:
             raise ValueError("target.feet must hold the 'right' and 'left' FootState") from None
         parts = (target.p_WCoM, fr.p_WS, fl.p_WS, target.R_WB, fr.R_WS, fl.R_WS,
                  target.v_WCoM, target.w_WB, fr.w_WS, fr.v_WS, fl.w_WS, fl.v_WS)
-        views = self._target_views
-        try:
-            for view, part in zip(views, parts):
-                if np.shape(part) != view.shape:
-                    raise ValueError(f"shape {np.shape(part)}, expected {view.shape}")
-                view[...] = part
-        except (ValueError, TypeError) as err:
-            raise ValueError(f"malformed task-space target: {err}") from None
         flat = self._target_flat
+        try:  # fast path: numpy arrays of the right shapes
+            if tuple(p.shape for p in parts) != self._target_shapes:
+                raise AttributeError
+            np.concatenate(parts, axis=None, out=flat)
+        except (AttributeError, TypeError, ValueError):
+            try:
+                for view, part in zip(self._target_views, parts):
+                    if np.shape(part) != view.shape:
+                        raise ValueError(f"shape {np.shape(part)}, expected {view.shape}")
+                    view[...] = part
+            except (ValueError, TypeError) as err:
+                raise ValueError(f"malformed task-space target: {err}") from None
         if not np.isfinite(flat).all():
             return None
-        x_pos = [views[0], views[1], views[2]]
-        x_rot = [views[3], views[4], views[5]]
+        x_pos = self._target_pos  # views (3, 3): CoM, right, left; (3, 3, 3): body, right, left
+        x_rot = self._target_rot
         if foot_offsets:
+            x_pos = x_pos.copy()
+            x_rot = x_rot.copy()
             for s, off in foot_offsets.items():
                 if s not in SIDES:
                     raise ValueError(f"foot_offsets key must be 'right' or 'left', got {s!r}")
