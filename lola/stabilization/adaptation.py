@@ -44,7 +44,8 @@ class AdaptationConfig:
     it a prediction that leaves the ground looks stable.
     terminal_weights: diagonal of S_z, per direction. step_weights_per_m2: s_p (x, y).
     delta_L_limits_m: kinematic range of ΔL in the heading axes, ((x_lo, x_hi), (y_lo, y_hi)).
-    max_iterations: Newton iterations per optimisation. tolerance_m: stop when the step
+    max_iterations: Newton iterations per optimisation (a real-time budget: the next call,
+    10 ms later, continues from this one's result). tolerance_m: stop when the step
     is smaller. max_step_m: step limit per iteration. fd_step_m: finite-difference step of
     the sensitivities. min_time_to_touchdown_s: a step that lands sooner is not modified
     any more (the next one is). penalty_weight_per_m2: β of eq. (15).
@@ -66,7 +67,7 @@ class AdaptationConfig:
     step_weights_per_m2: tuple[float, float] = (0.02, 0.02)
     delta_L_limits_m: tuple[tuple[float, float], tuple[float, float]] = (
         (-0.25, 0.25), (-0.15, 0.15))
-    max_iterations: int = 8
+    max_iterations: int = 4
     tolerance_m: float = 5e-4
     max_step_m: float = 0.15
     fd_step_m: float = 1e-4

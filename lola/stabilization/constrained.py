@@ -214,7 +214,8 @@ class FootstepAdapter:
     def adapt(self, mode: str, z0_x, z0_y, trajectories: PredictionTrajectories,
               x_id=None, regions: Sequence[ConvexPolygon] | None = None,
               t_s: float | None = None, *, offsets: FootOffsets | None = None,
-              disturbance_torque_Nm=(0.0, 0.0)) -> AdaptationResult:
+              disturbance_torque_Nm=(0.0, 0.0), evaluate_cost: bool = True
+              ) -> AdaptationResult:
         """One adaptation at time ``t_s`` (default the start of ``trajectories``).
 
         mode: one of :data:`MODES`. z0_x, z0_y: observer states [z, φ, ż, φ̇] of the x and
@@ -222,6 +223,8 @@ class FootstepAdapter:
         the modified step (default the trajectories' own). regions: safe regions of that
         foothold (W). offsets: the feet's current modifications. disturbance_torque_Nm:
         constant torques (x, y) on φ over the horizon (e.g. the observer's τ_d).
+        evaluate_cost: in the projected mode, also simulate the projected solution for its
+        true cost (two more model runs; else ``cost`` is None when it was projected).
         """
         t_wall = time.perf_counter()
         if mode not in MODES:
@@ -301,6 +304,9 @@ class FootstepAdapter:
             return result(u, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
                           evaluations=nev, projected=False, region_index=int(idx),
                           candidates=(("unconstrained", u, J_u),) if mode == "exact" else ())
+        if mode == "projected" and not evaluate_cost:
+            return result(u, dL_p, x_id, cost_unconstrained=J_u, cost=None, iterations=its,
+                          evaluations=nev, projected=True, region_index=int(idx))
         J_p = self._planar_true_cost(problem, z0x, z0y, dL_p, mats)
         nev += 2
         if mode == "projected":

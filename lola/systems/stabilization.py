@@ -198,7 +198,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         try:
             result = self._adapter.adapt(self._config.mode, est[0:4], est[4:8], tr, x_id,
                                          region_list, t, offsets=offsets,
-                                         disturbance_torque_Nm=tau)
+                                         disturbance_torque_Nm=tau, evaluate_cost=False)
         except ValueError as err:
             _log.warning("adaptation at t=%.3f s failed (%s); keeping the modification", t, err)
             return
