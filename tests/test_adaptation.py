@@ -143,7 +143,11 @@ def test_penalty_matches_spatial_optimum_when_unconstrained(walk):
     regions = [_box(step.x_id_W[0], step.x_id_W[1], 1.0, 1.0)]
     zx = np.array([-5.9e-4, 0.01, 0.0, 0.3])
     zy = np.array([-5.9e-4, 0.0, 0.0, 0.1])
-    r = FootstepAdapter(CFG).adapt("penalty", zx, zy, walk, None, regions, t_s)
+    import dataclasses
+
+    # converged (not the real-time budget of one call)
+    cfg = dataclasses.replace(CFG, max_iterations=20)
+    r = FootstepAdapter(cfg).adapt("penalty", zx, zy, walk, None, regions, t_s)
     assert not r.projected
     pp = PredictionProblem(walk, t_s, CFG.horizon_s, MODEL, step)
     from lola.stabilization.adaptation import spatial_cost_matrices
