@@ -291,10 +291,10 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     monitor = builder.AddNamedSystem("monitor", Monitor(
         plant, period_s=scenario.monitor_period_s, fall=scenario.fall))
 
-    builder.Connect(plant.get_body_poses_output_port(), imu.get_input_port(0))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), imu.get_input_port(1))
-    builder.Connect(plant.get_contact_results_output_port(), fts.get_input_port(0))
-    builder.Connect(plant.get_body_poses_output_port(), fts.get_input_port(1))
+    builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
+    builder.Connect(plant.get_contact_results_output_port(),
+                    fts.GetInputPort("contact_results"))
+    builder.Connect(plant.get_state_output_port(), fts.GetInputPort("plant_state"))
     builder.Connect(plant.get_state_output_port(), enc.get_input_port(0))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
     builder.Connect(imu.GetOutputPort("orientation_wxyz"),
@@ -309,7 +309,6 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     desired_port = plant.get_desired_state_input_port(lola)
     builder.Connect(local.GetOutputPort("desired_state"), desired_port)
     builder.Connect(push.get_output_port(0), plant.get_applied_spatial_force_input_port())
-    builder.Connect(plant.get_body_poses_output_port(), monitor.GetInputPort("body_poses"))
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), monitor.GetInputPort("ideal_motion"))
 

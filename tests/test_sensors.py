@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.math import SpatialVelocity
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -31,10 +32,9 @@ def _standing_diagram(imu_config=ImuConfig()):
     imu = builder.AddNamedSystem("imu", ImuSensor(plant, imu_config))
     fts = builder.AddNamedSystem("fts", FootForceSensors(plant))
     enc = builder.AddNamedSystem("enc", JointEncoders(plant))
-    builder.Connect(plant.get_body_poses_output_port(), imu.get_input_port(0))
-    builder.Connect(plant.get_body_spatial_velocities_output_port(), imu.get_input_port(1))
-    builder.Connect(plant.get_contact_results_output_port(), fts.get_input_port(0))
-    builder.Connect(plant.get_body_poses_output_port(), fts.get_input_port(1))
+    builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
+    builder.Connect(plant.get_contact_results_output_port(), fts.GetInputPort("contact_results"))
+    builder.Connect(plant.get_state_output_port(), fts.GetInputPort("plant_state"))
     builder.Connect(plant.get_state_output_port(), enc.get_input_port(0))
     return builder.Build(), plant, imu, fts, enc, q0, q_j
 
@@ -50,6 +50,28 @@ def test_imu_reports_known_tilt():
     imu.ExecuteForcedEvents(imu_ctx)
     got = imu.GetOutputPort("rpy_rad").Eval(imu_ctx)
     np.testing.assert_allclose(got, rpy.vector(), atol=1e-9)
+
+
+def test_imu_reports_known_rate_and_matches_drake_kinematics():
+    """Angular rate in the IMU frame, and the orientation, against Drake's frame
+    kinematics (the sensor reads the floating base's state directly)."""
+    diagram, plant, imu, _, _, q0, _ = _standing_diagram()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(pc, q0)
+    body = plant.GetBodyByName(BASE_BODY)
+    plant.SetFreeBodyPose(pc, body, RigidTransform(RollPitchYaw(-0.2, 0.1, 1.0), [0, 0, 1.1]))
+    w_W = np.array([0.3, -0.4, 0.7])
+    plant.SetFreeBodySpatialVelocity(pc, body, SpatialVelocity(w_W, [0.1, 0.0, 0.0]))
+    imu_ctx = imu.GetMyMutableContextFromRoot(context)
+    imu.ExecuteForcedEvents(imu_ctx)
+    frame = plant.GetFrameByName("imu")
+    R_WI = frame.CalcPoseInWorld(pc).rotation()
+    w_I = R_WI.inverse().multiply(frame.CalcSpatialVelocityInWorld(pc).rotational())
+    np.testing.assert_allclose(imu.GetOutputPort("angular_velocity_I_rad_per_s").Eval(imu_ctx),
+                               w_I, atol=1e-12)
+    q = imu.GetOutputPort("orientation_wxyz").Eval(imu_ctx)
+    np.testing.assert_allclose(abs(np.dot(q, R_WI.ToQuaternion().wxyz())), 1.0, atol=1e-12)
 
 
 def test_imu_noise_bias_and_latency():

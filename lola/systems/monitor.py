@@ -10,7 +10,6 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
@@ -18,6 +17,7 @@ from lola.control.nullspace import joint_limit_margins_rad
 from lola.geometry.polygon import ConvexPolygon
 from lola.rotations import matrix_to_rpy
 from lola.systems.sensors import measured_cop_W
+from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
 
 
@@ -34,7 +34,8 @@ class Monitor(LeafSystem):
     """Periodically records the true base pose, CoM, sole poses, sensor wrenches and the
     measured CoP; detects falls.
 
-    Inputs: ``body_poses``, ``plant_state``, ``right_wrench``, ``left_wrench``.
+    Inputs: ``plant_state`` (poses are evaluated on the monitor's own context of the
+    plant), ``right_wrench``, ``left_wrench``, ``ideal_motion``, ``footstep_modification``.
     """
 
     def __init__(self, plant: MultibodyPlant, period_s: float = 0.005,
@@ -43,13 +44,11 @@ class Monitor(LeafSystem):
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
         self._fall = fall or FallCriteria()
-        self._base = int(plant.GetBodyByName(BASE_BODY).index())
+        self._base = plant.GetBodyByName(BASE_BODY)
         self._soles = {}
         for side in ("right", "left"):
             frame = plant.GetFrameByName(f"{side}_sole")
-            self._soles[side] = (int(frame.body().index()), frame.GetFixedPoseInBodyFrame())
-        self._poses_port = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()]))
+            self._soles[side] = (frame.body(), frame.GetFixedPoseInBodyFrame())
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
         self._wrench_ports = {s: self.DeclareVectorInputPort(f"{s}_wrench", 6)
@@ -94,15 +93,16 @@ class Monitor(LeafSystem):
         self.modification = None
         self.modifications = {}
 
+    @timed("monitor")
     def _Record(self, context):
         t = context.get_time()
-        poses = self._poses_port.Eval(context)
         x = self._state_port.Eval(context)
-        X_WB = poses[self._base]
+        plant, pc = self._plant, self._plant_context
+        plant.SetPositionsAndVelocities(pc, x)
+        X_WB = plant.EvalBodyPoseInWorld(pc, self._base)
         R = X_WB.rotation().matrix()
         incl = math.acos(max(-1.0, min(1.0, R[2, 2])))
-        self._plant.SetPositionsAndVelocities(self._plant_context, x)
-        p_com = self._plant.CalcCenterOfMassPositionInWorld(self._plant_context)
+        p_com = plant.CalcCenterOfMassPositionInWorld(pc)
         self.t.append(t)
         self.p_WB.append(X_WB.translation().copy())
         self.rpy_WB.append(matrix_to_rpy(R))
@@ -118,7 +118,7 @@ class Monitor(LeafSystem):
         X_WS, wrenches = {}, {}
         for side in ("right", "left"):
             body, X_FS = self._soles[side]
-            X_WS[side] = poses[body].multiply(X_FS)
+            X_WS[side] = plant.EvalBodyPoseInWorld(pc, body).multiply(X_FS)
             self.soles[side].append(np.concatenate(
                 [X_WS[side].translation(), matrix_to_rpy(X_WS[side].rotation().matrix())]))
             wrenches[side] = np.asarray(self._wrench_ports[side].Eval(context)).copy()

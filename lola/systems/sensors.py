@@ -11,13 +11,16 @@ import logging
 import math
 
 import numpy as np
+from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from lola.rotations import cross3, matrix_to_quaternion, rotation_vector_to_matrix
+from lola.rotations import (
+    cross3, matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
+from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
 
 _log = logging.getLogger(__name__)
@@ -53,9 +56,13 @@ def _frame_in_body(plant: MultibodyPlant, frame_name: str):
 class ImuSensor(LeafSystem):
     """Samples the upper body's ``imu`` frame: orientation in W and angular rate in the frame.
 
-    Inputs: ``body_poses``, ``body_spatial_velocities`` (the plant's output ports).
-    Outputs: ``orientation_wxyz`` (4, quaternion of R_WI), ``rpy_rad`` (3, roll-pitch-yaw
-    of R_WI), ``angular_velocity_I_rad_per_s`` (3, w_WI expressed in I).
+    Input: ``plant_state`` (the plant's state output). Outputs: ``orientation_wxyz`` (4,
+    quaternion of R_WI), ``rpy_rad`` (3, roll-pitch-yaw of R_WI),
+    ``angular_velocity_I_rad_per_s`` (3, w_WI expressed in I).
+
+    The IMU's body is LOLA's floating base (the upper body), whose pose and angular
+    velocity are state variables (quaternion, and w_WB in W): read directly, exact. On any
+    other body the sensor evaluates the kinematics on its own context of the plant.
     """
 
     def __init__(self, plant: MultibodyPlant, config: ImuConfig, frame_name: str = "imu"):
@@ -71,11 +78,16 @@ class ImuSensor(LeafSystem):
                                or np.any(self._orientation_bias) or np.any(self._rate_bias))
         self._noise_block_index = -1
         self._noise_block = None
-        self._body_index = int(self._body.index())
-        self._poses_port = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()]))
-        self._velocities_port = self.DeclareAbstractInputPort(
-            "body_spatial_velocities", plant.get_body_spatial_velocities_output_port().Allocate())
+        self._plant = plant
+        self._nq = plant.num_positions()
+        if self._body.is_floating_base_body():
+            self._q_start = self._body.floating_positions_start()
+            self._w_start = self._nq + self._body.floating_velocities_start_in_v()
+            self._plant_context = None
+        else:
+            self._plant_context = plant.CreateDefaultContext()
+        self._state_port = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities())
         # One sample = [qw, qx, qy, qz, wx, wy, wz]; the buffer holds delay + 1 samples.
         n = 7 * (self._delay_samples + 1)
         x0 = np.zeros(n)
@@ -91,10 +103,18 @@ class ImuSensor(LeafSystem):
                                      prerequisites_of_calc={self.xd_ticket()})
 
     def _true_sample(self, context) -> tuple[np.ndarray, np.ndarray]:
-        X_WB = self._poses_port.Eval(context)[self._body_index]
-        V_WB = self._velocities_port.Eval(context)[self._body_index]
-        R_WI = X_WB.rotation().matrix() @ self._R_BI
-        w_WI_I = R_WI.T @ V_WB.rotational()
+        x = self._state_port.Eval(context)
+        if self._plant_context is None:
+            R_WB = quaternion_to_matrix(x[self._q_start:self._q_start + 4])
+            w_WB = x[self._w_start:self._w_start + 3]
+        else:
+            self._plant.SetPositionsAndVelocities(self._plant_context, x)
+            R_WB = self._plant.EvalBodyPoseInWorld(
+                self._plant_context, self._body).rotation().matrix()
+            w_WB = self._plant.EvalBodySpatialVelocityInWorld(
+                self._plant_context, self._body).rotational()
+        R_WI = R_WB @ self._R_BI
+        w_WI_I = R_WI.T @ w_WB
         return R_WI, w_WI_I
 
     def _noise(self, step_index: int) -> np.ndarray:
@@ -107,6 +127,7 @@ class ImuSensor(LeafSystem):
             self._noise_block_index = block
         return self._noise_block[i]
 
+    @timed("imu")
     def _UpdateSample(self, context, discrete_state):
         R_WI, w_I = self._true_sample(context)
         if self._has_noise:
@@ -140,7 +161,8 @@ class FootForceSensors(LeafSystem):
     """A 6-axis force/torque sensor per foot: the contact wrench on the foot (heel part and
     toe), about the sole frame origin, expressed in the sole frame.
 
-    Inputs: ``contact_results``, ``body_poses``. Outputs: ``right_wrench``, ``left_wrench``:
+    Inputs: ``contact_results``, ``plant_state`` (for the sole poses, evaluated on the
+    sensor's own context of the plant). Outputs: ``right_wrench``, ``left_wrench``:
     [tau_x, tau_y, tau_z, f_x, f_y, f_z] (N m, N) of the ground on the foot.
     """
 
@@ -148,23 +170,31 @@ class FootForceSensors(LeafSystem):
         super().__init__()
         self._period_s = 1.0 / rate_hz
         self._sides = ("right", "left")
-        self._sole = {}
+        self._plant = plant
+        self._plant_context = plant.CreateDefaultContext()
+        self._nq = plant.num_positions()
+        self._world = plant.world_frame()
+        self._sole_frame = {s: plant.GetFrameByName(f"{s}_sole") for s in self._sides}
+        # Origin and unit axes of a sole frame: one CalcPointsPositions gives p_WS, R_WS.
+        self._axes4 = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
+                                [0.0, 0.0, 0.0, 1.0]])
         self._body_side: dict[int, str] = {}
         for side in self._sides:
-            body, X_FS = _frame_in_body(plant, f"{side}_sole")
-            self._sole[side] = (int(body.index()), X_FS)
             self._body_side[int(plant.GetBodyByName(FOOT_BODIES[side]).index())] = side
             self._body_side[int(plant.GetBodyByName(TOE_BODIES[side]).index())] = side
-        # Geometry id -> side, for hydroelastic contact surfaces.
+        # Geometry id -> side, for hydroelastic contact surfaces; sides as 0 (right), 1.
         self._geometry_side = {}
         for body_index, side in self._body_side.items():
             body = plant.get_body(_body_index(body_index))
             for gid in plant.GetCollisionGeometriesForBody(body):
                 self._geometry_side[gid] = side
+        self._body_side_index = {b: self._sides.index(s) for b, s in self._body_side.items()}
+        self._geometry_side_index = {g: self._sides.index(s)
+                                     for g, s in self._geometry_side.items()}
         self._contacts_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
-        self._poses_port = self.DeclareAbstractInputPort(
-            "body_poses", AbstractValue.Make([RigidTransform()]))
+        self._state_port = self.DeclareVectorInputPort(
+            "plant_state", plant.num_positions() + plant.num_velocities())
         self._state = self.DeclareDiscreteState(12)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
         self.DeclareForcedDiscreteUpdateEvent(self._UpdateSample)
@@ -179,46 +209,75 @@ class FootForceSensors(LeafSystem):
 
     def measure(self, context) -> dict[str, np.ndarray]:
         """The true contact wrenches now, {side: (6,)} in the sole frames."""
+        w = self._measure_vector(context)
+        return {"right": w[:6], "left": w[6:]}
+
+    def _measure_vector(self, context) -> np.ndarray:
+        """[right wrench, left wrench] (12,) in the sole frames."""
         results: ContactResults = self._contacts_port.Eval(context)
-        poses = self._poses_port.Eval(context)
-        # Accumulate force and torque about the world origin, in W.
-        f_W = {s: np.zeros(3) for s in self._sides}
-        t_W = {s: np.zeros(3) for s in self._sides}
+        # Contacts on the feet as rows [side, sign, torque about its point (3), force (3),
+        # point (3)], all in W; the wrenches are summed about the world origin.
+        rows = []
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             f_B = info.contact_force()  # on body B, in W
             p = info.contact_point()
-            a, b = int(info.bodyA_index()), int(info.bodyB_index())
-            for body, sign in ((b, 1.0), (a, -1.0)):
-                side = self._body_side.get(body)
-                if side is not None:
-                    f_W[side] += sign * f_B
-                    t_W[side] += cross3(p, sign * f_B)
+            for body, sign in ((int(info.bodyB_index()), 1.0), (int(info.bodyA_index()), -1.0)):
+                k = self._body_side_index.get(body)
+                if k is not None:
+                    rows.append((k, sign, 0.0, 0.0, 0.0, *f_B, *p))
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
             F = info.F_Ac_W()  # on the body of geometry M, at the centroid, in W
-            p_c = surface.centroid()
             for gid, sign in ((surface.id_M(), 1.0), (surface.id_N(), -1.0)):
-                side = self._geometry_side.get(gid)
-                if side is not None:
-                    f = sign * F.translational()
-                    f_W[side] += f
-                    t_W[side] += sign * F.rotational() + cross3(p_c, f)
-        out = {}
-        for side in self._sides:
-            body_index, X_FS = self._sole[side]
-            X_WS = poses[body_index].multiply(X_FS)
-            p_WS = X_WS.translation()
-            R_SW = X_WS.rotation().inverse()
-            tau_S_W = t_W[side] - cross3(p_WS, f_W[side])
-            out[side] = np.concatenate([R_SW.multiply(tau_S_W), R_SW.multiply(f_W[side])])
-        return out
+                k = self._geometry_side_index.get(gid)
+                if k is not None:
+                    rows.append((k, sign, *F.rotational(), *F.translational(),
+                                 *surface.centroid()))
+        plant, ctx = self._plant, self._plant_context
+        plant.SetPositions(ctx, self._state_port.Eval(context)[:self._nq])
+        P = [plant.CalcPointsPositions(ctx, self._sole_frame[s], self._axes4, self._world)
+             for s in self._sides]
+        return _sole_wrenches(np.array(rows, dtype=float).reshape(-1, 11), P[0], P[1])
 
+    @timed("foot_force_sensors")
     def _UpdateSample(self, context, discrete_state):
-        w = self.measure(context)
         discrete_state.get_mutable_vector(self._state).set_value(
-            np.concatenate([w["right"], w["left"]]))
+            self._measure_vector(context))
+
+
+@njit(cache=True)
+def _sole_wrenches(rows, P_right, P_left):
+    """Foot wrenches in the sole frames, [right (6), left (6)]: rows (n, 11) of contacts
+    [side (0 right, 1 left), sign, torque about the point (3), force (3), point (3)] in W,
+    summed about the world origin, then moved to the sole origin and rotated into the sole
+    frame. P_side: (3, 4) the sole origin and unit axes in W."""
+    acc = np.zeros((2, 6))  # torque about W's origin, force; in W
+    for r in range(rows.shape[0]):
+        k = int(rows[r, 0])
+        sg = rows[r, 1]
+        fx, fy, fz = sg * rows[r, 5], sg * rows[r, 6], sg * rows[r, 7]
+        px, py, pz = rows[r, 8], rows[r, 9], rows[r, 10]
+        acc[k, 0] += sg * rows[r, 2] + py * fz - pz * fy
+        acc[k, 1] += sg * rows[r, 3] + pz * fx - px * fz
+        acc[k, 2] += sg * rows[r, 4] + px * fy - py * fx
+        acc[k, 3] += fx
+        acc[k, 4] += fy
+        acc[k, 5] += fz
+    out = np.empty(12)
+    for k in range(2):
+        P = P_right if k == 0 else P_left
+        p0, p1, p2 = P[0, 0], P[1, 0], P[2, 0]
+        f0, f1, f2 = acc[k, 3], acc[k, 4], acc[k, 5]
+        t0 = acc[k, 0] - (p1 * f2 - p2 * f1)  # about the sole origin
+        t1 = acc[k, 1] - (p2 * f0 - p0 * f2)
+        t2 = acc[k, 2] - (p0 * f1 - p1 * f0)
+        for a in range(3):  # R_WS^T (column a of R_WS is the sole's axis a in W)
+            e0, e1, e2 = P[0, 1 + a] - p0, P[1, 1 + a] - p1, P[2, 1 + a] - p2
+            out[6 * k + a] = e0 * t0 + e1 * t1 + e2 * t2
+            out[6 * k + 3 + a] = e0 * f0 + e1 * f1 + e2 * f2
+    return out
 
 
 def _body_index(i: int):
@@ -280,6 +339,7 @@ class JointEncoders(LeafSystem):
                 c.get_discrete_state(self._state).get_value()[n:]),
             prerequisites_of_calc={self.xd_ticket()})
 
+    @timed("joint_encoders")
     def _UpdateSample(self, context, discrete_state):
         x = self._state_port.Eval(context)
         q = x[self._q_index]
