@@ -1138,6 +1138,7 @@ class InvalidArea:
     obstacle_is_large: tuple[bool, ...]
     foot_yaw_rad: float
     obstacle_n_ssvs: tuple[int, ...] = ()
+    _reachable_Ab: tuple[np.ndarray, np.ndarray] | None = None
 
     def packed(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """All invalid polygons as padded arrays ``(V, A, b, n)``: V (P, N, 2) vertices,
@@ -1156,6 +1157,8 @@ class InvalidArea:
     @cached_property
     def reachable_Ab(self) -> tuple[np.ndarray, np.ndarray]:
         """Unit outward normals (7, 2) and offsets (7,) of the reachable polygon."""
+        if self._reachable_Ab is not None:
+            return self._reachable_Ab
         return _edges_Ab(self.reachable_vertices, self.reachable_vertices.shape[0])
 
     @property
@@ -1304,6 +1307,17 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
     partly taller than the step-over height the shadow of the whole hull is a superset of
     the per-SSV shadows (conservative). SSVs with group -1 get the paper's per-SSV
     polygons (paper 6.1.2, footnote 2)."""
+    args, (cx, cy, fyaw) = _invalid_area_args(
+        stance_xy, stance_yaw_rad, swing_side, foot_yaw_rad, obstacle_ssvs, search_area,
+        max_step_over_height_m, n_circle, foot_outline, convex_groups)
+    return _invalid_area_result(_invalid_area_kernel(*args), cx, cy, fyaw)
+
+
+def _invalid_area_args(stance_xy, stance_yaw_rad, swing_side, foot_yaw_rad, obstacle_ssvs,
+                       search_area=None, max_step_over_height_m=MAX_STEP_OVER_HEIGHT_M,
+                       n_circle=DEFAULT_N_CIRCLE, foot_outline=FOOT_OUTLINE_M,
+                       convex_groups=None):
+    """Checked arguments of :func:`_invalid_area_kernel` and (cx, cy, foot yaw)."""
     cx, cy = _xy(stance_xy, "stance_xy")
     yaw = _finite_angle(stance_yaw_rad, "stance_yaw_rad")
     fyaw = _finite_angle(foot_yaw_rad, "foot_yaw_rad")
@@ -1318,9 +1332,13 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
     search_in = (_EMPTY_SEARCH if search_area is None
                  else _as_vertices(search_area, "search_area"))
     P, radii, group = _pack_ssvs(obstacle_ssvs, convex_groups)
-    reach_v, search_v, V, A, b, raw, ints, n_kin = _invalid_area_kernel(
-        _REACH_LOCAL, cx, cy, yaw, swing_side == "right", search_in, DEFAULT_SEARCH_MARGIN_M,
-        P, radii, group, h, n, foot, fyaw)
+    return ((_REACH_LOCAL, cx, cy, yaw, swing_side == "right", search_in,
+             DEFAULT_SEARCH_MARGIN_M, P, radii, group, h, n, foot, fyaw), (cx, cy, fyaw))
+
+
+def _invalid_area_result(out, cx, cy, fyaw, reachable_Ab=None) -> InvalidArea:
+    """The InvalidArea of the outputs of :func:`_invalid_area_kernel`."""
+    reach_v, search_v, V, A, b, raw, ints, n_kin = out
     Pn = V.shape[0]
     K = raw.shape[0]
     il = ints.tolist()
@@ -1347,4 +1365,5 @@ def invalid_area(stance_xy, stance_yaw_rad: float, swing_side: str, foot_yaw_rad
         obstacle_is_large=tuple([x == 1 for x in il[Pn + 3 * K: Pn + 4 * K]]),
         foot_yaw_rad=fyaw,
         obstacle_n_ssvs=tuple(il[Pn + 4 * K:]),
+        _reachable_Ab=reachable_Ab,
     )

@@ -10,12 +10,25 @@ import math
 import time
 
 import numpy as np
+from numba import njit
 
-from lola.geometry.ground import InvalidArea, invalid_area
+from lola.geometry.ground import (
+    InvalidArea,
+    _edges_Ab,
+    _invalid_area_args,
+    _invalid_area_kernel,
+    _invalid_area_result,
+    _obstacles_only,
+)
 from lola.geometry.polygon import ConvexPolygon
 from lola.geometry.safe_regions import (
+    _FIRST_SEED_TOL_M,
+    _MAX_GRID_SEEDS,
+    MIN_REGION_AREA_M2,
+    REFINE_OFFSET_M,
     PackedRegions,
     _check_point,
+    _regions_all,
     _regions_checked,
 )
 
@@ -72,32 +85,67 @@ def safe_regions_packed(ia: InvalidArea, x_id, seed_spacing_m: float = 0.02,
     return PackedRegions._from_data(data, counts, props)
 
 
+@njit(cache=True)
+def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h,
+                          n_circle, foot, foot_yaw, first, has_first, spacing, refine):
+    """invalid_area and safe_regions_packed in one kernel (one call from Python): the
+    outputs of ``_invalid_area_kernel``, the reachable polygon's normals and offsets, and
+    those of ``_regions_all`` on the reachable polygon and the enlarged obstacles."""
+    reach, search, V, A, b, raw, ints, n_kin = _invalid_area_kernel(
+        local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h, n_circle, foot,
+        foot_yaw)
+    rA, rb = _edges_Ab(reach, reach.shape[0])
+    oV, oA, ob, on = _obstacles_only(V, A, b, ints[: V.shape[0]], n_kin, True)
+    data, counts, props, status, n_grid = _regions_all(
+        first, has_first, reach, rA, rb, oV, oA, ob, on, spacing, refine, REFINE_OFFSET_M,
+        MIN_REGION_AREA_M2, _FIRST_SEED_TOL_M, _MAX_GRID_SEEDS)
+    return (reach, search, V, A, b, raw, ints, n_kin, rA, rb, data, counts, props, status,
+            n_grid)
+
+
 def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, stance_xy,
                          stance_yaw_rad: float, obstacle_ssvs,
                          seed_spacing_m: float = 0.02, **invalid_options) -> SafeRegions:
     """Invalid area and safe regions for placing ``foot`` near ``x_id`` from the stance
-    foot at ``stance_xy``/``stance_yaw_rad``. ``obstacle_ssvs``: the environment model E,
-    its ``packed()`` SSVs (convex obstacles such as boxes then give one polygon each) or a
-    plain SSV list (one polygon per SSV); see ``lola.geometry.ground.invalid_area``. A
+    foot at ``stance_xy``/``stance_yaw_rad``: ``invalid_area`` then ``safe_regions_packed``
+    (the same results, computed in one kernel). ``obstacle_ssvs``: the environment model
+    E, its ``packed()`` SSVs (convex obstacles such as boxes then give one polygon each) or
+    a plain SSV list (one polygon per SSV); see ``lola.geometry.ground.invalid_area``. A
     first seed that is not valid (the ideal foothold inside an obstacle or out of reach)
     falls back to grid seeds, logged."""
     t0 = time.perf_counter()
     c0 = time.thread_time()
     x_id = np.asarray(x_id, dtype=float)
-    ia = invalid_area(stance_xy, stance_yaw_rad, foot, foot_yaw_rad, obstacle_ssvs,
-                      **invalid_options)
+    args, (cx, cy, fyaw) = _invalid_area_args(stance_xy, stance_yaw_rad, foot, foot_yaw_rad,
+                                              obstacle_ssvs, **invalid_options)
+    if not (isinstance(seed_spacing_m, (int, float)) and math.isfinite(seed_spacing_m)
+            and seed_spacing_m > 0.0):
+        raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing_m}")
     try:
-        packed = safe_regions_packed(ia, x_id, seed_spacing_m)
+        first = _check_point(x_id, "first_seed")
+        bad_first = None
     except ValueError as err:
-        _log.warning("step %d: ideal foothold (%.3f, %.3f) is not valid (%s); seeding on "
-                     "the grid only", step_index, x_id[0], x_id[1], err)
-        packed = safe_regions_packed(ia, None, seed_spacing_m)
-    regions = [] if packed is None else list(packed.regions)
+        first, bad_first = _NO_SEED, str(err)
+    out = _next_foothold_kernel(*args, first, bad_first is None, float(seed_spacing_m), True)
+    ia = _invalid_area_result(out[:8], cx, cy, fyaw, reachable_Ab=(out[8], out[9]))
+    data, counts, props, status, n_grid = out[10:]
+    if status == 2:
+        raise ValueError(f"seed_spacing {seed_spacing_m} m gives {n_grid} grid seeds over the "
+                         f"search area (limit {_MAX_GRID_SEEDS})")
+    if status == 1 and len(counts) > 0:
+        bad_first = "it is outside the reachable area or inside an invalid polygon"
+    if bad_first is not None:
+        _log.warning("step %d: ideal foothold %s is not valid (%s); seeding on the grid "
+                     "only", step_index, x_id.tolist(), bad_first)
+    regions = PackedRegions._from_data(data, counts, props).regions if len(counts) else ()
     if not regions:
         _log.warning("step %d: no valid foothold in reach; the ideal foothold is kept",
                      step_index)
     dt_us = (time.perf_counter() - t0) * 1e6
     cpu_us = (time.thread_time() - c0) * 1e6
     return SafeRegions(step_index, foot, x_id.copy(), np.asarray(stance_xy, float).copy(),
-                       float(stance_yaw_rad), float(foot_yaw_rad), tuple(regions), ia, dt_us,
+                       float(stance_yaw_rad), float(foot_yaw_rad), regions, ia, dt_us,
                        cpu_us)
+
+
+_NO_SEED = np.zeros(2)

@@ -174,13 +174,11 @@ class ConvexPolygon:
         """Internal fastest path: like :meth:`_from_clean` for float64 arrays that are read-only
         already (e.g. row views of a read-only array) and ``props = (area, cx, cy)``."""
         obj = cls.__new__(cls)
-        c = np.array(props[1:3])
-        c.setflags(write=False)
         obj._vertices = vertices
         obj._A = A
         obj._b = b
         obj._area = float(props[0])
-        obj._centroid = c
+        obj._centroid = (props[1], props[2])  # made an array on first access
         return obj
 
     @classmethod
@@ -261,7 +259,12 @@ class ConvexPolygon:
     @property
     def centroid(self) -> np.ndarray:
         """Area centroid [m]."""
-        return self._centroid
+        c = self._centroid
+        if type(c) is tuple:
+            c = np.array(c)
+            c.setflags(write=False)
+            self._centroid = c
+        return c
 
     @property
     def n_edges(self) -> int:

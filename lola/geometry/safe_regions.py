@@ -121,7 +121,8 @@ def _check_point(x, name: str) -> np.ndarray:
         raise ValueError(f"{name} is not a numeric point") from None
     if x.shape != (2,):
         raise ValueError(f"{name} must have shape (2,), got {x.shape}")
-    if not np.all(np.isfinite(x)):
+    a, b = x.tolist()
+    if not (math.isfinite(a) and math.isfinite(b)):
         raise ValueError(f"{name} contains NaN or inf: {x}")
     return x
 
