@@ -24,9 +24,12 @@ pitch about y_W, height along z_W) and added to the desired sole pose.
 
 
 from dataclasses import dataclass, field
+import math
 
 import numpy as np
+from numba import njit
 
+from lola.control.collision_avoidance import _rotation_vector_to_matrix
 from lola.robot.parameters import FOOT_OUTLINE_M
 from lola.rotations import rotation_vector_to_matrix
 
@@ -272,3 +275,142 @@ def foot_offsets(state: ContactForceControlState) -> dict:
     return {s: (np.asarray(state.position_m[s], dtype=float).copy(),
                 np.array([state.rotation_rad[s][0], state.rotation_rad[s][1], 0.0]))
             for s in SIDES}
+
+
+# --- the same cycle as one numba kernel (used by local control) -------------------------
+
+_X_LO, _Y_LO = (float(v) for v in FOOT_OUTLINE_M.min(axis=0))
+_X_HI, _Y_HI = (float(v) for v in FOOT_OUTLINE_M.max(axis=0))
+
+
+def config_vector(config: ContactForceControlConfig) -> np.ndarray:
+    """The config's numbers for :func:`update_vector` (and the foot outline's bounds)."""
+    axes = np.asarray(config.landing_compensation_axes, dtype=float).reshape(2)
+    return np.array([
+        float(config.enabled), config.inclination_kp_Nm_per_rad,
+        config.inclination_kd_Nms_per_rad, config.max_moment_Nm,
+        config.torque_gain_rad_per_Nms, config.force_gain_m_per_Ns,
+        config.leak_time_constant_s, config.max_rotation_rad, config.max_height_m,
+        config.contact_threshold_N, config.cop_margin_m, float(config.landing_compensation),
+        axes[0], axes[1], config.max_landing_rotation_rad, config.landing_time_constant_s,
+        _X_LO, _Y_LO, _X_HI, _Y_HI], dtype=float)
+
+
+@njit(cache=True)
+def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in, total_fz,
+                  swing_w):
+    """:func:`update_contact_force_control` on vectors: x the state
+    (:meth:`ContactForceControlState.to_vector`), c :func:`config_vector`, p_S (2, 3) and
+    R_S (2, 3, 3) the desired sole poses (right, left), planned (2,) bool, wrench_S (2, 6)
+    the sensor wrenches, swing_w (2,). Returns (new state (10,), moment (2,), desired
+    normal forces (2,), desired torques (2, 2), contact (2,) bool)."""
+    moment = np.zeros(2)
+    f_d = np.zeros(2)
+    tau_d = np.zeros((2, 2))
+    contact = np.zeros(2, dtype=np.bool_)
+    if c[0] == 0.0:
+        return np.zeros(10), moment, f_d, tau_d, contact
+    incl = np.zeros(2)
+    rate = np.zeros(2)
+    if (math.isfinite(incl_in[0]) and math.isfinite(incl_in[1])
+            and math.isfinite(rate_in[0]) and math.isfinite(rate_in[1])):
+        incl[0], incl[1] = incl_in[0], incl_in[1]
+        rate[0], rate[1] = rate_in[0], rate_in[1]
+    # Inclination moment.
+    for i in range(2):
+        moment[i] = -(c[1] * incl[i] + c[2] * rate[i])
+    norm = math.sqrt(moment[0] ** 2 + moment[1] ** 2)
+    if norm > c[3]:
+        moment *= c[3] / norm
+    # Desired foot wrenches.
+    n_feet = int(planned[0]) + int(planned[1])
+    if n_feet == 1:
+        k = 0 if planned[0] else 1
+        f_d[k] = total_fz
+        r0, r1 = p_cop[0] - p_S[k, 0], p_cop[1] - p_S[k, 1]
+        tau_d[k, 0] = r1 * total_fz + moment[0]
+        tau_d[k, 1] = -r0 * total_fz + moment[1]
+    elif n_feet == 2:
+        d0, d1 = p_S[1, 0] - p_S[0, 0], p_S[1, 1] - p_S[0, 1]
+        dist = math.sqrt(d0 * d0 + d1 * d1)
+        if dist < 1e-6:
+            share = 0.5
+            u0 = u1 = 0.0
+        else:
+            share = ((p_cop[0] - p_S[0, 0]) * d0 + (p_cop[1] - p_S[0, 1]) * d1) / dist ** 2
+            share = min(max(share, 0.0), 1.0)
+            u0, u1 = d1 / dist, -d0 / dist
+        m_u = moment[0] * u0 + moment[1] * u1
+        delta_f = 2.0 * m_u / dist if dist > 1e-6 else 0.0
+        f_left = share * total_fz + 0.5 * delta_f
+        f_right = (1.0 - share) * total_fz - 0.5 * delta_f
+        f_d[1] = min(max(f_left, 0.0), total_fz)
+        f_d[0] = min(max(f_right, 0.0), total_fz)
+        mr0, mr1 = moment[0] - m_u * u0, moment[1] - m_u * u1
+        tau_d[1, 0], tau_d[1, 1] = share * mr0, share * mr1
+        tau_d[0, 0], tau_d[0, 1] = (1.0 - share) * mr0, (1.0 - share) * mr1
+    # Measured wrenches in W axes.
+    tau_m = np.zeros((2, 3))
+    f_m = np.zeros((2, 3))
+    for k in range(2):
+        ok = True
+        for i in range(6):
+            ok = ok and math.isfinite(wrench_S[k, i])
+        if ok:
+            for i in range(3):
+                for j in range(3):
+                    tau_m[k, i] += R_S[k, i, j] * wrench_S[k, j]
+                    f_m[k, i] += R_S[k, i, j] * wrench_S[k, 3 + j]
+        contact[k] = planned[k] and f_m[k, 2] > c[9]
+    leak = dt / c[6]
+    out = np.empty(10)
+    landing = c[11] != 0.0
+    for k in range(2):
+        o = 5 * k
+        other = 1 - k
+        r = np.empty(2)
+        p = np.empty(3)
+        for i in range(2):
+            r[i] = x[o + i] * (1.0 - leak)
+        for i in range(3):
+            p[i] = x[o + 2 + i] * (1.0 - leak)
+        if (not planned[k]) and landing and planned[other]:
+            w = swing_w[k]
+            th0 = -w * min(max(incl[0], -c[14]), c[14]) * c[12]
+            th1 = -w * min(max(incl[1], -c[14]), c[14]) * c[13]
+            theta3 = np.array([th0, th1, 0.0])
+            Rt = _rotation_vector_to_matrix(theta3)
+            rel = np.empty(3)
+            for i in range(3):
+                rel[i] = p_S[k, i] - p_S[other, i]
+            a = min(1.0, dt / c[15])
+            for i in range(3):
+                pt = Rt[i, 0] * rel[0] + Rt[i, 1] * rel[1] + Rt[i, 2] * rel[2] - rel[i]
+                p[i] = x[o + 2 + i] + a * (pt - x[o + 2 + i])
+            r[0] = x[o] + a * (th0 - x[o])
+            r[1] = x[o + 1] + a * (th1 - x[o + 1])
+            limit = c[14]
+        else:
+            if contact[k]:
+                fz = f_m[k, 2]
+                f = max(fz, 0.0)
+                margin = c[10]
+                lo0, hi0 = (c[17] + margin) * f, (c[19] - margin) * f
+                lo1, hi1 = -(c[18] - margin) * f, -(c[16] + margin) * f
+                tc0 = min(max(tau_d[k, 0], lo0), hi0)
+                tc1 = min(max(tau_d[k, 1], lo1), hi1)
+                r[0] -= c[4] * (tc0 - tau_m[k, 0]) * dt
+                r[1] -= c[4] * (tc1 - tau_m[k, 1]) * dt
+            limit = max(c[7], c[14] if landing else 0.0)
+        for i in range(2):
+            out[o + i] = min(max(r[i], -limit), limit)
+        for i in range(3):
+            out[o + 2 + i] = p[i]
+    if contact[0] and contact[1]:
+        err = (f_d[1] - f_d[0]) - (f_m[1, 2] - f_m[0, 2])
+        dz = c[5] * err * dt
+        out[9] -= 0.5 * dz
+        out[4] += 0.5 * dz
+    out[4] = min(max(out[4], -c[8]), c[8])
+    out[9] = min(max(out[9], -c[8]), c[8])
+    return out, moment, f_d, tau_d, contact

@@ -737,6 +737,12 @@ class VelocityIK:
         self._v = np.zeros(self.plant.num_velocities())
         self._set_q(q0)
 
+    def sync(self, q: np.ndarray) -> None:
+        """Make q_d equal to q (plant positions, 31): a no-op when it already is, else
+        :meth:`reset`. For a caller that keeps q_d in its own state (local control)."""
+        if not (np.shape(q) == self._q.shape and np.array_equal(q, self._q)):
+            self.reset(q)
+
     def _set_q(self, q: np.ndarray) -> None:
         """Set q_d (and the internal model's context) and drop the kinematics caches."""
         self._q = q

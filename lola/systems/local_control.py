@@ -23,9 +23,8 @@ from lola.control.collision_avoidance import (
 from lola.control.contact_force_control import (
     ContactForceControlConfig,
     STATE_SIZE as CFC_STATE_SIZE,
-    ContactForceControlState,
-    foot_offsets,
-    update_contact_force_control,
+    config_vector,
+    update_vector,
 )
 from lola.control.inverse_kinematics import IkConfig, VelocityIK
 from lola.planning.motion import adapted_sample, modification_from_port
@@ -76,6 +75,8 @@ class LocalControl(LeafSystem):
         self._mass_kg = self._ik.total_mass_kg
         self._R_BI = self._ik.imu_rotation_in_body()
         self._rca = SelfCollisionAvoidance(config.collision_avoidance, self._ik)
+        self._cfc_config = config_vector(config.contact_force_control)
+        self._weight_N = self._mass_kg * 9.81
         self._motion_port = self.DeclareAbstractInputPort(
             "motion", AbstractValue.Make(motion_example))
         self._modification_port = self.DeclareAbstractInputPort(
@@ -115,15 +116,16 @@ class LocalControl(LeafSystem):
     def _Update(self, context, discrete_state):
         x = context.get_discrete_state(self._state).get_value()
         q_d = x[: self._nq]
-        cfc = ContactForceControlState.from_vector(x[self._cfc_slice])
         t = context.get_time()
+        dt = self._dt_s
         plan = self._motion_port.Eval(context)
         modification = modification_from_port(self._modification_port, context)
         target = adapted_sample(plan, modification, t)
+        ik = self._ik
+        ik.sync(q_d)
         # Reactive collision avoidance on the internal model at q_d (w_ad -> w_ad').
-        self._ik.reset(q_d)
         rca, target = self._rca.update(x[self._rca_slice], target,
-                                       swing_phase(plan.motion, t), t, self._dt_s)
+                                       swing_phase(plan.motion, t), t, dt)
         quat = self._imu_q_port.Eval(context)
         w_I = self._imu_w_port.Eval(context)
         R_WI = quaternion_to_matrix(quat)
@@ -133,29 +135,31 @@ class LocalControl(LeafSystem):
         R_WB = R_WI @ self._R_BI.T
         incl = inclination_error(R_WB, target.R_WB)
         rate = R_WI @ w_I - target.w_WB
-        feet = target.feet
-        cfc, diag = update_contact_force_control(
-            cfc, self._config.contact_force_control, self._dt_s,
-            p_WCoP_ref=target.p_WCoP_ref,
-            p_WS={s: feet[s].p_WS for s in feet},
-            R_WS={s: feet[s].R_WS for s in feet},
-            planned_contact={s: feet[s].in_contact for s in feet},
-            measured_wrench_S={s: self._wrench_ports[s].Eval(context) for s in feet},
-            inclination_rad=incl[:2],
-            inclination_rate_rad_per_s=rate[:2],
-            total_normal_force_N=self._mass_kg * 9.81,
-            swing_weight=_swing_weights(plan, t, feet),
-        )
-        diag["inclination_rad"] = incl[:2]
-        diag["collision_avoidance_offset"] = self._rca.diagnostics.offset
-        self._last_diagnostics = diag
-        q_joints, v_joints = self._ik.step(target, self._dt_s, foot_offsets=foot_offsets(cfc))
-        q_new = self._ik.q_d
+        # Contact force control (update_vector: update_contact_force_control on vectors).
+        fr, fl = target.feet["right"], target.feet["left"]
+        sw = _swing_weights(plan, t, target.feet)
+        cfc, moment, f_d, tau_d, contact = update_vector(
+            x[self._cfc_slice], self._cfc_config, dt, target.p_WCoP_ref,
+            np.array([fr.p_WS, fl.p_WS]), np.array([fr.R_WS, fl.R_WS]),
+            np.array([fr.in_contact, fl.in_contact]),
+            np.array([self._wrench_ports["right"].Eval(context),
+                      self._wrench_ports["left"].Eval(context)]),
+            incl[:2], rate[:2], self._weight_N, np.array([sw["right"], sw["left"]]))
+        self._last_diagnostics = {
+            "moment_Nm": moment, "desired_force_N": {"right": f_d[0], "left": f_d[1]},
+            "desired_torque_Nm": {"right": tau_d[0], "left": tau_d[1]},
+            "contact": {"right": bool(contact[0]), "left": bool(contact[1])},
+            "inclination_rad": incl[:2],
+            "collision_avoidance_offset": self._rca.diagnostics.offset}
+        offsets = {"right": (cfc[2:5], np.array([cfc[0], cfc[1], 0.0])),
+                   "left": (cfc[7:10], np.array([cfc[5], cfc[6], 0.0]))}
+        q_joints, v_joints = ik.step(target, dt, foot_offsets=offsets)
+        q_new = ik.q_d
         if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_joints))):
             _log.error("local control produced a non-finite command at t=%.3f s; holding", t)
             q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
         discrete_state.get_mutable_vector(self._state).set_value(
-            np.concatenate([q_new, v_joints, cfc.to_vector(), rca]))
+            np.concatenate([q_new, v_joints, cfc, rca]))
 
     def _CalcStabilizerState(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
