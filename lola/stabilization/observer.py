@@ -46,8 +46,8 @@ from lola.stabilization.prediction_model import (
     _offset_samples,
     _planar_coeffs,
     _planar_step,
+    _compensate,
     _resample,
-    compensate_stage_samples,
     landing_compensation_angles,
 )
 
@@ -353,7 +353,7 @@ class InclinationObserver:
             theta = landing_compensation_angles(
                 trajectories, t0 + 0.5 * dt * np.arange(3), self._x[:, 1], w,
                 c.model.landing_leak_time_constant_s)
-            S = compensate_stage_samples(S, theta, 0.5 * dt)
+            S = _compensate(S, theta, 0.5 * dt)  # in place: S is this step's own copy
         base, basis = _offset_samples(mod, -1, t0, dt, 3)
         D = _planar_coeffs(S, G, base, basis, -1, float(trajectories.m_body_kg),
                            float(trajectories.m_foot_kg))
