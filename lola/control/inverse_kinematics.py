@@ -859,6 +859,16 @@ class VelocityIK:
                                                    self._ssv_radius, self._ssv_pairs)
         return self._legs
 
+    def leg_distances_at(self, q: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:meth:`leg_distances` at configuration q (plant positions, 31) as given (no
+        clamping to the software limits: for evaluating a measured or simulated state).
+        Leaves q as the IK's q_d; :meth:`reset` before integrating from elsewhere."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != self._q.shape:
+            raise ValueError(f"q must have {self._q.size} entries, got {q.shape}")
+        self._set_q(q.copy())
+        return self.leg_distances()
+
     @property
     def leg_ssv_pairs(self) -> list[tuple[str, str]]:
         """(left body, right body) of each pair of :meth:`leg_distances`."""

@@ -9,16 +9,53 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from lola.control.nullspace import joint_limit_margins_rad
-from lola.geometry.polygon import ConvexPolygon
 from lola.rotations import matrix_to_rpy
 from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
+
+
+@njit(cache=True)
+def support_margin(points: np.ndarray, p: np.ndarray) -> float:
+    """Signed distance margin of point p (2,) in the convex hull of points (n, 2) [m]: the
+    smallest ``b_i - A_i p`` over the hull's edges (unit outward normals A_i), positive
+    inside (as ``ConvexPolygon(points)``'s H-representation; monotone chain hull)."""
+    n = points.shape[0]
+    order = np.argsort(points[:, 0] + 1e-9 * points[:, 1])
+    srt = points[order]
+    hull = np.empty((2 * n + 1, 2))
+    h = 0
+    for half in range(2):
+        start = h
+        for kk in range(n):
+            k = kk if half == 0 else n - 1 - kk
+            px, py = srt[k, 0], srt[k, 1]
+            while h - start >= 2:
+                ox, oy = hull[h - 2, 0], hull[h - 2, 1]
+                ax, ay = hull[h - 1, 0], hull[h - 1, 1]
+                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= 1e-15:
+                    h -= 1
+                else:
+                    break
+            hull[h, 0], hull[h, 1] = px, py
+            h += 1
+        h -= 1
+    margin = np.inf
+    for i in range(h):
+        j = (i + 1) % h
+        ex, ey = hull[j, 0] - hull[i, 0], hull[j, 1] - hull[i, 1]
+        ln = math.sqrt(ex * ex + ey * ey)
+        if ln < 1e-15:
+            continue
+        # outward normal of a counter-clockwise hull: (ey, -ex) / ln
+        margin = min(margin, ((hull[i, 0] - p[0]) * ey - (hull[i, 1] - p[1]) * ex) / ln)
+    return margin
 
 
 @dataclass
@@ -111,8 +148,7 @@ class Monitor(LeafSystem):
         q = x[: self._plant.num_positions()]
         margins = joint_limit_margins_rad(q[self._q_joint_index])
         self.joint_limit_margin_rad.append(float(np.min(margins[self._leg_and_pelvis])))
-        self._kinematics.reset(q)
-        self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances()[0])))
+        self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances_at(q)[0])))
         L = self._plant.CalcSpatialMomentumInWorldAboutPoint(self._plant_context, p_com)
         self.vertical_angular_momentum.append(float(L.rotational()[2]))
         X_WS, wrenches = {}, {}
@@ -127,8 +163,7 @@ class Monitor(LeafSystem):
         if cop is not None:
             corners = [(X_WS[s].rotation().matrix()[:2, :2] @ FOOT_OUTLINE_M.T).T
                        + X_WS[s].translation()[:2] for s in loaded]
-            hull = ConvexPolygon(np.vstack(corners))
-            margin = float(np.min(hull.b - hull.A @ cop))
+            margin = support_margin(np.vstack(corners), cop)
             self.cop_W.append(cop)
             self.cop_inside.append(margin >= -1e-3)
             self.cop_margin_m.append(margin)
@@ -148,7 +183,7 @@ class Monitor(LeafSystem):
         if mod is not None:
             self.modifications[mod.step_index] = mod
         ideal = plan.sample(t)
-        target = adapted_sample(plan, mod, t)
+        target = ideal if mod is None else adapted_sample(plan, mod, t)
         self.com_ideal.append(ideal.p_WCoM.copy())
         self.cop_ref.append(ideal.p_WCoP_ref.copy())
         for side in ("right", "left"):
