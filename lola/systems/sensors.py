@@ -53,6 +53,53 @@ def _frame_in_body(plant: MultibodyPlant, frame_name: str):
     return frame.body(), frame.GetFixedPoseInBodyFrame()
 
 
+@njit(cache=True)
+def _imu_floating_base_sample(x, q_start, w_start, R_BI, old):
+    """The IMU's sample buffer after one noiseless sample of a floating-base body: R_WB
+    from the state's (normalised) quaternion, R_WI = R_WB R_BI, w_I = R_WI^T w_WB, the
+    sample [quaternion of R_WI (w >= 0), w_I] in front of the shifted buffer."""
+    n = math.sqrt(x[q_start] ** 2 + x[q_start + 1] ** 2 + x[q_start + 2] ** 2
+                  + x[q_start + 3] ** 2)
+    w, a, b, c = x[q_start] / n, x[q_start + 1] / n, x[q_start + 2] / n, x[q_start + 3] / n
+    R_WB = np.array([
+        [1 - 2 * (b * b + c * c), 2 * (a * b - c * w), 2 * (a * c + b * w)],
+        [2 * (a * b + c * w), 1 - 2 * (a * a + c * c), 2 * (b * c - a * w)],
+        [2 * (a * c - b * w), 2 * (b * c + a * w), 1 - 2 * (a * a + b * b)]])
+    R = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for k in range(3):
+                R[i, j] += R_WB[i, k] * R_BI[k, j]
+    new = np.empty_like(old)
+    new[7:] = old[:-7]
+    # matrix_to_quaternion (Shepperd), w >= 0, normalised
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    if tr > 0.0:
+        s = 2.0 * math.sqrt(1.0 + tr)
+        q0, q1, q2, q3 = 0.25 * s, (R[2, 1] - R[1, 2]) / s, (R[0, 2] - R[2, 0]) / s, \
+            (R[1, 0] - R[0, 1]) / s
+    elif R[0, 0] > R[1, 1] and R[0, 0] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[0, 0] - R[1, 1] - R[2, 2])
+        q0, q1, q2, q3 = (R[2, 1] - R[1, 2]) / s, 0.25 * s, (R[0, 1] + R[1, 0]) / s, \
+            (R[0, 2] + R[2, 0]) / s
+    elif R[1, 1] > R[2, 2]:
+        s = 2.0 * math.sqrt(1.0 + R[1, 1] - R[0, 0] - R[2, 2])
+        q0, q1, q2, q3 = (R[0, 2] - R[2, 0]) / s, (R[0, 1] + R[1, 0]) / s, 0.25 * s, \
+            (R[1, 2] + R[2, 1]) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + R[2, 2] - R[0, 0] - R[1, 1])
+        q0, q1, q2, q3 = (R[1, 0] - R[0, 1]) / s, (R[0, 2] + R[2, 0]) / s, \
+            (R[1, 2] + R[2, 1]) / s, 0.25 * s
+    if q0 < 0.0:
+        q0, q1, q2, q3 = -q0, -q1, -q2, -q3
+    nq = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    new[0], new[1], new[2], new[3] = q0 / nq, q1 / nq, q2 / nq, q3 / nq
+    for i in range(3):
+        new[4 + i] = (R[0, i] * x[w_start] + R[1, i] * x[w_start + 1]
+                      + R[2, i] * x[w_start + 2])
+    return new
+
+
 class ImuSensor(LeafSystem):
     """Samples the upper body's ``imu`` frame: orientation in W and angular rate in the frame.
 
@@ -129,6 +176,11 @@ class ImuSensor(LeafSystem):
 
     @timed("imu")
     def _UpdateSample(self, context, discrete_state):
+        if not self._has_noise and self._plant_context is None:  # the common case, compiled
+            discrete_state.get_mutable_vector(self._state).set_value(_imu_floating_base_sample(
+                self._state_port.Eval(context), self._q_start, self._w_start, self._R_BI,
+                context.get_discrete_state(self._state).get_value()))
+            return
         R_WI, w_I = self._true_sample(context)
         if self._has_noise:
             step_index = int(round(context.get_time() / self._period_s))
