@@ -451,10 +451,12 @@ def _find_regions_kernel(
     LA = np.empty((n_lines, 2))
     Lb = np.empty(n_lines)
     line_of = np.full((P, oA.shape[1]), -1, dtype=np.int64)
-    # extent [t_lo, t_hi] of a line's edges along its direction (-a1, a0), and whether it
-    # bounds a region (search-area lines, cut lines): see the refinement below
+    # extent of a line's edges: its two extreme edge end points E[l] = (x_lo, y_lo, x_hi,
+    # y_hi) along its direction (-a1, a0) (t_lo, t_hi), and whether the line bounds a
+    # region (search-area lines, cut lines): see the refinement below
     t_lo = np.full(n_lines, np.inf)
     t_hi = np.full(n_lines, -np.inf)
+    E = np.zeros((n_lines, 4))
     full = np.zeros(n_lines, dtype=np.bool_)
     q = 0
     for i in range(ns):
@@ -486,8 +488,14 @@ def _find_regions_kernel(
                 j = i + 1 if i + 1 < on[k] else 0
                 for vv in (i, j):
                     t = -LA[li, 1] * oV[k, vv, 0] + LA[li, 0] * oV[k, vv, 1]
-                    t_lo[li] = min(t_lo[li], t)
-                    t_hi[li] = max(t_hi[li], t)
+                    if t < t_lo[li]:
+                        t_lo[li] = t
+                        E[li, 0] = oV[k, vv, 0]
+                        E[li, 1] = oV[k, vv, 1]
+                    if t > t_hi[li]:
+                        t_hi[li] = t
+                        E[li, 2] = oV[k, vv, 0]
+                        E[li, 3] = oV[k, vv, 1]
     n_lines = q
     # The refinement only needs the lines that can bound the uncovered valid area: the
     # search-area lines, lines of edges not strictly inside another invalid polygon (a
@@ -552,7 +560,8 @@ def _find_regions_kernel(
     # corner of the uncovered valid area U is where two pieces of its boundary meet; a
     # piece lies on a region's boundary (a full line: search area or cut) or on the valid
     # area's boundary, i.e. on an edge segment. So on a line that is not full only the
-    # intersections within the extent of its edges can be corners of U.
+    # intersections within the extent of its edges can be corners of U: the other line must
+    # separate (or touch) the extent's two end points (tested before the intersection).
     bx_lo = np.min(sV[:, 0]) - 1e-9
     bx_hi = np.max(sV[:, 0]) + 1e-9
     by_lo = np.min(sV[:, 1]) - 1e-9
@@ -562,6 +571,7 @@ def _find_regions_kernel(
         lj = order[jj]
         c0 = LA[lj, 0]
         c1 = LA[lj, 1]
+        fj = full[lj]
         for ii in range(jj):
             li = order[ii]
             a0 = LA[li, 0]
@@ -569,16 +579,19 @@ def _find_regions_kernel(
             det = a0 * c1 - a1 * c0
             if abs(det) < 1e-9:
                 continue
-            vx = (Lb[li] * c1 - a1 * Lb[lj]) / det
-            vy = (a0 * Lb[lj] - Lb[li] * c0) / det
+            if not fj:  # line i must separate the end points of line j's extent
+                s_lo = a0 * E[lj, 0] + a1 * E[lj, 1] - Lb[li]
+                s_hi = a0 * E[lj, 2] + a1 * E[lj, 3] - Lb[li]
+                if (s_lo > 1e-9 and s_hi > 1e-9) or (s_lo < -1e-9 and s_hi < -1e-9):
+                    continue
             if not full[li]:
-                t = -a1 * vx + a0 * vy
-                if t < t_lo[li] - 1e-9 or t > t_hi[li] + 1e-9:
+                s_lo = c0 * E[li, 0] + c1 * E[li, 1] - Lb[lj]
+                s_hi = c0 * E[li, 2] + c1 * E[li, 3] - Lb[lj]
+                if (s_lo > 1e-9 and s_hi > 1e-9) or (s_lo < -1e-9 and s_hi < -1e-9):
                     continue
-            if not full[lj]:
-                t = -c1 * vx + c0 * vy
-                if t < t_lo[lj] - 1e-9 or t > t_hi[lj] + 1e-9:
-                    continue
+            inv = 1.0 / det
+            vx = (Lb[li] * c1 - a1 * Lb[lj]) * inv
+            vy = (a0 * Lb[lj] - Lb[li] * c0) * inv
             if vx < bx_lo or vx > bx_hi or vy < by_lo or vy > by_hi:
                 continue  # outside the search area's bounding box
             outside = False
