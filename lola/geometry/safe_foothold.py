@@ -39,10 +39,11 @@ is strictly outside every invalid polygon; grid points must be too).
   ``h * sqrt(2)`` deep behind it), and at most ``|q* - c| + rho`` for any such disk B(c,
   rho) near q*. There is no bound where the valid area near q* is thinner than the grid
   (a sliver or a sharp corner): the answer may then lie far from q*, or be ``None`` if no
-  grid point is valid at all. Measured on 1000 random scenes of
-  ``experiments/safe_footholds.py`` (h = 1 cm): with the refinement the error stays within
-  h wherever V holds a disk of diameter h whose centre is at most d* + h from x, and in
-  99.5 % of all scenes; without it (the paper's grid) in 97.3 % and 93.5 %.
+  grid point is valid at all. Measured on the 1000 random scenes of
+  ``experiments/safe_footholds.py`` (h = 1 cm, seed 0): with the refinement the error
+  stays within h in all 911 scenes where V holds a disk of diameter h whose centre is at
+  most d* + h from x (max 6.3 mm), and in 99.5 % of all scenes; without it (the paper's
+  grid) in 97.3 % and 92.8 % (max 13.6 mm where V is that wide).
 
 Returns ``None`` if no valid point exists. Malformed input (NaN in ``x``, a degenerate
 polygon, an unknown method or option) raises ``ValueError``.
