@@ -259,3 +259,13 @@ def test_rejects_bad_config(plant):
                                                         ramp_out_share=0.6), ik)
     with pytest.raises(ValueError):
         SelfCollisionAvoidance(CollisionAvoidanceConfig(early_share=-0.1), ik)
+
+
+def test_configurable_from_the_scenario():
+    from lola.diagram import DIAGRAMS_DIR, load_scenario
+
+    s = load_scenario(DIAGRAMS_DIR / "walk.yaml", text=(
+        "{local_control: {collision_avoidance: {enabled: false, "
+        "max_offset: [0.1, 0.05, 0.1, 0.02, 0.04, 0.02]}}}"))
+    cfg = s.local_control.collision_avoidance
+    assert cfg.enabled is False and cfg.max_offset[4] == 0.04

@@ -40,8 +40,6 @@ mechanism: more pairs (swing leg vs. obstacle SSVs) in the same cost.
 Units: m, rad, s. Offsets and gradients in W unless stated.
 """
 
-from __future__ import annotations
-
 from dataclasses import dataclass, field
 import math
 from typing import NamedTuple
