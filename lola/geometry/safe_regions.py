@@ -723,12 +723,6 @@ class PackedRegions:
         self._props = props
 
     @classmethod
-    def _from_arrays(cls, RV, RA, Rb, Rn, RS) -> "PackedRegions":
-        obj = cls.__new__(cls)
-        obj._set(np.concatenate((RV, RA, Rb[:, :, None]), axis=2), Rn, None, RS)
-        return obj
-
-    @classmethod
     def _from_data(cls, data, counts, props) -> "PackedRegions":
         """From kernel output (taken over, made read-only): data (R, N, 5), counts (R,),
         props (R, 3)."""
