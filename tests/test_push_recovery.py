@@ -75,3 +75,43 @@ def test_short_push_recovery_run(tmp_path):
     assert r["push"]["impulse_ns"] > 0
     assert r["collisions"] == []
     assert all(set(st) >= {"ideal", "executed"} for st in r["footholds"])
+
+
+def test_comparison_reports():
+    """exact_vs_projected reads the projected candidate of each exact adaptation;
+    mode_comparison measures the foothold difference per adaptation and per step."""
+    from types import SimpleNamespace as NS
+
+    from lola.push_recovery import exact_cost_reduction, mode_comparison
+
+    def res(cost, cands=(), x=(0.0, 0.0)):
+        return NS(cost=cost, candidates=cands, foothold_W=np.asarray(x, dtype=float))
+
+    hist = [(0.0, 5, None, None, res(1.0, (("projected", None, 1.5), ("region 0", None, 1.0)))),
+            (0.01, 5, None, None, res(0.2)),  # unconstrained optimum valid: no reduction
+            (0.02, 5, None, None, res(None))]  # no adaptation
+    r = exact_cost_reduction(hist)
+    assert r["instants"] == 2 and r["instants_lower"] == 1 and r["never_higher"]
+    assert r["cost_reduction_max"] == pytest.approx(0.5)
+    assert r["relative_reduction_max"] == pytest.approx(1.0 / 3.0)
+    comp = [(0.0, 5, "projected", res(0, x=(0.1, 0.0)), res(0, x=(0.1, 0.03))),
+            (0.01, 5, "projected", res(0, x=(0.2, 0.0)), res(0, x=(0.16, 0.0))),
+            (0.02, 6, "projected", res(0, x=(0.0, 0.0)), res(0, x=(0.0, 0.0)))]
+    m = mode_comparison(comp)["projected"]
+    assert m["instants"] == 3
+    assert m["foothold_difference_max_m"] == pytest.approx(0.04)
+    assert [s["index"] for s in m["per_step"]] == [5, 6]
+    assert m["per_step"][0]["difference_m"] == pytest.approx(0.04)  # the step's last one
+
+
+def test_shadow_modes_are_recorded_but_not_applied():
+    walk = _walk("{robust: {adaptation: {compare_with: [exact]}}}")
+    from lola.experiment import simulate
+
+    simulate(walk, 1.3)
+    ad = walk.adaptation
+    assert ad.comparisons and all(c[2] == "exact" for c in ad.comparisons)
+    applied = {round(h[0], 3): h[4] for h in ad.history}
+    for t, _, _, a, b in ad.comparisons:
+        assert applied[round(t, 3)] is a  # the recorded applied result is the projected one
+        assert a.mode == "projected" and b.mode == "exact"
