@@ -12,7 +12,6 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from lola.control import nullspace as ns
@@ -24,21 +23,13 @@ from lola.control.collision_avoidance import (
 )
 from lola.control.inverse_kinematics import VelocityIK, VelocityIKConfig, settle, standing_target
 from lola.planning.types import FootState
-from lola.robot.model import add_lola, standing_configuration
+from lola.robot.model import standing_configuration
 from lola.rotations import rpy_to_matrix
 
 #: Joint limits on (they take precedence over the collision avoidance), the momentum and
 #: posture terms off so that the runs isolate the collision avoidance.
 OFF = dict(w_collision=0.0, w_momentum=0.0, w_posture=0.0)
 ON = {**OFF, "w_collision": 3.0}
-
-
-@pytest.fixture(scope="module")
-def plant() -> MultibodyPlant:
-    p = MultibodyPlant(0.0)
-    add_lola(p)
-    p.Finalize()
-    return p
 
 
 @pytest.fixture(scope="module")

@@ -13,7 +13,6 @@ import math
 import numpy as np
 import pytest
 from pydrake.math import RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from lola.control import nullspace as ns
@@ -28,18 +27,10 @@ from lola.control.inverse_kinematics import (
 )
 from lola.geometry.ssv import LineSSV, PointSSV, ssv_distance
 from lola.planning.types import FootState, TaskSpaceSample
-from lola.robot.model import add_lola, standing_configuration
+from lola.robot.model import standing_configuration
 from lola.robot.parameters import JOINT_NAMES
 
 OFF = dict(w_limits=0.0, w_collision=0.0, w_momentum=0.0, w_posture=0.0)
-
-
-@pytest.fixture(scope="module")
-def plant() -> MultibodyPlant:
-    p = MultibodyPlant(0.0)
-    add_lola(p)
-    p.Finalize()
-    return p
 
 
 @pytest.fixture(scope="module")

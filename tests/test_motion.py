@@ -45,13 +45,19 @@ def test_modification_moves_only_the_swing_foot_after_lift_off():
     assert f.x_m == pytest.approx(plan.all_steps[0].x_m + 0.2)
 
 
-def test_after_a_modified_step_the_plan_starts_from_the_landed_foot_and_fades_back():
+def _first_step_modified(delta_L_W):
+    """(plan, its first step's foot, a modification of that step by delta_L_W, the second
+    step's start)."""
     plan = _plan()
     _, lift, touch = plan.step_times(0)
     foot = plan.all_steps[0].foot
     mod = FootstepModification.blend(0, foot, lift, touch, np.zeros(2), np.zeros(2),
-                                     np.zeros(2), np.array([0.35, 0.0]))
-    t1 = float(plan.motion.step_start_times_s[1])
+                                     np.zeros(2), np.asarray(delta_L_W, dtype=float))
+    return plan, foot, mod, float(plan.motion.step_start_times_s[1])
+
+
+def test_after_a_modified_step_the_plan_starts_from_the_landed_foot_and_fades_back():
+    plan, foot, mod, t1 = _first_step_modified([0.35, 0.0])
     new = replan_at_step(plan, mod, t1, horizon_steps=4)
     landed = new.motion.params.initial_right if foot == "right" else new.motion.params.initial_left
     assert landed.x_m == pytest.approx(plan.all_steps[0].x_m + 0.35)
@@ -73,12 +79,7 @@ def test_after_a_modified_step_the_plan_starts_from_the_landed_foot_and_fades_ba
 
 
 def test_with_shift_remaining_the_plan_continues_beside_the_landed_foot():
-    plan = _plan()
-    _, lift, touch = plan.step_times(0)
-    foot = plan.all_steps[0].foot
-    mod = FootstepModification.blend(0, foot, lift, touch, np.zeros(2), np.zeros(2),
-                                     np.zeros(2), np.array([0.2, 0.03]))
-    t1 = float(plan.motion.step_start_times_s[1])
+    plan, _, mod, t1 = _first_step_modified([0.2, 0.03])
     new = replan_at_step(plan, mod, t1, horizon_steps=4, shift_remaining=True)
     for g in range(1, len(plan.all_steps)):  # every later foothold moved with the step
         assert new.all_steps[g].x_m == pytest.approx(plan.all_steps[g].x_m + 0.2)

@@ -183,6 +183,21 @@ class IKDiagnostics:
 
 
 @njit(cache=True)
+def _gram(J):
+    """J J^T (m, m) of J (m, n)."""
+    m, n = J.shape
+    M = np.zeros((m, m))
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(n):
+                s += J[i, k] * J[j, k]
+            M[i, j] = s
+            M[j, i] = s
+    return M
+
+
+@njit(cache=True)
 def _cholesky(M: np.ndarray, shift: float) -> np.ndarray:
     """Lower Cholesky factor of M + shift I (pivots floored at 1e-300)."""
     n = M.shape[0]
@@ -231,14 +246,7 @@ def damped_least_squares(
     Returns (Y (n, k), lambda^2, sigma_min).
     """
     m, n = J.shape
-    M = np.zeros((m, m))
-    for i in range(m):
-        for j in range(i, m):
-            s = 0.0
-            for k in range(n):
-                s += J[i, k] * J[j, k]
-            M[i, j] = s
-            M[j, i] = s
+    M = _gram(J)
     # Smallest eigenvalue of M by inverse iteration (warm start, 3 sweeps).
     scale = 0.0
     for i in range(m):
@@ -515,14 +523,7 @@ def _ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj
 def _jjt_factor(J):
     """Lower Cholesky factor of J J^T + 1e-9 trace(J J^T) I (the minimum-norm map)."""
     m, n = J.shape
-    M = np.zeros((m, m))
-    for i in range(m):
-        for j in range(i, m):
-            s = 0.0
-            for k in range(n):
-                s += J[i, k] * J[j, k]
-            M[i, j] = s
-            M[j, i] = s
+    M = _gram(J)
     tr = 0.0
     for i in range(m):
         tr += M[i, i]
