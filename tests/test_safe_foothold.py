@@ -9,12 +9,14 @@ closure of the valid interior (some point at 1e-7 m around it is strictly valid:
 touching invalid polygons do not count).
 """
 
+import importlib.util
 import logging
 import math
+from pathlib import Path
+import sys
 
 import numpy as np
 import pytest
-from numba import njit
 
 from lola.geometry import ConvexPolygon
 from lola.geometry.safe_foothold import find_safe_foothold, random_scene
@@ -107,55 +109,25 @@ def pack_vertices(polys):
     return V, A, b, n
 
 
-@njit(cache=False)
-def _disk_inside(cx, cy, r, sA, sb, V, A, b, n):
-    """The disk B(c, r) lies in the valid area: inside the search area by r and at least r
-    away from every invalid polygon (exact point-polygon distance)."""
-    for i in range(sb.shape[0]):
-        if sA[i, 0] * cx + sA[i, 1] * cy - sb[i] > -r:
-            return False
-    for k in range(n.shape[0]):
-        worst = -np.inf
-        for i in range(n[k]):
-            worst = max(worst, A[k, i, 0] * cx + A[k, i, 1] * cy - b[k, i])
-        if worst >= r:
-            continue  # an edge line separates by r already
-        if worst <= 0.0:
-            return False  # centre inside the polygon
-        for i in range(n[k]):
-            j = i + 1 if i + 1 < n[k] else 0
-            ax, ay = V[k, i, 0], V[k, i, 1]
-            ex, ey = V[k, j, 0] - ax, V[k, j, 1] - ay
-            t = min(1.0, max(0.0, ((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey)))
-            if (ax + t * ex - cx) ** 2 + (ay + t * ey - cy) ** 2 < r * r:
-                return False
-    return True
+def _benchmark():
+    """experiments/safe_footholds.py as a module: its disk oracle is shared with this test."""
+    spec = importlib.util.spec_from_file_location(
+        "safe_footholds_bench", Path(__file__).resolve().parent.parent / "experiments"
+        / "safe_footholds.py")
+    mod = sys.modules.get(spec.name)
+    if mod is None:
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules[spec.name] = mod  # dataclasses look their module up there
+        spec.loader.exec_module(mod)
+    return mod
 
 
-@njit(cache=False)
-def nearest_disk_centre(px, py, inner, limit, f, r, sA, sb, V, A, b, n):
-    """Smallest |c - p| in [inner, limit] over the points c = p + f (i, j) with B(c, r) in
-    the valid area (inf if none): rings of growing max(|i|, |j|), stopped when no closer
-    can follow. (A disk in the valid area has |c - p| >= d* + r: a valid ``inner``.)"""
-    m = int(math.ceil(limit / f))
-    best = np.inf
-    for ring in range(int(inner / (f * math.sqrt(2.0))), m + 1):
-        if (ring * f) ** 2 >= best:
-            break
-        for j in range(-ring, ring + 1):
-            step = 1 if (j == -ring or j == ring or ring == 0) else 2 * ring
-            i = -ring
-            while i <= ring:
-                d2 = (i * f) ** 2 + (j * f) ** 2
-                if inner * inner <= d2 < best and d2 <= limit * limit and _disk_inside(
-                        px + i * f, py + j * f, r, sA, sb, V, A, b, n):
-                    best = d2
-                i += step
-    return math.sqrt(best)
-
-
+_BENCH = _benchmark()
+#: Smallest |c - p| over disk centres c (grid of spacing f) with B(c, r) in the valid area
+#: (the benchmark's oracle, independent of the methods under test).
+nearest_disk_centre = _BENCH._nearest_disk_centre
 #: Spacing [m] of the grid of candidate disk centres in the sampling-bound checks.
-DISK_GRID_M = 5e-4
+DISK_GRID_M = _BENCH.DISK_GRID_M
 
 
 def sampling_bound_check(x, q, d_ref, search, invalid, h):

@@ -43,7 +43,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from numba import njit
 
-from lola.geometry.polygon import ConvexPolygon, _clip_halfplane, _clip_polygon
+from lola.geometry.polygon import ConvexPolygon, _clip_halfplane, _clip_polygon, _extent
 from lola.geometry.ssv import PackedSSVs
 from lola.robot.parameters import FOOT_OUTLINE_M, REACHABLE_A, REACHABLE_B
 
@@ -333,16 +333,7 @@ def _minkowski(v, n, w, k, out):
         if i >= ni and j >= nj:
             break  # back at the start vertex
     # drop collinear / duplicate vertices (cyclically, as _hull_ccw would)
-    xmin = np.inf
-    xmax = -np.inf
-    ymin = np.inf
-    ymax = -np.inf
-    for q in range(m):
-        xmin = min(xmin, buf[q, 0])
-        xmax = max(xmax, buf[q, 0])
-        ymin = min(ymin, buf[q, 1])
-        ymax = max(ymax, buf[q, 1])
-    ext = max(xmax - xmin, ymax - ymin)
+    ext = _extent(buf, m)
     eps = _REL_TOL * ext * ext
     cnt = 0
     for q in range(m):  # a chain with left turns only (monotone-chain rule)

@@ -346,6 +346,21 @@ def _as_point(x, where: str) -> np.ndarray:
 
 # ===================================================================== numba kernels
 @njit(cache=True)
+def _extent(pts, n):
+    """Largest side of the axis-aligned bounding box of pts[:n] (m)."""
+    xmin = np.inf
+    xmax = -np.inf
+    ymin = np.inf
+    ymax = -np.inf
+    for i in range(n):
+        xmin = min(xmin, pts[i, 0])
+        xmax = max(xmax, pts[i, 0])
+        ymin = min(ymin, pts[i, 1])
+        ymax = max(ymax, pts[i, 1])
+    return max(xmax - xmin, ymax - ymin)
+
+
+@njit(cache=True)
 def _area_centroid(v):
     """Area [m^2] and centroid of the CCW polygon ``v`` (shoelace)."""
     n = v.shape[0]

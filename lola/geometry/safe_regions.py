@@ -60,6 +60,7 @@ from lola.geometry.polygon import (
     _area_centroid,
     _clip_halfplane,
     _closest_on_segment,
+    _extent,
 )
 
 __all__ = [
@@ -181,16 +182,7 @@ def _clean_convex(src, n, dst):
     vertices (same relative tolerance as ConvexPolygon). Returns the vertex count."""
     if n < 3:
         return 0
-    xmin = np.inf
-    xmax = -np.inf
-    ymin = np.inf
-    ymax = -np.inf
-    for i in range(n):
-        xmin = min(xmin, src[i, 0])
-        xmax = max(xmax, src[i, 0])
-        ymin = min(ymin, src[i, 1])
-        ymax = max(ymax, src[i, 1])
-    ext = max(xmax - xmin, ymax - ymin)
+    ext = _extent(src, n)
     eps = 1e-12 * ext * ext
     m = n
     for i in range(n):
