@@ -17,57 +17,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-import numpy as np  # noqa: E402
-
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
     add_common_arguments, linger, simulate, start_meshcat, walk_report, write_outputs)
-
-
-def landed_footholds(walk, settle_s: float = 0.1) -> list[dict]:
-    """Where each planned step really landed: the true sole pose of its foot (monitor)
-    ``settle_s`` after its planned touch-down, and the error to the planned foothold."""
-    m = walk.monitor
-    t = np.asarray(m.t)
-    motion = walk.ideal_motion.motion
-    out = []
-    for i, (f, t_td) in enumerate(zip(walk.walking_parameters.steps, motion.step_end_times_s)):
-        k = int(np.searchsorted(t, float(t_td) + settle_s))
-        if k >= len(t):
-            break
-        x, y, _, _, _, yaw = m.soles[f.foot][k]
-        out.append({"index": i, "foot": f.foot, "x": float(x), "y": float(y),
-                    "yaw": float(yaw),
-                    "error_m": float(np.hypot(x - f.x_m, y - f.y_m)),
-                    "yaw_error_rad": float(np.angle(np.exp(1j * (yaw - f.yaw_rad))))})
-    return out
-
-
-def leg_distance_summary(walk) -> dict:
-    """The smallest left-right leg SSV distance of the true state (monitor), split by gait
-    phase of the plan: single support (a swing in progress), double support while
-    walking, and standing before the first / after the last step; and per step (its
-    swing)."""
-    m = walk.monitor
-    t = np.asarray(m.t)
-    d = np.asarray(m.leg_distance_m)
-    motion = walk.ideal_motion.motion
-    if not len(t):
-        return {}
-    phases = [motion.gait_phase(float(x)) for x in t]
-    swing = np.array([p[3] is not None for p in phases])
-    step = np.array([p[1] for p in phases])
-    t_first, t_last = float(motion.step_start_times_s[0]), float(motion.step_end_times_s[-1])
-    walking = (t >= t_first) & (t <= t_last)
-
-    def low(mask):
-        return float(d[mask].min()) if np.any(mask) else None
-
-    return {"min_m": float(d.min()), "single_support_min_m": low(swing),
-            "double_support_walking_min_m": low(walking & ~swing),
-            "standing_min_m": low(~walking),
-            "per_step_swing_min_m": [low(swing & (step == k))
-                                     for k in range(len(motion.step_end_times_s))]}
 
 
 def main(argv=None) -> int:
@@ -125,9 +77,6 @@ def main(argv=None) -> int:
         duration = min(duration, 5.0)
     sim = simulate(walk, duration, record=meshcat is not None)
     report = walk_report(walk, sim)
-    report["leg_distance"] = leg_distance_summary(walk)
-    report["landed"] = landed_footholds(walk)
-    report["max_landing_error_m"] = max((s["error_m"] for s in report["landed"]), default=None)
     report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
                           "step_length_m": w.step_length_m,
                           "contact_force_control": scenario.local_control.contact_force_control.enabled,

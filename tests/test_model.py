@@ -14,9 +14,7 @@ from pydrake.multibody.plant import (
     MultibodyPlant,
     MultibodyPlantConfig,
 )
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from lola.robot import make_model
 from lola.robot import parameters as P
@@ -25,7 +23,6 @@ from lola.robot.model import (
     actuated_joint_positions,
     add_ground,
     add_lola,
-    desired_state,
     foot_centre_in_sole_m,
     lola_joint_names,
     model_directory,
@@ -239,20 +236,11 @@ def test_sole_contact_fallback(tmp_path, caplog):
 
 
 def test_stands_one_second_with_sap():
-    builder = DiagramBuilder()
-    plant, _ = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback",
-                             discrete_contact_approximation="sap"), builder)
-    instance = add_lola(plant)
-    add_ground(plant)
-    plant.Finalize()
-    q0 = standing_configuration(plant)
-    source = builder.AddSystem(ConstantVectorSource(desired_state(plant, q0, instance)))
-    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(instance))
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
+    from lola.robot.sole_identification import build_standing_sim
+
+    sim = build_standing_sim(time_step_s=1e-3, approximation="sap")
+    plant, instance, q0, simulator = sim.plant, sim.instance, sim.q0, sim.simulator
     pctx = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    plant.SetPositions(pctx, q0)
     simulator.AdvanceTo(1.0)
     q = plant.GetPositions(pctx)
     base = plant.GetBodyByName(P.BASE_BODY, instance)

@@ -43,7 +43,13 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 from numba import njit
 
-from lola.geometry.polygon import ConvexPolygon, _clip_halfplane, _clip_polygon, _extent
+from lola.geometry.polygon import (
+    ConvexPolygon,
+    _clip_halfplane,
+    _clip_polygon,
+    _extent,
+    _hull_ccw,
+)
 from lola.geometry.ssv import PackedSSVs
 from lola.robot.parameters import FOOT_OUTLINE_M, REACHABLE_A, REACHABLE_B
 
@@ -86,56 +92,6 @@ _REL_TOL = 1e-12  # relative collinearity/area tolerance (as in lola.geometry.po
 
 
 # ============================================================================ kernels
-@njit(cache=True)
-def _hull_ccw(pts, n, out):
-    """Convex hull (Andrew's monotone chain) of ``pts[:n]`` into ``out``, counter-clockwise,
-    collinear and duplicate points dropped (tolerance relative to the squared extent).
-    Returns the vertex count (< 3 for a degenerate set). ``out`` needs n + 1 rows."""
-    if n == 0:
-        return 0
-    # lexicographic (x, y) insertion sort on a copy: n is small (<= a few hundred)
-    p = pts[:n].copy()
-    for i in range(1, n):
-        x = p[i, 0]
-        y = p[i, 1]
-        j = i - 1
-        while j >= 0 and (p[j, 0] > x or (p[j, 0] == x and p[j, 1] > y)):
-            p[j + 1, 0] = p[j, 0]
-            p[j + 1, 1] = p[j, 1]
-            j -= 1
-        p[j + 1, 0] = x
-        p[j + 1, 1] = y
-    ext = max(p[n - 1, 0] - p[0, 0], np.max(p[:, 1]) - np.min(p[:, 1]))
-    eps = _REL_TOL * ext * ext
-    m = 0
-    for i in range(n):  # lower chain
-        while m >= 2:
-            cr = (out[m - 1, 0] - out[m - 2, 0]) * (p[i, 1] - out[m - 2, 1]) - (
-                out[m - 1, 1] - out[m - 2, 1]
-            ) * (p[i, 0] - out[m - 2, 0])
-            if cr <= eps:
-                m -= 1
-            else:
-                break
-        out[m, 0] = p[i, 0]
-        out[m, 1] = p[i, 1]
-        m += 1
-    lower = m + 1
-    for i in range(n - 2, -1, -1):  # upper chain
-        while m >= lower:
-            cr = (out[m - 1, 0] - out[m - 2, 0]) * (p[i, 1] - out[m - 2, 1]) - (
-                out[m - 1, 1] - out[m - 2, 1]
-            ) * (p[i, 0] - out[m - 2, 0])
-            if cr <= eps:
-                m -= 1
-            else:
-                break
-        out[m, 0] = p[i, 0]
-        out[m, 1] = p[i, 1]
-        m += 1
-    return m - 1 if m > 1 else m  # the last point repeats the first
-
-
 @njit(cache=True)
 def _area(v, n):
     """Signed (ccw positive) area of the polygon ``v[:n]`` [m^2]."""

@@ -40,62 +40,63 @@ def _as_points(vertices) -> np.ndarray:
 
 
 def _convex_hull_ccw(pts: np.ndarray) -> np.ndarray:
-    """Convex hull (Andrew's monotone chain), counter-clockwise, collinear/duplicate
-    points removed (with a tolerance relative to the squared extent of ``pts``)."""
+    """Convex hull (Andrew's monotone chain, :func:`_hull_ccw`), counter-clockwise,
+    collinear/duplicate points removed (with a tolerance relative to the squared extent of
+    ``pts``)."""
     pts = np.ascontiguousarray(pts, dtype=float)
-    hull, n_distinct = _hull_kernel(pts, _REL_COLLINEAR_TOL)
-    if n_distinct < 3:
-        raise ValueError(
-            f"ConvexPolygon: need at least 3 distinct points, got {n_distinct} distinct"
-        )
-    if len(hull) < 3:
+    out = np.empty((pts.shape[0] + 1, 2))
+    m = _hull_ccw(pts, pts.shape[0], out)
+    if m < 3:
+        n_distinct = len(np.unique(pts, axis=0))
+        if n_distinct < 3:
+            raise ValueError(
+                f"ConvexPolygon: need at least 3 distinct points, got {n_distinct} distinct"
+            )
         raise ValueError("ConvexPolygon: all points are collinear (zero area)")
-    return hull
+    return out[:m].copy()
 
 
 @njit(cache=True)
-def _hull_kernel(pts, rel_tol):
-    """Monotone-chain hull of ``pts`` (m, 2): (CCW hull vertices, number of distinct
-    points). Starts at the lexicographically smallest point."""
-    m = pts.shape[0]
-    o1 = np.argsort(pts[:, 1], kind="mergesort")
-    o2 = np.argsort(pts[o1, 0], kind="mergesort")
-    order = o1[o2]
-    srt = np.empty((m, 2))
-    n = 0
-    for k in range(m):
-        p = pts[order[k]]
-        if n > 0 and p[0] == srt[n - 1, 0] and p[1] == srt[n - 1, 1]:
-            continue
-        srt[n, 0] = p[0]
-        srt[n, 1] = p[1]
-        n += 1
-    out = np.empty((2 * n + 1, 2))
-    if n < 3:
-        return out[:0], n
-    ext = max(np.max(srt[:n, 0]) - np.min(srt[:n, 0]), np.max(srt[:n, 1]) - np.min(srt[:n, 1]))
-    eps = rel_tol * ext * ext
-    h = 0
-    for half in range(2):
-        start = h
-        for kk in range(n):
-            k = kk if half == 0 else n - 1 - kk
-            px = srt[k, 0]
-            py = srt[k, 1]
-            while h - start >= 2:
-                ox = out[h - 2, 0]
-                oy = out[h - 2, 1]
-                ax = out[h - 1, 0]
-                ay = out[h - 1, 1]
-                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= eps:
-                    h -= 1
+def _hull_ccw(pts, n, out):
+    """Convex hull (Andrew's monotone chain) of ``pts[:n]`` into ``out``, counter-clockwise,
+    collinear and duplicate points dropped (tolerance relative to the squared extent).
+    Returns the vertex count (< 3 for a degenerate set). ``out`` needs n + 1 rows."""
+    if n == 0:
+        return 0
+    # lexicographic (x, y) insertion sort on a copy: n is small (<= a few hundred)
+    p = pts[:n].copy()
+    for i in range(1, n):
+        x = p[i, 0]
+        y = p[i, 1]
+        j = i - 1
+        while j >= 0 and (p[j, 0] > x or (p[j, 0] == x and p[j, 1] > y)):
+            p[j + 1, 0] = p[j, 0]
+            p[j + 1, 1] = p[j, 1]
+            j -= 1
+        p[j + 1, 0] = x
+        p[j + 1, 1] = y
+    ext = max(p[n - 1, 0] - p[0, 0], np.max(p[:, 1]) - np.min(p[:, 1]))
+    eps = _REL_COLLINEAR_TOL * ext * ext
+    m = 0
+    lower = 2  # the lower chain keeps at least two points; the upper one starts after it
+    for chain in range(2):
+        for kk in range(n if chain == 0 else n - 1):
+            i = kk if chain == 0 else n - 2 - kk
+            while m >= lower:
+                cr = (out[m - 1, 0] - out[m - 2, 0]) * (p[i, 1] - out[m - 2, 1]) - (
+                    out[m - 1, 1] - out[m - 2, 1]
+                ) * (p[i, 0] - out[m - 2, 0])
+                if cr <= eps:
+                    m -= 1
                 else:
                     break
-            out[h, 0] = px
-            out[h, 1] = py
-            h += 1
-        h -= 1  # the last point of each chain starts the other one
-    return out[:h].copy(), n
+            out[m, 0] = p[i, 0]
+            out[m, 1] = p[i, 1]
+            m += 1
+        lower = m + 1
+    return m - 1 if m > 1 else m  # the last point repeats the first
+
+
 
 
 def _signed_area(v: np.ndarray) -> float:

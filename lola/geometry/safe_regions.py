@@ -324,15 +324,8 @@ def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut):
 
 @njit(cache=True)
 def _in_regions(px, py, RA, Rb, Rn, R):
-    for r in range(R):
-        inside = True
-        for i in range(Rn[r]):
-            if RA[r, i, 0] * px + RA[r, i, 1] * py > Rb[r, i]:
-                inside = False
-                break
-        if inside:
-            return True
-    return False
+    """True if p is inside (or on) some region."""
+    return _in_regions_margin(px, py, RA, Rb, Rn, R, 0.0)
 
 
 @njit(cache=True)

@@ -553,33 +553,40 @@ def synthetic_stepping_trajectories(
 
 
 # ================================================================== numba kernels
+@njit(cache=True, error_model="numpy", inline="always")
+def _sample_stage(t0, dt_grid, r, v, a, ground, t, S, G, row):
+    """Write the trajectories at time t (linear interpolation, clamped to the grid) into
+    S[row] (points, (p, v, a), xyz) and G[row] (ground height per foot)."""
+    n = r.shape[1]
+    x = (t - t0) / dt_grid
+    k = int(math.floor(x))
+    if k < 0:
+        k = 0
+    elif k > n - 2:
+        k = n - 2
+    w = x - k
+    if w < 0.0:
+        w = 0.0
+    elif w > 1.0:
+        w = 1.0
+    w0 = 1.0 - w
+    for i in range(_NPTS):
+        for c in range(3):
+            S[row, i, 0, c] = w0 * r[i, k, c] + w * r[i, k + 1, c]
+            S[row, i, 1, c] = w0 * v[i, k, c] + w * v[i, k + 1, c]
+            S[row, i, 2, c] = w0 * a[i, k, c] + w * a[i, k + 1, c]
+    for f in range(2):
+        G[row, f] = w0 * ground[f, k] + w * ground[f, k + 1]
+
+
 @njit(cache=True, error_model="numpy")
 def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
     """Stage samples at t_start + j dt / 2, j = 0..n_half-1: S[j, point, (p, v, a), xyz],
     G[j, foot]. Linear interpolation, clamped to the grid."""
-    n = r.shape[1]
     S = np.empty((n_half, _NPTS, 3, 3))
     G = np.empty((n_half, 2))
     for j in range(n_half):
-        x = (t_start + 0.5 * dt * j - t0) / dt_grid
-        k = int(math.floor(x))
-        if k < 0:
-            k = 0
-        elif k > n - 2:
-            k = n - 2
-        w = x - k
-        if w < 0.0:
-            w = 0.0
-        elif w > 1.0:
-            w = 1.0
-        w0 = 1.0 - w
-        for i in range(_NPTS):
-            for c in range(3):
-                S[j, i, 0, c] = w0 * r[i, k, c] + w * r[i, k + 1, c]
-                S[j, i, 1, c] = w0 * v[i, k, c] + w * v[i, k + 1, c]
-                S[j, i, 2, c] = w0 * a[i, k, c] + w * a[i, k + 1, c]
-        for f in range(2):
-            G[j, f] = w0 * ground[f, k] + w * ground[f, k + 1]
+        _sample_stage(t0, dt_grid, r, v, a, ground, t_start + 0.5 * dt * j, S, G, j)
     return S, G
 
 
@@ -644,19 +651,13 @@ def _support_share(total_force, weight, bil):
 
 
 # ------------------------------------------------------------ landing compensation
-def swing_weight(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float) -> np.ndarray:
-    """The controller's landing-compensation weight of a swinging foot: 0 at lift-off,
-    rising linearly to 1 at mid-swing (``lola.systems.local_control``)."""
-    half = max(0.5 * (t_touchdown_s - t_liftoff_s), 1e-6)
-    return np.clip((np.asarray(t_s, dtype=float) - t_liftoff_s) / half, 0.0, 1.0)
-
-
 def landing_compensation_angles(trajectories: "PredictionTrajectories", t_s: np.ndarray,
                                 inclination_rad, weights, leak_time_constant_s: float
                                 ) -> np.ndarray:
     """Rotation angles θ[j, f, d] (rad) of foot f's points about the stance foot in the
     plane of direction d at the times ``t_s[j]``: during a swing ``w_d s(t) φ_d`` (the
-    inclination taken constant over the horizon, s the :func:`swing_weight`), decaying as
+    inclination taken constant over the horizon, s the controller's swing weight: 0 at
+    lift-off rising linearly to 1 at mid-swing, ``lola.systems.local_control``), decaying as
     ``exp(-(t - t_td) / τ)`` after its touch-down; 0 for a foot on the ground since
     before the data."""
     tr = trajectories
@@ -851,30 +852,11 @@ def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf):
 def _planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, base, basis, mod_foot,
                  mb, mf):
     """:func:`_planar_coeffs` fused with :func:`_resample` (no intermediate stage samples)."""
-    n = r.shape[1]
     S = np.empty((1, _NPTS, 3, 3))
     G = np.empty((1, 2))
     D = np.empty((2, n_half, _D_SIZE))
     for j in range(n_half):
-        x = (t_start + 0.5 * dt * j - t0) / dt_grid
-        k = int(math.floor(x))
-        if k < 0:
-            k = 0
-        elif k > n - 2:
-            k = n - 2
-        w = x - k
-        if w < 0.0:
-            w = 0.0
-        elif w > 1.0:
-            w = 1.0
-        w0 = 1.0 - w
-        for i in range(_NPTS):
-            for c in range(3):
-                S[0, i, 0, c] = w0 * r[i, k, c] + w * r[i, k + 1, c]
-                S[0, i, 1, c] = w0 * v[i, k, c] + w * v[i, k + 1, c]
-                S[0, i, 2, c] = w0 * a[i, k, c] + w * a[i, k + 1, c]
-        for f in range(2):
-            G[0, f] = w0 * ground[f, k] + w * ground[f, k + 1]
+        _sample_stage(t0, dt_grid, r, v, a, ground, t_start + 0.5 * dt * j, S, G, 0)
         _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D)
     return D
 
@@ -1218,50 +1200,29 @@ def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, 
     h = 0.5 * dt
     w = dt / 6.0
     a0, a1, a2 = spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par)
-    # accumulate the RK4 combination in out while forming the stage states in y
-    out[0] = x[3]
-    out[1] = x[4]
-    out[2] = x[5]
+    # RK4: out accumulates k1 + 2 k2 + 2 k3 (+ k4 at the end) while y holds the stage state
+    for i in range(3):
+        out[i] = x[3 + i]
     out[3] = a0
     out[4] = a1
     out[5] = a2
+    for stage in range(3):  # stages 2 and 3 at the half step, stage 4 at the full step
+        step = h if stage < 2 else dt
+        for i in range(3):
+            y[i] = x[i] + step * (x[3 + i] if stage == 0 else y[3 + i])
+        y[3] = x[3] + step * a0
+        y[4] = x[4] + step * a1
+        y[5] = x[5] + step * a2
+        a0, a1, a2 = spatial_rhs(y, j + (1 if stage < 2 else 2), dLx, dLy, S, G, base,
+                                 basis, mod_foot, par)
+        if stage < 2:
+            for i in range(3):
+                out[i] += 2.0 * y[3 + i]
+            out[3] += 2.0 * a0
+            out[4] += 2.0 * a1
+            out[5] += 2.0 * a2
     for i in range(3):
-        y[i] = x[i] + h * x[3 + i]
-    y[3] = x[3] + h * a0
-    y[4] = x[4] + h * a1
-    y[5] = x[5] + h * a2
-    a0, a1, a2 = spatial_rhs(y, j + 1, dLx, dLy, S, G, base, basis, mod_foot, par)
-    v0, v1, v2 = y[3], y[4], y[5]
-    out[0] += 2.0 * v0
-    out[1] += 2.0 * v1
-    out[2] += 2.0 * v2
-    out[3] += 2.0 * a0
-    out[4] += 2.0 * a1
-    out[5] += 2.0 * a2
-    y[0] = x[0] + h * v0
-    y[1] = x[1] + h * v1
-    y[2] = x[2] + h * v2
-    y[3] = x[3] + h * a0
-    y[4] = x[4] + h * a1
-    y[5] = x[5] + h * a2
-    a0, a1, a2 = spatial_rhs(y, j + 1, dLx, dLy, S, G, base, basis, mod_foot, par)
-    v0, v1, v2 = y[3], y[4], y[5]
-    out[0] += 2.0 * v0
-    out[1] += 2.0 * v1
-    out[2] += 2.0 * v2
-    out[3] += 2.0 * a0
-    out[4] += 2.0 * a1
-    out[5] += 2.0 * a2
-    y[0] = x[0] + dt * v0
-    y[1] = x[1] + dt * v1
-    y[2] = x[2] + dt * v2
-    y[3] = x[3] + dt * a0
-    y[4] = x[4] + dt * a1
-    y[5] = x[5] + dt * a2
-    a0, a1, a2 = spatial_rhs(y, j + 2, dLx, dLy, S, G, base, basis, mod_foot, par)
-    out[0] = x[0] + w * (out[0] + y[3])
-    out[1] = x[1] + w * (out[1] + y[4])
-    out[2] = x[2] + w * (out[2] + y[5])
+        out[i] = x[i] + w * (out[i] + y[3 + i])
     out[3] = x[3] + w * (out[3] + a0)
     out[4] = x[4] + w * (out[4] + a1)
     out[5] = x[5] + w * (out[5] + a2)

@@ -14,6 +14,7 @@ import numpy as np  # noqa: E402
 from lola.rotations import rpy_to_matrix  # noqa: E402
 from lola.stabilization.observer import inclinations_from_orientation  # noqa: E402
 from lola.visualization.ground_plots import plot_ground_polygons  # noqa: E402
+from lola.visualization.walk_plots import save_figure  # noqa: E402
 
 FOOT_COLORS = {"right": "tab:blue", "left": "tab:red"}
 
@@ -48,11 +49,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
     a1.set_ylabel("inclination error [deg]")
     a1.set_xlabel("t [s]")
     a1.legend(fontsize=8)
-    fig.tight_layout()
-    p = out / "fig14_push_inclination.png"
-    fig.savefig(p, dpi=130)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, out / "fig14_push_inclination.png"))
 
     # Fig. 15: foot x trajectories, ideal and adapted (and measured).
     fig, ax = plt.subplots(figsize=(9, 4.5))
@@ -69,11 +66,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
     ax.set_ylabel("foot x [m]")
     ax.legend(fontsize=8, ncol=3)
     ax.set_title("Foot trajectories (x): ideal, adapted, measured")
-    fig.tight_layout()
-    p = out / "fig15_foot_x.png"
-    fig.savefig(p, dpi=130)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, out / "fig15_foot_x.png"))
 
     # Fig. 16/17: each modified step's ground polygons.
     regions = walk.safe_regions.history if walk.safe_regions is not None else {}
@@ -102,11 +95,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
                                  title=f"step {k} ({sr.foot} foot)")
         for ax in list(axes.flat)[n:]:
             ax.axis("off")
-        fig.tight_layout()
-        p = out / "fig16_step_polygons.png"
-        fig.savefig(p, dpi=130)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(save_figure(fig, out / "fig16_step_polygons.png"))
 
     # Fig. 20: delta L_x before and after the safe-region constraint.
     hist = walk.adaptation.history if walk.adaptation is not None else []
@@ -127,11 +116,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
             ax.legend(fontsize=8)
         axes[1].set_xlabel("t [s]")
         axes[0].set_title("Footstep modification before and after the collision check")
-        fig.tight_layout()
-        p = out / "fig20_delta_L.png"
-        fig.savefig(p, dpi=130)
-        plt.close(fig)
-        paths.append(p)
+        paths.append(save_figure(fig, out / "fig20_delta_L.png"))
     return paths
 
 

@@ -12,6 +12,14 @@ import numpy as np  # noqa: E402
 
 from lola.robot.parameters import FOOT_OUTLINE_M  # noqa: E402
 
+
+def save_figure(fig, path: Path) -> Path:
+    """Lay out, write (130 dpi) and close ``fig``; returns ``path``."""
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path
+
 FOOT_COLORS = {"right": "tab:blue", "left": "tab:red"}
 
 
@@ -49,11 +57,7 @@ def plot_walk(walk, out_dir: Path) -> list[Path]:
     ax.set_ylabel("y [m]")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("Footholds (blue right, red left), CoM and CoP")
-    fig.tight_layout()
-    p = out_dir / "walk_xy.png"
-    fig.savefig(p, dpi=130)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, out_dir / "walk_xy.png"))
 
     fig, axes = plt.subplots(3, 1, figsize=(9, 8), sharex=True)
     rpy = np.asarray(m.rpy_WB)
@@ -75,9 +79,5 @@ def plot_walk(walk, out_dir: Path) -> list[Path]:
     axes[2].set_ylabel("sole height [m]")
     axes[2].set_xlabel("t [s]")
     axes[2].legend(fontsize=8)
-    fig.tight_layout()
-    p = out_dir / "walk_time.png"
-    fig.savefig(p, dpi=130)
-    plt.close(fig)
-    paths.append(p)
+    paths.append(save_figure(fig, out_dir / "walk_time.png"))
     return paths
