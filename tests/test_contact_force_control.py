@@ -67,3 +67,29 @@ def test_kernel_off_gives_zero():
                         np.stack([np.eye(3)] * 2), np.ones(2, dtype=bool), np.zeros((2, 6)),
                         np.zeros(2), np.zeros(2), 500.0, np.zeros(2))[0]
     np.testing.assert_array_equal(out, np.zeros(10))
+
+
+@pytest.mark.parametrize("cop_x_m", [0.0, 0.12, -0.08])
+def test_landing_compensation_pivots_about_the_stance_cop(cop_x_m):
+    """A robot leaning forward by phi pivots about its stance foot's CoP (on the toe when it
+    leans on it): the swing target, rotated back about that point, lands where planned on
+    the ground once the whole robot is rotated by phi about it."""
+    from lola.rotations import rotation_vector_to_matrix
+
+    phi = 0.1
+    cfg = replace(ContactForceControlConfig(), landing_compensation=True,
+                  landing_compensation_axes=[1.0, 1.0], landing_time_constant_s=1e-3)
+    fz = 580.0
+    p_S = {"right": np.array([0.0, -0.09, 0.0]), "left": np.array([0.05, 0.09, 0.0])}
+    R_S = {s: np.eye(3) for s in SIDES}
+    wrench = {"right": np.array([0.0, -cop_x_m * fz, 0.0, 0.0, 0.0, fz]),
+              "left": np.zeros(6)}
+    state, _ = update_contact_force_control(
+        ContactForceControlState.zero(), cfg, 1e-3, p_WCoP_ref=p_S["right"], p_WS=p_S,
+        R_WS=R_S, planned_contact={"right": True, "left": False}, measured_wrench_S=wrench,
+        inclination_rad=np.array([0.0, phi]), inclination_rate_rad_per_s=np.zeros(2),
+        total_normal_force_N=fz, swing_weight={"right": 0.0, "left": 1.0})
+    pivot = p_S["right"] + np.array([cop_x_m, 0.0, 0.0])
+    commanded = p_S["left"] + state.position_m["left"]
+    landed = pivot + rotation_vector_to_matrix([0.0, phi, 0.0]) @ (commanded - pivot)
+    np.testing.assert_allclose(landed, p_S["left"], atol=1e-9)

@@ -186,6 +186,22 @@ def _achievable_torque(fz_N: float, margin_m: float) -> tuple[np.ndarray, np.nda
     return np.array([y_lo * f, -x_hi * f]), np.array([y_hi * f, -x_lo * f])
 
 
+def stance_pivot_W(p_WS, R_WS, wrench_S, contact_threshold_N: float) -> np.ndarray:
+    """The point the tilted robot pivots about: the stance foot's measured CoP (from its
+    sensor wrench [tau; f] about the sole origin, clipped to the sole outline), on the
+    desired sole pose; the sole origin when the foot carries less than the threshold or
+    the wrench is not finite. A robot leaning on its toe pivots about the toe, not the
+    sole origin: rotating about the origin would land the swing foot too high."""
+    p = np.asarray(p_WS, dtype=float).reshape(3)
+    w = np.asarray(wrench_S, dtype=float).reshape(6)
+    if not np.all(np.isfinite(w)) or w[5] <= contact_threshold_N:
+        return p.copy()
+    lo, hi = FOOT_OUTLINE_M.min(axis=0), FOOT_OUTLINE_M.max(axis=0)
+    cop_S = np.array([np.clip(-w[1] / w[5], lo[0], hi[0]),
+                      np.clip(w[0] / w[5], lo[1], hi[1]), 0.0])
+    return p + np.asarray(R_WS, dtype=float).reshape(3, 3) @ cop_S
+
+
 def update_contact_force_control(
     state: ContactForceControlState,
     config: ContactForceControlConfig,
@@ -205,7 +221,8 @@ def update_contact_force_control(
 
     measured_wrench_S: {side: (6,) [tau; f] about the sole origin in the sole frame}.
     R_WS: desired sole orientations (to express the measured wrenches in W axes).
-    swing_weight: {side: 0..1} weight of the landing compensation of a swinging foot.
+    swing_weight: {side: 0..1} weight of the landing compensation of a swinging foot
+    (its target rotates about the stance foot's measured CoP, :func:`stance_pivot_W`).
     """
     if not config.enabled:
         return ContactForceControlState.zero(), {}
@@ -239,7 +256,8 @@ def update_contact_force_control(
             theta = -w * np.clip(incl, -config.max_landing_rotation_rad,
                                  config.max_landing_rotation_rad)
             theta = theta * np.asarray(config.landing_compensation_axes, dtype=float)
-            rel = np.asarray(p_WS[s], dtype=float) - np.asarray(p_WS[other], dtype=float)
+            rel = np.asarray(p_WS[s], dtype=float) - stance_pivot_W(
+                p_WS[other], R_WS[other], measured_wrench_S[other], config.contact_threshold_N)
             p_target = rotation_vector_to_matrix([theta[0], theta[1], 0.0]) @ rel - rel
             a = min(1.0, dt_s / config.landing_time_constant_s)
             r = state.rotation_rad[s] + a * (theta - state.rotation_rad[s])
@@ -380,9 +398,20 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
             th1 = -w * min(max(incl[1], -c[14]), c[14]) * c[13]
             theta3 = np.array([th0, th1, 0.0])
             Rt = _rotation_vector_to_matrix(theta3)
+            # pivot: the stance foot's measured CoP (stance_pivot_W)
+            cop0 = 0.0
+            cop1 = 0.0
+            fzo = wrench_S[other, 5]
+            ok = fzo > c[9]
+            for i in range(6):
+                ok = ok and math.isfinite(wrench_S[other, i])
+            if ok:
+                cop0 = min(max(-wrench_S[other, 1] / fzo, c[16]), c[18])
+                cop1 = min(max(wrench_S[other, 0] / fzo, c[17]), c[19])
             rel = np.empty(3)
             for i in range(3):
-                rel[i] = p_S[k, i] - p_S[other, i]
+                rel[i] = p_S[k, i] - (p_S[other, i] + R_S[other, i, 0] * cop0
+                                      + R_S[other, i, 1] * cop1)
             a = min(1.0, dt / c[15])
             for i in range(3):
                 pt = Rt[i, 0] * rel[0] + Rt[i, 1] * rel[1] + Rt[i, 2] * rel[2] - rel[i]
