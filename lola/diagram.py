@@ -113,6 +113,9 @@ class AdaptationSettings:
     #: above this ratio of the previous call's (0: whenever the cost is above the scan
     #: threshold of AdaptationConfig).
     rescan_cost_ratio: float = 2.0
+    #: A step that lands sooner than this is not modified any more (the next one is): the
+    #: foot cannot follow a late jump of the target.
+    min_time_to_touchdown_s: float = 0.05
     #: Modes also run at every update on the same inputs, recorded for the report's
     #: comparison only (e.g. [projected] in a penalty run).
     compare_with: list[str] = field(default_factory=list)
@@ -414,6 +417,7 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
                                            tuple(a.terminal_weights)),
                          penalty_weight_per_m2=a.penalty_weight_per_m2,
                          rescan_cost_ratio=a.rescan_cost_ratio,
+                         min_time_to_touchdown_s=a.min_time_to_touchdown_s,
                          delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
                                            tuple(a.delta_L_y_limits_m))),
         ideal.initial_plan, regions.compute(ideal.initial_plan, env)))

@@ -69,11 +69,13 @@ def test_kernel_off_gives_zero():
     np.testing.assert_array_equal(out, np.zeros(10))
 
 
-@pytest.mark.parametrize("cop_x_m", [0.0, 0.12, -0.08])
-def test_landing_compensation_pivots_about_the_stance_cop(cop_x_m):
-    """A robot leaning forward by phi pivots about its stance foot's CoP (on the toe when it
-    leans on it): the swing target, rotated back about that point, lands where planned on
-    the ground once the whole robot is rotated by phi about it."""
+@pytest.mark.parametrize("cop_x_m, r_pitch", [(0.0, 0.0), (0.12, 0.0), (-0.08, 0.0),
+                                              (0.05, -0.1), (0.12, -0.04)])
+def test_landing_compensation_lands_where_planned_on_the_tilted_robot(cop_x_m, r_pitch):
+    """The real robot is the commanded one (upper body upright, stance sole rotated by its
+    modification r about its origin) moved rigidly so that the stance foot meets the real
+    one, tilted by alpha = phi + r about its CoP (flat when r = -phi; on its toe when it
+    leans there). The swing target lands where planned on that robot."""
     from lola.rotations import rotation_vector_to_matrix
 
     phi = 0.1
@@ -84,12 +86,17 @@ def test_landing_compensation_pivots_about_the_stance_cop(cop_x_m):
     R_S = {s: np.eye(3) for s in SIDES}
     wrench = {"right": np.array([0.0, -cop_x_m * fz, 0.0, 0.0, 0.0, fz]),
               "left": np.zeros(6)}
+    start = ContactForceControlState.zero()
+    start.rotation_rad["right"] = np.array([0.0, r_pitch])
     state, _ = update_contact_force_control(
-        ContactForceControlState.zero(), cfg, 1e-3, p_WCoP_ref=p_S["right"], p_WS=p_S,
+        start, cfg, 1e-3, p_WCoP_ref=p_S["right"], p_WS=p_S,
         R_WS=R_S, planned_contact={"right": True, "left": False}, measured_wrench_S=wrench,
         inclination_rad=np.array([0.0, phi]), inclination_rate_rad_per_s=np.zeros(2),
         total_normal_force_N=fz, swing_weight={"right": 0.0, "left": 1.0})
     pivot = p_S["right"] + np.array([cop_x_m, 0.0, 0.0])
     commanded = p_S["left"] + state.position_m["left"]
-    landed = pivot + rotation_vector_to_matrix([0.0, phi, 0.0]) @ (commanded - pivot)
+    # commanded stance sole back to flat (about its origin), then tilted by alpha about the CoP
+    flat = p_S["right"] + rotation_vector_to_matrix([0.0, -r_pitch, 0.0]) @ (
+        commanded - p_S["right"])
+    landed = pivot + rotation_vector_to_matrix([0.0, phi + r_pitch, 0.0]) @ (flat - pivot)
     np.testing.assert_allclose(landed, p_S["left"], atol=1e-9)

@@ -256,9 +256,20 @@ def update_contact_force_control(
             theta = -w * np.clip(incl, -config.max_landing_rotation_rad,
                                  config.max_landing_rotation_rad)
             theta = theta * np.asarray(config.landing_compensation_axes, dtype=float)
-            rel = np.asarray(p_WS[s], dtype=float) - stance_pivot_W(
-                p_WS[other], R_WS[other], measured_wrench_S[other], config.contact_threshold_N)
-            p_target = rotation_vector_to_matrix([theta[0], theta[1], 0.0]) @ rel - rel
+            # The real robot is the commanded one moved rigidly so that the commanded
+            # stance foot (rotated by its modification r about its sole origin) meets the
+            # real one, tilted by alpha = phi + r about its pivot. The target undoes both.
+            axes = np.asarray(config.landing_compensation_axes, dtype=float)
+            r_st = w * axes * state.rotation_rad[other]
+            p_plan = np.asarray(p_WS[s], dtype=float)
+            p_so = np.asarray(p_WS[other], dtype=float)
+            pivot = stance_pivot_W(p_so, R_WS[other], measured_wrench_S[other],
+                                   config.contact_threshold_N)
+            alpha = r_st - theta
+            q1 = pivot + rotation_vector_to_matrix([-alpha[0], -alpha[1], 0.0]) @ (
+                p_plan - pivot)
+            p_cmd = p_so + rotation_vector_to_matrix([r_st[0], r_st[1], 0.0]) @ (q1 - p_so)
+            p_target = p_cmd - p_plan
             a = min(1.0, dt_s / config.landing_time_constant_s)
             r = state.rotation_rad[s] + a * (theta - state.rotation_rad[s])
             p = state.position_m[s] + a * (p_target - state.position_m[s])
@@ -396,8 +407,6 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
             w = swing_w[k]
             th0 = -w * min(max(incl[0], -c[14]), c[14]) * c[12]
             th1 = -w * min(max(incl[1], -c[14]), c[14]) * c[13]
-            theta3 = np.array([th0, th1, 0.0])
-            Rt = _rotation_vector_to_matrix(theta3)
             # pivot: the stance foot's measured CoP (stance_pivot_W)
             cop0 = 0.0
             cop1 = 0.0
@@ -408,13 +417,27 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
             if ok:
                 cop0 = min(max(-wrench_S[other, 1] / fzo, c[16]), c[18])
                 cop1 = min(max(wrench_S[other, 0] / fzo, c[17]), c[19])
+            # undo the stance foot's tilt alpha = phi + r about its pivot, then redo its
+            # commanded rotation r about its sole origin (see the reference)
+            oo = 5 * other
+            rs0 = w * c[12] * x[oo]
+            rs1 = w * c[13] * x[oo + 1]
+            Ra = _rotation_vector_to_matrix(np.array([-(rs0 - th0), -(rs1 - th1), 0.0]))
+            Rr = _rotation_vector_to_matrix(np.array([rs0, rs1, 0.0]))
+            piv = np.empty(3)
             rel = np.empty(3)
             for i in range(3):
-                rel[i] = p_S[k, i] - (p_S[other, i] + R_S[other, i, 0] * cop0
-                                      + R_S[other, i, 1] * cop1)
+                piv[i] = p_S[other, i] + R_S[other, i, 0] * cop0 + R_S[other, i, 1] * cop1
+                rel[i] = p_S[k, i] - piv[i]
+            q1 = np.empty(3)
+            for i in range(3):
+                q1[i] = piv[i] + Ra[i, 0] * rel[0] + Ra[i, 1] * rel[1] + Ra[i, 2] * rel[2]
+            for i in range(3):
+                rel[i] = q1[i] - p_S[other, i]
             a = min(1.0, dt / c[15])
             for i in range(3):
-                pt = Rt[i, 0] * rel[0] + Rt[i, 1] * rel[1] + Rt[i, 2] * rel[2] - rel[i]
+                pt = (p_S[other, i] + Rr[i, 0] * rel[0] + Rr[i, 1] * rel[1]
+                      + Rr[i, 2] * rel[2] - p_S[k, i])
                 p[i] = x[o + 2 + i] + a * (pt - x[o + 2 + i])
             r[0] = x[o] + a * (th0 - x[o])
             r[1] = x[o + 1] + a * (th1 - x[o + 1])
