@@ -6,7 +6,8 @@ import math
 
 import numpy as np
 
-from lola.evaluation import box_footprint, foot_obstacle_contacts
+from lola.evaluation import (box_footprint, foot_obstacle_contacts, foot_polygon,
+                             polygon_clearance_m)
 from lola.experiment import walk_report
 from lola.planning.motion import executed_footholds
 from lola.rotations import rpy_to_matrix
@@ -26,6 +27,11 @@ def push_recovery_report(walk, sim: dict) -> dict:
     clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights)
     # Inclination errors (true state) in the heading axes, against upright.
     incl = np.array([inclinations_from_orientation(rpy_to_matrix(rpy))[0] for rpy in m.rpy_WB])
+    # How upright the robot was at each collision (a foot flailing in a fall vs. a step).
+    for c in collisions:
+        k = int(np.searchsorted(t, c["t_s"]))
+        if len(incl):
+            c["inclination_rad"] = float(np.max(np.abs(incl[min(k, len(incl) - 1)])))
     report["collisions"] = collisions
     report["min_obstacle_clearance_m"] = clearance
     report["max_inclination_error_rad"] = float(np.max(np.abs(incl))) if len(incl) else 0.0
@@ -49,6 +55,12 @@ def push_recovery_report(walk, sim: dict) -> dict:
                 float(v) for v in mod.delta_L_unconstrained_W],
         })
     report["footholds"] = steps
+    # The planner's guarantee: no commanded foothold puts the foot outline over an obstacle.
+    report["commanded_foothold_collisions"] = [
+        st["index"] for st in steps if st["executed"] is not None and any(
+            polygon_clearance_m(foot_polygon(st["executed"]["x"], st["executed"]["y"],
+                                             st["executed"]["yaw"]), fp) < -1e-6
+            for fp in footprints)]
     report["modified_steps"] = [st["index"] for st in steps
                                 if st["delta_L_m"] is not None
                                 and np.linalg.norm(st["delta_L_m"]) > 0.01]

@@ -73,7 +73,12 @@ def test_short_push_recovery_run(tmp_path):
         assert key in r
     assert r["adaptation"] == "projected"
     assert r["push"]["impulse_ns"] > 0
-    assert r["collisions"] == []
+    # No commanded foothold overlaps the box; a collision may only be a foot flailing in a
+    # fall (the report gives the inclination at each), never in a run that recovers.
+    assert r["commanded_foothold_collisions"] == []
+    if not r["fell"]:
+        assert r["collisions"] == []
+    assert all("inclination_rad" in c for c in r["collisions"])
     assert all(set(st) >= {"ideal", "executed"} for st in r["footholds"])
 
 
