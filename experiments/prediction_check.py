@@ -75,6 +75,8 @@ def main(argv=None) -> int:
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--at", type=float, nargs="+", default=[5.2, 5.85, 5.95])
     known, rest = pre.parse_known_args(argv)
+    if "-h" in rest or "--help" in rest:
+        print(__doc__ + "\n  --at T [T ...]        pause times (s), default 5.2 5.85 5.95\n")
     args = P.parse_args(["--no-meshcat"] + rest)
     scenario = P.scenario_from_args(args)
     if not scenario.robust.enabled or scenario.robust.adaptation.mode == "off":
