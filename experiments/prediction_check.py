@@ -26,14 +26,10 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "experiments"))
 
-from pydrake.systems.analysis import Simulator  # noqa: E402
-
 from lola.diagram import build_walk_diagram  # noqa: E402
-from lola.experiment import write_json  # noqa: E402
-from lola.planning.motion import FootstepModification  # noqa: E402
-from lola.rotations import rpy_to_matrix  # noqa: E402
+from lola.experiment import start_simulator, write_json  # noqa: E402
+from lola.push_recovery import true_inclinations  # noqa: E402
 from lola.stabilization.adaptation import cost_matrices  # noqa: E402
-from lola.stabilization.observer import inclinations_from_orientation  # noqa: E402
 from lola.stabilization.prediction_model import PredictionProblem  # noqa: E402
 from lola.systems.stabilization import foot_offsets_T  # noqa: E402
 
@@ -45,13 +41,13 @@ def predict_at(walk, context, t_s: float, grid_m: np.ndarray) -> dict | None:
     plan = ad.GetInputPort("ideal_motion").Eval(actx)
     est = np.asarray(ad.GetInputPort("estimate").Eval(actx), dtype=float)
     tr = plan.prediction_trajectories()
-    cfg = ad._adapter.config
+    cfg = ad.adaptation_config
     step = tr.step_choice(t_s, cfg.min_time_to_touchdown_s)
     if step is None:
         return None
     g = plan.global_step_at_touchdown(step.t_touchdown_s)
-    cur = actx.get_abstract_state(0).get_value()
-    cur = cur if isinstance(cur, FootstepModification) and cur.step_index == g else None
+    cur = ad.current_modification(actx)
+    cur = cur if cur is not None and cur.step_index == g else None
     offsets = foot_offsets_T(cur, tr, t_s, plan)
     pp = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets, (0.0, 0.0),
                            inclination_rad=(est[1], est[5]))
@@ -82,11 +78,10 @@ def main(argv=None) -> int:
     if not scenario.robust.enabled or scenario.robust.adaptation.mode == "off":
         raise SystemExit("prediction_check: needs the trajectory adaptation (not mode off)")
     walk = build_walk_diagram(scenario)
-    sim = Simulator(walk.diagram)
+    sim = start_simulator(walk)
     context = sim.get_mutable_context()
-    walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)
-    sim.Initialize()
-    lo, hi = walk.adaptation._adapter.config.delta_L_limits_m[0]
+    cfg = walk.adaptation.adaptation_config
+    lo, hi = cfg.delta_L_limits_m[0]
     grid = np.linspace(lo, hi, 21)
     checks = []
     for t in sorted(known.at):
@@ -94,14 +89,12 @@ def main(argv=None) -> int:
         c = predict_at(walk, context, t, grid)
         if c is not None:
             checks.append(c)
-    horizon = walk.adaptation._adapter.config.horizon_s
-    end = max(known.at) + horizon
+    end = max(known.at) + cfg.horizon_s
     while context.get_time() < end - 1e-9 and not walk.monitor.fell:
         sim.AdvanceTo(min(end, context.get_time() + 0.25))
     m = walk.monitor
     t_true = np.asarray(m.t)
-    phi_true = np.array([inclinations_from_orientation(rpy_to_matrix(r))[0][0]
-                         for r in m.rpy_WB])
+    phi_true = true_inclinations(m)[:, 0]
     t_stop = m.fall_time_s if m.fall_time_s is not None else math.inf
     print(f"{'t [s]':>6} {'phi0':>7} {'dL':>6} {'argmin J':>8}   phi predicted / true at "
           f"+0.1, +0.3, +0.5, +1.0 s   RMS [rad]")

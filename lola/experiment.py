@@ -48,15 +48,23 @@ def start_meshcat() -> Meshcat:
     return meshcat
 
 
-def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
-    """Run the simulation for duration_s (stopping early after a fall). Returns the timing
-    facts: wall time, simulated time, real-time factor."""
-    TIMING.clear()
+def start_simulator(walk: WalkDiagram) -> Simulator:
+    """A Simulator of the diagram with the robot at its initial configuration, initialized
+    (also kept as ``walk.simulator``)."""
     simulator = Simulator(walk.diagram)
     walk.simulator = simulator
     context = simulator.get_mutable_context()
     walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)
     simulator.Initialize()
+    return simulator
+
+
+def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
+    """Run the simulation for duration_s (stopping early after a fall). Returns the timing
+    facts: wall time, simulated time, real-time factor."""
+    TIMING.clear()
+    simulator = start_simulator(walk)
+    context = simulator.get_mutable_context()
     if record and walk.meshcat is not None:
         walk.meshcat.StartRecording(set_visualizations_while_recording=True)
     t_wall0 = time.perf_counter()

@@ -14,6 +14,13 @@ from lola.rotations import rpy_to_matrix
 from lola.stabilization.observer import inclinations_from_orientation
 
 
+def true_inclinations(monitor) -> np.ndarray:
+    """(n, 2) inclination errors (φx, φy) of the true upper body against upright, in its
+    heading axes, at the monitor's samples."""
+    return np.array([inclinations_from_orientation(rpy_to_matrix(rpy))[0]
+                     for rpy in monitor.rpy_WB]).reshape(-1, 2)
+
+
 def push_recovery_report(walk, sim: dict) -> dict:
     """walk_report plus collisions, clearance, inclination errors, push, adaptation and the
     ideal and executed foothold of every step."""
@@ -25,8 +32,7 @@ def push_recovery_report(walk, sim: dict) -> dict:
     footprints = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
     heights = [o.center_m[2] + 0.5 * o.size_m[2] for o in s.obstacles]
     clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights)
-    # Inclination errors (true state) in the heading axes, against upright.
-    incl = np.array([inclinations_from_orientation(rpy_to_matrix(rpy))[0] for rpy in m.rpy_WB])
+    incl = true_inclinations(m)
     # How upright the robot was at each collision (a foot flailing in a fall vs. a step).
     for c in collisions:
         k = int(np.searchsorted(t, c["t_s"]))

@@ -255,11 +255,11 @@ def update_contact_force_control(
             w = 1.0 if swing_weight is None else float(swing_weight.get(s, 1.0))
             theta = -w * np.clip(incl, -config.max_landing_rotation_rad,
                                  config.max_landing_rotation_rad)
-            theta = theta * np.asarray(config.landing_compensation_axes, dtype=float)
+            axes = np.asarray(config.landing_compensation_axes, dtype=float)
+            theta = theta * axes
             # The real robot is the commanded one moved rigidly so that the commanded
             # stance foot (rotated by its modification r about its sole origin) meets the
             # real one, tilted by alpha = phi + r about its pivot. The target undoes both.
-            axes = np.asarray(config.landing_compensation_axes, dtype=float)
             r_st = w * axes * state.rotation_rad[other]
             p_plan = np.asarray(p_WS[s], dtype=float)
             p_so = np.asarray(p_WS[other], dtype=float)

@@ -163,6 +163,16 @@ class TrajectoryAdaptationSystem(LeafSystem):
         #: update and compared mode.
         self.comparisons: list = []
 
+    @property
+    def adaptation_config(self) -> AdaptationConfig:
+        """The optimisation's settings (horizon, model, kinematic range, ...)."""
+        return self._adapter.config
+
+    def current_modification(self, context) -> FootstepModification | None:
+        """The modification this system holds in ``context`` (None before the first)."""
+        value = context.get_abstract_state(self._mod_index).get_value()
+        return value if isinstance(value, FootstepModification) else None
+
     @timed("trajectory_adaptation")
     def _Update(self, context, state):
         if self._config.mode == "off":
