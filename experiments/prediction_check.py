@@ -50,7 +50,8 @@ def predict_at(walk, context, t_s: float, grid_m: np.ndarray) -> dict | None:
     cur = cur if cur is not None and cur.step_index == g else None
     offsets = foot_offsets_T(cur, tr, t_s, plan)
     pp = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets, (0.0, 0.0),
-                           inclination_rad=(est[1], est[5]))
+                           inclination_rad=(est[1], est[5]),
+                           inclination_rate_rad_per_s=(est[3], est[7]))
     mats = cost_matrices(cfg, 0, pp.static_sinkage_m())
     z0 = est[0:4]
     J = np.array([pp.planar_eval(0, z0, float(d), *mats, False)[0] for d in grid_m])

@@ -27,6 +27,29 @@ def test_replanning_continues_the_com_and_keeps_the_schedule():
     assert new.step_times(1)[0] == pytest.approx(t)
 
 
+def test_a_new_plan_keeps_the_landing_compensation_of_the_foot_that_just_landed():
+    """At a replanning (the touch-down of the step that ended) the prediction models must
+    not forget that foot's landing compensation: it would jump to zero in one control
+    cycle (measured: the observer's z estimate jumped by 18 mm and then diverged)."""
+    from lola.stabilization.prediction_model import landing_compensation_angles
+
+    plan = _plan()
+    t = float(plan.motion.step_start_times_s[1])  # step 0 has just touched down
+    new = replan_at_step(plan, None, t, horizon_steps=4)
+    landed = plan.all_steps[0].foot
+    f = 0 if landed == "right" else 1
+    assert new.prior_touchdowns_s[f] == pytest.approx(float(plan.motion.step_end_times_s[0]))
+    assert new.prior_touchdowns_s[1 - f] == -np.inf
+    phi = (0.2, 0.0)
+    ts = t + np.array([0.0, 0.001, 0.5])
+    old_th = landing_compensation_angles(plan.prediction_trajectories(), ts[:2], phi,
+                                         (1.0, 0.0), 0.5)
+    new_th = landing_compensation_angles(new.prediction_trajectories(), ts, phi, (1.0, 0.0),
+                                         0.5)
+    np.testing.assert_allclose(new_th[0, f], old_th[0, f], atol=1e-3)  # continuous
+    assert new_th[0, f, 0] > 0.19 and new_th[0, 1 - f, 0] == 0.0
+    assert new_th[2, f, 0] == pytest.approx(new_th[0, f, 0] * np.exp(-1.0), rel=0.02)
+
 def test_modification_moves_only_the_swing_foot_after_lift_off():
     plan = _plan()
     start, lift, touch = plan.step_times(0)

@@ -128,7 +128,7 @@ def test_planar_rhs_matches_symbolic_lagrangian():
         G_ = rng.normal(0, 0.01, (1, 2))
         base = np.zeros((1, 2, 2, 3))
         basis = np.zeros((1, 2, 3))
-        D = pm._planar_coeffs(S, G_, base, basis, -1, mb, mf)
+        D = pm._planar_coeffs(S, G_, base, basis, -1, mb, mf, pm.contact_rotation(None, 1, 0.01))
         z, phi, zd, phid = rng.normal(0, [0.01, 0.1, 0.05, 0.5])
         par = np.array([mb, mf, K_C, D_C, G, 0.0, 300.0, 30.0, 0.5, 300.0, 30.0, 0.5, 5.0,
                         -3.0])
@@ -385,3 +385,61 @@ def test_landing_compensation_lands_the_swing_foot_where_planned():
     assert -s * h + c * z == pytest.approx(0.02, abs=1e-12)
     assert out[1, 3 + f, 0, 1] == pytest.approx(0.1)  # y untouched by the x rotation
     assert np.array_equal(pm.compensate_stage_samples(S, np.zeros((3, 2, 2)), 0.01), S)
+
+
+def test_a_lengthened_step_lands_on_the_ground_of_the_tilted_model():
+    """With the landing compensation, the modification ΔL of the swing foot turns with the
+    foot: its contact point's height in I, at the model's own inclination, does not depend
+    on ΔL (before, a step lengthened by 0.2 m on a robot tilted by 0.2 rad landed 40 mm deep
+    in the model's ground and kicked it up)."""
+    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    t0 = 0.3
+    step = tr.step_choice(t0)
+    f = step.foot
+    phi = 0.2
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C,
+                                landing_compensation=(1.0, 0.0))
+    pp = pm.PredictionProblem(tr, t0, 1.0, cfg, step, inclination_rad=(phi, 0.0))
+    t_half = t0 + 0.5 * pp.dt_s * np.arange(2 * pp.n_steps + 1)
+    mid = 0.5 * (step.t_liftoff_s + step.t_touchdown_s)
+    js = np.flatnonzero((t_half > mid + 0.02) & (t_half < step.t_touchdown_s))  # θ = φ
+    assert js.size > 5
+    o = pm._D_CONTACT + 5 * f
+    c, s_ = math.cos(phi), math.sin(phi)
+    for dL in (-0.15, 0.1, 0.25):
+        a = pp.D[0, js, o] + dL * pp.D[0, js, pm._D_BASIS + 2 * f]
+        b = pp.D[0, js, o + 2] + dL * pp.D[0, js, pm._D_BASIS_Z + 2 * f]
+        a0, b0 = pp.D[0, js, o], pp.D[0, js, o + 2]
+        np.testing.assert_allclose(-s_ * a + c * b, -s_ * a0 + c * b0, atol=1e-9)
+        # and the horizontal place in I moves by ΔL times the quintic's progress
+        beta = pp.basis[js, 0, 0]
+        np.testing.assert_allclose((c * a + s_ * b) - (c * a0 + s_ * b0), dL * beta, atol=1e-9)
+    # the spatial model sees the same ground contact: standing still it matches the planar one
+    X = pp.simulate_planar(0, [0.0, phi, 0.0, 0.0], 0.2)
+    Xs = pp.simulate_spatial([0.0, phi, 0.0, 0.0, 0.0, 0.0], (0.2, 0.0))
+    np.testing.assert_allclose(Xs[:, 1], X[:, 1], rtol=0.02)
+
+def test_landing_compensation_follows_the_extrapolated_inclination():
+    """The controller rotates the swing target by the current inclination, so the model
+    extrapolates φ with its rate until touch-down (saturated), then leaks that value."""
+    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    step = tr.step_choice(0.3)
+    f = step.foot
+    t = 0.3 + 0.0025 * np.arange(481)
+    phi, rate = (0.10, 0.0), (0.25, 0.0)
+    theta = pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, rate, 0.35)
+    mid = 0.5 * (step.t_liftoff_s + step.t_touchdown_s)
+    k = np.flatnonzero((t > mid) & (t < step.t_touchdown_s))
+    np.testing.assert_allclose(theta[k, f, 0], np.minimum(0.35, 0.10 + 0.25 * (t[k] - 0.3)))
+    at_td = min(0.35, 0.10 + 0.25 * (step.t_touchdown_s - 0.3))
+    k_after = np.argmin(abs(t - (step.t_touchdown_s + 0.5)))
+    assert theta[k_after, f, 0] == pytest.approx(at_td * math.exp(-1.0), rel=0.02)
+    # saturated like the controller
+    sat = pm.landing_compensation_angles(tr, t, (0.3, 0.0), (1.0, 1.0), 0.5, (2.0, 0.0), 0.35)
+    assert np.max(np.abs(sat)) == pytest.approx(0.35)
+    # a zero rate is the constant inclination; NaN is refused
+    np.testing.assert_array_equal(
+        pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (0.0, 0.0), 0.35),
+        pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5))
+    with pytest.raises(ValueError):
+        pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (math.nan, 0.0))

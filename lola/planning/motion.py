@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 import logging
+import math
 
 import numpy as np
 
@@ -32,6 +33,8 @@ class PlannedMotion:
 
     all_steps: the walk's ideal footholds (global list). landed: the footholds really
     placed so far (global index -> Footstep), including modifications.
+    prior_touchdowns_s: (right, left) last touch-down of each foot before the plan's
+    start (−inf: none), for the prediction models' landing compensation.
     """
 
     motion: IdealMotion
@@ -39,6 +42,7 @@ class PlannedMotion:
     all_steps: tuple[Footstep, ...]
     landed: tuple[tuple[int, Footstep], ...] = ()
     plan_id: int = 0
+    prior_touchdowns_s: tuple[float, float] = (-math.inf, -math.inf)
 
     def __copy__(self):
         return self
@@ -58,7 +62,8 @@ class PlannedMotion:
             from lola.stabilization.prediction_model import build_prediction_trajectories
 
             m = self.motion
-            tr = build_prediction_trajectories(m, m.t0_s, m.t_end_s, grid_dt_s)
+            tr = build_prediction_trajectories(m, m.t0_s, m.t_end_s, grid_dt_s,
+                                               prior_touchdown_s=self.prior_touchdowns_s)
             cached = (grid_dt_s, tr)
             object.__setattr__(self, "_prediction_trajectories", cached)
         return cached[1]
@@ -249,7 +254,24 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
                                dt_s=m.dt_s, initial_phase_s=0.0,
                                options=options if options is not None else m.options)
     return PlannedMotion(motion, next_global, tuple(all_steps),
-                         tuple(sorted(landed.items())), plan.plan_id + 1)
+                         tuple(sorted(landed.items())), plan.plan_id + 1,
+                         last_touchdowns(plan, t_s))
+
+
+def last_touchdowns(plan: PlannedMotion, t_s: float) -> tuple[float, float]:
+    """(right, left): the touch-down time of the foot whose step ended last at or before
+    t_s in the plan (−inf for the other foot, and for both if none). The prediction models
+    take the inclination at that touch-down to be the current one, which holds for the
+    step that just ended, not for one a whole step earlier (its compensation has leaked
+    for a step and its inclination then is not known to the model)."""
+    m = plan.motion
+    best = (None, -math.inf)
+    for st, t_end in zip(m.params.steps, m.step_end_times_s):
+        if best[1] < float(t_end) <= t_s + 1e-9:
+            best = (st.foot, float(t_end))
+    if best[0] is None:
+        return (-math.inf, -math.inf)
+    return (best[1], -math.inf) if best[0] == "right" else (-math.inf, best[1])
 
 
 def executed_footholds(plan: PlannedMotion, modification: FootstepModification | None

@@ -272,7 +272,8 @@ class FootstepAdapter:
         if self._warm.key != key:
             self._warm = _Warm(key=key)
         problem = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets,
-                                    disturbance_torque_Nm, inclination_rad=(z0x[1], z0y[1]))
+                                    disturbance_torque_Nm, inclination_rad=(z0x[1], z0y[1]),
+                                    inclination_rate_rad_per_s=(z0x[3], z0y[3]))
         z_st = problem.static_sinkage_m()
         limits = self._kinematic_range(step, x_id, R)
         if mode == "penalty":

@@ -45,6 +45,7 @@ from lola.stabilization.prediction_model import (
     _INTEGRATORS,
     _offset_samples,
     _planar_coeffs,
+    contact_rotation,
     _planar_step,
     _compensate,
     _resample,
@@ -349,14 +350,17 @@ class InclinationObserver:
                 mod[f, d, 4] = off.acceleration[f, d]
                 mod[f, d, 5] = off.target[f, d] if t_end > t0 else off.position[f, d]
         w = np.asarray(c.model.landing_compensation, dtype=float)
+        theta = None
         if np.any(w):  # the swing feet land where planned (as in the prediction)
             theta = landing_compensation_angles(
                 trajectories, t0 + 0.5 * dt * np.arange(3), self._x[:, 1], w,
-                c.model.landing_leak_time_constant_s)
+                c.model.landing_leak_time_constant_s,
+                self._x[:, 3] if c.model.landing_uses_rate else np.zeros(2),
+                c.model.landing_max_rotation_rad)
             S = _compensate(S, theta, 0.5 * dt)  # in place: S is this step's own copy
         base, basis = _offset_samples(mod, -1, t0, dt, 3)
         D = _planar_coeffs(S, G, base, basis, -1, float(trajectories.m_body_kg),
-                           float(trajectories.m_foot_kg))
+                           float(trajectories.m_foot_kg), contact_rotation(theta, 3, 0.5 * dt))
         par = self._par(trajectories)
         used = np.zeros((2, 2), dtype=bool)
         rejected = False

@@ -54,7 +54,14 @@ Spatial model (6.3.2, eq. 13): ``q_s = [z, φ_x, φ_y]`` with
 
 Swing-foot modification (eq. 2, :mod:`lola.stabilization.quintic`): the horizontal
 offset (x, y in T) of each foot is a quintic that is linear in the modified foot's target
-``ΔL``; both the foot mass and its contact point move with it.
+``ΔL``; both the foot mass and its contact point move with it. With the controller's
+landing compensation (a swinging foot's target turned by the inclination about the stance
+foot, so that it lands flat and where planned on the tilted robot) the foot's points are
+turned by −θ(t) about the stance contact (:func:`landing_compensation_angles`: θ follows
+the inclination extrapolated with its rate, then leaks after touch-down, and a foot that
+landed just before a new plan keeps it), and the contact point's offset turns with it
+(:func:`contact_rotation`), so a lengthened step lands on the model's ground instead of
+below it.
 
 Integration: fixed-step RK4 (default) or semi-implicit Euler in numba. The ideal
 trajectories are first resampled at the half steps of the horizon (one pass), so every
@@ -63,6 +70,7 @@ simulation of the Newton iterations only does arithmetic.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 import functools
 import logging
@@ -133,7 +141,10 @@ class PredictionModelConfig:
     inclination so that it lands flat and where planned on the tilted robot; the model
     rotates the swing foot's points likewise (see :func:`landing_compensation_angles`).
     landing_leak_time_constant_s: after touch-down that rotation decays with this time
-    constant (the controller's leak).
+    constant (the controller's leak). landing_max_rotation_rad: the controller's
+    saturation of that rotation. landing_uses_rate: the rotation follows the inclination
+    extrapolated with its rate over the horizon (the controller tracks the current
+    inclination until touch-down); False holds the inclination of the horizon's start.
     """
 
     sole_stiffness_N_per_m: float | None = None
@@ -147,6 +158,8 @@ class PredictionModelConfig:
     bilateral_contacts: bool = False
     landing_compensation: tuple[float, float] = (0.0, 0.0)
     landing_leak_time_constant_s: float = 0.5
+    landing_max_rotation_rad: float = 0.35
+    landing_uses_rate: bool = True
 
     def __post_init__(self) -> None:
         if self.integrator not in _INTEGRATORS:
@@ -165,6 +178,8 @@ class PredictionModelConfig:
                              f"got {self.landing_compensation}")
         if not (self.landing_leak_time_constant_s > 0.0):
             raise ValueError("landing_leak_time_constant_s must be positive")
+        if not (self.landing_max_rotation_rad > 0.0):
+            raise ValueError("landing_max_rotation_rad must be positive")
         for name in ("sole_stiffness_N_per_m", "sole_damping_Ns_per_m"):
             v = getattr(self, name)
             if v is not None and not (math.isfinite(v) and v >= 0.0):
@@ -227,7 +242,10 @@ class PredictionTrajectories:
     under each foot's contact (its current or next foothold). in_contact: (2, n) planned
     contact. p_WS: (2, n, 2) sole origins in W [m]; yaw_WS: (2, n) foot yaws [rad].
     m_body_kg, m_foot_kg: the point masses. origin_W (3,), yaw_W: pose of T in W (T is W
-    translated to origin_W and rotated by yaw_W about z).
+    translated to origin_W and rotated by yaw_W about z). prior_touchdown_s: (2,) when each
+    foot last touched down before the data (−inf: unknown), so that a foot that landed
+    just before a new plan keeps its landing compensation
+    (:func:`landing_compensation_angles`) instead of losing it at the plan change.
     """
 
     t_s: np.ndarray
@@ -242,6 +260,7 @@ class PredictionTrajectories:
     m_foot_kg: float
     origin_W: np.ndarray
     yaw_W: float
+    prior_touchdown_s: tuple[float, float] = (-math.inf, -math.inf)
 
     def __post_init__(self) -> None:
         n = self.t_s.shape[0]
@@ -279,11 +298,20 @@ class PredictionTrajectories:
                 ends.insert(0, (-1, int(later[0]) if later.size else -1))
             swings.append(tuple(ends))
         object.__setattr__(self, "_swings", tuple(swings))
-        rows = [(f, self.t_s[0] + k_lo * (self.t_s[-1] - self.t_s[0]) / (n - 1) if k_lo >= 0
-                 else -math.inf,
-                 self.t_s[0] + k_td * (self.t_s[-1] - self.t_s[0]) / (n - 1) if k_td >= 0
-                 else math.inf)
-                for f in range(2) for k_lo, k_td in swings[f]]
+        prior = tuple(float(x) for x in self.prior_touchdown_s)
+        if len(prior) != 2 or any(math.isnan(x) for x in prior):
+            raise ValueError(f"PredictionTrajectories: bad prior_touchdown_s {prior}")
+        object.__setattr__(self, "prior_touchdown_s", prior)
+        rows = []
+        for f in range(2):
+            if (self.in_contact[f, 0] and math.isfinite(prior[f])
+                    and prior[f] <= self.t_s[0] + 1e-6):
+                rows.append((f, -math.inf, prior[f]))  # landed before the data
+            rows += [(f, self.t_s[0] + k_lo * (self.t_s[-1] - self.t_s[0]) / (n - 1)
+                      if k_lo >= 0 else -math.inf,
+                      self.t_s[0] + k_td * (self.t_s[-1] - self.t_s[0]) / (n - 1)
+                      if k_td >= 0 else math.inf)
+                     for k_lo, k_td in swings[f]]
         #: (m, 3) swing phases (foot, t_liftoff, t_touchdown) [s]; ±inf outside the data.
         object.__setattr__(self, "swing_table", np.array(rows, dtype=float).reshape(-1, 3))
         object.__setattr__(self, "dt_s", float((self.t_s[-1] - self.t_s[0]) / (n - 1)))
@@ -431,13 +459,22 @@ def build_prediction_trajectories(
     grid_dt_s: float = 0.005,
     masses: ThreeMassModel | None = None,
     yaw_W: float | None = None,
+    prior_touchdown_s: tuple[float, float] = (-math.inf, -math.inf),
 ) -> PredictionTrajectories:
     """PredictionTrajectories from an IdealMotion (``motion.sample(t) -> TaskSpaceSample``)
     over [t_begin_s, t_end_s] on a grid of ``grid_dt_s``. Build it once per ideal-motion plan
     (over the plan's whole span) and reuse it for every adaptation of that plan: the
     adaptation starts its horizon at any time inside the grid. The masses default to
     ``motion.model`` / ``motion.three_mass`` if the motion carries a ThreeMassModel, else
-    LOLA's. yaw_W: heading of T (default the upper body's yaw at t_begin_s)."""
+    LOLA's. yaw_W: heading of T (default the upper body's yaw at t_begin_s).
+    prior_touchdown_s: see :class:`PredictionTrajectories`."""
+    tr = _build_prediction_trajectories(motion, t_begin_s, t_end_s, grid_dt_s, masses, yaw_W)
+    if any(math.isfinite(float(x)) for x in prior_touchdown_s):
+        tr = dataclasses.replace(tr, prior_touchdown_s=tuple(prior_touchdown_s))
+    return tr
+
+
+def _build_prediction_trajectories(motion, t_begin_s, t_end_s, grid_dt_s, masses, yaw_W):
     if not (t_end_s > t_begin_s and grid_dt_s > 0.0):
         raise ValueError(f"build_prediction_trajectories: bad span [{t_begin_s}, {t_end_s}] "
                          f"or grid {grid_dt_s}")
@@ -652,25 +689,42 @@ def _support_share(total_force, weight, bil):
 
 # ------------------------------------------------------------ landing compensation
 def landing_compensation_angles(trajectories: "PredictionTrajectories", t_s: np.ndarray,
-                                inclination_rad, weights, leak_time_constant_s: float
-                                ) -> np.ndarray:
+                                inclination_rad, weights, leak_time_constant_s: float,
+                                inclination_rate_rad_per_s=(0.0, 0.0),
+                                max_angle_rad: float = math.inf) -> np.ndarray:
     """Rotation angles θ[j, f, d] (rad) of foot f's points about the stance foot in the
-    plane of direction d at the times ``t_s[j]``: during a swing ``w_d s(t) φ_d`` (the
-    inclination taken constant over the horizon, s the controller's swing weight: 0 at
-    lift-off rising linearly to 1 at mid-swing, ``lola.systems.local_control``), decaying as
-    ``exp(-(t - t_td) / τ)`` after its touch-down; 0 for a foot on the ground since
-    before the data."""
+    plane of direction d at the times ``t_s[j]``.
+
+    The controller rotates a swinging foot's target by the current inclination, so the
+    model uses the inclination extrapolated from the start of the horizon ``t_s[0]``,
+    ``φ(t) = φ_d + φ̇_d (t - t_s[0])`` (clipped to ±``max_angle_rad``, the controller's
+    saturation): during a swing ``w_d s(t) φ(t)`` (s the controller's swing weight: 0 at
+    lift-off rising linearly to 1 at mid-swing, ``lola.systems.local_control``), after its
+    touch-down the value at touch-down decaying as ``exp(-(t - t_td) / τ)``; 0 for a foot
+    on the ground since before the data. With a zero rate the inclination is constant: a
+    foot landing later on a robot that tilts on would otherwise land in the model's
+    ground and kick the model up."""
     tr = trajectories
     t = np.ascontiguousarray(t_s, dtype=float)
-    phi = np.asarray(inclination_rad, dtype=float).reshape(2) * np.asarray(
-        weights, dtype=float).reshape(2)
-    if not np.any(phi):
+    w = np.asarray(weights, dtype=float).reshape(2)
+    phi = np.asarray(inclination_rad, dtype=float).reshape(2) * w
+    rate = np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2) * w
+    if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(rate))):
+        raise ValueError("landing_compensation_angles: inclination or rate is not finite")
+    if (not np.any(phi) and not np.any(rate)) or t.shape[0] == 0:
         return np.zeros((t.shape[0], 2, 2))
-    return _compensation_angles(t, tr.swing_table, phi, float(leak_time_constant_s))
+    return _compensation_angles(t, tr.swing_table, phi, rate, float(t[0]),
+                                float(max_angle_rad), float(leak_time_constant_s))
 
 
 @njit(cache=True, error_model="numpy")
-def _compensation_angles(t, swings, phi, tau):
+def _extrapolated(phi, rate, dt, lim):
+    v = phi + rate * dt
+    return min(lim, max(-lim, v))
+
+
+@njit(cache=True, error_model="numpy")
+def _compensation_angles(t, swings, phi, rate, t0, lim, tau):
     """Kernel of :func:`landing_compensation_angles`; swings[k] = (foot, t_lo, t_td) in
     time order per foot (t_lo = -inf: swinging before the data)."""
     n = t.shape[0]
@@ -682,16 +736,21 @@ def _compensation_angles(t, swings, phi, tau):
         half = 0.5 * (t_td - t_lo)
         if not half > 1e-6:
             half = 1e-6
+        # the inclination the foot lands with (now, if it landed before the horizon)
+        dt_td = max(0.0, t_td - t0) if t_td < np.inf else 0.0
         for j in range(n):
             tj = t[j]
             if tj < t_lo:
                 continue
             if tj < t_td:
                 w = 1.0 if t_lo == -np.inf else min(1.0, max(0.0, (tj - t_lo) / half))
+                dtj = tj - t0
+                out[j, f, 0] = w * _extrapolated(phi[0], rate[0], dtj, lim)
+                out[j, f, 1] = w * _extrapolated(phi[1], rate[1], dtj, lim)
             else:
                 w = math.exp(-(tj - t_td) / tau)
-            out[j, f, 0] = w * phi[0]
-            out[j, f, 1] = w * phi[1]
+                out[j, f, 0] = w * _extrapolated(phi[0], rate[0], dt_td, lim)
+                out[j, f, 1] = w * _extrapolated(phi[1], rate[1], dt_td, lim)
     return out
 
 
@@ -772,13 +831,33 @@ def _compensate(S, theta, h):
 _D_POLY = 0  # 9 sums x 3 polynomial coefficients in ΔL
 _D_CONTACT = 27  # per foot (a, ȧ, b, ḃ, ground) at ΔL = 0
 _D_BASIS = 37  # per foot (β, β̇): the foot moves by ΔL β(t) (zero if not modified)
-_D_SIZE = 41
+_D_BASIS_Z = 41  # per foot (γ, γ̇): its contact point rises by ΔL γ(t) (landing compensation)
+_D_SIZE = 45
+
+
+def contact_rotation(theta: np.ndarray | None, n: int, dt_half_s: float) -> np.ndarray:
+    """(n, 2 feet, 2 directions, 3) = (cos θ, sin θ, θ̇) of the landing compensation angles
+    θ (n, 2, 2) at the stage samples (spacing ``dt_half_s``); None: no rotation. The offsets
+    of a foot's contact point from the ideal motion (its modification) are rotated with
+    the foot: an offset Δ along h moves the point by (Δ cos θ, Δ sin θ) in (h, z), so a
+    step lengthened on the tilted robot still lands on the ground."""
+    out = np.zeros((n, 2, 2, 3))
+    out[..., 0] = 1.0
+    if theta is None or not np.any(theta):
+        return out
+    th = np.asarray(theta, dtype=float).reshape(n, 2, 2)
+    out[..., 0] = np.cos(th)
+    out[..., 1] = np.sin(th)
+    if n >= 2:
+        out[..., 2] = np.gradient(th, float(dt_half_s), axis=0)
+    return out
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D):
-    """Write D[:, j] from the stage samples S[jj], G[jj] and the offsets base[j], basis[j]
-    (see :func:`_planar_coeffs`)."""
+def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
+    """Write D[:, j] from the stage samples S[jj], G[jj], the offsets base[j], basis[j] and
+    the contact points' offset rotation crot[j] (see :func:`_planar_coeffs`,
+    :func:`contact_rotation`)."""
     for ax in range(2):
         for q in range(_D_SIZE):
             D[ax, j, q] = 0.0
@@ -791,9 +870,10 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D):
             btdd = 0.0
             if i >= 1:
                 f = (i - 1) % 2
-                a += base[j, f, ax, 0]
-                ad += base[j, f, ax, 1]
-                add += base[j, f, ax, 2]
+                if i < 3:
+                    a += base[j, f, ax, 0]
+                    ad += base[j, f, ax, 1]
+                    add += base[j, f, ax, 2]
                 if f == mod_foot:
                     bt = basis[j, ax, 0]
                     btd = basis[j, ax, 1]
@@ -823,41 +903,50 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D):
             else:
                 f = i - 3
                 o = _D_CONTACT + 5 * f
-                D[ax, j, o] = a
-                D[ax, j, o + 1] = ad
-                D[ax, j, o + 2] = b
-                D[ax, j, o + 3] = bd
+                cr = crot[j, f, ax, 0]
+                sr = crot[j, f, ax, 1]
+                wr = crot[j, f, ax, 2]
+                d0 = base[j, f, ax, 0]
+                d1 = base[j, f, ax, 1]
+                D[ax, j, o] = a + cr * d0
+                D[ax, j, o + 1] = ad + cr * d1 - sr * wr * d0
+                D[ax, j, o + 2] = b + sr * d0
+                D[ax, j, o + 3] = bd + sr * d1 + cr * wr * d0
                 D[ax, j, o + 4] = G[jj, f]
-                D[ax, j, _D_BASIS + 2 * f] = bt
-                D[ax, j, _D_BASIS + 2 * f + 1] = btd
+                D[ax, j, _D_BASIS + 2 * f] = cr * bt
+                D[ax, j, _D_BASIS + 2 * f + 1] = cr * btd - sr * wr * bt
+                D[ax, j, _D_BASIS_Z + 2 * f] = sr * bt
+                D[ax, j, _D_BASIS_Z + 2 * f + 1] = sr * btd + cr * wr * bt
 
 
 @njit(cache=True, error_model="numpy")
-def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf):
+def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
     """Per-stage data D (2 directions, n_half, 41) of the planar models.
 
     D[ax, j, 3 k + p] (k = 0..8, p = power of ΔL) are the mass-weighted sums (Σm a, Σm ȧ,
     Σm ä, Σm b, Σm ḃ, Σm b̈, Σm (a² + b²), Σm (b ä − a b̈), Σm (a ȧ + b ḃ)) as polynomials
     in the modified foot's target ΔL, with a the horizontal (x or y) and b the vertical
     coordinate in T; D[ax, j, 27 + 5 f + (0..4)] = (a, ȧ, b, ḃ, ground) of foot f's contact
-    point at ΔL = 0; D[ax, j, 37 + 2 f + (0, 1)] = (β, β̇) of foot f (zero if not modified)."""
+    point at ΔL = 0; D[ax, j, 37 + 2 f + (0, 1)] = (β, β̇) of foot f (zero if not modified);
+    D[ax, j, 41 + 2 f + (0, 1)] = (γ, γ̇), the vertical part of the contact point's
+    modification (nonzero only with the landing compensation, crot)."""
     n_half = S.shape[0]
     D = np.empty((2, n_half, _D_SIZE))
     for j in range(n_half):
-        _planar_stage(S, G, j, base, basis, j, mod_foot, mb, mf, D)
+        _planar_stage(S, G, j, base, basis, j, mod_foot, mb, mf, D, crot)
     return D
 
 
 @njit(cache=True, error_model="numpy")
 def _planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, base, basis, mod_foot,
-                 mb, mf):
+                 mb, mf, crot):
     """:func:`_planar_coeffs` fused with :func:`_resample` (no intermediate stage samples)."""
     S = np.empty((1, _NPTS, 3, 3))
     G = np.empty((1, 2))
     D = np.empty((2, n_half, _D_SIZE))
     for j in range(n_half):
         _sample_stage(t0, dt_grid, r, v, a, ground, t_start + 0.5 * dt * j, S, G, 0)
-        _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D)
+        _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D, crot)
     return D
 
 
@@ -894,8 +983,8 @@ def planar_rhs(z, phi, zd, phid, j, ax, dL, D, par):
         o = _D_CONTACT + 5 * f
         a = D[ax, j, o] + dL * D[ax, j, _D_BASIS + 2 * f]
         ad = D[ax, j, o + 1] + dL * D[ax, j, _D_BASIS + 2 * f + 1]
-        b = D[ax, j, o + 2]
-        bd = D[ax, j, o + 3]
+        b = D[ax, j, o + 2] + dL * D[ax, j, _D_BASIS_Z + 2 * f]
+        bd = D[ax, j, o + 3] + dL * D[ax, j, _D_BASIS_Z + 2 * f + 1]
         uh = c * a + s * b
         pen = D[ax, j, o + 4] - (-s * a + c * b + z)
         pzd = -s * ad + c * bd - phid * uh + zd
@@ -1073,7 +1162,7 @@ def _ry(ca, sa, p0, p1, p2):
 
 
 @njit(cache=True, error_model="numpy")
-def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
+def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot):
     """Accelerations (z̈, φ̈x, φ̈y) of the spatial model (eq. 13) at stage sample ``j``,
     x = (z, φx, φy, ż, φ̇x, φ̇y). R = R_y(φx) R_x(−φy): with B = R_x(−φy),
     ∂R/∂φx = E_y R (E_y r = e_y × r), ∂R/∂φy = R_y B', ∂²R/∂φy² = R_y B''."""
@@ -1110,15 +1199,29 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
         vz = S[j, i, 1, 2]
         if i >= 1:
             f = (i - 1) % 2
-            rx += base[j, f, 0, 0]
-            ry += base[j, f, 1, 0]
-            vx += base[j, f, 0, 1]
-            vy += base[j, f, 1, 1]
+            dx = base[j, f, 0, 0]
+            dy = base[j, f, 1, 0]
+            dvx = base[j, f, 0, 1]
+            dvy = base[j, f, 1, 1]
             if f == mod_foot:
-                rx += dLx * basis[j, 0, 0]
-                ry += dLy * basis[j, 1, 0]
-                vx += dLx * basis[j, 0, 1]
-                vy += dLy * basis[j, 1, 1]
+                dx += dLx * basis[j, 0, 0]
+                dy += dLy * basis[j, 1, 0]
+                dvx += dLx * basis[j, 0, 1]
+                dvy += dLy * basis[j, 1, 1]
+            if i < 3:
+                rx += dx
+                ry += dy
+                vx += dvx
+                vy += dvy
+            else:  # the contact point's offset turns with the landing compensation
+                cx, sx, wx = crot[j, f, 0, 0], crot[j, f, 0, 1], crot[j, f, 0, 2]
+                cy, sy, wy = crot[j, f, 1, 0], crot[j, f, 1, 1], crot[j, f, 1, 2]
+                rx += cx * dx
+                ry += cy * dy
+                rz += sx * dx + sy * dy
+                vx += cx * dvx - sx * wx * dx
+                vy += cy * dvy - sy * wy * dy
+                vz += sx * dvx + cx * wx * dx + sy * dvy + cy * wy * dy
         # B r, B' r and R r, R2 r (= ∂R/∂φy r), R1 r = e_y × R r
         Bry = cb * ry + sb * rz
         Brz = -sb * ry + cb * rz
@@ -1185,11 +1288,11 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par):
 
 
 @njit(cache=True, error_model="numpy")
-def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, method):
+def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, method, crot):
     """One integration step of the spatial model from x (6,) into out (6,); y: work (6,)."""
     j = 2 * k
     if method == 1:
-        a0, a1, a2 = spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par)
+        a0, a1, a2 = spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot)
         out[3] = x[3] + dt * a0
         out[4] = x[4] + dt * a1
         out[5] = x[5] + dt * a2
@@ -1199,7 +1302,7 @@ def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, 
         return
     h = 0.5 * dt
     w = dt / 6.0
-    a0, a1, a2 = spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par)
+    a0, a1, a2 = spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot)
     # RK4: out accumulates k1 + 2 k2 + 2 k3 (+ k4 at the end) while y holds the stage state
     for i in range(3):
         out[i] = x[3 + i]
@@ -1214,7 +1317,7 @@ def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, 
         y[4] = x[4] + step * a1
         y[5] = x[5] + step * a2
         a0, a1, a2 = spatial_rhs(y, j + (1 if stage < 2 else 2), dLx, dLy, S, G, base,
-                                 basis, mod_foot, par)
+                                 basis, mod_foot, par, crot)
         if stage < 2:
             for i in range(3):
                 out[i] += 2.0 * y[3 + i]
@@ -1229,20 +1332,21 @@ def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, 
 
 
 @njit(cache=True, error_model="numpy")
-def _simulate_spatial(x0, dLx, dLy, S, G, base, basis, mod_foot, par, dt, n_steps, method):
+def _simulate_spatial(x0, dLx, dLy, S, G, base, basis, mod_foot, par, dt, n_steps, method,
+                      crot):
     """States (n_steps + 1, 6) [z, φx, φy, ż, φ̇x, φ̇y] of the spatial model."""
     X = np.empty((n_steps + 1, 6))
     X[0] = x0
     y = np.empty(6)
     for k in range(n_steps):
         _spatial_step(X[k], X[k + 1], y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt,
-                      method)
+                      method, crot)
     return X
 
 
 @njit(cache=True, error_model="numpy")
 def _spatial_eval(x0, dLx, dLy, h_fd, want, S, G, base, basis, mod_foot, par, dt, n_steps,
-                  method, zref, Q, Sz, Sp):
+                  method, zref, Q, Sz, Sp, crot):
     """Cost (14) without the penalty, J_s(Δx), and if ``want`` its Gauss-Newton gradient (2,)
     and Hessian (2, 2) from forward-difference sensitivities. Returns (J, g, H)."""
     x = x0.copy()
@@ -1272,14 +1376,15 @@ def _spatial_eval(x0, dLx, dLy, h_fd, want, S, G, base, basis, mod_foot, par, dt
             H[0, 1] += 2.0 * w * _bilin(s1, Q, s2)
         if k == n_steps:
             break
-        _spatial_step(x, nx, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, method)
+        _spatial_step(x, nx, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, method,
+                      crot)
         x[:] = nx
         if want:
             _spatial_step(xa, nx, y, k, dLx + h_fd, dLy, S, G, base, basis, mod_foot, par, dt,
-                          method)
+                          method, crot)
             xa[:] = nx
             _spatial_step(xb, nx, y, k, dLx, dLy + h_fd, S, G, base, basis, mod_foot, par, dt,
-                          method)
+                          method, crot)
             xb[:] = nx
     J += _quad(e, Sz) + Sp[0, 0] * dLx * dLx + 2.0 * Sp[0, 1] * dLx * dLy \
         + Sp[1, 1] * dLy * dLy
@@ -1304,13 +1409,16 @@ class PredictionProblem:
     horizon_s: length (clipped to the data). step: the modified step (None: no foot is
     modified, ΔL has no effect). offsets: the current modification state of both feet.
     disturbance_torque_Nm: constant extra torque (x, y) on φ over the horizon.
+    inclination_rad, inclination_rate_rad_per_s: (φ_x, φ_y) and their rates at t_s, for the
+    landing compensation (:func:`landing_compensation_angles`).
     """
 
     def __init__(self, trajectories: PredictionTrajectories, t_s: float, horizon_s: float,
                  config: PredictionModelConfig, step: StepChoice | None = None,
                  offsets: FootOffsets | None = None,
                  disturbance_torque_Nm: tuple[float, float] = (0.0, 0.0),
-                 inclination_rad: tuple[float, float] = (0.0, 0.0)) -> None:
+                 inclination_rad: tuple[float, float] = (0.0, 0.0),
+                 inclination_rate_rad_per_s: tuple[float, float] = (0.0, 0.0)) -> None:
         tr = trajectories
         if not math.isfinite(t_s):
             raise ValueError(f"PredictionProblem: t_s is not finite: {t_s}")
@@ -1357,23 +1465,28 @@ class PredictionProblem:
         self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
         w = np.asarray(config.landing_compensation, dtype=float)
         phi0 = np.asarray(inclination_rad, dtype=float).reshape(2)
-        if np.any(w * phi0 != 0.0):
+        rate0 = (np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
+                 if config.landing_uses_rate else np.zeros(2))
+        if np.any(w * phi0 != 0.0) or np.any(w * rate0 != 0.0):
             # the swing feet land where planned on the tilted robot (the controller's
             # landing compensation): the stage samples are rotated, then reduced
             S, G = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
                              tr.ground_z_T, self.t_s, dt, n_half)
             t_half = self.t_s + 0.5 * dt * np.arange(n_half)
             theta = landing_compensation_angles(tr, t_half, phi0, w,
-                                                config.landing_leak_time_constant_s)
+                                                config.landing_leak_time_constant_s,
+                                                rate0, config.landing_max_rotation_rad)
             S = _compensate(S, theta, 0.5 * dt)  # S is this problem's own copy
             self._S = (S, G)
+            self.crot = contact_rotation(theta, n_half, 0.5 * dt)
             self.D = _planar_coeffs(S, G, self.base, self.basis, self.mod_foot,
-                                    float(tr.m_body_kg), float(tr.m_foot_kg))
+                                    float(tr.m_body_kg), float(tr.m_foot_kg), self.crot)
         else:
+            self.crot = contact_rotation(None, n_half, 0.5 * dt)
             self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
                                   tr.ground_z_T, self.t_s, dt, n_half, self.base,
                                   self.basis, self.mod_foot, float(tr.m_body_kg),
-                                  float(tr.m_foot_kg))
+                                  float(tr.m_foot_kg), self.crot)
         k_c, d_c = config.contact()
         kp, kd, tm = (config.stabilizer_kp_Nm_per_rad, config.stabilizer_kd_Nms_per_rad,
                       config.stabilizer_max_torque_Nm)
@@ -1414,7 +1527,7 @@ class PredictionProblem:
         S, G = self._stage_samples()
         return _simulate_spatial(x0, float(dL[0]), float(dL[1]), S, G, self.base,
                                  self.basis, self.mod_foot, self.par, self.dt_s, self.n_steps,
-                                 self.method)
+                                 self.method, self.crot)
 
     def planar_eval(self, axis: int, z0, dL: float, zref, Q, Sz, sp: float,
                     want_derivatives: bool = True, h_fd: float = 1e-4):
@@ -1441,7 +1554,7 @@ class PredictionProblem:
                              bool(want_derivatives), *self._stage_samples(), self.base,
                              self.basis,
                              self.mod_foot, self.par, self.dt_s, self.n_steps, self.method,
-                             zref, Q, Sz, Sp)
+                             zref, Q, Sz, Sp, self.crot)
 
 
 def _state(z0, n: int) -> np.ndarray:
