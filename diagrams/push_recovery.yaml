@@ -13,7 +13,9 @@ walk:
   com_height_m: 0.9
   swing_height_m: 0.05
 push:
-  impulse_Ns: 25.0
+  # Large enough that --adaptation off falls (it survives 22 N s); with the box, projected,
+  # penalty and exact recover 23 N s and fall at 24 N s (measured 2026-12-16).
+  impulse_Ns: 23.0
   duration_s: 0.1
   time_s: 5.0
   direction_deg: 0.0

@@ -73,14 +73,26 @@ def test_short_push_recovery_run(tmp_path):
         assert key in r
     assert r["adaptation"] == "projected"
     assert r["push"]["impulse_ns"] > 0
-    # No commanded foothold overlaps the box; a collision may only be a foot flailing in a
-    # fall (the report gives the inclination at each), never in a run that recovers.
+    # No commanded foothold overlaps the box.
     assert r["commanded_foothold_collisions"] == []
-    if not r["fell"]:
-        assert r["collisions"] == []
+    # The default push (off falls at it) is recovered, with the foot never over the box.
+    assert not r["fell"]
+    assert r["collisions"] == []
+    assert r["max_inclination_error_rad"] < 0.3
     assert all("inclination_rad" in c for c in r["collisions"])
     assert all(set(st) >= {"ideal", "executed"} for st in r["footholds"])
 
+
+@pytest.mark.slow
+def test_the_default_push_is_one_that_off_does_not_survive(tmp_path):
+    """The default push must need the adaptation: without it the robot falls."""
+    report = tmp_path / "off.json"
+    subprocess.run([sys.executable, str(REPO / "experiments" / "push_recovery.py"),
+                    "--no-meshcat", "--test", "--adaptation", "off", "--report", str(report)],
+                   check=True, cwd=tmp_path, timeout=1200)
+    r = json.loads(report.read_text())
+    assert r["adaptation"] == "off"
+    assert r["fell"]
 
 def test_comparison_reports():
     """exact_vs_projected reads the projected candidate of each exact adaptation;

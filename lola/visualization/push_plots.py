@@ -113,6 +113,8 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
             ax.plot([], [], ":", color="tab:gray", label=f"dL_{name} (unconstrained)")
             ax.plot([], [], "-", color="tab:green", label=f"dL*_{name} (safe)")
             ax.set_ylabel(f"dL_{name} [m]")
+            lo, hi = ax.get_ylim()  # at least ±1 cm: rounding noise is not a modification
+            ax.set_ylim(min(lo, -0.01), max(hi, 0.01))
             ax.legend(fontsize=8)
         axes[1].set_xlabel("t [s]")
         axes[0].set_title("Footstep modification before and after the collision check")
