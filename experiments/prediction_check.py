@@ -30,7 +30,7 @@ from lola.diagram import build_walk_diagram  # noqa: E402
 from lola.experiment import start_simulator, write_json  # noqa: E402
 from lola.push_recovery import true_inclinations  # noqa: E402
 from lola.stabilization.adaptation import cost_matrices  # noqa: E402
-from lola.stabilization.prediction_model import PredictionProblem  # noqa: E402
+from lola.stabilization.constrained import prediction_problem  # noqa: E402
 from lola.systems.stabilization import foot_offsets_T  # noqa: E402
 
 
@@ -49,9 +49,7 @@ def predict_at(walk, context, t_s: float, grid_m: np.ndarray) -> dict | None:
     cur = ad.current_modification(actx)
     cur = cur if cur is not None and cur.step_index == g else None
     offsets = foot_offsets_T(cur, tr, t_s, plan)
-    pp = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets, (0.0, 0.0),
-                           inclination_rad=(est[1], est[5]),
-                           inclination_rate_rad_per_s=(est[3], est[7]))
+    pp = prediction_problem(cfg, tr, t_s, step, est[0:4], est[4:8], offsets)
     mats = cost_matrices(cfg, 0, pp.static_sinkage_m())
     z0 = est[0:4]
     J = np.array([pp.planar_eval(0, z0, float(d), *mats, False)[0] for d in grid_m])

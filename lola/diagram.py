@@ -124,9 +124,6 @@ class AdaptationSettings:
     #: predicted over the 1 s horizon from 5.2 s of the default push run is within
     #: 0.041 rad RMS of the simulated robot's (0.099 rad with 0.8).
     stabilizer_torque_share: float = 1.0
-    #: The prediction model's landing compensation follows the inclination extrapolated
-    #: with its rate (as the controller follows the current one); false: held constant.
-    landing_uses_rate: bool = True
 
 
 @dataclass
@@ -398,7 +395,6 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
         landing_compensation=landing,
         landing_leak_time_constant_s=cfc.leak_time_constant_s,
         landing_max_rotation_rad=cfc.max_landing_rotation_rad,
-        landing_uses_rate=r.adaptation.landing_uses_rate,
         stabilizer_kp_Nm_per_rad=(kp, kp), stabilizer_kd_Nms_per_rad=(kd, kd),
         stabilizer_max_torque_Nm=(min(t_max[0], cfc.max_moment_Nm),
                                   min(t_max[1], cfc.max_moment_Nm)))

@@ -33,8 +33,9 @@ class PlannedMotion:
 
     all_steps: the walk's ideal footholds (global list). landed: the footholds really
     placed so far (global index -> Footstep), including modifications.
-    prior_touchdowns_s: (right, left) last touch-down of each foot before the plan's
-    start (−inf: none), for the prediction models' landing compensation.
+    prior_touchdowns_s: (right, left) touch-down time, before the plan's start, of the foot
+    whose step ended at the replanning (−inf for the other foot; see
+    :func:`last_touchdowns`), for the prediction models' landing compensation.
     """
 
     motion: IdealMotion

@@ -55,9 +55,22 @@ from lola.stabilization.prediction_model import (
 
 logger = logging.getLogger(__name__)
 
-__all__ = ["MODES", "AdaptationResult", "FootstepAdapter", "reachable_region_W"]
+__all__ = ["MODES", "AdaptationResult", "FootstepAdapter", "prediction_problem",
+           "reachable_region_W"]
 
 MODES = ("off", "unconstrained", "projected", "penalty", "exact")
+
+
+def prediction_problem(config: AdaptationConfig, trajectories: PredictionTrajectories,
+                       t_s: float, step: StepChoice | None, z0_x, z0_y,
+                       offsets: FootOffsets | None = None,
+                       disturbance_torque_Nm=(0.0, 0.0)) -> PredictionProblem:
+    """The prediction models the adaptation optimises at ``t_s`` for ``step``: the
+    horizon and model of ``config``, the landing compensation from the observer states
+    z0_x, z0_y ([z, φ, ż, φ̇]: inclination and rate)."""
+    return PredictionProblem(trajectories, t_s, config.horizon_s, config.model, step, offsets,
+                             disturbance_torque_Nm, inclination_rad=(z0_x[1], z0_y[1]),
+                             inclination_rate_rad_per_s=(z0_x[3], z0_y[3]))
 
 
 def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> ConvexPolygon:
@@ -271,9 +284,8 @@ class FootstepAdapter:
         key = (step.foot, round(step.t_touchdown_s, 3))
         if self._warm.key != key:
             self._warm = _Warm(key=key)
-        problem = PredictionProblem(tr, t_s, cfg.horizon_s, cfg.model, step, offsets,
-                                    disturbance_torque_Nm, inclination_rad=(z0x[1], z0y[1]),
-                                    inclination_rate_rad_per_s=(z0x[3], z0y[3]))
+        problem = prediction_problem(cfg, tr, t_s, step, z0x, z0y, offsets,
+                                     disturbance_torque_Nm)
         z_st = problem.static_sinkage_m()
         limits = self._kinematic_range(step, x_id, R)
         if mode == "penalty":

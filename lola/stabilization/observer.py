@@ -355,7 +355,7 @@ class InclinationObserver:
             theta = landing_compensation_angles(
                 trajectories, t0 + 0.5 * dt * np.arange(3), self._x[:, 1], w,
                 c.model.landing_leak_time_constant_s,
-                self._x[:, 3] if c.model.landing_uses_rate else np.zeros(2),
+                self._x[:, 3],
                 c.model.landing_max_rotation_rad)
             S = _compensate(S, theta, 0.5 * dt)  # in place: S is this step's own copy
         base, basis = _offset_samples(mod, -1, t0, dt, 3)

@@ -70,7 +70,6 @@ simulation of the Newton iterations only does arithmetic.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 import functools
 import logging
@@ -142,9 +141,9 @@ class PredictionModelConfig:
     rotates the swing foot's points likewise (see :func:`landing_compensation_angles`).
     landing_leak_time_constant_s: after touch-down that rotation decays with this time
     constant (the controller's leak). landing_max_rotation_rad: the controller's
-    saturation of that rotation. landing_uses_rate: the rotation follows the inclination
-    extrapolated with its rate over the horizon (the controller tracks the current
-    inclination until touch-down); False holds the inclination of the horizon's start.
+    saturation of that rotation (the rotation follows the inclination extrapolated with
+    its rate over the horizon, as the controller tracks the current inclination until
+    touch-down).
     """
 
     sole_stiffness_N_per_m: float | None = None
@@ -159,7 +158,6 @@ class PredictionModelConfig:
     landing_compensation: tuple[float, float] = (0.0, 0.0)
     landing_leak_time_constant_s: float = 0.5
     landing_max_rotation_rad: float = 0.35
-    landing_uses_rate: bool = True
 
     def __post_init__(self) -> None:
         if self.integrator not in _INTEGRATORS:
@@ -393,6 +391,7 @@ class PredictionTrajectories:
         yaw_W: float | None = None,
         origin_W: np.ndarray | None = None,
         mid_sole_offset_m: float = MID_SOLE_OFFSET_M,
+        prior_touchdown_s: tuple[float, float] = (-math.inf, -math.inf),
     ) -> "PredictionTrajectories":
         """Build from world samples on a uniform grid ``t_s`` (n,).
 
@@ -402,7 +401,8 @@ class PredictionTrajectories:
         each foot mass ``masses.foot_mass_height_m`` above its sole origin. yaw_W: heading
         of T (default the mean foot yaw at the first sample). origin_W: origin of T
         (default the mid sole of the stance foot at the first sample: the foot in contact
-        longest). Velocities and accelerations are second-order finite differences.
+        longest). prior_touchdown_s: see the class. Velocities and accelerations are
+        second-order finite differences.
         """
         t_s = np.asarray(t_s, dtype=float)
         n = t_s.shape[0]
@@ -449,7 +449,8 @@ class PredictionTrajectories:
             ground[f] = np.where(k >= 0, zc[np.clip(k, 0, n - 1)], 0.0)
         return cls(t_s=t_s, r_T=r_T, v_T=v_T, a_T=a_T, ground_z_T=ground,
                    in_contact=contact, p_WS=p_WS[:, :, :2].copy(), yaw_WS=yaw_WS,
-                   m_body_kg=mb, m_foot_kg=mf, origin_W=origin_W, yaw_W=float(yaw_W))
+                   m_body_kg=mb, m_foot_kg=mf, origin_W=origin_W, yaw_W=float(yaw_W),
+                   prior_touchdown_s=tuple(prior_touchdown_s))
 
 
 def build_prediction_trajectories(
@@ -468,13 +469,6 @@ def build_prediction_trajectories(
     ``motion.model`` / ``motion.three_mass`` if the motion carries a ThreeMassModel, else
     LOLA's. yaw_W: heading of T (default the upper body's yaw at t_begin_s).
     prior_touchdown_s: see :class:`PredictionTrajectories`."""
-    tr = _build_prediction_trajectories(motion, t_begin_s, t_end_s, grid_dt_s, masses, yaw_W)
-    if any(math.isfinite(float(x)) for x in prior_touchdown_s):
-        tr = dataclasses.replace(tr, prior_touchdown_s=tuple(prior_touchdown_s))
-    return tr
-
-
-def _build_prediction_trajectories(motion, t_begin_s, t_end_s, grid_dt_s, masses, yaw_W):
     if not (t_end_s > t_begin_s and grid_dt_s > 0.0):
         raise ValueError(f"build_prediction_trajectories: bad span [{t_begin_s}, {t_end_s}] "
                          f"or grid {grid_dt_s}")
@@ -507,7 +501,8 @@ def _build_prediction_trajectories(motion, t_begin_s, t_end_s, grid_dt_s, masses
         by = getattr(motion, "body_yaw_rad", None)
         yaw_b0 = float(np.interp(tc[0], times, by)) if by is not None else float(yaw[:, 0].mean())
         return PredictionTrajectories.from_world_samples(
-            t, com, pS, yaw, contact, masses=masses, yaw_W=yaw_b0 if yaw_W is None else yaw_W)
+            t, com, pS, yaw, contact, masses=masses, yaw_W=yaw_b0 if yaw_W is None else yaw_W,
+            prior_touchdown_s=prior_touchdown_s)
     com = np.empty((n, 3))
     pS = np.empty((2, n, 3))
     yaw = np.empty((2, n))
@@ -527,7 +522,7 @@ def _build_prediction_trajectories(motion, t_begin_s, t_end_s, grid_dt_s, masses
             contact[f, k] = bool(fs.in_contact)
     return PredictionTrajectories.from_world_samples(
         t, com, pS, np.unwrap(yaw, axis=1), contact, masses=masses,
-        yaw_W=yaw_b0 if yaw_W is None else yaw_W)
+        yaw_W=yaw_b0 if yaw_W is None else yaw_W, prior_touchdown_s=prior_touchdown_s)
 
 
 def synthetic_stepping_trajectories(
@@ -1465,8 +1460,7 @@ class PredictionProblem:
         self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
         w = np.asarray(config.landing_compensation, dtype=float)
         phi0 = np.asarray(inclination_rad, dtype=float).reshape(2)
-        rate0 = (np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
-                 if config.landing_uses_rate else np.zeros(2))
+        rate0 = np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
         if np.any(w * phi0 != 0.0) or np.any(w * rate0 != 0.0):
             # the swing feet land where planned on the tilted robot (the controller's
             # landing compensation): the stage samples are rotated, then reduced
