@@ -3,6 +3,8 @@ survives, found by bisection, per adaptation mode and push direction.
 
     python experiments/push_envelope.py --report envelope.json
     python experiments/push_envelope.py --modes off projected --directions 0 --iterations 4
+    python experiments/push_envelope.py --modes projected --directions 90 \
+        --scenario-text '{robust: {adaptation: {delta_L_y_limits_m: [-0.15, 0.15]}}}'
 
 Each evaluation is a full push-recovery simulation (walking in place, push at
 ``--push-time``, simulated until ``--after`` seconds after the push); "recovered" means
@@ -32,8 +34,10 @@ def survives(mode: str, impulse: float, direction: float, args) -> bool:
                "--adaptation", mode, "--impulse", f"{impulse}", "--push-direction",
                f"{direction}", "--push-time", f"{args.push_time}", "--duration",
                f"{args.push_time + args.after}", "--report", str(report)]
-        if args.no_obstacle:
+        if not args.obstacle:
             cmd.append("--no-obstacle")
+        if args.scenario_text:
+            cmd += ["--scenario-text", args.scenario_text]
         subprocess.run(cmd, check=True, capture_output=True, timeout=3600)
         return not json.loads(report.read_text())["fell"]
 
@@ -61,10 +65,17 @@ def main(argv=None) -> int:
     p.add_argument("--iterations", type=int, default=5)
     p.add_argument("--push-time", type=float, default=5.0)
     p.add_argument("--after", type=float, default=3.0)
-    p.add_argument("--no-obstacle", action="store_true", default=True)
+    p.add_argument("--obstacle", action=argparse.BooleanOptionalAction, default=False,
+                   help="keep the scenario's obstacles (default: without them)")
+    p.add_argument("--scenario-text", default="",
+                   help="YAML applied on top of the scenario (as in push_recovery.py)")
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--report", type=Path)
     args = p.parse_args(argv)
+    if args.scenario_text:
+        # fail here, not in every simulation
+        from lola.diagram import load_scenario
+        load_scenario(REPO / "diagrams" / "push_recovery.yaml", text=args.scenario_text)
     cases = [(m, d) for d in args.directions for m in args.modes]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
         results = list(pool.map(lambda c: bisect(c[0], c[1], args), cases))
@@ -74,7 +85,8 @@ def main(argv=None) -> int:
               f"{r['failed_Ns']:>15.1f}")
     if args.report:
         write_json(args.report, {"results": results, "push_duration_s": 0.1,
-                                 "iterations": args.iterations})
+                                 "iterations": args.iterations, "obstacle": args.obstacle,
+                                 "scenario_text": args.scenario_text})
     return 0
 
 
