@@ -7,8 +7,8 @@ survives, found by bisection, per adaptation mode and push direction.
         --scenario-text '{robust: {adaptation: {delta_L_y_limits_m: [-0.15, 0.15]}}}'
 
 Each evaluation is a full push-recovery simulation (walking in place, push at
-``--push-time``, simulated until ``--after`` seconds after the push); "recovered" means
-no fall. Runs in parallel on ``--jobs`` processes.
+``--push-time``, simulated to the end of the scenario, or ``--after`` seconds after the
+push); "recovered" means no fall. Runs in parallel on ``--jobs`` processes.
 """
 
 from __future__ import annotations
@@ -32,8 +32,9 @@ def survives(mode: str, impulse: float, direction: float, args) -> bool:
         report = Path(tmp) / "r.json"
         cmd = [sys.executable, str(REPO / "experiments" / "push_recovery.py"), "--no-meshcat",
                "--adaptation", mode, "--impulse", f"{impulse}", "--push-direction",
-               f"{direction}", "--push-time", f"{args.push_time}", "--duration",
-               f"{args.push_time + args.after}", "--report", str(report)]
+               f"{direction}", "--push-time", f"{args.push_time}", "--report", str(report)]
+        if args.after is not None:
+            cmd += ["--duration", f"{args.push_time + args.after}"]
         if not args.obstacle:
             cmd.append("--no-obstacle")
         if args.scenario_text:
@@ -64,7 +65,9 @@ def main(argv=None) -> int:
     p.add_argument("--high", type=float, default=60.0, help="impulse known to fail")
     p.add_argument("--iterations", type=int, default=5)
     p.add_argument("--push-time", type=float, default=5.0)
-    p.add_argument("--after", type=float, default=3.0)
+    p.add_argument("--after", type=float, default=None, metavar="S",
+                   help="simulate only this long after the push (default: the whole "
+                   "scenario; falls 3.5 s after the push were seen)")
     p.add_argument("--obstacle", action=argparse.BooleanOptionalAction, default=False,
                    help="keep the scenario's obstacles (default: without them)")
     p.add_argument("--scenario-text", default="",
@@ -86,6 +89,7 @@ def main(argv=None) -> int:
     if args.report:
         write_json(args.report, {"results": results, "push_duration_s": 0.1,
                                  "iterations": args.iterations, "obstacle": args.obstacle,
+                                 "after_push_s": args.after,
                                  "scenario_text": args.scenario_text})
     return 0
 
