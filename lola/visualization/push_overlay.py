@@ -25,7 +25,9 @@ PUSH_RGBA = Rgba(0.9, 0.0, 0.9, 1.0)
 
 
 def add_static_scene(meshcat: Meshcat, walk) -> None:
-    """The environment model E as SSVs (what the controllers know of the obstacles)."""
+    """The environment model E as SSVs (what the controllers know of the obstacles), and a
+    camera looking at the robot and the box from the front right."""
+    meshcat.SetCameraPose(camera_in_world=[1.8, -1.5, 1.3], target_in_world=[0.15, 0.0, 0.65])
     if walk.environment is not None:
         draw_ssvs(meshcat, f"{PREFIX}/environment_ssvs", walk.environment.all_ssvs(),
                   Rgba(0.9, 0.4, 0.1, 0.35))
