@@ -357,10 +357,12 @@ class InclinationObserver:
                 c.model.landing_leak_time_constant_s,
                 self._x[:, 3],
                 c.model.landing_max_rotation_rad)
-            S = _compensate(S, theta, 0.5 * dt)  # in place: S is this step's own copy
+        crot = contact_rotation(theta, 3, 0.5 * dt)
+        if theta is not None:
+            S = _compensate(S, theta, crot, 0.5 * dt)  # in place: S is this step's own copy
         base, basis = _offset_samples(mod, -1, t0, dt, 3)
         D = _planar_coeffs(S, G, base, basis, -1, float(trajectories.m_body_kg),
-                           float(trajectories.m_foot_kg), contact_rotation(theta, 3, 0.5 * dt))
+                           float(trajectories.m_foot_kg), crot)
         par = self._par(trajectories)
         used = np.zeros((2, 2), dtype=bool)
         rejected = False

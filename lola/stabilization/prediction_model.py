@@ -756,8 +756,9 @@ def compensate_stage_samples(S: np.ndarray, theta: np.ndarray, dt_half_s: float)
     second-order finite differences over the stage spacing ``dt_half_s``."""
     if not np.any(theta) or S.shape[0] < 3:
         return S
-    return _compensate(np.array(S, dtype=float, order="C"),
-                       np.ascontiguousarray(theta, dtype=float), float(dt_half_s))
+    th = np.ascontiguousarray(theta, dtype=float)
+    return _compensate(np.array(S, dtype=float, order="C"), th,
+                       _contact_rotation(th, float(dt_half_s)), float(dt_half_s))
 
 
 @njit(cache=True, error_model="numpy")
@@ -772,9 +773,10 @@ def _diff2(p, h, out):
 
 
 @njit(cache=True, error_model="numpy")
-def _compensate(S, theta, h):
+def _compensate(S, theta, rot, h):
     """In place: S is overwritten (the moved points' rows are computed from the unmoved
-    samples of the other foot, which this foot's pass does not touch)."""
+    samples of the other foot, which this foot's pass does not touch). rot: (cos θ, sin θ,
+    ...) of theta (:func:`_contact_rotation`)."""
     out = S
     n = S.shape[0]
     p = np.empty((n, 3))
@@ -795,9 +797,8 @@ def _compensate(S, theta, h):
                 py = S[j, i, 0, 1]
                 pz = S[j, i, 0, 2]
                 for d in range(2):
-                    th = -theta[j, f, d]
-                    c = math.cos(th)
-                    s_ = math.sin(th)
+                    c = rot[j, f, d, 0]  # the rotation by -θ: cos θ, -sin θ
+                    s_ = -rot[j, f, d, 1]
                     rh = (ph if d == 0 else py) - S[j, o, 0, d]
                     rz = pz - S[j, o, 0, 2]
                     # the model's rotation R(x) = [[c, s], [-s, c]] on (h, z)
@@ -836,15 +837,30 @@ def contact_rotation(theta: np.ndarray | None, n: int, dt_half_s: float) -> np.n
     of a foot's contact point from the ideal motion (its modification) are rotated with
     the foot: an offset Δ along h moves the point by (Δ cos θ, Δ sin θ) in (h, z), so a
     step lengthened on the tilted robot still lands on the ground."""
-    out = np.zeros((n, 2, 2, 3))
-    out[..., 0] = 1.0
     if theta is None or not np.any(theta):
+        out = np.zeros((n, 2, 2, 3))
+        out[..., 0] = 1.0
         return out
-    th = np.asarray(theta, dtype=float).reshape(n, 2, 2)
-    out[..., 0] = np.cos(th)
-    out[..., 1] = np.sin(th)
-    if n >= 2:
-        out[..., 2] = np.gradient(th, float(dt_half_s), axis=0)
+    return _contact_rotation(np.ascontiguousarray(theta, dtype=float).reshape(n, 2, 2),
+                             float(dt_half_s))
+
+
+@njit(cache=True, error_model="numpy")
+def _contact_rotation(theta, h):
+    """Kernel of :func:`contact_rotation`: θ̇ by central differences, one-sided (first
+    order) at the ends, as ``np.gradient``; zero for a single sample."""
+    n = theta.shape[0]
+    out = np.empty((n, 2, 2, 3))
+    for j in range(n):
+        lo = max(j - 1, 0)
+        hi = min(j + 1, n - 1)
+        for f in range(2):
+            for d in range(2):
+                th = theta[j, f, d]
+                out[j, f, d, 0] = math.cos(th)
+                out[j, f, d, 1] = math.sin(th)
+                out[j, f, d, 2] = ((theta[hi, f, d] - theta[lo, f, d]) / ((hi - lo) * h)
+                                   if hi > lo else 0.0)
     return out
 
 
@@ -943,6 +959,24 @@ def _planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, base, basis,
         _sample_stage(t0, dt_grid, r, v, a, ground, t_start + 0.5 * dt * j, S, G, 0)
         _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D, crot)
     return D
+
+
+@njit(cache=True, error_model="numpy")
+def _compensated_planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, swings,
+                             phi, rate, max_angle, tau, base, basis, mod_foot, mb, mf):
+    """:func:`_planar_coeffs` with the landing compensation in one call (the stage samples
+    of :func:`_resample`, the angles of :func:`_compensation_angles` at the stage times,
+    their :func:`_contact_rotation` and :func:`_compensate`): (S, G, crot, D), S the
+    compensated stage samples."""
+    S, G = _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half)
+    t = np.empty(n_half)
+    for j in range(n_half):
+        t[j] = t_start + 0.5 * dt * j
+    theta = _compensation_angles(t, swings, phi, rate, t_start, max_angle, tau)
+    crot = _contact_rotation(theta, 0.5 * dt)
+    _compensate(S, theta, crot, 0.5 * dt)
+    D = _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot)
+    return S, G, crot, D
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1459,22 +1493,20 @@ class PredictionProblem:
         self.mod = mod
         self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
         w = np.asarray(config.landing_compensation, dtype=float)
-        phi0 = np.asarray(inclination_rad, dtype=float).reshape(2)
-        rate0 = np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
-        if np.any(w * phi0 != 0.0) or np.any(w * rate0 != 0.0):
+        phi = w * np.asarray(inclination_rad, dtype=float).reshape(2)
+        rate = w * np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
+        if np.any(phi != 0.0) or np.any(rate != 0.0):
             # the swing feet land where planned on the tilted robot (the controller's
-            # landing compensation): the stage samples are rotated, then reduced
-            S, G = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                             tr.ground_z_T, self.t_s, dt, n_half)
-            t_half = self.t_s + 0.5 * dt * np.arange(n_half)
-            theta = landing_compensation_angles(tr, t_half, phi0, w,
-                                                config.landing_leak_time_constant_s,
-                                                rate0, config.landing_max_rotation_rad)
-            S = _compensate(S, theta, 0.5 * dt)  # S is this problem's own copy
+            # landing compensation, :func:`landing_compensation_angles`): the stage
+            # samples are rotated, then reduced
+            if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(rate))):
+                raise ValueError("PredictionProblem: inclination or rate is not finite")
+            S, G, self.crot, self.D = _compensated_planar_data(
+                float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T, self.t_s,
+                dt, n_half, tr.swing_table, phi, rate, float(config.landing_max_rotation_rad),
+                float(config.landing_leak_time_constant_s), self.base, self.basis,
+                self.mod_foot, float(tr.m_body_kg), float(tr.m_foot_kg))
             self._S = (S, G)
-            self.crot = contact_rotation(theta, n_half, 0.5 * dt)
-            self.D = _planar_coeffs(S, G, self.base, self.basis, self.mod_foot,
-                                    float(tr.m_body_kg), float(tr.m_foot_kg), self.crot)
         else:
             self.crot = contact_rotation(None, n_half, 0.5 * dt)
             self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
