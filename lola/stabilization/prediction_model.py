@@ -623,6 +623,35 @@ def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
 
 
 @njit(cache=True, error_model="numpy")
+def _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
+                   t_liftoff, t_touchdown):
+    """mod[f, d] = (t_begin, t_end, d0, v0, a0, target) of the foot offsets from t_start on
+    (see :class:`FootOffsets`; a finished blend holds its position): the modified foot
+    (-1: none) blends from max(t_start, t_liftoff) to t_touchdown, at rest until lift-off."""
+    mod = np.zeros((2, 2, 6))
+    for f in range(2):
+        for d in range(2):
+            mod[f, d, 0] = t_start
+            mod[f, d, 2] = position[f, d]
+            mod[f, d, 3] = velocity[f, d]
+            mod[f, d, 4] = acceleration[f, d]
+            if t_end[f] > t_start:
+                mod[f, d, 1] = t_end[f]
+                mod[f, d, 5] = target[f, d]
+            else:  # finished: hold the current position
+                mod[f, d, 1] = t_start
+                mod[f, d, 5] = position[f, d]
+    if mod_foot >= 0:
+        for d in range(2):
+            mod[mod_foot, d, 0] = max(t_start, t_liftoff)
+            mod[mod_foot, d, 1] = t_touchdown
+            if t_liftoff >= t_start:  # still on the ground: at rest until lift-off
+                mod[mod_foot, d, 3] = 0.0
+                mod[mod_foot, d, 4] = 0.0
+    return mod
+
+
+@njit(cache=True, error_model="numpy")
 def _offset_samples(mod, mod_foot, t_start, dt, n_half):
     """Foot offsets at the stage times. mod[f, d] = (t_begin, t_end, d0, v0, a0, target).
     base[j, f, d, (p, v, a)]: offsets with the modified foot's target replaced by 0;
@@ -1464,46 +1493,29 @@ class PredictionProblem:
         self._n_half = n_half
         self._S = None
         off = FootOffsets() if offsets is None else offsets
-        mod = np.zeros((2, 2, 6))
-        for f in range(2):
-            for d in range(2):
-                mod[f, d, 2] = off.position[f, d]
-                mod[f, d, 3] = off.velocity[f, d]
-                mod[f, d, 4] = off.acceleration[f, d]
-                t_end = float(off.t_end_s[f])
-                if t_end > self.t_s:
-                    mod[f, d, 0] = self.t_s
-                    mod[f, d, 1] = t_end
-                    mod[f, d, 5] = off.target[f, d]
-                else:  # finished: hold the current position
-                    mod[f, d, 0] = self.t_s
-                    mod[f, d, 1] = self.t_s
-                    mod[f, d, 5] = off.position[f, d]
-        self.mod_foot = -1
-        if step is not None:
-            f = step.foot
-            self.mod_foot = f
-            t_begin = max(self.t_s, step.t_liftoff_s)
-            for d in range(2):
-                mod[f, d, 0] = t_begin
-                mod[f, d, 1] = step.t_touchdown_s
-                if step.t_liftoff_s >= self.t_s:  # still on the ground: at rest until lift-off
-                    mod[f, d, 3] = 0.0
-                    mod[f, d, 4] = 0.0
-        self.mod = mod
-        self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
-        w = np.asarray(config.landing_compensation, dtype=float)
-        phi = w * np.asarray(inclination_rad, dtype=float).reshape(2)
-        rate = w * np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
-        if np.any(phi != 0.0) or np.any(rate != 0.0):
+        self.mod_foot = -1 if step is None else int(step.foot)
+        self.mod = _modifications(
+            np.asarray(off.position, dtype=float), np.asarray(off.velocity, dtype=float),
+            np.asarray(off.acceleration, dtype=float), np.asarray(off.target, dtype=float),
+            np.asarray(off.t_end_s, dtype=float), self.t_s, self.mod_foot,
+            -math.inf if step is None else float(step.t_liftoff_s),
+            math.inf if step is None else float(step.t_touchdown_s))
+        self.base, self.basis = _offset_samples(self.mod, self.mod_foot, self.t_s, dt, n_half)
+        wx, wy = config.landing_compensation
+        phi_x, phi_y = inclination_rad
+        rate_x, rate_y = inclination_rate_rad_per_s
+        phi = (wx * float(phi_x), wy * float(phi_y))
+        rate = (wx * float(rate_x), wy * float(rate_y))
+        if any(phi) or any(rate):
             # the swing feet land where planned on the tilted robot (the controller's
             # landing compensation, :func:`landing_compensation_angles`): the stage
             # samples are rotated, then reduced
-            if not (np.all(np.isfinite(phi)) and np.all(np.isfinite(rate))):
+            if not all(map(math.isfinite, phi + rate)):
                 raise ValueError("PredictionProblem: inclination or rate is not finite")
             S, G, self.crot, self.D = _compensated_planar_data(
                 float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T, self.t_s,
-                dt, n_half, tr.swing_table, phi, rate, float(config.landing_max_rotation_rad),
+                dt, n_half, tr.swing_table, np.array(phi), np.array(rate),
+                float(config.landing_max_rotation_rad),
                 float(config.landing_leak_time_constant_s), self.base, self.basis,
                 self.mod_foot, float(tr.m_body_kg), float(tr.m_foot_kg))
             self._S = (S, G)
@@ -1587,6 +1599,6 @@ def _state(z0, n: int) -> np.ndarray:
     x = np.asarray(z0, dtype=float).reshape(-1)
     if x.shape[0] != n:
         raise ValueError(f"initial state must have {n} entries, got {x.shape[0]}")
-    if not np.all(np.isfinite(x)):
+    if not all(map(math.isfinite, x.tolist())):  # (np.isfinite costs more on 4 numbers)
         raise ValueError(f"initial state contains NaN or inf: {x}")
     return np.ascontiguousarray(x)
