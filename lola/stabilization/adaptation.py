@@ -127,7 +127,8 @@ class PlanarOptimum:
     """Result of the 1D optimisation in one direction.
 
     delta_L_m: optimum ΔL [m]; cost: J there; gradient, hessian: Gauss-Newton derivatives
-    of J there; iterations, evaluations: Newton iterations and cost evaluations.
+    of J there (NaN if not computed: see :func:`optimize_planar`); iterations, evaluations:
+    Newton iterations and cost evaluations.
     """
 
     delta_L_m: float
@@ -141,11 +142,14 @@ class PlanarOptimum:
 def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
                     warm_start_m: float | None = None, matrices=None,
                     previous_cost: float | None = None,
-                    limits_m: tuple[float, float] | None = None) -> PlanarOptimum:
+                    limits_m: tuple[float, float] | None = None,
+                    derivatives: bool = True) -> PlanarOptimum:
     """Minimise J(ΔL) of the planar model in direction ``axis`` (eq. 5) over the kinematic
     range ``limits_m`` (default ``config.delta_L_limits_m[axis]``), starting at
     ``warm_start_m`` (None: a coarse scan picks the start; see :class:`AdaptationConfig`).
     previous_cost: the cost found by the previous call for this step (decides the rescan).
+    derivatives: False skips the sensitivities of the single evaluation when there is
+    nothing to search (gradient and hessian NaN then).
     ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
@@ -155,9 +159,13 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     if problem.mod_foot < 0 or hi - lo <= config.tolerance_m:
         # nothing to modify (ΔL has no effect) or no range to search: one evaluation
         d = 0.0 if problem.mod_foot < 0 else min(max(0.0, lo), hi)
-        J, g, H = problem.planar_eval(axis, z0, d, zref, Q, Sz, sp, problem.mod_foot >= 0)
-        return PlanarOptimum(d, float(J), float(g) if problem.mod_foot >= 0 else 0.0,
-                             float(H) if problem.mod_foot >= 0 else 2.0 * sp, 0, 1)
+        want = derivatives and problem.mod_foot >= 0
+        J, g, H = problem.planar_eval(axis, z0, d, zref, Q, Sz, sp, want)
+        if problem.mod_foot < 0:
+            g, H = 0.0, 2.0 * sp
+        elif not derivatives:
+            g, H = math.nan, math.nan
+        return PlanarOptimum(d, float(J), float(g), float(H), 0, 1)
     def newton(start):
         return problem.planar_newton(axis, z0, start, lo, hi, zref, Q, Sz, sp,
                                      max_iter=config.max_iterations, tol=config.tolerance_m,

@@ -156,6 +156,7 @@ class FootstepAdapter:
         self._warm = _Warm()
         self._reach_cache: tuple | None = None
         self._range_cache: tuple | None = None
+        self._cost_cache: tuple | None = None
         self._qp_solver = None
 
     def reset(self) -> None:
@@ -210,6 +211,16 @@ class FootstepAdapter:
         self._range_cache = (key, out)
         return out
 
+    def _cost_matrices(self, z_st: float) -> tuple:
+        """(x, y) :func:`cost_matrices` at the static sinkage ``z_st`` (cached: the same for
+        every call with this configuration and robot)."""
+        cfg = self.config
+        c = self._cost_cache
+        if c is None or c[0] is not cfg or c[1] != z_st:
+            c = self._cost_cache = (cfg, z_st, (cost_matrices(cfg, 0, z_st),
+                                                cost_matrices(cfg, 1, z_st)))
+        return c[2]
+
     def _planar_true_cost(self, problem, z0x, z0y, dL, mats) -> float:
         Jx, _, _ = problem.planar_eval(0, z0x, float(dL[0]), *mats[0], False)
         Jy, _, _ = problem.planar_eval(1, z0y, float(dL[1]), *mats[1], False)
@@ -218,7 +229,7 @@ class FootstepAdapter:
     @staticmethod
     def _state(z, name: str) -> np.ndarray:
         x = np.asarray(z, dtype=float).reshape(-1)
-        if x.shape[0] != 4 or not np.all(np.isfinite(x)):
+        if x.shape[0] != 4 or not all(map(math.isfinite, x.tolist())):
             raise ValueError(f"adapt: {name} must be 4 finite numbers [z, phi, zdot, phidot], "
                              f"got {z}")
         return x
@@ -266,7 +277,7 @@ class FootstepAdapter:
         if x_id is None:
             x_id = step.x_id_W if step is not None else np.zeros(2)
         x_id = np.asarray(x_id, dtype=float).reshape(2)
-        if not np.all(np.isfinite(x_id)):
+        if not all(map(math.isfinite, x_id.tolist())):
             raise ValueError(f"adapt: x_id is not finite: {x_id}")
         if step is None:
             self._log.warning("nostep", "adapt: no step to modify after t=%.3f s within the "
@@ -290,11 +301,14 @@ class FootstepAdapter:
         limits = self._kinematic_range(step, x_id, R)
         if mode == "penalty":
             return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st, limits)
-        mats = (cost_matrices(cfg, 0, z_st), cost_matrices(cfg, 1, z_st))
+        mats = self._cost_matrices(z_st)
         wp = (None, None) if self._warm.planar is None else self._warm.planar
         pc = self._warm.planar_cost
-        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(limits[0]))
-        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(limits[1]))
+        derivatives = mode == "exact"  # only its quadratic model needs them
+        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(limits[0]),
+                             derivatives)
+        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(limits[1]),
+                             derivatives)
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
         self._warm.planar_cost = (ox.cost, oy.cost)
@@ -408,10 +422,11 @@ class FootstepAdapter:
         nev = 0
         start = self._warm.spatial
         if start is None:
-            ox = optimize_planar(problem, 0, z0x, cfg, None, cost_matrices(cfg, 0, z_st),
-                                 limits_m=tuple(limits[0]))
-            oy = optimize_planar(problem, 1, z0y, cfg, None, cost_matrices(cfg, 1, z_st),
-                                 limits_m=tuple(limits[1]))
+            mats = self._cost_matrices(z_st)
+            ox = optimize_planar(problem, 0, z0x, cfg, None, mats[0], limits_m=tuple(limits[0]),
+                                 derivatives=False)
+            oy = optimize_planar(problem, 1, z0y, cfg, None, mats[1], limits_m=tuple(limits[1]),
+                                 derivatives=False)
             start = np.array([ox.delta_L_m, oy.delta_L_m])
             it += ox.iterations + oy.iterations
             nev += ox.evaluations + oy.evaluations
