@@ -886,8 +886,12 @@ def _contact_rotation(theta, h):
         for f in range(2):
             for d in range(2):
                 th = theta[j, f, d]
-                out[j, f, d, 0] = math.cos(th)
-                out[j, f, d, 1] = math.sin(th)
+                if th == 0.0:  # (often: the other direction, a foot on the ground) exact
+                    out[j, f, d, 0] = 1.0
+                    out[j, f, d, 1] = th
+                else:
+                    out[j, f, d, 0] = math.cos(th)
+                    out[j, f, d, 1] = math.sin(th)
                 out[j, f, d, 2] = ((theta[hi, f, d] - theta[lo, f, d]) / ((hi - lo) * h)
                                    if hi > lo else 0.0)
     return out
@@ -899,9 +903,25 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
     the contact points' offset rotation crot[j] (see :func:`_planar_coeffs`,
     :func:`contact_rotation`)."""
     for ax in range(2):
-        for q in range(_D_SIZE):
-            D[ax, j, q] = 0.0
-        for i in range(5):
+        # the sums over the masses (upper body, right foot, left foot), in registers
+        s_a = 0.0
+        s_bt = 0.0
+        s_ad = 0.0
+        s_btd = 0.0
+        s_add = 0.0
+        s_btdd = 0.0
+        s_b = 0.0
+        s_bd = 0.0
+        s_bdd = 0.0
+        s_r2 = 0.0
+        s_r2_1 = 0.0
+        s_r2_2 = 0.0
+        s_k = 0.0
+        s_k1 = 0.0
+        s_l = 0.0
+        s_l1 = 0.0
+        s_l2 = 0.0
+        for i in range(3):
             a = S[jj, i, 0, ax]
             ad = S[jj, i, 1, ax]
             add = S[jj, i, 2, ax]
@@ -909,11 +929,10 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
             btd = 0.0
             btdd = 0.0
             if i >= 1:
-                f = (i - 1) % 2
-                if i < 3:
-                    a += base[j, f, ax, 0]
-                    ad += base[j, f, ax, 1]
-                    add += base[j, f, ax, 2]
+                f = i - 1
+                a += base[j, f, ax, 0]
+                ad += base[j, f, ax, 1]
+                add += base[j, f, ax, 2]
                 if f == mod_foot:
                     bt = basis[j, ax, 0]
                     btd = basis[j, ax, 1]
@@ -921,47 +940,70 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
             b = S[jj, i, 0, 2]
             bd = S[jj, i, 1, 2]
             bdd = S[jj, i, 2, 2]
-            if i < 3:
-                m = mb if i == 0 else mf
-                D[ax, j, 0] += m * a
-                D[ax, j, 1] += m * bt
-                D[ax, j, 3] += m * ad
-                D[ax, j, 4] += m * btd
-                D[ax, j, 6] += m * add
-                D[ax, j, 7] += m * btdd
-                D[ax, j, 9] += m * b
-                D[ax, j, 12] += m * bd
-                D[ax, j, 15] += m * bdd
-                D[ax, j, 18] += m * (a * a + b * b)
-                D[ax, j, 19] += m * 2.0 * a * bt
-                D[ax, j, 20] += m * bt * bt
-                D[ax, j, 21] += m * (b * add - a * bdd)
-                D[ax, j, 22] += m * (b * btdd - bt * bdd)
-                D[ax, j, 24] += m * (a * ad + b * bd)
-                D[ax, j, 25] += m * (a * btd + bt * ad)
-                D[ax, j, 26] += m * bt * btd
-            else:
-                f = i - 3
-                o = _D_CONTACT + 5 * f
-                cr = crot[j, f, ax, 0]
-                sr = crot[j, f, ax, 1]
-                wr = crot[j, f, ax, 2]
-                d0 = base[j, f, ax, 0]
-                d1 = base[j, f, ax, 1]
-                D[ax, j, o] = a + cr * d0
-                D[ax, j, o + 1] = ad + cr * d1 - sr * wr * d0
-                D[ax, j, o + 2] = b + sr * d0
-                D[ax, j, o + 3] = bd + sr * d1 + cr * wr * d0
-                D[ax, j, o + 4] = G[jj, f]
-                D[ax, j, _D_BASIS + 2 * f] = cr * bt
-                D[ax, j, _D_BASIS + 2 * f + 1] = cr * btd - sr * wr * bt
-                D[ax, j, _D_BASIS_Z + 2 * f] = sr * bt
-                D[ax, j, _D_BASIS_Z + 2 * f + 1] = sr * btd + cr * wr * bt
+            m = mb if i == 0 else mf
+            s_a += m * a
+            s_bt += m * bt
+            s_ad += m * ad
+            s_btd += m * btd
+            s_add += m * add
+            s_btdd += m * btdd
+            s_b += m * b
+            s_bd += m * bd
+            s_bdd += m * bdd
+            s_r2 += m * (a * a + b * b)
+            s_r2_1 += m * 2.0 * a * bt
+            s_r2_2 += m * bt * bt
+            s_k += m * (b * add - a * bdd)
+            s_k1 += m * (b * btdd - bt * bdd)
+            s_l += m * (a * ad + b * bd)
+            s_l1 += m * (a * btd + bt * ad)
+            s_l2 += m * bt * btd
+        for q in range(_D_CONTACT):
+            D[ax, j, q] = 0.0
+        D[ax, j, 0] = s_a
+        D[ax, j, 1] = s_bt
+        D[ax, j, 3] = s_ad
+        D[ax, j, 4] = s_btd
+        D[ax, j, 6] = s_add
+        D[ax, j, 7] = s_btdd
+        D[ax, j, 9] = s_b
+        D[ax, j, 12] = s_bd
+        D[ax, j, 15] = s_bdd
+        D[ax, j, 18] = s_r2
+        D[ax, j, 19] = s_r2_1
+        D[ax, j, 20] = s_r2_2
+        D[ax, j, 21] = s_k
+        D[ax, j, 22] = s_k1
+        D[ax, j, 24] = s_l
+        D[ax, j, 25] = s_l1
+        D[ax, j, 26] = s_l2
+        for f in range(2):  # the contact points
+            i = 3 + f
+            bt = 0.0
+            btd = 0.0
+            if f == mod_foot:
+                bt = basis[j, ax, 0]
+                btd = basis[j, ax, 1]
+            o = _D_CONTACT + 5 * f
+            cr = crot[j, f, ax, 0]
+            sr = crot[j, f, ax, 1]
+            wr = crot[j, f, ax, 2]
+            d0 = base[j, f, ax, 0]
+            d1 = base[j, f, ax, 1]
+            D[ax, j, o] = S[jj, i, 0, ax] + cr * d0
+            D[ax, j, o + 1] = S[jj, i, 1, ax] + cr * d1 - sr * wr * d0
+            D[ax, j, o + 2] = S[jj, i, 0, 2] + sr * d0
+            D[ax, j, o + 3] = S[jj, i, 1, 2] + sr * d1 + cr * wr * d0
+            D[ax, j, o + 4] = G[jj, f]
+            D[ax, j, _D_BASIS + 2 * f] = cr * bt
+            D[ax, j, _D_BASIS + 2 * f + 1] = cr * btd - sr * wr * bt
+            D[ax, j, _D_BASIS_Z + 2 * f] = sr * bt
+            D[ax, j, _D_BASIS_Z + 2 * f + 1] = sr * btd + cr * wr * bt
 
 
 @njit(cache=True, error_model="numpy")
 def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
-    """Per-stage data D (2 directions, n_half, 41) of the planar models.
+    """Per-stage data D (2 directions, n_half, 45) of the planar models.
 
     D[ax, j, 3 k + p] (k = 0..8, p = power of ΔL) are the mass-weighted sums (Σm a, Σm ȧ,
     Σm ä, Σm b, Σm ḃ, Σm b̈, Σm (a² + b²), Σm (b ä − a b̈), Σm (a ȧ + b ḃ)) as polynomials
