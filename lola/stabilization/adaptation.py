@@ -12,8 +12,8 @@ the quintic of eq. (2). The prediction model (3) is integrated from the observer
 
 (``z_ref``: upright, at the static sinkage) is minimised over ``ΔL`` inside the kinematic
 range (eq. 5) by a projected Newton method: the gradient comes from the forward-difference
-sensitivity ``∂z/∂ΔL`` (one extra simulation run in lock-step); the curvature is the
-Gauss-Newton one at the first iterate and then the secant of the last two gradients (a
+sensitivity ``∂z/∂ΔL`` (one extra simulation run, at accepted iterates only); the curvature
+is the Gauss-Newton one at the first iterate and then the secant of the last two gradients (a
 finite-difference Hessian; Gauss-Newton alone overestimates the curvature several times
 on this cost), with backtracking (Armijo) and a step limit, warm-started from the
 previous solution (a coarse scan of J picks the start for a new step). For the planar

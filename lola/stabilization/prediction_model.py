@@ -1166,53 +1166,89 @@ def _bilin(a, Q, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, Sz, sp):
-    """Cost (4) J(ΔL) (trapezoidal integral) and, if ``want``, its Gauss-Newton gradient and
-    Hessian from the forward-difference sensitivity ∂z/∂ΔL (step ``h_fd``): (J, g, H)."""
+def _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
+    """Cost (4) J(ΔL) (trapezoidal integral); the states go into X (n_steps + 1, 4) for
+    :func:`_planar_sensitivity`."""
     z, p, zd, pd = x0[0], x0[1], x0[2], x0[3]
-    zq, pq, zdq, pdq = z, p, zd, pd
     J = 0.0
+    e = np.empty(4)
+    for k in range(n_steps + 1):
+        w = dt if 0 < k < n_steps else 0.5 * dt
+        X[k, 0] = z
+        X[k, 1] = p
+        X[k, 2] = zd
+        X[k, 3] = pd
+        e[0] = z - zref[0]
+        e[1] = p - zref[1]
+        e[2] = zd - zref[2]
+        e[3] = pd - zref[3]
+        J += w * _quad(e, Q)
+        if k == n_steps:
+            break
+        z, p, zd, pd = _planar_step(z, p, zd, pd, k, ax, dL, D, par, dt, method)
+    J += _quad(e, Sz) + sp * dL * dL
+    if not math.isfinite(J):
+        J = np.inf
+    return J
+
+
+@njit(cache=True, error_model="numpy")
+def _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
+    """Gauss-Newton gradient and Hessian (g, H) of cost (4) at ΔL from the forward-difference
+    sensitivity ∂z/∂ΔL (step ``h_fd``: one more simulation), X the states of
+    :func:`_planar_cost` at ΔL."""
+    zq, pq, zdq, pdq = x0[0], x0[1], x0[2], x0[3]
     gr = 0.0
     H = 0.0
     e = np.empty(4)
     sv = np.empty(4)
     for k in range(n_steps + 1):
         w = dt if 0 < k < n_steps else 0.5 * dt
-        e[0] = z - zref[0]
-        e[1] = p - zref[1]
-        e[2] = zd - zref[2]
-        e[3] = pd - zref[3]
-        J += w * _quad(e, Q)
-        if want:
-            sv[0] = (zq - z) / h_fd
-            sv[1] = (pq - p) / h_fd
-            sv[2] = (zdq - zd) / h_fd
-            sv[3] = (pdq - pd) / h_fd
-            gr += 2.0 * w * _bilin(sv, Q, e)
-            H += 2.0 * w * _quad(sv, Q)
+        e[0] = X[k, 0] - zref[0]
+        e[1] = X[k, 1] - zref[1]
+        e[2] = X[k, 2] - zref[2]
+        e[3] = X[k, 3] - zref[3]
+        sv[0] = (zq - X[k, 0]) / h_fd
+        sv[1] = (pq - X[k, 1]) / h_fd
+        sv[2] = (zdq - X[k, 2]) / h_fd
+        sv[3] = (pdq - X[k, 3]) / h_fd
+        gr += 2.0 * w * _bilin(sv, Q, e)
+        H += 2.0 * w * _quad(sv, Q)
         if k == n_steps:
             break
-        z, p, zd, pd = _planar_step(z, p, zd, pd, k, ax, dL, D, par, dt, method)
-        if want:
-            zq, pq, zdq, pdq = _planar_step(zq, pq, zdq, pdq, k, ax, dL + h_fd, D, par, dt,
-                                            method)
-    J += _quad(e, Sz) + sp * dL * dL
-    if want:
-        gr += 2.0 * _bilin(sv, Sz, e) + 2.0 * sp * dL
-        H += 2.0 * _quad(sv, Sz) + 2.0 * sp
-    if not math.isfinite(J):
-        J = np.inf
-    return J, gr, H
+        zq, pq, zdq, pdq = _planar_step(zq, pq, zdq, pdq, k, ax, dL + h_fd, D, par, dt,
+                                        method)
+    gr += 2.0 * _bilin(sv, Sz, e) + 2.0 * sp * dL
+    H += 2.0 * _quad(sv, Sz) + 2.0 * sp
+    return gr, H
+
+
+@njit(cache=True, error_model="numpy")
+def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, Sz, sp):
+    """Cost (4) J(ΔL) and, if ``want``, its Gauss-Newton gradient and Hessian
+    (:func:`_planar_cost`, :func:`_planar_sensitivity`): (J, g, H), g = H = 0 without."""
+    X = np.empty((n_steps + 1, 4))
+    J = _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    if not want:
+        return J, 0.0, 0.0
+    g, H = _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz,
+                               sp, X)
+    return J, g, H
 
 
 @njit(cache=True, error_model="numpy")
 def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n_steps,
                method, zref, Q, Sz, sp):
     """Projected Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
-    ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations)."""
+    ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations).
+    The sensitivities are simulated only at accepted iterates (a rejected candidate of the
+    line search needs its cost only)."""
+    X = np.empty((n_steps + 1, 4))  # the states at dL
+    Xc = np.empty((n_steps + 1, 4))  # at the candidate
     dL = min(max(dL0, lo), hi)
-    J, g, H = _planar_eval(x0, ax, dL, h_fd, True, D, par, dt, n_steps, method, zref, Q, Sz,
-                           sp)
+    J = _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    g, H = _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz,
+                               sp, X)
     n_eval = 1
     it = 0
     Hsec = -1.0  # secant curvature from the last two gradients (<= 0: unavailable)
@@ -1237,10 +1273,12 @@ def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n
         accepted = False
         while alpha > 0.1:
             cand = dL + alpha * step
-            Jn, gn, Hn = _planar_eval(x0, ax, cand, h_fd, True, D, par, dt, n_steps, method,
-                                      zref, Q, Sz, sp)
+            Jn = _planar_cost(x0, ax, cand, D, par, dt, n_steps, method, zref, Q, Sz, sp, Xc)
             n_eval += 1
             if Jn <= J + 1e-4 * alpha * g * step:
+                gn, Hn = _planar_sensitivity(x0, ax, cand, h_fd, D, par, dt, n_steps, method,
+                                             zref, Q, Sz, sp, Xc)
+                X, Xc = Xc, X
                 dd = cand - dL
                 Hsec = (gn - g) / dd if abs(dd) > 1e-9 else -1.0
                 dL = cand
