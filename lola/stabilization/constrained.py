@@ -156,6 +156,7 @@ class FootstepAdapter:
         self._warm = _Warm()
         self._reach_cache: tuple | None = None
         self._range_cache: tuple | None = None
+        self._rot_cache: tuple | None = None
         self._cost_cache: tuple | None = None
         self._qp_solver = None
 
@@ -183,8 +184,13 @@ class FootstepAdapter:
 
     # ----------------------------------------------------------------------- helpers
     def _rot(self, tr: PredictionTrajectories) -> np.ndarray:
-        c, s = math.cos(tr.yaw_W), math.sin(tr.yaw_W)
-        return np.array([[c, -s], [s, c]])  # heading axes -> W
+        """Rotation (2, 2) from the heading axes of T to W (cached per heading; read-only)."""
+        if self._rot_cache is None or self._rot_cache[0] != tr.yaw_W:
+            c, s = math.cos(tr.yaw_W), math.sin(tr.yaw_W)
+            R = np.array([[c, -s], [s, c]])
+            R.setflags(write=False)
+            self._rot_cache = (tr.yaw_W, R)
+        return self._rot_cache[1]
 
     def _reachable(self, step: StepChoice) -> ConvexPolygon:
         key = (step.foot, float(step.stance_xy_W[0]), float(step.stance_xy_W[1]),
@@ -305,9 +311,10 @@ class FootstepAdapter:
         wp = (None, None) if self._warm.planar is None else self._warm.planar
         pc = self._warm.planar_cost
         derivatives = mode == "exact"  # only its quadratic model needs them
-        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(limits[0]),
+        lim = limits.tolist()
+        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(lim[0]),
                              derivatives)
-        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(limits[1]),
+        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(lim[1]),
                              derivatives)
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
@@ -319,13 +326,13 @@ class FootstepAdapter:
         if mode == "unconstrained":
             reach = self._reachable(step)
             x_p = reach.closest_point(x_u)
-            moved = bool(np.linalg.norm(x_p - x_u) > 1e-12)
+            moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
             dL = R.T @ (x_p - x_id) if moved else u
             J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if moved else J_u
             return result(u, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
                           evaluations=nev + (2 if moved else 0), projected=moved)
         x_p, idx = closest_point_in_regions(regions, x_u)
-        moved = bool(np.linalg.norm(x_p - x_u) > 1e-12)
+        moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
         dL_p = R.T @ (x_p - x_id) if moved else u
         if not moved:  # the unconstrained optimum is valid: it is the constrained one too
             return result(u, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
@@ -466,7 +473,7 @@ class FootstepAdapter:
         # verify, project if needed; report the spatial cost without the penalty
         x_m = x_id + R @ d
         x_p, idx = closest_point_in_regions(regions, x_m)
-        moved = bool(np.linalg.norm(x_p - x_m) > 1e-12)
+        moved = math.hypot(x_p[0] - x_m[0], x_p[1] - x_m[1]) > 1e-12
         d_final = R.T @ (x_p - x_id) if moved else d
         J_u = float(problem.spatial_eval(z0s, d, zref, Q, Sz, Sp, False)[0])
         J_f = float(problem.spatial_eval(z0s, d_final, zref, Q, Sz, Sp, False)[0]) \

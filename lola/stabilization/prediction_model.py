@@ -339,24 +339,23 @@ class PredictionTrajectories:
         c, s = math.cos(self.yaw_W), math.sin(self.yaw_W)
         return np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1]])
 
-    def _time(self, k: int) -> float:
-        return float(self.t_s[0] + k * self.dt_s)
-
     def step_choice(self, t_s: float, min_time_to_touchdown_s: float = 0.05) -> StepChoice | None:
         """The stepping decision at ``t_s``: the step whose touch-down is the first one more
         than ``min_time_to_touchdown_s`` after ``t_s`` (the current swing foot, or, when the
         swing foot is on the ground or about to land, the next step). None if no such
         touch-down lies inside the data."""
         best = None
+        t0, dt = float(self.t_s[0]), self.dt_s  # sample k at t0 + k dt
+        t_min = t_s + min_time_to_touchdown_s
         for f in range(2):
             for k_lo, k_td in self._swings[f]:
                 if k_td < 0:
                     continue
-                t_td = self._time(k_td)
-                if t_td <= t_s + min_time_to_touchdown_s:
+                t_td = t0 + k_td * dt
+                if t_td <= t_min:
                     continue
                 if best is None or t_td < best[2]:
-                    t_lo = self._time(k_lo) if k_lo >= 0 else -np.inf
+                    t_lo = t0 + k_lo * dt if k_lo >= 0 else -math.inf
                     best = (f, t_lo, t_td, k_td)
                 break  # later swings of this foot touch down later still
         if best is None:
