@@ -20,7 +20,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["ConvexPolygon"]
+__all__ = ["ConvexPolygon", "halfplane_vertices"]
 
 #: Relative tolerance (times the squared extent of the point set) under which three points
 #: are treated as collinear, and under which an area counts as zero.
@@ -214,16 +214,7 @@ class ConvexPolygon:
                 "from_halfplanes: the half-planes define an unbounded set (their normals "
                 "do not positively span the plane)"
             )
-        i, j = np.triu_indices(m, 1)
-        det = An[i, 0] * An[j, 1] - An[i, 1] * An[j, 0]
-        ok = np.abs(det) > 1e-12
-        i, j, det = i[ok], j[ok], det[ok]
-        px = (bn[i] * An[j, 1] - An[i, 1] * bn[j]) / det
-        py = (An[i, 0] * bn[j] - bn[i] * An[j, 0]) / det
-        cand = np.column_stack((px, py))
-        scale = max(1.0, float(np.max(np.abs(bn))))
-        feas = np.all(cand @ An.T - bn <= 1e-9 * scale, axis=1)
-        pts = cand[feas] + 0.0  # + 0.0 turns -0.0 into 0.0
+        pts = _feasible_corners(An, bn, _corner_tolerance(bn))
         if len(pts) < 3:
             raise ValueError("from_halfplanes: the half-planes define an empty set")
         try:
@@ -336,6 +327,22 @@ class ConvexPolygon:
             return None
 
 
+def halfplane_vertices(A, b) -> np.ndarray:
+    """Vertices (n, 2), counter-clockwise, of ``{x : A @ x <= b}``: those of
+    :meth:`ConvexPolygon.from_halfplanes` without building the polygon and without its
+    checks (the set must be bounded with positive area)."""
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float).reshape(-1)
+    norms = np.hypot(A[:, 0], A[:, 1])
+    bn = b / norms
+    return _convex_hull_ccw(_feasible_corners(A / norms[:, None], bn, _corner_tolerance(bn)))
+
+
+def _corner_tolerance(bn: np.ndarray) -> float:
+    """Tolerance of the feasibility test of :func:`_feasible_corners` for offsets ``bn``."""
+    return 1e-9 * max(1.0, float(np.max(np.abs(bn))))
+
+
 def _as_point(x, where: str) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     if x.shape != (2,):
@@ -346,6 +353,33 @@ def _as_point(x, where: str) -> np.ndarray:
 
 
 # ===================================================================== numba kernels
+@njit(cache=True)
+def _feasible_corners(An, bn, tol):
+    """The pairwise intersections (k, 2) of the lines ``An[i] x = bn[i]`` (unit normals;
+    pairs in the order (0, 1), (0, 2), ..., parallel ones skipped) that satisfy every
+    ``An x <= bn`` within ``tol``: the candidate vertices of the polygon (-0.0 as 0.0)."""
+    m = An.shape[0]
+    out = np.empty((m * (m - 1) // 2, 2))
+    k = 0
+    for i in range(m):
+        for j in range(i + 1, m):
+            det = An[i, 0] * An[j, 1] - An[i, 1] * An[j, 0]
+            if not abs(det) > 1e-12:
+                continue
+            px = (bn[i] * An[j, 1] - An[i, 1] * bn[j]) / det
+            py = (An[i, 0] * bn[j] - bn[i] * An[j, 0]) / det
+            feasible = True
+            for q in range(m):
+                if not px * An[q, 0] + py * An[q, 1] - bn[q] <= tol:
+                    feasible = False
+                    break
+            if feasible:
+                out[k, 0] = px + 0.0  # + 0.0 turns -0.0 into 0.0
+                out[k, 1] = py + 0.0
+                k += 1
+    return out[:k]
+
+
 @njit(cache=True)
 def _extent(pts, n):
     """Largest side of the axis-aligned bounding box of pts[:n] (m)."""

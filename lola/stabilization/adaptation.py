@@ -172,9 +172,8 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
                                      max_step=config.max_step_m, h_fd=config.fd_step_m)
 
     def scan(extra):
-        pts = list(np.linspace(lo, hi, config.scan_points)) + list(extra)
-        costs = [problem.planar_eval(axis, z0, p, zref, Q, Sz, sp, False)[0] for p in pts]
-        k = int(np.argmin(costs))
+        pts = np.concatenate((np.linspace(lo, hi, config.scan_points), extra))
+        k = int(np.argmin(problem.planar_costs(axis, z0, pts, zref, Q, Sz, sp)))
         return float(pts[k]), len(pts)
 
     n_scan = 0

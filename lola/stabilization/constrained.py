@@ -37,7 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
-from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.polygon import ConvexPolygon, halfplane_vertices
 from lola.geometry.safe_regions import closest_point_in_regions
 from lola.robot import parameters as lp
 from lola.stabilization.adaptation import (
@@ -77,6 +77,12 @@ def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> Con
     """Kinematically reachable area (paper Fig. 8, ``REACHABLE_A/B``) of the next foothold in
     W, for the stance foot at ``stance_xy_W`` with yaw ``stance_yaw_W`` and the swing foot
     ``swing_foot`` (0 right, 1 left; y of the table points toward the swing side)."""
+    return ConvexPolygon.from_halfplanes(*_reachable_halfplanes_W(stance_xy_W, stance_yaw_W,
+                                                                   swing_foot))
+
+
+def _reachable_halfplanes_W(stance_xy_W, stance_yaw_W: float, swing_foot: int):
+    """(A, b): the reachable area of :func:`reachable_region_W` is ``A x <= b`` in W."""
     A = np.array(lp.REACHABLE_A, dtype=float)
     if swing_foot == 0:
         A[:, 1] *= -1.0
@@ -84,7 +90,7 @@ def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> Con
     R = np.array([[c, -s], [s, c]])
     A_W = A @ R.T
     p = np.asarray(stance_xy_W, dtype=float).reshape(2)
-    return ConvexPolygon.from_halfplanes(A_W, lp.REACHABLE_B + A_W @ p)
+    return A_W, lp.REACHABLE_B + A_W @ p
 
 
 @dataclass(frozen=True)
@@ -208,11 +214,12 @@ class FootstepAdapter:
                float(step.stance_yaw_W), float(x_id[0]), float(x_id[1]), float(R[1, 0]))
         if self._range_cache is not None and self._range_cache[0] == key:
             return self._range_cache[1]
-        v = (self._reachable(step).vertices - x_id) @ R  # vertices in heading axes
-        cfg = np.asarray(self.config.delta_L_limits_m, dtype=float)
-        lo = np.minimum(np.maximum(v.min(axis=0), cfg[:, 0]), 0.0)
-        hi = np.maximum(np.minimum(v.max(axis=0), cfg[:, 1]), 0.0)
-        out = np.column_stack([lo, hi])
+        vertices = halfplane_vertices(*_reachable_halfplanes_W(
+            step.stance_xy_W, step.stance_yaw_W, step.foot))  # those of _reachable(step)
+        v = ((vertices - x_id) @ R).tolist()  # in heading axes
+        out = np.array([[min(max(min(p[d] for p in v), lo), 0.0),
+                         max(min(max(p[d] for p in v), hi), 0.0)]
+                        for d, (lo, hi) in enumerate(self.config.delta_L_limits_m)])
         out.setflags(write=False)
         self._range_cache = (key, out)
         return out

@@ -1236,6 +1236,16 @@ def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, S
 
 
 @njit(cache=True, error_model="numpy")
+def _planar_costs(x0, ax, dLs, D, par, dt, n_steps, method, zref, Q, Sz, sp):
+    """Costs (4) J (len(dLs),) at each ΔL of ``dLs`` (:func:`_planar_cost`)."""
+    X = np.empty((n_steps + 1, 4))
+    J = np.empty(dLs.shape[0])
+    for i in range(dLs.shape[0]):
+        J[i] = _planar_cost(x0, ax, dLs[i], D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    return J
+
+
+@njit(cache=True, error_model="numpy")
 def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n_steps,
                method, zref, Q, Sz, sp):
     """Projected Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
@@ -1652,6 +1662,12 @@ class PredictionProblem:
         return _planar_eval(_state(z0, 4), int(axis), float(dL), float(h_fd),
                             bool(want_derivatives), self.D, self.par, self.dt_s, self.n_steps,
                             self.method, zref, Q, Sz, float(sp))
+
+    def planar_costs(self, axis: int, z0, dLs, zref, Q, Sz, sp: float) -> np.ndarray:
+        """Costs J of cost (4) for the planar model at each ΔL of ``dLs`` (one call)."""
+        return _planar_costs(_state(z0, 4), int(axis), np.ascontiguousarray(dLs, dtype=float),
+                             self.D, self.par, self.dt_s, self.n_steps, self.method, zref, Q,
+                             Sz, float(sp))
 
     def planar_newton(self, axis: int, z0, dL0: float, lo: float, hi: float, zref, Q, Sz,
                       sp: float, max_iter: int = 5, tol: float = 1e-4,
