@@ -241,7 +241,9 @@ class FootstepAdapter:
 
     @staticmethod
     def _state(z, name: str) -> np.ndarray:
-        x = np.asarray(z, dtype=float).reshape(-1)
+        x = np.asarray(z, dtype=float)
+        if x.ndim != 1:
+            x = x.reshape(-1)
         if x.shape[0] != 4 or not all(map(math.isfinite, x.tolist())):
             raise ValueError(f"adapt: {name} must be 4 finite numbers [z, phi, zdot, phidot], "
                              f"got {z}")

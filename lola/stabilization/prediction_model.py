@@ -622,6 +622,17 @@ def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
 
 
 @njit(cache=True, error_model="numpy")
+def _foot_offsets(position, velocity, acceleration, target, t_end, t_start, mod_foot,
+                  t_liftoff, t_touchdown, dt, n_half):
+    """(mod, base, basis): the foot offsets' table of :func:`_modifications` and their
+    :func:`_offset_samples` at the stage times."""
+    mod = _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
+                         t_liftoff, t_touchdown)
+    base, basis = _offset_samples(mod, mod_foot, t_start, dt, n_half)
+    return mod, base, basis
+
+
+@njit(cache=True, error_model="numpy")
 def _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
                    t_liftoff, t_touchdown):
     """mod[f, d] = (t_begin, t_end, d0, v0, a0, target) of the foot offsets from t_start on
@@ -751,8 +762,9 @@ def _compensation_angles(t, swings, phi, rate, t0, lim, tau):
     """Kernel of :func:`landing_compensation_angles`; swings[k] = (foot, t_lo, t_td) in
     time order per foot (t_lo = -inf: swinging before the data)."""
     n = t.shape[0]
+    m = swings.shape[0]
     out = np.zeros((n, 2, 2))
-    for k in range(swings.shape[0]):
+    for k in range(m):
         f = int(swings[k, 0])
         t_lo = swings[k, 1]
         t_td = swings[k, 2]
@@ -761,8 +773,12 @@ def _compensation_angles(t, swings, phi, rate, t0, lim, tau):
             half = 1e-6
         # the inclination the foot lands with (now, if it landed before the horizon)
         dt_td = max(0.0, t_td - t0) if t_td < np.inf else 0.0
+        # the foot's next swing overwrites everything from its lift-off on
+        t_next = swings[k + 1, 1] if k + 1 < m and int(swings[k + 1, 0]) == f else np.inf
         for j in range(n):
             tj = t[j]
+            if tj >= t_next:
+                break
             if tj < t_lo:
                 continue
             if tj < t_td:
@@ -791,13 +807,14 @@ def compensate_stage_samples(S: np.ndarray, theta: np.ndarray, dt_half_s: float)
 
 @njit(cache=True, error_model="numpy")
 def _diff2(p, h, out):
-    """Second-order finite-difference derivative of p (n, 3) with spacing h into out."""
-    n = p.shape[0]
+    """Second-order finite-difference derivative of p (3, n) with spacing h into out (the
+    samples along the contiguous axis, so that the divisions vectorise)."""
+    n = p.shape[1]
     for c in range(3):
-        out[0, c] = (-3.0 * p[0, c] + 4.0 * p[1, c] - p[2, c]) / (2.0 * h)
-        out[n - 1, c] = (3.0 * p[n - 1, c] - 4.0 * p[n - 2, c] + p[n - 3, c]) / (2.0 * h)
+        out[c, 0] = (-3.0 * p[c, 0] + 4.0 * p[c, 1] - p[c, 2]) / (2.0 * h)
+        out[c, n - 1] = (3.0 * p[c, n - 1] - 4.0 * p[c, n - 2] + p[c, n - 3]) / (2.0 * h)
         for j in range(1, n - 1):
-            out[j, c] = (p[j + 1, c] - p[j - 1, c]) / (2.0 * h)
+            out[c, j] = (p[c, j + 1] - p[c, j - 1]) / (2.0 * h)
 
 
 @njit(cache=True, error_model="numpy")
@@ -807,9 +824,9 @@ def _compensate(S, theta, rot, h):
     ...) of theta (:func:`_contact_rotation`)."""
     out = S
     n = S.shape[0]
-    p = np.empty((n, 3))
-    v = np.empty((n, 3))
-    a = np.empty((n, 3))
+    p = np.empty((3, n))
+    v = np.empty((3, n))
+    a = np.empty((3, n))
     for f in range(2):
         moving = False
         for j in range(n):
@@ -836,17 +853,17 @@ def _compensate(S, theta, rot, h):
                         ph = nh
                     else:
                         py = nh
-                p[j, 0] = ph
-                p[j, 1] = py
-                p[j, 2] = pz
+                p[0, j] = ph
+                p[1, j] = py
+                p[2, j] = pz
             _diff2(p, h, v)
             _diff2(v, h, a)
             for j in range(n):
                 if theta[j, f, 0] != 0.0 or theta[j, f, 1] != 0.0:
                     for c3 in range(3):
-                        out[j, i, 0, c3] = p[j, c3]
-                        out[j, i, 1, c3] = v[j, c3]
-                        out[j, i, 2, c3] = a[j, c3]
+                        out[j, i, 0, c3] = p[c3, j]
+                        out[j, i, 1, c3] = v[c3, j]
+                        out[j, i, 2, c3] = a[c3, j]
     return out
 
 
@@ -1583,13 +1600,12 @@ class PredictionProblem:
         self._S = None
         off = FootOffsets() if offsets is None else offsets
         self.mod_foot = -1 if step is None else int(step.foot)
-        self.mod = _modifications(
+        self.mod, self.base, self.basis = _foot_offsets(
             np.asarray(off.position, dtype=float), np.asarray(off.velocity, dtype=float),
             np.asarray(off.acceleration, dtype=float), np.asarray(off.target, dtype=float),
             np.asarray(off.t_end_s, dtype=float), self.t_s, self.mod_foot,
             -math.inf if step is None else float(step.t_liftoff_s),
-            math.inf if step is None else float(step.t_touchdown_s))
-        self.base, self.basis = _offset_samples(self.mod, self.mod_foot, self.t_s, dt, n_half)
+            math.inf if step is None else float(step.t_touchdown_s), dt, n_half)
         wx, wy = config.landing_compensation
         phi_x, phi_y = inclination_rad
         rate_x, rate_y = inclination_rate_rad_per_s
@@ -1615,6 +1631,7 @@ class PredictionProblem:
                                   self.basis, self.mod_foot, float(tr.m_body_kg),
                                   float(tr.m_foot_kg), self.crot)
         k_c, d_c = config.contact()
+        self._k_c, self._gravity = k_c, float(config.gravity_m_per_s2)  # as in par
         kp, kd, tm = (config.stabilizer_kp_Nm_per_rad, config.stabilizer_kd_Nms_per_rad,
                       config.stabilizer_max_torque_Nm)
         self.par = np.array([tr.m_body_kg, tr.m_foot_kg, k_c, d_c, config.gravity_m_per_s2,
@@ -1638,8 +1655,7 @@ class PredictionProblem:
 
     def static_sinkage_m(self, n_contacts: int = 2) -> float:
         """z of the static equilibrium standing on ``n_contacts`` feet: −M g / (n k_c)."""
-        tr = self.trajectories
-        return -tr.total_mass_kg * self.par[4] / (n_contacts * self.par[2])
+        return -self.trajectories.total_mass_kg * self._gravity / (n_contacts * self._k_c)
 
     def simulate_planar(self, axis: int, z0, dL: float = 0.0) -> np.ndarray:
         """States (n_steps + 1, 4) [z, φ, ż, φ̇] of the planar model in direction ``axis``
@@ -1691,7 +1707,9 @@ class PredictionProblem:
 
 
 def _state(z0, n: int) -> np.ndarray:
-    x = np.asarray(z0, dtype=float).reshape(-1)
+    x = np.asarray(z0, dtype=float)
+    if x.ndim != 1:
+        x = x.reshape(-1)
     if x.shape[0] != n:
         raise ValueError(f"initial state must have {n} entries, got {x.shape[0]}")
     if not all(map(math.isfinite, x.tolist())):  # (np.isfinite costs more on 4 numbers)
