@@ -279,12 +279,11 @@ class FootstepAdapter:
         R = self._rot(tr)
         zero = np.zeros(2)
 
-        def result(dLu, dL, x_id_, **kw):
+        def result(dLu, dL, x_id_, **kw):  # dLu, dL, x_id_: float arrays (2,)
             return AdaptationResult(
-                mode=mode, delta_L_unconstrained_m=np.asarray(dLu, dtype=float),
-                delta_L_m=np.asarray(dL, dtype=float),
-                foothold_W=np.asarray(x_id_, dtype=float) + R @ np.asarray(dL, dtype=float),
-                x_id_W=np.asarray(x_id_, dtype=float),
+                mode=mode, delta_L_unconstrained_m=dLu, delta_L_m=dL,
+                foothold_W=x_id_ + R.dot(dL),  # (.dot: as R @ dL, half the overhead)
+                x_id_W=x_id_,
                 foot=-1 if step is None else step.foot,
                 t_touchdown_s=math.inf if step is None else step.t_touchdown_s,
                 compute_time_s=time.perf_counter() - t_wall, **kw)
@@ -331,18 +330,18 @@ class FootstepAdapter:
         J_u = ox.cost + oy.cost
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
-        x_u = x_id + R @ u
+        x_u = x_id + R.dot(u)
         if mode == "unconstrained":
             reach = self._reachable(step)
             x_p = reach.closest_point(x_u)
             moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
-            dL = R.T @ (x_p - x_id) if moved else u
+            dL = R.T.dot(x_p - x_id) if moved else u
             J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if moved else J_u
             return result(u, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
                           evaluations=nev + (2 if moved else 0), projected=moved)
         x_p, idx = closest_point_in_regions(regions, x_u)
         moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
-        dL_p = R.T @ (x_p - x_id) if moved else u
+        dL_p = R.T.dot(x_p - x_id) if moved else u
         if not moved:  # the unconstrained optimum is valid: it is the constrained one too
             return result(u, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
                           evaluations=nev, projected=False, region_index=int(idx),

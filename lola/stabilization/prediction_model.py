@@ -201,7 +201,7 @@ class StepChoice:
     foot: 0 right / 1 left. t_liftoff_s, t_touchdown_s: the swing phase of that step [s]
     (lift-off may lie in the past). x_id_W: ideal foothold (sole origin xy in W) [m].
     stance_xy_W, stance_yaw_W: the other foot's sole origin and yaw during that step.
-    swinging: the foot is in the air at the decision time.
+    swinging: the foot is in the air at the decision time. The arrays are read-only.
     """
 
     foot: int
@@ -343,7 +343,8 @@ class PredictionTrajectories:
         """The stepping decision at ``t_s``: the step whose touch-down is the first one more
         than ``min_time_to_touchdown_s`` after ``t_s`` (the current swing foot, or, when the
         swing foot is on the ground or about to land, the next step). None if no such
-        touch-down lies inside the data."""
+        touch-down lies inside the data. The same decision returns the same (immutable)
+        StepChoice."""
         best = None
         t0, dt = float(self.t_s[0]), self.dt_s  # sample k at t0 + k dt
         t_min = t_s + min_time_to_touchdown_s
@@ -361,12 +362,19 @@ class PredictionTrajectories:
         if best is None:
             return None
         f, t_lo, t_td, k_td = best
-        o = 1 - f
-        return StepChoice(
-            foot=f, t_liftoff_s=float(t_lo), t_touchdown_s=float(t_td),
-            x_id_W=self.p_WS[f, k_td].copy(), stance_xy_W=self.p_WS[o, k_td].copy(),
-            stance_yaw_W=float(self.yaw_WS[o, k_td]), swinging=bool(t_lo < t_s),
-        )
+        key = (f, k_td, t_lo < t_s)
+        choices = self.__dict__.setdefault("_step_choices", {})  # (adapt asks at 100 Hz)
+        choice = choices.get(key)
+        if choice is None:
+            o = 1 - f
+            x_id, stance = self.p_WS[f, k_td].copy(), self.p_WS[o, k_td].copy()
+            x_id.setflags(write=False)
+            stance.setflags(write=False)
+            choice = choices[key] = StepChoice(
+                foot=f, t_liftoff_s=float(t_lo), t_touchdown_s=float(t_td), x_id_W=x_id,
+                stance_xy_W=stance, stance_yaw_W=float(self.yaw_WS[o, k_td]),
+                swinging=bool(t_lo < t_s))
+        return choice
 
     def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Linear interpolation at ``t_s`` (clamped to the data): (r, v, a) each (5, 3) in T
