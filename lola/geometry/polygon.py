@@ -214,7 +214,7 @@ class ConvexPolygon:
                 "from_halfplanes: the half-planes define an unbounded set (their normals "
                 "do not positively span the plane)"
             )
-        pts = _feasible_corners(An, bn, _corner_tolerance(bn))
+        pts = _feasible_corners(An, bn, 1e-9 * max(1.0, float(np.max(np.abs(bn)))))
         if len(pts) < 3:
             raise ValueError("from_halfplanes: the half-planes define an empty set")
         try:
@@ -330,17 +330,9 @@ class ConvexPolygon:
 def halfplane_vertices(A, b) -> np.ndarray:
     """Vertices (n, 2), counter-clockwise, of ``{x : A @ x <= b}``: those of
     :meth:`ConvexPolygon.from_halfplanes` without building the polygon and without its
-    checks (the set must be bounded with positive area)."""
-    A = np.asarray(A, dtype=float)
-    b = np.asarray(b, dtype=float).reshape(-1)
-    norms = np.hypot(A[:, 0], A[:, 1])
-    bn = b / norms
-    return _convex_hull_ccw(_feasible_corners(A / norms[:, None], bn, _corner_tolerance(bn)))
-
-
-def _corner_tolerance(bn: np.ndarray) -> float:
-    """Tolerance of the feasibility test of :func:`_feasible_corners` for offsets ``bn``."""
-    return 1e-9 * max(1.0, float(np.max(np.abs(bn))))
+    checks (the set must be bounded with positive area; else fewer than 3 vertices)."""
+    return _halfplane_vertices(np.ascontiguousarray(A, dtype=float),
+                               np.ascontiguousarray(b, dtype=float).reshape(-1))
 
 
 def _as_point(x, where: str) -> np.ndarray:
@@ -353,6 +345,23 @@ def _as_point(x, where: str) -> np.ndarray:
 
 
 # ===================================================================== numba kernels
+@njit(cache=True)
+def _halfplane_vertices(A, b):
+    """Kernel of :func:`halfplane_vertices`: the rows normalised as in
+    :meth:`ConvexPolygon.from_halfplanes`, :func:`_feasible_corners`, :func:`_hull_ccw`."""
+    m = A.shape[0]
+    An = np.empty((m, 2))
+    bn = np.empty(m)
+    for i in range(m):
+        norm = math.hypot(A[i, 0], A[i, 1])
+        An[i, 0] = A[i, 0] / norm
+        An[i, 1] = A[i, 1] / norm
+        bn[i] = b[i] / norm
+    pts = _feasible_corners(An, bn, 1e-9 * max(1.0, np.max(np.abs(bn))))
+    out = np.empty((pts.shape[0] + 1, 2))
+    return out[:_hull_ccw(pts, pts.shape[0], out)].copy()
+
+
 @njit(cache=True)
 def _feasible_corners(An, bn, tol):
     """The pairwise intersections (k, 2) of the lines ``An[i] x = bn[i]`` (unit normals;

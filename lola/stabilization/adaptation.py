@@ -150,7 +150,8 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     previous_cost: the cost found by the previous call for this step (decides the rescan).
     derivatives: False skips the sensitivities of the single evaluation when there is
     nothing to search (gradient and hessian NaN then).
-    ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan)."""
+    ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan:
+    one per point, also for the current optimum of a rescan, whose cost is reused)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
     lo, hi = config.delta_L_limits_m[axis] if limits_m is None else limits_m
@@ -171,20 +172,27 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
                                      max_iter=config.max_iterations, tol=config.tolerance_m,
                                      max_step=config.max_step_m, h_fd=config.fd_step_m)
 
-    def scan(extra):
-        pts = np.concatenate((np.linspace(lo, hi, config.scan_points), extra))
-        k = int(np.argmin(problem.planar_costs(axis, z0, pts, zref, Q, Sz, sp)))
+    def scan(extra, extra_cost=None):
+        # the best of a grid over the range and the point ``extra``, whose cost is reused
+        # when known (the current optimum when rescanning)
+        grid = np.linspace(lo, hi, config.scan_points)
+        pts = np.append(grid, extra)
+        if extra_cost is None:
+            costs = problem.planar_costs(axis, z0, pts, zref, Q, Sz, sp)
+        else:
+            costs = np.append(problem.planar_costs(axis, z0, grid, zref, Q, Sz, sp), extra_cost)
+        k = int(np.argmin(costs))
         return float(pts[k]), len(pts)
 
     n_scan = 0
     if warm_start_m is None or not math.isfinite(warm_start_m):
-        w0, n_scan = scan([0.0]) if config.scan_points > 0 else (0.0, 0)
+        w0, n_scan = scan(0.0) if config.scan_points > 0 else (0.0, 0)
     else:
         w0 = float(warm_start_m)
     dL, J, g, H, it, ne = newton(w0)
     if (n_scan == 0 and config.scan_points > 0 and previous_cost is not None
             and J > config.rescan_min_cost and J > config.rescan_cost_ratio * previous_cost):
-        s0, n_scan = scan([dL])
+        s0, n_scan = scan(dL, J)
         if abs(s0 - dL) > config.tolerance_m:
             dL2, J2, g2, H2, it2, ne2 = newton(s0)
             it += it2
