@@ -147,6 +147,7 @@ class _Warm:
     planar: np.ndarray | None = None  # None: no previous solution for this step
     planar_cost: tuple = (None, None)
     spatial: np.ndarray | None = None
+    step: StepChoice | None = None  # the last decision of this key (the same: same key)
 
 
 class FootstepAdapter:
@@ -277,7 +278,6 @@ class FootstepAdapter:
             raise ValueError(f"adapt: t_s is not finite: {t_s}")
         step = tr.step_choice(t_s, cfg.min_time_to_touchdown_s)
         R = self._rot(tr)
-        zero = np.zeros(2)
 
         def result(dLu, dL, x_id_, **kw):  # dLu, dL, x_id_: float arrays (2,)
             return AdaptationResult(
@@ -296,19 +296,21 @@ class FootstepAdapter:
         if step is None:
             self._log.warning("nostep", "adapt: no step to modify after t=%.3f s within the "
                               "trajectories; keeping the ideal foothold", t_s)
-            return result(zero, zero, x_id, cost_unconstrained=None, cost=None,
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
                           note="no step to modify")
         if mode == "off":
-            return result(zero, zero, x_id, cost_unconstrained=None, cost=None, note="off")
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None, note="off")
         needs_regions = mode in ("projected", "penalty", "exact")
         if needs_regions and (regions is None or len(regions) == 0):
             self._log.warning("noregion", "adapt(%s): no safe region for the next foothold; "
                               "keeping the ideal foothold (dL = 0)", mode)
-            return result(zero, zero, x_id, cost_unconstrained=None, cost=None,
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
                           note="no safe region")
-        key = (step.foot, round(step.t_touchdown_s, 3))
-        if self._warm.key != key:
-            self._warm = _Warm(key=key)
+        if step is not self._warm.step:
+            key = (step.foot, round(step.t_touchdown_s, 3))
+            if self._warm.key != key:
+                self._warm = _Warm(key=key)
+            self._warm.step = step
         problem = prediction_problem(cfg, tr, t_s, step, z0x, z0y, offsets,
                                      disturbance_torque_Nm)
         z_st = problem.static_sinkage_m()

@@ -630,17 +630,6 @@ def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
 
 
 @njit(cache=True, error_model="numpy")
-def _foot_offsets(position, velocity, acceleration, target, t_end, t_start, mod_foot,
-                  t_liftoff, t_touchdown, dt, n_half):
-    """(mod, base, basis): the foot offsets' table of :func:`_modifications` and their
-    :func:`_offset_samples` at the stage times."""
-    mod = _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
-                         t_liftoff, t_touchdown)
-    base, basis = _offset_samples(mod, mod_foot, t_start, dt, n_half)
-    return mod, base, basis
-
-
-@njit(cache=True, error_model="numpy")
 def _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
                    t_liftoff, t_touchdown):
     """mod[f, d] = (t_begin, t_end, d0, v0, a0, target) of the foot offsets from t_start on
@@ -1044,25 +1033,18 @@ def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
 
 
 @njit(cache=True, error_model="numpy")
-def _planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, base, basis, mod_foot,
-                 mb, mf, crot):
-    """:func:`_planar_coeffs` fused with :func:`_resample` (no intermediate stage samples)."""
-    S = np.empty((1, _NPTS, 3, 3))
-    G = np.empty((1, 2))
-    D = np.empty((2, n_half, _D_SIZE))
-    for j in range(n_half):
-        _sample_stage(t0, dt_grid, r, v, a, ground, t_start + 0.5 * dt * j, S, G, 0)
-        _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D, crot)
-    return D
-
-
-@njit(cache=True, error_model="numpy")
-def _compensated_planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, swings,
-                             phi, rate, max_angle, tau, base, basis, mod_foot, mb, mf):
-    """:func:`_planar_coeffs` with the landing compensation in one call (the stage samples
-    of :func:`_resample`, the angles of :func:`_compensation_angles` at the stage times,
-    their :func:`_contact_rotation` and :func:`_compensate`): (S, G, crot, D), S the
-    compensated stage samples."""
+def _planar_problem_data(t0, dt_grid, r, v, a, ground, swings, t_start, dt, n_half,
+                         position, velocity, acceleration, target, t_end, mod_foot, t_liftoff,
+                         t_touchdown, phi, rate, max_angle, tau, mb, mf):
+    """The data of :class:`PredictionProblem` in one call: (mod, base, basis) of the foot
+    offsets (:func:`_modifications`, :func:`_offset_samples`), the stage samples (S, G) of
+    :func:`_resample` with the landing compensation (the angles of
+    :func:`_compensation_angles` at the stage times, their rotation crot of
+    :func:`_contact_rotation`, :func:`_compensate`; none for zero ``phi`` and ``rate``) and
+    D of :func:`_planar_coeffs`: (mod, base, basis, S, G, crot, D)."""
+    mod = _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
+                         t_liftoff, t_touchdown)
+    base, basis = _offset_samples(mod, mod_foot, t_start, dt, n_half)
     S, G = _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half)
     t = np.empty(n_half)
     for j in range(n_half):
@@ -1071,7 +1053,7 @@ def _compensated_planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, 
     crot = _contact_rotation(theta, 0.5 * dt)
     _compensate(S, theta, crot, 0.5 * dt)
     D = _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot)
-    return S, G, crot, D
+    return mod, base, basis, S, G, crot, D
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1604,40 +1586,28 @@ class PredictionProblem:
         self.step = step
         self.method = _INTEGRATORS[config.integrator]
         n_half = 2 * self.n_steps + 1
-        self._n_half = n_half
-        self._S = None
         off = FootOffsets() if offsets is None else offsets
         self.mod_foot = -1 if step is None else int(step.foot)
-        self.mod, self.base, self.basis = _foot_offsets(
-            np.asarray(off.position, dtype=float), np.asarray(off.velocity, dtype=float),
-            np.asarray(off.acceleration, dtype=float), np.asarray(off.target, dtype=float),
-            np.asarray(off.t_end_s, dtype=float), self.t_s, self.mod_foot,
-            -math.inf if step is None else float(step.t_liftoff_s),
-            math.inf if step is None else float(step.t_touchdown_s), dt, n_half)
         wx, wy = config.landing_compensation
         phi_x, phi_y = inclination_rad
         rate_x, rate_y = inclination_rate_rad_per_s
+        # the swing feet land where planned on the tilted robot (the controller's landing
+        # compensation, :func:`landing_compensation_angles`): the stage samples are rotated
         phi = (wx * float(phi_x), wy * float(phi_y))
         rate = (wx * float(rate_x), wy * float(rate_y))
-        if any(phi) or any(rate):
-            # the swing feet land where planned on the tilted robot (the controller's
-            # landing compensation, :func:`landing_compensation_angles`): the stage
-            # samples are rotated, then reduced
-            if not all(map(math.isfinite, phi + rate)):
-                raise ValueError("PredictionProblem: inclination or rate is not finite")
-            S, G, self.crot, self.D = _compensated_planar_data(
-                float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T, self.t_s,
-                dt, n_half, tr.swing_table, np.array(phi), np.array(rate),
-                float(config.landing_max_rotation_rad),
-                float(config.landing_leak_time_constant_s), self.base, self.basis,
-                self.mod_foot, float(tr.m_body_kg), float(tr.m_foot_kg))
-            self._S = (S, G)
-        else:
-            self.crot = contact_rotation(None, n_half, 0.5 * dt)
-            self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                                  tr.ground_z_T, self.t_s, dt, n_half, self.base,
-                                  self.basis, self.mod_foot, float(tr.m_body_kg),
-                                  float(tr.m_foot_kg), self.crot)
+        if not all(map(math.isfinite, phi + rate)):
+            raise ValueError("PredictionProblem: inclination or rate is not finite")
+        self.mod, self.base, self.basis, S, G, self.crot, self.D = _planar_problem_data(
+            float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T, tr.swing_table,
+            self.t_s, dt, n_half, np.asarray(off.position, dtype=float),
+            np.asarray(off.velocity, dtype=float), np.asarray(off.acceleration, dtype=float),
+            np.asarray(off.target, dtype=float), np.asarray(off.t_end_s, dtype=float),
+            self.mod_foot, -math.inf if step is None else float(step.t_liftoff_s),
+            math.inf if step is None else float(step.t_touchdown_s), np.array(phi),
+            np.array(rate), float(config.landing_max_rotation_rad),
+            float(config.landing_leak_time_constant_s), float(tr.m_body_kg),
+            float(tr.m_foot_kg))
+        self._S = (S, G)
         k_c, d_c = config.contact()
         self._k_c, self._gravity = k_c, float(config.gravity_m_per_s2)  # as in par
         kp, kd, tm = (config.stabilizer_kp_Nm_per_rad, config.stabilizer_kd_Nms_per_rad,
@@ -1648,12 +1618,8 @@ class PredictionProblem:
                              float(disturbance_torque_Nm[0]), float(disturbance_torque_Nm[1])])
 
     def _stage_samples(self):
-        """Resampled trajectories (S, G) at the half steps (computed on first use: only the
-        spatial model needs them)."""
-        if self._S is None:
-            tr = self.trajectories
-            self._S = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                                tr.ground_z_T, self.t_s, self.dt_s, self._n_half)
+        """Resampled trajectories (S, G) at the half steps, with the landing compensation
+        (the spatial model's inputs)."""
         return self._S
 
     @property
