@@ -147,7 +147,7 @@ class _Warm:
     planar: np.ndarray | None = None  # None: no previous solution for this step
     planar_cost: tuple = (None, None)
     spatial: np.ndarray | None = None
-    step: StepChoice | None = None  # the last decision of this key (the same: same key)
+    step: StepChoice | None = None  # the decision the key was last computed for
 
 
 class FootstepAdapter:
@@ -218,9 +218,11 @@ class FootstepAdapter:
         vertices = halfplane_vertices(*_reachable_halfplanes_W(
             step.stance_xy_W, step.stance_yaw_W, step.foot))  # those of _reachable(step)
         v = ((vertices - x_id) @ R).tolist()  # in heading axes
-        out = np.array([[min(max(min(p[d] for p in v), lo), 0.0),
-                         max(min(max(p[d] for p in v), hi), 0.0)]
-                        for d, (lo, hi) in enumerate(self.config.delta_L_limits_m)])
+        rows = []
+        for d, (lo, hi) in enumerate(self.config.delta_L_limits_m):
+            extent = [p[d] for p in v]
+            rows.append([min(max(min(extent), lo), 0.0), max(min(max(extent), hi), 0.0)])
+        out = np.array(rows)
         out.setflags(write=False)
         self._range_cache = (key, out)
         return out
@@ -299,7 +301,8 @@ class FootstepAdapter:
             return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
                           note="no step to modify")
         if mode == "off":
-            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None, note="off")
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
+                          note="off")
         needs_regions = mode in ("projected", "penalty", "exact")
         if needs_regions and (regions is None or len(regions) == 0):
             self._log.warning("noregion", "adapt(%s): no safe region for the next foothold; "

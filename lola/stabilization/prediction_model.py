@@ -363,7 +363,7 @@ class PredictionTrajectories:
             return None
         f, t_lo, t_td, k_td = best
         key = (f, k_td, t_lo < t_s)
-        choices = self.__dict__.setdefault("_step_choices", {})  # (adapt asks at 100 Hz)
+        choices = self.__dict__.setdefault("_step_choices", {})  # memo: asked at 100 Hz
         choice = choices.get(key)
         if choice is None:
             o = 1 - f
@@ -899,8 +899,8 @@ def _contact_rotation(theta, h):
         for f in range(2):
             for d in range(2):
                 th = theta[j, f, d]
-                if th == 0.0:  # (often: the other direction, a foot on the ground) exact
-                    out[j, f, d, 0] = 1.0
+                if th == 0.0:  # often (a direction without weight, a foot on the ground)
+                    out[j, f, d, 0] = 1.0  # cos(±0), sin(±0) exactly
                     out[j, f, d, 1] = th
                 else:
                     out[j, f, d, 0] = math.cos(th)
