@@ -12,8 +12,8 @@ the quintic of eq. (2). The prediction model (3) is integrated from the observer
 
 (``z_ref``: upright, at the static sinkage) is minimised over ``ΔL`` inside the kinematic
 range (eq. 5) by a projected Newton method: the gradient comes from the forward-difference
-sensitivity ``∂z/∂ΔL`` (one extra simulation run in lock-step); the curvature is the
-Gauss-Newton one at the first iterate and then the secant of the last two gradients (a
+sensitivity ``∂z/∂ΔL`` (one extra simulation run, at accepted iterates only); the curvature
+is the Gauss-Newton one at the first iterate and then the secant of the last two gradients (a
 finite-difference Hessian; Gauss-Newton alone overestimates the curvature several times
 on this cost), with backtracking (Armijo) and a step limit, warm-started from the
 previous solution (a coarse scan of J picks the start for a new step). For the planar
@@ -127,7 +127,8 @@ class PlanarOptimum:
     """Result of the 1D optimisation in one direction.
 
     delta_L_m: optimum ΔL [m]; cost: J there; gradient, hessian: Gauss-Newton derivatives
-    of J there; iterations, evaluations: Newton iterations and cost evaluations.
+    of J there (NaN if not computed: see :func:`optimize_planar`); iterations, evaluations:
+    Newton iterations and cost evaluations.
     """
 
     delta_L_m: float
@@ -141,12 +142,16 @@ class PlanarOptimum:
 def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
                     warm_start_m: float | None = None, matrices=None,
                     previous_cost: float | None = None,
-                    limits_m: tuple[float, float] | None = None) -> PlanarOptimum:
+                    limits_m: tuple[float, float] | None = None,
+                    derivatives: bool = True) -> PlanarOptimum:
     """Minimise J(ΔL) of the planar model in direction ``axis`` (eq. 5) over the kinematic
     range ``limits_m`` (default ``config.delta_L_limits_m[axis]``), starting at
     ``warm_start_m`` (None: a coarse scan picks the start; see :class:`AdaptationConfig`).
     previous_cost: the cost found by the previous call for this step (decides the rescan).
-    ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan)."""
+    derivatives: False skips the sensitivities of the single evaluation when there is
+    nothing to search (gradient and hessian NaN then).
+    ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan:
+    one per point, also for the current optimum of a rescan, whose cost is reused)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
     lo, hi = config.delta_L_limits_m[axis] if limits_m is None else limits_m
@@ -155,29 +160,39 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     if problem.mod_foot < 0 or hi - lo <= config.tolerance_m:
         # nothing to modify (ΔL has no effect) or no range to search: one evaluation
         d = 0.0 if problem.mod_foot < 0 else min(max(0.0, lo), hi)
-        J, g, H = problem.planar_eval(axis, z0, d, zref, Q, Sz, sp, problem.mod_foot >= 0)
-        return PlanarOptimum(d, float(J), float(g) if problem.mod_foot >= 0 else 0.0,
-                             float(H) if problem.mod_foot >= 0 else 2.0 * sp, 0, 1)
+        want = derivatives and problem.mod_foot >= 0
+        J, g, H = problem.planar_eval(axis, z0, d, zref, Q, Sz, sp, want)
+        if problem.mod_foot < 0:
+            g, H = 0.0, 2.0 * sp
+        elif not derivatives:
+            g, H = math.nan, math.nan
+        return PlanarOptimum(d, float(J), float(g), float(H), 0, 1)
     def newton(start):
         return problem.planar_newton(axis, z0, start, lo, hi, zref, Q, Sz, sp,
                                      max_iter=config.max_iterations, tol=config.tolerance_m,
                                      max_step=config.max_step_m, h_fd=config.fd_step_m)
 
-    def scan(extra):
-        pts = list(np.linspace(lo, hi, config.scan_points)) + list(extra)
-        costs = [problem.planar_eval(axis, z0, p, zref, Q, Sz, sp, False)[0] for p in pts]
+    def scan(extra, extra_cost=None):
+        # the best of a grid over the range and the point ``extra``, whose cost is reused
+        # when known (the current optimum when rescanning)
+        grid = np.linspace(lo, hi, config.scan_points)
+        pts = np.append(grid, extra)
+        if extra_cost is None:
+            costs = problem.planar_costs(axis, z0, pts, zref, Q, Sz, sp)
+        else:
+            costs = np.append(problem.planar_costs(axis, z0, grid, zref, Q, Sz, sp), extra_cost)
         k = int(np.argmin(costs))
         return float(pts[k]), len(pts)
 
     n_scan = 0
     if warm_start_m is None or not math.isfinite(warm_start_m):
-        w0, n_scan = scan([0.0]) if config.scan_points > 0 else (0.0, 0)
+        w0, n_scan = scan(0.0) if config.scan_points > 0 else (0.0, 0)
     else:
         w0 = float(warm_start_m)
     dL, J, g, H, it, ne = newton(w0)
     if (n_scan == 0 and config.scan_points > 0 and previous_cost is not None
             and J > config.rescan_min_cost and J > config.rescan_cost_ratio * previous_cost):
-        s0, n_scan = scan([dL])
+        s0, n_scan = scan(dL, J)
         if abs(s0 - dL) > config.tolerance_m:
             dL2, J2, g2, H2, it2, ne2 = newton(s0)
             it += it2

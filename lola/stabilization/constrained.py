@@ -37,7 +37,7 @@ from typing import Sequence
 
 import numpy as np
 
-from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.polygon import ConvexPolygon, halfplane_vertices
 from lola.geometry.safe_regions import closest_point_in_regions
 from lola.robot import parameters as lp
 from lola.stabilization.adaptation import (
@@ -77,6 +77,12 @@ def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> Con
     """Kinematically reachable area (paper Fig. 8, ``REACHABLE_A/B``) of the next foothold in
     W, for the stance foot at ``stance_xy_W`` with yaw ``stance_yaw_W`` and the swing foot
     ``swing_foot`` (0 right, 1 left; y of the table points toward the swing side)."""
+    return ConvexPolygon.from_halfplanes(*_reachable_halfplanes_W(stance_xy_W, stance_yaw_W,
+                                                                   swing_foot))
+
+
+def _reachable_halfplanes_W(stance_xy_W, stance_yaw_W: float, swing_foot: int):
+    """(A, b): the reachable area of :func:`reachable_region_W` is ``A x <= b`` in W."""
     A = np.array(lp.REACHABLE_A, dtype=float)
     if swing_foot == 0:
         A[:, 1] *= -1.0
@@ -84,7 +90,7 @@ def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> Con
     R = np.array([[c, -s], [s, c]])
     A_W = A @ R.T
     p = np.asarray(stance_xy_W, dtype=float).reshape(2)
-    return ConvexPolygon.from_halfplanes(A_W, lp.REACHABLE_B + A_W @ p)
+    return A_W, lp.REACHABLE_B + A_W @ p
 
 
 @dataclass(frozen=True)
@@ -141,6 +147,7 @@ class _Warm:
     planar: np.ndarray | None = None  # None: no previous solution for this step
     planar_cost: tuple = (None, None)
     spatial: np.ndarray | None = None
+    step: StepChoice | None = None  # the decision the key was last computed for
 
 
 class FootstepAdapter:
@@ -156,6 +163,8 @@ class FootstepAdapter:
         self._warm = _Warm()
         self._reach_cache: tuple | None = None
         self._range_cache: tuple | None = None
+        self._rot_cache: tuple | None = None
+        self._cost_cache: tuple | None = None
         self._qp_solver = None
 
     def reset(self) -> None:
@@ -182,8 +191,13 @@ class FootstepAdapter:
 
     # ----------------------------------------------------------------------- helpers
     def _rot(self, tr: PredictionTrajectories) -> np.ndarray:
-        c, s = math.cos(tr.yaw_W), math.sin(tr.yaw_W)
-        return np.array([[c, -s], [s, c]])  # heading axes -> W
+        """Rotation (2, 2) from the heading axes of T to W (cached per heading; read-only)."""
+        if self._rot_cache is None or self._rot_cache[0] != tr.yaw_W:
+            c, s = math.cos(tr.yaw_W), math.sin(tr.yaw_W)
+            R = np.array([[c, -s], [s, c]])
+            R.setflags(write=False)
+            self._rot_cache = (tr.yaw_W, R)
+        return self._rot_cache[1]
 
     def _reachable(self, step: StepChoice) -> ConvexPolygon:
         key = (step.foot, float(step.stance_xy_W[0]), float(step.stance_xy_W[1]),
@@ -201,14 +215,27 @@ class FootstepAdapter:
                float(step.stance_yaw_W), float(x_id[0]), float(x_id[1]), float(R[1, 0]))
         if self._range_cache is not None and self._range_cache[0] == key:
             return self._range_cache[1]
-        v = (self._reachable(step).vertices - x_id) @ R  # vertices in heading axes
-        cfg = np.asarray(self.config.delta_L_limits_m, dtype=float)
-        lo = np.minimum(np.maximum(v.min(axis=0), cfg[:, 0]), 0.0)
-        hi = np.maximum(np.minimum(v.max(axis=0), cfg[:, 1]), 0.0)
-        out = np.column_stack([lo, hi])
+        vertices = halfplane_vertices(*_reachable_halfplanes_W(
+            step.stance_xy_W, step.stance_yaw_W, step.foot))  # those of _reachable(step)
+        v = ((vertices - x_id) @ R).tolist()  # in heading axes
+        rows = []
+        for d, (lo, hi) in enumerate(self.config.delta_L_limits_m):
+            extent = [p[d] for p in v]
+            rows.append([min(max(min(extent), lo), 0.0), max(min(max(extent), hi), 0.0)])
+        out = np.array(rows)
         out.setflags(write=False)
         self._range_cache = (key, out)
         return out
+
+    def _cost_matrices(self, z_st: float) -> tuple:
+        """(x, y) :func:`cost_matrices` at the static sinkage ``z_st`` (cached: the same for
+        every call with this configuration and robot)."""
+        cfg = self.config
+        c = self._cost_cache
+        if c is None or c[0] is not cfg or c[1] != z_st:
+            c = self._cost_cache = (cfg, z_st, (cost_matrices(cfg, 0, z_st),
+                                                cost_matrices(cfg, 1, z_st)))
+        return c[2]
 
     def _planar_true_cost(self, problem, z0x, z0y, dL, mats) -> float:
         Jx, _, _ = problem.planar_eval(0, z0x, float(dL[0]), *mats[0], False)
@@ -217,8 +244,10 @@ class FootstepAdapter:
 
     @staticmethod
     def _state(z, name: str) -> np.ndarray:
-        x = np.asarray(z, dtype=float).reshape(-1)
-        if x.shape[0] != 4 or not np.all(np.isfinite(x)):
+        x = np.asarray(z, dtype=float)
+        if x.ndim != 1:
+            x = x.reshape(-1)
+        if x.shape[0] != 4 or not all(map(math.isfinite, x.tolist())):
             raise ValueError(f"adapt: {name} must be 4 finite numbers [z, phi, zdot, phidot], "
                              f"got {z}")
         return x
@@ -251,14 +280,12 @@ class FootstepAdapter:
             raise ValueError(f"adapt: t_s is not finite: {t_s}")
         step = tr.step_choice(t_s, cfg.min_time_to_touchdown_s)
         R = self._rot(tr)
-        zero = np.zeros(2)
 
-        def result(dLu, dL, x_id_, **kw):
+        def result(dLu, dL, x_id_, **kw):  # dLu, dL, x_id_: float arrays (2,)
             return AdaptationResult(
-                mode=mode, delta_L_unconstrained_m=np.asarray(dLu, dtype=float),
-                delta_L_m=np.asarray(dL, dtype=float),
-                foothold_W=np.asarray(x_id_, dtype=float) + R @ np.asarray(dL, dtype=float),
-                x_id_W=np.asarray(x_id_, dtype=float),
+                mode=mode, delta_L_unconstrained_m=dLu, delta_L_m=dL,
+                foothold_W=x_id_ + R.dot(dL),  # (.dot: as R @ dL, half the overhead)
+                x_id_W=x_id_,
                 foot=-1 if step is None else step.foot,
                 t_touchdown_s=math.inf if step is None else step.t_touchdown_s,
                 compute_time_s=time.perf_counter() - t_wall, **kw)
@@ -266,53 +293,60 @@ class FootstepAdapter:
         if x_id is None:
             x_id = step.x_id_W if step is not None else np.zeros(2)
         x_id = np.asarray(x_id, dtype=float).reshape(2)
-        if not np.all(np.isfinite(x_id)):
+        if not all(map(math.isfinite, x_id.tolist())):
             raise ValueError(f"adapt: x_id is not finite: {x_id}")
         if step is None:
             self._log.warning("nostep", "adapt: no step to modify after t=%.3f s within the "
                               "trajectories; keeping the ideal foothold", t_s)
-            return result(zero, zero, x_id, cost_unconstrained=None, cost=None,
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
                           note="no step to modify")
         if mode == "off":
-            return result(zero, zero, x_id, cost_unconstrained=None, cost=None, note="off")
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
+                          note="off")
         needs_regions = mode in ("projected", "penalty", "exact")
         if needs_regions and (regions is None or len(regions) == 0):
             self._log.warning("noregion", "adapt(%s): no safe region for the next foothold; "
                               "keeping the ideal foothold (dL = 0)", mode)
-            return result(zero, zero, x_id, cost_unconstrained=None, cost=None,
+            return result(np.zeros(2), np.zeros(2), x_id, cost_unconstrained=None, cost=None,
                           note="no safe region")
-        key = (step.foot, round(step.t_touchdown_s, 3))
-        if self._warm.key != key:
-            self._warm = _Warm(key=key)
+        if step is not self._warm.step:
+            key = (step.foot, round(step.t_touchdown_s, 3))
+            if self._warm.key != key:
+                self._warm = _Warm(key=key)
+            self._warm.step = step
         problem = prediction_problem(cfg, tr, t_s, step, z0x, z0y, offsets,
                                      disturbance_torque_Nm)
         z_st = problem.static_sinkage_m()
         limits = self._kinematic_range(step, x_id, R)
         if mode == "penalty":
             return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st, limits)
-        mats = (cost_matrices(cfg, 0, z_st), cost_matrices(cfg, 1, z_st))
+        mats = self._cost_matrices(z_st)
         wp = (None, None) if self._warm.planar is None else self._warm.planar
         pc = self._warm.planar_cost
-        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(limits[0]))
-        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(limits[1]))
+        derivatives = mode == "exact"  # only its quadratic model needs them
+        lim = limits.tolist()
+        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(lim[0]),
+                             derivatives)
+        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(lim[1]),
+                             derivatives)
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
         self._warm.planar_cost = (ox.cost, oy.cost)
         J_u = ox.cost + oy.cost
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
-        x_u = x_id + R @ u
+        x_u = x_id + R.dot(u)
         if mode == "unconstrained":
             reach = self._reachable(step)
             x_p = reach.closest_point(x_u)
-            moved = bool(np.linalg.norm(x_p - x_u) > 1e-12)
-            dL = R.T @ (x_p - x_id) if moved else u
+            moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
+            dL = R.T.dot(x_p - x_id) if moved else u
             J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if moved else J_u
             return result(u, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
                           evaluations=nev + (2 if moved else 0), projected=moved)
         x_p, idx = closest_point_in_regions(regions, x_u)
-        moved = bool(np.linalg.norm(x_p - x_u) > 1e-12)
-        dL_p = R.T @ (x_p - x_id) if moved else u
+        moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
+        dL_p = R.T.dot(x_p - x_id) if moved else u
         if not moved:  # the unconstrained optimum is valid: it is the constrained one too
             return result(u, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
                           evaluations=nev, projected=False, region_index=int(idx),
@@ -408,10 +442,11 @@ class FootstepAdapter:
         nev = 0
         start = self._warm.spatial
         if start is None:
-            ox = optimize_planar(problem, 0, z0x, cfg, None, cost_matrices(cfg, 0, z_st),
-                                 limits_m=tuple(limits[0]))
-            oy = optimize_planar(problem, 1, z0y, cfg, None, cost_matrices(cfg, 1, z_st),
-                                 limits_m=tuple(limits[1]))
+            mats = self._cost_matrices(z_st)
+            ox = optimize_planar(problem, 0, z0x, cfg, None, mats[0], limits_m=tuple(limits[0]),
+                                 derivatives=False)
+            oy = optimize_planar(problem, 1, z0y, cfg, None, mats[1], limits_m=tuple(limits[1]),
+                                 derivatives=False)
             start = np.array([ox.delta_L_m, oy.delta_L_m])
             it += ox.iterations + oy.iterations
             nev += ox.evaluations + oy.evaluations
@@ -451,7 +486,7 @@ class FootstepAdapter:
         # verify, project if needed; report the spatial cost without the penalty
         x_m = x_id + R @ d
         x_p, idx = closest_point_in_regions(regions, x_m)
-        moved = bool(np.linalg.norm(x_p - x_m) > 1e-12)
+        moved = math.hypot(x_p[0] - x_m[0], x_p[1] - x_m[1]) > 1e-12
         d_final = R.T @ (x_p - x_id) if moved else d
         J_u = float(problem.spatial_eval(z0s, d, zref, Q, Sz, Sp, False)[0])
         J_f = float(problem.spatial_eval(z0s, d_final, zref, Q, Sz, Sp, False)[0]) \

@@ -201,7 +201,7 @@ class StepChoice:
     foot: 0 right / 1 left. t_liftoff_s, t_touchdown_s: the swing phase of that step [s]
     (lift-off may lie in the past). x_id_W: ideal foothold (sole origin xy in W) [m].
     stance_xy_W, stance_yaw_W: the other foot's sole origin and yaw during that step.
-    swinging: the foot is in the air at the decision time.
+    swinging: the foot is in the air at the decision time. The arrays are read-only.
     """
 
     foot: int
@@ -339,35 +339,42 @@ class PredictionTrajectories:
         c, s = math.cos(self.yaw_W), math.sin(self.yaw_W)
         return np.array([c * v_W[0] + s * v_W[1], -s * v_W[0] + c * v_W[1]])
 
-    def _time(self, k: int) -> float:
-        return float(self.t_s[0] + k * self.dt_s)
-
     def step_choice(self, t_s: float, min_time_to_touchdown_s: float = 0.05) -> StepChoice | None:
         """The stepping decision at ``t_s``: the step whose touch-down is the first one more
         than ``min_time_to_touchdown_s`` after ``t_s`` (the current swing foot, or, when the
         swing foot is on the ground or about to land, the next step). None if no such
-        touch-down lies inside the data."""
+        touch-down lies inside the data. The same decision returns the same (immutable)
+        StepChoice."""
         best = None
+        t0, dt = float(self.t_s[0]), self.dt_s  # sample k at t0 + k dt
+        t_min = t_s + min_time_to_touchdown_s
         for f in range(2):
             for k_lo, k_td in self._swings[f]:
                 if k_td < 0:
                     continue
-                t_td = self._time(k_td)
-                if t_td <= t_s + min_time_to_touchdown_s:
+                t_td = t0 + k_td * dt
+                if t_td <= t_min:
                     continue
                 if best is None or t_td < best[2]:
-                    t_lo = self._time(k_lo) if k_lo >= 0 else -np.inf
+                    t_lo = t0 + k_lo * dt if k_lo >= 0 else -math.inf
                     best = (f, t_lo, t_td, k_td)
                 break  # later swings of this foot touch down later still
         if best is None:
             return None
         f, t_lo, t_td, k_td = best
-        o = 1 - f
-        return StepChoice(
-            foot=f, t_liftoff_s=float(t_lo), t_touchdown_s=float(t_td),
-            x_id_W=self.p_WS[f, k_td].copy(), stance_xy_W=self.p_WS[o, k_td].copy(),
-            stance_yaw_W=float(self.yaw_WS[o, k_td]), swinging=bool(t_lo < t_s),
-        )
+        key = (f, k_td, t_lo < t_s)
+        choices = self.__dict__.setdefault("_step_choices", {})  # memo: asked at 100 Hz
+        choice = choices.get(key)
+        if choice is None:
+            o = 1 - f
+            x_id, stance = self.p_WS[f, k_td].copy(), self.p_WS[o, k_td].copy()
+            x_id.setflags(write=False)
+            stance.setflags(write=False)
+            choice = choices[key] = StepChoice(
+                foot=f, t_liftoff_s=float(t_lo), t_touchdown_s=float(t_td), x_id_W=x_id,
+                stance_xy_W=stance, stance_yaw_W=float(self.yaw_WS[o, k_td]),
+                swinging=bool(t_lo < t_s))
+        return choice
 
     def sample(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Linear interpolation at ``t_s`` (clamped to the data): (r, v, a) each (5, 3) in T
@@ -623,6 +630,35 @@ def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
 
 
 @njit(cache=True, error_model="numpy")
+def _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
+                   t_liftoff, t_touchdown):
+    """mod[f, d] = (t_begin, t_end, d0, v0, a0, target) of the foot offsets from t_start on
+    (see :class:`FootOffsets`; a finished blend holds its position): the modified foot
+    (-1: none) blends from max(t_start, t_liftoff) to t_touchdown, at rest until lift-off."""
+    mod = np.zeros((2, 2, 6))
+    for f in range(2):
+        for d in range(2):
+            mod[f, d, 0] = t_start
+            mod[f, d, 2] = position[f, d]
+            mod[f, d, 3] = velocity[f, d]
+            mod[f, d, 4] = acceleration[f, d]
+            if t_end[f] > t_start:
+                mod[f, d, 1] = t_end[f]
+                mod[f, d, 5] = target[f, d]
+            else:  # finished: hold the current position
+                mod[f, d, 1] = t_start
+                mod[f, d, 5] = position[f, d]
+    if mod_foot >= 0:
+        for d in range(2):
+            mod[mod_foot, d, 0] = max(t_start, t_liftoff)
+            mod[mod_foot, d, 1] = t_touchdown
+            if t_liftoff >= t_start:  # still on the ground: at rest until lift-off
+                mod[mod_foot, d, 3] = 0.0
+                mod[mod_foot, d, 4] = 0.0
+    return mod
+
+
+@njit(cache=True, error_model="numpy")
 def _offset_samples(mod, mod_foot, t_start, dt, n_half):
     """Foot offsets at the stage times. mod[f, d] = (t_begin, t_end, d0, v0, a0, target).
     base[j, f, d, (p, v, a)]: offsets with the modified foot's target replaced by 0;
@@ -723,8 +759,9 @@ def _compensation_angles(t, swings, phi, rate, t0, lim, tau):
     """Kernel of :func:`landing_compensation_angles`; swings[k] = (foot, t_lo, t_td) in
     time order per foot (t_lo = -inf: swinging before the data)."""
     n = t.shape[0]
+    m = swings.shape[0]
     out = np.zeros((n, 2, 2))
-    for k in range(swings.shape[0]):
+    for k in range(m):
         f = int(swings[k, 0])
         t_lo = swings[k, 1]
         t_td = swings[k, 2]
@@ -733,8 +770,12 @@ def _compensation_angles(t, swings, phi, rate, t0, lim, tau):
             half = 1e-6
         # the inclination the foot lands with (now, if it landed before the horizon)
         dt_td = max(0.0, t_td - t0) if t_td < np.inf else 0.0
+        # the foot's next swing overwrites everything from its lift-off on
+        t_next = swings[k + 1, 1] if k + 1 < m and int(swings[k + 1, 0]) == f else np.inf
         for j in range(n):
             tj = t[j]
+            if tj >= t_next:
+                break
             if tj < t_lo:
                 continue
             if tj < t_td:
@@ -756,30 +797,33 @@ def compensate_stage_samples(S: np.ndarray, theta: np.ndarray, dt_half_s: float)
     second-order finite differences over the stage spacing ``dt_half_s``."""
     if not np.any(theta) or S.shape[0] < 3:
         return S
-    return _compensate(np.array(S, dtype=float, order="C"),
-                       np.ascontiguousarray(theta, dtype=float), float(dt_half_s))
+    th = np.ascontiguousarray(theta, dtype=float)
+    return _compensate(np.array(S, dtype=float, order="C"), th,
+                       _contact_rotation(th, float(dt_half_s)), float(dt_half_s))
 
 
 @njit(cache=True, error_model="numpy")
 def _diff2(p, h, out):
-    """Second-order finite-difference derivative of p (n, 3) with spacing h into out."""
-    n = p.shape[0]
+    """Second-order finite-difference derivative of p (3, n) with spacing h into out (the
+    samples along the contiguous axis, so that the divisions vectorise)."""
+    n = p.shape[1]
     for c in range(3):
-        out[0, c] = (-3.0 * p[0, c] + 4.0 * p[1, c] - p[2, c]) / (2.0 * h)
-        out[n - 1, c] = (3.0 * p[n - 1, c] - 4.0 * p[n - 2, c] + p[n - 3, c]) / (2.0 * h)
+        out[c, 0] = (-3.0 * p[c, 0] + 4.0 * p[c, 1] - p[c, 2]) / (2.0 * h)
+        out[c, n - 1] = (3.0 * p[c, n - 1] - 4.0 * p[c, n - 2] + p[c, n - 3]) / (2.0 * h)
         for j in range(1, n - 1):
-            out[j, c] = (p[j + 1, c] - p[j - 1, c]) / (2.0 * h)
+            out[c, j] = (p[c, j + 1] - p[c, j - 1]) / (2.0 * h)
 
 
 @njit(cache=True, error_model="numpy")
-def _compensate(S, theta, h):
+def _compensate(S, theta, rot, h):
     """In place: S is overwritten (the moved points' rows are computed from the unmoved
-    samples of the other foot, which this foot's pass does not touch)."""
+    samples of the other foot, which this foot's pass does not touch). rot: (cos θ, sin θ,
+    ...) of theta (:func:`_contact_rotation`)."""
     out = S
     n = S.shape[0]
-    p = np.empty((n, 3))
-    v = np.empty((n, 3))
-    a = np.empty((n, 3))
+    p = np.empty((3, n))
+    v = np.empty((3, n))
+    a = np.empty((3, n))
     for f in range(2):
         moving = False
         for j in range(n):
@@ -795,9 +839,8 @@ def _compensate(S, theta, h):
                 py = S[j, i, 0, 1]
                 pz = S[j, i, 0, 2]
                 for d in range(2):
-                    th = -theta[j, f, d]
-                    c = math.cos(th)
-                    s_ = math.sin(th)
+                    c = rot[j, f, d, 0]  # the rotation by -θ: cos θ, -sin θ
+                    s_ = -rot[j, f, d, 1]
                     rh = (ph if d == 0 else py) - S[j, o, 0, d]
                     rz = pz - S[j, o, 0, 2]
                     # the model's rotation R(x) = [[c, s], [-s, c]] on (h, z)
@@ -807,17 +850,17 @@ def _compensate(S, theta, h):
                         ph = nh
                     else:
                         py = nh
-                p[j, 0] = ph
-                p[j, 1] = py
-                p[j, 2] = pz
+                p[0, j] = ph
+                p[1, j] = py
+                p[2, j] = pz
             _diff2(p, h, v)
             _diff2(v, h, a)
             for j in range(n):
                 if theta[j, f, 0] != 0.0 or theta[j, f, 1] != 0.0:
                     for c3 in range(3):
-                        out[j, i, 0, c3] = p[j, c3]
-                        out[j, i, 1, c3] = v[j, c3]
-                        out[j, i, 2, c3] = a[j, c3]
+                        out[j, i, 0, c3] = p[c3, j]
+                        out[j, i, 1, c3] = v[c3, j]
+                        out[j, i, 2, c3] = a[c3, j]
     return out
 
 
@@ -836,15 +879,34 @@ def contact_rotation(theta: np.ndarray | None, n: int, dt_half_s: float) -> np.n
     of a foot's contact point from the ideal motion (its modification) are rotated with
     the foot: an offset Δ along h moves the point by (Δ cos θ, Δ sin θ) in (h, z), so a
     step lengthened on the tilted robot still lands on the ground."""
-    out = np.zeros((n, 2, 2, 3))
-    out[..., 0] = 1.0
     if theta is None or not np.any(theta):
+        out = np.zeros((n, 2, 2, 3))
+        out[..., 0] = 1.0
         return out
-    th = np.asarray(theta, dtype=float).reshape(n, 2, 2)
-    out[..., 0] = np.cos(th)
-    out[..., 1] = np.sin(th)
-    if n >= 2:
-        out[..., 2] = np.gradient(th, float(dt_half_s), axis=0)
+    return _contact_rotation(np.ascontiguousarray(theta, dtype=float).reshape(n, 2, 2),
+                             float(dt_half_s))
+
+
+@njit(cache=True, error_model="numpy")
+def _contact_rotation(theta, h):
+    """Kernel of :func:`contact_rotation`: θ̇ by central differences, one-sided (first
+    order) at the ends, as ``np.gradient``; zero for a single sample."""
+    n = theta.shape[0]
+    out = np.empty((n, 2, 2, 3))
+    for j in range(n):
+        lo = max(j - 1, 0)
+        hi = min(j + 1, n - 1)
+        for f in range(2):
+            for d in range(2):
+                th = theta[j, f, d]
+                if th == 0.0:  # often (a direction without weight, a foot on the ground)
+                    out[j, f, d, 0] = 1.0  # cos(±0), sin(±0) exactly
+                    out[j, f, d, 1] = th
+                else:
+                    out[j, f, d, 0] = math.cos(th)
+                    out[j, f, d, 1] = math.sin(th)
+                out[j, f, d, 2] = ((theta[hi, f, d] - theta[lo, f, d]) / ((hi - lo) * h)
+                                   if hi > lo else 0.0)
     return out
 
 
@@ -854,9 +916,25 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
     the contact points' offset rotation crot[j] (see :func:`_planar_coeffs`,
     :func:`contact_rotation`)."""
     for ax in range(2):
-        for q in range(_D_SIZE):
-            D[ax, j, q] = 0.0
-        for i in range(5):
+        # the sums over the masses (upper body, right foot, left foot), in registers
+        s_a = 0.0
+        s_bt = 0.0
+        s_ad = 0.0
+        s_btd = 0.0
+        s_add = 0.0
+        s_btdd = 0.0
+        s_b = 0.0
+        s_bd = 0.0
+        s_bdd = 0.0
+        s_r2 = 0.0
+        s_r2_1 = 0.0
+        s_r2_2 = 0.0
+        s_k = 0.0
+        s_k1 = 0.0
+        s_l = 0.0
+        s_l1 = 0.0
+        s_l2 = 0.0
+        for i in range(3):
             a = S[jj, i, 0, ax]
             ad = S[jj, i, 1, ax]
             add = S[jj, i, 2, ax]
@@ -864,11 +942,10 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
             btd = 0.0
             btdd = 0.0
             if i >= 1:
-                f = (i - 1) % 2
-                if i < 3:
-                    a += base[j, f, ax, 0]
-                    ad += base[j, f, ax, 1]
-                    add += base[j, f, ax, 2]
+                f = i - 1
+                a += base[j, f, ax, 0]
+                ad += base[j, f, ax, 1]
+                add += base[j, f, ax, 2]
                 if f == mod_foot:
                     bt = basis[j, ax, 0]
                     btd = basis[j, ax, 1]
@@ -876,47 +953,70 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
             b = S[jj, i, 0, 2]
             bd = S[jj, i, 1, 2]
             bdd = S[jj, i, 2, 2]
-            if i < 3:
-                m = mb if i == 0 else mf
-                D[ax, j, 0] += m * a
-                D[ax, j, 1] += m * bt
-                D[ax, j, 3] += m * ad
-                D[ax, j, 4] += m * btd
-                D[ax, j, 6] += m * add
-                D[ax, j, 7] += m * btdd
-                D[ax, j, 9] += m * b
-                D[ax, j, 12] += m * bd
-                D[ax, j, 15] += m * bdd
-                D[ax, j, 18] += m * (a * a + b * b)
-                D[ax, j, 19] += m * 2.0 * a * bt
-                D[ax, j, 20] += m * bt * bt
-                D[ax, j, 21] += m * (b * add - a * bdd)
-                D[ax, j, 22] += m * (b * btdd - bt * bdd)
-                D[ax, j, 24] += m * (a * ad + b * bd)
-                D[ax, j, 25] += m * (a * btd + bt * ad)
-                D[ax, j, 26] += m * bt * btd
-            else:
-                f = i - 3
-                o = _D_CONTACT + 5 * f
-                cr = crot[j, f, ax, 0]
-                sr = crot[j, f, ax, 1]
-                wr = crot[j, f, ax, 2]
-                d0 = base[j, f, ax, 0]
-                d1 = base[j, f, ax, 1]
-                D[ax, j, o] = a + cr * d0
-                D[ax, j, o + 1] = ad + cr * d1 - sr * wr * d0
-                D[ax, j, o + 2] = b + sr * d0
-                D[ax, j, o + 3] = bd + sr * d1 + cr * wr * d0
-                D[ax, j, o + 4] = G[jj, f]
-                D[ax, j, _D_BASIS + 2 * f] = cr * bt
-                D[ax, j, _D_BASIS + 2 * f + 1] = cr * btd - sr * wr * bt
-                D[ax, j, _D_BASIS_Z + 2 * f] = sr * bt
-                D[ax, j, _D_BASIS_Z + 2 * f + 1] = sr * btd + cr * wr * bt
+            m = mb if i == 0 else mf
+            s_a += m * a
+            s_bt += m * bt
+            s_ad += m * ad
+            s_btd += m * btd
+            s_add += m * add
+            s_btdd += m * btdd
+            s_b += m * b
+            s_bd += m * bd
+            s_bdd += m * bdd
+            s_r2 += m * (a * a + b * b)
+            s_r2_1 += m * 2.0 * a * bt
+            s_r2_2 += m * bt * bt
+            s_k += m * (b * add - a * bdd)
+            s_k1 += m * (b * btdd - bt * bdd)
+            s_l += m * (a * ad + b * bd)
+            s_l1 += m * (a * btd + bt * ad)
+            s_l2 += m * bt * btd
+        for q in range(_D_CONTACT):
+            D[ax, j, q] = 0.0
+        D[ax, j, 0] = s_a
+        D[ax, j, 1] = s_bt
+        D[ax, j, 3] = s_ad
+        D[ax, j, 4] = s_btd
+        D[ax, j, 6] = s_add
+        D[ax, j, 7] = s_btdd
+        D[ax, j, 9] = s_b
+        D[ax, j, 12] = s_bd
+        D[ax, j, 15] = s_bdd
+        D[ax, j, 18] = s_r2
+        D[ax, j, 19] = s_r2_1
+        D[ax, j, 20] = s_r2_2
+        D[ax, j, 21] = s_k
+        D[ax, j, 22] = s_k1
+        D[ax, j, 24] = s_l
+        D[ax, j, 25] = s_l1
+        D[ax, j, 26] = s_l2
+        for f in range(2):  # the contact points
+            i = 3 + f
+            bt = 0.0
+            btd = 0.0
+            if f == mod_foot:
+                bt = basis[j, ax, 0]
+                btd = basis[j, ax, 1]
+            o = _D_CONTACT + 5 * f
+            cr = crot[j, f, ax, 0]
+            sr = crot[j, f, ax, 1]
+            wr = crot[j, f, ax, 2]
+            d0 = base[j, f, ax, 0]
+            d1 = base[j, f, ax, 1]
+            D[ax, j, o] = S[jj, i, 0, ax] + cr * d0
+            D[ax, j, o + 1] = S[jj, i, 1, ax] + cr * d1 - sr * wr * d0
+            D[ax, j, o + 2] = S[jj, i, 0, 2] + sr * d0
+            D[ax, j, o + 3] = S[jj, i, 1, 2] + sr * d1 + cr * wr * d0
+            D[ax, j, o + 4] = G[jj, f]
+            D[ax, j, _D_BASIS + 2 * f] = cr * bt
+            D[ax, j, _D_BASIS + 2 * f + 1] = cr * btd - sr * wr * bt
+            D[ax, j, _D_BASIS_Z + 2 * f] = sr * bt
+            D[ax, j, _D_BASIS_Z + 2 * f + 1] = sr * btd + cr * wr * bt
 
 
 @njit(cache=True, error_model="numpy")
 def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
-    """Per-stage data D (2 directions, n_half, 41) of the planar models.
+    """Per-stage data D (2 directions, n_half, 45) of the planar models.
 
     D[ax, j, 3 k + p] (k = 0..8, p = power of ΔL) are the mass-weighted sums (Σm a, Σm ȧ,
     Σm ä, Σm b, Σm ḃ, Σm b̈, Σm (a² + b²), Σm (b ä − a b̈), Σm (a ȧ + b ḃ)) as polynomials
@@ -933,16 +1033,27 @@ def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
 
 
 @njit(cache=True, error_model="numpy")
-def _planar_data(t0, dt_grid, r, v, a, ground, t_start, dt, n_half, base, basis, mod_foot,
-                 mb, mf, crot):
-    """:func:`_planar_coeffs` fused with :func:`_resample` (no intermediate stage samples)."""
-    S = np.empty((1, _NPTS, 3, 3))
-    G = np.empty((1, 2))
-    D = np.empty((2, n_half, _D_SIZE))
+def _planar_problem_data(t0, dt_grid, r, v, a, ground, swings, t_start, dt, n_half,
+                         position, velocity, acceleration, target, t_end, mod_foot, t_liftoff,
+                         t_touchdown, phi, rate, max_angle, tau, mb, mf):
+    """The data of :class:`PredictionProblem` in one call: (mod, base, basis) of the foot
+    offsets (:func:`_modifications`, :func:`_offset_samples`), the stage samples (S, G) of
+    :func:`_resample` with the landing compensation (the angles of
+    :func:`_compensation_angles` at the stage times, their rotation crot of
+    :func:`_contact_rotation`, :func:`_compensate`; none for zero ``phi`` and ``rate``) and
+    D of :func:`_planar_coeffs`: (mod, base, basis, S, G, crot, D)."""
+    mod = _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
+                         t_liftoff, t_touchdown)
+    base, basis = _offset_samples(mod, mod_foot, t_start, dt, n_half)
+    S, G = _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half)
+    t = np.empty(n_half)
     for j in range(n_half):
-        _sample_stage(t0, dt_grid, r, v, a, ground, t_start + 0.5 * dt * j, S, G, 0)
-        _planar_stage(S, G, 0, base, basis, j, mod_foot, mb, mf, D, crot)
-    return D
+        t[j] = t_start + 0.5 * dt * j
+    theta = _compensation_angles(t, swings, phi, rate, t_start, max_angle, tau)
+    crot = _contact_rotation(theta, 0.5 * dt)
+    _compensate(S, theta, crot, 0.5 * dt)
+    D = _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot)
+    return mod, base, basis, S, G, crot, D
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -1061,53 +1172,99 @@ def _bilin(a, Q, b):
 
 
 @njit(cache=True, error_model="numpy")
-def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, Sz, sp):
-    """Cost (4) J(ΔL) (trapezoidal integral) and, if ``want``, its Gauss-Newton gradient and
-    Hessian from the forward-difference sensitivity ∂z/∂ΔL (step ``h_fd``): (J, g, H)."""
+def _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
+    """Cost (4) J(ΔL) (trapezoidal integral); the states go into X (n_steps + 1, 4) for
+    :func:`_planar_sensitivity`."""
     z, p, zd, pd = x0[0], x0[1], x0[2], x0[3]
-    zq, pq, zdq, pdq = z, p, zd, pd
     J = 0.0
+    e = np.empty(4)
+    for k in range(n_steps + 1):
+        w = dt if 0 < k < n_steps else 0.5 * dt
+        X[k, 0] = z
+        X[k, 1] = p
+        X[k, 2] = zd
+        X[k, 3] = pd
+        e[0] = z - zref[0]
+        e[1] = p - zref[1]
+        e[2] = zd - zref[2]
+        e[3] = pd - zref[3]
+        J += w * _quad(e, Q)
+        if k == n_steps:
+            break
+        z, p, zd, pd = _planar_step(z, p, zd, pd, k, ax, dL, D, par, dt, method)
+    J += _quad(e, Sz) + sp * dL * dL
+    if not math.isfinite(J):
+        J = np.inf
+    return J
+
+
+@njit(cache=True, error_model="numpy")
+def _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
+    """Gauss-Newton gradient and Hessian (g, H) of cost (4) at ΔL from the forward-difference
+    sensitivity ∂z/∂ΔL (step ``h_fd``: one more simulation), X the states of
+    :func:`_planar_cost` at ΔL."""
+    zq, pq, zdq, pdq = x0[0], x0[1], x0[2], x0[3]
     gr = 0.0
     H = 0.0
     e = np.empty(4)
     sv = np.empty(4)
     for k in range(n_steps + 1):
         w = dt if 0 < k < n_steps else 0.5 * dt
-        e[0] = z - zref[0]
-        e[1] = p - zref[1]
-        e[2] = zd - zref[2]
-        e[3] = pd - zref[3]
-        J += w * _quad(e, Q)
-        if want:
-            sv[0] = (zq - z) / h_fd
-            sv[1] = (pq - p) / h_fd
-            sv[2] = (zdq - zd) / h_fd
-            sv[3] = (pdq - pd) / h_fd
-            gr += 2.0 * w * _bilin(sv, Q, e)
-            H += 2.0 * w * _quad(sv, Q)
+        e[0] = X[k, 0] - zref[0]
+        e[1] = X[k, 1] - zref[1]
+        e[2] = X[k, 2] - zref[2]
+        e[3] = X[k, 3] - zref[3]
+        sv[0] = (zq - X[k, 0]) / h_fd
+        sv[1] = (pq - X[k, 1]) / h_fd
+        sv[2] = (zdq - X[k, 2]) / h_fd
+        sv[3] = (pdq - X[k, 3]) / h_fd
+        gr += 2.0 * w * _bilin(sv, Q, e)
+        H += 2.0 * w * _quad(sv, Q)
         if k == n_steps:
             break
-        z, p, zd, pd = _planar_step(z, p, zd, pd, k, ax, dL, D, par, dt, method)
-        if want:
-            zq, pq, zdq, pdq = _planar_step(zq, pq, zdq, pdq, k, ax, dL + h_fd, D, par, dt,
-                                            method)
-    J += _quad(e, Sz) + sp * dL * dL
-    if want:
-        gr += 2.0 * _bilin(sv, Sz, e) + 2.0 * sp * dL
-        H += 2.0 * _quad(sv, Sz) + 2.0 * sp
-    if not math.isfinite(J):
-        J = np.inf
-    return J, gr, H
+        zq, pq, zdq, pdq = _planar_step(zq, pq, zdq, pdq, k, ax, dL + h_fd, D, par, dt,
+                                        method)
+    gr += 2.0 * _bilin(sv, Sz, e) + 2.0 * sp * dL
+    H += 2.0 * _quad(sv, Sz) + 2.0 * sp
+    return gr, H
+
+
+@njit(cache=True, error_model="numpy")
+def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, Sz, sp):
+    """Cost (4) J(ΔL) and, if ``want``, its Gauss-Newton gradient and Hessian
+    (:func:`_planar_cost`, :func:`_planar_sensitivity`): (J, g, H), g = H = 0 without."""
+    X = np.empty((n_steps + 1, 4))
+    J = _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    if not want:
+        return J, 0.0, 0.0
+    g, H = _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz,
+                               sp, X)
+    return J, g, H
+
+
+@njit(cache=True, error_model="numpy")
+def _planar_costs(x0, ax, dLs, D, par, dt, n_steps, method, zref, Q, Sz, sp):
+    """Costs (4) J (len(dLs),) at each ΔL of ``dLs`` (:func:`_planar_cost`)."""
+    X = np.empty((n_steps + 1, 4))
+    J = np.empty(dLs.shape[0])
+    for i in range(dLs.shape[0]):
+        J[i] = _planar_cost(x0, ax, dLs[i], D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    return J
 
 
 @njit(cache=True, error_model="numpy")
 def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n_steps,
                method, zref, Q, Sz, sp):
     """Projected Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
-    ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations)."""
+    ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations).
+    The sensitivities are simulated only at accepted iterates (a rejected candidate of the
+    line search needs its cost only)."""
+    X = np.empty((n_steps + 1, 4))  # the states at dL
+    Xc = np.empty((n_steps + 1, 4))  # at the candidate
     dL = min(max(dL0, lo), hi)
-    J, g, H = _planar_eval(x0, ax, dL, h_fd, True, D, par, dt, n_steps, method, zref, Q, Sz,
-                           sp)
+    J = _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    g, H = _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz,
+                               sp, X)
     n_eval = 1
     it = 0
     Hsec = -1.0  # secant curvature from the last two gradients (<= 0: unavailable)
@@ -1132,10 +1289,12 @@ def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n
         accepted = False
         while alpha > 0.1:
             cand = dL + alpha * step
-            Jn, gn, Hn = _planar_eval(x0, ax, cand, h_fd, True, D, par, dt, n_steps, method,
-                                      zref, Q, Sz, sp)
+            Jn = _planar_cost(x0, ax, cand, D, par, dt, n_steps, method, zref, Q, Sz, sp, Xc)
             n_eval += 1
             if Jn <= J + 1e-4 * alpha * g * step:
+                gn, Hn = _planar_sensitivity(x0, ax, cand, h_fd, D, par, dt, n_steps, method,
+                                             zref, Q, Sz, sp, Xc)
+                X, Xc = Xc, X
                 dd = cand - dL
                 Hsec = (gn - g) / dd if abs(dd) > 1e-9 else -1.0
                 dL = cand
@@ -1427,61 +1586,30 @@ class PredictionProblem:
         self.step = step
         self.method = _INTEGRATORS[config.integrator]
         n_half = 2 * self.n_steps + 1
-        self._n_half = n_half
-        self._S = None
         off = FootOffsets() if offsets is None else offsets
-        mod = np.zeros((2, 2, 6))
-        for f in range(2):
-            for d in range(2):
-                mod[f, d, 2] = off.position[f, d]
-                mod[f, d, 3] = off.velocity[f, d]
-                mod[f, d, 4] = off.acceleration[f, d]
-                t_end = float(off.t_end_s[f])
-                if t_end > self.t_s:
-                    mod[f, d, 0] = self.t_s
-                    mod[f, d, 1] = t_end
-                    mod[f, d, 5] = off.target[f, d]
-                else:  # finished: hold the current position
-                    mod[f, d, 0] = self.t_s
-                    mod[f, d, 1] = self.t_s
-                    mod[f, d, 5] = off.position[f, d]
-        self.mod_foot = -1
-        if step is not None:
-            f = step.foot
-            self.mod_foot = f
-            t_begin = max(self.t_s, step.t_liftoff_s)
-            for d in range(2):
-                mod[f, d, 0] = t_begin
-                mod[f, d, 1] = step.t_touchdown_s
-                if step.t_liftoff_s >= self.t_s:  # still on the ground: at rest until lift-off
-                    mod[f, d, 3] = 0.0
-                    mod[f, d, 4] = 0.0
-        self.mod = mod
-        self.base, self.basis = _offset_samples(mod, self.mod_foot, self.t_s, dt, n_half)
-        w = np.asarray(config.landing_compensation, dtype=float)
-        phi0 = np.asarray(inclination_rad, dtype=float).reshape(2)
-        rate0 = np.asarray(inclination_rate_rad_per_s, dtype=float).reshape(2)
-        if np.any(w * phi0 != 0.0) or np.any(w * rate0 != 0.0):
-            # the swing feet land where planned on the tilted robot (the controller's
-            # landing compensation): the stage samples are rotated, then reduced
-            S, G = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                             tr.ground_z_T, self.t_s, dt, n_half)
-            t_half = self.t_s + 0.5 * dt * np.arange(n_half)
-            theta = landing_compensation_angles(tr, t_half, phi0, w,
-                                                config.landing_leak_time_constant_s,
-                                                rate0, config.landing_max_rotation_rad)
-            S = _compensate(S, theta, 0.5 * dt)  # S is this problem's own copy
-            self._S = (S, G)
-            self.crot = contact_rotation(theta, n_half, 0.5 * dt)
-            self.D = _planar_coeffs(S, G, self.base, self.basis, self.mod_foot,
-                                    float(tr.m_body_kg), float(tr.m_foot_kg), self.crot)
-        else:
-            self.crot = contact_rotation(None, n_half, 0.5 * dt)
-            self.D = _planar_data(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                                  tr.ground_z_T, self.t_s, dt, n_half, self.base,
-                                  self.basis, self.mod_foot, float(tr.m_body_kg),
-                                  float(tr.m_foot_kg), self.crot)
+        self.mod_foot = -1 if step is None else int(step.foot)
+        wx, wy = config.landing_compensation
+        phi_x, phi_y = inclination_rad
+        rate_x, rate_y = inclination_rate_rad_per_s
+        # the swing feet land where planned on the tilted robot (the controller's landing
+        # compensation, :func:`landing_compensation_angles`): the stage samples are rotated
+        phi = (wx * float(phi_x), wy * float(phi_y))
+        rate = (wx * float(rate_x), wy * float(rate_y))
+        if not all(map(math.isfinite, phi + rate)):
+            raise ValueError("PredictionProblem: inclination or rate is not finite")
+        self.mod, self.base, self.basis, S, G, self.crot, self.D = _planar_problem_data(
+            float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T, tr.swing_table,
+            self.t_s, dt, n_half, np.asarray(off.position, dtype=float),
+            np.asarray(off.velocity, dtype=float), np.asarray(off.acceleration, dtype=float),
+            np.asarray(off.target, dtype=float), np.asarray(off.t_end_s, dtype=float),
+            self.mod_foot, -math.inf if step is None else float(step.t_liftoff_s),
+            math.inf if step is None else float(step.t_touchdown_s), np.array(phi),
+            np.array(rate), float(config.landing_max_rotation_rad),
+            float(config.landing_leak_time_constant_s), float(tr.m_body_kg),
+            float(tr.m_foot_kg))
+        self._S = (S, G)
         k_c, d_c = config.contact()
+        self._k_c, self._gravity = k_c, float(config.gravity_m_per_s2)  # as in par
         kp, kd, tm = (config.stabilizer_kp_Nm_per_rad, config.stabilizer_kd_Nms_per_rad,
                       config.stabilizer_max_torque_Nm)
         self.par = np.array([tr.m_body_kg, tr.m_foot_kg, k_c, d_c, config.gravity_m_per_s2,
@@ -1490,12 +1618,8 @@ class PredictionProblem:
                              float(disturbance_torque_Nm[0]), float(disturbance_torque_Nm[1])])
 
     def _stage_samples(self):
-        """Resampled trajectories (S, G) at the half steps (computed on first use: only the
-        spatial model needs them)."""
-        if self._S is None:
-            tr = self.trajectories
-            self._S = _resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T,
-                                tr.ground_z_T, self.t_s, self.dt_s, self._n_half)
+        """Resampled trajectories (S, G) at the half steps, with the landing compensation
+        (the spatial model's inputs)."""
         return self._S
 
     @property
@@ -1505,8 +1629,7 @@ class PredictionProblem:
 
     def static_sinkage_m(self, n_contacts: int = 2) -> float:
         """z of the static equilibrium standing on ``n_contacts`` feet: −M g / (n k_c)."""
-        tr = self.trajectories
-        return -tr.total_mass_kg * self.par[4] / (n_contacts * self.par[2])
+        return -self.trajectories.total_mass_kg * self._gravity / (n_contacts * self._k_c)
 
     def simulate_planar(self, axis: int, z0, dL: float = 0.0) -> np.ndarray:
         """States (n_steps + 1, 4) [z, φ, ż, φ̇] of the planar model in direction ``axis``
@@ -1530,6 +1653,12 @@ class PredictionProblem:
                             bool(want_derivatives), self.D, self.par, self.dt_s, self.n_steps,
                             self.method, zref, Q, Sz, float(sp))
 
+    def planar_costs(self, axis: int, z0, dLs, zref, Q, Sz, sp: float) -> np.ndarray:
+        """Costs J of cost (4) for the planar model at each ΔL of ``dLs`` (one call)."""
+        return _planar_costs(_state(z0, 4), int(axis), np.ascontiguousarray(dLs, dtype=float),
+                             self.D, self.par, self.dt_s, self.n_steps, self.method, zref, Q,
+                             Sz, float(sp))
+
     def planar_newton(self, axis: int, z0, dL0: float, lo: float, hi: float, zref, Q, Sz,
                       sp: float, max_iter: int = 5, tol: float = 1e-4,
                       max_step: float = 0.15, h_fd: float = 1e-4):
@@ -1552,9 +1681,11 @@ class PredictionProblem:
 
 
 def _state(z0, n: int) -> np.ndarray:
-    x = np.asarray(z0, dtype=float).reshape(-1)
+    x = np.asarray(z0, dtype=float)
+    if x.ndim != 1:
+        x = x.reshape(-1)
     if x.shape[0] != n:
         raise ValueError(f"initial state must have {n} entries, got {x.shape[0]}")
-    if not np.all(np.isfinite(x)):
+    if not all(map(math.isfinite, x.tolist())):  # (np.isfinite costs more on 4 numbers)
         raise ValueError(f"initial state contains NaN or inf: {x}")
     return np.ascontiguousarray(x)
