@@ -27,6 +27,20 @@ def _z0(problem, phi, rate):
     return np.array([problem.static_sinkage_m(), phi, 0.0, rate])
 
 
+def test_planar_costs_and_newton_are_planar_eval(walk):
+    """The batched costs and Newton's result (cost and sensitivities simulated apart) are
+    exactly planar_eval's."""
+    step = walk.step_choice(0.3)
+    pp = PredictionProblem(walk, 0.3, CFG.horizon_s, MODEL, step)
+    z0 = _z0(pp, 0.02, 0.4)
+    mats = cost_matrices(CFG, 0, pp.static_sinkage_m())
+    pts = [-0.1, 0.0, 0.05, 0.2]
+    assert pp.planar_costs(0, z0, pts, *mats).tolist() == [
+        pp.planar_eval(0, z0, d, *mats, False)[0] for d in pts]
+    dL, J, g, H, _, _ = pp.planar_newton(0, z0, 0.0, -0.25, 0.25, *mats, max_iter=4)
+    assert (J, g, H) == pp.planar_eval(0, z0, dL, *mats, True)
+
+
 @pytest.mark.parametrize("t_s, phi, rate", [(0.3, 0.02, 0.4), (0.5, -0.01, -0.3),
                                             (0.05, 0.0, 0.25)])
 def test_newton_finds_the_scan_minimum_x(walk, t_s, phi, rate):

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from lola.geometry import ConvexPolygon
+from lola.geometry.polygon import halfplane_vertices
 
 
 def random_polygon(rng, n=None, size=1.0, center=(0.0, 0.0)):
@@ -86,6 +87,17 @@ def test_from_halfplanes_roundtrip_redundant_and_scaled():
         d = np.linalg.norm(q.vertices[:, None, :] - p.vertices[None, :, :], axis=2)
         assert np.all(d.min(axis=1) < 1e-9)
         np.testing.assert_allclose(np.linalg.norm(q.A, axis=1), 1.0)
+
+
+def test_halfplane_vertices_are_those_of_from_halfplanes():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        p, _ = random_polygon(rng)
+        scale = rng.uniform(0.1, 10.0, size=len(p.b))
+        A = np.vstack([p.A * scale[:, None], p.A[:2]])
+        b = np.concatenate([p.b * scale, p.b[:2] + rng.uniform(0.0, 1.0, 2)])  # redundant
+        np.testing.assert_array_equal(halfplane_vertices(A, b),
+                                      ConvexPolygon.from_halfplanes(A, b).vertices)
 
 
 def test_contains_vectorised_and_tol():

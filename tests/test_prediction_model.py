@@ -358,6 +358,49 @@ def test_build_from_ideal_motion():
             assert np.max(np.abs(pp.simulate_planar(ax, z0)[:, 1])) < 0.02
 
 
+def test_contact_rotation_is_cos_sin_and_gradient():
+    rng = np.random.default_rng(0)
+    theta = rng.uniform(-0.3, 0.3, size=(41, 2, 2))
+    theta[:, 1, 1] = 0.0
+    theta[10:20, 0] = 0.0
+    out = pm.contact_rotation(theta, 41, 0.0025)
+    np.testing.assert_array_equal(out[..., 0], np.cos(theta))
+    np.testing.assert_array_equal(out[..., 1], np.sin(theta))
+    np.testing.assert_array_equal(out[..., 2], np.gradient(theta, 0.0025, axis=0))
+    np.testing.assert_array_equal(pm.contact_rotation(theta[:1], 1, 0.0025)[..., 2], 0.0)
+    none = pm.contact_rotation(None, 3, 0.0025)
+    assert np.all(none[..., 0] == 1.0) and not np.any(none[..., 1:])
+
+
+def test_problem_data_is_that_of_the_public_steps():
+    """The prediction problem's fused kernel gives what the separate steps give: the stage
+    samples compensated with the landing compensation angles, their contact rotation and
+    the coefficients."""
+    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    t0 = 0.3
+    step = tr.step_choice(t0)
+    cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C,
+                                landing_compensation=(1.0, 0.5))
+    phi, rate = (0.08, -0.03), (0.4, 0.1)
+    pp = pm.PredictionProblem(tr, t0, 1.0, cfg, step, inclination_rad=phi,
+                              inclination_rate_rad_per_s=rate)
+    n = 2 * pp.n_steps + 1
+    t = t0 + 0.5 * pp.dt_s * np.arange(n)
+    theta = pm.landing_compensation_angles(tr, t, phi, cfg.landing_compensation,
+                                           cfg.landing_leak_time_constant_s, rate,
+                                           cfg.landing_max_rotation_rad)
+    S, G_ = pm._resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T,
+                         t0, pp.dt_s, n)
+    S = pm.compensate_stage_samples(S, theta, 0.5 * pp.dt_s)
+    crot = pm.contact_rotation(theta, n, 0.5 * pp.dt_s)
+    D = pm._planar_coeffs(S, G_, pp.base, pp.basis, pp.mod_foot, tr.m_body_kg, tr.m_foot_kg,
+                          crot)
+    np.testing.assert_array_equal(pp._stage_samples()[0], S)
+    np.testing.assert_array_equal(pp._stage_samples()[1], G_)
+    np.testing.assert_array_equal(pp.crot, crot)
+    np.testing.assert_array_equal(pp.D, D)
+
+
 def test_landing_compensation_lands_the_swing_foot_where_planned():
     """With the controller's landing compensation modelled, the swing foot's contact point,
     rotated with the tilted robot, is where the plan puts it (pivot at the origin of T)."""
