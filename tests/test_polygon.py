@@ -74,13 +74,19 @@ def test_area_and_centroid_vs_rasterisation():
             np.testing.assert_allclose(inside.mean(axis=0), p.centroid, atol=3e-3)
 
 
+def scaled_redundant_halfplanes(rng):
+    """A random polygon and its half-planes, scaled, with two redundant ones added."""
+    p, _ = random_polygon(rng)
+    scale = rng.uniform(0.1, 10.0, size=len(p.b))
+    A = np.vstack([p.A * scale[:, None], p.A[:2]])
+    b = np.concatenate([p.b * scale, p.b[:2] + rng.uniform(0.0, 1.0, 2)])
+    return p, A, b
+
+
 def test_from_halfplanes_roundtrip_redundant_and_scaled():
     rng = np.random.default_rng(2)
     for _ in range(200):
-        p, _ = random_polygon(rng)
-        scale = rng.uniform(0.1, 10.0, size=len(p.b))
-        A = np.vstack([p.A * scale[:, None], p.A[:2]])
-        b = np.concatenate([p.b * scale, p.b[:2] + rng.uniform(0.0, 1.0, 2)])  # redundant
+        p, A, b = scaled_redundant_halfplanes(rng)
         q = ConvexPolygon.from_halfplanes(A, b)
         assert len(q.vertices) == len(p.vertices)
         # same vertex set (up to rounding)
@@ -92,10 +98,7 @@ def test_from_halfplanes_roundtrip_redundant_and_scaled():
 def test_halfplane_vertices_are_those_of_from_halfplanes():
     rng = np.random.default_rng(3)
     for _ in range(200):
-        p, _ = random_polygon(rng)
-        scale = rng.uniform(0.1, 10.0, size=len(p.b))
-        A = np.vstack([p.A * scale[:, None], p.A[:2]])
-        b = np.concatenate([p.b * scale, p.b[:2] + rng.uniform(0.0, 1.0, 2)])  # redundant
+        _, A, b = scaled_redundant_halfplanes(rng)
         np.testing.assert_array_equal(halfplane_vertices(A, b),
                                       ConvexPolygon.from_halfplanes(A, b).vertices)
 
