@@ -336,7 +336,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     stabilizer_log.set_name("stabilizer_log")
     robust = None
     if scenario.robust.enabled:
-        robust = _add_robust_walking(builder, scenario, ideal, imu, local, monitor, q0)
+        robust = _add_robust_walking(builder, scenario, ideal, imu, fts, local, monitor, q0)
         if meshcat is not None:
             from lola.visualization.push_overlay import PushRecoveryOverlay
             # The robot's SSV collision model (proximity geometry), as in paper Fig. 16.
@@ -367,7 +367,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     return walk
 
 
-def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor, q0):
+def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, monitor, q0):
     """Known environment, safe regions, state observer and trajectory adaptation (paper
     Fig. 2 and 13), connected to the ideal motion and the local control."""
     from lola.stabilization.adaptation import AdaptationConfig
@@ -431,6 +431,9 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, local, monitor,
                     observer.GetInputPort("imu_angular_velocity"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), adaptation.GetInputPort("ideal_motion"))
     builder.Connect(observer.GetOutputPort("estimate"), adaptation.GetInputPort("estimate"))
+    for side in ("right", "left"):
+        builder.Connect(fts.GetOutputPort(f"{side}_wrench"),
+                        adaptation.GetInputPort(f"{side}_wrench"))
     builder.Connect(regions.GetOutputPort("safe_regions"),
                     adaptation.GetInputPort("safe_regions"))
     mod = adaptation.GetOutputPort("footstep_modification")

@@ -61,6 +61,53 @@ def test_empty_valid_area_keeps_the_ideal_foothold(caplog):
                for r in caplog.records)
 
 
+def test_a_foot_that_touched_down_early_keeps_its_foothold():
+    """The adaptation stops moving a swing foot's foothold once the foot's force sensor
+    measured ground contact late in its swing, even after it bounced off again; a loaded
+    foot early in its swing (lift-off) does not count."""
+    walk = _walk("{robust: {adaptation: {mode: unconstrained}}}")
+    ad = walk.adaptation
+    plan = walk.ideal_motion.initial_plan
+    tr = plan.prediction_trajectories()
+    step, t_lift, t_down = None, None, None
+    for k in range(plan.first_step_index, plan.first_step_index + 4):
+        times = plan.step_times(k)
+        if times is not None and times[1] > 1.0:  # the first step after standing
+            step, (_, t_lift, t_down) = k, times
+            break
+    assert step is not None
+    ctx = ad.CreateDefaultContext()
+    ad.GetInputPort("ideal_motion").FixValue(ctx, plan)
+    ad.GetInputPort("safe_regions").FixValue(ctx, walk.safe_regions.history[0])
+    leaning = np.zeros(10)
+    leaning[1], leaning[3] = 0.08, 0.4  # leaning and falling forward: a step is needed
+    ad.GetInputPort("estimate").FixValue(ctx, leaning)
+
+    def update(t, fz_right, fz_left):
+        for side, fz in (("right", fz_right), ("left", fz_left)):
+            ad.GetInputPort(f"{side}_wrench").FixValue(ctx, [0, 0, 0, 0, 0, fz])
+        ctx.SetTime(t)
+        ad._Update(ctx, ctx.get_mutable_state())  # the periodic update, in place
+        return ad.current_modification(ctx)
+
+    swing = tr.step_choice(t_lift + 0.05, 0.05).foot  # 0 right, 1 left
+    loaded = (500.0, 0.0) if swing == 0 else (0.0, 500.0)
+    # Loaded just after lift-off: not a touch-down, the foothold is modified.
+    mod = update(t_lift + 0.05, *loaded)
+    assert mod is not None and mod.step_index == step and abs(mod.delta_L_W[0]) > 0.01
+    # Late in the swing without contact: still modified.
+    late = t_lift + 0.7 * (t_down - t_lift)
+    mod = update(late, 0.0, 0.0)
+    assert not ad.early_touchdowns
+    # Contact: the foothold is frozen, and stays frozen after the foot bounced off.
+    before = mod
+    leaning[1], leaning[3] = 0.0, -0.4
+    ad.GetInputPort("estimate").FixValue(ctx, leaning)
+    assert update(late + 0.01, *loaded) is before
+    assert update(late + 0.02, 0.0, 0.0) is before
+    assert [e[1] for e in ad.early_touchdowns] == [step]
+
+
 @pytest.mark.slow
 def test_short_push_recovery_run(tmp_path):
     report = tmp_path / "r.json"

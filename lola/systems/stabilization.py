@@ -123,14 +123,30 @@ class TrajectoryAdaptationConfig:
     rate_hz: float = 100.0
     use_disturbance_estimate: bool = False
     compare_with: tuple = ()
+    #: A swing foot whose force sensor measures more than this normal force after
+    #: ``touchdown_detect_after_share`` of its swing has touched the ground (early, when
+    #: the robot leans into its step): its foothold is no longer modified, even if the
+    #: impact bounces it off again.
+    touchdown_force_N: float = 100.0
+    touchdown_detect_after_share: float = 0.5
+
+    def __post_init__(self) -> None:
+        if not (self.touchdown_force_N > 0.0 and math.isfinite(self.touchdown_force_N)):
+            raise ValueError("TrajectoryAdaptationConfig: touchdown_force_N must be positive, "
+                             f"got {self.touchdown_force_N}")
+        if not 0.0 <= self.touchdown_detect_after_share <= 1.0:
+            raise ValueError("TrajectoryAdaptationConfig: touchdown_detect_after_share must "
+                             f"be in [0, 1], got {self.touchdown_detect_after_share}")
 
 
 class TrajectoryAdaptationSystem(LeafSystem):
     """Model-predictive footstep adaptation within safe regions (paper 5.3, 6.3).
 
     Inputs: ``ideal_motion`` (PlannedMotion), ``estimate`` (10, from the observer),
-    ``safe_regions`` (SafeRegions). Output ``footstep_modification``: the current
-    FootstepModification (abstract).
+    ``safe_regions`` (SafeRegions), and optionally ``right_wrench``, ``left_wrench`` (6,
+    the foot force/torque sensors, [τ, f] in the sole frame): with them, a swing foot that
+    touched the ground before its planned touch-down keeps its modification. Output
+    ``footstep_modification``: the current FootstepModification (abstract).
     """
 
     def __init__(self, config: TrajectoryAdaptationConfig, adaptation: AdaptationConfig,
@@ -151,6 +167,11 @@ class TrajectoryAdaptationSystem(LeafSystem):
         self._estimate_port = self.DeclareVectorInputPort("estimate", 10)
         self._regions_port = self.DeclareAbstractInputPort(
             "safe_regions", AbstractValue.Make(initial_regions))
+        self._wrench_ports = {side: self.DeclareVectorInputPort(f"{side}_wrench", 6)
+                              for side in FOOT_INDEX}
+        #: (t, step_index, foot, f_z [N]) of each step whose swing foot touched down early.
+        self.early_touchdowns: list = []
+        self._touched_steps: set = set()
         self._mod_index = self.DeclareAbstractState(AbstractValue.Make(object()))
         self.DeclareStateOutputPort("footstep_modification", self._mod_index)
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / config.rate_hz, 0.0, self._Update)
@@ -173,6 +194,29 @@ class TrajectoryAdaptationSystem(LeafSystem):
         value = context.get_abstract_state(self._mod_index).get_value()
         return value if isinstance(value, FootstepModification) else None
 
+    def _touched_down(self, context, plan: PlannedMotion, step: int, foot: int,
+                      t_s: float) -> bool:
+        """Whether the swing foot of ``step`` (``foot``: 0 right, 1 left) has measured
+        ground contact in the late part of its swing (False without wrench inputs)."""
+        if step in self._touched_steps:
+            return True
+        side = "right" if foot == 0 else "left"
+        port = self._wrench_ports[side]
+        times = plan.step_times(step)
+        if times is None or not port.HasValue(context):
+            return False
+        _, t_lift, t_down = times
+        if t_s < t_lift + self._config.touchdown_detect_after_share * (t_down - t_lift):
+            return False
+        f_z = float(port.Eval(context)[5])
+        if not f_z > self._config.touchdown_force_N:  # (NaN: no contact detected)
+            return False
+        self._touched_steps.add(step)
+        self.early_touchdowns.append((t_s, step, side, f_z))
+        _log.info("step %d (%s): touch-down at t=%.3f s, %.3f s early (f_z %.0f N); its "
+                  "foothold is kept", step, side, t_s, t_down - t_s, f_z)
+        return True
+
     @timed("trajectory_adaptation")
     def _Update(self, context, state):
         if self._config.mode == "off":
@@ -194,6 +238,8 @@ class TrajectoryAdaptationSystem(LeafSystem):
             return
         if current is not None and current.step_index != step and t < current.t1_s:
             return  # the previous modification is still landing
+        if self._touched_down(context, plan, step, choice.foot, t):
+            return  # the foot has been on the ground: its foothold is where it is
         region_list = None
         x_id = None
         if regions is not None and getattr(regions, "step_index", None) == step:
