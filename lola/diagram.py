@@ -119,6 +119,10 @@ class AdaptationSettings:
     #: Modes also run at every update on the same inputs, recorded for the report's
     #: comparison only (e.g. [projected] in a penalty run).
     compare_with: list[str] = field(default_factory=list)
+    #: Early touch-down: a swing foot measuring more than this normal force after this
+    #: share of its swing has landed; its foothold is no longer modified.
+    touchdown_force_N: float = 100.0
+    touchdown_detect_after_share: float = 0.5
     #: The prediction model's stabilizing torque T_s saturates at this share of what the
     #: feet can produce (the weight at the sole's edge). 1.0 measured best: the pitch
     #: predicted over the 1 s horizon from 5.2 s of the default push run is within
@@ -411,7 +415,9 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, mon
     w = (a.step_weight_per_m2, a.step_weight_per_m2)
     adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
         TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz,
-                                   compare_with=tuple(a.compare_with)),
+                                   compare_with=tuple(a.compare_with),
+                                   touchdown_force_N=a.touchdown_force_N,
+                                   touchdown_detect_after_share=a.touchdown_detect_after_share),
         AdaptationConfig(horizon_s=a.horizon_s, model=model, step_weights_per_m2=w,
                          q_weights=(tuple(a.q_weights), tuple(a.q_weights)),
                          terminal_weights=(tuple(a.terminal_weights),
