@@ -46,7 +46,9 @@ class ContactForceControlConfig:
     torque_gain_rad_per_Nms: rotation rate per N m of foot torque error.
     force_gain_m_per_Ns: height rate per N of normal-force-difference error.
     leak_time_constant_s: modifications decay to zero with this time constant.
-    max_rotation_rad, max_height_m: saturation of the modifications.
+    max_rotation_rad, max_height_m: saturation of the modifications (a swinging foot's
+    landing offset is bounded by ``max_landing_rotation_rad`` instead, and leaks out in
+    stance from above ``max_height_m``).
     contact_threshold_N: a foot with less normal force is not treated as in contact.
     cop_margin_m: desired foot torques are limited so that the CoP stays this far inside
     the sole (anti-windup of the torque control at the foot's edge).
@@ -246,6 +248,7 @@ def update_contact_force_control(
     leak = dt_s / config.leak_time_constant_s
     rot = {}
     pos = {}
+    z_limit = {}
     for s in SIDES:
         r = state.rotation_rad[s] * (1.0 - leak)
         p = state.position_m[s] * (1.0 - leak)
@@ -274,7 +277,10 @@ def update_contact_force_control(
             r = state.rotation_rad[s] + a * (theta - state.rotation_rad[s])
             p = state.position_m[s] + a * (p_target - state.position_m[s])
             limit = config.max_landing_rotation_rad
+            z_limit[s] = math.inf  # bounded by the rotation's saturation
         else:
+            # A landing offset above the height limit leaks out, it is not cut off.
+            z_limit[s] = max(config.max_height_m, abs(float(p[2])))
             if contact[s]:
                 # Anti-windup: ask only for torques the foot can produce with its CoP a
                 # margin inside the sole, at the measured normal force.
@@ -293,7 +299,7 @@ def update_contact_force_control(
         pos["left"][2] -= 0.5 * dz
         pos["right"][2] += 0.5 * dz
     for s in SIDES:
-        pos[s][2] = float(np.clip(pos[s][2], -config.max_height_m, config.max_height_m))
+        pos[s][2] = float(np.clip(pos[s][2], -z_limit[s], z_limit[s]))
     diagnostics = {"moment_Nm": moment, "desired_force_N": f_d, "desired_torque_Nm": tau_d,
                    "contact": contact}
     return ContactForceControlState(rot, pos), diagnostics
@@ -393,6 +399,7 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
         contact[k] = planned[k] and f_m[k, 2] > c[9]
     leak = dt / c[6]
     out = np.empty(10)
+    z_limit = np.empty(2)
     landing = c[11] != 0.0
     for k in range(2):
         o = 5 * k
@@ -442,7 +449,9 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
             r[0] = x[o] + a * (th0 - x[o])
             r[1] = x[o + 1] + a * (th1 - x[o + 1])
             limit = c[14]
+            z_limit[k] = math.inf
         else:
+            z_limit[k] = max(c[8], abs(p[2]))
             if contact[k]:
                 fz = f_m[k, 2]
                 f = max(fz, 0.0)
@@ -463,6 +472,6 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
         dz = c[5] * err * dt
         out[9] -= 0.5 * dz
         out[4] += 0.5 * dz
-    out[4] = min(max(out[4], -c[8]), c[8])
-    out[9] = min(max(out[9], -c[8]), c[8])
+    out[4] = min(max(out[4], -z_limit[0]), z_limit[0])
+    out[9] = min(max(out[9], -z_limit[1]), z_limit[1])
     return out, moment, f_d, tau_d, contact
