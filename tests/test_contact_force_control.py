@@ -100,3 +100,44 @@ def test_landing_compensation_lands_where_planned_on_the_tilted_robot(cop_x_m, r
         commanded - p_S["right"])
     landed = pivot + rotation_vector_to_matrix([0.0, phi + r_pitch, 0.0]) @ (flat - pivot)
     np.testing.assert_allclose(landed, p_S["left"], atol=1e-9)
+
+
+def test_a_long_step_on_a_leaning_robot_lands_where_planned_and_its_offset_leaks_out():
+    """A step 0.35 m ahead on a robot leaning 0.21 rad needs a landing offset of about 7 cm,
+    more than the force control's height limit: it is not cut there, and in stance it
+    leaks out instead of jumping to the limit. The kernel agrees with the reference."""
+    from lola.rotations import rotation_vector_to_matrix
+
+    phi, fz = 0.21, 580.0
+    cfg = replace(ContactForceControlConfig(), landing_compensation=True,
+                  landing_compensation_axes=[0.0, 1.0], landing_time_constant_s=1e-3)
+    c = config_vector(cfg)
+    p_S = {"right": np.array([0.0, -0.09, 0.0]), "left": np.array([0.35, 0.09, 0.0])}
+    R_S = {s: np.eye(3) for s in SIDES}
+    wrench = {"right": np.array([0.0, 0.0, 0.0, 0.0, 0.0, fz]), "left": np.zeros(6)}
+
+    def both(state, planned):
+        kw = dict(p_WCoP_ref=p_S["right"], p_WS=p_S, R_WS=R_S, planned_contact=planned,
+                  measured_wrench_S=wrench, inclination_rad=np.array([0.0, phi]),
+                  inclination_rate_rad_per_s=np.zeros(2), total_normal_force_N=fz,
+                  swing_weight={"right": 0.0, "left": 1.0})
+        ref, _ = update_contact_force_control(state, cfg, 1e-3, **kw)
+        out = update_vector(state.to_vector(), c, 1e-3, kw["p_WCoP_ref"],
+                            np.array([p_S[s] for s in SIDES]),
+                            np.array([R_S[s] for s in SIDES]),
+                            np.array([planned[s] for s in SIDES]),
+                            np.array([wrench[s] for s in SIDES]), kw["inclination_rad"],
+                            kw["inclination_rate_rad_per_s"], fz, np.array([0.0, 1.0]))[0]
+        np.testing.assert_allclose(out, ref.to_vector(), rtol=1e-12, atol=1e-15)
+        return ref
+
+    swing = both(ContactForceControlState.zero(), {"right": True, "left": False})
+    dz = swing.position_m["left"][2]
+    assert dz > 1.5 * cfg.max_height_m
+    commanded = p_S["left"] + swing.position_m["left"]
+    landed = p_S["right"] + rotation_vector_to_matrix([0.0, phi, 0.0]) @ (
+        commanded - p_S["right"])
+    np.testing.assert_allclose(landed, p_S["left"], atol=1e-9)
+    stance = both(swing, {"right": True, "left": True})
+    leak = 1e-3 / cfg.leak_time_constant_s
+    assert stance.position_m["left"][2] == pytest.approx(dz * (1.0 - leak), abs=1e-6)
