@@ -93,13 +93,12 @@ def push_recovery_report(walk, sim: dict) -> dict:
         report["adapt_compute_us"] = {"avg": float(np.mean(times_us)),
                                       "max": float(np.max(times_us)),
                                       "count": len(times_us)}
+        if report["adaptation"] == "exact":
+            report["exact_vs_projected"] = exact_cost_reduction(adaptation.history)
     if adaptation is not None:
         report["early_touchdowns"] = [
             {"index": int(k), "foot": side, "time_s": float(t_s), "force_N": float(f_z)}
             for t_s, k, side, f_z in adaptation.early_touchdowns]
-    if adaptation is not None and adaptation.history:
-        if report["adaptation"] == "exact":
-            report["exact_vs_projected"] = exact_cost_reduction(adaptation.history)
     if adaptation is not None and adaptation.comparisons:
         report["mode_comparison"] = mode_comparison(adaptation.comparisons)
     return report

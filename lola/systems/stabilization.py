@@ -171,9 +171,10 @@ class TrajectoryAdaptationSystem(LeafSystem):
                               for side in FOOT_INDEX}
         #: (t, step_index, foot, f_z [N]) of each step whose swing foot touched down early.
         self.early_touchdowns: list = []
-        self._touched_steps: set = set()
         self._mod_index = self.DeclareAbstractState(AbstractValue.Make(object()))
         self.DeclareStateOutputPort("footstep_modification", self._mod_index)
+        # The global indices of the steps whose foot touched down early (frozenset).
+        self._landed_index = self.DeclareAbstractState(AbstractValue.Make(frozenset()))
         self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / config.rate_hz, 0.0, self._Update)
         #: (t, step_index, delta_L_unconstrained_W (2,), delta_L_W (2,), result) per update.
         self.history: list = []
@@ -194,11 +195,13 @@ class TrajectoryAdaptationSystem(LeafSystem):
         value = context.get_abstract_state(self._mod_index).get_value()
         return value if isinstance(value, FootstepModification) else None
 
-    def _touched_down(self, context, plan: PlannedMotion, step: int, foot: int,
+    def _touched_down(self, context, state, plan: PlannedMotion, step: int, foot: int,
                       t_s: float) -> bool:
         """Whether the swing foot of ``step`` (``foot``: 0 right, 1 left) has measured
-        ground contact in the late part of its swing (False without wrench inputs)."""
-        if step in self._touched_steps:
+        ground contact in the late part of its swing, now or before (recorded in
+        ``state``; False without wrench inputs)."""
+        landed = state.get_abstract_state(self._landed_index).get_value()
+        if step in landed:
             return True
         side = "right" if foot == 0 else "left"
         port = self._wrench_ports[side]
@@ -211,7 +214,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         f_z = float(port.Eval(context)[5])
         if not f_z > self._config.touchdown_force_N:  # (NaN: no contact detected)
             return False
-        self._touched_steps.add(step)
+        state.get_mutable_abstract_state(self._landed_index).set_value(landed | {step})
         self.early_touchdowns.append((t_s, step, side, f_z))
         _log.info("step %d (%s): touch-down at t=%.3f s, %.3f s early (f_z %.0f N); its "
                   "foothold is kept", step, side, t_s, t_down - t_s, f_z)
@@ -238,7 +241,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
             return
         if current is not None and current.step_index != step and t < current.t1_s:
             return  # the previous modification is still landing
-        if self._touched_down(context, plan, step, choice.foot, t):
+        if self._touched_down(context, state, plan, step, choice.foot, t):
             return  # the foot has been on the ground: its foothold is where it is
         region_list = None
         x_id = None
