@@ -86,6 +86,27 @@ def test_kinematic_range_clamps(walk):
     assert opt.delta_L_m == pytest.approx(0.05)
 
 
+def test_a_direction_without_range_is_not_simulated_unless_its_cost_is_wanted(walk):
+    # y fixed (as in the push scenario): without evaluate_cost its model is not simulated
+    # and the result is the same; with it, its cost is in the total
+    cfg = AdaptationConfig(model=MODEL, delta_L_limits_m=((-0.25, 0.25), (0.0, 0.0)))
+    regions = [_box(*walk.step_choice(0.3).x_id_W, 0.5, 0.5)]
+    for t_s, zx, zy, _ in _scenarios(walk):
+        for mode in ("projected", "unconstrained"):
+            full = FootstepAdapter(cfg).adapt(mode, zx, zy, walk, None, regions, t_s)
+            fast = FootstepAdapter(cfg).adapt(mode, zx, zy, walk, None, regions, t_s,
+                                              evaluate_cost=False)
+            assert fast.delta_L_m == pytest.approx(full.delta_L_m, abs=1e-12)
+            assert fast.evaluations == full.evaluations - 1 - 2 * full.projected
+            assert fast.cost_unconstrained is None and full.cost_unconstrained > 0
+    pp = PredictionProblem(walk, 0.3, cfg.horizon_s, MODEL, walk.step_choice(0.3),
+                           planar_axes=(0,))
+    with pytest.raises(ValueError, match="axis 1"):
+        pp.planar_eval(1, _z0(pp, 0.0, 0.0), 0.0, *cost_matrices(cfg, 1, 0.0))
+    with pytest.raises(ValueError, match="planar axis"):
+        PredictionProblem(walk, 0.3, cfg.horizon_s, MODEL, planar_axes=(2,))
+
+
 def _box(cx, cy, hx, hy):
     return ConvexPolygon([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy],
                           [cx - hx, cy + hy]])

@@ -42,6 +42,7 @@ from lola.geometry.safe_regions import closest_point_in_regions
 from lola.robot import parameters as lp
 from lola.stabilization.adaptation import (
     AdaptationConfig,
+    PlanarOptimum,
     cost_matrices,
     optimize_planar,
     spatial_cost_matrices,
@@ -64,13 +65,22 @@ MODES = ("off", "unconstrained", "projected", "penalty", "exact")
 def prediction_problem(config: AdaptationConfig, trajectories: PredictionTrajectories,
                        t_s: float, step: StepChoice | None, z0_x, z0_y,
                        offsets: FootOffsets | None = None,
-                       disturbance_torque_Nm=(0.0, 0.0)) -> PredictionProblem:
+                       disturbance_torque_Nm=(0.0, 0.0),
+                       planar_axes: tuple[int, ...] = (0, 1)) -> PredictionProblem:
     """The prediction models the adaptation optimises at ``t_s`` for ``step``: the
     horizon and model of ``config``, the landing compensation from the observer states
-    z0_x, z0_y ([z, φ, ż, φ̇]: inclination and rate)."""
+    z0_x, z0_y ([z, φ, ż, φ̇]: inclination and rate); the planar models of the directions
+    ``planar_axes`` (0 x, 1 y)."""
     return PredictionProblem(trajectories, t_s, config.horizon_s, config.model, step, offsets,
                              disturbance_torque_Nm, inclination_rad=(z0_x[1], z0_y[1]),
-                             inclination_rate_rad_per_s=(z0_x[3], z0_y[3]))
+                             inclination_rate_rad_per_s=(z0_x[3], z0_y[3]),
+                             planar_axes=planar_axes)
+
+
+def _fixed_optimum(lo: float, hi: float) -> PlanarOptimum:
+    """The optimum of a direction without range [lo, hi], not simulated: the point of the
+    range closest to 0, cost and derivatives NaN."""
+    return PlanarOptimum(min(max(0.0, lo), hi), math.nan, math.nan, math.nan, 0, 0)
 
 
 def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> ConvexPolygon:
@@ -314,25 +324,31 @@ class FootstepAdapter:
             if self._warm.key != key:
                 self._warm = _Warm(key=key)
             self._warm.step = step
-        problem = prediction_problem(cfg, tr, t_s, step, z0x, z0y, offsets,
-                                     disturbance_torque_Nm)
-        z_st = problem.static_sinkage_m()
         limits = self._kinematic_range(step, x_id, R)
+        lim = limits.tolist()
+        # A direction without range has a fixed ΔL; its cost is needed only when costs are
+        # reported (evaluate_cost) or compared (exact): otherwise it is not simulated.
+        need_cost = evaluate_cost or mode == "exact"
+        fixed = [mode != "penalty" and not need_cost
+                 and lim[ax][1] - lim[ax][0] <= cfg.tolerance_m for ax in (0, 1)]
+        problem = prediction_problem(cfg, tr, t_s, step, z0x, z0y, offsets,
+                                     disturbance_torque_Nm,
+                                     tuple(ax for ax in (0, 1) if not fixed[ax]))
+        z_st = problem.static_sinkage_m()
         if mode == "penalty":
             return self._penalty(problem, z0x, z0y, x_id, regions, R, result, z_st, limits)
         mats = self._cost_matrices(z_st)
         wp = (None, None) if self._warm.planar is None else self._warm.planar
         pc = self._warm.planar_cost
         derivatives = mode == "exact"  # only its quadratic model needs them
-        lim = limits.tolist()
-        ox = optimize_planar(problem, 0, z0x, cfg, wp[0], mats[0], pc[0], tuple(lim[0]),
-                             derivatives)
-        oy = optimize_planar(problem, 1, z0y, cfg, wp[1], mats[1], pc[1], tuple(lim[1]),
-                             derivatives)
+        ox, oy = (_fixed_optimum(*lim[ax]) if fixed[ax] else
+                  optimize_planar(problem, ax, z0, cfg, wp[ax], mats[ax], pc[ax],
+                                  tuple(lim[ax]), derivatives)
+                  for ax, z0 in ((0, z0x), (1, z0y)))
         u = np.array([ox.delta_L_m, oy.delta_L_m])
         self._warm.planar = u.copy()
         self._warm.planar_cost = (ox.cost, oy.cost)
-        J_u = ox.cost + oy.cost
+        J_u = None if fixed[0] or fixed[1] else ox.cost + oy.cost
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
         x_u = x_id + R.dot(u)
@@ -341,9 +357,11 @@ class FootstepAdapter:
             x_p = reach.closest_point(x_u)
             moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
             dL = R.T.dot(x_p - x_id) if moved else u
-            J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if moved else J_u
+            evaluate = moved and need_cost
+            J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if evaluate else (
+                None if moved else J_u)
             return result(u, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
-                          evaluations=nev + (2 if moved else 0), projected=moved)
+                          evaluations=nev + (2 if evaluate else 0), projected=moved)
         x_p, idx = closest_point_in_regions(regions, x_u)
         moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
         dL_p = R.T.dot(x_p - x_id) if moved else u

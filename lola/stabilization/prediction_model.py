@@ -911,11 +911,13 @@ def _contact_rotation(theta, h):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
+def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot, axes=3):
     """Write D[:, j] from the stage samples S[jj], G[jj], the offsets base[j], basis[j] and
     the contact points' offset rotation crot[j] (see :func:`_planar_coeffs`,
-    :func:`contact_rotation`)."""
+    :func:`contact_rotation`); only the directions in the bit mask ``axes`` (1 x, 2 y)."""
     for ax in range(2):
+        if not (axes >> ax) & 1:
+            continue
         # the sums over the masses (upper body, right foot, left foot), in registers
         s_a = 0.0
         s_bt = 0.0
@@ -1015,8 +1017,9 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot):
 
 
 @njit(cache=True, error_model="numpy")
-def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
-    """Per-stage data D (2 directions, n_half, 45) of the planar models.
+def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot, axes=3):
+    """Per-stage data D (2 directions, n_half, 45) of the planar models (only the directions
+    in the bit mask ``axes``, 1 x and 2 y; the other's rows are NaN).
 
     D[ax, j, 3 k + p] (k = 0..8, p = power of ΔL) are the mass-weighted sums (Σm a, Σm ȧ,
     Σm ä, Σm b, Σm ḃ, Σm b̈, Σm (a² + b²), Σm (b ä − a b̈), Σm (a ȧ + b ḃ)) as polynomials
@@ -1027,21 +1030,25 @@ def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot):
     modification (nonzero only with the landing compensation, crot)."""
     n_half = S.shape[0]
     D = np.empty((2, n_half, _D_SIZE))
+    for ax in range(2):
+        if not (axes >> ax) & 1:
+            D[ax] = np.nan
     for j in range(n_half):
-        _planar_stage(S, G, j, base, basis, j, mod_foot, mb, mf, D, crot)
+        _planar_stage(S, G, j, base, basis, j, mod_foot, mb, mf, D, crot, axes)
     return D
 
 
 @njit(cache=True, error_model="numpy")
 def _planar_problem_data(t0, dt_grid, r, v, a, ground, swings, t_start, dt, n_half,
                          position, velocity, acceleration, target, t_end, mod_foot, t_liftoff,
-                         t_touchdown, phi, rate, max_angle, tau, mb, mf):
+                         t_touchdown, phi, rate, max_angle, tau, mb, mf, axes):
     """The data of :class:`PredictionProblem` in one call: (mod, base, basis) of the foot
     offsets (:func:`_modifications`, :func:`_offset_samples`), the stage samples (S, G) of
     :func:`_resample` with the landing compensation (the angles of
     :func:`_compensation_angles` at the stage times, their rotation crot of
     :func:`_contact_rotation`, :func:`_compensate`; none for zero ``phi`` and ``rate``) and
-    D of :func:`_planar_coeffs`: (mod, base, basis, S, G, crot, D)."""
+    D of :func:`_planar_coeffs` for the directions ``axes``: (mod, base, basis, S, G, crot,
+    D)."""
     mod = _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
                          t_liftoff, t_touchdown)
     base, basis = _offset_samples(mod, mod_foot, t_start, dt, n_half)
@@ -1052,7 +1059,7 @@ def _planar_problem_data(t0, dt_grid, r, v, a, ground, swings, t_start, dt, n_ha
     theta = _compensation_angles(t, swings, phi, rate, t_start, max_angle, tau)
     crot = _contact_rotation(theta, 0.5 * dt)
     _compensate(S, theta, crot, 0.5 * dt)
-    D = _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot)
+    D = _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot, axes)
     return mod, base, basis, S, G, crot, D
 
 
@@ -1564,7 +1571,9 @@ class PredictionProblem:
     modified, ΔL has no effect). offsets: the current modification state of both feet.
     disturbance_torque_Nm: constant extra torque (x, y) on φ over the horizon.
     inclination_rad, inclination_rate_rad_per_s: (φ_x, φ_y) and their rates at t_s, for the
-    landing compensation (:func:`landing_compensation_angles`).
+    landing compensation (:func:`landing_compensation_angles`). planar_axes: the directions
+    (0 x, 1 y) whose planar model is prepared (the others cannot be evaluated; the spatial
+    model is always available).
     """
 
     def __init__(self, trajectories: PredictionTrajectories, t_s: float, horizon_s: float,
@@ -1572,8 +1581,15 @@ class PredictionProblem:
                  offsets: FootOffsets | None = None,
                  disturbance_torque_Nm: tuple[float, float] = (0.0, 0.0),
                  inclination_rad: tuple[float, float] = (0.0, 0.0),
-                 inclination_rate_rad_per_s: tuple[float, float] = (0.0, 0.0)) -> None:
+                 inclination_rate_rad_per_s: tuple[float, float] = (0.0, 0.0),
+                 planar_axes: tuple[int, ...] = (0, 1)) -> None:
         tr = trajectories
+        axes_mask = 0
+        for ax in planar_axes:
+            if ax not in (0, 1):
+                raise ValueError(f"PredictionProblem: planar axis must be 0 or 1, got {ax!r}")
+            axes_mask |= 1 << ax
+        self.planar_axes = tuple(sorted(set(planar_axes)))
         if not math.isfinite(t_s):
             raise ValueError(f"PredictionProblem: t_s is not finite: {t_s}")
         dt = float(config.dt_s)
@@ -1606,7 +1622,7 @@ class PredictionProblem:
             math.inf if step is None else float(step.t_touchdown_s), np.array(phi),
             np.array(rate), float(config.landing_max_rotation_rad),
             float(config.landing_leak_time_constant_s), float(tr.m_body_kg),
-            float(tr.m_foot_kg))
+            float(tr.m_foot_kg), axes_mask)
         self._S = (S, G)
         k_c, d_c = config.contact()
         self._k_c, self._gravity = k_c, float(config.gravity_m_per_s2)  # as in par
@@ -1634,6 +1650,7 @@ class PredictionProblem:
     def simulate_planar(self, axis: int, z0, dL: float = 0.0) -> np.ndarray:
         """States (n_steps + 1, 4) [z, φ, ż, φ̇] of the planar model in direction ``axis``
         (0 x, 1 y) from z0 with the modified foot's target ``dL`` [m]."""
+        self._check_axis(axis)
         x0 = _state(z0, 4)
         return _simulate_planar(x0, int(axis), float(dL), self.D, self.par, self.dt_s,
                                 self.n_steps, self.method)
@@ -1649,12 +1666,14 @@ class PredictionProblem:
     def planar_eval(self, axis: int, z0, dL: float, zref, Q, Sz, sp: float,
                     want_derivatives: bool = True, h_fd: float = 1e-4):
         """(J, dJ/dΔL, d²J/dΔL² (Gauss-Newton)) of cost (4) for the planar model."""
+        self._check_axis(axis)
         return _planar_eval(_state(z0, 4), int(axis), float(dL), float(h_fd),
                             bool(want_derivatives), self.D, self.par, self.dt_s, self.n_steps,
                             self.method, zref, Q, Sz, float(sp))
 
     def planar_costs(self, axis: int, z0, dLs, zref, Q, Sz, sp: float) -> np.ndarray:
         """Costs J of cost (4) for the planar model at each ΔL of ``dLs`` (one call)."""
+        self._check_axis(axis)
         return _planar_costs(_state(z0, 4), int(axis), np.ascontiguousarray(dLs, dtype=float),
                              self.D, self.par, self.dt_s, self.n_steps, self.method, zref, Q,
                              Sz, float(sp))
@@ -1664,11 +1683,17 @@ class PredictionProblem:
                       max_step: float = 0.15, h_fd: float = 1e-4):
         """Gauss-Newton on ΔL in [lo, hi]: (ΔL, J, dJ/dΔL, d²J/dΔL², iterations,
         cost evaluations)."""
+        self._check_axis(axis)
         dL, J, g, H, it, ne = _gn_planar(_state(z0, 4), int(axis), float(dL0), float(lo), float(hi),
                                    int(max_iter), float(tol), float(max_step), float(h_fd),
                                    self.D, self.par, self.dt_s, self.n_steps, self.method,
                                    zref, Q, Sz, float(sp))
         return float(dL), float(J), float(g), float(H), int(it), int(ne)
+
+    def _check_axis(self, axis: int) -> None:
+        if axis not in self.planar_axes:
+            raise ValueError(f"PredictionProblem: the planar model of axis {axis!r} was not "
+                             f"prepared (planar_axes={self.planar_axes})")
 
     def spatial_eval(self, z0, dL, zref, Q, Sz, Sp, want_derivatives: bool = True,
                      h_fd: float = 1e-4):
