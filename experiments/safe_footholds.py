@@ -41,7 +41,6 @@ import gc
 import json
 import logging
 import math
-import platform
 import sys
 import time
 from dataclasses import dataclass
@@ -54,6 +53,7 @@ sys.path.insert(0, str(REPO))
 import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
+from lola.experiment import machine_info  # noqa: E402
 from lola.geometry.ground import InvalidArea, invalid_area, ssv_ground_polygon  # noqa: E402
 from lola.geometry.polygon import ConvexPolygon  # noqa: E402
 from lola.geometry.safe_foothold import (  # noqa: E402
@@ -1024,28 +1024,6 @@ def warm_up(scenes: Sequence[Scene]) -> float:
 
 
 # ============================================================================ output
-def _machine() -> dict:
-    cpu = platform.processor()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import numba
-    import pydrake
-
-    try:
-        import os
-        n_cpu = len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        n_cpu = None
-    return {"cpu": cpu, "cpus_available": n_cpu, "python": platform.python_version(),
-            "numpy": np.__version__, "numba": numba.__version__,
-            "drake": getattr(pydrake, "__version__", "unknown"), "platform": platform.platform()}
-
-
 def _git_state() -> dict:
     """HEAD commit and the uncommitted files of lola/geometry (the code measured)."""
     import subprocess
@@ -1069,7 +1047,8 @@ def format_table(report: dict) -> str:
     L.append(f"Safe-foothold benchmark: {cfg['scenes']} scenes, {cfg['obstacles'][0]}-"
              f"{cfg['obstacles'][1]} obstacles, seed {cfg['seed']}  ({report['machine']['cpu']}, "
              f"{report['machine']['cpus_available']} CPUs, load average at start "
-             f"{(report['load_average_at_start'] or [math.nan])[0]:.1f}"
+             f"{(report['load_average_at_start'] or [math.nan])[0]:.1f}, Python loop of 3 M "
+             f"additions {report['machine']['python_loop_3M_additions_s']:.2f} s"
              f"; git {report['git']['head']}"
              + (f" + uncommitted {', '.join(report['git']['uncommitted_geometry_files'])}"
                 if report['git']['uncommitted_geometry_files'] else "") + ")")
@@ -1311,7 +1290,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
                    "reps": reps, "test": args.test, "table1_obstacles": args.table1_obstacles,
                    "closest_point_queries_per_scene": queries, "closest_point_loop": loop,
                    "gc_disabled_while_timing": True},
-        "machine": _machine(),
+        "machine": machine_info(),
         "git": git_state,
         "scenes": {
             "n": n_scenes, "rejected_draws": rejected,

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from pathlib import Path
@@ -22,7 +23,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
-from lola.experiment import simulate, write_json  # noqa: E402
+from lola.experiment import machine_info, simulate, write_json  # noqa: E402
 from lola.geometry.safe_regions import PackedRegions, closest_point_in_regions  # noqa: E402
 
 PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
@@ -71,6 +72,10 @@ def main(argv=None) -> int:
     scenario = P.scenario_from_args(pargs)
     if len(scenario.obstacles) > 4:
         raise ValueError("Table 1 is for at most 4 obstacles")
+    machine = machine_info()
+    print(f"{machine['cpu']}, {machine['cpus_available']} CPUs, load average "
+          f"{(machine['load_average'] or [math.nan])[0]:.2f}, Python loop of 3 M additions "
+          f"{machine['python_loop_3M_additions_s']:.2f} s (timings scale with it)")
     walk = build_walk_diagram(scenario)
     duration = scenario.push.time_s + (2.0 if args.test else 4.0)
     simulate(walk, duration)
@@ -92,7 +97,7 @@ def main(argv=None) -> int:
               f" {TARGET_US[name][0]:>7.0f}/{TARGET_US[name][1]:<7.0f}")
     out = {"rows": rows, "paper_us": PAPER_US, "target_us": TARGET_US,
            "obstacles": len(scenario.obstacles), "adaptation": args.adaptation,
-           "simulated_s": duration}
+           "simulated_s": duration, "machine": machine}
     if args.report:
         write_json(args.report, out)
     return 0
