@@ -29,7 +29,10 @@ robust:
   adaptation:
     mode: projected
     rate_hz: 100.0
-    # x only: the lateral modification destabilised walking in place in our tests.
+    # x only. With y on ([-0.15, 0.15], the code's default) sideways pushes up to 32 N s
+    # are recovered (x only: 19.5), and every mode still recovers this scenario without
+    # noise, but with IMU noise (--imu-noise 0.002) it fell with 2 of 3 noise seeds (x
+    # only: none of 3). See README, "Lateral modification".
     delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:
