@@ -31,8 +31,8 @@ robust:
     rate_hz: 100.0
     # x only. With y on ([-0.15, 0.15], the code's default) sideways pushes up to 32 N s
     # are recovered (x only: 19.5), and every mode still recovers this scenario without
-    # noise, but with IMU noise (--imu-noise 0.002) it fell with 2 of 3 noise seeds (x
-    # only: none of 3). See README, "Lateral modification".
+    # noise, but with IMU noise (--imu-noise 0.002) it fell with 3 of 5 noise seeds (x
+    # only: none of 5). See README, "Lateral modification".
     delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:
