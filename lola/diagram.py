@@ -102,6 +102,8 @@ class AdaptationSettings:
     #: stance foot (which bounds it per step); y = [0, 0] adapts x only.
     delta_L_x_limits_m: list[float] = field(default_factory=lambda: [-0.25, 0.25])
     delta_L_y_limits_m: list[float] = field(default_factory=lambda: [-0.15, 0.15])
+    #: Components of the optimum ΔL (x, y) smaller than this are not applied (m).
+    delta_L_dead_band_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
     horizon_s: float = 1.0
     #: Diagonals of Q (running, per s) and S_z (terminal) of cost (4) on [z, phi, zdot,
     #: phidot], the same for x and y.
@@ -426,7 +428,8 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, mon
                          rescan_cost_ratio=a.rescan_cost_ratio,
                          min_time_to_touchdown_s=a.min_time_to_touchdown_s,
                          delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
-                                           tuple(a.delta_L_y_limits_m))),
+                                           tuple(a.delta_L_y_limits_m)),
+                         dead_band_m=tuple(a.delta_L_dead_band_m)),
         ideal.initial_plan, regions.compute(ideal.initial_plan, env)))
     builder.Connect(known.GetOutputPort("environment"), regions.GetInputPort("environment"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), regions.GetInputPort("ideal_motion"))

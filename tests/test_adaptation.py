@@ -107,6 +107,30 @@ def test_a_direction_without_range_is_not_simulated_unless_its_cost_is_wanted(wa
         PredictionProblem(walk, 0.3, cfg.horizon_s, MODEL, planar_axes=(2,))
 
 
+def test_a_modification_inside_the_dead_band_is_not_made(walk):
+    band = 0.01
+    plain = AdaptationConfig(model=MODEL)
+    banded = AdaptationConfig(model=MODEL, dead_band_m=(0.0, band))
+    inside = beyond = 0
+    for t_s, zx, zy, regions in _scenarios(walk):
+        big = [_box(*walk.step_choice(t_s).x_id_W, 1.0, 1.0)]
+        for mode in ("projected", "exact"):
+            a = FootstepAdapter(plain).adapt(mode, zx, zy, walk, None, big, t_s)
+            b = FootstepAdapter(banded).adapt(mode, zx, zy, walk, None, big, t_s)
+            assert b.delta_L_unconstrained_m == pytest.approx(a.delta_L_unconstrained_m, abs=1e-12)
+            assert b.delta_L_m[0] == pytest.approx(a.delta_L_m[0], abs=1e-12)
+            if abs(a.delta_L_m[1]) < band:
+                assert b.delta_L_m[1] == 0.0
+                inside += 1
+            else:
+                assert b.delta_L_m[1] == pytest.approx(a.delta_L_m[1], abs=1e-12)
+                beyond += 1
+            assert b.cost is not None and math.isfinite(b.cost)  # the banded ΔL's cost
+    assert inside and beyond  # both cases are exercised
+    with pytest.raises(ValueError, match="dead_band_m"):
+        AdaptationConfig(model=MODEL, dead_band_m=(0.0, -0.01))
+
+
 def _box(cx, cy, hx, hy):
     return ConvexPolygon([[cx - hx, cy - hy], [cx + hx, cy - hy], [cx + hx, cy + hy],
                           [cx - hx, cy + hy]])

@@ -56,6 +56,9 @@ class AdaptationConfig:
     rose above this ratio of the previous call's (a disturbance arrived; the optimum may
     have jumped to another basin) and above the minimum, the scan is run and Newton
     restarted from its best point.
+    dead_band_m: (x, y) [m]: a component of the optimiser's ΔL smaller than this in magnitude
+    is not applied (set to 0 before the restriction to the safe regions; the next call
+    still starts from the optimum). The exact mode's region candidates are not banded.
     """
 
     horizon_s: float = 1.0
@@ -76,6 +79,7 @@ class AdaptationConfig:
     scan_points: int = 5
     rescan_cost_ratio: float = 2.0
     rescan_min_cost: float = 2e-3
+    dead_band_m: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
         if not (self.horizon_s > 0.0 and math.isfinite(self.horizon_s)):
@@ -90,6 +94,10 @@ class AdaptationConfig:
                 math.isfinite(v) and v > 0.0 for v in self.step_weights_per_m2):
             raise ValueError("AdaptationConfig: step_weights_per_m2 must be two positive "
                              f"numbers, got {self.step_weights_per_m2}")
+        if len(self.dead_band_m) != 2 or not all(
+                math.isfinite(v) and v >= 0.0 for v in self.dead_band_m):
+            raise ValueError("AdaptationConfig: dead_band_m must be two non-negative numbers, "
+                             f"got {self.dead_band_m}")
         lim = self.delta_L_limits_m
         if len(lim) != 2 or any(len(r) != 2 or not r[0] <= 0.0 <= r[1] for r in lim):
             raise ValueError("AdaptationConfig: delta_L_limits_m must be ((lo, hi), (lo, hi)) "

@@ -345,12 +345,17 @@ class FootstepAdapter:
                   optimize_planar(problem, ax, z0, cfg, wp[ax], mats[ax], pc[ax],
                                   tuple(lim[ax]), derivatives)
                   for ax, z0 in ((0, z0x), (1, z0y)))
-        u = np.array([ox.delta_L_m, oy.delta_L_m])
-        self._warm.planar = u.copy()
+        u_opt = np.array([ox.delta_L_m, oy.delta_L_m])
+        self._warm.planar = u_opt.copy()
         self._warm.planar_cost = (ox.cost, oy.cost)
         J_u = None if fixed[0] or fixed[1] else ox.cost + oy.cost
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
+        # a modification inside the dead band is not made (the warm start keeps the optimum)
+        u = np.where(np.abs(u_opt) < np.asarray(cfg.dead_band_m), 0.0, u_opt)
+        if np.any(u != u_opt):
+            J_u = self._planar_true_cost(problem, z0x, z0y, u, mats) if need_cost else None
+            nev += 2 if need_cost else 0
         x_u = x_id + R.dot(u)
         if mode == "unconstrained":
             reach = self._reachable(step)
@@ -360,28 +365,28 @@ class FootstepAdapter:
             evaluate = moved and need_cost
             J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if evaluate else (
                 None if moved else J_u)
-            return result(u, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
+            return result(u_opt, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
                           evaluations=nev + (2 if evaluate else 0), projected=moved)
         x_p, idx = closest_point_in_regions(regions, x_u)
         moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
         dL_p = R.T.dot(x_p - x_id) if moved else u
         if not moved:  # the unconstrained optimum is valid: it is the constrained one too
-            return result(u, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
+            return result(u_opt, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
                           evaluations=nev, projected=False, region_index=int(idx),
                           candidates=(("unconstrained", u, J_u),) if mode == "exact" else ())
         if mode == "projected" and not evaluate_cost:
-            return result(u, dL_p, x_id, cost_unconstrained=J_u, cost=None, iterations=its,
+            return result(u_opt, dL_p, x_id, cost_unconstrained=J_u, cost=None, iterations=its,
                           evaluations=nev, projected=True, region_index=int(idx))
         J_p = self._planar_true_cost(problem, z0x, z0y, dL_p, mats)
         nev += 2
         if mode == "projected":
-            return result(u, dL_p, x_id, cost_unconstrained=J_u, cost=J_p, iterations=its,
+            return result(u_opt, dL_p, x_id, cost_unconstrained=J_u, cost=J_p, iterations=its,
                           evaluations=nev, projected=True, region_index=int(idx))
         # exact: QP of the quadratic model in every region, best true cost wins
         cands = [("projected", dL_p, J_p, int(idx))]
         H = np.diag([max(ox.hessian, 2.0 * mats[0][3]), max(oy.hessian, 2.0 * mats[1][3])])
         g = np.array([ox.gradient, oy.gradient])
-        lin = g - H @ u  # model m(d) = ½ dᵀ H d + linᵀ d + const
+        lin = g - H @ u_opt  # model m(d) = ½ dᵀ H d + linᵀ d + const (about the optimum)
         for i, reg in enumerate(regions):
             d = self._solve_region_qp(H, lin, reg, x_id, R, limits)
             if d is None:
@@ -392,7 +397,8 @@ class FootstepAdapter:
             nev += 2
             cands.append((f"region {i}", d, J_c, i))
         best = min(cands, key=lambda c: c[2])
-        return result(u, best[1], x_id, cost_unconstrained=J_u, cost=best[2], iterations=its,
+        return result(u_opt, best[1], x_id, cost_unconstrained=J_u, cost=best[2],
+                      iterations=its,
                       evaluations=nev, projected=True, region_index=best[3],
                       candidates=tuple((c[0], c[1], c[2]) for c in cands))
 
