@@ -102,7 +102,8 @@ class AdaptationSettings:
     #: stance foot (which bounds it per step); y = [0, 0] adapts x only.
     delta_L_x_limits_m: list[float] = field(default_factory=lambda: [-0.25, 0.25])
     delta_L_y_limits_m: list[float] = field(default_factory=lambda: [-0.15, 0.15])
-    #: Components of the optimum ΔL (x, y) smaller than this are not applied (m).
+    #: Components of the optimum ΔL (x, y) smaller than this are not applied (m; planar
+    #: modes, see AdaptationConfig.dead_band_m).
     delta_L_dead_band_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
     horizon_s: float = 1.0
     #: Diagonals of Q (running, per s) and S_z (terminal) of cost (4) on [z, phi, zdot,

@@ -56,9 +56,10 @@ class AdaptationConfig:
     rose above this ratio of the previous call's (a disturbance arrived; the optimum may
     have jumped to another basin) and above the minimum, the scan is run and Newton
     restarted from its best point.
-    dead_band_m: (x, y) [m]: a component of the optimiser's ΔL smaller than this in magnitude
-    is not applied (set to 0 before the restriction to the safe regions; the next call
-    still starts from the optimum). The exact mode's region candidates are not banded.
+    dead_band_m: (x, y) [m]: in the planar modes (projected, exact, unconstrained) a
+    component of the optimiser's ΔL smaller than this in magnitude is not applied (set to 0
+    before the restriction to the safe regions; the next call still starts from the
+    optimum). The exact mode's region candidates and the penalty mode are not banded.
     """
 
     horizon_s: float = 1.0
