@@ -29,13 +29,13 @@ robust:
   adaptation:
     mode: projected
     rate_hz: 100.0
-    # The next foothold moves in x and y (paper 5.3). A lateral modification below 2 cm is
-    # not made: without that dead band the adaptation answered the gait's own sway with
-    # 1-8 mm steps before the push, and with IMU noise (--imu-noise 0.002) the box run fell
-    # with 3 of 5 noise seeds; with it all 5 recover, as with x only. Lateral modification
-    # widens the sideways envelope from 19.5 to 32 N s (README, "Lateral modification").
-    delta_L_y_limits_m: [-0.15, 0.15]
-    delta_L_dead_band_m: [0.0, 0.02]
+    # x only. With y on ([-0.15, 0.15], the code's default) sideways pushes up to 32 N s
+    # are recovered (x only: 19.5) and every mode still recovers this scenario, but with
+    # IMU noise (--imu-noise 0.002) it fell with 3 of 5 noise seeds (x only: none). With y
+    # on and a 2 cm dead band on y (delta_L_dead_band_m: [0.0, 0.02]) all 5 seeds recover
+    # and 32 N s sideways too, but a 25 N s forward push falls (x only: 26 recovers).
+    # See README, "Lateral modification".
+    delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:
     # The swing foot lands flat on the tilted robot (pitch part only; the roll part made
