@@ -353,8 +353,9 @@ class FootstepAdapter:
         nev = ox.evaluations + oy.evaluations
         # a modification inside the dead band is not made (the warm start keeps the optimum)
         u = np.where(np.abs(u_opt) < np.asarray(cfg.dead_band_m), 0.0, u_opt)
+        J_b = J_u  # the true cost at u
         if np.any(u != u_opt):
-            J_u = self._planar_true_cost(problem, z0x, z0y, u, mats) if need_cost else None
+            J_b = self._planar_true_cost(problem, z0x, z0y, u, mats) if need_cost else None
             nev += 2 if need_cost else 0
         x_u = x_id + R.dot(u)
         if mode == "unconstrained":
@@ -364,16 +365,16 @@ class FootstepAdapter:
             dL = R.T.dot(x_p - x_id) if moved else u
             evaluate = moved and need_cost
             J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if evaluate else (
-                None if moved else J_u)
+                None if moved else J_b)
             return result(u_opt, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
                           evaluations=nev + (2 if evaluate else 0), projected=moved)
         x_p, idx = closest_point_in_regions(regions, x_u)
         moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
         dL_p = R.T.dot(x_p - x_id) if moved else u
         if not moved:  # the unconstrained optimum is valid: it is the constrained one too
-            return result(u_opt, u, x_id, cost_unconstrained=J_u, cost=J_u, iterations=its,
+            return result(u_opt, u, x_id, cost_unconstrained=J_u, cost=J_b, iterations=its,
                           evaluations=nev, projected=False, region_index=int(idx),
-                          candidates=(("unconstrained", u, J_u),) if mode == "exact" else ())
+                          candidates=(("unconstrained", u, J_b),) if mode == "exact" else ())
         if mode == "projected" and not evaluate_cost:
             return result(u_opt, dL_p, x_id, cost_unconstrained=J_u, cost=None, iterations=its,
                           evaluations=nev, projected=True, region_index=int(idx))
