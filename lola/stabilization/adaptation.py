@@ -29,7 +29,8 @@ import numpy as np
 
 from lola.stabilization.prediction_model import PredictionModelConfig, PredictionProblem
 
-__all__ = ["AdaptationConfig", "PlanarOptimum", "cost_matrices", "optimize_planar",
+__all__ = ["AdaptationConfig", "PlanarOptimum", "cost_matrices", "fixed_optimum",
+           "has_range", "optimize_planar",
            "spatial_cost_matrices"]
 
 
@@ -148,6 +149,23 @@ class PlanarOptimum:
     evaluations: int
 
 
+def has_range(lo: float, hi: float, config: AdaptationConfig) -> bool:
+    """Whether the range [lo, hi] of ΔL leaves anything to optimise (wider than the
+    tolerance); without range ΔL is :func:`fixed_delta_L`."""
+    return hi - lo > config.tolerance_m
+
+
+def fixed_delta_L(lo: float, hi: float) -> float:
+    """ΔL of a direction without range: the point of [lo, hi] closest to 0."""
+    return min(max(0.0, lo), hi)
+
+
+def fixed_optimum(lo: float, hi: float) -> PlanarOptimum:
+    """The optimum of a direction without range, not simulated: :func:`fixed_delta_L`,
+    cost and derivatives NaN, no evaluation."""
+    return PlanarOptimum(fixed_delta_L(lo, hi), math.nan, math.nan, math.nan, 0, 0)
+
+
 def optimize_planar(problem: PredictionProblem, axis: int, z0, config: AdaptationConfig,
                     warm_start_m: float | None = None, matrices=None,
                     previous_cost: float | None = None,
@@ -166,9 +184,9 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     lo, hi = config.delta_L_limits_m[axis] if limits_m is None else limits_m
     if warm_start_m is not None and math.isfinite(warm_start_m):
         warm_start_m = min(max(float(warm_start_m), lo), hi)
-    if problem.mod_foot < 0 or hi - lo <= config.tolerance_m:
+    if problem.mod_foot < 0 or not has_range(lo, hi, config):
         # nothing to modify (ΔL has no effect) or no range to search: one evaluation
-        d = 0.0 if problem.mod_foot < 0 else min(max(0.0, lo), hi)
+        d = 0.0 if problem.mod_foot < 0 else fixed_delta_L(lo, hi)
         want = derivatives and problem.mod_foot >= 0
         J, g, H = problem.planar_eval(axis, z0, d, zref, Q, Sz, sp, want)
         if problem.mod_foot < 0:

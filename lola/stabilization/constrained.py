@@ -42,8 +42,9 @@ from lola.geometry.safe_regions import closest_point_in_regions
 from lola.robot import parameters as lp
 from lola.stabilization.adaptation import (
     AdaptationConfig,
-    PlanarOptimum,
     cost_matrices,
+    fixed_optimum,
+    has_range,
     optimize_planar,
     spatial_cost_matrices,
 )
@@ -75,12 +76,6 @@ def prediction_problem(config: AdaptationConfig, trajectories: PredictionTraject
                              disturbance_torque_Nm, inclination_rad=(z0_x[1], z0_y[1]),
                              inclination_rate_rad_per_s=(z0_x[3], z0_y[3]),
                              planar_axes=planar_axes)
-
-
-def _fixed_optimum(lo: float, hi: float) -> PlanarOptimum:
-    """The optimum of a direction without range [lo, hi], not simulated: the point of the
-    range closest to 0, cost and derivatives NaN."""
-    return PlanarOptimum(min(max(0.0, lo), hi), math.nan, math.nan, math.nan, 0, 0)
 
 
 def reachable_region_W(stance_xy_W, stance_yaw_W: float, swing_foot: int) -> ConvexPolygon:
@@ -329,8 +324,8 @@ class FootstepAdapter:
         # A direction without range has a fixed ΔL; its cost is needed only when costs are
         # reported (evaluate_cost) or compared (exact): otherwise it is not simulated.
         need_cost = evaluate_cost or mode == "exact"
-        fixed = [mode != "penalty" and not need_cost
-                 and lim[ax][1] - lim[ax][0] <= cfg.tolerance_m for ax in (0, 1)]
+        fixed = [mode != "penalty" and not need_cost and not has_range(*lim[ax], cfg)
+                 for ax in (0, 1)]
         problem = prediction_problem(cfg, tr, t_s, step, z0x, z0y, offsets,
                                      disturbance_torque_Nm,
                                      tuple(ax for ax in (0, 1) if not fixed[ax]))
@@ -341,7 +336,7 @@ class FootstepAdapter:
         wp = (None, None) if self._warm.planar is None else self._warm.planar
         pc = self._warm.planar_cost
         derivatives = mode == "exact"  # only its quadratic model needs them
-        ox, oy = (_fixed_optimum(*lim[ax]) if fixed[ax] else
+        ox, oy = (fixed_optimum(*lim[ax]) if fixed[ax] else
                   optimize_planar(problem, ax, z0, cfg, wp[ax], mats[ax], pc[ax],
                                   tuple(lim[ax]), derivatives)
                   for ax, z0 in ((0, z0x), (1, z0y)))
