@@ -848,7 +848,8 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     ``SafeRegionsSystem.compute`` makes it, from the environment model E (its cached packed
     SSVs: a box is one convex obstacle) and the stance foot: invalid area, then Algorithm 1
     with the reachable polygon as the domain and the enlarged obstacles as invalid
-    polygons, then the regions as ConvexPolygon objects. Per scene the best of ``reps``
+    polygons, giving the packed regions the adaptation queries (their ConvexPolygon objects
+    are built on first access, for plots and the exact mode, not in this call). Per scene the best of ``reps``
     calls (the other processes of this machine only add time); avg and max are over
     scenes. All single calls are kept as well, and the parts and other paths are timed
     next to it: invalid_area from E, safe_regions_packed; the paper's construction (per-SSV
@@ -960,7 +961,8 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
             "cpu_time_best_of_reps_us": _stats(best_cpu),
             "path": "compute_safe_regions(step, foot, x_id, foot_yaw, stance_xy, stance_yaw, E)"
                     " = invalid_area(E) -> safe_regions_packed (reachable polygon as the "
-                    "domain, enlarged obstacles) -> ConvexPolygon regions",
+                    "domain, enlarged obstacles) -> PackedRegions (their ConvexPolygons are "
+                    "built on first access, outside this call)",
             "breakdown_us": {"invalid_area_from_E": _stats(t_area),
                              "safe_regions_packed": _stats(t_regions),
                              "invalid_area_from_ssv_list_per_ssv": _stats(t_area_ssvs)},
@@ -1130,8 +1132,7 @@ def format_table(report: dict) -> str:
              f"   {f['paper_avg_us']:>6.0f} / {f['paper_max_us']:<6.0f}"
              f"             {f['target_avg_us']:.0f} / {f['target_max_us']:.0f}")
     L.append("  Comp. A_s = compute_safe_regions from E and the stance foot (the robot's "
-             "call: invalid area, Algorithm 1 on the reachable polygon, ConvexPolygon "
-             "regions)")
+             "call: invalid area, Algorithm 1 on the reachable polygon, packed regions)")
     bd = c["breakdown_us"]
     pt, pp, pn = (c["parts_best_of_reps_us"], c["paper_construction_best_of_reps_us"],
                   c["paper_construction_without_refinement_best_of_reps_us"])

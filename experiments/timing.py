@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
 from lola.experiment import machine_info, simulate, write_json  # noqa: E402
-from lola.geometry.safe_regions import PackedRegions, closest_point_in_regions  # noqa: E402
+from lola.geometry.safe_regions import closest_point_in_regions  # noqa: E402
 
 PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
             "Adapt": (1000.0, 2500.0)}
@@ -44,9 +44,9 @@ def closest_point_times(regions_by_step, n_queries: int = 2000, seed: int = 0):
     rng = np.random.default_rng(seed)
     single = []
     for sr in regions_by_step:
-        if not sr.regions:
+        packed = sr.packed
+        if packed is None:
             continue
-        packed = PackedRegions(list(sr.regions))
         pts = sr.x_id + rng.uniform(-0.3, 0.3, size=(n_queries, 2))
         closest_point_in_regions(packed, pts[0])
         for p in pts:

@@ -1283,22 +1283,32 @@ def _invalid_area_args(stance_xy, stance_yaw_rad, swing_side, foot_yaw_rad, obst
              DEFAULT_SEARCH_MARGIN_M, P, radii, group, h, n, foot, fyaw), (cx, cy, fyaw))
 
 
-def _invalid_area_result(out, cx, cy, fyaw, reachable_Ab=None) -> InvalidArea:
-    """The InvalidArea of the outputs of :func:`_invalid_area_kernel`."""
+def _log_unshadowed(out, cx, cy) -> None:
+    """Log every large obstacle whose shadow was left out (the stance foot is inside its
+    ground polygon), from the outputs of :func:`_invalid_area_kernel`."""
+    V, raw, ints = out[2], out[5], out[6]
+    Pn = V.shape[0]
+    K = raw.shape[0]
+    status = ints[Pn + 2 * K: Pn + 3 * K]
+    if K and status.any():
+        for k in np.flatnonzero(status).tolist():
+            logger.warning(
+                "stance foot (%.3f, %.3f) is inside the ground polygon of large obstacle "
+                "SSV %d; its shadow is left out (only the obstacle itself is invalid)",
+                cx, cy, int(ints[Pn + K + k]))
+
+
+def _invalid_area_result(out, cx, cy, fyaw, reachable_Ab=None, log=True) -> InvalidArea:
+    """The InvalidArea of the outputs of :func:`_invalid_area_kernel` (``log``: log the
+    large obstacles whose shadow was left out, see :func:`_log_unshadowed`)."""
+    if log:
+        _log_unshadowed(out, cx, cy)
     reach_v, search_v, V, A, b, raw, ints, n_kin = out
     Pn = V.shape[0]
     K = raw.shape[0]
     il = ints.tolist()
     raw_n = il[Pn: Pn + K]
     idx = tuple(il[Pn + K: Pn + 2 * K])
-    status = il[Pn + 2 * K: Pn + 3 * K]
-    if any(status):
-        for k, st in enumerate(status):
-            if st:
-                logger.warning(
-                    "stance foot (%.3f, %.3f) is inside the ground polygon of large obstacle "
-                    "SSV %d; its shadow is left out (only the obstacle itself is invalid)",
-                    cx, cy, idx[k])
     return InvalidArea(
         search_area_vertices=search_v,
         reachable_vertices=reach_v,

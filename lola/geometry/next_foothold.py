@@ -4,10 +4,12 @@ ideal foothold."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 import logging
 import math
 import time
+from typing import Any
 
 import numpy as np
 from numba import njit
@@ -18,6 +20,7 @@ from lola.geometry.ground import (
     _invalid_area_args,
     _invalid_area_kernel,
     _invalid_area_result,
+    _log_unshadowed,
     _obstacles_only,
 )
 from lola.geometry.polygon import ConvexPolygon
@@ -41,9 +44,12 @@ class SafeRegions:
 
     step_index: global step index. foot: the foot placed. x_id: ideal foothold (2,).
     stance_xy, stance_yaw_rad: the stance foot they were computed around.
-    regions: convex valid regions (empty: no valid foothold; keep the ideal one).
-    invalid: the invalid area (search area, kinematic pieces, obstacles, enlarged).
+    packed: the regions packed for closest-point queries (None: no valid foothold; keep
+    the ideal one); what the real-time adaptation uses.
     compute_time_us, compute_cpu_time_us: wall and CPU time of invalid area plus Algorithm 1.
+    ``regions`` (ConvexPolygon tuple) and ``invalid`` (the InvalidArea: search area,
+    kinematic pieces, obstacles, enlarged) are built from the kernel's arrays on first
+    access (for plots, the overlay and the exact mode), not in the timed computation.
     """
 
     step_index: int
@@ -52,10 +58,24 @@ class SafeRegions:
     stance_xy: np.ndarray
     stance_yaw_rad: float
     foot_yaw_rad: float
-    regions: tuple[ConvexPolygon, ...]
-    invalid: InvalidArea | None
+    packed: PackedRegions | None
+    _invalid_source: Any = field(repr=False, compare=False)
     compute_time_us: float
     compute_cpu_time_us: float = 0.0
+
+    @property
+    def regions(self) -> tuple[ConvexPolygon, ...]:
+        """The convex valid regions (empty: no valid foothold)."""
+        return () if self.packed is None else self.packed.regions
+
+    @cached_property
+    def invalid(self) -> InvalidArea | None:
+        """The invalid area the regions avoid (None if it was not kept)."""
+        src = self._invalid_source
+        if src is None or isinstance(src, InvalidArea):
+            return src
+        out, cx, cy, fyaw, reachable_Ab = src
+        return _invalid_area_result(out, cx, cy, fyaw, reachable_Ab=reachable_Ab, log=False)
 
     def __copy__(self):
         return self
@@ -127,7 +147,7 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
     except ValueError as err:
         first, bad_first = _NO_SEED, str(err)
     out = _next_foothold_kernel(*args, first, bad_first is None, float(seed_spacing_m), True)
-    ia = _invalid_area_result(out[:8], cx, cy, fyaw, reachable_Ab=(out[8], out[9]))
+    _log_unshadowed(out[:8], cx, cy)
     data, counts, props, status, n_grid = out[10:]
     if status == 2:
         raise ValueError(f"seed_spacing {seed_spacing_m} m gives {n_grid} grid seeds over the "
@@ -137,15 +157,15 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
     if bad_first is not None:
         _log.warning("step %d: ideal foothold %s is not valid (%s); seeding on the grid "
                      "only", step_index, x_id.tolist(), bad_first)
-    regions = PackedRegions._from_data(data, counts, props).regions if len(counts) else ()
-    if not regions:
+    packed = PackedRegions._from_data(data, counts, props) if len(counts) else None
+    if packed is None:
         _log.warning("step %d: no valid foothold in reach; the ideal foothold is kept",
                      step_index)
     dt_us = (time.perf_counter() - t0) * 1e6
     cpu_us = (time.thread_time() - c0) * 1e6
     return SafeRegions(step_index, foot, x_id.copy(), np.asarray(stance_xy, float).copy(),
-                       float(stance_yaw_rad), float(foot_yaw_rad), regions, ia, dt_us,
-                       cpu_us)
+                       float(stance_yaw_rad), float(foot_yaw_rad), packed,
+                       (out[:8], cx, cy, fyaw, (out[8], out[9])), dt_us, cpu_us)
 
 
 _NO_SEED = np.zeros(2)

@@ -52,6 +52,7 @@ from __future__ import annotations
 import math
 from typing import Sequence
 
+import numba
 import numpy as np
 from numba import njit
 
@@ -669,6 +670,9 @@ def _closest_in_packed(data, counts, px, py):
         if worst * worst >= best:
             continue
         for i in range(n):
+            # from outside, the closest point lies on an edge that p violates
+            if data[r, i, 2] * px + data[r, i, 3] * py - data[r, i, 4] <= 0.0:
+                continue
             j = i + 1 if i + 1 < n else 0
             qx, qy, d2, _ = _closest_on_segment(
                 px, py, data[r, i, 0], data[r, i, 1], data[r, j, 0], data[r, j, 1]
@@ -739,14 +743,38 @@ class PackedRegions:
     def closest_point(self, x) -> tuple[np.ndarray, int]:
         """Closest point [m] to ``x`` (2,) in the union of the regions and its region index
         (``x`` itself and the first region containing it if ``x`` is inside one)."""
-        if len(x) != 2:
-            raise ValueError(f"closest_point_in_regions: x must have 2 entries, got {len(x)}")
-        px = float(x[0])
-        py = float(x[1])
+        try:
+            px, py = x.tolist() if isinstance(x, np.ndarray) else x
+            px = float(px)
+            py = float(py)
+        except (TypeError, ValueError):
+            raise ValueError(f"closest_point_in_regions: x must have 2 entries, both numbers, "
+                             f"got {x!r}") from None
         if not (math.isfinite(px) and math.isfinite(py)):
             raise ValueError(f"closest_point_in_regions: x contains NaN or inf: {x}")
-        qx, qy, r = _closest_in_packed(self.data, self.counts, px, py)
+        qx, qy, r = (_CLOSEST_ENTRY or _closest_entry())(self.data, self.counts, px, py)
         return np.array((qx, qy)), r
+
+
+_CLOSEST_ENTRY = None
+
+
+def _closest_entry():
+    """``_closest_in_packed`` for PackedRegions' array types, called without numba's
+    per-call type dispatch (half of the call's overhead; the arrays of a PackedRegions
+    always have these types: C-contiguous read-only float64 (R, N, 5) and int64 (R,))."""
+    global _CLOSEST_ENTRY
+    if _CLOSEST_ENTRY is None:
+        data = np.zeros((1, 3, 5))
+        data[0, :, :2] = ((0.0, 0.0), (1.0, 0.0), (0.0, 1.0))
+        counts = np.full(1, 3, dtype=np.int64)
+        data.setflags(write=False)
+        counts.setflags(write=False)
+        _closest_in_packed(data, counts, 0.0, 0.0)  # compiles or loads this signature
+        sig = (numba.typeof(data), numba.typeof(counts), numba.float64, numba.float64)
+        cres = _closest_in_packed.overloads.get(sig)
+        _CLOSEST_ENTRY = _closest_in_packed if cres is None else cres.entry_point
+    return _CLOSEST_ENTRY
 
 
 _PACK_CACHE: dict[tuple, PackedRegions] = {}
@@ -783,6 +811,8 @@ def closest_point_in_regions(
     :class:`PackedRegions`. Raises ``ValueError`` if ``regions`` is empty (no valid point
     exists) or ``x`` contains NaN/inf.
     """
+    if type(regions) is PackedRegions:
+        return regions.closest_point(x)
     return _packed(regions).closest_point(x)
 
 

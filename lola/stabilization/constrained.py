@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon, halfplane_vertices
-from lola.geometry.safe_regions import closest_point_in_regions
+from lola.geometry.safe_regions import PackedRegions, closest_point_in_regions
 from lola.robot import parameters as lp
 from lola.stabilization.adaptation import (
     AdaptationConfig,
@@ -96,6 +96,11 @@ def _reachable_halfplanes_W(stance_xy_W, stance_yaw_W: float, swing_foot: int):
     A_W = A @ R.T
     p = np.asarray(stance_xy_W, dtype=float).reshape(2)
     return A_W, lp.REACHABLE_B + A_W @ p
+
+
+def _polygons(regions) -> Sequence[ConvexPolygon]:
+    """The regions as ConvexPolygons (those of a PackedRegions are built once, cached)."""
+    return regions.regions if isinstance(regions, PackedRegions) else regions
 
 
 @dataclass(frozen=True)
@@ -259,7 +264,7 @@ class FootstepAdapter:
 
     # ----------------------------------------------------------------------- main
     def adapt(self, mode: str, z0_x, z0_y, trajectories: PredictionTrajectories,
-              x_id=None, regions: Sequence[ConvexPolygon] | None = None,
+              x_id=None, regions: Sequence[ConvexPolygon] | PackedRegions | None = None,
               t_s: float | None = None, *, offsets: FootOffsets | None = None,
               disturbance_torque_Nm=(0.0, 0.0), evaluate_cost: bool = True
               ) -> AdaptationResult:
@@ -268,7 +273,7 @@ class FootstepAdapter:
         mode: one of :data:`MODES`. z0_x, z0_y: observer states [z, φ, ż, φ̇] of the x and
         y models. trajectories: the ideal motion in T. x_id: ideal foothold (2,) in W of
         the modified step (default the trajectories' own). regions: safe regions of that
-        foothold (W). offsets: the feet's current modifications. disturbance_torque_Nm:
+        foothold (W), ConvexPolygons or packed (faster: what SafeRegions.packed holds). offsets: the feet's current modifications. disturbance_torque_Nm:
         constant torques (x, y) on φ over the horizon (e.g. the observer's τ_d).
         evaluate_cost: in the projected mode, also simulate the projected solution for its
         true cost (two more model runs; else ``cost`` is None when it was projected).
@@ -383,7 +388,7 @@ class FootstepAdapter:
         H = np.diag([max(ox.hessian, 2.0 * mats[0][3]), max(oy.hessian, 2.0 * mats[1][3])])
         g = np.array([ox.gradient, oy.gradient])
         lin = g - H @ u_opt  # model m(d) = ½ dᵀ H d + linᵀ d + const (about the optimum)
-        for i, reg in enumerate(regions):
+        for i, reg in enumerate(_polygons(regions)):
             d = self._solve_region_qp(H, lin, reg, x_id, R, limits)
             if d is None:
                 continue
@@ -448,7 +453,8 @@ class FootstepAdapter:
             e = x_m - x_p
             dist = float(np.hypot(e[0], e[1]))
             if dist > 0.0:
-                at_vertex = bool(np.min(np.hypot(*(regions[idx].vertices - x_p).T)) < 1e-9)
+                at_vertex = bool(np.min(np.hypot(
+                    *(_polygons(regions)[idx].vertices - x_p).T)) < 1e-9)
                 n = e / dist
                 Hh = np.eye(2) if at_vertex else np.outer(n, n)
                 J = J + beta * dist * dist

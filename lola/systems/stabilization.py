@@ -246,7 +246,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         region_list = None
         x_id = None
         if regions is not None and getattr(regions, "step_index", None) == step:
-            region_list = list(regions.regions)
+            region_list = regions.packed
             x_id = regions.x_id
         elif self._config.mode in ("projected", "penalty", "exact"):
             return  # wait for this step's safe regions (computed at its start)
