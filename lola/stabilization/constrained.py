@@ -352,9 +352,12 @@ class FootstepAdapter:
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
         # a modification inside the dead band is not made (the warm start keeps the optimum)
-        u = np.where(np.abs(u_opt) < np.asarray(cfg.dead_band_m), 0.0, u_opt)
+        (bx, by), ux, uy = cfg.dead_band_m, ox.delta_L_m, oy.delta_L_m
+        banded = abs(ux) < bx or abs(uy) < by
+        u = np.array((0.0 if abs(ux) < bx else ux, 0.0 if abs(uy) < by else uy)) if banded \
+            else u_opt
         J_b = J_u  # the true cost at u
-        if np.any(u != u_opt):
+        if banded and np.any(u != u_opt):
             J_b = self._planar_true_cost(problem, z0x, z0y, u, mats) if need_cost else None
             nev += 2 if need_cost else 0
         x_u = x_id + R.dot(u)
