@@ -12,6 +12,11 @@ walk:
   double_support_ratio: 0.2
   com_height_m: 0.9
   swing_height_m: 0.05
+  # flat swing feet: walking in place does not need walk.yaml's toe-down pitch (8 deg
+  # there); with it this run also recovers (0.137 rad, clearance 17.4 mm), but the first
+  # modified step (0.095 m) no longer reaches the box's boundary and three feet touch
+  # down early before and after the push
+  swing_pitch_deg: 0.0
 push:
   # Large enough that --adaptation off falls (it survives 22 N s); with the box, projected,
   # penalty and exact recover 23 N s and fall at 24 N s (measured 2026-12-16).

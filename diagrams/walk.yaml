@@ -11,6 +11,9 @@ walk:
   double_support_ratio: 0.2
   com_height_m: 0.9
   swing_height_m: 0.05
+  # toe-down pitch of the swing foot at the apex (0 = flat): with flat feet the swing
+  # ankle reaches its flexion limit at 0.30 m steps (experiments/nullspace_terms.py)
+  swing_pitch_deg: 8.0
 imu:
   rate_hz: 1000.0
   orientation_noise_std_rad: 0.0

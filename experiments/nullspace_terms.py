@@ -29,6 +29,7 @@ avoidance (swing-foot offset off). Reported per run:
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import logging
 import math
@@ -53,7 +54,7 @@ from lola.control.inverse_kinematics import (  # noqa: E402
     build_ik_plant,
     settle,
 )
-from lola.diagram import WalkCommand, walking_parameters  # noqa: E402
+from lola.diagram import load_scenario, walking_parameters  # noqa: E402
 from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
 from lola.planning.types import FootState, TaskSpaceSample  # noqa: E402
 from lola.robot.model import standing_configuration  # noqa: E402
@@ -156,6 +157,8 @@ def main(argv=None) -> int:
     parser.add_argument("--step-length", type=float, default=0.30, help="step length (m)")
     parser.add_argument("--turn", type=float, metavar="DEG", help="turn by DEG degrees")
     parser.add_argument("--side", type=int, metavar="N", help="N side steps")
+    parser.add_argument("--swing-pitch", type=float, metavar="DEG",
+                        help="swing foot toe-down pitch at the apex (default: walk.yaml's)")
     parser.add_argument("--dt", type=float, default=1e-3, help="IK cycle (s)")
     parser.add_argument("--collision-parts", action="store_true",
                         help="also run the self-collision avoidance's nullspace part alone")
@@ -165,7 +168,12 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     n_steps = 4 if args.test else args.steps
 
-    command = WalkCommand(pattern="straight", steps=n_steps, step_length_m=args.step_length)
+    # the walking parameters of the walk scenario (step time, heights, swing pitch)
+    command = dataclasses.replace(load_scenario(REPO / "diagrams" / "walk.yaml").walk,
+                                  pattern="straight", steps=n_steps,
+                                  step_length_m=args.step_length)
+    if args.swing_pitch is not None:
+        command.swing_pitch_deg = args.swing_pitch
     if args.turn is not None:
         command.pattern, command.turn_deg = "turn", args.turn
     if args.side is not None:

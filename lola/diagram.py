@@ -47,7 +47,8 @@ class WalkCommand:
     pattern: "in_place", "straight", "turn" or "side". steps: number of steps.
     step_length_m: forward step length (straight). turn_deg: total turn (turn).
     side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
-    step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters.
+    step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters;
+    swing_pitch_deg: the swing foot's toe-down pitch at the apex (WalkingParameters).
     start_delay_s: standing time before the first step.
     remaining_steps_follow_modification: after a modified step, the remaining footholds
     move with it (the command is relative to the real stance foot); False keeps them
@@ -64,6 +65,7 @@ class WalkCommand:
     double_support_ratio: float = 0.2
     com_height_m: float = 0.9
     swing_height_m: float = 0.05
+    swing_pitch_deg: float = 0.0
     start_delay_s: float = 1.0
     remaining_steps_follow_modification: bool = False
 
@@ -214,7 +216,8 @@ def validate_scenario(s: Scenario) -> None:
     if w.step_time_s <= 0.2:
         raise ValueError("walk.step_time_s must be > 0.2 s")
     for name, value in (("step_length_m", w.step_length_m), ("turn_deg", w.turn_deg),
-                        ("side_step_m", w.side_step_m), ("com_height_m", w.com_height_m)):
+                        ("side_step_m", w.side_step_m), ("com_height_m", w.com_height_m),
+                        ("swing_pitch_deg", w.swing_pitch_deg)):
         if not math.isfinite(value):
             raise ValueError(f"walk.{name} must be finite")
     for o in s.obstacles:
@@ -233,7 +236,8 @@ def walking_parameters(command: WalkCommand) -> WalkingParameters:
     common = dict(step_time_s=command.step_time_s,
                   double_support_ratio=command.double_support_ratio,
                   com_height_m=command.com_height_m,
-                  swing_height_m=command.swing_height_m)
+                  swing_height_m=command.swing_height_m,
+                  swing_pitch_rad=math.radians(command.swing_pitch_deg))
     if command.pattern == "in_place":
         return step_source.walk_in_place(command.steps, **common)
     if command.pattern == "straight":

@@ -16,7 +16,7 @@ from lola.planning.ideal_motion import (
     UpperBodyState,
     plan_ideal_motion,
 )
-from lola.planning.swing import swing_trajectory
+from lola.planning.swing import swing_pitch, swing_trajectory
 from lola.planning.three_mass import ThreeMassModel, track_zmp_lq
 from lola.planning.types import Footstep, WalkingParameters, other_side
 from lola.robot import parameters as lp
@@ -226,6 +226,46 @@ def test_swing_polynomials_directly():
     assert yaw[-1] == pytest.approx(0.3)
     with pytest.raises(ValueError):
         swing_trajectory(t, 0.5, 0.5, np.zeros(4), np.zeros(4), 0.05)
+
+
+def test_swing_pitch_profile():
+    t = np.linspace(0.0, 0.6, 601)
+    th, thd = swing_pitch(t, 0.0, 0.6, 0.14, 0.4)
+    np.testing.assert_allclose([th[0], th[-1], thd[0], thd[-1]], 0.0, atol=1e-12)
+    assert th.max() == pytest.approx(0.14, abs=1e-12)
+    assert t[np.argmax(th)] == pytest.approx(0.24, abs=2e-3)
+    assert np.max(np.abs(np.gradient(th, t) - thd)[1:-1]) < 2e-3
+    # the same shape as the height above the lift-off plane
+    p = swing_trajectory(t, 0.0, 0.6, np.zeros(4), np.array([0.3, 0.0, 0.0, 0.0]), 0.05,
+                         0.4)[0]
+    np.testing.assert_allclose(th / 0.14, p[:, 2] / 0.05, atol=1e-12)
+
+
+def test_swing_foot_pitch_in_the_plan():
+    """The swing foot's orientation is R_z(yaw) R_y(pitch): flat on the ground, pitched
+    toe down in the air, with a consistent angular velocity and no sole corner below the
+    ground; a pitch that would put the toe into the ground is refused."""
+    params = dataclasses.replace(ss.walk_straight(4, 0.3), swing_pitch_rad=math.radians(8))
+    motion = plan_ideal_motion(params)
+    corners = np.c_[lp.FOOT_OUTLINE_M, np.zeros(4)].T
+    max_pitch, lowest = 0.0, math.inf
+    for t in np.arange(motion.t0_s, motion.t_end_s, 0.004):
+        a, b = motion.sample(t), motion.sample(t + 1e-6)
+        for side in ("right", "left"):
+            fa, fb = a.feet[side], b.feet[side]
+            R = fa.R_WS
+            np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+            pitch = math.asin(-R[2, 0])
+            if fa.in_contact:
+                assert abs(pitch) < 1e-12
+            W = (fb.R_WS - R) / 1e-6 @ R.T
+            np.testing.assert_allclose([W[2, 1], W[0, 2], W[1, 0]], fa.w_WS, atol=2e-3)
+            max_pitch = max(max_pitch, pitch)
+            lowest = min(lowest, float((fa.p_WS[:, None] + R @ corners)[2].min()))
+    assert max_pitch == pytest.approx(math.radians(8), abs=1e-3)
+    assert lowest > -1e-12
+    with pytest.raises(ValueError, match="sole corner below the ground"):
+        plan_ideal_motion(dataclasses.replace(params, swing_pitch_rad=math.radians(20)))
 
 
 @pytest.mark.parametrize("name", ["straight", "turn", "side_step", "stairs"])

@@ -61,7 +61,7 @@ import numpy as np
 from numba import njit
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.planning.swing import blend, swing_trajectory
+from lola.planning.swing import blend, max_swing_pitch_rad, swing_pitch, swing_trajectory
 from lola.planning.three_mass import GRAVITY_M_PER_S2, ThreeMassModel, track_zmp_lq
 from lola.planning.types import (
     SIDES,
@@ -131,7 +131,9 @@ class FootTrajectory:
 
     p_WS, v_WS, a_WS: (N+1, 3) position (m), velocity, acceleration in W. yaw_rad,
     yaw_rate_rad_per_s: (N+1,) unwrapped yaw and its rate. in_contact: (N+1,) planned
-    stance.
+    stance. pitch_rad, pitch_rate_rad_per_s: (N+1,) pitch about the sole's y axis (toe
+    down positive; nonzero only in the air, see ``lola.planning.swing.swing_pitch``);
+    None: flat. The sole orientation is R_z(yaw) R_y(pitch).
     """
 
     p_WS: np.ndarray
@@ -140,6 +142,8 @@ class FootTrajectory:
     yaw_rad: np.ndarray
     yaw_rate_rad_per_s: np.ndarray
     in_contact: np.ndarray
+    pitch_rad: np.ndarray | None = None
+    pitch_rate_rad_per_s: np.ndarray | None = None
 
 
 def _wrap(a: float) -> float:
@@ -181,8 +185,18 @@ def _validate(params: WalkingParameters, t0_s: float, dt_s: float,
     if not (math.isfinite(params.swing_height_m) and params.swing_height_m >= 0.0):
         raise ValueError(f"plan_ideal_motion: swing_height_m must be >= 0, got "
                          f"{params.swing_height_m}")
+    if not math.isfinite(params.swing_pitch_rad):
+        raise ValueError(f"plan_ideal_motion: swing_pitch_rad must be finite, got "
+                         f"{params.swing_pitch_rad}")
     for k, st in enumerate(params.steps):
         _check_footstep(st, f"steps[{k}]")
+        h = params.swing_height_m if st.swing_height_m is None else st.swing_height_m
+        lo, hi = max_swing_pitch_rad(h, FOOT_LENGTH_M - ANKLE_FROM_HEEL_M, ANKLE_FROM_HEEL_M)
+        if params.swing_pitch_rad != 0.0 and not lo <= params.swing_pitch_rad <= hi:
+            raise ValueError(
+                f"steps[{k}]: swing_pitch_rad {params.swing_pitch_rad} would put a sole "
+                f"corner below the ground (swing height {h} m allows [{lo:.3f}, {hi:.3f}] "
+                f"rad)")
         if not st.step_time_s > 0.0:
             raise ValueError(f"steps[{k}]: step_time_s must be > 0, got {st.step_time_s}")
         if min(r, 1.0 - r) * st.step_time_s < 2.0 * dt_s:
@@ -221,8 +235,9 @@ def _as_upper_body_state(state) -> UpperBodyState:
 def _sample_kernel(P, V, COP, t_rel, dt, out):
     """Interpolate the packed grid at t_rel (s after t0) into ``out`` (57,).
 
-    P, V: (N+1, 12) positions and velocities [com(3), right p(3), right yaw, left p(3),
-    left yaw, body yaw]: cubic Hermite for positions, linear for velocities. COP: (N+1, 3),
+    P, V: (N+1, 14) positions and velocities [com(3), right p(3), right yaw, left p(3),
+    left yaw, body yaw, right pitch, left pitch]: cubic Hermite for positions, linear for
+    velocities; a sole's orientation is R_z(yaw) R_y(pitch). COP: (N+1, 3),
     linear. After the end the last row is held with zero velocity.
     out: com p(3) v(3), R_WB(9), w_WB(3), cop(3), right p(3) R(9) v(3) w(3), left (same).
     """
@@ -245,9 +260,9 @@ def _sample_kernel(P, V, COP, t_rel, dt, out):
     h10 = s * (1.0 - s) * (1.0 - s) * dt
     h01 = s * s * (3.0 - 2.0 * s)
     h11 = s * s * (s - 1.0) * dt
-    pos = np.empty(12)
-    vel = np.empty(12)
-    for c in range(12):
+    pos = np.empty(14)
+    vel = np.empty(14)
+    for c in range(14):
         pos[c] = h00 * P[i, c] + h01 * P[i + 1, c] + h10 * V[i, c] + h11 * V[i + 1, c]
         if hold:
             vel[c] = 0.0
@@ -270,10 +285,31 @@ def _sample_kernel(P, V, COP, t_rel, dt, out):
         for k in range(3):
             out[dst + k] = pos[src + k]
             out[dst + 12 + k] = vel[src + k]
-        _rz(math.cos(pos[src + 3]), math.sin(pos[src + 3]), out, dst + 3)
-        out[dst + 15] = 0.0
-        out[dst + 16] = 0.0
+        cy = math.cos(pos[src + 3])
+        sy = math.sin(pos[src + 3])
+        th = pos[12 + f]
+        if th == 0.0:
+            _rz(cy, sy, out, dst + 3)
+        else:
+            _rzy(cy, sy, math.cos(th), math.sin(th), out, dst + 3)
+        # ω = yaw rate e_z + pitch rate (R_z(yaw) e_y)
+        out[dst + 15] = -sy * vel[12 + f]
+        out[dst + 16] = cy * vel[12 + f]
         out[dst + 17] = vel[src + 3]
+
+
+@njit(cache=True)
+def _rzy(cy, sy, cp, sp, out, o):
+    """R_z(yaw) R_y(pitch) row-major into out[o:o + 9]."""
+    out[o + 0] = cy * cp
+    out[o + 1] = -sy
+    out[o + 2] = cy * sp
+    out[o + 3] = sy * cp
+    out[o + 4] = cy
+    out[o + 5] = sy * sp
+    out[o + 6] = -sp
+    out[o + 7] = 0.0
+    out[o + 8] = cp
 
 
 @njit(cache=True)
@@ -325,11 +361,15 @@ class IdealMotion:
         self.body_yaw_rad = body_yaw
         self.feet: dict[str, FootTrajectory] = feet
         fr, fl = feet["right"], feet["left"]
+        zero = np.zeros(len(times_s))
+        pitch = [zero if f.pitch_rad is None else f.pitch_rad for f in (fr, fl)]
+        pitch_rate = [zero if f.pitch_rate_rad_per_s is None else f.pitch_rate_rad_per_s
+                      for f in (fr, fl)]
         self._P = np.ascontiguousarray(np.column_stack(
-            [com_W, fr.p_WS, fr.yaw_rad, fl.p_WS, fl.yaw_rad, body_yaw]))
+            [com_W, fr.p_WS, fr.yaw_rad, fl.p_WS, fl.yaw_rad, body_yaw, *pitch]))
         self._V = np.ascontiguousarray(np.column_stack(
             [com_vel_W, fr.v_WS, fr.yaw_rate_rad_per_s, fl.v_WS, fl.yaw_rate_rad_per_s,
-             body_yaw_rate]))
+             body_yaw_rate, *pitch_rate]))
         self._COP = np.ascontiguousarray(cop_ref_W)
         # phase table: start times and (support, step_index, step_start, duration, swing)
         n = len(params.steps)
@@ -357,6 +397,7 @@ class IdealMotion:
                   self._ub_states, self._ub_jerks, self.body_yaw_rad, self._P, self._V, self._COP]
         for f in feet.values():
             arrays += [f.p_WS, f.v_WS, f.a_WS, f.yaw_rad, f.yaw_rate_rad_per_s, f.in_contact]
+            arrays += [a for a in (f.pitch_rad, f.pitch_rate_rad_per_s) if a is not None]
         for a in arrays:
             a.flags.writeable = False
 
@@ -525,6 +566,8 @@ def plan_ideal_motion(
     fa = {s: np.zeros((n1, 3)) for s in SIDES}
     fyaw = {s: np.full(n1, pose[s][3]) for s in SIDES}
     fyawd = {s: np.zeros(n1) for s in SIDES}
+    fpitch = {s: np.zeros(n1) for s in SIDES}
+    fpitchd = {s: np.zeros(n1) for s in SIDES}
     fcontact = {s: np.ones(n1, dtype=bool) for s in SIDES}
     off, roll = opts.cop_offset_x_m, opts.cop_heel_to_toe_m
 
@@ -568,6 +611,10 @@ def plan_ideal_motion(
                 times[i0:i1], float(lifts[k]), float(ends[k]), a, b, h, opts.swing_apex_share)
             fp[st.foot][i0:i1], fv[st.foot][i0:i1], fa[st.foot][i0:i1] = p, v, acc
             fyaw[st.foot][i0:i1], fyawd[st.foot][i0:i1] = yw, ywd
+            if params.swing_pitch_rad != 0.0:
+                fpitch[st.foot][i0:i1], fpitchd[st.foot][i0:i1] = swing_pitch(
+                    times[i0:i1], float(lifts[k]), float(ends[k]), params.swing_pitch_rad,
+                    opts.swing_apex_share)
             fcontact[st.foot][i0:i1] = False
         fp[st.foot][i1:] = b[:3]
         fv[st.foot][i1:] = 0.0
@@ -672,7 +719,8 @@ def plan_ideal_motion(
     com_v /= m_tot
     body_yaw = 0.5 * (fyaw["right"] + fyaw["left"])
     body_yaw_rate = 0.5 * (fyawd["right"] + fyawd["left"])
-    feet = {s: FootTrajectory(fp[s], fv[s], fa[s], fyaw[s], fyawd[s], fcontact[s])
+    feet = {s: FootTrajectory(fp[s], fv[s], fa[s], fyaw[s], fyawd[s], fcontact[s],
+                              fpitch[s], fpitchd[s])
             for s in SIDES}
     return IdealMotion(
         params=params, model=model, options=opts, t0_s=t0_s, dt_s=dt_s, times_s=times,

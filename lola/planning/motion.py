@@ -250,7 +250,7 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
         last[step.foot] = step
     params = WalkingParameters(feet["right"], feet["left"], tuple(remaining),
                                m.params.double_support_ratio, m.params.com_height_m,
-                               m.params.swing_height_m)
+                               m.params.swing_height_m, m.params.swing_pitch_rad)
     motion = plan_ideal_motion(params, t0_s=t_s, initial_com_state=m.upper_body_state(t_s),
                                dt_s=m.dt_s, initial_phase_s=0.0,
                                options=options if options is not None else m.options)

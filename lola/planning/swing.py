@@ -6,7 +6,12 @@ and acceleration at both ends; z rises along one quintic to the apex
 ``max(z_start, z_end) + swing_height_m`` and falls along a second quintic to z_end,
 both with zero velocity and acceleration at their ends (so z is C2, the apex is
 exactly the maximum, and the foot lifts off and touches down with zero velocity and
-acceleration). Feet stay flat (roll = pitch = 0) on flat and raised footholds.
+acceleration). Roll stays 0; the pitch (toe down, about the sole frame's y axis, in
+:func:`swing_pitch`) follows the same rise-and-fall profile scaled to ``swing_pitch_rad``
+at the apex (0 by default: the foot stays flat), so it is zero, with zero rate and
+acceleration, at lift-off and touch-down. Lowering the toe in the air relieves the ankle:
+at the apex LOLA's swing knee is bent by about 70 degrees and a flat foot needs the ankle
+at its flexion limit.
 
 All positions are in W (metres), times in seconds, yaw in radians.
 """
@@ -96,3 +101,30 @@ def swing_trajectory(
     v[:, 2] = np.where(rising, zrd, zfd)
     acc[:, 2] = np.where(rising, zrdd, zfdd)
     return p, v, acc, yaw, yaw_rate, yaw_acc
+
+
+def max_swing_pitch_rad(swing_height_m: float, toe_m: float, heel_m: float) -> tuple[float, float]:
+    """(lo, hi) pitch range [rad] for which no sole corner goes below the lift-off /
+    touch-down height when the pitch follows the height profile: toe down by θ lowers the
+    toe tip (``toe_m`` ahead of the sole origin) by toe_m sin θ, toe up lowers the heel
+    (``heel_m`` behind it) by heel_m sin(−θ), both at most the height gained."""
+    return (-np.arcsin(min(1.0, swing_height_m / heel_m)),
+            float(np.arcsin(min(1.0, swing_height_m / toe_m))))
+
+
+def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
+                swing_pitch_rad: float, apex_share: float = 0.5
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """Pitch θ(t) [rad] (toe down positive) and its rate of a swing foot: the height
+    profile of :func:`swing_trajectory` normalised to 0 .. 1 (quintic rise to the apex at
+    ``apex_share`` of the swing, quintic fall), times ``swing_pitch_rad``."""
+    duration = t_touchdown_s - t_liftoff_s
+    if not duration > 0.0:
+        raise ValueError(f"swing_pitch: touch-down must follow lift-off, got {duration} s")
+    t = np.asarray(t_s, dtype=float)
+    t_apex = t_liftoff_s + apex_share * duration
+    wr, wrd, _ = blend(t, t_liftoff_s, apex_share * duration, 0.0, 1.0)
+    wf, wfd, _ = blend(t, t_apex, (1.0 - apex_share) * duration, 1.0, 0.0)
+    rising = t < t_apex
+    return (swing_pitch_rad * np.where(rising, wr, wf),
+            swing_pitch_rad * np.where(rising, wrd, wfd))

@@ -56,7 +56,8 @@ class WalkingParameters:
     steps: the footholds to be placed in order (alternating feet); each carries its
     step time. double_support_ratio: share of each step time spent in double
     support, at the start of the step. com_height_m: CoM height above the mean
-    stance sole height. swing_height_m: default swing apex height.
+    stance sole height. swing_height_m: default swing apex height. swing_pitch_rad: the
+    swing foot's toe-down pitch at the apex (``lola.planning.swing.swing_pitch``; 0: flat).
     """
 
     initial_right: Footstep
@@ -65,6 +66,7 @@ class WalkingParameters:
     double_support_ratio: float = 0.2
     com_height_m: float = 0.9
     swing_height_m: float = 0.05
+    swing_pitch_rad: float = 0.0
 
 
 @dataclass(frozen=True)
