@@ -169,11 +169,10 @@ def main(argv=None) -> int:
     n_steps = 4 if args.test else args.steps
 
     # the walking parameters of the walk scenario (step time, heights, swing pitch)
-    command = dataclasses.replace(load_scenario(REPO / "diagrams" / "walk.yaml").walk,
-                                  pattern="straight", steps=n_steps,
-                                  step_length_m=args.step_length)
-    if args.swing_pitch is not None:
-        command.swing_pitch_deg = args.swing_pitch
+    walk = load_scenario(REPO / "diagrams" / "walk.yaml").walk
+    command = dataclasses.replace(
+        walk, pattern="straight", steps=n_steps, step_length_m=args.step_length,
+        swing_pitch_deg=walk.swing_pitch_deg if args.swing_pitch is None else args.swing_pitch)
     if args.turn is not None:
         command.pattern, command.turn_deg = "turn", args.turn
     if args.side is not None:

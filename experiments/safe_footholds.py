@@ -849,9 +849,9 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     SSVs: a box is one convex obstacle) and the stance foot: invalid area, then Algorithm 1
     with the reachable polygon as the domain and the enlarged obstacles as invalid
     polygons, giving the packed regions the adaptation queries (their ConvexPolygon objects
-    are built on first access, for plots and the exact mode, not in this call). Per scene the best of ``reps``
-    calls (the other processes of this machine only add time); avg and max are over
-    scenes. All single calls are kept as well, and the parts and other paths are timed
+    are built on first access, for plots and the exact mode, not in this call). Per scene
+    the best of ``reps`` calls (the other processes of this machine only add time); avg and
+    max are over scenes. All single calls are kept as well, and the parts and other paths are timed
     next to it: invalid_area from E, safe_regions_packed; the paper's construction (per-SSV
     polygons from the SSV list, search area with the kinematic pieces as invalid polygons,
     the path this row measured before) with and without refinement; the ConvexPolygon-list

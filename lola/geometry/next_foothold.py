@@ -9,7 +9,6 @@ from functools import cached_property
 import logging
 import math
 import time
-from typing import Any
 
 import numpy as np
 from numba import njit
@@ -59,7 +58,9 @@ class SafeRegions:
     stance_yaw_rad: float
     foot_yaw_rad: float
     packed: PackedRegions | None
-    _invalid_source: Any = field(repr=False, compare=False)
+    #: the kernel's invalid-area outputs and (cx, cy, foot yaw, reachable (A, b)), for
+    #: :attr:`invalid`
+    _invalid_source: tuple = field(repr=False, compare=False)
     compute_time_us: float
     compute_cpu_time_us: float = 0.0
 
@@ -69,12 +70,9 @@ class SafeRegions:
         return () if self.packed is None else self.packed.regions
 
     @cached_property
-    def invalid(self) -> InvalidArea | None:
-        """The invalid area the regions avoid (None if it was not kept)."""
-        src = self._invalid_source
-        if src is None or isinstance(src, InvalidArea):
-            return src
-        out, cx, cy, fyaw, reachable_Ab = src
+    def invalid(self) -> InvalidArea:
+        """The invalid area the regions avoid."""
+        out, cx, cy, fyaw, reachable_Ab = self._invalid_source
         return _invalid_area_result(out, cx, cy, fyaw, reachable_Ab=reachable_Ab, log=False)
 
     def __copy__(self):

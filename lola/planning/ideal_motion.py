@@ -132,8 +132,8 @@ class FootTrajectory:
     p_WS, v_WS, a_WS: (N+1, 3) position (m), velocity, acceleration in W. yaw_rad,
     yaw_rate_rad_per_s: (N+1,) unwrapped yaw and its rate. in_contact: (N+1,) planned
     stance. pitch_rad, pitch_rate_rad_per_s: (N+1,) pitch about the sole's y axis (toe
-    down positive; nonzero only in the air, see ``lola.planning.swing.swing_pitch``);
-    None: flat. The sole orientation is R_z(yaw) R_y(pitch).
+    down positive; nonzero only in the air, see ``lola.planning.swing.swing_pitch``). The
+    sole orientation is R_z(yaw) R_y(pitch).
     """
 
     p_WS: np.ndarray
@@ -142,8 +142,8 @@ class FootTrajectory:
     yaw_rad: np.ndarray
     yaw_rate_rad_per_s: np.ndarray
     in_contact: np.ndarray
-    pitch_rad: np.ndarray | None = None
-    pitch_rate_rad_per_s: np.ndarray | None = None
+    pitch_rad: np.ndarray
+    pitch_rate_rad_per_s: np.ndarray
 
 
 def _wrap(a: float) -> float:
@@ -190,13 +190,15 @@ def _validate(params: WalkingParameters, t0_s: float, dt_s: float,
                          f"{params.swing_pitch_rad}")
     for k, st in enumerate(params.steps):
         _check_footstep(st, f"steps[{k}]")
-        h = params.swing_height_m if st.swing_height_m is None else st.swing_height_m
-        lo, hi = max_swing_pitch_rad(h, FOOT_LENGTH_M - ANKLE_FROM_HEEL_M, ANKLE_FROM_HEEL_M)
-        if params.swing_pitch_rad != 0.0 and not lo <= params.swing_pitch_rad <= hi:
-            raise ValueError(
-                f"steps[{k}]: swing_pitch_rad {params.swing_pitch_rad} would put a sole "
-                f"corner below the ground (swing height {h} m allows [{lo:.3f}, {hi:.3f}] "
-                f"rad)")
+        if params.swing_pitch_rad != 0.0:
+            h = params.swing_height_m if st.swing_height_m is None else st.swing_height_m
+            lo, hi = max_swing_pitch_rad(h, FOOT_LENGTH_M - ANKLE_FROM_HEEL_M,
+                                         ANKLE_FROM_HEEL_M)
+            if not lo <= params.swing_pitch_rad <= hi:
+                raise ValueError(
+                    f"steps[{k}]: swing_pitch_rad {params.swing_pitch_rad} would put a sole "
+                    f"corner below the ground (swing height {h} m allows [{lo:.3f}, "
+                    f"{hi:.3f}] rad)")
         if not st.step_time_s > 0.0:
             raise ValueError(f"steps[{k}]: step_time_s must be > 0, got {st.step_time_s}")
         if min(r, 1.0 - r) * st.step_time_s < 2.0 * dt_s:
@@ -288,10 +290,7 @@ def _sample_kernel(P, V, COP, t_rel, dt, out):
         cy = math.cos(pos[src + 3])
         sy = math.sin(pos[src + 3])
         th = pos[12 + f]
-        if th == 0.0:
-            _rz(cy, sy, out, dst + 3)
-        else:
-            _rzy(cy, sy, math.cos(th), math.sin(th), out, dst + 3)
+        _rzy(cy, sy, math.cos(th), math.sin(th), out, dst + 3)
         # ω = yaw rate e_z + pitch rate (R_z(yaw) e_y)
         out[dst + 15] = -sy * vel[12 + f]
         out[dst + 16] = cy * vel[12 + f]
@@ -361,15 +360,12 @@ class IdealMotion:
         self.body_yaw_rad = body_yaw
         self.feet: dict[str, FootTrajectory] = feet
         fr, fl = feet["right"], feet["left"]
-        zero = np.zeros(len(times_s))
-        pitch = [zero if f.pitch_rad is None else f.pitch_rad for f in (fr, fl)]
-        pitch_rate = [zero if f.pitch_rate_rad_per_s is None else f.pitch_rate_rad_per_s
-                      for f in (fr, fl)]
         self._P = np.ascontiguousarray(np.column_stack(
-            [com_W, fr.p_WS, fr.yaw_rad, fl.p_WS, fl.yaw_rad, body_yaw, *pitch]))
+            [com_W, fr.p_WS, fr.yaw_rad, fl.p_WS, fl.yaw_rad, body_yaw, fr.pitch_rad,
+             fl.pitch_rad]))
         self._V = np.ascontiguousarray(np.column_stack(
             [com_vel_W, fr.v_WS, fr.yaw_rate_rad_per_s, fl.v_WS, fl.yaw_rate_rad_per_s,
-             body_yaw_rate, *pitch_rate]))
+             body_yaw_rate, fr.pitch_rate_rad_per_s, fl.pitch_rate_rad_per_s]))
         self._COP = np.ascontiguousarray(cop_ref_W)
         # phase table: start times and (support, step_index, step_start, duration, swing)
         n = len(params.steps)
@@ -396,8 +392,8 @@ class IdealMotion:
                   self.upper_body_W, self.upper_body_vel_W, self.upper_body_acc_W,
                   self._ub_states, self._ub_jerks, self.body_yaw_rad, self._P, self._V, self._COP]
         for f in feet.values():
-            arrays += [f.p_WS, f.v_WS, f.a_WS, f.yaw_rad, f.yaw_rate_rad_per_s, f.in_contact]
-            arrays += [a for a in (f.pitch_rad, f.pitch_rate_rad_per_s) if a is not None]
+            arrays += [f.p_WS, f.v_WS, f.a_WS, f.yaw_rad, f.yaw_rate_rad_per_s, f.in_contact,
+                       f.pitch_rad, f.pitch_rate_rad_per_s]
         for a in arrays:
             a.flags.writeable = False
 

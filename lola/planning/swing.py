@@ -18,6 +18,8 @@ All positions are in W (metres), times in seconds, yaw in radians.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 
@@ -93,14 +95,19 @@ def swing_trajectory(
     yaw, yaw_rate, yaw_acc = hv[:, 2], hd[:, 2], hdd[:, 2]
     # height: rise to the apex, then fall
     z_apex = max(a[2], b[2]) + swing_height_m
+    p[:, 2], v[:, 2], acc[:, 2] = _rise_and_fall(t, t_liftoff_s, duration, apex_share, a[2],
+                                                 z_apex, b[2])
+    return p, v, acc, yaw, yaw_rate, yaw_acc
+
+
+def _rise_and_fall(t, t_liftoff_s, duration, apex_share, start, apex, end):
+    """Value, rate, acceleration of a quintic rise from ``start`` to ``apex`` over the
+    first ``apex_share`` of the swing and a quintic fall to ``end`` over the rest."""
     t_apex = t_liftoff_s + apex_share * duration
     rising = t < t_apex
-    zr, zrd, zrdd = blend(t, t_liftoff_s, apex_share * duration, a[2], z_apex)
-    zf, zfd, zfdd = blend(t, t_apex, (1.0 - apex_share) * duration, z_apex, b[2])
-    p[:, 2] = np.where(rising, zr, zf)
-    v[:, 2] = np.where(rising, zrd, zfd)
-    acc[:, 2] = np.where(rising, zrdd, zfdd)
-    return p, v, acc, yaw, yaw_rate, yaw_acc
+    r = blend(t, t_liftoff_s, apex_share * duration, start, apex)
+    f = blend(t, t_apex, (1.0 - apex_share) * duration, apex, end)
+    return tuple(np.where(rising, ri, fi) for ri, fi in zip(r, f))
 
 
 def max_swing_pitch_rad(swing_height_m: float, toe_m: float, heel_m: float) -> tuple[float, float]:
@@ -108,8 +115,8 @@ def max_swing_pitch_rad(swing_height_m: float, toe_m: float, heel_m: float) -> t
     touch-down height when the pitch follows the height profile: toe down by θ lowers the
     toe tip (``toe_m`` ahead of the sole origin) by toe_m sin θ, toe up lowers the heel
     (``heel_m`` behind it) by heel_m sin(−θ), both at most the height gained."""
-    return (-np.arcsin(min(1.0, swing_height_m / heel_m)),
-            float(np.arcsin(min(1.0, swing_height_m / toe_m))))
+    return (-math.asin(min(1.0, swing_height_m / heel_m)),
+            math.asin(min(1.0, swing_height_m / toe_m)))
 
 
 def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
@@ -121,10 +128,6 @@ def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
     duration = t_touchdown_s - t_liftoff_s
     if not duration > 0.0:
         raise ValueError(f"swing_pitch: touch-down must follow lift-off, got {duration} s")
-    t = np.asarray(t_s, dtype=float)
-    t_apex = t_liftoff_s + apex_share * duration
-    wr, wrd, _ = blend(t, t_liftoff_s, apex_share * duration, 0.0, 1.0)
-    wf, wfd, _ = blend(t, t_apex, (1.0 - apex_share) * duration, 1.0, 0.0)
-    rising = t < t_apex
-    return (swing_pitch_rad * np.where(rising, wr, wf),
-            swing_pitch_rad * np.where(rising, wrd, wfd))
+    w, wd, _ = _rise_and_fall(np.asarray(t_s, dtype=float), t_liftoff_s, duration,
+                              apex_share, 0.0, 1.0, 0.0)
+    return swing_pitch_rad * w, swing_pitch_rad * wd

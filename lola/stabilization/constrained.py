@@ -273,8 +273,9 @@ class FootstepAdapter:
         mode: one of :data:`MODES`. z0_x, z0_y: observer states [z, φ, ż, φ̇] of the x and
         y models. trajectories: the ideal motion in T. x_id: ideal foothold (2,) in W of
         the modified step (default the trajectories' own). regions: safe regions of that
-        foothold (W), ConvexPolygons or packed (faster: what SafeRegions.packed holds). offsets: the feet's current modifications. disturbance_torque_Nm:
-        constant torques (x, y) on φ over the horizon (e.g. the observer's τ_d).
+        foothold (W), ConvexPolygons or packed (faster: what SafeRegions.packed holds).
+        offsets: the feet's current modifications. disturbance_torque_Nm: constant torques
+        (x, y) on φ over the horizon (e.g. the observer's τ_d).
         evaluate_cost: in the projected mode, also simulate the projected solution for its
         true cost (two more model runs; else ``cost`` is None when it was projected).
         """
@@ -352,12 +353,13 @@ class FootstepAdapter:
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
         # a modification inside the dead band is not made (the warm start keeps the optimum)
-        (bx, by), ux, uy = cfg.dead_band_m, ox.delta_L_m, oy.delta_L_m
-        banded = abs(ux) < bx or abs(uy) < by
-        u = np.array((0.0 if abs(ux) < bx else ux, 0.0 if abs(uy) < by else uy)) if banded \
-            else u_opt
+        bx, by = cfg.dead_band_m
+        ux = 0.0 if abs(ox.delta_L_m) < bx else ox.delta_L_m
+        uy = 0.0 if abs(oy.delta_L_m) < by else oy.delta_L_m
+        banded = ux != ox.delta_L_m or uy != oy.delta_L_m
+        u = np.array((ux, uy)) if banded else u_opt
         J_b = J_u  # the true cost at u
-        if banded and np.any(u != u_opt):
+        if banded:
             J_b = self._planar_true_cost(problem, z0x, z0y, u, mats) if need_cost else None
             nev += 2 if need_cost else 0
         x_u = x_id + R.dot(u)
