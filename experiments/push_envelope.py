@@ -9,12 +9,21 @@ survives, found by bisection, per adaptation mode and push direction.
 Each evaluation is a full push-recovery simulation (walking in place, push at
 ``--push-time``, simulated to the end of the scenario, or ``--after`` seconds after the
 push); "recovered" means no fall. Runs in parallel on ``--jobs`` processes.
+``--push-times`` repeats the whole envelope for several push times (gait phases).
+
+Beside each result the table prints a bound from the linear inverted pendulum (LIPM,
+:func:`lipm_step_gain`): how much a step-length-only adaptation can at most widen the
+envelope of ``off`` at that push time, given the ankle strategy's reach implied by the
+``off`` result and the touch-down times of the plan. A push that ends just before a
+touch-down leaves no time for a step to help (the default push at 5 s comes as step 4
+lands, so the first step that can be modified lands 0.8 s later).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 import tempfile
@@ -26,15 +35,55 @@ sys.path.insert(0, str(REPO))
 
 from lola.experiment import write_json  # noqa: E402
 
+GRAVITY_M_PER_S2 = 9.81
+PUSH_DURATION_S = 0.1  # the push system's default, as used by push_recovery.py
 
-def survives(mode: str, impulse: float, direction: float, args) -> bool:
+
+def lipm_step_gain(push_time_s: float, touchdowns_s, delta_L_max_m: float,
+                   ankle_reach_m: float, com_height_m: float,
+                   reaction_s: float = 0.1) -> float:
+    """Upper bound of (recoverable impulse with step adaptation) / (without), LIPM.
+
+    The push (0.1 s) is taken as an impulse at its middle, t_p, that moves the capture
+    point by ``xi_0 = dv / omega`` (omega = sqrt(g / z_c)). Without adaptation only the
+    ankle holds it: recoverable while ``xi_0 <= ankle_reach_m`` (the CoP's reach ahead of
+    the CoM's rest position). Each later touch-down t_k can move the support's front edge
+    on by at most ``delta_L_max_m``; between touch-downs ``xi - front`` grows as
+    ``exp(omega t)``. The pendulum is then capturable while
+    ``xi_0 <= ankle_reach_m + delta_L_max_m * sum_k exp(-omega (t_k - t_p))``, over the
+    touch-downs at least ``reaction_s`` after the push's end (a foot about to land can no
+    longer be moved); the ratio of the two bounds is returned. An ideal bound: no
+    swing-foot dynamics, no impact, no observer delay.
+    """
+    omega = math.sqrt(GRAVITY_M_PER_S2 / com_height_m)
+    t_p = push_time_s + 0.5 * PUSH_DURATION_S
+    t_first = push_time_s + PUSH_DURATION_S + reaction_s
+    gain = sum(math.exp(-omega * (t - t_p)) for t in touchdowns_s if t >= t_first - 1e-9)
+    return 1.0 + delta_L_max_m / ankle_reach_m * gain
+
+
+def plan_facts(args) -> dict:
+    """Touch-down times, CoM height and forward ΔL limit of the scenario's plan."""
+    from lola.diagram import load_scenario, walking_parameters
+    from lola.planning.ideal_motion import plan_ideal_motion
+    from lola.planning.three_mass import total_mass_kg
+    scenario = load_scenario(REPO / "diagrams" / "push_recovery.yaml", text=args.scenario_text)
+    motion = plan_ideal_motion(walking_parameters(scenario.walk))
+    return {"touchdowns_s": [float(t) for t in motion.step_end_times_s],
+            "com_height_m": scenario.walk.com_height_m,
+            "delta_L_x_max_m": float(max(abs(v) for v in
+                                         scenario.robust.adaptation.delta_L_x_limits_m)),
+            "mass_kg": total_mass_kg()}
+
+
+def survives(mode: str, impulse: float, direction: float, push_time: float, args) -> bool:
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "r.json"
         cmd = [sys.executable, str(REPO / "experiments" / "push_recovery.py"), "--no-meshcat",
                "--adaptation", mode, "--impulse", f"{impulse}", "--push-direction",
-               f"{direction}", "--push-time", f"{args.push_time}", "--report", str(report)]
+               f"{direction}", "--push-time", f"{push_time}", "--report", str(report)]
         if args.after is not None:
-            cmd += ["--duration", f"{args.push_time + args.after}"]
+            cmd += ["--duration", f"{push_time + args.after}"]
         if not args.obstacle:
             cmd.append("--no-obstacle")
         if args.scenario_text:
@@ -43,16 +92,16 @@ def survives(mode: str, impulse: float, direction: float, args) -> bool:
         return not json.loads(report.read_text())["fell"]
 
 
-def bisect(mode: str, direction: float, args) -> dict:
+def bisect(mode: str, direction: float, push_time: float, args) -> dict:
     lo, hi = args.low, args.high
     trials = []
     for _ in range(args.iterations):
         mid = 0.5 * (lo + hi)
-        ok = survives(mode, mid, direction, args)
+        ok = survives(mode, mid, direction, push_time, args)
         trials.append({"impulse_Ns": mid, "recovered": ok})
         lo, hi = (mid, hi) if ok else (lo, mid)
-    return {"mode": mode, "direction_deg": direction, "recovered_Ns": lo, "failed_Ns": hi,
-            "trials": trials}
+    return {"mode": mode, "direction_deg": direction, "push_time_s": push_time,
+            "recovered_Ns": lo, "failed_Ns": hi, "trials": trials}
 
 
 def main(argv=None) -> int:
@@ -65,6 +114,8 @@ def main(argv=None) -> int:
     p.add_argument("--high", type=float, default=60.0, help="impulse known to fail")
     p.add_argument("--iterations", type=int, default=5)
     p.add_argument("--push-time", type=float, default=5.0)
+    p.add_argument("--push-times", nargs="+", type=float, metavar="S",
+                   help="several push times (replaces --push-time)")
     p.add_argument("--after", type=float, default=None, metavar="S",
                    help="simulate only this long after the push (default: the whole "
                    "scenario; falls 3.5 s after the push were seen)")
@@ -79,15 +130,34 @@ def main(argv=None) -> int:
         # fail here, not in every simulation
         from lola.diagram import load_scenario
         load_scenario(REPO / "diagrams" / "push_recovery.yaml", text=args.scenario_text)
-    cases = [(m, d) for d in args.directions for m in args.modes]
+    push_times = args.push_times or [args.push_time]
+    cases = [(m, d, t) for t in push_times for d in args.directions for m in args.modes]
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(lambda c: bisect(c[0], c[1], args), cases))
-    print(f"{'mode':<14} {'direction':>9} {'recovered [N s]':>16} {'fails at [N s]':>15}")
+        results = list(pool.map(lambda c: bisect(*c, args), cases))
+    facts = plan_facts(args)
+    off = {(r["direction_deg"], r["push_time_s"]): 0.5 * (r["recovered_Ns"] + r["failed_Ns"])
+           for r in results if r["mode"] == "off"}
+    print(f"{'push [s]':>8} {'mode':<14} {'direction':>9} {'recovered [N s]':>16} "
+          f"{'fails at [N s]':>15} {'x off':>6} {'LIPM bound':>10}")
     for r in results:
-        print(f"{r['mode']:<14} {r['direction_deg']:>9.0f} {r['recovered_Ns']:>16.1f} "
-              f"{r['failed_Ns']:>15.1f}")
+        key = (r["direction_deg"], r["push_time_s"])
+        ratio = bound = None
+        if key in off and off[key] > 0.0:
+            ratio = 0.5 * (r["recovered_Ns"] + r["failed_Ns"]) / off[key]
+            if r["mode"] != "off" and r["direction_deg"] % 180.0 == 0.0:
+                # ankle reach implied by off's envelope midpoint: xi_0 = I / (m omega)
+                omega = math.sqrt(GRAVITY_M_PER_S2 / facts["com_height_m"])
+                reach = off[key] / facts["mass_kg"] / omega
+                bound = lipm_step_gain(r["push_time_s"], facts["touchdowns_s"],
+                                       facts["delta_L_x_max_m"], reach, facts["com_height_m"])
+        r["ratio_to_off"], r["lipm_bound_ratio"] = ratio, bound
+        print(f"{r['push_time_s']:>8.2f} {r['mode']:<14} {r['direction_deg']:>9.0f} "
+              f"{r['recovered_Ns']:>16.1f} {r['failed_Ns']:>15.1f} "
+              f"{'' if ratio is None else f'{ratio:.2f}':>6} "
+              f"{'' if bound is None else f'{bound:.2f}':>10}")
     if args.report:
-        write_json(args.report, {"results": results, "push_duration_s": 0.1,
+        write_json(args.report, {"results": results, "push_duration_s": PUSH_DURATION_S,
+                                 "plan": facts,
                                  "iterations": args.iterations, "obstacle": args.obstacle,
                                  "after_push_s": args.after,
                                  "scenario_text": args.scenario_text})
