@@ -128,10 +128,6 @@ class AdaptationSettings:
     #: share of its swing has landed; its foothold is no longer modified.
     touchdown_force_N: float = 100.0
     touchdown_detect_after_share: float = 0.5
-    #: The modified swing foot is raised by this times its offset's horizontal speed (s:
-    #: m of height per m/s), so that a foot sent far late in its swing does not meet the
-    #: ground before it arrives. 0: no lift.
-    swing_lift_per_speed_s: float = 0.0
     #: The prediction model's stabilizing torque T_s saturates at this share of what the
     #: feet can produce (the weight at the sole's edge). 1.0 measured best: the pitch
     #: predicted over the 1 s horizon from 5.2 s of the default push run is within
@@ -428,8 +424,7 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, mon
         TrajectoryAdaptationConfig(mode=a.mode, rate_hz=a.rate_hz,
                                    compare_with=tuple(a.compare_with),
                                    touchdown_force_N=a.touchdown_force_N,
-                                   touchdown_detect_after_share=a.touchdown_detect_after_share,
-                                   swing_lift_per_speed_s=a.swing_lift_per_speed_s),
+                                   touchdown_detect_after_share=a.touchdown_detect_after_share),
         AdaptationConfig(horizon_s=a.horizon_s, model=model, step_weights_per_m2=w,
                          q_weights=(tuple(a.q_weights), tuple(a.q_weights)),
                          terminal_weights=(tuple(a.terminal_weights),

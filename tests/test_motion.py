@@ -68,36 +68,6 @@ def test_modification_moves_only_the_swing_foot_after_lift_off():
     assert f.x_m == pytest.approx(plan.all_steps[0].x_m + 0.2)
 
 
-
-def test_a_lifted_modification_rises_with_the_foot_speed_and_lands_as_planned():
-    plan = _plan()
-    _, lift, touch = plan.step_times(0)
-    foot = plan.all_steps[0].foot
-    c = 0.04
-    mod = FootstepModification.blend(0, foot, lift, touch, np.zeros(2), np.zeros(2),
-                                     np.zeros(2), np.array([0.2, 0.05]), lift_per_speed_s=c)
-    flat = FootstepModification.blend(0, foot, lift, touch, np.zeros(2), np.zeros(2),
-                                      np.zeros(2), np.array([0.2, 0.05]))
-    ts = np.linspace(lift, touch, 41)
-    dz = np.array([adapted_sample(plan, mod, t).feet[foot].p_WS[2]
-                   - adapted_sample(plan, flat, t).feet[foot].p_WS[2] for t in ts])
-    speed = np.array([np.linalg.norm(mod.evaluate(t)[1]) for t in ts])
-    np.testing.assert_allclose(dz, c * speed, atol=1e-12)
-    assert dz.max() > 0.01  # 0.21 m in the swing: a peak speed near 0.6 m/s
-    # zero lift and lift rate at touch-down: the foot lands where and when planned
-    at = adapted_sample(plan, mod, touch).feet[foot]
-    np.testing.assert_allclose(at.p_WS, adapted_sample(plan, flat, touch).feet[foot].p_WS,
-                               atol=1e-12)
-    # the lift's rate is the derivative of the lift
-    t, h = 0.5 * (lift + touch) - 0.1, 1e-6
-    rate = (adapted_sample(plan, mod, t).feet[foot].v_WS[2]
-            - adapted_sample(plan, flat, t).feet[foot].v_WS[2])
-    fd = (mod.lift(*mod.evaluate(t + h)[1:])[0] - mod.lift(*mod.evaluate(t - h)[1:])[0]) / (2 * h)
-    assert rate == pytest.approx(fd, rel=1e-5)
-    with pytest.raises(ValueError):
-        FootstepModification.blend(0, foot, lift, touch, np.zeros(2), np.zeros(2),
-                                   np.zeros(2), np.zeros(2), lift_per_speed_s=float("nan"))
-
 def _first_step_modified(delta_L_W):
     """(plan, its first step's foot, a modification of that step by delta_L_W, the second
     step's start)."""

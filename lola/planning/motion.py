@@ -106,10 +106,6 @@ class FootstepModification:
 
     coefficients: (2, 6) quintic coefficients (x, y) in powers of (t - t0_s).
     delta_L_unconstrained_W: the optimum before the safe-region constraint (for plots).
-    lift_per_speed_s: the swing foot is raised by this times the offset's horizontal speed
-    (m per m/s): a foot sent far late in its swing, when the ideal height is already
-    small, then travels above the ground instead of meeting it on the way (both speed and
-    lift are zero at ``t1_s``, so it lands where and when planned). 0: no lift.
     """
 
     step_index: int
@@ -120,7 +116,6 @@ class FootstepModification:
     delta_L_W: np.ndarray
     delta_L_unconstrained_W: np.ndarray = field(default_factory=lambda: np.zeros(2))
     mode: str = "off"
-    lift_per_speed_s: float = 0.0
 
     def __copy__(self):
         return self
@@ -131,19 +126,15 @@ class FootstepModification:
 
     @staticmethod
     def blend(step_index: int, foot: str, t0_s: float, t1_s: float, d0, v0, a0, delta_L_W,
-              delta_L_unconstrained_W=None, mode: str = "off",
-              lift_per_speed_s: float = 0.0) -> "FootstepModification":
+              delta_L_unconstrained_W=None, mode: str = "off") -> "FootstepModification":
         """The quintic from (d0, v0, a0) (each (2,)) at t0 to delta_L_W at t1."""
-        if not (lift_per_speed_s >= 0.0 and math.isfinite(lift_per_speed_s)):
-            raise ValueError(f"lift_per_speed_s must be finite and >= 0, got {lift_per_speed_s}")
         T = max(float(t1_s) - float(t0_s), 0.0)
         c = np.array([quintic_coefficients(float(d0[i]), float(v0[i]), float(a0[i]),
                                            float(delta_L_W[i]), T) for i in range(2)])
         du = delta_L_W if delta_L_unconstrained_W is None else delta_L_unconstrained_W
         return FootstepModification(step_index, foot, float(t0_s), float(t1_s), c,
                                     np.asarray(delta_L_W, dtype=float).copy(),
-                                    np.asarray(du, dtype=float).copy(), mode,
-                                    float(lift_per_speed_s))
+                                    np.asarray(du, dtype=float).copy(), mode)
 
     def evaluate(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Offset position, velocity, acceleration (each (2,), W) at t_s."""
@@ -154,16 +145,6 @@ class FootstepModification:
             p[i], v[i], a[i] = quintic_evaluate(self.coefficients[i], self.t0_s, self.t1_s,
                                                 float(t_s))
         return p, v, a
-
-    def lift(self, v: np.ndarray, a: np.ndarray) -> tuple[float, float]:
-        """Height offset [m] and its rate [m/s] of the swing foot for the offset's velocity
-        ``v`` and acceleration ``a`` (each (2,), from :meth:`evaluate`):
-        ``lift_per_speed_s * |v|``."""
-        speed = math.hypot(float(v[0]), float(v[1]))
-        if self.lift_per_speed_s == 0.0 or speed < 1e-9:
-            return 0.0, 0.0
-        return (self.lift_per_speed_s * speed,
-                self.lift_per_speed_s * float(v[0] * a[0] + v[1] * a[1]) / speed)
 
 
 def modification_from_port(port, context) -> FootstepModification | None:
@@ -177,8 +158,7 @@ def modification_from_port(port, context) -> FootstepModification | None:
 
 def adapted_sample(plan: PlannedMotion, modification: FootstepModification | None,
                    t_s: float) -> TaskSpaceSample:
-    """w_ad(t): the plan's sample with the modification added to its swing foot (and its
-    lift, :meth:`FootstepModification.lift`).
+    """w_ad(t): the plan's sample with the modification added to its swing foot.
 
     The offset acts only on a step that this plan still has to place (a plan made after
     the step landed already contains the landed foothold) and only from that step's
@@ -193,15 +173,12 @@ def adapted_sample(plan: PlannedMotion, modification: FootstepModification | Non
     _, t_lift, _ = times
     if t_s < t_lift:
         return s
-    d, v, a = modification.evaluate(t_s)
-    dz, dz_rate = modification.lift(v, a)
+    d, v, _ = modification.evaluate(t_s)
     f = s.feet[modification.foot]
     p = f.p_WS.copy()
     p[:2] += d
-    p[2] += dz
     vel = f.v_WS.copy()
     vel[:2] += v
-    vel[2] += dz_rate
     feet = dict(s.feet)
     feet[modification.foot] = FootState(p, f.R_WS, vel, f.w_WS, f.in_contact)
     return replace(s, feet=feet)

@@ -129,9 +129,6 @@ class TrajectoryAdaptationConfig:
     #: impact bounces it off again.
     touchdown_force_N: float = 100.0
     touchdown_detect_after_share: float = 0.5
-    #: The modified swing foot is raised by this times its offset's horizontal speed
-    #: (s = m per m/s; FootstepModification.lift_per_speed_s). 0: no lift.
-    swing_lift_per_speed_s: float = 0.0
 
     def __post_init__(self) -> None:
         if not (self.touchdown_force_N > 0.0 and math.isfinite(self.touchdown_force_N)):
@@ -286,7 +283,6 @@ class TrajectoryAdaptationSystem(LeafSystem):
             d0 = v0 = a0 = np.zeros(2)
         foot = "right" if result.foot == 0 else "left"
         mod = FootstepModification.blend(step, foot, t0, result.t_touchdown_s, d0, v0, a0,
-                                         dL_W, dLu_W, self._config.mode,
-                                         self._config.swing_lift_per_speed_s)
+                                         dL_W, dLu_W, self._config.mode)
         state.get_mutable_abstract_state(self._mod_index).set_value(mod)
         self.history.append((t, step, dLu_W, dL_W, result))
