@@ -10,6 +10,10 @@ Each evaluation is a full push-recovery simulation (walking in place, push at
 ``--push-time``, simulated to the end of the scenario, or ``--after`` seconds after the
 push); "recovered" means no fall. Runs in parallel on ``--jobs`` processes.
 ``--push-times`` repeats the whole envelope for several push times (gait phases).
+``--impulses`` evaluates a list of impulses instead of bisecting: recovery is not always
+monotonic in the impulse (a harder push can land the first step at a better moment), so
+the scan reports the envelope (largest impulse up to which every scanned one was
+recovered), the first that fell, and the largest recovered.
 
 Beside each result the table prints a bound from the linear inverted pendulum (LIPM,
 :func:`lipm_step_gain`): how much a step-length-only adaptation can at most widen the
@@ -104,6 +108,25 @@ def bisect(mode: str, direction: float, push_time: float, args) -> dict:
             "recovered_Ns": lo, "failed_Ns": hi, "trials": trials}
 
 
+def scan(cases, impulses, args) -> list[dict]:
+    """Every case (mode, direction, push time) at every impulse, in parallel."""
+    jobs = [(c, i) for c in cases for i in sorted(impulses)]
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        ok = list(pool.map(lambda j: survives(j[0][0], j[1], j[0][1], j[0][2], args), jobs))
+    results = []
+    for mode, direction, push_time in cases:
+        trials = [{"impulse_Ns": i, "recovered": r} for (c, i), r in zip(jobs, ok)
+                  if c == (mode, direction, push_time)]
+        first_fail = next((t["impulse_Ns"] for t in trials if not t["recovered"]), math.inf)
+        below = [t["impulse_Ns"] for t in trials if t["impulse_Ns"] < first_fail]
+        recovered = [t["impulse_Ns"] for t in trials if t["recovered"]]
+        results.append({"mode": mode, "direction_deg": direction, "push_time_s": push_time,
+                        "recovered_Ns": max(below, default=0.0), "failed_Ns": first_fail,
+                        "largest_recovered_Ns": max(recovered, default=None),
+                        "trials": trials})
+    return results
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -116,6 +139,8 @@ def main(argv=None) -> int:
     p.add_argument("--push-time", type=float, default=5.0)
     p.add_argument("--push-times", nargs="+", type=float, metavar="S",
                    help="several push times (replaces --push-time)")
+    p.add_argument("--impulses", nargs="+", type=float, metavar="NS",
+                   help="scan these impulses instead of bisecting")
     p.add_argument("--after", type=float, default=None, metavar="S",
                    help="simulate only this long after the push (default: the whole "
                    "scenario; falls 3.5 s after the push were seen)")
@@ -132,10 +157,17 @@ def main(argv=None) -> int:
         load_scenario(REPO / "diagrams" / "push_recovery.yaml", text=args.scenario_text)
     push_times = args.push_times or [args.push_time]
     cases = [(m, d, t) for t in push_times for d in args.directions for m in args.modes]
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        results = list(pool.map(lambda c: bisect(*c, args), cases))
+    if args.impulses:
+        results = scan(cases, args.impulses, args)
+    else:
+        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+            results = list(pool.map(lambda c: bisect(*c, args), cases))
     facts = plan_facts(args)
-    off = {(r["direction_deg"], r["push_time_s"]): 0.5 * (r["recovered_Ns"] + r["failed_Ns"])
+    def middle(r):  # the envelope's estimate: between last recovered and first fallen
+        return r["recovered_Ns"] if math.isinf(r["failed_Ns"]) else \
+            0.5 * (r["recovered_Ns"] + r["failed_Ns"])
+
+    off = {(r["direction_deg"], r["push_time_s"]): middle(r)
            for r in results if r["mode"] == "off"}
     print(f"{'push [s]':>8} {'mode':<14} {'direction':>9} {'recovered [N s]':>16} "
           f"{'fails at [N s]':>15} {'x off':>6} {'LIPM bound':>10}")
@@ -143,7 +175,7 @@ def main(argv=None) -> int:
         key = (r["direction_deg"], r["push_time_s"])
         ratio = bound = None
         if key in off and off[key] > 0.0:
-            ratio = 0.5 * (r["recovered_Ns"] + r["failed_Ns"]) / off[key]
+            ratio = middle(r) / off[key]
             if r["mode"] != "off" and r["direction_deg"] % 180.0 == 0.0:
                 # ankle reach implied by off's envelope midpoint: xi_0 = I / (m omega)
                 omega = math.sqrt(GRAVITY_M_PER_S2 / facts["com_height_m"])
@@ -154,7 +186,9 @@ def main(argv=None) -> int:
         print(f"{r['push_time_s']:>8.2f} {r['mode']:<14} {r['direction_deg']:>9.0f} "
               f"{r['recovered_Ns']:>16.1f} {r['failed_Ns']:>15.1f} "
               f"{'' if ratio is None else f'{ratio:.2f}':>6} "
-              f"{'' if bound is None else f'{bound:.2f}':>10}")
+              f"{'' if bound is None else f'{bound:.2f}':>10}"
+              + ("" if r.get("largest_recovered_Ns") in (None, r["recovered_Ns"]) else
+                 f"   (largest recovered: {r['largest_recovered_Ns']:.1f})"))
     if args.report:
         write_json(args.report, {"results": results, "push_duration_s": PUSH_DURATION_S,
                                  "plan": facts,

@@ -49,3 +49,15 @@ def test_plan_facts_of_the_push_scenario(envelope):
     assert any(abs(t - 5.0) < 1e-9 for t in facts["touchdowns_s"])
     assert facts["delta_L_x_max_m"] == pytest.approx(0.25)
     assert 55.0 <= facts["mass_kg"] <= 65.0
+
+
+def test_the_scan_reports_the_envelope_below_the_first_fall(envelope, monkeypatch):
+    import argparse
+    recovered = {20.0: True, 22.0: True, 24.0: False, 26.0: True, 28.0: False}
+    monkeypatch.setattr(envelope, "survives",
+                        lambda mode, impulse, direction, push_time, args: recovered[impulse])
+    (r,) = envelope.scan([("projected", 0.0, 5.35)], list(recovered),
+                         argparse.Namespace(jobs=2))
+    assert r["recovered_Ns"] == 22.0 and r["failed_Ns"] == 24.0
+    assert r["largest_recovered_Ns"] == 26.0
+    assert [t["impulse_Ns"] for t in r["trials"]] == sorted(recovered)
