@@ -40,15 +40,14 @@ sys.path.insert(0, str(REPO))
 from lola.experiment import write_json  # noqa: E402
 
 GRAVITY_M_PER_S2 = 9.81
-PUSH_DURATION_S = 0.1  # the push system's default, as used by push_recovery.py
 
 
 def lipm_step_gain(push_time_s: float, touchdowns_s, delta_L_max_m: float,
                    ankle_reach_m: float, com_height_m: float,
-                   reaction_s: float = 0.1) -> float:
+                   reaction_s: float = 0.1, push_duration_s: float = 0.1) -> float:
     """Upper bound of (recoverable impulse with step adaptation) / (without), LIPM.
 
-    The push (0.1 s) is taken as an impulse at its middle, t_p, that moves the capture
+    The push (``push_duration_s`` long) is taken as an impulse at its middle, t_p, that moves the capture
     point by ``xi_0 = dv / omega`` (omega = sqrt(g / z_c)). Without adaptation only the
     ankle holds it: recoverable while ``xi_0 <= ankle_reach_m`` (the CoP's reach ahead of
     the CoM's rest position). Each later touch-down t_k can move the support's front edge
@@ -60,14 +59,15 @@ def lipm_step_gain(push_time_s: float, touchdowns_s, delta_L_max_m: float,
     swing-foot dynamics, no impact, no observer delay.
     """
     omega = math.sqrt(GRAVITY_M_PER_S2 / com_height_m)
-    t_p = push_time_s + 0.5 * PUSH_DURATION_S
-    t_first = push_time_s + PUSH_DURATION_S + reaction_s
+    t_p = push_time_s + 0.5 * push_duration_s
+    t_first = push_time_s + push_duration_s + reaction_s
     gain = sum(math.exp(-omega * (t - t_p)) for t in touchdowns_s if t >= t_first - 1e-9)
     return 1.0 + delta_L_max_m / ankle_reach_m * gain
 
 
 def plan_facts(args) -> dict:
-    """Touch-down times, CoM height and forward ΔL limit of the scenario's plan."""
+    """Touch-down times, CoM height, the larger ΔL_x limit (forward or backward), the
+    push's duration and the robot's mass, of the scenario as the simulations run it."""
     from lola.diagram import load_scenario, walking_parameters
     from lola.planning.ideal_motion import plan_ideal_motion
     from lola.planning.three_mass import total_mass_kg
@@ -77,6 +77,7 @@ def plan_facts(args) -> dict:
             "com_height_m": scenario.walk.com_height_m,
             "delta_L_x_max_m": float(max(abs(v) for v in
                                          scenario.robust.adaptation.delta_L_x_limits_m)),
+            "push_duration_s": scenario.push.duration_s,
             "mass_kg": total_mass_kg()}
 
 
@@ -181,7 +182,8 @@ def main(argv=None) -> int:
                 omega = math.sqrt(GRAVITY_M_PER_S2 / facts["com_height_m"])
                 reach = off[key] / facts["mass_kg"] / omega
                 bound = lipm_step_gain(r["push_time_s"], facts["touchdowns_s"],
-                                       facts["delta_L_x_max_m"], reach, facts["com_height_m"])
+                                       facts["delta_L_x_max_m"], reach, facts["com_height_m"],
+                                       push_duration_s=facts["push_duration_s"])
         r["ratio_to_off"], r["lipm_bound_ratio"] = ratio, bound
         print(f"{r['push_time_s']:>8.2f} {r['mode']:<14} {r['direction_deg']:>9.0f} "
               f"{r['recovered_Ns']:>16.1f} {r['failed_Ns']:>15.1f} "
@@ -190,7 +192,8 @@ def main(argv=None) -> int:
               + ("" if r.get("largest_recovered_Ns") in (None, r["recovered_Ns"]) else
                  f"   (largest recovered: {r['largest_recovered_Ns']:.1f})"))
     if args.report:
-        write_json(args.report, {"results": results, "push_duration_s": PUSH_DURATION_S,
+        write_json(args.report, {"results": results,
+                                 "push_duration_s": facts["push_duration_s"],
                                  "plan": facts,
                                  "iterations": args.iterations, "obstacle": args.obstacle,
                                  "after_push_s": args.after,

@@ -49,6 +49,7 @@ def test_plan_facts_of_the_push_scenario(envelope):
     assert any(abs(t - 5.0) < 1e-9 for t in facts["touchdowns_s"])
     assert facts["delta_L_x_max_m"] == pytest.approx(0.25)
     assert 55.0 <= facts["mass_kg"] <= 65.0
+    assert facts["push_duration_s"] == pytest.approx(0.1)
 
 
 def test_the_scan_reports_the_envelope_below_the_first_fall(envelope, monkeypatch):
