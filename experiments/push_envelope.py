@@ -152,10 +152,7 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--report", type=Path)
     args = p.parse_args(argv)
-    if args.scenario_text:
-        # fail here, not in every simulation
-        from lola.diagram import load_scenario
-        load_scenario(REPO / "diagrams" / "push_recovery.yaml", text=args.scenario_text)
+    facts = plan_facts(args)  # loads the scenario: a bad --scenario-text fails here
     push_times = args.push_times or [args.push_time]
     cases = [(m, d, t) for t in push_times for d in args.directions for m in args.modes]
     if args.impulses:
@@ -163,7 +160,6 @@ def main(argv=None) -> int:
     else:
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             results = list(pool.map(lambda c: bisect(*c, args), cases))
-    facts = plan_facts(args)
     def middle(r):  # the envelope's estimate: between last recovered and first fallen
         return r["recovered_Ns"] if math.isinf(r["failed_Ns"]) else \
             0.5 * (r["recovered_Ns"] + r["failed_Ns"])

@@ -277,7 +277,7 @@ def _sample_kernel(P, V, COP, t_rel, dt, out):
     # body orientation: yaw only
     c = math.cos(pos[11])
     sn = math.sin(pos[11])
-    _rz(c, sn, out, 6)
+    _rzy(c, sn, 1.0, 0.0, out, 6)
     out[15] = 0.0
     out[16] = 0.0
     out[17] = vel[11]
@@ -309,19 +309,6 @@ def _rzy(cy, sy, cp, sp, out, o):
     out[o + 6] = -sp
     out[o + 7] = 0.0
     out[o + 8] = cp
-
-
-@njit(cache=True)
-def _rz(c, s, out, o):
-    out[o + 0] = c
-    out[o + 1] = -s
-    out[o + 2] = 0.0
-    out[o + 3] = s
-    out[o + 4] = c
-    out[o + 5] = 0.0
-    out[o + 6] = 0.0
-    out[o + 7] = 0.0
-    out[o + 8] = 1.0
 
 
 class IdealMotion:

@@ -18,8 +18,6 @@ All positions are in W (metres), times in seconds, yaw in radians.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 
@@ -112,11 +110,13 @@ def _rise_and_fall(t, t_liftoff_s, duration, apex_share, start, apex, end):
 
 def max_swing_pitch_rad(swing_height_m: float, toe_m: float, heel_m: float) -> tuple[float, float]:
     """(lo, hi) pitch range [rad] for which no sole corner goes below the lift-off /
-    touch-down height when the pitch follows the height profile: toe down by θ lowers the
-    toe tip (``toe_m`` ahead of the sole origin) by toe_m sin θ, toe up lowers the heel
-    (``heel_m`` behind it) by heel_m sin(−θ), both at most the height gained."""
-    return (-math.asin(min(1.0, swing_height_m / heel_m)),
-            math.asin(min(1.0, swing_height_m / toe_m)))
+    touch-down height when the pitch follows the height profile. Both are the apex values
+    times the same w(t) in [0, 1], the height at least ``swing_height_m * w``; toe down by
+    θ w lowers the toe tip (``toe_m`` ahead of the sole origin) by toe_m sin(θ w) <=
+    toe_m θ w, so θ <= swing_height_m / toe_m keeps it above the ground at every w (the
+    apex-only bound asin(h / toe_m) is slightly larger and lets the toe dip below the
+    ground just after lift-off); toe up likewise for the heel (``heel_m`` behind it)."""
+    return -swing_height_m / heel_m, swing_height_m / toe_m
 
 
 def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
