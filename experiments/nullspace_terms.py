@@ -22,7 +22,7 @@ avoidance (swing-foot offset off). Reported per run:
   (median, 99th percentile, ms).
 
     python experiments/nullspace_terms.py --report nullspace_terms.json
-    python experiments/nullspace_terms.py --turn 90 --steps 6
+    python experiments/nullspace_terms.py --turn 90 --steps 10
     python experiments/nullspace_terms.py --test          # 4 steps, fast
 """
 

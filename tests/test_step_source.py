@@ -45,7 +45,7 @@ PATTERNS = [
     ss.walk_straight(6, 0.38, half_first_step=False),
     ss.walk_straight(5, -0.2),
     ss.turn(math.pi / 2),
-    ss.turn(-math.pi, n_steps=11),
+    ss.turn(-math.pi, n_steps=21),  # odd: the last step in place
     ss.side_step(3, 0.1, "left"),
     ss.side_step(2, 0.2, "right"),
 ]
@@ -103,7 +103,7 @@ def test_turn_rotates_the_feet_about_their_centre(angle):
     p = ss.turn(angle)
     feet = _check_pattern(p)
     n = len(p.steps)
-    assert n == max(2, 1 + math.ceil(abs(angle) / lp.MAX_STEP_YAW_RAD - 1e-12))
+    assert n == 2 * max(1, math.ceil(abs(angle) / lp.MAX_STEP_YAW_RAD - 1e-12))
     for f in feet.values():
         assert f.yaw_rad == pytest.approx(angle)
     centre = 0.5 * (feet["right"].xy + feet["left"].xy)
@@ -111,6 +111,24 @@ def test_turn_rotates_the_feet_about_their_centre(angle):
     for st in p.steps:  # every foothold on the circle of radius width / 2
         assert np.linalg.norm(st.xy) == pytest.approx(0.10)
     assert p.steps[0].foot == ("left" if angle > 0 else "right")
+
+
+@pytest.mark.parametrize("angle, n", [(math.pi / 2, None), (-math.pi / 2, 20),
+                                      (math.pi, 21), (math.radians(15), None)])
+def test_turn_never_turns_the_toes_toward_each_other(angle, n):
+    """After every step the foot on the turning side is yawed at least as far as the other
+    (toes apart or parallel), by at most MAX_STEP_YAW_RAD."""
+    p = ss.turn(angle, n)
+    feet = {"right": p.initial_right, "left": p.initial_left}
+    opening = "left" if angle > 0 else "right"
+    sign = 1.0 if angle > 0 else -1.0
+    for st in p.steps:
+        feet[st.foot] = st
+        other = feet["right" if opening == "left" else "left"]
+        spread = sign * (feet[opening].yaw_rad - other.yaw_rad)
+        assert -1e-12 <= spread <= lp.MAX_STEP_YAW_RAD + 1e-12
+    assert feet["right"].yaw_rad == pytest.approx(angle)
+    assert feet["left"].yaw_rad == pytest.approx(angle)
 
 
 def test_side_step_moves_the_body_sideways():
@@ -145,7 +163,9 @@ def test_pattern_fields_pass_through():
     lambda: ss.walk_in_place(3, step_time_s=0.0),
     lambda: ss.walk_in_place(3, first_foot="middle"),
     lambda: ss.turn(math.pi, n_steps=4),  # 60 deg per step
-    lambda: ss.turn(math.pi / 2, step_width_m=0.18),  # 18 deg per step: toes overlap
+    lambda: ss.turn(math.pi / 2, step_width_m=0.12),  # 18 deg per pair: heels overlap
+    lambda: ss.turn(math.pi / 2, n_steps=8),  # 22.5 deg per pair
+    lambda: ss.turn(math.pi / 2, first_foot="right"),  # would close first: toes in
     lambda: ss.turn(float("nan")),
     lambda: ss.side_step(2, 0.3),  # width 0.48 > 0.40
     lambda: ss.side_step(2, -0.1),

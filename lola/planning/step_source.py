@@ -254,37 +254,44 @@ def turn(
 ) -> WalkingParameters:
     """Turn on the spot by ``total_angle_rad`` (positive: counter-clockwise, to the left).
 
-    The feet rotate about the centre of the initial feet: step k places its foot at
-    heading ``yaw0 + min(k + 1, n - 1) * total / (n - 1)``, step_width_m / 2 to its side,
-    so every step changes the relative foot yaw by total / (n - 1) and the last step
-    closes the feet at the final heading. n_steps None: the fewest steps (>= 2) with at
-    most max_yaw_per_step_rad per step. first_foot None: the foot on the turning side
-    (it opens; the other closing first would turn its toes into the stance foot).
-    The default width of 0.20 m keeps the outlines apart at 20 deg per step (at 0.18 m
-    they overlap beyond about 14 deg).
+    The feet rotate about the centre of the initial feet, in pairs of steps: the foot on
+    the turning side opens (its toes turn away from the stance foot) by
+    ``theta = total / (n_steps // 2)``, then the other foot closes to the same heading,
+    each step_width_m / 2 to its side of the centre. The feet are thus never pigeon-toed:
+    toes turned toward each other bring the knees together (the IK replay of a 90 deg
+    turn in 8 steps that alternated toes-out and toes-in by 12.9 deg each left 1.1 mm
+    between the thighs; this pattern keeps about 30 mm). An odd ``n_steps`` ends with the
+    opening foot stepping in place at the final heading. n_steps None: the fewest pairs
+    with theta at most max_yaw_per_step_rad. first_foot must be the turning-side foot
+    (None: that foot); any foot when the angle is 0.
     """
     if not math.isfinite(total_angle_rad):
         raise ValueError("total_angle_rad must be finite")
     if not (math.isfinite(max_yaw_per_step_rad) and max_yaw_per_step_rad > 0.0):
         raise ValueError("max_yaw_per_step_rad must be > 0")
     if n_steps is None:
-        n = max(2, 1 + math.ceil(abs(total_angle_rad) / max_yaw_per_step_rad - 1e-12))
+        n = 2 * max(1, math.ceil(abs(total_angle_rad) / max_yaw_per_step_rad - 1e-12))
     else:
         n = _check_count(n_steps, 2)
     T = _check_time(step_time_s)
-    delta = total_angle_rad / (n - 1)
-    if abs(delta) > max_yaw_per_step_rad + LIMIT_TOL:
-        raise ValueError(f"turn: {math.degrees(delta):.1f} deg per step exceeds "
-                         f"{math.degrees(max_yaw_per_step_rad):.1f} deg; use more steps")
+    theta = total_angle_rad / (n // 2)
+    if abs(theta) > max_yaw_per_step_rad + LIMIT_TOL:
+        raise ValueError(f"turn: {math.degrees(theta):.1f} deg per pair of steps exceeds "
+                         f"{math.degrees(max_yaw_per_step_rad):.1f} deg; use more steps "
+                         f"(at least {2 * math.ceil(abs(total_angle_rad) / max_yaw_per_step_rad - 1e-12)})")
+    opening = "left" if total_angle_rad >= 0.0 else "right"
     if first_foot is None:
-        first_foot = "left" if total_angle_rad >= 0.0 else "right"
+        first_foot = opening
     foot = _check_side(first_foot)
+    if total_angle_rad != 0.0 and foot != opening:
+        raise ValueError(f"turn: the first foot must be the {opening} foot (it opens); the "
+                         f"{foot} foot first would turn its toes toward the stance foot")
     right, left = _feet(initial_right, initial_left)
     centre, yaw0 = _frame(right, left)
     z = {"right": right.z_m, "left": left.z_m}
     steps = []
     for k in range(n):
-        heading = yaw0 + min(k + 1, n - 1) * delta
+        heading = yaw0 + min(k // 2 + 1, n // 2) * theta
         steps.append(_place(foot, centre, heading, 0.0, step_width_m, z[foot], T))
         foot = other_side(foot)
     return _finish(right, left, steps, pattern)
