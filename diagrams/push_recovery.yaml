@@ -13,20 +13,19 @@ walk:
   com_height_m: 0.9
   swing_height_m: 0.05
   # flat swing feet: walking in place does not need walk.yaml's toe-down pitch (8 deg
-  # there); with it this run also recovers (0.137 rad, clearance 17.4 mm), but the first
-  # modified step (0.095 m) no longer reaches the box's boundary and three feet touch
-  # down early before and after the push
+  # there)
   swing_pitch_deg: 0.0
 push:
-  # Large enough that --adaptation off falls (it survives 22 N s); with the box, projected,
-  # penalty and exact recover 23 N s and fall at 24 N s (measured 2026-12-16).
+  # Large enough that --adaptation off falls (it survives 22 N s); see README, "Status".
   impulse_Ns: 23.0
   duration_s: 0.1
   time_s: 5.0
   direction_deg: 0.0
 obstacles:
+  # its front face 0.25 m ahead of the feet's centre: it limits the first modified step
+  # (left) to 0.06 m of the 0.072 m it asks for at 23 N s
   - name: box
-    center_m: [0.33, 0.12, 0.10]
+    center_m: [0.29, 0.12, 0.10]
     size_m: [0.08, 0.20, 0.20]
     yaw_deg: 0.0
 robust:
@@ -39,7 +38,7 @@ robust:
     # IMU noise (--imu-noise 0.002) it fell with 3 of 5 noise seeds (x only: none). With y
     # on and a 2 cm dead band on y (delta_L_dead_band_m: [0.0, 0.02]) all 5 seeds recover
     # and 32 N s sideways too, but a 25 N s forward push falls (x only: 26 recovers).
-    # See README, "Lateral modification".
+    # Measured on the softer joints of session 7: docs/history.md, "Lateral modification".
     delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:

@@ -303,7 +303,8 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
         scenario.local_control, ideal.initial_plan, q0))
     push = builder.AddNamedSystem("push", Push(plant, BASE_BODY, scenario.push))
     monitor = builder.AddNamedSystem("monitor", Monitor(
-        plant, period_s=scenario.monitor_period_s, fall=scenario.fall))
+        plant, period_s=scenario.monitor_period_s, fall=scenario.fall,
+        control_period_s=1.0 / scenario.local_control.rate_hz))
 
     builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
     builder.Connect(plant.get_contact_results_output_port(),
@@ -322,6 +323,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     builder.Connect(enc.GetOutputPort("position_rad"), local.GetInputPort("joint_position"))
     desired_port = plant.get_desired_state_input_port(lola)
     builder.Connect(local.GetOutputPort("desired_state"), desired_port)
+    builder.Connect(local.GetOutputPort("desired_state"), monitor.GetInputPort("desired_state"))
     builder.Connect(push.get_output_port(0), plant.get_applied_spatial_force_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), monitor.GetInputPort("ideal_motion"))

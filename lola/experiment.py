@@ -123,6 +123,7 @@ def walk_report(walk: WalkDiagram, sim: dict) -> dict:
         "wall_time_s": sim["wall_s"],
         "timing_us": TIMING.summary(),
         "leg_distance": leg_distance_summary(walk),
+        "joint_tracking": joint_tracking_summary(walk),
         "landed": landed,
         "max_landing_error_m": max((s["error_m"] for s in landed), default=None),
     }
@@ -172,6 +173,26 @@ def leg_distance_summary(walk) -> dict:
             "standing_min_m": low(~walking),
             "per_step_swing_min_m": [low(swing & (step == k))
                                      for k in range(len(motion.step_end_times_s))]}
+
+
+def joint_tracking_summary(walk) -> dict:
+    """How closely the joints followed their commands (monitor): the largest and the RMS
+    error over all joints, until a fall (a falling robot's joints are pushed off their
+    commands by the impact), and the joint and time of the largest."""
+    from lola.robot.parameters import JOINT_NAMES
+
+    m = walk.monitor
+    e = np.asarray(m.joint_tracking_error_rad)
+    t = np.asarray(m.t)[: len(e)]
+    if m.fall_time_s is not None:
+        e = e[t < m.fall_time_s]
+        t = t[: len(e)]
+    if not len(e):
+        return {}
+    k, j = np.unravel_index(int(np.argmax(e)), e.shape)
+    return {"max_rad": float(e[k, j]), "max_joint": JOINT_NAMES[j], "max_time_s": float(t[k]),
+            "rms_rad": float(np.sqrt(np.mean(e ** 2))),
+            "max_per_joint_rad": {n: float(v) for n, v in zip(JOINT_NAMES, e.max(axis=0))}}
 
 
 def _min_or_none(values) -> float | None:

@@ -57,22 +57,26 @@ SMALL_LINK_MASSES_KG = {
 
 #: Joint controller data per joint type: (kp [N m/rad], rotor inertia [kg m^2],
 #: gear ratio). Reflected inertia = rotor * ratio^2. Estimates for LOLA's
-#: harmonic-drive and roller-screw joints.
+#: harmonic-drive and roller-screw joints. The stiffnesses make the joints track as
+#: LOLA's do (under 2 mrad, LOLA.md): over the 0.30 m walk every joint stays within
+#: 1.7 mrad of its command (hip adduction 1.7, the loaded stance knee 1.5; the walk
+#: report's ``joint_tracking``). With a third of these (session 9 and before) the
+#: stance knees lagged by up to 6 mrad.
 ACTUATOR_DATA = {
-    "pelvis_rotation": (8000.0, 3.0e-5, 100.0),
-    "pelvis_adduction": (15000.0, 4.0e-5, 100.0),
-    "hip_rotation": (8000.0, 3.0e-5, 100.0),
-    "hip_adduction": (15000.0, 4.0e-5, 100.0),
-    "hip_flexion": (20000.0, 4.0e-5, 100.0),
-    "knee_flexion": (20000.0, 4.0e-5, 100.0),
-    "ankle_adduction": (15000.0, 3.0e-5, 100.0),
-    "ankle_flexion": (20000.0, 4.0e-5, 100.0),
-    "toe_flexion": (15000.0, 2.0e-6, 100.0),
-    "shoulder_flexion": (1500.0, 1.0e-5, 100.0),
-    "shoulder_adduction": (1500.0, 1.0e-5, 100.0),
-    "elbow_flexion": (800.0, 5.0e-6, 100.0),
-    "head_pan": (300.0, 2.0e-6, 100.0),
-    "head_tilt": (300.0, 2.0e-6, 100.0),
+    "pelvis_rotation": (24000.0, 3.0e-5, 100.0),
+    "pelvis_adduction": (45000.0, 4.0e-5, 100.0),
+    "hip_rotation": (24000.0, 3.0e-5, 100.0),
+    "hip_adduction": (45000.0, 4.0e-5, 100.0),
+    "hip_flexion": (60000.0, 4.0e-5, 100.0),
+    "knee_flexion": (80000.0, 4.0e-5, 100.0),
+    "ankle_adduction": (45000.0, 3.0e-5, 100.0),
+    "ankle_flexion": (60000.0, 4.0e-5, 100.0),
+    "toe_flexion": (45000.0, 2.0e-6, 100.0),
+    "shoulder_flexion": (4500.0, 1.0e-5, 100.0),
+    "shoulder_adduction": (4500.0, 1.0e-5, 100.0),
+    "elbow_flexion": (2400.0, 5.0e-6, 100.0),
+    "head_pan": (900.0, 2.0e-6, 100.0),
+    "head_tilt": (900.0, 2.0e-6, 100.0),
 }
 #: Damping ratio of the joint PD loops. The inertia each loop is damped for is
 #: the reflected inertia plus the rigid distal subtree's inertia about the

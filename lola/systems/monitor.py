@@ -68,15 +68,20 @@ class FallCriteria:
 
 
 class Monitor(LeafSystem):
-    """Periodically records the true base pose, CoM, sole poses, sensor wrenches and the
-    measured CoP; detects falls.
+    """Periodically records the true base pose, CoM, sole poses, sensor wrenches, the
+    measured CoP and the joints' tracking errors; detects falls.
 
     Inputs: ``plant_state`` (poses are evaluated on the monitor's own context of the
-    plant), ``right_wrench``, ``left_wrench``, ``ideal_motion``, ``footstep_modification``.
+    plant), ``right_wrench``, ``left_wrench``, ``ideal_motion``, ``footstep_modification``,
+    ``desired_state`` (optional: the joint commands [q_d, v_d] (48), in JOINT_NAMES order).
+
+    control_period_s: the period of the joint commands. The plant's state at a record
+    time followed the command of one control period earlier, ``q_d - v_d dt`` (the IK
+    integrates ``q_d`` with ``v_d``): the tracking error is that minus the true q.
     """
 
     def __init__(self, plant: MultibodyPlant, period_s: float = 0.005,
-                 fall: FallCriteria | None = None):
+                 fall: FallCriteria | None = None, control_period_s: float = 0.001):
         super().__init__()
         self._plant = plant
         self._plant_context = plant.CreateDefaultContext()
@@ -94,6 +99,9 @@ class Monitor(LeafSystem):
                                                         AbstractValue.Make(object()))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
+        from lola.robot.parameters import NUM_JOINTS
+        self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * NUM_JOINTS)
+        self._control_period_s = float(control_period_s)
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._Record)
         from lola.control.inverse_kinematics import VelocityIK
         from lola.robot.parameters import JOINT_NAMES
@@ -120,6 +128,8 @@ class Monitor(LeafSystem):
         self.joint_limit_margin_rad = []
         self.leg_distance_m = []
         self.vertical_angular_momentum = []
+        #: per record: |q_d - v_d dt - q| of each joint (24,) [rad]
+        self.joint_tracking_error_rad = []
         self.fall_time_s: float | None = None
         # The commanded motion w_ad(t) (ideal plan plus modification) at the record times.
         self.com_ideal = []
@@ -149,6 +159,11 @@ class Monitor(LeafSystem):
         margins = joint_limit_margins_rad(q[self._q_joint_index])
         self.joint_limit_margin_rad.append(float(np.min(margins[self._leg_and_pelvis])))
         self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances_at(q)[0])))
+        if self._desired_port.HasValue(context):
+            d = self._desired_port.Eval(context)
+            n = d.size // 2
+            q_cmd = d[:n] - self._control_period_s * d[n:]
+            self.joint_tracking_error_rad.append(np.abs(q_cmd - q[self._q_joint_index]))
         L = self._plant.CalcSpatialMomentumInWorldAboutPoint(self._plant_context, p_com)
         self.vertical_angular_momentum.append(float(L.rotational()[2]))
         X_WS, wrenches = {}, {}
