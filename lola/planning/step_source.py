@@ -260,7 +260,7 @@ def turn(
     each step_width_m / 2 to its side of the centre. The feet are thus never pigeon-toed:
     toes turned toward each other bring the knees together (the IK replay of a 90 deg
     turn in 8 steps that alternated toes-out and toes-in by 12.9 deg each left 1.1 mm
-    between the thighs; this pattern keeps about 30 mm). An odd ``n_steps`` ends with the
+    between a thigh or shank and the other leg; this pattern keeps about 30 mm). An odd ``n_steps`` ends with the
     opening foot stepping in place at the final heading. n_steps None: the fewest pairs
     with theta at most max_yaw_per_step_rad. first_foot must be the turning-side foot
     (None: that foot); any foot when the angle is 0.
