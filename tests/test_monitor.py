@@ -20,3 +20,32 @@ def test_support_margin_matches_convex_polygon():
         p = rng.uniform(-0.4, 0.4, 2)
         hull = ConvexPolygon(pts)
         assert abs(support_margin(pts, p) - float(np.min(hull.b - hull.A @ p))) < 1e-12
+
+
+def test_tracking_error_is_the_previous_command_minus_the_true_joints(plant):
+    """The monitor records |q_d - v_d dt - q| per joint: the plant's state at a record time
+    followed the command of one control period before."""
+    from pydrake.systems.analysis import Simulator
+
+    from lola.robot.model import standing_configuration
+    from lola.robot.parameters import JOINT_NAMES
+    from lola.systems.monitor import Monitor
+
+    dt = 0.002
+    monitor = Monitor(plant, period_s=0.005, control_period_s=dt)
+    q = standing_configuration(plant)
+    x = np.concatenate([q, np.zeros(plant.num_velocities())])
+    idx = np.array([plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
+    rng = np.random.default_rng(3)
+    q_d = q[idx] + rng.uniform(-0.01, 0.01, idx.size)
+    v_d = rng.uniform(-1.0, 1.0, idx.size)
+    ctx = monitor.CreateDefaultContext()
+    monitor.GetInputPort("plant_state").FixValue(ctx, x)
+    for side in ("right", "left"):
+        monitor.GetInputPort(f"{side}_wrench").FixValue(ctx, np.zeros(6))
+    monitor.GetInputPort("desired_state").FixValue(ctx, np.concatenate([q_d, v_d]))
+    sim = Simulator(monitor, ctx)
+    sim.AdvanceTo(0.012)
+    e = np.asarray(monitor.joint_tracking_error_rad)
+    assert e.shape == (3, idx.size)  # t = 0, 0.005, 0.010
+    np.testing.assert_allclose(e, np.tile(np.abs(q_d - dt * v_d - q[idx]), (3, 1)), atol=1e-15)
