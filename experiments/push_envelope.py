@@ -38,8 +38,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.experiment import write_json  # noqa: E402
-
-GRAVITY_M_PER_S2 = 9.81
+from lola.planning.three_mass import GRAVITY_M_PER_S2  # noqa: E402
 
 
 def lipm_step_gain(push_time_s: float, touchdowns_s, delta_L_max_m: float,
@@ -128,6 +127,33 @@ def scan(cases, impulses, args) -> list[dict]:
     return results
 
 
+def _middle(r: dict) -> float:
+    """The envelope's estimate: between the last recovered and the first fallen impulse."""
+    if math.isinf(r["failed_Ns"]):
+        return r["recovered_Ns"]
+    return 0.5 * (r["recovered_Ns"] + r["failed_Ns"])
+
+
+def add_ratios(results: list[dict], facts: dict) -> None:
+    """Set ``ratio_to_off`` (envelope midpoint over ``off``'s at the same direction and
+    push time) and, for sagittal pushes of adapting modes, ``lipm_bound_ratio`` (with the
+    ankle reach implied by ``off``'s midpoint, xi_0 = I / (m omega)) on each result."""
+    off = {(r["direction_deg"], r["push_time_s"]): _middle(r)
+           for r in results if r["mode"] == "off"}
+    omega = math.sqrt(GRAVITY_M_PER_S2 / facts["com_height_m"])
+    for r in results:
+        ref = off.get((r["direction_deg"], r["push_time_s"]), 0.0)
+        ratio = bound = None
+        if ref > 0.0:
+            ratio = _middle(r) / ref
+            if r["mode"] != "off" and r["direction_deg"] % 180.0 == 0.0:
+                bound = lipm_step_gain(r["push_time_s"], facts["touchdowns_s"],
+                                       facts["delta_L_x_max_m"],
+                                       ref / facts["mass_kg"] / omega, facts["com_height_m"],
+                                       push_duration_s=facts["push_duration_s"])
+        r["ratio_to_off"], r["lipm_bound_ratio"] = ratio, bound
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -160,27 +186,11 @@ def main(argv=None) -> int:
     else:
         with ThreadPoolExecutor(max_workers=args.jobs) as pool:
             results = list(pool.map(lambda c: bisect(*c, args), cases))
-    def middle(r):  # the envelope's estimate: between last recovered and first fallen
-        return r["recovered_Ns"] if math.isinf(r["failed_Ns"]) else \
-            0.5 * (r["recovered_Ns"] + r["failed_Ns"])
-
-    off = {(r["direction_deg"], r["push_time_s"]): middle(r)
-           for r in results if r["mode"] == "off"}
+    add_ratios(results, facts)
     print(f"{'push [s]':>8} {'mode':<14} {'direction':>9} {'recovered [N s]':>16} "
           f"{'fails at [N s]':>15} {'x off':>6} {'LIPM bound':>10}")
     for r in results:
-        key = (r["direction_deg"], r["push_time_s"])
-        ratio = bound = None
-        if key in off and off[key] > 0.0:
-            ratio = middle(r) / off[key]
-            if r["mode"] != "off" and r["direction_deg"] % 180.0 == 0.0:
-                # ankle reach implied by off's envelope midpoint: xi_0 = I / (m omega)
-                omega = math.sqrt(GRAVITY_M_PER_S2 / facts["com_height_m"])
-                reach = off[key] / facts["mass_kg"] / omega
-                bound = lipm_step_gain(r["push_time_s"], facts["touchdowns_s"],
-                                       facts["delta_L_x_max_m"], reach, facts["com_height_m"],
-                                       push_duration_s=facts["push_duration_s"])
-        r["ratio_to_off"], r["lipm_bound_ratio"] = ratio, bound
+        ratio, bound = r["ratio_to_off"], r["lipm_bound_ratio"]
         print(f"{r['push_time_s']:>8.2f} {r['mode']:<14} {r['direction_deg']:>9.0f} "
               f"{r['recovered_Ns']:>16.1f} {r['failed_Ns']:>15.1f} "
               f"{'' if ratio is None else f'{ratio:.2f}':>6} "

@@ -17,6 +17,7 @@ from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 
 from lola.diagram import Scenario, WalkDiagram, build_walk_diagram
+from lola.robot.parameters import JOINT_NAMES
 from lola.systems.timing import TIMING
 
 _log = logging.getLogger(__name__)
@@ -179,8 +180,6 @@ def joint_tracking_summary(walk) -> dict:
     """How closely the joints followed their commands (monitor): the largest and the RMS
     error over all joints, until a fall (a falling robot's joints are pushed off their
     commands by the impact), and the joint and time of the largest."""
-    from lola.robot.parameters import JOINT_NAMES
-
     m = walk.monitor
     e = np.asarray(m.joint_tracking_error_rad)
     t = np.asarray(m.t)[: len(e)]

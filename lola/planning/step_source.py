@@ -269,16 +269,14 @@ def turn(
         raise ValueError("total_angle_rad must be finite")
     if not (math.isfinite(max_yaw_per_step_rad) and max_yaw_per_step_rad > 0.0):
         raise ValueError("max_yaw_per_step_rad must be > 0")
-    if n_steps is None:
-        n = 2 * max(1, math.ceil(abs(total_angle_rad) / max_yaw_per_step_rad - 1e-12))
-    else:
-        n = _check_count(n_steps, 2)
+    fewest = 2 * max(1, math.ceil(abs(total_angle_rad) / max_yaw_per_step_rad - 1e-12))
+    n = fewest if n_steps is None else _check_count(n_steps, 2)
     T = _check_time(step_time_s)
     theta = total_angle_rad / (n // 2)
     if abs(theta) > max_yaw_per_step_rad + LIMIT_TOL:
         raise ValueError(f"turn: {math.degrees(theta):.1f} deg per pair of steps exceeds "
-                         f"{math.degrees(max_yaw_per_step_rad):.1f} deg; use more steps "
-                         f"(at least {2 * math.ceil(abs(total_angle_rad) / max_yaw_per_step_rad - 1e-12)})")
+                         f"{math.degrees(max_yaw_per_step_rad):.1f} deg; use at least "
+                         f"{fewest} steps")
     opening = "left" if total_angle_rad >= 0.0 else "right"
     if first_foot is None:
         first_foot = opening

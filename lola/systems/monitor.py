@@ -18,7 +18,8 @@ from lola.control.nullspace import joint_limit_margins_rad
 from lola.rotations import matrix_to_rpy
 from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
-from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M
+from lola.robot.parameters import (BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M, JOINT_NAMES,
+                                   NUM_JOINTS)
 
 
 @njit(cache=True)
@@ -99,12 +100,10 @@ class Monitor(LeafSystem):
                                                         AbstractValue.Make(object()))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
-        from lola.robot.parameters import NUM_JOINTS
         self._desired_port = self.DeclareVectorInputPort("desired_state", 2 * NUM_JOINTS)
         self._control_period_s = float(control_period_s)
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._Record)
         from lola.control.inverse_kinematics import VelocityIK
-        from lola.robot.parameters import JOINT_NAMES
         # A kinematic evaluator (not a controller) for leg-to-leg SSV distances.
         self._kinematics = VelocityIK()
         self._q_joint_index = np.array(
