@@ -15,12 +15,16 @@ from numba import njit
 
 from lola.geometry.ground import (
     InvalidArea,
+    _box,
     _edges_Ab,
+    _hull_ccw,
     _invalid_area_args,
     _invalid_area_kernel,
     _invalid_area_result,
     _log_unshadowed,
-    _obstacles_only,
+    _not_contained,
+    _obstacles_kernel,
+    _transform,
 )
 from lola.geometry.polygon import ConvexPolygon
 from lola.geometry.safe_regions import (
@@ -47,8 +51,9 @@ class SafeRegions:
     the ideal one); what the real-time adaptation uses.
     compute_time_us, compute_cpu_time_us: wall and CPU time of invalid area plus Algorithm 1.
     ``regions`` (ConvexPolygon tuple) and ``invalid`` (the InvalidArea: search area,
-    kinematic pieces, obstacles, enlarged) are built from the kernel's arrays on first
-    access (for plots, the overlay and the exact mode), not in the timed computation.
+    kinematic pieces, obstacles, enlarged; recomputed from the same inputs) are built on
+    first access (for plots, the overlay and the exact mode), not in the timed
+    computation.
     """
 
     step_index: int
@@ -58,8 +63,7 @@ class SafeRegions:
     stance_yaw_rad: float
     foot_yaw_rad: float
     packed: PackedRegions | None
-    #: the kernel's invalid-area outputs and (cx, cy, foot yaw, reachable (A, b)), for
-    #: :attr:`invalid`
+    #: the invalid-area kernel's arguments and (cx, cy, foot yaw), for :attr:`invalid`
     _invalid_source: tuple = field(repr=False, compare=False)
     compute_time_us: float
     compute_cpu_time_us: float = 0.0
@@ -72,8 +76,8 @@ class SafeRegions:
     @cached_property
     def invalid(self) -> InvalidArea:
         """The invalid area the regions avoid."""
-        out, cx, cy, fyaw, reachable_Ab = self._invalid_source
-        return _invalid_area_result(out, cx, cy, fyaw, reachable_Ab=reachable_Ab, log=False)
+        args, cx, cy, fyaw = self._invalid_source
+        return _invalid_area_result(_invalid_area_kernel(*args), cx, cy, fyaw, log=False)
 
     def __copy__(self):
         return self
@@ -106,19 +110,75 @@ def safe_regions_packed(ia: InvalidArea, x_id, seed_spacing_m: float = 0.02,
 @njit(cache=True)
 def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h,
                           n_circle, foot, foot_yaw, first, has_first, spacing, refine):
-    """invalid_area and safe_regions_packed in one kernel (one call from Python): the
-    outputs of ``_invalid_area_kernel``, the reachable polygon's normals and offsets, and
-    those of ``_regions_all`` on the reachable polygon and the enlarged obstacles."""
-    reach, search, V, A, b, raw, ints, n_kin = _invalid_area_kernel(
-        local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h, n_circle, foot,
-        foot_yaw)
+    """``safe_regions_packed(invalid_area(...), first)`` in one kernel, without the parts
+    of the invalid area that Algorithm 1 on the reachable polygon does not need (the
+    kinematic pieces, the raw polygons, the packing): the reachable polygon, the kept
+    foot-enlarged obstacles (as in ``_invalid_area_kernel``) without those contained in
+    another (as ``InvalidArea.packed_obstacles``), then ``_regions_all``. Returns those
+    outputs (data, counts, props, status, n_grid) and the number of kept large obstacles
+    whose shadow was left out."""
+    c = math.cos(yaw)
+    s = math.sin(yaw)
+    reach = _transform(local, c, s, mirror, cx, cy)
+    search = _box(reach, margin) if search_in.shape[0] == 0 else search_in
+    fc = math.cos(foot_yaw)
+    fs = math.sin(foot_yaw)
+    neg = np.empty_like(foot)
+    for i in range(foot.shape[0]):
+        neg[i, 0] = -(fc * foot[i, 0] - fs * foot[i, 1])
+        neg[i, 1] = -(fs * foot[i, 0] + fc * foot[i, 1])
+    neg_foot = np.empty((foot.shape[0] + 1, 2))
+    nf = _hull_ccw(neg, foot.shape[0], neg_foot)
+    neg_foot = neg_foot[:nf]
+    _, _, enl, enl_n, keep, status, _, _, _ = _obstacles_kernel(
+        P, radii, group, h, n_circle, cx, cy, search, neg_foot, reach)
+    K = 0
+    N = 3
+    n_unshadowed = 0
+    for o in range(keep.shape[0]):
+        if keep[o]:
+            K += 1
+            N = max(N, enl_n[o])
+            if status[o] != 0:
+                n_unshadowed += 1
+    V = np.zeros((K, N, 2))
+    A = np.zeros((K, N, 2))
+    b = np.zeros((K, N))
+    n = np.zeros(K, dtype=np.int64)
+    q = 0
+    for o in range(keep.shape[0]):
+        if keep[o]:
+            m = enl_n[o]
+            V[q, :m] = enl[o, :m]
+            n[q] = m
+            for i in range(m):
+                j = i + 1 if i + 1 < m else 0
+                ax = V[q, j, 1] - V[q, i, 1]
+                ay = V[q, i, 0] - V[q, j, 0]
+                L = math.sqrt(ax * ax + ay * ay)
+                A[q, i, 0] = ax / L
+                A[q, i, 1] = ay / L
+                b[q, i] = A[q, i, 0] * V[q, i, 0] + A[q, i, 1] * V[q, i, 1]
+            q += 1
+    if K > 1:
+        inner = _not_contained(V, A, b, n)
+        m = 0
+        for i in range(K):
+            if inner[i]:
+                V[m] = V[i]
+                A[m] = A[i]
+                b[m] = b[i]
+                n[m] = n[i]
+                m += 1
+        V = V[:m]
+        A = A[:m]
+        b = b[:m]
+        n = n[:m]
     rA, rb = _edges_Ab(reach, reach.shape[0])
-    oV, oA, ob, on = _obstacles_only(V, A, b, ints[: V.shape[0]], n_kin, True)
-    data, counts, props, status, n_grid = _regions_all(
-        first, has_first, reach, rA, rb, oV, oA, ob, on, spacing, refine, REFINE_OFFSET_M,
+    data, counts, props, st, n_grid = _regions_all(
+        first, has_first, reach, rA, rb, V, A, b, n, spacing, refine, REFINE_OFFSET_M,
         MIN_REGION_AREA_M2, _FIRST_SEED_TOL_M, _MAX_GRID_SEEDS)
-    return (reach, search, V, A, b, raw, ints, n_kin, rA, rb, data, counts, props, status,
-            n_grid)
+    return data, counts, props, st, n_grid, n_unshadowed
 
 
 def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, stance_xy,
@@ -133,7 +193,7 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
     falls back to grid seeds, logged."""
     t0 = time.perf_counter()
     c0 = time.thread_time()
-    x_id = np.asarray(x_id, dtype=float)
+    x_id = np.array(x_id, dtype=float)
     args, (cx, cy, fyaw) = _invalid_area_args(stance_xy, stance_yaw_rad, foot, foot_yaw_rad,
                                               obstacle_ssvs, **invalid_options)
     if not (isinstance(seed_spacing_m, (int, float)) and math.isfinite(seed_spacing_m)
@@ -144,9 +204,10 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
         bad_first = None
     except ValueError as err:
         first, bad_first = _NO_SEED, str(err)
-    out = _next_foothold_kernel(*args, first, bad_first is None, float(seed_spacing_m), True)
-    _log_unshadowed(out[:8], cx, cy)
-    data, counts, props, status, n_grid = out[10:]
+    data, counts, props, status, n_grid, n_unshadowed = _next_foothold_kernel(
+        *args, first, bad_first is None, float(seed_spacing_m), True)
+    if n_unshadowed:
+        _log_unshadowed(_invalid_area_kernel(*args), cx, cy)
     if status == 2:
         raise ValueError(f"seed_spacing {seed_spacing_m} m gives {n_grid} grid seeds over the "
                          f"search area (limit {_MAX_GRID_SEEDS})")
@@ -161,9 +222,9 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
                      step_index)
     dt_us = (time.perf_counter() - t0) * 1e6
     cpu_us = (time.thread_time() - c0) * 1e6
-    return SafeRegions(step_index, foot, x_id.copy(), np.asarray(stance_xy, float).copy(),
+    return SafeRegions(step_index, foot, x_id, np.array(stance_xy, dtype=float),
                        float(stance_yaw_rad), float(foot_yaw_rad), packed,
-                       (out[:8], cx, cy, fyaw, (out[8], out[9])), dt_us, cpu_us)
+                       (args, cx, cy, fyaw), dt_us, cpu_us)
 
 
 _NO_SEED = np.zeros(2)

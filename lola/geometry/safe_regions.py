@@ -44,7 +44,11 @@ Speed: all loops are numba kernels over packed arrays (polygons as padded vertex
 offset arrays). ``find_convex_regions_packed`` returns the precomputed
 :class:`PackedRegions` directly (also accepts packed invalid polygons, e.g.
 ``InvalidArea.packed()``); lists returned by ``find_convex_regions`` are pre-registered in
-the packing cache of ``closest_point_in_regions``.
+the packing cache of ``closest_point_in_regions``. Inside the kernel the region store has a
+fixed capacity (the kernel reruns with a larger one if it overflows), seeds of a grid row
+are tested against per-row intervals of the regions, the line pairs of the refinement are
+filtered branch-free, and the four refinement candidates of an intersection are tested
+on the few edges through it: all with the same decisions as the plain point tests.
 """
 
 from __future__ import annotations
@@ -324,35 +328,16 @@ def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut):
 
 
 @njit(cache=True)
-def _in_regions(px, py, RA, Rb, Rn, R):
-    """True if p is inside (or on) some region."""
-    return _in_regions_margin(px, py, RA, Rb, Rn, R, 0.0)
-
-
-@njit(cache=True)
-def _grow_store(RV, RA, Rb, Rn, RS, R):
-    """Double the capacity of the region store."""
-    cap = 2 * RV.shape[0]
-    RV2 = np.zeros((cap, RV.shape[1], 2))
-    RA2 = np.zeros((cap, RV.shape[1], 2))
-    Rb2 = np.zeros((cap, RV.shape[1]))
-    Rn2 = np.zeros(cap, dtype=np.int64)
-    RS2 = np.zeros((cap, 3))
-    RV2[:R] = RV[:R]
-    RA2[:R] = RA[:R]
-    Rb2[:R] = Rb[:R]
-    Rn2[:R] = Rn[:R]
-    RS2[:R] = RS[:R]
-    return RV2, RA2, Rb2, Rn2, RS2, cap
-
-
-@njit(cache=True)
-def _in_regions_margin(px, py, RA, Rb, Rn, R, margin):
-    """True if p is inside some region by at least ``margin`` [m]."""
+def _in_regions(px, py, RA, Rb, Rn, RS, R):
+    """True if p is inside (or on) some region (``RS[r, 3:7]``: the region's bounding box
+    (x_lo, y_lo, x_hi, y_hi), a quick reject 1e-9 m wide of round-off)."""
     for r in range(R):
+        if (px < RS[r, 3] - 1e-9 or px > RS[r, 5] + 1e-9 or py < RS[r, 4] - 1e-9
+                or py > RS[r, 6] + 1e-9):
+            continue
         inside = True
         for i in range(Rn[r]):
-            if RA[r, i, 0] * px + RA[r, i, 1] * py - Rb[r, i] > -margin:
+            if RA[r, i, 0] * px + RA[r, i, 1] * py - Rb[r, i] > 0.0:
                 inside = False
                 break
         if inside:
@@ -380,8 +365,8 @@ def _add_cut_lines(cut, line_of, in_set, full, order, n_set):
 def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
               RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut):
     """Algorithm 1, lines 6-14, for one valid, uncovered seed: grow its region and store it
-    at index R (``RS[R] = (area, cx, cy)``) unless degenerate. The region arrays must have
-    room for index R. Returns (new R, grown?)."""
+    at index R (``RS[R] = (area, cx, cy, x_lo, y_lo, x_hi, y_hi)``) unless degenerate. The
+    region arrays must have room for index R. Returns (new R, grown?)."""
     ns = sV.shape[0]
     n = _grow_region(px, py, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut)
     n = _clean_convex(buf, n, clean)
@@ -398,16 +383,85 @@ def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
     RS[R, 0] = area
     RS[R, 1] = cx
     RS[R, 2] = cy
+    RS[R, 3] = np.min(clean[:n, 0])
+    RS[R, 4] = np.min(clean[:n, 1])
+    RS[R, 5] = np.max(clean[:n, 0])
+    RS[R, 6] = np.max(clean[:n, 1])
     return R + 1, True
 
 
 @njit(cache=True)
+def _row_interval(A, b, n, bb, y, x_lo, x_hi, out):
+    """Conservative x-intervals of the convex polygon {A[:n] x <= b[:n]} on the line of
+    height y, for x in [x_lo, x_hi]: every x in [out[0], out[1]] passes the exact test
+    ``A[i, 0] * x + A[i, 1] * y - b[i] <= 0`` for all i, every x outside [out[2], out[3]]
+    fails it for some i (``bb``: the polygon's (.., x_lo, y_lo, x_hi, y_hi) in bb[3:7]).
+    Margins: 1e-9 m + 1e-12 |x| on the edge bounds (|A[i, 0]| >= 1e-3, so the round-off
+    of the bound and of the test stay below them), 1e-10 on the residuals of the nearly
+    horizontal edges, which are evaluated at both ends of the row."""
+    if y < bb[4] - 1e-9 or y > bb[6] + 1e-9:
+        out[0] = np.inf
+        out[1] = -np.inf
+        out[2] = np.inf
+        out[3] = -np.inf
+        return
+    in_lo = -np.inf
+    in_hi = np.inf
+    out_lo = -np.inf
+    out_hi = np.inf
+    for i in range(n):
+        a0 = A[i, 0]
+        if abs(a0) >= 1e-3:
+            bound = (b[i] - A[i, 1] * y) / a0
+            m = 1e-9 + 1e-12 * abs(bound)
+            if a0 > 0.0:
+                in_hi = min(in_hi, bound - m)
+                out_hi = min(out_hi, bound + m)
+            else:
+                in_lo = max(in_lo, bound + m)
+                out_lo = max(out_lo, bound - m)
+        else:
+            r0 = a0 * x_lo + A[i, 1] * y - b[i]
+            r1 = a0 * x_hi + A[i, 1] * y - b[i]
+            if r0 > 1e-10 and r1 > 1e-10:  # fails on the whole row
+                in_lo = np.inf
+                out_lo = np.inf
+                break
+            if not (r0 < -1e-10 and r1 < -1e-10):  # undecided: exact tests on this row
+                in_lo = np.inf
+    out[0] = in_lo
+    out[1] = in_hi
+    out[2] = out_lo
+    out[3] = out_hi
+
+
+@njit(cache=True)
+def _sync_order_lines(OL, p0, order, n_set, LA, Lb, E, full):
+    """Fill OL[p] = (a0, a1, b, E0, E1, E2, E3, full) for the lines order[p], p0 <= p <
+    n_set (see the refinement of _find_regions_kernel). Returns n_set."""
+    for p in range(p0, n_set):
+        li = order[p]
+        OL[p, 0] = LA[li, 0]
+        OL[p, 1] = LA[li, 1]
+        OL[p, 2] = Lb[li]
+        OL[p, 3] = E[li, 0]
+        OL[p, 4] = E[li, 1]
+        OL[p, 5] = E[li, 2]
+        OL[p, 6] = E[li, 3]
+        OL[p, 7] = 1.0 if full[li] else 0.0
+    return n_set
+
+
+@njit(cache=True)
 def _find_regions_kernel(
-    seeds, first_tol, sV, sA, sb, oV, oA, ob, on, refine, refine_offset, min_area
+    seeds, first_tol, sV, sA, sb, oV, oA, ob, on, refine, refine_offset, min_area, cap
 ):
     """Algorithm 1 over ``seeds`` (row 0 checked with tolerance ``first_tol``), then the
-    refinement seeds. Returns the packed regions (V, A, b, n), their (area, cx, cy) and the
-    number of seeds grown."""
+    refinement seeds. Returns the packed regions (V, A, b, n), their (area, cx, cy, bounding
+    box) and the number of seeds grown, or -1 for it if more than ``cap`` regions were
+    needed (then call again with a larger ``cap``: the store is never reallocated inside the
+    loops, because an array variable reassigned in a numba loop costs reference counting
+    in every iteration, measured 70 ns per iteration for four arrays)."""
     ns = sV.shape[0]
     P = on.shape[0]
     # invalid polygons that meet the search area's interior
@@ -415,12 +469,11 @@ def _find_regions_kernel(
     for k in range(P):
         active0[k] = not _separated(oV[k], on[k], sV, ns, _SEP_TOL_M)
     nmax = ns + P + 2
-    cap = 16
     RV = np.zeros((cap, nmax, 2))
     RA = np.zeros((cap, nmax, 2))
     Rb = np.zeros((cap, nmax))
     Rn = np.zeros(cap, dtype=np.int64)
-    RS = np.zeros((cap, 3))
+    RS = np.zeros((cap, 7))
     R = 0
     buf = np.empty((2 * nmax + 8, 2))
     tmp = np.empty((2 * nmax + 8, 2))
@@ -523,16 +576,48 @@ def _find_regions_kernel(
                 order[n_set] = li
                 n_set += 1
 
-    # 1) the seed grid, first seed first
+    # 1) the seed grid, first seed first. The grid seeds come row by row (equal y); per
+    # row and region a conservative x-interval certainly inside (RI[r, 0:2]) and the
+    # complement of one certainly outside (RI[r, 2:4]) decide "inside a found region" for
+    # most seeds, the exact test of _in_regions for the others (same result).
+    RI = np.empty((cap, 4))
+    row_y = np.nan
+    x_span_lo = np.min(seeds[:, 0]) if seeds.shape[0] else 0.0
+    x_span_hi = np.max(seeds[:, 0]) if seeds.shape[0] else 0.0
+    n_row = 0  # regions whose row intervals are up to date
     for s in range(seeds.shape[0]):
         px = seeds[s, 0]
         py = seeds[s, 1]
-        if _in_regions(px, py, RA, Rb, Rn, R):
+        if s == 0 and first_tol > 0.0:  # the user's first seed, not on the grid
+            covered = _in_regions(px, py, RA, Rb, Rn, RS, R)
+        else:
+            if py != row_y:
+                row_y = py
+                n_row = 0
+            for r in range(n_row, R):
+                _row_interval(RA[r], Rb[r], Rn[r], RS[r], py, x_span_lo, x_span_hi, RI[r])
+            n_row = R
+            covered = False
+            for r in range(R):
+                if px < RI[r, 2] or px > RI[r, 3]:
+                    continue
+                if RI[r, 0] <= px <= RI[r, 1]:
+                    covered = True
+                    break
+                inside = True
+                for i in range(Rn[r]):
+                    if RA[r, i, 0] * px + RA[r, i, 1] * py - Rb[r, i] > 0.0:
+                        inside = False
+                        break
+                if inside:
+                    covered = True
+                    break
+        if covered:
             continue
         if not _valid(px, py, sA, sb, ns, oA, ob, on, first_tol if s == 0 else 0.0):
             continue
         if R == cap:
-            RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
+            return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], -1
         R0 = R
         R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on,
                              active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
@@ -552,68 +637,217 @@ def _find_regions_kernel(
     bx_hi = np.max(sV[:, 0]) + 1e-9
     by_lo = np.min(sV[:, 1]) - 1e-9
     by_hi = np.max(sV[:, 1]) + 1e-9
+    # buffers of the candidate tests (see below): regions, search-area and obstacle edges
+    # near an intersection v
+    near_e = np.empty(cap * RA.shape[1] + 1, dtype=np.int64)
+    near_r = np.empty(cap + 1, dtype=np.int64)
+    near_r0 = np.empty(cap + 2, dtype=np.int64)
+    near_s = np.empty(ns, dtype=np.int64)
+    s_norm = np.empty(ns)
+    for i in range(ns):
+        s_norm[i] = math.sqrt(sA[i, 0] * sA[i, 0] + sA[i, 1] * sA[i, 1])
+    near_o = np.empty(P + 1, dtype=np.int64)
+    near_o0 = np.empty(P + 2, dtype=np.int64)
+    near_oe = np.empty(P * oA.shape[1] + 1, dtype=np.int64)
+    o_norm = np.empty((P, oA.shape[1]))
+    for k in range(P):
+        for i in range(on[k]):
+            o_norm[k, i] = math.sqrt(oA[k, i, 0] * oA[k, i, 0] + oA[k, i, 1] * oA[k, i, 1])
+    # the lines of the set in their order, contiguous (OL[p] = (a0, a1, b, E0, E1, E2, E3,
+    # full) of order[p]), for the branch-free pair filter below
+    OL = np.zeros((order.shape[0], 8))
+    _sync_order_lines(OL, 0, order, n_set, LA, Lb, E, full)
+    keep = np.empty(order.shape[0], dtype=np.int64)
     jj = 1
     while jj < n_set:
         lj = order[jj]
         c0 = LA[lj, 0]
         c1 = LA[lj, 1]
+        cb = Lb[lj]
         fj = full[lj]
-        for ii in range(jj):
-            li = order[ii]
-            a0 = LA[li, 0]
-            a1 = LA[li, 1]
-            det = a0 * c1 - a1 * c0
-            if abs(det) < 1e-9:
-                continue
-            if not fj:  # line i must separate the end points of line j's extent
-                s_lo = a0 * E[lj, 0] + a1 * E[lj, 1] - Lb[li]
-                s_hi = a0 * E[lj, 2] + a1 * E[lj, 3] - Lb[li]
-                if (s_lo > 1e-9 and s_hi > 1e-9) or (s_lo < -1e-9 and s_hi < -1e-9):
+        ej0 = E[lj, 0]
+        ej1 = E[lj, 1]
+        ej2 = E[lj, 2]
+        ej3 = E[lj, 3]
+        start = 0
+        while start < jj:
+            # the pairs (ii, jj) whose intersection can be a corner of the uncovered valid
+            # area: not parallel; a line that is not full must be crossed (or touched)
+            # by the other within the extent of its edges
+            nk = 0
+            for ii in range(start, jj):
+                a0 = OL[ii, 0]
+                a1 = OL[ii, 1]
+                det = a0 * c1 - a1 * c0
+                s_lo = a0 * ej0 + a1 * ej1 - OL[ii, 2]
+                s_hi = a0 * ej2 + a1 * ej3 - OL[ii, 2]
+                miss_j = ((s_lo > 1e-9) & (s_hi > 1e-9)) | ((s_lo < -1e-9) & (s_hi < -1e-9))
+                t_lo = c0 * OL[ii, 3] + c1 * OL[ii, 4] - cb
+                t_hi = c0 * OL[ii, 5] + c1 * OL[ii, 6] - cb
+                miss_i = ((t_lo > 1e-9) & (t_hi > 1e-9)) | ((t_lo < -1e-9) & (t_hi < -1e-9))
+                ok = (abs(det) >= 1e-9) & (fj | (not miss_j)) & ((OL[ii, 7] != 0.0) | (not miss_i))
+                keep[nk] = ii
+                nk += np.int64(ok)
+            restart = -1
+            for t in range(nk):
+                ii = keep[t]
+                li = order[ii]
+                a0 = LA[li, 0]
+                a1 = LA[li, 1]
+                inv = 1.0 / (a0 * c1 - a1 * c0)
+                n_before = n_set
+                R_before = R
+                vx = (Lb[li] * c1 - a1 * Lb[lj]) * inv
+                vy = (a0 * Lb[lj] - Lb[li] * c0) * inv
+                if vx < bx_lo or vx > bx_hi or vy < by_lo or vy > by_hi:
+                    continue  # outside the search area's bounding box
+                outside = False
+                for r in range(ns):
+                    if sA[r, 0] * vx + sA[r, 1] * vy - sb[r] > 1e-9:
+                        outside = True  # outside the search area (then not valid either)
+                        break
+                if outside:
                     continue
-            if not full[li]:
-                s_lo = c0 * E[li, 0] + c1 * E[li, 1] - Lb[lj]
-                s_hi = c0 * E[li, 2] + c1 * E[li, 3] - Lb[lj]
-                if (s_lo > 1e-9 and s_hi > 1e-9) or (s_lo < -1e-9 and s_hi < -1e-9):
+                # The four candidates p = v + offset * u (|u| = 1) differ from v by at most
+                # offset |a| in every residual a . x - b. So an edge whose residual at v is
+                # below -2 offset |a| holds at every p, one above +2 offset |a| fails at every
+                # p, and only the edges in between (lines through v, up to round-off) decide:
+                # one pass over regions, search area and obstacles at v collects those, and
+                # each candidate is tested on them with the same expressions as _in_regions /
+                # _valid (same result). v deep inside a region: all four are covered.
+                d2 = 2.0 * refine_offset
+                deep = False
+                n_near_r = 0
+                n_near_e = 0
+                for r in range(R):
+                    if (vx < RS[r, 3] - d2 or vx > RS[r, 5] + d2 or vy < RS[r, 4] - d2
+                            or vy > RS[r, 6] + d2):
+                        continue  # no candidate can be inside, v not deep inside
+                    e0 = n_near_e
+                    possible = True
+                    for i in range(Rn[r]):
+                        res = RA[r, i, 0] * vx + RA[r, i, 1] * vy - Rb[r, i]
+                        if res > d2:
+                            possible = False
+                            break
+                        if res > -d2:
+                            near_e[n_near_e] = i
+                            n_near_e += 1
+                    if not possible:
+                        n_near_e = e0
+                    elif n_near_e == e0:
+                        deep = True
+                        break
+                    else:
+                        near_r[n_near_r] = r
+                        near_r0[n_near_r] = e0
+                        n_near_r += 1
+                        near_r0[n_near_r] = n_near_e
+                if deep:
                     continue
-            inv = 1.0 / det
-            vx = (Lb[li] * c1 - a1 * Lb[lj]) * inv
-            vy = (a0 * Lb[lj] - Lb[li] * c0) * inv
-            if vx < bx_lo or vx > bx_hi or vy < by_lo or vy > by_hi:
-                continue  # outside the search area's bounding box
-            outside = False
-            for r in range(ns):
-                if sA[r, 0] * vx + sA[r, 1] * vy - sb[r] > 1e-9:
-                    outside = True  # outside the search area (then not valid either)
+                # a corner of a valid cell is a (closed) valid point
+                if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
+                    continue
+                n_near_s = 0
+                for i in range(ns):
+                    if sA[i, 0] * vx + sA[i, 1] * vy - sb[i] > -d2 * s_norm[i]:
+                        near_s[n_near_s] = i
+                        n_near_s += 1
+                n_near_o = 0
+                n_near_oe = 0
+                all_invalid = False
+                for k in range(P):
+                    e0 = n_near_oe
+                    possible = True
+                    for i in range(on[k]):
+                        res = oA[k, i, 0] * vx + oA[k, i, 1] * vy - ob[k, i]
+                        if res > d2 * o_norm[k, i]:
+                            possible = False
+                            break
+                        if res > -d2 * o_norm[k, i]:
+                            near_oe[n_near_oe] = i
+                            n_near_oe += 1
+                    if not possible:
+                        n_near_oe = e0
+                    elif n_near_oe == e0:
+                        all_invalid = True
+                        break
+                    else:
+                        near_o[n_near_o] = k
+                        near_o0[n_near_o] = e0
+                        n_near_o += 1
+                        near_o0[n_near_o] = n_near_oe
+                if all_invalid:
+                    continue
+                grown_here = False
+                for quad in range(4):
+                    s1 = 1.0 if (quad & 1) == 0 else -1.0
+                    s2 = 1.0 if (quad & 2) == 0 else -1.0
+                    # quadrant bisector: sum of the signed unit line directions
+                    bx = s1 * -a1 + s2 * -c1
+                    by = s1 * a0 + s2 * c0
+                    L = math.sqrt(bx * bx + by * by)
+                    px = vx + refine_offset * bx / L
+                    py = vy + refine_offset * by / L
+                    if grown_here:  # a region found at this v: the full tests
+                        if _in_regions(px, py, RA, Rb, Rn, RS, R):
+                            continue
+                        if not _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
+                            continue
+                    else:
+                        covered = False
+                        for t in range(n_near_r):
+                            r = near_r[t]
+                            inside = True
+                            for q in range(near_r0[t], near_r0[t + 1]):
+                                i = near_e[q]
+                                if RA[r, i, 0] * px + RA[r, i, 1] * py - Rb[r, i] > 0.0:
+                                    inside = False
+                                    break
+                            if inside:
+                                covered = True
+                                break
+                        if covered:
+                            continue
+                        ok = True
+                        for q in range(n_near_s):
+                            i = near_s[q]
+                            if sA[i, 0] * px + sA[i, 1] * py - sb[i] > 0.0:
+                                ok = False
+                                break
+                        if not ok:
+                            continue
+                        for t in range(n_near_o):
+                            k = near_o[t]
+                            inside = True
+                            for q in range(near_o0[t], near_o0[t + 1]):
+                                i = near_oe[q]
+                                if oA[k, i, 0] * px + oA[k, i, 1] * py - ob[k, i] >= 0.0:
+                                    inside = False
+                                    break
+                            if inside:
+                                ok = False
+                                break
+                        if not ok:
+                            continue
+                    if R == cap:
+                        return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], -1
+                    R0 = R
+                    R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on, active0,
+                                         min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
+                    n_grown += grown
+                    if R > R0:
+                        grown_here = True
+                        n_set = _add_cut_lines(cut, line_of, in_set, full, order, n_set)
+                if R > R_before and n_set > n_before:
+                    # new cut lines: some lines of the set may have become full, which
+                    # changes the filter for the pairs still to come
+                    _sync_order_lines(OL, 0, order, n_set, LA, Lb, E, full)
+                    restart = ii + 1
                     break
-            if outside:
-                continue
-            # all four candidates are covered if v is deep enough inside a found region
-            if _in_regions_margin(vx, vy, RA, Rb, Rn, R, 2.0 * refine_offset):
-                continue
-            # a corner of a valid cell is a (closed) valid point
-            if not _valid(vx, vy, sA, sb, ns, oA, ob, on, 1e-9):
-                continue
-            for quad in range(4):
-                s1 = 1.0 if (quad & 1) == 0 else -1.0
-                s2 = 1.0 if (quad & 2) == 0 else -1.0
-                # quadrant bisector: sum of the signed unit line directions
-                bx = s1 * -a1 + s2 * -c1
-                by = s1 * a0 + s2 * c0
-                L = math.sqrt(bx * bx + by * by)
-                px = vx + refine_offset * bx / L
-                py = vy + refine_offset * by / L
-                if _in_regions(px, py, RA, Rb, Rn, R):
-                    continue
-                if not _valid(px, py, sA, sb, ns, oA, ob, on, 0.0):
-                    continue
-                if R == cap:
-                    RV, RA, Rb, Rn, RS, cap = _grow_store(RV, RA, Rb, Rn, RS, R)
-                R0 = R
-                R, grown = _try_seed(px, py, 0.0, sV, sA, sb, oV, oA, ob, on, active0,
-                                     min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
-                n_grown += grown
-                if R > R0:
-                    n_set = _add_cut_lines(cut, line_of, in_set, full, order, n_set)
+            if restart < 0:
+                break
+            start = restart
         jj += 1
     return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
 
@@ -685,6 +919,18 @@ def _closest_in_packed(data, counts, px, py):
     return bqx, bqy, bi
 
 
+@njit(cache=True)
+def _closest_into(data, counts, px, py, out):
+    """:func:`_closest_in_packed` writing the point into ``out`` (2,); returns the region
+    index, or -2 (``out`` untouched) if p has a NaN/inf."""
+    if not (math.isfinite(px) and math.isfinite(py)):
+        return -2
+    qx, qy, r = _closest_in_packed(data, counts, px, py)
+    out[0] = qx
+    out[1] = qy
+    return r
+
+
 # ===================================================================== public API
 class PackedRegions:
     """Convex regions packed for fast closest-point queries (immutable).
@@ -743,26 +989,18 @@ class PackedRegions:
     def closest_point(self, x) -> tuple[np.ndarray, int]:
         """Closest point [m] to ``x`` (2,) in the union of the regions and its region index
         (``x`` itself and the first region containing it if ``x`` is inside one)."""
-        try:
-            px, py = x.tolist() if isinstance(x, np.ndarray) else x
-            px = float(px)
-            py = float(py)
-        except (TypeError, ValueError):
-            raise ValueError(f"closest_point_in_regions: x must have 2 entries, both numbers, "
-                             f"got {x!r}") from None
-        if not (math.isfinite(px) and math.isfinite(py)):
-            raise ValueError(f"closest_point_in_regions: x contains NaN or inf: {x}")
-        qx, qy, r = (_CLOSEST_ENTRY or _closest_entry())(self.data, self.counts, px, py)
-        return np.array((qx, qy)), r
+        return closest_point_in_regions(self, x)
 
 
 _CLOSEST_ENTRY = None
 
 
 def _closest_entry():
-    """``_closest_in_packed`` for PackedRegions' array types, called without numba's
-    per-call type dispatch (half of the call's overhead; the arrays of a PackedRegions
-    always have these types: C-contiguous read-only float64 (R, N, 5) and int64 (R,))."""
+    """``_closest_into`` for PackedRegions' array types, called without numba's per-call
+    type dispatch (half of the call's overhead; the arrays of a PackedRegions always have
+    these types: C-contiguous read-only float64 (R, N, 5) and int64 (R,), and ``out`` is a
+    fresh float64 (2,)). The entry point converts px, py with ``float()`` and raises
+    TypeError for anything that is not a number."""
     global _CLOSEST_ENTRY
     if _CLOSEST_ENTRY is None:
         data = np.zeros((1, 3, 5))
@@ -770,10 +1008,12 @@ def _closest_entry():
         counts = np.full(1, 3, dtype=np.int64)
         data.setflags(write=False)
         counts.setflags(write=False)
-        _closest_in_packed(data, counts, 0.0, 0.0)  # compiles or loads this signature
-        sig = (numba.typeof(data), numba.typeof(counts), numba.float64, numba.float64)
-        cres = _closest_in_packed.overloads.get(sig)
-        _CLOSEST_ENTRY = _closest_in_packed if cres is None else cres.entry_point
+        out = np.empty(2)
+        _closest_into(data, counts, 0.0, 0.0, out)  # compiles or loads this signature
+        sig = (numba.typeof(data), numba.typeof(counts), numba.float64, numba.float64,
+               numba.typeof(out))
+        cres = _closest_into.overloads.get(sig)
+        _CLOSEST_ENTRY = _closest_into if cres is None else cres.entry_point
     return _CLOSEST_ENTRY
 
 
@@ -811,9 +1051,17 @@ def closest_point_in_regions(
     :class:`PackedRegions`. Raises ``ValueError`` if ``regions`` is empty (no valid point
     exists) or ``x`` contains NaN/inf.
     """
-    if type(regions) is PackedRegions:
-        return regions.closest_point(x)
-    return _packed(regions).closest_point(x)
+    pk = regions if type(regions) is PackedRegions else _packed(regions)
+    out = np.empty(2)
+    try:
+        px, py = x.tolist() if type(x) is np.ndarray else x
+        r = (_CLOSEST_ENTRY or _closest_entry())(pk.data, pk.counts, px, py, out)
+    except (TypeError, ValueError):
+        raise ValueError(f"closest_point_in_regions: x must have 2 entries, both numbers, "
+                         f"got {x!r}") from None
+    if r == -2:
+        raise ValueError(f"closest_point_in_regions: x contains NaN or inf: {x}")
+    return out, r
 
 
 def _check_packed(invalid, name="invalid"):
@@ -873,9 +1121,14 @@ def _regions_all(first, has_first, sV, sA, sb, oV, oA, ob, on, h, refine, refine
     if has_first:
         first_ok = _valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on, first_tol)
     seeds = _grid_seeds(first, has_first and first_ok, lo_x, lo_y, hi_x, hi_y, h, sA, sb)
-    RV, RA, Rb, Rn, RS, _ = _find_regions_kernel(
-        seeds, first_tol if (has_first and first_ok) else 0.0, sV, sA, sb, oV, oA, ob, on,
-        refine, refine_offset, min_area)
+    cap = 32
+    while True:
+        RV, RA, Rb, Rn, RS, n_grown = _find_regions_kernel(
+            seeds, first_tol if (has_first and first_ok) else 0.0, sV, sA, sb, oV, oA, ob,
+            on, refine, refine_offset, min_area, cap)
+        if n_grown >= 0:
+            break
+        cap *= 4
     R = Rn.shape[0]
     N = RV.shape[1]
     data = np.empty((R, N, 5))
@@ -886,7 +1139,7 @@ def _regions_all(first, has_first, sV, sA, sb, oV, oA, ob, on, h, refine, refine
             data[r, i, 2] = RA[r, i, 0]
             data[r, i, 3] = RA[r, i, 1]
             data[r, i, 4] = Rb[r, i]
-    return data, Rn.copy(), RS.copy(), 0 if first_ok else 1, n_grid
+    return data, Rn.copy(), np.ascontiguousarray(RS[:, :3]), 0 if first_ok else 1, n_grid
 
 
 def _regions_arrays(search_area, invalid, first_seed, seed_spacing, refine):
