@@ -391,28 +391,30 @@ def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
 
 
 @njit(cache=True)
-def _row_interval(A, b, n, bb, y, x_lo, x_hi, out):
-    """Conservative x-intervals of the convex polygon {A[:n] x <= b[:n]} on the line of
-    height y, for x in [x_lo, x_hi]: every x in [out[0], out[1]] passes the exact test
-    ``A[i, 0] * x + A[i, 1] * y - b[i] <= 0`` for all i, every x outside [out[2], out[3]]
-    fails it for some i (``bb``: the polygon's (.., x_lo, y_lo, x_hi, y_hi) in bb[3:7]).
+def _row_interval(RA, Rb, Rn, RS, r, y, x_lo, x_hi, RI):
+    """Conservative x-intervals of region r, {RA[r, :n] x <= Rb[r, :n]}, on the line of
+    height y, for x in [x_lo, x_hi]: every x in [RI[r, 0], RI[r, 1]] passes the exact test
+    ``RA[r, i, 0] * x + RA[r, i, 1] * y - Rb[r, i] <= 0`` for all i, every x outside
+    [RI[r, 2], RI[r, 3]] fails it for some i (RS[r, 3:7]: the region's bounding box).
+    (Whole arrays and an index, not row views: a view made in a loop costs reference
+    counting.)
     Margins: 1e-9 m + 1e-12 |x| on the edge bounds (|A[i, 0]| >= 1e-3, so the round-off
     of the bound and of the test stay below them), 1e-10 on the residuals of the nearly
     horizontal edges, which are evaluated at both ends of the row."""
-    if y < bb[4] - 1e-9 or y > bb[6] + 1e-9:
-        out[0] = np.inf
-        out[1] = -np.inf
-        out[2] = np.inf
-        out[3] = -np.inf
+    if y < RS[r, 4] - 1e-9 or y > RS[r, 6] + 1e-9:
+        RI[r, 0] = np.inf
+        RI[r, 1] = -np.inf
+        RI[r, 2] = np.inf
+        RI[r, 3] = -np.inf
         return
     in_lo = -np.inf
     in_hi = np.inf
     out_lo = -np.inf
     out_hi = np.inf
-    for i in range(n):
-        a0 = A[i, 0]
+    for i in range(Rn[r]):
+        a0 = RA[r, i, 0]
         if abs(a0) >= 1e-3:
-            bound = (b[i] - A[i, 1] * y) / a0
+            bound = (Rb[r, i] - RA[r, i, 1] * y) / a0
             m = 1e-9 + 1e-12 * abs(bound)
             if a0 > 0.0:
                 in_hi = min(in_hi, bound - m)
@@ -421,18 +423,18 @@ def _row_interval(A, b, n, bb, y, x_lo, x_hi, out):
                 in_lo = max(in_lo, bound + m)
                 out_lo = max(out_lo, bound - m)
         else:
-            r0 = a0 * x_lo + A[i, 1] * y - b[i]
-            r1 = a0 * x_hi + A[i, 1] * y - b[i]
+            r0 = a0 * x_lo + RA[r, i, 1] * y - Rb[r, i]
+            r1 = a0 * x_hi + RA[r, i, 1] * y - Rb[r, i]
             if r0 > 1e-10 and r1 > 1e-10:  # fails on the whole row
                 in_lo = np.inf
                 out_lo = np.inf
                 break
             if not (r0 < -1e-10 and r1 < -1e-10):  # undecided: exact tests on this row
                 in_lo = np.inf
-    out[0] = in_lo
-    out[1] = in_hi
-    out[2] = out_lo
-    out[3] = out_hi
+    RI[r, 0] = in_lo
+    RI[r, 1] = in_hi
+    RI[r, 2] = out_lo
+    RI[r, 3] = out_hi
 
 
 @njit(cache=True)
@@ -595,7 +597,7 @@ def _find_regions_kernel(
                 row_y = py
                 n_row = 0
             for r in range(n_row, R):
-                _row_interval(RA[r], Rb[r], Rn[r], RS[r], py, x_span_lo, x_span_hi, RI[r])
+                _row_interval(RA, Rb, Rn, RS, r, py, x_span_lo, x_span_hi, RI)
             n_row = R
             covered = False
             for r in range(R):
