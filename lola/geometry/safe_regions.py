@@ -346,18 +346,50 @@ def _in_regions(px, py, RA, Rb, Rn, RS, R):
 
 
 @njit(cache=True)
-def _add_cut_lines(cut, line_of, in_set, full, order, n_set):
-    """Append the lines cut by the last region (``cut``) to the refinement line set as
-    full lines; a line already in the set as an edge line only (its intersections were
-    taken on its segments) is appended once more, to be paired again as a full line."""
+def _extend_extent(li, x, y, LA, t_lo, t_hi, E):
+    """Grow the extent of line li (see the refinement) to contain the point (x, y) on it;
+    True if it grew."""
+    t = -LA[li, 1] * x + LA[li, 0] * y
+    grew = False
+    if t < t_lo[li]:
+        t_lo[li] = t
+        E[li, 0] = x
+        E[li, 1] = y
+        grew = True
+    if t > t_hi[li]:
+        t_hi[li] = t
+        E[li, 2] = x
+        E[li, 3] = y
+        grew = True
+    return grew
+
+
+@njit(cache=True)
+def _add_region_lines(cut, line_of, RV, Rn, r, LA, Lb, t_lo, t_hi, E, in_set, order, n_set):
+    """After region r was found: the lines it was cut by (``cut``) bound it on the
+    segments of its edges that lie on them; grow each such line's extent by that segment
+    and append the line to the refinement set (again, if it was in it already with a
+    smaller extent: its pairs are then taken anew). Returns the new set size."""
+    n = Rn[r]
     for k in range(cut.shape[0]):
-        if cut[k] >= 0:
-            li = line_of[k, cut[k]]
-            if li >= 0 and not full[li]:
-                full[li] = True
-                in_set[li] = True
-                order[n_set] = li
-                n_set += 1
+        if cut[k] < 0:
+            continue
+        li = line_of[k, cut[k]]
+        if li < 0:
+            continue
+        grew = False
+        for i in range(n):
+            j = i + 1 if i + 1 < n else 0
+            if (abs(LA[li, 0] * RV[r, i, 0] + LA[li, 1] * RV[r, i, 1] - Lb[li]) <= 1e-9
+                    and abs(LA[li, 0] * RV[r, j, 0] + LA[li, 1] * RV[r, j, 1] - Lb[li])
+                    <= 1e-9):
+                g1 = _extend_extent(li, RV[r, i, 0], RV[r, i, 1], LA, t_lo, t_hi, E)
+                g2 = _extend_extent(li, RV[r, j, 0], RV[r, j, 1], LA, t_lo, t_hi, E)
+                grew = grew or g1 or g2
+        if (grew or not in_set[li]) and n_set < order.shape[0]:
+            in_set[li] = True
+            order[n_set] = li
+            n_set += 1
     return n_set
 
 
@@ -438,9 +470,9 @@ def _row_interval(RA, Rb, Rn, RS, r, y, x_lo, x_hi, RI):
 
 
 @njit(cache=True)
-def _sync_order_lines(OL, p0, order, n_set, LA, Lb, E, full):
-    """Fill OL[p] = (a0, a1, b, E0, E1, E2, E3, full) for the lines order[p], p0 <= p <
-    n_set (see the refinement of _find_regions_kernel). Returns n_set."""
+def _sync_order_lines(OL, p0, order, n_set, LA, Lb, E):
+    """Fill OL[p] = (a0, a1, b, E0, E1, E2, E3) for the lines order[p], p0 <= p < n_set
+    (see the refinement of _find_regions_kernel). Returns n_set."""
     for p in range(p0, n_set):
         li = order[p]
         OL[p, 0] = LA[li, 0]
@@ -450,7 +482,6 @@ def _sync_order_lines(OL, p0, order, n_set, LA, Lb, E, full):
         OL[p, 4] = E[li, 1]
         OL[p, 5] = E[li, 2]
         OL[p, 6] = E[li, 3]
-        OL[p, 7] = 1.0 if full[li] else 0.0
     return n_set
 
 
@@ -492,19 +523,21 @@ def _find_regions_kernel(
     LA = np.empty((n_lines, 2))
     Lb = np.empty(n_lines)
     line_of = np.full((P, oA.shape[1]), -1, dtype=np.int64)
-    # extent of a line's edges: its two extreme edge end points E[l] = (x_lo, y_lo, x_hi,
-    # y_hi) along its direction (-a1, a0) (t_lo, t_hi), and whether the line bounds a
-    # region (search-area lines, cut lines): see the refinement below
+    # extent of a line: the two extreme end points E[l] = (x_lo, y_lo, x_hi, y_hi) along
+    # its direction (-a1, a0) (t_lo, t_hi) of the segments on which it can bound the
+    # uncovered valid area: its edges (search area, invalid polygons) and the edges of the
+    # found regions on it (see the refinement below)
     t_lo = np.full(n_lines, np.inf)
     t_hi = np.full(n_lines, -np.inf)
     E = np.zeros((n_lines, 4))
-    full = np.zeros(n_lines, dtype=np.bool_)
     q = 0
     for i in range(ns):
         LA[q, 0] = sA[i, 0]
         LA[q, 1] = sA[i, 1]
         Lb[q] = sb[i]
-        full[q] = True
+        j = i + 1 if i + 1 < ns else 0
+        _extend_extent(q, sV[i, 0], sV[i, 1], LA, t_lo, t_hi, E)
+        _extend_extent(q, sV[j, 0], sV[j, 1], LA, t_lo, t_hi, E)
         q += 1
     for k in range(P):
         if active0[k]:
@@ -527,16 +560,8 @@ def _find_regions_kernel(
                     q += 1
                 li = line_of[k, i]
                 j = i + 1 if i + 1 < on[k] else 0
-                for vv in (i, j):
-                    t = -LA[li, 1] * oV[k, vv, 0] + LA[li, 0] * oV[k, vv, 1]
-                    if t < t_lo[li]:
-                        t_lo[li] = t
-                        E[li, 0] = oV[k, vv, 0]
-                        E[li, 1] = oV[k, vv, 1]
-                    if t > t_hi[li]:
-                        t_hi[li] = t
-                        E[li, 2] = oV[k, vv, 0]
-                        E[li, 3] = oV[k, vv, 1]
+                _extend_extent(li, oV[k, i, 0], oV[k, i, 1], LA, t_lo, t_hi, E)
+                _extend_extent(li, oV[k, j, 0], oV[k, j, 1], LA, t_lo, t_hi, E)
     n_lines = q
     # The refinement only needs the lines that can bound the uncovered valid area: the
     # search-area lines, lines of edges not strictly inside another invalid polygon (a
@@ -544,7 +569,7 @@ def _find_regions_kernel(
     # regions appear). in_set / order: membership and enumeration order of that set (a
     # line appears twice if it became a cut line after it was paired as an edge line).
     in_set = np.zeros(n_lines, dtype=np.bool_)
-    order = np.empty(2 * n_lines, dtype=np.int64)
+    order = np.empty(n_lines + cap * (P + 1) + 1, dtype=np.int64)
     n_set = 0
     for i in range(ns):
         in_set[i] = True
@@ -625,16 +650,18 @@ def _find_regions_kernel(
                              active0, min_area, RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut)
         n_grown += grown
         if R > R0:
-            n_set = _add_cut_lines(cut, line_of, in_set, full, order, n_set)
+            n_set = _add_region_lines(cut, line_of, RV, Rn, R - 1, LA, Lb, t_lo, t_hi, E,
+                                      in_set, order, n_set)
     if not refine:
         return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
     # 2) refinement seeds around the intersections of pairs of lines of the set (pairs
     # (i, j), i < j, by increasing j: lines appended by new regions are paired too). A
     # corner of the uncovered valid area U is where two pieces of its boundary meet; a
-    # piece lies on a region's boundary (a full line: search area or cut) or on the valid
-    # area's boundary, i.e. on an edge segment. So on a line that is not full only the
-    # intersections within the extent of its edges can be corners of U: the other line must
-    # separate (or touch) the extent's two end points (tested before the intersection).
+    # piece lies on the valid area's boundary (an edge of the search area or an invalid
+    # polygon) or on a found region's boundary (an edge of the region, on a search-area
+    # line or a cut line). So only the intersections within both lines' extents (the
+    # hull of those segments on each) can be corners of U: each line must separate (or
+    # touch) the other's extent end points (tested before the intersection).
     bx_lo = np.min(sV[:, 0]) - 1e-9
     bx_hi = np.max(sV[:, 0]) + 1e-9
     by_lo = np.min(sV[:, 1]) - 1e-9
@@ -655,10 +682,10 @@ def _find_regions_kernel(
     for k in range(P):
         for i in range(on[k]):
             o_norm[k, i] = math.sqrt(oA[k, i, 0] * oA[k, i, 0] + oA[k, i, 1] * oA[k, i, 1])
-    # the lines of the set in their order, contiguous (OL[p] = (a0, a1, b, E0, E1, E2, E3,
-    # full) of order[p]), for the branch-free pair filter below
-    OL = np.zeros((order.shape[0], 8))
-    _sync_order_lines(OL, 0, order, n_set, LA, Lb, E, full)
+    # the lines of the set in their order, contiguous (OL[p] = (a0, a1, b, E0, E1, E2, E3)
+    # of order[p]), for the branch-free pair filter below
+    OL = np.zeros((order.shape[0], 7))
+    _sync_order_lines(OL, 0, order, n_set, LA, Lb, E)
     keep = np.empty(order.shape[0], dtype=np.int64)
     jj = 1
     while jj < n_set:
@@ -666,7 +693,6 @@ def _find_regions_kernel(
         c0 = LA[lj, 0]
         c1 = LA[lj, 1]
         cb = Lb[lj]
-        fj = full[lj]
         ej0 = E[lj, 0]
         ej1 = E[lj, 1]
         ej2 = E[lj, 2]
@@ -674,8 +700,8 @@ def _find_regions_kernel(
         start = 0
         while start < jj:
             # the pairs (ii, jj) whose intersection can be a corner of the uncovered valid
-            # area: not parallel; a line that is not full must be crossed (or touched)
-            # by the other within the extent of its edges
+            # area: not parallel, each line crossed (or touched) by the other within its
+            # extent
             nk = 0
             for ii in range(start, jj):
                 a0 = OL[ii, 0]
@@ -684,10 +710,10 @@ def _find_regions_kernel(
                 s_lo = a0 * ej0 + a1 * ej1 - OL[ii, 2]
                 s_hi = a0 * ej2 + a1 * ej3 - OL[ii, 2]
                 miss_j = ((s_lo > 1e-9) & (s_hi > 1e-9)) | ((s_lo < -1e-9) & (s_hi < -1e-9))
-                t_lo = c0 * OL[ii, 3] + c1 * OL[ii, 4] - cb
-                t_hi = c0 * OL[ii, 5] + c1 * OL[ii, 6] - cb
-                miss_i = ((t_lo > 1e-9) & (t_hi > 1e-9)) | ((t_lo < -1e-9) & (t_hi < -1e-9))
-                ok = (abs(det) >= 1e-9) & (fj | (not miss_j)) & ((OL[ii, 7] != 0.0) | (not miss_i))
+                s_lo = c0 * OL[ii, 3] + c1 * OL[ii, 4] - cb
+                s_hi = c0 * OL[ii, 5] + c1 * OL[ii, 6] - cb
+                miss_i = ((s_lo > 1e-9) & (s_hi > 1e-9)) | ((s_lo < -1e-9) & (s_hi < -1e-9))
+                ok = (abs(det) >= 1e-9) & (not miss_j) & (not miss_i)
                 keep[nk] = ii
                 nk += np.int64(ok)
             restart = -1
@@ -840,11 +866,12 @@ def _find_regions_kernel(
                     n_grown += grown
                     if R > R0:
                         grown_here = True
-                        n_set = _add_cut_lines(cut, line_of, in_set, full, order, n_set)
+                        n_set = _add_region_lines(cut, line_of, RV, Rn, R - 1, LA, Lb,
+                                                  t_lo, t_hi, E, in_set, order, n_set)
                 if R > R_before and n_set > n_before:
-                    # new cut lines: some lines of the set may have become full, which
-                    # changes the filter for the pairs still to come
-                    _sync_order_lines(OL, 0, order, n_set, LA, Lb, E, full)
+                    # new region lines: some extents grew, which changes the filter for the
+                    # pairs still to come
+                    _sync_order_lines(OL, 0, order, n_set, LA, Lb, E)
                     restart = ii + 1
                     break
             if restart < 0:
