@@ -5,7 +5,8 @@ avg and max in µs, with at most 4 obstacles.
     python experiments/timing.py --report timing.json [--adaptation projected] [--test]
 
 CPU time (time.thread_time) is reported beside wall time: on a loaded machine the wall
-time includes waiting for a core.
+time includes waiting for a core. The simulation runs with Python's garbage collector
+paused (``lola.experiment.simulate``), so no collection lands inside a timed call.
 """
 
 from __future__ import annotations
@@ -87,12 +88,13 @@ def main(argv=None) -> int:
         "Adapt": {"wall": _stats(walk.adaptation.wall_times_us[5:]),
                   "cpu": _stats(walk.adaptation.cpu_times_us[5:])},
     }
-    print(f"{'method':<20} {'avg [us]':>10} {'max [us]':>10} {'cpu avg':>9} {'cpu max':>9}"
-          f" {'paper avg/max':>15} {'target avg/max':>15}")
+    print(f"{'method':<20} {'avg [us]':>10} {'p99 [us]':>10} {'max [us]':>10} {'cpu avg':>9} "
+          f"{'cpu max':>9} {'paper avg/max':>15} {'target avg/max':>15}")
     for name, row in rows.items():
         w, c = row["wall"], row.get("cpu", {})
         fmt = lambda v: "-" if v is None else f"{v:.1f}"  # noqa: E731
-        print(f"{name:<20} {fmt(w['avg']):>10} {fmt(w['max']):>10} {fmt(c.get('avg')):>9} "
+        print(f"{name:<20} {fmt(w['avg']):>10} {fmt(w.get('p99')):>10} {fmt(w['max']):>10} "
+              f"{fmt(c.get('avg')):>9} "
               f"{fmt(c.get('max')):>9} {PAPER_US[name][0]:>7.0f}/{PAPER_US[name][1]:<7.0f}"
               f" {TARGET_US[name][0]:>7.0f}/{TARGET_US[name][1]:<7.0f}")
     out = {"rows": rows, "paper_us": PAPER_US, "target_us": TARGET_US,

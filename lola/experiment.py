@@ -6,6 +6,8 @@ Shared by the experiment scripts (``experiments/walk.py``, ``experiments/push_re
 from __future__ import annotations
 
 import argparse
+import contextlib
+import gc
 import json
 import logging
 import math
@@ -60,23 +62,43 @@ def start_simulator(walk: WalkDiagram) -> Simulator:
     return simulator
 
 
+@contextlib.contextmanager
+def collector_paused():
+    """Python's cyclic garbage collector off inside the block, after one full collection
+    before it (restored after). The control loop then never stops for a collection at a
+    point set by allocation counts: one took 2-3 ms inside whichever 1 kHz callback
+    crossed the threshold (the adaptation's, in timing.py). The systems make almost no
+    cyclic garbage (about 50 objects in a 9 s push run), so nothing piles up; reference
+    counting frees the rest as before."""
+    was_enabled = gc.isenabled()
+    gc.collect()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
+
+
 def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
-    """Run the simulation for duration_s (stopping early after a fall). Returns the timing
-    facts: wall time, simulated time, real-time factor."""
+    """Run the simulation for duration_s (stopping early after a fall), with the garbage
+    collector paused (:func:`collector_paused`). Returns the timing facts: wall time,
+    simulated time, real-time factor."""
     TIMING.clear()
     simulator = start_simulator(walk)
     context = simulator.get_mutable_context()
     if record and walk.meshcat is not None:
         walk.meshcat.StartRecording(set_visualizations_while_recording=True)
-    t_wall0 = time.perf_counter()
     chunk_s = 0.25
     t = 0.0
-    while t < duration_s - 1e-9:
-        t = min(duration_s, t + chunk_s)
-        simulator.AdvanceTo(t)
-        if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
-            break
-    wall_s = time.perf_counter() - t_wall0
+    with collector_paused():
+        t_wall0 = time.perf_counter()
+        while t < duration_s - 1e-9:
+            t = min(duration_s, t + chunk_s)
+            simulator.AdvanceTo(t)
+            if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
+                break
+        wall_s = time.perf_counter() - t_wall0
     if record and walk.meshcat is not None:
         walk.meshcat.StopRecording()
         walk.meshcat.PublishRecording()

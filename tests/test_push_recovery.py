@@ -179,3 +179,23 @@ def test_shadow_modes_are_recorded_but_not_applied():
     for t, _, _, a, b in ad.comparisons:
         assert applied[round(t, 3)] is a  # the recorded applied result is the projected one
         assert a.mode == "projected" and b.mode == "exact"
+
+
+def test_collector_paused_restores_the_garbage_collector():
+    import gc
+
+    from lola.experiment import collector_paused
+
+    assert gc.isenabled()
+    with pytest.raises(RuntimeError):
+        with collector_paused():
+            assert not gc.isenabled()
+            raise RuntimeError("inside")
+    assert gc.isenabled()
+    gc.disable()
+    try:
+        with collector_paused():
+            assert not gc.isenabled()
+        assert not gc.isenabled()  # it was off before: stays off
+    finally:
+        gc.enable()
