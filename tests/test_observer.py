@@ -159,3 +159,18 @@ def test_state_is_reexpressed_when_the_frame_moves(phi):
         v1 = x1[3] * rot_d(phi) @ r1 + np.array([0.0, x1[2]])
         v2 = x2[3] * rot_d(phi) @ r2 + np.array([0.0, x2[2]])
         assert v2[1] == pytest.approx(v1[1], abs=1e-12)
+
+
+def test_measurements_do_not_correct_the_vertical_states(truth):
+    """The inclination measurements update φ, φ̇ and τ_d only: z and ż follow the model
+    (a noisy innovation once drove them into a flight of metres, through their weak
+    correlation with φ). The same step with very different measurements gives the same
+    z, ż and different inclinations."""
+    tr, t, X = truth
+    out = []
+    for bias in (0.0, 0.05):
+        obs, _ = _run(truth, seed=3)  # the same filter state before the step
+        e = obs.update(t[-1] + 1e-3, X[:, -1, 1] + bias, X[:, -1, 3] - 10 * bias, tr)
+        out.append(e.z)
+    assert np.array_equal(out[0][:, [0, 2]], out[1][:, [0, 2]])
+    assert np.all(np.abs(out[0][:, 1] - out[1][:, 1]) > 1e-4)

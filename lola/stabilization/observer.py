@@ -12,7 +12,11 @@ The model's inputs (the ideal trajectories in T and the current foot modificatio
 taken at the half steps of each filter step from a
 :class:`~lola.stabilization.prediction_model.PredictionTrajectories`. The Jacobian of the
 propagation is a central finite difference; the measurement update is sequential per
-channel (Joseph form). Inclinations are in the heading axes of T (``φ_x`` forward tilt,
+channel (Joseph form). The measurements correct φ, φ̇ and τ_d only: the vertical states
+z, ż follow the model (a Schmidt "consider" update, the Joseph form keeping P right for
+that gain). They are barely observable through φ, and with IMU noise and a lateral
+modification their correction once pumped the y model into a flight of metres.
+Inclinations are in the heading axes of T (``φ_x`` forward tilt,
 ``φ_y`` tilt toward +y; see :func:`inclinations_from_orientation`).
 
 Frame changes: each ideal-motion plan has its own frame T (origin under its first stance
@@ -217,6 +221,11 @@ def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
         si = 1 if ch == 0 else 3
         S = Pn[si, si] + Rm[ch]
         K = Pn[:, si] / S
+        # the vertical states z, ż are not corrected by the inclination measurements (a
+        # Schmidt "consider" update; Joseph form keeps P right for this gain): they are
+        # barely observable through φ, and noisy innovations pumped them into flight
+        K[0] = 0.0
+        K[2] = 0.0
         innov = y[ch] - xn[si]
         for r in range(5):
             xn[r] += K[r] * innov
