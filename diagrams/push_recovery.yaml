@@ -39,6 +39,8 @@ robust:
     # on and a 2 cm dead band on y (delta_L_dead_band_m: [0.0, 0.02]) all 5 seeds recover
     # and 32 N s sideways too, but a 25 N s forward push falls (x only: 26 recovers).
     # Measured on the softer joints of session 7: docs/history.md, "Lateral modification".
+    # Session 12 (stiff joints, observer without vertical corrections): y on with the dead
+    # band recovers the box run and 32 N s sideways, but noise seeds 0 and 1 fall.
     delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:
