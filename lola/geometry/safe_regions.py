@@ -386,7 +386,7 @@ def _add_region_lines(cut, line_of, RV, Rn, r, LA, Lb, t_lo, t_hi, E, in_set, or
                 g1 = _extend_extent(li, RV[r, i, 0], RV[r, i, 1], LA, t_lo, t_hi, E)
                 g2 = _extend_extent(li, RV[r, j, 0], RV[r, j, 1], LA, t_lo, t_hi, E)
                 grew = grew or g1 or g2
-        if (grew or not in_set[li]) and n_set < order.shape[0]:
+        if grew or not in_set[li]:
             in_set[li] = True
             order[n_set] = li
             n_set += 1
@@ -567,9 +567,10 @@ def _find_regions_kernel(
     # search-area lines, lines of edges not strictly inside another invalid polygon (a
     # superset of the valid area's boundary) and lines cut by a found region (added as the
     # regions appear). in_set / order: membership and enumeration order of that set (a
-    # line appears twice if it became a cut line after it was paired as an edge line).
+    # line appears again each time a new region grows its extent). Size: each line once,
+    # plus at most one line per invalid polygon (``cut``) for each of at most cap regions.
     in_set = np.zeros(n_lines, dtype=np.bool_)
-    order = np.empty(n_lines + cap * (P + 1) + 1, dtype=np.int64)
+    order = np.empty(n_lines + cap * P, dtype=np.int64)
     n_set = 0
     for i in range(ns):
         in_set[i] = True

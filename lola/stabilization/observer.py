@@ -221,9 +221,7 @@ def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
         si = 1 if ch == 0 else 3
         S = Pn[si, si] + Rm[ch]
         K = Pn[:, si] / S
-        # the vertical states z, ż are not corrected by the inclination measurements (a
-        # Schmidt "consider" update; Joseph form keeps P right for this gain): they are
-        # barely observable through φ, and noisy innovations pumped them into flight
+        # z, ż are not corrected (Schmidt "consider" update: module docstring)
         K[0] = 0.0
         K[2] = 0.0
         innov = y[ch] - xn[si]
