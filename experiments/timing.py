@@ -4,8 +4,10 @@ avg and max in µs, with at most 4 obstacles.
 
     python experiments/timing.py --report timing.json [--adaptation projected] [--test]
 
-CPU time (time.thread_time) is reported beside wall time: on a loaded machine the wall
-time includes waiting for a core. The simulation runs with Python's garbage collector
+CPU time (time.thread_time) is reported beside wall time: on a loaded machine, or a
+virtual one whose host takes its CPUs for a while (``steal`` in /proc/stat), the wall
+time includes waiting for a core; the script counts the Adapt calls that waited and
+reports the host's steal time over the run. The simulation runs with Python's garbage collector
 paused (``lola.experiment.simulate``), so no collection lands inside a timed call.
 """
 
@@ -24,7 +26,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
-from lola.experiment import machine_info, simulate, write_json  # noqa: E402
+from lola.experiment import cpu_steal_s, machine_info, simulate, write_json  # noqa: E402
 from lola.geometry.safe_regions import closest_point_in_regions  # noqa: E402
 
 PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
@@ -79,7 +81,10 @@ def main(argv=None) -> int:
           f"{machine['python_loop_3M_additions_s']:.2f} s (timings scale with it)")
     walk = build_walk_diagram(scenario)
     duration = scenario.push.time_s + (2.0 if args.test else 4.0)
+    steal0, t0 = cpu_steal_s(), time.perf_counter()
     simulate(walk, duration)
+    wall_s = time.perf_counter() - t0
+    steal_s = None if steal0 is None else cpu_steal_s() - steal0
     regions = list(walk.safe_regions.history.values())
     rows = {
         "Comp. A_s": {"wall": _stats([r.compute_time_us for r in regions[1:]]),
@@ -97,9 +102,20 @@ def main(argv=None) -> int:
               f"{fmt(c.get('avg')):>9} "
               f"{fmt(c.get('max')):>9} {PAPER_US[name][0]:>7.0f}/{PAPER_US[name][1]:<7.0f}"
               f" {TARGET_US[name][0]:>7.0f}/{TARGET_US[name][1]:<7.0f}")
+    # a call whose wall time exceeds its CPU time waited for a core (the host or another
+    # process had it): that part of its time is not the algorithm's
+    gap = (np.asarray(walk.adaptation.wall_times_us[5:])
+           - np.asarray(walk.adaptation.cpu_times_us[5:]))
+    waited = {"calls": int(gap.size), "calls_waiting_over_100us": int(np.sum(gap > 100.0)),
+              "max_wait_us": float(gap.max()) if gap.size else None,
+              "host_steal_during_run_s": steal_s, "run_wall_s": wall_s}
+    print(f"Adapt calls that waited for a core over 100 us: "
+          f"{waited['calls_waiting_over_100us']} of {waited['calls']} (largest wait "
+          f"{waited['max_wait_us'] or 0:.0f} us); CPU time the host took during the "
+          f"{wall_s:.1f} s run: " + ("unknown" if steal_s is None else f"{steal_s:.2f} s"))
     out = {"rows": rows, "paper_us": PAPER_US, "target_us": TARGET_US,
            "obstacles": len(scenario.obstacles), "adaptation": args.adaptation,
-           "simulated_s": duration, "machine": machine}
+           "simulated_s": duration, "adapt_waits": waited, "machine": machine}
     if args.report:
         write_json(args.report, out)
     return 0

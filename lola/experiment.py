@@ -11,6 +11,7 @@ import gc
 import json
 import logging
 import math
+import os
 import time
 from pathlib import Path
 
@@ -280,6 +281,17 @@ def machine_info(speed_index: bool = True) -> dict:
     if speed_index:
         info["python_loop_3M_additions_s"] = python_speed_index_s()
     return info
+
+
+def cpu_steal_s() -> float | None:
+    """CPU time the hypervisor has taken from this machine's CPUs since boot, summed over
+    them [s] (the ``steal`` column of /proc/stat; None where there is none). The
+    difference over a run says how much of its wall time the host kept."""
+    try:
+        fields = Path("/proc/stat").read_text().split("\n", 1)[0].split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError, AttributeError):
+        return None
 
 
 def write_json(path: Path, data: dict) -> None:

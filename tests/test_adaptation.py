@@ -37,8 +37,55 @@ def test_planar_costs_and_newton_are_planar_eval(walk):
     pts = [-0.1, 0.0, 0.05, 0.2]
     assert pp.planar_costs(0, z0, pts, *mats).tolist() == [
         pp.planar_eval(0, z0, d, *mats, False)[0] for d in pts]
-    dL, J, g, H, _, _ = pp.planar_newton(0, z0, 0.0, -0.25, 0.25, *mats, max_iter=4)
+    dL, J, g, H, _, _, _ = pp.planar_newton(0, z0, 0.0, -0.25, 0.25, *mats, max_iter=4)
     assert (J, g, H) == pp.planar_eval(0, z0, dL, *mats, True)
+
+
+def test_newton_keeps_its_evaluation_budget_and_stops_at_a_jump(walk):
+    """planar_newton never evaluates the cost more often than allowed, and a start whose
+    cost is above ``jump_cost`` returns after that one evaluation."""
+    pp = PredictionProblem(walk, 0.3, CFG.horizon_s, MODEL, walk.step_choice(0.3))
+    z0 = _z0(pp, -0.01, -0.3)
+    mats = cost_matrices(CFG, 0, pp.static_sinkage_m())
+    J_free = pp.planar_newton(0, z0, -0.25, -0.25, 0.25, *mats, max_iter=50)
+    assert J_free[5] > 3  # the budgets below cut it short
+    for n in (1, 2, 3):
+        dL, J, g, H, it, ne, jumped = pp.planar_newton(0, z0, -0.25, -0.25, 0.25, *mats,
+                                                       max_iter=50, max_evaluations=n)
+        assert ne <= n and not jumped
+        assert (J, g, H) == pp.planar_eval(0, z0, dL, *mats, True)  # an accepted iterate
+    J0 = pp.planar_eval(0, z0, 0.0, *mats, False)[0]
+    dL, J, g, H, it, ne, jumped = pp.planar_newton(0, z0, 0.0, -0.25, 0.25, *mats,
+                                                   jump_cost=0.5 * J0)
+    assert jumped and (dL, J, it, ne) == (0.0, J0, 0, 1) and math.isnan(g) and math.isnan(H)
+
+
+def test_optimize_planar_keeps_its_budget_and_rescans_after_a_jump(walk):
+    """Every call stays within ``max_evaluations``; a warm start whose cost jumped (a
+    disturbance) is replaced by the best point of a new scan, and one that did not jump
+    is not (Newton goes on from it)."""
+    pp = PredictionProblem(walk, 0.3, CFG.horizon_s, MODEL, walk.step_choice(0.3))
+    mats = cost_matrices(CFG, 0, pp.static_sinkage_m())
+    for phi, rate in ((0.02, 0.4), (-0.01, -0.3), (0.0, 0.6), (0.03, -0.5)):
+        z0 = _z0(pp, phi, rate)
+        cold = optimize_planar(pp, 0, z0, CFG, None, mats)
+        assert cold.evaluations <= CFG.max_evaluations
+        for warm in (-0.25, 0.0, 0.25):
+            for prev in (None, 1e-6, 1e3):
+                r = optimize_planar(pp, 0, z0, CFG, warm, mats, previous_cost=prev)
+                assert r.evaluations <= CFG.max_evaluations
+    z0 = _z0(pp, -0.01, -0.3)
+    best = optimize_planar(pp, 0, z0, CFG, None, mats)
+    far = -0.25 if best.delta_L_m > 0 else 0.25
+    J_far = pp.planar_eval(0, z0, far, *mats, False)[0]
+    assert J_far > 2.0 * best.cost > 0.0
+    grid = np.linspace(*CFG.delta_L_limits_m[0], CFG.scan_points)
+    J_grid = [pp.planar_eval(0, z0, d, *mats, False)[0] for d in grid]
+    jumped = optimize_planar(pp, 0, z0, CFG, far, mats, previous_cost=J_far / 10.0)
+    assert jumped.cost <= min(J_grid)  # Newton from the scan's best point
+    assert abs(jumped.delta_L_m - far) > 0.1
+    kept = optimize_planar(pp, 0, z0, CFG, far, mats, previous_cost=J_far)
+    assert kept.evaluations <= CFG.max_evaluations - CFG.scan_points  # no scan
 
 
 @pytest.mark.parametrize("t_s, phi, rate", [(0.3, 0.02, 0.4), (0.5, -0.01, -0.3),
@@ -205,7 +252,7 @@ def test_penalty_matches_spatial_optimum_when_unconstrained(walk):
     import dataclasses
 
     # converged (not the real-time budget of one call)
-    cfg = dataclasses.replace(CFG, max_iterations=20)
+    cfg = dataclasses.replace(CFG, max_iterations=20, max_evaluations=100)
     r = FootstepAdapter(cfg).adapt("penalty", zx, zy, walk, None, regions, t_s)
     assert not r.projected
     pp = PredictionProblem(walk, t_s, CFG.horizon_s, MODEL, step)

@@ -53,10 +53,12 @@ class AdaptationConfig:
     scan_points: without a warm start (a new step), J is first evaluated at this many
     points evenly spread over the kinematic range and Newton starts at the best (the cost
     is not convex: unilateral contacts and predicted falls make it piecewise smooth with
-    cliffs). rescan_cost_ratio, rescan_min_cost: with a warm start, if the optimum's cost
-    rose above this ratio of the previous call's (a disturbance arrived; the optimum may
-    have jumped to another basin) and above the minimum, the scan is run and Newton
-    restarted from its best point.
+    cliffs). rescan_cost_ratio, rescan_min_cost: with a warm start, if the cost at the
+    previous call's optimum rose above this ratio of that call's cost (a disturbance
+    arrived; the optimum may have jumped to another basin) and above the minimum, the scan
+    is run and Newton starts from its best point (or the warm start, if still the best).
+    max_evaluations: cost evaluations per call and direction, scan included (the
+    real-time budget: Newton stops when it is spent and the next call continues).
     dead_band_m: (x, y) [m]: in the planar modes (projected, exact, unconstrained) a
     component of the optimiser's ΔL smaller than this in magnitude is not applied (set to 0
     before the restriction to the safe regions; the next call still starts from the
@@ -81,6 +83,7 @@ class AdaptationConfig:
     scan_points: int = 5
     rescan_cost_ratio: float = 2.0
     rescan_min_cost: float = 2e-3
+    max_evaluations: int = 10
     dead_band_m: tuple[float, float] = (0.0, 0.0)
 
     def __post_init__(self) -> None:
@@ -104,6 +107,10 @@ class AdaptationConfig:
         if len(lim) != 2 or any(len(r) != 2 or not r[0] <= 0.0 <= r[1] for r in lim):
             raise ValueError("AdaptationConfig: delta_L_limits_m must be ((lo, hi), (lo, hi)) "
                              f"with lo <= 0 <= hi, got {lim}")
+        least = self.scan_points + 3 if self.scan_points > 0 else 2
+        if self.max_evaluations < least:
+            raise ValueError("AdaptationConfig: max_evaluations must leave Newton a step "
+                             f"after a scan (at least {least}), got {self.max_evaluations}")
         if self.max_iterations < 1 or not (self.tolerance_m > 0 and self.max_step_m > 0
                                            and self.fd_step_m > 0):
             raise ValueError("AdaptationConfig: max_iterations >= 1 and positive tolerance, "
@@ -177,8 +184,9 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
     previous_cost: the cost found by the previous call for this step (decides the rescan).
     derivatives: False skips the sensitivities of the single evaluation when there is
     nothing to search (gradient and hessian NaN then).
-    ``evaluations`` counts cost evaluations with sensitivities (Newton) and without (scan:
-    one per point, also for the current optimum of a rescan, whose cost is reused)."""
+    ``evaluations`` counts cost evaluations, Newton's (at most ``config.max_evaluations``
+    with the scan's) and the scan's (one per point; the warm start's cost, known, is
+    reused in a rescan)."""
     zref, Q, Sz, sp = (cost_matrices(config, axis, problem.static_sinkage_m())
                        if matrices is None else matrices)
     lo, hi = config.delta_L_limits_m[axis] if limits_m is None else limits_m
@@ -194,14 +202,18 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
         elif not derivatives:
             g, H = math.nan, math.nan
         return PlanarOptimum(d, float(J), float(g), float(H), 0, 1)
-    def newton(start):
+    budget = config.max_evaluations
+
+    def newton(start, max_evaluations, jump_cost=math.inf):
         return problem.planar_newton(axis, z0, start, lo, hi, zref, Q, Sz, sp,
                                      max_iter=config.max_iterations, tol=config.tolerance_m,
-                                     max_step=config.max_step_m, h_fd=config.fd_step_m)
+                                     max_step=config.max_step_m, h_fd=config.fd_step_m,
+                                     max_evaluations=max(1, max_evaluations),
+                                     jump_cost=jump_cost)
 
     def scan(extra, extra_cost=None):
         # the best of a grid over the range and the point ``extra``, whose cost is reused
-        # when known (the current optimum when rescanning)
+        # when known (the warm start when rescanning); returns (point, evaluations)
         grid = np.linspace(lo, hi, config.scan_points)
         pts = np.append(grid, extra)
         if extra_cost is None:
@@ -209,21 +221,17 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
         else:
             costs = np.append(problem.planar_costs(axis, z0, grid, zref, Q, Sz, sp), extra_cost)
         k = int(np.argmin(costs))
-        return float(pts[k]), len(pts)
+        return float(pts[k]), len(pts) if extra_cost is None else len(grid)
 
-    n_scan = 0
     if warm_start_m is None or not math.isfinite(warm_start_m):
         w0, n_scan = scan(0.0) if config.scan_points > 0 else (0.0, 0)
-    else:
-        w0 = float(warm_start_m)
-    dL, J, g, H, it, ne = newton(w0)
-    if (n_scan == 0 and config.scan_points > 0 and previous_cost is not None
-            and J > config.rescan_min_cost and J > config.rescan_cost_ratio * previous_cost):
+        dL, J, g, H, it, ne, _ = newton(w0, budget - n_scan)
+        return PlanarOptimum(dL, J, g, H, it, ne + n_scan)
+    jump = (max(config.rescan_min_cost, config.rescan_cost_ratio * previous_cost)
+            if config.scan_points > 0 and previous_cost is not None else math.inf)
+    dL, J, g, H, it, ne, jumped = newton(float(warm_start_m), budget, jump)
+    if jumped:  # a disturbance arrived: Newton starts from the best of a new scan
         s0, n_scan = scan(dL, J)
-        if abs(s0 - dL) > config.tolerance_m:
-            dL2, J2, g2, H2, it2, ne2 = newton(s0)
-            it += it2
-            ne += ne2
-            if J2 < J:
-                dL, J, g, H = dL2, J2, g2, H2
-    return PlanarOptimum(dL, J, g, H, it, ne + n_scan)
+        dL, J, g, H, it, ne2, _ = newton(s0, budget - ne - n_scan)
+        ne += ne2 + n_scan
+    return PlanarOptimum(dL, J, g, H, it, ne)

@@ -1260,19 +1260,23 @@ def _planar_costs(x0, ax, dLs, D, par, dt, n_steps, method, zref, Q, Sz, sp):
 
 
 @njit(cache=True, error_model="numpy")
-def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n_steps,
-               method, zref, Q, Sz, sp):
+def _gn_planar(x0, ax, dL0, lo, hi, max_iter, max_eval, jump_cost, tol, max_step, h_fd, D,
+               par, dt, n_steps, method, zref, Q, Sz, sp):
     """Projected Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
-    ΔL0. Returns (ΔL, J, dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations).
-    The sensitivities are simulated only at accepted iterates (a rejected candidate of the
-    line search needs its cost only)."""
+    ΔL0, with at most ``max_eval`` cost evaluations (the first included). Returns (ΔL, J,
+    dJ/dΔL, d²J/dΔL² (Gauss-Newton), iterations, cost evaluations, jumped). The
+    sensitivities are simulated only at accepted iterates (a rejected candidate of the line
+    search needs its cost only). jumped: J(ΔL0) > ``jump_cost``; then nothing more is
+    computed (g, H NaN, no iteration): the caller looks for another basin."""
     X = np.empty((n_steps + 1, 4))  # the states at dL
     Xc = np.empty((n_steps + 1, 4))  # at the candidate
     dL = min(max(dL0, lo), hi)
     J = _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X)
+    n_eval = 1
+    if J > jump_cost:
+        return dL, J, np.nan, np.nan, 0, n_eval, True
     g, H = _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz,
                                sp, X)
-    n_eval = 1
     it = 0
     Hsec = -1.0  # secant curvature from the last two gradients (<= 0: unavailable)
     while it < max_iter:
@@ -1294,7 +1298,7 @@ def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n
             break
         alpha = 1.0
         accepted = False
-        while alpha > 0.1:
+        while alpha > 0.1 and n_eval < max_eval:
             cand = dL + alpha * step
             Jn = _planar_cost(x0, ax, cand, D, par, dt, n_steps, method, zref, Q, Sz, sp, Xc)
             n_eval += 1
@@ -1313,7 +1317,7 @@ def _gn_planar(x0, ax, dL0, lo, hi, max_iter, tol, max_step, h_fd, D, par, dt, n
             alpha *= 0.5
         if not accepted or abs(alpha * step) < tol:
             break
-    return dL, J, g, H, it, n_eval
+    return dL, J, g, H, it, n_eval, False
 
 
 # ------------------------------------------------------------------ spatial model
@@ -1680,15 +1684,20 @@ class PredictionProblem:
 
     def planar_newton(self, axis: int, z0, dL0: float, lo: float, hi: float, zref, Q, Sz,
                       sp: float, max_iter: int = 5, tol: float = 1e-4,
-                      max_step: float = 0.15, h_fd: float = 1e-4):
+                      max_step: float = 0.15, h_fd: float = 1e-4,
+                      max_evaluations: int | None = None, jump_cost: float = math.inf):
         """Gauss-Newton on ΔL in [lo, hi]: (ΔL, J, dJ/dΔL, d²J/dΔL², iterations,
-        cost evaluations)."""
+        cost evaluations, jumped), with at most ``max_evaluations`` cost evaluations
+        (None: no limit but the iterations'). jumped: the cost at dL0 is above
+        ``jump_cost``; then only that cost was computed (the gradient and curvature are
+        NaN)."""
         self._check_axis(axis)
-        dL, J, g, H, it, ne = _gn_planar(_state(z0, 4), int(axis), float(dL0), float(lo), float(hi),
-                                   int(max_iter), float(tol), float(max_step), float(h_fd),
-                                   self.D, self.par, self.dt_s, self.n_steps, self.method,
-                                   zref, Q, Sz, float(sp))
-        return float(dL), float(J), float(g), float(H), int(it), int(ne)
+        n_max = 1 << 30 if max_evaluations is None else max(1, int(max_evaluations))
+        dL, J, g, H, it, ne, jumped = _gn_planar(
+            _state(z0, 4), int(axis), float(dL0), float(lo), float(hi), int(max_iter), n_max,
+            float(jump_cost), float(tol), float(max_step), float(h_fd), self.D, self.par,
+            self.dt_s, self.n_steps, self.method, zref, Q, Sz, float(sp))
+        return float(dL), float(J), float(g), float(H), int(it), int(ne), bool(jumped)
 
     def _check_axis(self, axis: int) -> None:
         if axis not in self.planar_axes:
