@@ -118,6 +118,9 @@ class AdaptationSettings:
     #: above this ratio of the previous call's (0: whenever the cost is above the scan
     #: threshold of AdaptationConfig).
     rescan_cost_ratio: float = 2.0
+    #: The real-time budget: cost evaluations (model runs with their sensitivities) per
+    #: adaptation and direction, the scan's included; Newton goes on in the next call.
+    max_evaluations_per_call: int = 10
     #: A step that lands sooner than this is not modified any more (the next one is): the
     #: foot cannot follow a late jump of the target.
     min_time_to_touchdown_s: float = 0.05
@@ -433,6 +436,7 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, mon
                                            tuple(a.terminal_weights)),
                          penalty_weight_per_m2=a.penalty_weight_per_m2,
                          rescan_cost_ratio=a.rescan_cost_ratio,
+                         max_evaluations=a.max_evaluations_per_call,
                          min_time_to_touchdown_s=a.min_time_to_touchdown_s,
                          delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
                                            tuple(a.delta_L_y_limits_m)),
