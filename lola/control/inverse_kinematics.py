@@ -62,7 +62,6 @@ import math
 import numpy as np
 from numba import njit
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import JacobianWrtVariable
 
 from lola.control import nullspace as ns
 from lola.planning.types import SIDES, FootState, TaskSpaceSample
@@ -74,6 +73,7 @@ from lola.robot.parameters import (
     JOINT_NAMES,
     NUM_JOINTS,
 )
+from lola.robot.kinematics import _fk, _momentum, _point_jacobian, tree_from_plant
 from lola.robot.ssv_model import ROBOT_SSVS
 
 logger = logging.getLogger(__name__)
@@ -568,29 +568,63 @@ def _task_change_yield(L, J, dx, q, qj_idx, vj_idx, lower, upper, band):
 
 
 @njit(cache=True)
-def _leg_points(P_list, rows_list, a0, a1, origin_W):
-    """Scatter the CalcPointsPositions results of the leg-SSV bodies (3, 2 k + 1: the
-    SSVs' end points, then the body origin) into the SSV end points and body origins."""
-    for b in range(len(P_list)):
-        P = P_list[b]
-        rows = rows_list[b]
-        nc = P.shape[1]
-        for i in range(3):
-            origin_W[b, i] = P[i, nc - 1]
-        for r in range(rows.shape[0]):
+def _task_kinematics(q, parent, q_index, v_index, R_PF, p_PF, R_MC, p_MC, axis, mass, com_B,
+                     I_cm_B, sole_body, R_BS, p_BS, R_WB, p_WB, a_W, o_W, A, p_com, J, R_S,
+                     p_S, a_z, Jtmp):
+    """The tree's poses (R_WB, p_WB, a_W, o_W) at q, then the task Jacobian J (18, nv)
+    (rows as the module docstring; the floating base is body 0 with v columns 0-5), the
+    CoM p_com, the sole poses (R_S, p_S) and a_z (nv,): the vertical angular momentum
+    about the CoM per unit velocity. All in place."""
+    _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W)
+    _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_com)
+    m = 0.0
+    for i in range(mass.shape[0]):
+        m += mass[i]
+    nv = J.shape[1]
+    rx, ry = p_com[0] - p_WB[0, 0], p_com[1] - p_WB[0, 1]
+    for c in range(nv):
+        for r in range(3):
+            J[r, c] = A[3 + r, c] / m
+            J[3 + r, c] = 0.0
+        a_z[c] = A[2, c] - (rx * A[4, c] - ry * A[3, c])
+    for r in range(3):
+        J[3 + r, r] = 1.0
+    for k in range(2):
+        b = sole_body[k]
+        for r in range(3):
+            acc = p_WB[b, r]
             for i in range(3):
-                a0[rows[r], i] = P[i, 2 * r]
-                a1[rows[r], i] = P[i, 2 * r + 1]
+                acc += R_WB[b, r, i] * p_BS[k, i]
+            p_S[k, r] = acc
+            for c in range(3):
+                acc = 0.0
+                for i in range(3):
+                    acc += R_WB[b, r, i] * R_BS[k, i, c]
+                R_S[k, r, c] = acc
+        _point_jacobian(b, p_S[k], parent, v_index, a_W, o_W, Jtmp)
+        for r in range(6):
+            for c in range(nv):
+                J[6 + 6 * k + r, c] = Jtmp[r, c]
 
 
-def _quaternion_matrix(q_wxyz: np.ndarray) -> np.ndarray:
-    """R of a unit quaternion [w, x, y, z]."""
-    w, x, y, z = q_wxyz
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+@njit(cache=True)
+def _ssv_points(R_WB, p_WB, ssv_tree_body, pts_B, body_tree_index, a0, a1, origin_W):
+    """The leg SSVs' end points a0, a1 (n, 3) in W from their body-frame points pts_B
+    (n, 2, 3) on tree bodies ``ssv_tree_body``, and the origins (nb, 3) of the SSV
+    bodies (tree indices ``body_tree_index``). In place."""
+    for n in range(pts_B.shape[0]):
+        b = ssv_tree_body[n]
+        for r in range(3):
+            acc0 = p_WB[b, r]
+            acc1 = p_WB[b, r]
+            for i in range(3):
+                acc0 += R_WB[b, r, i] * pts_B[n, 0, i]
+                acc1 += R_WB[b, r, i] * pts_B[n, 1, i]
+            a0[n, r] = acc0
+            a1[n, r] = acc1
+    for k in range(body_tree_index.shape[0]):
+        for r in range(3):
+            origin_W[k, r] = p_WB[body_tree_index[k], r]
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -654,18 +688,39 @@ class VelocityIK:
             raise ValueError("the IK's plant must be finalized")
         self.plant = plant
         self.config = config if config is not None else VelocityIKConfig()
-        self.context = plant.CreateDefaultContext()
+        self._context = plant.CreateDefaultContext()
+        self._context_synced = False
         nq, nv = plant.num_positions(), plant.num_velocities()
         if nv != 6 + NUM_JOINTS or nq != 7 + NUM_JOINTS:
             raise ValueError(f"expected LOLA's 31 positions / 30 velocities, got {nq} / {nv}")
         base = plant.GetBodyByName(BASE_BODY)
         if not base.is_floating_base_body():
             raise ValueError(f"{BASE_BODY} must be the floating base")
+        # The hot kinematics run in compiled code on this tree (lola.robot.kinematics);
+        # the plant's context is brought to q_d only when a method asks for it.
+        self._tree = tree = tree_from_plant(plant)
+        if tree.names[0] != BASE_BODY:
+            raise ValueError(f"{BASE_BODY} must be the root of the kinematic tree")
+        nb = len(tree.names)
+        self._R_WB = np.empty((nb, 3, 3))
+        self._p_WB = np.empty((nb, 3))
+        self._a_W = np.empty((nb, 3))
+        self._o_W = np.empty((nb, 3))
+        self._A = np.empty((6, nv))
+        self._p_com = np.empty(3)
+        self._Jtmp = np.empty((6, nv))
+        sole_frames = [plant.GetFrameByName(f"{s}_sole") for s in SIDES]
+        self._sole_tree = np.array([tree.index(f.body().name()) for f in sole_frames],
+                                   dtype=np.int64)
+        X_BS = [f.GetFixedPoseInBodyFrame() for f in sole_frames]
+        self._R_BS = np.array([X.rotation().matrix() for X in X_BS])
+        self._p_BS = np.array([X.translation() for X in X_BS])
+        self._kin_R_S = np.empty((2, 3, 3))
+        self._kin_p_S = np.empty((2, 3))
         self._bq = base.floating_positions_start()
         self._bv = base.floating_velocities_start_in_v()
         self._qj = np.array([plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
         self._vj = np.array([plant.GetJointByName(n).velocity_start() for n in JOINT_NAMES])
-        self._world = plant.world_frame()
         self._base_frame = base.body_frame()
         self._sole = {s: plant.GetFrameByName(f"{s}_sole") for s in SIDES}
         self._lower = ns.SOFTWARE_LOWER_RAD.copy()
@@ -690,10 +745,8 @@ class VelocityIK:
             np.full(3, cfg.foot_orientation_gain_per_s), np.full(3, cfg.foot_position_gain_per_s),
         ])
         self._setup_leg_ssvs()
-        self._mass_kg = float(plant.CalcTotalMass(self.context))
+        self._mass_kg = float(plant.CalcTotalMass(self._context))
         self._zero_v = np.zeros(nv)
-        self._axes4 = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
-                                [0.0, 0.0, 0.0, 1.0]])
         self._R_S = np.zeros((2, 3, 3))
         self._p_S = np.zeros((2, 3))
         self._J = np.zeros((NUM_TASKS, nv))
@@ -717,7 +770,6 @@ class VelocityIK:
         self._target_pos = flat[0:9].reshape(3, 3)
         self._target_rot = flat[9:36].reshape(3, 3, 3)
         self._x_warm = np.ones(NUM_TASKS)
-        self._zero3 = np.zeros(3)
         self._nan_steps = 0
         self.diagnostics = IKDiagnostics(task_error=np.zeros(NUM_TASKS))
         self.reset(q0)
@@ -745,14 +797,23 @@ class VelocityIK:
             self.reset(q)
 
     def _set_q(self, q: np.ndarray) -> None:
-        """Set q_d (and the internal model's context) and drop the kinematics caches."""
+        """Set q_d and drop the kinematics caches (the plant's context follows on demand,
+        :attr:`context`)."""
         self._q = q
-        self.plant.SetPositions(self.context, q)
+        self._context_synced = False
         self._kin = None
         self._legs = None
         self._coll = None
         self._jjt_L = None
         self._body_J_done[:] = False
+
+    @property
+    def context(self):
+        """The internal model's plant context at q_d (for queries beyond the IK's own)."""
+        if not self._context_synced:
+            self.plant.SetPositions(self._context, self._q)
+            self._context_synced = True
+        return self._context
 
     @property
     def q_desired(self) -> np.ndarray:
@@ -777,7 +838,7 @@ class VelocityIK:
     @property
     def total_mass_kg(self) -> float:
         """Mass of the internal model [kg]."""
-        return float(self.plant.CalcTotalMass(self.context))
+        return self._mass_kg
 
     def imu_rotation_in_body(self) -> np.ndarray:
         """R_BI (3x3): orientation of the ``imu`` frame in the upper-body frame."""
@@ -823,11 +884,6 @@ class VelocityIK:
         self._ssv_body = np.array([body_idx[b] for b in bodies], dtype=int)
         self._ssv_points_B = np.array(pts)  # (n, 2, 3)
         self._ssv_radius = np.array(radius)
-        # Per body: the SSV rows, for one CalcPointsPositions call per body; the last
-        # column of each point set is the body origin (for shifting body Jacobians).
-        self._ssv_rows = [np.where(self._ssv_body == i)[0] for i in range(len(self._ssv_frames))]
-        self._ssv_P_B = [np.hstack([self._ssv_points_B[r].reshape(-1, 3).T, np.zeros((3, 1))])
-                         for r in self._ssv_rows]
         # A foot body carries its sole frame: its Jacobian is the sole task's, shifted.
         self._ssv_body_sole = [next((s for s in SIDES if b == f"{s}_foot"), None)
                                for b in self._ssv_body_names]
@@ -841,7 +897,9 @@ class VelocityIK:
         self._ssv_a0 = np.zeros((len(bodies), 3))
         self._ssv_a1 = np.zeros((len(bodies), 3))
         self._ssv_origin_W = np.zeros((len(self._ssv_frames), 3))
-        self._ssv_rows_t = tuple(np.asarray(r, dtype=np.int64) for r in self._ssv_rows)
+        self._ssv_tree_body = np.array([self._tree.index(b) for b in bodies], dtype=np.int64)
+        self._ssv_body_tree = np.array([self._tree.index(b) for b in self._ssv_body_names],
+                                       dtype=np.int64)
 
     def leg_distances(self) -> tuple[np.ndarray, ...]:
         """Left-vs-right leg SSV distances at the current q_d.
@@ -852,10 +910,9 @@ class VelocityIK:
         modify the arrays).
         """
         if self._legs is None:
-            plant, ctx, W = self.plant, self.context, self._world
-            P = tuple(plant.CalcPointsPositions(ctx, frame, P_B, W)
-                      for frame, P_B in zip(self._ssv_frames, self._ssv_P_B))
-            _leg_points(P, self._ssv_rows_t, self._ssv_a0, self._ssv_a1, self._ssv_origin_W)
+            self._kinematics()  # the tree's poses at q_d
+            _ssv_points(self._R_WB, self._p_WB, self._ssv_tree_body, self._ssv_points_B,
+                        self._ssv_body_tree, self._ssv_a0, self._ssv_a1, self._ssv_origin_W)
             self._legs = ns.capsule_pair_distances(self._ssv_a0, self._ssv_a1,
                                                    self._ssv_radius, self._ssv_pairs)
         return self._legs
@@ -910,11 +967,13 @@ class VelocityIK:
             self._body_Jv[b] = J[r + 3:r + 6] - _skew(self._ssv_origin_W[b] - soles[side][1]) @ Jw
             self._body_Jw[b] = Jw
         else:
-            Js = self.plant.CalcJacobianSpatialVelocity(
-                self.context, JacobianWrtVariable.kV, self._ssv_frames[b], self._zero3,
-                self._world, self._world)
-            self._body_Jw[b] = Js[0:3]
-            self._body_Jv[b] = Js[3:6]
+            self._kinematics()  # the tree's poses at q_d
+            bt = self._ssv_body_tree[b]
+            tree = self._tree
+            _point_jacobian(bt, self._p_WB[bt], tree.parent, tree.v_index, self._a_W,
+                            self._o_W, self._Jtmp)
+            self._body_Jw[b] = self._Jtmp[0:3]
+            self._body_Jv[b] = self._Jtmp[3:6]
         self._body_J_done[b] = True
 
     def _collision_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -980,33 +1039,22 @@ class VelocityIK:
         The CoM Jacobian and the momentum row come from the mass matrix: with the floating
         base's velocities [w_WB, v_WBo] in W first, the base rows of ``M v`` are the whole
         robot's spatial momentum about Bo in W, ``[L_Bo; P]``, so ``J_CoM = M[3:6] / m``
-        and ``L_CoM = L_Bo - (p_WCoM - p_WBo) x P``.
+        and ``L_CoM = L_Bo - (p_WCoM - p_WBo) x P``. Everything is computed in one compiled
+        call on the kinematic tree (:mod:`lola.robot.kinematics`), which equals the plant's
+        kinematics to rounding (tests/test_kinematics.py).
         """
         if self._kin is None:
-            plant, ctx, W, kV = self.plant, self.context, self._world, JacobianWrtVariable.kV
-            J = np.empty((NUM_TASKS, plant.num_velocities()))
-            p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
-            M = plant.CalcMassMatrix(ctx)
-            bv = self._bv
-            Mb = M[bv:bv + 6]
-            J[0:3] = Mb[3:6] * (1.0 / self._mass_kg)
-            r = p_com - self._q[self._bq + 4:self._bq + 7]
-            self._a_z = Mb[2] - (r[0] * Mb[4] - r[1] * Mb[3])
-            # The upper body is the floating base: its orientation is q's quaternion, its
-            # angular velocity v[bv:bv + 3] (so those task rows are [I 0]).
-            R_WB = _quaternion_matrix(self._q[self._bq:self._bq + 4])
-            J[3:6] = 0.0
-            J[3:6, bv:bv + 3] = np.eye(3)
-            soles = {}
-            for k, s in enumerate(SIDES):
-                r = 6 + 6 * k
-                # The sole origin and its unit axes in W, in one call: p_WS and R_WS.
-                P = plant.CalcPointsPositions(ctx, self._sole[s], self._axes4, W)
-                J[r:r + 6] = plant.CalcJacobianSpatialVelocity(ctx, kV, self._sole[s],
-                                                               self._zero3, W, W)
-                soles[s] = (P[:, 1:4] - P[:, 0:1], P[:, 0].copy())
+            t = self._tree
+            J = np.empty((NUM_TASKS, t.nv))
+            _task_kinematics(self._q, t.parent, t.q_index, t.v_index, t.R_PF, t.p_PF,
+                             t.R_MC, t.p_MC, t.axis, t.mass, t.com_B, t.I_cm_B,
+                             self._sole_tree, self._R_BS, self._p_BS, self._R_WB, self._p_WB,
+                             self._a_W, self._o_W, self._A, self._p_com, J, self._kin_R_S,
+                             self._kin_p_S, self._a_z, self._Jtmp)
+            soles = {s: (self._kin_R_S[k].copy(), self._kin_p_S[k].copy())
+                     for k, s in enumerate(SIDES)}
             self._J = J
-            self._kin = (p_com, J, R_WB, soles)
+            self._kin = (self._p_com.copy(), J, self._R_WB[0].copy(), soles)
         return self._kin
 
     def task_pose(self) -> dict:

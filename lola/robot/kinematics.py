@@ -1,0 +1,364 @@
+"""LOLA's kinematic tree in compiled code: body poses, point Jacobians, the centre of mass
+and the whole robot's spatial momentum matrix, for a robot with a quaternion floating base
+and revolute joints only.
+
+The controllers call these every millisecond; MultibodyPlant gives the same numbers (the
+tests compare them to 1e-12), but each of its calls from Python costs a few µs of binding
+overhead and a context update, which adds up to about a fifth of the local control's
+time. The model is read once from a finalized MultibodyPlant (:func:`tree_from_plant`).
+
+Conventions as MultibodyPlant's: q = [quaternion (w, x, y, z), p_WB (3), joint angles],
+v = [w_WB (3), v_WBo (3), joint rates], both expressed in W; a Jacobian's rows are
+[angular (3); translational (3)] in W. Bodies are numbered in tree order (a parent
+before its children), the floating base 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+from numba import njit
+
+__all__ = ["KinematicTree", "tree_from_plant", "forward_kinematics", "point_jacobian",
+           "momentum_matrix"]
+
+
+@dataclass(frozen=True)
+class KinematicTree:
+    """The tree's constant data (arrays indexed by body; see the module docstring).
+
+    names: body names. parent: parent body (-1 for the base). q_index, v_index: the
+    body's joint's position and velocity index (-1 for the base). R_PF, p_PF: the joint's
+    parent frame F in the parent body. R_MC, p_MC: the child body in the joint's child
+    frame M (X_FM is the rotation about ``axis`` by the joint angle). axis: unit joint
+    axis in F. mass [kg], com_B [m] (in the body frame), I_cm_B [kg m²] (about the body's
+    centre of mass, body axes). nq, nv: sizes of q and v.
+    """
+
+    names: tuple[str, ...]
+    parent: np.ndarray
+    q_index: np.ndarray
+    v_index: np.ndarray
+    R_PF: np.ndarray
+    p_PF: np.ndarray
+    R_MC: np.ndarray
+    p_MC: np.ndarray
+    axis: np.ndarray
+    mass: np.ndarray
+    com_B: np.ndarray
+    I_cm_B: np.ndarray
+    nq: int
+    nv: int
+
+    def index(self, body_name: str) -> int:
+        """The index of body ``body_name``."""
+        try:
+            return self.names.index(body_name)
+        except ValueError:
+            raise ValueError(f"no body {body_name!r} in the kinematic tree") from None
+
+    @property
+    def total_mass_kg(self) -> float:
+        return float(self.mass.sum())
+
+
+def tree_from_plant(plant, model_instance=None) -> KinematicTree:
+    """The KinematicTree of ``model_instance`` (default: the plant's only floating body's
+    instance) in a finalized MultibodyPlant: one quaternion floating base and revolute
+    joints. Raises ValueError for anything else (another joint type, a welded or second
+    floating body in the instance)."""
+    from pydrake.multibody.tree import JointIndex
+
+    if not plant.is_finalized():
+        raise ValueError("tree_from_plant: the plant must be finalized")
+    joints = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())]
+    floating = [j for j in joints if j.type_name() == "quaternion_floating"
+                and (model_instance is None or j.model_instance() == model_instance)]
+    if len(floating) != 1:
+        raise ValueError(f"tree_from_plant: expected one quaternion floating joint, found "
+                         f"{len(floating)}")
+    base_joint = floating[0]
+    instance = base_joint.model_instance()
+    base = base_joint.child_body()
+    by_parent: dict[int, list] = {}
+    for j in joints:
+        if j.model_instance() != instance or j is base_joint:
+            continue
+        if j.type_name() != "revolute":
+            raise ValueError(f"tree_from_plant: joint {j.name()!r} is {j.type_name()}; only "
+                             "revolute joints are supported")
+        by_parent.setdefault(int(j.parent_body().index()), []).append(j)
+    order = [(base, None)]
+    k = 0
+    while k < len(order):  # breadth first: a parent before its children
+        body, _ = order[k]
+        for j in by_parent.get(int(body.index()), []):
+            order.append((j.child_body(), j))
+        k += 1
+    n = len(order)
+    index_of = {int(b.index()): i for i, (b, _) in enumerate(order)}
+    parent = np.full(n, -1, dtype=np.int64)
+    q_index = np.full(n, -1, dtype=np.int64)
+    v_index = np.full(n, -1, dtype=np.int64)
+    R_PF = np.tile(np.eye(3), (n, 1, 1))
+    p_PF = np.zeros((n, 3))
+    R_MC = np.tile(np.eye(3), (n, 1, 1))
+    p_MC = np.zeros((n, 3))
+    axis = np.zeros((n, 3))
+    mass = np.zeros(n)
+    com_B = np.zeros((n, 3))
+    I_cm_B = np.zeros((n, 3, 3))
+    ctx = plant.CreateDefaultContext()
+    for i, (body, joint) in enumerate(order):
+        M = body.CalcSpatialInertiaInBodyFrame(ctx)
+        mass[i] = M.get_mass()
+        com_B[i] = M.get_com()
+        I_cm_B[i] = M.Shift(M.get_com()).CalcRotationalInertia().CopyToFullMatrix3()
+        if joint is None:
+            continue
+        parent[i] = index_of[int(joint.parent_body().index())]
+        q_index[i] = joint.position_start()
+        v_index[i] = joint.velocity_start()
+        X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+        X_CM = joint.frame_on_child().GetFixedPoseInBodyFrame()
+        X_MC = X_CM.inverse()
+        R_PF[i], p_PF[i] = X_PF.rotation().matrix(), X_PF.translation()
+        R_MC[i], p_MC[i] = X_MC.rotation().matrix(), X_MC.translation()
+        axis[i] = joint.revolute_axis()
+    if (base_joint.position_start(), base_joint.velocity_start()) != (0, 0):
+        raise ValueError("tree_from_plant: the floating base must come first in q and v")
+    return KinematicTree(tuple(b.name() for b, _ in order), parent, q_index, v_index, R_PF,
+                         p_PF, R_MC, p_MC, axis, mass, com_B, I_cm_B,
+                         int(plant.num_positions()), int(plant.num_velocities()))
+
+
+@njit(cache=True)
+def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
+    """Body poses (R_WB, p_WB) and joint axes a_W and joint origins o_W in W, in place."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    s = 1.0 / (w * w + x * x + y * y + z * z)
+    R_WB[0, 0, 0] = 1.0 - 2.0 * s * (y * y + z * z)
+    R_WB[0, 0, 1] = 2.0 * s * (x * y - z * w)
+    R_WB[0, 0, 2] = 2.0 * s * (x * z + y * w)
+    R_WB[0, 1, 0] = 2.0 * s * (x * y + z * w)
+    R_WB[0, 1, 1] = 1.0 - 2.0 * s * (x * x + z * z)
+    R_WB[0, 1, 2] = 2.0 * s * (y * z - x * w)
+    R_WB[0, 2, 0] = 2.0 * s * (x * z - y * w)
+    R_WB[0, 2, 1] = 2.0 * s * (y * z + x * w)
+    R_WB[0, 2, 2] = 1.0 - 2.0 * s * (x * x + y * y)
+    for r in range(3):
+        p_WB[0, r] = q[4 + r]
+        a_W[0, r] = 0.0
+        o_W[0, r] = q[4 + r]
+    R_WF = np.empty((3, 3))
+    R_WM = np.empty((3, 3))
+    Rj = np.empty((3, 3))
+    for i in range(1, parent.shape[0]):
+        b = parent[i]
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += R_WB[b, r, k] * R_PF[i, k, c]
+                R_WF[r, c] = acc
+        for r in range(3):
+            acc = p_WB[b, r]
+            for k in range(3):
+                acc += R_WB[b, r, k] * p_PF[i, k]
+            o_W[i, r] = acc
+            acc = 0.0
+            for k in range(3):
+                acc += R_WF[r, k] * axis[i, k]
+            a_W[i, r] = acc
+        # X_FM: rotation by the joint angle about the unit axis (Rodrigues)
+        th = q[q_index[i]]
+        ct, st = math.cos(th), math.sin(th)
+        vt = 1.0 - ct
+        ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
+        Rj[0, 0] = ct + ux * ux * vt
+        Rj[0, 1] = ux * uy * vt - uz * st
+        Rj[0, 2] = ux * uz * vt + uy * st
+        Rj[1, 0] = uy * ux * vt + uz * st
+        Rj[1, 1] = ct + uy * uy * vt
+        Rj[1, 2] = uy * uz * vt - ux * st
+        Rj[2, 0] = uz * ux * vt - uy * st
+        Rj[2, 1] = uz * uy * vt + ux * st
+        Rj[2, 2] = ct + uz * uz * vt
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += R_WF[r, k] * Rj[k, c]
+                R_WM[r, c] = acc
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += R_WM[r, k] * R_MC[i, k, c]
+                R_WB[i, r, c] = acc
+            acc = o_W[i, r]
+            for k in range(3):
+                acc += R_WM[r, k] * p_MC[i, k]
+            p_WB[i, r] = acc
+
+
+def forward_kinematics(tree: KinematicTree, q: np.ndarray):
+    """(R_WB (n, 3, 3), p_WB (n, 3)) of every body at configuration q (nq,)."""
+    q = np.ascontiguousarray(q, dtype=float)
+    if q.shape != (tree.nq,):
+        raise ValueError(f"q must have {tree.nq} entries, got {q.shape}")
+    n = tree.parent.shape[0]
+    R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+    _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
+        R_WB, p_WB, np.empty((n, 3)), np.empty((n, 3)))
+    return R_WB, p_WB
+
+
+@njit(cache=True)
+def _point_jacobian(b, p, parent, v_index, a_W, o_W, J):
+    """J (6, nv) of a point at p (W) fixed on body b, rows [w; v] in W, into J (zeroed
+    here)."""
+    for r in range(6):
+        for c in range(J.shape[1]):
+            J[r, c] = 0.0
+    i = b
+    while i > 0:
+        c = v_index[i]
+        ax, ay, az = a_W[i, 0], a_W[i, 1], a_W[i, 2]
+        dx, dy, dz = p[0] - o_W[i, 0], p[1] - o_W[i, 1], p[2] - o_W[i, 2]
+        J[0, c] = ax
+        J[1, c] = ay
+        J[2, c] = az
+        J[3, c] = ay * dz - az * dy
+        J[4, c] = az * dx - ax * dz
+        J[5, c] = ax * dy - ay * dx
+        i = parent[i]
+    # the floating base: w (columns 0-2) and v_WBo (3-5), both in W
+    dx, dy, dz = p[0] - o_W[0, 0], p[1] - o_W[0, 1], p[2] - o_W[0, 2]
+    for r in range(3):
+        J[r, r] = 1.0
+        J[3 + r, 3 + r] = 1.0
+    # v += w x d: the columns of -[d]x
+    J[3, 1] = dz
+    J[3, 2] = -dy
+    J[4, 0] = -dz
+    J[4, 2] = dx
+    J[5, 0] = dy
+    J[5, 1] = -dx
+
+
+def point_jacobian(tree: KinematicTree, q: np.ndarray, body: int,
+                   p_B: np.ndarray | None = None) -> np.ndarray:
+    """J (6, nv) of the point p_B (body frame; default its origin) fixed on ``body``."""
+    q = np.ascontiguousarray(q, dtype=float)
+    n = tree.parent.shape[0]
+    R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+    a_W, o_W = np.empty((n, 3)), np.empty((n, 3))
+    _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
+        R_WB, p_WB, a_W, o_W)
+    p = p_WB[body] + (R_WB[body] @ np.asarray(p_B, dtype=float) if p_B is not None else 0.0)
+    J = np.empty((6, tree.nv))
+    _point_jacobian(int(body), np.ascontiguousarray(p, dtype=float), tree.parent,
+                    tree.v_index, a_W, o_W, J)
+    return J
+
+
+@njit(cache=True)
+def _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_com):
+    """The base rows of the mass matrix, A (6, nv): A v = [L_Bo; P], the robot's angular
+    momentum about the base origin and its linear momentum, in W; and p_com (3,). In
+    place. Per body i (mass m, centre c, inertia I about c in W, d = c - p_WBo) and column
+    (w, v_c) of its centre's Jacobian: A[0:3] += I w + d x m v_c, A[3:6] += m v_c."""
+    nv = A.shape[1]
+    for r in range(6):
+        for c in range(nv):
+            A[r, c] = 0.0
+    m_tot = 0.0
+    for r in range(3):
+        p_com[r] = 0.0
+    c_W = np.empty(3)
+    I_W = np.empty((3, 3))
+    T = np.empty((3, 3))
+    w = np.empty(3)
+    u = np.empty(3)
+    for i in range(parent.shape[0]):
+        m = mass[i]
+        for r in range(3):
+            acc = p_WB[i, r]
+            for k in range(3):
+                acc += R_WB[i, r, k] * com_B[i, k]
+            c_W[r] = acc
+            p_com[r] += m * acc
+        m_tot += m
+        for r in range(3):  # I_W = R I R^T
+            for c in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += I_cm_B[i, r, k] * R_WB[i, c, k]
+                T[r, c] = acc
+        for r in range(3):
+            for c in range(3):
+                acc = 0.0
+                for k in range(3):
+                    acc += R_WB[i, r, k] * T[k, c]
+                I_W[r, c] = acc
+        dx, dy, dz = c_W[0] - p_WB[0, 0], c_W[1] - p_WB[0, 1], c_W[2] - p_WB[0, 2]
+        j = i
+        while True:
+            # the columns of joint j (the base: its six) for this body's centre
+            n_cols = 6 if j == 0 else 1
+            for col in range(n_cols):
+                if j == 0:
+                    c = col
+                    for r in range(3):
+                        w[r] = 0.0
+                    if col < 3:  # w_WB: v_c = e x d
+                        w[col] = 1.0
+                        ex, ey, ez = w[0], w[1], w[2]
+                        u[0] = m * (ey * dz - ez * dy)
+                        u[1] = m * (ez * dx - ex * dz)
+                        u[2] = m * (ex * dy - ey * dx)
+                    else:  # v_WBo: v_c = e
+                        u[0] = m if col == 3 else 0.0
+                        u[1] = m if col == 4 else 0.0
+                        u[2] = m if col == 5 else 0.0
+                else:
+                    c = v_index[j]
+                    ax, ay, az = a_W[j, 0], a_W[j, 1], a_W[j, 2]
+                    rx, ry, rz = c_W[0] - o_W[j, 0], c_W[1] - o_W[j, 1], c_W[2] - o_W[j, 2]
+                    w[0], w[1], w[2] = ax, ay, az
+                    u[0] = m * (ay * rz - az * ry)
+                    u[1] = m * (az * rx - ax * rz)
+                    u[2] = m * (ax * ry - ay * rx)
+                A[0, c] += I_W[0, 0] * w[0] + I_W[0, 1] * w[1] + I_W[0, 2] * w[2] \
+                    + dy * u[2] - dz * u[1]
+                A[1, c] += I_W[1, 0] * w[0] + I_W[1, 1] * w[1] + I_W[1, 2] * w[2] \
+                    + dz * u[0] - dx * u[2]
+                A[2, c] += I_W[2, 0] * w[0] + I_W[2, 1] * w[1] + I_W[2, 2] * w[2] \
+                    + dx * u[1] - dy * u[0]
+                A[3, c] += u[0]
+                A[4, c] += u[1]
+                A[5, c] += u[2]
+            if j == 0:
+                break
+            j = parent[j]
+    for r in range(3):
+        p_com[r] /= m_tot
+
+
+def momentum_matrix(tree: KinematicTree, q: np.ndarray):
+    """(A (6, nv), p_WCoM (3,)): A = M[0:6], the mass matrix's base rows (A v is the
+    robot's spatial momentum [L_Bo; P] about the base origin, in W), and the centre of
+    mass."""
+    q = np.ascontiguousarray(q, dtype=float)
+    n = tree.parent.shape[0]
+    R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+    a_W, o_W = np.empty((n, 3)), np.empty((n, 3))
+    _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
+        R_WB, p_WB, a_W, o_W)
+    A, p_com = np.empty((6, tree.nv)), np.empty(3)
+    _momentum(R_WB, p_WB, tree.parent, tree.v_index, a_W, o_W, tree.mass, tree.com_B,
+              tree.I_cm_B, A, p_com)
+    return A, p_com
