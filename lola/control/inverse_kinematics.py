@@ -627,9 +627,17 @@ def _ssv_points(R_WB, p_WB, ssv_tree_body, pts_B, body_tree_index, a0, a1, origi
             origin_W[k, r] = p_WB[body_tree_index[k], r]
 
 
-def _skew(r: np.ndarray) -> np.ndarray:
-    """[r]x: the matrix of the cross product r x ."""
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+@njit(cache=True)
+def _body_jacobians(body_tree_index, p_WB, parent, v_index, a_W, o_W, Jw, Jv, Jtmp):
+    """J_w, J_v (nb, 3, nv) in W of the bodies ``body_tree_index`` at their origins, in
+    place."""
+    for k in range(body_tree_index.shape[0]):
+        b = body_tree_index[k]
+        _point_jacobian(b, p_WB[b], parent, v_index, a_W, o_W, Jtmp)
+        for r in range(3):
+            for c in range(Jtmp.shape[1]):
+                Jw[k, r, c] = Jtmp[r, c]
+                Jv[k, r, c] = Jtmp[3 + r, c]
 
 
 def _rpy_matrix(rpy: np.ndarray) -> np.ndarray:
@@ -759,7 +767,7 @@ class VelocityIK:
         nb = len(self._ssv_frames)
         self._body_Jw = np.zeros((nb, 3, nv))
         self._body_Jv = np.zeros((nb, 3, nv))
-        self._body_J_done = np.zeros(nb, dtype=bool)
+        self._body_J_done = False
         flat = np.zeros(_TARGET_SIZE)
         self._target_flat = flat
         offs = np.cumsum((0,) + _PART_SIZES)
@@ -805,7 +813,7 @@ class VelocityIK:
         self._legs = None
         self._coll = None
         self._jjt_L = None
-        self._body_J_done[:] = False
+        self._body_J_done = False
 
     @property
     def context(self):
@@ -884,9 +892,6 @@ class VelocityIK:
         self._ssv_body = np.array([body_idx[b] for b in bodies], dtype=int)
         self._ssv_points_B = np.array(pts)  # (n, 2, 3)
         self._ssv_radius = np.array(radius)
-        # A foot body carries its sole frame: its Jacobian is the sole task's, shifted.
-        self._ssv_body_sole = [next((s for s in SIDES if b == f"{s}_foot"), None)
-                               for b in self._ssv_body_names]
         pairs = [(i, j) for i in range(len(bodies)) for j in range(len(bodies))
                  if side_of[i] == "left" and side_of[j] == "right"]
         self._ssv_pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
@@ -947,34 +952,14 @@ class VelocityIK:
         fixed on their bodies (exact since ``n^T (w x n) = 0`` for the radii)."""
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1)
         _, _, _, nrm, st = self.leg_distances()
-        bodies = np.unique(self._ssv_body[self._ssv_pairs[pairs].reshape(-1)])
-        for b in bodies:
-            if not self._body_J_done[b]:
-                self._fill_body_jacobian(int(b))
+        if not self._body_J_done:  # every leg-SSV body's Jacobian, once per configuration
+            t = self._tree
+            _body_jacobians(self._ssv_body_tree, self._p_WB, t.parent, t.v_index, self._a_W,
+                            self._o_W, self._body_Jw, self._body_Jv, self._Jtmp)
+            self._body_J_done = True
         return pair_distance_gradients(self._ssv_pairs, pairs, nrm, st, self._ssv_a0,
                                        self._ssv_a1, self._ssv_body, self._ssv_origin_W,
                                        self._body_Jw, self._body_Jv)
-
-    def _fill_body_jacobian(self, b: int) -> None:
-        """J_w, J_v (3, 30) of leg-SSV body ``b`` at its origin, in W, into the per-
-        configuration cache: from the sole task's Jacobian for a foot, else one Drake call."""
-        side = self._ssv_body_sole[b]
-        if side is not None:
-            _, J, _, soles = self._kinematics()
-            r = 6 + 6 * SIDES.index(side)
-            Jw = J[r:r + 3]
-            # v_origin = v_sole + w x (p_origin - p_sole)
-            self._body_Jv[b] = J[r + 3:r + 6] - _skew(self._ssv_origin_W[b] - soles[side][1]) @ Jw
-            self._body_Jw[b] = Jw
-        else:
-            self._kinematics()  # the tree's poses at q_d
-            bt = self._ssv_body_tree[b]
-            tree = self._tree
-            _point_jacobian(bt, self._p_WB[bt], tree.parent, tree.v_index, self._a_W,
-                            self._o_W, self._Jtmp)
-            self._body_Jw[b] = self._Jtmp[0:3]
-            self._body_Jv[b] = self._Jtmp[3:6]
-        self._body_J_done[b] = True
 
     def _collision_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(active pair indices, dH/dd of those pairs [1/m], their dd/dv (n_act, 30)) over
