@@ -84,7 +84,8 @@ def collector_paused():
 def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
     """Run the simulation for duration_s (stopping early after a fall), with the garbage
     collector paused (:func:`collector_paused`). Returns the timing facts: wall time,
-    simulated time, real-time factor."""
+    simulated time, real-time factor, and the CPU time the host took from this machine
+    meanwhile (:func:`cpu_steal_s`; None where unknown)."""
     TIMING.clear()
     simulator = start_simulator(walk)
     context = simulator.get_mutable_context()
@@ -92,6 +93,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
         walk.meshcat.StartRecording(set_visualizations_while_recording=True)
     chunk_s = 0.25
     t = 0.0
+    steal0 = cpu_steal_s()
     with collector_paused():
         t_wall0 = time.perf_counter()
         while t < duration_s - 1e-9:
@@ -100,12 +102,14 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
             if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
                 break
         wall_s = time.perf_counter() - t_wall0
+    steal1 = cpu_steal_s()
     if record and walk.meshcat is not None:
         walk.meshcat.StopRecording()
         walk.meshcat.PublishRecording()
     sim_s = context.get_time()
     return {"wall_s": wall_s, "sim_s": sim_s,
-            "real_time_factor": sim_s / wall_s if wall_s > 0 else math.inf}
+            "real_time_factor": sim_s / wall_s if wall_s > 0 else math.inf,
+            "host_steal_s": None if steal0 is None or steal1 is None else steal1 - steal0}
 
 
 def walk_report(walk: WalkDiagram, sim: dict) -> dict:
@@ -145,6 +149,7 @@ def walk_report(walk: WalkDiagram, sim: dict) -> dict:
             if m.vertical_angular_momentum else None),
         "real_time_factor": sim["real_time_factor"],
         "wall_time_s": sim["wall_s"],
+        "host_steal_s": sim.get("host_steal_s"),
         "timing_us": TIMING.summary(),
         "leg_distance": leg_distance_summary(walk),
         "joint_tracking": joint_tracking_summary(walk),
