@@ -73,7 +73,7 @@ from lola.robot.parameters import (
     JOINT_NAMES,
     NUM_JOINTS,
 )
-from lola.robot.kinematics import _fk, _momentum, _point_jacobian, tree_from_plant
+from lola.robot.kinematics import _fk, _momentum, _mul33, _point_jacobian, tree_from_plant
 from lola.robot.ssv_model import ROBOT_SSVS
 
 logger = logging.getLogger(__name__)
@@ -596,11 +596,7 @@ def _task_kinematics(q, parent, q_index, v_index, R_PF, p_PF, R_MC, p_MC, axis, 
             for i in range(3):
                 acc += R_WB[b, r, i] * p_BS[k, i]
             p_S[k, r] = acc
-            for c in range(3):
-                acc = 0.0
-                for i in range(3):
-                    acc += R_WB[b, r, i] * R_BS[k, i, c]
-                R_S[k, r, c] = acc
+        _mul33(R_WB[b], R_BS[k], R_S[k])
         _point_jacobian(b, p_S[k], parent, v_index, a_W, o_W, Jtmp)
         for r in range(6):
             for c in range(nv):

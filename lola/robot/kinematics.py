@@ -134,6 +134,17 @@ def tree_from_plant(plant, model_instance=None) -> KinematicTree:
                          int(plant.num_positions()), int(plant.num_velocities()))
 
 
+@njit(cache=True, inline="always")
+def _mul33(A, B, C, transpose_b=False):
+    """C = A B (or A Bᵀ) of 3x3 matrices, in place."""
+    for r in range(3):
+        for c in range(3):
+            acc = 0.0
+            for k in range(3):
+                acc += A[r, k] * (B[c, k] if transpose_b else B[k, c])
+            C[r, c] = acc
+
+
 @njit(cache=True)
 def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
     """Body poses (R_WB, p_WB) and joint axes a_W and joint origins o_W in W, in place."""
@@ -157,12 +168,7 @@ def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
     Rj = np.empty((3, 3))
     for i in range(1, parent.shape[0]):
         b = parent[i]
-        for r in range(3):
-            for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += R_WB[b, r, k] * R_PF[i, k, c]
-                R_WF[r, c] = acc
+        _mul33(R_WB[b], R_PF[i], R_WF)
         for r in range(3):
             acc = p_WB[b, r]
             for k in range(3):
@@ -186,34 +192,31 @@ def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
         Rj[2, 0] = uz * ux * vt - uy * st
         Rj[2, 1] = uz * uy * vt + ux * st
         Rj[2, 2] = ct + uz * uz * vt
+        _mul33(R_WF, Rj, R_WM)
+        _mul33(R_WM, R_MC[i], R_WB[i])
         for r in range(3):
-            for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += R_WF[r, k] * Rj[k, c]
-                R_WM[r, c] = acc
-        for r in range(3):
-            for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += R_WM[r, k] * R_MC[i, k, c]
-                R_WB[i, r, c] = acc
             acc = o_W[i, r]
             for k in range(3):
                 acc += R_WM[r, k] * p_MC[i, k]
             p_WB[i, r] = acc
 
 
-def forward_kinematics(tree: KinematicTree, q: np.ndarray):
-    """(R_WB (n, 3, 3), p_WB (n, 3)) of every body at configuration q (nq,)."""
+def _poses(tree: KinematicTree, q: np.ndarray):
+    """(R_WB, p_WB, a_W, o_W) of :func:`_fk` at q (nq,), in new arrays."""
     q = np.ascontiguousarray(q, dtype=float)
     if q.shape != (tree.nq,):
         raise ValueError(f"q must have {tree.nq} entries, got {q.shape}")
     n = tree.parent.shape[0]
     R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+    a_W, o_W = np.empty((n, 3)), np.empty((n, 3))
     _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
-        R_WB, p_WB, np.empty((n, 3)), np.empty((n, 3)))
-    return R_WB, p_WB
+        R_WB, p_WB, a_W, o_W)
+    return R_WB, p_WB, a_W, o_W
+
+
+def forward_kinematics(tree: KinematicTree, q: np.ndarray):
+    """(R_WB (n, 3, 3), p_WB (n, 3)) of every body at configuration q (nq,)."""
+    return _poses(tree, q)[:2]
 
 
 @njit(cache=True)
@@ -252,12 +255,7 @@ def _point_jacobian(b, p, parent, v_index, a_W, o_W, J):
 def point_jacobian(tree: KinematicTree, q: np.ndarray, body: int,
                    p_B: np.ndarray | None = None) -> np.ndarray:
     """J (6, nv) of the point p_B (body frame; default its origin) fixed on ``body``."""
-    q = np.ascontiguousarray(q, dtype=float)
-    n = tree.parent.shape[0]
-    R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
-    a_W, o_W = np.empty((n, 3)), np.empty((n, 3))
-    _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
-        R_WB, p_WB, a_W, o_W)
+    R_WB, p_WB, a_W, o_W = _poses(tree, q)
     p = p_WB[body] + (R_WB[body] @ np.asarray(p_B, dtype=float) if p_B is not None else 0.0)
     J = np.empty((6, tree.nv))
     _point_jacobian(int(body), np.ascontiguousarray(p, dtype=float), tree.parent,
@@ -292,18 +290,8 @@ def _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_c
             c_W[r] = acc
             p_com[r] += m * acc
         m_tot += m
-        for r in range(3):  # I_W = R I R^T
-            for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += I_cm_B[i, r, k] * R_WB[i, c, k]
-                T[r, c] = acc
-        for r in range(3):
-            for c in range(3):
-                acc = 0.0
-                for k in range(3):
-                    acc += R_WB[i, r, k] * T[k, c]
-                I_W[r, c] = acc
+        _mul33(I_cm_B[i], R_WB[i], T, True)  # I_W = R I Rᵀ
+        _mul33(R_WB[i], T, I_W)
         dx, dy, dz = c_W[0] - p_WB[0, 0], c_W[1] - p_WB[0, 1], c_W[2] - p_WB[0, 2]
         j = i
         while True:
@@ -352,12 +340,7 @@ def momentum_matrix(tree: KinematicTree, q: np.ndarray):
     """(A (6, nv), p_WCoM (3,)): A = M[0:6], the mass matrix's base rows (A v is the
     robot's spatial momentum [L_Bo; P] about the base origin, in W), and the centre of
     mass."""
-    q = np.ascontiguousarray(q, dtype=float)
-    n = tree.parent.shape[0]
-    R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
-    a_W, o_W = np.empty((n, 3)), np.empty((n, 3))
-    _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
-        R_WB, p_WB, a_W, o_W)
+    R_WB, p_WB, a_W, o_W = _poses(tree, q)
     A, p_com = np.empty((6, tree.nv)), np.empty(3)
     _momentum(R_WB, p_WB, tree.parent, tree.v_index, a_W, o_W, tree.mass, tree.com_B,
               tree.I_cm_B, A, p_com)
