@@ -71,7 +71,7 @@ def test_optimize_planar_keeps_its_budget_and_rescans_after_a_jump(walk):
         cold = optimize_planar(pp, 0, z0, CFG, None, mats)
         assert cold.evaluations <= CFG.max_evaluations
         for warm in (-0.25, 0.0, 0.25):
-            for prev in (None, 1e-6, 1e3):
+            for prev in (None, math.nan, 1e-6, 1e3):
                 r = optimize_planar(pp, 0, z0, CFG, warm, mats, previous_cost=prev)
                 assert r.evaluations <= CFG.max_evaluations
     z0 = _z0(pp, -0.01, -0.3)
@@ -86,6 +86,8 @@ def test_optimize_planar_keeps_its_budget_and_rescans_after_a_jump(walk):
     assert abs(jumped.delta_L_m - far) > 0.1
     kept = optimize_planar(pp, 0, z0, CFG, far, mats, previous_cost=J_far)
     assert kept.evaluations <= CFG.max_evaluations - CFG.scan_points  # no scan
+    unknown = optimize_planar(pp, 0, z0, CFG, far, mats, previous_cost=math.nan)
+    assert unknown.evaluations == kept.evaluations  # no known cost: no jump, no scan
 
 
 @pytest.mark.parametrize("t_s, phi, rate", [(0.3, 0.02, 0.4), (0.5, -0.01, -0.3),

@@ -227,8 +227,9 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
         w0, n_scan = scan(0.0) if config.scan_points > 0 else (0.0, 0)
         dL, J, g, H, it, ne, _ = newton(w0, budget - n_scan)
         return PlanarOptimum(dL, J, g, H, it, ne + n_scan)
+    known = previous_cost is not None and math.isfinite(previous_cost)
     jump = (max(config.rescan_min_cost, config.rescan_cost_ratio * previous_cost)
-            if config.scan_points > 0 and previous_cost is not None else math.inf)
+            if config.scan_points > 0 and known else math.inf)
     dL, J, g, H, it, ne, jumped = newton(float(warm_start_m), budget, jump)
     if jumped:  # a disturbance arrived: Newton starts from the best of a new scan
         s0, n_scan = scan(dL, J)
