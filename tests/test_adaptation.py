@@ -163,7 +163,7 @@ def test_a_modification_inside_the_dead_band_is_not_made(walk):
     inside = beyond = 0
     for t_s, zx, zy, regions in _scenarios(walk):
         big = [_box(*walk.step_choice(t_s).x_id_W, 1.0, 1.0)]
-        for mode in ("projected", "exact"):
+        for mode in ("projected", "exact", "penalty"):
             a = FootstepAdapter(plain).adapt(mode, zx, zy, walk, None, big, t_s)
             b = FootstepAdapter(banded).adapt(mode, zx, zy, walk, None, big, t_s)
             assert b.delta_L_unconstrained_m == pytest.approx(a.delta_L_unconstrained_m, abs=1e-12)

@@ -59,10 +59,10 @@ class AdaptationConfig:
     is run and Newton starts from its best point (or the warm start, if still the best).
     max_evaluations: cost evaluations per call and direction, scan included (the
     real-time budget: Newton stops when it is spent and the next call continues).
-    dead_band_m: (x, y) [m]: in the planar modes (projected, exact, unconstrained) a
-    component of the optimiser's ΔL smaller than this in magnitude is not applied (set to 0
-    before the restriction to the safe regions; the next call still starts from the
-    optimum). The exact mode's region candidates and the penalty mode are not banded.
+    dead_band_m: (x, y) [m]: a component of the optimiser's ΔL smaller than this in
+    magnitude is not applied (set to 0 before the restriction to the safe regions; the
+    next call still starts from the optimum). In every mode but the exact mode's region
+    candidates (its projected candidate is banded).
     """
 
     horizon_s: float = 1.0

@@ -514,14 +514,20 @@ class FootstepAdapter:
             if not accepted:
                 break
         self._warm.spatial = d.copy()
+        # the dead band, as in the planar modes (the next call still starts from d)
+        d_opt = d
+        band = np.asarray(cfg.dead_band_m, dtype=float)
+        if np.any(np.abs(d) < band):
+            d = np.where(np.abs(d) < band, 0.0, d)
         # verify, project if needed; report the spatial cost without the penalty
         x_m = x_id + R @ d
         x_p, idx = closest_point_in_regions(regions, x_m)
         moved = math.hypot(x_p[0] - x_m[0], x_p[1] - x_m[1]) > 1e-12
         d_final = R.T @ (x_p - x_id) if moved else d
-        J_u = float(problem.spatial_eval(z0s, d, zref, Q, Sz, Sp, False)[0])
+        J_u = float(problem.spatial_eval(z0s, d_opt, zref, Q, Sz, Sp, False)[0])
+        other = moved or d is not d_opt
         J_f = float(problem.spatial_eval(z0s, d_final, zref, Q, Sz, Sp, False)[0]) \
-            if moved else J_u
-        return result(d, d_final, x_id, cost_unconstrained=J_u, cost=J_f, iterations=it,
-                      evaluations=nev + (2 if moved else 1), projected=moved,
+            if other else J_u
+        return result(d_opt, d_final, x_id, cost_unconstrained=J_u, cost=J_f, iterations=it,
+                      evaluations=nev + (2 if other else 1), projected=moved,
                       region_index=int(idx))
