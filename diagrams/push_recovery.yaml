@@ -33,13 +33,20 @@ robust:
   adaptation:
     mode: projected
     rate_hz: 100.0
-    # x and y (paper 5.3). A lateral modification below 4 cm is not made: without the band
-    # the y optimum follows IMU noise (--imu-noise 0.002), and with a 2 cm band noise seeds
-    # 0 and 1 fell. With 4 cm the box run, noise seeds 0-2 and 34.75 N s sideways recover
-    # (x only: 22 N s sideways), forward and backward 25.75 N s (x only: 23 and 26).
-    # Measured in session 13: README, "Status"; docs/history.md, "Lateral modification".
-    delta_L_y_limits_m: [-0.15, 0.15]
-    delta_L_dead_band_m: [0.0, 0.04]
+    # x only. With y on ([-0.15, 0.15], the code's default) sideways pushes up to 32 N s
+    # are recovered (x only: 19.5) and every mode still recovers this scenario, but with
+    # IMU noise (--imu-noise 0.002) it fell with 3 of 5 noise seeds (x only: none). With y
+    # on and a 2 cm dead band on y (delta_L_dead_band_m: [0.0, 0.02]) all 5 seeds recover
+    # and 32 N s sideways too, but a 25 N s forward push falls (x only: 26 recovers).
+    # Measured on the softer joints of session 7: docs/history.md, "Lateral modification".
+    # Session 12 (stiff joints, observer without vertical corrections): y on with the dead
+    # band recovers the box run and 32 N s sideways, but noise seeds 0 and 1 fall.
+    # Session 13: with a 4 cm band (delta_L_y_limits_m: [-0.15, 0.15],
+    # delta_L_dead_band_m: [0.0, 0.04]) all 3 noise seeds and the box run recover and the
+    # sideways envelope grows from 22 to 34.75 N s, but Adapt, optimising both
+    # directions, takes 482-487 / 1307-1377 us (avg / max; target 500 / 1200): README,
+    # "Status".
+    delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:
     # The swing foot lands flat on the tilted robot (pitch part only; the roll part made
