@@ -26,7 +26,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
-from lola.experiment import cpu_steal_s, machine_info, simulate, write_json  # noqa: E402
+from lola.experiment import machine_info, simulate, write_json  # noqa: E402
 from lola.geometry.safe_regions import closest_point_in_regions  # noqa: E402
 
 PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
@@ -81,10 +81,8 @@ def main(argv=None) -> int:
           f"{machine['python_loop_3M_additions_s']:.2f} s (timings scale with it)")
     walk = build_walk_diagram(scenario)
     duration = scenario.push.time_s + (2.0 if args.test else 4.0)
-    steal0, t0 = cpu_steal_s(), time.perf_counter()
-    simulate(walk, duration)
-    wall_s = time.perf_counter() - t0
-    steal_s = None if steal0 is None else cpu_steal_s() - steal0
+    sim = simulate(walk, duration)
+    wall_s, steal_s = sim["wall_s"], sim["host_steal_s"]
     regions = list(walk.safe_regions.history.values())
     rows = {
         "Comp. A_s": {"wall": _stats([r.compute_time_us for r in regions[1:]]),

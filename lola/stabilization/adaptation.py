@@ -208,7 +208,7 @@ def optimize_planar(problem: PredictionProblem, axis: int, z0, config: Adaptatio
         return problem.planar_newton(axis, z0, start, lo, hi, zref, Q, Sz, sp,
                                      max_iter=config.max_iterations, tol=config.tolerance_m,
                                      max_step=config.max_step_m, h_fd=config.fd_step_m,
-                                     max_evaluations=max(1, max_evaluations),
+                                     max_evaluations=max_evaluations,
                                      jump_cost=jump_cost)
 
     def scan(extra, extra_cost=None):

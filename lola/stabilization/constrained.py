@@ -98,6 +98,15 @@ def _reachable_halfplanes_W(stance_xy_W, stance_yaw_W: float, swing_foot: int):
     return A_W, lp.REACHABLE_B + A_W @ p
 
 
+def dead_banded(dL: np.ndarray, band_m) -> tuple[np.ndarray, bool]:
+    """(ΔL with each non-zero component smaller in magnitude than its ``band_m`` (x, y)
+    set to 0, whether any was); ``dL`` itself when none is."""
+    inside = (np.abs(dL) < np.asarray(band_m, dtype=float)) & (dL != 0.0)
+    if not inside.any():
+        return dL, False
+    return np.where(inside, 0.0, dL), True
+
+
 def _polygons(regions) -> Sequence[ConvexPolygon]:
     """The regions as ConvexPolygons (those of a PackedRegions are built once, cached)."""
     return regions.regions if isinstance(regions, PackedRegions) else regions
@@ -353,11 +362,7 @@ class FootstepAdapter:
         its = ox.iterations + oy.iterations
         nev = ox.evaluations + oy.evaluations
         # a modification inside the dead band is not made (the warm start keeps the optimum)
-        bx, by = cfg.dead_band_m
-        ux = 0.0 if abs(ox.delta_L_m) < bx else ox.delta_L_m
-        uy = 0.0 if abs(oy.delta_L_m) < by else oy.delta_L_m
-        banded = ux != ox.delta_L_m or uy != oy.delta_L_m
-        u = np.array((ux, uy)) if banded else u_opt
+        u, banded = dead_banded(u_opt, cfg.dead_band_m)
         J_b = J_u  # the true cost at u
         if banded:
             J_b = self._planar_true_cost(problem, z0x, z0y, u, mats) if need_cost else None
@@ -516,16 +521,14 @@ class FootstepAdapter:
         self._warm.spatial = d.copy()
         # the dead band, as in the planar modes (the next call still starts from d)
         d_opt = d
-        band = np.asarray(cfg.dead_band_m, dtype=float)
-        if np.any(np.abs(d) < band):
-            d = np.where(np.abs(d) < band, 0.0, d)
+        d, banded = dead_banded(d_opt, cfg.dead_band_m)
         # verify, project if needed; report the spatial cost without the penalty
         x_m = x_id + R @ d
         x_p, idx = closest_point_in_regions(regions, x_m)
         moved = math.hypot(x_p[0] - x_m[0], x_p[1] - x_m[1]) > 1e-12
         d_final = R.T @ (x_p - x_id) if moved else d
         J_u = float(problem.spatial_eval(z0s, d_opt, zref, Q, Sz, Sp, False)[0])
-        other = moved or d is not d_opt
+        other = moved or banded
         J_f = float(problem.spatial_eval(z0s, d_final, zref, Q, Sz, Sp, False)[0]) \
             if other else J_u
         return result(d_opt, d_final, x_id, cost_unconstrained=J_u, cost=J_f, iterations=it,
