@@ -302,12 +302,15 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
         plant, rate_hz=scenario.foot_sensor_rate_hz))
     enc = builder.AddNamedSystem("joint_encoders", JointEncoders(
         plant, rate_hz=scenario.encoder_rate_hz))
-    local = builder.AddNamedSystem("local_control", LocalControl(
-        scenario.local_control, ideal.initial_plan, q0))
-    push = builder.AddNamedSystem("push", Push(plant, BASE_BODY, scenario.push))
+    # The monitor before local control: systems publish in the order they were added, and
+    # the monitor's record (Python) then runs before local control's worker cycle starts
+    # (LocalControlConfig.parallel), not beside it competing for Python's lock.
     monitor = builder.AddNamedSystem("monitor", Monitor(
         plant, period_s=scenario.monitor_period_s, fall=scenario.fall,
         control_period_s=1.0 / scenario.local_control.rate_hz))
+    local = builder.AddNamedSystem("local_control", LocalControl(
+        scenario.local_control, ideal.initial_plan, q0))
+    push = Push(plant, BASE_BODY, scenario.push)  # validates the push even when it is off
 
     builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
     builder.Connect(plant.get_contact_results_output_port(),
@@ -327,7 +330,9 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     desired_port = plant.get_desired_state_input_port(lola)
     builder.Connect(local.GetOutputPort("desired_state"), desired_port)
     builder.Connect(local.GetOutputPort("desired_state"), monitor.GetInputPort("desired_state"))
-    builder.Connect(push.get_output_port(0), plant.get_applied_spatial_force_input_port())
+    if scenario.push.impulse_Ns != 0.0:  # no push: the plant's step calls no Python for it
+        builder.AddNamedSystem("push", push)
+        builder.Connect(push.get_output_port(0), plant.get_applied_spatial_force_input_port())
     builder.Connect(plant.get_state_output_port(), monitor.GetInputPort("plant_state"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), monitor.GetInputPort("ideal_motion"))
 

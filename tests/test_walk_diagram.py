@@ -31,9 +31,13 @@ def test_diagram_names_every_system_and_connects_the_desired_state():
     walk = build_walk_diagram(s)
     names = {sys_.get_name() for sys_ in walk.diagram.GetSystems()}
     for required in ("plant", "scene_graph", "imu", "foot_force_sensors", "joint_encoders",
-                     "ideal_motion", "local_control", "push", "monitor"):
+                     "ideal_motion", "local_control", "monitor"):
         assert required in names
+    assert "push" not in names  # no push in this scenario: nothing is added for it
     assert walk.plant.get_desired_state_input_port(walk.lola).size() == 48
+    pushed = build_walk_diagram(load_scenario(
+        DIAGRAMS_DIR / "walk.yaml", text="{walk: {steps: 2}, push: {impulse_Ns: 20.0}}"))
+    assert "push" in {sys_.get_name() for sys_ in pushed.diagram.GetSystems()}
 
 
 def test_short_walk_does_not_fall(tmp_path):

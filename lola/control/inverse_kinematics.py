@@ -794,6 +794,19 @@ class VelocityIK:
         self._v = np.zeros(self.plant.num_velocities())
         self._set_q(q0)
 
+    def save_state(self) -> tuple:
+        """Everything a :meth:`step` changes that the next step reads (for a caller that
+        may have to undo a step: :meth:`restore_state`)."""
+        return self._q.copy(), self._v.copy(), self._x_warm.copy(), self._nan_steps
+
+    def restore_state(self, state: tuple) -> None:
+        """Return to a :meth:`save_state` (diagnostics excepted)."""
+        q, v, x_warm, nan_steps = state
+        self._v = v.copy()
+        self._x_warm[:] = x_warm
+        self._nan_steps = nan_steps
+        self._set_q(q.copy())
+
     def sync(self, q: np.ndarray) -> None:
         """Make q_d equal to q (plant positions, 31): a no-op when it already is, else
         :meth:`reset`. For a caller that keeps q_d in its own state (local control)."""

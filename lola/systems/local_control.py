@@ -9,6 +9,9 @@ planned/adapted motion. Writes the desired joint state for LOLA's joint controll
 
 from dataclasses import dataclass, field
 import logging
+import queue
+import sys
+import threading
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -47,6 +50,12 @@ class LocalControlConfig:
     ik: IkConfig = field(default_factory=IkConfig)
     collision_avoidance: CollisionAvoidanceConfig = field(
         default_factory=CollisionAvoidanceConfig)
+    #: Compute each cycle on a worker thread, started by a publish event at the same
+    #: instant from the same inputs, so that it runs while the plant steps (in C++,
+    #: without Python's lock). The discrete update then takes the result: bit-identical
+    #: to computing it in the update (false), which it falls back to whenever the
+    #: inputs it finds differ from those the worker used.
+    parallel: bool = True
 
 
 def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np.ndarray:
@@ -95,39 +104,92 @@ class LocalControl(LeafSystem):
         x0 = np.concatenate([q0_full, np.zeros(NUM_JOINTS), np.zeros(CFC_STATE_SIZE),
                              self._rca.initial_state()])
         self._state = self.DeclareDiscreteState(x0)
+        # The joint command [q_j, v_j] (48) as its own state group, so that the plant reads
+        # it without a Python call.
+        self._desired = self.DeclareDiscreteState(
+            np.concatenate([self._ik.joint_positions(q0_full), np.zeros(NUM_JOINTS)]))
         self.DeclarePeriodicDiscreteUpdateEvent(self._dt_s, 0.0, self._Update)
-        self.DeclareVectorOutputPort(
-            "desired_state", 2 * NUM_JOINTS, self._CalcDesiredState,
-            prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("desired_state", self._desired)
         self.DeclareVectorOutputPort(
             "stabilizer_state", CFC_STATE_SIZE, self._CalcStabilizerState,
             prerequisites_of_calc={self.xd_ticket()})
         self._last_diagnostics: dict = {}
+        #: Cycles whose worker result was discarded (inputs changed in between).
+        self.speculation_misses = 0
+        self._pending: _Job | None = None
+        if config.parallel:
+            # Publish events at t come before the discrete updates at t and see the same
+            # context: the worker starts from exactly the update's inputs.
+            self.DeclarePeriodicPublishEvent(self._dt_s, 0.0, self._Prepare)
+            # The simulator's thread takes Python's lock back within 50 us (default 5 ms)
+            # when it needs it for another system while the worker computes.
+            sys.setswitchinterval(min(sys.getswitchinterval(), 5e-5))
 
     @property
     def ik(self) -> VelocityIK:
+        """The internal model (waits for a running worker cycle; its q_d may then be one
+        cycle ahead of the context's)."""
+        self._wait()
         return self._ik
 
     @property
     def last_diagnostics(self) -> dict:
+        self._wait()
         return self._last_diagnostics
 
-    @timed("local_control")
+    def _wait(self) -> None:
+        if self._pending is not None:
+            self._pending.wait()
+
+    def _read_inputs(self, context) -> "_CycleInputs":
+        sensors = np.concatenate([
+            self._imu_q_port.Eval(context), self._imu_w_port.Eval(context),
+            self._wrench_ports["right"].Eval(context), self._wrench_ports["left"].Eval(context)])
+        return _CycleInputs(
+            context.get_time(), context.get_discrete_state(self._state).get_value().copy(),
+            self._motion_port.Eval(context),
+            modification_from_port(self._modification_port, context), sensors)
+
+    def _Prepare(self, context) -> None:
+        """Publish event: start this instant's cycle on the worker."""
+        if self._pending is not None:  # never taken by an update: undo its effects
+            self._discard(self._pending)
+        inputs = self._read_inputs(context)
+        self._pending = _worker().submit(self._cycle, inputs, self._ik.save_state())
+
+    def _discard(self, job: "_Job") -> None:
+        job.wait(rethrow=False)
+        self._ik.restore_state(job.ik_state)
+        self._pending = None
+
     def _Update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).get_value()
+        inputs = self._read_inputs(context)
+        job = self._pending
+        if job is not None and job.inputs.same_as(inputs):
+            self._pending = None
+            x_new, desired = job.wait()
+        else:
+            if job is not None:
+                self._discard(job)
+                self.speculation_misses += 1
+            x_new, desired = self._cycle(inputs, None)
+        discrete_state.get_mutable_vector(self._state).set_value(x_new)
+        discrete_state.get_mutable_vector(self._desired).set_value(desired)
+
+    @timed("local_control")
+    def _cycle(self, inputs: "_CycleInputs", _ik_state) -> tuple[np.ndarray, np.ndarray]:
+        """One control cycle from ``inputs``: (new state, joint command [q_j, v_j])."""
+        x, t, plan = inputs.x, inputs.t_s, inputs.plan
         q_d = x[: self._nq]
-        t = context.get_time()
         dt = self._dt_s
-        plan = self._motion_port.Eval(context)
-        modification = modification_from_port(self._modification_port, context)
-        target = adapted_sample(plan, modification, t)
+        target = adapted_sample(plan, inputs.modification, t)
         ik = self._ik
         ik.sync(q_d)
         # Reactive collision avoidance on the internal model at q_d (w_ad -> w_ad').
         rca, target = self._rca.update(x[self._rca_slice], target,
                                        swing_phase(plan.motion, t), t, dt)
-        quat = self._imu_q_port.Eval(context)
-        w_I = self._imu_w_port.Eval(context)
+        sensors = inputs.sensors
+        quat, w_I = sensors[0:4], sensors[4:7]
         R_WI = quaternion_to_matrix(quat)
         if R_WI is None:  # a NaN or zero IMU sample: no inclination feedback this cycle
             R_WI = target.R_WB @ self._R_BI
@@ -142,8 +204,7 @@ class LocalControl(LeafSystem):
             x[self._cfc_slice], self._cfc_config, dt, target.p_WCoP_ref,
             np.array([fr.p_WS, fl.p_WS]), np.array([fr.R_WS, fl.R_WS]),
             np.array([fr.in_contact, fl.in_contact]),
-            np.array([self._wrench_ports["right"].Eval(context),
-                      self._wrench_ports["left"].Eval(context)]),
+            np.array([sensors[7:13], sensors[13:19]]),
             incl[:2], rate[:2], self._weight_N, np.array([sw["right"], sw["left"]]))
         self._last_diagnostics = {
             "moment_Nm": moment, "desired_force_N": {"right": f_d[0], "left": f_d[1]},
@@ -158,18 +219,80 @@ class LocalControl(LeafSystem):
         if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_joints))):
             _log.error("local control produced a non-finite command at t=%.3f s; holding", t)
             q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
-        discrete_state.get_mutable_vector(self._state).set_value(
-            np.concatenate([q_new, v_joints, cfc, rca]))
+        return (np.concatenate([q_new, v_joints, cfc, rca]),
+                np.concatenate([ik.joint_positions(q_new), v_joints]))
 
     def _CalcStabilizerState(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
         output.SetFromVector(x[self._cfc_slice])
 
-    def _CalcDesiredState(self, context, output):
-        x = context.get_discrete_state(self._state).get_value()
-        q_j = self._ik.joint_positions(x[: self._nq])
-        v_j = x[self._nq: self._nq + NUM_JOINTS]
-        output.SetFromVector(np.concatenate([q_j, v_j]))
+
+@dataclass
+class _CycleInputs:
+    """What one local-control cycle reads: time, its state, the plan, the modification,
+    the sensors [IMU quaternion (4), rate (3), right wrench (6), left wrench (6)]."""
+
+    t_s: float
+    x: np.ndarray
+    plan: object
+    modification: object
+    sensors: np.ndarray
+
+    def same_as(self, other: "_CycleInputs") -> bool:
+        return (self.t_s == other.t_s and self.plan is other.plan
+                and self.modification is other.modification
+                and np.array_equal(self.x, other.x, equal_nan=True)
+                and np.array_equal(self.sensors, other.sensors, equal_nan=True))
+
+
+class _Job:
+    """A call run on the worker thread; ``wait`` returns its result or raises its error."""
+
+    def __init__(self, fn, inputs: _CycleInputs, ik_state):
+        self.fn, self.inputs, self.ik_state = fn, inputs, ik_state
+        self._done = threading.Event()
+        self._result = self._error = None
+
+    def run(self) -> None:
+        try:
+            self._result = self.fn(self.inputs, self.ik_state)
+        except BaseException as e:  # handed to the simulator's thread by wait()
+            self._error = e
+        finally:
+            self._done.set()
+
+    def wait(self, rethrow: bool = True):
+        self._done.wait()
+        if self._error is not None and rethrow:
+            raise self._error
+        return self._result
+
+
+class _Worker:
+    """One daemon thread that runs jobs in order (shared by all LocalControl systems)."""
+
+    def __init__(self) -> None:
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        threading.Thread(target=self._loop, name="lola-local-control", daemon=True).start()
+
+    def _loop(self) -> None:
+        while True:
+            self._queue.get().run()
+
+    def submit(self, fn, inputs: _CycleInputs, ik_state) -> _Job:
+        job = _Job(fn, inputs, ik_state)
+        self._queue.put(job)
+        return job
+
+
+_WORKER_THREAD: _Worker | None = None
+
+
+def _worker() -> _Worker:
+    global _WORKER_THREAD
+    if _WORKER_THREAD is None:
+        _WORKER_THREAD = _Worker()
+    return _WORKER_THREAD
 
 
 def _swing_weights(plan, t_s: float, feet: dict) -> dict:

@@ -1,0 +1,48 @@
+"""Local control's worker thread (LocalControlConfig.parallel) changes nothing but time."""
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+
+from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+
+
+def _run(parallel: bool, t_end_s: float, interrupt_at_s: float | None = None):
+    s = load_scenario(DIAGRAMS_DIR / "walk.yaml", text=(
+        "{walk: {steps: 2, start_delay_s: 0.1, step_time_s: 0.5}, "
+        f"local_control: {{parallel: {str(parallel).lower()}}}}}"))
+    walk = build_walk_diagram(s)
+    sim = Simulator(walk.diagram)
+    sim.Initialize()
+    if interrupt_at_s is not None:
+        sim.AdvanceTo(interrupt_at_s)
+        # A sensor's sample changes between the worker's start (the publish at the stop
+        # time) and the update: the worker's result must not be used.
+        fts = walk.diagram.GetSubsystemByName("foot_force_sensors")
+        state = fts.GetMyMutableContextFromRoot(sim.get_mutable_context()) \
+            .get_mutable_discrete_state_vector()
+        sample = state.CopyToVector()
+        sample[5] += 20.0  # right foot f_z [N]
+        state.SetFromVector(sample)
+    sim.AdvanceTo(t_end_s)
+    ctx = sim.get_context()
+    return (walk.plant.GetPositionsAndVelocities(walk.plant.GetMyContextFromRoot(ctx)),
+            walk.local_control.GetOutputPort("desired_state").Eval(
+                walk.local_control.GetMyContextFromRoot(ctx)),
+            walk.local_control)
+
+
+def test_parallel_local_control_is_bit_identical_to_sequential():
+    # 0.9 s: standing, then the first step's lift-off, swing and a replan at its start.
+    x_seq, u_seq, _ = _run(False, 0.9)
+    x_par, u_par, local = _run(True, 0.9)
+    np.testing.assert_array_equal(x_par, x_seq)
+    np.testing.assert_array_equal(u_par, u_seq)
+    assert 0 < local.speculation_misses <= 5  # the replans (a plan that changed) only
+
+
+def test_parallel_local_control_discards_a_stale_cycle():
+    x_seq, u_seq, _ = _run(False, 0.4, interrupt_at_s=0.25)
+    x_par, u_par, local = _run(True, 0.4, interrupt_at_s=0.25)
+    np.testing.assert_array_equal(x_par, x_seq)
+    np.testing.assert_array_equal(u_par, u_seq)
+    assert local.speculation_misses >= 1
