@@ -19,7 +19,7 @@ def _run(parallel: bool, t_end_s: float, interrupt_at_s: float | None = None):
         # time) and the update: the worker's result must not be used.
         fts = walk.diagram.GetSubsystemByName("foot_force_sensors")
         state = fts.GetMyMutableContextFromRoot(sim.get_mutable_context()) \
-            .get_mutable_discrete_state_vector()
+            .get_mutable_discrete_state(0)  # the right foot's wrench
         sample = state.CopyToVector()
         sample[5] += 20.0  # right foot f_z [N]
         state.SetFromVector(sample)

@@ -160,7 +160,7 @@ def apply_offset(target: TaskSpaceSample, foot: str, offset: np.ndarray,
                            t.support, t.step_index, t.phase, t.extras)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rotation_vector_to_matrix(theta):
     """R of a rotation vector (Rodrigues)."""
     angle = math.sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2])
@@ -178,7 +178,7 @@ def _rotation_vector_to_matrix(theta):
     return R + s * K + c * KK
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _filter_step(x, goal, om, dt):
     """Critically damped second-order filter of the offset x[0:6] (rate x[6:12]) toward
     goal, one semi-implicit Euler step, in place."""
@@ -187,7 +187,7 @@ def _filter_step(x, goal, om, dt):
         x[i] += dt * x[6 + i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _offset_cycle(x, grad_S, R_WS, gain, bound, om, dt, w, dw, limits_on, L, J, r, q, qj_idx,
                   vj_idx, lower, upper, band):
     """The numerical part of :meth:`SelfCollisionAvoidance.update`: the goal offset

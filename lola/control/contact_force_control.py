@@ -331,7 +331,7 @@ def config_vector(config: ContactForceControlConfig) -> np.ndarray:
         _X_LO, _Y_LO, _X_HI, _Y_HI], dtype=float)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in, total_fz,
                   swing_w):
     """:func:`update_contact_force_control` on vectors: x the state

@@ -182,7 +182,7 @@ class IKDiagnostics:
 # --- numba kernels -----------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _gram(J):
     """J J^T (m, m) of J (m, n)."""
     m, n = J.shape
@@ -197,7 +197,7 @@ def _gram(J):
     return M
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _cholesky(M: np.ndarray, shift: float) -> np.ndarray:
     """Lower Cholesky factor of M + shift I (pivots floored at 1e-300)."""
     n = M.shape[0]
@@ -218,7 +218,7 @@ def _cholesky(M: np.ndarray, shift: float) -> np.ndarray:
     return L
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _chol_solve_inplace(L: np.ndarray, X: np.ndarray) -> None:
     """Solve (L L^T) X = X for all columns of X, in place."""
     n = L.shape[0]
@@ -235,7 +235,7 @@ def _chol_solve_inplace(L: np.ndarray, X: np.ndarray) -> None:
             X[i, c] = s / L[i, i]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def damped_least_squares(
     J: np.ndarray, R: np.ndarray, x_warm: np.ndarray, threshold: float, lam_max: float
 ) -> tuple[np.ndarray, float, float]:
@@ -285,7 +285,7 @@ def damped_least_squares(
     return Y, lam2, math.sqrt(max(sig2, 0.0))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def pair_distance_gradients(pairs, act, nrm, st, a0, a1, ssv_body, origin_W, Jw, Jv):
     """d(d_k)/dv (len(act), nv) of leg SSV pair distances: ``n^T (v_a - v_b)`` of the core
     witness points ``a0 + s (a1 - a0)`` fixed on their bodies, from the body Jacobians at
@@ -313,7 +313,7 @@ def pair_distance_gradients(pairs, act, nrm, st, a0, a1, ssv_body, origin_W, Jw,
     return G
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
     """Rotation vector (3,) [rad] of R_target R^T, in W: the rotation taking R to R_target."""
     E = np.empty((3, 3))
@@ -359,7 +359,7 @@ def rotation_error(R_target: np.ndarray, R: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def integrate_quaternion(q_wxyz: np.ndarray, w_W: np.ndarray, dt_s: float) -> np.ndarray:
     """Quaternion of exp([w_W] dt) R(q): rotation by the world-frame rate w_W over dt."""
     th = math.sqrt(w_W[0] ** 2 + w_W[1] ** 2 + w_W[2] ** 2) * dt_s
@@ -378,7 +378,7 @@ def integrate_quaternion(q_wxyz: np.ndarray, w_W: np.ndarray, dt_s: float) -> np
     return out / n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _yield(dq, vj, s_lo, s_hi):
     """:func:`lola.control.nullspace.yield_to_limits` of the joint part ``dq[vj]``."""
     f = 1.0
@@ -391,7 +391,7 @@ def _yield(dq, vj, s_lo, s_hi):
     return min(1.0, max(0.0, f))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj_idx, bq, bv,
               lower, upper, band, w_limits, posture_nom, posture_w, w_posture, alpha,
               qdot_c, has_c, mom_v, use_mom, w_mom, mu, a_z, x_warm, thr, lam_max, v_max,
@@ -519,7 +519,7 @@ def _ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj
     return True, q_new, qdot, e, lam2, sig_min, lz_task, lz, scale
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _jjt_factor(J):
     """Lower Cholesky factor of J J^T + 1e-9 trace(J J^T) I (the minimum-norm map)."""
     m, n = J.shape
@@ -530,7 +530,7 @@ def _jjt_factor(J):
     return _cholesky(M, 1e-9 * (tr + 1e-30))
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _task_gradient(L, J, g_v):
     """(J J^T)^-1 J g_v with the factor L of :func:`_jjt_factor`: (J^+)^T g_v."""
     m, n = J.shape
@@ -544,7 +544,7 @@ def _task_gradient(L, J, g_v):
     return x[:, 0]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _task_change_yield(L, J, dx, q, qj_idx, vj_idx, lower, upper, band):
     """yield_to_limits of the joint motion J^+ dx (see VelocityIK.limit_yield)."""
     m, n = J.shape
@@ -567,7 +567,7 @@ def _task_change_yield(L, J, dx, q, qj_idx, vj_idx, lower, upper, band):
     return _yield(dq, vj_idx, s_lo, s_hi)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _task_kinematics(q, parent, q_index, v_index, R_PF, p_PF, R_MC, p_MC, axis, mass, com_B,
                      I_cm_B, sole_body, R_BS, p_BS, R_WB, p_WB, a_W, o_W, A, p_com, J, R_S,
                      p_S, a_z, Jtmp):
@@ -603,7 +603,7 @@ def _task_kinematics(q, parent, q_index, v_index, R_PF, p_PF, R_MC, p_MC, axis, 
                 J[6 + 6 * k + r, c] = Jtmp[r, c]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ssv_points(R_WB, p_WB, ssv_tree_body, pts_B, body_tree_index, a0, a1, origin_W):
     """The leg SSVs' end points a0, a1 (n, 3) in W from their body-frame points pts_B
     (n, 2, 3) on tree bodies ``ssv_tree_body``, and the origins (nb, 3) of the SSV
@@ -623,7 +623,7 @@ def _ssv_points(R_WB, p_WB, ssv_tree_body, pts_B, body_tree_index, a0, a1, origi
             origin_W[k, r] = p_WB[body_tree_index[k], r]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _body_jacobians(body_tree_index, p_WB, parent, v_index, a_W, o_W, Jw, Jv, Jtmp):
     """J_w, J_v (nb, 3, nv) in W of the bodies ``body_tree_index`` at their origins, in
     place."""

@@ -33,7 +33,7 @@ SOFTWARE_UPPER_RAD = UPPER_LIMITS_RAD - SOFTWARE_LIMIT_MARGIN_RAD
 # --- joint limits -----------------------------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def joint_limit_cost(
     q: np.ndarray, lower: np.ndarray, upper: np.ndarray, band: np.ndarray
 ) -> tuple[float, np.ndarray]:
@@ -109,7 +109,7 @@ def posture_cost(
 # --- self-collision (SSV capsules) -----------------------------------------
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _segment_closest(p0, p1, q0, q1):
     """Closest points of segments [p0, p1] and [q0, q1] (degenerate allowed).
 
@@ -145,7 +145,7 @@ def _segment_closest(p0, p1, q0, q1):
     return s, t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def capsule_pair_distances(
     seg_a0: np.ndarray,
     seg_a1: np.ndarray,

@@ -233,7 +233,7 @@ def _as_upper_body_state(state) -> UpperBodyState:
     return UpperBodyState(arr[0], arr[1], arr[2] if len(arr) == 3 else None)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sample_kernel(P, V, COP, t_rel, dt, out):
     """Interpolate the packed grid at t_rel (s after t0) into ``out`` (57,).
 
@@ -297,7 +297,7 @@ def _sample_kernel(P, V, COP, t_rel, dt, out):
         out[dst + 17] = vel[src + 3]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rzy(cy, sy, cp, sp, out, o):
     """R_z(yaw) R_y(pitch) row-major into out[o:o + 9]."""
     out[o + 0] = cy * cp

@@ -145,7 +145,7 @@ def _mul33(A, B, C, transpose_b=False):
             C[r, c] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
     """Body poses (R_WB, p_WB) and joint axes a_W and joint origins o_W in W, in place."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -219,7 +219,7 @@ def forward_kinematics(tree: KinematicTree, q: np.ndarray):
     return _poses(tree, q)[:2]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _point_jacobian(b, p, parent, v_index, a_W, o_W, J):
     """J (6, nv) of a point at p (W) fixed on body b, rows [w; v] in W, into J (zeroed
     here)."""
@@ -263,7 +263,7 @@ def point_jacobian(tree: KinematicTree, q: np.ndarray, body: int,
     return J
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_com):
     """The base rows of the mass matrix, A (6, nv): A v = [L_Bo; P], the robot's angular
     momentum about the base origin and its linear momentum, in W; and p_com (3,). In

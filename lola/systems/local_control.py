@@ -239,10 +239,11 @@ class _CycleInputs:
     sensors: np.ndarray
 
     def same_as(self, other: "_CycleInputs") -> bool:
+        """Bit for bit (NaN included)."""
         return (self.t_s == other.t_s and self.plan is other.plan
                 and self.modification is other.modification
-                and np.array_equal(self.x, other.x, equal_nan=True)
-                and np.array_equal(self.sensors, other.sensors, equal_nan=True))
+                and self.x.tobytes() == other.x.tobytes()
+                and self.sensors.tobytes() == other.sensors.tobytes())
 
 
 class _Job:

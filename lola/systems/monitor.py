@@ -12,9 +12,11 @@ import numpy as np
 from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from lola.control.nullspace import joint_limit_margins_rad
+from lola.robot.kinematics import _fk, _momentum, tree_from_plant
 from lola.rotations import matrix_to_rpy
 from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
@@ -22,7 +24,7 @@ from lola.robot.parameters import (BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M, JOINT
                                    NUM_JOINTS)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def support_margin(points: np.ndarray, p: np.ndarray) -> float:
     """Signed distance margin of point p (2,) in the convex hull of points (n, 2) [m]: the
     smallest ``b_i - A_i p`` over the hull's edges (unit outward normals A_i), positive
@@ -85,13 +87,22 @@ class Monitor(LeafSystem):
                  fall: FallCriteria | None = None, control_period_s: float = 0.001):
         super().__init__()
         self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
         self._fall = fall or FallCriteria()
-        self._base = plant.GetBodyByName(BASE_BODY)
+        # Poses, CoM and momentum from the compiled kinematic tree (lola.robot.kinematics;
+        # equal to MultibodyPlant's to rounding), the base being its body 0.
+        self._tree = tree = tree_from_plant(plant)
+        if tree.names[0] != BASE_BODY:
+            raise ValueError(f"the plant's floating base is {tree.names[0]!r}, not {BASE_BODY!r}")
+        n = len(tree.names)
+        self._R_WB, self._p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+        self._a_W, self._o_W = np.empty((n, 3)), np.empty((n, 3))
+        self._A = np.empty((6, tree.nv))
         self._soles = {}
         for side in ("right", "left"):
             frame = plant.GetFrameByName(f"{side}_sole")
-            self._soles[side] = (frame.body(), frame.GetFixedPoseInBodyFrame())
+            X_BS = frame.GetFixedPoseInBodyFrame()
+            self._soles[side] = (tree.index(frame.body().name()), X_BS.rotation().matrix(),
+                                 X_BS.translation())
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
         self._wrench_ports = {s: self.DeclareVectorInputPort(f"{s}_wrench", 6)
@@ -143,18 +154,21 @@ class Monitor(LeafSystem):
     def _Record(self, context):
         t = context.get_time()
         x = self._state_port.Eval(context)
-        plant, pc = self._plant, self._plant_context
-        plant.SetPositionsAndVelocities(pc, x)
-        X_WB = plant.EvalBodyPoseInWorld(pc, self._base)
-        R = X_WB.rotation().matrix()
+        tr = self._tree
+        q = np.ascontiguousarray(x[: tr.nq])
+        R_WB, p_WB, A, p_com = self._R_WB, self._p_WB, self._A, np.empty(3)
+        _fk(q, tr.parent, tr.q_index, tr.R_PF, tr.p_PF, tr.R_MC, tr.p_MC, tr.axis, R_WB, p_WB,
+            self._a_W, self._o_W)
+        _momentum(R_WB, p_WB, tr.parent, tr.v_index, self._a_W, self._o_W, tr.mass, tr.com_B,
+                  tr.I_cm_B, A, p_com)
+        R = R_WB[0].copy()
+        p_base = p_WB[0].copy()
         incl = math.acos(max(-1.0, min(1.0, R[2, 2])))
-        p_com = plant.CalcCenterOfMassPositionInWorld(pc)
         self.t.append(t)
-        self.p_WB.append(X_WB.translation().copy())
+        self.p_WB.append(p_base)
         self.rpy_WB.append(matrix_to_rpy(R))
         self.p_WCoM.append(p_com)
         self._record_motion(context, t)
-        q = x[: self._plant.num_positions()]
         margins = joint_limit_margins_rad(q[self._q_joint_index])
         self.joint_limit_margin_rad.append(float(np.min(margins[self._leg_and_pelvis])))
         self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances_at(q)[0])))
@@ -163,12 +177,14 @@ class Monitor(LeafSystem):
             n = d.size // 2
             q_cmd = d[:n] - self._control_period_s * d[n:]
             self.joint_tracking_error_rad.append(np.abs(q_cmd - q[self._q_joint_index]))
-        L = self._plant.CalcSpatialMomentumInWorldAboutPoint(self._plant_context, p_com)
-        self.vertical_angular_momentum.append(float(L.rotational()[2]))
+        h = A @ x[tr.nq:]  # [L about the base origin; P], in W
+        d = p_com - p_base
+        # about the CoM: L_Bo - d x P, its z component
+        self.vertical_angular_momentum.append(float(h[2] - (d[0] * h[4] - d[1] * h[3])))
         X_WS, wrenches = {}, {}
         for side in ("right", "left"):
-            body, X_FS = self._soles[side]
-            X_WS[side] = plant.EvalBodyPoseInWorld(pc, body).multiply(X_FS)
+            b, R_BS, p_BS = self._soles[side]
+            X_WS[side] = RigidTransform(RotationMatrix(R_WB[b] @ R_BS), p_WB[b] + R_WB[b] @ p_BS)
             self.soles[side].append(np.concatenate(
                 [X_WS[side].translation(), matrix_to_rpy(X_WS[side].rotation().matrix())]))
             wrenches[side] = np.asarray(self._wrench_ports[side].Eval(context)).copy()
@@ -182,8 +198,7 @@ class Monitor(LeafSystem):
             self.cop_inside.append(margin >= -1e-3)
             self.cop_margin_m.append(margin)
         if self.fall_time_s is None and (
-                incl > self._fall.max_inclination_rad
-                or X_WB.translation()[2] < self._fall.min_height_m):
+                incl > self._fall.max_inclination_rad or p_base[2] < self._fall.min_height_m):
             self.fall_time_s = t
         return EventStatus.Succeeded()
 

@@ -22,6 +22,7 @@ from lola.rotations import (
     cross3, matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
 from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
+from lola.robot.kinematics import _fk, tree_from_plant
 
 _log = logging.getLogger(__name__)
 
@@ -53,7 +54,7 @@ def _frame_in_body(plant: MultibodyPlant, frame_name: str):
     return frame.body(), frame.GetFixedPoseInBodyFrame()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _imu_floating_base_sample(x, q_start, w_start, R_BI, old):
     """The IMU's sample buffer after one noiseless sample of a floating-base body: R_WB
     from the state's (normalised) quaternion, R_WI = R_WB R_BI, w_I = R_WI^T w_WB, the
@@ -140,14 +141,16 @@ class ImuSensor(LeafSystem):
         x0 = np.zeros(n)
         x0[0::7] = 1.0
         self._state = self.DeclareDiscreteState(x0)
+        # The output sample (the buffer's last) also as two state groups of their own: the
+        # controllers read them without a Python call.
+        self._orientation_state = self.DeclareDiscreteState(x0[-7:-3])
+        self._rate_state = self.DeclareDiscreteState(x0[-3:])
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
         self.DeclareForcedDiscreteUpdateEvent(self._UpdateSample)
-        self.DeclareVectorOutputPort("orientation_wxyz", 4, self._CalcOrientation,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("orientation_wxyz", self._orientation_state)
         self.DeclareVectorOutputPort("rpy_rad", 3, self._CalcRpy,
                                      prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("angular_velocity_I_rad_per_s", 3, self._CalcRate,
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("angular_velocity_I_rad_per_s", self._rate_state)
 
     def _true_sample(self, context) -> tuple[np.ndarray, np.ndarray]:
         x = self._state_port.Eval(context)
@@ -177,7 +180,7 @@ class ImuSensor(LeafSystem):
     @timed("imu")
     def _UpdateSample(self, context, discrete_state):
         if not self._has_noise and self._plant_context is None:  # the common case, compiled
-            discrete_state.get_mutable_vector(self._state).set_value(_imu_floating_base_sample(
+            self._set(discrete_state, _imu_floating_base_sample(
                 self._state_port.Eval(context), self._q_start, self._w_start, self._R_BI,
                 context.get_discrete_state(self._state).get_value()))
             return
@@ -193,20 +196,16 @@ class ImuSensor(LeafSystem):
         new[7:] = old[:-7]
         new[:4] = matrix_to_quaternion(R_WI)
         new[4:7] = w_I
-        discrete_state.get_mutable_vector(self._state).set_value(new)
+        self._set(discrete_state, new)
 
-    def _output_sample(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._state).get_value()[-7:]
-
-    def _CalcOrientation(self, context, output: BasicVector):
-        output.SetFromVector(self._output_sample(context)[:4])
+    def _set(self, discrete_state, buffer: np.ndarray) -> None:
+        discrete_state.get_mutable_vector(self._state).set_value(buffer)
+        discrete_state.get_mutable_vector(self._orientation_state).set_value(buffer[-7:-3])
+        discrete_state.get_mutable_vector(self._rate_state).set_value(buffer[-3:])
 
     def _CalcRpy(self, context, output: BasicVector):
-        q = self._output_sample(context)[:4]
+        q = context.get_discrete_state(self._orientation_state).get_value()
         output.SetFromVector(RollPitchYaw(Quaternion(q / np.linalg.norm(q))).vector())
-
-    def _CalcRate(self, context, output: BasicVector):
-        output.SetFromVector(self._output_sample(context)[4:])
 
 
 class FootForceSensors(LeafSystem):
@@ -223,13 +222,16 @@ class FootForceSensors(LeafSystem):
         self._period_s = 1.0 / rate_hz
         self._sides = ("right", "left")
         self._plant = plant
-        self._plant_context = plant.CreateDefaultContext()
         self._nq = plant.num_positions()
-        self._world = plant.world_frame()
-        self._sole_frame = {s: plant.GetFrameByName(f"{s}_sole") for s in self._sides}
-        # Origin and unit axes of a sole frame: one CalcPointsPositions gives p_WS, R_WS.
-        self._axes4 = np.array([[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0],
-                                [0.0, 0.0, 0.0, 1.0]])
+        # The sole poses from the compiled kinematic tree (lola.robot.kinematics).
+        self._tree = tree = tree_from_plant(plant)
+        n = len(tree.names)
+        self._R_WB, self._p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+        self._a_W, self._o_W = np.empty((n, 3)), np.empty((n, 3))
+        soles = [plant.GetFrameByName(f"{s}_sole") for s in self._sides]
+        self._sole_body = np.array([tree.index(f.body().name()) for f in soles], dtype=np.int64)
+        self._R_BS = np.array([f.GetFixedPoseInBodyFrame().rotation().matrix() for f in soles])
+        self._p_BS = np.array([f.GetFixedPoseInBodyFrame().translation() for f in soles])
         self._body_side: dict[int, str] = {}
         for side in self._sides:
             self._body_side[int(plant.GetBodyByName(FOOT_BODIES[side]).index())] = side
@@ -247,17 +249,12 @@ class FootForceSensors(LeafSystem):
             "contact_results", AbstractValue.Make(ContactResults()))
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
-        self._state = self.DeclareDiscreteState(12)
+        # One state group per foot, each an output port without a Python call.
+        self._states = (self.DeclareDiscreteState(6), self.DeclareDiscreteState(6))
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
         self.DeclareForcedDiscreteUpdateEvent(self._UpdateSample)
-        self.DeclareVectorOutputPort(
-            "right_wrench", 6, lambda c, o: o.SetFromVector(
-                c.get_discrete_state(self._state).get_value()[:6]),
-            prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort(
-            "left_wrench", 6, lambda c, o: o.SetFromVector(
-                c.get_discrete_state(self._state).get_value()[6:]),
-            prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("right_wrench", self._states[0])
+        self.DeclareStateOutputPort("left_wrench", self._states[1])
 
     def measure(self, context) -> dict[str, np.ndarray]:
         """The true contact wrenches now, {side: (6,)} in the sole frames."""
@@ -287,24 +284,27 @@ class FootForceSensors(LeafSystem):
                 if k is not None:
                     rows.append((k, sign, *F.rotational(), *F.translational(),
                                  *surface.centroid()))
-        plant, ctx = self._plant, self._plant_context
-        plant.SetPositions(ctx, self._state_port.Eval(context)[:self._nq])
-        P = [plant.CalcPointsPositions(ctx, self._sole_frame[s], self._axes4, self._world)
-             for s in self._sides]
-        return _sole_wrenches(np.array(rows, dtype=float).reshape(-1, 11), P[0], P[1])
+        t = self._tree
+        q = np.ascontiguousarray(self._state_port.Eval(context)[:self._nq])
+        _fk(q, t.parent, t.q_index, t.R_PF, t.p_PF, t.R_MC, t.p_MC, t.axis,
+            self._R_WB, self._p_WB, self._a_W, self._o_W)
+        return _sole_wrenches(np.array(rows, dtype=float).reshape(-1, 11), self._R_WB,
+                              self._p_WB, self._sole_body, self._R_BS, self._p_BS)
 
     @timed("foot_force_sensors")
     def _UpdateSample(self, context, discrete_state):
-        discrete_state.get_mutable_vector(self._state).set_value(
-            self._measure_vector(context))
+        w = self._measure_vector(context)
+        discrete_state.get_mutable_vector(self._states[0]).set_value(w[:6])
+        discrete_state.get_mutable_vector(self._states[1]).set_value(w[6:])
 
 
-@njit(cache=True)
-def _sole_wrenches(rows, P_right, P_left):
+@njit(cache=True, nogil=True)
+def _sole_wrenches(rows, R_WB, p_WB, sole_body, R_BS, p_BS):
     """Foot wrenches in the sole frames, [right (6), left (6)]: rows (n, 11) of contacts
     [side (0 right, 1 left), sign, torque about the point (3), force (3), point (3)] in W,
     summed about the world origin, then moved to the sole origin and rotated into the sole
-    frame. P_side: (3, 4) the sole origin and unit axes in W."""
+    frame. R_WB, p_WB: the bodies' poses; sole_body (2,): each sole's body; R_BS, p_BS:
+    the sole frames in their bodies."""
     acc = np.zeros((2, 6))  # torque about W's origin, force; in W
     for r in range(rows.shape[0]):
         k = int(rows[r, 0])
@@ -318,15 +318,25 @@ def _sole_wrenches(rows, P_right, P_left):
         acc[k, 4] += fy
         acc[k, 5] += fz
     out = np.empty(12)
+    R = np.empty((3, 3))
     for k in range(2):
-        P = P_right if k == 0 else P_left
-        p0, p1, p2 = P[0, 0], P[1, 0], P[2, 0]
+        b = sole_body[k]
+        for r in range(3):
+            for c in range(3):
+                R[r, c] = (R_WB[b, r, 0] * R_BS[k, 0, c] + R_WB[b, r, 1] * R_BS[k, 1, c]
+                           + R_WB[b, r, 2] * R_BS[k, 2, c])
+        p0 = p_WB[b, 0] + R_WB[b, 0, 0] * p_BS[k, 0] + R_WB[b, 0, 1] * p_BS[k, 1] \
+            + R_WB[b, 0, 2] * p_BS[k, 2]
+        p1 = p_WB[b, 1] + R_WB[b, 1, 0] * p_BS[k, 0] + R_WB[b, 1, 1] * p_BS[k, 1] \
+            + R_WB[b, 1, 2] * p_BS[k, 2]
+        p2 = p_WB[b, 2] + R_WB[b, 2, 0] * p_BS[k, 0] + R_WB[b, 2, 1] * p_BS[k, 1] \
+            + R_WB[b, 2, 2] * p_BS[k, 2]
         f0, f1, f2 = acc[k, 3], acc[k, 4], acc[k, 5]
         t0 = acc[k, 0] - (p1 * f2 - p2 * f1)  # about the sole origin
         t1 = acc[k, 1] - (p2 * f0 - p0 * f2)
         t2 = acc[k, 2] - (p0 * f1 - p1 * f0)
         for a in range(3):  # R_WS^T (column a of R_WS is the sole's axis a in W)
-            e0, e1, e2 = P[0, 1 + a] - p0, P[1, 1 + a] - p1, P[2, 1 + a] - p2
+            e0, e1, e2 = R[0, a], R[1, a], R[2, a]
             out[6 * k + a] = e0 * t0 + e1 * t1 + e2 * t2
             out[6 * k + 3 + a] = e0 * f0 + e1 * f1 + e2 * f2
     return out
