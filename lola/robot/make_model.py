@@ -114,19 +114,6 @@ the sole area would be stiffer still. d = 1e4 N s/m gives a vertical damping
 ratio of about 0.4, as the estimate's pair did (SAP: tau = d / k = 2 ms).
 """
 SOLE_AREA_M2 = P.FOOT_LENGTH_M * P.FOOT_WIDTH_M
-#: The soles' tetrahedral meshes (package://lola/meshes/...), written with the SDF.
-SOLE_MESH_DIR = "meshes"
-SOLE_MESH_NOTE = """
-Each sole box is a tetrahedral mesh of its own (sole_box_volume_mesh), not
-Drake's mesh of a compliant Box: every boundary triangle, with the bottom face
-split into four triangles at its centre, joined to the box's centre, where
-the pressure is E (0 on the surface). Pressed flat on the floor its contact
-surface has 4 large polygons, as Drake's box mesh has, of the same areas and
-centroids to 0.5 mm, and the same pressure gradient, 2 E / t; but 12 polygons
-in all instead of 26 (the rest are slivers along the edges, with no force to
-speak of). SAP makes a contact constraint of every polygon: standing, the
-plant's step took 556 us instead of 841 (experiments: 2026-12-23 note).
-"""
 
 
 def sole_material(stiffness_N_per_m: float, damping_Ns_per_m: float) -> tuple[float, float, float]:
@@ -271,56 +258,9 @@ def _ssv_collisions(body: str) -> list[str]:
     return out
 
 
-def sole_box_volume_mesh(size) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (10, 3) [m], tetrahedra (14, 4)) of a box of ``size`` centred on its
-    origin: the four bottom triangles meet at the bottom face's centre, the top and each
-    side face are two triangles, and every triangle is joined to the box's centre (the
-    one interior vertex). Tetrahedra are positively oriented (SOLE_MESH_NOTE)."""
-    a, b, h = (0.5 * float(x) for x in size)
-    corners = [(-a, -b), (a, -b), (a, b), (-a, b)]
-    V = np.array([(x, y, -h) for x, y in corners] + [(x, y, h) for x, y in corners]
-                 + [(0.0, 0.0, -h), (0.0, 0.0, 0.0)])
-    tris = [(8, i, (i + 1) % 4) for i in range(4)] + [(4, 5, 6), (4, 6, 7)]
-    for i in range(4):
-        j = (i + 1) % 4
-        tris += [(i, j, 4 + j), (i, 4 + j, 4 + i)]
-    tets = []
-    for t in tris:
-        tet = [t[0], t[1], t[2], 9]
-        e = V[tet[1:]] - V[tet[0]]
-        if np.dot(np.cross(e[0], e[1]), e[2]) < 0.0:
-            tet[1], tet[2] = tet[2], tet[1]
-        tets.append(tet)
-    return V, np.array(tets, dtype=int)
-
-
-def vtk_text(vertices: np.ndarray, tetrahedra: np.ndarray, title: str) -> str:
-    """A legacy ASCII VTK unstructured grid of tetrahedra (Drake's compliant mesh file)."""
-    lines = ["# vtk DataFile Version 3.0", title, "ASCII", "DATASET UNSTRUCTURED_GRID",
-             f"POINTS {len(vertices)} double"]
-    lines += [" ".join(_f(c) for c in v) for v in vertices]
-    lines.append(f"CELLS {len(tetrahedra)} {5 * len(tetrahedra)}")
-    lines += ["4 " + " ".join(str(int(i)) for i in t) for t in tetrahedra]
-    lines.append(f"CELL_TYPES {len(tetrahedra)}")
-    lines += ["10"] * len(tetrahedra)
-    return "\n".join(lines) + "\n"
-
-
-def sole_meshes() -> dict[str, str]:
-    """{file name: VTK text} of the sole meshes under models/SOLE_MESH_DIR."""
-    t = S.SOLE_THICKNESS_M
-    sizes = {"sole_heel.vtk": (P.FOOT_HEEL_LENGTH_M, P.FOOT_WIDTH_M, t),
-             "sole_toe.vtk": (P.TOE_LENGTH_M, P.FOOT_WIDTH_M, t)}
-    return {name: vtk_text(*sole_box_volume_mesh(size),
-                           f"LOLA {name[:-4]}: box {' x '.join(_f(x) for x in size)} m "
-                           "(lola.robot.make_model.sole_box_volume_mesh)")
-            for name, size in sizes.items()}
-
-
 def _sole_collision(name: str, size, xyz) -> str:
-    mesh = f"<mesh><uri>package://lola/{SOLE_MESH_DIR}/{name}.vtk</uri></mesh>"
     return (
-        f'<collision name="{name}">{_pose(xyz)}<geometry>{mesh}</geometry>'
+        f'<collision name="{name}">{_pose(xyz)}<geometry>{_box(size)}</geometry>'
         "<drake:proximity_properties>"
         "<drake:compliant_hydroelastic/>"
         f"<drake:hydroelastic_modulus>{_f(SOLE_HYDROELASTIC_MODULUS_PA)}"
@@ -547,8 +487,7 @@ HEADER = """<?xml version="1.0"?>
 
   Contact (use contact_model "hydroelastic_with_fallback" and a SAP-family
   discrete solver): each foot's heel part and toe carry a compliant
-  hydroelastic box (the rubber sole, 0.02 m thick; a tetrahedral mesh of its
-  own, meshes/*.vtk, see make_model.SOLE_MESH_NOTE) designed for {k_sole:g} N/m
+  hydroelastic box (the rubber sole, 0.02 m thick) designed for {k_sole:g} N/m
   and {d_sole:g} N s/m per foot (identified values: lola/robot/sole_contact.json;
   reasons: make_model.SOLE_DESIGN_NOTE); the floor must be rigid with zero
   relaxation time (lola.robot.model.add_ground). Everything else is the
@@ -616,18 +555,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="exit 1 if models/lola.sdf is not what the generator writes")
     parser.add_argument("--output", type=Path, default=sdf_path())
     args = parser.parse_args(argv)
-    files = {args.output: make_sdf()}
-    files.update({args.output.parent / SOLE_MESH_DIR / name: text
-                  for name, text in sole_meshes().items()})
+    text = make_sdf()
     if args.check:
-        stale = [p for p, text in files.items() if not (p.exists() and p.read_text() == text)]
-        for p in files:
-            print(f"{p}: {'OUT OF DATE' if p in stale else 'up to date'}")
-        return 1 if stale else 0
-    for p, text in files.items():
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text)
-        print(f"wrote {p}")
+        same = args.output.exists() and args.output.read_text() == text
+        print(f"{args.output}: {'up to date' if same else 'OUT OF DATE'}")
+        return 0 if same else 1
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(text)
+    print(f"wrote {args.output}")
     return 0
 
 
