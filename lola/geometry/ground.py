@@ -92,7 +92,7 @@ _REL_TOL = 1e-12  # relative collinearity/area tolerance (as in lola.geometry.po
 
 
 # ============================================================================ kernels
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _area(v, n):
     """Signed (ccw positive) area of the polygon ``v[:n]`` [m^2]."""
     s = 0.0
@@ -102,7 +102,7 @@ def _area(v, n):
     return 0.5 * s
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _is_proper(v, n):
     """True if ``v[:n]`` has positive area by the relative tolerance of ConvexPolygon."""
     if n < 3:
@@ -111,7 +111,7 @@ def _is_proper(v, n):
     return _area(v, n) > _REL_TOL * ext * ext
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _separated(v1, n1, v2, n2):
     """True if an edge line of either ccw convex polygon strictly separates them (SAT).
     Touching polygons count as intersecting."""
@@ -135,7 +135,7 @@ def _separated(v1, n1, v2, n2):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _ngon(radius, n_circle, out):
     """Regular ``n_circle``-gon with inradius ``radius`` around the origin (ccw, starting at
     the angle pi / n_circle) into ``out``; returns n_circle."""
@@ -147,7 +147,7 @@ def _ngon(radius, n_circle, out):
     return n_circle
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _circumscribed(core, k, radius, n_circle, out):
     """Hull of the regular ``n_circle``-gons with inradius ``radius`` around the ``k`` points
     ``core[:k]`` (ground xy) into ``out`` (>= k + n_circle + 1 rows); returns the count.
@@ -160,7 +160,7 @@ def _circumscribed(core, k, radius, n_circle, out):
     return _minkowski(hull, m, gon, n_circle, out)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _core_polygon(core, k, radius, n_circle, out):
     """Ground polygon of core points ``core[:k]`` swept by ``radius`` [m] into ``out``
     (>= k + n_circle + 1 rows): :func:`_circumscribed`; for a radius below
@@ -175,7 +175,7 @@ def _core_polygon(core, k, radius, n_circle, out):
     return _circumscribed(core, k, radius, n_circle, out)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _shadow(v, n, sx, sy, lox, loy, hix, hiy, out):
     """Obstacle ``v[:n]`` (ccw) plus the region behind it seen from s, cut at the box
     [lo, hi] (which must contain the obstacle). Writes into ``out`` (>= n + 8 rows).
@@ -235,7 +235,7 @@ def _shadow(v, n, sx, sy, lox, loy, hix, hiy, out):
     return _hull_ccw(buf0, m, out), 0
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _minkowski(v, n, w, k, out):
     """Minkowski sum of the convex ccw polygons ``v[:n]`` and ``w[:k]`` (each may also be a
     point, n = 1, or a segment, n = 2; no repeated vertices) into ``out`` (>= n + k + 1
@@ -328,7 +328,7 @@ def _minkowski(v, n, w, k, out):
     return cnt
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _minkowski_hull(v, n, w, k, out):
     """The former Minkowski sum: hull of all n * k pairwise vertex sums (``out`` >= n*k + 1
     rows). Kept as the reference of :func:`_minkowski` in the tests."""
@@ -340,7 +340,7 @@ def _minkowski_hull(v, n, w, k, out):
     return _hull_ccw(pts, n * k, out)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _items(group):
     """Obstacle items of the SSVs: every SSV with group -1 is an item of its own (the
     paper's per-SSV polygons); SSVs sharing a group id >= 0 form one item (a convex
@@ -379,7 +379,7 @@ def _items(group):
     return first[:K].copy(), count[:K].copy(), members, start
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _obstacles_kernel(P, radii, group, h, n_circle, sx, sy, search, neg_foot, reach):
     """All obstacles at once. P (N, 3, 3) core points [m] padded to three rows (unused rows
     repeat a used point), radii (N,) [m] (>= 0), group (N,) convex-obstacle ids
@@ -468,7 +468,7 @@ def _obstacles_kernel(P, radii, group, h, n_circle, sx, sy, search, neg_foot, re
     return raw, raw_n, enl, enl_n, keep, status, tops, first, count
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _transform(local, c, s, mirror, cx, cy):
     """World vertices of the stance-frame polygon ``local`` (ccw): rotate by (c, s) =
     (cos, sin) of the yaw after mirroring y if ``mirror`` (order reversed to stay ccw)."""
@@ -483,7 +483,7 @@ def _transform(local, c, s, mirror, cx, cy):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _box(v, margin):
     """ccw axis-aligned bounding box of ``v`` grown by ``margin`` [m]."""
     lox = np.min(v[:, 0]) - margin
@@ -502,7 +502,7 @@ def _box(v, margin):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _edges_Ab(v, n):
     """Unit outward normals (n, 2) and offsets (n,) of the ccw polygon ``v[:n]``."""
     A = np.empty((n, 2))
@@ -518,7 +518,7 @@ def _edges_Ab(v, n):
     return A, b
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _kinematic_kernel(reach, search):
     """Complement of the ccw reachable polygon ``reach`` (R, 2) inside the ccw convex
     ``search`` polygon: piece i = search ∩ (outside edge i) ∩ (cone from the vertex mean c
@@ -563,7 +563,7 @@ def _kinematic_kernel(reach, search):
     return out, cnt
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bad_ssv(P, r):
     """Index of the first SSV with a non-finite point or radius or a negative radius, or -1."""
     for o in range(P.shape[0]):
@@ -576,7 +576,7 @@ def _bad_ssv(P, r):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _invalid_area_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h,
                          n_circle, foot, foot_yaw):
     """Everything of :func:`invalid_area` on arrays. ``search_in`` (S, 2) ccw, or an empty
@@ -1168,7 +1168,7 @@ class InvalidArea:
         return bad
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _obstacles_only(V, A, b, n, k, drop_contained):
     """Copies of the packed polygons k, k+1, ... without those contained in another one
     (if ``drop_contained``)."""
@@ -1196,7 +1196,7 @@ def _obstacles_only(V, A, b, n, k, drop_contained):
     return V2, A2, b2, n2
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _not_contained(V, A, b, n):
     """Mask of the polygons not contained in another (of two equal ones the first stays)."""
     P = n.shape[0]

@@ -107,7 +107,7 @@ def safe_regions_packed(ia: InvalidArea, x_id, seed_spacing_m: float = 0.02,
     return PackedRegions._from_data(data, counts, props)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radii, group, h,
                           n_circle, foot, foot_yaw, first, has_first, spacing, refine):
     """``safe_regions_packed(invalid_area(...), first)`` in one kernel, without the parts

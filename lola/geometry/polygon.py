@@ -56,7 +56,7 @@ def _convex_hull_ccw(pts: np.ndarray) -> np.ndarray:
     return out[:m].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _hull_ccw(pts, n, out):
     """Convex hull (Andrew's monotone chain) of ``pts[:n]`` into ``out``, counter-clockwise,
     collinear and duplicate points dropped (tolerance relative to the squared extent).
@@ -345,7 +345,7 @@ def _as_point(x, where: str) -> np.ndarray:
 
 
 # ===================================================================== numba kernels
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _halfplane_vertices(A, b):
     """Kernel of :func:`halfplane_vertices`: the rows normalised as in
     :meth:`ConvexPolygon.from_halfplanes`, :func:`_feasible_corners`, :func:`_hull_ccw`."""
@@ -362,7 +362,7 @@ def _halfplane_vertices(A, b):
     return out[:_hull_ccw(pts, pts.shape[0], out)].copy()
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _feasible_corners(An, bn, tol):
     """The pairwise intersections (k, 2) of the lines ``An[i] x = bn[i]`` (unit normals;
     pairs in the order (0, 1), (0, 2), ..., parallel ones skipped) that satisfy every
@@ -389,7 +389,7 @@ def _feasible_corners(An, bn, tol):
     return out[:k]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _extent(pts, n):
     """Largest side of the axis-aligned bounding box of pts[:n] (m)."""
     xmin = np.inf
@@ -404,7 +404,7 @@ def _extent(pts, n):
     return max(xmax - xmin, ymax - ymin)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _area_centroid(v):
     """Area [m^2] and centroid of the CCW polygon ``v`` (shoelace)."""
     n = v.shape[0]
@@ -441,7 +441,7 @@ def _closest_on_segment(px, py, ax, ay, bx, by):
     return qx, qy, ex * ex + ey * ey, t
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closest_point_boundary(verts, n, px, py):
     """Closest point on the boundary of the polygon ``verts[:n]`` (closed chain) to p.
     Returns ((qx, qy), squared distance)."""
@@ -460,7 +460,7 @@ def _closest_point_boundary(verts, n, px, py):
     return (bqx, bqy), best
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closest_point_convex(verts, A, b, n, px, py):
     """Euclidean projection of p onto the convex polygon (verts, A, b)[:n]."""
     inside = True
@@ -474,7 +474,7 @@ def _closest_point_convex(verts, A, b, n, px, py):
     return q[0], q[1]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _clip_halfplane(src, n, ax, ay, bb, dst):
     """Sutherland-Hodgman: clip the convex polygon ``src[:n]`` by ``ax*x + ay*y <= bb``
     into ``dst``; returns the number of output vertices."""
@@ -504,7 +504,7 @@ def _clip_halfplane(src, n, ax, ay, bb, dst):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _clip_polygon(verts, A, b, n_max):
     """Clip polygon ``verts`` by all half-planes ``A @ x <= b``; returns (buffer, count)."""
     cap = verts.shape[0] + A.shape[0] + 2

@@ -87,7 +87,7 @@ _EPS = 1e-12
 
 
 # ===================================================================== kernels
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _nearest_valid_t(tstar, t0, t1, lo, hi, m):
     """Nearest t to tstar in the closure of [t0, t1] minus the union of the open intervals
     (lo_i, hi_i), i < m, keeping only valid pieces longer than ``_EPS`` (isolated points
@@ -132,7 +132,7 @@ def _nearest_valid_t(tstar, t0, t1, lo, hi, m):
     return best_t, best_d < np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _strictly_valid(px, py, sA, sb, oA, ob, on):
     """p in the closed search area and strictly outside every invalid polygon (by more
     than ``_EPS``): then p is in the closure of the valid area's interior."""
@@ -150,7 +150,7 @@ def _strictly_valid(px, py, sA, sb, oA, ob, on):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
     """Exact closest valid point to p (paper 6.2.2). Returns (qx, qy, found).
 
@@ -245,7 +245,7 @@ def _geometric_kernel(px, py, sV, sA, sb, oV, oA, ob, on):
     return bqx, bqy, best < np.inf
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sampling_kernel(px, py, lo_x, lo_y, hi_x, hi_y, h, levels, sA, sb, oA, ob, on):
     """Sampling (paper 6.2.1) around p: the closest strictly valid point of the grid
     p + h * (i, j) inside the box [lo, hi], then ``levels`` refinements (module doc).

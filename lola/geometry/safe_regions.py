@@ -134,7 +134,7 @@ def _check_point(x, name: str) -> np.ndarray:
 
 
 # ===================================================================== kernels
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _valid(px, py, sA, sb, ns, oA, ob, on, tol):
     """True if p is in the closed search area and in no invalid polygon's interior
     (interior shrunk by ``tol``; the search area grown by ``tol``)."""
@@ -152,7 +152,7 @@ def _valid(px, py, sA, sb, ns, oA, ob, on, tol):
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _separated(V, n, W, m, tol):
     """True if the convex polygons V[:n] and W[:m] (both CCW) have disjoint interiors up to
     an overlap depth ``tol`` (separating-axis test over the edge normals of both)."""
@@ -181,7 +181,7 @@ def _separated(V, n, W, m, tol):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _clean_convex(src, n, dst):
     """Copy the convex CCW polygon src[:n] to dst without (near-)duplicate and collinear
     vertices (same relative tolerance as ConvexPolygon). Returns the vertex count."""
@@ -216,7 +216,7 @@ def _clean_convex(src, n, dst):
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _edges_Ab(v, n, A, b):
     for i in range(n):
         j = i + 1 if i + 1 < n else 0
@@ -228,7 +228,7 @@ def _edges_Ab(v, n, A, b):
         b[i] = A[i, 0] * v[i, 0] + A[i, 1] * v[i, 1]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut):
     """Algorithm 1, lines 6-12, for one seed: grow the convex valid region around (sx, sy)
     inside the search area sV[:ns]. Writes the (uncleaned) region into ``buf`` and the
@@ -327,7 +327,7 @@ def _grow_region(sx, sy, sV, ns, oV, oA, ob, on, active0, buf, tmp, cut):
     return n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _in_regions(px, py, RA, Rb, Rn, RS, R):
     """True if p is inside (or on) some region (``RS[r, 3:7]``: the region's bounding box
     (x_lo, y_lo, x_hi, y_hi), a quick reject 1e-9 m wide of round-off)."""
@@ -345,7 +345,7 @@ def _in_regions(px, py, RA, Rb, Rn, RS, R):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _extend_extent(li, x, y, LA, t_lo, t_hi, E):
     """Grow the extent of line li (see the refinement) to contain the point (x, y) on it;
     True if it grew."""
@@ -364,7 +364,7 @@ def _extend_extent(li, x, y, LA, t_lo, t_hi, E):
     return grew
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _add_region_lines(cut, line_of, RV, Rn, r, LA, Lb, t_lo, t_hi, E, in_set, order, n_set):
     """After region r was found: the lines it was cut by (``cut``) bound it on the
     segments of its edges that lie on them; grow each such line's extent by that segment
@@ -393,7 +393,7 @@ def _add_region_lines(cut, line_of, RV, Rn, r, LA, Lb, t_lo, t_hi, E, in_set, or
     return n_set
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
               RV, RA, Rb, Rn, RS, R, buf, tmp, clean, cut):
     """Algorithm 1, lines 6-14, for one valid, uncovered seed: grow its region and store it
@@ -422,7 +422,7 @@ def _try_seed(px, py, tol, sV, sA, sb, oV, oA, ob, on, active0, min_area,
     return R + 1, True
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _row_interval(RA, Rb, Rn, RS, r, y, x_lo, x_hi, RI):
     """Conservative x-intervals of region r, {RA[r, :n] x <= Rb[r, :n]}, on the line of
     height y, for x in [x_lo, x_hi]: every x in [RI[r, 0], RI[r, 1]] passes the exact test
@@ -469,7 +469,7 @@ def _row_interval(RA, Rb, Rn, RS, r, y, x_lo, x_hi, RI):
     RI[r, 3] = out_hi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _sync_order_lines(OL, p0, order, n_set, LA, Lb, E):
     """Fill OL[p] = (a0, a1, b, E0, E1, E2, E3) for the lines order[p], p0 <= p < n_set
     (see the refinement of _find_regions_kernel). Returns n_set."""
@@ -485,7 +485,7 @@ def _sync_order_lines(OL, p0, order, n_set, LA, Lb, E):
     return n_set
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _find_regions_kernel(
     seeds, first_tol, sV, sA, sb, oV, oA, ob, on, refine, refine_offset, min_area, cap
 ):
@@ -882,7 +882,7 @@ def _find_regions_kernel(
     return RV[:R], RA[:R], Rb[:R], Rn[:R], RS[:R], n_grown
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _grid_seeds(first, has_first, lo_x, lo_y, hi_x, hi_y, h, sA, sb):
     """First seed (if any) followed by the grid points (spacing h, centred in the bounding
     box, half a spacing or more from its sides) inside the search area."""
@@ -913,7 +913,7 @@ def _grid_seeds(first, has_first, lo_x, lo_y, hi_x, hi_y, h, sA, sb):
     return out[:m]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closest_in_packed(data, counts, px, py):
     """Closest point to p in the union of the packed convex regions.
     ``data[r, i] = (vx, vy, ax, ay, b)``. Returns (qx, qy, region index)."""
@@ -949,7 +949,7 @@ def _closest_in_packed(data, counts, px, py):
     return bqx, bqy, bi
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closest_into(data, counts, px, py, out):
     """:func:`_closest_in_packed` writing the point into ``out`` (2,); returns the region
     index, or -2 (``out`` untouched) if p has a NaN/inf."""
@@ -1116,7 +1116,7 @@ def _check_packed(invalid, name="invalid"):
     return V, A, b, n
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _first_nonfinite(V, A, b, n):
     """Index of the first packed polygon with a NaN/inf in its used rows, -2 if a vertex
     count is outside [3, V.shape[1]], else -1."""
@@ -1132,7 +1132,7 @@ def _first_nonfinite(V, A, b, n):
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _regions_all(first, has_first, sV, sA, sb, oV, oA, ob, on, h, refine, refine_offset,
                  min_area, first_tol, max_seeds):
     """Everything of :func:`find_convex_regions` after the input checks, in one kernel.

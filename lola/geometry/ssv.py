@@ -108,7 +108,7 @@ def _row(P, i):
     return (P[i, 0], P[i, 1], P[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closest_on_segment(p, a, b):
     """Closest point to p on segment [a, b] (a degenerate segment gives a)."""
     ab = _sub(b, a)
@@ -119,7 +119,7 @@ def _closest_on_segment(p, a, b):
     return _axpy(a, t, ab)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _segment_segment(p1, q1, p2, q2):
     """Closest points (x on [p1,q1], y on [p2,q2]) and their squared distance.
 
@@ -165,7 +165,7 @@ def _segment_segment(p1, q1, p2, q2):
     return _dist2(x, y), x, y
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _closest_on_triangle(p, a, b, c):
     """Closest point to p on triangle (a, b, c), by Voronoi regions.
 
@@ -225,7 +225,7 @@ def _closest_on_triangle(p, a, b, c):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pierce(p0, p1, s0, s1, a, b, c, n):
     """Whether segment [p0,p1] crosses the plane of triangle (a,b,c) inside it.
 
@@ -246,7 +246,7 @@ def _pierce(p0, p1, s0, s1, a, b, c, n):
     return True, x
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _segment_triangle(p0, p1, a, b, c):
     """Closest points (x on segment, y on triangle) and squared distance."""
     n = _cross(_sub(b, a), _sub(c, a))
@@ -271,7 +271,7 @@ def _segment_triangle(p0, p1, a, b, c):
     return bd, bx, by
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _triangle_triangle(a0, a1, a2, b0, b1, b2):
     """Closest points (x on A, y on B) and squared distance of two triangles.
 
@@ -354,7 +354,7 @@ def _triangle_triangle(a0, a1, a2, b0, b1, b2):
     return bd, bx, by
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _core_closest_ordered(a0, a1, a2, ka, b0, b1, b2, kb):
     """Core closest points for ka <= kb. Returns (dist2, x_a, x_b)."""
     if ka == KIND_POINT:
@@ -372,7 +372,7 @@ def _core_closest_ordered(a0, a1, a2, ka, b0, b1, b2, kb):
     return _triangle_triangle(a0, a1, a2, b0, b1, b2)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _core_closest_tuples(a0, a1, a2, ka, b0, b1, b2, kb):
     """Core distance and closest points from core points given as 3-tuples."""
     if ka <= kb:
@@ -396,7 +396,7 @@ def _packed_pair(Pa, i, ka, Pb, j, kb):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def core_closest_points(Pa, ka, Pb, kb):
     """Closest points of two SSV cores (numba; callable from other kernels).
 
@@ -409,7 +409,7 @@ def core_closest_points(Pa, ka, Pb, kb):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def ssv_distance_kernel(Pa, ka, ra, Pb, kb, rb):
     """Signed SSV distance and witness points (numba; see module docstring).
 
@@ -426,7 +426,7 @@ def ssv_distance_kernel(Pa, ka, ra, Pb, kb, rb):
     return d, xa, xb
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _pairwise_kernel(Pa, ka, ra, Pb, kb, rb, out):
     for i in range(Pa.shape[0]):
         for j in range(Pb.shape[0]):
@@ -434,7 +434,7 @@ def _pairwise_kernel(Pa, ka, ra, Pb, kb, rb, out):
             out[i, j] = dc - ra[i] - rb[j]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _min_kernel(Pa, ka, ra, ca, Ba, Pb, kb, rb, cb, Bb, wa, wb):
     """Minimum signed distance over all pairs, with bounding-sphere culling.
 
@@ -473,7 +473,7 @@ def _min_kernel(Pa, ka, ra, ca, Ba, Pb, kb, rb, cb, Bb, wa, wb):
     return best, bi, bj
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _bounding_spheres(P, kind, radius, centers, bounds):
     for i in range(P.shape[0]):
         n = kind[i] + 1
@@ -497,7 +497,7 @@ def _bounding_spheres(P, kind, radius, centers, bounds):
         bounds[i] = math.sqrt(rmax) * (1.0 + 1e-12) + radius[i] + 1e-12
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _rotation_error(R):
     """max |R^T R - I| + |det R - 1| (0 for a rotation); inf if not finite."""
     err = 0.0
@@ -517,7 +517,7 @@ def _rotation_error(R):
     return err + abs(det - 1.0)
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _transform_rows(X, R, p, out):
     """out[..., :] = R @ X[..., :] + p for X of shape (n, m, 3) (rows of points)."""
     for i in range(X.shape[0]):
@@ -529,7 +529,7 @@ def _transform_rows(X, R, p, out):
                 out[i, k, r] = R[r, 0] * x0 + R[r, 1] * x1 + R[r, 2] * x2 + p[r]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _check_and_pad(P, k, r):
     """Validate packed arrays in place (pads unused rows). Returns an error code:
     0 ok, 1 bad kind code, 2 non-finite point, 3 bad radius."""

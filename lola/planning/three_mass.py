@@ -146,7 +146,7 @@ def three_mass_zmp(
     return num / den[:, None]
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def _track_zmp_lq_kernel(c0, c2, ref, dt, q_zmp, r_jerk, w_final, s_final, s_init, free_a0):
     """Finite-horizon LQ tracking of y_i = c0_i x_i + c2_i a_i to ref_i (two axes).
 

@@ -155,7 +155,7 @@ class ObserverEstimate:
         return self.z[1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _propagate(x, ax, D, par, dt, method, tau_max):
     """One model step of the augmented state (τ_d constant)."""
     p = par.copy()
@@ -175,7 +175,7 @@ def _propagate(x, ax, D, par, dt, method, tau_max):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _mat_abat(A, B):
     """A B Aᵀ for small square matrices (numba without BLAS)."""
     n = A.shape[0]
@@ -196,7 +196,7 @@ def _mat_abat(A, B):
     return out
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
     """EKF predict + sequential update. Returns (x, P)."""
     xn = _propagate(x, ax, D, par, dt, method, tau_max)

@@ -618,7 +618,7 @@ def _sample_stage(t0, dt_grid, r, v, a, ground, t, S, G, row):
         G[row, f] = w0 * ground[f, k] + w * ground[f, k + 1]
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
     """Stage samples at t_start + j dt / 2, j = 0..n_half-1: S[j, point, (p, v, a), xyz],
     G[j, foot]. Linear interpolation, clamped to the grid."""
@@ -629,7 +629,7 @@ def _resample(t0, dt_grid, r, v, a, ground, t_start, dt, n_half):
     return S, G
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _modifications(position, velocity, acceleration, target, t_end, t_start, mod_foot,
                    t_liftoff, t_touchdown):
     """mod[f, d] = (t_begin, t_end, d0, v0, a0, target) of the foot offsets from t_start on
@@ -658,7 +658,7 @@ def _modifications(position, velocity, acceleration, target, t_end, t_start, mod
     return mod
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _offset_samples(mod, mod_foot, t_start, dt, n_half):
     """Foot offsets at the stage times. mod[f, d] = (t_begin, t_end, d0, v0, a0, target).
     base[j, f, d, (p, v, a)]: offsets with the modified foot's target replaced by 0;
@@ -748,13 +748,13 @@ def landing_compensation_angles(trajectories: "PredictionTrajectories", t_s: np.
                                 float(max_angle_rad), float(leak_time_constant_s))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _extrapolated(phi, rate, dt, lim):
     v = phi + rate * dt
     return min(lim, max(-lim, v))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _compensation_angles(t, swings, phi, rate, t0, lim, tau):
     """Kernel of :func:`landing_compensation_angles`; swings[k] = (foot, t_lo, t_td) in
     time order per foot (t_lo = -inf: swinging before the data)."""
@@ -802,7 +802,7 @@ def compensate_stage_samples(S: np.ndarray, theta: np.ndarray, dt_half_s: float)
                        _contact_rotation(th, float(dt_half_s)), float(dt_half_s))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _diff2(p, h, out):
     """Second-order finite-difference derivative of p (3, n) with spacing h into out (the
     samples along the contiguous axis, so that the divisions vectorise)."""
@@ -814,7 +814,7 @@ def _diff2(p, h, out):
             out[c, j] = (p[c, j + 1] - p[c, j - 1]) / (2.0 * h)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _compensate(S, theta, rot, h):
     """In place: S is overwritten (the moved points' rows are computed from the unmoved
     samples of the other foot, which this foot's pass does not touch). rot: (cos θ, sin θ,
@@ -887,7 +887,7 @@ def contact_rotation(theta: np.ndarray | None, n: int, dt_half_s: float) -> np.n
                              float(dt_half_s))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _contact_rotation(theta, h):
     """Kernel of :func:`contact_rotation`: θ̇ by central differences, one-sided (first
     order) at the ends, as ``np.gradient``; zero for a single sample."""
@@ -1016,7 +1016,7 @@ def _planar_stage(S, G, jj, base, basis, j, mod_foot, mb, mf, D, crot, axes=3):
             D[ax, j, _D_BASIS_Z + 2 * f + 1] = sr * btd + cr * wr * bt
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot, axes=3):
     """Per-stage data D (2 directions, n_half, 45) of the planar models (only the directions
     in the bit mask ``axes``, 1 x and 2 y; the other's rows are NaN).
@@ -1038,7 +1038,7 @@ def _planar_coeffs(S, G, base, basis, mod_foot, mb, mf, crot, axes=3):
     return D
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _planar_problem_data(t0, dt_grid, r, v, a, ground, swings, t_start, dt, n_half,
                          position, velocity, acceleration, target, t_end, mod_foot, t_liftoff,
                          t_touchdown, phi, rate, max_angle, tau, mb, mf, axes):
@@ -1140,7 +1140,7 @@ def _planar_step(z, p, zd, pd, k, ax, dL, D, par, dt, method):
             pd + w * (b1 + 2.0 * b2 + 2.0 * b3 + b4))
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _simulate_planar(x0, ax, dL, D, par, dt, n_steps, method):
     """States (n_steps + 1, 4) [z, φ, ż, φ̇] of the planar model."""
     X = np.empty((n_steps + 1, 4))
@@ -1158,7 +1158,7 @@ def _simulate_planar(x0, ax, dL, D, par, dt, n_steps, method):
     return X
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _quad(e, Q):
     n = e.shape[0]
     acc = 0.0
@@ -1168,7 +1168,7 @@ def _quad(e, Q):
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _bilin(a, Q, b):
     n = a.shape[0]
     acc = 0.0
@@ -1178,7 +1178,7 @@ def _bilin(a, Q, b):
     return acc
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
     """Cost (4) J(ΔL) (trapezoidal integral); the states go into X (n_steps + 1, 4) for
     :func:`_planar_sensitivity`."""
@@ -1205,7 +1205,7 @@ def _planar_cost(x0, ax, dL, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
     return J
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, Sz, sp, X):
     """Gauss-Newton gradient and Hessian (g, H) of cost (4) at ΔL from the forward-difference
     sensitivity ∂z/∂ΔL (step ``h_fd``: one more simulation), X the states of
@@ -1236,7 +1236,7 @@ def _planar_sensitivity(x0, ax, dL, h_fd, D, par, dt, n_steps, method, zref, Q, 
     return gr, H
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, Sz, sp):
     """Cost (4) J(ΔL) and, if ``want``, its Gauss-Newton gradient and Hessian
     (:func:`_planar_cost`, :func:`_planar_sensitivity`): (J, g, H), g = H = 0 without."""
@@ -1249,7 +1249,7 @@ def _planar_eval(x0, ax, dL, h_fd, want, D, par, dt, n_steps, method, zref, Q, S
     return J, g, H
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _planar_costs(x0, ax, dLs, D, par, dt, n_steps, method, zref, Q, Sz, sp):
     """Costs (4) J (len(dLs),) at each ΔL of ``dLs`` (:func:`_planar_cost`)."""
     X = np.empty((n_steps + 1, 4))
@@ -1259,7 +1259,7 @@ def _planar_costs(x0, ax, dLs, D, par, dt, n_steps, method, zref, Q, Sz, sp):
     return J
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _gn_planar(x0, ax, dL0, lo, hi, max_iter, max_eval, jump_cost, tol, max_step, h_fd, D,
                par, dt, n_steps, method, zref, Q, Sz, sp):
     """Projected Newton with backtracking on ΔL in [lo, hi] (eq. 5), warm-started at
@@ -1326,7 +1326,7 @@ def _ry(ca, sa, p0, p1, p2):
     return ca * p0 + sa * p2, p1, -sa * p0 + ca * p2
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot):
     """Accelerations (z̈, φ̈x, φ̈y) of the spatial model (eq. 13) at stage sample ``j``,
     x = (z, φx, φy, ż, φ̇x, φ̇y). R = R_y(φx) R_x(−φy): with B = R_x(−φy),
@@ -1452,7 +1452,7 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot):
             (c02 * q0 + c12 * q1 + c22 * q2) / det)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, method, crot):
     """One integration step of the spatial model from x (6,) into out (6,); y: work (6,)."""
     j = 2 * k
@@ -1496,7 +1496,7 @@ def _spatial_step(x, out, y, k, dLx, dLy, S, G, base, basis, mod_foot, par, dt, 
     out[5] = x[5] + w * (out[5] + a2)
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _simulate_spatial(x0, dLx, dLy, S, G, base, basis, mod_foot, par, dt, n_steps, method,
                       crot):
     """States (n_steps + 1, 6) [z, φx, φy, ż, φ̇x, φ̇y] of the spatial model."""
@@ -1509,7 +1509,7 @@ def _simulate_spatial(x0, dLx, dLy, S, G, base, basis, mod_foot, par, dt, n_step
     return X
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True, error_model="numpy", nogil=True)
 def _spatial_eval(x0, dLx, dLy, h_fd, want, S, G, base, basis, mod_foot, par, dt, n_steps,
                   method, zref, Q, Sz, Sp, crot):
     """Cost (14) without the penalty, J_s(Δx), and if ``want`` its Gauss-Newton gradient (2,)

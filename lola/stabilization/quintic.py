@@ -37,7 +37,7 @@ __all__ = ["QuinticOffset", "MIN_DURATION_S", "quintic_coefficients", "quintic_e
 MIN_DURATION_S = 1e-6
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def quintic_coefficients(d0: float, v0: float, a0: float, target: float,
                          duration_s: float) -> np.ndarray:
     """Coefficients c0..c5 (in powers of ``τ = t - t0``) of the quintic from (d0, v0, a0)
@@ -62,7 +62,7 @@ def quintic_coefficients(d0: float, v0: float, a0: float, target: float,
     return c
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def quintic_evaluate(c: np.ndarray, t0: float, t1: float, t: float):
     """Position, velocity, acceleration at ``t`` of the offset defined by coefficients ``c``
     on [t0, t1]: held at c(0) before ``t0`` and at c(t1 - t0) after ``t1`` (velocity and
