@@ -125,35 +125,72 @@ class Monitor(LeafSystem):
                                   "left_elbow"))])
         self.reset()
 
+    #: The recorded series (lists, or {side: list}), derived from the raw samples on first
+    #: read: see :meth:`_Record`.
+    SERIES = ("t", "p_WB", "rpy_WB", "p_WCoM", "soles", "cop_W", "cop_inside", "cop_margin_m",
+              "wrench", "joint_limit_margin_rad", "leg_distance_m", "vertical_angular_momentum",
+              "joint_tracking_error_rad", "com_ideal", "cop_ref", "feet_target", "feet_ideal",
+              "plan", "modification")
+
     def reset(self) -> None:
-        self.t = []
-        self.p_WB = []
-        self.rpy_WB = []
-        self.p_WCoM = []
-        self.soles = {"right": [], "left": []}
-        self.cop_W = []
-        self.cop_inside = []
-        self.cop_margin_m = []
-        self.wrench = {"right": [], "left": []}
-        self.joint_limit_margin_rad = []
-        self.leg_distance_m = []
-        self.vertical_angular_momentum = []
-        #: per record: |q_d - v_d dt - q| of each joint (24,) [rad]
-        self.joint_tracking_error_rad = []
+        self._raw: list[tuple] = []
+        s = {name: [] for name in self.SERIES}
+        for name in ("soles", "wrench", "feet_target", "feet_ideal"):
+            s[name] = {"right": [], "left": []}
+        s["plan"] = s["modification"] = None
+        #: per record: |q_d - v_d dt - q| of each joint (24,) [rad] (joint_tracking_error_rad)
+        self._series = s
         self.fall_time_s: float | None = None
-        # The commanded motion w_ad(t) (ideal plan plus modification) at the record times.
-        self.com_ideal = []
-        self.cop_ref = []
-        self.feet_target = {"right": [], "left": []}
-        self.feet_ideal = {"right": [], "left": []}
-        self.plan = None
-        self.modification = None
         self.modifications = {}
+
+    def __getattr__(self, name: str):
+        # Only reached for names that are not attributes: the derived series.
+        if name in Monitor.SERIES and "_series" in self.__dict__:
+            self._derive_pending()
+            return self._series[name]
+        raise AttributeError(name)
 
     @timed("monitor")
     def _Record(self, context):
+        """Store the raw sample (time, plant state, sensor wrenches, command, plan and
+        modification) and detect a fall; the series are derived from the samples when
+        first read (:meth:`_derive_pending`, the same numbers), so the loop pays only
+        for the copies."""
         t = context.get_time()
-        x = self._state_port.Eval(context)
+        x = np.array(self._state_port.Eval(context))
+        tr = self._tree
+        _fk(np.ascontiguousarray(x[: tr.nq]), tr.parent, tr.q_index, tr.R_PF, tr.p_PF,
+            tr.R_MC, tr.p_MC, tr.axis, self._R_WB, self._p_WB, self._a_W, self._o_W)
+        incl = math.acos(max(-1.0, min(1.0, self._R_WB[0, 2, 2])))
+        plan = self._plan_port.Eval(context) if self._plan_port.HasValue(context) else None
+        if plan is not None and not hasattr(plan, "sample"):
+            plan = None
+        mod = None
+        if plan is not None:
+            from lola.planning.motion import modification_from_port
+
+            mod = modification_from_port(self._modification_port, context)
+            if mod is not None:
+                self.modifications[mod.step_index] = mod
+        desired = (np.array(self._desired_port.Eval(context))
+                   if self._desired_port.HasValue(context) else None)
+        self._raw.append((t, x, np.array(self._wrench_ports["right"].Eval(context)),
+                          np.array(self._wrench_ports["left"].Eval(context)), desired, plan,
+                          mod))
+        if self.fall_time_s is None and (
+                incl > self._fall.max_inclination_rad
+                or self._p_WB[0, 2] < self._fall.min_height_m):
+            self.fall_time_s = t
+        return EventStatus.Succeeded()
+
+    def _derive_pending(self) -> None:
+        raw, self._raw = self._raw, []
+        for sample in raw:
+            self._derive(*sample)
+
+    def _derive(self, t, x, wrench_right, wrench_left, desired, plan, mod) -> None:
+        """One record's series from its raw sample."""
+        S = self._series
         tr = self._tree
         q = np.ascontiguousarray(x[: tr.nq])
         R_WB, p_WB, A, p_com = self._R_WB, self._p_WB, self._A, np.empty(3)
@@ -163,63 +200,54 @@ class Monitor(LeafSystem):
                   tr.I_cm_B, A, p_com)
         R = R_WB[0].copy()
         p_base = p_WB[0].copy()
-        incl = math.acos(max(-1.0, min(1.0, R[2, 2])))
-        self.t.append(t)
-        self.p_WB.append(p_base)
-        self.rpy_WB.append(matrix_to_rpy(R))
-        self.p_WCoM.append(p_com)
-        self._record_motion(context, t)
+        S["t"].append(t)
+        S["p_WB"].append(p_base)
+        S["rpy_WB"].append(matrix_to_rpy(R))
+        S["p_WCoM"].append(p_com)
+        self._record_motion(plan, mod, t)
         margins = joint_limit_margins_rad(q[self._q_joint_index])
-        self.joint_limit_margin_rad.append(float(np.min(margins[self._leg_and_pelvis])))
-        self.leg_distance_m.append(float(np.min(self._kinematics.leg_distances_at(q)[0])))
-        if self._desired_port.HasValue(context):
-            d = self._desired_port.Eval(context)
-            n = d.size // 2
-            q_cmd = d[:n] - self._control_period_s * d[n:]
-            self.joint_tracking_error_rad.append(np.abs(q_cmd - q[self._q_joint_index]))
+        S["joint_limit_margin_rad"].append(float(np.min(margins[self._leg_and_pelvis])))
+        S["leg_distance_m"].append(float(np.min(self._kinematics.leg_distances_at(q)[0])))
+        if desired is not None:
+            n = desired.size // 2
+            q_cmd = desired[:n] - self._control_period_s * desired[n:]
+            S["joint_tracking_error_rad"].append(np.abs(q_cmd - q[self._q_joint_index]))
         h = A @ x[tr.nq:]  # [L about the base origin; P], in W
         d = p_com - p_base
         # about the CoM: L_Bo - d x P, its z component
-        self.vertical_angular_momentum.append(float(h[2] - (d[0] * h[4] - d[1] * h[3])))
-        X_WS, wrenches = {}, {}
+        S["vertical_angular_momentum"].append(float(h[2] - (d[0] * h[4] - d[1] * h[3])))
+        X_WS = {}
+        wrenches = {"right": wrench_right, "left": wrench_left}
         for side in ("right", "left"):
             b, R_BS, p_BS = self._soles[side]
             X_WS[side] = RigidTransform(RotationMatrix(R_WB[b] @ R_BS), p_WB[b] + R_WB[b] @ p_BS)
-            self.soles[side].append(np.concatenate(
+            S["soles"][side].append(np.concatenate(
                 [X_WS[side].translation(), matrix_to_rpy(X_WS[side].rotation().matrix())]))
-            wrenches[side] = np.asarray(self._wrench_ports[side].Eval(context)).copy()
-            self.wrench[side].append(wrenches[side])
+            S["wrench"][side].append(wrenches[side])
         cop, loaded = measured_cop_W(X_WS, wrenches)
         if cop is not None:
             corners = [(X_WS[s].rotation().matrix()[:2, :2] @ FOOT_OUTLINE_M.T).T
                        + X_WS[s].translation()[:2] for s in loaded]
             margin = support_margin(np.vstack(corners), cop)
-            self.cop_W.append(cop)
-            self.cop_inside.append(margin >= -1e-3)
-            self.cop_margin_m.append(margin)
-        if self.fall_time_s is None and (
-                incl > self._fall.max_inclination_rad or p_base[2] < self._fall.min_height_m):
-            self.fall_time_s = t
-        return EventStatus.Succeeded()
+            S["cop_W"].append(cop)
+            S["cop_inside"].append(margin >= -1e-3)
+            S["cop_margin_m"].append(margin)
 
-    def _record_motion(self, context, t: float) -> None:
-        from lola.planning.motion import adapted_sample, modification_from_port
+    def _record_motion(self, plan, mod, t: float) -> None:
+        from lola.planning.motion import adapted_sample
 
-        plan = self._plan_port.Eval(context) if self._plan_port.HasValue(context) else None
-        if plan is None or not hasattr(plan, "sample"):
+        if plan is None:
             return
-        mod = modification_from_port(self._modification_port, context)
-        if mod is not None:
-            self.modifications[mod.step_index] = mod
+        S = self._series
         ideal = plan.sample(t)
         target = ideal if mod is None else adapted_sample(plan, mod, t)
-        self.com_ideal.append(ideal.p_WCoM.copy())
-        self.cop_ref.append(ideal.p_WCoP_ref.copy())
+        S["com_ideal"].append(ideal.p_WCoM.copy())
+        S["cop_ref"].append(ideal.p_WCoP_ref.copy())
         for side in ("right", "left"):
-            self.feet_target[side].append(target.feet[side].p_WS.copy())
-            self.feet_ideal[side].append(ideal.feet[side].p_WS.copy())
-        self.plan = plan
-        self.modification = mod
+            S["feet_target"][side].append(target.feet[side].p_WS.copy())
+            S["feet_ideal"][side].append(ideal.feet[side].p_WS.copy())
+        S["plan"] = plan
+        S["modification"] = mod
 
     @property
     def fell(self) -> bool:
