@@ -18,3 +18,7 @@ imu:
   rate_hz: 1000.0
   orientation_noise_std_rad: 0.0
   latency_s: 0.0
+local_control:
+  # Compute each control cycle on a worker thread while the plant steps (bit-identical to
+  # false, which computes it in the discrete update; README "Speed").
+  parallel: true
