@@ -72,6 +72,11 @@ class LocalControl(LeafSystem):
     ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, in the IMU frame),
     ``right_wrench``, ``left_wrench`` (6 each), ``joint_position`` (24).
     Output: ``desired_state`` (48: joint positions then velocities, JOINT_NAMES order).
+
+    With ``config.parallel`` each cycle runs on a worker thread, started by a publish event
+    at the same instant from the same inputs, while the plant steps; the update takes its
+    result when its own inputs are bit for bit the worker's, else computes the cycle
+    itself (``speculation_misses`` counts those).
     """
 
     def __init__(self, config: LocalControlConfig, motion_example, q0_full: np.ndarray):
