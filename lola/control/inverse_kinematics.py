@@ -73,7 +73,8 @@ from lola.robot.parameters import (
     JOINT_NAMES,
     NUM_JOINTS,
 )
-from lola.robot.kinematics import _fk, _momentum, _mul33, _point_jacobian, tree_from_plant
+from lola.robot.kinematics import (
+    _fk, _momentum, _mul33, _point_jacobian, frames_in_tree, tree_from_plant)
 from lola.robot.ssv_model import ROBOT_SSVS
 
 logger = logging.getLogger(__name__)
@@ -713,12 +714,8 @@ class VelocityIK:
         self._A = np.empty((6, nv))
         self._p_com = np.empty(3)
         self._Jtmp = np.empty((6, nv))
-        sole_frames = [plant.GetFrameByName(f"{s}_sole") for s in SIDES]
-        self._sole_tree = np.array([tree.index(f.body().name()) for f in sole_frames],
-                                   dtype=np.int64)
-        X_BS = [f.GetFixedPoseInBodyFrame() for f in sole_frames]
-        self._R_BS = np.array([X.rotation().matrix() for X in X_BS])
-        self._p_BS = np.array([X.translation() for X in X_BS])
+        self._sole_tree, self._R_BS, self._p_BS = frames_in_tree(
+            tree, [plant.GetFrameByName(f"{s}_sole") for s in SIDES])
         self._kin_R_S = np.empty((2, 3, 3))
         self._kin_p_S = np.empty((2, 3))
         self._bq = base.floating_positions_start()

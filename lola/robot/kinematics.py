@@ -21,8 +21,8 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["KinematicTree", "tree_from_plant", "forward_kinematics", "point_jacobian",
-           "momentum_matrix"]
+__all__ = ["KinematicTree", "tree_from_plant", "frames_in_tree", "TreePoses",
+           "forward_kinematics", "point_jacobian", "momentum_matrix"]
 
 
 @dataclass(frozen=True)
@@ -212,6 +212,38 @@ def _poses(tree: KinematicTree, q: np.ndarray):
     _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
         R_WB, p_WB, a_W, o_W)
     return R_WB, p_WB, a_W, o_W
+
+
+def frames_in_tree(tree: KinematicTree, frames) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(body (k,) tree indices, R_BF (k, 3, 3), p_BF (k, 3)) of plant frames fixed on the
+    tree's bodies: a frame's pose in W is R_WB[body] R_BF, p_WB[body] + R_WB[body] p_BF."""
+    X = [f.GetFixedPoseInBodyFrame() for f in frames]
+    return (np.array([tree.index(f.body().name()) for f in frames], dtype=np.int64),
+            np.array([x.rotation().matrix() for x in X]).reshape(-1, 3, 3),
+            np.array([x.translation() for x in X]).reshape(-1, 3))
+
+
+class TreePoses:
+    """Every body's pose (R_WB, p_WB) and joint axis and origin (a_W, o_W) of a tree at one
+    configuration, in arrays kept for reuse: :meth:`update` recomputes them in place."""
+
+    def __init__(self, tree: KinematicTree):
+        self.tree = tree
+        n = tree.parent.shape[0]
+        self.R_WB, self.p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
+        self.a_W, self.o_W = np.empty((n, 3)), np.empty((n, 3))
+
+    def update(self, q: np.ndarray) -> None:
+        """The arrays at configuration q (nq,)."""
+        t = self.tree
+        _fk(np.ascontiguousarray(q, dtype=float), t.parent, t.q_index, t.R_PF, t.p_PF,
+            t.R_MC, t.p_MC, t.axis, self.R_WB, self.p_WB, self.a_W, self.o_W)
+
+    def momentum(self, A: np.ndarray, p_com: np.ndarray) -> None:
+        """A (6, nv) and p_com (3,) of :func:`momentum_matrix` at the last update, in place."""
+        t = self.tree
+        _momentum(self.R_WB, self.p_WB, t.parent, t.v_index, self.a_W, self.o_W, t.mass,
+                  t.com_B, t.I_cm_B, A, p_com)
 
 
 def forward_kinematics(tree: KinematicTree, q: np.ndarray):

@@ -177,12 +177,12 @@ class LocalControl(LeafSystem):
             if job is not None:
                 self._discard(job)
                 self.speculation_misses += 1
-            x_new, desired = self._cycle(inputs, None)
+            x_new, desired = self._cycle(inputs)
         discrete_state.get_mutable_vector(self._state).set_value(x_new)
         discrete_state.get_mutable_vector(self._desired).set_value(desired)
 
     @timed("local_control")
-    def _cycle(self, inputs: "_CycleInputs", _ik_state) -> tuple[np.ndarray, np.ndarray]:
+    def _cycle(self, inputs: "_CycleInputs") -> tuple[np.ndarray, np.ndarray]:
         """One control cycle from ``inputs``: (new state, joint command [q_j, v_j])."""
         x, t, plan = inputs.x, inputs.t_s, inputs.plan
         q_d = x[: self._nq]
@@ -252,7 +252,8 @@ class _CycleInputs:
 
 
 class _Job:
-    """A call run on the worker thread; ``wait`` returns its result or raises its error."""
+    """``fn(inputs)`` run on the worker thread; ``wait`` returns its result or raises its
+    error. ``ik_state``: the IK's state before it, to undo it (VelocityIK.save_state)."""
 
     def __init__(self, fn, inputs: _CycleInputs, ik_state):
         self.fn, self.inputs, self.ik_state = fn, inputs, ik_state
@@ -261,7 +262,7 @@ class _Job:
 
     def run(self) -> None:
         try:
-            self._result = self.fn(self.inputs, self.ik_state)
+            self._result = self.fn(self.inputs)
         except BaseException as e:  # handed to the simulator's thread by wait()
             self._error = e
         finally:

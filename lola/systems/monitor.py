@@ -16,7 +16,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus, LeafSystem
 
 from lola.control.nullspace import joint_limit_margins_rad
-from lola.robot.kinematics import _fk, _momentum, tree_from_plant
+from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
 from lola.rotations import matrix_to_rpy
 from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
@@ -86,23 +86,18 @@ class Monitor(LeafSystem):
     def __init__(self, plant: MultibodyPlant, period_s: float = 0.005,
                  fall: FallCriteria | None = None, control_period_s: float = 0.001):
         super().__init__()
-        self._plant = plant
         self._fall = fall or FallCriteria()
         # Poses, CoM and momentum from the compiled kinematic tree (lola.robot.kinematics;
         # equal to MultibodyPlant's to rounding), the base being its body 0.
-        self._tree = tree = tree_from_plant(plant)
+        tree = tree_from_plant(plant)
         if tree.names[0] != BASE_BODY:
             raise ValueError(f"the plant's floating base is {tree.names[0]!r}, not {BASE_BODY!r}")
-        n = len(tree.names)
-        self._R_WB, self._p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
-        self._a_W, self._o_W = np.empty((n, 3)), np.empty((n, 3))
+        self._poses = TreePoses(tree)
         self._A = np.empty((6, tree.nv))
-        self._soles = {}
-        for side in ("right", "left"):
-            frame = plant.GetFrameByName(f"{side}_sole")
-            X_BS = frame.GetFixedPoseInBodyFrame()
-            self._soles[side] = (tree.index(frame.body().name()), X_BS.rotation().matrix(),
-                                 X_BS.translation())
+        body, R_BS, p_BS = frames_in_tree(
+            tree, [plant.GetFrameByName(f"{side}_sole") for side in ("right", "left")])
+        self._soles = {side: (body[k], R_BS[k], p_BS[k])
+                       for k, side in enumerate(("right", "left"))}
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
         self._wrench_ports = {s: self.DeclareVectorInputPort(f"{s}_wrench", 6)
@@ -158,10 +153,9 @@ class Monitor(LeafSystem):
         for the copies."""
         t = context.get_time()
         x = np.array(self._state_port.Eval(context))
-        tr = self._tree
-        _fk(np.ascontiguousarray(x[: tr.nq]), tr.parent, tr.q_index, tr.R_PF, tr.p_PF,
-            tr.R_MC, tr.p_MC, tr.axis, self._R_WB, self._p_WB, self._a_W, self._o_W)
-        incl = math.acos(max(-1.0, min(1.0, self._R_WB[0, 2, 2])))
+        poses = self._poses
+        poses.update(x[: poses.tree.nq])
+        incl = math.acos(max(-1.0, min(1.0, poses.R_WB[0, 2, 2])))
         plan = self._plan_port.Eval(context) if self._plan_port.HasValue(context) else None
         if plan is not None and not hasattr(plan, "sample"):
             plan = None
@@ -179,7 +173,7 @@ class Monitor(LeafSystem):
                           mod))
         if self.fall_time_s is None and (
                 incl > self._fall.max_inclination_rad
-                or self._p_WB[0, 2] < self._fall.min_height_m):
+                or poses.p_WB[0, 2] < self._fall.min_height_m):
             self.fall_time_s = t
         return EventStatus.Succeeded()
 
@@ -191,13 +185,12 @@ class Monitor(LeafSystem):
     def _derive(self, t, x, wrench_right, wrench_left, desired, plan, mod) -> None:
         """One record's series from its raw sample."""
         S = self._series
-        tr = self._tree
-        q = np.ascontiguousarray(x[: tr.nq])
-        R_WB, p_WB, A, p_com = self._R_WB, self._p_WB, self._A, np.empty(3)
-        _fk(q, tr.parent, tr.q_index, tr.R_PF, tr.p_PF, tr.R_MC, tr.p_MC, tr.axis, R_WB, p_WB,
-            self._a_W, self._o_W)
-        _momentum(R_WB, p_WB, tr.parent, tr.v_index, self._a_W, self._o_W, tr.mass, tr.com_B,
-                  tr.I_cm_B, A, p_com)
+        poses = self._poses
+        nq = poses.tree.nq
+        q = x[:nq]
+        poses.update(q)
+        R_WB, p_WB, A, p_com = poses.R_WB, poses.p_WB, self._A, np.empty(3)
+        poses.momentum(A, p_com)
         R = R_WB[0].copy()
         p_base = p_WB[0].copy()
         S["t"].append(t)
@@ -212,7 +205,7 @@ class Monitor(LeafSystem):
             n = desired.size // 2
             q_cmd = desired[:n] - self._control_period_s * desired[n:]
             S["joint_tracking_error_rad"].append(np.abs(q_cmd - q[self._q_joint_index]))
-        h = A @ x[tr.nq:]  # [L about the base origin; P], in W
+        h = A @ x[nq:]  # [L about the base origin; P], in W
         d = p_com - p_base
         # about the CoM: L_Bo - d x P, its z component
         S["vertical_angular_momentum"].append(float(h[2] - (d[0] * h[4] - d[1] * h[3])))

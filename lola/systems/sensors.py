@@ -22,7 +22,7 @@ from lola.rotations import (
     cross3, matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
 from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
-from lola.robot.kinematics import _fk, tree_from_plant
+from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
 
 _log = logging.getLogger(__name__)
 
@@ -136,13 +136,14 @@ class ImuSensor(LeafSystem):
             self._plant_context = plant.CreateDefaultContext()
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
-        # One sample = [qw, qx, qy, qz, wx, wy, wz]; the buffer holds delay + 1 samples.
+        # One sample = [qw, qx, qy, qz, wx, wy, wz]; the buffer holds delay + 1 samples,
+        # newest first: the delay line (the newer ``delay`` samples, possibly none), then the
+        # output sample as two groups of its own (orientation, rate), which the controllers
+        # read without a Python call.
         n = 7 * (self._delay_samples + 1)
         x0 = np.zeros(n)
         x0[0::7] = 1.0
-        self._state = self.DeclareDiscreteState(x0)
-        # The output sample (the buffer's last) also as two state groups of their own: the
-        # controllers read them without a Python call.
+        self._delay_line = self.DeclareDiscreteState(x0[:-7])
         self._orientation_state = self.DeclareDiscreteState(x0[-7:-3])
         self._rate_state = self.DeclareDiscreteState(x0[-3:])
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
@@ -182,7 +183,7 @@ class ImuSensor(LeafSystem):
         if not self._has_noise and self._plant_context is None:  # the common case, compiled
             self._set(discrete_state, _imu_floating_base_sample(
                 self._state_port.Eval(context), self._q_start, self._w_start, self._R_BI,
-                context.get_discrete_state(self._state).get_value()))
+                self._buffer(context)))
             return
         R_WI, w_I = self._true_sample(context)
         if self._has_noise:
@@ -191,15 +192,20 @@ class ImuSensor(LeafSystem):
             dtheta = self._orientation_bias + self._config.orientation_noise_std_rad * n[:3]
             w_I = w_I + self._rate_bias + self._config.rate_noise_std_rad_per_s * n[3:]
             R_WI = R_WI @ rotation_vector_to_matrix(dtheta)
-        old = context.get_discrete_state(self._state).get_value()
+        old = self._buffer(context)
         new = np.empty_like(old)
         new[7:] = old[:-7]
         new[:4] = matrix_to_quaternion(R_WI)
         new[4:7] = w_I
         self._set(discrete_state, new)
 
+    def _buffer(self, context) -> np.ndarray:
+        """The samples, newest first (7 (delay + 1))."""
+        return np.concatenate([context.get_discrete_state(g).get_value() for g in
+                               (self._delay_line, self._orientation_state, self._rate_state)])
+
     def _set(self, discrete_state, buffer: np.ndarray) -> None:
-        discrete_state.get_mutable_vector(self._state).set_value(buffer)
+        discrete_state.get_mutable_vector(self._delay_line).set_value(buffer[:-7])
         discrete_state.get_mutable_vector(self._orientation_state).set_value(buffer[-7:-3])
         discrete_state.get_mutable_vector(self._rate_state).set_value(buffer[-3:])
 
@@ -221,17 +227,12 @@ class FootForceSensors(LeafSystem):
         super().__init__()
         self._period_s = 1.0 / rate_hz
         self._sides = ("right", "left")
-        self._plant = plant
         self._nq = plant.num_positions()
         # The sole poses from the compiled kinematic tree (lola.robot.kinematics).
-        self._tree = tree = tree_from_plant(plant)
-        n = len(tree.names)
-        self._R_WB, self._p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
-        self._a_W, self._o_W = np.empty((n, 3)), np.empty((n, 3))
-        soles = [plant.GetFrameByName(f"{s}_sole") for s in self._sides]
-        self._sole_body = np.array([tree.index(f.body().name()) for f in soles], dtype=np.int64)
-        self._R_BS = np.array([f.GetFixedPoseInBodyFrame().rotation().matrix() for f in soles])
-        self._p_BS = np.array([f.GetFixedPoseInBodyFrame().translation() for f in soles])
+        tree = tree_from_plant(plant)
+        self._poses = TreePoses(tree)
+        self._sole_body, self._R_BS, self._p_BS = frames_in_tree(
+            tree, [plant.GetFrameByName(f"{s}_sole") for s in self._sides])
         self._body_side: dict[int, str] = {}
         for side in self._sides:
             self._body_side[int(plant.GetBodyByName(FOOT_BODIES[side]).index())] = side
@@ -284,12 +285,10 @@ class FootForceSensors(LeafSystem):
                 if k is not None:
                     rows.append((k, sign, *F.rotational(), *F.translational(),
                                  *surface.centroid()))
-        t = self._tree
-        q = np.ascontiguousarray(self._state_port.Eval(context)[:self._nq])
-        _fk(q, t.parent, t.q_index, t.R_PF, t.p_PF, t.R_MC, t.p_MC, t.axis,
-            self._R_WB, self._p_WB, self._a_W, self._o_W)
-        return _sole_wrenches(np.array(rows, dtype=float).reshape(-1, 11), self._R_WB,
-                              self._p_WB, self._sole_body, self._R_BS, self._p_BS)
+        poses = self._poses
+        poses.update(self._state_port.Eval(context)[:self._nq])
+        return _sole_wrenches(np.array(rows, dtype=float).reshape(-1, 11), poses.R_WB,
+                              poses.p_WB, self._sole_body, self._R_BS, self._p_BS)
 
     @timed("foot_force_sensors")
     def _UpdateSample(self, context, discrete_state):
