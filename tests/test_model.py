@@ -293,6 +293,26 @@ def test_sole_identification_matches_the_design():
     assert committed.damping_Ns_per_m == pytest.approx(result["d_c_Ns_per_m"], rel=0.1)
 
 
+@pytest.mark.parametrize("phase_s", [0.0, 2.5e-4, 5e-4, 7.5e-4])
+def test_damped_oscillation_between_samples(phase_s):
+    """A damped oscillation sampled at 1 ms, half period ~10 samples, at four phases.
+
+    Oracle: x = c + exp(-zeta wn t) sin(wd t + phi); timing its extrema to the
+    sample would err by up to a sample in ten.
+    """
+    from lola.robot.sole_identification import damped_oscillation
+
+    zeta, omega_n = 0.55, 370.0
+    omega_d = omega_n * np.sqrt(1.0 - zeta**2)
+    t = np.arange(1, 120) * 1e-3 + phase_s
+    x = 1e-7 + 2e-5 * np.exp(-zeta * omega_n * t) * np.sin(omega_d * t + 0.7)
+    z, w = damped_oscillation(t, x)
+    assert z == pytest.approx(zeta, rel=1e-3)
+    assert w == pytest.approx(omega_n, rel=1e-3)
+    with pytest.raises(ValueError, match="extrema"):
+        damped_oscillation(t, np.exp(-t / 0.01))
+
+
 def test_ground_and_scenery_properties():
     from lola.robot.model import rigid_contact_properties
 

@@ -8,15 +8,14 @@ simulation of the whole robot standing on the rigid floor:
    the normal force F of each foot and the sinkage delta of its sole (the sole
    area centroid below z = 0) give ``k_static = F / delta``;
 2. dynamic: the settled robot gets a small downward velocity of its floating
-   base; the vertical bounce of the robot on its two soles decays. Successive
-   extrema of the sinkage deviation give the logarithmic decrement, hence the
+   base; the vertical bounce of the robot on its two soles decays. A
+   second-order fit of the sampled sinkage deviation (its two poles) gives the
    damping ratio zeta and natural frequency omega_n of a mass m (the robot) on
    two feet: ``k_dyn = m omega_n^2 / 2``, ``d = zeta m omega_n``;
 3. a least-squares fit ``F = k delta + d delta_dot + c`` of each foot's force
    over the bounce is reported as a cross-check.
 
-The result used by the prediction model is k_c = k_static, d_c = d (log
-decrement).
+The result used by the prediction model is k_c = k_static, d_c = d (bounce).
 """
 
 from __future__ import annotations
@@ -137,20 +136,34 @@ def _extrema(x: np.ndarray) -> np.ndarray:
     return np.array(idx, dtype=int)
 
 
-def log_decrement(t_s: np.ndarray, x: np.ndarray) -> tuple[float, float]:
-    """Damping ratio and natural frequency [rad/s] from a decaying oscillation x(t).
+def damped_oscillation(t_s: np.ndarray, x: np.ndarray,
+                       floor_fraction: float = 1e-3) -> tuple[float, float]:
+    """Damping ratio and natural frequency [rad/s] of a decaying oscillation x(t).
 
-    Uses the first two half-cycle extrema (opposite signs, ratio exp(-Lambda/2))
-    and their spacing (half the damped period).
+    A sampled second-order response obeys x[n] = c + a1 x[n-1] + a2 x[n-2]
+    exactly, at any phase of the samples; a1, a2 (least squares, from the first
+    extremum until |x| stays below floor_fraction of it) give the poles
+    z = exp(s h), s = -zeta omega_n +- i omega_n sqrt(1 - zeta^2). Timing the
+    extrema instead would quantize a half period of ten samples to 10 %.
     """
+    x = np.asarray(x, dtype=float)
     idx = _extrema(x)
     if len(idx) < 2:
         raise ValueError("oscillation has fewer than two extrema; cannot identify damping")
-    a0, a1 = abs(x[idx[0]]), abs(x[idx[1]])
-    lam = 2.0 * math.log(a0 / a1)
-    zeta = lam / math.sqrt(4.0 * math.pi**2 + lam**2)
-    omega_d = math.pi / (t_s[idx[1]] - t_s[idx[0]])
-    return zeta, omega_d / math.sqrt(1.0 - zeta**2)
+    start = max(int(idx[0]), 2)
+    above = np.nonzero(np.abs(x) >= floor_fraction * abs(x[idx[0]]))[0]
+    stop = int(above[-1]) + 1
+    if stop - start < 6:
+        raise ValueError("oscillation decays within 6 samples; cannot identify damping")
+    h = float(np.mean(np.diff(t_s)))
+    A = np.column_stack([np.ones(stop - start), x[start - 1:stop - 1], x[start - 2:stop - 2]])
+    _, a1, a2 = np.linalg.lstsq(A, x[start:stop], rcond=None)[0]
+    poles = np.roots([1.0, -a1, -a2]).astype(complex)
+    if abs(poles[0].imag) < 1e-12 or np.any(np.abs(poles) >= 1.0):
+        raise ValueError(f"response is not a decaying oscillation (poles {poles})")
+    s = np.log(poles[0]) / h
+    omega_n = abs(s)
+    return float(-s.real / omega_n), float(omega_n)
 
 
 def identify_sole_contact(
@@ -190,7 +203,7 @@ def identify_sole_contact(
             delta[i, j], rate[i, j] = s[side]
             force[i, j] = f[side]
     dev = delta.mean(axis=1) - np.mean([sink[s][0] for s in SIDES])
-    zeta, omega_n = log_decrement(t, dev)
+    zeta, omega_n = damped_oscillation(t, dev)
     k_dyn = mass * omega_n**2 / 2.0
     d_dyn = zeta * mass * omega_n
     fit = {}
@@ -205,7 +218,7 @@ def identify_sole_contact(
         "method": (
             f"whole-robot standing simulation ({approximation}, {time_step_s * 1e3:g} ms, "
             f"{CONTACT_MODEL}): k_c = static foot force / sole sinkage; d_c from the "
-            "log decrement of a vertical bounce (d = zeta m omega_n, m = robot mass, "
+            "second-order fit of a vertical bounce (d = zeta m omega_n, m = robot mass, "
             "two feet)"
         ),
         "approximation": approximation,
