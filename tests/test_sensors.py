@@ -90,6 +90,23 @@ def test_imu_noise_bias_and_latency():
     assert roll == pytest.approx(0.01, abs=1e-6)
 
 
+def test_imu_latency_without_noise():
+    """The compiled (noise-free) path keeps its delay line: 2 samples of latency."""
+    diagram, plant, imu, _, _, q0, _ = _standing_diagram(ImuConfig(latency_s=0.002))
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(pc, q0)
+    rpy = RollPitchYaw(0.05, 0.02, -0.1)
+    plant.SetFreeBodyPose(pc, plant.GetBodyByName(BASE_BODY), RigidTransform(rpy, [0, 0, 1.2]))
+    imu_ctx = imu.GetMyMutableContextFromRoot(context)
+    for _ in range(2):
+        imu.ExecuteForcedEvents(imu_ctx)
+        np.testing.assert_allclose(imu.GetOutputPort("rpy_rad").Eval(imu_ctx), 0.0, atol=1e-12)
+    imu.ExecuteForcedEvents(imu_ctx)
+    np.testing.assert_allclose(imu.GetOutputPort("rpy_rad").Eval(imu_ctx), rpy.vector(),
+                               atol=1e-9)
+
+
 def test_foot_sensors_carry_body_weight_and_encoders_read_joints():
     diagram, plant, _, fts, enc, q0, q_j = _standing_diagram()
     sim = Simulator(diagram)

@@ -144,6 +144,7 @@ class ImuSensor(LeafSystem):
         x0 = np.zeros(n)
         x0[0::7] = 1.0
         self._delay_line = self.DeclareDiscreteState(x0[:-7])
+        self._no_delay_buffer = x0.copy()  # the buffer's shape when there is no delay
         self._orientation_state = self.DeclareDiscreteState(x0[-7:-3])
         self._rate_state = self.DeclareDiscreteState(x0[-3:])
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
@@ -181,9 +182,11 @@ class ImuSensor(LeafSystem):
     @timed("imu")
     def _UpdateSample(self, context, discrete_state):
         if not self._has_noise and self._plant_context is None:  # the common case, compiled
+            # Without a delay line the new buffer is the sample alone: no need to read it.
+            old = self._buffer(context) if self._delay_samples else self._no_delay_buffer
             self._set(discrete_state, _imu_floating_base_sample(
                 self._state_port.Eval(context), self._q_start, self._w_start, self._R_BI,
-                self._buffer(context)))
+                old))
             return
         R_WI, w_I = self._true_sample(context)
         if self._has_noise:
@@ -205,7 +208,8 @@ class ImuSensor(LeafSystem):
                                (self._delay_line, self._orientation_state, self._rate_state)])
 
     def _set(self, discrete_state, buffer: np.ndarray) -> None:
-        discrete_state.get_mutable_vector(self._delay_line).set_value(buffer[:-7])
+        if self._delay_samples:
+            discrete_state.get_mutable_vector(self._delay_line).set_value(buffer[:-7])
         discrete_state.get_mutable_vector(self._orientation_state).set_value(buffer[-7:-3])
         discrete_state.get_mutable_vector(self._rate_state).set_value(buffer[-3:])
 
