@@ -248,8 +248,9 @@ class FootForceSensors(LeafSystem):
             for gid in plant.GetCollisionGeometriesForBody(body):
                 self._geometry_side[gid] = side
         self._body_side_index = {b: self._sides.index(s) for b, s in self._body_side.items()}
-        self._geometry_side_index = {g: self._sides.index(s)
-                                     for g, s in self._geometry_side.items()}
+        # Keyed by the ids' integer values: hashing an int costs no call into Drake.
+        self._geometry_value_side_index = {g.get_value(): self._sides.index(s)
+                                           for g, s in self._geometry_side.items()}
         self._contacts_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
         self._state_port = self.DeclareVectorInputPort(
@@ -271,28 +272,37 @@ class FootForceSensors(LeafSystem):
         results: ContactResults = self._contacts_port.Eval(context)
         # Contacts on the feet as rows [side, sign, torque about its point (3), force (3),
         # point (3)], all in W; the wrenches are summed about the world origin.
-        rows = []
-        for i in range(results.num_point_pair_contacts()):
+        n_pp = results.num_point_pair_contacts()
+        n_h = results.num_hydroelastic_contacts()
+        rows = np.zeros((2 * (n_pp + n_h), 11))
+        n = 0
+        for i in range(n_pp):
             info = results.point_pair_contact_info(i)
-            f_B = info.contact_force()  # on body B, in W
-            p = info.contact_point()
             for body, sign in ((int(info.bodyB_index()), 1.0), (int(info.bodyA_index()), -1.0)):
                 k = self._body_side_index.get(body)
                 if k is not None:
-                    rows.append((k, sign, 0.0, 0.0, 0.0, *f_B, *p))
-        for i in range(results.num_hydroelastic_contacts()):
+                    row = rows[n]
+                    row[0], row[1] = k, sign
+                    row[5:8] = info.contact_force()  # on body B, in W
+                    row[8:11] = info.contact_point()
+                    n += 1
+        side_of = self._geometry_value_side_index
+        for i in range(n_h):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
-            F = info.F_Ac_W()  # on the body of geometry M, at the centroid, in W
             for gid, sign in ((surface.id_M(), 1.0), (surface.id_N(), -1.0)):
-                k = self._geometry_side_index.get(gid)
+                k = side_of.get(gid.get_value())
                 if k is not None:
-                    rows.append((k, sign, *F.rotational(), *F.translational(),
-                                 *surface.centroid()))
+                    row = rows[n]
+                    row[0], row[1] = k, sign
+                    # F: on the body of geometry M, at the centroid, in W: [torque, force].
+                    row[2:8] = info.F_Ac_W().get_coeffs()
+                    row[8:11] = surface.centroid()
+                    n += 1
         poses = self._poses
         poses.update(self._state_port.Eval(context)[:self._nq])
-        return _sole_wrenches(np.array(rows, dtype=float).reshape(-1, 11), poses.R_WB,
-                              poses.p_WB, self._sole_body, self._R_BS, self._p_BS)
+        return _sole_wrenches(rows[:n], poses.R_WB, poses.p_WB, self._sole_body, self._R_BS,
+                              self._p_BS)
 
     @timed("foot_force_sensors")
     def _UpdateSample(self, context, discrete_state):
