@@ -257,7 +257,9 @@ class _Job:
 
     def __init__(self, fn, inputs: _CycleInputs, ik_state):
         self.fn, self.inputs, self.ik_state = fn, inputs, ik_state
-        self._done = threading.Event()
+        # Held until the job is done (a lock costs a tenth of a threading.Event to make).
+        self._running = threading.Lock()
+        self._running.acquire()
         self._result = self._error = None
 
     def run(self) -> None:
@@ -266,10 +268,11 @@ class _Job:
         except BaseException as e:  # handed to the simulator's thread by wait()
             self._error = e
         finally:
-            self._done.set()
+            self._running.release()
 
     def wait(self, rethrow: bool = True):
-        self._done.wait()
+        with self._running:  # returns once run() has released it; can be called again
+            pass
         if self._error is not None and rethrow:
             raise self._error
         return self._result
