@@ -7,7 +7,7 @@ import logging
 import numpy as np
 import pytest
 from pydrake.geometry import Box, Capsule, Cylinder, Role, Sphere
-from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import (
     AddMultibodyPlant,
@@ -62,79 +62,6 @@ def test_parses_through_package_url():
 
 def test_sdf_is_up_to_date():
     assert make_model.sdf_path().read_text() == make_model.make_sdf()
-    mesh_dir = make_model.sdf_path().parent / make_model.SOLE_MESH_DIR
-    for name, text in make_model.sole_meshes().items():
-        assert (mesh_dir / name).read_text() == text
-
-
-def _hydroelastic_force_on_floor(shape, rpy, depth_m: float, size):
-    """Net normal force [N] of a compliant ``shape`` (modulus of the soles) pressed
-    ``depth_m`` into a rigid floor at orientation ``rpy`` (the sum over polygons of area x
-    pressure at the centroid x normal), its number of contact polygons, and the polygons'
-    sum of area x pressure x (x^2, y^2) of their centroids about the shape's centre [N m^2]:
-    SAP makes a point contact of every polygon, so this is how it sees the sole's
-    resistance to tilting."""
-    from pydrake.geometry import (AddCompliantHydroelasticProperties,
-                                  AddRigidHydroelasticProperties, FramePoseVector,
-                                  GeometryFrame, GeometryInstance, HalfSpace,
-                                  HydroelasticContactRepresentation, ProximityProperties,
-                                  SceneGraph)
-
-    builder = DiagramBuilder()
-    sg = builder.AddSystem(SceneGraph())
-    source = sg.RegisterSource("test")
-    frame = sg.RegisterFrame(source, GeometryFrame("sole"))
-    soft = ProximityProperties()
-    AddCompliantHydroelasticProperties(0.01, make_model.SOLE_HYDROELASTIC_MODULUS_PA, soft)
-    sg.AssignRole(source, sg.RegisterGeometry(
-        source, frame, GeometryInstance(RigidTransform(), shape, "sole")), soft)
-    rigid = ProximityProperties()
-    AddRigidHydroelasticProperties(rigid)
-    sg.AssignRole(source, sg.RegisterAnchoredGeometry(
-        source, GeometryInstance(RigidTransform(), HalfSpace(), "floor")), rigid)
-    diagram = builder.Build()
-    sg_context = sg.GetMyContextFromRoot(diagram.CreateDefaultContext())
-    R = RollPitchYaw(*rpy).ToRotationMatrix()
-    a, b, h = (0.5 * x for x in size)
-    z_low = min((R.matrix() @ np.array([sx * a, sy * b, -h]))[2]
-                for sx in (-1, 1) for sy in (-1, 1))
-    poses = FramePoseVector()
-    poses.set_value(frame, RigidTransform(R, [0.01, -0.02, -z_low - depth_m]))
-    sg.get_source_pose_port(source).FixValue(sg_context, poses)
-    force, polygons, second_moment = np.zeros(3), 0, np.zeros(2)
-    centre = np.array([0.01, -0.02])
-    for surface in sg.get_query_output_port().Eval(sg_context).ComputeContactSurfaces(
-            HydroelasticContactRepresentation.kPolygon):
-        field = surface.poly_e_MN()
-        for f in range(surface.num_faces()):
-            c = surface.centroid(f)
-            normal_force = surface.area(f) * field.EvaluateCartesian(f, c)
-            force += normal_force * surface.face_normal(f)
-            second_moment += normal_force * (c[:2] - centre) ** 2
-            polygons += 1
-    return force, polygons, second_moment
-
-
-@pytest.mark.parametrize("rpy", [(0.0, 0.0, 0.0), (0.02, 0.0, 0.0), (0.0, 0.05, 0.0),
-                                 (0.0, -0.1, 0.0), (0.03, -0.04, 0.3)])
-def test_sole_mesh_has_drakes_box_pressure(rpy):
-    """Oracle: Drake's own mesh of a compliant Box of the sole's size gives the same force
-    for any pose (flat, and tilted onto an edge or a corner) and, pressed flat, the same
-    polygon moments (the four large polygons are the same); ours has fewer polygons."""
-    from pydrake.geometry import Box, Mesh
-
-    mesh_dir = make_model.sdf_path().parent / make_model.SOLE_MESH_DIR
-    sizes = {"sole_heel.vtk": (P.FOOT_HEEL_LENGTH_M, P.FOOT_WIDTH_M, make_model.S.SOLE_THICKNESS_M),
-             "sole_toe.vtk": (P.TOE_LENGTH_M, P.FOOT_WIDTH_M, make_model.S.SOLE_THICKNESS_M)}
-    for name, size in sizes.items():
-        ours, n_ours, m_ours = _hydroelastic_force_on_floor(
-            Mesh(str(mesh_dir / name)), rpy, 2e-4, size)
-        drakes, n_drakes, m_drakes = _hydroelastic_force_on_floor(Box(*size), rpy, 2e-4, size)
-        assert np.linalg.norm(drakes) > 0.1
-        np.testing.assert_allclose(ours, drakes, rtol=1e-9, atol=1e-9)
-        if rpy == (0.0, 0.0, 0.0):
-            assert (n_ours, n_drakes) == (22, 26)
-            np.testing.assert_allclose(m_ours, m_drakes, rtol=1e-4)
 
 
 def test_actuators_in_joint_order_with_pd_gains(plant_only):

@@ -114,23 +114,6 @@ the sole area would be stiffer still. d = 1e4 N s/m gives a vertical damping
 ratio of about 0.4, as the estimate's pair did (SAP: tau = d / k = 2 ms).
 """
 SOLE_AREA_M2 = P.FOOT_LENGTH_M * P.FOOT_WIDTH_M
-#: The soles' tetrahedral meshes (package://lola/meshes/...), written with the SDF.
-SOLE_MESH_DIR = "meshes"
-SOLE_MESH_NOTE = """
-Each sole box is a tetrahedral mesh of its own (sole_box_volume_mesh) with the
-pressure field of Drake's mesh of a compliant Box, 0 on the surface rising to E
-at the medial axis (t/2 inside), but 32 tetrahedra instead of 44 (Drake's mesh
-also fans every side face around its centre). Any sole pose gives the same
-contact force as Drake's mesh, to rounding (flat, and tilted onto an edge or a
-corner). SAP makes a point contact of every contact polygon, at its centroid,
-so the polygons themselves matter too: the bottom face splits into the same
-four triangles as in Drake's mesh (the load-carrying polygons when the sole is
-flat), and pressed flat there are 22 polygons instead of 26. Two cheaper
-meshes failed (docs/history.md, sessions 14 and 15): every face joined to the
-box's centre (12 polygons; 13-45 % softer on an edge), and this field with the
-bottom face split into two triangles (18 polygons; SAP then sees half the
-sole's resistance to tilting).
-"""
 
 
 def sole_material(stiffness_N_per_m: float, damping_Ns_per_m: float) -> tuple[float, float, float]:
@@ -275,106 +258,9 @@ def _ssv_collisions(body: str) -> list[str]:
     return out
 
 
-def sole_box_volume_mesh(size) -> tuple[np.ndarray, np.ndarray]:
-    """(vertices (14, 3) [m], tetrahedra (32, 4)) of a box of ``size`` (x, y, thickness t)
-    centred on its origin, carrying Drake's pressure field of a compliant box with fewer
-    tetrahedra (SOLE_MESH_NOTE): the 8 corners and the bottom and top faces' centres
-    (pressure 0), and the 4 corners of the medial axis's rectangle, inset by t/2 at
-    mid-height (pressure E). The box splits into six convex cells, one per face (the face
-    and the medial-axis points it sees), in each of which the pressure is linear. The
-    bottom and top cells are cut into tetrahedra from their face's centre, so that the
-    face splits into four triangles as in Drake's mesh; the side cells from their
-    lowest-index vertex. Every other face is fanned from its own lowest-index vertex, so
-    that neighbouring cells split a shared face alike. Positively oriented."""
-    a, b, h = (0.5 * float(x) for x in size)
-    if not (a > h and b > h):
-        raise ValueError(f"sole box {size}: length and width must exceed its thickness")
-    corner = {}
-    vertices = []
-    for sz in (-1, 1):
-        for sy in (-1, 1):
-            for sx in (-1, 1):
-                corner[sx, sy, sz] = len(vertices)
-                vertices.append((sx * a, sy * b, sz * h))
-    medial = {}
-    for sy in (-1, 1):
-        for sx in (-1, 1):
-            medial[sx, sy] = len(vertices)
-            vertices.append((sx * (a - h), sy * (b - h), 0.0))
-    centre = {}
-    for sz in (-1, 1):
-        centre[sz] = len(vertices)
-        vertices.append((0.0, 0.0, sz * h))
-    V = np.array(vertices)
-    ring = [(-1, -1), (1, -1), (1, 1), (-1, 1)]
-    cells = []  # (apex, faces not containing the apex)
-    for sz in (-1, 1):  # bottom and top: frustums from the face to the medial rectangle,
-        # cut from the face's centre, so that the face splits into four triangles
-        faces = [[medial[x, y] for x, y in ring]]
-        for k in range(4):
-            (x0, y0), (x1, y1) = ring[k], ring[(k + 1) % 4]
-            faces.append([corner[x0, y0, sz], corner[x1, y1, sz], medial[x1, y1],
-                          medial[x0, y0]])
-        cells.append((centre[sz], faces))
-    for sx in (-1, 1):  # the x sides: wedges from the face to a medial edge
-        faces = [[corner[sx, -1, -1], corner[sx, 1, -1], corner[sx, 1, 1], corner[sx, -1, 1]]]
-        faces += [[corner[sx, -1, sz], corner[sx, 1, sz], medial[sx, 1], medial[sx, -1]]
-                  for sz in (-1, 1)]
-        faces += [[corner[sx, sy, -1], corner[sx, sy, 1], medial[sx, sy]] for sy in (-1, 1)]
-        cells.append((None, faces))
-    for sy in (-1, 1):  # the y sides
-        faces = [[corner[-1, sy, -1], corner[1, sy, -1], corner[1, sy, 1], corner[-1, sy, 1]]]
-        faces += [[corner[-1, sy, sz], corner[1, sy, sz], medial[1, sy], medial[-1, sy]]
-                  for sz in (-1, 1)]
-        faces += [[corner[sx, sy, -1], corner[sx, sy, 1], medial[sx, sy]] for sx in (-1, 1)]
-        cells.append((None, faces))
-    tets = []
-    for apex, faces in cells:
-        v0 = min(min(f) for f in faces) if apex is None else apex
-        for f in faces:
-            if v0 in f:
-                continue
-            k = f.index(min(f))
-            f = f[k:] + f[:k]
-            for i in range(1, len(f) - 1):
-                tet = [v0, f[0], f[i], f[i + 1]]
-                e = V[tet[1:]] - V[tet[0]]
-                volume6 = float(np.dot(np.cross(e[0], e[1]), e[2]))
-                if abs(volume6) < 1e-15:
-                    continue
-                if volume6 < 0.0:
-                    tet[2], tet[3] = tet[3], tet[2]
-                tets.append(tet)
-    return V, np.array(tets, dtype=int)
-
-
-def vtk_text(vertices: np.ndarray, tetrahedra: np.ndarray, title: str) -> str:
-    """A legacy ASCII VTK unstructured grid of tetrahedra (Drake's compliant mesh file)."""
-    lines = ["# vtk DataFile Version 3.0", title, "ASCII", "DATASET UNSTRUCTURED_GRID",
-             f"POINTS {len(vertices)} double"]
-    lines += [" ".join(_f(c) for c in v) for v in vertices]
-    lines.append(f"CELLS {len(tetrahedra)} {5 * len(tetrahedra)}")
-    lines += ["4 " + " ".join(str(int(i)) for i in t) for t in tetrahedra]
-    lines.append(f"CELL_TYPES {len(tetrahedra)}")
-    lines += ["10"] * len(tetrahedra)
-    return "\n".join(lines) + "\n"
-
-
-def sole_meshes() -> dict[str, str]:
-    """{file name: VTK text} of the sole meshes under models/SOLE_MESH_DIR."""
-    t = S.SOLE_THICKNESS_M
-    sizes = {"sole_heel.vtk": (P.FOOT_HEEL_LENGTH_M, P.FOOT_WIDTH_M, t),
-             "sole_toe.vtk": (P.TOE_LENGTH_M, P.FOOT_WIDTH_M, t)}
-    return {name: vtk_text(*sole_box_volume_mesh(size),
-                           f"LOLA {name[:-4]}: box {' x '.join(_f(x) for x in size)} m "
-                           "(lola.robot.make_model.sole_box_volume_mesh)")
-            for name, size in sizes.items()}
-
-
 def _sole_collision(name: str, size, xyz) -> str:
-    mesh = f"<mesh><uri>package://lola/{SOLE_MESH_DIR}/{name}.vtk</uri></mesh>"
     return (
-        f'<collision name="{name}">{_pose(xyz)}<geometry>{mesh}</geometry>'
+        f'<collision name="{name}">{_pose(xyz)}<geometry>{_box(size)}</geometry>'
         "<drake:proximity_properties>"
         "<drake:compliant_hydroelastic/>"
         f"<drake:hydroelastic_modulus>{_f(SOLE_HYDROELASTIC_MODULUS_PA)}"
@@ -601,9 +487,7 @@ HEADER = """<?xml version="1.0"?>
 
   Contact (use contact_model "hydroelastic_with_fallback" and a SAP-family
   discrete solver): each foot's heel part and toe carry a compliant
-  hydroelastic box (the rubber sole, 0.02 m thick; a tetrahedral mesh with the
-  pressure field of Drake's box mesh, meshes/*.vtk, see make_model.SOLE_MESH_NOTE)
-  designed for {k_sole:g} N/m
+  hydroelastic box (the rubber sole, 0.02 m thick) designed for {k_sole:g} N/m
   and {d_sole:g} N s/m per foot (identified values: lola/robot/sole_contact.json;
   reasons: make_model.SOLE_DESIGN_NOTE); the floor must be rigid with zero
   relaxation time (lola.robot.model.add_ground). Everything else is the
@@ -671,18 +555,14 @@ def main(argv: list[str] | None = None) -> int:
                         help="exit 1 if models/lola.sdf is not what the generator writes")
     parser.add_argument("--output", type=Path, default=sdf_path())
     args = parser.parse_args(argv)
-    files = {args.output: make_sdf()}
-    files.update({args.output.parent / SOLE_MESH_DIR / name: text
-                  for name, text in sole_meshes().items()})
+    text = make_sdf()
     if args.check:
-        stale = [p for p, text in files.items() if not (p.exists() and p.read_text() == text)]
-        for p in files:
-            print(f"{p}: {'OUT OF DATE' if p in stale else 'up to date'}")
-        return 1 if stale else 0
-    for p, text in files.items():
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text)
-        print(f"wrote {p}")
+        same = args.output.exists() and args.output.read_text() == text
+        print(f"{args.output}: {'up to date' if same else 'OUT OF DATE'}")
+        return 0 if same else 1
+    args.output.parent.mkdir(parents=True, exist_ok=True)
+    args.output.write_text(text)
+    print(f"wrote {args.output}")
     return 0
 
 
