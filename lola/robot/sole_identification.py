@@ -21,7 +21,6 @@ The result used by the prediction model is k_c = k_static, d_c = d (bounce).
 from __future__ import annotations
 
 import logging
-import math
 import time
 from dataclasses import dataclass
 

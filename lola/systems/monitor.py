@@ -20,7 +20,7 @@ from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
 from lola.rotations import matrix_to_rpy
 from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
-from lola.robot.parameters import (BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M, JOINT_NAMES,
+from lola.robot.parameters import (BASE_BODY, FOOT_OUTLINE_M, JOINT_NAMES,
                                    NUM_JOINTS)
 
 

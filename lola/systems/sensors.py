@@ -13,13 +13,13 @@ import math
 import numpy as np
 from numba import njit
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RollPitchYaw
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from lola.rotations import (
-    cross3, matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
+    matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
 from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
 from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
@@ -55,10 +55,11 @@ def _frame_in_body(plant: MultibodyPlant, frame_name: str):
 
 
 @njit(cache=True, nogil=True)
-def _imu_floating_base_sample(x, q_start, w_start, R_BI, old):
+def _imu_floating_base_sample(x, q_start, w_start, R_BI, delay_line):
     """The IMU's sample buffer after one noiseless sample of a floating-base body: R_WB
     from the state's (normalised) quaternion, R_WI = R_WB R_BI, w_I = R_WI^T w_WB, the
-    sample [quaternion of R_WI (w >= 0), w_I] in front of the shifted buffer."""
+    sample [quaternion of R_WI (w >= 0), w_I] in front of the delay line (the newer
+    samples, which move one place back)."""
     n = math.sqrt(x[q_start] ** 2 + x[q_start + 1] ** 2 + x[q_start + 2] ** 2
                   + x[q_start + 3] ** 2)
     w, a, b, c = x[q_start] / n, x[q_start + 1] / n, x[q_start + 2] / n, x[q_start + 3] / n
@@ -71,8 +72,8 @@ def _imu_floating_base_sample(x, q_start, w_start, R_BI, old):
         for j in range(3):
             for k in range(3):
                 R[i, j] += R_WB[i, k] * R_BI[k, j]
-    new = np.empty_like(old)
-    new[7:] = old[:-7]
+    new = np.empty(delay_line.size + 7)
+    new[7:] = delay_line
     # matrix_to_quaternion (Shepperd), w >= 0, normalised
     tr = R[0, 0] + R[1, 1] + R[2, 2]
     if tr > 0.0:
@@ -144,7 +145,6 @@ class ImuSensor(LeafSystem):
         x0 = np.zeros(n)
         x0[0::7] = 1.0
         self._delay_line = self.DeclareDiscreteState(x0[:-7])
-        self._no_delay_buffer = x0.copy()  # the buffer's shape when there is no delay
         self._orientation_state = self.DeclareDiscreteState(x0[-7:-3])
         self._rate_state = self.DeclareDiscreteState(x0[-3:])
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
@@ -182,11 +182,9 @@ class ImuSensor(LeafSystem):
     @timed("imu")
     def _UpdateSample(self, context, discrete_state):
         if not self._has_noise and self._plant_context is None:  # the common case, compiled
-            # Without a delay line the new buffer is the sample alone: no need to read it.
-            old = self._buffer(context) if self._delay_samples else self._no_delay_buffer
             self._set(discrete_state, _imu_floating_base_sample(
                 self._state_port.Eval(context), self._q_start, self._w_start, self._R_BI,
-                old))
+                context.get_discrete_state(self._delay_line).get_value()))
             return
         R_WI, w_I = self._true_sample(context)
         if self._has_noise:
@@ -195,17 +193,11 @@ class ImuSensor(LeafSystem):
             dtheta = self._orientation_bias + self._config.orientation_noise_std_rad * n[:3]
             w_I = w_I + self._rate_bias + self._config.rate_noise_std_rad_per_s * n[3:]
             R_WI = R_WI @ rotation_vector_to_matrix(dtheta)
-        old = self._buffer(context)
-        new = np.empty_like(old)
-        new[7:] = old[:-7]
+        new = np.empty(7 * (self._delay_samples + 1))
+        new[7:] = context.get_discrete_state(self._delay_line).get_value()
         new[:4] = matrix_to_quaternion(R_WI)
         new[4:7] = w_I
         self._set(discrete_state, new)
-
-    def _buffer(self, context) -> np.ndarray:
-        """The samples, newest first (7 (delay + 1))."""
-        return np.concatenate([context.get_discrete_state(g).get_value() for g in
-                               (self._delay_line, self._orientation_state, self._rate_state)])
 
     def _set(self, discrete_state, buffer: np.ndarray) -> None:
         if self._delay_samples:
@@ -237,20 +229,16 @@ class FootForceSensors(LeafSystem):
         self._poses = TreePoses(tree)
         self._sole_body, self._R_BS, self._p_BS = frames_in_tree(
             tree, [plant.GetFrameByName(f"{s}_sole") for s in self._sides])
-        self._body_side: dict[int, str] = {}
-        for side in self._sides:
-            self._body_side[int(plant.GetBodyByName(FOOT_BODIES[side]).index())] = side
-            self._body_side[int(plant.GetBodyByName(TOE_BODIES[side]).index())] = side
-        # Geometry id -> side, for hydroelastic contact surfaces; sides as 0 (right), 1.
-        self._geometry_side = {}
-        for body_index, side in self._body_side.items():
-            body = plant.get_body(_body_index(body_index))
-            for gid in plant.GetCollisionGeometriesForBody(body):
-                self._geometry_side[gid] = side
-        self._body_side_index = {b: self._sides.index(s) for b, s in self._body_side.items()}
-        # Keyed by the ids' integer values: hashing an int costs no call into Drake.
-        self._geometry_value_side_index = {g.get_value(): self._sides.index(s)
-                                           for g, s in self._geometry_side.items()}
+        # Body index, and collision geometry id's integer value (hashing an int costs no
+        # call into Drake), -> side: 0 (right), 1 (left).
+        self._body_side_index: dict[int, int] = {}
+        self._geometry_value_side_index: dict[int, int] = {}
+        for k, side in enumerate(self._sides):
+            for body in (plant.GetBodyByName(FOOT_BODIES[side]),
+                         plant.GetBodyByName(TOE_BODIES[side])):
+                self._body_side_index[int(body.index())] = k
+                for gid in plant.GetCollisionGeometriesForBody(body):
+                    self._geometry_value_side_index[gid.get_value()] = k
         self._contacts_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults()))
         self._state_port = self.DeclareVectorInputPort(
@@ -353,11 +341,6 @@ def _sole_wrenches(rows, R_WB, p_WB, sole_body, R_BS, p_BS):
             out[6 * k + a] = e0 * t0 + e1 * t1 + e2 * t2
             out[6 * k + 3 + a] = e0 * f0 + e1 * f1 + e2 * f2
     return out
-
-
-def _body_index(i: int):
-    from pydrake.multibody.tree import BodyIndex
-    return BodyIndex(i)
 
 
 def measured_cop_W(X_WS: dict, wrench_S: dict, min_force_N: float = 20.0):
