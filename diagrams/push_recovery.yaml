@@ -16,16 +16,19 @@ walk:
   # there)
   swing_pitch_deg: 0.0
 push:
-  # Large enough that --adaptation off falls (it survives 22 N s); see README, "Status".
-  impulse_Ns: 23.0
+  # Large enough that --adaptation off falls (it survives 23.5 N s and falls from 24.2);
+  # projected recovers 24.5 to 25.5 N s with this box; see README, "Status".
+  impulse_Ns: 25.0
   duration_s: 0.1
   time_s: 5.0
   direction_deg: 0.0
 obstacles:
-  # its front face 0.25 m ahead of the feet's centre: it limits the first modified step
-  # (left) to 0.06 m of the 0.072 m it asks for at 23 N s
+  # its front face 0.28 m ahead of the feet's centre: it limits the first modified step
+  # (left) to 0.09 m of the 0.125 m it asks for at 25 N s (with the box 1 cm closer a
+  # 24.5 N s push made the left foot graze the footprint at lift-off, 1.7 mm, and 25.5
+  # N s fell)
   - name: box
-    center_m: [0.29, 0.12, 0.10]
+    center_m: [0.32, 0.12, 0.10]
     size_m: [0.08, 0.20, 0.20]
     yaw_deg: 0.0
 robust:

@@ -21,7 +21,7 @@ from pydrake.systems.framework import DiagramBuilder
 from lola.control.contact_force_control import ContactForceControlConfig
 from lola.planning import step_source
 from lola.planning.types import WalkingParameters
-from lola.robot.model import add_ground, add_lola, standing_configuration
+from lola.robot.model import CONTACT_MODEL, add_ground, add_lola, standing_configuration
 from lola.robot.parameters import BASE_BODY
 from lola.systems.ideal_motion_system import IdealMotionPlanner
 from lola.systems.local_control import LocalControl, LocalControlConfig
@@ -164,10 +164,10 @@ class Scenario:
 
     #: Simulated time (s); None = the walking pattern's end plus 1 s.
     simulation_time_s: float | None = None
-    #: The plant: 1 ms discrete steps with a SAP-family contact solver.
+    #: The plant: 1 ms discrete steps with a SAP-family contact solver, point contact
+    #: (the model's soles are compliant contact points, lola.robot.model).
     plant: MultibodyPlantConfig = field(default_factory=lambda: MultibodyPlantConfig(
-        time_step=0.001, discrete_contact_approximation="sap",
-        contact_model="hydroelastic_with_fallback"))
+        time_step=0.001, discrete_contact_approximation="sap", contact_model=CONTACT_MODEL))
     #: Initial knee flexion of the standing pose (rad): LOLA walks with bent knees.
     initial_knee_bend_rad: float = 0.35
     imu: ImuConfig = field(default_factory=ImuConfig)

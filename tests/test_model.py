@@ -37,7 +37,7 @@ def plant_only():
     """A finalized plant with LOLA and the ground, with a SceneGraph."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(
-        MultibodyPlantConfig(time_step=1e-3, contact_model="hydroelastic_with_fallback",
+        MultibodyPlantConfig(time_step=1e-3, contact_model="point",
                              discrete_contact_approximation="sap"), builder)
     instance = add_lola(plant)
     add_ground(plant)
@@ -217,13 +217,58 @@ def test_ssv_model_geometry_matches_sdf(plant_only):
     inspector = scene_graph.model_inspector()
     for body_name in {s.body for s in ROBOT_SSVS}:
         body = plant.GetBodyByName(body_name, instance)
-        shapes = [inspector.GetShape(g) for g in plant.GetCollisionGeometriesForBody(body)]
+        shapes = [inspector.GetShape(g) for g in plant.GetCollisionGeometriesForBody(body)
+                  if "ssv_" in inspector.GetName(g)]  # not the soles' contact points
         n_ssv = sum(isinstance(s, (Sphere, Capsule)) for s in shapes)
         assert n_ssv == sum(s.body == body_name for s in ROBOT_SSVS)
     with pytest.raises(ValueError):
         make_ssv("head", "line", [[0, 0, 0]], 0.1)
     with pytest.raises(ValueError):
         make_ssv("head", "point", [[0, 0, 0]], -0.1)
+
+
+def test_sole_points_act_as_a_uniform_layer(plant_only):
+    """Each foot part's sole: five contact points whose stiffnesses sum to the part's
+    share (by area) of the design stiffness, centred on the part, with the tilt
+    stiffnesses of a uniform layer, and corners on the outline.
+
+    Oracle: a uniform layer of stiffness k over an L x W rectangle has tilt
+    stiffnesses k L^2 / 12 and k W^2 / 12 about its centre lines.
+    """
+    _, plant, scene_graph, instance = plant_only
+    inspector = scene_graph.model_inspector()
+    for side in ("right", "left"):
+        total = 0.0
+        for body_name, length in ((P.FOOT_BODIES[side], P.FOOT_HEEL_LENGTH_M),
+                                  (P.TOE_BODIES[side], P.TOE_LENGTH_M)):
+            body = plant.GetBodyByName(body_name, instance)
+            pts, ks = [], []
+            for g in plant.GetCollisionGeometriesForBody(body):
+                if "sole_" not in inspector.GetName(g):
+                    continue
+                shape = inspector.GetShape(g)
+                assert isinstance(shape, Sphere)
+                props = inspector.GetProximityProperties(g)
+                assert not props.HasGroup("hydroelastic")
+                ks.append(props.GetProperty("material", "point_contact_stiffness"))
+                pts.append(inspector.GetPoseInFrame(g).translation()
+                           - [0.0, 0.0, shape.radius()])
+            pts, ks = np.array(pts), np.array(ks)
+            assert len(ks) == len(make_model.SOLE_CONTACT_POINTS) == 5
+            k_part = (make_model.SOLE_STIFFNESS_DESIGN_N_PER_M * length * P.FOOT_WIDTH_M
+                      / make_model.SOLE_AREA_M2)
+            assert ks.sum() == pytest.approx(k_part, rel=1e-9)
+            centre = ks @ pts / ks.sum()
+            assert np.all(np.abs(pts[:, 2] - pts[0, 2]) < 1e-12)  # one plane
+            d = pts - centre
+            assert ks @ d[:, 0] ** 2 == pytest.approx(k_part * length ** 2 / 12, rel=1e-9)
+            assert ks @ d[:, 1] ** 2 == pytest.approx(k_part * P.FOOT_WIDTH_M ** 2 / 12,
+                                                      rel=1e-9)
+            assert ks @ (d[:, 0] * d[:, 1]) == pytest.approx(0.0, abs=1e-9)
+            extent = pts.max(axis=0) - pts.min(axis=0)
+            assert extent[:2] == pytest.approx([length, P.FOOT_WIDTH_M], abs=1e-12)
+            total += ks.sum()
+        assert total == pytest.approx(make_model.SOLE_STIFFNESS_DESIGN_N_PER_M, rel=1e-9)
 
 
 def test_sole_contact_fallback(tmp_path, caplog):
@@ -253,27 +298,25 @@ def test_stands_one_second_with_sap():
                                                                                  instance)
     assert np.max(np.abs(err)) < 5e-3
     contact = plant.get_contact_results_output_port().Eval(pctx)
-    # Normal force magnitudes (the sign of F_Ac_W depends on the pair's order).
-    fz = sum(abs(contact.hydroelastic_contact_info(i).F_Ac_W().translational()[2])
-             for i in range(contact.num_hydroelastic_contacts()))
-    fz += sum(abs(contact.point_pair_contact_info(i).contact_force()[2])
-              for i in range(contact.num_point_pair_contacts()))
+    # Normal force magnitudes (the force's sign depends on the pair's order).
+    assert contact.num_point_pair_contacts() == 4 * len(make_model.SOLE_CONTACT_POINTS)
+    fz = sum(abs(contact.point_pair_contact_info(i).contact_force()[2])
+             for i in range(contact.num_point_pair_contacts()))
     weight = plant.CalcTotalMass(pctx, [instance]) * 9.81
     assert fz == pytest.approx(weight, rel=0.02)
 
 
 def test_sole_identification_matches_the_design():
-    """Identified sole stiffness and damping vs the hydroelastic design values.
+    """Identified sole stiffness and damping vs the design values.
 
-    Oracle: a compliant box of thickness t and modulus E pressed flat by delta
-    over area A gives F = 2 E A delta / t; SAP's linear dissipation gives
-    d = relaxation_time * k.
+    Oracle: the sole's contact points are linear springs in parallel whose
+    stiffnesses sum to the design stiffness per foot; SAP's linear dissipation
+    gives d = relaxation_time * k.
     """
     from lola.robot.sole_identification import identify_sole_contact
 
     result = identify_sole_contact(settle_s=0.5, bounce_s=0.2)
-    k_design = (2.0 * make_model.SOLE_HYDROELASTIC_MODULUS_PA * make_model.SOLE_AREA_M2
-                / make_model.S.SOLE_THICKNESS_M)
+    k_design = make_model.SOLE_STIFFNESS_DESIGN_N_PER_M
     assert result["k_c_N_per_m"] == pytest.approx(k_design, rel=0.05)
     for side in ("right", "left"):
         fit = result["least_squares_fit"][side]

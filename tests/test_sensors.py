@@ -18,7 +18,7 @@ def _standing_diagram(imu_config=ImuConfig()):
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=0.001, discrete_contact_approximation="sap",
-        contact_model="hydroelastic_with_fallback"), builder)
+        contact_model="point"), builder)
     lola = add_lola(plant)
     add_ground(plant)
     plant.Finalize()

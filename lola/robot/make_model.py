@@ -92,12 +92,11 @@ STANCE_LOADED_JOINTS = frozenset({
     "knee_flexion", "ankle_adduction", "ankle_flexion",
 })
 
-# --- Sole contact (hydroelastic, compliant) ----------------------------------
+# --- Sole contact (compliant point contacts) ---------------------------------
 #: Design vertical sole stiffness per foot (heel part + toe) [N/m] and damping
-#: [N s/m]; see SOLE_DESIGN_NOTE. The hydroelastic modulus is derived from
-#: them: a compliant box's pressure rises from 0 on its surface to E at half
-#: its smallest size, so a flat box of thickness t pressed by delta over area
-#: A gives F = 2 E A delta / t.
+#: [N s/m]; see SOLE_DESIGN_NOTE. Each foot part's sole (a 0.02 m rubber layer,
+#: the box below it) gets its share of them by area, spread over
+#: SOLE_CONTACT_POINTS.
 SOLE_STIFFNESS_DESIGN_N_PER_M = 5.0e6
 SOLE_DAMPING_DESIGN_NS_PER_M = 1.0e4
 SOLE_DESIGN_NOTE = """
@@ -116,22 +115,36 @@ ratio of about 0.4, as the estimate's pair did (SAP: tau = d / k = 2 ms).
 SOLE_AREA_M2 = P.FOOT_LENGTH_M * P.FOOT_WIDTH_M
 
 
-def sole_material(stiffness_N_per_m: float, damping_Ns_per_m: float) -> tuple[float, float, float]:
-    """(hydroelastic modulus [Pa], relaxation time [s], Hunt-Crossley [s/m]) of the sole boxes.
+#: Contact points of one sole box: (x, y) in units of the box's length and
+#: width from its centre, and the point's share of the box's stiffness and
+#: damping. The centre carries 2/3 and each corner 1/12: with the whole sole on
+#: the ground this is exactly a uniform rubber layer (the same force, and the
+#: same tilt stiffnesses k L^2 / 12 and k W^2 / 12 about the box's axes), and
+#: the corners span the whole sole, so the foot can roll onto every edge.
+#: Drake makes one SAP constraint of each; a hydroelastic box made 26 (session
+#: 16: the plant's step took half as long, README "Speed").
+SOLE_CONTACT_POINTS = ((0.0, 0.0, 2.0 / 3.0),) + tuple(
+    (sx, sy, 1.0 / 12.0) for sx in (-0.5, 0.5) for sy in (-0.5, 0.5))
+#: Radius [m] of the spheres that carry the contact points (their lowest points
+#: on the sole's surface: the centre and the corners of its outline).
+SOLE_POINT_RADIUS_M = 0.002
+
+
+def sole_material(stiffness_N_per_m: float, damping_Ns_per_m: float) -> tuple[float, float]:
+    """(relaxation time [s], Hunt-Crossley [s/m]) of the sole's contact points.
 
     Relaxation time: SAP's linear (Kelvin-Voigt) dissipation, d = tau k.
     Hunt-Crossley (TAMSI, lagged, similar): d = F d_hc, matched at the static
     load of half the robot's weight on one foot.
     """
-    modulus = stiffness_N_per_m * S.SOLE_THICKNESS_M / (2.0 * SOLE_AREA_M2)
     weight = sum(P.SEGMENT_MASSES_KG.values()) + sum(
         P.SEGMENT_MASSES_KG[k] for k in ("hip_links", "thigh", "shank", "foot", "toe",
                                          "upper_arm", "forearm"))
-    return (modulus, damping_Ns_per_m / stiffness_N_per_m,
+    return (damping_Ns_per_m / stiffness_N_per_m,
             damping_Ns_per_m / (0.5 * weight * 9.81))
 
 
-SOLE_HYDROELASTIC_MODULUS_PA, SOLE_RELAXATION_TIME_S, SOLE_HUNT_CROSSLEY_S_PER_M = sole_material(
+SOLE_RELAXATION_TIME_S, SOLE_HUNT_CROSSLEY_S_PER_M = sole_material(
     SOLE_STIFFNESS_DESIGN_N_PER_M, SOLE_DAMPING_DESIGN_NS_PER_M)
 SOLE_FRICTION = 0.9
 #: SSV (self-)collision geometry: point contact.
@@ -258,20 +271,32 @@ def _ssv_collisions(body: str) -> list[str]:
     return out
 
 
-def _sole_collision(name: str, size, xyz) -> str:
-    return (
-        f'<collision name="{name}">{_pose(xyz)}<geometry>{_box(size)}</geometry>'
-        "<drake:proximity_properties>"
-        "<drake:compliant_hydroelastic/>"
-        f"<drake:hydroelastic_modulus>{_f(SOLE_HYDROELASTIC_MODULUS_PA)}"
-        "</drake:hydroelastic_modulus>"
-        f"<drake:relaxation_time>{_f(SOLE_RELAXATION_TIME_S)}</drake:relaxation_time>"
-        f"<drake:hunt_crossley_dissipation>{_f(SOLE_HUNT_CROSSLEY_S_PER_M)}"
-        "</drake:hunt_crossley_dissipation>"
-        f"<drake:mu_dynamic>{_f(SOLE_FRICTION)}</drake:mu_dynamic>"
-        f"<drake:mu_static>{_f(SOLE_FRICTION)}</drake:mu_static>"
-        "</drake:proximity_properties></collision>"
-    )
+def _sole_collision(name: str, size, xyz) -> list[str]:
+    """The contact points (SOLE_CONTACT_POINTS) of a sole box of ``size`` centred at ``xyz``.
+
+    Each point is the lowest point of a sphere of SOLE_POINT_RADIUS_M, on the box's
+    bottom face (the corners' spheres reach r beyond the outline), with its share of
+    the box's stiffness (the box's share of the foot's, by area) and the sole's
+    relaxation time (so also its share of the damping).
+    """
+    lx, ly, t = size
+    r = SOLE_POINT_RADIUS_M
+    k_box = SOLE_STIFFNESS_DESIGN_N_PER_M * lx * ly / SOLE_AREA_M2
+    out = []
+    for i, (ux, uy, share) in enumerate(SOLE_CONTACT_POINTS):
+        p = (xyz[0] + ux * lx, xyz[1] + uy * ly, xyz[2] - t / 2 + r)
+        out.append(
+            f'<collision name="{name}_{i}">{_pose(p)}<geometry>{_sphere(r)}</geometry>'
+            "<drake:proximity_properties>"
+            f"<drake:point_contact_stiffness>{_f(share * k_box)}"
+            "</drake:point_contact_stiffness>"
+            f"<drake:relaxation_time>{_f(SOLE_RELAXATION_TIME_S)}</drake:relaxation_time>"
+            f"<drake:hunt_crossley_dissipation>{_f(SOLE_HUNT_CROSSLEY_S_PER_M)}"
+            "</drake:hunt_crossley_dissipation>"
+            f"<drake:mu_dynamic>{_f(SOLE_FRICTION)}</drake:mu_dynamic>"
+            f"<drake:mu_static>{_f(SOLE_FRICTION)}</drake:mu_static>"
+            "</drake:proximity_properties></collision>")
+    return out
 
 
 def build_links() -> dict[str, Link]:
@@ -341,7 +366,7 @@ def build_links() -> dict[str, Link]:
                  [_visual("sole", _box((hl, P.FOOT_WIDTH_M, t)), (x_mid, 0, z_sole_c), C["sole"]),
                   _visual("plate", _box((hl, P.FOOT_WIDTH_M, upper_h)), (x_mid, 0, z_upper_c),
                           C["body"])],
-                 [_sole_collision("sole_heel", (hl, P.FOOT_WIDTH_M, t), (x_mid, 0.0, z_sole_c))]
+                 _sole_collision("sole_heel", (hl, P.FOOT_WIDTH_M, t), (x_mid, 0.0, z_sole_c))
                  + _ssv_collisions(f"{side}_foot")))
         # Toe: origin on the toe axis (front of the heel part, mid-sole).
         tl = P.TOE_LENGTH_M
@@ -350,7 +375,7 @@ def build_links() -> dict[str, Link]:
                  Inertial(m["toe"], (tl / 2, 0, 0), box_inertia(m["toe"], toe_size)),
                  [_visual("toe", _box(toe_size), (tl / 2, 0, 0), C["sole"]),
                   _visual("toe_top", _box((tl, P.FOOT_WIDTH_M, 0.02)), (tl / 2, 0, t), C["body"])],
-                 [_sole_collision("sole_toe", toe_size, (tl / 2, 0.0, 0.0))]
+                 _sole_collision("sole_toe", toe_size, (tl / 2, 0.0, 0.0))
                  + _ssv_collisions(f"{side}_toe")))
         # Arm.
         ya = (-1.0 if side == "right" else 1.0) * S.SHOULDER_Y_M
@@ -485,10 +510,11 @@ HEADER = """<?xml version="1.0"?>
     {side}_ft_sensor  on {side}_foot, at the ankle axes (6-axis F/T sensor).
     imu               on upper_body, 0.15 m above its origin (pelvis joint).
 
-  Contact (use contact_model "hydroelastic_with_fallback" and a SAP-family
-  discrete solver): each foot's heel part and toe carry a compliant
-  hydroelastic box (the rubber sole, 0.02 m thick) designed for {k_sole:g} N/m
-  and {d_sole:g} N s/m per foot (identified values: lola/robot/sole_contact.json;
+  Contact (use contact_model "point" and a SAP-family discrete solver): the
+  rubber sole (0.02 m) under each foot's heel part and toe is five compliant
+  contact points (centre 2/3 of the part's stiffness, corners 1/12 each: a
+  uniform layer's force and tilt stiffness), designed for {k_sole:g} N/m and
+  {d_sole:g} N s/m per foot (identified values: lola/robot/sole_contact.json;
   reasons: make_model.SOLE_DESIGN_NOTE); the floor must be rigid with zero
   relaxation time (lola.robot.model.add_ground). Everything else is the
   swept-sphere model (spheres, capsules) with point contact; adjacent segments

@@ -1,6 +1,6 @@
 """Identify the simulated sole's vertical stiffness and damping (per foot).
 
-The model's soles are compliant hydroelastic boxes (``lola.robot.make_model``);
+The model's soles are compliant contact points (``lola.robot.make_model``);
 their effective linear spring-damper per foot is measured in the real
 simulation of the whole robot standing on the rigid floor:
 
@@ -86,18 +86,7 @@ def foot_normal_forces_N(plant: MultibodyPlant, plant_context) -> dict[str, floa
     for side in SIDES:
         for name in (P.FOOT_BODIES[side], P.TOE_BODIES[side]):
             bodies[plant.GetBodyByName(name).index()] = side
-    inspector = None
     out = {side: 0.0 for side in SIDES}
-    for i in range(contact.num_hydroelastic_contacts()):
-        info = contact.hydroelastic_contact_info(i)
-        surface = info.contact_surface()
-        if inspector is None:
-            query = plant.get_geometry_query_input_port().Eval(plant_context)
-            inspector = query.inspector()
-        for gid in (surface.id_M(), surface.id_N()):
-            body = plant.GetBodyFromFrameId(inspector.GetFrameId(gid))
-            if body.index() in bodies:
-                out[bodies[body.index()]] += abs(info.F_Ac_W().translational()[2])
     for i in range(contact.num_point_pair_contacts()):
         info = contact.point_pair_contact_info(i)
         for body_index in (info.bodyA_index(), info.bodyB_index()):
