@@ -29,7 +29,8 @@ from lola.systems.monitor import FallCriteria, Monitor
 from lola.systems.push import Push, PushConfig
 from lola.systems.environment import (
     KnownEnvironment, SafeRegionsConfig, SafeRegionsSystem, environment_from_boxes)
-from lola.systems.sensors import FootForceSensors, ImuConfig, ImuSensor, JointEncoders
+from lola.systems.sensors import (
+    FootForceSensors, ImuConfig, ImuSensor, JointEncoders, connect_foot_sensors)
 
 _log = logging.getLogger(__name__)
 
@@ -313,9 +314,7 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     push = Push(plant, BASE_BODY, scenario.push)  # validates the push even when it is off
 
     builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
-    builder.Connect(plant.get_contact_results_output_port(),
-                    fts.GetInputPort("contact_results"))
-    builder.Connect(plant.get_state_output_port(), fts.GetInputPort("plant_state"))
+    connect_foot_sensors(builder, plant, fts)
     builder.Connect(plant.get_state_output_port(), enc.get_input_port(0))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
     builder.Connect(imu.GetOutputPort("orientation_wxyz"),

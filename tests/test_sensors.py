@@ -11,7 +11,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from lola.robot.model import add_ground, add_lola, standing_configuration
 from lola.robot.parameters import BASE_BODY, JOINT_NAMES
-from lola.systems.sensors import FootForceSensors, ImuConfig, ImuSensor, JointEncoders
+from lola.systems.sensors import (
+    FootForceSensors, ImuConfig, ImuSensor, JointEncoders, connect_foot_sensors)
 
 
 def _standing_diagram(imu_config=ImuConfig()):
@@ -33,8 +34,7 @@ def _standing_diagram(imu_config=ImuConfig()):
     fts = builder.AddNamedSystem("fts", FootForceSensors(plant))
     enc = builder.AddNamedSystem("enc", JointEncoders(plant))
     builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
-    builder.Connect(plant.get_contact_results_output_port(), fts.GetInputPort("contact_results"))
-    builder.Connect(plant.get_state_output_port(), fts.GetInputPort("plant_state"))
+    connect_foot_sensors(builder, plant, fts)
     builder.Connect(plant.get_state_output_port(), enc.get_input_port(0))
     return builder.Build(), plant, imu, fts, enc, q0, q_j
 
@@ -122,3 +122,53 @@ def test_foot_sensors_carry_body_weight_and_encoders_read_joints():
     assert fr == pytest.approx(weight / 2, rel=0.1)
     q_enc = enc.GetOutputPort("position_rad").Eval(enc.GetMyContextFromRoot(context))
     assert np.max(np.abs(q_enc - q_j)) < 0.01
+
+
+def _contact_wrenches_from_results(plant, plant_context) -> dict[str, np.ndarray]:
+    """Oracle: every contact force on a foot's two bodies (ContactResults), summed about
+    the sole origin, in the sole frame [torque, force]."""
+    from lola.robot.parameters import FOOT_BODIES, TOE_BODIES
+
+    results = plant.get_contact_results_output_port().Eval(plant_context)
+    out = {}
+    for side in ("right", "left"):
+        bodies = {plant.GetBodyByName(FOOT_BODIES[side]).index(),
+                  plant.GetBodyByName(TOE_BODIES[side]).index()}
+        X_WS = plant.GetFrameByName(f"{side}_sole").CalcPoseInWorld(plant_context)
+        tau, force = np.zeros(3), np.zeros(3)
+        for i in range(results.num_point_pair_contacts()):
+            info = results.point_pair_contact_info(i)
+            for body, sign in ((info.bodyB_index(), 1.0), (info.bodyA_index(), -1.0)):
+                if body in bodies:
+                    f = sign * info.contact_force()
+                    tau += np.cross(info.contact_point() - X_WS.translation(), f)
+                    force += f
+        R = X_WS.rotation().matrix()
+        out[side] = np.concatenate([R.T @ tau, R.T @ force])
+    return out
+
+
+def test_foot_sensors_equal_the_summed_contact_forces_while_walking():
+    """The sensors' Newton-Euler wrench (ankle reaction, weight, momentum rate) against
+    the plant's contact results, in stance, swing, impact and double support."""
+    from lola.diagram import build_walk_diagram, load_scenario
+
+    w = build_walk_diagram(load_scenario(
+        "diagrams/walk.yaml", text="{walk: {steps: 3}, visualization: {meshcat: false}}"))
+    fts = w.diagram.GetSubsystemByName("foot_force_sensors")
+    sim = Simulator(w.diagram)
+    sim.Initialize()
+    worst_f, worst_t, loaded, swinging = 0.0, 0.0, 0, 0
+    for t in np.arange(0.5, 3.6, 0.0137):
+        sim.AdvanceTo(t)
+        root = sim.get_context()
+        measured = fts.measure(fts.GetMyContextFromRoot(root))
+        oracle = _contact_wrenches_from_results(w.plant, w.plant.GetMyContextFromRoot(root))
+        for side in ("right", "left"):
+            worst_t = max(worst_t, np.max(np.abs(measured[side][:3] - oracle[side][:3])))
+            worst_f = max(worst_f, np.max(np.abs(measured[side][3:] - oracle[side][3:])))
+            loaded += oracle[side][5] > 100.0
+            swinging += oracle[side][5] == 0.0
+    assert loaded > 100 and swinging > 50  # both phases were sampled
+    # measured: 0.086 N, 0.016 N m (horizontal, under 600 N loads)
+    assert worst_f < 0.25 and worst_t < 0.05

@@ -12,10 +12,9 @@ import math
 
 import numpy as np
 from numba import njit
-from pydrake.common.value import AbstractValue
 from pydrake.math import RollPitchYaw
 from pydrake.common.eigen_geometry import Quaternion
-from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from lola.rotations import (
@@ -214,8 +213,16 @@ class FootForceSensors(LeafSystem):
     """A 6-axis force/torque sensor per foot: the contact wrench on the foot (heel part and
     toe), about the sole frame origin, expressed in the sole frame.
 
-    Inputs: ``contact_results``, ``plant_state`` (for the sole poses, evaluated on the
-    sensor's own context of the plant). Outputs: ``right_wrench``, ``left_wrench``:
+    The wrench is what the foot's two bodies take from outside besides the ankle: the
+    ankle joint's reaction wrench (the plant's ``reaction_forces``), the bodies' weight
+    and their momentum rate (Newton-Euler, with the plant's ``body_spatial_accelerations``)
+    give the sum of every contact force on them, whatever the number of contact points.
+    Equal to the contact results' sum to within 0.1 N and 0.02 N m over a walk (about
+    1e-4 of the load; ``tests/test_sensors.py``), at a fifth of its cost with the soles'
+    20 contact points.
+
+    Inputs: ``reaction_forces``, ``body_spatial_accelerations``, ``plant_state`` (connect
+    them with :func:`connect_foot_sensors`). Outputs: ``right_wrench``, ``left_wrench``:
     [tau_x, tau_y, tau_z, f_x, f_y, f_z] (N m, N) of the ground on the foot.
     """
 
@@ -224,23 +231,43 @@ class FootForceSensors(LeafSystem):
         self._period_s = 1.0 / rate_hz
         self._sides = ("right", "left")
         self._nq = plant.num_positions()
-        # The sole poses from the compiled kinematic tree (lola.robot.kinematics).
+        # Poses and velocities from the compiled kinematic tree (lola.robot.kinematics).
         tree = tree_from_plant(plant)
+        self._tree = tree
         self._poses = TreePoses(tree)
         self._sole_body, self._R_BS, self._p_BS = frames_in_tree(
             tree, [plant.GetFrameByName(f"{s}_sole") for s in self._sides])
-        # Body index, and collision geometry id's integer value (hashing an int costs no
-        # call into Drake), -> side: 0 (right), 1 (left).
-        self._body_side_index: dict[int, int] = {}
-        self._geometry_value_side_index: dict[int, int] = {}
+        # Per side: the ankle joint (the one whose child is the foot), its child frame on
+        # the foot, and the foot's two bodies (tree and plant indices).
+        from pydrake.multibody.tree import JointIndex
+
+        joints = [plant.get_joint(JointIndex(i)) for i in range(plant.num_joints())]
+        self._joint_index, self._body_plant_index = [], []
+        joint_frames = []
+        self._bodies = np.empty((2, 2), dtype=np.int64)
         for k, side in enumerate(self._sides):
-            for body in (plant.GetBodyByName(FOOT_BODIES[side]),
-                         plant.GetBodyByName(TOE_BODIES[side])):
-                self._body_side_index[int(body.index())] = k
-                for gid in plant.GetCollisionGeometriesForBody(body):
-                    self._geometry_value_side_index[gid.get_value()] = k
-        self._contacts_port = self.DeclareAbstractInputPort(
-            "contact_results", AbstractValue.Make(ContactResults()))
+            foot = plant.GetBodyByName(FOOT_BODIES[side])
+            toe = plant.GetBodyByName(TOE_BODIES[side])
+            (ankle,) = [jt for jt in joints if jt.child_body().index() == foot.index()]
+            toe_joint = [jt for jt in joints if jt.child_body().index() == toe.index()]
+            if len(toe_joint) != 1 or toe_joint[0].parent_body().index() != foot.index():
+                raise ValueError(f"FootForceSensors: {TOE_BODIES[side]} must hang on "
+                                 f"{FOOT_BODIES[side]}")
+            if [jt for jt in joints if jt.parent_body().index() == toe.index()]:
+                raise ValueError(f"FootForceSensors: {TOE_BODIES[side]} must be a leaf")
+            self._joint_index.append(int(ankle.index()))
+            joint_frames.append(ankle.frame_on_child())
+            self._body_plant_index.append((int(foot.index()), int(toe.index())))
+            self._bodies[k] = (tree.index(foot.name()), tree.index(toe.name()))
+        self._joint_body, self._R_BJ, self._p_BJ = frames_in_tree(tree, joint_frames)
+        self._gravity_W = np.asarray(plant.gravity_field().gravity_vector(), dtype=float)
+        self._F_joint = np.empty((2, 6))  # [tau, f] on the foot at the joint frame, in it
+        self._A_bodies = np.empty((2, 2, 6))  # [alpha, a_Bo] of each body, in W
+        self._reaction_port = self.DeclareAbstractInputPort(
+            "reaction_forces", plant.get_reaction_forces_output_port().Allocate())
+        self._acceleration_port = self.DeclareAbstractInputPort(
+            "body_spatial_accelerations",
+            plant.get_body_spatial_accelerations_output_port().Allocate())
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
         # One state group per foot, each an output port without a Python call.
@@ -257,40 +284,22 @@ class FootForceSensors(LeafSystem):
 
     def _measure_vector(self, context) -> np.ndarray:
         """[right wrench, left wrench] (12,) in the sole frames."""
-        results: ContactResults = self._contacts_port.Eval(context)
-        # Contacts on the feet as rows [side, sign, torque about its point (3), force (3),
-        # point (3)], all in W; the wrenches are summed about the world origin.
-        n_pp = results.num_point_pair_contacts()
-        n_h = results.num_hydroelastic_contacts()
-        rows = np.zeros((2 * (n_pp + n_h), 11))
-        n = 0
-        for i in range(n_pp):
-            info = results.point_pair_contact_info(i)
-            for body, sign in ((int(info.bodyB_index()), 1.0), (int(info.bodyA_index()), -1.0)):
-                k = self._body_side_index.get(body)
-                if k is not None:
-                    row = rows[n]
-                    row[0], row[1] = k, sign
-                    row[5:8] = info.contact_force()  # on body B, in W
-                    row[8:11] = info.contact_point()
-                    n += 1
-        side_of = self._geometry_value_side_index
-        for i in range(n_h):
-            info = results.hydroelastic_contact_info(i)
-            surface = info.contact_surface()
-            for gid, sign in ((surface.id_M(), 1.0), (surface.id_N(), -1.0)):
-                k = side_of.get(gid.get_value())
-                if k is not None:
-                    row = rows[n]
-                    row[0], row[1] = k, sign
-                    # F: on the body of geometry M, at the centroid, in W: [torque, force].
-                    row[2:8] = info.F_Ac_W().get_coeffs()
-                    row[8:11] = surface.centroid()
-                    n += 1
+        reactions = self._reaction_port.Eval(context)
+        accelerations = self._acceleration_port.Eval(context)
+        F, A = self._F_joint, self._A_bodies
+        for k in range(2):
+            F[k] = reactions[self._joint_index[k]].get_coeffs()
+            foot, toe = self._body_plant_index[k]
+            A[k, 0] = accelerations[foot].get_coeffs()
+            A[k, 1] = accelerations[toe].get_coeffs()
+        x = self._state_port.Eval(context)
         poses = self._poses
-        poses.update(self._state_port.Eval(context)[:self._nq])
-        return _sole_wrenches(rows[:n], poses.R_WB, poses.p_WB, self._sole_body, self._R_BS,
-                              self._p_BS)
+        poses.update(x[:self._nq])
+        t = self._tree
+        return _foot_contact_wrenches(
+            F, A, x[self._nq:], poses.R_WB, poses.p_WB, poses.a_W, t.parent,
+            t.v_index, t.mass, t.com_B, t.I_cm_B, self._bodies, self._joint_body, self._R_BJ,
+            self._p_BJ, self._gravity_W, self._sole_body, self._R_BS, self._p_BS)
 
     @timed("foot_force_sensors")
     def _UpdateSample(self, context, discrete_state):
@@ -299,47 +308,116 @@ class FootForceSensors(LeafSystem):
         discrete_state.get_mutable_vector(self._states[1]).set_value(w[6:])
 
 
-@njit(cache=True, nogil=True)
-def _sole_wrenches(rows, R_WB, p_WB, sole_body, R_BS, p_BS):
-    """Foot wrenches in the sole frames, [right (6), left (6)]: rows (n, 11) of contacts
-    [side (0 right, 1 left), sign, torque about the point (3), force (3), point (3)] in W,
-    summed about the world origin, then moved to the sole origin and rotated into the sole
-    frame. R_WB, p_WB: the bodies' poses; sole_body (2,): each sole's body; R_BS, p_BS:
-    the sole frames in their bodies."""
-    acc = np.zeros((2, 6))  # torque about W's origin, force; in W
-    for r in range(rows.shape[0]):
-        k = int(rows[r, 0])
-        sg = rows[r, 1]
-        fx, fy, fz = sg * rows[r, 5], sg * rows[r, 6], sg * rows[r, 7]
-        px, py, pz = rows[r, 8], rows[r, 9], rows[r, 10]
-        acc[k, 0] += sg * rows[r, 2] + py * fz - pz * fy
-        acc[k, 1] += sg * rows[r, 3] + pz * fx - px * fz
-        acc[k, 2] += sg * rows[r, 4] + px * fy - py * fx
-        acc[k, 3] += fx
-        acc[k, 4] += fy
-        acc[k, 5] += fz
-    out = np.empty(12)
+def connect_foot_sensors(builder, plant: MultibodyPlant, sensors: FootForceSensors) -> None:
+    """Connect the plant's ports that ``sensors`` reads."""
+    builder.Connect(plant.get_reaction_forces_output_port(),
+                    sensors.GetInputPort("reaction_forces"))
+    builder.Connect(plant.get_body_spatial_accelerations_output_port(),
+                    sensors.GetInputPort("body_spatial_accelerations"))
+    builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
+
+
+@njit(cache=True, inline="always")
+def _cross(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, inline="always")
+def _mv(R, x0, x1, x2):
+    """R (3, 3) times (x0, x1, x2)."""
+    return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * x2,
+            R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * x2,
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * x2)
+
+
+@njit(cache=True, inline="always")
+def _mtv(R, x0, x1, x2):
+    """R (3, 3) transposed times (x0, x1, x2)."""
+    return (R[0, 0] * x0 + R[1, 0] * x1 + R[2, 0] * x2,
+            R[0, 1] * x0 + R[1, 1] * x1 + R[2, 1] * x2,
+            R[0, 2] * x0 + R[1, 2] * x1 + R[2, 2] * x2)
+
+
+@njit(cache=True, inline="always")
+def _frame_in_W(R_WB, p_WB, b, R_BF, p_BF):
+    """The pose (R (3, 3), p (3,)) in W of a frame fixed at (R_BF, p_BF) on body b."""
     R = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = R_WB[b, r, 0] * R_BF[0, c] + R_WB[b, r, 1] * R_BF[1, c] \
+                + R_WB[b, r, 2] * R_BF[2, c]
+    d = _mv(R_WB[b], p_BF[0], p_BF[1], p_BF[2])
+    return R, (p_WB[b, 0] + d[0], p_WB[b, 1] + d[1], p_WB[b, 2] + d[2])
+
+
+@njit(cache=True, nogil=True)
+def _foot_contact_wrenches(F_joint, A_bodies, v, R_WB, p_WB, a_W, parent, v_index, mass,
+                           com_B, I_cm_B, bodies, joint_body, R_BJ, p_BJ, g_W, sole_body,
+                           R_BS, p_BS):
+    """Contact wrenches on the feet, [right (6), left (6)], each [torque, force] about the
+    sole origin in the sole frame. Per side k: F_joint[k] the joint's reaction on the foot
+    [torque, force] at and in the joint's child frame (R_BJ[k], p_BJ[k] in tree body
+    joint_body[k]); bodies[k] the foot's two tree bodies, A_bodies[k] their accelerations
+    [alpha, a_Bo] in W; v the plant's velocities; R_WB, p_WB, a_W the tree's poses and
+    joint axes; g_W gravity. Contact = momentum rate - weight - joint reaction (about W's origin).
+    """
+    out = np.empty(12)
     for k in range(2):
-        b = sole_body[k]
-        for r in range(3):
-            for c in range(3):
-                R[r, c] = (R_WB[b, r, 0] * R_BS[k, 0, c] + R_WB[b, r, 1] * R_BS[k, 1, c]
-                           + R_WB[b, r, 2] * R_BS[k, 2, c])
-        p0 = p_WB[b, 0] + R_WB[b, 0, 0] * p_BS[k, 0] + R_WB[b, 0, 1] * p_BS[k, 1] \
-            + R_WB[b, 0, 2] * p_BS[k, 2]
-        p1 = p_WB[b, 1] + R_WB[b, 1, 0] * p_BS[k, 0] + R_WB[b, 1, 1] * p_BS[k, 1] \
-            + R_WB[b, 1, 2] * p_BS[k, 2]
-        p2 = p_WB[b, 2] + R_WB[b, 2, 0] * p_BS[k, 0] + R_WB[b, 2, 1] * p_BS[k, 1] \
-            + R_WB[b, 2, 2] * p_BS[k, 2]
-        f0, f1, f2 = acc[k, 3], acc[k, 4], acc[k, 5]
-        t0 = acc[k, 0] - (p1 * f2 - p2 * f1)  # about the sole origin
-        t1 = acc[k, 1] - (p2 * f0 - p0 * f2)
-        t2 = acc[k, 2] - (p0 * f1 - p1 * f0)
-        for a in range(3):  # R_WS^T (column a of R_WS is the sole's axis a in W)
-            e0, e1, e2 = R[0, a], R[1, a], R[2, a]
-            out[6 * k + a] = e0 * t0 + e1 * t1 + e2 * t2
-            out[6 * k + 3 + a] = e0 * f0 + e1 * f1 + e2 * f2
+        # minus the joint's reaction, about W's origin, in W
+        R_WJ, p = _frame_in_W(R_WB, p_WB, joint_body[k], R_BJ[k], p_BJ[k])
+        tj = _mv(R_WJ, F_joint[k, 0], F_joint[k, 1], F_joint[k, 2])
+        fj = _mv(R_WJ, F_joint[k, 3], F_joint[k, 4], F_joint[k, 5])
+        c = _cross(p[0], p[1], p[2], fj[0], fj[1], fj[2])
+        t0, t1, t2 = -(tj[0] + c[0]), -(tj[1] + c[1]), -(tj[2] + c[2])
+        f0, f1, f2 = -fj[0], -fj[1], -fj[2]
+        for s in range(bodies.shape[1]):
+            b = bodies[k, s]
+            # the body's angular velocity, in W
+            w0, w1, w2 = v[0], v[1], v[2]
+            i = b
+            while i > 0:
+                qd = v[v_index[i]]
+                ax, ay, az = a_W[i, 0], a_W[i, 1], a_W[i, 2]
+                w0 += ax * qd
+                w1 += ay * qd
+                w2 += az * qd
+                i = parent[i]
+            r = _mv(R_WB[b], com_B[b, 0], com_B[b, 1], com_B[b, 2])
+            pc0, pc1, pc2 = p_WB[b, 0] + r[0], p_WB[b, 1] + r[1], p_WB[b, 2] + r[2]
+            m = mass[b]
+            al0, al1, al2 = A_bodies[k, s, 0], A_bodies[k, s, 1], A_bodies[k, s, 2]
+            # a_cm = a_Bo + alpha x r + w x (w x r)
+            c1 = _cross(al0, al1, al2, r[0], r[1], r[2])
+            wr = _cross(w0, w1, w2, r[0], r[1], r[2])
+            c2 = _cross(w0, w1, w2, wr[0], wr[1], wr[2])
+            # momentum rate minus weight: m (a_cm - g), and its moment about W's origin
+            h0 = m * (A_bodies[k, s, 3] + c1[0] + c2[0] - g_W[0])
+            h1 = m * (A_bodies[k, s, 4] + c1[1] + c2[1] - g_W[1])
+            h2 = m * (A_bodies[k, s, 5] + c1[2] + c2[2] - g_W[2])
+            # d/dt (I w) = I alpha + w x I w, with I = R I_B R^T
+            I_B = I_cm_B[b]
+            wb = _mtv(R_WB[b], w0, w1, w2)
+            ab = _mtv(R_WB[b], al0, al1, al2)
+            iw = _mv(I_B, wb[0], wb[1], wb[2])
+            ia = _mv(I_B, ab[0], ab[1], ab[2])
+            Iw = _mv(R_WB[b], iw[0], iw[1], iw[2])
+            Ia = _mv(R_WB[b], ia[0], ia[1], ia[2])
+            gy = _cross(w0, w1, w2, Iw[0], Iw[1], Iw[2])
+            c = _cross(pc0, pc1, pc2, h0, h1, h2)
+            t0 += c[0] + Ia[0] + gy[0]
+            t1 += c[1] + Ia[1] + gy[1]
+            t2 += c[2] + Ia[2] + gy[2]
+            f0 += h0
+            f1 += h1
+            f2 += h2
+        # about the sole origin, in the sole frame
+        R_WS, ps = _frame_in_W(R_WB, p_WB, sole_body[k], R_BS[k], p_BS[k])
+        c = _cross(ps[0], ps[1], ps[2], f0, f1, f2)
+        ts = _mtv(R_WS, t0 - c[0], t1 - c[1], t2 - c[2])
+        fs = _mtv(R_WS, f0, f1, f2)
+        for a in range(3):
+            out[6 * k + a] = ts[a]
+            out[6 * k + 3 + a] = fs[a]
     return out
 
 
