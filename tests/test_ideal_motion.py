@@ -235,10 +235,13 @@ def test_swing_pitch_profile():
     assert th.max() == pytest.approx(0.14, abs=1e-12)
     assert t[np.argmax(th)] == pytest.approx(0.24, abs=2e-3)
     assert np.max(np.abs(np.gradient(th, t) - thd)[1:-1]) < 2e-3
-    # the same shape as the height above the lift-off plane
+    # w^2 (2 - w) of the height's profile w above the lift-off plane: never more than w,
+    # and quadratic near the ground
     p = swing_trajectory(t, 0.0, 0.6, np.zeros(4), np.array([0.3, 0.0, 0.0, 0.0]), 0.05,
                          0.4)[0]
-    np.testing.assert_allclose(th / 0.14, p[:, 2] / 0.05, atol=1e-12)
+    w = p[:, 2] / 0.05
+    np.testing.assert_allclose(th / 0.14, w * w * (2.0 - w), atol=1e-12)
+    assert np.all(th / 0.14 <= w + 1e-12)
 
 
 def test_swing_foot_pitch_in_the_plan():

@@ -7,9 +7,11 @@ and acceleration at both ends; z rises along one quintic to the apex
 both with zero velocity and acceleration at their ends (so z is C2, the apex is
 exactly the maximum, and the foot lifts off and touches down with zero velocity and
 acceleration). Roll stays 0; the pitch (toe down, about the sole frame's y axis, in
-:func:`swing_pitch`) follows the same rise-and-fall profile scaled to ``swing_pitch_rad``
-at the apex (0 by default: the foot stays flat), so it is zero, with zero rate and
-acceleration, at lift-off and touch-down. Lowering the toe in the air relieves the ankle:
+:func:`swing_pitch`) is ``swing_pitch_rad`` (0 by default: the foot stays flat) times
+w^2 (2 - w), w the height's rise-and-fall profile normalised to 0 .. 1: the apex pitch
+at the apex, zero with zero rate and acceleration at lift-off and touch-down, and
+near the ground the foot is nearly flat (pitch ~ 2 w^2 against the height's w), so that
+its toe does not touch down first. Lowering the toe in the air relieves the ankle:
 at the apex LOLA's swing knee is bent by about 70 degrees and a flat foot needs the ankle
 at its flexion limit.
 
@@ -110,24 +112,29 @@ def _rise_and_fall(t, t_liftoff_s, duration, apex_share, start, apex, end):
 
 def max_swing_pitch_rad(swing_height_m: float, toe_m: float, heel_m: float) -> tuple[float, float]:
     """(lo, hi) pitch range [rad] for which no sole corner goes below the lift-off /
-    touch-down height when the pitch follows the height profile. Both are the apex values
-    times the same w(t) in [0, 1], the height at least ``swing_height_m * w``; toe down by
-    θ w lowers the toe tip (``toe_m`` ahead of the sole origin) by toe_m sin(θ w) <=
-    toe_m θ w, so θ <= swing_height_m / toe_m keeps it above the ground at every w (the
-    apex-only bound asin(h / toe_m) is slightly larger and lets the toe dip below the
-    ground just after lift-off); toe up likewise for the heel (``heel_m`` behind it)."""
+    touch-down height. The height is at least ``swing_height_m * w`` for the profile w(t)
+    in [0, 1] and the pitch is θ p(w) with p(w) = w^2 (2 - w) <= w; toe down lowers the
+    toe tip (``toe_m`` ahead of the sole origin) by toe_m sin(θ p) <= toe_m θ w, so
+    θ <= swing_height_m / toe_m keeps it above the ground at every w (the apex-only
+    bound asin(h / toe_m) is slightly larger); toe up likewise for the heel (``heel_m``
+    behind it)."""
     return -swing_height_m / heel_m, swing_height_m / toe_m
 
 
 def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
                 swing_pitch_rad: float, apex_share: float = 0.5
                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Pitch θ(t) [rad] (toe down positive) and its rate of a swing foot: the height
-    profile of :func:`swing_trajectory` normalised to 0 .. 1 (quintic rise to the apex at
-    ``apex_share`` of the swing, quintic fall), times ``swing_pitch_rad``."""
+    """Pitch θ(t) [rad] (toe down positive) and its rate of a swing foot:
+    ``swing_pitch_rad`` w^2 (2 - w), w the height profile of :func:`swing_trajectory`
+    normalised to 0 .. 1 (quintic rise to the apex at ``apex_share`` of the swing, quintic
+    fall). Near the ground the pitch falls like w^2: with θ w (session 15 and before) the
+    toe tip of an 8° swing foot came within 2.3 mm of the ground 60 ms before touch-down,
+    and the foot struck toe first, early (up to 1.2 kN), landing short by 4-5 mm a step.
+    """
     duration = t_touchdown_s - t_liftoff_s
     if not duration > 0.0:
         raise ValueError(f"swing_pitch: touch-down must follow lift-off, got {duration} s")
     w, wd, _ = _rise_and_fall(np.asarray(t_s, dtype=float), t_liftoff_s, duration,
                               apex_share, 0.0, 1.0, 0.0)
-    return swing_pitch_rad * w, swing_pitch_rad * wd
+    shape = w * w * (2.0 - w)
+    return swing_pitch_rad * shape, swing_pitch_rad * (4.0 * w - 3.0 * w * w) * wd
