@@ -16,8 +16,8 @@ walk:
   # there)
   swing_pitch_deg: 0.0
 push:
-  # Large enough that --adaptation off falls (it survives 23.5 N s and falls from 24.2);
-  # projected recovers 24.5 to 25.5 N s with this box; see README, "Status".
+  # Large enough that --adaptation off falls (it survives 24 N s and falls at 24.5);
+  # projected recovers 24.5 to 26 N s with this box; see README, "Status".
   impulse_Ns: 25.0
   duration_s: 0.1
   time_s: 5.0

@@ -218,8 +218,8 @@ class FootForceSensors(LeafSystem):
     and their momentum rate (Newton-Euler, with the plant's ``body_spatial_accelerations``)
     give the sum of every contact force on them, whatever the number of contact points.
     Equal to the contact results' sum to within 0.1 N and 0.02 N m over a walk (about
-    1e-4 of the load; ``tests/test_sensors.py``), at a fifth of its cost with the soles'
-    20 contact points.
+    1e-4 of the load; ``tests/test_sensors.py``); 37-44 us per sample on a warm loop,
+    where summing the contact points in Python took 108-120 us with 8 of them touching.
 
     Inputs: ``reaction_forces``, ``body_spatial_accelerations``, ``plant_state`` (connect
     them with :func:`connect_foot_sensors`). Outputs: ``right_wrench``, ``left_wrench``:
