@@ -209,6 +209,11 @@ def validate_scenario(s: Scenario) -> None:
             f"{s.plant.discrete_contact_approximation!r}")
     if not s.plant.time_step > 0:
         raise ValueError("plant.time_step must be > 0 (a discrete plant)")
+    if s.plant.contact_model not in ("point", "hydroelastic_with_fallback"):
+        raise ValueError(
+            "plant.contact_model must be 'point' (the default) or "
+            "'hydroelastic_with_fallback': the model's soles are point contacts, and strict "
+            f"'hydroelastic' fails at the first contact; got {s.plant.contact_model!r}")
     w = s.walk
     if w.pattern not in ("in_place", "straight", "turn", "side"):
         raise ValueError(f"walk.pattern must be in_place, straight, turn or side, got "

@@ -22,6 +22,8 @@ def test_scenario_loads_and_rejects_bad_input(tmp_path):
         load_scenario(text="{plant: {discrete_contact_approximation: tamsi}}")
     with pytest.raises(ValueError, match="pattern"):
         load_scenario(text="{walk: {pattern: moonwalk}}")
+    with pytest.raises(ValueError, match="contact_model"):
+        load_scenario(text="{plant: {contact_model: hydroelastic}}")
     with pytest.raises(ValueError, match="not found"):
         load_scenario(tmp_path / "missing.yaml")
 
