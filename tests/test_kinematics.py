@@ -107,3 +107,38 @@ def test_tree_rejects_other_joints():
         tree_from_plant(plant)
     with pytest.raises(ValueError, match="finalized"):
         tree_from_plant(MultibodyPlant(0.0))
+
+
+def test_momentum_rate_minus_weight_equals_inverse_dynamics(plant, tree):
+    """All bodies' momentum rate minus weight, at a random state and acceleration.
+
+    Oracle: MultibodyPlant's inverse dynamics without any applied force; its
+    floating-base rows are the robot's momentum rate [torque about the base origin,
+    force] in W, from which the weight's wrench is taken away."""
+    from pydrake.multibody.tree import MultibodyForces
+
+    from lola.robot.kinematics import TreePoses, momentum_rate_minus_weight
+
+    rng = np.random.default_rng(3)
+    ctx = plant.CreateDefaultContext()
+    poses = TreePoses(tree)
+    for _ in range(3):
+        q = _random_q(tree, rng)
+        v, vdot = rng.normal(size=tree.nv), rng.normal(size=tree.nv)
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        A_all = plant.CalcSpatialAccelerationsFromVdot(ctx, vdot)
+        A = np.array([A_all[int(plant.GetBodyByName(n).index())].get_coeffs()
+                      for n in tree.names])
+        poses.update(q)
+        wrench = np.zeros(6)
+        momentum_rate_minus_weight(
+            np.arange(len(tree.names)), A, v, poses.R_WB, poses.p_WB, poses.a_W,
+            tree.parent, tree.v_index, tree.mass, tree.com_B, tree.I_cm_B,
+            np.asarray(plant.gravity_field().gravity_vector(), dtype=float), wrench)
+        tau = plant.CalcInverseDynamics(ctx, vdot, MultibodyForces(plant))[:6]
+        weight = plant.CalcTotalMass(ctx) * plant.gravity_field().gravity_vector()
+        p_com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        expected = np.concatenate([tau[:3] + np.cross(q[4:7], tau[3:])
+                                   - np.cross(p_com, weight), tau[3:] - weight])
+        np.testing.assert_allclose(wrench, expected, rtol=1e-9, atol=1e-8)

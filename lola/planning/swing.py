@@ -129,7 +129,7 @@ def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
     normalised to 0 .. 1 (quintic rise to the apex at ``apex_share`` of the swing, quintic
     fall). Near the ground the pitch falls like w^2: with θ w (session 15 and before) the
     toe tip of an 8° swing foot came within 2.3 mm of the ground 60 ms before touch-down,
-    and the foot struck toe first, early (up to 1.2 kN), landing short by 4-5 mm a step.
+    and the foot struck toe first, early (up to 1.3 kN), landing short by 4-7 mm a step.
     """
     duration = t_touchdown_s - t_liftoff_s
     if not duration > 0.0:

@@ -1,5 +1,5 @@
-"""LOLA's kinematic tree in compiled code: body poses, point Jacobians, the centre of mass
-and the whole robot's spatial momentum matrix, for a robot with a quaternion floating base
+"""LOLA's kinematic tree in compiled code: body poses, point Jacobians, the centre of mass,
+the whole robot's spatial momentum matrix and bodies' momentum rates, for a robot with a quaternion floating base
 and revolute joints only.
 
 The controllers call these every millisecond; MultibodyPlant gives the same numbers (the
@@ -22,7 +22,8 @@ import numpy as np
 from numba import njit
 
 __all__ = ["KinematicTree", "tree_from_plant", "frames_in_tree", "TreePoses",
-           "forward_kinematics", "point_jacobian", "momentum_matrix"]
+           "forward_kinematics", "point_jacobian", "momentum_matrix",
+           "momentum_rate_minus_weight", "frame_in_W", "cross", "mat_vec", "mat_t_vec"]
 
 
 @dataclass(frozen=True)
@@ -366,6 +367,90 @@ def _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_c
             j = parent[j]
     for r in range(3):
         p_com[r] /= m_tot
+
+
+@njit(cache=True, inline="always")
+def cross(a0, a1, a2, b0, b1, b2):
+    """(a0, a1, a2) x (b0, b1, b2)."""
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, inline="always")
+def mat_vec(R, x0, x1, x2):
+    """R (3, 3) times (x0, x1, x2)."""
+    return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * x2,
+            R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * x2,
+            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * x2)
+
+
+@njit(cache=True, inline="always")
+def mat_t_vec(R, x0, x1, x2):
+    """R (3, 3) transposed times (x0, x1, x2)."""
+    return (R[0, 0] * x0 + R[1, 0] * x1 + R[2, 0] * x2,
+            R[0, 1] * x0 + R[1, 1] * x1 + R[2, 1] * x2,
+            R[0, 2] * x0 + R[1, 2] * x1 + R[2, 2] * x2)
+
+
+@njit(cache=True, inline="always")
+def frame_in_W(R_WB, p_WB, b, R_BF, p_BF):
+    """The pose (R (3, 3), p (3,)) in W of a frame fixed at (R_BF, p_BF) on body b."""
+    R = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            R[r, c] = R_WB[b, r, 0] * R_BF[0, c] + R_WB[b, r, 1] * R_BF[1, c] \
+                + R_WB[b, r, 2] * R_BF[2, c]
+    d = mat_vec(R_WB[b], p_BF[0], p_BF[1], p_BF[2])
+    return R, (p_WB[b, 0] + d[0], p_WB[b, 1] + d[1], p_WB[b, 2] + d[2])
+
+
+@njit(cache=True, nogil=True)
+def momentum_rate_minus_weight(bodies, A_bodies, v, R_WB, p_WB, a_W, parent, v_index, mass,
+                               com_B, I_cm_B, g_W, wrench):
+    """Add to ``wrench`` [torque about W's origin (3), force (3)], in W, the bodies'
+    spatial momentum rate minus their weight: the wrench all other forces on them sum
+    to (Newton-Euler). bodies: tree indices; A_bodies (n, 6): their spatial accelerations
+    [alpha, a_Bo] in W; v: the velocities; R_WB .. a_W: the poses and joint axes
+    (TreePoses); g_W: gravity."""
+    for s in range(bodies.shape[0]):
+        b = bodies[s]
+        # the body's angular velocity, in W
+        w0, w1, w2 = v[0], v[1], v[2]
+        i = b
+        while i > 0:
+            qd = v[v_index[i]]
+            ax, ay, az = a_W[i, 0], a_W[i, 1], a_W[i, 2]
+            w0 += ax * qd
+            w1 += ay * qd
+            w2 += az * qd
+            i = parent[i]
+        r = mat_vec(R_WB[b], com_B[b, 0], com_B[b, 1], com_B[b, 2])
+        pc0, pc1, pc2 = p_WB[b, 0] + r[0], p_WB[b, 1] + r[1], p_WB[b, 2] + r[2]
+        m = mass[b]
+        al0, al1, al2 = A_bodies[s, 0], A_bodies[s, 1], A_bodies[s, 2]
+        # a_cm = a_Bo + alpha x r + w x (w x r)
+        c1 = cross(al0, al1, al2, r[0], r[1], r[2])
+        wr = cross(w0, w1, w2, r[0], r[1], r[2])
+        c2 = cross(w0, w1, w2, wr[0], wr[1], wr[2])
+        # momentum rate minus weight: m (a_cm - g), and its moment about W's origin
+        h0 = m * (A_bodies[s, 3] + c1[0] + c2[0] - g_W[0])
+        h1 = m * (A_bodies[s, 4] + c1[1] + c2[1] - g_W[1])
+        h2 = m * (A_bodies[s, 5] + c1[2] + c2[2] - g_W[2])
+        # d/dt (I w) = I alpha + w x I w, with I = R I_B R^T
+        I_B = I_cm_B[b]
+        wb = mat_t_vec(R_WB[b], w0, w1, w2)
+        ab = mat_t_vec(R_WB[b], al0, al1, al2)
+        iw = mat_vec(I_B, wb[0], wb[1], wb[2])
+        ia = mat_vec(I_B, ab[0], ab[1], ab[2])
+        Iw = mat_vec(R_WB[b], iw[0], iw[1], iw[2])
+        Ia = mat_vec(R_WB[b], ia[0], ia[1], ia[2])
+        gy = cross(w0, w1, w2, Iw[0], Iw[1], Iw[2])
+        c = cross(pc0, pc1, pc2, h0, h1, h2)
+        wrench[0] += c[0] + Ia[0] + gy[0]
+        wrench[1] += c[1] + Ia[1] + gy[1]
+        wrench[2] += c[2] + Ia[2] + gy[2]
+        wrench[3] += h0
+        wrench[4] += h1
+        wrench[5] += h2
 
 
 def momentum_matrix(tree: KinematicTree, q: np.ndarray):

@@ -21,7 +21,9 @@ from lola.rotations import (
     matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
 from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
-from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
+from lola.robot.kinematics import (
+    TreePoses, cross, frame_in_W, frames_in_tree, mat_t_vec, mat_vec,
+    momentum_rate_minus_weight, tree_from_plant)
 
 _log = logging.getLogger(__name__)
 
@@ -233,7 +235,6 @@ class FootForceSensors(LeafSystem):
         self._nq = plant.num_positions()
         # Poses and velocities from the compiled kinematic tree (lola.robot.kinematics).
         tree = tree_from_plant(plant)
-        self._tree = tree
         self._poses = TreePoses(tree)
         self._sole_body, self._R_BS, self._p_BS = frames_in_tree(
             tree, [plant.GetFrameByName(f"{s}_sole") for s in self._sides])
@@ -295,7 +296,7 @@ class FootForceSensors(LeafSystem):
         x = self._state_port.Eval(context)
         poses = self._poses
         poses.update(x[:self._nq])
-        t = self._tree
+        t = poses.tree
         return _foot_contact_wrenches(
             F, A, x[self._nq:], poses.R_WB, poses.p_WB, poses.a_W, t.parent,
             t.v_index, t.mass, t.com_B, t.I_cm_B, self._bodies, self._joint_body, self._R_BJ,
@@ -317,39 +318,6 @@ def connect_foot_sensors(builder, plant: MultibodyPlant, sensors: FootForceSenso
     builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
 
 
-@njit(cache=True, inline="always")
-def _cross(a0, a1, a2, b0, b1, b2):
-    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
-
-
-@njit(cache=True, inline="always")
-def _mv(R, x0, x1, x2):
-    """R (3, 3) times (x0, x1, x2)."""
-    return (R[0, 0] * x0 + R[0, 1] * x1 + R[0, 2] * x2,
-            R[1, 0] * x0 + R[1, 1] * x1 + R[1, 2] * x2,
-            R[2, 0] * x0 + R[2, 1] * x1 + R[2, 2] * x2)
-
-
-@njit(cache=True, inline="always")
-def _mtv(R, x0, x1, x2):
-    """R (3, 3) transposed times (x0, x1, x2)."""
-    return (R[0, 0] * x0 + R[1, 0] * x1 + R[2, 0] * x2,
-            R[0, 1] * x0 + R[1, 1] * x1 + R[2, 1] * x2,
-            R[0, 2] * x0 + R[1, 2] * x1 + R[2, 2] * x2)
-
-
-@njit(cache=True, inline="always")
-def _frame_in_W(R_WB, p_WB, b, R_BF, p_BF):
-    """The pose (R (3, 3), p (3,)) in W of a frame fixed at (R_BF, p_BF) on body b."""
-    R = np.empty((3, 3))
-    for r in range(3):
-        for c in range(3):
-            R[r, c] = R_WB[b, r, 0] * R_BF[0, c] + R_WB[b, r, 1] * R_BF[1, c] \
-                + R_WB[b, r, 2] * R_BF[2, c]
-    d = _mv(R_WB[b], p_BF[0], p_BF[1], p_BF[2])
-    return R, (p_WB[b, 0] + d[0], p_WB[b, 1] + d[1], p_WB[b, 2] + d[2])
-
-
 @njit(cache=True, nogil=True)
 def _foot_contact_wrenches(F_joint, A_bodies, v, R_WB, p_WB, a_W, parent, v_index, mass,
                            com_B, I_cm_B, bodies, joint_body, R_BJ, p_BJ, g_W, sole_body,
@@ -359,62 +327,26 @@ def _foot_contact_wrenches(F_joint, A_bodies, v, R_WB, p_WB, a_W, parent, v_inde
     [torque, force] at and in the joint's child frame (R_BJ[k], p_BJ[k] in tree body
     joint_body[k]); bodies[k] the foot's two tree bodies, A_bodies[k] their accelerations
     [alpha, a_Bo] in W; v the plant's velocities; R_WB, p_WB, a_W the tree's poses and
-    joint axes; g_W gravity. Contact = momentum rate - weight - joint reaction (about W's origin).
+    joint axes; g_W gravity. Contact = momentum rate - weight - joint reaction (about W's
+    origin; :func:`lola.robot.kinematics.momentum_rate_minus_weight`).
     """
     out = np.empty(12)
+    w = np.empty(6)
     for k in range(2):
         # minus the joint's reaction, about W's origin, in W
-        R_WJ, p = _frame_in_W(R_WB, p_WB, joint_body[k], R_BJ[k], p_BJ[k])
-        tj = _mv(R_WJ, F_joint[k, 0], F_joint[k, 1], F_joint[k, 2])
-        fj = _mv(R_WJ, F_joint[k, 3], F_joint[k, 4], F_joint[k, 5])
-        c = _cross(p[0], p[1], p[2], fj[0], fj[1], fj[2])
-        t0, t1, t2 = -(tj[0] + c[0]), -(tj[1] + c[1]), -(tj[2] + c[2])
-        f0, f1, f2 = -fj[0], -fj[1], -fj[2]
-        for s in range(bodies.shape[1]):
-            b = bodies[k, s]
-            # the body's angular velocity, in W
-            w0, w1, w2 = v[0], v[1], v[2]
-            i = b
-            while i > 0:
-                qd = v[v_index[i]]
-                ax, ay, az = a_W[i, 0], a_W[i, 1], a_W[i, 2]
-                w0 += ax * qd
-                w1 += ay * qd
-                w2 += az * qd
-                i = parent[i]
-            r = _mv(R_WB[b], com_B[b, 0], com_B[b, 1], com_B[b, 2])
-            pc0, pc1, pc2 = p_WB[b, 0] + r[0], p_WB[b, 1] + r[1], p_WB[b, 2] + r[2]
-            m = mass[b]
-            al0, al1, al2 = A_bodies[k, s, 0], A_bodies[k, s, 1], A_bodies[k, s, 2]
-            # a_cm = a_Bo + alpha x r + w x (w x r)
-            c1 = _cross(al0, al1, al2, r[0], r[1], r[2])
-            wr = _cross(w0, w1, w2, r[0], r[1], r[2])
-            c2 = _cross(w0, w1, w2, wr[0], wr[1], wr[2])
-            # momentum rate minus weight: m (a_cm - g), and its moment about W's origin
-            h0 = m * (A_bodies[k, s, 3] + c1[0] + c2[0] - g_W[0])
-            h1 = m * (A_bodies[k, s, 4] + c1[1] + c2[1] - g_W[1])
-            h2 = m * (A_bodies[k, s, 5] + c1[2] + c2[2] - g_W[2])
-            # d/dt (I w) = I alpha + w x I w, with I = R I_B R^T
-            I_B = I_cm_B[b]
-            wb = _mtv(R_WB[b], w0, w1, w2)
-            ab = _mtv(R_WB[b], al0, al1, al2)
-            iw = _mv(I_B, wb[0], wb[1], wb[2])
-            ia = _mv(I_B, ab[0], ab[1], ab[2])
-            Iw = _mv(R_WB[b], iw[0], iw[1], iw[2])
-            Ia = _mv(R_WB[b], ia[0], ia[1], ia[2])
-            gy = _cross(w0, w1, w2, Iw[0], Iw[1], Iw[2])
-            c = _cross(pc0, pc1, pc2, h0, h1, h2)
-            t0 += c[0] + Ia[0] + gy[0]
-            t1 += c[1] + Ia[1] + gy[1]
-            t2 += c[2] + Ia[2] + gy[2]
-            f0 += h0
-            f1 += h1
-            f2 += h2
+        R_WJ, p = frame_in_W(R_WB, p_WB, joint_body[k], R_BJ[k], p_BJ[k])
+        tj = mat_vec(R_WJ, F_joint[k, 0], F_joint[k, 1], F_joint[k, 2])
+        fj = mat_vec(R_WJ, F_joint[k, 3], F_joint[k, 4], F_joint[k, 5])
+        c = cross(p[0], p[1], p[2], fj[0], fj[1], fj[2])
+        w[0], w[1], w[2] = -(tj[0] + c[0]), -(tj[1] + c[1]), -(tj[2] + c[2])
+        w[3], w[4], w[5] = -fj[0], -fj[1], -fj[2]
+        momentum_rate_minus_weight(bodies[k], A_bodies[k], v, R_WB, p_WB, a_W, parent,
+                                   v_index, mass, com_B, I_cm_B, g_W, w)
         # about the sole origin, in the sole frame
-        R_WS, ps = _frame_in_W(R_WB, p_WB, sole_body[k], R_BS[k], p_BS[k])
-        c = _cross(ps[0], ps[1], ps[2], f0, f1, f2)
-        ts = _mtv(R_WS, t0 - c[0], t1 - c[1], t2 - c[2])
-        fs = _mtv(R_WS, f0, f1, f2)
+        R_WS, ps = frame_in_W(R_WB, p_WB, sole_body[k], R_BS[k], p_BS[k])
+        c = cross(ps[0], ps[1], ps[2], w[3], w[4], w[5])
+        ts = mat_t_vec(R_WS, w[0] - c[0], w[1] - c[1], w[2] - c[2])
+        fs = mat_t_vec(R_WS, w[3], w[4], w[5])
         for a in range(3):
             out[6 * k + a] = ts[a]
             out[6 * k + 3 + a] = fs[a]
