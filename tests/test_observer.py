@@ -174,3 +174,20 @@ def test_measurements_do_not_correct_the_vertical_states(truth):
         out.append(e.z)
     assert np.array_equal(out[0][:, [0, 2]], out[1][:, [0, 2]])
     assert np.all(np.abs(out[0][:, 1] - out[1][:, 1]) > 1e-4)
+
+
+def test_a_non_finite_estimate_restarts_upright(truth, caplog):
+    """Trajectories that make the model step non-finite: the filter logs an error and
+    restarts upright (P0); its output stays finite."""
+    import dataclasses
+
+    tr, t, X = truth
+    # the ground 1e300 m up: the contact force overflows to inf
+    tr_bad = dataclasses.replace(tr, ground_z_T=np.full_like(tr.ground_z_T, 1e300))
+    obs = InclinationObserver(ObserverConfig(model=MODEL))
+    obs.update(t[1], X[:, 1, 1], X[:, 1, 3], tr)
+    with caplog.at_level(logging.ERROR, logger="lola.stabilization.observer"):
+        e = obs.update(t[2], X[:, 2, 1], X[:, 2, 3], tr_bad)
+    assert "non-finite estimate" in caplog.text
+    assert np.all(e.z == 0.0) and np.all(e.disturbance_Nm == 0.0)
+    assert np.all(np.isfinite(e.std)) and np.all(np.isfinite(obs.state_vector()))

@@ -49,14 +49,16 @@ from lola.stabilization.prediction_model import (
     _INTEGRATORS,
     _offset_samples,
     _planar_coeffs,
-    contact_rotation,
     _planar_step,
     _compensate,
+    _compensation_angles,
+    _contact_rotation,
     _resample,
-    landing_compensation_angles,
 )
 
 logger = logging.getLogger(__name__)
+
+_NO_OFFSETS = FootOffsets()  # read only
 
 __all__ = ["InclinationObserver", "ObserverConfig", "ObserverEstimate",
            "inclinations_from_orientation", "reexpress_in_frame"]
@@ -248,6 +250,80 @@ def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
     return xn, Pn
 
 
+@njit(cache=True, error_model="numpy", nogil=True)
+def _filter_step(x, P, phi_m, phidot_m, t0, dt, grid_t0, grid_dt, r, v, a, ground,
+                 swing_table, off_position, off_velocity, off_acceleration, off_target,
+                 off_t_end, comp_weights, comp_tau_s, comp_max_rad, mb, mf, par, method, Qd,
+                 Rm, tau_max, max_phi, max_rate, P0_diag, used, reset):
+    """One filter step of both directions from t0 to t0 + dt, in place: x (2, 5), P
+    (2, 5, 5); used (2, 2) gets whether each measurement was used, reset (2,) whether a
+    direction's estimate was not finite (then restarted upright with P0_diag). The other
+    arguments are :meth:`InclinationObserver.update`'s, as arrays and numbers."""
+    S, G = _resample(grid_t0, grid_dt, r, v, a, ground, t0, dt, 3)
+    mod = np.zeros((2, 2, 6))
+    for f in range(2):
+        t_end = off_t_end[f]
+        for d in range(2):
+            mod[f, d, 0] = t0
+            mod[f, d, 1] = t_end if t_end > t0 else t0
+            mod[f, d, 2] = off_position[f, d]
+            mod[f, d, 3] = off_velocity[f, d]
+            mod[f, d, 4] = off_acceleration[f, d]
+            mod[f, d, 5] = off_target[f, d] if t_end > t0 else off_position[f, d]
+    h = 0.5 * dt
+    theta = np.zeros((3, 2, 2))
+    compensating = comp_weights[0] != 0.0 or comp_weights[1] != 0.0
+    if compensating:  # the swing feet land where planned (as in the prediction)
+        phi = np.empty(2)
+        rate = np.empty(2)
+        for d in range(2):
+            phi[d] = x[d, 1] * comp_weights[d]
+            rate[d] = x[d, 3] * comp_weights[d]
+        if phi[0] != 0.0 or phi[1] != 0.0 or rate[0] != 0.0 or rate[1] != 0.0:
+            t = np.empty(3)
+            for j in range(3):
+                t[j] = t0 + h * j
+            theta = _compensation_angles(t, swing_table, phi, rate, t0, comp_max_rad,
+                                         comp_tau_s)
+    rotating = False
+    for j in range(3):
+        for f in range(2):
+            for d in range(2):
+                if theta[j, f, d] != 0.0:
+                    rotating = True
+    if rotating:
+        crot = _contact_rotation(theta, h)
+    else:
+        crot = np.zeros((3, 2, 2, 3))
+        crot[:, :, :, 0] = 1.0
+    if compensating:
+        S = _compensate(S, theta, crot, h)
+    base, basis = _offset_samples(mod, -1, t0, dt, 3)
+    D = _planar_coeffs(S, G, base, basis, -1, mb, mf, crot)
+    valid = np.empty(2, dtype=np.bool_)
+    y = np.empty(2)
+    for d in range(2):
+        valid[0] = math.isfinite(phi_m[d]) and abs(phi_m[d]) <= max_phi
+        valid[1] = math.isfinite(phidot_m[d]) and abs(phidot_m[d]) <= max_rate
+        y[0] = phi_m[d] if valid[0] else 0.0
+        y[1] = phidot_m[d] if valid[1] else 0.0
+        used[d, 0] = valid[0]
+        used[d, 1] = valid[1]
+        xn, Pn = _ekf_step(x[d], P[d], d, D, par, dt, method, Qd, y, valid, Rm, tau_max)
+        finite = True
+        for i in range(5):
+            if not math.isfinite(xn[i]):
+                finite = False
+            for k in range(5):
+                if not math.isfinite(Pn[i, k]):
+                    finite = False
+        reset[d] = not finite
+        for i in range(5):
+            x[d, i] = xn[i] if finite else 0.0
+            for k in range(5):
+                P[d, i, k] = Pn[i, k] if finite else (P0_diag[i] if i == k else 0.0)
+
+
 def reexpress_in_frame(x: np.ndarray, delta_h_m: float, delta_z_m: float) -> np.ndarray:
     """State [z, φ, ż, φ̇, ...] of one direction re-expressed for a frame T whose origin is
     shifted by (delta_h_m along the direction, delta_z_m up): the horizontal part of the
@@ -280,6 +356,11 @@ class InclinationObserver:
         self._n_rejected_reported = 0
         self._t = None
         self._used = np.zeros((2, 2), dtype=bool)
+        self._reset = np.zeros(2, dtype=bool)
+        self._P0_diag = np.asarray(c.initial_std, dtype=float) ** 2
+        self._landing_weights = np.asarray(c.model.landing_compensation,
+                                           dtype=float).reshape(2)
+        self._par_of = (None, None)  # (trajectories, their model parameters)
         self._frame = None  # (origin_W (3,), yaw_W) of the trajectories last used
         self.reset()
 
@@ -310,28 +391,33 @@ class InclinationObserver:
         self._frame = (origin.copy(), float(tr.yaw_W))
 
     def _par(self, tr: PredictionTrajectories) -> np.ndarray:
+        """The model parameters of the filter's steps on ``tr`` (kept while it is the same)."""
+        if self._par_of[0] is tr:
+            return self._par_of[1]
         m = self.config.model
         kp, kd, tm = (m.stabilizer_kp_Nm_per_rad, m.stabilizer_kd_Nms_per_rad,
                       m.stabilizer_max_torque_Nm)
-        return np.array([tr.m_body_kg, tr.m_foot_kg, self._kc, self._dc, m.gravity_m_per_s2,
-                         1.0 if m.bilateral_contacts else 0.0, kp[0], kd[0], tm[0], kp[1],
-                         kd[1], tm[1], 0.0, 0.0])
-
-    def _valid(self, phi: float, rate: float) -> np.ndarray:
-        c = self.config
-        v = np.array([math.isfinite(phi) and abs(phi) <= c.max_abs_inclination_rad,
-                      math.isfinite(rate) and abs(rate) <= c.max_abs_rate_rad_per_s])
-        return v
+        par = np.array([tr.m_body_kg, tr.m_foot_kg, self._kc, self._dc, m.gravity_m_per_s2,
+                        1.0 if m.bilateral_contacts else 0.0, kp[0], kd[0], tm[0], kp[1],
+                        kd[1], tm[1], 0.0, 0.0])
+        self._par_of = (tr, par)
+        return par
 
     def update(self, t_s: float, phi_m, phidot_m, trajectories: PredictionTrajectories,
                offsets: FootOffsets | None = None, dt_s: float | None = None
                ) -> ObserverEstimate:
-        """One filter step ending at ``t_s``.
+        """One filter step ending at ``t_s``; returns :attr:`estimate`.
 
         phi_m, phidot_m: (2,) measured inclinations [rad] and rates [rad/s] (x, y), NaN for
         a missing sample. trajectories: the ideal motion (the model's inputs). offsets:
         foot modifications (default none). dt_s: step length (default config.dt_s).
         """
+        self.step(t_s, phi_m, phidot_m, trajectories, offsets, dt_s)
+        return self.estimate
+
+    def step(self, t_s: float, phi_m, phidot_m, trajectories: PredictionTrajectories,
+             offsets: FootOffsets | None = None, dt_s: float | None = None) -> None:
+        """:meth:`update` without building the estimate (read :meth:`state_vector`)."""
         c = self.config
         dt = c.dt_s if dt_s is None else float(dt_s)
         if not (dt > 0.0 and math.isfinite(dt)):
@@ -341,52 +427,23 @@ class InclinationObserver:
         phi_m = np.asarray(phi_m, dtype=float).reshape(2)
         phidot_m = np.asarray(phidot_m, dtype=float).reshape(2)
         self._follow_frame(trajectories)
-        t0 = float(t_s) - dt
-        S, G = _resample(float(trajectories.t_s[0]), trajectories.dt_s, trajectories.r_T,
-                         trajectories.v_T, trajectories.a_T, trajectories.ground_z_T, t0, dt,
-                         3)
-        off = FootOffsets() if offsets is None else offsets
-        mod = np.zeros((2, 2, 6))
-        for f in range(2):
-            for d in range(2):
-                t_end = float(off.t_end_s[f])
-                mod[f, d, 0] = t0
-                mod[f, d, 1] = t_end if t_end > t0 else t0
-                mod[f, d, 2] = off.position[f, d]
-                mod[f, d, 3] = off.velocity[f, d]
-                mod[f, d, 4] = off.acceleration[f, d]
-                mod[f, d, 5] = off.target[f, d] if t_end > t0 else off.position[f, d]
-        w = np.asarray(c.model.landing_compensation, dtype=float)
-        theta = None
-        if np.any(w):  # the swing feet land where planned (as in the prediction)
-            theta = landing_compensation_angles(
-                trajectories, t0 + 0.5 * dt * np.arange(3), self._x[:, 1], w,
-                c.model.landing_leak_time_constant_s,
-                self._x[:, 3],
-                c.model.landing_max_rotation_rad)
-        crot = contact_rotation(theta, 3, 0.5 * dt)
-        if theta is not None:
-            S = _compensate(S, theta, crot, 0.5 * dt)  # in place: S is this step's own copy
-        base, basis = _offset_samples(mod, -1, t0, dt, 3)
-        D = _planar_coeffs(S, G, base, basis, -1, float(trajectories.m_body_kg),
-                           float(trajectories.m_foot_kg), crot)
-        par = self._par(trajectories)
-        used = np.zeros((2, 2), dtype=bool)
-        rejected = False
+        tr = trajectories
+        off = _NO_OFFSETS if offsets is None else offsets
+        m = c.model
+        _filter_step(self._x, self._P, phi_m, phidot_m, float(t_s) - dt, dt,
+                     float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T,
+                     tr.swing_table, off.position, off.velocity, off.acceleration,
+                     off.target, off.t_end_s, self._landing_weights,
+                     float(m.landing_leak_time_constant_s), float(m.landing_max_rotation_rad),
+                     float(tr.m_body_kg), float(tr.m_foot_kg), self._par(tr), self._method,
+                     self._Qd, self._Rm, float(c.max_abs_disturbance_Nm),
+                     float(c.max_abs_inclination_rad), float(c.max_abs_rate_rad_per_s),
+                     self._P0_diag, self._used, self._reset)
         for d in range(2):
-            valid = self._valid(float(phi_m[d]), float(phidot_m[d]))
-            used[d] = valid
-            rejected |= not bool(valid.all())
-            y = np.where(valid, np.array([phi_m[d], phidot_m[d]]), 0.0)
-            x, P = _ekf_step(self._x[d], self._P[d], d, D, par, dt, self._method, self._Qd,
-                             y, valid, self._Rm, c.max_abs_disturbance_Nm)
-            if not (np.all(np.isfinite(x)) and np.all(np.isfinite(P))):
+            if self._reset[d]:
                 logger.error("observer: non-finite estimate in direction %s at t=%.3f s; "
                              "resetting to upright", "xy"[d], t_s)
-                x = np.zeros(_NX)
-                P = np.diag(np.asarray(c.initial_std, dtype=float) ** 2)
-            self._x[d] = x
-            self._P[d] = P
+        rejected = not bool(self._used.all())
         if rejected:
             self._n_rejected += 1
             if t_s - self._last_warning_t >= c.warning_interval_s:
@@ -398,8 +455,12 @@ class InclinationObserver:
                 self._last_warning_t = t_s
                 self._n_rejected_reported = self._n_rejected
         self._t = float(t_s)
-        self._used = used
-        return self.estimate
+
+    def state_vector(self) -> np.ndarray:
+        """[z_x (z, φ, ż, φ̇), z_y (...), τ_d_x, τ_d_y] (10,): the estimate's states."""
+        x = self._x
+        return np.array([x[0, 0], x[0, 1], x[0, 2], x[0, 3], x[1, 0], x[1, 1], x[1, 2],
+                         x[1, 3], x[0, 4], x[1, 4]])
 
     @property
     def estimate(self) -> ObserverEstimate:

@@ -7,7 +7,7 @@ kept on the system objects (one simulation per diagram); everything the rest of 
 diagram reads is in the context.
 """
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import logging
 import math
 import time
@@ -105,9 +105,8 @@ class StateObserverSystem(LeafSystem):
             phi, phidot = inclinations_from_orientation(R_WB, R_WI @ w_I, tr.yaw_W)
         if not (tr.t_s[0] <= t <= tr.t_s[-1]):
             return  # outside the plan's span (before the first sample)
-        est = self._observer.update(t, phi, phidot, tr, foot_offsets_T(mod, tr, t, plan))
-        discrete_state.get_mutable_vector(self._state).set_value(
-            np.concatenate([est.z[0], est.z[1], est.disturbance_Nm]))
+        self._observer.step(t, phi, phidot, tr, foot_offsets_T(mod, tr, t, plan))
+        discrete_state.get_mutable_vector(self._state).set_value(self._observer.state_vector())
 
 
 @dataclass
