@@ -38,7 +38,14 @@ class PushConfig:
 
 class Push(LeafSystem):
     """Outputs ``applied_spatial_force``: the push on the upper body as a list with one
-    ExternallyAppliedSpatialForce (empty force outside the pulse)."""
+    ExternallyAppliedSpatialForce (zero force outside the pulse).
+
+    The plant's step at time t applies ``config.force_W_N(t)``: the force is on in the
+    steps that start inside [time_s, time_s + duration_s). It is held in discrete state,
+    switched by events half a plant step before the first pushed step and after the last
+    one, so that the output is computed (in Python) only when it switches: the plant's
+    other steps read it from Drake's cache, without a Python call.
+    """
 
     def __init__(self, plant: MultibodyPlant, body_name: str, config: PushConfig):
         super().__init__()
@@ -46,13 +53,30 @@ class Push(LeafSystem):
             raise ValueError(f"push duration_s must be > 0, got {config.duration_s}")
         if not math.isfinite(config.impulse_Ns):
             raise ValueError("push impulse_Ns must be finite")
+        if not (math.isfinite(config.time_s) and config.time_s >= 0.0):
+            raise ValueError(f"push time_s must be finite and >= 0, got {config.time_s}")
+        dt = plant.time_step()
+        if not dt > 0.0:
+            raise ValueError("Push needs a discrete plant (time_step > 0)")
         self._config = config
         self._body_index = plant.GetBodyByName(body_name).index()
         self._no_push = [self._make(np.zeros(3))]
+        # The pushed steps: indices first .. end - 1 of the plant's steps k dt.
+        self._dt_s = dt
+        self._first = math.ceil(config.time_s / dt - 1e-9)
+        self._end = math.ceil((config.time_s + config.duration_s) / dt - 1e-9)
+        self._force_on = config.force_W_N(self._first * dt) if self._end > self._first \
+            else np.zeros(3)
+        self._force = self.DeclareDiscreteState(3)
+        if np.any(self._force_on):
+            self.DeclareInitializationDiscreteUpdateEvent(self._Switch)
+            switch = self._first if self._first > 0 else self._end
+            self.DeclarePeriodicDiscreteUpdateEvent(
+                (self._end - self._first) * dt, (switch - 0.5) * dt, self._Switch)
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._CalcForce)
+            self._CalcForce, prerequisites_of_calc={self.xd_ticket()})
 
     def _make(self, force_W_N: np.ndarray) -> ExternallyAppliedSpatialForce:
         f = ExternallyAppliedSpatialForce()
@@ -61,10 +85,13 @@ class Push(LeafSystem):
         f.F_Bq_W = SpatialForce(np.zeros(3), force_W_N)
         return f
 
+    def _Switch(self, context, discrete_state):
+        """The force of the plant's next step (index ceil(t / dt))."""
+        k = math.ceil(context.get_time() / self._dt_s - 1e-9)
+        on = self._first <= k < self._end
+        discrete_state.get_mutable_vector(self._force).set_value(
+            self._force_on if on else np.zeros(3))
+
     def _CalcForce(self, context, output):
-        t = context.get_time()
-        c = self._config
-        if c.impulse_Ns == 0.0 or not (c.time_s <= t < c.time_s + c.duration_s):
-            output.set_value(self._no_push)
-        else:
-            output.set_value([self._make(c.force_W_N(t))])
+        f = context.get_discrete_state(self._force).get_value()
+        output.set_value([self._make(f)] if np.any(f) else self._no_push)
