@@ -53,8 +53,10 @@ def test_simulator_thread_kernels_hold_python_lock():
     one that releases it hands the lock to local control's worker and then waits for it
     (LocalControlConfig.parallel)."""
     from lola.robot.kinematics import _fk
+    from lola.stabilization.observer import _filter_step
     from lola.systems.monitor import support_margin
     from lola.systems.sensors import _foot_contact_wrenches, _imu_floating_base_sample
 
-    for kernel in (_fk, support_margin, _foot_contact_wrenches, _imu_floating_base_sample):
+    for kernel in (_fk, support_margin, _foot_contact_wrenches, _imu_floating_base_sample,
+                   _filter_step):
         assert not kernel.targetoptions.get("nogil", False), kernel.__name__
