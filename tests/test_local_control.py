@@ -46,17 +46,3 @@ def test_parallel_local_control_discards_a_stale_cycle():
     np.testing.assert_array_equal(x_par, x_seq)
     np.testing.assert_array_equal(u_par, u_seq)
     assert local.speculation_misses >= 1
-
-
-def test_simulator_thread_kernels_hold_python_lock():
-    """The compiled kernels the simulator's thread calls every tick keep Python's lock:
-    one that releases it hands the lock to local control's worker and then waits for it
-    (LocalControlConfig.parallel)."""
-    from lola.robot.kinematics import _fk
-    from lola.stabilization.observer import _filter_step
-    from lola.systems.monitor import support_margin
-    from lola.systems.sensors import _foot_contact_wrenches, _imu_floating_base_sample
-
-    for kernel in (_fk, support_margin, _foot_contact_wrenches, _imu_floating_base_sample,
-                   _filter_step):
-        assert not kernel.targetoptions.get("nogil", False), kernel.__name__

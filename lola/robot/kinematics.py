@@ -146,8 +146,7 @@ def _mul33(A, B, C, transpose_b=False):
             C[r, c] = acc
 
 
-# Holds Python's lock: called every tick on the simulator's thread (LocalControlConfig.parallel).
-@njit(cache=True, nogil=False)
+@njit(cache=True, nogil=True)
 def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
     """Body poses (R_WB, p_WB) and joint axes a_W and joint origins o_W in W, in place."""
     w, x, y, z = q[0], q[1], q[2], q[3]

@@ -250,8 +250,7 @@ def _ekf_step(x, P, ax, D, par, dt, method, Qd, y, valid, Rm, tau_max):
     return xn, Pn
 
 
-# Holds Python's lock: called every tick on the simulator's thread (LocalControlConfig.parallel).
-@njit(cache=True, error_model="numpy", nogil=False)
+@njit(cache=True, error_model="numpy", nogil=True)
 def _filter_step(x, P, phi_m, phidot_m, t0, dt, grid_t0, grid_dt, r, v, a, ground,
                  swing_table, off_position, off_velocity, off_acceleration, off_target,
                  off_t_end, comp_weights, comp_tau_s, comp_max_rad, mb, mf, par, method, Qd,

@@ -54,11 +54,7 @@ class LocalControlConfig:
     #: instant from the same inputs, so that it runs while the plant steps (in C++,
     #: without Python's lock). The discrete update then takes the result: bit-identical
     #: to computing it in the update (false), which it falls back to whenever the
-    #: inputs it finds differ from those the worker used. The compiled kernels that the
-    #: simulator's thread calls every tick (sensors, monitor, observer) hold Python's
-    #: lock: one that released it handed the lock to the worker and then waited up to the
-    #: switch interval (50 us) to take it back, at every call (walk: 0.93-1.01 real time,
-    #: with them held 1.18-1.25).
+    #: inputs it finds differ from those the worker used.
     parallel: bool = True
 
 

@@ -24,8 +24,7 @@ from lola.robot.parameters import (BASE_BODY, FOOT_OUTLINE_M, JOINT_NAMES,
                                    NUM_JOINTS)
 
 
-# Holds Python's lock: called every tick on the simulator's thread (LocalControlConfig.parallel).
-@njit(cache=True, nogil=False)
+@njit(cache=True, nogil=True)
 def support_margin(points: np.ndarray, p: np.ndarray) -> float:
     """Signed distance margin of point p (2,) in the convex hull of points (n, 2) [m]: the
     smallest ``b_i - A_i p`` over the hull's edges (unit outward normals A_i), positive

@@ -55,8 +55,7 @@ def _frame_in_body(plant: MultibodyPlant, frame_name: str):
     return frame.body(), frame.GetFixedPoseInBodyFrame()
 
 
-# Holds Python's lock: called every tick on the simulator's thread (LocalControlConfig.parallel).
-@njit(cache=True, nogil=False)
+@njit(cache=True, nogil=True)
 def _imu_floating_base_sample(x, q_start, w_start, R_BI, delay_line):
     """The IMU's sample buffer after one noiseless sample of a floating-base body: R_WB
     from the state's (normalised) quaternion, R_WI = R_WB R_BI, w_I = R_WI^T w_WB, the
@@ -319,8 +318,7 @@ def connect_foot_sensors(builder, plant: MultibodyPlant, sensors: FootForceSenso
     builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
 
 
-# Holds Python's lock: called every tick on the simulator's thread (LocalControlConfig.parallel).
-@njit(cache=True, nogil=False)
+@njit(cache=True, nogil=True)
 def _foot_contact_wrenches(F_joint, A_bodies, v, R_WB, p_WB, a_W, parent, v_index, mass,
                            com_B, I_cm_B, bodies, joint_body, R_BJ, p_BJ, g_W, sole_body,
                            R_BS, p_BS):
