@@ -155,6 +155,7 @@ class LocalControl(LeafSystem):
             self._motion_port.Eval(context),
             modification_from_port(self._modification_port, context), sensors)
 
+    @timed("local_control_prepare")
     def _Prepare(self, context) -> None:
         """Publish event: start this instant's cycle on the worker."""
         if self._pending is not None:  # never taken by an update: undo its effects
@@ -167,6 +168,7 @@ class LocalControl(LeafSystem):
         self._ik.restore_state(job.ik_state)
         self._pending = None
 
+    @timed("local_control_update")
     def _Update(self, context, discrete_state):
         inputs = self._read_inputs(context)
         job = self._pending

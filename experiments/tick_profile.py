@@ -1,0 +1,124 @@
+"""Where one tick (1 ms) of the simulation goes: the main thread's callbacks, the plant's
+step between them, and local control's worker.
+
+Usage: python experiments/tick_profile.py [--scenario FILE] [--scenario-text YAML]
+                                          [--start S] [--seconds S] [--report FILE] [--test]
+
+Runs the scenario headless to ``--start``, then records the start and end of every timed
+callback (``lola.systems.timing``) for ``--seconds`` and prints, per tick (from one IMU
+sample to the next), the median and mean of: the tick; each main-thread callback; what
+is left between them (the plant's step and Drake's framework); the worker's cycle. Also
+how many cycles local control computed again on the main thread (its inputs changed
+after the worker started). Writes the numbers as JSON. The host's speed drifts within
+minutes (README, "Speed"): compare two variants in one run, not across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import threading
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from lola.diagram import build_walk_diagram, load_scenario
+from lola.experiment import collector_paused, machine_info, start_simulator, write_json
+from lola.systems.timing import TIMING
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def _stats(values_us) -> dict:
+    a = np.asarray(values_us, dtype=float)
+    return {"median": float(np.median(a)), "mean": float(a.mean())} if a.size else {}
+
+
+def tick_anatomy(calls: list, main_thread: int) -> dict:
+    """Per-tick statistics of a timeline ``calls`` [(name, thread, start_s, end_s)]."""
+    main = sorted((c for c in calls if c[1] == main_thread), key=lambda c: c[2])
+    top = []  # main-thread calls not nested in another (a cycle computed in the update)
+    for c in main:
+        if top and c[3] <= top[-1][3]:
+            continue
+        top.append(c)
+    imu = [c[2] for c in top if c[0] == "imu"]
+    if len(imu) < 2:
+        raise ValueError("tick_anatomy: fewer than two IMU samples recorded")
+    per_name = defaultdict(list)
+    between = []
+    ticks = []
+    j = 0
+    for k in range(len(imu) - 1):
+        t0, t1 = imu[k], imu[k + 1]
+        sums = defaultdict(float)
+        while j < len(top) and top[j][2] < t0:
+            j += 1
+        i = j
+        while i < len(top) and top[i][2] < t1:
+            sums[top[i][0]] += top[i][3] - top[i][2]
+            i += 1
+        tick = t1 - t0
+        ticks.append(tick * 1e6)
+        between.append((tick - sum(sums.values())) * 1e6)
+        for name in {c[0] for c in top}:
+            per_name[name].append(sums.get(name, 0.0) * 1e6)
+    worker = [(c[3] - c[2]) * 1e6 for c in calls
+              if c[1] != main_thread and c[0] == "local_control"]
+    return {
+        "ticks": len(ticks),
+        "tick_us": _stats(ticks),
+        "main_thread_us_per_tick": {n: _stats(v) for n, v in sorted(per_name.items())},
+        "between_callbacks_us": _stats(between),
+        "worker_cycle_us": _stats(worker),
+        "cycles_recomputed_on_main_thread": sum(
+            1 for c in main if c[0] == "local_control"),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scenario", type=Path, default=REPO / "diagrams" / "walk.yaml")
+    ap.add_argument("--scenario-text", default="", help="YAML applied on top of the scenario")
+    ap.add_argument("--start", type=float, default=1.0, help="simulated time before recording")
+    ap.add_argument("--seconds", type=float, default=3.0, help="simulated time recorded")
+    ap.add_argument("--report", type=Path, help="write the numbers as JSON here")
+    ap.add_argument("--test", action="store_true", help="a short run (0.3 s, then 0.2 s)")
+    args = ap.parse_args()
+    start, seconds = (0.3, 0.2) if args.test else (args.start, args.seconds)
+    if not (start >= 0.0 and seconds > 0.0):
+        ap.error("--start must be >= 0 and --seconds > 0")
+    scenario = load_scenario(args.scenario, text=args.scenario_text)
+    walk = build_walk_diagram(scenario)
+    simulator = start_simulator(walk)
+    simulator.AdvanceTo(start)
+    with collector_paused():
+        TIMING.start_timeline()
+        t0 = time.perf_counter()
+        simulator.AdvanceTo(start + seconds)
+        wall = time.perf_counter() - t0
+        calls = TIMING.stop_timeline()
+    out = {"machine": machine_info(), "scenario": str(args.scenario),
+           "scenario_text": args.scenario_text, "start_s": start, "seconds": seconds,
+           "real_time_factor": seconds / wall,
+           **tick_anatomy(calls, threading.main_thread().ident)}
+    t = out["tick_us"]
+    print(f"{out['ticks']} ticks: median {t['median']:.0f} us, mean {t['mean']:.0f} us "
+          f"(real-time factor {out['real_time_factor']:.2f})")
+    print(f"  {'between callbacks (plant step, framework)':45s} "
+          f"{out['between_callbacks_us']['median']:7.0f} {out['between_callbacks_us']['mean']:7.0f}")
+    for name, s in out["main_thread_us_per_tick"].items():
+        print(f"  {name:45s} {s['median']:7.0f} {s['mean']:7.0f}")
+    w = out["worker_cycle_us"]
+    if w:
+        print(f"  worker: local control's cycle {w['median']:.0f} / {w['mean']:.0f} us; "
+              f"{out['cycles_recomputed_on_main_thread']} cycles computed again on the "
+              f"main thread")
+    if args.report:
+        write_json(args.report, out)
+
+
+if __name__ == "__main__":
+    main()
