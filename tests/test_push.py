@@ -43,7 +43,7 @@ def _pushed_steps(config: PushConfig, n_steps: int, monkeypatch):
     return np.nonzero(forces)[0], forces, calls
 
 
-@pytest.mark.parametrize("time_s, first, last", [(0.05, 50, 69), (0.0504, 51, 70),
+@pytest.mark.parametrize("time_s, first, last", [(0.05, 50, 69), (0.0504, 51, 70), (0.029, 29, 48),
                                                  (0.0, 0, 19)])
 def test_push_acts_in_the_steps_inside_the_pulse(time_s, first, last, monkeypatch):
     config = PushConfig(impulse_Ns=2.0, duration_s=0.02, time_s=time_s)

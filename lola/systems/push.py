@@ -31,6 +31,10 @@ class PushConfig:
         """The push force in W at time t_s (N)."""
         if self.impulse_Ns == 0.0 or not (self.time_s <= t_s < self.time_s + self.duration_s):
             return np.zeros(3)
+        return self.pulse_force_W_N()
+
+    def pulse_force_W_N(self) -> np.ndarray:
+        """The force in W during the pulse (N): impulse / duration in the push direction."""
         magnitude = self.impulse_Ns / self.duration_s
         a = math.radians(self.direction_deg)
         return magnitude * np.array([math.cos(a), math.sin(a), 0.0])
@@ -65,7 +69,7 @@ class Push(LeafSystem):
         self._dt_s = dt
         self._first = math.ceil(config.time_s / dt - 1e-9)
         self._end = math.ceil((config.time_s + config.duration_s) / dt - 1e-9)
-        self._force_on = config.force_W_N(self._first * dt) if self._end > self._first \
+        self._force_on = config.pulse_force_W_N() if self._end > self._first \
             else np.zeros(3)
         self._force = self.DeclareDiscreteState(3)
         if np.any(self._force_on):
