@@ -450,8 +450,7 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, mon
                          delta_L_limits_m=(tuple(a.delta_L_x_limits_m),
                                            tuple(a.delta_L_y_limits_m)),
                          dead_band_m=tuple(a.delta_L_dead_band_m)),
-        ideal.initial_plan, regions.compute(ideal.initial_plan, env),
-        tick_s=1.0 / scenario.local_control.rate_hz))
+        ideal.initial_plan, regions.compute(ideal.initial_plan, env)))
     builder.Connect(known.GetOutputPort("environment"), regions.GetInputPort("environment"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), regions.GetInputPort("ideal_motion"))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), observer.GetInputPort("ideal_motion"))

@@ -199,20 +199,3 @@ def test_collector_paused_restores_the_garbage_collector():
         assert not gc.isenabled()  # it was off before: stays off
     finally:
         gc.enable()
-
-
-def test_adaptation_writes_its_modification_before_local_controls_cycle_starts():
-    """Each adaptation belongs to its tick (k 10 ms, the time of every decision) but runs
-    half a control tick before it: local control's speculative cycle at that tick starts
-    from the new modification and is not computed again."""
-    walk = _walk()
-    from lola.experiment import simulate
-
-    simulate(walk, 1.5)
-    ad = walk.adaptation
-    times = np.array([h[0] for h in ad.history])
-    assert times.size >= 20  # a new modification at (nearly) every call
-    np.testing.assert_allclose(times, np.round(times / 0.01) * 0.01, rtol=0, atol=1e-12)
-    assert ad.tick_time_s(0.0095) == pytest.approx(0.01)
-    local = walk.diagram.GetSubsystemByName("local_control")
-    assert local.speculation_misses <= 3  # 1.5 s: the replans at the step starts only

@@ -149,12 +149,8 @@ class TrajectoryAdaptationSystem(LeafSystem):
     """
 
     def __init__(self, config: TrajectoryAdaptationConfig, adaptation: AdaptationConfig,
-                 initial_plan: PlannedMotion, initial_regions, tick_s: float = 0.001):
+                 initial_plan: PlannedMotion, initial_regions):
         super().__init__()
-        period_s = 1.0 / config.rate_hz
-        if not (0.0 < tick_s <= period_s):
-            raise ValueError(f"TrajectoryAdaptationSystem: tick_s must be in (0, {period_s}], "
-                             f"got {tick_s}")
         for m in (config.mode, *config.compare_with):
             if m not in MODES:
                 raise ValueError(f"trajectory adaptation mode must be one of {MODES}, got "
@@ -178,16 +174,7 @@ class TrajectoryAdaptationSystem(LeafSystem):
         self.DeclareStateOutputPort("footstep_modification", self._mod_index)
         # The global indices of the steps whose foot touched down early (frozenset).
         self._landed_index = self.DeclareAbstractState(AbstractValue.Make(frozenset()))
-        # Each update belongs to the tick k period_s (its time, for every decision) but runs
-        # half a control tick before it, on the same inputs: the sampled states do not
-        # change between ticks. Local control's cycle at that tick, started by its publish
-        # event before the tick's updates, then already starts from the new modification
-        # (run at the tick itself, it found it changed at every call and computed the
-        # cycle again on the simulator's thread).
-        self._period_s = period_s
-        self._lead_s = 0.5 * tick_s
-        self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, period_s - self._lead_s,
-                                                    self._Update)
+        self.DeclarePeriodicUnrestrictedUpdateEvent(1.0 / config.rate_hz, 0.0, self._Update)
         #: (t, step_index, delta_L_unconstrained_W (2,), delta_L_W (2,), result) per update.
         self.history: list = []
         #: CPU and wall time of each adapt() call (µs), for experiments/timing.py.
@@ -232,16 +219,11 @@ class TrajectoryAdaptationSystem(LeafSystem):
                   "foothold is kept", step, side, t_s, t_down - t_s, f_z)
         return True
 
-    def tick_time_s(self, event_time_s: float) -> float:
-        """The tick an update at ``event_time_s`` belongs to: the next multiple of the
-        period (as Drake's periodic event times, k period)."""
-        return round((event_time_s + self._lead_s) / self._period_s) * self._period_s
-
     @timed("trajectory_adaptation")
     def _Update(self, context, state):
         if self._config.mode == "off":
             return
-        t = self.tick_time_s(context.get_time())
+        t = context.get_time()
         plan: PlannedMotion = self._plan_port.Eval(context)
         regions = self._regions_port.Eval(context)
         tr = plan.prediction_trajectories()
