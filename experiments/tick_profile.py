@@ -18,63 +18,13 @@ from __future__ import annotations
 import argparse
 import threading
 import time
-from collections import defaultdict
 from pathlib import Path
-
-import numpy as np
 
 from lola.diagram import build_walk_diagram, load_scenario
 from lola.experiment import collector_paused, machine_info, start_simulator, write_json
-from lola.systems.timing import TIMING
+from lola.systems.timing import TIMING, tick_anatomy
 
 REPO = Path(__file__).resolve().parent.parent
-
-
-def _stats(values_us) -> dict:
-    a = np.asarray(values_us, dtype=float)
-    return {"median": float(np.median(a)), "mean": float(a.mean())} if a.size else {}
-
-
-def tick_anatomy(calls: list, main_thread: int) -> dict:
-    """Per-tick statistics of a timeline ``calls`` [(name, thread, start_s, end_s)]."""
-    main = sorted((c for c in calls if c[1] == main_thread), key=lambda c: c[2])
-    top = []  # main-thread calls not nested in another (a cycle computed in the update)
-    for c in main:
-        if top and c[3] <= top[-1][3]:
-            continue
-        top.append(c)
-    imu = [c[2] for c in top if c[0] == "imu"]
-    if len(imu) < 2:
-        raise ValueError("tick_anatomy: fewer than two IMU samples recorded")
-    per_name = defaultdict(list)
-    between = []
-    ticks = []
-    j = 0
-    for k in range(len(imu) - 1):
-        t0, t1 = imu[k], imu[k + 1]
-        sums = defaultdict(float)
-        while j < len(top) and top[j][2] < t0:
-            j += 1
-        i = j
-        while i < len(top) and top[i][2] < t1:
-            sums[top[i][0]] += top[i][3] - top[i][2]
-            i += 1
-        tick = t1 - t0
-        ticks.append(tick * 1e6)
-        between.append((tick - sum(sums.values())) * 1e6)
-        for name in {c[0] for c in top}:
-            per_name[name].append(sums.get(name, 0.0) * 1e6)
-    worker = [(c[3] - c[2]) * 1e6 for c in calls
-              if c[1] != main_thread and c[0] == "local_control"]
-    return {
-        "ticks": len(ticks),
-        "tick_us": _stats(ticks),
-        "main_thread_us_per_tick": {n: _stats(v) for n, v in sorted(per_name.items())},
-        "between_callbacks_us": _stats(between),
-        "worker_cycle_us": _stats(worker),
-        "cycles_recomputed_on_main_thread": sum(
-            1 for c in main if c[0] == "local_control"),
-    }
 
 
 def main() -> None:

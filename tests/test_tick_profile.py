@@ -1,6 +1,6 @@
-"""experiments/tick_profile.py: the tick's anatomy from a timeline, and a short run."""
+"""The tick's anatomy from a timeline (lola.systems.timing), and a short run of
+experiments/tick_profile.py."""
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -8,11 +8,9 @@ from pathlib import Path
 
 import pytest
 
+from lola.systems.timing import tick_anatomy
+
 REPO = Path(__file__).resolve().parents[1]
-_spec = importlib.util.spec_from_file_location(
-    "tick_profile", REPO / "experiments" / "tick_profile.py")
-tick_profile = importlib.util.module_from_spec(_spec)
-_spec.loader.exec_module(tick_profile)
 
 MAIN, WORKER = 1, 2
 
@@ -35,7 +33,7 @@ def _timeline():
 
 
 def test_tick_anatomy_splits_the_tick():
-    a = tick_profile.tick_anatomy(_timeline(), MAIN)
+    a = tick_anatomy(_timeline(), MAIN)
     assert a["ticks"] == 3
     assert a["tick_us"]["median"] == pytest.approx(1000.0)
     m = a["main_thread_us_per_tick"]
@@ -51,7 +49,7 @@ def test_tick_anatomy_splits_the_tick():
 
 def test_tick_anatomy_needs_two_ticks():
     with pytest.raises(ValueError):
-        tick_profile.tick_anatomy([("imu", MAIN, 0.0, 1e-5)], MAIN)
+        tick_anatomy([("imu", MAIN, 0.0, 1e-5)], MAIN)
 
 
 def test_tick_profile_writes_its_report(tmp_path):

@@ -47,13 +47,8 @@ from lola.stabilization.prediction_model import (
     PredictionModelConfig,
     PredictionTrajectories,
     _INTEGRATORS,
-    _offset_samples,
-    _planar_coeffs,
+    _planar_problem_data,
     _planar_step,
-    _compensate,
-    _compensation_angles,
-    _contact_rotation,
-    _resample,
 )
 
 logger = logging.getLogger(__name__)
@@ -257,49 +252,20 @@ def _filter_step(x, P, phi_m, phidot_m, t0, dt, grid_t0, grid_dt, r, v, a, groun
                  Rm, tau_max, max_phi, max_rate, P0_diag, used, reset):
     """One filter step of both directions from t0 to t0 + dt, in place: x (2, 5), P
     (2, 5, 5); used (2, 2) gets whether each measurement was used, reset (2,) whether a
-    direction's estimate was not finite (then restarted upright with P0_diag). The other
-    arguments are :meth:`InclinationObserver.update`'s, as arrays and numbers."""
-    S, G = _resample(grid_t0, grid_dt, r, v, a, ground, t0, dt, 3)
-    mod = np.zeros((2, 2, 6))
-    for f in range(2):
-        t_end = off_t_end[f]
-        for d in range(2):
-            mod[f, d, 0] = t0
-            mod[f, d, 1] = t_end if t_end > t0 else t0
-            mod[f, d, 2] = off_position[f, d]
-            mod[f, d, 3] = off_velocity[f, d]
-            mod[f, d, 4] = off_acceleration[f, d]
-            mod[f, d, 5] = off_target[f, d] if t_end > t0 else off_position[f, d]
-    h = 0.5 * dt
-    theta = np.zeros((3, 2, 2))
-    compensating = comp_weights[0] != 0.0 or comp_weights[1] != 0.0
-    if compensating:  # the swing feet land where planned (as in the prediction)
-        phi = np.empty(2)
-        rate = np.empty(2)
-        for d in range(2):
-            phi[d] = x[d, 1] * comp_weights[d]
-            rate[d] = x[d, 3] * comp_weights[d]
-        if phi[0] != 0.0 or phi[1] != 0.0 or rate[0] != 0.0 or rate[1] != 0.0:
-            t = np.empty(3)
-            for j in range(3):
-                t[j] = t0 + h * j
-            theta = _compensation_angles(t, swing_table, phi, rate, t0, comp_max_rad,
-                                         comp_tau_s)
-    rotating = False
-    for j in range(3):
-        for f in range(2):
-            for d in range(2):
-                if theta[j, f, d] != 0.0:
-                    rotating = True
-    if rotating:
-        crot = _contact_rotation(theta, h)
-    else:
-        crot = np.zeros((3, 2, 2, 3))
-        crot[:, :, :, 0] = 1.0
-    if compensating:
-        S = _compensate(S, theta, crot, h)
-    base, basis = _offset_samples(mod, -1, t0, dt, 3)
-    D = _planar_coeffs(S, G, base, basis, -1, mb, mf, crot)
+    direction's estimate was not finite (then restarted upright with P0_diag). The model's
+    inputs are the prediction problem's (:func:`_planar_problem_data`, no modified foot);
+    the other arguments are :meth:`InclinationObserver.update`'s, as arrays and numbers."""
+    # the swing feet land where planned (as in the prediction): the landing compensation
+    # of the inclination and rate estimates, weighted per direction
+    phi = np.empty(2)
+    rate = np.empty(2)
+    for d in range(2):
+        phi[d] = x[d, 1] * comp_weights[d]
+        rate[d] = x[d, 3] * comp_weights[d]
+    D = _planar_problem_data(grid_t0, grid_dt, r, v, a, ground, swing_table, t0, dt, 3,
+                             off_position, off_velocity, off_acceleration, off_target,
+                             off_t_end, -1, -np.inf, np.inf, phi, rate, comp_max_rad,
+                             comp_tau_s, mb, mf, 3)[6]
     valid = np.empty(2, dtype=np.bool_)
     y = np.empty(2)
     for d in range(2):

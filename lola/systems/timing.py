@@ -1,4 +1,5 @@
-"""Wall-clock timing of system callbacks, for the report's ``timing_us``."""
+"""Wall-clock timing of system callbacks, for the report's ``timing_us``, and the tick's
+anatomy from a timeline of them (experiments/tick_profile.py)."""
 
 from __future__ import annotations
 
@@ -66,3 +67,55 @@ def timed(name: str):
         return inner
 
     return wrap
+
+
+def _stats(values_us) -> dict:
+    a = np.asarray(values_us, dtype=float)
+    return {"median": float(np.median(a)), "mean": float(a.mean())} if a.size else {}
+
+
+def tick_anatomy(calls: list, main_thread: int) -> dict:
+    """Per-tick statistics of a timeline ``calls`` [(name, thread, start_s, end_s)] (as
+    :meth:`TimingRegistry.stop_timeline` returns it): a tick runs from one ``imu`` call on
+    ``main_thread`` to the next; a main-thread call inside another (a local-control cycle
+    computed in the update) is counted once, in the outer one. The worker's cycles are the
+    ``local_control`` calls on other threads. Statistics in us (median, mean)."""
+    main = sorted((c for c in calls if c[1] == main_thread), key=lambda c: c[2])
+    top = []  # main-thread calls not nested in another (a cycle computed in the update)
+    for c in main:
+        if top and c[3] <= top[-1][3]:
+            continue
+        top.append(c)
+    imu = [c[2] for c in top if c[0] == "imu"]
+    if len(imu) < 2:
+        raise ValueError("tick_anatomy: fewer than two IMU samples recorded")
+    names = sorted({c[0] for c in top})
+    per_name = {n: [] for n in names}
+    between = []
+    ticks = []
+    j = 0
+    for k in range(len(imu) - 1):
+        t0, t1 = imu[k], imu[k + 1]
+        sums = defaultdict(float)
+        while j < len(top) and top[j][2] < t0:
+            j += 1
+        i = j
+        while i < len(top) and top[i][2] < t1:
+            sums[top[i][0]] += top[i][3] - top[i][2]
+            i += 1
+        tick = t1 - t0
+        ticks.append(tick * 1e6)
+        between.append((tick - sum(sums.values())) * 1e6)
+        for name in names:
+            per_name[name].append(sums.get(name, 0.0) * 1e6)
+    worker = [(c[3] - c[2]) * 1e6 for c in calls
+              if c[1] != main_thread and c[0] == "local_control"]
+    return {
+        "ticks": len(ticks),
+        "tick_us": _stats(ticks),
+        "main_thread_us_per_tick": {n: _stats(v) for n, v in per_name.items()},
+        "between_callbacks_us": _stats(between),
+        "worker_cycle_us": _stats(worker),
+        "cycles_recomputed_on_main_thread": sum(
+            1 for c in main if c[0] == "local_control"),
+    }
