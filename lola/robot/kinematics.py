@@ -22,7 +22,7 @@ import numpy as np
 from numba import njit
 
 __all__ = ["KinematicTree", "tree_from_plant", "frames_in_tree", "TreePoses",
-           "forward_kinematics", "point_jacobian", "momentum_matrix",
+           "tree_poses_into", "forward_kinematics", "point_jacobian", "momentum_matrix",
            "momentum_rate_minus_weight", "frame_in_W", "cross", "mat_vec", "mat_t_vec"]
 
 
@@ -200,6 +200,11 @@ def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
             for k in range(3):
                 acc += R_WM[r, k] * p_MC[i, k]
             p_WB[i, r] = acc
+
+
+#: The compiled pose kernel under a public name, for other kernels' callers that pass the
+#: tree's arrays themselves (``_fk``'s arguments and docstring).
+tree_poses_into = _fk
 
 
 def _poses(tree: KinematicTree, q: np.ndarray):

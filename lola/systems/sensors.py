@@ -23,7 +23,7 @@ from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
 from lola.robot.kinematics import (
     TreePoses, cross, frame_in_W, frames_in_tree, mat_t_vec, mat_vec,
-    momentum_rate_minus_weight, tree_from_plant)
+    momentum_rate_minus_weight, tree_from_plant, tree_poses_into)
 
 _log = logging.getLogger(__name__)
 
@@ -146,6 +146,7 @@ class ImuSensor(LeafSystem):
         x0 = np.zeros(n)
         x0[0::7] = 1.0
         self._delay_line = self.DeclareDiscreteState(x0[:-7])
+        self._no_delay_line = np.zeros(0)  # the delay line's value without latency
         self._orientation_state = self.DeclareDiscreteState(x0[-7:-3])
         self._rate_state = self.DeclareDiscreteState(x0[-3:])
         self.DeclarePeriodicDiscreteUpdateEvent(self._period_s, 0.0, self._UpdateSample)
@@ -183,9 +184,11 @@ class ImuSensor(LeafSystem):
     @timed("imu")
     def _UpdateSample(self, context, discrete_state):
         if not self._has_noise and self._plant_context is None:  # the common case, compiled
+            delay_line = (context.get_discrete_state(self._delay_line).get_value()
+                          if self._delay_samples else self._no_delay_line)
             self._set(discrete_state, _imu_floating_base_sample(
                 self._state_port.Eval(context), self._q_start, self._w_start, self._R_BI,
-                context.get_discrete_state(self._delay_line).get_value()))
+                delay_line))
             return
         R_WI, w_I = self._true_sample(context)
         if self._has_noise:
@@ -293,12 +296,11 @@ class FootForceSensors(LeafSystem):
             foot, toe = self._body_plant_index[k]
             A[k, 0] = accelerations[foot].get_coeffs()
             A[k, 1] = accelerations[toe].get_coeffs()
-        x = self._state_port.Eval(context)
         poses = self._poses
-        poses.update(x[:self._nq])
         t = poses.tree
-        return _foot_contact_wrenches(
-            F, A, x[self._nq:], poses.R_WB, poses.p_WB, poses.a_W, t.parent,
+        return _foot_contact_wrenches_at(
+            self._state_port.Eval(context), self._nq, F, A, t.parent, t.q_index, t.R_PF,
+            t.p_PF, t.R_MC, t.p_MC, t.axis, poses.R_WB, poses.p_WB, poses.a_W, poses.o_W,
             t.v_index, t.mass, t.com_B, t.I_cm_B, self._bodies, self._joint_body, self._R_BJ,
             self._p_BJ, self._gravity_W, self._sole_body, self._R_BS, self._p_BS)
 
@@ -316,6 +318,20 @@ def connect_foot_sensors(builder, plant: MultibodyPlant, sensors: FootForceSenso
     builder.Connect(plant.get_body_spatial_accelerations_output_port(),
                     sensors.GetInputPort("body_spatial_accelerations"))
     builder.Connect(plant.get_state_output_port(), sensors.GetInputPort("plant_state"))
+
+
+@njit(cache=True, nogil=True)
+def _foot_contact_wrenches_at(x, nq, F_joint, A_bodies, parent, q_index, R_PF, p_PF, R_MC,
+                              p_MC, axis, R_WB, p_WB, a_W, o_W, v_index, mass, com_B, I_cm_B,
+                              bodies, joint_body, R_BJ, p_BJ, g_W, sole_body, R_BS, p_BS):
+    """:func:`_foot_contact_wrenches` at the plant state x = [q (nq), v], with the tree's
+    poses computed into R_WB, p_WB, a_W, o_W first (lola.robot.kinematics.tree_poses_into):
+    one compiled call per sample, as each call costs its arguments' unboxing."""
+    tree_poses_into(x[:nq], parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W,
+                    o_W)
+    return _foot_contact_wrenches(F_joint, A_bodies, x[nq:], R_WB, p_WB, a_W, parent,
+                                  v_index, mass, com_B, I_cm_B, bodies, joint_body, R_BJ,
+                                  p_BJ, g_W, sole_body, R_BS, p_BS)
 
 
 @njit(cache=True, nogil=True)

@@ -23,8 +23,13 @@ class TimingRegistry:
     def record(self, name: str, duration_us: float) -> None:
         self._samples[name].append(duration_us)
 
+    def samples(self, name: str) -> list[float]:
+        """The list ``name``'s durations go to; it stays the same list across ``clear``."""
+        return self._samples[name]
+
     def clear(self) -> None:
-        self._samples.clear()
+        for values in self._samples.values():
+            values.clear()
 
     def start_timeline(self) -> None:
         """Record every timed call's start and end from now on (until ``stop_timeline``)."""
@@ -39,6 +44,8 @@ class TimingRegistry:
         """{name: {"avg", "p99", "max", "count"}} in microseconds."""
         out = {}
         for name, values in sorted(self._samples.items()):
+            if not values:
+                continue
             a = np.asarray(values)
             out[name] = {"avg": float(a.mean()), "p99": float(np.percentile(a, 99)),
                          "max": float(a.max()), "count": int(a.size)}
@@ -53,14 +60,17 @@ def timed(name: str):
     """Decorator: record each call's duration under ``name``."""
 
     def wrap(fn):
+        append = TIMING.samples(name).append  # the callbacks run every tick: no lookups
+        clock = time.perf_counter
+
         @functools.wraps(fn)
         def inner(*args, **kwargs):
-            t0 = time.perf_counter()
+            t0 = clock()
             try:
                 return fn(*args, **kwargs)
             finally:
-                t1 = time.perf_counter()
-                TIMING.record(name, (t1 - t0) * 1e6)
+                t1 = clock()
+                append((t1 - t0) * 1e6)
                 if TIMING.timeline is not None:
                     TIMING.timeline.append((name, threading.get_ident(), t0, t1))
 
