@@ -172,3 +172,33 @@ def test_foot_sensors_equal_the_summed_contact_forces_while_walking():
     assert loaded > 100 and swinging > 50  # both phases were sampled
     # measured: 0.086 N, 0.016 N m (horizontal, under 600 N loads)
     assert worst_f < 0.25 and worst_t < 0.05
+
+
+def test_encoders_sample_the_joints_and_quantize_the_positions():
+    """The encoders' sample is the plant's joint positions and rates in JOINT_NAMES order
+    (the state after the step the sample follows); a resolution rounds the positions only."""
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=0.001), builder)
+    add_lola(plant)
+    plant.Finalize()
+    exact = builder.AddSystem(JointEncoders(plant))
+    coarse = builder.AddSystem(JointEncoders(plant, resolution_rad=0.01))
+    for enc in (exact, coarse):
+        builder.Connect(plant.get_state_output_port(), enc.get_input_port(0))
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    pc = plant.GetMyMutableContextFromRoot(context)
+    rng = np.random.default_rng(3)
+    joints = [plant.GetJointByName(n) for n in JOINT_NAMES]
+    for k, j in enumerate(joints):
+        j.set_angle(pc, 0.1 * rng.standard_normal())
+        j.set_angular_rate(pc, 0.5 * rng.standard_normal() + k)
+    q = np.array([j.get_angle(pc) for j in joints])
+    v = np.array([j.get_angular_rate(pc) for j in joints])
+    sampled = diagram.AllocateDiscreteVariables()
+    diagram.CalcForcedDiscreteVariableUpdate(context, sampled)
+    context.SetDiscreteState(sampled)
+    for enc, q_expected in ((exact, q), (coarse, np.round(q / 0.01) * 0.01)):
+        ec = enc.GetMyContextFromRoot(context)
+        np.testing.assert_array_equal(enc.GetOutputPort("position_rad").Eval(ec), q_expected)
+        np.testing.assert_array_equal(enc.GetOutputPort("velocity_rad_per_s").Eval(ec), v)

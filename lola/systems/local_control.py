@@ -180,8 +180,8 @@ class LocalControl(LeafSystem):
                 self._discard(job)
                 self.speculation_misses += 1
             x_new, desired = self._cycle(inputs)
-        discrete_state.get_mutable_vector(self._state).set_value(x_new)
-        discrete_state.get_mutable_vector(self._desired).set_value(desired)
+        discrete_state.set_value(self._state, x_new)
+        discrete_state.set_value(self._desired, desired)
 
     @timed("local_control")
     def _cycle(self, inputs: "_CycleInputs") -> tuple[np.ndarray, np.ndarray]:

@@ -138,13 +138,6 @@ class Monitor(LeafSystem):
         self.fall_time_s: float | None = None
         self.modifications = {}
 
-    def __getattr__(self, name: str):
-        # Only reached for names that are not attributes: the derived series.
-        if name in Monitor.SERIES and "_series" in self.__dict__:
-            self._derive_pending()
-            return self._series[name]
-        raise AttributeError(name)
-
     @timed("monitor")
     def _Record(self, context):
         """Store the raw sample (time, plant state, sensor wrenches, command, plan and
@@ -251,3 +244,18 @@ class Monitor(LeafSystem):
             return 0.0
         rpy = np.asarray(self.rpy_WB)
         return float(np.max(np.hypot(rpy[:, 0], rpy[:, 1])))
+
+
+def _series_property(name: str) -> property:
+    def get(self):
+        self._derive_pending()
+        return self._series[name]
+
+    return property(get, doc=f"The recorded series {name!r}, derived on first read.")
+
+
+# Properties, not __getattr__: Drake asks each Python system every tick for overrides it
+# does not define (DoGetWitnessFunctions), and a Python __getattr__ would run each time.
+for _name in Monitor.SERIES:
+    setattr(Monitor, _name, _series_property(_name))
+del _name

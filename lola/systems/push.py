@@ -93,7 +93,7 @@ class Push(LeafSystem):
         """The force of the plant's next step (index ceil(t / dt))."""
         k = math.ceil(context.get_time() / self._dt_s - 1e-9)
         on = self._first <= k < self._end
-        discrete_state.get_mutable_vector(self._force).set_value(
+        discrete_state.set_value(self._force,
             self._force_on if on else np.zeros(3))
 
     def _CalcForce(self, context, output):

@@ -205,9 +205,9 @@ class ImuSensor(LeafSystem):
 
     def _set(self, discrete_state, buffer: np.ndarray) -> None:
         if self._delay_samples:
-            discrete_state.get_mutable_vector(self._delay_line).set_value(buffer[:-7])
-        discrete_state.get_mutable_vector(self._orientation_state).set_value(buffer[-7:-3])
-        discrete_state.get_mutable_vector(self._rate_state).set_value(buffer[-3:])
+            discrete_state.set_value(self._delay_line, buffer[:-7])
+        discrete_state.set_value(self._orientation_state, buffer[-7:-3])
+        discrete_state.set_value(self._rate_state, buffer[-3:])
 
     def _CalcRpy(self, context, output: BasicVector):
         q = context.get_discrete_state(self._orientation_state).get_value()
@@ -307,8 +307,8 @@ class FootForceSensors(LeafSystem):
     @timed("foot_force_sensors")
     def _UpdateSample(self, context, discrete_state):
         w = self._measure_vector(context)
-        discrete_state.get_mutable_vector(self._states[0]).set_value(w[:6])
-        discrete_state.get_mutable_vector(self._states[1]).set_value(w[6:])
+        discrete_state.set_value(self._states[0], w[:6])
+        discrete_state.set_value(self._states[1], w[6:])
 
 
 def connect_foot_sensors(builder, plant: MultibodyPlant, sensors: FootForceSensors) -> None:
@@ -407,6 +407,7 @@ class JointEncoders(LeafSystem):
             [plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
         self._v_index = nq + np.array(
             [plant.GetJointByName(n).velocity_start() for n in JOINT_NAMES])
+        self._qv_index = np.concatenate([self._q_index, self._v_index])
         self._resolution = resolution_rad
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())
@@ -425,12 +426,11 @@ class JointEncoders(LeafSystem):
 
     @timed("joint_encoders")
     def _UpdateSample(self, context, discrete_state):
-        x = self._state_port.Eval(context)
-        q = x[self._q_index]
+        sample = self._state_port.Eval(context)[self._qv_index]  # [q (24), v (24)]
         if self._resolution > 0:
-            q = np.round(q / self._resolution) * self._resolution
-        discrete_state.get_mutable_vector(self._state).set_value(
-            np.concatenate([q, x[self._v_index]]))
+            n = len(JOINT_NAMES)
+            sample[:n] = np.round(sample[:n] / self._resolution) * self._resolution
+        discrete_state.set_value(self._state, sample)
 
 
 __all__ = ["ImuConfig", "ImuSensor", "FootForceSensors", "JointEncoders", "BASE_BODY"]

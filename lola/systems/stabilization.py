@@ -87,7 +87,7 @@ class StateObserverSystem(LeafSystem):
 
     def _Initialize(self, context, discrete_state):
         self._observer.reset()
-        discrete_state.get_mutable_vector(self._state).set_value(np.zeros(10))
+        discrete_state.set_value(self._state, np.zeros(10))
 
     @timed("state_observer")
     def _Update(self, context, discrete_state):
@@ -106,7 +106,7 @@ class StateObserverSystem(LeafSystem):
         if not (tr.t_s[0] <= t <= tr.t_s[-1]):
             return  # outside the plan's span (before the first sample)
         self._observer.step(t, phi, phidot, tr, foot_offsets_T(mod, tr, t, plan))
-        discrete_state.get_mutable_vector(self._state).set_value(self._observer.state_vector())
+        discrete_state.set_value(self._state, self._observer.state_vector())
 
 
 @dataclass
