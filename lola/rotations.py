@@ -14,10 +14,10 @@ import numpy as np
 def quaternion_to_matrix(q) -> np.ndarray | None:
     """R of a quaternion [w, x, y, z] (normalised here); None if it is not finite or zero."""
     q = np.asarray(q, dtype=float)
-    n = float(np.linalg.norm(q))
+    n = math.sqrt(q.dot(q))  # np.linalg.norm's own formula, without its overhead
     if not (math.isfinite(n) and n > 1e-9):
         return None
-    w, x, y, z = q / n
+    w, x, y, z = (q / n).tolist()  # Python floats: the same arithmetic, faster than numpy's
     return np.array([
         [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
         [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
