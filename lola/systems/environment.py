@@ -7,10 +7,10 @@ import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from lola.geometry.next_foothold import SafeRegions, compute_safe_regions
 from lola.planning.motion import PlannedMotion
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import TIMING
 from lola.world.environment import EnvironmentModel, box_obstacle
 
@@ -52,7 +52,7 @@ def environment_from_boxes(boxes) -> EnvironmentModel:
     return env
 
 
-class KnownEnvironment(LeafSystem):
+class KnownEnvironment(LolaLeafSystem):
     """The scenario's environment model E (paper 7.3, experiment 1: the obstacle is given,
     not seen). Output ``environment``: an EnvironmentModel snapshot (constant)."""
 
@@ -68,7 +68,7 @@ class KnownEnvironment(LeafSystem):
         return self._env
 
 
-class SafeRegionsSystem(LeafSystem):
+class SafeRegionsSystem(LolaLeafSystem):
     """Computes the safe regions of the next foothold once per physical step.
 
     Inputs: ``ideal_motion`` (PlannedMotion), ``environment`` (EnvironmentModel).

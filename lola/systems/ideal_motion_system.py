@@ -10,17 +10,17 @@ import logging
 import time
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from lola.planning.ideal_motion import plan_ideal_motion
 from lola.planning.motion import PlannedMotion, modification_from_port, replan_at_step
 from lola.planning.types import WalkingParameters
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import TIMING
 
 _log = logging.getLogger(__name__)
 
 
-class IdealMotionPlanner(LeafSystem):
+class IdealMotionPlanner(LolaLeafSystem):
     """Input ``footstep_modification`` (abstract FootstepModification or None; optional).
     Output ``ideal_motion``: the current PlannedMotion.
 

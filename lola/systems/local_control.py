@@ -15,7 +15,6 @@ import threading
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from lola.control.collision_avoidance import (
     STATE_SIZE as RCA_STATE_SIZE,
@@ -33,6 +32,7 @@ from lola.control.inverse_kinematics import IkConfig, VelocityIK
 from lola.planning.motion import adapted_sample, modification_from_port
 from lola.robot.parameters import NUM_JOINTS
 from lola.rotations import quaternion_to_matrix, skew_to_vector
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import timed
 
 _log = logging.getLogger(__name__)
@@ -66,7 +66,7 @@ def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np
     return angle_axis
 
 
-class LocalControl(LeafSystem):
+class LocalControl(LolaLeafSystem):
     """Inputs: ``motion`` (abstract PlannedMotion), ``footstep_modification`` (abstract
     FootstepModification; optional: unconnected means none),
     ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, in the IMU frame),

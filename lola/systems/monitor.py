@@ -13,11 +13,12 @@ from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus
 
 from lola.control.nullspace import joint_limit_margins_rad
 from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
 from lola.rotations import matrix_to_rpy
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
 from lola.robot.parameters import (BASE_BODY, FOOT_OUTLINE_M, JOINT_NAMES,
@@ -70,7 +71,7 @@ class FallCriteria:
     min_height_m: float = 0.8
 
 
-class Monitor(LeafSystem):
+class Monitor(LolaLeafSystem):
     """Periodically records the true base pose, CoM, sole poses, sensor wrenches, the
     measured CoP and the joints' tracking errors; detects falls.
 

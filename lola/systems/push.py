@@ -8,7 +8,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.math import SpatialForce
 from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
-from pydrake.systems.framework import LeafSystem
+
+from lola.systems.leaf_system import LolaLeafSystem
 
 
 @dataclass
@@ -40,7 +41,7 @@ class PushConfig:
         return magnitude * np.array([math.cos(a), math.sin(a), 0.0])
 
 
-class Push(LeafSystem):
+class Push(LolaLeafSystem):
     """Outputs ``applied_spatial_force``: the push on the upper body as a list with one
     ExternallyAppliedSpatialForce (zero force outside the pulse).
 

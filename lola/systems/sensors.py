@@ -15,10 +15,11 @@ from numba import njit
 from pydrake.math import RollPitchYaw
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector
 
 from lola.rotations import (
     matrix_to_quaternion, quaternion_to_matrix, rotation_vector_to_matrix)
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import timed
 from lola.robot.parameters import BASE_BODY, FOOT_BODIES, JOINT_NAMES, TOE_BODIES
 from lola.robot.kinematics import (
@@ -103,7 +104,7 @@ def _imu_floating_base_sample(x, q_start, w_start, R_BI, delay_line):
     return new
 
 
-class ImuSensor(LeafSystem):
+class ImuSensor(LolaLeafSystem):
     """Samples the upper body's ``imu`` frame: orientation in W and angular rate in the frame.
 
     Input: ``plant_state`` (the plant's state output). Outputs: ``orientation_wxyz`` (4,
@@ -214,7 +215,7 @@ class ImuSensor(LeafSystem):
         output.SetFromVector(RollPitchYaw(Quaternion(q / np.linalg.norm(q))).vector())
 
 
-class FootForceSensors(LeafSystem):
+class FootForceSensors(LolaLeafSystem):
     """A 6-axis force/torque sensor per foot: the contact wrench on the foot (heel part and
     toe), about the sole frame origin, expressed in the sole frame.
 
@@ -392,7 +393,7 @@ def measured_cop_W(X_WS: dict, wrench_S: dict, min_force_N: float = 20.0):
     return num / fz_total, loaded
 
 
-class JointEncoders(LeafSystem):
+class JointEncoders(LolaLeafSystem):
     """Joint encoders: sampled positions and velocities of LOLA's 24 joints in JOINT_NAMES order.
 
     Input: ``plant_state`` (the plant's state output). Outputs: ``position_rad`` (24),

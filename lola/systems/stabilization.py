@@ -14,7 +14,6 @@ import time
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
 
 from lola.planning.motion import FootstepModification, PlannedMotion, modification_from_port
 from lola.stabilization.adaptation import AdaptationConfig
@@ -26,6 +25,7 @@ from lola.stabilization.observer import (
 )
 from lola.stabilization.prediction_model import FootOffsets
 from lola.rotations import quaternion_to_matrix
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import timed
 
 _log = logging.getLogger(__name__)
@@ -59,7 +59,7 @@ def foot_offsets_T(modification: FootstepModification | None, trajectories, t_s:
     return FootOffsets(pos, vel, acc, target, t_end)
 
 
-class StateObserverSystem(LeafSystem):
+class StateObserverSystem(LolaLeafSystem):
     """The EKF state observer (paper 5.2) at the IMU rate.
 
     Inputs: ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, IMU frame),
@@ -138,7 +138,7 @@ class TrajectoryAdaptationConfig:
                              f"be in [0, 1], got {self.touchdown_detect_after_share}")
 
 
-class TrajectoryAdaptationSystem(LeafSystem):
+class TrajectoryAdaptationSystem(LolaLeafSystem):
     """Model-predictive footstep adaptation within safe regions (paper 5.3, 6.3).
 
     Inputs: ``ideal_motion`` (PlannedMotion), ``estimate`` (10, from the observer),

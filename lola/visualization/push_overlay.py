@@ -9,9 +9,10 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Cylinder, Meshcat, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus
 
 from lola.planning.motion import FootstepModification
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.visualization.meshcat_geometry import draw_foothold, draw_ground_polygons, draw_ssvs
 
 PREFIX = "/push_recovery"
@@ -50,7 +51,7 @@ def draw_step_polygons(meshcat: Meshcat, path: str, sr) -> None:
                   z=z + 0.004)
 
 
-class PushRecoveryOverlay(LeafSystem):
+class PushRecoveryOverlay(LolaLeafSystem):
     """Inputs: ``safe_regions`` (SafeRegions), ``footstep_modification``. Draws the current
     step's polygons, the modified foothold, and the push arrow."""
 

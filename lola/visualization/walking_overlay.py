@@ -9,9 +9,10 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Cylinder, Meshcat, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import EventStatus
 
 from lola.planning.types import WalkingParameters
+from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.sensors import measured_cop_W
 from lola.robot.parameters import ANKLE_FROM_HEEL_M, FOOT_LENGTH_M, FOOT_WIDTH_M
 
@@ -32,7 +33,7 @@ def draw_footholds(meshcat: Meshcat, path: str, footsteps, colors=FOOT_COLORS,
         meshcat.SetTransform(p, RigidTransform(R, centre))
 
 
-class WalkingOverlay(LeafSystem):
+class WalkingOverlay(LolaLeafSystem):
     """Inputs: ``plant_state``, ``body_poses``, ``right_wrench``, ``left_wrench``,
     ``ideal_motion`` (PlannedMotion)."""
 
