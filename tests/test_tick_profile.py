@@ -47,6 +47,14 @@ def test_tick_anatomy_splits_the_tick():
     assert a["cycles_recomputed_on_main_thread"] == 1
 
 
+def test_tick_anatomy_leaves_out_ticks_that_overlap_an_excluded_interval():
+    calls = _timeline()
+    a = tick_anatomy(calls, MAIN, exclude=[(1.5e-3, 1.6e-3)])  # inside the second tick
+    assert a["ticks"] == 2
+    assert a["main_thread_us_per_tick"]["local_control_update"]["mean"] == pytest.approx(100.0)
+    assert tick_anatomy(calls, MAIN, exclude=[(5e-3, 6e-3)])["ticks"] == 3  # after the run
+
+
 def test_tick_anatomy_needs_two_ticks():
     with pytest.raises(ValueError):
         tick_anatomy([("imu", MAIN, 0.0, 1e-5)], MAIN)
@@ -63,3 +71,6 @@ def test_tick_profile_writes_its_report(tmp_path):
                  "local_control_prepare"):
         assert main[name]["median"] > 0.0
     assert r["between_callbacks_us"]["median"] > 0.0 and r["worker_cycle_us"]["median"] > 0.0
+    # 50 plant steps alone after each 0.1 s of the 0.2 s recorded
+    assert r["plant_step_alone_us"]["steps"] == 100
+    assert 0.0 < r["plant_step_alone_us"]["median"] < r["tick_us"]["mean"] * 10

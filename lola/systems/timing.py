@@ -84,12 +84,15 @@ def _stats(values_us) -> dict:
     return {"median": float(np.median(a)), "mean": float(a.mean())} if a.size else {}
 
 
-def tick_anatomy(calls: list, main_thread: int) -> dict:
+def tick_anatomy(calls: list, main_thread: int, exclude: list | None = None) -> dict:
     """Per-tick statistics of a timeline ``calls`` [(name, thread, start_s, end_s)] (as
     :meth:`TimingRegistry.stop_timeline` returns it): a tick runs from one ``imu`` call on
     ``main_thread`` to the next; a main-thread call inside another (a local-control cycle
     computed in the update) is counted once, in the outer one. The worker's cycles are the
-    ``local_control`` calls on other threads. Statistics in us (median, mean)."""
+    ``local_control`` calls on other threads. Ticks that overlap an interval of
+    ``exclude`` [(start_s, end_s)] (time spent outside the simulation) are left out.
+    Statistics in us (median, mean)."""
+    exclude = exclude or []
     main = sorted((c for c in calls if c[1] == main_thread), key=lambda c: c[2])
     top = []  # main-thread calls not nested in another (a cycle computed in the update)
     for c in main:
@@ -106,6 +109,8 @@ def tick_anatomy(calls: list, main_thread: int) -> dict:
     j = 0
     for k in range(len(imu) - 1):
         t0, t1 = imu[k], imu[k + 1]
+        if any(a < t1 and b > t0 for a, b in exclude):
+            continue
         sums = defaultdict(float)
         while j < len(top) and top[j][2] < t0:
             j += 1
