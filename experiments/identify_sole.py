@@ -13,9 +13,13 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
+import sys
 from pathlib import Path
 
-from lola.robot.sole_identification import identify_sole_contact, standing_real_time_factor
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from lola.robot.sole_identification import (  # noqa: E402
+    identify_sole_contact, standing_real_time_factor)
 
 SOLE_JSON = Path(__file__).resolve().parents[1] / "lola" / "robot" / "sole_contact.json"
 
