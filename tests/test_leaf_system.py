@@ -38,3 +38,22 @@ def test_the_witness_hook_is_drakes_own_and_finds_none():
     context = probe.CreateDefaultContext()
     assert probe.GetWitnessFunctions(context) == []
     assert probe.DoGetWitnessFunctions(context) == []
+
+
+def test_a_subclass_can_still_define_witness_functions():
+    from pydrake.systems.framework import WitnessFunctionDirection
+
+    class Falling(LolaLeafSystem):
+        def __init__(self):
+            super().__init__()
+            self.DeclareContinuousState(1)
+            self.witness = self.MakeWitnessFunction(
+                "below half", WitnessFunctionDirection.kPositiveThenNonPositive,
+                lambda context: context.get_continuous_state_vector().GetAtIndex(0) - 0.5)
+
+        def DoGetWitnessFunctions(self, context):
+            return [self.witness]
+
+    system = Falling()
+    witnesses = system.GetWitnessFunctions(system.CreateDefaultContext())
+    assert len(witnesses) == 1 and witnesses[0] is system.witness

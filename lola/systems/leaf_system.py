@@ -14,7 +14,8 @@ class LolaLeafSystem(LeafSystem):
     walk's time). When the name holds a C++ function instead, pybind11 records that the
     method is not overridden and never looks again; Drake's own implementation (no
     witness functions) runs. ``GetWitnessFunctions`` is that function's public binding,
-    so the attribute also means what its name says when called from Python.
+    so the attribute also means what its name says when called from Python. A subclass
+    that defines ``DoGetWitnessFunctions`` in Python overrides it as usual.
     """
 
     DoGetWitnessFunctions = LeafSystem.GetWitnessFunctions
