@@ -254,6 +254,16 @@ def python_speed_index_s(n: int = 3_000_000, repeats: int = 3) -> float:
     return best
 
 
+def _distribution_version(name: str) -> str:
+    """The installed version of the distribution ``name`` (pydrake has no __version__)."""
+    from importlib import metadata
+
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
 def machine_info(speed_index: bool = True) -> dict:
     """What the timings were measured on: CPU model, CPUs available, load average, versions
     and (``speed_index``) :func:`python_speed_index_s`."""
@@ -261,7 +271,6 @@ def machine_info(speed_index: bool = True) -> dict:
     import platform
 
     import numba
-    import pydrake
 
     cpu = platform.processor()
     try:
@@ -281,7 +290,7 @@ def machine_info(speed_index: bool = True) -> dict:
         load = None
     info = {"cpu": cpu, "cpus_available": n_cpu, "load_average": load,
             "python": platform.python_version(), "numpy": np.__version__,
-            "numba": numba.__version__, "drake": getattr(pydrake, "__version__", "unknown"),
+            "numba": numba.__version__, "drake": _distribution_version("drake"),
             "platform": platform.platform()}
     if speed_index:
         info["python_loop_3M_additions_s"] = python_speed_index_s()
