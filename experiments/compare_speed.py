@@ -21,9 +21,11 @@ from __future__ import annotations
 import argparse
 import importlib
 import re
+import shutil
 import subprocess
 import sys
 import tarfile
+import tempfile
 import time
 from io import BytesIO
 from pathlib import Path
@@ -52,19 +54,35 @@ def resolve(rev: str) -> str:
     return out.stdout.strip()
 
 
+def _cache_root() -> Path:
+    """``CACHE``, or a folder in the system's temporary directory where the home directory
+    cannot be written."""
+    try:
+        CACHE.mkdir(parents=True, exist_ok=True)
+        return CACHE
+    except OSError:
+        return Path(tempfile.gettempdir()) / "lola_compare_speed"
+
+
 def extract(commit: str) -> Path:
     """A directory holding ``commit``'s package as ``lola_rev`` and its ``models/``."""
-    root = CACHE / commit
+    cache = _cache_root()
+    root = cache / commit
     if (root / PACKAGE / "__init__.py").exists():
         return root
     data = subprocess.run(["git", "-C", str(REPO), "archive", "--format=tar", commit, "lola",
                            "models"], capture_output=True, check=True).stdout
-    root.mkdir(parents=True, exist_ok=True)
+    cache.mkdir(parents=True, exist_ok=True)
+    work = Path(tempfile.mkdtemp(dir=cache))  # renamed into place only when complete
     with tarfile.open(fileobj=BytesIO(data)) as tar:
-        tar.extractall(root, filter="data")
-    (root / "lola").rename(root / PACKAGE)
-    for path in (root / PACKAGE).rglob("*.py"):
+        tar.extractall(work, filter="data")
+    (work / "lola").rename(work / PACKAGE)
+    for path in (work / PACKAGE).rglob("*.py"):
         path.write_text(_IMPORT.sub(rf"\1\2 {PACKAGE}", path.read_text()))
+    try:
+        work.rename(root)
+    except OSError:  # another run put it there first
+        shutil.rmtree(work, ignore_errors=True)
     return root
 
 
