@@ -24,15 +24,13 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
-
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
     collector_paused, machine_info, start_simulator, write_json)
-from lola.systems.timing import TIMING, tick_anatomy  # noqa: E402
+from lola.systems.timing import TIMING, median_mean, tick_anatomy  # noqa: E402
 CHUNK_S = 0.1
 
 
@@ -93,9 +91,7 @@ def main() -> None:
     out = {"machine": machine_info(), "scenario": str(args.scenario),
            "scenario_text": args.scenario_text, "start_s": start, "seconds": seconds,
            "real_time_factor": seconds / wall,
-           "plant_step_alone_us": ({"median": float(np.median(alone)),
-                                    "mean": float(np.mean(alone)), "steps": len(alone)}
-                                   if alone else {}),
+           "plant_step_alone_us": {**median_mean(alone), "steps": len(alone)} if alone else {},
            **tick_anatomy(calls, threading.main_thread().ident, exclude=paused)}
     t = out["tick_us"]
     print(f"{out['ticks']} ticks: median {t['median']:.0f} us, mean {t['mean']:.0f} us "
@@ -104,8 +100,9 @@ def main() -> None:
         a = out["plant_step_alone_us"]
         print(f"  the plant's step alone, {a['steps']} steps from copies of the context: "
               f"median {a['median']:.0f} us, mean {a['mean']:.0f} us")
-    print(f"  {'between callbacks (plant step, framework)':45s} "
-          f"{out['between_callbacks_us']['median']:7.0f} {out['between_callbacks_us']['mean']:7.0f}")
+    b = out["between_callbacks_us"]
+    print(f"  {'between callbacks (plant step, framework)':45s} {b['median']:7.0f} "
+          f"{b['mean']:7.0f}")
     for name, s in out["main_thread_us_per_tick"].items():
         print(f"  {name:45s} {s['median']:7.0f} {s['mean']:7.0f}")
     w = out["worker_cycle_us"]

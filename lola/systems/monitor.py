@@ -255,8 +255,8 @@ def _series_property(name: str) -> property:
     return property(get, doc=f"The recorded series {name!r}, derived on first read.")
 
 
-# Properties, not __getattr__: Drake asks each Python system every tick for overrides it
-# does not define (DoGetWitnessFunctions), and a Python __getattr__ would run each time.
+# Properties, not __getattr__: a Python __getattr__ runs at every failed attribute lookup,
+# the bindings' lookups of overrides included.
 for _name in Monitor.SERIES:
     setattr(Monitor, _name, _series_property(_name))
 del _name

@@ -94,8 +94,7 @@ class Push(LolaLeafSystem):
         """The force of the plant's next step (index ceil(t / dt))."""
         k = math.ceil(context.get_time() / self._dt_s - 1e-9)
         on = self._first <= k < self._end
-        discrete_state.set_value(self._force,
-            self._force_on if on else np.zeros(3))
+        discrete_state.set_value(self._force, self._force_on if on else np.zeros(3))
 
     def _CalcForce(self, context, output):
         f = context.get_discrete_state(self._force).get_value()

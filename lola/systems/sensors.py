@@ -404,11 +404,11 @@ class JointEncoders(LolaLeafSystem):
                  resolution_rad: float = 0.0):
         super().__init__()
         nq = plant.num_positions()
-        self._q_index = np.array(
+        q_index = np.array(
             [plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
-        self._v_index = nq + np.array(
+        v_index = nq + np.array(
             [plant.GetJointByName(n).velocity_start() for n in JOINT_NAMES])
-        self._qv_index = np.concatenate([self._q_index, self._v_index])
+        self._qv_index = np.concatenate([q_index, v_index])  # [q, v] in the state
         self._resolution = resolution_rad
         self._state_port = self.DeclareVectorInputPort(
             "plant_state", plant.num_positions() + plant.num_velocities())

@@ -79,7 +79,8 @@ def timed(name: str):
     return wrap
 
 
-def _stats(values_us) -> dict:
+def median_mean(values_us) -> dict:
+    """{"median", "mean"} of ``values_us`` (empty: {})."""
     a = np.asarray(values_us, dtype=float)
     return {"median": float(np.median(a)), "mean": float(a.mean())} if a.size else {}
 
@@ -127,10 +128,10 @@ def tick_anatomy(calls: list, main_thread: int, exclude: list | None = None) -> 
               if c[1] != main_thread and c[0] == "local_control"]
     return {
         "ticks": len(ticks),
-        "tick_us": _stats(ticks),
-        "main_thread_us_per_tick": {n: _stats(v) for n, v in per_name.items()},
-        "between_callbacks_us": _stats(between),
-        "worker_cycle_us": _stats(worker),
+        "tick_us": median_mean(ticks),
+        "main_thread_us_per_tick": {n: median_mean(v) for n, v in per_name.items()},
+        "between_callbacks_us": median_mean(between),
+        "worker_cycle_us": median_mean(worker),
         "cycles_recomputed_on_main_thread": sum(
             1 for c in main if c[0] == "local_control"),
     }
