@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, linger, simulate, start_meshcat, write_outputs)
+    add_common_arguments, linger, meshcat_for, simulate, write_outputs)
 from lola.push_recovery import push_recovery_report  # noqa: E402
 
 MODES = ("off", "unconstrained", "projected", "penalty", "exact")
@@ -73,7 +73,7 @@ def scenario_from_args(args):
 
 def run(args) -> dict:
     scenario = scenario_from_args(args)
-    meshcat = None if args.no_meshcat else start_meshcat()
+    meshcat = meshcat_for(args)
     walk = build_walk_diagram(scenario, meshcat=meshcat)
     if meshcat is not None:
         from lola.visualization.push_overlay import add_static_scene

@@ -19,7 +19,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, linger, simulate, start_meshcat, walk_report, write_outputs)
+    add_common_arguments, linger, meshcat_for, simulate, walk_report, write_outputs)
 
 
 def main(argv=None) -> int:
@@ -69,7 +69,7 @@ def main(argv=None) -> int:
         scenario.push.direction_deg = args.push_direction
     if args.test:
         w.steps = min(w.steps, 4)
-    meshcat = None if args.no_meshcat else start_meshcat()
+    meshcat = meshcat_for(args)
     walk = build_walk_diagram(scenario, meshcat=meshcat)
     duration = args.duration or scenario.simulation_time_s or (
         walk.ideal_motion.motion.t_end_s + 1.0)

@@ -34,7 +34,8 @@ def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path
                         help="YAML applied on top of the scenario, e.g. '{walk: {steps: 4}}'")
     parser.add_argument("--no-meshcat", action="store_true", help="run headless")
     parser.add_argument("--report", type=Path, help="write a JSON report here")
-    parser.add_argument("--html", type=Path, help="save a self-contained Meshcat replay")
+    parser.add_argument("--html", type=Path,
+                        help="save a self-contained Meshcat replay (also with --no-meshcat)")
     parser.add_argument("--plots", type=Path, help="write PNG plots into this folder")
     parser.add_argument("--test", action="store_true", help="a short run for tests")
     parser.add_argument("--duration", type=float, help="simulated time (s)")
@@ -50,6 +51,15 @@ def start_meshcat() -> Meshcat:
     meshcat = Meshcat(params)
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
     return meshcat
+
+
+def meshcat_for(args) -> Meshcat | None:
+    """Meshcat for the live view, or only to record the ``--html`` replay when run with
+    ``--no-meshcat`` (the run is then slower by the visualizer's publishing, and it does
+    not linger afterwards); None when neither is asked for."""
+    if args.no_meshcat and not args.html:
+        return None
+    return start_meshcat()
 
 
 def start_simulator(walk: WalkDiagram) -> Simulator:
@@ -355,7 +365,7 @@ def linger(args, walk: WalkDiagram) -> None:
     """Keep Meshcat alive after the run so the replay can be watched (see --linger)."""
     import sys
 
-    if walk.meshcat is None or args.test:
+    if walk.meshcat is None or args.test or args.no_meshcat:
         return
     if args.linger is not None:
         if args.linger > 0:

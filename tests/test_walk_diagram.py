@@ -57,3 +57,14 @@ def test_short_walk_does_not_fall(tmp_path):
                 "real_time_factor", "timing_us"):
         assert key in r
     assert {"avg", "p99", "max"} <= set(r["timing_us"]["local_control"])
+
+
+def test_html_replay_is_written_without_the_live_view(tmp_path):
+    html = tmp_path / "replay.html"
+    out = subprocess.run([sys.executable, str(REPO / "experiments" / "walk.py"),
+                          "--no-meshcat", "--test", "--duration", "0.5", "--html", str(html)],
+                         check=True, cwd=tmp_path, timeout=900, capture_output=True, text=True)
+    assert "localhost" in out.stdout  # the recording's Meshcat server, local only
+    text = html.read_text()
+    assert "<html" in text.lower() and "meshcat" in text.lower()
+    assert len(text) > 10_000  # the scene and its animation, not an empty page
