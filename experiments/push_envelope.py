@@ -37,7 +37,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from lola.experiment import write_json  # noqa: E402
+from lola.experiment import exits_on_scenario_error, write_json  # noqa: E402
 from lola.planning.three_mass import GRAVITY_M_PER_S2  # noqa: E402
 
 
@@ -154,6 +154,7 @@ def add_ratios(results: list[dict], facts: dict) -> None:
         r["ratio_to_off"], r["lipm_bound_ratio"] = ratio, bound
 
 
+@exits_on_scenario_error
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -24,7 +24,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, linger, meshcat_for, simulate, write_outputs)
+    add_common_arguments, exits_on_scenario_error, linger, meshcat_for, simulate, write_outputs)
 from lola.push_recovery import push_recovery_report  # noqa: E402
 
 MODES = ("off", "unconstrained", "projected", "penalty", "exact")
@@ -95,6 +95,7 @@ def run(args) -> dict:
     return report
 
 
+@exits_on_scenario_error
 def main(argv=None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     run(parse_args(argv))

@@ -19,9 +19,11 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, linger, meshcat_for, simulate, walk_report, write_outputs)
+    add_common_arguments, exits_on_scenario_error, linger, meshcat_for, simulate, walk_report,
+    write_outputs)
 
 
+@exits_on_scenario_error
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

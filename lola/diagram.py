@@ -30,7 +30,8 @@ from lola.systems.push import Push, PushConfig
 from lola.systems.environment import (
     KnownEnvironment, SafeRegionsConfig, SafeRegionsSystem, environment_from_boxes)
 from lola.systems.sensors import (
-    FootForceSensors, ImuConfig, ImuSensor, JointEncoders, connect_foot_sensors)
+    FootForceSensors, ImuConfig, ImuSensor, JointEncoders, check_imu_config,
+    connect_foot_sensors)
 
 _log = logging.getLogger(__name__)
 
@@ -185,59 +186,82 @@ class Scenario:
     monitor_period_s: float = 0.005
 
 
+class ScenarioError(ValueError):
+    """A scenario that cannot be read, or whose values would break a run; the message
+    names the source or the field."""
+
+
 def load_scenario(path: str | Path | None = None, *, text: str | None = None,
                   defaults: Scenario | None = None) -> Scenario:
-    """Load a Scenario from a YAML file, then apply ``text`` (YAML) on top of it."""
+    """Load a Scenario from a YAML file, then apply ``text`` (YAML) on top of it.
+    Raises ScenarioError for a missing file, malformed YAML, an unknown field or a value
+    of the wrong type (:func:`validate_scenario` for the values)."""
     scenario = defaults if defaults is not None else Scenario()
     if path is not None:
         path = Path(path)
         if not path.exists():
-            raise ValueError(f"scenario file not found: {path}")
-        scenario = yaml_load_typed(schema=Scenario, filename=str(path), defaults=scenario)
+            raise ScenarioError(f"scenario file not found: {path}")
+        scenario = _load_typed(scenario, f"scenario file {path}", filename=str(path))
     if text:
-        scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+        scenario = _load_typed(scenario, f"scenario text {text!r}", data=text)
     validate_scenario(scenario)
     return scenario
 
 
+def _load_typed(defaults: Scenario, source: str, **where) -> Scenario:
+    try:
+        return yaml_load_typed(schema=Scenario, defaults=defaults, **where)
+    except Exception as err:  # YAML syntax, unknown fields, wrong types: all the source's
+        raise ScenarioError(f"{source}: {err}") from err
+
+
 def validate_scenario(s: Scenario) -> None:
-    """Raise ValueError for values that would break a run."""
+    """Raise ScenarioError for values that would break a run."""
+    try:
+        check_imu_config(s.imu)
+    except ValueError as err:
+        raise ScenarioError(f"imu: {err}") from None
+    for name in ("foot_sensor_rate_hz", "encoder_rate_hz"):
+        value = getattr(s, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ScenarioError(f"{name} must be positive and finite, got {value}")
     if s.plant.discrete_contact_approximation not in SAP_FAMILY:
-        raise ValueError(
+        raise ScenarioError(
             "plant.discrete_contact_approximation must be one of "
             f"{SAP_FAMILY} (PD-controlled actuators need SAP), got "
             f"{s.plant.discrete_contact_approximation!r}")
     if not s.plant.time_step > 0:
-        raise ValueError("plant.time_step must be > 0 (a discrete plant)")
+        raise ScenarioError("plant.time_step must be > 0 (a discrete plant)")
     if s.plant.contact_model not in ("point", "hydroelastic_with_fallback"):
-        raise ValueError(
+        raise ScenarioError(
             "plant.contact_model must be 'point' (the default) or "
             "'hydroelastic_with_fallback': the model's soles are point contacts, and strict "
             f"'hydroelastic' fails at the first contact; got {s.plant.contact_model!r}")
     w = s.walk
     if w.pattern not in ("in_place", "straight", "turn", "side"):
-        raise ValueError(f"walk.pattern must be in_place, straight, turn or side, got "
+        raise ScenarioError(f"walk.pattern must be in_place, straight, turn or side, got "
                          f"{w.pattern!r}")
     if w.steps < 0:
-        raise ValueError("walk.steps must be >= 0")
+        raise ScenarioError("walk.steps must be >= 0")
     if not (0.0 < w.double_support_ratio < 1.0):
-        raise ValueError("walk.double_support_ratio must be in (0, 1)")
+        raise ScenarioError("walk.double_support_ratio must be in (0, 1)")
     if w.step_time_s <= 0.2:
-        raise ValueError("walk.step_time_s must be > 0.2 s")
+        raise ScenarioError("walk.step_time_s must be > 0.2 s")
     for name, value in (("step_length_m", w.step_length_m), ("turn_deg", w.turn_deg),
                         ("side_step_m", w.side_step_m), ("com_height_m", w.com_height_m),
                         ("swing_pitch_deg", w.swing_pitch_deg)):
         if not math.isfinite(value):
-            raise ValueError(f"walk.{name} must be finite")
+            raise ScenarioError(f"walk.{name} must be finite")
     for o in s.obstacles:
         if len(o.center_m) != 3 or len(o.size_m) != 3 or min(o.size_m) <= 0:
-            raise ValueError(f"obstacle {o.name!r}: center_m and size_m need 3 values, sizes > 0")
+            raise ScenarioError(
+                f"obstacle {o.name!r}: center_m and size_m need 3 values, sizes > 0")
     modes = ("off", "unconstrained", "projected", "penalty", "exact")
     if s.robust.adaptation.mode not in modes:
-        raise ValueError(f"robust.adaptation.mode must be one of {modes}, got "
+        raise ScenarioError(f"robust.adaptation.mode must be one of {modes}, got "
                          f"{s.robust.adaptation.mode!r}")
     if not s.robust.adaptation.rate_hz > 0 or not s.robust.observer.rate_hz > 0:
-        raise ValueError("robust: rates must be > 0")
+        raise ScenarioError("robust: rates must be > 0")
 
 
 def walking_parameters(command: WalkCommand) -> WalkingParameters:

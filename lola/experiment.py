@@ -7,11 +7,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import functools
 import gc
 import json
 import logging
 import math
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -19,7 +21,7 @@ import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
 from pydrake.systems.analysis import Simulator
 
-from lola.diagram import Scenario, WalkDiagram, build_walk_diagram
+from lola.diagram import Scenario, ScenarioError, WalkDiagram, build_walk_diagram
 from lola.robot.parameters import JOINT_NAMES
 from lola.systems.timing import TIMING
 
@@ -42,6 +44,22 @@ def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path
     parser.add_argument("--linger", type=float, default=None, metavar="S",
                         help="keep the Meshcat server (and its replay) up for S seconds after "
                              "the run (default: until Enter in a terminal, else 0)")
+
+
+def exits_on_scenario_error(main):
+    """Decorator for an experiment's ``main``: a :class:`lola.diagram.ScenarioError` (a
+    scenario that cannot be read or would break the run) prints ``error: ...`` without a
+    traceback and exits with status 2, as argparse does for a bad flag."""
+
+    @functools.wraps(main)
+    def wrapper(*args, **kwargs):
+        try:
+            return main(*args, **kwargs)
+        except ScenarioError as err:
+            print(f"error: {err}", file=sys.stderr)
+            raise SystemExit(2) from None
+
+    return wrapper
 
 
 def start_meshcat() -> Meshcat:
@@ -363,8 +381,6 @@ def write_outputs(args, walk: WalkDiagram, report: dict, plot=None) -> None:
 
 def linger(args, walk: WalkDiagram) -> None:
     """Keep Meshcat alive after the run so the replay can be watched (see --linger)."""
-    import sys
-
     if walk.meshcat is None or args.test or args.no_meshcat:
         return
     if args.linger is not None:

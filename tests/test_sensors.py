@@ -202,3 +202,22 @@ def test_encoders_sample_the_joints_and_quantize_the_positions():
         ec = enc.GetMyContextFromRoot(context)
         np.testing.assert_array_equal(enc.GetOutputPort("position_rad").Eval(ec), q_expected)
         np.testing.assert_array_equal(enc.GetOutputPort("velocity_rad_per_s").Eval(ec), v)
+
+
+def test_sensors_reject_configurations_they_cannot_sample():
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=1e-3), DiagramBuilder())
+    add_lola(plant)
+    plant.Finalize()
+    for config, field in ((ImuConfig(latency_s=-0.002), "latency_s"),
+                          (ImuConfig(rate_hz=float("nan")), "rate_hz"),
+                          (ImuConfig(orientation_noise_std_rad=-1e-3), "orientation_noise"),
+                          (ImuConfig(rate_bias_rad_per_s=[0.0, float("inf"), 0.0]), "rate_bias"),
+                          (ImuConfig(seed=-3), "seed")):
+        with pytest.raises(ValueError, match=field):
+            ImuSensor(plant, config)
+    with pytest.raises(ValueError, match="rate_hz"):
+        FootForceSensors(plant, rate_hz=0.0)
+    with pytest.raises(ValueError, match="rate_hz"):
+        JointEncoders(plant, rate_hz=-1.0)
+    with pytest.raises(ValueError, match="resolution_rad"):
+        JointEncoders(plant, resolution_rad=float("nan"))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+from lola.diagram import DIAGRAMS_DIR, ScenarioError, build_walk_diagram, load_scenario
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -16,8 +16,21 @@ def test_scenario_loads_and_rejects_bad_input(tmp_path):
     s = load_scenario(DIAGRAMS_DIR / "walk.yaml")
     assert s.plant.time_step == pytest.approx(0.001)
     assert s.plant.discrete_contact_approximation == "sap"
-    with pytest.raises(Exception, match="unknown"):
+    with pytest.raises(ScenarioError, match="unknown"):
         load_scenario(DIAGRAMS_DIR / "walk.yaml", text="{walk: {stepz: 3}}")
+    with pytest.raises(ScenarioError, match="scenario text"):  # YAML syntax
+        load_scenario(text="{walk: {steps: 4")
+    with pytest.raises(ScenarioError, match="four"):  # a value of the wrong type
+        load_scenario(text="{walk: {steps: four}}")
+    for bad, field in (("{imu: {latency_s: -0.001}}", "latency_s"),
+                       ("{imu: {rate_hz: 0}}", "rate_hz"),
+                       ("{imu: {rate_noise_std_rad_per_s: .nan}}", "rate_noise"),
+                       ("{imu: {orientation_bias_rad: [0, 0]}}", "orientation_bias"),
+                       ("{imu: {seed: -1}}", "seed"),
+                       ("{encoder_rate_hz: -1000}", "encoder_rate_hz"),
+                       ("{foot_sensor_rate_hz: .inf}", "foot_sensor_rate_hz")):
+        with pytest.raises(ScenarioError, match=field):
+            load_scenario(text=bad)
     with pytest.raises(ValueError, match="SAP"):
         load_scenario(text="{plant: {discrete_contact_approximation: tamsi}}")
     with pytest.raises(ValueError, match="pattern"):
@@ -68,3 +81,12 @@ def test_html_replay_is_written_without_the_live_view(tmp_path):
     text = html.read_text()
     assert "<html" in text.lower() and "meshcat" in text.lower()
     assert len(text) > 10_000  # the scene and its animation, not an empty page
+
+
+def test_a_bad_scenario_exits_with_a_message_not_a_traceback(tmp_path):
+    out = subprocess.run([sys.executable, str(REPO / "experiments" / "walk.py"), "--no-meshcat",
+                          "--test", "--scenario-text", "{imu: {latency_s: -1}}"],
+                         cwd=tmp_path, timeout=300, capture_output=True, text=True)
+    assert out.returncode == 2
+    assert "error: imu: latency_s must be >= 0" in out.stderr
+    assert "Traceback" not in out.stderr

@@ -51,6 +51,26 @@ class ImuConfig:
 _NOISE_BLOCK = 1000
 
 
+def check_imu_config(config: ImuConfig) -> None:
+    """Raise ValueError (naming the field) for an IMU model that cannot be sampled."""
+    _check_rate("rate_hz", config.rate_hz)
+    for name in ("orientation_noise_std_rad", "rate_noise_std_rad_per_s", "latency_s"):
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value >= 0.0):
+            raise ValueError(f"{name} must be >= 0 and finite, got {value}")
+    for name in ("orientation_bias_rad", "rate_bias_rad_per_s"):
+        value = np.asarray(getattr(config, name), dtype=float)
+        if value.shape != (3,) or not np.all(np.isfinite(value)):
+            raise ValueError(f"{name} must be 3 finite values, got {getattr(config, name)}")
+    if not (isinstance(config.seed, (int, np.integer)) and config.seed >= 0):
+        raise ValueError(f"seed must be an integer >= 0, got {config.seed!r}")
+
+
+def _check_rate(name: str, rate_hz: float) -> None:
+    if not (math.isfinite(rate_hz) and rate_hz > 0.0):
+        raise ValueError(f"{name} must be positive and finite, got {rate_hz}")
+
+
 def _frame_in_body(plant: MultibodyPlant, frame_name: str):
     frame = plant.GetFrameByName(frame_name)
     return frame.body(), frame.GetFixedPoseInBodyFrame()
@@ -118,6 +138,7 @@ class ImuSensor(LolaLeafSystem):
 
     def __init__(self, plant: MultibodyPlant, config: ImuConfig, frame_name: str = "imu"):
         super().__init__()
+        check_imu_config(config)
         self._config = config
         self._period_s = 1.0 / config.rate_hz
         self._delay_samples = int(round(config.latency_s / self._period_s))
@@ -234,6 +255,7 @@ class FootForceSensors(LolaLeafSystem):
 
     def __init__(self, plant: MultibodyPlant, scene_graph=None, rate_hz: float = 1000.0):
         super().__init__()
+        _check_rate("rate_hz", rate_hz)
         self._period_s = 1.0 / rate_hz
         self._sides = ("right", "left")
         self._nq = plant.num_positions()
@@ -403,6 +425,9 @@ class JointEncoders(LolaLeafSystem):
     def __init__(self, plant: MultibodyPlant, rate_hz: float = 1000.0,
                  resolution_rad: float = 0.0):
         super().__init__()
+        _check_rate("rate_hz", rate_hz)
+        if not (math.isfinite(resolution_rad) and resolution_rad >= 0.0):
+            raise ValueError(f"resolution_rad must be >= 0 and finite, got {resolution_rad}")
         nq = plant.num_positions()
         q_index = np.array(
             [plant.GetJointByName(n).position_start() for n in JOINT_NAMES])
@@ -434,4 +459,5 @@ class JointEncoders(LolaLeafSystem):
         discrete_state.set_value(self._state, sample)
 
 
-__all__ = ["ImuConfig", "ImuSensor", "FootForceSensors", "JointEncoders", "BASE_BODY"]
+__all__ = ["ImuConfig", "ImuSensor", "FootForceSensors", "JointEncoders", "BASE_BODY",
+           "check_imu_config"]
