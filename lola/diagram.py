@@ -221,8 +221,14 @@ def validate_scenario(s: Scenario) -> None:
         check_imu_config(s.imu)
     except ValueError as err:
         raise ScenarioError(f"imu: {err}") from None
-    for name in ("foot_sensor_rate_hz", "encoder_rate_hz"):
-        value = getattr(s, name)
+    for name, value in (("foot_sensor_rate_hz", s.foot_sensor_rate_hz),
+                        ("encoder_rate_hz", s.encoder_rate_hz),
+                        ("local_control.rate_hz", s.local_control.rate_hz),
+                        ("monitor_period_s", s.monitor_period_s),
+                        ("simulation_time_s", s.simulation_time_s),
+                        ("visualization.publish_period_s", s.visualization.publish_period_s)):
+        if value is None and name == "simulation_time_s":  # the walk's end plus 1 s
+            continue
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"{name} must be positive and finite, got {value}")
     if s.plant.discrete_contact_approximation not in SAP_FAMILY:
@@ -307,8 +313,19 @@ class WalkDiagram:
 
 
 def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) -> WalkDiagram:
-    """Assemble LOLA's walking Diagram from a scenario."""
+    """Assemble LOLA's walking Diagram from a scenario. A value the systems reject (their
+    ValueError, e.g. a swing height below zero) is raised as a ScenarioError with the
+    system's message."""
     validate_scenario(scenario)
+    try:
+        return _build_walk_diagram(scenario, meshcat)
+    except ScenarioError:
+        raise
+    except ValueError as err:
+        raise ScenarioError(str(err)) from err
+
+
+def _build_walk_diagram(scenario: Scenario, meshcat: Meshcat | None) -> WalkDiagram:
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
@@ -511,7 +528,9 @@ def initial_configuration(plant, scenario: Scenario, target) -> np.ndarray:
     ik.reset(q_stand)
     error = settle(ik, target, iterations=400, dt_s=0.005)
     if error > 1e-3:
-        raise RuntimeError(f"the initial pose is not reachable (task error {error:.4f})")
+        raise ScenarioError(
+            f"the walk's initial pose (CoM height {scenario.walk.com_height_m} m, knee bend "
+            f"{scenario.initial_knee_bend_rad} rad) is not reachable: task error {error:.4f}")
     return ik.q_d.copy()
 
 

@@ -28,9 +28,17 @@ def test_scenario_loads_and_rejects_bad_input(tmp_path):
                        ("{imu: {orientation_bias_rad: [0, 0]}}", "orientation_bias"),
                        ("{imu: {seed: -1}}", "seed"),
                        ("{encoder_rate_hz: -1000}", "encoder_rate_hz"),
-                       ("{foot_sensor_rate_hz: .inf}", "foot_sensor_rate_hz")):
+                       ("{foot_sensor_rate_hz: .inf}", "foot_sensor_rate_hz"),
+                       ("{local_control: {rate_hz: 0}}", "local_control.rate_hz"),
+                       ("{monitor_period_s: 0}", "monitor_period_s"),
+                       ("{simulation_time_s: -1}", "simulation_time_s")):
         with pytest.raises(ScenarioError, match=field):
             load_scenario(text=bad)
+    # Values only a system checks come out of the build as ScenarioError too.
+    for bad, field in (("{push: {direction_deg: .nan}}", "direction_deg"),
+                       ("{walk: {swing_height_m: -0.1}}", "swing_height_m")):
+        with pytest.raises(ScenarioError, match=field):
+            build_walk_diagram(load_scenario(DIAGRAMS_DIR / "walk.yaml", text=bad))
     with pytest.raises(ValueError, match="SAP"):
         load_scenario(text="{plant: {discrete_contact_approximation: tamsi}}")
     with pytest.raises(ValueError, match="pattern"):

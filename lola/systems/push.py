@@ -54,8 +54,10 @@ class Push(LolaLeafSystem):
 
     def __init__(self, plant: MultibodyPlant, body_name: str, config: PushConfig):
         super().__init__()
-        if config.duration_s <= 0.0:
-            raise ValueError(f"push duration_s must be > 0, got {config.duration_s}")
+        if not (math.isfinite(config.duration_s) and config.duration_s > 0.0):
+            raise ValueError(f"push duration_s must be > 0 and finite, got {config.duration_s}")
+        if not math.isfinite(config.direction_deg):
+            raise ValueError(f"push direction_deg must be finite, got {config.direction_deg}")
         if not math.isfinite(config.impulse_Ns):
             raise ValueError("push impulse_Ns must be finite")
         if not (math.isfinite(config.time_s) and config.time_s >= 0.0):
