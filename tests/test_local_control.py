@@ -46,3 +46,27 @@ def test_parallel_local_control_discards_a_stale_cycle():
     np.testing.assert_array_equal(x_par, x_seq)
     np.testing.assert_array_equal(u_par, u_seq)
     assert local.speculation_misses >= 1
+
+
+def test_a_non_finite_sensor_sample_is_logged_and_never_reaches_the_joints(caplog):
+    s = load_scenario(DIAGRAMS_DIR / "walk.yaml",
+                      text="{walk: {steps: 2, start_delay_s: 0.1, step_time_s: 0.5}}")
+    walk = build_walk_diagram(s)
+    sim = Simulator(walk.diagram)
+    sim.Initialize()
+    sim.AdvanceTo(0.25)
+    ctx = sim.get_mutable_context()
+    for name, group in (("imu", 1), ("foot_force_sensors", 0)):  # IMU quaternion, right wrench
+        state = walk.diagram.GetSubsystemByName(name).GetMyMutableContextFromRoot(ctx) \
+            .get_mutable_discrete_state(group)
+        state.SetFromVector(np.full(state.size(), np.nan))
+    local = walk.local_control
+    with caplog.at_level("WARNING", logger="lola.systems.local_control"):
+        for k in range(1, 51):
+            sim.AdvanceTo(0.25 + 1e-3 * k)
+            u = local.GetOutputPort("desired_state").Eval(local.GetMyContextFromRoot(
+                sim.get_context()))
+            assert np.all(np.isfinite(u))
+    text = caplog.text
+    assert "non-finite sensor sample at t=0.250 s (IMU orientation, right foot wrench)" in text
+    assert "finite again at t=0.251 s after 1 cycles" in text

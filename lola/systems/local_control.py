@@ -9,6 +9,7 @@ planned/adapted motion. Writes the desired joint state for LOLA's joint controll
 
 from dataclasses import dataclass, field
 import logging
+import math
 import queue
 import sys
 import threading
@@ -36,6 +37,10 @@ from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import timed
 
 _log = logging.getLogger(__name__)
+
+#: The cycle's sensor vector: (name, slice) of its parts.
+_SENSOR_PARTS = (("IMU orientation", slice(0, 4)), ("IMU rate", slice(4, 7)),
+                 ("right foot wrench", slice(7, 13)), ("left foot wrench", slice(13, 19)))
 
 
 @dataclass
@@ -119,6 +124,7 @@ class LocalControl(LolaLeafSystem):
             "stabilizer_state", CFC_STATE_SIZE, self._CalcStabilizerState,
             prerequisites_of_calc={self.xd_ticket()})
         self._last_diagnostics: dict = {}
+        self._bad_sensor_cycles = 0  # consecutive cycles with a non-finite sensor sample
         #: Cycles whose worker result was discarded (inputs changed in between).
         self.speculation_misses = 0
         self._pending: _Job | None = None
@@ -196,6 +202,7 @@ class LocalControl(LolaLeafSystem):
         rca, target = self._rca.update(x[self._rca_slice], target,
                                        swing_phase(plan.motion, t), t, dt)
         sensors = inputs.sensors
+        self._check_sensors(sensors, t)
         quat, w_I = sensors[0:4], sensors[4:7]
         R_WI = quaternion_to_matrix(quat)
         if R_WI is None:  # a NaN or zero IMU sample: no inclination feedback this cycle
@@ -228,6 +235,24 @@ class LocalControl(LolaLeafSystem):
             q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
         return (np.concatenate([q_new, v_joints, cfc, rca]),
                 np.concatenate([ik.joint_positions(q_new), v_joints]))
+
+    def _check_sensors(self, sensors: np.ndarray, t_s: float) -> None:
+        """Log where a sensor sample is not finite (once per episode, and when it ends).
+        The cycle's fallbacks: no inclination feedback without a finite IMU sample, and a
+        foot without a finite wrench is treated as not in contact by the stabilizer."""
+        if math.isfinite(float(sensors.sum())):
+            if self._bad_sensor_cycles:
+                _log.warning("local control: sensor samples finite again at t=%.3f s after "
+                             "%d cycles", t_s, self._bad_sensor_cycles)
+                self._bad_sensor_cycles = 0
+            return
+        if self._bad_sensor_cycles == 0:
+            bad = [name for name, part in _SENSOR_PARTS
+                   if not np.all(np.isfinite(sensors[part]))]
+            _log.warning("local control: non-finite sensor sample at t=%.3f s (%s): no "
+                         "inclination feedback without the IMU, a foot without its wrench "
+                         "taken as not in contact, until they are finite", t_s, ", ".join(bad))
+        self._bad_sensor_cycles += 1
 
     def _CalcStabilizerState(self, context, output):
         x = context.get_discrete_state(self._state).get_value()
