@@ -40,10 +40,21 @@ def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path
                         help="save a self-contained Meshcat replay (also with --no-meshcat)")
     parser.add_argument("--plots", type=Path, help="write PNG plots into this folder")
     parser.add_argument("--test", action="store_true", help="a short run for tests")
-    parser.add_argument("--duration", type=float, help="simulated time (s)")
+    parser.add_argument("--duration", type=positive_seconds, help="simulated time (s)")
     parser.add_argument("--linger", type=float, default=None, metavar="S",
                         help="keep the Meshcat server (and its replay) up for S seconds after "
                              "the run (default: until Enter in a terminal, else 0)")
+
+
+def positive_seconds(text: str) -> float:
+    """argparse type: a positive, finite time in seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"must be positive and finite, got {text}")
+    return value
 
 
 def exits_on_scenario_error(main):

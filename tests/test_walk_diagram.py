@@ -98,3 +98,14 @@ def test_a_bad_scenario_exits_with_a_message_not_a_traceback(tmp_path):
     assert out.returncode == 2
     assert "error: imu: latency_s must be >= 0" in out.stderr
     assert "Traceback" not in out.stderr
+
+
+def test_duration_flag_must_be_a_positive_time():
+    import argparse
+
+    from lola.experiment import positive_seconds
+
+    assert positive_seconds("2.5") == 2.5
+    for bad in ("0", "-1", "nan", "inf", "abc"):
+        with pytest.raises(argparse.ArgumentTypeError):
+            positive_seconds(bad)
