@@ -38,6 +38,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lola.experiment import exits_on_scenario_error, write_json  # noqa: E402
+from lola.stabilization.constrained import MODES  # noqa: E402
 from lola.planning.three_mass import GRAVITY_M_PER_S2  # noqa: E402
 
 
@@ -154,11 +155,35 @@ def add_ratios(results: list[dict], facts: dict) -> None:
         r["ratio_to_off"], r["lipm_bound_ratio"] = ratio, bound
 
 
+def check_arguments(parser: argparse.ArgumentParser, args) -> None:
+    """parser.error for values no run could use."""
+    def finite(values):
+        return all(math.isfinite(v) for v in values)
+
+    if not (finite([args.low, args.high]) and 0.0 <= args.low < args.high):
+        parser.error(f"need 0 <= --low < --high, got {args.low} and {args.high}")
+    if args.iterations < 0:
+        parser.error(f"--iterations must be >= 0, got {args.iterations}")
+    if args.jobs < 1:
+        parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    if not finite(args.directions):
+        parser.error(f"--directions must be finite, got {args.directions}")
+    times = args.push_times or [args.push_time]
+    if not (finite(times) and min(times) >= 0.0):
+        parser.error(f"push times must be finite and >= 0, got {times}")
+    if args.impulses and not (finite(args.impulses) and min(args.impulses) >= 0.0):
+        parser.error(f"--impulses must be finite and >= 0 (the direction sets the sign), "
+                     f"got {args.impulses}")
+    if args.after is not None and not (math.isfinite(args.after) and args.after > 0.0):
+        parser.error(f"--after must be positive, got {args.after}")
+
+
 @exits_on_scenario_error
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--modes", nargs="+", default=["off", "projected", "exact"])
+    p.add_argument("--modes", nargs="+", default=["off", "projected", "exact"],
+                   choices=MODES)
     p.add_argument("--directions", nargs="+", type=float, default=[0.0, 180.0, 90.0],
                    help="push directions (deg): forward, backward, sideways")
     p.add_argument("--low", type=float, default=0.0, help="impulse known to be recovered")
@@ -179,6 +204,7 @@ def main(argv=None) -> int:
     p.add_argument("--jobs", type=int, default=2)
     p.add_argument("--report", type=Path)
     args = p.parse_args(argv)
+    check_arguments(p, args)
     facts = plan_facts(args)  # loads the scenario: a bad --scenario-text fails here
     push_times = args.push_times or [args.push_time]
     cases = [(m, d, t) for t in push_times for d in args.directions for m in args.modes]

@@ -26,8 +26,7 @@ from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
     add_common_arguments, exits_on_scenario_error, linger, meshcat_for, simulate, write_outputs)
 from lola.push_recovery import push_recovery_report  # noqa: E402
-
-MODES = ("off", "unconstrained", "projected", "penalty", "exact")
+from lola.stabilization.constrained import MODES  # noqa: E402
 
 
 def parse_args(argv=None) -> argparse.Namespace:

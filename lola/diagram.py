@@ -262,10 +262,11 @@ def validate_scenario(s: Scenario) -> None:
         if len(o.center_m) != 3 or len(o.size_m) != 3 or min(o.size_m) <= 0:
             raise ScenarioError(
                 f"obstacle {o.name!r}: center_m and size_m need 3 values, sizes > 0")
-    modes = ("off", "unconstrained", "projected", "penalty", "exact")
-    if s.robust.adaptation.mode not in modes:
-        raise ScenarioError(f"robust.adaptation.mode must be one of {modes}, got "
-                         f"{s.robust.adaptation.mode!r}")
+    from lola.stabilization.constrained import MODES
+
+    if s.robust.adaptation.mode not in MODES:
+        raise ScenarioError(f"robust.adaptation.mode must be one of {MODES}, got "
+                            f"{s.robust.adaptation.mode!r}")
     if not s.robust.adaptation.rate_hz > 0 or not s.robust.observer.rate_hz > 0:
         raise ScenarioError("robust: rates must be > 0")
 

@@ -62,3 +62,14 @@ def test_the_scan_reports_the_envelope_below_the_first_fall(envelope, monkeypatc
     assert r["recovered_Ns"] == 22.0 and r["failed_Ns"] == 24.0
     assert r["largest_recovered_Ns"] == 26.0
     assert [t["impulse_Ns"] for t in r["trials"]] == sorted(recovered)
+
+
+@pytest.mark.parametrize("flags", [["--jobs", "0"], ["--low", "30", "--high", "20"],
+                                   ["--iterations", "-1"], ["--modes", "fly"],
+                                   ["--directions", "nan"], ["--impulses", "-5"],
+                                   ["--after", "0"]])
+def test_arguments_no_run_could_use_are_rejected_before_any_run(envelope, flags, capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        envelope.main(flags)
+    assert exit_info.value.code == 2
+    assert "error:" in capsys.readouterr().err
