@@ -165,6 +165,14 @@ def main(argv=None) -> int:
     parser.add_argument("--report", type=Path, help="write the JSON summary here")
     parser.add_argument("--test", action="store_true", help="short run (4 steps)")
     args = parser.parse_args(argv)
+    if args.steps < 2 or (args.side is not None and args.side < 2):
+        parser.error("--steps and --side need at least 2 steps")
+    for name in ("step_length", "turn", "swing_pitch", "dt"):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value):
+            parser.error(f"--{name.replace('_', '-')} must be finite, got {value}")
+    if not args.dt > 0.0:
+        parser.error(f"--dt must be positive, got {args.dt}")
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     n_steps = 4 if args.test else args.steps
 

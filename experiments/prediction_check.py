@@ -72,6 +72,8 @@ def main(argv=None) -> int:
     pre = argparse.ArgumentParser(add_help=False)
     pre.add_argument("--at", type=float, nargs="+", default=[5.2, 5.85, 5.95])
     known, rest = pre.parse_known_args(argv)
+    if not all(math.isfinite(t) and t > 0.0 for t in known.at):
+        pre.error(f"--at: pause times must be positive and finite, got {known.at}")
     if "-h" in rest or "--help" in rest:
         print(__doc__ + "\n  --at T [T ...]        pause times (s), default 5.2 5.85 5.95\n")
     args = P.parse_args(["--no-meshcat"] + rest)
