@@ -1242,9 +1242,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     logging.getLogger("lola.geometry.ground").setLevel(logging.ERROR)  # shadow warnings
+    if args.scenes < 1 or args.reps < 1:
+        parser.error(f"--scenes and --reps must be >= 1, got {args.scenes} and {args.reps}")
+    if not 1 <= args.table1_obstacles <= 8:
+        parser.error(f"--table1-obstacles must lie in 1-8, got {args.table1_obstacles}")
     n_scenes = 12 if args.test else args.scenes
-    if n_scenes < 1:
-        parser.error("--scenes must be >= 1")
     reps = 1 if args.test else args.reps
     queries, loop = (5, 20) if args.test else (20, 200)
 
