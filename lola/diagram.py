@@ -333,8 +333,7 @@ def _build_walk_diagram(scenario: Scenario, meshcat: Meshcat | None) -> WalkDiag
     scene_graph.set_name("scene_graph")
     lola = add_lola(plant)
     add_ground(plant)
-    for o in scenario.obstacles:
-        _add_box_obstacle(plant, o)
+    obstacle_ids = {_add_box_obstacle(plant, o): o.name for o in scenario.obstacles}
     plant.Finalize()
     if plant.get_discrete_contact_approximation().name.lower().lstrip("k") not in SAP_FAMILY:
         raise RuntimeError("the plant must use a SAP-family discrete contact approximation")
@@ -427,6 +426,7 @@ def _build_walk_diagram(scenario: Scenario, meshcat: Meshcat | None) -> WalkDiag
     diagram.set_name("lola_walk")
     if not _is_connected(diagram, plant, desired_port):
         raise RuntimeError("the plant's desired-state input port is not connected")
+    check_obstacles_clear_of_robot(diagram, plant, q0, obstacle_ids)
     walk = WalkDiagram(diagram, plant, scene_graph, lola, local, ideal, monitor, meshcat,
                        params, scenario, q0, stabilizer_log)
     if robust is not None:
@@ -543,8 +543,30 @@ def _is_connected(diagram, plant, port) -> bool:
     return False
 
 
-def _add_box_obstacle(plant, o: BoxObstacle) -> None:
-    """A rigid box welded to the world (scenery), with the model's rigid contact properties."""
+def check_obstacles_clear_of_robot(diagram, plant, q0: np.ndarray, obstacle_ids: dict,
+                                   depth_m: float = 1e-3) -> None:
+    """Raise ScenarioError when an obstacle's collision geometry penetrates the robot's (its
+    SSVs or soles) by more than depth_m at the initial configuration q0: the simulation
+    would start with the robot inside it. obstacle_ids: {GeometryId: obstacle name}."""
+    if not obstacle_ids:
+        return
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    plant.SetPositions(plant_context, q0)
+    query = plant.get_geometry_query_input_port().Eval(plant_context)
+    inspector = query.inspector()
+    for pair in query.ComputePointPairPenetration():
+        for mine, other in ((pair.id_A, pair.id_B), (pair.id_B, pair.id_A)):
+            if mine in obstacle_ids and other not in obstacle_ids and pair.depth > depth_m:
+                body = plant.GetBodyFromFrameId(inspector.GetFrameId(other))
+                raise ScenarioError(
+                    f"obstacle {obstacle_ids[mine]!r} overlaps the robot's {body.name()} "
+                    "where the robot starts: move it")
+
+
+def _add_box_obstacle(plant, o: BoxObstacle):
+    """A rigid box welded to the world (scenery), with the model's rigid contact properties.
+    Returns its collision geometry's id."""
     from pydrake.geometry import Box
 
     from lola.robot.model import rigid_contact_properties
@@ -552,5 +574,7 @@ def _add_box_obstacle(plant, o: BoxObstacle) -> None:
     X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(o.yaw_deg)), o.center_m)
     box = Box(*o.size_m)
     body = plant.world_body()
-    plant.RegisterCollisionGeometry(body, X, box, o.name, rigid_contact_properties(0.8))
+    geometry_id = plant.RegisterCollisionGeometry(body, X, box, o.name,
+                                                  rigid_contact_properties(0.8))
     plant.RegisterVisualGeometry(body, X, box, o.name, [0.85, 0.45, 0.2, 1.0])
+    return geometry_id

@@ -8,7 +8,7 @@ import math
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.robot.parameters import FOOT_OUTLINE_M
+from lola.robot.parameters import ANKLE_HEIGHT_M, FOOT_OUTLINE_M
 
 
 def foot_polygon(x_m: float, y_m: float, yaw_rad: float) -> ConvexPolygon:
@@ -44,15 +44,20 @@ def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
 
 
 def foot_obstacle_contacts(times_s, soles: dict, footprints: list[ConvexPolygon],
-                           heights_m: list[float], ground_clearance_m: float = 0.001):
+                           heights_m: list[float], ground_clearance_m: float = 0.001,
+                           bottoms_m: list[float] | None = None,
+                           foot_height_m: float = ANKLE_HEIGHT_M):
     """Per foot and sample, clearance between the foot outline and each obstacle footprint,
-    counted only while the sole is lower than the obstacle's top (then an overlap means
-    the foot is inside the box: a collision, on the ground or in the swing).
+    counted only while the foot is at the obstacle's height: the sole lower than its top
+    (heights_m) and the foot's top (sole + foot_height_m) higher than its bottom (bottoms_m,
+    default 0: on the ground). Then an overlap means the foot is inside the box: a
+    collision, on the ground or in the swing; under a raised obstacle it is none.
 
     soles: {side: (n, 6) [x, y, z, roll, pitch, yaw]}. ground_clearance_m: overlaps smaller
     than this are not counted (numerical contact). Returns (min clearance (m), collisions:
     list of {"foot", "t_s", "obstacle", "overlap_m"}, one per contiguous overlap).
     """
+    bottoms_m = [0.0] * len(heights_m) if bottoms_m is None else bottoms_m
     min_clear = math.inf
     collisions = []
     for side, arr in soles.items():
@@ -60,8 +65,8 @@ def foot_obstacle_contacts(times_s, soles: dict, footprints: list[ConvexPolygon]
         in_collision = False
         for i, row in enumerate(arr):
             fp = foot_polygon(row[0], row[1], row[5])
-            for j, (ob, h) in enumerate(zip(footprints, heights_m)):
-                if row[2] > h:
+            for j, (ob, h, b) in enumerate(zip(footprints, heights_m, bottoms_m)):
+                if row[2] > h or row[2] + foot_height_m < b:
                     continue
                 c = polygon_clearance_m(fp, ob)
                 min_clear = min(min_clear, c)

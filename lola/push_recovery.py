@@ -31,7 +31,9 @@ def push_recovery_report(walk, sim: dict) -> dict:
     soles = {side: np.asarray(m.soles[side]) for side in ("right", "left")}
     footprints = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
     heights = [o.center_m[2] + 0.5 * o.size_m[2] for o in s.obstacles]
-    clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights)
+    bottoms = [o.center_m[2] - 0.5 * o.size_m[2] for o in s.obstacles]
+    clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights,
+                                                   bottoms_m=bottoms)
     incl = true_inclinations(m)
     # How upright the robot was at each collision (a foot flailing in a fall vs. a step).
     for c in collisions:

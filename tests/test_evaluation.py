@@ -35,7 +35,7 @@ def test_clearance_matches_sampling_when_apart_and_is_negative_when_overlapping(
                                box_footprint([0.33, 0.12, 0.1], [0.08, 0.2, 0.2], 0.0)) < -0.05
 
 
-def test_collisions_counted_below_the_top_only():
+def test_collisions_counted_at_the_obstacles_height_only():
     box = box_footprint([0.33, 0.12, 0.1], [0.08, 0.2, 0.2], 0.0)
     t = np.linspace(0.0, 1.0, 11)
     inside = np.array([[0.2, 0.12, 0.05, 0, 0, 0]] * 11)
@@ -46,3 +46,14 @@ def test_collisions_counted_below_the_top_only():
     assert len(hits) == 1 and hits[0]["foot"] == "left"
     clearance, hits = foot_obstacle_contacts(t, {"left": above, "right": far}, [box], [0.2])
     assert hits == [] and clearance > 0.1
+    # Under a raised obstacle (bottom 0.3 m, top 0.5 m) the foot is no collision; a foot
+    # reaching up into it is.
+    raised = box_footprint([0.33, 0.12, 0.4], [0.08, 0.2, 0.2], 0.0)
+    _, hits = foot_obstacle_contacts(t, {"left": inside, "right": far}, [raised], [0.5],
+                                     bottoms_m=[0.3])
+    assert hits == []
+    lifted = inside.copy()
+    lifted[:, 2] = 0.25  # the foot's top at 0.35 m
+    _, hits = foot_obstacle_contacts(t, {"left": lifted, "right": far}, [raised], [0.5],
+                                     bottoms_m=[0.3])
+    assert len(hits) == 1

@@ -34,6 +34,12 @@ def test_scenario_loads_and_rejects_bad_input(tmp_path):
                        ("{simulation_time_s: -1}", "simulation_time_s")):
         with pytest.raises(ScenarioError, match=field):
             load_scenario(text=bad)
+    # An obstacle the robot would start inside: at its left foot, around its thigh.
+    for box, body in (("{center_m: [0.0, 0.1, 0.05], size_m: [0.3, 0.1, 0.1]}", "left_foot"),
+                      ("{center_m: [0.0, 0.1, 0.5], size_m: [0.3, 0.1, 0.1]}", "left_thigh")):
+        with pytest.raises(ScenarioError, match=f"overlaps the robot's {body}"):
+            build_walk_diagram(load_scenario(DIAGRAMS_DIR / "walk.yaml",
+                                             text=f"{{obstacles: [{box}]}}"))
     # Values only a system checks come out of the build as ScenarioError too.
     for bad, field in (("{push: {direction_deg: .nan}}", "direction_deg"),
                        ("{walk: {swing_height_m: -0.1}}", "swing_height_m")):
