@@ -272,7 +272,15 @@ def validate_scenario(s: Scenario) -> None:
 
 
 def walking_parameters(command: WalkCommand) -> WalkingParameters:
-    """p_wp from the step source."""
+    """p_wp from the step source; its ValueError is raised with the walk's fields named."""
+    try:
+        return _walking_parameters(command)
+    except ValueError as err:
+        raise ValueError(f"walk (pattern {command.pattern!r}, steps {command.steps}): "
+                         f"{err}") from err
+
+
+def _walking_parameters(command: WalkCommand) -> WalkingParameters:
     common = dict(step_time_s=command.step_time_s,
                   double_support_ratio=command.double_support_ratio,
                   com_height_m=command.com_height_m,
