@@ -28,7 +28,7 @@ sys.path.insert(0, str(REPO / "experiments"))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    exits_on_scenario_error, start_simulator, write_json)
+    clean_exits, start_simulator, write_json)
 from lola.push_recovery import true_inclinations  # noqa: E402
 from lola.stabilization.adaptation import cost_matrices  # noqa: E402
 from lola.stabilization.constrained import prediction_problem  # noqa: E402
@@ -63,7 +63,7 @@ def predict_at(walk, context, t_s: float, grid_m: np.ndarray) -> dict | None:
             "phi_predicted_rad": X[:, 1].tolist()}
 
 
-@exits_on_scenario_error
+@clean_exits
 def main(argv=None) -> int:
     import argparse
 

@@ -37,7 +37,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from lola.experiment import exits_on_scenario_error, write_json  # noqa: E402
+from lola.experiment import clean_exits, write_json  # noqa: E402
 from lola.stabilization.constrained import MODES  # noqa: E402
 from lola.planning.three_mass import GRAVITY_M_PER_S2  # noqa: E402
 
@@ -178,7 +178,7 @@ def check_arguments(parser: argparse.ArgumentParser, args) -> None:
         parser.error(f"--after must be positive, got {args.after}")
 
 
-@exits_on_scenario_error
+@clean_exits
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -29,7 +29,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    collector_paused, exits_on_scenario_error, machine_info, start_simulator, write_json)
+    collector_paused, clean_exits, machine_info, start_simulator, write_json)
 from lola.systems.timing import TIMING, median_mean, tick_anatomy  # noqa: E402
 CHUNK_S = 0.1
 
@@ -52,7 +52,7 @@ def plant_step_alone_us(walk, root_context, steps: int) -> list[float]:
     return out
 
 
-@exits_on_scenario_error
+@clean_exits
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -27,7 +27,7 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    exits_on_scenario_error, machine_info, simulate, write_json)
+    clean_exits, machine_info, simulate, write_json)
 from lola.geometry.safe_regions import closest_point_in_regions  # noqa: E402
 
 PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
@@ -60,7 +60,7 @@ def closest_point_times(regions_by_step, n_queries: int = 2000, seed: int = 0):
     return single
 
 
-@exits_on_scenario_error
+@clean_exits
 def main(argv=None) -> int:
     sys.path.insert(0, str(REPO / "experiments"))
     import push_recovery as P

@@ -57,10 +57,12 @@ def positive_seconds(text: str) -> float:
     return value
 
 
-def exits_on_scenario_error(main):
-    """Decorator for an experiment's ``main``: a :class:`lola.diagram.ScenarioError` (a
-    scenario that cannot be read or would break the run) prints ``error: ...`` without a
-    traceback and exits with status 2, as argparse does for a bad flag."""
+def clean_exits(main):
+    """Decorator for an experiment's ``main``, exits without a traceback: a
+    :class:`lola.diagram.ScenarioError` (a scenario that cannot be read or would break the
+    run) prints ``error: ...`` and exits with status 2, as argparse does for a bad flag; a
+    Ctrl-C that reaches it (outside :func:`simulate`, or the second one inside) prints
+    ``aborted`` and exits with 130, as shells report an interrupted program."""
 
     @functools.wraps(main)
     def wrapper(*args, **kwargs):
@@ -69,6 +71,9 @@ def exits_on_scenario_error(main):
         except ScenarioError as err:
             print(f"error: {err}", file=sys.stderr)
             raise SystemExit(2) from None
+        except KeyboardInterrupt:
+            print("\naborted", file=sys.stderr)
+            raise SystemExit(130) from None
 
     return wrapper
 
@@ -120,11 +125,40 @@ def collector_paused():
             gc.enable()
 
 
+@contextlib.contextmanager
+def stop_requested_on_ctrl_c():
+    """Inside the block the first Ctrl-C (SIGINT) only sets ``flag["stop"]`` (and says so
+    on stderr), so that a loop can stop where its state is whole; a second one raises
+    KeyboardInterrupt as usual. Yields the flag (never set off the main thread, where
+    signal handlers cannot be installed)."""
+    import signal
+    import threading
+
+    flag = {"stop": False}
+    if threading.current_thread() is not threading.main_thread():
+        yield flag
+        return
+    previous = signal.getsignal(signal.SIGINT)
+
+    def on_sigint(signum, frame):
+        flag["stop"] = True
+        signal.signal(signal.SIGINT, previous)
+        print("\ninterrupted: the run stops at the end of this 0.25 s chunk and writes what "
+              "it has (Ctrl-C again to abort at once)", file=sys.stderr, flush=True)
+
+    signal.signal(signal.SIGINT, on_sigint)
+    try:
+        yield flag
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
-    """Run the simulation for duration_s (stopping early after a fall), with the garbage
-    collector paused (:func:`collector_paused`). Returns the timing facts: wall time,
-    simulated time, real-time factor, and the CPU time the host took from this machine
-    meanwhile (:func:`cpu_steal_s`; None where unknown)."""
+    """Run the simulation for duration_s (stopping early after a fall, or at the end of the
+    current 0.25 s chunk after a Ctrl-C: :func:`stop_requested_on_ctrl_c`), with the
+    garbage collector paused (:func:`collector_paused`). Returns the timing facts: wall
+    time, simulated time, real-time factor, the CPU time the host took from this machine
+    meanwhile (:func:`cpu_steal_s`; None where unknown) and ``interrupted``."""
     TIMING.clear()
     simulator = start_simulator(walk)
     context = simulator.get_mutable_context()
@@ -133,9 +167,9 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     chunk_s = 0.25
     t = 0.0
     steal0 = cpu_steal_s()
-    with collector_paused():
+    with collector_paused(), stop_requested_on_ctrl_c() as ctrl_c:
         t_wall0 = time.perf_counter()
-        while t < duration_s - 1e-9:
+        while t < duration_s - 1e-9 and not ctrl_c["stop"]:
             t = min(duration_s, t + chunk_s)
             simulator.AdvanceTo(t)
             if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
@@ -146,7 +180,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
         walk.meshcat.StopRecording()
         walk.meshcat.PublishRecording()
     sim_s = context.get_time()
-    return {"wall_s": wall_s, "sim_s": sim_s,
+    return {"wall_s": wall_s, "sim_s": sim_s, "interrupted": ctrl_c["stop"],
             "real_time_factor": sim_s / wall_s if wall_s > 0 else math.inf,
             "host_steal_s": None if steal0 is None or steal1 is None else steal1 - steal0}
 
@@ -172,6 +206,7 @@ def walk_report(walk: WalkDiagram, sim: dict) -> dict:
         "fell": m.fell,
         "fall_time_s": m.fall_time_s,
         "duration_s": sim["sim_s"],
+        "interrupted": bool(sim.get("interrupted", False)),
         "distance_m": distance,
         "commanded_distance_m": commanded,
         "yaw_change_rad": float(np.unwrap(yaw)[-1] - yaw[0]),
@@ -394,11 +429,14 @@ def linger(args, walk: WalkDiagram) -> None:
     """Keep Meshcat alive after the run so the replay can be watched (see --linger)."""
     if walk.meshcat is None or args.test or args.no_meshcat:
         return
-    if args.linger is not None:
-        if args.linger > 0:
-            print(f"Meshcat stays up for {args.linger:.0f} s: {walk.meshcat.web_url()}")
-            time.sleep(args.linger)
-        return
-    if sys.stdin is not None and sys.stdin.isatty():
-        input(f"Replay at {walk.meshcat.web_url()} (the slider in the controls). "
-              "Press Enter to exit. ")
+    try:  # Ctrl-C (or the end of input) ends the wait, quietly
+        if args.linger is not None:
+            if args.linger > 0:
+                print(f"Meshcat stays up for {args.linger:.0f} s: {walk.meshcat.web_url()}")
+                time.sleep(args.linger)
+            return
+        if sys.stdin is not None and sys.stdin.isatty():
+            input(f"Replay at {walk.meshcat.web_url()} (the slider in the controls). "
+                  "Press Enter to exit. ")
+    except (KeyboardInterrupt, EOFError):
+        print()

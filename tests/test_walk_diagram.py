@@ -115,3 +115,34 @@ def test_duration_flag_must_be_a_positive_time():
     for bad in ("0", "-1", "nan", "inf", "abc"):
         with pytest.raises(argparse.ArgumentTypeError):
             positive_seconds(bad)
+
+
+def test_ctrl_c_stops_the_run_at_a_chunk_end_with_the_report_of_what_ran():
+    import os
+    import signal
+    import threading
+    import time
+
+    from lola.experiment import simulate, walk_report
+
+    walk = build_walk_diagram(load_scenario(DIAGRAMS_DIR / "walk.yaml",
+                                            text="{walk: {steps: 4}}"))
+
+    def interrupt_once_running():
+        deadline = time.monotonic() + 300.0
+        while time.monotonic() < deadline:
+            sim = walk.simulator
+            if sim is not None and sim.get_context().get_time() > 0.3:
+                os.kill(os.getpid(), signal.SIGINT)
+                return
+            time.sleep(0.01)
+
+    previous = signal.getsignal(signal.SIGINT)
+    threading.Thread(target=interrupt_once_running, daemon=True).start()
+    sim = simulate(walk, 20.0)
+    assert signal.getsignal(signal.SIGINT) is previous  # restored
+    assert sim["interrupted"]
+    assert 0.3 < sim["sim_s"] < 20.0
+    assert sim["sim_s"] == pytest.approx(round(sim["sim_s"] / 0.25) * 0.25)  # a chunk's end
+    report = walk_report(walk, sim)
+    assert report["interrupted"] and report["duration_s"] == sim["sim_s"]
