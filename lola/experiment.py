@@ -158,7 +158,12 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     current 0.25 s chunk after a Ctrl-C: :func:`stop_requested_on_ctrl_c`), with the
     garbage collector paused (:func:`collector_paused`). Returns the timing facts: wall
     time, simulated time, real-time factor, the CPU time the host took from this machine
-    meanwhile (:func:`cpu_steal_s`; None where unknown) and ``interrupted``."""
+    meanwhile (:func:`cpu_steal_s`; None where unknown) and ``interrupted``.
+
+    The first plant step is timed apart (``first_step_wall_s``) and left out of the wall
+    time, the real-time factor and :data:`TIMING`: in a fresh process its callbacks load
+    their compiled kernels from numba's cache (84 ms in local control's first cycle, 38 ms
+    in the IMU's first sample), which is set-up, not the control loop."""
     TIMING.clear()
     simulator = start_simulator(walk)
     context = simulator.get_mutable_context()
@@ -168,6 +173,11 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     t = 0.0
     steal0 = cpu_steal_s()
     with collector_paused(), stop_requested_on_ctrl_c() as ctrl_c:
+        t_first_s = min(duration_s, walk.plant.time_step())
+        t_wall0 = time.perf_counter()
+        simulator.AdvanceTo(t_first_s)
+        first_step_wall_s = time.perf_counter() - t_wall0
+        TIMING.clear()
         t_wall0 = time.perf_counter()
         while t < duration_s - 1e-9 and not ctrl_c["stop"]:
             t = min(duration_s, t + chunk_s)
@@ -180,8 +190,10 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
         walk.meshcat.StopRecording()
         walk.meshcat.PublishRecording()
     sim_s = context.get_time()
+    timed_s = sim_s - t_first_s
     return {"wall_s": wall_s, "sim_s": sim_s, "interrupted": ctrl_c["stop"],
-            "real_time_factor": sim_s / wall_s if wall_s > 0 else math.inf,
+            "first_step_wall_s": first_step_wall_s,
+            "real_time_factor": timed_s / wall_s if wall_s > 0 and timed_s > 0 else math.inf,
             "host_steal_s": None if steal0 is None or steal1 is None else steal1 - steal0}
 
 
@@ -223,6 +235,7 @@ def walk_report(walk: WalkDiagram, sim: dict) -> dict:
             if m.vertical_angular_momentum else None),
         "real_time_factor": sim["real_time_factor"],
         "wall_time_s": sim["wall_s"],
+        "first_step_wall_s": sim.get("first_step_wall_s"),
         "host_steal_s": sim.get("host_steal_s"),
         "timing_us": TIMING.summary(),
         "leg_distance": leg_distance_summary(walk),

@@ -199,3 +199,28 @@ def test_collector_paused_restores_the_garbage_collector():
         assert not gc.isenabled()  # it was off before: stays off
     finally:
         gc.enable()
+
+
+def test_no_compiled_kernel_is_first_loaded_mid_run(monkeypatch):
+    """Every numba kernel the control loop uses loads (or compiles) before or in the first
+    plant step, which simulate() times apart: local control's swing kernels and the ideal
+    motion's replan kernels had loaded at the first swing and the first step start, where a
+    cycle then took 22-37 ms instead of 0.5."""
+    from numba.core import dispatcher
+
+    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.experiment import start_simulator
+
+    walk = build_walk_diagram(load_scenario(DIAGRAMS_DIR / "push_recovery.yaml"))
+    sim = start_simulator(walk)
+    sim.AdvanceTo(walk.plant.time_step())
+    loaded = []
+    original = dispatcher.Dispatcher._compile_for_args
+
+    def spy(self, *args, **kwargs):
+        loaded.append((round(sim.get_context().get_time(), 3), self.py_func.__qualname__))
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(dispatcher.Dispatcher, "_compile_for_args", spy)
+    sim.AdvanceTo(2.0)  # the first swing (1.16 s) and the first replan at a step start (1.8 s)
+    assert loaded == []

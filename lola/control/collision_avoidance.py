@@ -260,6 +260,21 @@ class SelfCollisionAvoidance:
             raise ValueError("collision avoidance window shares must be >= 0, sum <= 1")
         self.diagnostics = CollisionAvoidanceDiagnostics()
 
+    def warm_up(self) -> None:
+        """Load this mechanism's compiled kernels from numba's cache now, with the IK's own
+        arrays (the types of the run): lazily, they loaded in the first swing's cycle,
+        which then took 22-37 ms instead of 0.5. Changes no state (the IK's factor of J J^T
+        at its q_d is what its next cycle computes anyway)."""
+        from lola.control.inverse_kinematics import _task_gradient
+
+        ik = self.ik
+        L, J = ik._jjt(), ik._kinematics()[1]
+        grad = _task_gradient(L, J, np.zeros(J.shape[1]))
+        _offset_cycle(np.zeros(STATE_SIZE), grad[6:12], np.eye(3), self._gain, self._bound,
+                      1.0, 1e-3, 0.0, 0.0, ik.config.w_limits > 0.0, L, J, 6, ik._q, ik._qj,
+                      ik._vj, ik._lower, ik._upper, ik._band)
+        _rotation_vector_to_matrix(np.zeros(6)[0:3])
+
     @property
     def active(self) -> bool:
         """On: enabled and the IK's collision weight positive."""

@@ -11,6 +11,7 @@ import time
 
 from pydrake.common.value import AbstractValue
 
+from lola.geometry.ground import reachable_polygon
 from lola.planning.ideal_motion import plan_ideal_motion
 from lola.planning.motion import PlannedMotion, modification_from_port, replan_at_step
 from lola.planning.types import WalkingParameters
@@ -51,6 +52,9 @@ class IdealMotionPlanner(LolaLeafSystem):
         self.DeclareStateOutputPort("ideal_motion", self._plan_index)
         if replan_per_step and len(params.steps) > 0:
             self.DeclarePeriodicUnrestrictedUpdateEvent(check_period_s, 0.0, self._Replan)
+            # The replan's reachable-area kernels load from numba's cache now, not in the
+            # first replan (a step start, mid-run).
+            reachable_polygon(params.steps[0].xy, params.steps[0].yaw_rad, params.steps[0].foot)
 
     @property
     def initial_plan(self) -> PlannedMotion:

@@ -94,6 +94,7 @@ class LocalControl(LolaLeafSystem):
         self._mass_kg = self._ik.total_mass_kg
         self._R_BI = self._ik.imu_rotation_in_body()
         self._rca = SelfCollisionAvoidance(config.collision_avoidance, self._ik)
+        self._rca.warm_up()  # its kernels' first use is in the first swing, mid-run
         self._cfc_config = config_vector(config.contact_force_control)
         self._weight_N = self._mass_kg * 9.81
         self._motion_port = self.DeclareAbstractInputPort(

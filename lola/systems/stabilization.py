@@ -161,6 +161,9 @@ class TrajectoryAdaptationSystem(LolaLeafSystem):
                          if m != config.mode}
         if config.mode != "off":
             self._adapter.warm_up((config.mode,))
+            # A modification's quintic, evaluated at every call from the first on.
+            FootstepModification.blend(0, "right", 0.0, 0.5, np.zeros(2), np.zeros(2),
+                                       np.zeros(2), np.zeros(2)).evaluate(0.25)
         self._plan_port = self.DeclareAbstractInputPort(
             "ideal_motion", AbstractValue.Make(initial_plan))
         self._estimate_port = self.DeclareVectorInputPort("estimate", 10)
