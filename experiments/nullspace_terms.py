@@ -55,6 +55,7 @@ from lola.control.inverse_kinematics import (  # noqa: E402
     settle,
 )
 from lola.diagram import load_scenario, walking_parameters  # noqa: E402
+from lola.experiment import positive_seconds  # noqa: E402
 from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
 from lola.planning.types import FootState, TaskSpaceSample  # noqa: E402
 from lola.robot.model import standing_configuration  # noqa: E402
@@ -159,7 +160,7 @@ def main(argv=None) -> int:
     parser.add_argument("--side", type=int, metavar="N", help="N side steps")
     parser.add_argument("--swing-pitch", type=float, metavar="DEG",
                         help="swing foot toe-down pitch at the apex (default: walk.yaml's)")
-    parser.add_argument("--dt", type=float, default=1e-3, help="IK cycle (s)")
+    parser.add_argument("--dt", type=positive_seconds, default=1e-3, help="IK cycle (s)")
     parser.add_argument("--collision-parts", action="store_true",
                         help="also run the self-collision avoidance's nullspace part alone")
     parser.add_argument("--report", type=Path, help="write the JSON summary here")
@@ -167,12 +168,10 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     if args.steps < 2 or (args.side is not None and args.side < 2):
         parser.error("--steps and --side need at least 2 steps")
-    for name in ("step_length", "turn", "swing_pitch", "dt"):
+    for name in ("step_length", "turn", "swing_pitch"):
         value = getattr(args, name)
         if value is not None and not math.isfinite(value):
             parser.error(f"--{name.replace('_', '-')} must be finite, got {value}")
-    if not args.dt > 0.0:
-        parser.error(f"--dt must be positive, got {args.dt}")
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     n_steps = 4 if args.test else args.steps
 

@@ -28,7 +28,7 @@ sys.path.insert(0, str(REPO / "experiments"))
 
 from lola.diagram import build_walk_diagram  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    clean_exits, start_simulator, write_json)
+    clean_exits, positive_seconds, start_simulator, write_json)
 from lola.push_recovery import true_inclinations  # noqa: E402
 from lola.stabilization.adaptation import cost_matrices  # noqa: E402
 from lola.stabilization.constrained import prediction_problem  # noqa: E402
@@ -70,10 +70,8 @@ def main(argv=None) -> int:
     import push_recovery as P
 
     pre = argparse.ArgumentParser(add_help=False)
-    pre.add_argument("--at", type=float, nargs="+", default=[5.2, 5.85, 5.95])
+    pre.add_argument("--at", type=positive_seconds, nargs="+", default=[5.2, 5.85, 5.95])
     known, rest = pre.parse_known_args(argv)
-    if not all(math.isfinite(t) and t > 0.0 for t in known.at):
-        pre.error(f"--at: pause times must be positive and finite, got {known.at}")
     if "-h" in rest or "--help" in rest:
         print(__doc__ + "\n  --at T [T ...]        pause times (s), default 5.2 5.85 5.95\n")
     args = P.parse_args(["--no-meshcat"] + rest)

@@ -37,7 +37,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from lola.experiment import clean_exits, write_json  # noqa: E402
+from lola.experiment import clean_exits, positive_seconds, write_json  # noqa: E402
 from lola.stabilization.constrained import MODES  # noqa: E402
 from lola.planning.three_mass import GRAVITY_M_PER_S2  # noqa: E402
 
@@ -174,8 +174,6 @@ def check_arguments(parser: argparse.ArgumentParser, args) -> None:
     if args.impulses and not (finite(args.impulses) and min(args.impulses) >= 0.0):
         parser.error(f"--impulses must be finite and >= 0 (the direction sets the sign), "
                      f"got {args.impulses}")
-    if args.after is not None and not (math.isfinite(args.after) and args.after > 0.0):
-        parser.error(f"--after must be positive, got {args.after}")
 
 
 @clean_exits
@@ -194,7 +192,7 @@ def main(argv=None) -> int:
                    help="several push times (replaces --push-time)")
     p.add_argument("--impulses", nargs="+", type=float, metavar="NS",
                    help="scan these impulses instead of bisecting")
-    p.add_argument("--after", type=float, default=None, metavar="S",
+    p.add_argument("--after", type=positive_seconds, default=None, metavar="S",
                    help="simulate only this long after the push (default: the whole "
                    "scenario; falls 3.5 s after the push were seen)")
     p.add_argument("--obstacle", action=argparse.BooleanOptionalAction, default=False,

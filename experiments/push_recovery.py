@@ -24,7 +24,8 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, clean_exits, linger, meshcat_for, simulate, write_outputs)
+    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
+    write_outputs)
 from lola.push_recovery import push_recovery_report  # noqa: E402
 from lola.stabilization.constrained import MODES  # noqa: E402
 
@@ -88,9 +89,6 @@ def run(args) -> dict:
           f"min clearance: {report['min_obstacle_clearance_m']}  "
           f"max inclination error: {report['max_inclination_error_rad']:.4f} rad  "
           f"real-time factor: {report['real_time_factor']:.2f}")
-    if report["interrupted"]:
-        print(f"interrupted at t = {report['duration_s']:.2f} s: the report and plots cover "
-              "the run to there")
     from lola.visualization.push_plots import plot_push_recovery
     write_outputs(args, walk, report, plot_push_recovery)
     linger(args, walk)
@@ -101,7 +99,7 @@ def run(args) -> dict:
 def main(argv=None) -> int:
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     report = run(parse_args(argv))
-    return 130 if report["interrupted"] else 0  # 130: stopped by Ctrl-C, as shells report it
+    return exit_status(report)
 
 
 if __name__ == "__main__":

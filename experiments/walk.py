@@ -19,8 +19,8 @@ sys.path.insert(0, str(REPO))
 
 from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
-    add_common_arguments, clean_exits, linger, meshcat_for, simulate, walk_report,
-    write_outputs)
+    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
+    walk_report, write_outputs)
 
 
 @clean_exits
@@ -88,13 +88,10 @@ def main(argv=None) -> int:
           f"(commanded {report['commanded_distance_m']:.3f} m)  "
           f"max inclination: {report['max_inclination_rad']:.4f} rad  "
           f"real-time factor: {report['real_time_factor']:.2f}")
-    if report["interrupted"]:
-        print(f"interrupted at t = {report['duration_s']:.2f} s: the report and plots cover "
-              "the run to there")
     from lola.visualization.walk_plots import plot_walk
     write_outputs(args, walk, report, lambda w_, r_, d: plot_walk(w_, d))
     linger(args, walk)
-    return 130 if report["interrupted"] else 0  # 130: stopped by Ctrl-C, as shells report it
+    return exit_status(report)
 
 
 if __name__ == "__main__":

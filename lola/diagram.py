@@ -221,14 +221,14 @@ def validate_scenario(s: Scenario) -> None:
         check_imu_config(s.imu)
     except ValueError as err:
         raise ScenarioError(f"imu: {err}") from None
-    for name, value in (("foot_sensor_rate_hz", s.foot_sensor_rate_hz),
-                        ("encoder_rate_hz", s.encoder_rate_hz),
-                        ("local_control.rate_hz", s.local_control.rate_hz),
-                        ("monitor_period_s", s.monitor_period_s),
-                        ("simulation_time_s", s.simulation_time_s),
-                        ("visualization.publish_period_s", s.visualization.publish_period_s)):
-        if value is None and name == "simulation_time_s":  # the walk's end plus 1 s
-            continue
+    positive = [("foot_sensor_rate_hz", s.foot_sensor_rate_hz),
+                ("encoder_rate_hz", s.encoder_rate_hz),
+                ("local_control.rate_hz", s.local_control.rate_hz),
+                ("monitor_period_s", s.monitor_period_s),
+                ("visualization.publish_period_s", s.visualization.publish_period_s)]
+    if s.simulation_time_s is not None:  # None: the walk's end plus 1 s
+        positive.append(("simulation_time_s", s.simulation_time_s))
+    for name, value in positive:
         if not (math.isfinite(value) and value > 0):
             raise ScenarioError(f"{name} must be positive and finite, got {value}")
     if s.plant.discrete_contact_approximation not in SAP_FAMILY:

@@ -125,6 +125,11 @@ def collector_paused():
             gc.enable()
 
 
+#: Simulated time per ``AdvanceTo`` in :func:`simulate` (s): where a fall or a Ctrl-C
+#: stops the run.
+CHUNK_S = 0.25
+
+
 @contextlib.contextmanager
 def stop_requested_on_ctrl_c():
     """Inside the block the first Ctrl-C (SIGINT) only sets ``flag["stop"]`` (and says so
@@ -143,8 +148,9 @@ def stop_requested_on_ctrl_c():
     def on_sigint(signum, frame):
         flag["stop"] = True
         signal.signal(signal.SIGINT, previous)
-        print("\ninterrupted: the run stops at the end of this 0.25 s chunk and writes what "
-              "it has (Ctrl-C again to abort at once)", file=sys.stderr, flush=True)
+        print(f"\ninterrupted: the run stops at the end of this {CHUNK_S:g} s chunk and "
+              "writes what it has (Ctrl-C again to abort at once)", file=sys.stderr,
+              flush=True)
 
     signal.signal(signal.SIGINT, on_sigint)
     try:
@@ -155,7 +161,7 @@ def stop_requested_on_ctrl_c():
 
 def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
     """Run the simulation for duration_s (stopping early after a fall, or at the end of the
-    current 0.25 s chunk after a Ctrl-C: :func:`stop_requested_on_ctrl_c`), with the
+    current :data:`CHUNK_S` after a Ctrl-C: :func:`stop_requested_on_ctrl_c`), with the
     garbage collector paused (:func:`collector_paused`). Returns the timing facts: wall
     time, simulated time, real-time factor, the CPU time the host took from this machine
     meanwhile (:func:`cpu_steal_s`; None where unknown) and ``interrupted``.
@@ -163,13 +169,13 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     The first plant step is timed apart (``first_step_wall_s``) and left out of the wall
     time, the real-time factor and :data:`TIMING`: in a fresh process its callbacks load
     their compiled kernels from numba's cache (84 ms in local control's first cycle, 38 ms
-    in the IMU's first sample), which is set-up, not the control loop."""
+    in the IMU's first sample, in one measured walk), which is set-up, not the control
+    loop."""
     TIMING.clear()
     simulator = start_simulator(walk)
     context = simulator.get_mutable_context()
     if record and walk.meshcat is not None:
         walk.meshcat.StartRecording(set_visualizations_while_recording=True)
-    chunk_s = 0.25
     t = 0.0
     steal0 = cpu_steal_s()
     with collector_paused(), stop_requested_on_ctrl_c() as ctrl_c:
@@ -180,7 +186,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
         TIMING.clear()
         t_wall0 = time.perf_counter()
         while t < duration_s - 1e-9 and not ctrl_c["stop"]:
-            t = min(duration_s, t + chunk_s)
+            t = min(duration_s, t + CHUNK_S)
             simulator.AdvanceTo(t)
             if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
                 break
@@ -428,7 +434,11 @@ def save_html(meshcat: Meshcat, path: Path) -> None:
 
 def write_outputs(args, walk: WalkDiagram, report: dict, plot=None) -> None:
     """The common outputs of an experiment: ``--report`` JSON, ``--html`` replay, and
-    ``--plots`` through ``plot(walk, report, out_dir) -> [paths]``."""
+    ``--plots`` through ``plot(walk, report, out_dir) -> [paths]``; first, for an
+    interrupted run, a line saying how far it got."""
+    if report.get("interrupted"):
+        print(f"interrupted at t = {report['duration_s']:.2f} s: the report and plots cover "
+              "the run to there")
     if args.report:
         write_json(args.report, report)
     if args.html and walk.meshcat is not None:
@@ -436,6 +446,12 @@ def write_outputs(args, walk: WalkDiagram, report: dict, plot=None) -> None:
     if args.plots and plot is not None:
         for p in plot(walk, report, args.plots):
             print(f"plot: {p}")
+
+
+def exit_status(report: dict) -> int:
+    """An experiment's exit status: 130 (as shells report a program stopped by Ctrl-C) for
+    an interrupted run, else 0."""
+    return 130 if report.get("interrupted") else 0
 
 
 def linger(args, walk: WalkDiagram) -> None:

@@ -205,7 +205,7 @@ def test_no_compiled_kernel_is_first_loaded_mid_run(monkeypatch):
     """Every numba kernel the control loop uses loads (or compiles) before or in the first
     plant step, which simulate() times apart: local control's swing kernels and the ideal
     motion's replan kernels had loaded at the first swing and the first step start, where a
-    cycle then took 22-37 ms instead of 0.5."""
+    cycle then took 22-24 ms instead of about 0.5."""
     from numba.core import dispatcher
 
     from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario

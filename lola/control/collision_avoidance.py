@@ -263,7 +263,7 @@ class SelfCollisionAvoidance:
     def warm_up(self) -> None:
         """Load this mechanism's compiled kernels from numba's cache now, with the IK's own
         arrays (the types of the run): lazily, they loaded in the first swing's cycle,
-        which then took 22-37 ms instead of 0.5. Changes no state (the IK's factor of J J^T
+        which then took 22-24 ms instead of about 0.5. Changes no state (the IK's factor of J J^T
         at its q_d is what its next cycle computes anyway)."""
         from lola.control.inverse_kinematics import _task_gradient
 
@@ -273,7 +273,7 @@ class SelfCollisionAvoidance:
         _offset_cycle(np.zeros(STATE_SIZE), grad[6:12], np.eye(3), self._gain, self._bound,
                       1.0, 1e-3, 0.0, 0.0, ik.config.w_limits > 0.0, L, J, 6, ik._q, ik._qj,
                       ik._vj, ik._lower, ik._upper, ik._band)
-        _rotation_vector_to_matrix(np.zeros(6)[0:3])
+        _rotation_vector_to_matrix(np.zeros(3))
 
     @property
     def active(self) -> bool:

@@ -9,7 +9,6 @@ planned/adapted motion. Writes the desired joint state for LOLA's joint controll
 
 from dataclasses import dataclass, field
 import logging
-import math
 import queue
 import sys
 import threading
@@ -241,7 +240,7 @@ class LocalControl(LolaLeafSystem):
         """Log where a sensor sample is not finite (once per episode, and when it ends).
         The cycle's fallbacks: no inclination feedback without a finite IMU sample, and a
         foot without a finite wrench is treated as not in contact by the stabilizer."""
-        if math.isfinite(float(sensors.sum())):
+        if np.isfinite(sensors).all():
             if self._bad_sensor_cycles:
                 _log.warning("local control: sensor samples finite again at t=%.3f s after "
                              "%d cycles", t_s, self._bad_sensor_cycles)
