@@ -19,7 +19,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lola.diagram import SAP_FAMILY  # noqa: E402
+from lola.scenario import SAP_FAMILY  # noqa: E402
 from lola.experiment import machine_info, write_json  # noqa: E402
 from lola.robot.sole_identification import build_standing_sim  # noqa: E402
 

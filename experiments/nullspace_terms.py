@@ -54,7 +54,8 @@ from lola.control.inverse_kinematics import (  # noqa: E402
     build_ik_plant,
     settle,
 )
-from lola.diagram import load_scenario, walking_parameters  # noqa: E402
+from lola.scenario import load_scenario  # noqa: E402
+from lola.planning.step_source import walking_parameters  # noqa: E402
 from lola.experiment import positive_seconds  # noqa: E402
 from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
 from lola.planning.types import FootState, TaskSpaceSample  # noqa: E402

@@ -32,7 +32,7 @@ from lola.experiment import (  # noqa: E402
 from lola.push_recovery import true_inclinations  # noqa: E402
 from lola.stabilization.adaptation import cost_matrices  # noqa: E402
 from lola.stabilization.constrained import prediction_problem  # noqa: E402
-from lola.systems.stabilization import foot_offsets_T  # noqa: E402
+from lola.stabilization.foot_offsets import foot_offsets_T  # noqa: E402
 
 
 def predict_at(walk, context, t_s: float, grid_m: np.ndarray) -> dict | None:

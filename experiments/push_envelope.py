@@ -68,7 +68,8 @@ def lipm_step_gain(push_time_s: float, touchdowns_s, delta_L_max_m: float,
 def plan_facts(args) -> dict:
     """Touch-down times, CoM height, the larger ΔL_x limit (forward or backward), the
     push's duration and the robot's mass, of the scenario as the simulations run it."""
-    from lola.diagram import load_scenario, walking_parameters
+    from lola.planning.step_source import walking_parameters
+    from lola.scenario import load_scenario
     from lola.planning.ideal_motion import plan_ideal_motion
     from lola.planning.three_mass import total_mass_kg
     scenario = load_scenario(REPO / "diagrams" / "push_recovery.yaml", text=args.scenario_text)

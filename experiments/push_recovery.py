@@ -22,7 +22,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
+from lola.diagram import build_walk_diagram  # noqa: E402
+from lola.scenario import load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
     add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
     write_outputs)

@@ -27,7 +27,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
-from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
+from lola.diagram import build_walk_diagram  # noqa: E402
+from lola.scenario import load_scenario  # noqa: E402
 from lola.experiment import (  # noqa: E402
     collector_paused, clean_exits, machine_info, start_simulator, write_json)
 from lola.systems.timing import TIMING, median_mean, tick_anatomy  # noqa: E402

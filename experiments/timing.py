@@ -85,13 +85,14 @@ def main(argv=None) -> int:
     duration = scenario.push.time_s + (2.0 if args.test else 4.0)
     sim = simulate(walk, duration)
     wall_s, steal_s = sim["wall_s"], sim["host_steal_s"]
-    regions = list(walk.safe_regions.history.values())
+    regions = list(walk.safe_regions_history().values())
+    records = walk.adaptation_records()
+    wall_us, cpu_us = list(records.wall_times_us), list(records.cpu_times_us)
     rows = {
         "Comp. A_s": {"wall": _stats([r.compute_time_us for r in regions[1:]]),
                       "cpu": _stats([r.compute_cpu_time_us for r in regions[1:]])},
         "Find closest point": {"wall": _stats(closest_point_times(regions))},
-        "Adapt": {"wall": _stats(walk.adaptation.wall_times_us[5:]),
-                  "cpu": _stats(walk.adaptation.cpu_times_us[5:])},
+        "Adapt": {"wall": _stats(wall_us[5:]), "cpu": _stats(cpu_us[5:])},
     }
     print(f"{'method':<20} {'avg [us]':>10} {'p99 [us]':>10} {'max [us]':>10} {'cpu avg':>9} "
           f"{'cpu max':>9} {'paper avg/max':>15} {'target avg/max':>15}")
@@ -104,8 +105,7 @@ def main(argv=None) -> int:
               f" {TARGET_US[name][0]:>7.0f}/{TARGET_US[name][1]:<7.0f}")
     # a call whose wall time exceeds its CPU time waited for a core (the host or another
     # process had it): that part of its time is not the algorithm's
-    gap = (np.asarray(walk.adaptation.wall_times_us[5:])
-           - np.asarray(walk.adaptation.cpu_times_us[5:]))
+    gap = np.asarray(wall_us[5:]) - np.asarray(cpu_us[5:])
     waited = {"calls": int(gap.size), "calls_waiting_over_100us": int(np.sum(gap > 100.0)),
               "max_wait_us": float(gap.max()) if gap.size else None,
               "host_steal_during_run_s": steal_s, "run_wall_s": wall_s}

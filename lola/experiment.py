@@ -19,9 +19,10 @@ from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
-from pydrake.systems.analysis import Simulator
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from lola.diagram import Scenario, ScenarioError, WalkDiagram, build_walk_diagram
+from lola.diagram import WalkDiagram
+from lola.scenario import ScenarioError
 from lola.robot.parameters import JOINT_NAMES
 from lola.systems.timing import TIMING
 
@@ -59,7 +60,7 @@ def positive_seconds(text: str) -> float:
 
 def clean_exits(main):
     """Decorator for an experiment's ``main``, exits without a traceback: a
-    :class:`lola.diagram.ScenarioError` (a scenario that cannot be read or would break the
+    :class:`lola.scenario.ScenarioError` (a scenario that cannot be read or would break the
     run) prints ``error: ...`` and exits with status 2, as argparse does for a bad flag; a
     Ctrl-C that reaches it (outside :func:`simulate`, or the second one inside) prints
     ``aborted`` and exits with 130, as shells report an interrupted program."""
@@ -100,6 +101,7 @@ def start_simulator(walk: WalkDiagram) -> Simulator:
     """A Simulator of the diagram with the robot at its initial configuration, initialized
     (also kept as ``walk.simulator``)."""
     simulator = Simulator(walk.diagram)
+    ApplySimulatorConfig(walk.scenario.simulator, simulator)
     walk.simulator = simulator
     context = simulator.get_mutable_context()
     walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)

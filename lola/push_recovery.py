@@ -72,7 +72,7 @@ def push_recovery_report(walk, sim: dict) -> dict:
     report["modified_steps"] = [st["index"] for st in steps
                                 if st["delta_L_m"] is not None
                                 and np.linalg.norm(st["delta_L_m"]) > 0.01]
-    obs_log = getattr(walk.observer, "log", None) if walk.observer is not None else None
+    obs_log = walk.observer_log
     if obs_log is not None and walk.simulator is not None:
         log = obs_log.FindLog(walk.simulator.get_context())
         tl, data = log.sample_times(), log.data()
@@ -89,20 +89,22 @@ def push_recovery_report(walk, sim: dict) -> dict:
                 float(np.max(np.abs(err[mask, k]))) for k in range(2)]
             report["observer_max_disturbance_Nm"] = [float(np.max(np.abs(data[8]))),
                                                      float(np.max(np.abs(data[9])))]
-    adaptation = walk.adaptation
-    if adaptation is not None and adaptation.history:
-        times_us = [h[4].compute_time_s * 1e6 for h in adaptation.history]
+    records = walk.adaptation_records() if walk.simulator is not None else None
+    history = list(records.history) if records is not None else []
+    if history:
+        times_us = [h[4].compute_time_s * 1e6 for h in history]
         report["adapt_compute_us"] = {"avg": float(np.mean(times_us)),
                                       "max": float(np.max(times_us)),
                                       "count": len(times_us)}
         if report["adaptation"] == "exact":
-            report["exact_vs_projected"] = exact_cost_reduction(adaptation.history)
-    if adaptation is not None:
+            report["exact_vs_projected"] = exact_cost_reduction(history)
+    if records is not None:
         report["early_touchdowns"] = [
             {"index": int(k), "foot": side, "time_s": float(t_s), "force_N": float(f_z)}
-            for t_s, k, side, f_z in adaptation.early_touchdowns]
-    if adaptation is not None and adaptation.comparisons:
-        report["mode_comparison"] = mode_comparison(adaptation.comparisons)
+            for t_s, k, side, f_z in records.early_touchdowns]
+    comparisons = list(records.comparisons) if records is not None else []
+    if comparisons:
+        report["mode_comparison"] = mode_comparison(comparisons)
     return report
 
 

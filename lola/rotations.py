@@ -87,3 +87,11 @@ def cross3(a, b) -> np.ndarray:
     """3-vector cross product (np.cross is slow for single vectors)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
                      a[0] * b[1] - a[1] * b[0]])
+
+
+def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np.ndarray:
+    """Small-angle rotation vector (W axes, rad) taking the desired to the measured upper
+    body orientation; its x, y components are the inclination error."""
+    R_err = R_WB_measured @ R_WB_desired.T
+    angle_axis = skew_to_vector(R_err)
+    return angle_axis

@@ -253,7 +253,7 @@ def test_rejects_bad_config(plant):
 
 
 def test_configurable_from_the_scenario():
-    from lola.diagram import DIAGRAMS_DIR, load_scenario
+    from lola.scenario import DIAGRAMS_DIR, load_scenario
 
     s = load_scenario(DIAGRAMS_DIR / "walk.yaml", text=(
         "{local_control: {collision_avoidance: {enabled: false, "

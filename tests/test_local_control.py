@@ -3,7 +3,8 @@
 import numpy as np
 from pydrake.systems.analysis import Simulator
 
-from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+from lola.diagram import build_walk_diagram
+from lola.scenario import DIAGRAMS_DIR, load_scenario
 
 
 def _run(parallel: bool, t_end_s: float, interrupt_at_s: float | None = None):

@@ -4,7 +4,7 @@ import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
 from lola.robot.parameters import FOOT_OUTLINE_M
-from lola.systems.monitor import support_margin
+from lola.geometry.support import support_margin
 
 
 def test_support_margin_matches_convex_polygon():

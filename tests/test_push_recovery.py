@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+from lola.diagram import build_walk_diagram
+from lola.scenario import DIAGRAMS_DIR, load_scenario
 from lola.geometry.next_foothold import compute_safe_regions
 from lola.systems.stabilization import StateObserverSystem
 
@@ -25,7 +26,8 @@ def test_push_recovery_diagram_has_the_robust_walking_systems():
     assert {"known_environment", "safe_regions", "state_observer",
             "trajectory_adaptation"} <= names
     # The first step's safe regions exclude the box in front of the left foot.
-    sr = walk.safe_regions.history[0]
+    sr = walk.safe_regions.initial_regions
+    assert sr is not None and sr.step_index == 0
     assert sr.regions and sr.invalid is not None
 
 
@@ -78,7 +80,7 @@ def test_a_foot_that_touched_down_early_keeps_its_foothold():
     assert step is not None
     ctx = ad.CreateDefaultContext()
     ad.GetInputPort("ideal_motion").FixValue(ctx, plan)
-    ad.GetInputPort("safe_regions").FixValue(ctx, walk.safe_regions.history[0])
+    ad.GetInputPort("safe_regions").FixValue(ctx, walk.safe_regions.initial_regions)
     leaning = np.zeros(10)
     leaning[1], leaning[3] = 0.08, 0.4  # leaning and falling forward: a step is needed
     ad.GetInputPort("estimate").FixValue(ctx, leaning)
@@ -98,14 +100,14 @@ def test_a_foot_that_touched_down_early_keeps_its_foothold():
     # Late in the swing without contact: still modified.
     late = t_lift + 0.7 * (t_down - t_lift)
     mod = update(late, 0.0, 0.0)
-    assert not ad.early_touchdowns
+    assert not list(ad.records(ctx).early_touchdowns)
     # Contact: the foothold is frozen, and stays frozen after the foot bounced off.
     before = mod
     leaning[1], leaning[3] = 0.0, -0.4
     ad.GetInputPort("estimate").FixValue(ctx, leaning)
     assert update(late + 0.01, *loaded) is before
     assert update(late + 0.02, 0.0, 0.0) is before
-    assert [e[1] for e in ad.early_touchdowns] == [step]
+    assert [e[1] for e in ad.records(ctx).early_touchdowns] == [step]
 
 
 @pytest.mark.slow
@@ -173,10 +175,11 @@ def test_shadow_modes_are_recorded_but_not_applied():
     from lola.experiment import simulate
 
     simulate(walk, 1.3)
-    ad = walk.adaptation
-    assert ad.comparisons and all(c[2] == "exact" for c in ad.comparisons)
-    applied = {round(h[0], 3): h[4] for h in ad.history}
-    for t, _, _, a, b in ad.comparisons:
+    records = walk.adaptation_records()
+    comparisons = list(records.comparisons)
+    assert comparisons and all(c[2] == "exact" for c in comparisons)
+    applied = {round(h[0], 3): h[4] for h in records.history}
+    for t, _, _, a, b in comparisons:
         assert applied[round(t, 3)] is a  # the recorded applied result is the projected one
         assert a.mode == "projected" and b.mode == "exact"
 
@@ -208,7 +211,8 @@ def test_no_compiled_kernel_is_first_loaded_mid_run(monkeypatch):
     cycle then took 22-24 ms instead of about 0.5."""
     from numba.core import dispatcher
 
-    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.diagram import build_walk_diagram
+    from lola.scenario import DIAGRAMS_DIR, load_scenario
     from lola.experiment import start_simulator
 
     walk = build_walk_diagram(load_scenario(DIAGRAMS_DIR / "push_recovery.yaml"))

@@ -151,7 +151,8 @@ def _contact_wrenches_from_results(plant, plant_context) -> dict[str, np.ndarray
 def test_foot_sensors_equal_the_summed_contact_forces_while_walking():
     """The sensors' Newton-Euler wrench (ankle reaction, weight, momentum rate) against
     the plant's contact results, in stance, swing, impact and double support."""
-    from lola.diagram import build_walk_diagram, load_scenario
+    from lola.diagram import build_walk_diagram
+    from lola.scenario import load_scenario
 
     w = build_walk_diagram(load_scenario(
         "diagrams/walk.yaml", text="{walk: {steps: 3}, visualization: {meshcat: false}}"))

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from lola.diagram import DIAGRAMS_DIR, ScenarioError, build_walk_diagram, load_scenario
+from lola.diagram import build_walk_diagram
+from lola.scenario import DIAGRAMS_DIR, ScenarioError, load_scenario
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -29,9 +30,21 @@ def test_scenario_loads_and_rejects_bad_input(tmp_path):
                        ("{imu: {seed: -1}}", "seed"),
                        ("{encoder_rate_hz: -1000}", "encoder_rate_hz"),
                        ("{foot_sensor_rate_hz: .inf}", "foot_sensor_rate_hz"),
-                       ("{local_control: {rate_hz: 0}}", "local_control.rate_hz"),
+                       ("{local_control: {rate_hz: 0}}", "local_control.rate_hz must be positive"),
                        ("{monitor_period_s: 0}", "monitor_period_s"),
-                       ("{simulation_time_s: -1}", "simulation_time_s")):
+                       ("{simulation_time_s: -1}", "simulation_time_s"),
+                       ("{robust: {adaptation: {mode: magic}}}", "robust.adaptation: mode"),
+                       ("{robust: {adaptation: {touchdown_force_N: 0}}}",
+                        "robust.adaptation.touchdown_force_N must be positive"),
+                       ("{robust: {observer: {rate_hz: 0}}}", "robust.observer.rate_hz"),
+                       ("{robust: {safe_regions: {n_circle: 2}}}",
+                        "robust.safe_regions.n_circle"),
+                       ("{push: {duration_s: 0}}", "push.duration_s"),
+                       ("{fall: {min_height_m: .nan}}", "fall.min_height_m"),
+                       ("{obstacles: [{size_m: [0.1, 0, 0.1]}]}",
+                        r"obstacles\[0\]\.size_m needs 3 positive"),
+                       ("{visualization: {publish_period: 0}}", "visualization.publish_period"),
+                       ("{walk: {step_time_s: 0.1}}", "walk.step_time_s must be > 0.2")):
         with pytest.raises(ScenarioError, match=field):
             load_scenario(text=bad)
     # An obstacle the robot would start inside: at its left foot, around its thigh.
@@ -55,18 +68,52 @@ def test_scenario_loads_and_rejects_bad_input(tmp_path):
         load_scenario(tmp_path / "missing.yaml")
 
 
-def test_diagram_names_every_system_and_connects_the_desired_state():
+def _names(diagram) -> set[str]:
+    return {system.get_name() for system in diagram.GetSystems()}
+
+
+def test_diagram_is_a_station_a_controller_and_a_monitor_every_system_named():
     s = load_scenario(DIAGRAMS_DIR / "walk.yaml", text="{walk: {steps: 2}}")
     walk = build_walk_diagram(s)
-    names = {sys_.get_name() for sys_ in walk.diagram.GetSystems()}
-    for required in ("plant", "scene_graph", "imu", "foot_force_sensors", "joint_encoders",
-                     "ideal_motion", "local_control", "monitor"):
-        assert required in names
-    assert "push" not in names  # no push in this scenario: nothing is added for it
+    assert {"lola_station", "walking_controller", "monitor"} <= _names(walk.diagram)
+    assert {"plant", "scene_graph", "imu", "foot_force_sensors",
+            "joint_encoders"} <= _names(walk.station.diagram)
+    assert {"ideal_motion", "local_control"} == _names(walk.controller.diagram)
+    assert "push" not in _names(walk.station.diagram)  # no push: nothing is added for it
+    assert walk.station.diagram.HasInputPort("applied_spatial_force")
     assert walk.plant.get_desired_state_input_port(walk.lola).size() == 48
     pushed = build_walk_diagram(load_scenario(
         DIAGRAMS_DIR / "walk.yaml", text="{walk: {steps: 2}, push: {impulse_Ns: 20.0}}"))
-    assert "push" in {sys_.get_name() for sys_ in pushed.diagram.GetSystems()}
+    assert "push" in _names(pushed.station.diagram)
+    assert not pushed.diagram.HasInputPort("applied_spatial_force")
+
+
+def test_the_controller_reads_only_sensor_ports_and_drives_the_desired_state():
+    """The rule that controllers see the robot only through its sensors, read off the
+    built diagram: every input of the controller comes from a station sensor output, the
+    controller holds no plant, and the station's desired state comes from the controller."""
+    from pydrake.multibody.plant import MultibodyPlant
+
+    from lola.station import SENSOR_PORTS
+
+    walk = build_walk_diagram(load_scenario(DIAGRAMS_DIR / "push_recovery.yaml",
+                                            text="{walk: {steps: 2}}"))
+    controller = walk.controller.diagram
+    sources = {}
+    for (sink, sink_port), (source, source_port) in walk.diagram.connection_map().items():
+        sources[(sink.get_name(), sink.get_input_port(sink_port).get_name())] = (
+            source.get_name(), source.get_output_port(source_port).get_name())
+    controller_inputs = [controller.get_input_port(i).get_name()
+                         for i in range(controller.num_input_ports())]
+    assert controller_inputs  # the check below is over something
+    for name in controller_inputs:
+        source = sources[("walking_controller", name)]
+        assert source[0] == "lola_station" and source[1] in SENSOR_PORTS, (name, source)
+    assert not [s for s in controller.GetSystems() if isinstance(s, MultibodyPlant)]
+    assert sources[("lola_station", "desired_state")] == ("walking_controller",
+                                                           "desired_state")
+    assert {"known_environment", "safe_regions", "state_observer",
+            "trajectory_adaptation"} <= _names(controller)
 
 
 def test_short_walk_does_not_fall(tmp_path):
@@ -102,7 +149,7 @@ def test_a_bad_scenario_exits_with_a_message_not_a_traceback(tmp_path):
                           "--test", "--scenario-text", "{imu: {latency_s: -1}}"],
                          cwd=tmp_path, timeout=300, capture_output=True, text=True)
     assert out.returncode == 2
-    assert "error: imu: latency_s must be >= 0" in out.stderr
+    assert "error: imu.latency_s must be >= 0" in out.stderr
     assert "Traceback" not in out.stderr
 
 

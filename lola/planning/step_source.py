@@ -14,8 +14,8 @@ with :func:`validate_steps`:
 A violation raises ValueError naming the step. Poses are sole frames in W (m, rad).
 """
 
-from __future__ import annotations
 
+from dataclasses import dataclass
 import math
 from typing import Iterable
 
@@ -331,3 +331,80 @@ def side_step(
         c_in = centre + lateral * ((k + 1) * step_width_change_m)
         steps.append(_place(trail, c_in, yaw, 0.0, step_width_m, z[trail], T))
     return _finish(right, left, steps, pattern)
+
+# The scenario's walk command (``Scenario.walk``) and its translation into p_wp.
+
+#: The step source's patterns (WalkCommand.pattern).
+WALK_PATTERNS = ("in_place", "straight", "turn", "side")
+
+
+@dataclass
+class WalkCommand:
+    """The step source's command (until the step planner exists).
+
+    pattern: "in_place", "straight", "turn" or "side". steps: number of steps.
+    step_length_m: forward step length (straight). turn_deg: total turn (turn).
+    side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
+    step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters;
+    swing_pitch_deg: the swing foot's toe-down pitch at the apex (WalkingParameters).
+    start_delay_s: standing time before the first step.
+    remaining_steps_follow_modification: after a modified step, the remaining footholds
+    move with it (the command is relative to the real stance foot); False keeps them
+    fixed in W (the ideal motion then walks back to them).
+    """
+
+    pattern: str = "straight"
+    steps: int = 20
+    step_length_m: float = 0.30
+    turn_deg: float = 90.0
+    side_step_m: float = 0.10
+    side_direction: str = "left"
+    step_time_s: float = 0.8
+    double_support_ratio: float = 0.2
+    com_height_m: float = 0.9
+    swing_height_m: float = 0.05
+    swing_pitch_deg: float = 0.0
+    start_delay_s: float = 1.0
+    remaining_steps_follow_modification: bool = False
+
+
+def walking_parameters(command: WalkCommand) -> WalkingParameters:
+    """p_wp from the step source; its ValueError is raised with the walk's fields named."""
+    check_walk_command(command)
+    try:
+        return _walking_parameters(command)
+    except ValueError as err:
+        raise ValueError(f"walk (pattern {command.pattern!r}, steps {command.steps}): "
+                         f"{err}") from err
+
+
+def _walking_parameters(command: WalkCommand) -> WalkingParameters:
+    common = dict(step_time_s=command.step_time_s,
+                  double_support_ratio=command.double_support_ratio,
+                  com_height_m=command.com_height_m,
+                  swing_height_m=command.swing_height_m,
+                  swing_pitch_rad=math.radians(command.swing_pitch_deg))
+    if command.pattern == "in_place":
+        return walk_in_place(command.steps, **common)
+    if command.pattern == "straight":
+        return walk_straight(command.steps, command.step_length_m, **common)
+    if command.pattern == "turn":
+        return turn(math.radians(command.turn_deg), command.steps, **common)
+    return side_step(command.steps, command.side_step_m, command.side_direction,
+                                 **common)
+
+def check_walk_command(command: WalkCommand) -> None:
+    """Raise ValueError, naming the field, for a command no walk can follow."""
+    if command.pattern not in WALK_PATTERNS:
+        raise ValueError(f"pattern must be one of {WALK_PATTERNS}, got {command.pattern!r}")
+    if command.steps < 0:
+        raise ValueError(f"steps must be >= 0, got {command.steps}")
+    if not (0.0 < command.double_support_ratio < 1.0):
+        raise ValueError("double_support_ratio must be in (0, 1), got "
+                         f"{command.double_support_ratio}")
+    if not command.step_time_s > 0.2:
+        raise ValueError(f"step_time_s must be > 0.2 s, got {command.step_time_s}")
+    for name in ("step_length_m", "turn_deg", "side_step_m", "com_height_m",
+                 "swing_pitch_deg"):
+        if not math.isfinite(getattr(command, name)):
+            raise ValueError(f"{name} must be finite, got {getattr(command, name)}")

@@ -1,7 +1,7 @@
 """The environment as the controllers see it (paper 4.1, 4.2), and the safe regions of the
 next foothold computed from it once per physical step (paper 6.1, 6.2)."""
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 import logging
 import math
 
@@ -11,8 +11,9 @@ from pydrake.common.value import AbstractValue
 from lola.geometry.next_foothold import SafeRegions, compute_safe_regions
 from lola.planning.motion import PlannedMotion
 from lola.systems.leaf_system import LolaLeafSystem
+from lola.systems.records import EMPTY_LOG
 from lola.systems.timing import TIMING
-from lola.world.environment import EnvironmentModel, box_obstacle
+from lola.world.environment import EnvironmentModel
 
 _log = logging.getLogger(__name__)
 
@@ -32,6 +33,18 @@ class SafeRegionsConfig:
     foot_margin_m: float = 0.02
 
 
+def check_safe_regions_config(config: SafeRegionsConfig) -> None:
+    """Raise ValueError, naming the field, for settings Algorithm 1 cannot run with."""
+    for name in ("seed_spacing_m", "check_period_s", "max_step_over_height_m"):
+        value = getattr(config, name)
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValueError(f"{name} must be positive and finite, got {value}")
+    if config.n_circle < 3:
+        raise ValueError(f"n_circle must be >= 3, got {config.n_circle}")
+    if not (math.isfinite(config.foot_margin_m) and config.foot_margin_m >= 0.0):
+        raise ValueError(f"foot_margin_m must be >= 0, got {config.foot_margin_m}")
+
+
 def enlarged_foot_outline(margin_m: float) -> np.ndarray:
     """The foot outline (sole frame, a rectangle) grown by margin_m on every side."""
     from lola.robot.parameters import FOOT_OUTLINE_M
@@ -41,15 +54,6 @@ def enlarged_foot_outline(margin_m: float) -> np.ndarray:
     lo = FOOT_OUTLINE_M.min(axis=0) - margin_m
     hi = FOOT_OUTLINE_M.max(axis=0) + margin_m
     return np.array([[lo[0], lo[1]], [hi[0], lo[1]], [hi[0], hi[1]], [lo[0], hi[1]]])
-
-
-def environment_from_boxes(boxes) -> EnvironmentModel:
-    """E from the scenario's box obstacles (``center_m``, ``size_m``, ``yaw_deg``, ``name``)."""
-    env = EnvironmentModel()
-    for i, b in enumerate(boxes):
-        env.add_obstacle(box_obstacle(i, b.center_m, b.size_m, math.radians(b.yaw_deg),
-                                      name=b.name))
-    return env
 
 
 class KnownEnvironment(LolaLeafSystem):
@@ -72,24 +76,34 @@ class SafeRegionsSystem(LolaLeafSystem):
     """Computes the safe regions of the next foothold once per physical step.
 
     Inputs: ``ideal_motion`` (PlannedMotion), ``environment`` (EnvironmentModel).
-    Output: ``safe_regions`` (SafeRegions of the plan's first step; None before any).
+    Outputs: ``safe_regions`` (SafeRegions of the plan's first step; None before any),
+    ``history`` (a RecordLog of every SafeRegions computed, oldest first).
     """
 
     def __init__(self, config: SafeRegionsConfig, initial_plan: PlannedMotion,
                  environment: EnvironmentModel):
         super().__init__()
+        check_safe_regions_config(config)
         self._config = config
         self._plan_port = self.DeclareAbstractInputPort(
             "ideal_motion", AbstractValue.Make(initial_plan))
         self._env_port = self.DeclareAbstractInputPort(
             "environment", AbstractValue.Make(environment))
-        #: Every SafeRegions computed, by global step index (for plots and reports).
-        self.history: dict = {}
         initial = self.compute(initial_plan, environment)
+        self._initial = initial
         self._regions_index = self.DeclareAbstractState(AbstractValue.Make(initial))
+        # Every SafeRegions computed (a RecordLog), oldest first.
+        self._history_index = self.DeclareAbstractState(AbstractValue.Make(
+            EMPTY_LOG if initial is None else EMPTY_LOG.append(initial)))
+        self.DeclareStateOutputPort("history", self._history_index)
         self._plan_id_index = self.DeclareDiscreteState(np.array([initial_plan.plan_id]))
         self.DeclareStateOutputPort("safe_regions", self._regions_index)
         self.DeclarePeriodicUnrestrictedUpdateEvent(config.check_period_s, 0.0, self._Update)
+
+    @property
+    def initial_regions(self) -> SafeRegions | None:
+        """The safe regions of the initial plan's first step (the output at t = 0)."""
+        return self._initial
 
     def compute(self, plan: PlannedMotion, environment: EnvironmentModel) -> SafeRegions | None:
         """The safe regions of the plan's first step (None if the plan has no steps)."""
@@ -105,8 +119,12 @@ class SafeRegionsSystem(LolaLeafSystem):
             n_circle=self._config.n_circle,
             foot_outline=enlarged_foot_outline(self._config.foot_margin_m))
         TIMING.record("safe_regions", result.compute_time_us)
-        self.history[result.step_index] = result
         return result
+
+    def history(self, context) -> dict[int, SafeRegions]:
+        """Every SafeRegions computed in ``context``, by global step index."""
+        log = context.get_abstract_state(self._history_index).get_value()
+        return {regions.step_index: regions for regions in log}
 
     def _Update(self, context, state):
         plan = self._plan_port.Eval(context)
@@ -116,5 +134,8 @@ class SafeRegionsSystem(LolaLeafSystem):
         state.get_mutable_discrete_state().get_mutable_vector(self._plan_id_index).set_value(
             [plan.plan_id])
         env = self._env_port.Eval(context)
-        state.get_mutable_abstract_state(self._regions_index).set_value(
-            self.compute(plan, env))
+        regions = self.compute(plan, env)
+        state.get_mutable_abstract_state(self._regions_index).set_value(regions)
+        if regions is not None:
+            history = state.get_mutable_abstract_state(self._history_index)
+            history.set_value(history.get_value().append(regions))

@@ -9,6 +9,7 @@ planned/adapted motion. Writes the desired joint state for LOLA's joint controll
 
 from dataclasses import dataclass, field
 import logging
+import math
 import queue
 import sys
 import threading
@@ -31,7 +32,7 @@ from lola.control.contact_force_control import (
 from lola.control.inverse_kinematics import IkConfig, VelocityIK
 from lola.planning.motion import adapted_sample, modification_from_port
 from lola.robot.parameters import NUM_JOINTS
-from lola.rotations import quaternion_to_matrix, skew_to_vector
+from lola.rotations import inclination_error, quaternion_to_matrix
 from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import timed
 
@@ -62,19 +63,19 @@ class LocalControlConfig:
     parallel: bool = True
 
 
-def inclination_error(R_WB_measured: np.ndarray, R_WB_desired: np.ndarray) -> np.ndarray:
-    """Small-angle rotation vector (W axes, rad) taking the desired to the measured upper
-    body orientation; its x, y components are the inclination error."""
-    R_err = R_WB_measured @ R_WB_desired.T
-    angle_axis = skew_to_vector(R_err)
-    return angle_axis
+def check_local_control_config(config: LocalControlConfig) -> None:
+    """Raise ValueError, naming the field, for a rate local control cannot run at."""
+    if not (math.isfinite(config.rate_hz) and config.rate_hz > 0.0):
+        raise ValueError(f"rate_hz must be positive and finite, got {config.rate_hz}")
 
 
 class LocalControl(LolaLeafSystem):
     """Inputs: ``motion`` (abstract PlannedMotion), ``footstep_modification`` (abstract
     FootstepModification; optional: unconnected means none),
     ``imu_orientation_wxyz`` (4), ``imu_angular_velocity`` (3, in the IMU frame),
-    ``right_wrench``, ``left_wrench`` (6 each), ``joint_position`` (24).
+    ``right_wrench``, ``left_wrench`` (6 each). The joints follow the commanded
+    positions (the plant's PD actuators), so the cycle integrates its own q_d rather than
+    reading the encoders.
     Output: ``desired_state`` (48: joint positions then velocities, JOINT_NAMES order).
 
     With ``config.parallel`` each cycle runs on a worker thread, started by a publish event
@@ -85,6 +86,7 @@ class LocalControl(LolaLeafSystem):
 
     def __init__(self, config: LocalControlConfig, motion_example, q0_full: np.ndarray):
         super().__init__()
+        check_local_control_config(config)
         self._config = config
         self._dt_s = 1.0 / config.rate_hz
         self._ik = VelocityIK(config.ik)
@@ -106,7 +108,6 @@ class LocalControl(LolaLeafSystem):
             "right": self.DeclareVectorInputPort("right_wrench", 6),
             "left": self.DeclareVectorInputPort("left_wrench", 6),
         }
-        self._encoder_port = self.DeclareVectorInputPort("joint_position", NUM_JOINTS)
         # Discrete state: [q_d (nq), v_joints_d (24), stabilizer (6), collision avoidance
         # (13)].
         self._cfc_slice = slice(self._nq + NUM_JOINTS, self._nq + NUM_JOINTS + CFC_STATE_SIZE)

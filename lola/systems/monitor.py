@@ -9,57 +9,19 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
-from numba import njit
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import EventStatus
 
 from lola.control.nullspace import joint_limit_margins_rad
+from lola.geometry.support import measured_cop_W, support_margin
 from lola.robot.kinematics import TreePoses, frames_in_tree, tree_from_plant
 from lola.rotations import matrix_to_rpy
 from lola.systems.leaf_system import LolaLeafSystem
-from lola.systems.sensors import measured_cop_W
 from lola.systems.timing import timed
 from lola.robot.parameters import (BASE_BODY, FOOT_OUTLINE_M, JOINT_NAMES,
                                    NUM_JOINTS)
-
-
-@njit(cache=True, nogil=True)
-def support_margin(points: np.ndarray, p: np.ndarray) -> float:
-    """Signed distance margin of point p (2,) in the convex hull of points (n, 2) [m]: the
-    smallest ``b_i - A_i p`` over the hull's edges (unit outward normals A_i), positive
-    inside (as ``ConvexPolygon(points)``'s H-representation; monotone chain hull)."""
-    n = points.shape[0]
-    order = np.argsort(points[:, 0] + 1e-9 * points[:, 1])
-    srt = points[order]
-    hull = np.empty((2 * n + 1, 2))
-    h = 0
-    for half in range(2):
-        start = h
-        for kk in range(n):
-            k = kk if half == 0 else n - 1 - kk
-            px, py = srt[k, 0], srt[k, 1]
-            while h - start >= 2:
-                ox, oy = hull[h - 2, 0], hull[h - 2, 1]
-                ax, ay = hull[h - 1, 0], hull[h - 1, 1]
-                if (ax - ox) * (py - oy) - (ay - oy) * (px - ox) <= 1e-15:
-                    h -= 1
-                else:
-                    break
-            hull[h, 0], hull[h, 1] = px, py
-            h += 1
-        h -= 1
-    margin = np.inf
-    for i in range(h):
-        j = (i + 1) % h
-        ex, ey = hull[j, 0] - hull[i, 0], hull[j, 1] - hull[i, 1]
-        ln = math.sqrt(ex * ex + ey * ey)
-        if ln < 1e-15:
-            continue
-        # outward normal of a counter-clockwise hull: (ey, -ex) / ln
-        margin = min(margin, ((hull[i, 0] - p[0]) * ey - (hull[i, 1] - p[1]) * ex) / ln)
-    return margin
 
 
 @dataclass
@@ -69,6 +31,14 @@ class FallCriteria:
 
     max_inclination_rad: float = 0.6
     min_height_m: float = 0.8
+
+
+def check_fall_criteria(fall: FallCriteria) -> None:
+    """Raise ValueError, naming the field, for criteria that cannot be evaluated."""
+    for name in ("max_inclination_rad", "min_height_m"):
+        value = getattr(fall, name)
+        if not math.isfinite(value):
+            raise ValueError(f"{name} must be finite, got {value}")
 
 
 class Monitor(LolaLeafSystem):

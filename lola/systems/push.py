@@ -41,6 +41,20 @@ class PushConfig:
         return magnitude * np.array([math.cos(a), math.sin(a), 0.0])
 
 
+def check_push_config(config: PushConfig) -> None:
+    """Raise ValueError, naming the field, for a push that cannot be applied."""
+    if not (math.isfinite(config.duration_s) and config.duration_s > 0.0):
+        raise ValueError(f"duration_s must be > 0 and finite, got {config.duration_s}")
+    if not math.isfinite(config.direction_deg):
+        raise ValueError(f"direction_deg must be finite, got {config.direction_deg}")
+    if not math.isfinite(config.impulse_Ns):
+        raise ValueError(f"impulse_Ns must be finite, got {config.impulse_Ns}")
+    if not (math.isfinite(config.time_s) and config.time_s >= 0.0):
+        raise ValueError(f"time_s must be finite and >= 0, got {config.time_s}")
+    if len(config.p_BQ_m) != 3 or not all(math.isfinite(v) for v in config.p_BQ_m):
+        raise ValueError(f"p_BQ_m needs 3 finite values, got {config.p_BQ_m}")
+
+
 class Push(LolaLeafSystem):
     """Outputs ``applied_spatial_force``: the push on the upper body as a list with one
     ExternallyAppliedSpatialForce (zero force outside the pulse).
@@ -54,14 +68,7 @@ class Push(LolaLeafSystem):
 
     def __init__(self, plant: MultibodyPlant, body_name: str, config: PushConfig):
         super().__init__()
-        if not (math.isfinite(config.duration_s) and config.duration_s > 0.0):
-            raise ValueError(f"push duration_s must be > 0 and finite, got {config.duration_s}")
-        if not math.isfinite(config.direction_deg):
-            raise ValueError(f"push direction_deg must be finite, got {config.direction_deg}")
-        if not math.isfinite(config.impulse_Ns):
-            raise ValueError("push impulse_Ns must be finite")
-        if not (math.isfinite(config.time_s) and config.time_s >= 0.0):
-            raise ValueError(f"push time_s must be finite and >= 0, got {config.time_s}")
+        check_push_config(config)
         dt = plant.time_step()
         if not dt > 0.0:
             raise ValueError("Push needs a discrete plant (time_step > 0)")

@@ -392,29 +392,6 @@ def _foot_contact_wrenches(F_joint, A_bodies, v, R_WB, p_WB, a_W, parent, v_inde
     return out
 
 
-def measured_cop_W(X_WS: dict, wrench_S: dict, min_force_N: float = 20.0):
-    """The CoP measured by the foot sensors (W ground plane, m) and the feet in contact.
-
-    X_WS: {side: RigidTransform of the sole frame}. wrench_S: {side: (6,) sensor wrench in
-    the sole frame}. Returns (cop (2,) or None if the total normal force is below
-    min_force_N, [sides carrying more than min_force_N])."""
-    num = np.zeros(2)
-    fz_total = 0.0
-    loaded = []
-    for side, X in X_WS.items():
-        R = X.rotation().matrix()
-        w = np.asarray(wrench_S[side], dtype=float)
-        tau, f = R @ w[:3], R @ w[3:]
-        if f[2] > min_force_N:
-            p = X.translation()
-            num += f[2] * np.array([p[0] - tau[1] / f[2], p[1] + tau[0] / f[2]])
-            fz_total += f[2]
-            loaded.append(side)
-    if fz_total <= min_force_N:
-        return None, loaded
-    return num / fz_total, loaded
-
-
 class JointEncoders(LolaLeafSystem):
     """Joint encoders: sampled positions and velocities of LOLA's 24 joints in JOINT_NAMES order.
 

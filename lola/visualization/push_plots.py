@@ -39,7 +39,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
     incl = np.array([inclinations_from_orientation(rpy_to_matrix(r))[0] for r in m.rpy_WB])
     a1.plot(t, np.degrees(incl[:, 0]), label="phi_x (true)", color="tab:blue")
     a1.plot(t, np.degrees(incl[:, 1]), label="phi_y (true)", color="tab:red")
-    log = getattr(walk.observer, "log", None) if walk.observer is not None else None
+    log = walk.observer_log
     if log is not None and walk.simulator is not None:
         lg = log.FindLog(walk.simulator.get_context())
         a1.plot(lg.sample_times(), np.degrees(lg.data()[1]), "--", color="tab:blue", lw=0.8,
@@ -69,7 +69,7 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
     paths.append(save_figure(fig, out / "fig15_foot_x.png"))
 
     # Fig. 16/17: each modified step's ground polygons.
-    regions = walk.safe_regions.history if walk.safe_regions is not None else {}
+    regions = walk.safe_regions_history()
     shown = [k for k in sorted(regions) if k in set(report.get("modified_steps", []))]
     if not shown:
         shown = [k for k in sorted(regions) if s.push.time_s - 1.0 <= _step_start(walk, k)
@@ -98,7 +98,8 @@ def plot_push_recovery(walk, report: dict, out_dir) -> list[Path]:
         paths.append(save_figure(fig, out / "fig16_step_polygons.png"))
 
     # Fig. 20: delta L_x before and after the safe-region constraint.
-    hist = walk.adaptation.history if walk.adaptation is not None else []
+    records = walk.adaptation_records()
+    hist = list(records.history) if records is not None else []
     if hist:
         th = np.array([h[0] for h in hist])
         du = np.array([h[2] for h in hist])

@@ -13,7 +13,7 @@ from pydrake.systems.framework import EventStatus
 
 from lola.planning.types import WalkingParameters
 from lola.systems.leaf_system import LolaLeafSystem
-from lola.systems.sensors import measured_cop_W
+from lola.geometry.support import measured_cop_W
 from lola.robot.parameters import ANKLE_FROM_HEEL_M, FOOT_LENGTH_M, FOOT_WIDTH_M
 
 FOOT_COLORS = {"right": Rgba(0.2, 0.4, 0.9, 0.45), "left": Rgba(0.9, 0.3, 0.3, 0.45)}

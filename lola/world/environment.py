@@ -16,7 +16,6 @@ Obstacle and surface ids share one namespace. Every change increments
 packed SSV arrays until the next change. Frames: world W, z up, metres.
 """
 
-from __future__ import annotations
 
 from dataclasses import dataclass, field
 import math
@@ -514,3 +513,32 @@ def box_obstacle(
                 corners.append(p)
             rect(*corners)
     return Obstacle(obj_id, tuple(tris), name, convex=True)
+
+
+@dataclass
+class BoxObstacle:
+    """A box obstacle on the ground. center_m: box centre in W; size_m: extents; yaw_deg."""
+
+    name: str = "obstacle"
+    center_m: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.1])
+    size_m: list[float] = field(default_factory=lambda: [0.1, 0.4, 0.2])
+    yaw_deg: float = 0.0
+
+
+def environment_from_boxes(boxes: Iterable[BoxObstacle]) -> EnvironmentModel:
+    """E from the scenario's box obstacles (``Scenario.obstacles``)."""
+    env = EnvironmentModel()
+    for i, b in enumerate(boxes):
+        env.add_obstacle(box_obstacle(i, b.center_m, b.size_m, math.radians(b.yaw_deg),
+                                      name=b.name))
+    return env
+
+
+def check_box_obstacle(o: BoxObstacle) -> None:
+    """Raise ValueError, naming the field, for a box that cannot be built."""
+    if len(o.center_m) != 3 or not all(math.isfinite(v) for v in o.center_m):
+        raise ValueError(f"center_m needs 3 finite values, got {o.center_m}")
+    if len(o.size_m) != 3 or not all(math.isfinite(v) and v > 0 for v in o.size_m):
+        raise ValueError(f"size_m needs 3 positive values, got {o.size_m}")
+    if not math.isfinite(o.yaw_deg):
+        raise ValueError(f"yaw_deg must be finite, got {o.yaw_deg}")

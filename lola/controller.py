@@ -1,0 +1,153 @@
+"""LOLA's walking controller: the paper's modules (Fig. 2) in one Diagram whose only inputs
+are the robot's sensors.
+
+``make_walking_controller(scenario, q_standing)`` builds a Diagram named
+``walking_controller`` holding the ideal motion planner and the local control (paper 3.2)
+and, for robust walking (``scenario.robust.enabled``), the known environment, the safe
+regions, the state observer and the trajectory adaptation (paper 5, 6). Its exported ports:
+
+=========================================  =====  ==========================================
+port                                        size   what
+=========================================  =====  ==========================================
+input ``imu_orientation_wxyz``              4      from the station's IMU
+input ``imu_angular_velocity_rad_per_s``    3      from the station's IMU (IMU frame)
+input ``right_foot_wrench``,                6      from the station's foot force/torque
+``left_foot_wrench``                               sensors ([tau, f], sole frame)
+output ``desired_state``                    48     the joint commands [q_d, v_d]
+output ``ideal_motion``                     -      the current PlannedMotion
+output ``stabilizer_state``                 6      the contact force control's state
+output ``footstep_modification``            -      robust only: the current modification
+output ``safe_regions``                     -      robust only: the next foothold's regions
+output ``state_estimate``                   10     robust only: the observer's estimate
+=========================================  =====  ==========================================
+
+The controller sees the robot only through these inputs: it holds no plant.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from lola.control.inverse_kinematics import IkConfig, VelocityIK, settle
+from lola.planning.step_source import walking_parameters
+from lola.planning.types import WalkingParameters
+from lola.scenario import Scenario, scenario_field
+from lola.systems.environment import KnownEnvironment, SafeRegionsSystem
+from lola.systems.ideal_motion_system import IdealMotionPlanner
+from lola.systems.local_control import LocalControl
+from lola.systems.stabilization import (
+    StateObserverSystem, TrajectoryAdaptationSystem, prediction_model_config)
+from lola.world.environment import EnvironmentModel, environment_from_boxes
+
+#: The controller's sensor inputs: (controller input, station output of the same name).
+SENSOR_INPUTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s",
+                 "right_foot_wrench", "left_foot_wrench")
+
+
+@dataclass(frozen=True)
+class WalkingController:
+    """The built controller and handles to its parts (the robust ones None unless
+    ``scenario.robust.enabled``)."""
+
+    diagram: Diagram
+    ideal_motion: IdealMotionPlanner
+    local_control: LocalControl
+    walking_parameters: WalkingParameters
+    #: The initial configuration the controller starts from (floating base then joints,
+    #: the plant's order): the IK's solution of the plan's first target.
+    q0: np.ndarray
+    observer: StateObserverSystem | None = None
+    adaptation: TrajectoryAdaptationSystem | None = None
+    safe_regions: SafeRegionsSystem | None = None
+    #: The environment model E the controller was given (robust only).
+    environment: EnvironmentModel | None = None
+
+
+def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> WalkingController:
+    """The controller of ``scenario`` (its ``walk``, ``local_control``, ``robust`` and, as
+    the environment model, ``obstacles``), starting from ``q_standing`` (the standing pose
+    with bent knees, the plant's position order). Raises ScenarioError for a value its
+    systems reject, naming the scenario field."""
+    builder = DiagramBuilder()
+    with scenario_field("walk"):
+        params = walking_parameters(scenario.walk)
+        ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
+            params, t0_s=0.0, standing_phase_s=scenario.walk.start_delay_s,
+            shift_remaining=scenario.walk.remaining_steps_follow_modification))
+        q0 = initial_configuration(q_standing, scenario.local_control.ik,
+                                   ideal.initial_plan.sample(0.0))
+    with scenario_field("local_control"):
+        local = builder.AddNamedSystem("local_control", LocalControl(
+            scenario.local_control, ideal.initial_plan, q0))
+    builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
+    imu_q = builder.ExportInput(local.GetInputPort("imu_orientation_wxyz"),
+                                "imu_orientation_wxyz")
+    imu_w = builder.ExportInput(local.GetInputPort("imu_angular_velocity"),
+                                "imu_angular_velocity_rad_per_s")
+    wrench = {side: builder.ExportInput(local.GetInputPort(f"{side}_wrench"),
+                                        f"{side}_foot_wrench")
+              for side in ("right", "left")}
+    builder.ExportOutput(local.GetOutputPort("desired_state"), "desired_state")
+    builder.ExportOutput(ideal.GetOutputPort("ideal_motion"), "ideal_motion")
+    builder.ExportOutput(local.GetOutputPort("stabilizer_state"), "stabilizer_state")
+    robust = {}
+    if scenario.robust.enabled:
+        robust = _add_robust_walking(builder, scenario, ideal, local, imu_q, imu_w, wrench)
+    diagram = builder.Build()
+    diagram.set_name("walking_controller")
+    return WalkingController(diagram, ideal, local, params, q0, **robust)
+
+
+def _add_robust_walking(builder: DiagramBuilder, scenario, ideal: IdealMotionPlanner,
+                        local: LocalControl, imu_q, imu_w, wrench: dict) -> dict:
+    """Known environment, safe regions, state observer and trajectory adaptation (paper
+    Fig. 2 and 13), connected to the ideal motion, the local control and the exported
+    sensor inputs; their outputs exported."""
+    r = scenario.robust
+    model = prediction_model_config(scenario.local_control.contact_force_control,
+                                    r.adaptation.stabilizer_torque_share)
+    env = environment_from_boxes(scenario.obstacles)
+    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
+    with scenario_field("robust.safe_regions"):
+        regions = builder.AddNamedSystem("safe_regions", SafeRegionsSystem(
+            r.safe_regions, ideal.initial_plan, env))
+    with scenario_field("robust.observer"):
+        observer = builder.AddNamedSystem("state_observer", StateObserverSystem(
+            r.observer, model, ideal.initial_plan, R_BI=local.ik.imu_rotation_in_body()))
+    with scenario_field("robust.adaptation"):
+        adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
+            r.adaptation, model, ideal.initial_plan, regions.initial_regions))
+    builder.Connect(known.GetOutputPort("environment"), regions.GetInputPort("environment"))
+    for sink in (regions, observer, adaptation):
+        builder.Connect(ideal.GetOutputPort("ideal_motion"), sink.GetInputPort("ideal_motion"))
+    builder.ConnectInput(imu_q, observer.GetInputPort("imu_orientation_wxyz"))
+    builder.ConnectInput(imu_w, observer.GetInputPort("imu_angular_velocity"))
+    builder.Connect(observer.GetOutputPort("estimate"), adaptation.GetInputPort("estimate"))
+    for side in ("right", "left"):
+        builder.ConnectInput(wrench[side], adaptation.GetInputPort(f"{side}_wrench"))
+    builder.Connect(regions.GetOutputPort("safe_regions"),
+                    adaptation.GetInputPort("safe_regions"))
+    mod = adaptation.GetOutputPort("footstep_modification")
+    for sink in (local, ideal, observer):
+        builder.Connect(mod, sink.GetInputPort("footstep_modification"))
+    builder.ExportOutput(mod, "footstep_modification")
+    builder.ExportOutput(regions.GetOutputPort("safe_regions"), "safe_regions")
+    builder.ExportOutput(observer.GetOutputPort("estimate"), "state_estimate")
+    return dict(observer=observer, adaptation=adaptation, safe_regions=regions,
+                environment=env)
+
+
+def initial_configuration(q_standing: np.ndarray, ik_config: IkConfig, target) -> np.ndarray:
+    """The robot's initial configuration: the IK's solution of the pattern's first
+    task-space target (so the plan and the robot agree at t = 0), started from the
+    standing pose ``q_standing``. Raises ValueError when the IK cannot reach it."""
+    ik = VelocityIK(ik_config)
+    ik.reset(q_standing)
+    error = settle(ik, target, iterations=400, dt_s=0.005)
+    if error > 1e-3:
+        raise ValueError(f"the walk's initial pose (CoM height {target.p_WCoM[2]:.3f} m) "
+                         f"is not reachable from the standing pose: task error {error:.4f}")
+    return ik.q_d.copy()

@@ -1,0 +1,133 @@
+"""The LOLA station: the simulated robot in its world, with the ports a real LOLA's bus
+offers (the manipulation station / hardware_sim pattern).
+
+``make_lola_station(scenario)`` builds a Diagram named ``lola_station`` holding the
+MultibodyPlant (LOLA, the ground and the scenario's box obstacles), the SceneGraph, the
+sensors (IMU, foot force/torque sensors, joint encoders) and, when the scenario has one,
+the push on the upper body. Its exported ports:
+
+========================================  =====  ==========================================
+port                                       size   what
+========================================  =====  ==========================================
+input ``desired_state``                    48     joint position then velocity commands of
+                                                  the joint controllers (JOINT_NAMES order)
+input ``applied_spatial_force``            list   external forces on bodies; only when the
+                                                  scenario has no push (else the station's
+                                                  push drives the plant's port)
+output ``imu_orientation_wxyz``            4      IMU orientation in W (quaternion)
+output ``imu_angular_velocity_rad_per_s``  3      IMU rate, IMU frame
+output ``imu_rpy_rad``                     3      IMU orientation as roll, pitch, yaw
+output ``right_foot_wrench``,              6      [tau, f] of the ground on the foot, in the
+``left_foot_wrench``                              sole frame (N m, N)
+output ``joint_position_rad``,             24     joint encoders (JOINT_NAMES order)
+``joint_velocity_rad_per_s``
+output ``plant_state``                     nq+nv  the true state: for evaluation only
+output ``body_poses``, ``query_object``    -      for visualization and evaluation only
+========================================  =====  ==========================================
+
+A controller connects only to the sensor outputs and ``desired_state``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+from pydrake.geometry import Box, GeometryId, SceneGraph
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from lola.robot.model import add_ground, add_lola, rigid_contact_properties
+from lola.robot.parameters import BASE_BODY
+from lola.scenario import SAP_FAMILY, Scenario
+from lola.systems.push import Push
+from lola.systems.sensors import (
+    FootForceSensors, ImuSensor, JointEncoders, connect_foot_sensors)
+from lola.world.environment import BoxObstacle
+
+#: The station's sensor outputs: what a controller may read.
+SENSOR_PORTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s", "imu_rpy_rad",
+                "right_foot_wrench", "left_foot_wrench", "joint_position_rad",
+                "joint_velocity_rad_per_s")
+
+
+@dataclass(frozen=True)
+class LolaStation:
+    """The built station and handles to its parts."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    #: LOLA's model instance in the plant.
+    lola: ModelInstanceIndex
+    imu: ImuSensor
+    foot_force_sensors: FootForceSensors
+    joint_encoders: JointEncoders
+    #: The push (None when the scenario's impulse is 0).
+    push: Push | None
+    #: {GeometryId: obstacle name} of the box obstacles' collision geometries.
+    obstacle_geometry_ids: dict[GeometryId, str]
+
+
+def make_lola_station(scenario: Scenario) -> LolaStation:
+    """The station of ``scenario`` (its ``plant``, ``imu``, ``foot_sensor_rate_hz``,
+    ``encoder_rate_hz``, ``push`` and ``obstacles``). The systems' ValueError for a
+    rejected value propagates."""
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    lola = add_lola(plant)
+    add_ground(plant)
+    obstacle_ids = {add_box_obstacle(plant, o): o.name for o in scenario.obstacles}
+    plant.Finalize()
+    if plant.get_discrete_contact_approximation().name.lower().lstrip("k") not in SAP_FAMILY:
+        raise RuntimeError("the plant must use a SAP-family discrete contact approximation")
+
+    imu = builder.AddNamedSystem("imu", ImuSensor(plant, scenario.imu))
+    fts = builder.AddNamedSystem("foot_force_sensors", FootForceSensors(
+        plant, rate_hz=scenario.foot_sensor_rate_hz))
+    enc = builder.AddNamedSystem("joint_encoders", JointEncoders(
+        plant, rate_hz=scenario.encoder_rate_hz))
+    builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
+    connect_foot_sensors(builder, plant, fts)
+    builder.Connect(plant.get_state_output_port(), enc.GetInputPort("plant_state"))
+
+    push = Push(plant, BASE_BODY, scenario.push)  # validates the push even when it is off
+    builder.ExportInput(plant.get_desired_state_input_port(lola), "desired_state")
+    if scenario.push.impulse_Ns != 0.0:  # no push: the plant's step calls no Python for it
+        builder.AddNamedSystem("push", push)
+        builder.Connect(push.GetOutputPort("applied_spatial_force"),
+                        plant.get_applied_spatial_force_input_port())
+    else:
+        push = None
+        builder.ExportInput(plant.get_applied_spatial_force_input_port(),
+                            "applied_spatial_force")
+    builder.ExportOutput(imu.GetOutputPort("orientation_wxyz"), "imu_orientation_wxyz")
+    builder.ExportOutput(imu.GetOutputPort("angular_velocity_I_rad_per_s"),
+                         "imu_angular_velocity_rad_per_s")
+    builder.ExportOutput(imu.GetOutputPort("rpy_rad"), "imu_rpy_rad")
+    for side in ("right", "left"):
+        builder.ExportOutput(fts.GetOutputPort(f"{side}_wrench"), f"{side}_foot_wrench")
+    builder.ExportOutput(enc.GetOutputPort("position_rad"), "joint_position_rad")
+    builder.ExportOutput(enc.GetOutputPort("velocity_rad_per_s"), "joint_velocity_rad_per_s")
+    builder.ExportOutput(plant.get_state_output_port(), "plant_state")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "body_poses")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    diagram = builder.Build()
+    diagram.set_name("lola_station")
+    return LolaStation(diagram, plant, scene_graph, lola, imu, fts, enc, push, obstacle_ids)
+
+
+def add_box_obstacle(plant: MultibodyPlant, o: BoxObstacle) -> GeometryId:
+    """A rigid box welded to the world (scenery),
+    with the model's rigid contact properties. Returns its collision geometry's id."""
+    X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(o.yaw_deg)), o.center_m)
+    box = Box(*o.size_m)
+    body = plant.world_body()
+    geometry_id = plant.RegisterCollisionGeometry(body, X, box, o.name,
+                                                  rigid_contact_properties(0.8))
+    plant.RegisterVisualGeometry(body, X, box, o.name, [0.85, 0.45, 0.2, 1.0])
+    return geometry_id
