@@ -17,16 +17,14 @@ walk:
   swing_pitch_deg: 0.0
 push:
   # Large enough that --adaptation off falls (it survives 24 N s and falls at 24.5);
-  # projected recovers 24.5 to 26 N s with this box; see README, "Status".
+  # projected recovers 24.5 to 26 N s with this box (docs/results.md).
   impulse_Ns: 25.0
   duration_s: 0.1
   time_s: 5.0
   direction_deg: 0.0
 obstacles:
   # its front face 0.28 m ahead of the feet's centre: it limits the first modified step
-  # (left) to 0.09 m of the 0.125 m it asks for at 25 N s (with the box 1 cm closer a
-  # 24.5 N s push made the left foot graze the footprint at lift-off, 1.7 mm, and 25.5
-  # N s fell)
+  # (left) to 0.09 m (docs/results.md)
   - name: box
     center_m: [0.32, 0.12, 0.10]
     size_m: [0.08, 0.20, 0.20]
@@ -36,19 +34,10 @@ robust:
   adaptation:
     mode: projected
     rate_hz: 100.0
-    # x only. With y on ([-0.15, 0.15], the code's default) sideways pushes up to 32 N s
-    # are recovered (x only: 19.5) and every mode still recovers this scenario, but with
-    # IMU noise (--imu-noise 0.002) it fell with 3 of 5 noise seeds (x only: none). With y
-    # on and a 2 cm dead band on y (delta_L_dead_band_m: [0.0, 0.02]) all 5 seeds recover
-    # and 32 N s sideways too, but a 25 N s forward push falls (x only: 26 recovers).
-    # Measured on the softer joints of session 7: docs/history.md, "Lateral modification".
-    # Session 12 (stiff joints, observer without vertical corrections): y on with the dead
-    # band recovers the box run and 32 N s sideways, but noise seeds 0 and 1 fall.
-    # Session 13: with a 4 cm band (delta_L_y_limits_m: [-0.15, 0.15],
-    # delta_L_dead_band_m: [0.0, 0.04]) all 3 noise seeds and the box run recover and the
-    # sideways envelope grows from 22 to 34.75 N s, but Adapt, optimising both
-    # directions, takes 482-487 / 1307-1377 us (avg / max; target 500 / 1200): README,
-    # "Status".
+    # x only: the footholds move forward and backward. Lateral modification is an option
+    # (delta_L_y_limits_m: [-0.15, 0.15] with delta_L_dead_band_m: [0.0, 0.04]); it
+    # optimises both directions, so each adaptation call costs more (docs/results.md,
+    # "Lateral modification").
     delta_L_y_limits_m: [0.0, 0.0]
 local_control:
   contact_force_control:

@@ -20,5 +20,5 @@ imu:
   latency_s: 0.0
 local_control:
   # Compute each control cycle on a worker thread while the plant steps (bit-identical to
-  # false, which computes it in the discrete update; README "Speed").
+  # false, which computes it in the discrete update; docs/performance.md).
   parallel: true

@@ -3,7 +3,7 @@
 Usage: python experiments/compare_speed.py --rev REV [--scenario FILE] [--start S]
                                            [--end S] [--chunk S] [--report FILE] [--test]
 
-The host's speed drifts by more than most changes gain, within minutes (README, "Speed"),
+The host's speed drifts by more than most changes gain, within minutes (docs/performance.md),
 so runs one after the other mislead. This script loads REV's ``lola`` package beside this
 checkout's (``git archive`` into a cache directory, the package renamed ``lola_rev`` in its
 import statements), builds the scenario's diagram with each, runs both to ``--start``,

@@ -13,7 +13,7 @@ after the worker started), and the plant's step alone: after every 0.1 s of the 
 ``--plant-steps`` steps of the plant computed from a copy of the context (the same state
 and commands, nothing else running), so that the tick can be read against the host's
 speed at that moment. Writes the numbers as JSON. The host's speed drifts within minutes
-(README, "Speed"): compare two variants in one run, not across runs.
+(docs/performance.md): compare two variants in one run, not across runs.
 """
 
 from __future__ import annotations

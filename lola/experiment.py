@@ -29,7 +29,7 @@ _log = logging.getLogger(__name__)
 
 
 def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path) -> None:
-    """The flags every experiment takes (DESIGN.md)."""
+    """The flags every experiment takes (README, "Scenarios")."""
     parser.add_argument("--scenario", type=Path, default=default_scenario,
                         help="scenario YAML file (default: %(default)s)")
     parser.add_argument("--scenario-text", default="",
@@ -204,7 +204,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
 
 
 def walk_report(walk: WalkDiagram, sim: dict) -> dict:
-    """The report's common part (README documents every key)."""
+    """The report's common part (docs/report.md documents every key)."""
     m = walk.monitor
     params = walk.walking_parameters
     motion = walk.ideal_motion.motion

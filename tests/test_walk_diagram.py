@@ -78,7 +78,7 @@ def test_short_walk_does_not_fall(tmp_path):
     assert r["fell"] is False
     assert r["duration_s"] >= 4.9
     assert r["cop_inside_support_share"] > 0.99
-    # LOLA's joint controllers track within 2 mrad (LOLA.md); so do the simulated ones.
+    # LOLA's joint controllers track within 2 mrad (docs/robot.md); so do the simulated ones.
     assert 0.0 < r["joint_tracking"]["max_rad"] < 2e-3, r["joint_tracking"]
     for key in ("fall_time_s", "distance_m", "steps", "max_inclination_rad",
                 "real_time_factor", "timing_us"):

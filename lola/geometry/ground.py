@@ -75,7 +75,7 @@ logger = logging.getLogger(__name__)
 
 #: Height [m] above the ground up to which an obstacle can be stepped over. An SSV whose
 #: top (highest core point + radius) is higher is a *large obstacle* (paper 6.1.3).
-#: Estimate (LOLA.md gives no value); a parameter of every function that uses it.
+#: Estimate (no published value, docs/robot.md); a parameter of every function that uses it.
 MAX_STEP_OVER_HEIGHT_M = 0.15
 #: Sides of the regular polygon circumscribed around each projected SSV disc.
 DEFAULT_N_CIRCLE = 8

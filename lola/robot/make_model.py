@@ -58,10 +58,10 @@ SMALL_LINK_MASSES_KG = {
 #: Joint controller data per joint type: (kp [N m/rad], rotor inertia [kg m^2],
 #: gear ratio). Reflected inertia = rotor * ratio^2. Estimates for LOLA's
 #: harmonic-drive and roller-screw joints. The stiffnesses make the joints track as
-#: LOLA's do (under 2 mrad, LOLA.md): over the 0.30 m walk every joint stays within
+#: LOLA's do (under 2 mrad, docs/robot.md): over the 0.30 m walk every joint stays within
 #: 1.7 mrad of its command (hip adduction 1.7, the loaded stance knee 1.5; the walk
-#: report's ``joint_tracking``). With a third of these (session 9 and before) the
-#: stance knees lagged by up to 6 mrad.
+#: report's ``joint_tracking``). With a third of these stiffnesses the stance knees lag
+#: by up to 6 mrad.
 ACTUATOR_DATA = {
     "pelvis_rotation": (24000.0, 3.0e-5, 100.0),
     "pelvis_adduction": (45000.0, 4.0e-5, 100.0),
@@ -100,7 +100,7 @@ STANCE_LOADED_JOINTS = frozenset({
 SOLE_STIFFNESS_DESIGN_N_PER_M = 5.0e6
 SOLE_DAMPING_DESIGN_NS_PER_M = 1.0e4
 SOLE_DESIGN_NOTE = """
-The LOLA.md estimate (5e5 N/m, 3e3 N s/m per foot) makes the sole so soft in
+The published estimate (docs/robot.md: 5e5 N/m, 3e3 N s/m per foot) makes the sole so soft in
 rotation that the robot, holding its joints, tips over its foot edges long
 before the CoM reaches them: leaning slowly backwards on both feet it tipped
 with the CoM 3.6 cm inside the heel edge (a Winkler-foundation estimate gives a
@@ -121,8 +121,8 @@ SOLE_AREA_M2 = P.FOOT_LENGTH_M * P.FOOT_WIDTH_M
 #: the ground this is exactly a uniform rubber layer (the same force, and the
 #: same tilt stiffnesses k L^2 / 12 and k W^2 / 12 about the box's axes), and
 #: the corners span the whole sole, so the foot can roll onto every edge.
-#: Drake makes one SAP constraint of each; a hydroelastic box made 26 (session
-#: 16: the plant's step took half as long, README "Speed").
+#: Drake makes one SAP constraint of each; a compliant hydroelastic box makes 26 contact
+#: polygons, and its plant step takes about twice as long (docs/performance.md).
 SOLE_CONTACT_POINTS = ((0.0, 0.0, 2.0 / 3.0),) + tuple(
     (sx, sy, 1.0 / 12.0) for sx in (-0.5, 0.5) for sy in (-0.5, 0.5))
 #: Radius [m] of the spheres that carry the contact points (their lowest points

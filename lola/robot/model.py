@@ -279,7 +279,7 @@ class SoleContact:
 def sole_contact_parameters(path: Path | None = None) -> SoleContact:
     """The identified sole stiffness and damping per foot (``sole_contact.json``).
 
-    Falls back, with a logged warning, to the LOLA.md estimate when the file is
+    Falls back, with a logged warning, to the estimate in ``lola.robot.parameters`` when the file is
     missing or unreadable.
     """
     path = _SOLE_JSON if path is None else Path(path)
@@ -290,7 +290,7 @@ def sole_contact_parameters(path: Path | None = None) -> SoleContact:
             raise ValueError(f"bad values k={k}, d={d}")
         return SoleContact(k, d, f"{path.name}: {data.get('method', '?')}")
     except (OSError, ValueError, KeyError, TypeError) as err:
-        logger.warning("sole contact parameters unavailable (%s); using the LOLA.md estimate",
+        logger.warning("sole contact parameters unavailable (%s); using the estimate",
                        err)
         return SoleContact(P.SOLE_STIFFNESS_N_PER_M_ESTIMATE, P.SOLE_DAMPING_NS_PER_M_ESTIMATE,
-                           "LOLA.md estimate")
+                           "estimate (lola.robot.parameters)")

@@ -1,6 +1,6 @@
 """LOLA's data: joints, limits, segment sizes and masses, foot and step limits.
 
-Sources and status (published or estimate) are in ``shared/LOLA.md``. This module
+Sources and status (published or estimate) are in ``docs/robot.md``. This module
 is the single place these numbers live; the model generator
 (``lola.robot.make_model``), the controllers and the planners read them here.
 
@@ -43,7 +43,7 @@ def _leg(side: str) -> list[JointSpec]:
     s = 1.0 if side == "right" else -1.0  # axis mirror for flexion/adduction/rotation
     r = side == "right"
     lim = {
-        # (right, left) hardware limits in degrees, LOLA.md
+        # (right, left) hardware limits in degrees, docs/robot.md
         "hip_rotation": ((-26.1, 24.7), (-24.3, 25.7)),
         "hip_adduction": ((-34.5, 40.4), (-31.3, 38.1)),
         "hip_flexion": ((-92.0, 44.9), (-44.0, 91.3)),
@@ -102,7 +102,7 @@ def _arm(side: str) -> list[JointSpec]:
     return out
 
 
-#: LOLA's 24 joints in the robot software's order (LOLA.md). The upper body is
+#: LOLA's 24 joints in the robot software's order (docs/robot.md). The upper body is
 #: the floating base; the pelvis hangs below it on pelvis_rotation (z) and
 #: pelvis_adduction (x).
 JOINTS: tuple[JointSpec, ...] = tuple(
@@ -128,7 +128,7 @@ JOINT_NAMES: tuple[str, ...] = tuple(j.name for j in JOINTS)
 NUM_JOINTS = len(JOINTS)
 assert NUM_JOINTS == 24
 
-#: Software limits sit this far inside the hardware limits (LOLA.md).
+#: Software limits sit this far inside the hardware limits (docs/robot.md).
 SOFTWARE_LIMIT_MARGIN_RAD = 5.0 * DEG
 
 LOWER_LIMITS_RAD = np.array([j.lower_rad for j in JOINTS])
@@ -140,7 +140,7 @@ BASE_BODY = "upper_body"
 FOOT_BODIES = {"right": "right_foot", "left": "left_foot"}
 TOE_BODIES = {"right": "right_toe", "left": "left_toe"}
 
-# --- Geometry (estimates, LOLA.md) ------------------------------------------
+# --- Geometry (estimates, docs/robot.md) ------------------------------------------
 
 HIP_SPACING_M = 0.18  # lateral distance between the hip joints
 THIGH_LENGTH_M = 0.44
@@ -197,10 +197,10 @@ REACHABLE_A = np.array(
     ]
 )
 REACHABLE_B = np.array([0.40, 0.20, -0.16, 0.40, 0.65, 0.45, 0.20])
-#: Change of foot yaw per step (LOLA.md estimate).
+#: Change of foot yaw per step (docs/robot.md estimate).
 MAX_STEP_YAW_RAD = 20.0 * DEG
 
-#: Sole contact (LOLA.md estimate per foot; the simulated value is identified
+#: Sole contact (docs/robot.md estimate per foot; the simulated value is identified
 #: by ``experiments/identify_sole.py`` and stored in ``SOLE_CONTACT``).
 SOLE_STIFFNESS_N_PER_M_ESTIMATE = 5e5
 SOLE_DAMPING_NS_PER_M_ESTIMATE = 3e3

@@ -109,7 +109,7 @@ _INTEGRATORS = {"rk4": 0, "semi_implicit_euler": 1}
 @functools.lru_cache(maxsize=1)
 def default_sole_contact() -> tuple[float, float]:
     """(k_c [N/m], d_c [N s/m]) per foot: identified values from
-    ``lola.robot.model.sole_contact_parameters`` when available, else LOLA.md's estimate.
+    ``lola.robot.model.sole_contact_parameters`` when available, else the estimate in ``lola.robot.parameters``.
     Read once per process (``default_sole_contact.cache_clear()`` to re-read)."""
     try:
         from lola.robot.model import sole_contact_parameters
@@ -117,7 +117,7 @@ def default_sole_contact() -> tuple[float, float]:
         sc = sole_contact_parameters()
         return float(sc.stiffness_N_per_m), float(sc.damping_Ns_per_m)
     except Exception as err:  # pydrake missing or the model module broken: log and fall back
-        logger.warning("sole contact parameters unavailable (%s); using LOLA.md estimate", err)
+        logger.warning("sole contact parameters unavailable (%s); using the estimate", err)
         return lp.SOLE_STIFFNESS_N_PER_M_ESTIMATE, lp.SOLE_DAMPING_NS_PER_M_ESTIMATE
 
 

@@ -1,6 +1,6 @@
 """LOLA's sensors as sampled Drake systems: IMU, foot force/torque sensors, joint encoders.
 
-These are the only way the controllers see the robot (DESIGN.md). Each sensor
+These are the only way the controllers see the robot (docs/architecture.md). Each sensor
 samples the simulation plant at its own rate into discrete state, so its output
 is a held sample, as on the real robot.
 """
