@@ -127,10 +127,10 @@ def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
     """Pitch θ(t) [rad] (toe down positive) and its rate of a swing foot:
     ``swing_pitch_rad`` w^2 (2 - w), w the height profile of :func:`swing_trajectory`
     normalised to 0 .. 1 (quintic rise to the apex at ``apex_share`` of the swing, quintic
-    fall). Near the ground the pitch falls like w^2, so an 8° swing foot's toe tip stays
-    clear of the ground until the sole lands flat; a pitch proportional to w brings the
-    toe tip within 2.3 mm of the ground 60 ms before touch-down, and the foot strikes toe
-    first, early (up to 1.3 kN), landing short by 4-7 mm a step.
+    fall). Near the ground the pitch falls like w^2, so the toe tip stays at at least half
+    the sole's height; a pitch proportional to w brings an 8° swing foot's toe tip within
+    2.3 mm of the ground 60 ms before touch-down, and the foot strikes toe first, early
+    (up to 1.3 kN), landing short by 4-7 mm a step.
     """
     duration = t_touchdown_s - t_liftoff_s
     if not duration > 0.0:
