@@ -3,8 +3,8 @@
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, Gain
 
-from lola.diagram import REPO_ROOT
-from lola.visualization.block_diagram import (
+from lola.scenario import REPO_ROOT
+from lola.block_diagram import (
     DEFAULT_SVG, REGENERATE_COMMAND, graphviz_source, normalized_graphviz, source_hash,
     svg_stamp)
 

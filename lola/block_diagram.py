@@ -2,7 +2,7 @@
 (built without Meshcat), drawn by Graphviz's ``dot`` into an SVG that carries the source's
 hash, so that a test can tell when the SVG no longer shows the code's diagram.
 
-    python -m lola.visualization.block_diagram          # diagrams/push_recovery.svg
+    python -m lola.block_diagram          # diagrams/push_recovery.svg
 
 Rendering needs Graphviz's ``dot`` on the PATH (e.g. ``apt-get install graphviz``);
 :func:`graphviz_source` and :func:`svg_stamp` do not.
@@ -16,7 +16,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lola.diagram import DIAGRAMS_DIR, REPO_ROOT, build_walk_diagram, load_scenario
+from lola.diagram import build_walk_diagram
+from lola.scenario import DIAGRAMS_DIR, REPO_ROOT, load_scenario
 
 #: The scenario drawn by default and the SVG it is drawn into.
 DEFAULT_SCENARIO = DIAGRAMS_DIR / "push_recovery.yaml"
@@ -24,7 +25,7 @@ DEFAULT_SVG = DIAGRAMS_DIR / "push_recovery.svg"
 #: Subsystem levels drawn: the top level's systems and, for a subdiagram, its systems.
 DEFAULT_MAX_DEPTH = 2
 #: The command that regenerates DEFAULT_SVG (printed by the staleness test).
-REGENERATE_COMMAND = "python -m lola.visualization.block_diagram"
+REGENERATE_COMMAND = "python -m lola.block_diagram"
 
 _HASH_COMMENT = "<!-- lola block diagram: {scenario}, max_depth {max_depth}, " \
                 "graphviz source sha256 {digest} -->"
