@@ -35,7 +35,8 @@ _HASH_PATTERN = re.compile(
 
 def normalized_graphviz(diagram, max_depth: int = DEFAULT_MAX_DEPTH) -> str:
     """Drake's Graphviz source of ``diagram`` with the process-dependent parts replaced:
-    the systems' Graphviz ids (``s12``, ``cluster34diagram``, ``_34``: their system ids,
+    the systems' Graphviz ids (``s12``, ``cluster34diagram``, ``clusters34in``, ``_34``:
+    their system ids,
     which count the systems made before in the process) are numbered in the order they
     first appear, object addresses in default names (``@0000...``) become ``@``, and each
     block of edges is sorted (Drake lists a diagram's connections in an order that changes
@@ -47,7 +48,7 @@ def normalized_graphviz(diagram, max_depth: int = DEFAULT_MAX_DEPTH) -> str:
         system_id = number.setdefault(match.group(2), str(len(number)))
         return f"{match.group(1)}id{system_id}"
 
-    source = re.sub(r"(?<![A-Za-z0-9])(s|_|cluster)(\d+)", renumber, source)
+    source = re.sub(r"(?<![A-Za-z0-9])(clusters|cluster|s|_)(\d+)", renumber, source)
     source = re.sub(r"@[0-9a-fA-F]{8,16}", "@", source)
     lines, edges = [], []
     for line in source.splitlines(keepends=True) + [""]:

@@ -10,10 +10,18 @@ from lola.block_diagram import (
 
 
 def _small_diagram():
+    """A source into a subdiagram (a gain between exported ports): the shapes of
+    Graphviz ids Drake writes for leaf systems, diagrams and exported ports."""
+    inner_builder = DiagramBuilder()
+    gain = inner_builder.AddNamedSystem("gain", Gain(2.0, 1))
+    inner_builder.ExportInput(gain.get_input_port(), "u")
+    inner_builder.ExportOutput(gain.get_output_port(), "y")
+    inner = inner_builder.Build()
+    inner.set_name("inner")
     builder = DiagramBuilder()
     source = builder.AddNamedSystem("source", ConstantVectorSource([1.0]))
-    gain = builder.AddNamedSystem("gain", Gain(2.0, 1))
-    builder.Connect(source.get_output_port(), gain.get_input_port())
+    builder.AddSystem(inner)
+    builder.Connect(source.get_output_port(), inner.get_input_port())
     return builder.Build()
 
 
