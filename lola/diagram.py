@@ -447,7 +447,7 @@ def _add_robust_walking(builder, scenario: Scenario, ideal, imu, fts, local, mon
     Fig. 2 and 13), connected to the ideal motion and the local control."""
     from lola.stabilization.adaptation import AdaptationConfig
     from lola.stabilization.observer import ObserverConfig
-    from lola.stabilization.prediction_model import PredictionModelConfig
+    from lola.stabilization.prediction.config import PredictionModelConfig
     from lola.systems.stabilization import (
         StateObserverSystem, TrajectoryAdaptationConfig, TrajectoryAdaptationSystem)
 

@@ -6,13 +6,11 @@ import numpy as np
 import pytest
 
 from lola.geometry.polygon import ConvexPolygon
+from lola.planning.prediction_trajectories import synthetic_stepping_trajectories
 from lola.stabilization.adaptation import AdaptationConfig, cost_matrices, optimize_planar
 from lola.stabilization.constrained import MODES, FootstepAdapter, reachable_region_W
-from lola.stabilization.prediction_model import (
-    PredictionModelConfig,
-    PredictionProblem,
-    synthetic_stepping_trajectories,
-)
+from lola.stabilization.prediction.config import PredictionModelConfig
+from lola.stabilization.prediction.problem import PredictionProblem
 
 MODEL = PredictionModelConfig(sole_stiffness_N_per_m=5e5, sole_damping_Ns_per_m=3e3)
 CFG = AdaptationConfig(model=MODEL)

@@ -6,7 +6,12 @@ import pytest
 from lola.planning import step_source
 from lola.planning.ideal_motion import plan_ideal_motion
 from lola.planning.motion import (
-    FootstepModification, PlannedMotion, adapted_sample, landed_foothold, replan_at_step)
+    FootstepModification,
+    PlannedMotion,
+    adapted_sample,
+    landed_foothold,
+    replan_at_step,
+)
 from lola.robot.parameters import REACHABLE_A, REACHABLE_B
 
 
@@ -31,7 +36,7 @@ def test_a_new_plan_keeps_the_landing_compensation_of_the_foot_that_just_landed(
     """At a replanning (the touch-down of the step that ended) the prediction models must
     not forget that foot's landing compensation: it would jump to zero in one control
     cycle (measured: the observer's z estimate jumped by 18 mm and then diverged)."""
-    from lola.stabilization.prediction_model import landing_compensation_angles
+    from lola.stabilization.prediction.landing_compensation import landing_compensation_angles
 
     plan = _plan()
     t = float(plan.motion.step_start_times_s[1])  # step 0 has just touched down

@@ -6,16 +6,14 @@ import math
 import numpy as np
 import pytest
 
+from lola.planning.prediction_trajectories import synthetic_stepping_trajectories
 from lola.stabilization.observer import (
     InclinationObserver,
     ObserverConfig,
     inclinations_from_orientation,
 )
-from lola.stabilization.prediction_model import (
-    PredictionModelConfig,
-    PredictionProblem,
-    synthetic_stepping_trajectories,
-)
+from lola.stabilization.prediction.config import PredictionModelConfig
+from lola.stabilization.prediction.problem import PredictionProblem
 
 MODEL = PredictionModelConfig(sole_stiffness_N_per_m=5e5, sole_damping_Ns_per_m=3e3,
                               dt_s=0.001)

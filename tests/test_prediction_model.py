@@ -6,15 +6,27 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from lola.planning.three_mass import ThreeMassModel
-from lola.stabilization import prediction_model as pm
-from lola.stabilization.prediction_model import (
-    PredictionModelConfig,
-    PredictionProblem,
+from lola.planning.prediction_trajectories import (
     PredictionTrajectories,
     synthetic_stepping_trajectories,
 )
-from lola.stabilization.quintic import QuinticOffset
+from lola.planning.quintic import QuinticOffset
+from lola.planning.three_mass import ThreeMassModel
+from lola.stabilization.prediction.config import PredictionModelConfig
+from lola.stabilization.prediction.landing_compensation import (
+    compensate_stage_samples,
+    contact_rotation,
+    landing_compensation_angles,
+)
+from lola.stabilization.prediction.planar import (
+    D_BASIS,
+    D_BASIS_Z,
+    D_CONTACT,
+    planar_coeffs,
+    planar_rhs,
+)
+from lola.stabilization.prediction.problem import PredictionProblem
+from lola.stabilization.prediction.resampling import resample_horizon
 
 K_C = 5e5
 D_C = 3e3
@@ -128,12 +140,12 @@ def test_planar_rhs_matches_symbolic_lagrangian():
         G_ = rng.normal(0, 0.01, (1, 2))
         base = np.zeros((1, 2, 2, 3))
         basis = np.zeros((1, 2, 3))
-        D = pm._planar_coeffs(S, G_, base, basis, -1, mb, mf, pm.contact_rotation(None, 1, 0.01))
+        D = planar_coeffs(S, G_, base, basis, -1, mb, mf, contact_rotation(None, 1, 0.01))
         z, phi, zd, phid = rng.normal(0, [0.01, 0.1, 0.05, 0.5])
         par = np.array([mb, mf, K_C, D_C, G, 0.0, 300.0, 30.0, 0.5, 300.0, 30.0, 0.5, 5.0,
                         -3.0])
         for ax in (0, 1):
-            zdd, phidd = pm.planar_rhs(z, phi, zd, phid, 0, ax, 0.0, D, par)
+            zdd, phidd = planar_rhs(z, phi, zd, phid, 0, ax, 0.0, D, par)
             # independent generalized forces: contact forces at the contact points + T_s
             c, s = math.cos(phi), math.sin(phi)
             Qz = 0.0
@@ -271,10 +283,10 @@ def test_swing_foot_modification_moves_the_contact():
     f = step.foot
     j_td = int(round(2 * (step.t_touchdown_s - 0.3) / pp.dt_s))
     for ax in (0, 1):
-        beta = pp.D[ax, :, pm._D_BASIS + 2 * f]
+        beta = pp.D[ax, :, D_BASIS + 2 * f]
         assert beta[0] == pytest.approx(0.0, abs=1e-12)
         assert np.all(beta[j_td:] == pytest.approx(1.0, abs=1e-12))
-        assert np.all(pp.D[ax, :, pm._D_BASIS + 2 * (1 - f)] == 0.0)
+        assert np.all(pp.D[ax, :, D_BASIS + 2 * (1 - f)] == 0.0)
     # a forward modification of the swing foot changes the prediction only after touch-down
     z0 = [pp.static_sinkage_m(), 0.0, 0.0, 0.0]
     X0 = pp.simulate_planar(0, z0, 0.0)
@@ -325,8 +337,8 @@ def test_bad_inputs():
 
 def test_build_from_ideal_motion():
     from lola.planning.ideal_motion import plan_ideal_motion
+    from lola.planning.prediction_trajectories import build_prediction_trajectories
     from lola.planning.types import Footstep, WalkingParameters
-    from lola.stabilization.prediction_model import build_prediction_trajectories
 
     steps, x = [], 0.0
     for k in range(4):
@@ -363,12 +375,12 @@ def test_contact_rotation_is_cos_sin_and_gradient():
     theta = rng.uniform(-0.3, 0.3, size=(41, 2, 2))
     theta[:, 1, 1] = 0.0
     theta[10:20, 0] = 0.0
-    out = pm.contact_rotation(theta, 41, 0.0025)
+    out = contact_rotation(theta, 41, 0.0025)
     np.testing.assert_array_equal(out[..., 0], np.cos(theta))
     np.testing.assert_array_equal(out[..., 1], np.sin(theta))
     np.testing.assert_array_equal(out[..., 2], np.gradient(theta, 0.0025, axis=0))
-    np.testing.assert_array_equal(pm.contact_rotation(theta[:1], 1, 0.0025)[..., 2], 0.0)
-    none = pm.contact_rotation(None, 3, 0.0025)
+    np.testing.assert_array_equal(contact_rotation(theta[:1], 1, 0.0025)[..., 2], 0.0)
+    none = contact_rotation(None, 3, 0.0025)
     assert np.all(none[..., 0] == 1.0) and not np.any(none[..., 1:])
 
 
@@ -376,24 +388,24 @@ def test_problem_data_is_that_of_the_public_steps():
     """The prediction problem's fused kernel gives what the separate steps give: the stage
     samples compensated with the landing compensation angles, their contact rotation and
     the coefficients."""
-    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
     t0 = 0.3
     step = tr.step_choice(t0)
     cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C,
                                 landing_compensation=(1.0, 0.5))
     phi, rate = (0.08, -0.03), (0.4, 0.1)
-    pp = pm.PredictionProblem(tr, t0, 1.0, cfg, step, inclination_rad=phi,
+    pp = PredictionProblem(tr, t0, 1.0, cfg, step, inclination_rad=phi,
                               inclination_rate_rad_per_s=rate)
     n = 2 * pp.n_steps + 1
     t = t0 + 0.5 * pp.dt_s * np.arange(n)
-    theta = pm.landing_compensation_angles(tr, t, phi, cfg.landing_compensation,
+    theta = landing_compensation_angles(tr, t, phi, cfg.landing_compensation,
                                            cfg.landing_leak_time_constant_s, rate,
                                            cfg.landing_max_rotation_rad)
-    S, G_ = pm._resample(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T,
+    S, G_ = resample_horizon(float(tr.t_s[0]), tr.dt_s, tr.r_T, tr.v_T, tr.a_T, tr.ground_z_T,
                          t0, pp.dt_s, n)
-    S = pm.compensate_stage_samples(S, theta, 0.5 * pp.dt_s)
-    crot = pm.contact_rotation(theta, n, 0.5 * pp.dt_s)
-    D = pm._planar_coeffs(S, G_, pp.base, pp.basis, pp.mod_foot, tr.m_body_kg, tr.m_foot_kg,
+    S = compensate_stage_samples(S, theta, 0.5 * pp.dt_s)
+    crot = contact_rotation(theta, n, 0.5 * pp.dt_s)
+    D = planar_coeffs(S, G_, pp.base, pp.basis, pp.mod_foot, tr.m_body_kg, tr.m_foot_kg,
                           crot)
     np.testing.assert_array_equal(pp._stage_samples()[0], S)
     np.testing.assert_array_equal(pp._stage_samples()[1], G_)
@@ -404,11 +416,11 @@ def test_problem_data_is_that_of_the_public_steps():
 def test_landing_compensation_lands_the_swing_foot_where_planned():
     """With the controller's landing compensation modelled, the swing foot's contact point,
     rotated with the tilted robot, is where the plan puts it (pivot at the origin of T)."""
-    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
     step = tr.step_choice(0.3)
     t = 0.3 + 0.0025 * np.arange(481)
     phi = (0.12, -0.05)
-    theta = pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5)
+    theta = landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5)
     f = step.foot
     k_mid = np.argmin(abs(t - 0.5 * (step.t_liftoff_s + step.t_touchdown_s)))
     np.testing.assert_allclose(theta[k_mid, f], phi)  # full weight from mid-swing
@@ -421,13 +433,13 @@ def test_landing_compensation_lands_the_swing_foot_where_planned():
     S[:, 4 - f, 0] = 0.0  # stance contact at the origin of T
     th = np.zeros((3, 2, 2))
     th[:, f, 0] = 0.12
-    out = pm.compensate_stage_samples(S, th, 0.01)
+    out = compensate_stage_samples(S, th, 0.01)
     c, s = math.cos(0.12), math.sin(0.12)
     h, z = out[1, 3 + f, 0, 0], out[1, 3 + f, 0, 2]
     assert c * h + s * z == pytest.approx(0.3, abs=1e-12)
     assert -s * h + c * z == pytest.approx(0.02, abs=1e-12)
     assert out[1, 3 + f, 0, 1] == pytest.approx(0.1)  # y untouched by the x rotation
-    assert np.array_equal(pm.compensate_stage_samples(S, np.zeros((3, 2, 2)), 0.01), S)
+    assert np.array_equal(compensate_stage_samples(S, np.zeros((3, 2, 2)), 0.01), S)
 
 
 def test_a_lengthened_step_lands_on_the_ground_of_the_tilted_model():
@@ -435,23 +447,23 @@ def test_a_lengthened_step_lands_on_the_ground_of_the_tilted_model():
     foot: its contact point's height in I, at the model's own inclination, does not depend
     on ΔL (before, a step lengthened by 0.2 m on a robot tilted by 0.2 rad landed 40 mm deep
     in the model's ground and kicked it up)."""
-    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
     t0 = 0.3
     step = tr.step_choice(t0)
     f = step.foot
     phi = 0.2
     cfg = PredictionModelConfig(sole_stiffness_N_per_m=K_C, sole_damping_Ns_per_m=D_C,
                                 landing_compensation=(1.0, 0.0))
-    pp = pm.PredictionProblem(tr, t0, 1.0, cfg, step, inclination_rad=(phi, 0.0))
+    pp = PredictionProblem(tr, t0, 1.0, cfg, step, inclination_rad=(phi, 0.0))
     t_half = t0 + 0.5 * pp.dt_s * np.arange(2 * pp.n_steps + 1)
     mid = 0.5 * (step.t_liftoff_s + step.t_touchdown_s)
     js = np.flatnonzero((t_half > mid + 0.02) & (t_half < step.t_touchdown_s))  # θ = φ
     assert js.size > 5
-    o = pm._D_CONTACT + 5 * f
+    o = D_CONTACT + 5 * f
     c, s_ = math.cos(phi), math.sin(phi)
     for dL in (-0.15, 0.1, 0.25):
-        a = pp.D[0, js, o] + dL * pp.D[0, js, pm._D_BASIS + 2 * f]
-        b = pp.D[0, js, o + 2] + dL * pp.D[0, js, pm._D_BASIS_Z + 2 * f]
+        a = pp.D[0, js, o] + dL * pp.D[0, js, D_BASIS + 2 * f]
+        b = pp.D[0, js, o + 2] + dL * pp.D[0, js, D_BASIS_Z + 2 * f]
         a0, b0 = pp.D[0, js, o], pp.D[0, js, o + 2]
         np.testing.assert_allclose(-s_ * a + c * b, -s_ * a0 + c * b0, atol=1e-9)
         # and the horizontal place in I moves by ΔL times the quintic's progress
@@ -465,12 +477,12 @@ def test_a_lengthened_step_lands_on_the_ground_of_the_tilted_model():
 def test_landing_compensation_follows_the_extrapolated_inclination():
     """The controller rotates the swing target by the current inclination, so the model
     extrapolates φ with its rate until touch-down (saturated), then leaks that value."""
-    tr = pm.synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
+    tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.15)
     step = tr.step_choice(0.3)
     f = step.foot
     t = 0.3 + 0.0025 * np.arange(481)
     phi, rate = (0.10, 0.0), (0.25, 0.0)
-    theta = pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, rate, 0.35)
+    theta = landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, rate, 0.35)
     mid = 0.5 * (step.t_liftoff_s + step.t_touchdown_s)
     k = np.flatnonzero((t > mid) & (t < step.t_touchdown_s))
     np.testing.assert_allclose(theta[k, f, 0], np.minimum(0.35, 0.10 + 0.25 * (t[k] - 0.3)))
@@ -478,11 +490,11 @@ def test_landing_compensation_follows_the_extrapolated_inclination():
     k_after = np.argmin(abs(t - (step.t_touchdown_s + 0.5)))
     assert theta[k_after, f, 0] == pytest.approx(at_td * math.exp(-1.0), rel=0.02)
     # saturated like the controller
-    sat = pm.landing_compensation_angles(tr, t, (0.3, 0.0), (1.0, 1.0), 0.5, (2.0, 0.0), 0.35)
+    sat = landing_compensation_angles(tr, t, (0.3, 0.0), (1.0, 1.0), 0.5, (2.0, 0.0), 0.35)
     assert np.max(np.abs(sat)) == pytest.approx(0.35)
     # a zero rate is the constant inclination; NaN is refused
     np.testing.assert_array_equal(
-        pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (0.0, 0.0), 0.35),
-        pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5))
+        landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (0.0, 0.0), 0.35),
+        landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5))
     with pytest.raises(ValueError):
-        pm.landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (math.nan, 0.0))
+        landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (math.nan, 0.0))

@@ -22,7 +22,7 @@ import numpy as np
 
 from lola.planning.ideal_motion import IdealMotion, IdealMotionOptions, plan_ideal_motion
 from lola.planning.types import Footstep, FootState, TaskSpaceSample, WalkingParameters
-from lola.stabilization.quintic import quintic_coefficients, quintic_evaluate
+from lola.planning.quintic import quintic_coefficients, quintic_evaluate
 
 _log = logging.getLogger(__name__)
 
@@ -60,7 +60,7 @@ class PlannedMotion:
         over the whole plan; built on first use and shared (the plan is immutable)."""
         cached = self.__dict__.get("_prediction_trajectories")
         if cached is None or cached[0] != grid_dt_s:
-            from lola.stabilization.prediction_model import build_prediction_trajectories
+            from lola.planning.prediction_trajectories import build_prediction_trajectories
 
             m = self.motion
             tr = build_prediction_trajectories(m, m.t0_s, m.t_end_s, grid_dt_s,

@@ -14,33 +14,19 @@ from lola.stabilization.observer import (
     ObserverEstimate,
     inclinations_from_orientation,
 )
-from lola.stabilization.prediction_model import (
-    FootOffsets,
-    PredictionModelConfig,
-    PredictionProblem,
-    PredictionTrajectories,
-    StepChoice,
-    build_prediction_trajectories,
-    synthetic_stepping_trajectories,
-)
-from lola.stabilization.quintic import QuinticOffset
+from lola.stabilization.prediction.config import PredictionModelConfig
+from lola.stabilization.prediction.problem import PredictionProblem
 
 __all__ = [
     "MODES",
     "AdaptationConfig",
     "AdaptationResult",
-    "FootOffsets",
     "FootstepAdapter",
     "InclinationObserver",
     "ObserverConfig",
     "ObserverEstimate",
     "PredictionModelConfig",
     "PredictionProblem",
-    "PredictionTrajectories",
-    "QuinticOffset",
-    "StepChoice",
-    "build_prediction_trajectories",
     "inclinations_from_orientation",
     "optimize_planar",
-    "synthetic_stepping_trajectories",
 ]

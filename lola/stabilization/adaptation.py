@@ -2,7 +2,7 @@
 shooting and Newton's method.
 
 For the modified step (the stepping decision of
-:meth:`~lola.stabilization.prediction_model.PredictionTrajectories.step_choice`: the
+:meth:`~lola.planning.prediction_trajectories.PredictionTrajectories.step_choice`: the
 current swing foot, or the next step's foot once the swing foot is on the ground or about
 to land) the final swing-foot position is displaced by ``ΔL`` (heading axes of T) through
 the quintic of eq. (2). The prediction model (3) is integrated from the observer's state
@@ -27,7 +27,8 @@ import math
 
 import numpy as np
 
-from lola.stabilization.prediction_model import PredictionModelConfig, PredictionProblem
+from lola.stabilization.prediction.config import PredictionModelConfig
+from lola.stabilization.prediction.problem import PredictionProblem
 
 __all__ = ["AdaptationConfig", "PlanarOptimum", "cost_matrices", "fixed_optimum",
            "has_range", "optimize_planar",

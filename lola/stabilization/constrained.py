@@ -39,6 +39,7 @@ import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon, halfplane_vertices
 from lola.geometry.safe_regions import PackedRegions, closest_point_in_regions
+from lola.planning.prediction_trajectories import FootOffsets, PredictionTrajectories, StepChoice
 from lola.robot import parameters as lp
 from lola.stabilization.adaptation import (
     AdaptationConfig,
@@ -48,12 +49,7 @@ from lola.stabilization.adaptation import (
     optimize_planar,
     spatial_cost_matrices,
 )
-from lola.stabilization.prediction_model import (
-    FootOffsets,
-    PredictionProblem,
-    PredictionTrajectories,
-    StepChoice,
-)
+from lola.stabilization.prediction.problem import PredictionProblem
 
 logger = logging.getLogger(__name__)
 
@@ -194,7 +190,7 @@ class FootstepAdapter:
         """Run ``modes`` once on a synthetic walk (tilted, so that every kernel is used),
         so that compiling or loading the compiled kernels does not fall into the first
         adaptations of a run; then forget the warm start."""
-        from lola.stabilization.prediction_model import synthetic_stepping_trajectories
+        from lola.planning.prediction_trajectories import synthetic_stepping_trajectories
 
         tr = synthetic_stepping_trajectories(duration_s=2.0, step_length_m=0.1)
         step = tr.step_choice(0.3)

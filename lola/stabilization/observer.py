@@ -10,7 +10,7 @@ external disturbances are compensated by augmenting the state with a disturbance
 
 The model's inputs (the ideal trajectories in T and the current foot modifications) are
 taken at the half steps of each filter step from a
-:class:`~lola.stabilization.prediction_model.PredictionTrajectories`. The Jacobian of the
+:class:`~lola.planning.prediction_trajectories.PredictionTrajectories`. The Jacobian of the
 propagation is a central finite difference; the measurement update is sequential per
 channel (Joseph form). The measurements correct φ, φ̇ and τ_d only: the vertical states
 z, ż follow the model (a Schmidt "consider" update, the Joseph form keeping P right for
@@ -39,17 +39,12 @@ from dataclasses import dataclass, field
 import logging
 import math
 
-import numpy as np
 from numba import njit
+import numpy as np
 
-from lola.stabilization.prediction_model import (
-    FootOffsets,
-    PredictionModelConfig,
-    PredictionTrajectories,
-    _INTEGRATORS,
-    _planar_problem_data,
-    _planar_step,
-)
+from lola.planning.prediction_trajectories import FootOffsets, PredictionTrajectories
+from lola.stabilization.prediction.config import INTEGRATORS, PredictionModelConfig
+from lola.stabilization.prediction.planar import planar_problem_data, planar_step
 
 logger = logging.getLogger(__name__)
 
@@ -162,7 +157,7 @@ def _propagate(x, ax, D, par, dt, method, tau_max):
     elif td < -tau_max:
         td = -tau_max
     p[12 + ax] = td
-    z, ph, zd, phd = _planar_step(x[0], x[1], x[2], x[3], 0, ax, 0.0, D, p, dt, method)
+    z, ph, zd, phd = planar_step(x[0], x[1], x[2], x[3], 0, ax, 0.0, D, p, dt, method)
     out = np.empty(5)
     out[0] = z
     out[1] = ph
@@ -253,7 +248,7 @@ def _filter_step(x, P, phi_m, phidot_m, t0, dt, grid_t0, grid_dt, r, v, a, groun
     """One filter step of both directions from t0 to t0 + dt, in place: x (2, 5), P
     (2, 5, 5); used (2, 2) gets whether each measurement was used, reset (2,) whether a
     direction's estimate was not finite (then restarted upright with P0_diag). The model's
-    inputs are the prediction problem's (:func:`_planar_problem_data`, no modified foot);
+    inputs are the prediction problem's (:func:`planar_problem_data`, no modified foot);
     the other arguments are :meth:`InclinationObserver.update`'s, as arrays and numbers."""
     # the swing feet land where planned (as in the prediction): the landing compensation
     # of the inclination and rate estimates, weighted per direction
@@ -262,7 +257,7 @@ def _filter_step(x, P, phi_m, phidot_m, t0, dt, grid_t0, grid_dt, r, v, a, groun
     for d in range(2):
         phi[d] = x[d, 1] * comp_weights[d]
         rate[d] = x[d, 3] * comp_weights[d]
-    D = _planar_problem_data(grid_t0, grid_dt, r, v, a, ground, swing_table, t0, dt, 3,
+    D = planar_problem_data(grid_t0, grid_dt, r, v, a, ground, swing_table, t0, dt, 3,
                              off_position, off_velocity, off_acceleration, off_target,
                              off_t_end, -1, -np.inf, np.inf, phi, rate, comp_max_rad,
                              comp_tau_s, mb, mf, 3)[6]
@@ -313,7 +308,7 @@ class InclinationObserver:
         c = self.config
         k_c, d_c = c.model.contact()
         self._kc, self._dc = k_c, d_c
-        self._method = _INTEGRATORS[c.model.integrator]
+        self._method = INTEGRATORS[c.model.integrator]
         q = np.array([*c.process_noise_std, c.disturbance_random_walk_Nm]) ** 2 * c.dt_s
         self._Qd = q
         self._Rm = np.array([c.inclination_noise_std_rad ** 2, c.rate_noise_std_rad_per_s ** 2])

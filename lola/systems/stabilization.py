@@ -23,7 +23,7 @@ from lola.stabilization.observer import (
     ObserverConfig,
     inclinations_from_orientation,
 )
-from lola.stabilization.prediction_model import FootOffsets
+from lola.planning.prediction_trajectories import FootOffsets
 from lola.rotations import quaternion_to_matrix
 from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import timed
