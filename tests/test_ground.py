@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from lola.geometry import ground
+from lola.geometry import ground, ground_kernels, polygon
 from lola.geometry.polygon import ConvexPolygon
 from lola.robot.parameters import FOOT_OUTLINE_M, REACHABLE_A, REACHABLE_B
 
@@ -216,7 +216,7 @@ def test_ssv_polygon_contains_projection_and_is_tight(kind, n_circle):
         if ssv.radius_m >= 1e-3:  # (radius floored at MIN_SSV_RADIUS_M)
             assert exact * (1 - 1e-9) <= poly.area <= factor * exact + 1e-12
         # no vertex further from the projected core than the circumradius
-        R = max(ssv.radius_m, ground.MIN_SSV_RADIUS_M) / math.cos(math.pi / n_circle)
+        R = max(ssv.radius_m, ground_kernels.MIN_SSV_RADIUS_M) / math.cos(math.pi / n_circle)
         assert np.all(dist_to_core_hull(poly.vertices, ssv.points_m[:, :2]) <= R + 1e-12)
 
 
@@ -506,16 +506,16 @@ def test_minkowski_merge_equals_the_hull_of_all_vertex_sums():
             if rng.random() < 0.3:
                 pts = np.round(pts, 1)  # parallel edges and repeated points
             out = np.empty((n + 1, 2))
-            m = ground._hull_ccw(pts, n, out)
+            m = polygon.hull_ccw(pts, n, out)
             v = out[:m]
             polys.append(v[np.r_[True, np.any(np.diff(v, axis=0) != 0, axis=1)]])
         v, w = polys
         if rng.random() < 0.3:
             w = -(FOOT_OUTLINE_M @ rot(rng.uniform(-3, 3)).T)
         got = np.empty((len(v) + len(w) + 1, 2))
-        m1 = ground._minkowski(v, len(v), w, len(w), got)
+        m1 = ground_kernels.minkowski_sum(v, len(v), w, len(w), got)
         ref = np.empty((len(v) * len(w) + 1, 2))
-        m2 = ground._minkowski_hull(v, len(v), w, len(w), ref)
+        m2 = ground_kernels.minkowski_sum_hull(v, len(v), w, len(w), ref)
         if m2 < 3:
             assert m1 < 3
             continue
@@ -528,7 +528,7 @@ def test_minkowski_merge_equals_the_hull_of_all_vertex_sums():
 def _box_scene(rng, n_boxes=4, tall=None):
     """E with random boxes around a stance foot (none overlapping the stance foot), the
     stance pose and the foot yaw."""
-    from lola.visualization.ground_plots import foot_outline_world
+    from lola.geometry.ground import foot_outline_world
     from lola.world.environment import EnvironmentModel, box_obstacle
 
     c = rng.uniform(-1.0, 1.0, 2)

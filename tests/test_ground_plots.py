@@ -7,11 +7,10 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
-from lola.geometry.ground import invalid_area
+from lola.geometry.ground import foot_outline_world, invalid_area
 from lola.geometry.polygon import ConvexPolygon
 from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV
 from lola.visualization.ground_plots import (
-    foot_outline_world,
     plot_ground_polygons,
     save_ground_plot,
 )

@@ -19,9 +19,6 @@ import numpy as np
 import pytest
 
 from lola.geometry.ssv import (
-    KIND_LINE,
-    KIND_POINT,
-    KIND_TRIANGLE,
     SSV,
     LineSSV,
     PackedSSVs,
@@ -32,6 +29,7 @@ from lola.geometry.ssv import (
     pairwise_distances_packed,
     ssv_distance,
 )
+from lola.geometry.ssv_kernels import KIND_LINE, KIND_POINT, KIND_TRIANGLE
 
 FEAS_TOL = 1e-10
 

@@ -10,32 +10,33 @@ import logging
 import math
 import time
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from lola.geometry.ground import (
     InvalidArea,
-    _box,
-    _edges_Ab,
-    _hull_ccw,
-    _invalid_area_args,
-    _invalid_area_kernel,
-    _invalid_area_result,
-    _log_unshadowed,
-    _not_contained,
-    _obstacles_kernel,
-    _transform,
+    invalid_area_from_kernel,
+    invalid_area_kernel_args,
+    log_unshadowed,
 )
-from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.ground_kernels import (
+    edges_Ab,
+    invalid_area_kernel,
+    margin_box,
+    not_contained,
+    obstacles_kernel,
+    transform_vertices,
+)
+from lola.geometry.polygon import ConvexPolygon, hull_ccw
+from lola.geometry.region_search import regions_all
 from lola.geometry.safe_regions import (
-    _FIRST_SEED_TOL_M,
-    _MAX_GRID_SEEDS,
+    FIRST_SEED_TOL_M,
+    MAX_GRID_SEEDS,
     MIN_REGION_AREA_M2,
     REFINE_OFFSET_M,
     PackedRegions,
-    _check_point,
-    _regions_all,
-    _regions_checked,
+    checked_point,
+    regions_checked,
 )
 
 _log = logging.getLogger(__name__)
@@ -77,7 +78,7 @@ class SafeRegions:
     def invalid(self) -> InvalidArea:
         """The invalid area the regions avoid."""
         args, cx, cy, fyaw = self._invalid_source
-        return _invalid_area_result(_invalid_area_kernel(*args), cx, cy, fyaw, log=False)
+        return invalid_area_from_kernel(invalid_area_kernel(*args), cx, cy, fyaw, log=False)
 
     def __copy__(self):
         return self
@@ -97,9 +98,9 @@ def safe_regions_packed(ia: InvalidArea, x_id, seed_spacing_m: float = 0.02,
     if not (isinstance(seed_spacing_m, (int, float)) and math.isfinite(seed_spacing_m)
             and seed_spacing_m > 0.0):
         raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing_m}")
-    first = None if x_id is None else _check_point(x_id, "first_seed")
+    first = None if x_id is None else checked_point(x_id, "first_seed")
     rA, rb = ia.reachable_Ab
-    data, counts, props = _regions_checked(ia.reachable_vertices, rA, rb,
+    data, counts, props = regions_checked(ia.reachable_vertices, rA, rb,
                                            ia.packed_obstacles(), first,
                                            float(seed_spacing_m), bool(refine))
     if len(counts) == 0:
@@ -113,14 +114,14 @@ def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radi
     """``safe_regions_packed(invalid_area(...), first)`` in one kernel, without the parts
     of the invalid area that Algorithm 1 on the reachable polygon does not need (the
     kinematic pieces, the raw polygons, the packing): the reachable polygon, the kept
-    foot-enlarged obstacles (as in ``_invalid_area_kernel``) without those contained in
-    another (as ``InvalidArea.packed_obstacles``), then ``_regions_all``. Returns those
+    foot-enlarged obstacles (as in ``invalid_area_kernel``) without those contained in
+    another (as ``InvalidArea.packed_obstacles``), then ``regions_all``. Returns those
     outputs (data, counts, props, status, n_grid) and the number of kept large obstacles
     whose shadow was left out."""
     c = math.cos(yaw)
     s = math.sin(yaw)
-    reach = _transform(local, c, s, mirror, cx, cy)
-    search = _box(reach, margin) if search_in.shape[0] == 0 else search_in
+    reach = transform_vertices(local, c, s, mirror, cx, cy)
+    search = margin_box(reach, margin) if search_in.shape[0] == 0 else search_in
     fc = math.cos(foot_yaw)
     fs = math.sin(foot_yaw)
     neg = np.empty_like(foot)
@@ -128,9 +129,9 @@ def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radi
         neg[i, 0] = -(fc * foot[i, 0] - fs * foot[i, 1])
         neg[i, 1] = -(fs * foot[i, 0] + fc * foot[i, 1])
     neg_foot = np.empty((foot.shape[0] + 1, 2))
-    nf = _hull_ccw(neg, foot.shape[0], neg_foot)
+    nf = hull_ccw(neg, foot.shape[0], neg_foot)
     neg_foot = neg_foot[:nf]
-    _, _, enl, enl_n, keep, status, _, _, _ = _obstacles_kernel(
+    _, _, enl, enl_n, keep, status, _, _, _ = obstacles_kernel(
         P, radii, group, h, n_circle, cx, cy, search, neg_foot, reach)
     K = 0
     N = 3
@@ -161,7 +162,7 @@ def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radi
                 b[q, i] = A[q, i, 0] * V[q, i, 0] + A[q, i, 1] * V[q, i, 1]
             q += 1
     if K > 1:
-        inner = _not_contained(V, A, b, n)
+        inner = not_contained(V, A, b, n)
         m = 0
         for i in range(K):
             if inner[i]:
@@ -174,10 +175,10 @@ def _next_foothold_kernel(local, cx, cy, yaw, mirror, search_in, margin, P, radi
         A = A[:m]
         b = b[:m]
         n = n[:m]
-    rA, rb = _edges_Ab(reach, reach.shape[0])
-    data, counts, props, st, n_grid = _regions_all(
+    rA, rb = edges_Ab(reach, reach.shape[0])
+    data, counts, props, st, n_grid = regions_all(
         first, has_first, reach, rA, rb, V, A, b, n, spacing, refine, REFINE_OFFSET_M,
-        MIN_REGION_AREA_M2, _FIRST_SEED_TOL_M, _MAX_GRID_SEEDS)
+        MIN_REGION_AREA_M2, FIRST_SEED_TOL_M, MAX_GRID_SEEDS)
     return data, counts, props, st, n_grid, n_unshadowed
 
 
@@ -194,23 +195,23 @@ def compute_safe_regions(step_index: int, foot: str, x_id, foot_yaw_rad: float, 
     t0 = time.perf_counter()
     c0 = time.thread_time()
     x_id = np.array(x_id, dtype=float)
-    args, (cx, cy, fyaw) = _invalid_area_args(stance_xy, stance_yaw_rad, foot, foot_yaw_rad,
+    args, (cx, cy, fyaw) = invalid_area_kernel_args(stance_xy, stance_yaw_rad, foot, foot_yaw_rad,
                                               obstacle_ssvs, **invalid_options)
     if not (isinstance(seed_spacing_m, (int, float)) and math.isfinite(seed_spacing_m)
             and seed_spacing_m > 0.0):
         raise ValueError(f"seed_spacing must be a positive finite number, got {seed_spacing_m}")
     try:
-        first = _check_point(x_id, "first_seed")
+        first = checked_point(x_id, "first_seed")
         bad_first = None
     except ValueError as err:
         first, bad_first = _NO_SEED, str(err)
     data, counts, props, status, n_grid, n_unshadowed = _next_foothold_kernel(
         *args, first, bad_first is None, float(seed_spacing_m), True)
     if n_unshadowed:
-        _log_unshadowed(_invalid_area_kernel(*args), cx, cy)
+        log_unshadowed(invalid_area_kernel(*args), cx, cy)
     if status == 2:
         raise ValueError(f"seed_spacing {seed_spacing_m} m gives {n_grid} grid seeds over the "
-                         f"search area (limit {_MAX_GRID_SEEDS})")
+                         f"search area (limit {MAX_GRID_SEEDS})")
     if status == 1 and len(counts) > 0:
         bad_first = "it is outside the reachable area or inside an invalid polygon"
     if bad_first is not None:

@@ -9,7 +9,7 @@ three non-collinear vertices). It carries both representations:
   edge from ``vertices[i]`` to ``vertices[i + 1]``); the interior is ``A @ x <= b``.
 
 The numba kernels at the bottom of this module (``_closest_point_convex``,
-``_clip_halfplane``, ...) work on raw arrays and are reused by the safe-region code.
+``clip_halfplane``, ...) work on raw arrays and are reused by the safe-region code.
 Frames are whatever frame the caller's coordinates are in (usually the world ground plane).
 """
 
@@ -40,12 +40,12 @@ def _as_points(vertices) -> np.ndarray:
 
 
 def _convex_hull_ccw(pts: np.ndarray) -> np.ndarray:
-    """Convex hull (Andrew's monotone chain, :func:`_hull_ccw`), counter-clockwise,
+    """Convex hull (Andrew's monotone chain, :func:`hull_ccw`), counter-clockwise,
     collinear/duplicate points removed (with a tolerance relative to the squared extent of
     ``pts``)."""
     pts = np.ascontiguousarray(pts, dtype=float)
     out = np.empty((pts.shape[0] + 1, 2))
-    m = _hull_ccw(pts, pts.shape[0], out)
+    m = hull_ccw(pts, pts.shape[0], out)
     if m < 3:
         n_distinct = len(np.unique(pts, axis=0))
         if n_distinct < 3:
@@ -57,7 +57,7 @@ def _convex_hull_ccw(pts: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def _hull_ccw(pts, n, out):
+def hull_ccw(pts, n, out):
     """Convex hull (Andrew's monotone chain) of ``pts[:n]`` into ``out``, counter-clockwise,
     collinear and duplicate points dropped (tolerance relative to the squared extent).
     Returns the vertex count (< 3 for a degenerate set). ``out`` needs n + 1 rows."""
@@ -128,7 +128,7 @@ class ConvexPolygon:
         lengths = np.hypot(edges[:, 0], edges[:, 1])
         A = np.column_stack((edges[:, 1], -edges[:, 0])) / lengths[:, None]
         b = np.einsum("ij,ij->i", A, hull)
-        _, cx, cy = _area_centroid(hull)
+        _, cx, cy = area_centroid(hull)
         for arr in (hull, A, b):
             arr.setflags(write=False)
         self._vertices = hull
@@ -157,7 +157,7 @@ class ConvexPolygon:
         A = np.asarray(A, dtype=float)
         b = np.asarray(b, dtype=float)
         if props is None:
-            props = _area_centroid(vertices)
+            props = area_centroid(vertices)
         c = np.array((props[1], props[2]))
         c.flags.writeable = False
         vertices.flags.writeable = False
@@ -316,7 +316,7 @@ class ConvexPolygon:
         ``other``). Returns ``None`` when the intersection is empty or of zero area (only
         touching)."""
         n_max = self._vertices.shape[0] + other.n_edges
-        verts, n = _clip_polygon(
+        verts, n = clip_polygon(
             np.ascontiguousarray(self._vertices), other.A, other.b, n_max
         )
         if n < 3:
@@ -348,7 +348,7 @@ def _as_point(x, where: str) -> np.ndarray:
 @njit(cache=True, nogil=True)
 def _halfplane_vertices(A, b):
     """Kernel of :func:`halfplane_vertices`: the rows normalised as in
-    :meth:`ConvexPolygon.from_halfplanes`, :func:`_feasible_corners`, :func:`_hull_ccw`."""
+    :meth:`ConvexPolygon.from_halfplanes`, :func:`_feasible_corners`, :func:`hull_ccw`."""
     m = A.shape[0]
     An = np.empty((m, 2))
     bn = np.empty(m)
@@ -359,7 +359,7 @@ def _halfplane_vertices(A, b):
         bn[i] = b[i] / norm
     pts = _feasible_corners(An, bn, 1e-9 * max(1.0, np.max(np.abs(bn))))
     out = np.empty((pts.shape[0] + 1, 2))
-    return out[:_hull_ccw(pts, pts.shape[0], out)].copy()
+    return out[:hull_ccw(pts, pts.shape[0], out)].copy()
 
 
 @njit(cache=True, nogil=True)
@@ -390,7 +390,7 @@ def _feasible_corners(An, bn, tol):
 
 
 @njit(cache=True, nogil=True)
-def _extent(pts, n):
+def bounding_box_extent(pts, n):
     """Largest side of the axis-aligned bounding box of pts[:n] (m)."""
     xmin = np.inf
     xmax = -np.inf
@@ -405,7 +405,7 @@ def _extent(pts, n):
 
 
 @njit(cache=True, nogil=True)
-def _area_centroid(v):
+def area_centroid(v):
     """Area [m^2] and centroid of the CCW polygon ``v`` (shoelace)."""
     n = v.shape[0]
     s = 0.0
@@ -422,7 +422,7 @@ def _area_centroid(v):
 
 
 @njit(cache=True, inline="always")
-def _closest_on_segment(px, py, ax, ay, bx, by):
+def closest_on_segment_2d(px, py, ax, ay, bx, by):
     """Closest point on segment [a, b] to p; returns (qx, qy, squared distance, t)."""
     dx = bx - ax
     dy = by - ay
@@ -450,7 +450,7 @@ def _closest_point_boundary(verts, n, px, py):
     bqy = 0.0
     for i in range(n):
         j = i + 1 if i + 1 < n else 0
-        qx, qy, d2, _ = _closest_on_segment(
+        qx, qy, d2, _ = closest_on_segment_2d(
             px, py, verts[i, 0], verts[i, 1], verts[j, 0], verts[j, 1]
         )
         if d2 < best:
@@ -475,7 +475,7 @@ def _closest_point_convex(verts, A, b, n, px, py):
 
 
 @njit(cache=True, nogil=True)
-def _clip_halfplane(src, n, ax, ay, bb, dst):
+def clip_halfplane(src, n, ax, ay, bb, dst):
     """Sutherland-Hodgman: clip the convex polygon ``src[:n]`` by ``ax*x + ay*y <= bb``
     into ``dst``; returns the number of output vertices."""
     m = 0
@@ -505,7 +505,7 @@ def _clip_halfplane(src, n, ax, ay, bb, dst):
 
 
 @njit(cache=True, nogil=True)
-def _clip_polygon(verts, A, b, n_max):
+def clip_polygon(verts, A, b, n_max):
     """Clip polygon ``verts`` by all half-planes ``A @ x <= b``; returns (buffer, count)."""
     cap = verts.shape[0] + A.shape[0] + 2
     if cap < n_max:
@@ -515,7 +515,7 @@ def _clip_polygon(verts, A, b, n_max):
     n = verts.shape[0]
     buf0[:n] = verts
     for k in range(A.shape[0]):
-        n = _clip_halfplane(buf0, n, A[k, 0], A[k, 1], b[k], buf1)
+        n = clip_halfplane(buf0, n, A[k, 0], A[k, 1], b[k], buf1)
         buf0, buf1 = buf1, buf0
         if n == 0:
             break

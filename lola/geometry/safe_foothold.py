@@ -56,15 +56,15 @@ import logging
 import math
 from typing import Sequence
 
-import numpy as np
 from numba import njit
+import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.region_growth import point_is_valid
 from lola.geometry.safe_regions import (
     DEFAULT_SEED_SPACING_M,
-    _check_point,
-    _check_polygon,
-    _valid,
+    checked_point,
+    checked_polygon,
     find_convex_regions_packed,
     pack_polygons,
 )
@@ -327,9 +327,9 @@ def find_safe_foothold(
     is empty. ``method``: ``"safe_regions"`` (options ``first_seed``, ``seed_spacing``,
     ``refine``), ``"geometric"`` (no options) or ``"sampling"`` (options
     ``grid_spacing_m``, ``refine_levels``; its error bound is in the module doc)."""
-    x = _check_point(x, "x")
-    search_area = _check_polygon(search_area, "search_area")
-    invalid = [_check_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)]
+    x = checked_point(x, "x")
+    search_area = checked_polygon(search_area, "search_area")
+    invalid = [checked_polygon(p, f"invalid[{i}]") for i, p in enumerate(invalid)]
     if method not in METHODS:
         raise ValueError(f"unknown method {method!r}; expected one of {METHODS}")
     allowed = {
@@ -373,8 +373,8 @@ def find_safe_foothold(
         return x.copy()
     first = options.get("first_seed")
     if first is not None:
-        first = _check_point(first, "first_seed")
-        if not _valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on, 1e-9):
+        first = checked_point(first, "first_seed")
+        if not point_is_valid(first[0], first[1], sA, sb, sA.shape[0], oA, ob, on, 1e-9):
             log.warning("find_safe_foothold: first_seed %s is not valid; using grid seeds only",
                         first.tolist())
             first = None

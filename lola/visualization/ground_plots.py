@@ -10,7 +10,6 @@ object API (no pyplot state), so they work headless.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -20,11 +19,10 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Polygon
 
-from lola.geometry.ground import InvalidArea
+from lola.geometry.ground import InvalidArea, foot_outline_world
 from lola.geometry.polygon import ConvexPolygon
-from lola.robot.parameters import FOOT_OUTLINE_M
 
-__all__ = ["COLORS", "foot_outline_world", "plot_ground_polygons", "save_ground_plot"]
+__all__ = ["COLORS", "plot_ground_polygons", "save_ground_plot"]
 
 #: Colours of the plot elements (matplotlib colour specs).
 COLORS = {
@@ -65,18 +63,6 @@ def _point(x: Any, name: str) -> np.ndarray:
     if p.shape[0] not in (2, 3) or not np.all(np.isfinite(p)):
         raise ValueError(f"{name} must be a finite (2,) point, got {x!r}")
     return p[:2]
-
-
-def foot_outline_world(xy, yaw_rad: float, foot_outline=FOOT_OUTLINE_M) -> np.ndarray:
-    """Foot outline (n, 2) in the world ground plane [m] for the foothold ``xy`` (foot frame
-    origin, below the ankle) and the world foot yaw ``yaw_rad`` [rad]."""
-    p = _point(xy, "xy")
-    yaw = float(yaw_rad)
-    if not math.isfinite(yaw):
-        raise ValueError(f"yaw_rad must be finite, got {yaw_rad}")
-    c, s = math.cos(yaw), math.sin(yaw)
-    R = np.array([[c, -s], [s, c]])
-    return np.asarray(foot_outline, dtype=float) @ R.T + p
 
 
 def _stance_outline(stance_foot: Any) -> np.ndarray:
