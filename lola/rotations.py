@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 
+from numba import njit
 import numpy as np
 
 
@@ -58,6 +59,25 @@ def rotation_vector_to_matrix(theta) -> np.ndarray:
     k = theta / angle
     K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
     return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+@njit(cache=True, nogil=True)
+def rotation_vector_to_matrix_kernel(theta):
+    """R of a rotation vector (Rodrigues), compiled, for numba kernels (the same formula as
+    :func:`rotation_vector_to_matrix` with the products written out)."""
+    angle = math.sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2])
+    R = np.eye(3)
+    if angle < 1e-12:
+        return R
+    k0, k1, k2 = theta[0] / angle, theta[1] / angle, theta[2] / angle
+    s, c = math.sin(angle), 1.0 - math.cos(angle)
+    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
+    KK = np.zeros((3, 3))
+    for i in range(3):
+        for j in range(3):
+            for m in range(3):
+                KK[i, j] += K[i, m] * K[m, j]
+    return R + s * K + c * KK
 
 
 def matrix_to_rpy(R: np.ndarray) -> np.ndarray:

@@ -16,15 +16,8 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from lola.control import nullspace as ns
-from lola.control.inverse_kinematics import (
-    VelocityIK,
-    VelocityIKConfig,
-    damped_least_squares,
-    integrate_quaternion,
-    rotation_error,
-    settle,
-    standing_target,
-)
+from lola.control.ik_kernels import damped_least_squares, integrate_quaternion, rotation_error
+from lola.control.inverse_kinematics import VelocityIK, VelocityIKConfig, settle, standing_target
 from lola.geometry.ssv import LineSSV, PointSSV, ssv_distance
 from lola.planning.types import FootState, TaskSpaceSample
 from lola.robot.model import standing_configuration

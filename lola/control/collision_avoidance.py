@@ -44,11 +44,12 @@ from dataclasses import dataclass, field
 import math
 from typing import NamedTuple
 
-import numpy as np
 from numba import njit
+import numpy as np
 
-from lola.control.inverse_kinematics import _task_change_yield
+from lola.control.ik_kernels import task_change_yield
 from lola.planning.types import SIDES, FootState, TaskSpaceSample
+from lola.rotations import rotation_vector_to_matrix_kernel
 
 #: [offset (6), offset rate (6), lift-off time of the swing it belongs to (1)]; offset
 #: and rate in W as [rotation vector (3), position (3)].
@@ -153,29 +154,12 @@ def apply_offset(target: TaskSpaceSample, foot: str, offset: np.ndarray,
     ``foot`` (rotation on the left, in W) and ``rate`` (6,) to its twist."""
     f = target.feet[foot]
     feet = dict(target.feet)
-    feet[foot] = FootState(f.p_WS + offset[3:6], _rotation_vector_to_matrix(offset[0:3]) @ f.R_WS,
-                           f.v_WS + rate[3:6], f.w_WS + rate[0:3], f.in_contact)
+    R_WS = rotation_vector_to_matrix_kernel(offset[0:3]) @ f.R_WS
+    feet[foot] = FootState(f.p_WS + offset[3:6], R_WS, f.v_WS + rate[3:6], f.w_WS + rate[0:3],
+                           f.in_contact)
     t = target  # dataclasses.replace, spelled out (it is per control cycle)
     return TaskSpaceSample(t.t_s, t.p_WCoM, t.v_WCoM, t.R_WB, t.w_WB, feet, t.p_WCoP_ref,
                            t.support, t.step_index, t.phase, t.extras)
-
-
-@njit(cache=True, nogil=True)
-def _rotation_vector_to_matrix(theta):
-    """R of a rotation vector (Rodrigues)."""
-    angle = math.sqrt(theta[0] * theta[0] + theta[1] * theta[1] + theta[2] * theta[2])
-    R = np.eye(3)
-    if angle < 1e-12:
-        return R
-    k0, k1, k2 = theta[0] / angle, theta[1] / angle, theta[2] / angle
-    s, c = math.sin(angle), 1.0 - math.cos(angle)
-    K = np.array([[0.0, -k2, k1], [k2, 0.0, -k0], [-k1, k0, 0.0]])
-    KK = np.zeros((3, 3))
-    for i in range(3):
-        for j in range(3):
-            for m in range(3):
-                KK[i, j] += K[i, m] * K[m, j]
-    return R + s * K + c * KK
 
 
 @njit(cache=True, nogil=True)
@@ -214,7 +198,7 @@ def _offset_cycle(x, grad_S, R_WS, gain, bound, om, dt, w, dw, limits_on, L, J, 
             step[r + i] = goal[i] - x[i]
             moved = moved or step[r + i] != 0.0
         if moved:
-            f = _task_change_yield(L, J, step, q, qj_idx, vj_idx, lower, upper, band)
+            f = task_change_yield(L, J, step, q, qj_idx, vj_idx, lower, upper, band)
             for i in range(6):
                 goal[i] = x[i] + f * (goal[i] - x[i])
     _filter_step(x, goal, om, dt)
@@ -265,15 +249,15 @@ class SelfCollisionAvoidance:
         arrays (the types of the run): lazily, they loaded in the first swing's cycle,
         which then took 22-24 ms instead of about 0.5. Changes no state (the IK's factor of J J^T
         at its q_d is what its next cycle computes anyway)."""
-        from lola.control.inverse_kinematics import _task_gradient
+        from lola.control.ik_kernels import task_gradient
 
         ik = self.ik
         L, J = ik._jjt(), ik._kinematics()[1]
-        grad = _task_gradient(L, J, np.zeros(J.shape[1]))
+        grad = task_gradient(L, J, np.zeros(J.shape[1]))
         _offset_cycle(np.zeros(STATE_SIZE), grad[6:12], np.eye(3), self._gain, self._bound,
                       1.0, 1e-3, 0.0, 0.0, ik.config.w_limits > 0.0, L, J, 6, ik._q, ik._qj,
                       ik._vj, ik._lower, ik._upper, ik._band)
-        _rotation_vector_to_matrix(np.zeros(3))
+        rotation_vector_to_matrix_kernel(np.zeros(3))
 
     @property
     def active(self) -> bool:

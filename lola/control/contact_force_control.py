@@ -29,9 +29,8 @@ import math
 import numpy as np
 from numba import njit
 
-from lola.control.collision_avoidance import _rotation_vector_to_matrix
 from lola.robot.parameters import FOOT_OUTLINE_M
-from lola.rotations import rotation_vector_to_matrix
+from lola.rotations import rotation_vector_to_matrix, rotation_vector_to_matrix_kernel
 
 SIDES = ("right", "left")
 
@@ -429,8 +428,8 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
             oo = 5 * other
             rs0 = w * c[12] * x[oo]
             rs1 = w * c[13] * x[oo + 1]
-            Ra = _rotation_vector_to_matrix(np.array([-(rs0 - th0), -(rs1 - th1), 0.0]))
-            Rr = _rotation_vector_to_matrix(np.array([rs0, rs1, 0.0]))
+            Ra = rotation_vector_to_matrix_kernel(np.array([-(rs0 - th0), -(rs1 - th1), 0.0]))
+            Rr = rotation_vector_to_matrix_kernel(np.array([rs0, rs1, 0.0]))
             piv = np.empty(3)
             rel = np.empty(3)
             for i in range(3):

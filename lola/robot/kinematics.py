@@ -136,7 +136,7 @@ def tree_from_plant(plant, model_instance=None) -> KinematicTree:
 
 
 @njit(cache=True, inline="always")
-def _mul33(A, B, C, transpose_b=False):
+def mul33(A, B, C, transpose_b=False):
     """C = A B (or A Bᵀ) of 3x3 matrices, in place."""
     for r in range(3):
         for c in range(3):
@@ -147,7 +147,7 @@ def _mul33(A, B, C, transpose_b=False):
 
 
 @njit(cache=True, nogil=True)
-def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
+def tree_poses_into(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
     """Body poses (R_WB, p_WB) and joint axes a_W and joint origins o_W in W, in place."""
     w, x, y, z = q[0], q[1], q[2], q[3]
     s = 1.0 / (w * w + x * x + y * y + z * z)
@@ -169,7 +169,7 @@ def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
     Rj = np.empty((3, 3))
     for i in range(1, parent.shape[0]):
         b = parent[i]
-        _mul33(R_WB[b], R_PF[i], R_WF)
+        mul33(R_WB[b], R_PF[i], R_WF)
         for r in range(3):
             acc = p_WB[b, r]
             for k in range(3):
@@ -193,8 +193,8 @@ def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
         Rj[2, 0] = uz * ux * vt - uy * st
         Rj[2, 1] = uz * uy * vt + ux * st
         Rj[2, 2] = ct + uz * uz * vt
-        _mul33(R_WF, Rj, R_WM)
-        _mul33(R_WM, R_MC[i], R_WB[i])
+        mul33(R_WF, Rj, R_WM)
+        mul33(R_WM, R_MC[i], R_WB[i])
         for r in range(3):
             acc = o_W[i, r]
             for k in range(3):
@@ -202,21 +202,16 @@ def _fk(q, parent, q_index, R_PF, p_PF, R_MC, p_MC, axis, R_WB, p_WB, a_W, o_W):
             p_WB[i, r] = acc
 
 
-#: The compiled pose kernel under a public name, for other kernels' callers that pass the
-#: tree's arrays themselves (``_fk``'s arguments and docstring).
-tree_poses_into = _fk
-
-
 def _poses(tree: KinematicTree, q: np.ndarray):
-    """(R_WB, p_WB, a_W, o_W) of :func:`_fk` at q (nq,), in new arrays."""
+    """(R_WB, p_WB, a_W, o_W) of :func:`tree_poses_into` at q (nq,), in new arrays."""
     q = np.ascontiguousarray(q, dtype=float)
     if q.shape != (tree.nq,):
         raise ValueError(f"q must have {tree.nq} entries, got {q.shape}")
     n = tree.parent.shape[0]
     R_WB, p_WB = np.empty((n, 3, 3)), np.empty((n, 3))
     a_W, o_W = np.empty((n, 3)), np.empty((n, 3))
-    _fk(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC, tree.axis,
-        R_WB, p_WB, a_W, o_W)
+    tree_poses_into(q, tree.parent, tree.q_index, tree.R_PF, tree.p_PF, tree.R_MC, tree.p_MC,
+                    tree.axis, R_WB, p_WB, a_W, o_W)
     return R_WB, p_WB, a_W, o_W
 
 
@@ -242,14 +237,14 @@ class TreePoses:
     def update(self, q: np.ndarray) -> None:
         """The arrays at configuration q (nq,)."""
         t = self.tree
-        _fk(np.ascontiguousarray(q, dtype=float), t.parent, t.q_index, t.R_PF, t.p_PF,
+        tree_poses_into(np.ascontiguousarray(q, dtype=float), t.parent, t.q_index, t.R_PF, t.p_PF,
             t.R_MC, t.p_MC, t.axis, self.R_WB, self.p_WB, self.a_W, self.o_W)
 
     def momentum(self, A: np.ndarray, p_com: np.ndarray) -> None:
         """A (6, nv) and p_com (3,) of :func:`momentum_matrix` at the last update, in place."""
         t = self.tree
-        _momentum(self.R_WB, self.p_WB, t.parent, t.v_index, self.a_W, self.o_W, t.mass,
-                  t.com_B, t.I_cm_B, A, p_com)
+        momentum_matrix_kernel(self.R_WB, self.p_WB, t.parent, t.v_index, self.a_W, self.o_W,
+                               t.mass, t.com_B, t.I_cm_B, A, p_com)
 
 
 def forward_kinematics(tree: KinematicTree, q: np.ndarray):
@@ -258,7 +253,7 @@ def forward_kinematics(tree: KinematicTree, q: np.ndarray):
 
 
 @njit(cache=True, nogil=True)
-def _point_jacobian(b, p, parent, v_index, a_W, o_W, J):
+def point_jacobian_kernel(b, p, parent, v_index, a_W, o_W, J):
     """J (6, nv) of a point at p (W) fixed on body b, rows [w; v] in W, into J (zeroed
     here)."""
     for r in range(6):
@@ -296,13 +291,13 @@ def point_jacobian(tree: KinematicTree, q: np.ndarray, body: int,
     R_WB, p_WB, a_W, o_W = _poses(tree, q)
     p = p_WB[body] + (R_WB[body] @ np.asarray(p_B, dtype=float) if p_B is not None else 0.0)
     J = np.empty((6, tree.nv))
-    _point_jacobian(int(body), np.ascontiguousarray(p, dtype=float), tree.parent,
+    point_jacobian_kernel(int(body), np.ascontiguousarray(p, dtype=float), tree.parent,
                     tree.v_index, a_W, o_W, J)
     return J
 
 
 @njit(cache=True, nogil=True)
-def _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_com):
+def momentum_matrix_kernel(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_com):
     """The base rows of the mass matrix, A (6, nv): A v = [L_Bo; P], the robot's angular
     momentum about the base origin and its linear momentum, in W; and p_com (3,). In
     place. Per body i (mass m, centre c, inertia I about c in W, d = c - p_WBo) and column
@@ -328,8 +323,8 @@ def _momentum(R_WB, p_WB, parent, v_index, a_W, o_W, mass, com_B, I_cm_B, A, p_c
             c_W[r] = acc
             p_com[r] += m * acc
         m_tot += m
-        _mul33(I_cm_B[i], R_WB[i], T, True)  # I_W = R I Rᵀ
-        _mul33(R_WB[i], T, I_W)
+        mul33(I_cm_B[i], R_WB[i], T, True)  # I_W = R I Rᵀ
+        mul33(R_WB[i], T, I_W)
         dx, dy, dz = c_W[0] - p_WB[0, 0], c_W[1] - p_WB[0, 1], c_W[2] - p_WB[0, 2]
         j = i
         while True:
@@ -464,6 +459,6 @@ def momentum_matrix(tree: KinematicTree, q: np.ndarray):
     mass."""
     R_WB, p_WB, a_W, o_W = _poses(tree, q)
     A, p_com = np.empty((6, tree.nv)), np.empty(3)
-    _momentum(R_WB, p_WB, tree.parent, tree.v_index, a_W, o_W, tree.mass, tree.com_B,
+    momentum_matrix_kernel(R_WB, p_WB, tree.parent, tree.v_index, a_W, o_W, tree.mass, tree.com_B,
               tree.I_cm_B, A, p_com)
     return A, p_com
