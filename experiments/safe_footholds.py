@@ -43,7 +43,6 @@ import logging
 import math
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -51,10 +50,21 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
 
 from lola.experiment import machine_info  # noqa: E402
-from lola.geometry.ground import InvalidArea, invalid_area, ssv_ground_polygon  # noqa: E402
+from lola.geometry.foothold_reference import (  # noqa: E402
+    DISK_GRID_M,
+    coverage_counts,
+    fine_grid_closest,
+    halfplane_arrays,
+    n_redundant,
+    pack_vertices,
+    reference_closest,
+    robust_valid,
+    same_grid_closest,
+    sampling_bound,
+)
+from lola.geometry.ground import invalid_area  # noqa: E402
 from lola.geometry.polygon import ConvexPolygon  # noqa: E402
 from lola.geometry.safe_foothold import (  # noqa: E402
     DEFAULT_GRID_SPACING_M,
@@ -68,11 +78,10 @@ from lola.geometry.safe_regions import (  # noqa: E402
     find_convex_regions,
     find_convex_regions_packed,
 )
-from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV, pack_ssvs  # noqa: E402
-from lola.robot.parameters import MAX_STEP_YAW_RAD  # noqa: E402
-from lola.visualization.ground_plots import foot_outline_world, save_ground_plot  # noqa: E402
+from lola.geometry.ssv import pack_ssvs  # noqa: E402
+from lola.visualization.ground_plots import save_ground_plot  # noqa: E402
 from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed  # noqa: E402
-from lola.world.environment import EnvironmentModel, Obstacle, box_obstacle  # noqa: E402
+from lola.world.foothold_scenes import KINDS, Scene, make_scene  # noqa: E402
 
 log = logging.getLogger("safe_footholds")
 
@@ -83,510 +92,10 @@ PAPER_TABLE1_US = {"comp_A_s": (600.0, 2000.0), "find_closest_point": (4.0, 250.
 TARGET_US = {"comp_A_s": (150.0, 600.0), "find_closest_point": (2.0, 20.0)}
 #: Error bounds of the issue: safe regions within 1 mm of the exact distance.
 SAFE_REGIONS_ERROR_BOUND_M = 1e-3
-#: Validity tolerance [m] of the reference (points on a boundary are valid).
-VALID_TOL_M = 1e-9
 #: Spacing [m] of the brute-force grid that cross-checks the reference.
 FINE_GRID_M = 5e-4
 #: Spacing [m] of the grid that measures valid-area coverage.
 COVERAGE_GRID_M = 1e-3
-#: Obstacle kinds of the random scenes.
-KINDS = ("sphere", "capsule", "triangle", "box")
-
-
-# ============================================================================ scenes
-@dataclass
-class Scene:
-    """One benchmark scene (world ground plane, metres)."""
-
-    index: int
-    stance_xy: np.ndarray
-    stance_yaw_rad: float
-    swing_side: str
-    foot_yaw_rad: float
-    ssvs: list[SSV]
-    kinds: list[str]
-    env: EnvironmentModel
-    area: InvalidArea
-    search: ConvexPolygon
-    invalid: list[ConvexPolygon]
-    x_ideal: np.ndarray
-    x_requested: np.ndarray
-
-    @property
-    def n_obstacles(self) -> int:
-        return len(self.kinds)
-
-
-def _rot2(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s], [s, c]])
-
-
-def _random_obstacle(rng: np.random.Generator, kind: str, centre_xy: np.ndarray,
-                     obj_id: int) -> list[SSV]:
-    """SSVs of one random obstacle near ``centre_xy`` (world, m)."""
-    cx, cy = centre_xy
-    if kind == "sphere":
-        r = rng.uniform(0.01, 0.045)
-        return [PointSSV([cx, cy, rng.uniform(r, 0.22)], r)]
-    if kind == "capsule":
-        r = rng.uniform(0.005, 0.03)
-        length = rng.uniform(0.03, 0.22)
-        th = rng.uniform(-math.pi, math.pi)
-        d = 0.5 * length * np.array([math.cos(th), math.sin(th)])
-        za, zb = rng.uniform(r, 0.25, 2)
-        return [LineSSV([cx - d[0], cy - d[1], za], [cx + d[0], cy + d[1], zb], r)]
-    if kind == "triangle":
-        r = rng.uniform(0.0, 0.015)
-        while True:
-            pts = np.column_stack((centre_xy + rng.uniform(-0.08, 0.08, (3, 2)),
-                                   rng.uniform(0.0, 0.2, 3)))
-            try:
-                return [TriangleSSV(pts[0], pts[1], pts[2], r)]
-            except ValueError:
-                continue
-    if kind == "box":
-        size = [rng.uniform(0.03, 0.15), rng.uniform(0.03, 0.15), rng.uniform(0.02, 0.25)]
-        ob = box_obstacle(obj_id, [cx, cy, 0.5 * size[2]], size, rng.uniform(-math.pi, math.pi),
-                          0.0, solid=False)
-        return list(ob.ssvs)
-    raise ValueError(f"unknown obstacle kind {kind!r}")
-
-
-def _poly_arrays(polys: Sequence[np.ndarray]):
-    """Pack CCW vertex arrays into (A (P, N, 2), b (P, N), n (P,)) with padding rows
-    A = 0, b = 1 (always satisfied); normals computed here from the vertices."""
-    P = len(polys)
-    N = max((len(v) for v in polys), default=1)
-    A = np.zeros((P, N, 2))
-    b = np.ones((P, N))
-    n = np.zeros(P, dtype=np.int64)
-    for k, v in enumerate(polys):
-        e = np.roll(v, -1, axis=0) - v
-        L = np.hypot(e[:, 0], e[:, 1])
-        nrm = np.column_stack((e[:, 1], -e[:, 0])) / L[:, None]
-        A[k, : len(v)] = nrm
-        b[k, : len(v)] = np.einsum("ij,ij->i", nrm, v)
-        n[k] = len(v)
-    return A, b, n
-
-
-def _valid_points(p: np.ndarray, sA, sb, A, b, tol: float = VALID_TOL_M) -> np.ndarray:
-    """(m,) bool: in the closed search area (sA, sb) and not deeper than ``tol`` inside any
-    invalid polygon (A, b)."""
-    ok = np.all(p @ sA.T - sb <= tol, axis=1)
-    if A.shape[0]:
-        res = np.einsum("pnk,mk->mpn", A, p) - b[None]  # (m, P, N)
-        ok &= ~np.any(np.all(res < -tol, axis=2), axis=1)
-    return ok
-
-
-def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
-               max_tries: int = 200) -> tuple[Scene, int]:
-    """A random scene with ``n_obstacles`` obstacles and a non-empty valid area; returns
-    (scene, number of rejected draws)."""
-    rejected = 0
-    for _ in range(max_tries):
-        stance = rng.uniform(-1.0, 1.0, 2)
-        stance_yaw = float(rng.uniform(-math.pi, math.pi))
-        side = "left" if rng.random() < 0.5 else "right"
-        sgn = 1.0 if side == "left" else -1.0
-        foot_yaw = stance_yaw + float(rng.uniform(-MAX_STEP_YAW_RAD, MAX_STEP_YAW_RAD))
-        R = _rot2(stance_yaw)
-        stance_foot = ConvexPolygon(foot_outline_world(stance, stance_yaw))
-        ssvs: list[SSV] = []
-        kinds: list[str] = []
-        env = EnvironmentModel()
-        for o in range(n_obstacles):
-            for _attempt in range(50):
-                kind = KINDS[int(rng.integers(len(KINDS)))]
-                local = np.array([rng.uniform(-0.3, 0.5), sgn * rng.uniform(0.05, 0.5)])
-                obst = _random_obstacle(rng, kind, R @ local + stance, o)
-                # the robot stands on the stance foot: no obstacle may overlap it
-                if all(stance_foot.intersection(ssv_ground_polygon(s)) is None for s in obst):
-                    ssvs.extend(obst)
-                    kinds.append(kind)
-                    # E: a box is one convex obstacle (box_obstacle flags it), the others
-                    # one SSV each
-                    env.add_obstacle(Obstacle(o, tuple(obst), kind, convex=kind == "box"))
-                    break
-        area = invalid_area(stance, stance_yaw, side, foot_yaw, ssvs)
-        search = area.search_area
-        invalid = list(area.all)
-        sA, sb = search.A, search.b
-        A, b, _ = _poly_arrays(area.all_vertices)
-        # ideal foothold: a random valid point of the reachable polygon
-        reach = area.reachable_vertices
-        lo, hi = reach.min(axis=0), reach.max(axis=0)
-        cand = rng.uniform(lo, hi, (400, 2))
-        inside_reach = np.all(cand @ area.reachable.A.T - area.reachable.b < -1e-6, axis=1)
-        cand = cand[inside_reach]
-        ok = _valid_points(cand, sA, sb, A, b, tol=-1e-6)  # strictly valid (margin 1 um)
-        if not np.any(ok):
-            rejected += 1
-            continue
-        x_id = cand[np.flatnonzero(ok)[0]]
-        # requested foothold: x_id moved by up to 0.25 m, invalid
-        x_req = None
-        for _k in range(200):
-            rad = 0.25 * math.sqrt(rng.random())
-            th = rng.uniform(-math.pi, math.pi)
-            q = x_id + rad * np.array([math.cos(th), math.sin(th)])
-            if not _valid_points(q[None], sA, sb, A, b, tol=-1e-6)[0]:
-                x_req = q
-                break
-        if x_req is None:
-            rejected += 1
-            continue
-        return Scene(index, stance, stance_yaw, side, foot_yaw, ssvs, kinds, env, area, search,
-                     invalid, x_id, x_req), rejected
-    raise RuntimeError(f"no valid scene with {n_obstacles} obstacles in {max_tries} draws")
-
-
-# ============================================================================ reference
-#: Perturbation [m] of the robust validity test (see :func:`robust_valid`).
-PERTURB_M = 1e-7
-#: Margin [m] the perturbed point must keep from every boundary (round-off is ~1e-16 m).
-PERTURB_MARGIN_M = 1e-11
-_UNIFORM_DIRS = np.column_stack((np.cos(np.arange(32) * 2 * np.pi / 32 + 0.05),
-                                 np.sin(np.arange(32) * 2 * np.pi / 32 + 0.05)))
-
-
-def _strictly_valid(p: np.ndarray, sA, sb, A, b, margin: float = 0.0) -> np.ndarray:
-    """(m,) bool: in the search area and outside every closed invalid polygon, both by
-    more than ``margin`` [m]."""
-    ok = np.all(p @ sA.T - sb < -margin, axis=1) if margin > 0 else np.all(
-        p @ sA.T - sb <= 0.0, axis=1)
-    if A.shape[0]:
-        res = np.einsum("pnk,mk->mpn", A, p) - b[None]  # (m, P, N)
-        ok &= np.all(np.max(res, axis=2) > margin, axis=1)
-    return ok
-
-
-def robust_valid(q: np.ndarray, dirs: np.ndarray | None, sA, sb, A, b,
-                 n_uniform: int = 32) -> np.ndarray:
-    """(m,) bool: q (m, 2) is a limit of strictly valid points, tested as: some point
-    q + PERTURB_M * u is valid with the margin PERTURB_MARGIN_M (so that a move along an
-    edge line, which round-off could put on either side, never counts), u one of
-    ``n_uniform`` uniform directions or of the candidate's own directions ``dirs``
-    (m, K, 2) (edge normals, wedge bisectors). A valid wedge narrower than
-    360 / n_uniform degrees is found only through ``dirs``.
-
-    This is the right notion of "valid" for the closest point: the open-interior rule
-    ("the boundary of an invalid polygon is valid") would also accept the seams between
-    invalid polygons that share an edge (the kinematic pieces tile the unreachable area),
-    which lie inside the union of the invalid polygons."""
-    m = q.shape[0]
-    if n_uniform == 32:
-        base = _UNIFORM_DIRS
-    else:
-        th = np.arange(n_uniform) * 2 * np.pi / n_uniform + 0.05
-        base = np.column_stack((np.cos(th), np.sin(th)))
-    U = np.broadcast_to(base, (m, len(base), 2))
-    D = U if dirs is None else np.concatenate((dirs, U), axis=1)
-    pts = (q[:, None, :] + PERTURB_M * D).reshape(-1, 2)
-    return _strictly_valid(pts, sA, sb, A, b, PERTURB_MARGIN_M).reshape(m, -1).any(axis=1)
-
-
-def _unit(v: np.ndarray) -> np.ndarray:
-    return v / np.maximum(np.hypot(v[..., 0], v[..., 1]), 1e-300)[..., None]
-
-
-def reference_closest(x: np.ndarray, search_v: np.ndarray,
-                      polys_v: Sequence[np.ndarray]) -> np.ndarray | None:
-    """Exact closest valid point to ``x`` (independent of lola.geometry.safe_foothold).
-
-    The valid set V is the closure of (search area minus the invalid polygons). Its
-    closest point to an invalid x lies on an edge e of some polygon; on e the valid part
-    is a union of closed intervals whose ends are vertices or intersections of e with
-    other edges, and the distance along e is convex, so the answer is the projection of x
-    onto e or one of those ends. All candidates are sorted by distance and the first one
-    that passes :func:`robust_valid` is returned (None if none does)."""
-    sA, sb, _ = _poly_arrays([search_v])
-    sA, sb = sA[0], sb[0]
-    A, b, _ = _poly_arrays(polys_v)
-    if _strictly_valid(x[None], sA, sb, A, b)[0]:
-        return x.copy()
-    loops = [search_v] + list(polys_v)
-    segs_a = np.vstack(loops)
-    segs_b = np.vstack([np.roll(v, -1, axis=0) for v in loops])
-    d = segs_b - segs_a
-    nrm = _unit(np.column_stack((d[:, 1], -d[:, 0])))
-    prev_n = np.vstack([np.roll(nrm[o:o + len(v)], 1, axis=0)
-                        for o, v in zip(np.cumsum([0] + [len(v) for v in loops])[:-1], loops)])
-    L2 = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", x - segs_a, d) / L2, 0.0, 1.0)
-    proj = segs_a + t[:, None] * d
-    seg_dist = np.hypot(*(proj - x).T)
-
-    def first_valid(points, dirs, bound):
-        dist = np.hypot(*(points - x).T)
-        order = np.argsort(dist, kind="stable")
-        order = order[dist[order] <= bound]
-        for k in range(0, len(order), 256):
-            idx = order[k:k + 256]
-            ok = robust_valid(points[idx], dirs[idx], sA, sb, A, b)
-            if np.any(ok):
-                j = idx[np.flatnonzero(ok)[0]]
-                return points[j], float(dist[j])
-        return None, math.inf
-
-    # projections (both sides of the edge) and vertices (outward corner bisector)
-    # (moves off the candidate's own lines only: a move along a line keeps round-off luck)
-    dirs_p = np.stack((nrm, -nrm), axis=1)
-    corner = _unit(nrm + prev_n)
-    dirs_v = np.stack((corner, -corner), axis=1)
-    best, best_d = first_valid(np.vstack((proj, segs_a)), np.vstack((dirs_p, dirs_v)),
-                               math.inf)
-    # edge-edge intersections not farther than the best so far
-    keep = np.flatnonzero(seg_dist <= best_d + 1e-12)
-    if len(keep) >= 2:
-        i, j = np.triu_indices(len(keep), 1)
-        i, j = keep[i], keep[j]
-        den = d[i, 0] * d[j, 1] - d[i, 1] * d[j, 0]
-        ok = np.abs(den) > 1e-15
-        i, j, den = i[ok], j[ok], den[ok]
-        w = segs_a[j] - segs_a[i]
-        s = (w[:, 0] * d[j, 1] - w[:, 1] * d[j, 0]) / den
-        u = (w[:, 0] * d[i, 1] - w[:, 1] * d[i, 0]) / den
-        hit = (s >= -1e-12) & (s <= 1 + 1e-12) & (u >= -1e-12) & (u <= 1 + 1e-12)
-        i, j, s = i[hit], j[hit], s[hit]
-        pts = segs_a[i] + s[:, None] * d[i]
-        di, dj = _unit(d[i]), _unit(d[j])
-        dirs_x = np.stack((_unit(di + dj), _unit(di - dj), _unit(-di + dj), _unit(-di - dj)),
-                          axis=1)
-        q, qd = first_valid(pts, dirs_x, best_d)
-        if q is not None and qd < best_d:
-            best, best_d = q, qd
-    return best
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _valid_one(px, py, sA, sb, A, b, n, tol):
-    for i in range(sb.shape[0]):
-        if sA[i, 0] * px + sA[i, 1] * py - sb[i] > tol:
-            return False
-    for k in range(n.shape[0]):
-        inside = True
-        for i in range(n[k]):
-            if A[k, i, 0] * px + A[k, i, 1] * py - b[k, i] >= -tol:
-                inside = False
-                break
-        if inside:
-            return False
-    return True
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _strict_valid_one(px, py, sA, sb, A, b, n):
-    """In the closed search area and strictly outside every closed invalid polygon."""
-    for i in range(sb.shape[0]):
-        if sA[i, 0] * px + sA[i, 1] * py - sb[i] > 0.0:
-            return False
-    for k in range(n.shape[0]):
-        inside = True
-        for i in range(n[k]):
-            if A[k, i, 0] * px + A[k, i, 1] * py - b[k, i] > 0.0:
-                inside = False
-                break
-        if inside:
-            return False
-    return True
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _in_convex(px, py, A, b, n, tol):
-    for i in range(n):
-        if A[i, 0] * px + A[i, 1] * py - b[i] > tol:
-            return False
-    return True
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _fine_grid_closest(px, py, radius, h, sA, sb, A, b, n):
-    """Brute force: closest valid point of the grid x + h * (i, j) within ``radius``."""
-    m = int(math.ceil(radius / h))
-    best = np.inf
-    bx = 0.0
-    by = 0.0
-    for j in range(-m, m + 1):
-        dy = j * h
-        if dy * dy >= best:
-            continue
-        for i in range(-m, m + 1):
-            dx = i * h
-            d2 = dx * dx + dy * dy
-            if d2 >= best:
-                continue
-            if _strict_valid_one(px + dx, py + dy, sA, sb, A, b, n):
-                best = d2
-                bx = px + dx
-                by = py + dy
-    return bx, by, best
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _coverage_counts(lox, loy, nx, ny, h, sA, sb, A, b, n, RA, Rb, Rn, IA, Ib, has_iris):
-    """Counts over the cell centres of a grid: [valid, valid in the union of the regions,
-    valid in region 0, valid in IRIS, points deep (1 um) inside both a region and an
-    invalid polygon (or outside the search area), the same for IRIS]."""
-    out = np.zeros(6, dtype=np.int64)
-    R = Rn.shape[0]
-    for j in range(ny):
-        y = loy + (j + 0.5) * h
-        for i in range(nx):
-            x = lox + (i + 0.5) * h
-            if _strict_valid_one(x, y, sA, sb, A, b, n):
-                out[0] += 1
-                for r in range(R):
-                    if _in_convex(x, y, RA[r], Rb[r], Rn[r], 0.0):
-                        out[1] += 1
-                        break
-                if R > 0 and _in_convex(x, y, RA[0], Rb[0], Rn[0], 0.0):
-                    out[2] += 1
-                if has_iris and _in_convex(x, y, IA, Ib, Ib.shape[0], 0.0):
-                    out[3] += 1
-            elif not _valid_one(x, y, sA, sb, A, b, n, 1e-6):
-                for r in range(R):
-                    if _in_convex(x, y, RA[r], Rb[r], Rn[r], -1e-6):
-                        out[4] += 1
-                        break
-                if has_iris and _in_convex(x, y, IA, Ib, Ib.shape[0], -1e-6):
-                    out[5] += 1
-    return out
-
-
-def n_redundant(polys: Sequence[np.ndarray], tol: float = 1e-9) -> int:
-    """Number of polygons contained in another polygon of the list (their removal would not
-    change the invalid area): e.g. the faces of a box project onto the same rectangle."""
-    A, b, n = _poly_arrays(polys)
-    count = 0
-    for i, v in enumerate(polys):
-        for j in range(len(polys)):
-            if j != i and np.all(v @ A[j, : n[j]].T - b[j, : n[j]] <= tol):
-                if j > i or not np.all(polys[j] @ A[i, : n[i]].T - b[i, : n[i]] <= tol):
-                    count += 1  # identical pairs count once
-                    break
-    return count
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _grid_closest_all(px, py, i0, i1, j0, j1, h, sA, sb, A, b, n):
-    """Brute force: the closest strictly valid point of p + h * (i, j), i0 <= i <= i1,
-    j0 <= j <= j1 (every point tested)."""
-    best = np.inf
-    bx = 0.0
-    by = 0.0
-    for j in range(j0, j1 + 1):
-        for i in range(i0, i1 + 1):
-            x = px + i * h
-            y = py + j * h
-            d2 = (x - px) ** 2 + (y - py) ** 2
-            if _strict_valid_one(x, y, sA, sb, A, b, n) and d2 < best:
-                best = d2
-                bx = x
-                by = y
-    return bx, by, best
-
-
-def _same_grid_closest(x, sV, h, sA, sb, A, b, n) -> np.ndarray | None:
-    """Brute force over the grid of the sampling method without refinement: every point
-    x + h * (i, j) of the search area's bounding box; the closest strictly valid one (x
-    itself if it is strictly valid)."""
-    if _strict_valid_one(x[0], x[1], sA, sb, A, b, n):
-        return x.copy()
-    lo = sV.min(axis=0)
-    hi = sV.max(axis=0)
-    i0, i1 = math.ceil((lo[0] - x[0]) / h), math.floor((hi[0] - x[0]) / h)
-    j0, j1 = math.ceil((lo[1] - x[1]) / h), math.floor((hi[1] - x[1]) / h)
-    gx, gy, g2 = _grid_closest_all(x[0], x[1], i0, i1, j0, j1, h, sA, sb, A, b, n)
-    return None if not math.isfinite(g2) else np.array((gx, gy))
-
-
-def _pack_vertices(polys: Sequence[np.ndarray]) -> np.ndarray:
-    """(P, N, 2) vertex arrays padded like :func:`_poly_arrays`."""
-    N = max((len(v) for v in polys), default=1)
-    V = np.zeros((len(polys), N, 2))
-    for k, v in enumerate(polys):
-        V[k, : len(v)] = v
-    return V
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _disk_in_valid(cx, cy, r, sA, sb, V, A, b, n):
-    """The disk B(c, r) lies in the valid area: inside the search area by r, and at least r
-    from every invalid polygon (exact point-polygon distance)."""
-    for i in range(sb.shape[0]):
-        if sA[i, 0] * cx + sA[i, 1] * cy - sb[i] > -r:
-            return False
-    for k in range(n.shape[0]):
-        worst = -np.inf
-        for i in range(n[k]):
-            worst = max(worst, A[k, i, 0] * cx + A[k, i, 1] * cy - b[k, i])
-        if worst >= r:
-            continue
-        if worst <= 0.0:
-            return False
-        for i in range(n[k]):
-            j = i + 1 if i + 1 < n[k] else 0
-            ax = V[k, i, 0]
-            ay = V[k, i, 1]
-            ex = V[k, j, 0] - ax
-            ey = V[k, j, 1] - ay
-            t = min(1.0, max(0.0, ((cx - ax) * ex + (cy - ay) * ey) / (ex * ex + ey * ey)))
-            if (ax + t * ex - cx) ** 2 + (ay + t * ey - cy) ** 2 < r * r:
-                return False
-    return True
-
-
-@njit(cache=False)  # the script runs as __main__ and as a test import: no cache
-def _nearest_disk_centre(px, py, inner, limit, f, r, sA, sb, V, A, b, n):
-    """Smallest |c - p| in [inner, limit] over c = p + f * (i, j) with B(c, r) in the valid
-    area, inf if none (rings of growing max(|i|, |j|) until no closer point can follow)."""
-    m = int(math.ceil(limit / f))
-    best = np.inf
-    for ring in range(int(inner / (f * math.sqrt(2.0))), m + 1):
-        if (ring * f) ** 2 >= best:
-            break
-        for j in range(-ring, ring + 1):
-            step = 1 if (j == -ring or j == ring or ring == 0) else 2 * ring
-            i = -ring
-            while i <= ring:
-                d2 = (i * f) ** 2 + (j * f) ** 2
-                if inner * inner <= d2 < best and d2 <= limit * limit and _disk_in_valid(
-                        px + i * f, py + j * f, r, sA, sb, V, A, b, n):
-                    best = d2
-                i += step
-    return math.sqrt(best)
-
-
-#: Spacing [m] of the candidate disk centres of the sampling-bound oracle.
-DISK_GRID_M = 5e-4
-
-
-def sampling_bound(x: np.ndarray, q: np.ndarray | None, d_ref: float, h: float, sV, sA, sb,
-                   V, A, b, n) -> tuple[bool, bool]:
-    """(bound holds, fat) for one sampling answer q (None: no answer), by an oracle
-    independent of the method: the guarantee of lola.geometry.safe_foothold is that no disk
-    of radius r > h / sqrt(2) inside the valid area has its centre closer to x than
-    |x - q| - h / sqrt(2) (for q None: there is no such disk at all); candidate centres
-    are the points x + DISK_GRID_M * (i, j) (a subset: a violation found is a real one).
-    fat: the valid area holds a disk of diameter h whose centre (a candidate point) is at
-    most d_ref + h from x, i.e. the valid area near the exact point is one spacing wide.
-    A disk inside the valid area has its centre at least d_ref + radius from x, so only
-    that annulus is searched."""
-    rho = h / math.sqrt(2.0)
-    r = rho * (1.0 + 1e-6)
-    if q is None:
-        limit = float(np.max(np.hypot(*(sV - x).T))) + r
-    else:
-        limit = max(float(np.linalg.norm(q - x)) - rho - 1e-9, 0.0)
-    c = _nearest_disk_centre(x[0], x[1], max(d_ref + r - 1e-9, 0.0), limit, DISK_GRID_M, r,
-                             sA, sb, V, A, b, n)
-    holds = not math.isfinite(c) if q is None else not c < limit
-    fat = _nearest_disk_centre(x[0], x[1], max(d_ref + 0.5 * h - 1e-9, 0.0), d_ref + h,
-                               DISK_GRID_M, 0.5 * h, sA, sb, V, A, b, n) <= d_ref + h
-    return holds, bool(fat)
 
 
 # ============================================================================ timing
@@ -673,12 +182,12 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
                   file=sys.stderr, flush=True)
         sV = np.asarray(sc.search.vertices)
         sA, sb = np.asarray(sc.search.A), np.asarray(sc.search.b)
-        A, b, n = _poly_arrays(sc.area.all_vertices)
+        A, b, n = halfplane_arrays(sc.area.all_vertices)
         redundant.append(n_redundant(sc.area.all_vertices))
         ref = reference_closest(sc.x_requested, sV, sc.area.all_vertices)
         d_ref = float(np.linalg.norm(ref - sc.x_requested))
         # cross-check of the reference with a fine brute-force grid around x
-        gx, gy, g2 = _fine_grid_closest(sc.x_requested[0], sc.x_requested[1],
+        gx, gy, g2 = fine_grid_closest(sc.x_requested[0], sc.x_requested[1],
                                         d_ref + 3 * FINE_GRID_M, FINE_GRID_M, sA, sb, A, b, n)
         d_grid = math.sqrt(g2)
         ref_gap.append(d_grid - d_ref)
@@ -711,7 +220,7 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
         x = sc.x_requested
         q_plain = find_safe_foothold(x, sc.search, sc.invalid, method="sampling",
                                      refine_levels=0)
-        g = _same_grid_closest(x, sV, h_sampling, sA, sb, A, b, n)
+        g = same_grid_closest(x, sV, h_sampling, sA, sb, A, b, n)
         if (g is None) != (q_plain is None) or (
                 g is not None and abs(math.dist(g, x) - math.dist(q_plain, x)) > 1e-12):
             sampling_grid_mismatch += 1
@@ -719,7 +228,7 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
         if q_ref is not None and (q_plain is None
                                   or math.dist(q_ref, x) > math.dist(q_plain, x) + 1e-12):
             smp_refined_farther += 1
-        Vv = _pack_vertices(sc.area.all_vertices)
+        Vv = pack_vertices(sc.area.all_vertices)
         for q, errs, bounds in ((q_ref, smp_err, smp_bound),
                                 (q_plain, smp_plain_err, smp_plain_bound)):
             errs.append(math.inf if q is None else math.dist(q, x) - d_ref)
@@ -737,18 +246,18 @@ def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
             iris_fail += 1
             if len(iris_err_msgs) < 5:
                 iris_err_msgs.append(err)
-        RA, Rb, Rn = _poly_arrays([np.asarray(r.vertices) for r in regions])
+        RA, Rb, Rn = halfplane_arrays([np.asarray(r.vertices) for r in regions])
         IA = np.asarray(iris.A) if iris is not None else np.zeros((1, 2))
         Ib = np.asarray(iris.b) if iris is not None else np.ones(1)
         lo = sV.min(axis=0)
         hi = sV.max(axis=0)
         nx = int(math.ceil((hi[0] - lo[0]) / COVERAGE_GRID_M))
         ny = int(math.ceil((hi[1] - lo[1]) / COVERAGE_GRID_M))
-        cnt = _coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
+        cnt = coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
                                RA, Rb, Rn, IA, Ib, iris is not None)
         n_valid = max(int(cnt[0]), 1)
-        RA2, Rb2, Rn2 = _poly_arrays([np.asarray(r.vertices) for r in regions_nr])
-        cnt_nr = _coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
+        RA2, Rb2, Rn2 = halfplane_arrays([np.asarray(r.vertices) for r in regions_nr])
+        cnt_nr = coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
                                   RA2, Rb2, Rn2, IA, Ib, False)
         sr_nr_cov.append(cnt_nr[1] / n_valid)
         sr_nr_n.append(len(regions_nr))
@@ -1015,11 +524,11 @@ def warm_up(scenes: Sequence[Scene]) -> float:
                 closest_point_in_regions(packed, sc.x_requested)
         _iris_region(sc)
         sV = np.asarray(sc.search.vertices)
-        A, b, n = _poly_arrays(sc.area.all_vertices)
-        _fine_grid_closest(sc.x_requested[0], sc.x_requested[1], 0.01, FINE_GRID_M,
+        A, b, n = halfplane_arrays(sc.area.all_vertices)
+        fine_grid_closest(sc.x_requested[0], sc.x_requested[1], 0.01, FINE_GRID_M,
                            np.asarray(sc.search.A), np.asarray(sc.search.b), A, b, n)
-        RA, Rb, Rn = _poly_arrays([np.asarray(r.vertices) for r in regions] or [sV])
-        _coverage_counts(sV[0, 0], sV[0, 1], 2, 2, 0.01, np.asarray(sc.search.A),
+        RA, Rb, Rn = halfplane_arrays([np.asarray(r.vertices) for r in regions] or [sV])
+        coverage_counts(sV[0, 0], sV[0, 1], 2, 2, 0.01, np.asarray(sc.search.A),
                          np.asarray(sc.search.b), A, b, n, RA, Rb, Rn, np.zeros((1, 2)),
                          np.ones(1), False)
     return time.perf_counter() - t0
@@ -1215,7 +724,7 @@ def write_plots(out_dir: Path, scenes: Sequence[Scene], per_scene: Sequence[dict
     return paths
 
 
-def _obstacle_range(text: str) -> tuple[int, int]:
+def obstacle_range(text: str) -> tuple[int, int]:
     try:
         parts = [int(p) for p in text.split("-")]
     except ValueError:
@@ -1230,7 +739,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--scenes", type=int, default=1000, help="number of random scenes")
-    parser.add_argument("--obstacles", type=_obstacle_range, default=(1, 8),
+    parser.add_argument("--obstacles", type=obstacle_range, default=(1, 8),
                         help="obstacles per scene, N or LO-HI within 1-8 (default 1-8)")
     parser.add_argument("--table1-obstacles", type=int, default=4,
                         help="obstacles per scene for paper Table 1 (default 4)")

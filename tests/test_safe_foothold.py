@@ -9,16 +9,14 @@ closure of the valid interior (some point at 1e-7 m around it is strictly valid:
 touching invalid polygons do not count).
 """
 
-import importlib.util
 import logging
 import math
-from pathlib import Path
-import sys
 
 import numpy as np
 import pytest
 
 from lola.geometry import ConvexPolygon
+from lola.geometry.foothold_reference import DISK_GRID_M, nearest_disk_centre
 from lola.geometry.safe_foothold import find_safe_foothold, random_scene
 
 TOL = 1e-9
@@ -107,27 +105,6 @@ def pack_vertices(polys):
         b[k, : p.n_edges] = p.b
         n[k] = p.n_edges
     return V, A, b, n
-
-
-def _benchmark():
-    """experiments/safe_footholds.py as a module: its disk oracle is shared with this test."""
-    spec = importlib.util.spec_from_file_location(
-        "safe_footholds_bench", Path(__file__).resolve().parent.parent / "experiments"
-        / "safe_footholds.py")
-    mod = sys.modules.get(spec.name)
-    if mod is None:
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules[spec.name] = mod  # dataclasses look their module up there
-        spec.loader.exec_module(mod)
-    return mod
-
-
-_BENCH = _benchmark()
-#: Smallest |c - p| over disk centres c (grid of spacing f) with B(c, r) in the valid area
-#: (the benchmark's oracle, independent of the methods under test).
-nearest_disk_centre = _BENCH._nearest_disk_centre
-#: Spacing [m] of the grid of candidate disk centres in the sampling-bound checks.
-DISK_GRID_M = _BENCH.DISK_GRID_M
 
 
 def sampling_bound_check(x, q, d_ref, search, invalid, h):

@@ -12,6 +12,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from lola.geometry.foothold_reference import (
+    fine_grid_closest,
+    halfplane_arrays,
+    reference_closest,
+)
+
 REPO = Path(__file__).resolve().parent.parent
 
 
@@ -115,22 +121,22 @@ def test_reference_matches_brute_force_on_a_tiling_seam(bench):
     left = np.array([[0.0, 0.0], [0.5, 0.0], [0.5, 1.0], [0.0, 1.0]])
     right_lo = np.array([[0.5, 0.0], [1.0, 0.0], [1.0, 0.6], [0.5, 0.6]])
     x = np.array([0.52, 0.5])  # inside right_lo, next to the seam with left
-    q = bench.reference_closest(x, search, [left, right_lo])
+    q = reference_closest(x, search, [left, right_lo])
     np.testing.assert_allclose(q, [0.52, 0.6], atol=1e-12)  # not the seam point (0.5, 0.5)
-    A, b, n = bench._poly_arrays([left, right_lo])
-    sA, sb, _ = bench._poly_arrays([search])
-    gx, gy, g2 = bench._fine_grid_closest(x[0], x[1], 0.2, 1e-3, sA[0], sb[0], A, b, n)
+    A, b, n = halfplane_arrays([left, right_lo])
+    sA, sb, _ = halfplane_arrays([search])
+    gx, gy, g2 = fine_grid_closest(x[0], x[1], 0.2, 1e-3, sA[0], sb[0], A, b, n)
     assert 0.1 - 1e-9 <= math.sqrt(g2) <= 0.1 + 1.5e-3
     # a point strictly outside everything is its own answer
-    np.testing.assert_allclose(bench.reference_closest(np.array([0.7, 0.8]), search,
+    np.testing.assert_allclose(reference_closest(np.array([0.7, 0.8]), search,
                                                        [left, right_lo]), [0.7, 0.8])
 
 
 def test_obstacle_range_flag(bench):
     import argparse
 
-    assert bench._obstacle_range("1-8") == (1, 8)
-    assert bench._obstacle_range("4") == (4, 4)
+    assert bench.obstacle_range("1-8") == (1, 8)
+    assert bench.obstacle_range("4") == (4, 4)
     for bad in ("0-3", "5-2", "1-9", "x"):
         with pytest.raises(argparse.ArgumentTypeError):
-            bench._obstacle_range(bad)
+            bench.obstacle_range(bad)
