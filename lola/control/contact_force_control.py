@@ -331,32 +331,9 @@ def config_vector(config: ContactForceControlConfig) -> np.ndarray:
 
 
 @njit(cache=True, nogil=True)
-def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in, total_fz,
-                  swing_w):
-    """:func:`update_contact_force_control` on vectors: x the state
-    (:meth:`ContactForceControlState.to_vector`), c :func:`config_vector`, p_S (2, 3) and
-    R_S (2, 3, 3) the desired sole poses (right, left), planned (2,) bool, wrench_S (2, 6)
-    the sensor wrenches, swing_w (2,). Returns (new state (10,), moment (2,), desired
-    normal forces (2,), desired torques (2, 2), contact (2,) bool)."""
-    moment = np.zeros(2)
-    f_d = np.zeros(2)
-    tau_d = np.zeros((2, 2))
-    contact = np.zeros(2, dtype=np.bool_)
-    if c[0] == 0.0:
-        return np.zeros(10), moment, f_d, tau_d, contact
-    incl = np.zeros(2)
-    rate = np.zeros(2)
-    if (math.isfinite(incl_in[0]) and math.isfinite(incl_in[1])
-            and math.isfinite(rate_in[0]) and math.isfinite(rate_in[1])):
-        incl[0], incl[1] = incl_in[0], incl_in[1]
-        rate[0], rate[1] = rate_in[0], rate_in[1]
-    # Inclination moment.
-    for i in range(2):
-        moment[i] = -(c[1] * incl[i] + c[2] * rate[i])
-    norm = math.sqrt(moment[0] ** 2 + moment[1] ** 2)
-    if norm > c[3]:
-        moment *= c[3] / norm
-    # Desired foot wrenches.
+def _desired_wrenches(moment, planned, p_cop, p_S, total_fz, f_d, tau_d):
+    """Desired normal forces f_d (2,) and torques tau_d (2, 2) of the planned feet for the
+    total normal force, the reference CoP p_cop and the inclination moment, in place."""
     n_feet = int(planned[0]) + int(planned[1])
     if n_feet == 1:
         k = 0 if planned[0] else 1
@@ -383,7 +360,12 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
         mr0, mr1 = moment[0] - m_u * u0, moment[1] - m_u * u1
         tau_d[1, 0], tau_d[1, 1] = share * mr0, share * mr1
         tau_d[0, 0], tau_d[0, 1] = (1.0 - share) * mr0, (1.0 - share) * mr1
-    # Measured wrenches in W axes.
+
+
+@njit(cache=True, nogil=True)
+def _measured_wrenches(wrench_S, R_S, planned, contact_threshold_N, contact):
+    """(tau_m, f_m) (2, 3): the sensor wrenches in W axes (zero where not finite); the feet
+    in contact (planned and above the threshold) into ``contact``."""
     tau_m = np.zeros((2, 3))
     f_m = np.zeros((2, 3))
     for k in range(2):
@@ -395,7 +377,38 @@ def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in
                 for j in range(3):
                     tau_m[k, i] += R_S[k, i, j] * wrench_S[k, j]
                     f_m[k, i] += R_S[k, i, j] * wrench_S[k, 3 + j]
-        contact[k] = planned[k] and f_m[k, 2] > c[9]
+        contact[k] = planned[k] and f_m[k, 2] > contact_threshold_N
+    return tau_m, f_m
+
+
+@njit(cache=True, nogil=True)
+def update_vector(x, c, dt, p_cop, p_S, R_S, planned, wrench_S, incl_in, rate_in, total_fz,
+                  swing_w):
+    """:func:`update_contact_force_control` on vectors: x the state
+    (:meth:`ContactForceControlState.to_vector`), c :func:`config_vector`, p_S (2, 3) and
+    R_S (2, 3, 3) the desired sole poses (right, left), planned (2,) bool, wrench_S (2, 6)
+    the sensor wrenches, swing_w (2,). Returns (new state (10,), moment (2,), desired
+    normal forces (2,), desired torques (2, 2), contact (2,) bool)."""
+    moment = np.zeros(2)
+    f_d = np.zeros(2)
+    tau_d = np.zeros((2, 2))
+    contact = np.zeros(2, dtype=np.bool_)
+    if c[0] == 0.0:
+        return np.zeros(10), moment, f_d, tau_d, contact
+    incl = np.zeros(2)
+    rate = np.zeros(2)
+    if (math.isfinite(incl_in[0]) and math.isfinite(incl_in[1])
+            and math.isfinite(rate_in[0]) and math.isfinite(rate_in[1])):
+        incl[0], incl[1] = incl_in[0], incl_in[1]
+        rate[0], rate[1] = rate_in[0], rate_in[1]
+    # Inclination moment.
+    for i in range(2):
+        moment[i] = -(c[1] * incl[i] + c[2] * rate[i])
+    norm = math.sqrt(moment[0] ** 2 + moment[1] ** 2)
+    if norm > c[3]:
+        moment *= c[3] / norm
+    _desired_wrenches(moment, planned, p_cop, p_S, total_fz, f_d, tau_d)
+    tau_m, f_m = _measured_wrenches(wrench_S, R_S, planned, c[9], contact)
     leak = dt / c[6]
     out = np.empty(10)
     z_limit = np.empty(2)

@@ -225,18 +225,9 @@ def _yield(dq, vj, s_lo, s_hi):
 
 
 @njit(cache=True, nogil=True)
-def ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj_idx, bq, bv,
-              lower, upper, band, w_limits, posture_nom, posture_w, w_posture, alpha,
-              qdot_c, has_c, mom_v, use_mom, w_mom, mu, a_z, x_warm, thr, lam_max, v_max,
-              diag_lz):
-    """The numerical part of :meth:`VelocityIK.step` (see there and the module docstring):
-    task errors, nullspace terms, damped least squares, momentum term, speed limit and
-    integration with the joint clamp. x_pos: (3, 3) rows CoM, right, left sole; x_rot:
-    (3, 3, 3) body, right, left; R_S, p_S: the soles' current poses (right, left).
-    Returns (ok, q_new, qdot, e, lam2, sig_min, lz_task, lz, scale); ok False: a
-    non-finite solution (nothing integrated)."""
-    nv = J.shape[1]
-    nj = qj_idx.shape[0]
+def _task_errors(x_pos, x_rot, p_com, R_WB, R_S, p_S):
+    """e (18,): the task errors [CoM, body rotation, right sole rotation and position, left
+    sole rotation and position] of the targets x_pos, x_rot (see :func:`ik_cycle`)."""
     e = np.empty(18)
     for i in range(3):
         e[i] = x_pos[0, i] - p_com[i]
@@ -246,10 +237,15 @@ def ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj_
         e[r:r + 3] = rotation_error(x_rot[1 + k], R_S[k])
         for i in range(3):
             e[r + 3 + i] = x_pos[1 + k, i] - p_S[k, i]
-    xdot_cmd = np.empty(18)
-    for i in range(18):
-        xdot_cmd[i] = xdot[i] + min(K[i], 1.0 / dt) * e[i]
-    # Limit and posture gradients, limit activations.
+    return e
+
+
+@njit(cache=True, nogil=True)
+def _limit_and_posture_terms(q, qj_idx, vj_idx, nv, lower, upper, band, w_limits,
+                             posture_nom, posture_w, w_posture, alpha):
+    """(qj, qdot0, s_lo, s_hi): the joint angles, the nullspace velocity of the joint-limit
+    and posture gradients, and the limit activations at the lower and upper bands."""
+    nj = qj_idx.shape[0]
     qj = np.empty(nj)
     for i in range(nj):
         qj[i] = q[qj_idx[i]]
@@ -272,6 +268,29 @@ def ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj_
         if w_posture > 0.0:
             g += w_posture * posture_w[i] * (qj[i] - posture_nom[i])
         qdot0[vj_idx[i]] = -alpha * g
+    return qj, qdot0, s_lo, s_hi
+
+
+@njit(cache=True, nogil=True)
+def ik_cycle(J, p_com, R_WB, R_S, p_S, x_pos, x_rot, xdot, K, dt, q, qj_idx, vj_idx, bq, bv,
+              lower, upper, band, w_limits, posture_nom, posture_w, w_posture, alpha,
+              qdot_c, has_c, mom_v, use_mom, w_mom, mu, a_z, x_warm, thr, lam_max, v_max,
+              diag_lz):
+    """The numerical part of :meth:`VelocityIK.step` (see there and the module docstring):
+    task errors, nullspace terms, damped least squares, momentum term, speed limit and
+    integration with the joint clamp. x_pos: (3, 3) rows CoM, right, left sole; x_rot:
+    (3, 3, 3) body, right, left; R_S, p_S: the soles' current poses (right, left).
+    Returns (ok, q_new, qdot, e, lam2, sig_min, lz_task, lz, scale); ok False: a
+    non-finite solution (nothing integrated)."""
+    nv = J.shape[1]
+    nj = qj_idx.shape[0]
+    e = _task_errors(x_pos, x_rot, p_com, R_WB, R_S, p_S)
+    xdot_cmd = np.empty(18)
+    for i in range(18):
+        xdot_cmd[i] = xdot[i] + min(K[i], 1.0 / dt) * e[i]
+    qj, qdot0, s_lo, s_hi = _limit_and_posture_terms(
+        q, qj_idx, vj_idx, nv, lower, upper, band, w_limits, posture_nom, posture_w, w_posture,
+        alpha)
     nm = mom_v.shape[0] if use_mom else 0
     nc = 1 if has_c else 0
     R = np.empty((18, 1 + nc + nm))

@@ -514,13 +514,81 @@ def plan_ideal_motion(
         raise ValueError(f"plan_ideal_motion: initial phase {t_init} s shorter than 2 dt_s")
 
     steps = params.steps
-    n_steps = len(steps)
     ratio = params.double_support_ratio
     g = GRAVITY_M_PER_S2
     m_b, m_f, h_f = model.upper_body_mass_kg, model.foot_mass_kg, model.foot_mass_height_m
-    m_tot = model.total_mass_kg
 
     # --- schedule --------------------------------------------------------------------
+    starts, lifts, ends, t_final, times = _schedule(steps, ratio, t0_s, t_init, dt_s,
+                                                    opts.final_phase_s)
+    t_end = float(times[-1])
+    n1 = times.shape[0]
+
+    # --- feet ------------------------------------------------------------------------
+    (fp, fv, fa, fyaw, fyawd, fpitch, fpitchd, fcontact, cop, z_ground0,
+     z_blends) = _feet_and_cop(params, opts, times, starts, lifts, ends, t_final, t0_s, t_init,
+                               standing)
+
+    # --- upper-body height and ZMP coefficients ----------------------------------------
+    z_g = np.full(n1, z_ground0)
+    z_gd = np.zeros(n1)
+    z_gdd = np.zeros(n1)
+    for ts, dur, dz in z_blends:
+        zv, zd, zdd = blend(times, ts, dur, 0.0, dz)
+        z_g += zv
+        z_gd += zd
+        z_gdd += zdd
+    z_off = model.upper_body_height_offset_m(params.com_height_m)
+    if z_off <= h_f:
+        raise ValueError(f"plan_ideal_motion: com_height_m {params.com_height_m} too low for "
+                         "the three-mass model")
+    z_b = z_g + z_off
+    z_p = cop[:, 2]
+    den = m_b * (z_gdd + g)
+    d_num = np.zeros((n1, 2))
+    for s in SIDES:
+        fz = m_f * (fa[s][:, 2] + g)
+        den = den + fz
+        d_num += fp[s][:, :2] * fz[:, None] - (m_f * (fp[s][:, 2] + h_f - z_p))[:, None] \
+            * fa[s][:, :2]
+    c0 = m_b * (z_gdd + g) / den
+    c2 = -m_b * (z_b - z_p) / den
+    d = d_num / den[:, None]
+    target = cop[:, :2] - d
+
+    # --- boundary states ---------------------------------------------------------------
+    s_init = np.zeros((3, 2))
+    if standing:
+        s_init[0] = target[0] / c0[0]  # at rest in static balance
+        free_a0 = False
+    else:
+        s_init[0], s_init[1] = ub0.p_xy, ub0.v_xy
+        free_a0 = ub0.a_xy is None
+        if not free_a0:
+            s_init[2] = ub0.a_xy
+    s_final = np.zeros((3, 2))
+    s_final[0] = target[-1] / c0[-1]
+    lq = dict(zmp_weight=opts.zmp_weight, jerk_weight=opts.jerk_weight_s6,
+              final_weights=opts.final_weights)
+    states, jerks = track_zmp_lq(c0, c2, target, dt_s, s_init, s_final,
+                                 free_initial_acceleration=free_a0, **lq)
+
+    # --- start/stop weight-shift bumps (see module docstring) --------------------------
+    if opts.consistent_start_stop:
+        _start_stop_bumps(opts, times, t0_s, t_init, t_final, t_end, c0, c2, target, dt_s,
+                          free_a0, lq, states, jerks, cop, fp, fyaw)
+
+    # --- assemble ----------------------------------------------------------------------
+    return _assemble(params, model, opts, t0_s, dt_s, times, starts, lifts, ends, t_final,
+                     states, jerks, c0, c2, d, z_p, z_b, z_gd, cop, fp, fv, fa, fyaw, fyawd,
+                     fcontact, fpitch, fpitchd)
+
+
+def _schedule(steps, ratio: float, t0_s: float, t_init: float, dt_s: float,
+              final_phase_s: float):
+    """(starts, lifts, ends, t_final, times): each step's start, lift-off and end time [s],
+    the end of the last step and the time grid to the end of the final phase."""
+    n_steps = len(steps)
     starts = np.empty(n_steps)
     lifts = np.empty(n_steps)
     ends = np.empty(n_steps)
@@ -531,11 +599,20 @@ def plan_ideal_motion(
         ends[k] = t + st.step_time_s
         t = ends[k]
     t_final = t
-    n_grid = int(math.ceil((t_final + opts.final_phase_s - t0_s) / dt_s - 1e-9))
+    n_grid = int(math.ceil((t_final + final_phase_s - t0_s) / dt_s - 1e-9))
     times = t0_s + dt_s * np.arange(n_grid + 1)
-    t_end = float(times[-1])
+    return starts, lifts, ends, t_final, times
 
-    # --- feet ------------------------------------------------------------------------
+
+def _feet_and_cop(params: WalkingParameters, opts: IdealMotionOptions, times, starts, lifts,
+                  ends, t_final: float, t0_s: float, t_init: float, standing: bool):
+    """The feet's trajectories on ``times`` (position, velocity, acceleration, yaw, yaw
+    rate, pitch, pitch rate, contact; dicts by side), the CoP reference (n, 3), the
+    initial ground height and the ground-height blends (t_start, duration, dz)."""
+    steps = params.steps
+    n_steps = len(steps)
+    n_grid = times.shape[0] - 1
+    t_end = float(times[-1])
     init = {"right": params.initial_right, "left": params.initial_left}
     yaw_r = float(params.initial_right.yaw_rad)
     yaw_l = yaw_r + _wrap(float(params.initial_left.yaw_rad) - yaw_r)
@@ -615,80 +692,48 @@ def plan_ideal_motion(
     if np.any(np.diff(knots_t) <= 0.0):
         raise ValueError("plan_ideal_motion: CoP reference knots not increasing in time")
     cop = np.column_stack([np.interp(times, knots_t, knots_p[:, k]) for k in range(3)])
+    return fp, fv, fa, fyaw, fyawd, fpitch, fpitchd, fcontact, cop, z_ground0, z_blends
 
-    # --- upper-body height and ZMP coefficients ----------------------------------------
-    z_g = np.full(n1, z_ground0)
-    z_gd = np.zeros(n1)
-    z_gdd = np.zeros(n1)
-    for ts, dur, dz in z_blends:
-        zv, zd, zdd = blend(times, ts, dur, 0.0, dz)
-        z_g += zv
-        z_gd += zd
-        z_gdd += zdd
-    z_off = model.upper_body_height_offset_m(params.com_height_m)
-    if z_off <= h_f:
-        raise ValueError(f"plan_ideal_motion: com_height_m {params.com_height_m} too low for "
-                         "the three-mass model")
-    z_b = z_g + z_off
-    z_p = cop[:, 2]
-    den = m_b * (z_gdd + g)
-    d_num = np.zeros((n1, 2))
-    for s in SIDES:
-        fz = m_f * (fa[s][:, 2] + g)
-        den = den + fz
-        d_num += fp[s][:, :2] * fz[:, None] - (m_f * (fp[s][:, 2] + h_f - z_p))[:, None] \
-            * fa[s][:, :2]
-    c0 = m_b * (z_gdd + g) / den
-    c2 = -m_b * (z_b - z_p) / den
-    d = d_num / den[:, None]
-    target = cop[:, :2] - d
 
-    # --- boundary states ---------------------------------------------------------------
-    s_init = np.zeros((3, 2))
-    if standing:
-        s_init[0] = target[0] / c0[0]  # at rest in static balance
-        free_a0 = False
-    else:
-        s_init[0], s_init[1] = ub0.p_xy, ub0.v_xy
-        free_a0 = ub0.a_xy is None
-        if not free_a0:
-            s_init[2] = ub0.a_xy
-    s_final = np.zeros((3, 2))
-    s_final[0] = target[-1] / c0[-1]
-    lq = dict(zmp_weight=opts.zmp_weight, jerk_weight=opts.jerk_weight_s6,
-              final_weights=opts.final_weights)
-    states, jerks = track_zmp_lq(c0, c2, target, dt_s, s_init, s_final,
-                                 free_initial_acceleration=free_a0, **lq)
+def _start_stop_bumps(opts: IdealMotionOptions, times, t0_s: float, t_init: float,
+                      t_final: float, t_end: float, c0, c2, target, dt_s: float,
+                      free_a0: bool, lq: dict, states, jerks, cop, fp, fyaw) -> None:
+    """Add the start/stop weight-shift bumps (see the module docstring) to the upper-body
+    states and jerks and to the CoP reference, in place."""
+    n1 = times.shape[0]
+    bases = []
+    if t_init > 0.0:
+        # The anticipatory weight shift happens just before the first step.
+        t_shift = min(t_init, opts.start_shift_s)
+        t_b = t0_s + t_init - t_shift
+        bases += [_sin2_bump(times, t_b, t_shift), _sin2_bump(times, t_b, t_shift, True)]
+    t_settle = t_final + opts.final_shift_s
+    bases.append(_sin2_bump(times, t_settle, t_end - t_settle))
+    zmp0 = c0[:, None] * states[:, 0, :] + c2[:, None] * states[:, 2, :]
+    err0 = zmp0 - target
+    sols = []
+    E = np.empty((n1, len(bases), 2))
+    zero = np.zeros((3, 2))
+    for j, bj in enumerate(bases):
+        sj, uj = track_zmp_lq(c0, c2, np.column_stack([bj, bj]), dt_s, zero, zero,
+                              free_initial_acceleration=free_a0, **lq)
+        sols.append((sj, uj))
+        E[:, j, :] = c0[:, None] * sj[:, 0, :] + c2[:, None] * sj[:, 2, :] - bj[:, None]
+    for ax in range(2):
+        coef, *_ = np.linalg.lstsq(E[:, :, ax], -err0[:, ax], rcond=None)
+        for j, (sj, uj) in enumerate(sols):
+            states[:, :, ax] += coef[j] * sj[:, :, ax]
+            jerks[:, ax] += coef[j] * uj[:, ax]
+            cop[:, ax] += coef[j] * bases[j]
+    _warn_outside_support(times, cop, fp, fyaw, [b > 0.0 for b in bases])
 
-    # --- start/stop weight-shift bumps (see module docstring) --------------------------
-    if opts.consistent_start_stop:
-        bases = []
-        if t_init > 0.0:
-            # The anticipatory weight shift happens just before the first step.
-            t_shift = min(t_init, opts.start_shift_s)
-            t_b = t0_s + t_init - t_shift
-            bases += [_sin2_bump(times, t_b, t_shift), _sin2_bump(times, t_b, t_shift, True)]
-        t_settle = t_final + opts.final_shift_s
-        bases.append(_sin2_bump(times, t_settle, t_end - t_settle))
-        zmp0 = c0[:, None] * states[:, 0, :] + c2[:, None] * states[:, 2, :]
-        err0 = zmp0 - target
-        sols = []
-        E = np.empty((n1, len(bases), 2))
-        zero = np.zeros((3, 2))
-        for j, bj in enumerate(bases):
-            sj, uj = track_zmp_lq(c0, c2, np.column_stack([bj, bj]), dt_s, zero, zero,
-                                  free_initial_acceleration=free_a0, **lq)
-            sols.append((sj, uj))
-            E[:, j, :] = c0[:, None] * sj[:, 0, :] + c2[:, None] * sj[:, 2, :] - bj[:, None]
-        for ax in range(2):
-            coef, *_ = np.linalg.lstsq(E[:, :, ax], -err0[:, ax], rcond=None)
-            for j, (sj, uj) in enumerate(sols):
-                states[:, :, ax] += coef[j] * sj[:, :, ax]
-                jerks[:, ax] += coef[j] * uj[:, ax]
-                cop[:, ax] += coef[j] * bases[j]
-        _warn_outside_support(times, cop, fp, fyaw, [b > 0.0 for b in bases])
 
-    # --- assemble ----------------------------------------------------------------------
+def _assemble(params, model, opts, t0_s, dt_s, times, starts, lifts, ends, t_final, states,
+              jerks, c0, c2, d, z_p, z_b, z_gd, cop, fp, fv, fa, fyaw, fyawd, fcontact, fpitch,
+              fpitchd) -> IdealMotion:
+    """The IdealMotion of the planned upper-body states and feet (ZMP, CoM, body yaw)."""
+    m_b, m_f, h_f = model.upper_body_mass_kg, model.foot_mass_kg, model.foot_mass_height_m
+    m_tot = model.total_mass_kg
     zmp = np.column_stack([c0[:, None] * states[:, 0, :] + c2[:, None] * states[:, 2, :] + d,
                            z_p])
     p_b = np.column_stack([states[:, 0, :], z_b])

@@ -365,15 +365,8 @@ class FootstepAdapter:
             nev += 2 if need_cost else 0
         x_u = x_id + R.dot(u)
         if mode == "unconstrained":
-            reach = self._reachable(step)
-            x_p = reach.closest_point(x_u)
-            moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
-            dL = R.T.dot(x_p - x_id) if moved else u
-            evaluate = moved and need_cost
-            J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if evaluate else (
-                None if moved else J_b)
-            return result(u_opt, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
-                          evaluations=nev + (2 if evaluate else 0), projected=moved)
+            return self._unconstrained(problem, z0x, z0y, step, x_id, R, x_u, u, u_opt, J_u,
+                                       J_b, mats, need_cost, its, nev, result)
         x_p, idx = closest_point_in_regions(regions, x_u)
         moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
         dL_p = R.T.dot(x_p - x_id) if moved else u
@@ -389,8 +382,29 @@ class FootstepAdapter:
         if mode == "projected":
             return result(u_opt, dL_p, x_id, cost_unconstrained=J_u, cost=J_p, iterations=its,
                           evaluations=nev, projected=True, region_index=int(idx))
-        # exact: QP of the quadratic model in every region, best true cost wins
-        cands = [("projected", dL_p, J_p, int(idx))]
+        return self._exact(problem, z0x, z0y, x_id, regions, R, result, mats, limits, ox, oy,
+                           u_opt, J_u, its, nev, dL_p, J_p, int(idx))
+
+    def _unconstrained(self, problem, z0x, z0y, step, x_id, R, x_u, u, u_opt, J_u, J_b, mats,
+                       need_cost, its, nev, result) -> AdaptationResult:
+        """The unconstrained mode: the planar optimum u (foothold x_u), moved into the
+        kinematically reachable area if outside."""
+        reach = self._reachable(step)
+        x_p = reach.closest_point(x_u)
+        moved = math.hypot(x_p[0] - x_u[0], x_p[1] - x_u[1]) > 1e-12
+        dL = R.T.dot(x_p - x_id) if moved else u
+        evaluate = moved and need_cost
+        J = self._planar_true_cost(problem, z0x, z0y, dL, mats) if evaluate else (
+            None if moved else J_b)
+        return result(u_opt, dL, x_id, cost_unconstrained=J_u, cost=J, iterations=its,
+                      evaluations=nev + (2 if evaluate else 0), projected=moved)
+
+    # ----------------------------------------------------------------------- exact
+    def _exact(self, problem, z0x, z0y, x_id, regions, R, result, mats, limits, ox, oy, u_opt,
+               J_u, its, nev, dL_p, J_p, idx) -> AdaptationResult:
+        """The exact mode after the projection (dL_p, cost J_p, in region idx): the QP of the
+        planar optima's quadratic model in every region, the best true cost wins."""
+        cands = [("projected", dL_p, J_p, idx)]
         H = np.diag([max(ox.hessian, 2.0 * mats[0][3]), max(oy.hessian, 2.0 * mats[1][3])])
         g = np.array([ox.gradient, oy.gradient])
         lin = g - H @ u_opt  # model m(d) = ½ dᵀ H d + linᵀ d + const (about the optimum)
@@ -409,7 +423,6 @@ class FootstepAdapter:
                       evaluations=nev, projected=True, region_index=best[3],
                       candidates=tuple((c[0], c[1], c[2]) for c in cands))
 
-    # ----------------------------------------------------------------------- exact
     def _solve_region_qp(self, H, lin, region: ConvexPolygon, x_id, R, limits):
         """argmin ½ dᵀ H d + linᵀ d  s.t.  A (x_id + R d) <= b, d in the kinematic range
         ``limits`` ((2, 2): x and y bounds)."""

@@ -80,44 +80,11 @@ def _add_polys(ax: Axes, polys: Sequence[np.ndarray], *, zorder: float, **kw) ->
         ax.add_patch(Polygon(v, closed=True, zorder=zorder, **kw))
 
 
-def plot_ground_polygons(
-    ax: Axes,
-    invalid_area: InvalidArea,
-    regions: Sequence[Any] | None = None,
-    x_ideal=None,
-    x_modified=None,
-    stance_foot=None,
-    foot_yaw: float | None = None,
-    *,
-    x_requested=None,
-    answers: Mapping[str, Any] | None = None,
-    extra_regions: Mapping[str, Any] | None = None,
-    show_foot_at_modified: bool = True,
-    legend: bool = True,
-    title: str | None = None,
-) -> Axes:
-    """Draw the ground geometry of the next foothold on ``ax`` (world ground plane, m).
-
-    invalid_area: the invalid area (:func:`lola.geometry.ground.invalid_area`): search area,
-        kinematic pieces (grey), raw obstacle polygons (orange), enlarged ones (light orange).
-    regions: safe convex regions (ConvexPolygon or (n, 2) arrays), ivory with outlines.
-    x_ideal: ideal foothold (2,) [m], drawn as an ``x``.
-    x_modified: modified (safe) foothold (2,) [m], drawn as a dot; with
-        ``show_foot_at_modified`` the foot outline at ``foot_yaw`` is drawn around it.
-    stance_foot: (x, y, yaw) of the stance foot, or its outline; drawn in blue.
-    foot_yaw: yaw [rad] of the swing foot outline; default ``invalid_area.foot_yaw_rad``.
-    x_requested: the (possibly invalid) foothold asked for [m]: a hollow circle with an
-        arrow to ``x_modified``.
-    answers: extra labelled points (e.g. each method's answer), one marker style each.
-    extra_regions: extra labelled convex polygons drawn as dashed outlines (e.g. IRIS).
-    Returns ``ax``.
-    """
-    if not isinstance(invalid_area, InvalidArea):
-        raise ValueError(f"invalid_area must be an InvalidArea, got {type(invalid_area).__name__}")
-    yaw = invalid_area.foot_yaw_rad if foot_yaw is None else float(foot_yaw)
-    handles: list[Any] = []
-    view_pts: list[np.ndarray] = []  # everything that must be in view besides the search area
-
+def _draw_areas(ax: Axes, invalid_area: InvalidArea, regions, extra_regions,
+                handles: list) -> np.ndarray:
+    """Draw the search area, kinematic pieces, safe regions, obstacles, reachable polygon
+    and extra regions of :func:`plot_ground_polygons`, appending their legend handles;
+    returns the search area's vertices."""
     search = np.asarray(invalid_area.search_area_vertices)
     ax.add_patch(Polygon(search, closed=True, facecolor="white",
                          edgecolor=COLORS["search_area"], lw=1.2, zorder=0))
@@ -158,6 +125,74 @@ def plot_ground_polygons(
             ax.add_patch(Polygon(_vertices(poly), closed=True, fill=False, edgecolor=color,
                                  lw=1.4, ls="--", zorder=6))
             handles.append(Line2D([], [], color=color, lw=1.4, ls="--", label=label))
+    return search
+
+
+def _set_view(ax: Axes, search: np.ndarray, view_pts: list, points, title, legend: bool,
+              handles: list) -> None:
+    """Limits (the search area, ``view_pts`` and ``points``), axes style, title and legend
+    of :func:`plot_ground_polygons`."""
+    for p in points:
+        if p is not None:
+            view_pts.append(_point(p, "point")[None, :])
+    allv = np.vstack([search, *view_pts])
+    lo = allv.min(axis=0)
+    hi = allv.max(axis=0)
+    pad = 0.04 * float(np.max(hi - lo))
+    ax.set_xlim(lo[0] - pad, hi[0] + pad)
+    ax.set_ylim(lo[1] - pad, hi[1] + pad)
+    ax.set_aspect("equal")
+    ax.set_facecolor("#f4f4f4")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.grid(True, lw=0.3, color="#d0d0d0", zorder=-1)
+    ax.set_axisbelow(True)
+    if title:
+        ax.set_title(title, fontsize=10)
+    if legend:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
+                  frameon=False, borderaxespad=0.0)
+
+
+def plot_ground_polygons(
+    ax: Axes,
+    invalid_area: InvalidArea,
+    regions: Sequence[Any] | None = None,
+    x_ideal=None,
+    x_modified=None,
+    stance_foot=None,
+    foot_yaw: float | None = None,
+    *,
+    x_requested=None,
+    answers: Mapping[str, Any] | None = None,
+    extra_regions: Mapping[str, Any] | None = None,
+    show_foot_at_modified: bool = True,
+    legend: bool = True,
+    title: str | None = None,
+) -> Axes:
+    """Draw the ground geometry of the next foothold on ``ax`` (world ground plane, m).
+
+    invalid_area: the invalid area (:func:`lola.geometry.ground.invalid_area`): search area,
+        kinematic pieces (grey), raw obstacle polygons (orange), enlarged ones (light orange).
+    regions: safe convex regions (ConvexPolygon or (n, 2) arrays), ivory with outlines.
+    x_ideal: ideal foothold (2,) [m], drawn as an ``x``.
+    x_modified: modified (safe) foothold (2,) [m], drawn as a dot; with
+        ``show_foot_at_modified`` the foot outline at ``foot_yaw`` is drawn around it.
+    stance_foot: (x, y, yaw) of the stance foot, or its outline; drawn in blue.
+    foot_yaw: yaw [rad] of the swing foot outline; default ``invalid_area.foot_yaw_rad``.
+    x_requested: the (possibly invalid) foothold asked for [m]: a hollow circle with an
+        arrow to ``x_modified``.
+    answers: extra labelled points (e.g. each method's answer), one marker style each.
+    extra_regions: extra labelled convex polygons drawn as dashed outlines (e.g. IRIS).
+    Returns ``ax``.
+    """
+    if not isinstance(invalid_area, InvalidArea):
+        raise ValueError(f"invalid_area must be an InvalidArea, got {type(invalid_area).__name__}")
+    yaw = invalid_area.foot_yaw_rad if foot_yaw is None else float(foot_yaw)
+    handles: list[Any] = []
+    view_pts: list[np.ndarray] = []  # everything that must be in view besides the search area
+
+    search = _draw_areas(ax, invalid_area, regions, extra_regions, handles)
 
     if stance_foot is not None:
         stance_v = _stance_outline(stance_foot)
@@ -207,26 +242,8 @@ def plot_ground_polygons(
             handles.append(Line2D([], [], color=COLORS["modified"], lw=1.2, ls="--",
                                   label="swing foot at $x_m^*$"))
 
-    for p in (x_ideal, x_modified, x_requested, *(answers or {}).values()):
-        if p is not None:
-            view_pts.append(_point(p, "point")[None, :])
-    allv = np.vstack([search, *view_pts])
-    lo = allv.min(axis=0)
-    hi = allv.max(axis=0)
-    pad = 0.04 * float(np.max(hi - lo))
-    ax.set_xlim(lo[0] - pad, hi[0] + pad)
-    ax.set_ylim(lo[1] - pad, hi[1] + pad)
-    ax.set_aspect("equal")
-    ax.set_facecolor("#f4f4f4")
-    ax.set_xlabel("x [m]")
-    ax.set_ylabel("y [m]")
-    ax.grid(True, lw=0.3, color="#d0d0d0", zorder=-1)
-    ax.set_axisbelow(True)
-    if title:
-        ax.set_title(title, fontsize=10)
-    if legend:
-        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8,
-                  frameon=False, borderaxespad=0.0)
+    points = (x_ideal, x_modified, x_requested, *(answers or {}).values())
+    _set_view(ax, search, view_pts, points, title, legend, handles)
     return ax
 
 

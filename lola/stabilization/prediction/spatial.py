@@ -17,6 +17,45 @@ def _ry(ca, sa, p0, p1, p2):
     return ca * p0 + sa * p2, p1, -sa * p0 + ca * p2
 
 
+@njit(cache=True, error_model="numpy", inline="always")
+def _modified_point(S, j, i, base, basis, mod_foot, dLx, dLy, crot):
+    """Position and velocity (rx, ry, rz, vx, vy, vz) in T of point ``i`` (see
+    :func:`spatial_rhs`) at stage sample ``j`` with its foot's modification; a contact
+    point's offset turned with the landing compensation."""
+    rx = S[j, i, 0, 0]
+    ry = S[j, i, 0, 1]
+    rz = S[j, i, 0, 2]
+    vx = S[j, i, 1, 0]
+    vy = S[j, i, 1, 1]
+    vz = S[j, i, 1, 2]
+    if i >= 1:
+        f = (i - 1) % 2
+        dx = base[j, f, 0, 0]
+        dy = base[j, f, 1, 0]
+        dvx = base[j, f, 0, 1]
+        dvy = base[j, f, 1, 1]
+        if f == mod_foot:
+            dx += dLx * basis[j, 0, 0]
+            dy += dLy * basis[j, 1, 0]
+            dvx += dLx * basis[j, 0, 1]
+            dvy += dLy * basis[j, 1, 1]
+        if i < 3:
+            rx += dx
+            ry += dy
+            vx += dvx
+            vy += dvy
+        else:  # the contact point's offset turns with the landing compensation
+            cx, sx, wx = crot[j, f, 0, 0], crot[j, f, 0, 1], crot[j, f, 0, 2]
+            cy, sy, wy = crot[j, f, 1, 0], crot[j, f, 1, 1], crot[j, f, 1, 2]
+            rx += cx * dx
+            ry += cy * dy
+            rz += sx * dx + sy * dy
+            vx += cx * dvx - sx * wx * dx
+            vy += cy * dvy - sy * wy * dy
+            vz += sx * dvx + cx * wx * dx + sy * dvy + cy * wy * dy
+    return rx, ry, rz, vx, vy, vz
+
+
 @njit(cache=True, error_model="numpy", nogil=True)
 def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot):
     """Accelerations (z̈, φ̈x, φ̈y) of the spatial model (eq. 13) at stage sample ``j``,
@@ -47,37 +86,8 @@ def spatial_rhs(x, j, dLx, dLy, S, G, base, basis, mod_foot, par, crot):
     q2 = 0.0
     ftot = 0.0
     for i in range(5):
-        rx = S[j, i, 0, 0]
-        ry = S[j, i, 0, 1]
-        rz = S[j, i, 0, 2]
-        vx = S[j, i, 1, 0]
-        vy = S[j, i, 1, 1]
-        vz = S[j, i, 1, 2]
-        if i >= 1:
-            f = (i - 1) % 2
-            dx = base[j, f, 0, 0]
-            dy = base[j, f, 1, 0]
-            dvx = base[j, f, 0, 1]
-            dvy = base[j, f, 1, 1]
-            if f == mod_foot:
-                dx += dLx * basis[j, 0, 0]
-                dy += dLy * basis[j, 1, 0]
-                dvx += dLx * basis[j, 0, 1]
-                dvy += dLy * basis[j, 1, 1]
-            if i < 3:
-                rx += dx
-                ry += dy
-                vx += dvx
-                vy += dvy
-            else:  # the contact point's offset turns with the landing compensation
-                cx, sx, wx = crot[j, f, 0, 0], crot[j, f, 0, 1], crot[j, f, 0, 2]
-                cy, sy, wy = crot[j, f, 1, 0], crot[j, f, 1, 1], crot[j, f, 1, 2]
-                rx += cx * dx
-                ry += cy * dy
-                rz += sx * dx + sy * dy
-                vx += cx * dvx - sx * wx * dx
-                vy += cy * dvy - sy * wy * dy
-                vz += sx * dvx + cx * wx * dx + sy * dvy + cy * wy * dy
+        rx, ry, rz, vx, vy, vz = _modified_point(S, j, i, base, basis, mod_foot, dLx, dLy,
+                                                 crot)
         # B r, B' r and R r, R2 r (= ∂R/∂φy r), R1 r = e_y × R r
         Bry = cb * ry + sb * rz
         Brz = -sb * ry + cb * rz
