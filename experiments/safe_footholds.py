@@ -1,10 +1,8 @@
 """Benchmark of the safe-foothold geometry (paper 6.1, 6.2, Table 1).
 
-Random scenes: a stance foot (random position, yaw and swing side), 1-8 random obstacles
-around it (spheres, capsules, triangles and boxes as SSVs of E; some tall enough to cast a
-shadow, some overlapping each other and the kinematic limits), the invalid area of the
-next foothold (``lola.geometry.ground.invalid_area``), a valid ideal foothold x_id and an
-invalid requested foothold x_m = x_id + dx. For every scene:
+Random scenes of :mod:`lola.world.foothold_scenes` (a stance foot, 1-8 random obstacles,
+the invalid area of the next foothold, a valid ideal foothold x_id and an invalid requested
+foothold x_m), checked by :mod:`lola.world.foothold_checks`. For every scene:
 
 - the three methods of ``lola.geometry.safe_foothold.find_safe_foothold`` (safe_regions
   seeded at x_id, geometric, sampling): time per call and error against an exact
@@ -41,6 +39,7 @@ import gc
 import json
 import logging
 import math
+import os
 import sys
 import time
 from pathlib import Path
@@ -58,14 +57,8 @@ from lola.geometry.foothold_reference import (  # noqa: E402
     fine_grid_closest,
     halfplane_arrays,
     n_redundant,
-    pack_vertices,
-    reference_closest,
-    robust_valid,
-    same_grid_closest,
-    sampling_bound,
 )
 from lola.geometry.ground import invalid_area  # noqa: E402
-from lola.geometry.polygon import ConvexPolygon  # noqa: E402
 from lola.geometry.safe_foothold import (  # noqa: E402
     DEFAULT_GRID_SPACING_M,
     DEFAULT_REFINE_LEVELS,
@@ -81,7 +74,17 @@ from lola.geometry.safe_regions import (  # noqa: E402
 from lola.geometry.ssv import pack_ssvs  # noqa: E402
 from lola.visualization.ground_plots import save_ground_plot  # noqa: E402
 from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed  # noqa: E402
-from lola.world.foothold_scenes import KINDS, Scene, make_scene  # noqa: E402
+from lola.world.foothold_checks import (  # noqa: E402
+    COVERAGE_GRID_M,
+    FINE_GRID_M,
+    answer_errors,
+    coverage,
+    iris_region,
+    reference_check,
+    sampling_detail,
+    scene_arrays,
+)
+from lola.world.foothold_scenes import KINDS, Scene, make_scenes  # noqa: E402
 
 log = logging.getLogger("safe_footholds")
 
@@ -92,10 +95,6 @@ PAPER_TABLE1_US = {"comp_A_s": (600.0, 2000.0), "find_closest_point": (4.0, 250.
 TARGET_US = {"comp_A_s": (150.0, 600.0), "find_closest_point": (2.0, 20.0)}
 #: Error bounds of the issue: safe regions within 1 mm of the exact distance.
 SAFE_REGIONS_ERROR_BOUND_M = 1e-3
-#: Spacing [m] of the brute-force grid that cross-checks the reference.
-FINE_GRID_M = 5e-4
-#: Spacing [m] of the grid that measures valid-area coverage.
-COVERAGE_GRID_M = 1e-3
 
 
 # ============================================================================ timing
@@ -131,27 +130,6 @@ class _NoGC:
             gc.enable()
 
 
-def _iris_region(scene: Scene):
-    """(ConvexPolygon or None, elapsed µs total, elapsed µs of the Iris call, error)."""
-    from pydrake.geometry.optimization import HPolyhedron, Iris, IrisOptions, VPolytope
-
-    t0 = time.perf_counter_ns()
-    obstacles = [VPolytope(np.asfortranarray(v.T)) for v in scene.area.all_vertices]
-    domain = HPolyhedron(scene.search.A, scene.search.b)
-    t1 = time.perf_counter_ns()
-    try:
-        region = Iris(obstacles, scene.x_ideal, domain, IrisOptions())
-    except Exception as err:  # noqa: BLE001 (IRIS failures are results, not crashes)
-        t2 = time.perf_counter_ns()
-        return None, (t2 - t0) * 1e-3, (t2 - t1) * 1e-3, str(err)
-    t2 = time.perf_counter_ns()
-    try:
-        poly = ConvexPolygon.from_halfplanes(region.A(), region.b())
-    except ValueError as err:
-        return None, (t2 - t0) * 1e-3, (t2 - t1) * 1e-3, f"degenerate IRIS region: {err}"
-    return poly, (t2 - t0) * 1e-3, (t2 - t1) * 1e-3, None
-
-
 def _method_options(method: str, scene: Scene) -> dict:
     if method == "safe_regions":
         return {"first_seed": scene.x_ideal}
@@ -159,194 +137,229 @@ def _method_options(method: str, scene: Scene) -> dict:
 
 
 # ============================================================================ runs
+def _time_methods(sc: Scene, reps: int) -> tuple[dict, dict]:
+    """({method: answer}, {method: [µs of each of the ``reps`` calls]})."""
+    answers, times = {}, {m: [] for m in METHODS}
+    with _NoGC():
+        for m in METHODS:
+            opts = _method_options(m, sc)
+            for _ in range(reps):
+                q, us = _time_call(lambda: find_safe_foothold(
+                    sc.x_requested, sc.search, sc.invalid, method=m, **opts))
+                times[m].append(us)
+            answers[m] = q
+    return answers, times
+
+
 def run_methods(scenes: Sequence[Scene], reps: int) -> tuple[dict, list[dict]]:
-    """Times, errors, IRIS and coverage for every scene."""
-    times = {m: [] for m in METHODS}
-    excess = {m: [] for m in METHODS}
-    point_err = {m: [] for m in METHODS}
-    bad_answers = {m: 0 for m in METHODS}
-    none_answers = {m: 0 for m in METHODS}
-    iris_total, iris_call = [], []
-    iris_cov, iris_seed, iris_fail, iris_err_msgs, iris_invalid = [], [], 0, [], []
-    sr_cov, sr_first_cov, sr_n_regions, sr_invalid = [], [], [], []
-    sr_nr_cov, sr_nr_n, redundant = [], [], []
-    ref_gap, ref_closer, sampling_closer, sampling_grid_mismatch = [], 0, 0, 0
-    smp_err, smp_plain_err, smp_fat, smp_bound, smp_plain_bound = [], [], [], [], []
-    smp_refined_farther = 0
+    """Times, errors, IRIS and coverage for every scene: (summary, per-scene records)."""
+    records: list[dict] = []
     per_scene: list[dict] = []
-    h_sampling = DEFAULT_GRID_SPACING_M
     t_start = time.perf_counter()
     for sc in scenes:
         if sc.index and sc.index % 100 == 0:
             print(f"  scene {sc.index}/{len(scenes)} ({time.perf_counter() - t_start:.0f} s)",
                   file=sys.stderr, flush=True)
-        sV = np.asarray(sc.search.vertices)
-        sA, sb = np.asarray(sc.search.A), np.asarray(sc.search.b)
-        A, b, n = halfplane_arrays(sc.area.all_vertices)
-        redundant.append(n_redundant(sc.area.all_vertices))
-        ref = reference_closest(sc.x_requested, sV, sc.area.all_vertices)
-        d_ref = float(np.linalg.norm(ref - sc.x_requested))
-        # cross-check of the reference with a fine brute-force grid around x
-        gx, gy, g2 = fine_grid_closest(sc.x_requested[0], sc.x_requested[1],
-                                        d_ref + 3 * FINE_GRID_M, FINE_GRID_M, sA, sb, A, b, n)
-        d_grid = math.sqrt(g2)
-        ref_gap.append(d_grid - d_ref)
-        if d_grid < d_ref - 1e-9:
-            ref_closer += 1
-        answers = {}
+        arrays = scene_arrays(sc)
+        redundant = n_redundant(sc.area.all_vertices)
+        ref, d_ref, ref_gap, grid_closer = reference_check(sc, arrays)
+        answers, times = _time_methods(sc, reps)
+        errors = answer_errors(sc, answers, ref, d_ref, arrays)
+        sampling = sampling_detail(sc, answers["sampling"], d_ref, arrays)
         with _NoGC():
-            for m in METHODS:
-                opts = _method_options(m, sc)
-                for _ in range(reps):
-                    q, us = _time_call(lambda: find_safe_foothold(
-                        sc.x_requested, sc.search, sc.invalid, method=m, **opts))
-                    times[m].append(us)
-                answers[m] = q
-        for m in METHODS:
-            q = answers[m]
-            if q is None:
-                none_answers[m] += 1
-                continue
-            if not robust_valid(np.asarray(q, dtype=float)[None], None, sA, sb, A, b,
-                                n_uniform=3600)[0]:
-                bad_answers[m] += 1
-            dq = float(np.linalg.norm(q - sc.x_requested))
-            excess[m].append(dq - d_ref)
-            point_err[m].append(float(np.linalg.norm(q - ref)))
-            if m == "sampling" and dq < d_ref - 1e-9:
-                sampling_closer += 1
-        # sampling: the plain grid (refine_levels=0) against brute force over that grid; the
-        # refined answer never farther; the error bound by the independent disk oracle
-        x = sc.x_requested
-        q_plain = find_safe_foothold(x, sc.search, sc.invalid, method="sampling",
-                                     refine_levels=0)
-        g = same_grid_closest(x, sV, h_sampling, sA, sb, A, b, n)
-        if (g is None) != (q_plain is None) or (
-                g is not None and abs(math.dist(g, x) - math.dist(q_plain, x)) > 1e-12):
-            sampling_grid_mismatch += 1
-        q_ref = answers["sampling"]
-        if q_ref is not None and (q_plain is None
-                                  or math.dist(q_ref, x) > math.dist(q_plain, x) + 1e-12):
-            smp_refined_farther += 1
-        Vv = pack_vertices(sc.area.all_vertices)
-        for q, errs, bounds in ((q_ref, smp_err, smp_bound),
-                                (q_plain, smp_plain_err, smp_plain_bound)):
-            errs.append(math.inf if q is None else math.dist(q, x) - d_ref)
-            ok, fat = sampling_bound(x, q, d_ref, h_sampling, sV, sA, sb, Vv, A, b, n)
-            bounds.append(ok)
-        smp_fat.append(fat)
-        # safe regions and IRIS, coverage of the valid area
-        regions = find_convex_regions(sc.search, sc.invalid, sc.x_ideal)
-        regions_nr = find_convex_regions(sc.search, sc.invalid, sc.x_ideal, refine=False)
-        with _NoGC():
-            iris, t_tot, t_call, err = _iris_region(sc)
-        iris_total.append(t_tot)
-        iris_call.append(t_call)
-        if iris is None:
-            iris_fail += 1
-            if len(iris_err_msgs) < 5:
-                iris_err_msgs.append(err)
-        RA, Rb, Rn = halfplane_arrays([np.asarray(r.vertices) for r in regions])
-        IA = np.asarray(iris.A) if iris is not None else np.zeros((1, 2))
-        Ib = np.asarray(iris.b) if iris is not None else np.ones(1)
-        lo = sV.min(axis=0)
-        hi = sV.max(axis=0)
-        nx = int(math.ceil((hi[0] - lo[0]) / COVERAGE_GRID_M))
-        ny = int(math.ceil((hi[1] - lo[1]) / COVERAGE_GRID_M))
-        cnt = coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
-                               RA, Rb, Rn, IA, Ib, iris is not None)
-        n_valid = max(int(cnt[0]), 1)
-        RA2, Rb2, Rn2 = halfplane_arrays([np.asarray(r.vertices) for r in regions_nr])
-        cnt_nr = coverage_counts(lo[0], lo[1], nx, ny, COVERAGE_GRID_M, sA, sb, A, b, n,
-                                  RA2, Rb2, Rn2, IA, Ib, False)
-        sr_nr_cov.append(cnt_nr[1] / n_valid)
-        sr_nr_n.append(len(regions_nr))
-        sr_cov.append(cnt[1] / n_valid)
-        sr_first_cov.append(cnt[2] / n_valid)
-        sr_n_regions.append(len(regions))
-        sr_invalid.append(int(cnt[4]))
-        if iris is not None:
-            iris_cov.append(cnt[3] / n_valid)
-            iris_seed.append(bool(iris.contains(sc.x_ideal)))
-            iris_invalid.append(int(cnt[5]))
+            iris, t_iris, t_iris_call, iris_error = iris_region(sc)
+        cov = coverage(sc, arrays, iris)
+        cov.update(iris_time_us=t_iris, iris_call_us=t_iris_call, iris_error=iris_error)
+        records.append({"times": times, "errors": errors, "sampling": sampling, "cov": cov,
+                        "ref_gap": ref_gap, "grid_closer": grid_closer,
+                        "redundant": redundant})
+        cnt, n_valid, iris = cov["counts"], cov["n_valid"], cov["iris"]
         per_scene.append({
             "index": sc.index, "n_obstacles": sc.n_obstacles, "n_ssvs": len(sc.ssvs),
             "n_invalid_polygons": len(sc.invalid), "d_ref_m": d_ref,
             "answers": {m: (None if answers[m] is None else np.asarray(answers[m]).tolist())
                         for m in METHODS},
-            "reference": ref.tolist(), "regions": regions, "iris": iris,
+            "reference": ref.tolist(), "regions": cov["regions"], "iris": iris,
             "valid_area_m2": cnt[0] * COVERAGE_GRID_M ** 2,
-            "coverage_safe_regions": sr_cov[-1],
-            "coverage_iris": iris_cov[-1] if iris is not None else None,
+            "coverage_safe_regions": cnt[1] / n_valid,
+            "coverage_iris": cnt[3] / n_valid if iris is not None else None,
         })
+    return _methods_summary(scenes, records), per_scene
+
+
+def _sampling_shares(err, bound, fat: np.ndarray) -> dict:
+    """Shares of the sampling errors ``err`` within one grid spacing (all scenes, the fat
+    ones), their maxima and the violations of the error bound."""
+    h = DEFAULT_GRID_SPACING_M
+    err = np.asarray(err, dtype=float)
+    return {
+        "share_within_grid_spacing": float(np.mean(err <= h)),
+        "share_within_grid_spacing_where_fat": (
+            float(np.mean(err[fat] <= h)) if fat.any() else None),
+        "max_error_where_fat_m": float(np.max(err[fat])) if fat.any() else None,
+        "max_error_m": float(np.max(err)),
+        "n_bound_violations": int(np.count_nonzero(~np.asarray(bound, dtype=bool))),
+    }
+
+
+def _methods_summary(scenes: Sequence[Scene], records: Sequence[dict]) -> dict:
+    """The report of :func:`run_methods` from its per-scene records."""
     out = {"methods": {}, "iris": {}, "coverage": {}, "reference_check": {}}
     for m in METHODS:
+        answered = [r["errors"][m] for r in records if r["errors"][m] is not None]
         out["methods"][m] = {
-            "time_us": _stats(times[m]),
-            "distance_excess_m": _stats(excess[m]),
-            "point_error_m": _stats(point_err[m]),
-            "n_invalid_answers": bad_answers[m],
-            "n_none_answers": none_answers[m],
+            "time_us": _stats([t for r in records for t in r["times"][m]]),
+            "distance_excess_m": _stats([e[1] for e in answered]),
+            "point_error_m": _stats([e[2] for e in answered]),
+            "n_invalid_answers": sum(not e[0] for e in answered),
+            "n_none_answers": len(records) - len(answered),
         }
-    fat = np.asarray(smp_fat, dtype=bool)
-
-    def _shares(err, bound):
-        err = np.asarray(err, dtype=float)
-        return {
-            "share_within_grid_spacing": float(np.mean(err <= h_sampling)),
-            "share_within_grid_spacing_where_fat": (
-                float(np.mean(err[fat] <= h_sampling)) if fat.any() else None),
-            "max_error_where_fat_m": float(np.max(err[fat])) if fat.any() else None,
-            "max_error_m": float(np.max(err)),
-            "n_bound_violations": int(np.count_nonzero(~np.asarray(bound, dtype=bool))),
-        }
-
+    smp_records = [r["sampling"] for r in records]
+    fat = np.asarray([s["fat"] for s in smp_records], dtype=bool)
     smp = out["methods"]["sampling"]
-    smp["grid_spacing_m"] = h_sampling
+    smp["grid_spacing_m"] = DEFAULT_GRID_SPACING_M
     smp["refine_levels"] = DEFAULT_REFINE_LEVELS
     # None answers count as not within; fat: a disk of diameter h inside the valid area
     # with its centre within d* + h of x (see sampling_bound)
-    smp.update(_shares(smp_err, smp_bound))
+    smp.update(_sampling_shares([s["refined"][0] for s in smp_records],
+                                [s["refined"][1] for s in smp_records], fat))
     smp["n_fat_scenes"] = int(np.count_nonzero(fat))
-    smp["plain_grid"] = _shares(smp_plain_err, smp_plain_bound)
-    smp["plain_grid"]["n_differs_from_brute_force_grid"] = sampling_grid_mismatch
-    smp["n_differs_from_brute_force_grid"] = sampling_grid_mismatch
-    smp["n_refined_farther_than_plain_grid"] = smp_refined_farther
+    smp["plain_grid"] = _sampling_shares([s["plain"][0] for s in smp_records],
+                                         [s["plain"][1] for s in smp_records], fat)
+    mismatch = sum(s["grid_mismatch"] for s in smp_records)
+    smp["plain_grid"]["n_differs_from_brute_force_grid"] = mismatch
+    smp["n_differs_from_brute_force_grid"] = mismatch
+    smp["n_refined_farther_than_plain_grid"] = sum(s["refined_farther"] for s in smp_records)
     smp["disk_oracle_grid_m"] = DISK_GRID_M
     out["methods"]["safe_regions"]["seed_spacing_m"] = DEFAULT_SEED_SPACING_M
+    covs = [r["cov"] for r in records]
+    with_iris = [c for c in covs if c["iris"] is not None]
+    iris_cov = [c["counts"][3] / c["n_valid"] for c in with_iris]
+    iris_seed = [bool(c["iris"].contains(sc.x_ideal))
+                 for sc, c in zip(scenes, covs) if c["iris"] is not None]
     out["iris"] = {
-        "time_us": _stats(iris_total),
-        "iris_call_time_us": _stats(iris_call),
+        "time_us": _stats([c["iris_time_us"] for c in covs]),
+        "iris_call_time_us": _stats([c["iris_call_us"] for c in covs]),
         "coverage_of_valid_area": _stats(iris_cov),
         "contains_seed_share": float(np.mean(iris_seed)) if iris_seed else None,
-        "n_failed": iris_fail,
-        "failures": iris_err_msgs,
-        "n_scenes_with_invalid_points": int(np.count_nonzero(iris_invalid)),
+        "n_failed": len(covs) - len(with_iris),
+        "failures": [c["iris_error"] for c in covs if c["iris"] is None][:5],
+        "n_scenes_with_invalid_points": sum(int(c["counts"][5]) != 0 for c in with_iris),
     }
+    sr_cov = [c["counts"][1] / c["n_valid"] for c in covs]
     out["coverage"] = {
         "grid_m": COVERAGE_GRID_M,
         "safe_regions": _stats(sr_cov),
         "safe_regions_share_scenes_full": float(np.mean(np.asarray(sr_cov) >= 0.999)),
-        "safe_regions_first_region": _stats(sr_first_cov),
-        "safe_regions_without_refinement": _stats(sr_nr_cov),
-        "n_regions_without_refinement": _stats(sr_nr_n),
+        "safe_regions_first_region": _stats([c["counts"][2] / c["n_valid"] for c in covs]),
+        "safe_regions_without_refinement": _stats(
+            [c["coverage_without_refinement"] for c in covs]),
+        "n_regions_without_refinement": _stats(
+            [c["n_regions_without_refinement"] for c in covs]),
         "iris_single_region": _stats(iris_cov),
-        "n_regions": _stats(sr_n_regions),
-        "n_scenes_regions_with_invalid_points": int(np.count_nonzero(sr_invalid)),
+        "n_regions": _stats([len(c["regions"]) for c in covs]),
+        "n_scenes_regions_with_invalid_points": sum(int(c["counts"][4]) != 0 for c in covs),
     }
     out["invalid_polygons"] = {
         "n": _stats([len(s.invalid) for s in scenes]),
         "n_edges": _stats([sum(len(v) for v in s.area.all_vertices) for s in scenes]),
-        "n_contained_in_another": _stats(redundant),
+        "n_contained_in_another": _stats([r["redundant"] for r in records]),
     }
     out["reference_check"] = {
         "fine_grid_m": FINE_GRID_M,
-        "n_scenes": len(ref_gap),
-        "n_grid_closer_than_reference": ref_closer,
-        "n_sampling_closer_than_reference": sampling_closer,
-        "grid_minus_reference_m": _stats(ref_gap),
+        "n_scenes": len(records),
+        "n_grid_closer_than_reference": sum(r["grid_closer"] for r in records),
+        "n_sampling_closer_than_reference": sum(
+            r["errors"]["sampling"] is not None and r["errors"]["sampling"][3]
+            for r in records),
+        "grid_minus_reference_m": _stats([r["ref_gap"] for r in records]),
     }
-    return out, per_scene
+    return out
+
+
+def _time_comp_A_s(sc: Scene, reps: int) -> dict:
+    """``reps`` timed calls per path of Comp. A_s on one scene (see :func:`run_table1`):
+    lists of µs per call and the last call's results."""
+    r = {k: [] for k in ("total", "cpu", "list", "parts", "paper", "paper_nr", "t_area",
+                         "t_regions", "t_area_ssvs")}
+    env = sc.env
+    with _NoGC():
+        for _ in range(reps):
+            # the robot's real-time call: from E and the stance foot to the regions
+            c0 = time.thread_time_ns()
+            t0 = time.perf_counter_ns()
+            sr = compute_safe_regions(0, sc.swing_side, sc.x_ideal, sc.foot_yaw_rad,
+                                      sc.stance_xy, sc.stance_yaw_rad, env)
+            t1 = time.perf_counter_ns()
+            r["cpu"].append((time.thread_time_ns() - c0) * 1e-3)
+            r["total"].append((t1 - t0) * 1e-3)
+            # its parts: invalid area from E, Algorithm 1 (packed regions)
+            t2 = time.perf_counter_ns()
+            area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                sc.foot_yaw_rad, env)
+            t3 = time.perf_counter_ns()
+            packed = safe_regions_packed(area, sc.x_ideal)
+            t4 = time.perf_counter_ns()
+            r["t_area"].append((t3 - t2) * 1e-3)
+            r["t_regions"].append((t4 - t3) * 1e-3)
+            r["parts"].append((t4 - t2) * 1e-3)
+            # the paper's construction: per-SSV polygons, search area + kinematic pieces
+            t5 = time.perf_counter_ns()
+            area_s = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                  sc.foot_yaw_rad, sc.ssvs)
+            t6 = time.perf_counter_ns()
+            find_convex_regions_packed(area_s.search_area, area_s.packed(), sc.x_ideal)
+            t7 = time.perf_counter_ns()
+            r["t_area_ssvs"].append((t6 - t5) * 1e-3)
+            r["paper"].append((t7 - t5) * 1e-3)
+            # ... without refinement (paper Algorithm 1 with the seed grid only)
+            t8 = time.perf_counter_ns()
+            area_s = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                  sc.foot_yaw_rad, sc.ssvs)
+            find_convex_regions_packed(area_s.search_area, area_s.packed(), sc.x_ideal,
+                                       refine=False)
+            t9 = time.perf_counter_ns()
+            r["paper_nr"].append((t9 - t8) * 1e-3)
+            # the object path: ConvexPolygon views in, a list of ConvexPolygon out
+            t10 = time.perf_counter_ns()
+            area2 = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
+                                 sc.foot_yaw_rad, sc.ssvs)
+            find_convex_regions(area2.search_area, area2.all, sc.x_ideal)
+            r["list"].append((time.perf_counter_ns() - t10) * 1e-3)
+    r.update(regions_list=list(sr.regions), area=area, packed=packed, area_s=area_s)
+    return r
+
+
+def _time_closest_point(regions: list, packed, area, queries: int, loop: int,
+                        rng: np.random.Generator) -> dict:
+    """Find closest point on one scene's regions at ``queries`` random points of the search
+    area's bounding box grown by 5 cm (see :func:`run_table1`), µs per call."""
+    r = {k: [] for k in ("loop_avg", "loop_cpu", "single", "single_best", "single_list")}
+    lo = area.search_area_vertices.min(axis=0) - 0.05
+    hi = area.search_area_vertices.max(axis=0) + 0.05
+    pts = rng.uniform(lo, hi, (queries, 2))
+    closest_point_in_regions(regions, pts[0])  # pack the list once (cached)
+    with _NoGC():
+        for p in pts:
+            best = best_c = math.inf
+            for _rep in range(3):
+                c0 = time.thread_time_ns()
+                t0 = time.perf_counter_ns()
+                for _ in range(loop):
+                    closest_point_in_regions(packed, p)
+                best = min(best, (time.perf_counter_ns() - t0) * 1e-3 / loop)
+                best_c = min(best_c, (time.thread_time_ns() - c0) * 1e-3 / loop)
+            r["loop_avg"].append(best)
+            r["loop_cpu"].append(best_c)
+            point_single = []
+            for _ in range(3):
+                _, us = _time_call(lambda: closest_point_in_regions(packed, p))
+                point_single.append(us)
+                _, us = _time_call(lambda: closest_point_in_regions(regions, p))
+                r["single_list"].append(us)
+            r["single"].extend(point_single)
+            r["single_best"].append(min(point_single))
+    return r
 
 
 def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
@@ -368,138 +381,70 @@ def run_table1(scenes: Sequence[Scene], reps: int, queries: int, loop: int,
     Find closest point: per query point the best of 3 loops of ``loop`` calls gives the
     average; the max is the worst query point's best of 3 single calls (all single calls
     are kept as well)."""
-    total, t_area, t_regions, t_norefine, t_area_ssvs = [], [], [], [], []
-    best_total, best_cpu, loop_cpu, best_list_path, first_total = [], [], [], [], []
-    loop_avg, single, single_list, t_pack, single_best = [], [], [], [], []
-    best_parts, best_paper, best_paper_nr = [], [], []
-    n_regions, n_polys_E, n_polys_ssv, t_pack_E = [], [], [], []
+    comps, closest, t_pack, t_pack_E = [], [], [], []
     for sc in scenes:
-        scene_times, scene_cpu, scene_list, scene_parts, scene_paper, scene_paper_nr = (
-            [], [], [], [], [], [])
-        env = sc.env
         # E keeps its SSVs packed, rebuilt when E changes (EnvironmentModel.packed): done
         # here, timed on its own; the calls below use that cache (the same E every call)
-        t_pack_E.append(_time_call(env.packed)[1])
-        with _NoGC():
-            for _ in range(reps):
-                # the robot's real-time call: from E and the stance foot to the regions
-                c0 = time.thread_time_ns()
-                t0 = time.perf_counter_ns()
-                sr = compute_safe_regions(0, sc.swing_side, sc.x_ideal, sc.foot_yaw_rad,
-                                          sc.stance_xy, sc.stance_yaw_rad, env)
-                t1 = time.perf_counter_ns()
-                scene_cpu.append((time.thread_time_ns() - c0) * 1e-3)
-                scene_times.append((t1 - t0) * 1e-3)
-                # its parts: invalid area from E, Algorithm 1 (packed regions)
-                t2 = time.perf_counter_ns()
-                area = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
-                                    sc.foot_yaw_rad, env)
-                t3 = time.perf_counter_ns()
-                packed = safe_regions_packed(area, sc.x_ideal)
-                t4 = time.perf_counter_ns()
-                t_area.append((t3 - t2) * 1e-3)
-                t_regions.append((t4 - t3) * 1e-3)
-                scene_parts.append((t4 - t2) * 1e-3)
-                # the paper's construction: per-SSV polygons, search area + kinematic pieces
-                t5 = time.perf_counter_ns()
-                area_s = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
-                                      sc.foot_yaw_rad, sc.ssvs)
-                t6 = time.perf_counter_ns()
-                find_convex_regions_packed(area_s.search_area, area_s.packed(), sc.x_ideal)
-                t7 = time.perf_counter_ns()
-                t_area_ssvs.append((t6 - t5) * 1e-3)
-                scene_paper.append((t7 - t5) * 1e-3)
-                # ... without refinement (paper Algorithm 1 with the seed grid only)
-                t8 = time.perf_counter_ns()
-                area_s = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
-                                      sc.foot_yaw_rad, sc.ssvs)
-                find_convex_regions_packed(area_s.search_area, area_s.packed(), sc.x_ideal,
-                                           refine=False)
-                t9 = time.perf_counter_ns()
-                scene_paper_nr.append((t9 - t8) * 1e-3)
-                t_norefine.append((t9 - t8) * 1e-3)
-                # the object path: ConvexPolygon views in, a list of ConvexPolygon out
-                t10 = time.perf_counter_ns()
-                area2 = invalid_area(sc.stance_xy, sc.stance_yaw_rad, sc.swing_side,
-                                     sc.foot_yaw_rad, sc.ssvs)
-                find_convex_regions(area2.search_area, area2.all, sc.x_ideal)
-                scene_list.append((time.perf_counter_ns() - t10) * 1e-3)
-        total.extend(scene_times)
-        first_total.append(scene_times[0])
-        best_total.append(min(scene_times))
-        best_cpu.append(min(scene_cpu))
-        best_list_path.append(min(scene_list))
-        best_parts.append(min(scene_parts))
-        best_paper.append(min(scene_paper))
-        best_paper_nr.append(min(scene_paper_nr))
-        regions = list(sr.regions)
-        n_regions.append(len(regions))
-        n_polys_E.append(len(area.invalid_n))
-        n_polys_ssv.append(len(area_s.invalid_n))
+        t_pack_E.append(_time_call(sc.env.packed)[1])
+        c = _time_comp_A_s(sc, reps)
+        comps.append(c)
+        regions, packed = c["regions_list"], c["packed"]
         if not regions or packed is None:
             continue
         t_pack.append(_time_call(lambda: PackedRegions(regions))[1])
-        # query points: random points of the search area's bounding box grown by 5 cm
-        lo = area.search_area_vertices.min(axis=0) - 0.05
-        hi = area.search_area_vertices.max(axis=0) + 0.05
-        pts = rng.uniform(lo, hi, (queries, 2))
-        closest_point_in_regions(regions, pts[0])  # pack the list once (cached)
-        with _NoGC():
-            for p in pts:
-                best = best_c = math.inf
-                for _rep in range(3):
-                    c0 = time.thread_time_ns()
-                    t0 = time.perf_counter_ns()
-                    for _ in range(loop):
-                        closest_point_in_regions(packed, p)
-                    best = min(best, (time.perf_counter_ns() - t0) * 1e-3 / loop)
-                    best_c = min(best_c, (time.thread_time_ns() - c0) * 1e-3 / loop)
-                loop_avg.append(best)
-                loop_cpu.append(best_c)
-                point_single = []
-                for _ in range(3):
-                    _, us = _time_call(lambda: closest_point_in_regions(packed, p))
-                    point_single.append(us)
-                    _, us = _time_call(lambda: closest_point_in_regions(regions, p))
-                    single_list.append(us)
-                single.extend(point_single)
-                single_best.append(min(point_single))
-    comp = {"avg_us": float(np.mean(best_total)), "max_us": float(np.max(best_total)),
-            "best_of_reps_us": _stats(best_total), "all_calls_us": _stats(total),
-            "first_call_per_scene_us": _stats(first_total),
-            "cpu_time_best_of_reps_us": _stats(best_cpu),
+        closest.append(_time_closest_point(regions, packed, c["area"], queries, loop, rng))
+    return {"comp_A_s": _comp_A_s_summary(comps, t_pack_E),
+            "find_closest_point": _closest_point_summary(closest, t_pack)}
+
+
+def _comp_A_s_summary(comps: Sequence[dict], t_pack_E: list) -> dict:
+    """The Comp. A_s row of :func:`run_table1` from the scenes' timings."""
+    best = {k: [min(c[k]) for c in comps] for k in ("total", "cpu", "list", "parts", "paper",
+                                                     "paper_nr")}
+    every = {k: [t for c in comps for t in c[k]] for k in ("total", "t_area", "t_regions",
+                                                          "t_area_ssvs")}
+    return {"avg_us": float(np.mean(best["total"])), "max_us": float(np.max(best["total"])),
+            "best_of_reps_us": _stats(best["total"]), "all_calls_us": _stats(every["total"]),
+            "first_call_per_scene_us": _stats([c["total"][0] for c in comps]),
+            "cpu_time_best_of_reps_us": _stats(best["cpu"]),
             "path": "compute_safe_regions(step, foot, x_id, foot_yaw, stance_xy, stance_yaw, E)"
                     " = invalid_area(E) -> safe_regions_packed (reachable polygon as the "
                     "domain, enlarged obstacles) -> PackedRegions (their ConvexPolygons are "
                     "built on first access, outside this call)",
-            "breakdown_us": {"invalid_area_from_E": _stats(t_area),
-                             "safe_regions_packed": _stats(t_regions),
-                             "invalid_area_from_ssv_list_per_ssv": _stats(t_area_ssvs)},
-            "parts_best_of_reps_us": _stats(best_parts),
+            "breakdown_us": {"invalid_area_from_E": _stats(every["t_area"]),
+                             "safe_regions_packed": _stats(every["t_regions"]),
+                             "invalid_area_from_ssv_list_per_ssv": _stats(every["t_area_ssvs"])},
+            "parts_best_of_reps_us": _stats(best["parts"]),
             "pack_E_after_a_change_us": _stats(t_pack_E),
-            "paper_construction_best_of_reps_us": _stats(best_paper),
-            "paper_construction_without_refinement_best_of_reps_us": _stats(best_paper_nr),
+            "paper_construction_best_of_reps_us": _stats(best["paper"]),
+            "paper_construction_without_refinement_best_of_reps_us": _stats(best["paper_nr"]),
             "paper_construction_path": "invalid_area(SSV list, per-SSV polygons) -> "
                                        "find_convex_regions_packed(search_area, all "
                                        "invalid polygons incl. kinematic pieces, x_id)",
-            "convex_polygon_path_best_of_reps_us": _stats(best_list_path),
-            "n_regions": _stats(n_regions),
-            "n_invalid_polygons_from_E": _stats(n_polys_E),
-            "n_invalid_polygons_per_ssv": _stats(n_polys_ssv),
+            "convex_polygon_path_best_of_reps_us": _stats(best["list"]),
+            "n_regions": _stats([len(c["regions_list"]) for c in comps]),
+            "n_invalid_polygons_from_E": _stats([len(c["area"].invalid_n) for c in comps]),
+            "n_invalid_polygons_per_ssv": _stats([len(c["area_s"].invalid_n) for c in comps]),
             "paper_avg_us": PAPER_TABLE1_US["comp_A_s"][0],
             "paper_max_us": PAPER_TABLE1_US["comp_A_s"][1],
             "target_avg_us": TARGET_US["comp_A_s"][0], "target_max_us": TARGET_US["comp_A_s"][1]}
-    cp = {"avg_us": float(np.mean(loop_avg)), "max_us": float(np.max(single_best)),
-          "single_call_best_of_3_us": _stats(single_best),
-          "loop_avg_us": _stats(loop_avg), "single_call_us": _stats(single),
-          "cpu_time_loop_avg_us": _stats(loop_cpu),
-          "single_call_region_list_us": _stats(single_list),
-          "pack_regions_us": _stats(t_pack),
-          "paper_avg_us": PAPER_TABLE1_US["find_closest_point"][0],
-          "paper_max_us": PAPER_TABLE1_US["find_closest_point"][1],
-          "target_avg_us": TARGET_US["find_closest_point"][0],
-          "target_max_us": TARGET_US["find_closest_point"][1]}
-    return {"comp_A_s": comp, "find_closest_point": cp}
+
+
+def _closest_point_summary(closest: Sequence[dict], t_pack: list) -> dict:
+    """The Find closest point row of :func:`run_table1` from the scenes' timings."""
+    every = {k: [t for c in closest for t in c[k]]
+             for k in ("loop_avg", "loop_cpu", "single", "single_best", "single_list")}
+    return {"avg_us": float(np.mean(every["loop_avg"])),
+            "max_us": float(np.max(every["single_best"])),
+            "single_call_best_of_3_us": _stats(every["single_best"]),
+            "loop_avg_us": _stats(every["loop_avg"]), "single_call_us": _stats(every["single"]),
+            "cpu_time_loop_avg_us": _stats(every["loop_cpu"]),
+            "single_call_region_list_us": _stats(every["single_list"]),
+            "pack_regions_us": _stats(t_pack),
+            "paper_avg_us": PAPER_TABLE1_US["find_closest_point"][0],
+            "paper_max_us": PAPER_TABLE1_US["find_closest_point"][1],
+            "target_avg_us": TARGET_US["find_closest_point"][0],
+            "target_max_us": TARGET_US["find_closest_point"][1]}
 
 
 def warm_up(scenes: Sequence[Scene]) -> float:
@@ -522,7 +467,7 @@ def warm_up(scenes: Sequence[Scene]) -> float:
             packed = PackedRegions(regions)
             for _ in range(100):
                 closest_point_in_regions(packed, sc.x_requested)
-        _iris_region(sc)
+        iris_region(sc)
         sV = np.asarray(sc.search.vertices)
         A, b, n = halfplane_arrays(sc.area.all_vertices)
         fine_grid_closest(sc.x_requested[0], sc.x_requested[1], 0.01, FINE_GRID_M,
@@ -552,7 +497,9 @@ def _git_state() -> dict:
             "uncommitted_geometry_files": dirty}
 
 
-def format_table(report: dict) -> str:
+def _format_methods(report: dict) -> list[str]:
+    """Lines of :func:`format_table`: the scenes, the methods' times and errors, sampling in
+    detail and the reference check."""
     L = []
     cfg = report["config"]
     L.append(f"Safe-foothold benchmark: {cfg['scenes']} scenes, {cfg['obstacles'][0]}-"
@@ -608,7 +555,13 @@ def format_table(report: dict) -> str:
              f"{rc['n_grid_closer_than_reference']} of {rc['n_scenes']} grids closer than the "
              f"reference, grid - reference {1e3 * rc['grid_minus_reference_m']['avg']:.3f} mm avg"
              f" / {1e3 * rc['grid_minus_reference_m']['max']:.3f} mm max")
-    L.append("")
+    return L
+
+
+def _format_coverage(report: dict) -> list[str]:
+    """Lines of :func:`format_table`: the valid area's coverage by the regions and IRIS."""
+    L = []
+    ir = report["iris"]
     cov = report["coverage"]
     L.append(f"Coverage of the valid area ({1e3 * cov['grid_m']:.0f} mm grid)   "
              f"{'avg':>7}{'min':>8}{'p50':>8}")
@@ -626,7 +579,12 @@ def format_table(report: dict) -> str:
     seed = ir["contains_seed_share"]
     L.append(f"  IRIS: contains the seed in {100 * seed:.1f} % of scenes, failed in "
              f"{ir['n_failed']}, Iris() call alone {ir['iris_call_time_us']['avg']:.0f} µs avg")
-    L.append("")
+    return L
+
+
+def _format_table1(report: dict) -> list[str]:
+    """Lines of :func:`format_table`: paper Table 1 and its parts."""
+    L = []
     t1 = report["table1"]
     L.append("(Comp. A_s per scene: best of the repetitions; find closest point: avg of the "
              "best of 3 loops, max of the best of 3 single calls per query point)")
@@ -645,7 +603,8 @@ def format_table(report: dict) -> str:
     bd = c["breakdown_us"]
     pt, pp, pn = (c["parts_best_of_reps_us"], c["paper_construction_best_of_reps_us"],
                   c["paper_construction_without_refinement_best_of_reps_us"])
-    L.append(f"  parts avg/max µs (all calls): invalid_area(E) {bd['invalid_area_from_E']['avg']:.1f}"
+    L.append(f"  parts avg/max µs (all calls): invalid_area(E) "
+             f"{bd['invalid_area_from_E']['avg']:.1f}"
              f"/{bd['invalid_area_from_E']['max']:.1f}, safe_regions_packed "
              f"{bd['safe_regions_packed']['avg']:.1f}/{bd['safe_regions_packed']['max']:.1f}; "
              f"both, best of reps {pt['avg']:.1f}/{pt['max']:.1f}")
@@ -678,7 +637,13 @@ def format_table(report: dict) -> str:
              f"{f['single_call_region_list_us']['max']:.2f} µs")
     acc = report["acceptance"]
     L.append("  targets met: " + ", ".join(f"{k} {'yes' if v else 'NO'}" for k, v in acc.items()))
-    return "\n".join(L)
+    return L
+
+
+def format_table(report: dict) -> str:
+    """The report as a text table."""
+    return "\n".join(_format_methods(report) + [""] + _format_coverage(report) + [""]
+                     + _format_table1(report))
 
 
 def pick_plot_scenes(scenes: Sequence[Scene], per_scene: Sequence[dict], n: int) -> list[int]:
@@ -760,24 +725,11 @@ def main(argv: Sequence[str] | None = None) -> dict:
     queries, loop = (5, 20) if args.test else (20, 200)
 
     git_state = _git_state()
-    try:
-        import os
-        load = os.getloadavg()
-    except (AttributeError, OSError):
-        load = None
-    rng = np.random.default_rng(args.seed)
+    load = os.getloadavg() if hasattr(os, "getloadavg") else None
     t0 = time.perf_counter()
-    scenes, rejected = [], 0
-    for i in range(n_scenes):
-        k = int(rng.integers(args.obstacles[0], args.obstacles[1] + 1))
-        sc, rej = make_scene(rng, k, i)
-        scenes.append(sc)
-        rejected += rej
-    rng_t1 = np.random.default_rng(args.seed + 1_000_003)
-    t1_scenes = []
-    for i in range(n_scenes):
-        sc, rej = make_scene(rng_t1, args.table1_obstacles, i)
-        t1_scenes.append(sc)
+    scenes, rejected = make_scenes(np.random.default_rng(args.seed), n_scenes, args.obstacles)
+    t1_scenes, _ = make_scenes(np.random.default_rng(args.seed + 1_000_003), n_scenes,
+                               args.table1_obstacles)
     t_gen = time.perf_counter() - t0
     t_warm = warm_up(scenes)
     print(f"{n_scenes} + {n_scenes} scenes in {t_gen:.1f} s, warm-up {t_warm:.1f} s",
@@ -791,8 +743,7 @@ def main(argv: Sequence[str] | None = None) -> dict:
     with _NoGC():
         table1 = run_table1(t1_scenes, reps, queries, loop, np.random.default_rng(args.seed + 7))
     t_table1 = time.perf_counter() - t0
-    table1["n_scenes"] = len(t1_scenes)
-    table1["n_obstacles"] = args.table1_obstacles
+    table1.update(n_scenes=len(t1_scenes), n_obstacles=args.table1_obstacles)
     table1["n_ssvs"] = _stats([len(s.ssvs) for s in t1_scenes])
     table1["n_invalid_polygons"] = _stats([len(s.invalid) for s in t1_scenes])
 

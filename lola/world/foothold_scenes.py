@@ -141,3 +141,20 @@ def make_scene(rng: np.random.Generator, n_obstacles: int, index: int,
         return Scene(index, stance, stance_yaw, side, foot_yaw, ssvs, kinds, env, area, search,
                      invalid, x_id, x_req), rejected
     raise RuntimeError(f"no valid scene with {n_obstacles} obstacles in {max_tries} draws")
+
+
+def make_scenes(rng: np.random.Generator, n_scenes: int, obstacles: int | tuple[int, int]
+                ) -> tuple[list[Scene], int]:
+    """``n_scenes`` scenes of :func:`make_scene` with ``obstacles`` obstacles each, or a
+    number drawn uniformly from ``obstacles`` = (lo, hi) (inclusive) for each; returns
+    (scenes, rejected draws)."""
+    scenes, rejected = [], 0
+    for i in range(n_scenes):
+        if isinstance(obstacles, tuple):
+            k = int(rng.integers(obstacles[0], obstacles[1] + 1))
+        else:
+            k = obstacles
+        sc, rej = make_scene(rng, k, i)
+        scenes.append(sc)
+        rejected += rej
+    return scenes, rejected
