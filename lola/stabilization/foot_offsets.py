@@ -3,7 +3,7 @@
 import numpy as np
 
 from lola.planning.motion import FootstepModification, PlannedMotion
-from lola.stabilization.prediction_model import FOOT_INDEX, FootOffsets
+from lola.planning.prediction_trajectories import FOOT_INDEX, FootOffsets
 
 
 def foot_offsets_T(modification: FootstepModification | None, trajectories, t_s: float,

@@ -25,7 +25,8 @@ from lola.stabilization.observer import (
     inclinations_from_orientation,
 )
 from lola.stabilization.foot_offsets import foot_offsets_T
-from lola.stabilization.prediction_model import FOOT_INDEX, PredictionModelConfig
+from lola.planning.prediction_trajectories import FOOT_INDEX
+from lola.stabilization.prediction.config import PredictionModelConfig
 from lola.robot.parameters import FOOT_LENGTH_M, FOOT_WIDTH_M, SEGMENT_MASSES_KG
 from lola.rotations import quaternion_to_matrix
 from lola.systems.leaf_system import LolaLeafSystem
