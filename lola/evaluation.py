@@ -1,5 +1,6 @@
 """Evaluation of a push-recovery run (the experimenter's view, from the true state):
-foot-obstacle collisions and clearance, inclination errors, executed footholds."""
+robot-obstacle collisions and clearance (SceneGraph's geometry queries), and the ground
+polygons of feet and boxes for the commanded footholds."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ import math
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.robot.parameters import ANKLE_HEIGHT_M, FOOT_OUTLINE_M
+from lola.robot.parameters import FOOT_OUTLINE_M
 
 
 def foot_polygon(x_m: float, y_m: float, yaw_rad: float) -> ConvexPolygon:
@@ -43,39 +44,79 @@ def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
                      + [max(a.signed_distance(v), 0.0) for v in b.vertices]))
 
 
-def foot_obstacle_contacts(times_s, soles: dict, footprints: list[ConvexPolygon],
-                           heights_m: list[float], ground_clearance_m: float = 0.001,
-                           bottoms_m: list[float] | None = None,
-                           foot_height_m: float = ANKLE_HEIGHT_M):
-    """Per foot and sample, clearance between the foot outline and each obstacle footprint,
-    counted only while the foot is at the obstacle's height: the sole lower than its top
-    (heights_m) and the foot's top (sole + foot_height_m) higher than its bottom (bottoms_m,
-    default 0: on the ground). Then an overlap means the foot is inside the box: a
-    collision, on the ground or in the swing; under a raised obstacle it is none.
+def robot_geometry_ids(plant, inspector) -> dict:
+    """{GeometryId: body name} of every proximity (collision) geometry of the robot: those
+    not on the world body (the world holds the ground and the obstacles)."""
+    from pydrake.geometry import Role
 
-    soles: {side: (n, 6) [x, y, z, roll, pitch, yaw]}. ground_clearance_m: overlaps smaller
-    than this are not counted (numerical contact). Returns (min clearance (m), collisions:
-    list of {"foot", "t_s", "obstacle", "overlap_m"}, one per contiguous overlap).
+    world = plant.world_body().index()
+    out = {}
+    for g in inspector.GetAllGeometryIds(Role.kProximity):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(g))
+        if body.index() != world:
+            out[g] = body.name()
+    return out
+
+
+def obstacle_geometry_ids(plant, inspector, names) -> list:
+    """The GeometryId of each named obstacle's collision geometry on the world body, in the
+    order of names; ValueError if one is missing."""
+    from pydrake.geometry import Role
+
+    world_frame = plant.GetBodyFrameIdOrThrow(plant.world_body().index())
+    on_world = {inspector.GetName(g): g
+                for g in inspector.GetGeometries(world_frame, Role.kProximity)}
+    missing = [n for n in names if n not in on_world]
+    if missing:
+        raise ValueError(f"no collision geometry on the world body named {missing}")
+    return [on_world[n] for n in names]
+
+
+def robot_obstacle_contacts(diagram, plant, obstacle_names, times_s, positions,
+                            penetration_tolerance_m: float = 0.001):
+    """Signed distance (m) between every robot collision geometry and each obstacle's, from
+    SceneGraph's geometry queries at each sample's plant positions (the true state).
+
+    diagram: the Diagram holding plant and its SceneGraph (a fresh context of it is used).
+    obstacle_names: the obstacles' geometry names (as registered on the world body).
+    positions: (n, nq) plant positions at times_s. penetration_tolerance_m: penetrations
+    up to this are not counted (numerical contact). Returns (min clearance (m) or None,
+    the body at it or None, collisions: list of {"body", "t_s", "obstacle" (index),
+    "obstacle_name", "overlap_m" (the deepest penetration of the contact)}, one per body,
+    obstacle and contiguous run of samples in penetration).
     """
-    bottoms_m = [0.0] * len(heights_m) if bottoms_m is None else bottoms_m
-    min_clear = math.inf
+    context = diagram.CreateDefaultContext()
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    query_port = plant.get_geometry_query_input_port()
+    inspector = query_port.Eval(plant_context).inspector()
+    robot = robot_geometry_ids(plant, inspector)
+    obstacles = obstacle_geometry_ids(plant, inspector, obstacle_names)
+    pairs = [(j, g_o, g_r) for j, g_o in enumerate(obstacles) for g_r in robot]
+    min_clear, min_body = math.inf, None
     collisions = []
-    for side, arr in soles.items():
-        arr = np.asarray(arr)
-        in_collision = False
-        for i, row in enumerate(arr):
-            fp = foot_polygon(row[0], row[1], row[5])
-            for j, (ob, h, b) in enumerate(zip(footprints, heights_m, bottoms_m)):
-                if row[2] > h or row[2] + foot_height_m < b:
-                    continue
-                c = polygon_clearance_m(fp, ob)
-                min_clear = min(min_clear, c)
-                if c < -ground_clearance_m:
-                    if not in_collision:
-                        collisions.append({"foot": side, "t_s": float(times_s[i]),
-                                           "obstacle": j, "overlap_m": -c})
-                    in_collision = True
-                    break
-            else:
-                in_collision = False
-    return (None if min_clear == math.inf else float(min_clear)), collisions
+    open_contacts: dict = {}  # (body, obstacle) -> its entry in collisions
+    for t, q in zip(times_s, positions):
+        plant.SetPositions(plant_context, q)
+        query = query_port.Eval(plant_context)
+        depth: dict = {}
+        for j, g_o, g_r in pairs:
+            d = query.ComputeSignedDistancePairClosestPoints(g_o, g_r).distance
+            if d < min_clear:
+                min_clear, min_body = d, robot[g_r]
+            if d < -penetration_tolerance_m:
+                key = (robot[g_r], j)
+                depth[key] = max(depth.get(key, 0.0), -d)
+        for key in list(open_contacts):
+            if key not in depth:
+                del open_contacts[key]
+        for key, overlap in depth.items():
+            entry = open_contacts.get(key)
+            if entry is None:
+                entry = {"body": key[0], "t_s": float(t), "obstacle": key[1],
+                         "obstacle_name": obstacle_names[key[1]], "overlap_m": 0.0}
+                collisions.append(entry)
+                open_contacts[key] = entry
+            entry["overlap_m"] = max(entry["overlap_m"], float(overlap))
+    if min_clear == math.inf:
+        return None, None, collisions
+    return float(min_clear), min_body, collisions

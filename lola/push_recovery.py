@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from lola.evaluation import (box_footprint, foot_obstacle_contacts, foot_polygon,
-                             polygon_clearance_m)
+from lola.evaluation import (box_footprint, foot_polygon, polygon_clearance_m,
+                             robot_obstacle_contacts)
 from lola.experiment import walk_report
 from lola.planning.motion import executed_footholds
 from lola.rotations import rpy_to_matrix
@@ -28,20 +28,18 @@ def push_recovery_report(walk, sim: dict) -> dict:
     s = walk.scenario
     m = walk.monitor
     t = np.asarray(m.t)
-    soles = {side: np.asarray(m.soles[side]) for side in ("right", "left")}
     footprints = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
-    heights = [o.center_m[2] + 0.5 * o.size_m[2] for o in s.obstacles]
-    bottoms = [o.center_m[2] - 0.5 * o.size_m[2] for o in s.obstacles]
-    clearance, collisions = foot_obstacle_contacts(t, soles, footprints, heights,
-                                                   bottoms_m=bottoms)
+    clearance, clearance_body, collisions = robot_obstacle_contacts(
+        walk.diagram, walk.plant, [o.name for o in s.obstacles], t, m.q)
     incl = true_inclinations(m)
-    # How upright the robot was at each collision (a foot flailing in a fall vs. a step).
+    # How upright the robot was at each collision (a limb flailing in a fall vs. a step).
     for c in collisions:
         k = int(np.searchsorted(t, c["t_s"]))
         if len(incl):
             c["inclination_rad"] = float(np.max(np.abs(incl[min(k, len(incl) - 1)])))
     report["collisions"] = collisions
     report["min_obstacle_clearance_m"] = clearance
+    report["min_obstacle_clearance_body"] = clearance_body
     report["max_inclination_error_rad"] = float(np.max(np.abs(incl))) if len(incl) else 0.0
     report["max_inclination_error_x_rad"] = float(np.max(np.abs(incl[:, 0]))) if len(incl) else 0.0
     report["max_inclination_error_y_rad"] = float(np.max(np.abs(incl[:, 1]))) if len(incl) else 0.0

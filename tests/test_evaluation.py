@@ -1,9 +1,10 @@
-"""Collision and clearance evaluation of push-recovery runs against brute-force sampling."""
+"""Collision and clearance evaluation of push-recovery runs: the ground polygons against
+brute-force sampling, the robot-obstacle distances against known motions."""
 
 import numpy as np
 import pytest
 
-from lola.evaluation import box_footprint, foot_obstacle_contacts, foot_polygon, polygon_clearance_m
+from lola.evaluation import box_footprint, foot_polygon, polygon_clearance_m
 
 
 def _brute_distance(a, b, n=120):
@@ -35,25 +36,37 @@ def test_clearance_matches_sampling_when_apart_and_is_negative_when_overlapping(
                                box_footprint([0.33, 0.12, 0.1], [0.08, 0.2, 0.2], 0.0)) < -0.05
 
 
-def test_collisions_counted_at_the_obstacles_height_only():
-    box = box_footprint([0.33, 0.12, 0.1], [0.08, 0.2, 0.2], 0.0)
-    t = np.linspace(0.0, 1.0, 11)
-    inside = np.array([[0.2, 0.12, 0.05, 0, 0, 0]] * 11)
-    above = inside.copy()
-    above[:, 2] = 0.25
-    far = np.array([[0.0, -0.09, 0.0, 0, 0, 0]] * 11)
-    _, hits = foot_obstacle_contacts(t, {"left": inside, "right": far}, [box], [0.2])
-    assert len(hits) == 1 and hits[0]["foot"] == "left"
-    clearance, hits = foot_obstacle_contacts(t, {"left": above, "right": far}, [box], [0.2])
-    assert hits == [] and clearance > 0.1
-    # Under a raised obstacle (bottom 0.3 m, top 0.5 m) the foot is no collision; a foot
-    # reaching up into it is.
-    raised = box_footprint([0.33, 0.12, 0.4], [0.08, 0.2, 0.2], 0.0)
-    _, hits = foot_obstacle_contacts(t, {"left": inside, "right": far}, [raised], [0.5],
-                                     bottoms_m=[0.3])
-    assert hits == []
-    lifted = inside.copy()
-    lifted[:, 2] = 0.25  # the foot's top at 0.35 m
-    _, hits = foot_obstacle_contacts(t, {"left": lifted, "right": far}, [raised], [0.5],
-                                     bottoms_m=[0.3])
-    assert len(hits) == 1
+def test_every_robot_body_is_checked_against_the_obstacles():
+    """A box at head height in front of the robot (no foot near it): the robot's base
+    moved forward by dx brings the clearance down by dx (the head capsule's front meets
+    the box's back face, normal to x), then the head enters it by dx minus the clearance
+    (less than the head would need to leave it up or down); each contiguous penetration
+    is one collision."""
+    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.evaluation import robot_obstacle_contacts
+    from lola.robot.parameters import BASE_BODY
+
+    scenario = load_scenario(DIAGRAMS_DIR / "walk.yaml", text=(
+        "{obstacles: [{name: shelf, center_m: [0.4, 0.0, 1.6], size_m: [0.2, 0.1, 0.1]}]}"))
+    walk = build_walk_diagram(scenario)
+    plant = walk.plant
+    x_index = plant.GetBodyByName(BASE_BODY).floating_positions_start() + 4
+    dx = np.array([0.0, 0.05, 0.1, 0.28, 0.3, 0.1, 0.27])
+    q = np.tile(walk.q0, (len(dx), 1))
+    q[:, x_index] += dx
+    t = 0.1 * np.arange(len(dx))
+    clear0, body0, hits0 = robot_obstacle_contacts(walk.diagram, plant, ["shelf"], t[:1], q[:1])
+    assert body0 == "head" and 0.2 < clear0 < 0.4 and hits0 == []
+    for k in (1, 2):
+        c, body, _ = robot_obstacle_contacts(walk.diagram, plant, ["shelf"], t[k:k + 1],
+                                             q[k:k + 1])
+        assert body == "head" and c == pytest.approx(clear0 - dx[k], abs=1e-6)
+    clear, body, hits = robot_obstacle_contacts(walk.diagram, plant, ["shelf"], t, q)
+    assert [(h["body"], h["obstacle"], h["obstacle_name"]) for h in hits] == [
+        ("head", 0, "shelf"), ("head", 0, "shelf")]
+    assert [h["t_s"] for h in hits] == [pytest.approx(0.3), pytest.approx(0.6)]
+    assert hits[0]["overlap_m"] == pytest.approx(0.3 - clear0, abs=1e-6)  # the deepest
+    assert hits[1]["overlap_m"] == pytest.approx(0.27 - clear0, abs=1e-6)
+    assert body == "head" and clear == pytest.approx(clear0 - 0.3, abs=1e-6)
+    with pytest.raises(ValueError, match="no collision geometry"):
+        robot_obstacle_contacts(walk.diagram, plant, ["wall"], t, q)

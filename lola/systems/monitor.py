@@ -123,7 +123,7 @@ class Monitor(LolaLeafSystem):
 
     #: The recorded series (lists, or {side: list}), derived from the raw samples on first
     #: read: see :meth:`_Record`.
-    SERIES = ("t", "p_WB", "rpy_WB", "p_WCoM", "soles", "cop_W", "cop_inside", "cop_margin_m",
+    SERIES = ("t", "q", "p_WB", "rpy_WB", "p_WCoM", "soles", "cop_W", "cop_inside", "cop_margin_m",
               "wrench", "joint_limit_margin_rad", "leg_distance_m", "vertical_angular_momentum",
               "joint_tracking_error_rad", "com_ideal", "cop_ref", "feet_target", "feet_ideal",
               "plan", "modification")
@@ -188,6 +188,7 @@ class Monitor(LolaLeafSystem):
         R = R_WB[0].copy()
         p_base = p_WB[0].copy()
         S["t"].append(t)
+        S["q"].append(q)  # the plant's positions (a view of this sample's own copy)
         S["p_WB"].append(p_base)
         S["rpy_WB"].append(matrix_to_rpy(R))
         S["p_WCoM"].append(p_com)
