@@ -226,22 +226,70 @@ def test_constrained_results_lie_in_safe_regions(walk):
     assert n_projected >= 5  # the scenarios do exercise the restriction
 
 
-def test_exact_never_worse_than_projected(walk):
+def _brute_force_min(problem, z0, boxes, mats, step_m=2e-4):
+    """The smallest true planar cost J_x(ΔL_x) + J_y(ΔL_y) over boxes of ΔL
+    (((x_lo, x_hi), (y_lo, y_hi)), ...): the cost is a sum of one function of each
+    component, so its minimum over a box is the sum of the minima of two dense scans."""
+    best = math.inf
+    for box in boxes:
+        J = 0.0
+        for ax, (lo, hi) in enumerate(box):
+            grid = np.linspace(lo, hi, max(2, int(math.ceil((hi - lo) / step_m)) + 1))
+            J += float(np.min(problem.planar_costs(ax, z0[ax], grid, *mats[ax])))
+        best = min(best, J)
+    return best
+
+
+def test_exact_reaches_the_brute_force_optimum_over_the_safe_regions(walk):
+    """Safe regions (2 x 2 cm boxes, inside the kinematic range) 5 and 7 cm from the
+    unconstrained optimum along x and y: the exact mode's true cost is within 10 % of the
+    optimum of a dense scan of the same cost over the regions (measured: at most 4.8 %;
+    its quadratic model is not the true cost), never below it (its foothold is in a
+    region), and the projected mode (the closest point, not the cheapest) is off by more
+    than that in several of them (measured: up to 300 %)."""
+    from lola.stabilization.constrained import prediction_problem
+
+    assert walk.yaw_W == 0.0  # heading axes = W: a box of ΔL is a box in W
     ad = FootstepAdapter(CFG)
-    better = 0
-    for t_s, zx, zy, regions in _scenarios(walk):
-        rp = ad.adapt("projected", zx, zy, walk, None, regions, t_s)
-        re = ad.adapt("exact", zx, zy, walk, None, regions, t_s)
-        assert re.cost <= rp.cost + 1e-12
-        assert re.cost_unconstrained <= re.cost + 1e-9 or not re.projected
-        if rp.projected:
-            labels = [c[0] for c in re.candidates]
-            assert "projected" in labels
-            # the reported candidate costs are the true (simulated) costs
-            best = min(re.candidates, key=lambda c: c[2])
-            assert best[2] == pytest.approx(re.cost)
-        better += re.cost < rp.cost - 1e-9
-    assert better >= 1  # stepping into another region pays off at least once
+    rng = np.random.default_rng(3)
+    gaps_exact, gaps_projected = [], []
+    for _ in range(8):
+        t_s = float(rng.uniform(0.2, 0.6))
+        zx = np.array([-5.9e-4, rng.uniform(-0.02, 0.03), 0.0, rng.uniform(-0.4, 0.6)])
+        zy = np.array([-5.9e-4, rng.uniform(-0.02, 0.02), 0.0, rng.uniform(-0.3, 0.3)])
+        step = walk.step_choice(t_s, CFG.min_time_to_touchdown_s)
+        x_id = step.x_id_W
+        ad.reset()
+        u = ad.adapt("unconstrained", zx, zy, walk, None, None, t_s).delta_L_m
+        # the kinematic range of ΔL: the reachable area's extent within the limits
+        v = reachable_region_W(step.stance_xy_W, step.stance_yaw_W, step.foot).vertices - x_id
+        limits = [(max(v[:, d].min(), lo), min(v[:, d].max(), hi))
+                  for d, (lo, hi) in enumerate(CFG.delta_L_limits_m)]
+        boxes = []
+        for offset in ([0.05, 0.0], [0.0, 0.07], [-0.05, 0.0], [0.0, -0.07]):
+            c = u + offset
+            box = [(max(c[d] - 0.01, limits[d][0]), min(c[d] + 0.01, limits[d][1]))
+                   for d in (0, 1)]
+            if all(hi - lo > 0.005 for lo, hi in box):
+                boxes.append(box)
+        regions = [_box(x_id[0] + 0.5 * (bx[0] + bx[1]), x_id[1] + 0.5 * (by[0] + by[1]),
+                        0.5 * (bx[1] - bx[0]), 0.5 * (by[1] - by[0])) for bx, by in boxes]
+        problem = prediction_problem(CFG, walk, t_s, step, zx, zy)
+        z_st = problem.static_sinkage_m()
+        mats = (cost_matrices(CFG, 0, z_st), cost_matrices(CFG, 1, z_st))
+        J_min = _brute_force_min(problem, (zx, zy), boxes, mats)
+        costs = {}
+        for mode in ("exact", "projected"):
+            ad.reset()
+            r = ad.adapt(mode, zx, zy, walk, None, regions, t_s)
+            assert _inside_any(regions, r.foothold_W)
+            costs[mode] = r.cost
+        gaps_exact.append((costs["exact"] - J_min) / J_min)
+        gaps_projected.append((costs["projected"] - J_min) / J_min)
+    assert len(gaps_exact) == 8
+    assert min(gaps_exact) > -1e-4  # the scan's grid (0.2 mm) finds the optimum to this
+    assert max(gaps_exact) < 0.10, gaps_exact
+    assert sum(g > 0.10 for g in gaps_projected) >= 3, gaps_projected
 
 
 def test_penalty_matches_spatial_optimum_when_unconstrained(walk):
