@@ -126,7 +126,10 @@ def test_short_push_recovery_run(tmp_path):
     assert not r["fell"]
     assert r["collisions"] == []
     assert r["max_inclination_error_rad"] < 0.3
-    assert all("inclination_rad" in c for c in r["collisions"])
+    # No collision because the robot kept clear, not because the box went unseen: the left
+    # foot, stepping towards it (limited by it), came within a few cm (1.7 cm measured).
+    assert 0.005 < r["min_obstacle_clearance_m"] < 0.05
+    assert r["min_obstacle_clearance_body"] in {"left_foot", "left_toe"}
     assert all(set(st) >= {"ideal", "executed"} for st in r["footholds"])
 
 
