@@ -12,16 +12,13 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
-import sys
 import time
 import timeit
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lola.geometry import ground  # noqa: E402
-from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV, pack_ssvs  # noqa: E402
-from lola.world.environment import EnvironmentModel, box_obstacle  # noqa: E402
+from lola.geometry import ground
+from lola.geometry.ssv import LineSSV, PointSSV, TriangleSSV, pack_ssvs
+from lola.world.environment import EnvironmentModel, box_obstacle
 
 
 def scene():

@@ -11,17 +11,14 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 import time
 import timeit
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
-from lola.planning.step_source import walk_straight  # noqa: E402
+from lola.planning.ideal_motion import plan_ideal_motion
+from lola.planning.step_source import walk_straight
 
 
 def main() -> None:

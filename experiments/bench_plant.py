@@ -13,15 +13,13 @@ Python and Drake's framework to this.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lola.diagram import SAP_FAMILY  # noqa: E402
-from lola.experiment import machine_info, write_json  # noqa: E402
-from lola.robot.sole_identification import build_standing_sim  # noqa: E402
+from lola.diagram import SAP_FAMILY
+from lola.experiment import machine_info, write_json
+from lola.robot.sole_identification import build_standing_sim
 
 
 def step_time_us(approximation: str, seconds: float) -> dict:

@@ -19,7 +19,7 @@ REV's numba kernels compile on its first use (they are cached with the extracted
 from __future__ import annotations
 
 import argparse
-import importlib
+import importlib.util
 import re
 import shutil
 import subprocess
@@ -32,10 +32,9 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from lola.experiment import collector_paused, machine_info, write_json
 
-from lola.experiment import collector_paused, machine_info, write_json  # noqa: E402
+REPO = Path(__file__).resolve().parent.parent
 
 CACHE = Path.home() / ".cache" / "lola" / "compare_speed"
 PACKAGE = "lola_rev"
@@ -86,6 +85,17 @@ def extract(commit: str) -> Path:
     return root
 
 
+def import_package(name: str, root: Path):
+    """Import the package directory ``root/name`` as ``name`` (its submodules found
+    there), without putting ``root`` on the module search path."""
+    spec = importlib.util.spec_from_file_location(
+        name, root / name / "__init__.py", submodule_search_locations=[str(root / name)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
 def build(package: str, scenario: Path):
     diagram = importlib.import_module(f"{package}.diagram")
     experiment = importlib.import_module(f"{package}.experiment")
@@ -111,7 +121,7 @@ def main() -> None:
         commit = resolve(args.rev)
     except ValueError as err:
         ap.error(str(err))
-    sys.path.insert(0, str(extract(commit)))
+    import_package(PACKAGE, extract(commit))
     sims = {"rev": build(PACKAGE, args.scenario), "this": build("lola", args.scenario)}
     for _, simulator in sims.values():
         simulator.AdvanceTo(start)

@@ -13,12 +13,10 @@ from __future__ import annotations
 import argparse
 import datetime
 import json
-import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lola.robot.sole_identification import (  # noqa: E402
+from lola.robot.sole_identification import (
     identify_sole_contact, standing_real_time_factor)
 
 SOLE_JSON = Path(__file__).resolve().parents[1] / "lola" / "robot" / "sole_contact.json"

@@ -39,27 +39,26 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from lola.control import nullspace as ns  # noqa: E402
-from lola.control.collision_avoidance import (  # noqa: E402
+from lola.control import nullspace as ns
+from lola.control.collision_avoidance import (
     CollisionAvoidanceConfig,
     SelfCollisionAvoidance,
     swing_phase,
 )
-from lola.control.inverse_kinematics import (  # noqa: E402
+from lola.control.inverse_kinematics import (
     VelocityIK,
     VelocityIKConfig,
     build_ik_plant,
     settle,
 )
-from lola.diagram import load_scenario, walking_parameters  # noqa: E402
-from lola.experiment import positive_seconds  # noqa: E402
-from lola.planning.ideal_motion import plan_ideal_motion  # noqa: E402
-from lola.planning.types import FootState, TaskSpaceSample  # noqa: E402
-from lola.robot.model import standing_configuration  # noqa: E402
-from lola.robot.parameters import JOINT_NAMES  # noqa: E402
+from lola.diagram import load_scenario, walking_parameters
+from lola.experiment import positive_seconds
+from lola.planning.ideal_motion import plan_ideal_motion
+from lola.planning.types import FootState, TaskSpaceSample
+from lola.robot.model import standing_configuration
+from lola.robot.parameters import JOINT_NAMES
+
+REPO = Path(__file__).resolve().parent.parent
 
 #: Joints moved by walking: pelvis and legs (not the posture-held toes).
 WALK_JOINTS = np.array([i for i, n in enumerate(JOINT_NAMES)

@@ -17,22 +17,16 @@ Takes push_recovery.py's flags (scenario, impulse, obstacle, adaptation mode).
 from __future__ import annotations
 
 import math
-import sys
-from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-sys.path.insert(0, str(REPO / "experiments"))
-
-from lola.diagram import build_walk_diagram  # noqa: E402
-from lola.experiment import (  # noqa: E402
+from lola.diagram import build_walk_diagram
+from lola.experiment import (
     clean_exits, positive_seconds, start_simulator, write_json)
-from lola.push_recovery import true_inclinations  # noqa: E402
-from lola.stabilization.adaptation import cost_matrices  # noqa: E402
-from lola.stabilization.constrained import prediction_problem  # noqa: E402
-from lola.systems.stabilization import foot_offsets_T  # noqa: E402
+from lola.push_recovery import true_inclinations
+from lola.stabilization.adaptation import cost_matrices
+from lola.stabilization.constrained import prediction_problem
+from lola.systems.stabilization import foot_offsets_T
 
 
 def predict_at(walk, context, t_s: float, grid_m: np.ndarray) -> dict | None:

@@ -34,12 +34,11 @@ import tempfile
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from lola.experiment import clean_exits, positive_seconds, write_json
+from lola.stabilization.constrained import MODES
+from lola.planning.three_mass import GRAVITY_M_PER_S2
 
-from lola.experiment import clean_exits, positive_seconds, write_json  # noqa: E402
-from lola.stabilization.constrained import MODES  # noqa: E402
-from lola.planning.three_mass import GRAVITY_M_PER_S2  # noqa: E402
+REPO = Path(__file__).resolve().parent.parent
 
 
 def lipm_step_gain(push_time_s: float, touchdowns_s, delta_L_max_m: float,

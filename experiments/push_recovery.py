@@ -19,15 +19,14 @@ import logging
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
-from lola.experiment import (  # noqa: E402
+from lola.diagram import build_walk_diagram, load_scenario
+from lola.experiment import (
     add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
     write_outputs)
-from lola.push_recovery import push_recovery_report  # noqa: E402
-from lola.stabilization.constrained import MODES  # noqa: E402
+from lola.push_recovery import push_recovery_report
+from lola.stabilization.constrained import MODES
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 def parse_args(argv=None) -> argparse.Namespace:

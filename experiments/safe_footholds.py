@@ -47,32 +47,31 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+import numpy as np
+from numba import njit
 
-import numpy as np  # noqa: E402
-from numba import njit  # noqa: E402
-
-from lola.experiment import machine_info  # noqa: E402
-from lola.geometry.ground import InvalidArea, invalid_area, ssv_ground_polygon  # noqa: E402
-from lola.geometry.polygon import ConvexPolygon  # noqa: E402
-from lola.geometry.safe_foothold import (  # noqa: E402
+from lola.experiment import machine_info
+from lola.geometry.ground import InvalidArea, invalid_area, ssv_ground_polygon
+from lola.geometry.polygon import ConvexPolygon
+from lola.geometry.safe_foothold import (
     DEFAULT_GRID_SPACING_M,
     DEFAULT_REFINE_LEVELS,
     find_safe_foothold,
 )
-from lola.geometry.safe_regions import (  # noqa: E402
+from lola.geometry.safe_regions import (
     DEFAULT_SEED_SPACING_M,
     PackedRegions,
     closest_point_in_regions,
     find_convex_regions,
     find_convex_regions_packed,
 )
-from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV, pack_ssvs  # noqa: E402
-from lola.robot.parameters import MAX_STEP_YAW_RAD  # noqa: E402
-from lola.visualization.ground_plots import foot_outline_world, save_ground_plot  # noqa: E402
-from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed  # noqa: E402
-from lola.world.environment import EnvironmentModel, Obstacle, box_obstacle  # noqa: E402
+from lola.geometry.ssv import SSV, LineSSV, PointSSV, TriangleSSV, pack_ssvs
+from lola.robot.parameters import MAX_STEP_YAW_RAD
+from lola.visualization.ground_plots import foot_outline_world, save_ground_plot
+from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed
+from lola.world.environment import EnvironmentModel, Obstacle, box_obstacle
+
+REPO = Path(__file__).resolve().parent.parent
 
 log = logging.getLogger("safe_footholds")
 

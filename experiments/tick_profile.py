@@ -19,18 +19,16 @@ speed at that moment. Writes the numbers as JSON. The host's speed drifts within
 from __future__ import annotations
 
 import argparse
-import sys
 import threading
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
-from lola.experiment import (  # noqa: E402
+from lola.diagram import build_walk_diagram, load_scenario
+from lola.experiment import (
     collector_paused, clean_exits, machine_info, start_simulator, write_json)
-from lola.systems.timing import TIMING, median_mean, tick_anatomy  # noqa: E402
+from lola.systems.timing import TIMING, median_mean, tick_anatomy
+
+REPO = Path(__file__).resolve().parent.parent
 CHUNK_S = 0.1
 
 

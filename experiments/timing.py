@@ -22,13 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from lola.diagram import build_walk_diagram  # noqa: E402
-from lola.experiment import (  # noqa: E402
+from lola.diagram import build_walk_diagram
+from lola.experiment import (
     clean_exits, machine_info, simulate, write_json)
-from lola.geometry.safe_regions import closest_point_in_regions  # noqa: E402
+from lola.geometry.safe_regions import closest_point_in_regions
+
+REPO = Path(__file__).resolve().parent.parent
 
 PAPER_US = {"Comp. A_s": (600.0, 2000.0), "Find closest point": (4.0, 250.0),
             "Adapt": (1000.0, 2500.0)}
@@ -62,8 +61,7 @@ def closest_point_times(regions_by_step, n_queries: int = 2000, seed: int = 0):
 
 @clean_exits
 def main(argv=None) -> int:
-    sys.path.insert(0, str(REPO / "experiments"))
-    import push_recovery as P
+    import push_recovery as P  # the script beside this one (its directory is on the path)
 
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -14,13 +14,12 @@ import logging
 import sys
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from lola.diagram import build_walk_diagram, load_scenario  # noqa: E402
-from lola.experiment import (  # noqa: E402
+from lola.diagram import build_walk_diagram, load_scenario
+from lola.experiment import (
     add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
     walk_report, write_outputs)
+
+REPO = Path(__file__).resolve().parent.parent
 
 
 @clean_exits

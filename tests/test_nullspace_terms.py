@@ -5,6 +5,7 @@ alone, makes its own metric worse."""
 from __future__ import annotations
 
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -15,11 +16,9 @@ REPO = Path(__file__).resolve().parent.parent
 
 @pytest.mark.slow
 def test_each_nullspace_term_improves_its_metric(tmp_path):
-    sys.path.insert(0, str(REPO / "experiments"))
-    import nullspace_terms
-
     report = tmp_path / "nullspace_terms.json"
-    assert nullspace_terms.main(["--test", "--report", str(report)]) == 0
+    subprocess.run([sys.executable, str(REPO / "experiments" / "nullspace_terms.py"), "--test",
+                    "--report", str(report)], check=True, cwd=tmp_path, timeout=1200)
     pairs = json.loads(report.read_text())["pairs"]
     lim, col, mom = pairs["limits"], pairs["collision"], pairs["momentum"]
     # strictly: no joint sits at its software limit with the term on, and the margin is
