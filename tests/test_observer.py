@@ -191,3 +191,40 @@ def test_a_non_finite_estimate_restarts_upright(truth, caplog):
     assert "non-finite estimate" in caplog.text
     assert np.all(e.z == 0.0) and np.all(e.disturbance_Nm == 0.0)
     assert np.all(np.isfinite(e.std)) and np.all(np.isfinite(obs.state_vector()))
+
+
+@pytest.mark.slow
+def test_observer_follows_the_plants_true_inclinations_in_a_pushed_walk():
+    """The observer in the simulated push-recovery walk (a 15 N s push at 1.5 s, in the
+    first steps) against the upper body's inclinations computed from the plant's state
+    (MultibodyPlant's body pose, the prediction models' convention R_y(φx) R_x(−φy) in
+    the body's heading axes): at most 1 mrad apart (measured 0.22 mrad in x, 0.21 in y)
+    while the push tilts the robot forward by more than 0.02 rad (measured 0.031)."""
+    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.experiment import simulate
+    from lola.robot.parameters import BASE_BODY
+
+    walk = build_walk_diagram(load_scenario(
+        DIAGRAMS_DIR / "push_recovery.yaml",
+        text="{push: {time_s: 1.5, impulse_Ns: 15.0}, obstacles: []}"))
+    simulate(walk, 3.0)
+    assert not walk.monitor.fell
+    plant = walk.plant
+    context = plant.CreateDefaultContext()
+    body = plant.GetBodyByName(BASE_BODY)
+    t = np.asarray(walk.monitor.t)
+    true_phi = []
+    for q in walk.monitor.q:
+        plant.SetPositions(context, q)
+        R = plant.EvalBodyPoseInWorld(context, body).rotation().matrix()
+        yaw = math.atan2(R[1, 0], R[0, 0])
+        ez = _Rz(-yaw) @ R[:, 2]  # the body z axis in its heading axes
+        true_phi.append([math.atan2(ez[0], ez[2]), math.asin(ez[1])])
+    true_phi = np.array(true_phi)
+    log = walk.observer.log.FindLog(walk.simulator.get_context())
+    est = np.stack([np.interp(t, log.sample_times(), log.data()[k]) for k in (1, 5)], axis=1)
+    after_start = t > 0.05
+    err = np.abs(est - true_phi)[after_start]
+    pushed = (t > 1.5) & (t < 2.5)
+    assert np.max(np.abs(true_phi[pushed, 0])) > 0.02
+    assert np.max(err) < 1e-3, np.max(err, axis=0)
