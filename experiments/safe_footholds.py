@@ -45,36 +45,33 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+import numpy as np
 
-import numpy as np  # noqa: E402
-
-from lola.experiment import machine_info  # noqa: E402
-from lola.geometry.foothold_reference import (  # noqa: E402
+from lola.experiment import machine_info
+from lola.geometry.foothold_reference import (
     DISK_GRID_M,
     coverage_counts,
     fine_grid_closest,
     halfplane_arrays,
     n_redundant,
 )
-from lola.geometry.ground import invalid_area  # noqa: E402
-from lola.geometry.safe_foothold import (  # noqa: E402
+from lola.geometry.ground import invalid_area
+from lola.geometry.safe_foothold import (
     DEFAULT_GRID_SPACING_M,
     DEFAULT_REFINE_LEVELS,
     find_safe_foothold,
 )
-from lola.geometry.safe_regions import (  # noqa: E402
+from lola.geometry.safe_regions import (
     DEFAULT_SEED_SPACING_M,
     PackedRegions,
     closest_point_in_regions,
     find_convex_regions,
     find_convex_regions_packed,
 )
-from lola.geometry.ssv import pack_ssvs  # noqa: E402
-from lola.visualization.ground_plots import save_ground_plot  # noqa: E402
-from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed  # noqa: E402
-from lola.world.foothold_checks import (  # noqa: E402
+from lola.geometry.ssv import pack_ssvs
+from lola.visualization.ground_plots import save_ground_plot
+from lola.geometry.next_foothold import compute_safe_regions, safe_regions_packed
+from lola.world.foothold_checks import (
     COVERAGE_GRID_M,
     FINE_GRID_M,
     answer_errors,
@@ -84,7 +81,9 @@ from lola.world.foothold_checks import (  # noqa: E402
     sampling_detail,
     scene_arrays,
 )
-from lola.world.foothold_scenes import KINDS, Scene, make_scenes  # noqa: E402
+from lola.world.foothold_scenes import KINDS, Scene, make_scenes
+
+REPO = Path(__file__).resolve().parent.parent
 
 log = logging.getLogger("safe_footholds")
 
