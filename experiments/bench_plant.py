@@ -18,7 +18,8 @@ from pathlib import Path
 
 
 from lola.scenario import SAP_FAMILY
-from lola.experiment import machine_info, write_json
+from lola.machine import machine_info
+from lola.experiment import write_json
 from lola.robot.sole_identification import build_standing_sim
 
 

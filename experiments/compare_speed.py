@@ -32,7 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
-from lola.experiment import collector_paused, machine_info, write_json
+from lola.experiment import collector_paused, write_json
+from lola.machine import machine_info
 
 REPO = Path(__file__).resolve().parent.parent
 

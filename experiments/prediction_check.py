@@ -23,7 +23,7 @@ import numpy as np
 from lola.diagram import build_walk_diagram
 from lola.experiment import (
     clean_exits, positive_seconds, start_simulator, write_json)
-from lola.push_recovery import true_inclinations
+from lola.evaluation.push_recovery import true_inclinations
 from lola.stabilization.adaptation import cost_matrices
 from lola.stabilization.constrained import prediction_problem
 from lola.stabilization.foot_offsets import foot_offsets_T

@@ -26,7 +26,7 @@ from lola.scenario import load_scenario
 from lola.experiment import (
     add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
     write_outputs)
-from lola.push_recovery import push_recovery_report
+from lola.evaluation.push_recovery import push_recovery_report
 from lola.stabilization.constrained import MODES
 
 REPO = Path(__file__).resolve().parent.parent

@@ -47,7 +47,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
-from lola.experiment import machine_info
+from lola.machine import machine_info
 from lola.geometry.foothold_reference import (
     DISK_GRID_M,
     coverage_counts,

@@ -27,8 +27,8 @@ REPO = Path(__file__).resolve().parent.parent
 
 from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
-from lola.experiment import (
-    collector_paused, clean_exits, machine_info, start_simulator, write_json)
+from lola.experiment import collector_paused, clean_exits, start_simulator, write_json
+from lola.machine import machine_info
 from lola.systems.timing import TIMING, median_mean, tick_anatomy
 
 REPO = Path(__file__).resolve().parent.parent

@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 
 from lola.diagram import build_walk_diagram
-from lola.experiment import (
-    clean_exits, machine_info, simulate, write_json)
+from lola.experiment import clean_exits, simulate, write_json
+from lola.machine import machine_info
 from lola.geometry.safe_regions import closest_point_in_regions
 
 REPO = Path(__file__).resolve().parent.parent

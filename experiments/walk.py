@@ -19,8 +19,8 @@ REPO = Path(__file__).resolve().parent.parent
 from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
 from lola.experiment import (
-    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate,
-    walk_report, write_outputs)
+    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate, write_outputs)
+from lola.evaluation.walking import walk_report
 
 REPO = Path(__file__).resolve().parent.parent
 

@@ -13,7 +13,7 @@ SCANNED_DIRS = ("lola", "experiments", "tests")
 #: lola's layers, lowest first; a module may import only from its own layer or below.
 #: Each entry lists the top-level names under ``lola`` (sub-packages or modules) in it.
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("rotations",),
+    ("rotations", "machine"),
     ("robot",),
     ("geometry",),
     ("world",),
@@ -23,7 +23,7 @@ LAYERS: tuple[tuple[str, ...], ...] = (
     ("perception",),
     ("systems",),
     ("visualization",),
-    ("evaluation", "push_recovery"),
+    ("evaluation",),
     ("scenario",),
     ("station", "controller"),
     ("diagram",),

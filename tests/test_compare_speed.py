@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from lola.experiment import machine_info
+from lola.machine import machine_info
 
 REPO = Path(__file__).resolve().parents[1]
 

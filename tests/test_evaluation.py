@@ -4,7 +4,7 @@ brute-force sampling, the robot-obstacle distances against known motions."""
 import numpy as np
 import pytest
 
-from lola.evaluation import box_footprint, foot_polygon, polygon_clearance_m
+from lola.evaluation.geometry import box_footprint, foot_polygon, polygon_clearance_m
 
 
 def _brute_distance(a, b, n=120):
@@ -43,7 +43,7 @@ def test_every_robot_body_is_checked_against_the_obstacles():
     (less than the head would need to leave it up or down); each contiguous penetration
     is one collision."""
     from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
-    from lola.evaluation import robot_obstacle_contacts
+    from lola.evaluation.geometry import robot_obstacle_contacts
     from lola.robot.parameters import BASE_BODY
 
     scenario = load_scenario(DIAGRAMS_DIR / "walk.yaml", text=(

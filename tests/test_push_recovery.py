@@ -151,7 +151,7 @@ def test_comparison_reports():
     mode_comparison measures the foothold difference per adaptation and per step."""
     from types import SimpleNamespace as NS
 
-    from lola.push_recovery import exact_cost_reduction, mode_comparison
+    from lola.evaluation.push_recovery import exact_cost_reduction, mode_comparison
 
     def res(cost, cands=(), x=(0.0, 0.0)):
         return NS(cost=cost, candidates=cands, foothold_W=np.asarray(x, dtype=float))

@@ -170,7 +170,8 @@ def test_ctrl_c_stops_the_run_at_a_chunk_end_with_the_report_of_what_ran():
     import threading
     import time
 
-    from lola.experiment import simulate, walk_report
+    from lola.experiment import simulate
+    from lola.evaluation.walking import walk_report
 
     walk = build_walk_diagram(load_scenario(DIAGRAMS_DIR / "walk.yaml",
                                             text="{walk: {steps: 4}}"))

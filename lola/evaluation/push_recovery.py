@@ -6,9 +6,9 @@ import math
 
 import numpy as np
 
-from lola.evaluation import (box_footprint, foot_polygon, polygon_clearance_m,
-                             robot_obstacle_contacts)
-from lola.experiment import walk_report
+from lola.evaluation.geometry import (box_footprint, foot_polygon, polygon_clearance_m,
+                                      robot_obstacle_contacts)
+from lola.evaluation.walking import walk_report
 from lola.planning.motion import executed_footholds
 from lola.rotations import rpy_to_matrix
 from lola.stabilization.observer import inclinations_from_orientation

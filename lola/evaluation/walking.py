@@ -1,0 +1,137 @@
+"""The walking report: what a run did, measured from the monitor's records of the true
+state (``walk``: a :class:`lola.diagram.WalkDiagram` after a run; ``sim``: the timing
+facts of :func:`lola.experiment.simulate`)."""
+
+import numpy as np
+
+from lola.robot.parameters import JOINT_NAMES
+from lola.systems.timing import TIMING
+
+
+def walk_report(walk, sim: dict) -> dict:
+    """The report's common part (docs/report.md documents every key)."""
+    m = walk.monitor
+    params = walk.walking_parameters
+    motion = walk.ideal_motion.motion
+    starts = list(motion.step_start_times_s)
+    steps = [{"index": i, "foot": f.foot, "x": f.x_m, "y": f.y_m, "yaw": f.yaw_rad,
+              "t_start": float(starts[i]) if i < len(starts) else None}
+             for i, f in enumerate(params.steps)]
+    soles = {s: np.asarray(m.soles[s]) for s in ("right", "left")}
+    # Distance: travel of the feet's midpoint, from start to end of the run.
+    mid = 0.5 * (soles["right"][:, :2] + soles["left"][:, :2])
+    distance = float(np.linalg.norm(mid[-1] - mid[0])) if len(mid) else 0.0
+    commanded = commanded_distance(params)
+    cop_inside = np.asarray(m.cop_inside, dtype=bool)
+    yaw = np.asarray(m.rpy_WB)[:, 2] if m.rpy_WB else np.zeros(1)
+    landed = landed_footholds(walk)
+    return {
+        "fell": m.fell,
+        "fall_time_s": m.fall_time_s,
+        "duration_s": sim["sim_s"],
+        "interrupted": bool(sim.get("interrupted", False)),
+        "distance_m": distance,
+        "commanded_distance_m": commanded,
+        "yaw_change_rad": float(np.unwrap(yaw)[-1] - yaw[0]),
+        "steps": steps,
+        "max_inclination_rad": m.max_inclination_rad(),
+        "cop_inside_support_share": float(cop_inside.mean()) if cop_inside.size else None,
+        "min_cop_margin_m": float(np.min(m.cop_margin_m)) if m.cop_margin_m else None,
+        "min_joint_limit_margin_rad": min_or_none(m.joint_limit_margin_rad),
+        "min_leg_distance_m": min_or_none(m.leg_distance_m),
+        "max_abs_vertical_angular_momentum_kgm2_per_s": max_abs_or_none(
+            m.vertical_angular_momentum),
+        "rms_vertical_angular_momentum_kgm2_per_s": (
+            float(np.sqrt(np.mean(np.square(m.vertical_angular_momentum))))
+            if m.vertical_angular_momentum else None),
+        "real_time_factor": sim["real_time_factor"],
+        "wall_time_s": sim["wall_s"],
+        "first_step_wall_s": sim.get("first_step_wall_s"),
+        "host_steal_s": sim.get("host_steal_s"),
+        "timing_us": TIMING.summary(),
+        "leg_distance": leg_distance_summary(walk),
+        "joint_tracking": joint_tracking_summary(walk),
+        "landed": landed,
+        "max_landing_error_m": max((s["error_m"] for s in landed), default=None),
+    }
+
+
+def landed_footholds(walk, settle_s: float = 0.1) -> list[dict]:
+    """Where each planned step really landed: the true sole pose of its foot (monitor)
+    ``settle_s`` after its planned touch-down, and the error to the planned foothold."""
+    m = walk.monitor
+    t = np.asarray(m.t)
+    motion = walk.ideal_motion.motion
+    out = []
+    for i, (f, t_td) in enumerate(zip(walk.walking_parameters.steps, motion.step_end_times_s)):
+        k = int(np.searchsorted(t, float(t_td) + settle_s))
+        if k >= len(t):
+            break
+        x, y, _, _, _, yaw = m.soles[f.foot][k]
+        out.append({"index": i, "foot": f.foot, "x": float(x), "y": float(y),
+                    "yaw": float(yaw),
+                    "error_m": float(np.hypot(x - f.x_m, y - f.y_m)),
+                    "yaw_error_rad": float(np.angle(np.exp(1j * (yaw - f.yaw_rad))))})
+    return out
+
+
+def leg_distance_summary(walk) -> dict:
+    """The smallest left-right leg SSV distance of the true state (monitor), split by gait
+    phase of the plan: single support (a swing in progress), double support while
+    walking, and standing before the first / after the last step; and per step (its
+    swing)."""
+    m = walk.monitor
+    t = np.asarray(m.t)
+    d = np.asarray(m.leg_distance_m)
+    motion = walk.ideal_motion.motion
+    if not len(t):
+        return {}
+    phases = [motion.gait_phase(float(x)) for x in t]
+    swing = np.array([p[3] is not None for p in phases])
+    step = np.array([p[1] for p in phases])
+    t_first, t_last = float(motion.step_start_times_s[0]), float(motion.step_end_times_s[-1])
+    walking = (t >= t_first) & (t <= t_last)
+
+    def low(mask):
+        return float(d[mask].min()) if np.any(mask) else None
+
+    return {"min_m": float(d.min()), "single_support_min_m": low(swing),
+            "double_support_walking_min_m": low(walking & ~swing),
+            "standing_min_m": low(~walking),
+            "per_step_swing_min_m": [low(swing & (step == k))
+                                     for k in range(len(motion.step_end_times_s))]}
+
+
+def joint_tracking_summary(walk) -> dict:
+    """How closely the joints followed their commands (monitor): the largest and the RMS
+    error over all joints, until a fall (a falling robot's joints are pushed off their
+    commands by the impact), and the joint and time of the largest."""
+    m = walk.monitor
+    e = np.asarray(m.joint_tracking_error_rad)
+    t = np.asarray(m.t)[: len(e)]
+    if m.fall_time_s is not None:
+        e = e[t < m.fall_time_s]
+        t = t[: len(e)]
+    if not len(e):
+        return {}
+    k, j = np.unravel_index(int(np.argmax(e)), e.shape)
+    return {"max_rad": float(e[k, j]), "max_joint": JOINT_NAMES[j], "max_time_s": float(t[k]),
+            "rms_rad": float(np.sqrt(np.mean(e ** 2))),
+            "max_per_joint_rad": {n: float(v) for n, v in zip(JOINT_NAMES, e.max(axis=0))}}
+
+
+def min_or_none(values) -> float | None:
+    return float(np.min(values)) if len(values) else None
+
+
+def max_abs_or_none(values) -> float | None:
+    return float(np.max(np.abs(values))) if len(values) else None
+
+
+def commanded_distance(params) -> float:
+    start = 0.5 * (params.initial_right.xy + params.initial_left.xy)
+    last = {"right": params.initial_right.xy, "left": params.initial_left.xy}
+    for f in params.steps:
+        last[f.foot] = f.xy
+    end = 0.5 * (last["right"] + last["left"])
+    return float(np.linalg.norm(end - start))
