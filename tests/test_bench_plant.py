@@ -1,4 +1,4 @@
-"""experiments/bench_plant.py: a short run writes its JSON; a non-SAP solver is refused."""
+"""experiments/speed/bench_plant.py: a short run writes its JSON; a non-SAP solver is refused."""
 
 import json
 import subprocess
@@ -10,7 +10,7 @@ REPO = Path(__file__).resolve().parents[1]
 
 def test_bench_plant_writes_its_report(tmp_path):
     report = tmp_path / "plant.json"
-    subprocess.run([sys.executable, str(REPO / "experiments" / "bench_plant.py"), "--test",
+    subprocess.run([sys.executable, str(REPO / "experiments" / "speed" / "bench_plant.py"), "--test",
                     "--approximations", "sap", "--report", str(report)],
                    check=True, cwd=tmp_path, timeout=600)
     r = json.loads(report.read_text())["plant"]["sap"]
@@ -20,7 +20,7 @@ def test_bench_plant_writes_its_report(tmp_path):
 
 
 def test_bench_plant_refuses_a_solver_without_pd_actuators(tmp_path):
-    done = subprocess.run([sys.executable, str(REPO / "experiments" / "bench_plant.py"),
+    done = subprocess.run([sys.executable, str(REPO / "experiments" / "speed" / "bench_plant.py"),
                            "--test", "--approximations", "tamsi"],
                           cwd=tmp_path, timeout=600, capture_output=True, text=True)
     assert done.returncode == 2 and "SAP" in done.stderr

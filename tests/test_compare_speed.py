@@ -1,4 +1,4 @@
-"""experiments/compare_speed.py (this checkout against a git revision, in one process) and
+"""experiments/speed/compare_speed.py (this checkout against a git revision, in one process) and
 the machine facts every benchmark report carries."""
 
 import json
@@ -33,7 +33,7 @@ def test_compare_speed_against_head_runs_both_and_finds_the_same_states(tmp_path
     """HEAD against this checkout: both real-time factors, and the same plant state at the
     end when the working tree's simulation code is HEAD's."""
     report = tmp_path / "cmp.json"
-    subprocess.run([sys.executable, str(REPO / "experiments" / "compare_speed.py"), "--rev",
+    subprocess.run([sys.executable, str(REPO / "experiments" / "speed" / "compare_speed.py"), "--rev",
                     "HEAD", "--test", "--report", str(report)], check=True, cwd=tmp_path,
                    timeout=900)
     r = json.loads(report.read_text())
@@ -48,7 +48,7 @@ def test_compare_speed_against_head_runs_both_and_finds_the_same_states(tmp_path
 
 @pytest.mark.skipif(_git_head() is None, reason="needs a git checkout")
 def test_compare_speed_rejects_an_unknown_revision(tmp_path):
-    run = subprocess.run([sys.executable, str(REPO / "experiments" / "compare_speed.py"),
+    run = subprocess.run([sys.executable, str(REPO / "experiments" / "speed" / "compare_speed.py"),
                           "--rev", "no-such-revision-xyz", "--test"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=300)
     assert run.returncode == 2 and "no-such-revision-xyz" in run.stderr

@@ -1,5 +1,5 @@
 """The tick's anatomy from a timeline (lola.systems.timing), and a short run of
-experiments/tick_profile.py."""
+experiments/speed/tick_profile.py."""
 
 import json
 import subprocess
@@ -62,7 +62,7 @@ def test_tick_anatomy_needs_two_ticks():
 
 def test_tick_profile_writes_its_report(tmp_path):
     report = tmp_path / "tick.json"
-    subprocess.run([sys.executable, str(REPO / "experiments" / "tick_profile.py"), "--test",
+    subprocess.run([sys.executable, str(REPO / "experiments" / "speed" / "tick_profile.py"), "--test",
                     "--report", str(report)], check=True, cwd=tmp_path, timeout=600)
     r = json.loads(report.read_text())
     assert 150 <= r["ticks"] <= 200  # 0.2 s of 1 ms ticks

@@ -1,5 +1,5 @@
 """Wall-clock timing of system callbacks, for the report's ``timing_us``, and the tick's
-anatomy from a timeline of them (experiments/tick_profile.py)."""
+anatomy from a timeline of them (experiments/speed/tick_profile.py)."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ class TimingRegistry:
     def __init__(self) -> None:
         self._samples: dict[str, list[float]] = defaultdict(list)
         #: While a list (``start_timeline``): (name, thread id, start, end [s,
-        #: time.perf_counter]) of each timed call, for experiments/tick_profile.py.
+        #: time.perf_counter]) of each timed call, for experiments/speed/tick_profile.py.
         self.timeline: list | None = None
 
     def record(self, name: str, duration_us: float) -> None:

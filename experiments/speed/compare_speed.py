@@ -1,6 +1,6 @@
 """Compare the simulation's speed of this checkout with another git revision, in one process.
 
-Usage: python experiments/compare_speed.py --rev REV [--scenario FILE] [--start S]
+Usage: python experiments/speed/compare_speed.py --rev REV [--scenario FILE] [--start S]
                                            [--end S] [--chunk S] [--report FILE] [--test]
 
 The host's speed drifts by more than most changes gain, within minutes (docs/performance.md),
@@ -35,7 +35,7 @@ import numpy as np
 from lola.experiment import collector_paused, write_json
 from lola.machine import machine_info
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 CACHE = Path.home() / ".cache" / "lola" / "compare_speed"
 PACKAGE = "lola_rev"

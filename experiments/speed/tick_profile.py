@@ -1,7 +1,7 @@
 """Where one tick (1 ms) of the simulation goes: the main thread's callbacks, the plant's
 step between them, and local control's worker.
 
-Usage: python experiments/tick_profile.py [--scenario FILE] [--scenario-text YAML]
+Usage: python experiments/speed/tick_profile.py [--scenario FILE] [--scenario-text YAML]
                                           [--start S] [--seconds S] [--report FILE] [--test]
 
 Runs the scenario headless to ``--start``, then records the start and end of every timed
@@ -23,7 +23,7 @@ import threading
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parent.parent
+REPO = Path(__file__).resolve().parents[2]
 
 from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
@@ -31,7 +31,6 @@ from lola.experiment import collector_paused, clean_exits, start_simulator, writ
 from lola.machine import machine_info
 from lola.systems.timing import TIMING, median_mean, tick_anatomy
 
-REPO = Path(__file__).resolve().parent.parent
 CHUNK_S = 0.1
 
 

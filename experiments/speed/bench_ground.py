@@ -1,6 +1,6 @@
 """Benchmark of lola.geometry.ground.invalid_area (paper 6.1): time per call.
 
-Usage: python experiments/bench_ground.py [--report FILE] [--test]
+Usage: python experiments/speed/bench_ground.py [--report FILE] [--test]
 Prints the best-of-repeats CPU time per call [us] for a scene with 4 obstacle SSVs (a low
 sphere, a low capsule, a tall triangle, one far away), given as SSV objects and as
 PackedSSVs, without and with building the ConvexPolygon views; and for an environment

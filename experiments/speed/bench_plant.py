@@ -1,6 +1,6 @@
 """Benchmark of the simulation plant alone (paper 3.1's model in Drake): time per step.
 
-Usage: python experiments/bench_plant.py [--approximations sap,lagged] [--seconds S]
+Usage: python experiments/speed/bench_plant.py [--approximations sap,lagged] [--seconds S]
                                          [--report FILE] [--test]
 LOLA stands on the floor under constant commands (its PD joints hold the standing
 configuration; ``lola.robot.sole_identification.build_standing_sim``), 1 ms discrete steps

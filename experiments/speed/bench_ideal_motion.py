@@ -1,6 +1,6 @@
 """Benchmark of ideal motion planning (lola.planning.ideal_motion, paper 3.2).
 
-Usage: python experiments/bench_ideal_motion.py [--report FILE] [--test]
+Usage: python experiments/speed/bench_ideal_motion.py [--report FILE] [--test]
 Prints the planning time of a straight 20-step pattern (first call, which may include
 numba compilation or cache loading, and best of repeats), the time per
 ``IdealMotion.sample`` call (1 kHz in local control), and the tracking error of the
