@@ -1,7 +1,7 @@
 """State observer of the prediction models (paper 5.2).
 
 An extended Kalman filter per direction (x sagittal, y frontal) on the nonlinear planar
-model (1) of :mod:`lola.stabilization.prediction_model`, with the IMU's absolute
+model (1) of :mod:`lola.stabilization.prediction`, with the IMU's absolute
 inclination and inclination rate ``(φ_m, φ̇_m)`` as measurements. Model errors and
 external disturbances are compensated by augmenting the state with a disturbance torque
 ``τ_d`` on φ, modelled as a random walk:
