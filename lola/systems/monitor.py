@@ -72,8 +72,8 @@ class FallCriteria:
 
 
 class Monitor(LolaLeafSystem):
-    """Periodically records the true base pose, CoM, sole poses, sensor wrenches, the
-    measured CoP and the joints' tracking errors; detects falls.
+    """Periodically records the plant's positions, the true base pose, CoM, sole poses,
+    sensor wrenches, the measured CoP and the joints' tracking errors; detects falls.
 
     Inputs: ``plant_state`` (poses are evaluated on the monitor's own context of the
     plant), ``right_wrench``, ``left_wrench``, ``ideal_motion``, ``footstep_modification``,
