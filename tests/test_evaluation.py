@@ -42,7 +42,8 @@ def test_every_robot_body_is_checked_against_the_obstacles():
     the box's back face, normal to x), then the head enters it by dx minus the clearance
     (less than the head would need to leave it up or down); each contiguous penetration
     is one collision."""
-    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.diagram import build_walk_diagram
+    from lola.scenario import DIAGRAMS_DIR, load_scenario
     from lola.evaluation.geometry import robot_obstacle_contacts
     from lola.robot.parameters import BASE_BODY
 

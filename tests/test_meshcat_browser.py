@@ -41,7 +41,8 @@ def _meshcat():
 @pytest.fixture(scope="module")
 def scenes():
     """(Meshcat showing the standing robot, Meshcat with nothing added), same camera."""
-    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.diagram import build_walk_diagram
+    from lola.scenario import DIAGRAMS_DIR, load_scenario
     from lola.experiment import start_simulator
 
     robot = _meshcat()

@@ -198,7 +198,8 @@ def test_observer_follows_the_plants_true_inclinations_in_a_pushed_walk():
     (MultibodyPlant's body pose, the prediction models' convention R_y(φx) R_x(−φy) in
     the body's heading axes): at most 1 mrad apart (measured 0.22 mrad in x, 0.21 in y)
     while the push tilts the robot forward by more than 0.02 rad (measured 0.031)."""
-    from lola.diagram import DIAGRAMS_DIR, build_walk_diagram, load_scenario
+    from lola.diagram import build_walk_diagram
+    from lola.scenario import DIAGRAMS_DIR, load_scenario
     from lola.experiment import simulate
     from lola.robot.parameters import BASE_BODY
 
@@ -219,7 +220,7 @@ def test_observer_follows_the_plants_true_inclinations_in_a_pushed_walk():
         ez = _Rz(-yaw) @ R[:, 2]  # the body z axis in its heading axes
         true_phi.append([math.atan2(ez[0], ez[2]), math.asin(ez[1])])
     true_phi = np.array(true_phi)
-    log = walk.observer.log.FindLog(walk.simulator.get_context())
+    log = walk.observer_log.FindLog(walk.simulator.get_context())
     est = np.stack([np.interp(t, log.sample_times(), log.data()[k]) for k in (1, 5)], axis=1)
     after_start = t > 0.05
     err = np.abs(est - true_phi)[after_start]
