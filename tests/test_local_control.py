@@ -18,7 +18,7 @@ def _run(parallel: bool, t_end_s: float, interrupt_at_s: float | None = None):
         sim.AdvanceTo(interrupt_at_s)
         # A sensor's sample changes between the worker's start (the publish at the stop
         # time) and the update: the worker's result must not be used.
-        fts = walk.diagram.GetSubsystemByName("foot_force_sensors")
+        fts = walk.station.foot_force_sensors
         state = fts.GetMyMutableContextFromRoot(sim.get_mutable_context()) \
             .get_mutable_discrete_state(0)  # the right foot's wrench
         sample = state.CopyToVector()
@@ -58,7 +58,7 @@ def test_a_non_finite_sensor_sample_is_logged_and_never_reaches_the_joints(caplo
     sim.AdvanceTo(0.25)
     ctx = sim.get_mutable_context()
     for name, group in (("imu", 1), ("foot_force_sensors", 0)):  # IMU quaternion, right wrench
-        state = walk.diagram.GetSubsystemByName(name).GetMyMutableContextFromRoot(ctx) \
+        state = walk.station.diagram.GetSubsystemByName(name).GetMyMutableContextFromRoot(ctx) \
             .get_mutable_discrete_state(group)
         state.SetFromVector(np.full(state.size(), np.nan))
     local = walk.local_control

@@ -22,7 +22,7 @@ def _walk(text=""):
 
 def test_push_recovery_diagram_has_the_robust_walking_systems():
     walk = _walk()
-    names = {s.get_name() for s in walk.diagram.GetSystems()}
+    names = {s.get_name() for s in walk.controller.diagram.GetSystems()}
     assert {"known_environment", "safe_regions", "state_observer",
             "trajectory_adaptation"} <= names
     # The first step's safe regions exclude the box in front of the left foot.

@@ -155,8 +155,8 @@ def test_foot_sensors_equal_the_summed_contact_forces_while_walking():
     from lola.scenario import load_scenario
 
     w = build_walk_diagram(load_scenario(
-        "diagrams/walk.yaml", text="{walk: {steps: 3}, visualization: {meshcat: false}}"))
-    fts = w.diagram.GetSubsystemByName("foot_force_sensors")
+        "diagrams/walk.yaml", text="{walk: {steps: 3}}"))
+    fts = w.station.foot_force_sensors
     sim = Simulator(w.diagram)
     sim.Initialize()
     worst_f, worst_t, loaded, swinging = 0.0, 0.0, 0, 0

@@ -100,7 +100,11 @@ def import_package(name: str, root: Path):
 def build(package: str, scenario: Path):
     diagram = importlib.import_module(f"{package}.diagram")
     experiment = importlib.import_module(f"{package}.experiment")
-    walk = diagram.build_walk_diagram(diagram.load_scenario(scenario))
+    try:  # the scenario's own module (older revisions load it from the diagram's)
+        load_scenario = importlib.import_module(f"{package}.scenario").load_scenario
+    except ModuleNotFoundError:
+        load_scenario = diagram.load_scenario
+    walk = diagram.build_walk_diagram(load_scenario(scenario))
     return walk, experiment.start_simulator(walk)
 
 
