@@ -1,0 +1,720 @@
+"""The A*-based step planner (paper 4.3): a sequence of footholds from where the robot
+stands to a goal, among the obstacles and on the steppable surfaces of E.
+
+The search runs on a lattice of steps in the stance-foot frame (x forward, y toward the
+swing side, a yaw change): :func:`step_lattice`, every step inside the kinematically
+reachable area (``lola.robot.parameters.REACHABLE_A``/``B``, paper Fig. 8) and the yaw
+limit. A node is the pair of feet after a step (the foot just placed and the one that
+swings next); positions are snapped to a grid of ``grid_m`` so that sequences that reach
+the same pair merge. Every expansion evaluates all lattice steps at once
+(:func:`lola.planning.step_planner_kernels.evaluate_footholds`: the surface and height of
+the foothold, the simplified robot model R_A* against E's SSVs, the swing over obstacles,
+step time and cost) and adds one step that places the swing foot exactly on its goal
+footprint when that is reachable.
+
+The goal is reached when both feet stand side by side (``goal_step_width_m`` apart) at the
+goal pose. With ``horizon_steps`` set, a node of that depth ends the search too, valued by
+its cost so far plus a cost-to-go along the global path (or the straight line).
+
+Optimality: every step costs at least ``cost_step + cost_distance_per_m * d`` for a swing
+foot that moves ``d``, and no foot moves more than ``D`` in one step (the widest
+displacement that the reachable area allows, :func:`max_foot_travel_m`); so
+``h = (cost_step / D + cost_distance_per_m) * (d_right + d_left)``, with d the feet's
+distances to their goal footprints, is a consistent lower bound, and the cost-to-go of a
+horizon node is never below it. The first goal or horizon node taken from the queue is
+then the cheapest one on the lattice: :func:`dijkstra_footsteps` (the same search with
+h = 0) checks that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+import functools
+import heapq
+import math
+import time
+
+import numpy as np
+
+from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M, ssv_ground_polygon, ssv_top_m
+from lola.geometry.polygon import ConvexPolygon, halfplane_vertices
+from lola.geometry.ssv import LineSSV
+from lola.planning.step_planner_kernels import P_NAMES, evaluate_footholds
+from lola.planning.step_source import standing_feet, step_violations
+from lola.planning.types import Footstep, other_side
+from lola.robot import parameters as lp
+from lola.world.environment import EnvironmentModel
+
+__all__ = [
+    "FootstepPlan",
+    "StepPlannerConfig",
+    "StepEvaluation",
+    "dijkstra_footsteps",
+    "evaluate_steps",
+    "lattice_foot_travel_m",
+    "max_foot_travel_m",
+    "plan_footsteps",
+    "step_lattice",
+]
+
+#: The goal footprint is tried as a step from stance feet closer than this [m] (farther
+#: than the reachable area's farthest point).
+GOAL_STEP_RANGE_M = 0.6
+#: Surface edges are split into pieces this long [m] for the swing's clearance.
+EDGE_PIECE_M = 0.10
+#: Two feet count as standing on their goal footprints within this [m].
+GOAL_MATCH_TOL_M = 1e-6
+
+
+@dataclass(frozen=True)
+class StepPlannerConfig:
+    """Parameters of the A* step planner (lengths m, angles deg, times s, costs unitless)."""
+
+    #: The lattice: step lengths (stance frame x), widths (y toward the swing side) and
+    #: yaw changes; combinations outside the reachable area (by ``grid_m``) are dropped.
+    step_lengths_m: tuple[float, ...] = (-0.10, 0.0, 0.10, 0.20, 0.30, 0.36)
+    step_widths_m: tuple[float, ...] = (0.18, 0.24, 0.30)
+    yaw_changes_deg: tuple[float, ...] = (-15.0, -7.5, 0.0, 7.5, 15.0)
+    #: Foothold positions are snapped to this grid.
+    grid_m: float = 0.01
+    #: Steps planned ahead (None: to the goal). The A*-thread plans 6.
+    horizon_steps: int | None = None
+    #: Wall-clock budget of one plan (None: none); when it runs out the best partial
+    #: sequence is returned with ``budget_exhausted``.
+    time_budget_s: float | None = 1.0
+    #: The A*'s heuristic is multiplied by this (weighted A*): 1 finds the cheapest
+    #: sequence on the lattice; w > 1 one that costs at most w times as much, in fewer
+    #: expansions.
+    heuristic_weight: float = 1.0
+    #: Expansions at most (a bound for unreachable goals).
+    max_expanded_nodes: int = 200_000
+    #: Footholds farther than this from the bounding box of start and goal are not searched.
+    search_margin_m: float = 2.0
+    #: Distance of the two feet standing at the goal (sole origins).
+    goal_step_width_m: float = lp.HIP_SPACING_M
+    #: Smallest clearance of R_A* (feet and lower leg) to E.
+    margin_m: float = 0.02
+    #: Largest height change of one step.
+    max_step_up_m: float = 0.16
+    #: Things under the swing path higher than this above the step's higher end cannot be
+    #: stepped over.
+    max_step_over_height_m: float = MAX_STEP_OVER_HEIGHT_M
+    #: The swing apex clears what it passes over by this.
+    swing_clearance_m: float = 0.05
+    #: The walking pattern's default swing apex (above the higher end of the step).
+    default_swing_height_m: float = 0.05
+    #: Hip above the mean sole height at touch-down (for R_A*'s lower leg).
+    hip_height_m: float = 0.88
+    #: R_A*'s capsule radii: lower leg (as lola.robot.ssv_model) and foot.
+    shank_radius_m: float = 0.055
+    foot_radius_m: float = 0.035
+    #: Step time: nominal, plus this per metre of height change, plus this to step over.
+    nominal_step_time_s: float = lp.STEP_TIME_S
+    step_time_per_m_height_s: float = 1.0
+    step_over_time_s: float = 0.2
+    #: Step cost: per step, per metre the swing foot travels, per radian of yaw change,
+    #: per metre off the nominal width, per metre backward, per metre of height change,
+    #: per step over an obstacle.
+    cost_step: float = 1.0
+    cost_distance_per_m: float = 1.0
+    cost_yaw_per_rad: float = 0.5
+    cost_width_per_m: float = 1.0
+    cost_backward_per_m: float = 2.0
+    cost_height_per_m: float = 2.0
+    cost_step_over: float = 0.5
+    #: The nominal step length whose cost per metre of progress values the rest of the way
+    #: at the horizon.
+    nominal_step_length_m: float = 0.30
+
+    def validate(self) -> None:
+        """Raise ValueError naming the field of a value the planner cannot use."""
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in ("step_lengths_m", "step_widths_m", "yaw_changes_deg"):
+                if len(v) == 0 or not all(math.isfinite(float(a)) for a in v):
+                    raise ValueError(f"{f.name} must be a non-empty list of finite values")
+            elif f.name == "horizon_steps":
+                if v is not None and (int(v) != v or v < 1):
+                    raise ValueError(f"horizon_steps must be None or >= 1, got {v}")
+            elif f.name == "time_budget_s":
+                if v is not None and not (math.isfinite(v) and v > 0):
+                    raise ValueError(f"time_budget_s must be None or > 0, got {v}")
+            elif f.name == "max_expanded_nodes":
+                if int(v) != v or v < 1:
+                    raise ValueError(f"max_expanded_nodes must be >= 1, got {v}")
+            elif not (math.isfinite(v) and v >= 0.0):
+                raise ValueError(f"{f.name} must be finite and >= 0, got {v}")
+        if self.heuristic_weight < 1.0:
+            raise ValueError(f"heuristic_weight must be >= 1, got {self.heuristic_weight}")
+        for name in ("grid_m", "goal_step_width_m", "nominal_step_length_m", "cost_step",
+                     "nominal_step_time_s"):
+            if getattr(self, name) <= 0.0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if len(step_lattice(self)) == 0:
+            raise ValueError("the step lattice has no step inside the reachable area")
+
+
+@dataclass(frozen=True)
+class FootstepPlan:
+    """A planned sequence of footholds.
+
+    steps: alternating feet, z, step time and swing height filled in (swing_height_m None:
+    the pattern's default). reached_goal: the sequence ends with both feet side by side at
+    the goal. expanded_nodes: A* expansions. cost: the sequence's cost (at a horizon, plus
+    the cost-to-go). budget_exhausted: the time or expansion budget ran out and ``steps``
+    is the best partial sequence. reason: why the goal is not reached ("" if it is, or if
+    the horizon ended the plan). planning_time_s: wall-clock time of the plan.
+    """
+
+    steps: tuple[Footstep, ...]
+    reached_goal: bool
+    expanded_nodes: int
+    cost: float
+    budget_exhausted: bool = False
+    reason: str = ""
+    planning_time_s: float = 0.0
+
+
+def step_lattice(config: StepPlannerConfig) -> np.ndarray:
+    """(k, 3) lattice steps (x_m, y_m toward the swing side, dyaw_rad): the combinations of
+    the config's lengths, widths and yaw changes that lie inside the reachable area by
+    ``grid_m`` (so that snapping cannot leave it), within the yaw limit, and whose sole
+    outline keeps clear of the stance foot's wherever snapping moves it."""
+    return _lattice(tuple(config.step_lengths_m), tuple(config.step_widths_m),
+                    tuple(config.yaw_changes_deg), float(config.grid_m)).copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _lattice(lengths, widths, yaws_deg, grid_m) -> np.ndarray:
+    out = []
+    stance = Footstep("right", 0.0, 0.0)
+    g = grid_m
+    for x in lengths:
+        for y in widths:
+            if np.any(lp.REACHABLE_A @ np.array([x, y]) > lp.REACHABLE_B - g):
+                continue
+            for dyaw_deg in yaws_deg:
+                dyaw = math.radians(dyaw_deg)
+                if abs(dyaw) > lp.MAX_STEP_YAW_RAD:
+                    continue
+                if all(not step_violations(stance, Footstep("left", x + ex, y + ey, 0.0, dyaw))
+                       for ex in (-g, g) for ey in (-g, g)):
+                    out.append((float(x), float(y), dyaw))
+    return np.array(out, dtype=float).reshape(-1, 3)
+
+
+def _place(base: np.ndarray, side_sign: float, step: np.ndarray) -> np.ndarray:
+    """World (x, y, yaw) of stance-frame steps (k, 3) from the stance pose base (x, y, yaw)."""
+    c, s = math.cos(base[2]), math.sin(base[2])
+    ys = side_sign * step[:, 1]
+    return np.column_stack([base[0] + c * step[:, 0] - s * ys, base[1] + s * step[:, 0] + c * ys,
+                            base[2] + side_sign * step[:, 2]])
+
+
+def max_foot_travel_m(start_stance: Footstep | None = None,
+                      start_swing: Footstep | None = None) -> float:
+    """The farthest a swing foot can move in one step within the reachable area and yaw
+    limit [m] (from where the stance foot's previous step left it); with a start pair, at
+    least the swing foot's distance to the stance foot plus the area's farthest point."""
+    reach = halfplane_vertices(lp.REACHABLE_A, lp.REACHABLE_B)
+    yaws = np.linspace(-lp.MAX_STEP_YAW_RAD, lp.MAX_STEP_YAW_RAD, 9)
+    steps = np.array([(v[0], v[1], w) for v in reach for w in yaws])
+    stances = _place(np.zeros(3), 1.0, steps)  # a left foot placed from a right one at 0
+    best = 0.0
+    for st in stances:
+        new = _place(st, -1.0, steps)
+        best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
+    if start_stance is not None and start_swing is not None:
+        far = float(np.max(np.hypot(reach[:, 0], reach[:, 1])))
+        best = max(best, float(np.hypot(start_swing.x_m - start_stance.x_m,
+                                        start_swing.y_m - start_stance.y_m)) + far)
+    return best
+
+
+def lattice_foot_travel_m(lattice: np.ndarray) -> float:
+    """The farthest a swing foot moves in one lattice step after a lattice step [m]."""
+    stances = _place(np.zeros(3), 1.0, lattice)
+    best = 0.0
+    for st in stances:
+        new = _place(st, -1.0, lattice)
+        best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
+    return best
+
+
+def _ccw(v: np.ndarray) -> np.ndarray:
+    return ConvexPolygon(v).vertices
+
+
+class _Scene:
+    """E in the arrays of the kernel (see :func:`evaluate_footholds`)."""
+
+    def __init__(self, environment: EnvironmentModel) -> None:
+        if not isinstance(environment, EnvironmentModel):
+            raise ValueError(f"environment must be an EnvironmentModel, got {environment!r}")
+        packed = environment.packed()
+        self.P, self.kind, self.rad = packed.points_m, packed.kind, packed.radius_m
+        self.cen, self.bnd = packed.center_m, packed.bound_radius_m
+        polys, tops = [], []
+        for o in environment.obstacles:
+            ps = [ssv_ground_polygon(s).vertices for s in o.ssvs]
+            top = max(ssv_top_m(s) for s in o.ssvs)
+            if o.convex:
+                ps = [_ccw(np.vstack(ps))]
+            polys += ps
+            tops += [top] * len(ps)
+        for s in environment.surfaces:
+            for e in s.edge_ssvs:  # in pieces: a sloped edge is as high as where it is crossed
+                a, b = e.points_m[0], e.points_m[1]
+                n = max(1, int(math.ceil(np.linalg.norm(b - a) / EDGE_PIECE_M)))
+                for k in range(n):
+                    piece = LineSSV(a + (b - a) * k / n, a + (b - a) * (k + 1) / n, e.radius_m)
+                    polys.append(ssv_ground_polygon(piece).vertices)
+                    tops.append(ssv_top_m(piece))
+        self.obs_v, self.obs_off = _concat(polys)
+        self.obs_top = np.array(tops, dtype=float)
+        surfs = environment.surfaces
+        self.surf_v, self.surf_off = _concat([s.corners_xy_m for s in surfs])
+        self.surf_plane = np.array([[*s.normal, float(s.normal @ s.corners_m[0])] for s in surfs],
+                                   dtype=float).reshape(-1, 4)
+        self.surfaces = surfs
+
+    def height_at(self, x: float, y: float) -> float | None:
+        """The highest surface's height under (x, y), 0 on the ground."""
+        hs = [s.height_at(x, y) for s in self.surfaces if s.contains_xy(x, y)]
+        return max(hs) if hs else 0.0
+
+
+def _concat(polys: list) -> tuple[np.ndarray, np.ndarray]:
+    off = np.zeros(len(polys) + 1, dtype=np.int64)
+    for i, p in enumerate(polys):
+        off[i + 1] = off[i] + len(p)
+    v = np.vstack(polys).astype(float) if polys else np.zeros((0, 2))
+    return np.ascontiguousarray(v), off
+
+
+def _params(config: StepPlannerConfig) -> np.ndarray:
+    values = {
+        "margin_m": config.margin_m, "max_step_up_m": config.max_step_up_m,
+        "max_step_over_height_m": config.max_step_over_height_m,
+        "swing_clearance_m": config.swing_clearance_m,
+        "default_swing_height_m": config.default_swing_height_m,
+        "nominal_width_m": config.goal_step_width_m, "ankle_height_m": lp.ANKLE_HEIGHT_M,
+        "hip_height_m": config.hip_height_m, "hip_half_spacing_m": 0.5 * lp.HIP_SPACING_M,
+        "thigh_length_m": lp.THIGH_LENGTH_M, "shank_length_m": lp.SHANK_LENGTH_M,
+        "shank_radius_m": config.shank_radius_m, "foot_radius_m": config.foot_radius_m,
+        "nominal_step_time_s": config.nominal_step_time_s,
+        "step_time_per_m_height_s": config.step_time_per_m_height_s,
+        "step_over_time_s": config.step_over_time_s, "cost_step": config.cost_step,
+        "cost_distance_per_m": config.cost_distance_per_m,
+        "cost_yaw_per_rad": config.cost_yaw_per_rad,
+        "cost_width_per_m": config.cost_width_per_m,
+        "cost_backward_per_m": config.cost_backward_per_m,
+        "cost_height_per_m": config.cost_height_per_m,
+        "cost_step_over": config.cost_step_over,
+    }
+    return np.array([values[n] for n in P_NAMES], dtype=float)
+
+
+def _foot_lines(radius_m: float) -> np.ndarray:
+    """R_A*'s foot: two capsule axes along the sole outline (sole frame), side by side."""
+    x0 = float(lp.FOOT_OUTLINE_M[:, 0].min()) + radius_m
+    x1 = float(lp.FOOT_OUTLINE_M[:, 0].max()) - radius_m
+    yh = 0.5 * lp.FOOT_WIDTH_M - radius_m
+    z = radius_m + 0.005  # just above the sole: the floor is not an obstacle
+    return np.array([[[x0, -yh, z], [x1, -yh, z]], [[x0, yh, z], [x1, yh, z]]], dtype=float)
+
+
+def _check_start_goal(start, goal) -> tuple[Footstep, Footstep, tuple[float, float, float]]:
+    try:
+        stance, swing = start
+    except (TypeError, ValueError):
+        raise ValueError(f"start must be the (stance, swing) Footsteps, got {start!r}") from None
+    for f in (stance, swing):
+        if not isinstance(f, Footstep):
+            raise ValueError(f"start must hold two Footsteps, got {f!r}")
+        if not all(math.isfinite(v) for v in (f.x_m, f.y_m, f.z_m, f.yaw_rad)):
+            raise ValueError(f"start foot {f.foot!r} is not finite: {f}")
+    if swing.foot != other_side(stance.foot):
+        raise ValueError("start must be one right and one left foot (stance, swing)")
+    try:
+        g = tuple(float(v) for v in goal)
+    except (TypeError, ValueError):
+        raise ValueError(f"goal must be (x_m, y_m, yaw_rad), got {goal!r}") from None
+    if len(g) != 3 or not all(math.isfinite(v) for v in g):
+        raise ValueError(f"goal must be three finite numbers (x_m, y_m, yaw_rad), got {goal!r}")
+    return stance, swing, g
+
+
+def plan_footsteps(environment: EnvironmentModel, start, goal,
+                   config: StepPlannerConfig | None = None, *, global_path=None
+                   ) -> FootstepPlan:
+    """A* footstep plan from ``start`` = (stance, swing) Footsteps to ``goal`` = (x_m, y_m,
+    yaw_rad) in E. ``global_path``: an object with ``remaining_length_m(xy)`` (the OMPL
+    path of :mod:`lola.planning.global_path`) that values the rest of the way at the
+    horizon; None: the straight line. See the module docstring."""
+    return _search(environment, start, goal, config, global_path, use_heuristic=True)
+
+
+def dijkstra_footsteps(environment: EnvironmentModel, start, goal,
+                       config: StepPlannerConfig | None = None, *, global_path=None
+                       ) -> FootstepPlan:
+    """The same search as :func:`plan_footsteps` with a zero heuristic: uniform-cost
+    search over the whole lattice (the reference for the A*'s optimality)."""
+    return _search(environment, start, goal, config, global_path, use_heuristic=False)
+
+
+@dataclass(frozen=True)
+class StepEvaluation:
+    """What the planner finds of footholds of one swing foot (arrays, one entry each).
+
+    valid: the step may be taken. z_m: the foothold's height (NaN if invalid on its surface).
+    swing_height_m: the apex needed to clear what the swing passes over (NaN: the default).
+    step_time_s, cost: of the step (NaN, inf if invalid). clearance_m: of R_A* (feet and
+    lower leg) to E, at most ``step_planner_kernels.CLEARANCE_CAP_M`` (NaN where the surface already rules it out).
+    """
+
+    valid: np.ndarray
+    z_m: np.ndarray
+    swing_height_m: np.ndarray
+    step_time_s: np.ndarray
+    cost: np.ndarray
+    clearance_m: np.ndarray
+
+
+def evaluate_steps(environment: EnvironmentModel, stance: Footstep, swing: Footstep,
+                   footholds_xy_yaw, config: StepPlannerConfig | None = None) -> StepEvaluation:
+    """The planner's checks of footholds (n, 3: x_m, y_m, yaw_rad) for the foot ``swing``
+    (where it stands now) with ``stance`` on the ground: the surface pose, the height
+    change, R_A* against E, the swing over obstacles, time and cost (not the reachable
+    area: see :func:`lola.planning.step_source.step_violations`)."""
+    config = StepPlannerConfig() if config is None else config
+    config.validate()
+    stance, swing, _ = _check_start_goal((stance, swing), (0.0, 0.0, 0.0))
+    cand = np.ascontiguousarray(np.asarray(footholds_xy_yaw, dtype=float).reshape(-1, 3))
+    if not np.all(np.isfinite(cand)):
+        raise ValueError("footholds must be finite (x_m, y_m, yaw_rad) rows")
+    return _evaluate(_Scene(environment), config, stance, swing, cand)
+
+
+def _evaluate(scene, config, stance: Footstep, swing: Footstep, cand) -> StepEvaluation:
+    m = len(cand)
+    valid = np.zeros(m, dtype=np.bool_)
+    out = [np.empty(m) for _ in range(5)]
+    pose = lambda f: np.array([f.x_m, f.y_m, f.z_m, f.yaw_rad])  # noqa: E731
+    evaluate_footholds(cand, pose(stance), pose(swing), 1.0 if swing.foot == "left" else -1.0,
+                       np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float),
+                       _foot_lines(config.foot_radius_m), scene.P, scene.kind, scene.rad,
+                       scene.cen, scene.bnd, scene.obs_v, scene.obs_off, scene.obs_top,
+                       scene.surf_v, scene.surf_off, scene.surf_plane, _params(config),
+                       valid, *out)
+    return StepEvaluation(valid, *out)
+
+
+def _blocked_goal(scene, config, goal_feet: dict) -> str:
+    """Why the feet cannot stand at the goal ("" if they can): each goal footprint checked
+    as a step beside the other."""
+    for side in ("right", "left"):
+        me, other = goal_feet[side], goal_feet[other_side(side)]
+        ev = _evaluate(scene, config, other, me, np.array([[me.x_m, me.y_m, me.yaw_rad]]))
+        if not ev.valid[0]:
+            c = ev.clearance_m[0]
+            why = (f"R_A* clearance {c:.3f} m < margin {config.margin_m} m" if math.isfinite(c)
+                   else "it lies partly on a surface or the height differs too much")
+            return f"the {side} foot cannot stand at the goal: {why}"
+    return ""
+
+
+def _search(environment, start, goal, config, global_path, use_heuristic) -> FootstepPlan:
+    t0 = time.perf_counter()
+    config = StepPlannerConfig() if config is None else config
+    config.validate()
+    stance, swing, goal = _check_start_goal(start, goal)
+    scene = _Scene(environment)
+    search = _Search(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
+    blocked = _blocked_goal(scene, config, search.goal_feet)
+    if blocked:
+        return FootstepPlan((), False, 0, math.inf, False, blocked, time.perf_counter() - t0)
+    return search.run()
+
+
+class _Search:
+    """One A* (or uniform-cost) search; nodes are kept in parallel lists.
+
+    A node is the foot just placed (side, pose x y z yaw); its parent placed the other
+    foot, which swings next. Values: a goal node is worth its cost; a horizon node its
+    cost plus :meth:`_to_go`; an inner node is queued at its cost plus a lower bound of
+    both (zero for the uniform-cost search)."""
+
+    def __init__(self, scene, config, stance, swing, goal, global_path, use_heuristic, t0):
+        self.scene, self.cfg, self.t0 = scene, config, t0
+        self.use_h = use_heuristic
+        self.params = _params(config)
+        self.lattice = step_lattice(config)
+        self.outline = np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float)
+        self.foot_lines = _foot_lines(config.foot_radius_m)
+        gr, gl = standing_feet(config.goal_step_width_m, goal[0], goal[1], goal[2])
+        self.goal = goal
+        self.goal_feet = {f.foot: Footstep(f.foot, f.x_m, f.y_m,
+                                           scene.height_at(f.x_m, f.y_m), f.yaw_rad)
+                          for f in (gr, gl)}
+        self.goal_xy = {k: np.array([f.x_m, f.y_m]) for k, f in self.goal_feet.items()}
+        self.travel_reach_m = max_foot_travel_m()
+        self.travel_first_m = max_foot_travel_m(stance, swing)
+        # snapping moves the old and the new foothold by up to grid_m / sqrt(2) each
+        self.snap_m = math.sqrt(0.5) * config.grid_m
+        self.travel_lattice_m = lattice_foot_travel_m(self.lattice) + 2.0 * self.snap_m
+        L = config.nominal_step_length_m
+        self.go_per_m = (config.cost_step + 2.0 * L * config.cost_distance_per_m) / L
+        mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
+        self.carrot, self.carrot_rest_m = _carrot(global_path, mid0, np.array(goal[:2]),
+                                                  config)
+        pts = np.array([[stance.x_m, stance.y_m], [swing.x_m, swing.y_m], goal[:2]])
+        self.lo = pts.min(axis=0) - config.search_margin_m
+        self.hi = pts.max(axis=0) + config.search_margin_m
+        self.g = float(config.grid_m)
+        self.side: list[str] = []
+        self.pose: list[np.ndarray] = []
+        self.at_goal: list[bool] = []
+        self.parent: list[int] = []
+        self.depth: list[int] = []
+        self.cost: list[float] = []
+        self.step: list[tuple[float, float | None]] = []
+        self.node_key: list[tuple] = []
+        self.keys: dict[tuple, float] = {}
+        sw = self._add(swing.foot, np.array([swing.x_m, swing.y_m, swing.z_m, swing.yaw_rad]),
+                       self._at_goal(swing.foot, swing.x_m, swing.y_m, swing.yaw_rad),
+                       -1, -1, 0.0, (0.0, None), ())
+        self.root = self._add(stance.foot, np.array([stance.x_m, stance.y_m, stance.z_m,
+                                                     stance.yaw_rad]),
+                              self._at_goal(stance.foot, stance.x_m, stance.y_m,
+                                            stance.yaw_rad), sw, 0, 0.0, (0.0, None), ())
+
+    def _at_goal(self, side, x, y, yaw) -> bool:
+        gf = self.goal_feet[side]
+        return bool(abs(x - gf.x_m) < GOAL_MATCH_TOL_M and abs(y - gf.y_m) < GOAL_MATCH_TOL_M
+                    and abs(math.remainder(yaw - gf.yaw_rad, 2 * math.pi)) < 1e-9)
+
+    def _add(self, side, pose, at_goal, parent, depth, cost, step, key) -> int:
+        self.side.append(side)
+        self.pose.append(pose)
+        self.at_goal.append(at_goal)
+        self.parent.append(parent)
+        self.depth.append(depth)
+        self.cost.append(cost)
+        self.step.append(step)
+        self.node_key.append(key)
+        return len(self.side) - 1
+
+    def _h_goal(self, xy, yaw, side, next_xy, next_yaw, next_side) -> np.ndarray:
+        """A lower bound of the cost to the goal when the foot ``side`` has just been placed
+        at (xy, yaw) and the other foot, at (next_xy, next_yaw), swings next: each foot
+        needs as many steps of its own as its distance and its yaw error require (its first
+        step moves it at most travel_first_m, its last, onto the goal footprint,
+        travel_reach_m, the others travel_lattice_m; the yaw 2 MAX_STEP_YAW_RAD a step),
+        the feet alternate, and each step costs at least cost_step plus
+        cost_distance_per_m per metre the foot moves. Returns (bound, steps)."""
+        c = self.cfg
+        counts, dist = [], 0.0
+        for p, w, s in ((next_xy, next_yaw, next_side), (xy, yaw, side)):
+            gf = self.goal_feet[s]
+            d = np.hypot(p[..., 0] - gf.x_m, p[..., 1] - gf.y_m)
+            dyaw = np.abs(np.remainder(np.asarray(w) - gf.yaw_rad + np.pi, 2 * np.pi) - np.pi)
+            beyond = d - self.travel_first_m - self.travel_reach_m
+            n_d = np.where(d <= self.travel_first_m, 1.0,
+                           2.0 + np.ceil(np.maximum(beyond, 0.0) / self.travel_lattice_m - 1e-9))
+            n = np.maximum(n_d, np.ceil(dyaw / (2.0 * lp.MAX_STEP_YAW_RAD) - 1e-9))
+            n = np.where((d < GOAL_MATCH_TOL_M) & (dyaw < 1e-9), 0.0, np.maximum(n, 1.0))
+            counts.append(n)
+            dist = dist + d
+        steps = np.maximum(2.0 * counts[0] - 1.0, 2.0 * counts[1])
+        return c.cost_step * steps + c.cost_distance_per_m * dist, steps
+
+    def _to_go(self, xy: np.ndarray, other_xy: np.ndarray, h_adm: np.ndarray) -> np.ndarray:
+        """The value of the rest of the way after a horizon node: the nominal cost per metre
+        of the feet's mid-point to the carrot and along the global path from there, never
+        below the admissible bound ``h_adm``."""
+        mid = 0.5 * (xy + other_xy)
+        r = np.hypot(mid[..., 0] - self.carrot[0], mid[..., 1] - self.carrot[1])
+        return np.maximum(h_adm, self.go_per_m * (r + self.carrot_rest_m))
+
+    def _bound(self, xy, yaw, other_xy, side, h_adm, goal_steps, steps_left: int
+               ) -> np.ndarray:
+        """A lower bound of the value of every goal or horizon node ``steps_left`` steps
+        below nodes whose foot ``side`` was just placed at (xy, yaw), the other standing at
+        ``other_xy`` (``h_adm``, ``goal_steps``: their :meth:`_h_goal`). Each step costs
+        cost_step plus cost_distance_per_m per metre the foot moves, and moves the feet's
+        mid-point half as far as the foot; the foot moves at most: in the next step, the
+        farthest lattice step (or its goal footprint); later, travel_lattice_m, and one goal
+        footprint step travel_reach_m (see the module docstring)."""
+        if self.cfg.horizon_steps is None:
+            return h_adm
+        c = self.cfg
+        mid = 0.5 * (xy + other_xy)
+        r = np.hypot(mid[..., 0] - self.carrot[0], mid[..., 1] - self.carrot[1])
+        sign = 1.0 if side == "right" else -1.0  # the next swing foot is the other one
+        cy, sy = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        lx, ly = self.lattice[:, 0][None, :], sign * self.lattice[:, 1][None, :]
+        nx = xy[:, 0:1] + cy * lx - sy * ly
+        ny = xy[:, 1:2] + sy * lx + cy * ly
+        nxt = np.max(np.hypot(nx - other_xy[0], ny - other_xy[1]), axis=1) + self.snap_m
+        goal_next = self.goal_xy[other_side(side)]
+        nxt = np.maximum(nxt, np.where(
+            np.hypot(xy[:, 0] - goal_next[0], xy[:, 1] - goal_next[1]) < GOAL_STEP_RANGE_M,
+            float(np.hypot(*(goal_next - other_xy))), 0.0))
+        travel = nxt + (steps_left - 1) * self.travel_lattice_m
+        near_goal = (np.minimum(np.hypot(xy[:, 0] - goal_next[0], xy[:, 1] - goal_next[1]),
+                                np.hypot(*(self.goal_xy[side][None, :] - xy).T))
+                     <= travel + GOAL_STEP_RANGE_M)
+        travel = travel + np.where(near_goal, self.travel_reach_m - self.travel_lattice_m, 0.0)
+        best = None
+        for x in (np.zeros_like(r), np.minimum(2.0 * r, travel)):
+            v = (steps_left * c.cost_step + c.cost_distance_per_m * x
+                 + self.go_per_m * (np.maximum(0.0, r - 0.5 * x) + self.carrot_rest_m))
+            best = v if best is None else np.minimum(best, v)
+        # the goal is a terminal below only if it can be reached in the steps left
+        return np.where(goal_steps <= steps_left, np.minimum(h_adm, best), best)
+
+    def _candidates(self, n: int) -> np.ndarray:
+        """World (x, y, yaw) of the lattice steps from node n's placed foot, snapped, plus
+        the swing foot's goal footprint when reachable."""
+        pose = self.pose[n]
+        swing_side = other_side(self.side[n])
+        sign = 1.0 if swing_side == "left" else -1.0
+        c = _place(np.array([pose[0], pose[1], pose[3]]), sign, self.lattice)
+        c[:, :2] = np.round(c[:, :2] / self.g) * self.g
+        inside = np.all((c[:, :2] >= self.lo) & (c[:, :2] <= self.hi), axis=1)
+        c = c[inside]
+        if self.at_goal[n] and n != self.root:
+            c = c[:0]  # after a goal footprint step only the other foot's goal step follows
+        gf = self.goal_feet[swing_side]
+        if math.hypot(gf.x_m - pose[0], gf.y_m - pose[1]) < GOAL_STEP_RANGE_M:
+            st = Footstep(self.side[n], pose[0], pose[1], pose[2], pose[3])
+            if not step_violations(st, gf):
+                c = np.vstack([c, [gf.x_m, gf.y_m, gf.yaw_rad]])
+        return np.ascontiguousarray(c)
+
+    def _expand(self, n: int, heap: list, counter: list) -> None:
+        cand = self._candidates(n)
+        m = len(cand)
+        if m == 0:
+            return
+        valid = np.zeros(m, dtype=np.bool_)
+        z, sw, tt, cost, clr = (np.empty(m) for _ in range(5))
+        sc = self.scene
+        swing_side = other_side(self.side[n])
+        evaluate_footholds(cand, self.pose[n], self.pose[self.parent[n]],
+                           1.0 if swing_side == "left" else -1.0,
+                           self.outline, self.foot_lines, sc.P, sc.kind, sc.rad, sc.cen, sc.bnd,
+                           sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off,
+                           sc.surf_plane, self.params, valid, z, sw, tt, cost, clr)
+        idx = np.flatnonzero(valid)
+        if idx.size == 0:
+            return
+        cand, z, sw, tt = cand[idx], z[idx], sw[idx], tt[idx]
+        g = self.cost[n] + cost[idx]
+        depth = self.depth[n] + 1
+        H = self.cfg.horizon_steps
+        here = self.pose[n][:2]
+        gxy = self.goal_xy[swing_side]
+        at_goal = np.hypot(cand[:, 0] - gxy[0], cand[:, 1] - gxy[1]) < GOAL_MATCH_TOL_M
+        h, goal_steps = self._h_goal(cand[:, :2], cand[:, 2], swing_side, here,
+                                     self.pose[n][3], self.side[n])
+        goal = at_goal & self.at_goal[n]
+        if H is not None and depth >= H:
+            f = g + np.where(goal, 0.0, self._to_go(cand[:, :2], here, h))
+            terminal = np.ones(len(g), dtype=bool)
+        else:
+            bound = self._bound(cand[:, :2], cand[:, 2], here, swing_side, h, goal_steps,
+                                H - depth if H is not None else 0)
+            f = g + np.where(goal, 0.0, self.cfg.heuristic_weight * bound if self.use_h else 0.0)
+            terminal = goal
+        gi = np.round(cand[:, :2] / self.g).astype(np.int64)
+        yi = np.round(np.degrees(cand[:, 2]) * 100.0).astype(np.int64)
+        tail = (self.node_key[n][:4] if n != self.root else
+                (round(self.pose[n][0] / self.g), round(self.pose[n][1] / self.g),
+                 round(math.degrees(self.pose[n][3]) * 100), self.at_goal[n]),
+                depth if H is not None else -1)
+        for i, (ix, iy), iyaw, ag in zip(range(len(g)), gi.tolist(), yi.tolist(),
+                                         at_goal.tolist()):
+            key = (ix, iy, iyaw, ag) + tail
+            gv = float(g[i])
+            if self.keys.get(key, math.inf) <= gv + 1e-12:
+                continue
+            self.keys[key] = gv
+            pose = np.array([cand[i, 0], cand[i, 1], z[i], cand[i, 2]])
+            k = self._add(swing_side, pose, bool(ag), n, depth, gv,
+                          (float(tt[i]), None if math.isnan(sw[i]) else float(sw[i])), key)
+            counter[0] += 1
+            heapq.heappush(heap, (float(f[i]), -gv, counter[0], k, bool(terminal[i]),
+                                  bool(goal[i])))
+
+    def _plan(self, n: int, value: float, reached: bool, expanded: int, exhausted: bool,
+              reason: str) -> FootstepPlan:
+        steps = []
+        while n != self.root and self.depth[n] > 0:
+            p = self.pose[n]
+            t, h = self.step[n]
+            steps.append(Footstep(self.side[n], float(p[0]), float(p[1]), float(p[2]),
+                                  float(p[3]), t, h))
+            n = self.parent[n]
+        return FootstepPlan(tuple(reversed(steps)), reached, expanded, float(value), exhausted,
+                            reason, time.perf_counter() - self.t0)
+
+    def run(self) -> FootstepPlan:
+        heap: list = []
+        counter = [0]
+        cfg = self.cfg
+        n0 = self.root
+        if self.at_goal[n0] and self.at_goal[self.parent[n0]]:
+            return self._plan(n0, 0.0, True, 0, False, "")
+        heapq.heappush(heap, (0.0, 0.0, 0, n0, False, False))
+        expanded = 0
+        best = (math.inf, n0)  # the best partial: cost so far plus the value of the rest
+        while heap:
+            f, _, _, n, terminal, goal = heapq.heappop(heap)
+            if terminal:
+                return self._plan(n, f, goal, expanded, False, "")
+            if n != n0:
+                if self.keys[self.node_key[n]] < self.cost[n] - 1e-12:
+                    continue  # a cheaper way to the same pair was found after this one
+                other = self.pose[self.parent[n]]
+                h, _ = self._h_goal(self.pose[n][:2], self.pose[n][3], self.side[n], other[:2],
+                                 other[3], self.side[self.parent[n]])
+                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h))
+                best = min(best, (partial, n))
+            over_time = (cfg.time_budget_s is not None
+                         and time.perf_counter() - self.t0 > cfg.time_budget_s)
+            if over_time or expanded >= cfg.max_expanded_nodes:
+                why = (f"time budget {cfg.time_budget_s} s" if over_time
+                       else f"{cfg.max_expanded_nodes} expansions")
+                return self._plan(best[1], best[0], False, expanded, True,
+                                  f"search budget exhausted ({why}): best partial sequence")
+            expanded += 1
+            self._expand(n, heap, counter)
+        return self._plan(best[1], best[0], False, expanded, False,
+                          f"no step sequence on the lattice reaches the goal within "
+                          f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
+
+
+def _carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,
+            config: StepPlannerConfig) -> tuple[np.ndarray, float]:
+    """The point the horizon aims at and the path length from it to the goal [m]: with a
+    global path and a horizon, the path's point ``horizon_steps * nominal_step_length_m``
+    beyond the one nearest to ``mid_xy`` (the goal if that is past the end); else the goal."""
+    H = config.horizon_steps
+    pts = None if global_path is None else np.asarray(global_path.points_xy, dtype=float)
+    if H is None or pts is None or len(pts) < 2:
+        return goal_xy, 0.0
+    seg = np.diff(pts, axis=0)
+    seg_len = np.hypot(seg[:, 0], seg[:, 1])
+    s_at = np.concatenate([[0.0], np.cumsum(seg_len)])
+    t = np.clip(np.einsum("ij,ij->i", mid_xy - pts[:-1], seg) / np.maximum(seg_len ** 2, 1e-18),
+                0.0, 1.0)
+    near = pts[:-1] + t[:, None] * seg
+    k = int(np.argmin(np.hypot(near[:, 0] - mid_xy[0], near[:, 1] - mid_xy[1])))
+    s = s_at[k] + t[k] * seg_len[k] + H * config.nominal_step_length_m
+    if s >= s_at[-1]:
+        return pts[-1].copy(), 0.0
+    j = int(np.searchsorted(s_at, s, side="right") - 1)
+    u = (s - s_at[j]) / max(seg_len[j], 1e-18)
+    return pts[j] + u * seg[j], float(s_at[-1] - s)

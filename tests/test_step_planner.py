@@ -1,0 +1,259 @@
+"""Tests of the A* step planner (lola.planning.step_planner, paper 4.3).
+
+The search is compared with a uniform-cost search over the same lattice; the checks of a
+single step (surface pose, R_A*'s lower leg, the swing over obstacles) with geometry
+computed here; whole plans with the step limits of lola.planning.step_source and the
+obstacles' footprints.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lola.geometry.polygon import ConvexPolygon
+from lola.planning.step_planner import (
+    StepPlannerConfig,
+    dijkstra_footsteps,
+    evaluate_steps,
+    lattice_foot_travel_m,
+    max_foot_travel_m,
+    plan_footsteps,
+    step_lattice,
+)
+from lola.planning.step_source import step_violations
+from lola.planning.types import Footstep
+from lola.robot import parameters as lp
+from lola.world.environment import EnvironmentModel, SteppableSurface, box_obstacle
+
+START = (Footstep("right", 0.0, -0.09), Footstep("left", 0.0, 0.09))
+#: A small lattice on which the uniform-cost search stays fast.
+SMALL = dict(step_lengths_m=(0.0, 0.15, 0.30), step_widths_m=(0.18, 0.26),
+             yaw_changes_deg=(-15.0, 0.0, 15.0), time_budget_s=None)
+
+
+def random_field(seed: int, n: int, x_range=(0.3, 1.6), y_range=(-0.6, 0.6)) -> EnvironmentModel:
+    rng = np.random.default_rng(seed)
+    env = EnvironmentModel()
+    for k in range(n):
+        c = rng.uniform([x_range[0], y_range[0]], [x_range[1], y_range[1]])
+        h = float(rng.choice([0.08, 0.3]))
+        env.add_obstacle(box_obstacle(k, [c[0], c[1], h / 2], [0.15, 0.2, h],
+                                      float(rng.uniform(-1, 1))))
+    return env
+
+
+def outline(f: Footstep) -> ConvexPolygon:
+    c, s = math.cos(f.yaw_rad), math.sin(f.yaw_rad)
+    return ConvexPolygon(lp.FOOT_OUTLINE_M @ np.array([[c, s], [-s, c]]) + [f.x_m, f.y_m])
+
+
+def box_footprint(center, size, yaw) -> ConvexPolygon:
+    c, s = math.cos(yaw), math.sin(yaw)
+    hx, hy = size[0] / 2, size[1] / 2
+    local = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]])
+    return ConvexPolygon(local @ np.array([[c, s], [-s, c]]) + center[:2])
+
+
+def check_sequence(start, steps):
+    """Feet alternate and each step is inside the reachable area of the stance foot."""
+    feet = {start[0].foot: start[0], start[1].foot: start[1]}
+    prev = start[0].foot
+    for k, st in enumerate(steps):
+        assert st.foot != prev, f"step {k}: feet do not alternate"
+        stance = feet[prev]
+        assert not step_violations(stance, st), (k, step_violations(stance, st))
+        feet[st.foot] = st
+        prev = st.foot
+    return feet
+
+
+# --- the lattice and the travel bounds --------------------------------------------------
+
+
+def test_lattice_steps_are_inside_the_reachable_area_also_when_snapped():
+    cfg = StepPlannerConfig()
+    lat = step_lattice(cfg)
+    assert len(lat) > 20
+    stance = Footstep("right", 0.0, 0.0)
+    rng = np.random.default_rng(0)
+    for x, y, dyaw in lat:
+        for ex, ey in rng.uniform(-cfg.grid_m, cfg.grid_m, (4, 2)):
+            assert not step_violations(stance, Footstep("left", x + ex, y + ey, 0.0, dyaw))
+
+
+def test_travel_bounds_exceed_every_sampled_step_pair():
+    """The heuristic's premise: no foot moves farther in one step than the bound (sampled
+    independently: random points of the reachable area and random yaws)."""
+    rng = np.random.default_rng(1)
+    bound = max_foot_travel_m()
+    lat = step_lattice(StepPlannerConfig())
+    lat_bound = lattice_foot_travel_m(lat)
+    worst = worst_lat = 0.0
+    for _ in range(4000):
+        a = [rng.uniform(-0.2, 0.4), rng.uniform(0.16, 0.4), rng.uniform(-0.35, 0.35)]
+        b = [rng.uniform(-0.2, 0.4), rng.uniform(0.16, 0.4), rng.uniform(-0.35, 0.35)]
+        if (np.any(lp.REACHABLE_A @ a[:2] > lp.REACHABLE_B)
+                or np.any(lp.REACHABLE_A @ b[:2] > lp.REACHABLE_B)):
+            continue
+        old = Footstep("right", 0.0, 0.0)
+        st = Footstep("left", a[0], a[1], 0.0, a[2])
+        c, s = math.cos(a[2]), math.sin(a[2])
+        new = (a[0] + c * b[0] + s * b[1], a[1] + s * b[0] - c * b[1])
+        worst = max(worst, math.hypot(*new))
+        i, j = rng.integers(len(lat), size=2)
+        c, s = math.cos(lat[i, 2]), math.sin(lat[i, 2])
+        new = (lat[i, 0] + c * lat[j, 0] + s * lat[j, 1], lat[i, 1] + s * lat[j, 0] - c * lat[j, 1])
+        worst_lat = max(worst_lat, math.hypot(*new))
+        assert st is not None
+    assert worst <= bound + 1e-9
+    assert worst_lat <= lat_bound + 1e-9
+    assert worst > 0.8 * bound  # the samples reach near the bound: it is not vacuous
+
+
+# --- A* against the uniform-cost search -------------------------------------------------
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_astar_cost_equals_uniform_cost_search_at_a_horizon(seed):
+    env = random_field(seed, 4)
+    cfg = StepPlannerConfig(horizon_steps=3, **SMALL)
+    for goal in ((3.0, 0.3, 0.0), (2.5, -0.4, 0.3)):
+        a = plan_footsteps(env, START, goal, cfg)
+        d = dijkstra_footsteps(env, START, goal, cfg)
+        assert len(a.steps) == 3 and not a.budget_exhausted
+        assert a.cost == pytest.approx(d.cost, abs=1e-9)
+        assert a.expanded_nodes <= d.expanded_nodes
+        check_sequence(START, a.steps)
+
+
+@pytest.mark.parametrize("boxes", [
+    [("low", [0.3, 0.1, 0.04], [0.1, 0.2, 0.08], 0.0)],
+    [("tall", [0.35, -0.35, 0.3], [0.2, 0.3, 0.6], 0.3)],
+])
+def test_astar_cost_equals_uniform_cost_search_to_the_goal(boxes):
+    env = EnvironmentModel([box_obstacle(n, c, sz, yaw) for n, c, sz, yaw in boxes])
+    cfg = StepPlannerConfig(max_expanded_nodes=30_000, **SMALL)
+    goal = (0.5, 0.05, 0.0)
+    a = plan_footsteps(env, START, goal, cfg)
+    d = dijkstra_footsteps(env, START, goal, cfg)
+    assert a.reached_goal and d.reached_goal, (a.reason, d.reason)
+    assert a.cost == pytest.approx(d.cost, abs=1e-9)
+    assert a.expanded_nodes < d.expanded_nodes
+
+
+def test_plan_reaches_the_goal_side_by_side_and_clear_of_the_boxes():
+    boxes = [([0.8, 0.35, 0.3], [0.3, 0.3, 0.6], 0.3),  # tall, beside the way
+             ([1.2, 0.0, 0.04], [0.04, 1.2, 0.08], 0.0)]  # a low bar across it
+    env = EnvironmentModel()
+    for k, (c, sz, yaw) in enumerate(boxes):
+        env.add_obstacle(box_obstacle(k, c, sz, yaw))
+    goal = (1.8, 0.1, math.radians(20.0))
+    plan = plan_footsteps(env, START, goal, StepPlannerConfig(heuristic_weight=3.0))
+    assert plan.reached_goal, plan.reason
+    over = [st for st in plan.steps if st.swing_height_m is not None]
+    assert over and all(st.swing_height_m >= 0.08 + 0.05 - 1e-9 for st in over)
+    feet = check_sequence(START, plan.steps)
+    mid = 0.5 * (feet["right"].xy + feet["left"].xy)
+    assert np.hypot(*(mid - goal[:2])) <= 0.05
+    for f in feet.values():
+        assert abs(math.remainder(f.yaw_rad - goal[2], 2 * math.pi)) <= math.radians(10.0)
+    for st in plan.steps:
+        for c, sz, yaw in boxes:
+            inter = outline(st).intersection(box_footprint(np.array(c), sz, yaw))
+            assert inter is None or inter.area < 1e-9, st
+
+
+def test_budget_gives_the_best_partial_sequence():
+    cfg = StepPlannerConfig(time_budget_s=1e-4)
+    plan = plan_footsteps(random_field(3, 6), START, (4.0, 0.0, 0.0), cfg)
+    assert plan.budget_exhausted and not plan.reached_goal
+    assert "budget" in plan.reason
+    check_sequence(START, plan.steps)
+
+
+# --- the checks of one step -------------------------------------------------------------
+
+
+def test_foothold_on_a_platform_takes_its_height_and_half_on_is_invalid():
+    top = 0.10
+    corners = np.array([[0.3, -0.5, top], [0.9, -0.5, top], [0.9, 0.5, top], [0.3, 0.5, top]])
+    env = EnvironmentModel(surfaces=[SteppableSurface("platform", corners)])
+    stance, swing = START
+    ev = evaluate_steps(env, stance, swing, [[0.5, 0.09, 0.0], [0.30, 0.09, 0.0],
+                                             [0.05, 0.09, 0.0]])
+    assert ev.valid.tolist() == [True, False, True]
+    assert ev.z_m[0] == pytest.approx(top) and ev.z_m[2] == pytest.approx(0.0)
+    # stepping up: the default apex above the higher end clears the platform's edge
+    assert math.isnan(ev.swing_height_m[0])
+
+
+def test_foothold_on_a_tilted_surface_takes_the_plane_height():
+    n = np.array([0.0, -0.1, 1.0]) / math.sqrt(1.01)  # rises toward +y by 0.1 per metre
+    corners = np.array([[0.2, -0.6, 0.0], [1.0, -0.6, 0.0], [1.0, 0.6, 0.12],
+                        [0.2, 0.6, 0.12]]) + [0.0, 0.0, 0.06]
+    env = EnvironmentModel(surfaces=[SteppableSurface("ramp", corners, n)])
+    ev = evaluate_steps(env, START[0], START[1], [[0.6, 0.2, 0.0]])
+    assert ev.valid[0]
+    assert ev.z_m[0] == pytest.approx(0.06 + 0.1 * (0.2 + 0.6))
+
+
+def test_swing_over_a_low_bar_raises_the_apex_and_a_wall_is_not_stepped_over():
+    stance = Footstep("right", 0.0, -0.09)
+    swing = Footstep("left", -0.30, 0.09)
+    step = [[0.30, 0.09, 0.0]]
+    for height, ok in ((0.10, True), (0.30, False)):
+        env = EnvironmentModel([box_obstacle("bar", [0.0, 0.12, height / 2],
+                                             [0.04, 0.2, height])])
+        ev = evaluate_steps(env, stance, swing, step)
+        assert bool(ev.valid[0]) is ok
+        if ok:
+            assert ev.swing_height_m[0] == pytest.approx(height + 0.05)
+            assert ev.step_time_s[0] > StepPlannerConfig().nominal_step_time_s
+    ev = evaluate_steps(EnvironmentModel(), stance, swing, step)
+    assert math.isnan(ev.swing_height_m[0])
+
+
+def test_the_lower_leg_rotates_with_the_step():
+    """The knee bends forward: with the hip above the ankle (a foothold beside the stance
+    foot) the lower leg leans forward into a plate at shin height ahead of the foot; at the
+    end of a long step the hip is behind, the lower leg steeper, and it clears the plate."""
+    swing = Footstep("left", -0.2, 0.09)
+    x_foot = 0.35
+    env = EnvironmentModel([box_obstacle("plate", [x_foot + 0.22, 0.09, 0.42],
+                                         [0.04, 0.3, 0.10])])
+    long_step = evaluate_steps(env, Footstep("right", 0.0, -0.09), swing, [[x_foot, 0.09, 0.0]])
+    upright = evaluate_steps(env, Footstep("right", x_foot, -0.09), swing, [[x_foot, 0.09, 0.0]])
+    assert long_step.clearance_m[0] > upright.clearance_m[0] + 0.03
+    assert long_step.valid[0] and not upright.valid[0]
+    # without the plate both are valid: it is the lower leg, not the foot, that collides
+    free = evaluate_steps(EnvironmentModel([box_obstacle("far", [3, 3, 0.1], [0.1, 0.1, 0.2])]),
+                          Footstep("right", x_foot, -0.09), swing, [[x_foot, 0.09, 0.0]])
+    assert free.valid[0]
+
+
+def test_goal_inside_an_obstacle_is_reported_without_a_search():
+    env = EnvironmentModel([box_obstacle("block", [2.0, 0.0, 0.3], [0.6, 0.6, 0.6])])
+    plan = plan_footsteps(env, START, (2.0, 0.0, 0.0))
+    assert not plan.reached_goal and plan.steps == () and plan.expanded_nodes == 0
+    assert "cannot stand at the goal" in plan.reason
+
+
+@pytest.mark.parametrize("start, goal, match", [
+    ((Footstep("right", math.nan, 0.0), START[1]), (1.0, 0.0, 0.0), "not finite"),
+    ((START[0], START[0]), (1.0, 0.0, 0.0), "one right and one left"),
+    (START, (1.0, math.inf, 0.0), "finite"),
+    (START, (1.0, 0.0), "three finite"),
+])
+def test_bad_input_is_a_clear_error(start, goal, match):
+    with pytest.raises(ValueError, match=match):
+        plan_footsteps(EnvironmentModel(), start, goal)
+
+
+def test_config_is_validated():
+    with pytest.raises(ValueError, match="heuristic_weight"):
+        plan_footsteps(EnvironmentModel(), START, (1, 0, 0), StepPlannerConfig(heuristic_weight=0.5))
+    with pytest.raises(ValueError, match="reachable area"):
+        StepPlannerConfig(step_lengths_m=(0.9,)).validate()
