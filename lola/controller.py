@@ -40,7 +40,7 @@ from lola.systems.ideal_motion_system import IdealMotionPlanner
 from lola.systems.local_control import LocalControl
 from lola.systems.stabilization import (
     StateObserverSystem, TrajectoryAdaptationSystem, prediction_model_config)
-from lola.world.environment import EnvironmentModel, environment_from_boxes
+from lola.world.environment import EnvironmentModel, environment_from_scenery
 
 #: The controller's sensor inputs: (controller input, station output of the same name).
 SENSOR_INPUTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s",
@@ -109,7 +109,7 @@ def _add_robust_walking(builder: DiagramBuilder, scenario, ideal: IdealMotionPla
     r = scenario.robust
     model = prediction_model_config(scenario.local_control.contact_force_control,
                                     r.adaptation.stabilizer_torque_share)
-    env = environment_from_boxes(scenario.obstacles)
+    env = environment_from_scenery(scenario.obstacles, scenario.platforms, scenario.cylinders)
     known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
     with scenario_field("robust.safe_regions"):
         regions = builder.AddNamedSystem("safe_regions", SafeRegionsSystem(

@@ -31,7 +31,9 @@ from lola.systems.sensors import ImuConfig, check_imu_config
 from lola.systems.stabilization import (
     StateObserverConfig, TrajectoryAdaptationConfig, check_state_observer_config,
     check_trajectory_adaptation_config)
-from lola.world.environment import BoxObstacle, check_box_obstacle
+from lola.world.environment import (
+    BoxObstacle, CylinderObstacle, PlatformConfig, check_box_obstacle, check_cylinder_obstacle,
+    check_platform)
 
 REPO_ROOT = Path(__file__).resolve().parent.parent
 DIAGRAMS_DIR = REPO_ROOT / "diagrams"
@@ -82,6 +84,12 @@ class Scenario:
     push: PushConfig = field(default_factory=PushConfig)
     #: Box obstacles on the ground: in the world, and the controller's environment model.
     obstacles: list[BoxObstacle] = field(default_factory=list)
+    #: Platforms on the ground (boxes whose top is a steppable surface): in the world, and
+    #: the controller's environment model as surface plus side walls.
+    platforms: list[PlatformConfig] = field(default_factory=list)
+    #: Vertical cylinder obstacles on the ground: in the world, and the controller's
+    #: environment model (one capsule each).
+    cylinders: list[CylinderObstacle] = field(default_factory=list)
     robust: RobustWalkingConfig = field(default_factory=RobustWalkingConfig)
     #: What counts as a fall (the run stops 0.5 s after one).
     fall: FallCriteria = field(default_factory=FallCriteria)
@@ -158,6 +166,10 @@ def validate_scenario(s: Scenario) -> None:
     ]
     checks += [(f"obstacles[{i}]", lambda o=o: check_box_obstacle(o))
                for i, o in enumerate(s.obstacles)]
+    checks += [(f"platforms[{i}]", lambda p=p: check_platform(p))
+               for i, p in enumerate(s.platforms)]
+    checks += [(f"cylinders[{i}]", lambda c=c: check_cylinder_obstacle(c))
+               for i, c in enumerate(s.cylinders)]
     for name, check in checks:
         with scenario_field(name):
             check()

@@ -305,3 +305,108 @@ def test_convex_obstacles_are_grouped_in_the_packed_ssvs() -> None:
     assert ia.obstacle_n_ssvs == (12,)
     ia_list = invalid_area([0.0, 0.0], 0.0, "left", 0.0, list(e2.all_ssvs()))
     assert set(ia_list.obstacle_n_ssvs) == {1} and len(ia_list.obstacles) > 1
+
+
+# ------------------------------------------------------------- scenario platforms, cylinders
+
+PLATFORM_AND_CYLINDER = """
+platforms: [{name: step, center_m: [1.0, 0.5, 0.075], size_m: [0.4, 0.2, 0.15], yaw_deg: 90}]
+cylinders: [{name: post, center_m: [-0.5, 0.8, 0.3], radius_m: 0.06, height_m: 0.6}]
+"""
+
+
+def _point_distances(points: np.ndarray, ssvs) -> np.ndarray:
+    """Smallest signed distance of each point to the SSVs."""
+    return pairwise_distances_packed(pack_ssvs([PointSSV(p, 0.0) for p in points]),
+                                     pack_ssvs(list(ssvs))).min(axis=1)
+
+
+def test_environment_from_a_scenario_with_a_platform_and_a_cylinder() -> None:
+    """The platform's top is a surface with the hand-computed corners (yaw 90 deg: the
+    0.4 m side along y), its sides an obstacle of 8 vertical triangles; the cylinder is one
+    capsule containing it, exact at its side, exceeding its top by the radius."""
+    from lola.scenario import load_scenario
+    from lola.world.environment import environment_from_scenery
+
+    s = load_scenario(text=PLATFORM_AND_CYLINDER)
+    env = environment_from_scenery(s.obstacles, s.platforms, s.cylinders)
+    assert [o.id for o in env.obstacles] == ["cylinders[0]", "platforms[0].sides"]
+    (top,) = env.surfaces
+    assert top.id == "platforms[0]" and top.name == "step"
+    np.testing.assert_allclose(top.corners_m, [[1.1, 0.3, 0.15], [1.1, 0.7, 0.15],
+                                               [0.9, 0.7, 0.15], [0.9, 0.3, 0.15]], atol=1e-12)
+    np.testing.assert_allclose(top.normal, [0.0, 0.0, 1.0])
+    assert env.ground_height_at(1.0, 0.5) == pytest.approx(0.15)
+    assert env.ground_height_at(1.0, 0.75) == 0.0
+    sides = env.obstacle("platforms[0].sides")
+    assert len(sides.ssvs) == 8 and not sides.convex
+    for tri in sides.ssvs:  # vertical walls on the footprint's edges, ground to top
+        pts = tri.points_m
+        assert tri.kind == "triangle" and np.ptp(pts[:, 2]) == pytest.approx(0.15)
+        in_x_plane, in_y_plane = np.ptp(pts[:, 0]) < 1e-12, np.ptp(pts[:, 1]) < 1e-12
+        assert in_x_plane != in_y_plane  # a wall normal to x or to y
+        assert np.allclose(np.abs(pts[:, 0] - 1.0), 0.1) if in_x_plane else np.allclose(
+            np.abs(pts[:, 1] - 0.5), 0.2)
+    # A point in a side wall is in E; the top's inside is not (only its edges, as in the
+    # paper): 5 cm above its middle the nearest SSVs are the long edges, 0.1 m aside.
+    assert _point_distances(np.array([[1.1, 0.5, 0.05], [1.0, 0.5, 0.2]]),
+                            env.all_ssvs()).tolist() == pytest.approx(
+        [0.0, math.hypot(0.1, 0.05)], abs=1e-12)
+
+    (post,) = env.obstacle("cylinders[0]").ssvs
+    assert post.kind == "line" and post.radius_m == 0.06
+    rng = np.random.default_rng(5)
+    rho, phi = 0.06 * np.sqrt(rng.uniform(0, 1, 2000)), rng.uniform(0, 2 * np.pi, 2000)
+    inside = np.column_stack([-0.5 + rho * np.cos(phi), 0.8 + rho * np.sin(phi),
+                              rng.uniform(0.0, 0.6, 2000)])
+    rim = np.column_stack([-0.5 + 0.06 * np.cos(phi[:50]), 0.8 + 0.06 * np.sin(phi[:50]),
+                           np.repeat([0.0, 0.6], 25)])
+    assert np.all(_point_distances(np.vstack([inside, rim]), [post]) <= 1e-12)
+    # Exact at the side; above the top it reaches at most one radius (on the axis).
+    side = np.column_stack([-0.5 + 0.1 * np.cos(phi[:50]), 0.8 + 0.1 * np.sin(phi[:50]),
+                            rng.uniform(0.0, 0.6, 50)])
+    np.testing.assert_allclose(_point_distances(side, [post]), 0.04, atol=1e-12)
+    above = np.array([[-0.5, 0.8, 0.66 - 1e-9], [-0.5, 0.8, 0.661], [-0.44, 0.8, 0.601]])
+    d = _point_distances(above, [post])
+    assert d[0] <= 0 and d[1] == pytest.approx(0.001) and d[2] > 0
+
+
+def test_a_foothold_on_a_platform_top_is_valid() -> None:
+    """The platform's side walls and top edges make only strips along its edges invalid
+    (grown by the foot): the foot fits on the top. The same box as an obstacle (convex,
+    with a top face) makes the whole footprint invalid."""
+    from lola.geometry.ground import invalid_area
+    from lola.world.environment import PlatformConfig, environment_from_scenery
+
+    platform = PlatformConfig("step", [0.2, 0.285, 0.05], [0.4, 0.23, 0.1], 0.0)
+    on_top, on_edge = np.array([0.15, 0.28]), np.array([0.15, 0.17])
+    # stance: the right foot at the origin; the left foot swings into +y
+    ia = invalid_area([0.0, 0.0], 0.0, "left", 0.0, environment_from_scenery(
+        platforms=[platform]))
+    assert ia.obstacle_n_ssvs == (1,) * 12  # 8 wall triangles, 4 edges: one polygon each
+    assert ia.is_invalid(np.array([on_top, on_edge])).tolist() == [False, True]
+    boxed = invalid_area([0.0, 0.0], 0.0, "left", 0.0, environment_from_scenery(
+        boxes=[platform]))
+    assert boxed.is_invalid(on_top[None]).tolist() == [True]
+
+
+def test_platform_and_cylinder_checks_name_the_field() -> None:
+    from lola.world.environment import (
+        CylinderObstacle, PlatformConfig, check_cylinder_obstacle, check_platform)
+
+    check_platform(PlatformConfig())
+    check_cylinder_obstacle(CylinderObstacle())
+    check_platform(PlatformConfig(center_m=[0.6, 0.0, 0.0509], size_m=[0.4, 0.6, 0.1]))
+    for bad, match in ((PlatformConfig(size_m=[0.4, -0.6, 0.1]), "size_m needs 3 positive"),
+                       (PlatformConfig(center_m=[0.6, 0.0]), "center_m needs 3 finite"),
+                       (PlatformConfig(yaw_deg=math.inf), "yaw_deg must be finite"),
+                       (PlatformConfig(center_m=[0.6, 0.0, 0.052]), "center_m must put the "
+                        "platform's bottom on the ground")):
+        with pytest.raises(ValueError, match=match):
+            check_platform(bad)
+    for bad, match in ((CylinderObstacle(radius_m=0.0), "radius_m must be positive"),
+                       (CylinderObstacle(height_m=math.nan), "height_m must be positive"),
+                       (CylinderObstacle(center_m=[0.5, 0.3, 0.2]),
+                        "center_m must put the cylinder's bottom on the ground")):
+        with pytest.raises(ValueError, match=match):
+            check_cylinder_obstacle(bad)

@@ -9,7 +9,8 @@ E holds
   seen from above, and the upward unit normal). The robot may step onto them;
   their edges are part of E as line-SSVs, since the robot can collide with them
   (Fig. 4). The body below a surface (e.g. a platform's sides) is *not* added
-  automatically: only the edges are, as in the paper.
+  automatically: only the edges are, as in the paper. :func:`environment_from_scenery`
+  adds a scenario platform's side walls as an obstacle of their own.
 
 Obstacle and surface ids share one namespace. Every change increments
 :attr:`EnvironmentModel.version`; :meth:`EnvironmentModel.packed` caches the
@@ -431,6 +432,7 @@ def box_obstacle(
     *,
     name: str = "",
     solid: bool | None = None,
+    sides_only: bool = False,
 ) -> Obstacle:
     """A box obstacle made of triangle-SSVs.
 
@@ -449,6 +451,11 @@ def box_obstacle(
     solid=False). With ``radius_m == 0`` (or solid=False) the union is the
     box's surface only: distances of shapes outside the box are exact, but a
     shape wholly inside it is not seen; solid=True with radius 0 is an error.
+
+    ``sides_only``: only the 4 side faces (8 triangles, no top, bottom or fill), flagged
+    not convex: the side walls of a platform whose top is a steppable surface. Each wall
+    triangle then has its own ground polygon, a strip along the footprint's edge, so the
+    top stays a valid foothold area (:func:`lola.geometry.ground.invalid_area`).
     """
     c = np.array(center, dtype=np.float64).reshape(-1)
     sz = np.array(size, dtype=np.float64).reshape(-1)
@@ -464,7 +471,9 @@ def box_obstacle(
     if not math.isfinite(r) or r < 0.0:
         raise ValueError(f"box_obstacle: radius_m must be finite and >= 0, got {radius_m!r}")
     if solid is None:
-        solid = r > 0.0
+        solid = r > 0.0 and not sides_only
+    if solid and sides_only:
+        raise ValueError("box_obstacle: sides_only has no interior fill (solid must be False)")
     if solid and r == 0.0:
         raise ValueError(
             "box_obstacle: a solid box needs radius_m > 0 (zero-radius triangles have no volume)"
@@ -482,7 +491,7 @@ def box_obstacle(
         tris.append(TriangleSSV(q[0], q[1], q[2], r))
         tris.append(TriangleSSV(q[0], q[2], q[3], r))
 
-    for k in range(3):
+    for k in range(2 if sides_only else 3):  # k = 2: the top and bottom faces
         i, j = (k + 1) % 3, (k + 2) % 3  # (i, j, k) cyclic: e_i x e_j = e_k
         for sgn in (-1.0, 1.0):
             corners = []
@@ -512,33 +521,151 @@ def box_obstacle(
                 p[i], p[j], p[k] = a * h[i], b * h[j], zk
                 corners.append(p)
             rect(*corners)
-    return Obstacle(obj_id, tuple(tris), name, convex=True)
+    return Obstacle(obj_id, tuple(tris), name, convex=not sides_only)
 
 
 @dataclass
 class BoxObstacle:
-    """A box obstacle on the ground. center_m: box centre in W; size_m: extents; yaw_deg."""
+    """A box obstacle on the ground (scenario field ``obstacles``)."""
 
+    #: Name of its geometry in the plant (and of the obstacle in E).
     name: str = "obstacle"
+    #: Box centre in W [m].
     center_m: list[float] = field(default_factory=lambda: [0.5, 0.0, 0.1])
+    #: Edge lengths along the box's own x, y, z axes [m].
     size_m: list[float] = field(default_factory=lambda: [0.1, 0.4, 0.2])
+    #: Rotation about W's z axis [deg].
     yaw_deg: float = 0.0
 
 
-def environment_from_boxes(boxes: Iterable[BoxObstacle]) -> EnvironmentModel:
-    """E from the scenario's box obstacles (``Scenario.obstacles``)."""
+@dataclass
+class PlatformConfig:
+    """A box standing on the ground whose top is a steppable surface (scenario field
+    ``platforms``). Top height: ``center_m[2] + size_m[2] / 2``."""
+
+    #: Name of its geometry in the plant (and of its surface and side walls in E).
+    name: str = "platform"
+    #: Box centre in W [m] (as :class:`BoxObstacle`); its bottom must be on the ground.
+    center_m: list[float] = field(default_factory=lambda: [0.6, 0.0, 0.05])
+    #: Edge lengths along the box's own x, y, z axes [m].
+    size_m: list[float] = field(default_factory=lambda: [0.4, 0.6, 0.1])
+    #: Rotation about W's z axis [deg].
+    yaw_deg: float = 0.0
+
+
+@dataclass
+class CylinderObstacle:
+    """A cylinder with a vertical axis standing on the ground (scenario field
+    ``cylinders``)."""
+
+    #: Name of its geometry in the plant (and of the obstacle in E).
+    name: str = "cylinder"
+    #: Centre of the cylinder (the middle of its axis) in W [m]; its bottom must be on the
+    #: ground.
+    center_m: list[float] = field(default_factory=lambda: [0.5, 0.3, 0.25])
+    #: Radius [m].
+    radius_m: float = 0.05
+    #: Height [m] (length of the axis).
+    height_m: float = 0.5
+
+
+#: A platform's or cylinder's bottom may be at most this far from the ground z = 0 [m].
+ON_GROUND_TOLERANCE_M = 1e-3
+
+
+def platform_surface(obj_id: ObjectId, p: PlatformConfig) -> SteppableSurface:
+    """The top rectangle of platform ``p`` as a steppable surface: corners
+    counter-clockwise seen from above, normal +z."""
+    c = np.asarray(p.center_m, dtype=np.float64)
+    hx, hy, hz = 0.5 * np.asarray(p.size_m, dtype=np.float64)
+    R = _rotation_z(math.radians(p.yaw_deg))
+    local = np.array([[-hx, -hy, hz], [hx, -hy, hz], [hx, hy, hz], [-hx, hy, hz]])
+    return SteppableSurface(obj_id, local @ R.T + c, np.array([0.0, 0.0, 1.0]), name=p.name)
+
+
+def cylinder_obstacle(obj_id: ObjectId, c: CylinderObstacle) -> Obstacle:
+    """One line-SSV (a capsule) that contains cylinder ``c``: its axis from the bottom
+    centre to the top centre, radius ``c.radius_m``. The side is exact; the union exceeds
+    the cylinder only by the half-spheres beyond its ends: above the top by at most the
+    radius (a volume overhead of 2/3 pi r^3, the fraction 2 r / (3 h) of the cylinder),
+    and below the bottom, inside the ground."""
+    p = np.asarray(c.center_m, dtype=np.float64)
+    half = np.array([0.0, 0.0, 0.5 * c.height_m])
+    return Obstacle(obj_id, (LineSSV(p - half, p + half, float(c.radius_m)),), c.name,
+                    convex=True)
+
+
+def environment_from_scenery(boxes: Iterable[BoxObstacle] = (),
+                             platforms: Iterable[PlatformConfig] = (),
+                             cylinders: Iterable[CylinderObstacle] = ()) -> EnvironmentModel:
+    """E from the scenario's ``obstacles`` (boxes), ``platforms`` and ``cylinders``.
+
+    Ids: box i is ``i`` (int), cylinder i ``"cylinders[i]"``; platform i gives the
+    steppable surface ``"platforms[i]"`` (its top) and the obstacle
+    ``"platforms[i].sides"``: its 4 side walls (:func:`box_obstacle` ``sides_only``), so
+    that a leg cannot pass through its sides below the top edges, while a foothold on
+    the top is not made invalid by the platform's own body. Insertion order: boxes,
+    cylinders, platforms' side walls (the surfaces' edges follow all obstacles in
+    :meth:`EnvironmentModel.all_ssvs`)."""
     env = EnvironmentModel()
     for i, b in enumerate(boxes):
         env.add_obstacle(box_obstacle(i, b.center_m, b.size_m, math.radians(b.yaw_deg),
                                       name=b.name))
+    for i, c in enumerate(cylinders):
+        env.add_obstacle(cylinder_obstacle(f"cylinders[{i}]", c))
+    platforms = list(platforms)
+    for i, p in enumerate(platforms):
+        env.add_obstacle(box_obstacle(f"platforms[{i}].sides", p.center_m, p.size_m,
+                                      math.radians(p.yaw_deg), name=p.name,
+                                      sides_only=True))
+    for i, p in enumerate(platforms):
+        env.add_surface(platform_surface(f"platforms[{i}]", p))
     return env
+
+
+def environment_from_boxes(boxes: Iterable[BoxObstacle]) -> EnvironmentModel:
+    """E from the scenario's box obstacles (``Scenario.obstacles``)."""
+    return environment_from_scenery(boxes)
+
+
+def _check_vector3(name: str, value: list[float], positive: bool = False) -> None:
+    ok = len(value) == 3 and all(math.isfinite(v) and (v > 0 or not positive) for v in value)
+    if not ok:
+        raise ValueError(f"{name} needs 3 {'positive' if positive else 'finite'} values, "
+                         f"got {value}")
+
+
+def _check_on_ground(what: str, bottom_z_m: float) -> None:
+    if abs(bottom_z_m) > ON_GROUND_TOLERANCE_M:
+        raise ValueError(
+            f"center_m must put the {what}'s bottom on the ground (z = 0 within "
+            f"{ON_GROUND_TOLERANCE_M * 1e3:g} mm), got bottom z = {bottom_z_m:.4g} m")
 
 
 def check_box_obstacle(o: BoxObstacle) -> None:
     """Raise ValueError, naming the field, for a box that cannot be built."""
-    if len(o.center_m) != 3 or not all(math.isfinite(v) for v in o.center_m):
-        raise ValueError(f"center_m needs 3 finite values, got {o.center_m}")
-    if len(o.size_m) != 3 or not all(math.isfinite(v) and v > 0 for v in o.size_m):
-        raise ValueError(f"size_m needs 3 positive values, got {o.size_m}")
+    _check_vector3("center_m", o.center_m)
+    _check_vector3("size_m", o.size_m, positive=True)
     if not math.isfinite(o.yaw_deg):
         raise ValueError(f"yaw_deg must be finite, got {o.yaw_deg}")
+
+
+def check_platform(p: PlatformConfig) -> None:
+    """Raise ValueError, naming the field, for a platform that cannot be built or does
+    not stand on the ground."""
+    _check_vector3("center_m", p.center_m)
+    _check_vector3("size_m", p.size_m, positive=True)
+    if not math.isfinite(p.yaw_deg):
+        raise ValueError(f"yaw_deg must be finite, got {p.yaw_deg}")
+    _check_on_ground("platform", p.center_m[2] - 0.5 * p.size_m[2])
+
+
+def check_cylinder_obstacle(c: CylinderObstacle) -> None:
+    """Raise ValueError, naming the field, for a cylinder that cannot be built or does
+    not stand on the ground."""
+    _check_vector3("center_m", c.center_m)
+    for name in ("radius_m", "height_m"):
+        value = getattr(c, name)
+        if not (math.isfinite(value) and value > 0):
+            raise ValueError(f"{name} must be positive and finite, got {value}")
+    _check_on_ground("cylinder", c.center_m[2] - 0.5 * c.height_m)
