@@ -149,8 +149,9 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
         builder.ExportOutput(station.diagram.GetOutputPort(name), name)
     diagram = builder.Build()
     diagram.set_name("lola_walk")
-    check_obstacles_clear_of_robot(diagram, station.plant, controller.q0,
-                                   station.obstacle_geometry_ids)
+    check_obstacles_clear_of_robot(
+        diagram, station.plant, controller.q0,
+        {**station.obstacle_geometry_ids, **station.platform_geometry_ids})
     return WalkDiagram(diagram, station, controller, monitor, meshcat, scenario,
                        stabilizer_log, observer_log)
 
@@ -221,7 +222,9 @@ def check_obstacles_clear_of_robot(diagram: Diagram, plant: MultibodyPlant, q0: 
                                    depth_m: float = 1e-3) -> None:
     """Raise ScenarioError when an obstacle's collision geometry penetrates the robot's (its
     SSVs or soles) by more than depth_m at the initial configuration q0: the simulation
-    would start with the robot inside it. obstacle_ids: {GeometryId: obstacle name}."""
+    would start with the robot inside it. obstacle_ids: {GeometryId: obstacle name} of the
+    scenery (box and cylinder obstacles and platforms); their overlaps with each other are
+    not checked."""
     if not obstacle_ids:
         return
     context = diagram.CreateDefaultContext()

@@ -2,9 +2,9 @@
 offers (the manipulation station / hardware_sim pattern).
 
 ``make_lola_station(scenario)`` builds a Diagram named ``lola_station`` holding the
-MultibodyPlant (LOLA, the ground and the scenario's box obstacles), the SceneGraph, the
-sensors (IMU, foot force/torque sensors, joint encoders) and, when the scenario has one,
-the push on the upper body. Its exported ports:
+MultibodyPlant (LOLA, the ground and the scenario's box obstacles, platforms and cylinders),
+the SceneGraph, the sensors (IMU, foot force/torque sensors, joint encoders) and, when the
+scenario has one, the push on the upper body. Its exported ports:
 
 ========================================  =====  ==========================================
 port                                       size   what
@@ -30,10 +30,10 @@ A controller connects only to the sensor outputs and ``desired_state``.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 
-from pydrake.geometry import Box, GeometryId, SceneGraph
+from pydrake.geometry import Box, Cylinder, GeometryId, SceneGraph
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
@@ -45,12 +45,17 @@ from lola.scenario import SAP_FAMILY, Scenario
 from lola.systems.push import Push
 from lola.systems.sensors import (
     FootForceSensors, ImuSensor, JointEncoders, connect_foot_sensors)
-from lola.world.environment import BoxObstacle
+from lola.world.environment import BoxObstacle, CylinderObstacle, PlatformConfig
 
 #: The station's sensor outputs: what a controller may read.
 SENSOR_PORTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s", "imu_rpy_rad",
                 "right_foot_wrench", "left_foot_wrench", "joint_position_rad",
                 "joint_velocity_rad_per_s")
+
+#: Colour (RGBA) of the platforms: grey-blue, apart from the obstacles' orange.
+PLATFORM_RGBA = [0.5, 0.58, 0.7, 1.0]
+#: Colour (RGBA) of the box and cylinder obstacles.
+OBSTACLE_RGBA = [0.85, 0.45, 0.2, 1.0]
 
 
 @dataclass(frozen=True)
@@ -67,14 +72,18 @@ class LolaStation:
     joint_encoders: JointEncoders
     #: The push (None when the scenario's impulse is 0).
     push: Push | None
-    #: {GeometryId: obstacle name} of the box obstacles' collision geometries.
+    #: {GeometryId: obstacle name} of the box and cylinder obstacles' collision geometries.
     obstacle_geometry_ids: dict[GeometryId, str]
+    #: {GeometryId: platform name} of the platforms' collision geometries (apart from the
+    #: obstacles: a foot on a platform's top is contact, not a collision).
+    platform_geometry_ids: dict[GeometryId, str] = field(default_factory=dict)
 
 
 def make_lola_station(scenario: Scenario) -> LolaStation:
     """The station of ``scenario`` (its ``plant``, ``imu``, ``foot_sensor_rate_hz``,
-    ``encoder_rate_hz``, ``push`` and ``obstacles``). The systems' ValueError for a
-    rejected value propagates."""
+    ``encoder_rate_hz``, ``push``, ``obstacles``, ``platforms`` and ``cylinders``; their
+    geometries are registered in this order, after the ground). The systems' ValueError
+    for a rejected value propagates."""
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(scenario.plant, builder)
     plant.set_name("plant")
@@ -82,6 +91,8 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
     lola = add_lola(plant)
     add_ground(plant)
     obstacle_ids = {add_box_obstacle(plant, o): o.name for o in scenario.obstacles}
+    platform_ids = {add_platform(plant, p): p.name for p in scenario.platforms}
+    obstacle_ids.update((add_cylinder_obstacle(plant, c), c.name) for c in scenario.cylinders)
     plant.Finalize()
     if plant.get_discrete_contact_approximation().name.lower().lstrip("k") not in SAP_FAMILY:
         raise RuntimeError("the plant must use a SAP-family discrete contact approximation")
@@ -118,16 +129,37 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
     builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     diagram = builder.Build()
     diagram.set_name("lola_station")
-    return LolaStation(diagram, plant, scene_graph, lola, imu, fts, enc, push, obstacle_ids)
+    return LolaStation(diagram, plant, scene_graph, lola, imu, fts, enc, push, obstacle_ids,
+                       platform_ids)
 
 
 def add_box_obstacle(plant: MultibodyPlant, o: BoxObstacle) -> GeometryId:
     """A rigid box welded to the world (scenery),
     with the model's rigid contact properties. Returns its collision geometry's id."""
     X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(o.yaw_deg)), o.center_m)
-    box = Box(*o.size_m)
+    return _weld_scenery(plant, X, Box(*o.size_m), o.name, OBSTACLE_RGBA)
+
+
+def add_platform(plant: MultibodyPlant, p: PlatformConfig) -> GeometryId:
+    """A platform: a rigid box welded to the world like :func:`add_box_obstacle`, in
+    PLATFORM_RGBA. Returns its collision geometry's id."""
+    X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(p.yaw_deg)), p.center_m)
+    return _weld_scenery(plant, X, Box(*p.size_m), p.name, PLATFORM_RGBA)
+
+
+def add_cylinder_obstacle(plant: MultibodyPlant, c: CylinderObstacle) -> GeometryId:
+    """A rigid vertical cylinder welded to the world like :func:`add_box_obstacle`.
+    Returns its collision geometry's id."""
+    return _weld_scenery(plant, RigidTransform(c.center_m), Cylinder(c.radius_m, c.height_m),
+                         c.name, OBSTACLE_RGBA)
+
+
+def _weld_scenery(plant: MultibodyPlant, X_WG: RigidTransform, shape, name: str,
+                  rgba: list[float]) -> GeometryId:
+    """Collision geometry (the model's rigid contact properties, friction 0.8) and then
+    visual geometry of ``shape`` at X_WG on the world body; the collision geometry's id."""
     body = plant.world_body()
-    geometry_id = plant.RegisterCollisionGeometry(body, X, box, o.name,
+    geometry_id = plant.RegisterCollisionGeometry(body, X_WG, shape, name,
                                                   rigid_contact_properties(0.8))
-    plant.RegisterVisualGeometry(body, X, box, o.name, [0.85, 0.45, 0.2, 1.0])
+    plant.RegisterVisualGeometry(body, X_WG, shape, name, rgba)
     return geometry_id

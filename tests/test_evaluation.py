@@ -71,3 +71,59 @@ def test_every_robot_body_is_checked_against_the_obstacles():
     assert body == "head" and clear == pytest.approx(clear0 - 0.3, abs=1e-6)
     with pytest.raises(ValueError, match="no collision geometry"):
         robot_obstacle_contacts(walk.diagram, plant, ["wall"], t, q)
+
+
+def test_a_foot_on_a_platform_top_is_contact_a_shin_in_a_cylinder_a_collision():
+    """The robot posed (its base moved by dx, dy, dz from the start): standing on the
+    platform's top with the soles 3 mm into it (beyond the 1 mm tolerance) is no
+    collision and no clearance; feet pushed into the platform's side, shins in it through
+    its top and a shin (and foot) inside the cylinder are collisions. The platform's
+    index follows the obstacles'."""
+    from lola.diagram import build_walk_diagram
+    from lola.evaluation.geometry import robot_obstacle_contacts
+    from lola.robot.parameters import BASE_BODY
+    from lola.scenario import DIAGRAMS_DIR, load_scenario
+
+    scenario = load_scenario(DIAGRAMS_DIR / "walk.yaml", text=(
+        "{platforms: [{name: step, center_m: [0.6, 0.0, 0.05], size_m: [0.4, 0.6, 0.1]}], "
+        "cylinders: [{name: post, center_m: [0.0, -0.6, 0.3], radius_m: 0.06, "
+        "height_m: 0.6}]}"))
+    walk = build_walk_diagram(scenario)
+    plant = walk.plant
+    xyz = plant.GetBodyByName(BASE_BODY).floating_positions_start() + np.arange(4, 7)
+
+    def contacts(dx, dy, dz, obstacles=("post",), platforms=("step",)):
+        q = walk.q0.copy()
+        q[xyz] += [dx, dy, dz]
+        return robot_obstacle_contacts(walk.diagram, plant, list(obstacles), [0.0], q[None],
+                                       platform_names=platforms)
+
+    assert contacts(0.0, 0.0, 0.0)[2] == []  # at the start nothing touches
+    clear, body, hits = contacts(0.6, 0.0, 0.097)  # standing on the top, 3 mm deep
+    assert hits == [] and body == "left_shank" and clear > 0.1
+    # measured as an obstacle, the same pose is a collision of every foot body
+    _, _, as_obstacle = contacts(0.6, 0.0, 0.097, obstacles=("post", "step"), platforms=())
+    assert {h["body"] for h in as_obstacle} == {"right_foot", "right_toe", "left_foot",
+                                               "left_toe"}
+    # the toes (front 0.17 m ahead of the ankles) 0.13 m into the platform's side (x = 0.4)
+    _, _, side = contacts(0.36, 0.0, 0.0)
+    assert {(h["body"], h["obstacle"], h["obstacle_name"]) for h in side} >= {
+        ("right_toe", 1, "step"), ("left_toe", 1, "step")}
+    # sunk 0.2 m: the shins in the platform through its top are collisions
+    _, _, shins = contacts(0.6, 0.0, -0.1)
+    assert {"left_shank", "right_shank"} <= {h["body"] for h in shins}
+    # the left leg inside the cylinder
+    _, body, inside = contacts(0.0, -0.69, 0.0)
+    assert body == "left_shank"
+    assert {(h["body"], h["obstacle_name"]) for h in inside} == {("left_shank", "post"),
+                                                                 ("left_foot", "post")}
+
+
+def test_cylinder_footprint_contains_the_circle():
+    from lola.evaluation.geometry import cylinder_footprint
+
+    fp = cylinder_footprint([0.3, -0.2, 0.25], 0.05)
+    a = np.linspace(0.0, 2.0 * np.pi, 200)
+    circle = np.column_stack([0.3 + 0.05 * np.cos(a), -0.2 + 0.05 * np.sin(a)])
+    assert np.all(fp.contains(circle, tol=1e-12))
+    assert np.pi * 0.05 ** 2 < fp.area < 1.03 * np.pi * 0.05 ** 2  # 16 sides: 1.3 % more

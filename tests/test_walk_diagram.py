@@ -5,6 +5,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from lola.diagram import build_walk_diagram
@@ -114,6 +115,71 @@ def test_the_controller_reads_only_sensor_ports_and_drives_the_desired_state():
                                                            "desired_state")
     assert {"known_environment", "safe_regions", "state_observer",
             "trajectory_adaptation"} <= _names(controller)
+
+
+SCENERY = """
+platforms: [{name: step, center_m: [1.0, 0.5, 0.075], size_m: [0.4, 0.2, 0.15], yaw_deg: 90}]
+cylinders: [{name: post, center_m: [-0.5, 0.8, 0.3], radius_m: 0.06, height_m: 0.6}]
+"""
+
+
+def test_platforms_and_cylinders_are_read_checked_and_built_into_plant_and_environment():
+    """The scenario's ``platforms`` and ``cylinders``: read from YAML, rejected with the
+    field's name, welded into the plant (collision and visual geometry, their ids in the
+    station's dicts), in the controller's E, and checked against the robot's start."""
+    from pydrake.geometry import Role
+
+    from lola.station import OBSTACLE_RGBA, PLATFORM_RGBA
+    from lola.world.environment import CylinderObstacle, PlatformConfig
+
+    s = load_scenario(DIAGRAMS_DIR / "push_recovery.yaml",
+                      text="walk: {steps: 2}" + SCENERY)
+    assert s.platforms == [PlatformConfig("step", [1.0, 0.5, 0.075], [0.4, 0.2, 0.15], 90.0)]
+    assert s.cylinders == [CylinderObstacle("post", [-0.5, 0.8, 0.3], 0.06, 0.6)]
+    for bad, field in (("{platforms: [{size_m: [0.4, 0.6, 0]}]}",
+                        r"platforms\[0\]\.size_m needs 3 positive"),
+                       ("{platforms: [{}, {center_m: [1.0, 0.0, 0.2]}]}",
+                        r"platforms\[1\]\.center_m must put the platform's bottom on the "
+                        "ground"),
+                       ("{cylinders: [{radius_m: -0.05}]}",
+                        r"cylinders\[0\]\.radius_m must be positive"),
+                       ("{cylinders: [{center_m: [0.5, 0.3, 0.3], height_m: 0.5}]}",
+                        r"cylinders\[0\]\.center_m must put the cylinder's bottom"),
+                       ("{cylinders: [{diameter_m: 0.1}]}", "diameter_m")):
+        with pytest.raises(ScenarioError, match=field):
+            load_scenario(text=bad)
+    walk = build_walk_diagram(s)
+    station = walk.station
+    assert list(station.platform_geometry_ids.values()) == ["step"]
+    assert list(station.obstacle_geometry_ids.values()) == ["box", "post"]
+    inspector = station.scene_graph.model_inspector()
+    (g_step,), (g_post,) = station.platform_geometry_ids, [
+        g for g, name in station.obstacle_geometry_ids.items() if name == "post"]
+    step, post = inspector.GetShape(g_step), inspector.GetShape(g_post)
+    assert type(step).__name__ == "Box" and np.allclose(step.size(), [0.4, 0.2, 0.15])
+    assert type(post).__name__ == "Cylinder" and (post.radius(), post.length()) == (0.06, 0.6)
+    np.testing.assert_allclose(inspector.GetPoseInFrame(g_step).translation(), [1.0, 0.5, 0.075])
+    np.testing.assert_allclose(inspector.GetPoseInFrame(g_step).rotation().matrix()[:2, 0],
+                               [0.0, 1.0], atol=1e-12)
+    world = walk.plant.GetBodyFrameIdOrThrow(walk.plant.world_body().index())
+    visual = {inspector.GetName(g) for g in inspector.GetGeometries(world, Role.kIllustration)}
+    assert {"step", "post", "box"} <= visual
+    colour = {inspector.GetName(g): inspector.GetIllustrationProperties(g).GetProperty(
+        "phong", "diffuse").rgba for g in inspector.GetGeometries(world, Role.kIllustration)}
+    np.testing.assert_allclose(colour["step"], PLATFORM_RGBA)
+    np.testing.assert_allclose(colour["post"], OBSTACLE_RGBA)
+    env = walk.environment
+    assert [o.id for o in env.obstacles] == [0, "cylinders[0]", "platforms[0].sides"]
+    assert [x.id for x in env.surfaces] == ["platforms[0]"]
+    # Scenery where the robot starts: a platform under its right foot, a cylinder at its left.
+    for scenery, body in (
+            ("platforms: [{center_m: [0.0, -0.1, 0.05], size_m: [0.3, 0.2, 0.1]}]",
+             "right_foot"),
+            ("cylinders: [{center_m: [0.0, 0.1, 0.3], radius_m: 0.05, height_m: 0.6}]",
+             "left_")):
+        with pytest.raises(ScenarioError, match=f"overlaps the robot's {body}"):
+            build_walk_diagram(load_scenario(DIAGRAMS_DIR / "walk.yaml",
+                                             text=f"{{{scenery}}}"))
 
 
 def test_short_walk_does_not_fall(tmp_path):

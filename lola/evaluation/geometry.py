@@ -1,6 +1,9 @@
 """Evaluation of a push-recovery run (the experimenter's view, from the true state):
 robot-obstacle collisions and clearance (SceneGraph's geometry queries), and the ground
-polygons of feet and boxes for the commanded footholds."""
+polygons of feet and boxes for the commanded footholds.
+
+Platforms (scenario ``platforms``) are measured like obstacles, except that a foot on a
+platform's top is contact, not a collision (:func:`robot_obstacle_contacts`)."""
 
 from __future__ import annotations
 
@@ -9,7 +12,14 @@ import math
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.robot.parameters import FOOT_OUTLINE_M
+from lola.robot.parameters import FOOT_BODIES, FOOT_OUTLINE_M, TOE_BODIES
+
+#: The bodies that may stand on a platform: the feet (heel part) and the toes.
+STANDING_BODIES = frozenset(FOOT_BODIES.values()) | frozenset(TOE_BODIES.values())
+#: A foot geometry meets a platform through its top when the direction from the geometry
+#: to the platform (the signed distance's ``nhat_BA_W``) is within this angle of straight
+#: down.
+PLATFORM_TOP_MAX_TILT_DEG = 45.0
 
 
 def foot_polygon(x_m: float, y_m: float, yaw_rad: float) -> ConvexPolygon:
@@ -26,6 +36,15 @@ def box_footprint(center_m, size_m, yaw_deg: float) -> ConvexPolygon:
     R = np.array([[c, -s], [s, c]])
     corners = np.array([[-hx, -hy], [hx, -hy], [hx, hy], [-hx, hy]]) @ R.T
     return ConvexPolygon(corners + np.asarray(center_m[:2], dtype=float))
+
+
+def cylinder_footprint(center_m, radius_m: float, n_sides: int = 16) -> ConvexPolygon:
+    """The ground footprint of a vertical cylinder: the regular n_sides-gon around its
+    circle (inradius radius_m: it contains the circle)."""
+    R = radius_m / math.cos(math.pi / n_sides)
+    a = 2.0 * math.pi * (np.arange(n_sides) + 0.5) / n_sides
+    return ConvexPolygon(np.column_stack([np.cos(a), np.sin(a)]) * R
+                         + np.asarray(center_m[:2], dtype=float))
 
 
 def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
@@ -73,7 +92,7 @@ def obstacle_geometry_ids(plant, inspector, names) -> list:
 
 
 def robot_obstacle_contacts(diagram, plant, obstacle_names, times_s, positions,
-                            penetration_tolerance_m: float = 0.001):
+                            penetration_tolerance_m: float = 0.001, platform_names=()):
     """Signed distance (m) between every robot collision geometry and each obstacle's, from
     SceneGraph's geometry queries at each sample's plant positions (the true state).
 
@@ -84,14 +103,29 @@ def robot_obstacle_contacts(diagram, plant, obstacle_names, times_s, positions,
     the body at it or None, collisions: list of {"body", "t_s", "obstacle" (index),
     "obstacle_name", "overlap_m" (the deepest penetration of the contact)}, one per body,
     obstacle and contiguous run of samples in penetration).
+
+    platform_names: the platforms' geometry names; they are measured like obstacles (their
+    index in "obstacle" follows the obstacles': ``len(obstacle_names) + k``), except for
+    the feet's geometries (sole contact points and SSVs of the STANDING_BODIES) at a
+    platform's top: a pair of a foot geometry and a platform whose direction from the
+    geometry to the platform (from the signed distance's ``nhat_BA_W``) is within
+    PLATFORM_TOP_MAX_TILT_DEG of straight down is standing on the platform, neither a
+    collision nor a clearance (at any depth while the top is the nearest way out). A foot
+    pressed into a platform's side (a direction nearer the horizontal) is a collision, and
+    so is any other body (a shin, a hand) in a platform, from any side.
     """
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
     query_port = plant.get_geometry_query_input_port()
     inspector = query_port.Eval(plant_context).inspector()
     robot = robot_geometry_ids(plant, inspector)
-    obstacles = obstacle_geometry_ids(plant, inspector, obstacle_names)
-    pairs = [(j, g_o, g_r) for j, g_o in enumerate(obstacles) for g_r in robot]
+    names = list(obstacle_names) + list(platform_names)
+    obstacles = obstacle_geometry_ids(plant, inspector, names)
+    n_obstacles = len(obstacle_names)
+    # (index, obstacle geometry, robot geometry, whether a top contact is standing on it)
+    pairs = [(j, g_o, g_r, j >= n_obstacles and robot[g_r] in STANDING_BODIES)
+             for j, g_o in enumerate(obstacles) for g_r in robot]
+    max_nz_down = -math.cos(math.radians(PLATFORM_TOP_MAX_TILT_DEG))
     min_clear, min_body = math.inf, None
     collisions = []
     open_contacts: dict = {}  # (body, obstacle) -> its entry in collisions
@@ -99,8 +133,13 @@ def robot_obstacle_contacts(diagram, plant, obstacle_names, times_s, positions,
         plant.SetPositions(plant_context, q)
         query = query_port.Eval(plant_context)
         depth: dict = {}
-        for j, g_o, g_r in pairs:
-            d = query.ComputeSignedDistancePairClosestPoints(g_o, g_r).distance
+        for j, g_o, g_r, may_stand in pairs:
+            pair = query.ComputeSignedDistancePairClosestPoints(g_o, g_r)
+            # nhat_BA_W points from B to A; Drake may return the pair as (robot, platform)
+            if may_stand and (pair.nhat_BA_W[2] if pair.id_A == g_o
+                              else -pair.nhat_BA_W[2]) <= max_nz_down:
+                continue  # a foot above (or on) a platform's top
+            d = pair.distance
             if d < min_clear:
                 min_clear, min_body = d, robot[g_r]
             if d < -penetration_tolerance_m:
@@ -113,7 +152,7 @@ def robot_obstacle_contacts(diagram, plant, obstacle_names, times_s, positions,
             entry = open_contacts.get(key)
             if entry is None:
                 entry = {"body": key[0], "t_s": float(t), "obstacle": key[1],
-                         "obstacle_name": obstacle_names[key[1]], "overlap_m": 0.0}
+                         "obstacle_name": names[key[1]], "overlap_m": 0.0}
                 collisions.append(entry)
                 open_contacts[key] = entry
             entry["overlap_m"] = max(entry["overlap_m"], float(overlap))

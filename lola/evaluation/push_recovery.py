@@ -6,8 +6,8 @@ import math
 
 import numpy as np
 
-from lola.evaluation.geometry import (box_footprint, foot_polygon, polygon_clearance_m,
-                                      robot_obstacle_contacts)
+from lola.evaluation.geometry import (box_footprint, cylinder_footprint, foot_polygon,
+                                      polygon_clearance_m, robot_obstacle_contacts)
 from lola.evaluation.walking import walk_report
 from lola.planning.motion import executed_footholds
 from lola.rotations import rpy_to_matrix
@@ -28,9 +28,12 @@ def push_recovery_report(walk, sim: dict) -> dict:
     s = walk.scenario
     m = walk.monitor
     t = np.asarray(m.t)
+    # The obstacles' footprints (a foothold on a platform's top is allowed).
     footprints = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
+    footprints += [cylinder_footprint(c.center_m, c.radius_m) for c in s.cylinders]
     clearance, clearance_body, collisions = robot_obstacle_contacts(
-        walk.diagram, walk.plant, [o.name for o in s.obstacles], t, m.q)
+        walk.diagram, walk.plant, [o.name for o in s.obstacles + s.cylinders], t, m.q,
+        platform_names=[p.name for p in s.platforms])
     incl = true_inclinations(m)
     # How upright the robot was at each collision (a limb flailing in a fall vs. a step).
     for c in collisions:
