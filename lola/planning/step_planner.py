@@ -33,6 +33,7 @@ import functools
 import heapq
 import math
 import time
+import weakref
 
 import numpy as np
 
@@ -60,6 +61,8 @@ __all__ = [
 #: The goal footprint is tried as a step from stance feet closer than this [m] (farther
 #: than the reachable area's farthest point).
 GOAL_STEP_RANGE_M = 0.6
+#: Added to the reachable area's travel bound for the yaws between its samples [m].
+YAW_SAMPLING_MARGIN_M = 0.005
 #: Surface edges are split into pieces this long [m] for the swing's clearance.
 EDGE_PIECE_M = 0.10
 #: Two feet count as standing on their goal footprints within this [m].
@@ -75,6 +78,10 @@ class StepPlannerConfig:
     step_lengths_m: tuple[float, ...] = (-0.10, 0.0, 0.10, 0.20, 0.30, 0.36)
     step_widths_m: tuple[float, ...] = (0.18, 0.24, 0.30)
     yaw_changes_deg: tuple[float, ...] = (-15.0, -7.5, 0.0, 7.5, 15.0)
+    #: Steps that turn are at most this long: long steps go straight. It also keeps the
+    #: farthest a foot travels in a lattice step (the heuristic's bound) at the straight
+    #: stride's 0.72 m instead of 0.78 m of a zig-zag of turning long steps.
+    max_turning_step_length_m: float = 0.20
     #: Foothold positions are snapped to this grid.
     grid_m: float = 0.01
     #: Steps planned ahead (None: to the goal). The A*-thread plans 6.
@@ -178,14 +185,16 @@ class FootstepPlan:
 def step_lattice(config: StepPlannerConfig) -> np.ndarray:
     """(k, 3) lattice steps (x_m, y_m toward the swing side, dyaw_rad): the combinations of
     the config's lengths, widths and yaw changes that lie inside the reachable area by
-    ``grid_m`` (so that snapping cannot leave it), within the yaw limit, and whose sole
+    ``grid_m`` (so that snapping cannot leave it), within the yaw limit (turning ones no
+    longer than ``max_turning_step_length_m``), and whose sole
     outline keeps clear of the stance foot's wherever snapping moves it."""
     return _lattice(tuple(config.step_lengths_m), tuple(config.step_widths_m),
-                    tuple(config.yaw_changes_deg), float(config.grid_m)).copy()
+                    tuple(config.yaw_changes_deg), float(config.max_turning_step_length_m),
+                    float(config.grid_m)).copy()
 
 
 @functools.lru_cache(maxsize=16)
-def _lattice(lengths, widths, yaws_deg, grid_m) -> np.ndarray:
+def _lattice(lengths, widths, yaws_deg, max_turning_m, grid_m) -> np.ndarray:
     out = []
     stance = Footstep("right", 0.0, 0.0)
     g = grid_m
@@ -195,7 +204,7 @@ def _lattice(lengths, widths, yaws_deg, grid_m) -> np.ndarray:
                 continue
             for dyaw_deg in yaws_deg:
                 dyaw = math.radians(dyaw_deg)
-                if abs(dyaw) > lp.MAX_STEP_YAW_RAD:
+                if abs(dyaw) > lp.MAX_STEP_YAW_RAD or (dyaw != 0.0 and x > max_turning_m):
                     continue
                 if all(not step_violations(stance, Footstep("left", x + ex, y + ey, 0.0, dyaw))
                        for ex in (-g, g) for ey in (-g, g)):
@@ -216,23 +225,37 @@ def max_foot_travel_m(start_stance: Footstep | None = None,
     """The farthest a swing foot can move in one step within the reachable area and yaw
     limit [m] (from where the stance foot's previous step left it); with a start pair, at
     least the swing foot's distance to the stance foot plus the area's farthest point."""
+    best, far = _reach_travel_m()
+    if start_stance is not None and start_swing is not None:
+        best = max(best, float(np.hypot(start_swing.x_m - start_stance.x_m,
+                                        start_swing.y_m - start_stance.y_m)) + far)
+    return best
+
+
+@functools.lru_cache(maxsize=1)
+def _reach_travel_m() -> tuple[float, float]:
+    """(farthest travel of one step over the reachable area's corners and 41 yaws, plus
+    YAW_SAMPLING_MARGIN_M; the area's farthest point from the stance foot) [m]."""
     reach = halfplane_vertices(lp.REACHABLE_A, lp.REACHABLE_B)
-    yaws = np.linspace(-lp.MAX_STEP_YAW_RAD, lp.MAX_STEP_YAW_RAD, 9)
+    yaws = np.linspace(-lp.MAX_STEP_YAW_RAD, lp.MAX_STEP_YAW_RAD, 41)
     steps = np.array([(v[0], v[1], w) for v in reach for w in yaws])
     stances = _place(np.zeros(3), 1.0, steps)  # a left foot placed from a right one at 0
     best = 0.0
     for st in stances:
         new = _place(st, -1.0, steps)
         best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
-    if start_stance is not None and start_swing is not None:
-        far = float(np.max(np.hypot(reach[:, 0], reach[:, 1])))
-        best = max(best, float(np.hypot(start_swing.x_m - start_stance.x_m,
-                                        start_swing.y_m - start_stance.y_m)) + far)
-    return best
+    return best + YAW_SAMPLING_MARGIN_M, float(np.max(np.hypot(reach[:, 0], reach[:, 1])))
 
 
 def lattice_foot_travel_m(lattice: np.ndarray) -> float:
     """The farthest a swing foot moves in one lattice step after a lattice step [m]."""
+    lat = np.ascontiguousarray(lattice, dtype=float)
+    return _lattice_travel_m(lat.tobytes(), lat.shape[0])
+
+
+@functools.lru_cache(maxsize=16)
+def _lattice_travel_m(lattice_bytes: bytes, n: int) -> float:
+    lattice = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)
     stances = _place(np.zeros(3), 1.0, lattice)
     best = 0.0
     for st in stances:
@@ -282,6 +305,21 @@ class _Scene:
         """The highest surface's height under (x, y), 0 on the ground."""
         hs = [s.height_at(x, y) for s in self.surfaces if s.contains_xy(x, y)]
         return max(hs) if hs else 0.0
+
+
+_SCENES: "weakref.WeakKeyDictionary[EnvironmentModel, tuple[int, _Scene]]" = \
+    weakref.WeakKeyDictionary()
+
+
+def _scene_of(environment: EnvironmentModel) -> _Scene:
+    """E's kernel arrays, made again only when E has changed (its version)."""
+    if not isinstance(environment, EnvironmentModel):
+        raise ValueError(f"environment must be an EnvironmentModel, got {environment!r}")
+    cached = _SCENES.get(environment)
+    if cached is None or cached[0] != environment.version:
+        cached = (environment.version, _Scene(environment))
+        _SCENES[environment] = cached
+    return cached[1]
 
 
 def _concat(polys: list) -> tuple[np.ndarray, np.ndarray]:
@@ -393,7 +431,7 @@ def evaluate_steps(environment: EnvironmentModel, stance: Footstep, swing: Foots
     cand = np.ascontiguousarray(np.asarray(footholds_xy_yaw, dtype=float).reshape(-1, 3))
     if not np.all(np.isfinite(cand)):
         raise ValueError("footholds must be finite (x_m, y_m, yaw_rad) rows")
-    return _evaluate(_Scene(environment), config, stance, swing, cand)
+    return _evaluate(_scene_of(environment), config, stance, swing, cand)
 
 
 def _evaluate(scene, config, stance: Footstep, swing: Footstep, cand) -> StepEvaluation:
@@ -429,7 +467,7 @@ def _search(environment, start, goal, config, global_path, use_heuristic) -> Foo
     config = StepPlannerConfig() if config is None else config
     config.validate()
     stance, swing, goal = _check_start_goal(start, goal)
-    scene = _Scene(environment)
+    scene = _scene_of(environment)
     search = _Search(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
     blocked = _blocked_goal(scene, config, search.goal_feet)
     if blocked:
@@ -593,11 +631,12 @@ class _Search:
                 c = np.vstack([c, [gf.x_m, gf.y_m, gf.yaw_rad]])
         return np.ascontiguousarray(c)
 
-    def _expand(self, n: int, heap: list, counter: list) -> None:
+    def _expand(self, n: int, heap: list, counter: list) -> int:
+        """Queue node n's valid children; returns how many steps from n are valid."""
         cand = self._candidates(n)
         m = len(cand)
         if m == 0:
-            return
+            return 0
         valid = np.zeros(m, dtype=np.bool_)
         z, sw, tt, cost, clr = (np.empty(m) for _ in range(5))
         sc = self.scene
@@ -609,7 +648,7 @@ class _Search:
                            sc.surf_plane, self.params, valid, z, sw, tt, cost, clr)
         idx = np.flatnonzero(valid)
         if idx.size == 0:
-            return
+            return 0
         cand, z, sw, tt = cand[idx], z[idx], sw[idx], tt[idx]
         g = self.cost[n] + cost[idx]
         depth = self.depth[n] + 1
@@ -647,6 +686,7 @@ class _Search:
             counter[0] += 1
             heapq.heappush(heap, (float(f[i]), -gv, counter[0], k, bool(terminal[i]),
                                   bool(goal[i])))
+        return int(idx.size)
 
     def _plan(self, n: int, value: float, reached: bool, expanded: int, exhausted: bool,
               reason: str) -> FootstepPlan:
@@ -674,14 +714,8 @@ class _Search:
             f, _, _, n, terminal, goal = heapq.heappop(heap)
             if terminal:
                 return self._plan(n, f, goal, expanded, False, "")
-            if n != n0:
-                if self.keys[self.node_key[n]] < self.cost[n] - 1e-12:
-                    continue  # a cheaper way to the same pair was found after this one
-                other = self.pose[self.parent[n]]
-                h, _ = self._h_goal(self.pose[n][:2], self.pose[n][3], self.side[n], other[:2],
-                                 other[3], self.side[self.parent[n]])
-                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h))
-                best = min(best, (partial, n))
+            if n != n0 and self.keys[self.node_key[n]] < self.cost[n] - 1e-12:
+                continue  # a cheaper way to the same pair was found after this one
             over_time = (cfg.time_budget_s is not None
                          and time.perf_counter() - self.t0 > cfg.time_budget_s)
             if over_time or expanded >= cfg.max_expanded_nodes:
@@ -690,7 +724,13 @@ class _Search:
                 return self._plan(best[1], best[0], False, expanded, True,
                                   f"search budget exhausted ({why}): best partial sequence")
             expanded += 1
-            self._expand(n, heap, counter)
+            if self._expand(n, heap, counter) and n != n0:
+                # a partial sequence ends only where the search could go on (no dead end)
+                other = self.pose[self.parent[n]]
+                h, _ = self._h_goal(self.pose[n][:2], self.pose[n][3], self.side[n], other[:2],
+                                    other[3], self.side[self.parent[n]])
+                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h))
+                best = min(best, (partial, n))
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "
                           f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")

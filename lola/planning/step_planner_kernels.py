@@ -41,7 +41,7 @@ P_NAMES = (
 )
 P_COUNT = len(P_NAMES)
 #: Clearances above this [m] are reported as this (farther SSV pairs are not computed).
-CLEARANCE_CAP_M = 1.0
+CLEARANCE_CAP_M = 0.25
 (_MARGIN, _MAX_UP, _MAX_OVER, _SWING_CLR, _SWING_DEF, _W_NOM, _ANKLE_H, _HIP_H, _HIP_HALF,
  _THIGH, _SHANK, _SHANK_R, _FOOT_R, _T_NOM, _T_PER_H, _T_OVER, _C_STEP, _C_DIST, _C_YAW,
  _C_WIDTH, _C_BACK, _C_HEIGHT, _C_OVER) = range(P_COUNT)
