@@ -20,7 +20,8 @@ from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
 from lola.experiment import (
     add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate, write_outputs)
-from lola.evaluation.walking import walk_report
+from lola.evaluation.walking import goal_report, walk_report
+from lola.planning.goal_walk import expected_walk_time_s
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -75,17 +76,27 @@ def main(argv=None) -> int:
         w.steps = min(w.steps, 4)
     meshcat = meshcat_for(args)
     walk = build_walk_diagram(scenario, meshcat=meshcat)
+    planner = walk.controller.step_planner
     duration = args.duration or scenario.simulation_time_s or (
-        walk.ideal_motion.motion.t_end_s + 1.0)
+        expected_walk_time_s(planner, w.start_delay_s) if planner is not None
+        else walk.ideal_motion.motion.t_end_s + 1.0)
     if args.test:
         duration = min(duration, 5.0)
     sim = simulate(walk, duration, record=meshcat is not None)
     report = walk_report(walk, sim)
+    if planner is not None:
+        report.update(goal_report(walk, planner))
     report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
                           "step_length_m": w.step_length_m,
                           "contact_force_control": scenario.local_control.contact_force_control.enabled,
                           "collision_avoidance": scenario.local_control.ik.w_collision > 0.0,
                           "push_impulse_Ns": scenario.push.impulse_Ns}
+    if planner is not None:
+        print(f"reached goal: {report['reached_goal']}  goal error: "
+              f"{report['goal_error_m']:.3f} m  steps planned: "
+              f"{report['planner']['replans']} replans, "
+              f"{report['planner']['time_ms']['avg']:.1f} / "
+              f"{report['planner']['time_ms']['max']:.1f} ms (avg / max)")
     print(f"fell: {report['fell']}  distance: {report['distance_m']:.3f} m "
           f"(commanded {report['commanded_distance_m']:.3f} m)  "
           f"max inclination: {report['max_inclination_rad']:.4f} rad  "

@@ -27,12 +27,14 @@ The controller sees the robot only through these inputs: it holds no plant.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from lola.control.inverse_kinematics import IkConfig, VelocityIK, settle
-from lola.planning.step_source import walking_parameters
+from lola.planning.goal_walk import GoalStepPlanner, goal_walking_parameters
+from lola.planning.step_source import check_walk_command, walking_parameters
 from lola.planning.types import WalkingParameters
 from lola.scenario import Scenario, scenario_field
 from lola.systems.environment import KnownEnvironment, SafeRegionsSystem
@@ -64,6 +66,8 @@ class WalkingController:
     safe_regions: SafeRegionsSystem | None = None
     #: The environment model E the controller was given (robust only).
     environment: EnvironmentModel | None = None
+    #: The A*-thread's planner of a goal walk (walk.pattern "goal"), else None.
+    step_planner: GoalStepPlanner | None = None
 
 
 def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> WalkingController:
@@ -72,11 +76,21 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     with bent knees, the plant's position order). Raises ScenarioError for a value its
     systems reject, naming the scenario field."""
     builder = DiagramBuilder()
+    env = environment_from_scenery(scenario.obstacles, scenario.platforms, scenario.cylinders)
+    step_planner = None
     with scenario_field("walk"):
-        params = walking_parameters(scenario.walk)
+        w = scenario.walk
+        if w.pattern == "goal":
+            check_walk_command(w)
+            params, step_planner = goal_walking_parameters(
+                env, w.goal_xy_m, w.goal_yaw_deg, step_time_s=w.step_time_s,
+                double_support_ratio=w.double_support_ratio, com_height_m=w.com_height_m,
+                swing_height_m=w.swing_height_m, swing_pitch_rad=math.radians(w.swing_pitch_deg))
+        else:
+            params = walking_parameters(w)
         ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
-            params, t0_s=0.0, standing_phase_s=scenario.walk.start_delay_s,
-            shift_remaining=scenario.walk.remaining_steps_follow_modification))
+            params, t0_s=0.0, standing_phase_s=w.start_delay_s,
+            shift_remaining=w.remaining_steps_follow_modification, step_planner=step_planner))
         q0 = initial_configuration(q_standing, scenario.local_control.ik,
                                    ideal.initial_plan.sample(0.0))
     with scenario_field("local_control"):
@@ -95,13 +109,16 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     builder.ExportOutput(local.GetOutputPort("stabilizer_state"), "stabilizer_state")
     robust = {}
     if scenario.robust.enabled:
-        robust = _add_robust_walking(builder, scenario, ideal, local, imu_q, imu_w, wrench)
+        robust = _add_robust_walking(builder, scenario, env, ideal, local, imu_q, imu_w,
+                                     wrench)
     diagram = builder.Build()
     diagram.set_name("walking_controller")
-    return WalkingController(diagram, ideal, local, params, q0, **robust)
+    return WalkingController(diagram, ideal, local, params, q0, step_planner=step_planner,
+                             **robust)
 
 
-def _add_robust_walking(builder: DiagramBuilder, scenario, ideal: IdealMotionPlanner,
+def _add_robust_walking(builder: DiagramBuilder, scenario, env: EnvironmentModel,
+                        ideal: IdealMotionPlanner,
                         local: LocalControl, imu_q, imu_w, wrench: dict) -> dict:
     """Known environment, safe regions, state observer and trajectory adaptation (paper
     Fig. 2 and 13), connected to the ideal motion, the local control and the exported
@@ -109,7 +126,6 @@ def _add_robust_walking(builder: DiagramBuilder, scenario, ideal: IdealMotionPla
     r = scenario.robust
     model = prediction_model_config(scenario.local_control.contact_force_control,
                                     r.adaptation.stabilizer_torque_share)
-    env = environment_from_scenery(scenario.obstacles, scenario.platforms, scenario.cylinders)
     known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
     with scenario_field("robust.safe_regions"):
         regions = builder.AddNamedSystem("safe_regions", SafeRegionsSystem(

@@ -4,6 +4,7 @@ facts of :func:`lola.experiment.simulate`)."""
 
 import numpy as np
 
+from lola.evaluation.geometry import robot_obstacle_contacts
 from lola.robot.parameters import JOINT_NAMES
 from lola.systems.timing import TIMING
 
@@ -53,6 +54,54 @@ def walk_report(walk, sim: dict) -> dict:
         "joint_tracking": joint_tracking_summary(walk),
         "landed": landed,
         "max_landing_error_m": max((s["error_m"] for s in landed), default=None),
+    }
+
+
+def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
+    """A goal walk's part of the report: the feet's true mid-point at the end (monitor)
+    against the goal, ``reached_goal`` within ``tol_m``, not fallen and without a collision
+    (every robot body against every obstacle, by Drake's geometry queries on the true
+    state), and the A*-thread's plans (``planner``:
+    :class:`lola.planning.goal_walk.GoalStepPlanner`)."""
+    m = walk.monitor
+    goal = planner.goal
+    end = {s: np.asarray(m.soles[s][-1]) for s in ("right", "left")}
+    mid = 0.5 * (end["right"][:2] + end["left"][:2])
+    error = float(np.hypot(*(mid - np.asarray(goal[:2]))))
+    plans = [r.plan for r in planner.records]
+    t = np.array([p.planning_time_s for p in plans]) * 1e3
+    reached = bool(error <= tol_m and not m.fell)
+    reasons = [p.reason for p in plans if p.reason]
+    sc = walk.scenario
+    clearance, clearance_body, collisions = robot_obstacle_contacts(
+        walk.diagram, walk.plant, [o.name for o in sc.obstacles + sc.cylinders],
+        np.asarray(m.t), m.q, platform_names=[p.name for p in sc.platforms])
+    reached = reached and not collisions
+    return {
+        "goal": {"x": goal[0], "y": goal[1], "yaw": goal[2]},
+        "reached_goal": reached,
+        "goal_error_m": error,
+        "reason": "" if reached else (
+            "fell" if m.fell else f"{len(collisions)} collisions" if collisions else
+            reasons[-1] if reasons else f"the feet's mid-point ended {error:.3f} m from the goal"),
+        "collisions": collisions,
+        "min_obstacle_clearance_m": clearance,
+        "min_obstacle_clearance_body": clearance_body,
+        "global_path": {"points_xy": planner.global_path.points_xy.tolist(),
+                        "length_m": planner.global_path.length_m,
+                        "min_clearance_m": planner.global_path.min_clearance_m,
+                        "solve_time_s": planner.global_path.solve_time_s},
+        "planner": {
+            "replans": len(plans),
+            "time_ms": {"avg": float(t.mean()), "p99": float(np.percentile(t, 99)),
+                        "max": float(t.max())} if t.size else None,
+            "expanded_nodes": {"avg": float(np.mean([p.expanded_nodes for p in plans])),
+                               "max": int(max(p.expanded_nodes for p in plans))}
+            if plans else None,
+            "budget_exhausted": int(sum(p.budget_exhausted for p in plans)),
+            "steps": [[{"foot": f.foot, "x": f.x_m, "y": f.y_m, "z": f.z_m, "yaw": f.yaw_rad}
+                       for f in p.steps] for p in plans],
+        },
     }
 
 

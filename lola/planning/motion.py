@@ -200,7 +200,7 @@ def landed_foothold(plan: PlannedMotion, modification: FootstepModification | No
 def replan_at_step(plan: PlannedMotion, modification: FootstepModification | None,
                    t_s: float, *, horizon_steps: int | None = None,
                    options: IdealMotionOptions | None = None,
-                   shift_remaining: bool = False) -> PlannedMotion:
+                   shift_remaining: bool = False, step_planner=None) -> PlannedMotion:
     """The plan at the start of the next step (at t_s, both feet on the ground).
 
     The feet stand where they landed (the modified foothold of the step that just ended).
@@ -210,7 +210,10 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     fixed in W. Each is then pulled into the kinematically reachable area of the foot
     before it if needed (a logged projection). The CoM continues from the previous plan's
     upper-body state. horizon_steps: plan only this many steps ahead (the paper's n_steps;
-    None: all remaining).
+    None: all remaining). step_planner: an object whose ``next_steps(stance, swing)``
+    gives the footholds from the feet as they landed (the A*-thread,
+    :class:`lola.planning.goal_walk.GoalStepPlanner`); they replace the remaining ones
+    (an empty answer keeps them).
     """
     from lola.geometry.ground import reachable_polygon
 
@@ -233,6 +236,13 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
             all_steps = all_steps[:next_global] + tuple(
                 replace(st, x_m=st.x_m + float(d[0]), y_m=st.y_m + float(d[1]))
                 for st in all_steps[next_global:])
+    if step_planner is not None and next_global < len(all_steps):
+        swing_foot = all_steps[next_global].foot
+        stance_foot = "left" if swing_foot == "right" else "right"
+        new = step_planner.next_steps(feet[stance_foot], feet[swing_foot],
+                                      len(all_steps) - next_global)
+        if new:
+            all_steps = tuple(all_steps[:next_global]) + tuple(new)
     remaining = []
     last = dict(feet)
     last_global = len(all_steps) if horizon_steps is None else min(

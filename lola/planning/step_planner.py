@@ -65,6 +65,10 @@ GOAL_STEP_RANGE_M = 0.6
 YAW_SAMPLING_MARGIN_M = 0.005
 #: Surface edges are split into pieces this long [m] for the swing's clearance.
 EDGE_PIECE_M = 0.10
+#: The horizon value's cost of the mid-point's way across the feet's heading, per metre,
+#: over its cost along it: a side-step pair moves the mid-point 0.12 m for about what a
+#: forward pair pays for 0.6 m.
+LATERAL_COST_FACTOR = 3.0
 #: Two feet count as standing on their goal footprints within this [m].
 GOAL_MATCH_TOL_M = 1e-6
 
@@ -503,6 +507,9 @@ class _Search:
         self.travel_lattice_m = lattice_foot_travel_m(self.lattice) + 2.0 * self.snap_m
         L = config.nominal_step_length_m
         self.go_per_m = (config.cost_step + 2.0 * L * config.cost_distance_per_m) / L
+        # turning: a step turns a foot at most MAX_STEP_YAW_RAD, both feet turn
+        self.turn_per_rad = (config.cost_step / lp.MAX_STEP_YAW_RAD
+                             + 2.0 * config.cost_yaw_per_rad)
         mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
         self.carrot, self.carrot_rest_m = _carrot(global_path, mid0, np.array(goal[:2]),
                                                   config)
@@ -567,13 +574,30 @@ class _Search:
         steps = np.maximum(2.0 * counts[0] - 1.0, 2.0 * counts[1])
         return c.cost_step * steps + c.cost_distance_per_m * dist, steps
 
-    def _to_go(self, xy: np.ndarray, other_xy: np.ndarray, h_adm: np.ndarray) -> np.ndarray:
+    def _to_go(self, xy: np.ndarray, other_xy: np.ndarray, h_adm: np.ndarray,
+               yaw=None, other_yaw=None) -> np.ndarray:
         """The value of the rest of the way after a horizon node: the nominal cost per metre
-        of the feet's mid-point to the carrot and along the global path from there, never
-        below the admissible bound ``h_adm``."""
+        of the feet's mid-point to the carrot, the part across the feet's heading
+        LATERAL_COST_FACTOR times dearer (side steps), and along the global path from
+        there; plus the turn toward the carrot (toward the goal's yaw within a step of
+        it); never below the admissible bound ``h_adm``. Without yaws, the straight line
+        (never above the value with them: fwd + k lat >= the distance)."""
         mid = 0.5 * (xy + other_xy)
-        r = np.hypot(mid[..., 0] - self.carrot[0], mid[..., 1] - self.carrot[1])
-        return np.maximum(h_adm, self.go_per_m * (r + self.carrot_rest_m))
+        dx = self.carrot[0] - mid[..., 0]
+        dy = self.carrot[1] - mid[..., 1]
+        r = np.hypot(dx, dy)
+        if yaw is None:
+            return np.maximum(h_adm, self.go_per_m * (r + self.carrot_rest_m))
+        heading = np.arctan2(np.sin(yaw) + np.sin(other_yaw), np.cos(yaw) + np.cos(other_yaw))
+        c, s_ = np.cos(heading), np.sin(heading)
+        fwd = np.abs(c * dx + s_ * dy)
+        lat = np.abs(-s_ * dx + c * dy)
+        far = (r + self.carrot_rest_m) > self.cfg.nominal_step_length_m
+        target = np.where(far, np.arctan2(dy, dx), self.goal[2])
+        turn = np.abs(np.remainder(target - heading + np.pi, 2.0 * np.pi) - np.pi)
+        value = (self.go_per_m * (fwd + LATERAL_COST_FACTOR * lat + self.carrot_rest_m)
+                 + self.turn_per_rad * turn)
+        return np.maximum(h_adm, value)
 
     def _bound(self, xy, yaw, other_xy, side, h_adm, goal_steps, steps_left: int
                ) -> np.ndarray:
@@ -660,12 +684,20 @@ class _Search:
                                      self.pose[n][3], self.side[n])
         goal = at_goal & self.at_goal[n]
         if H is not None and depth >= H:
-            f = g + np.where(goal, 0.0, self._to_go(cand[:, :2], here, h))
+            f = g + np.where(goal, 0.0, self._to_go(cand[:, :2], here, h, cand[:, 2],
+                                                    self.pose[n][3]))
             terminal = np.ones(len(g), dtype=bool)
         else:
             bound = self._bound(cand[:, :2], cand[:, 2], here, swing_side, h, goal_steps,
                                 H - depth if H is not None else 0)
-            f = g + np.where(goal, 0.0, self.cfg.heuristic_weight * bound if self.use_h else 0.0)
+            if not self.use_h:
+                bound = 0.0
+            elif self.cfg.heuristic_weight > 1.0:
+                # weighted A*: the informed estimate of the rest (the horizon value from
+                # here), inflated; not admissible, the weight forfeits optimality anyway
+                bound = self.cfg.heuristic_weight * np.maximum(
+                    bound, self._to_go(cand[:, :2], here, h, cand[:, 2], self.pose[n][3]))
+            f = g + np.where(goal, 0.0, bound)
             terminal = goal
         gi = np.round(cand[:, :2] / self.g).astype(np.int64)
         yi = np.round(np.degrees(cand[:, 2]) * 100.0).astype(np.int64)
@@ -729,7 +761,8 @@ class _Search:
                 other = self.pose[self.parent[n]]
                 h, _ = self._h_goal(self.pose[n][:2], self.pose[n][3], self.side[n], other[:2],
                                     other[3], self.side[self.parent[n]])
-                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h))
+                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h,
+                                                           self.pose[n][3], other[3]))
                 best = min(best, (partial, n))
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "

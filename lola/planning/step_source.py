@@ -15,7 +15,7 @@ A violation raises ValueError naming the step. Poses are sole frames in W (m, ra
 """
 
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 import math
 from typing import Iterable
 
@@ -335,14 +335,16 @@ def side_step(
 # The scenario's walk command (``Scenario.walk``) and its translation into p_wp.
 
 #: The step source's patterns (WalkCommand.pattern).
-WALK_PATTERNS = ("in_place", "straight", "turn", "side")
+WALK_PATTERNS = ("in_place", "straight", "turn", "side", "goal")
 
 
 @dataclass
 class WalkCommand:
     """The step source's command (until the step planner exists).
 
-    pattern: "in_place", "straight", "turn" or "side". steps: number of steps.
+    pattern: "in_place", "straight", "turn", "side" or "goal" (to ``goal_xy_m`` [m],
+    heading ``goal_yaw_deg``, planned by the A* step planner among the scenario's
+    obstacles: :mod:`lola.planning.goal_walk`). steps: number of steps.
     step_length_m: forward step length (straight). turn_deg: total turn (turn).
     side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
     step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters;
@@ -366,11 +368,16 @@ class WalkCommand:
     swing_pitch_deg: float = 0.0
     start_delay_s: float = 1.0
     remaining_steps_follow_modification: bool = False
+    goal_xy_m: list[float] = field(default_factory=list)
+    goal_yaw_deg: float = 0.0
 
 
 def walking_parameters(command: WalkCommand) -> WalkingParameters:
     """p_wp from the step source; its ValueError is raised with the walk's fields named."""
     check_walk_command(command)
+    if command.pattern == "goal":
+        raise ValueError("the goal pattern is planned among the obstacles: "
+                         "lola.planning.goal_walk.goal_walking_parameters")
     try:
         return _walking_parameters(command)
     except ValueError as err:
@@ -397,6 +404,14 @@ def check_walk_command(command: WalkCommand) -> None:
     """Raise ValueError, naming the field, for a command no walk can follow."""
     if command.pattern not in WALK_PATTERNS:
         raise ValueError(f"pattern must be one of {WALK_PATTERNS}, got {command.pattern!r}")
+    if command.pattern == "goal":
+        g = command.goal_xy_m
+        if len(g) != 2 or not all(
+                isinstance(v, (int, float)) and math.isfinite(v) for v in g):
+            raise ValueError(f"goal_xy_m must be [x, y] (m) for the goal pattern, got {g!r}")
+        if not (isinstance(command.goal_yaw_deg, (int, float))
+                and math.isfinite(command.goal_yaw_deg)):
+            raise ValueError(f"goal_yaw_deg must be finite, got {command.goal_yaw_deg!r}")
     if command.steps < 0:
         raise ValueError(f"steps must be >= 0, got {command.steps}")
     if not (0.0 < command.double_support_ratio < 1.0):

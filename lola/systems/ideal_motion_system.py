@@ -30,12 +30,14 @@ class IdealMotionPlanner(LolaLeafSystem):
     check_period_s: how often the step start is checked (the plan's grid, 5 ms).
     shift_remaining: after a modified step the remaining footholds move with it
     (:func:`lola.planning.motion.replan_at_step`).
+    step_planner: the A*-thread (:class:`lola.planning.goal_walk.GoalStepPlanner`): at
+    each step start it plans the next footholds from where the feet landed.
     """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
                  standing_phase_s: float | None = None, *, replan_per_step: bool = True,
                  check_period_s: float = 0.005, horizon_steps: int = 4,
-                 shift_remaining: bool = False):
+                 shift_remaining: bool = False, step_planner=None):
         super().__init__()
         t = time.perf_counter()
         motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
@@ -46,6 +48,7 @@ class IdealMotionPlanner(LolaLeafSystem):
         self._period_s = check_period_s
         self._horizon_steps = horizon_steps
         self._shift_remaining = shift_remaining
+        self._step_planner = step_planner
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
@@ -92,7 +95,8 @@ class IdealMotionPlanner(LolaLeafSystem):
         try:
             new_plan = replan_at_step(plan, mod, float(starts[k]),
                                       horizon_steps=self._horizon_steps,
-                                      shift_remaining=self._shift_remaining)
+                                      shift_remaining=self._shift_remaining,
+                                      step_planner=self._step_planner)
         except ValueError as err:
             _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
             return

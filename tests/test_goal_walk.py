@@ -1,0 +1,139 @@
+"""Walking to a goal (lola.planning.goal_walk): the first plan, the replanning from where the
+feet landed, bad goals, and a simulated walk around an obstacle measured on the true state."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lola.planning.goal_walk import GoalStepPlanner, goal_error, goal_walking_parameters
+from lola.planning.ideal_motion import plan_ideal_motion
+from lola.planning.motion import FootstepModification, PlannedMotion, replan_at_step
+from lola.planning.step_source import step_violations
+from lola.planning.types import Footstep
+from lola.scenario import ScenarioError, load_scenario
+from lola.world.environment import EnvironmentModel, box_obstacle
+
+WALK = dict(step_time_s=0.8, double_support_ratio=0.2, com_height_m=0.9, swing_height_m=0.05,
+            swing_pitch_rad=0.0)
+
+
+def tall_box(name, x, y, sx=0.4, sy=0.5, h=0.8):
+    return box_obstacle(name, [x, y, h / 2], [sx, sy, h])
+
+
+def test_first_plan_walks_right_foot_first_within_the_reachable_area():
+    params, planner = goal_walking_parameters(EnvironmentModel(), [3.0, 0.0], 0.0, **WALK)
+    steps = params.steps
+    assert len(steps) == 6 and steps[0].foot == "right"
+    assert [s.foot for s in steps] == ["right", "left"] * 3
+    feet = {"right": params.initial_right, "left": params.initial_left}
+    for s in steps:  # the step source's own checks, independent of the planner's lattice
+        stance = feet["left" if s.foot == "right" else "right"]
+        assert step_violations(stance, s) == [], s
+        feet[s.foot] = s
+    # free space: each foot 0.30 m ahead of the other, straight (the longest forward step
+    # of the A*-thread's lattice): the last two at x = 1.5 and 1.8 m
+    assert [s.x_m for s in steps] == pytest.approx([0.3, 0.6, 0.9, 1.2, 1.5, 1.8], abs=1e-9)
+    assert all(s.yaw_rad == 0.0 and s.z_m == 0.0 for s in steps)
+    assert planner.global_path.solved and len(planner.global_path.points_xy) == 2
+
+
+@pytest.mark.parametrize("goal, match", [
+    ([1.5, 0.0], "goal"),           # inside the box
+    ([1.5, 0.2], "goal"),           # 0.05 m beside it: closer than the path's clearance
+])
+def test_goal_in_or_at_an_obstacle_is_a_clear_error(goal, match):
+    env = EnvironmentModel([tall_box("block", 1.5, 0.0)])
+    with pytest.raises(ValueError, match=match):
+        goal_walking_parameters(env, goal, 0.0, **WALK)
+
+
+def test_enclosed_goal_has_no_global_path():
+    ring = [tall_box(f"wall{k}", 3.0 + 1.2 * math.cos(a), 1.2 * math.sin(a), 0.8, 0.8)
+            for k, a in enumerate(np.linspace(0, 2 * math.pi, 10, endpoint=False))]
+    with pytest.raises(ValueError, match="no global path"):
+        goal_walking_parameters(EnvironmentModel(ring), [3.0, 0.0], 0.0, **WALK)
+
+
+def test_goal_scenario_errors_name_the_field():
+    with pytest.raises(ScenarioError, match="goal_xy_m"):
+        load_scenario(text="walk: {pattern: goal}")
+    with pytest.raises(ScenarioError, match="goal_xy_m"):
+        load_scenario(text="walk: {pattern: goal, goal_xy_m: [1.0, .nan]}")
+
+
+class RecordingPlanner:
+    """A stand-in A*-thread: records the feet it is asked from, answers fixed steps."""
+
+    def __init__(self, answer):
+        self.answer = tuple(answer)
+        self.calls = []
+
+    def next_steps(self, stance, swing, planned_before=0):
+        self.calls.append((stance, swing, planned_before))
+        return self.answer
+
+
+def test_replanning_starts_from_the_modified_foothold_and_replaces_the_rest():
+    right, left = Footstep("right", 0.0, -0.09), Footstep("left", 0.0, 0.09)
+    steps = tuple(Footstep(f, 0.3 * (k + 1), -0.09 if f == "right" else 0.09)
+                  for k, f in enumerate(["right", "left"] * 3))
+    from lola.planning.types import WalkingParameters
+    params = WalkingParameters(right, left, steps)
+    plan = PlannedMotion(plan_ideal_motion(params, t0_s=0.0, initial_phase_s=0.5), 0, steps)
+    starts = plan.motion.step_start_times_s
+    # the first step (right, to x 0.3) was pushed 0.07 m forward and 0.02 m outward
+    mod = FootstepModification(0, "right", 0.0, float(plan.motion.step_end_times_s[0]),
+                               np.zeros((2, 6)), np.array([0.07, -0.02]))
+    answer = [Footstep("left", 0.55, 0.10), Footstep("right", 0.8, -0.1),
+              Footstep("left", 1.0, 0.09)]
+    planner = RecordingPlanner(answer)
+    new = replan_at_step(plan, mod, float(starts[1]), horizon_steps=4, step_planner=planner)
+    (stance, swing, before), = planner.calls
+    assert stance.foot == "right" and (stance.x_m, stance.y_m) == pytest.approx((0.37, -0.11))
+    assert swing == left and before == 5
+    assert new.all_steps[1:] == tuple(answer)
+    assert new.all_steps[0] == steps[0]
+    assert tuple(new.motion.params.steps) == tuple(answer)
+    # an empty answer keeps the steps planned before
+    kept = replan_at_step(plan, mod, float(starts[1]), step_planner=RecordingPlanner([]))
+    assert kept.all_steps == steps
+
+
+def test_at_goal_and_goal_error():
+    planner = GoalStepPlanner(EnvironmentModel(), (2.0, 1.0, math.radians(90)), None, None)
+    a, b = Footstep("right", 2.09, 1.0, yaw_rad=math.radians(90)), \
+        Footstep("left", 1.91, 1.0, yaw_rad=math.radians(80))
+    d, dyaw = goal_error(a, b, planner.goal)
+    assert d == pytest.approx(0.0, abs=1e-12) and dyaw == pytest.approx(math.radians(-5))
+    assert planner.at_goal(a, b)
+    assert not planner.at_goal(a, Footstep("left", 1.91, 1.2, yaw_rad=math.radians(90)))
+
+
+@pytest.mark.slow
+def test_simulated_walk_reaches_the_goal_around_a_box_without_touching_it():
+    from lola.diagram import build_walk_diagram
+    from lola.evaluation.walking import goal_report
+    from lola.experiment import simulate
+    from lola.planning.goal_walk import expected_walk_time_s
+
+    scenario = load_scenario(text="""
+walk: {pattern: goal, goal_xy_m: [2.4, 0.0], swing_pitch_deg: 8.0}
+obstacles:
+  - {name: block, center_m: [1.3, 0.05, 0.4], size_m: [0.3, 0.4, 0.8], yaw_deg: 0.0}
+""")
+    walk = build_walk_diagram(scenario)
+    planner = walk.controller.step_planner
+    simulate(walk, expected_walk_time_s(planner, scenario.walk.start_delay_s))
+    r = goal_report(walk, planner)
+    assert not walk.monitor.fell
+    assert r["collisions"] == [], r["collisions"]
+    assert r["goal_error_m"] < 0.10 and r["reached_goal"], r["reason"]
+    # it went around the box: the true feet's mid-point passed beside it, not through it
+    soles = {s: np.asarray(walk.monitor.soles[s])[:, :2] for s in ("right", "left")}
+    mid = 0.5 * (soles["right"] + soles["left"])
+    beside = mid[np.abs(mid[:, 0] - 1.3) < 0.15]
+    assert len(beside) and np.all(np.abs(beside[:, 1] - 0.05) > 0.2 + 0.15)
+    assert r["min_obstacle_clearance_m"] > 0.03  # 77 mm measured (left thigh)
+    assert r["planner"]["replans"] > 6
