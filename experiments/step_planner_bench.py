@@ -2,7 +2,7 @@
 
 Usage: python experiments/step_planner_bench.py [--obstacles 0,5,10,20] [--seeds N]
            [--horizon 6] [--weights 1,3] [--budget-s 0.5] [--dijkstra N] [--report FILE]
-           [--test]
+           [--thread] [--test]
 
 For each obstacle count and seed (``lola.world.obstacle_fields.random_obstacle_field``,
 start (0, 0), goal (5, 0)): the OMPL path once, then a receding-horizon walk as the
@@ -24,6 +24,7 @@ import numpy as np
 
 from lola.experiment import write_json
 from lola.machine import machine_info
+from lola.planning.goal_walk import THREAD_MARGIN_M, THREAD_STEP_LENGTHS_M
 from lola.planning.global_path import GlobalPathConfig, plan_global_path
 from lola.planning.step_planner import StepPlannerConfig, dijkstra_footsteps, plan_footsteps
 from lola.planning.types import Footstep
@@ -99,6 +100,10 @@ def main() -> None:
     ap.add_argument("--dijkstra-budget", type=int, default=200_000,
                     help="expansions at most of one uniform-cost search")
     ap.add_argument("--report", type=Path, help="write a JSON summary here")
+    ap.add_argument("--thread", action="store_true",
+                    help="the A*-thread's lattice and margin (lola.planning.goal_walk: steps "
+                         "up to 0.30 m, R_A* clearance 0.15 m) instead of the planner's "
+                         "defaults")
     ap.add_argument("--test", action="store_true", help="short run: 1 field of 0 and 5, horizon 2")
     args = ap.parse_args()
     counts = [0, 5] if args.test else [int(v) for v in args.obstacles.split(",")]
@@ -109,6 +114,7 @@ def main() -> None:
     if horizon < 1 or seeds < 1 or not all(w >= 1.0 for w in weights) or args.budget_s <= 0:
         ap.error("--horizon and --seeds must be >= 1, --weights >= 1, --budget-s > 0")
     report = {"machine": machine_info(), "horizon_steps": horizon, "budget_s": args.budget_s,
+              "thread_lattice": args.thread,
               "goal": GOAL, "results": {}}
     plan_footsteps(environment_from_scenery(), START, (1.0, 0.0, 0.0))  # compile the kernels
     for n in counts:
@@ -121,10 +127,12 @@ def main() -> None:
             fields.append((env, path, time.perf_counter() - t0))
         ompl_s = [p.solve_time_s for _, p, _ in fields]
         for w in weights:
+            lattice = (dict(step_lengths_m=THREAD_STEP_LENGTHS_M, margin_m=THREAD_MARGIN_M)
+                       if args.thread else {})
             cfg = StepPlannerConfig(horizon_steps=horizon, time_budget_s=args.budget_s,
-                                    heuristic_weight=w)
+                                    heuristic_weight=w, **lattice)
             ref_cfg = StepPlannerConfig(horizon_steps=horizon, time_budget_s=None,
-                                        max_expanded_nodes=args.dijkstra_budget)
+                                        max_expanded_nodes=args.dijkstra_budget, **lattice)
             runs = []
             for env, path, _ in fields:
                 if not path.solved:

@@ -102,7 +102,14 @@ def main(argv=None) -> int:
           f"max inclination: {report['max_inclination_rad']:.4f} rad  "
           f"real-time factor: {report['real_time_factor']:.2f}")
     from lola.visualization.walk_plots import plot_walk
-    write_outputs(args, walk, report, lambda w_, r_, d: plot_walk(w_, d))
+    def plots(w_, r_, d):
+        paths = plot_walk(w_, d)
+        if planner is not None:
+            from lola.visualization.goal_plots import plot_goal_walk
+            paths += plot_goal_walk(w_, planner, d)
+        return paths
+
+    write_outputs(args, walk, report, plots)
     linger(args, walk)
     return exit_status(report)
 
