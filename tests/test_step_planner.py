@@ -166,6 +166,21 @@ def test_plan_reaches_the_goal_side_by_side_and_clear_of_the_boxes():
             assert inter is None or inter.area < 1e-9, st
 
 
+def test_the_package_api_plans_the_whole_way_with_the_defaults():
+    """The issue's call: lola.planning.plan_footsteps(E, (right, left), goal, None)."""
+    import lola.planning
+
+    start = (Footstep("right", 0.0, -0.1), Footstep("left", 0.0, 0.1))
+    plan = lola.planning.plan_footsteps(EnvironmentModel(), start, (1.5, 0.0, 0.0), None)
+    assert isinstance(plan, lola.planning.FootstepPlan) and plan.reached_goal, plan.reason
+    assert [s.foot for s in plan.steps] == ["left", "right"] * (len(plan.steps) // 2) + (
+        ["left"] if len(plan.steps) % 2 else [])
+    feet = check_sequence(start, plan.steps)
+    mid = 0.5 * (feet["right"].xy + feet["left"].xy)
+    assert np.hypot(mid[0] - 1.5, mid[1]) <= 0.05
+    assert plan.expanded_nodes > 0 and plan.cost > 0.0
+
+
 def test_budget_gives_the_best_partial_sequence():
     cfg = StepPlannerConfig(time_budget_s=1e-4)
     plan = plan_footsteps(random_field(3, 6), START, (4.0, 0.0, 0.0), cfg)
