@@ -67,11 +67,11 @@ class RecordingPlanner:
     """A stand-in A*-thread: records the feet it is asked from, answers fixed steps."""
 
     def __init__(self, answer):
-        self.answer = tuple(answer)
+        self.answer = None if answer is None else tuple(answer)
         self.calls = []
 
-    def next_steps(self, stance, swing, planned_before=0):
-        self.calls.append((stance, swing, planned_before))
+    def next_steps(self, stance, swing, planned_before=0, t_s=None):
+        self.calls.append((stance, swing, planned_before, t_s))
         return self.answer
 
 
@@ -90,14 +90,15 @@ def test_replanning_starts_from_the_modified_foothold_and_replaces_the_rest():
               Footstep("left", 1.0, 0.09)]
     planner = RecordingPlanner(answer)
     new = replan_at_step(plan, mod, float(starts[1]), horizon_steps=4, step_planner=planner)
-    (stance, swing, before), = planner.calls
+    (stance, swing, before, t_s), = planner.calls
+    assert t_s == pytest.approx(float(starts[1]))
     assert stance.foot == "right" and (stance.x_m, stance.y_m) == pytest.approx((0.37, -0.11))
     assert swing == left and before == 5
     assert new.all_steps[1:] == tuple(answer)
     assert new.all_steps[0] == steps[0]
     assert tuple(new.motion.params.steps) == tuple(answer)
-    # an empty answer keeps the steps planned before
-    kept = replan_at_step(plan, mod, float(starts[1]), step_planner=RecordingPlanner([]))
+    # None keeps the steps planned before
+    kept = replan_at_step(plan, mod, float(starts[1]), step_planner=RecordingPlanner(None))
     assert kept.all_steps == steps
 
 
@@ -109,6 +110,72 @@ def test_at_goal_and_goal_error():
     assert d == pytest.approx(0.0, abs=1e-12) and dyaw == pytest.approx(math.radians(-5))
     assert planner.at_goal(a, b)
     assert not planner.at_goal(a, Footstep("left", 1.91, 1.2, yaw_rad=math.radians(90)))
+
+
+def feet_after(stance, swing, steps):
+    feet = {stance.foot: stance, swing.foot: swing}
+    for s in steps:
+        other = feet["left" if s.foot == "right" else "right"]
+        assert step_violations(other, s) == [], s  # the step source's own checks
+        feet[s.foot] = s
+    return feet
+
+
+def test_goal_change_is_taken_at_the_first_step_start_after_it():
+    params, planner = goal_walking_parameters(
+        EnvironmentModel(), [3.0, 0.0], 0.0, goal_changes=[(2.0, [1.0, 1.5], 90.0)], **WALK)
+    right, left = Footstep("right", 0.6, -0.1), Footstep("left", 0.3, 0.1)
+    before = planner.next_steps(right, left, 6, t_s=1.9)
+    assert planner.changes_taken == 0 and planner.events == []
+    assert feet_after(right, left, before)["left"].x_m > 1.5  # straight on toward (3, 0)
+    after = planner.next_steps(right, left, 6, t_s=2.0)
+    assert planner.changes_taken == 1
+    assert planner.goal == pytest.approx((1.0, 1.5, math.radians(90.0)))
+    event = planner.events[-1]
+    assert event["solved"] and "goal change" in event["why"]
+    path = planner.global_path.points_xy
+    assert path[0] == pytest.approx([0.45, 0.0]) and path[-1] == pytest.approx([1.0, 1.5])
+    # heading for the new goal: the feet end nearer to it and turned toward +90 deg
+    feet = feet_after(right, left, after)
+    mid = 0.5 * (feet["right"].xy + feet["left"].xy)
+    assert np.hypot(*(mid - [1.0, 1.5])) < np.hypot(0.45 - 1.0, 0.0 - 1.5) - 0.5
+    assert min(f.yaw_rad for f in feet.values()) > math.radians(30.0)
+
+
+def test_a_goal_change_without_a_path_stops_the_robot_where_it_stands():
+    env = EnvironmentModel([tall_box("block", 2.0, 2.0, 0.6, 0.6)])
+    _, planner = goal_walking_parameters(
+        env, [3.0, 0.0], 0.0, goal_changes=[(1.0, [2.0, 2.0], 0.0)], **WALK)
+    right, left = Footstep("right", 0.6, -0.1), Footstep("left", 0.3, 0.1)
+    steps = planner.next_steps(right, left, 6, t_s=1.2)
+    assert "no global path" in planner.stopped_reason
+    assert "goal change" in planner.stopped_reason
+    # the left foot closes beside the right one, which stays: side by side where it stood
+    feet = feet_after(right, left, steps)
+    assert len(steps) <= 2 and feet["right"].xy == pytest.approx(right.xy, abs=0.05)
+    assert feet["left"].xy == pytest.approx([0.6, 0.1], abs=0.05)
+
+
+def test_leaving_the_corridor_plans_the_global_path_anew():
+    _, planner = goal_walking_parameters(EnvironmentModel(), [3.0, 0.0], 0.0, **WALK)
+    assert planner.global_path.distance_to_path_m([1.0, 0.8]) == pytest.approx(0.8)
+    right, left = Footstep("right", 1.0, 0.7), Footstep("left", 1.0, 0.9)
+    planner.next_steps(right, left, 6, t_s=3.0)
+    assert len(planner.events) == 1 and "off the global path" in planner.events[0]["why"]
+    assert planner.global_path.points_xy[0] == pytest.approx([1.0, 0.8])
+    planner.next_steps(right, left, 6, t_s=3.8)  # now on its path: not planned again
+    assert len(planner.events) == 1
+
+
+def test_goal_changes_are_checked_when_the_scenario_loads():
+    with pytest.raises(ScenarioError, match=r"goal_changes\[1\].time_s"):
+        load_scenario(text="""
+walk: {pattern: goal, goal_xy_m: [2.0, 0.0], goal_changes: [
+  {time_s: 3.0, goal_xy_m: [1.0, 1.0]}, {time_s: 2.0, goal_xy_m: [0.0, 1.0]}]}
+""")
+    with pytest.raises(ScenarioError, match="goal_changes"):
+        load_scenario(text="walk: {pattern: straight, goal_changes: [{time_s: 1.0, "
+                           "goal_xy_m: [1.0, 1.0]}]}")
 
 
 @pytest.mark.slow
@@ -137,3 +204,34 @@ obstacles:
     assert len(beside) and np.all(np.abs(beside[:, 1] - 0.05) > 0.2 + 0.15)
     assert r["min_obstacle_clearance_m"] > 0.03  # 77 mm measured (left thigh)
     assert r["planner"]["replans"] > 6
+
+
+@pytest.mark.slow
+def test_simulated_walk_follows_a_goal_change_and_stands_at_the_new_goal():
+    from lola.diagram import build_walk_diagram
+    from lola.evaluation.walking import goal_report
+    from lola.experiment import simulate
+    from lola.planning.goal_walk import expected_walk_time_s
+
+    scenario = load_scenario(text="""
+walk: {pattern: goal, goal_xy_m: [3.0, 0.0], swing_pitch_deg: 8.0,
+       goal_changes: [{time_s: 3.0, goal_xy_m: [1.2, 0.9], goal_yaw_deg: 90.0}]}
+""")
+    walk = build_walk_diagram(scenario)
+    planner = walk.controller.step_planner
+    simulate(walk, expected_walk_time_s(planner, scenario.walk.start_delay_s))
+    r = goal_report(walk, planner)
+    assert not walk.monitor.fell
+    assert r["goal_changes"] == {"taken": 1, "not_taken": []}
+    assert r["goal"]["x"] == pytest.approx(1.2) and r["goal"]["y"] == pytest.approx(0.9)
+    assert r["reached_goal"] and r["goal_error_m"] < 0.10, r["reason"]
+    # the true feet stand turned to the new heading, side by side, and still
+    m = walk.monitor
+    yaws = [m.soles[s][-1][5] for s in ("right", "left")]
+    assert all(abs(math.remainder(y - math.radians(90.0), 2 * math.pi)) < math.radians(10)
+               for y in yaws)
+    t = np.asarray(m.t)
+    last = t > t[-1] - 1.0
+    for s in ("right", "left"):
+        xy = np.asarray(m.soles[s])[last, :2]
+        assert np.ptp(xy, axis=0).max() < 0.005

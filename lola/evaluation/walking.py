@@ -59,9 +59,10 @@ def walk_report(walk, sim: dict) -> dict:
 
 def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
     """A goal walk's part of the report: the feet's true mid-point at the end (monitor)
-    against the goal, ``reached_goal`` within ``tol_m``, not fallen and without a collision
-    (every robot body against every obstacle, by Drake's geometry queries on the true
-    state), and the A*-thread's plans (``planner``:
+    against the (last) goal, ``reached_goal`` within ``tol_m``, not fallen, without a
+    collision (every robot body against every obstacle, by Drake's geometry queries on the
+    true state), not stopped for want of a path and with every goal change taken; the
+    goal changes and global paths planned anew, and the A*-thread's plans (``planner``:
     :class:`lola.planning.goal_walk.GoalStepPlanner`)."""
     m = walk.monitor
     goal = planner.goal
@@ -76,14 +77,23 @@ def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
     clearance, clearance_body, collisions = robot_obstacle_contacts(
         walk.diagram, walk.plant, [o.name for o in sc.obstacles + sc.cylinders],
         np.asarray(m.t), m.q, platform_names=[p.name for p in sc.platforms])
-    reached = reached and not collisions
+    untaken = [{"time_s": t_c, "goal": list(g)}
+               for t_c, g in planner.goal_changes[planner.changes_taken:]]
+    stopped = planner.stopped_reason
+    reached = reached and not collisions and not stopped and not untaken
     return {
         "goal": {"x": goal[0], "y": goal[1], "yaw": goal[2]},
         "reached_goal": reached,
         "goal_error_m": error,
         "reason": "" if reached else (
             "fell" if m.fell else f"{len(collisions)} collisions" if collisions else
+            stopped if stopped else
+            f"{len(untaken)} goal changes came after the walk had ended (the first at "
+            f"{untaken[0]['time_s']:.2f} s): a standing robot does not start again"
+            if untaken else
             reasons[-1] if reasons else f"the feet's mid-point ended {error:.3f} m from the goal"),
+        "goal_changes": {"taken": planner.changes_taken, "not_taken": untaken},
+        "global_path_events": planner.events,
         "collisions": collisions,
         "min_obstacle_clearance_m": clearance,
         "min_obstacle_clearance_body": clearance_body,

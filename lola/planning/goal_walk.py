@@ -10,7 +10,9 @@ from, not walked back. :func:`goal_walking_parameters` gives the walk's first pl
 
 An unreachable goal (no global path, a blocked goal pose, no first step) is a ValueError
 with the reason before the simulation starts; a replan that finds no step keeps the steps
-planned before and logs why.
+planned before and logs why. A goal change (``walk.goal_changes``) is taken at the next
+step start; the global path is then planned anew, as it is when the feet leave its
+corridor; a new goal without a path stops the robot where it stands, with the reason.
 """
 
 from __future__ import annotations
@@ -48,6 +50,9 @@ GLOBAL_PATH_SOLVE_TIME_S = 5.0
 #: walk does not depend on the machine's speed; about 2 ms each among 10 obstacles:
 #: experiments/step_planner_bench.py).
 THREAD_MAX_EXPANSIONS = 1500
+#: The global path is planned anew when the feet's mid-point is farther than this from
+#: it [m].
+CORRIDOR_M = 0.5
 #: The A*-thread's horizon (the paper's n_step).
 THREAD_HORIZON_STEPS = 6
 #: The A*-thread's step lengths [m]: the lattice's, up to the walk's 0.30 m steps (the
@@ -69,33 +74,69 @@ class ReplanRecord:
 class GoalStepPlanner:
     """The A*-thread's planner for a goal (x_m, y_m, yaw_rad) in ``environment``.
 
-    records: every plan made, in order (for the report).
+    goal_changes: (time_s, goal) pairs in time order, each taken at the first step start at
+    or after its time: the global path is planned anew from the feet to the new goal.
+    corridor_m: the global path is planned anew from the feet when their mid-point is
+    farther than this from it (a push, a detour of the step planner).
+    records: every plan made, in order; events: every goal change taken, global path
+    planned anew and stop, in order (dicts, for the report); paths: every global path
+    followed, the first one first. stopped_reason: why the walk
+    stopped short of the goal ("" while it goes on): a goal change without a path to it,
+    or a corridor without one; the robot then closes its feet where it stands.
     """
 
     environment: EnvironmentModel
     goal: tuple[float, float, float]
     config: StepPlannerConfig
     global_path: GlobalPath
+    global_path_config: GlobalPathConfig = field(
+        default_factory=lambda: GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S))
+    goal_changes: tuple[tuple[float, tuple[float, float, float]], ...] = ()
+    corridor_m: float = CORRIDOR_M
     records: list[ReplanRecord] = field(default_factory=list)
+    events: list[dict] = field(default_factory=list)
+    stopped_reason: str = ""
+    changes_taken: int = 0
+    paths: list[GlobalPath] = field(default_factory=list)
+    _stop_goal: tuple[float, float, float] | None = None
+
+    def __post_init__(self) -> None:
+        if self.global_path is not None and not self.paths:
+            self.paths.append(self.global_path)
 
     def plan(self, stance: Footstep, swing: Footstep) -> FootstepPlan:
-        """The next footholds from ``stance`` (on the ground) and ``swing`` (to move next)."""
-        plan = plan_footsteps(self.environment, (stance, swing), self.goal, self.config,
-                              global_path=self.global_path)
+        """The next footholds from ``stance`` (on the ground) and ``swing`` (to move next)
+        toward the goal (or, once stopped, to the feet side by side at the stance foot)."""
+        target = self.goal if self._stop_goal is None else self._stop_goal
+        path = self.global_path if self._stop_goal is None else None
+        plan = plan_footsteps(self.environment, (stance, swing), target, self.config,
+                              global_path=path)
         self.records.append(ReplanRecord(stance, swing, plan))
         if plan.budget_exhausted:
             _log.info("step plan from %s: budget exhausted after %d expansions; %d steps kept",
                       swing.foot, plan.expanded_nodes, len(plan.steps))
         return plan
 
-    def next_steps(self, stance: Footstep, swing: Footstep, planned_before: int = 0
-                   ) -> tuple[Footstep, ...]:
-        """The footholds the ideal motion walks next, or () to keep the ``planned_before``
-        steps planned before: at the goal, or when the plan has no step, or when it is a
-        partial sequence (budget exhausted) shorter than two steps and shorter than those
-        (the reason logged)."""
+    def next_steps(self, stance: Footstep, swing: Footstep, planned_before: int = 0,
+                   t_s: float | None = None) -> tuple[Footstep, ...] | None:
+        """The footholds the ideal motion walks next from the step starting at ``t_s`` [s]
+        (goal changes due by then are taken first), or None to keep the
+        ``planned_before`` steps planned before: at the goal, or when the plan has no step,
+        or when it is a partial sequence (budget exhausted) shorter than two steps and
+        shorter than those (the reason logged). Once stopped: the steps that close the
+        feet where they stand, or the swing foot stepping in place if none is found."""
+        if t_s is not None:
+            self._take_goal_changes(stance, swing, float(t_s))
+        if self._stop_goal is None:
+            self._follow_corridor(stance, swing, t_s)
+        if self._stop_goal is not None:
+            plan = self.plan(stance, swing)
+            if plan.reached_goal and plan.steps:
+                return plan.steps
+            return (replace(swing, step_time_s=self.config.nominal_step_time_s,
+                            swing_height_m=None),)
         if self.at_goal(stance, swing):
-            return ()
+            return None
         plan = self.plan(stance, swing)
         short = (not plan.reached_goal and len(plan.steps) < 2
                  and len(plan.steps) < planned_before)
@@ -104,7 +145,7 @@ class GoalStepPlanner:
                          "steps planned before are kept", stance.x_m, stance.y_m, swing.x_m,
                          swing.y_m, len(plan.steps), plan.reason or "no reason given",
                          planned_before)
-            return ()
+            return None
         return plan.steps
 
     def at_goal(self, stance: Footstep, swing: Footstep, tol_m: float = 0.05,
@@ -114,14 +155,64 @@ class GoalStepPlanner:
         distance_m, dyaw_rad = goal_error(stance, swing, self.goal)
         return distance_m <= tol_m and abs(dyaw_rad) <= math.radians(tol_deg)
 
+    def _take_goal_changes(self, stance: Footstep, swing: Footstep, t_s: float) -> None:
+        while (self.changes_taken < len(self.goal_changes)
+               and self.goal_changes[self.changes_taken][0] <= t_s + 1e-9):
+            time_s, goal = self.goal_changes[self.changes_taken]
+            self.changes_taken += 1
+            self.goal = tuple(float(v) for v in goal)
+            self._stop_goal = None
+            self.stopped_reason = ""
+            _log.info("t=%.3f s: goal changed to (%.2f, %.2f) m, %.0f deg", t_s, goal[0],
+                      goal[1], math.degrees(goal[2]))
+            self._replan_path(stance, swing, t_s, f"goal change of {time_s:.3f} s")
+
+    def _follow_corridor(self, stance: Footstep, swing: Footstep, t_s: float | None) -> None:
+        mid = 0.5 * (stance.xy + swing.xy)
+        off_m = self.global_path.distance_to_path_m(mid)
+        if off_m > self.corridor_m:
+            self._replan_path(stance, swing, t_s,
+                              f"{off_m:.2f} m off the global path (corridor {self.corridor_m} m)")
+
+    def _replan_path(self, stance: Footstep, swing: Footstep, t_s: float | None,
+                     why: str) -> None:
+        mid = 0.5 * (stance.xy + swing.xy)
+        path = plan_global_path(self.environment, mid, self.goal[:2], self.global_path_config)
+        event = {"time_s": t_s, "why": why, "goal": list(self.goal),
+                 "from_xy": mid.tolist(), "solved": bool(path.solved),
+                 "reason": path.reason, "length_m": path.length_m if path.solved else None}
+        self.events.append(event)
+        if path.solved:
+            self.global_path = path
+            self.paths.append(path)
+            return
+        self.stopped_reason = (f"{why}: no global path from ({mid[0]:.2f}, {mid[1]:.2f}) to "
+                               f"the goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) m: "
+                               f"{path.reason}")
+        _log.warning("%s; the robot stops where it stands", self.stopped_reason)
+        sign = 1.0 if swing.foot == "left" else -1.0
+        c, s = math.cos(stance.yaw_rad), math.sin(stance.yaw_rad)
+        half = 0.5 * sign * self.config.goal_step_width_m
+        self._stop_goal = (stance.x_m - s * half, stance.y_m + c * half, stance.yaw_rad)
+
 
 def expected_walk_time_s(planner: GoalStepPlanner, start_delay_s: float) -> float:
     """A generous walk time [s] to the goal: the global path's length in steps of the
     longest forward lattice step, 1.5 times, plus 6 steps, at the nominal step time, after
-    ``start_delay_s``, plus 2 s standing."""
+    ``start_delay_s``, plus 2 s standing; for each goal change, the same from its time over
+    1.5 times the straight distance to its goal from the farthest earlier goal or start."""
     stride_m = max(planner.config.step_lengths_m)
-    n = 1.5 * planner.global_path.length_m / stride_m + 6.0
-    return start_delay_s + n * planner.config.nominal_step_time_s + 2.0
+
+    def walk_s(length_m: float) -> float:
+        return (1.5 * length_m / stride_m + 6.0) * planner.config.nominal_step_time_s + 2.0
+
+    t_s = start_delay_s + walk_s(planner.global_path.length_m)
+    points = [planner.global_path.points_xy[0], np.asarray(planner.goal[:2])]
+    for time_s, goal in planner.goal_changes:
+        d_m = max(float(np.hypot(*(np.asarray(goal[:2]) - p))) for p in points)
+        t_s = max(t_s, time_s + walk_s(1.5 * d_m))
+        points.append(np.asarray(goal[:2], dtype=float))
+    return t_s
 
 
 def goal_error(a: Footstep, b: Footstep, goal) -> tuple[float, float]:
@@ -137,11 +228,13 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
                             step_time_s: float, double_support_ratio: float,
                             com_height_m: float, swing_height_m: float,
                             swing_pitch_rad: float, horizon_steps: int = THREAD_HORIZON_STEPS,
-                            global_path_config: GlobalPathConfig | None = None
-                            ) -> tuple[WalkingParameters, GoalStepPlanner]:
+                            global_path_config: GlobalPathConfig | None = None,
+                            goal_changes=()) -> tuple[WalkingParameters, GoalStepPlanner]:
     """p_wp of the walk's first plan (the first ``horizon_steps`` footholds toward the goal
     from the feet standing at the origin, the right foot first) and the planner that plans
-    the rest at every step. ValueError with the reason when the goal cannot be reached."""
+    the rest at every step. ``goal_changes``: (time_s, goal_xy_m, goal_yaw_deg) triples in
+    time order (:class:`GoalStepPlanner`). ValueError with the reason when the goal cannot
+    be reached."""
     goal_xy = np.asarray(goal_xy_m, dtype=float).reshape(-1)
     if goal_xy.shape != (2,) or not np.all(np.isfinite(goal_xy)):
         raise ValueError(f"goal_xy_m must be two finite numbers [m], got {goal_xy_m!r}")
@@ -165,7 +258,16 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
                                heuristic_weight=THREAD_HEURISTIC_WEIGHT,
                                nominal_step_time_s=step_time_s,
                                default_swing_height_m=swing_height_m)
-    planner = GoalStepPlanner(environment, goal, config, path)
+    changes = []
+    for time_s, xy, yaw_deg in goal_changes:
+        xy = np.asarray(xy, dtype=float).reshape(-1)
+        if (xy.shape != (2,) or not np.all(np.isfinite(xy)) or not math.isfinite(yaw_deg)
+                or not math.isfinite(time_s) or (changes and time_s < changes[-1][0])):
+            raise ValueError(f"goal change ({time_s!r}, {xy!r}, {yaw_deg!r}): a finite time "
+                             "in order, two finite numbers [m] and a finite yaw [deg]")
+        changes.append((float(time_s), (float(xy[0]), float(xy[1]), math.radians(yaw_deg))))
+    planner = GoalStepPlanner(environment, goal, config, path, global_path_config,
+                              tuple(changes))
     right = replace(right, step_time_s=step_time_s)
     left = replace(left, step_time_s=step_time_s)
     first = planner.plan(left, right)

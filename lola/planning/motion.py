@@ -210,10 +210,10 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     fixed in W. Each is then pulled into the kinematically reachable area of the foot
     before it if needed (a logged projection). The CoM continues from the previous plan's
     upper-body state. horizon_steps: plan only this many steps ahead (the paper's n_steps;
-    None: all remaining). step_planner: an object whose ``next_steps(stance, swing)``
-    gives the footholds from the feet as they landed (the A*-thread,
+    None: all remaining). step_planner: an object whose ``next_steps(stance, swing,
+    planned_before, t_s)`` gives the footholds from the feet as they landed (the A*-thread,
     :class:`lola.planning.goal_walk.GoalStepPlanner`); they replace the remaining ones
-    (an empty answer keeps them).
+    (None keeps them).
     """
     from lola.geometry.ground import reachable_polygon
 
@@ -240,8 +240,8 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
         swing_foot = all_steps[next_global].foot
         stance_foot = "left" if swing_foot == "right" else "right"
         new = step_planner.next_steps(feet[stance_foot], feet[swing_foot],
-                                      len(all_steps) - next_global)
-        if new:
+                                      len(all_steps) - next_global, t_s)
+        if new is not None:
             all_steps = tuple(all_steps[:next_global]) + tuple(new)
     remaining = []
     last = dict(feet)

@@ -339,12 +339,23 @@ WALK_PATTERNS = ("in_place", "straight", "turn", "side", "goal")
 
 
 @dataclass
+class GoalChange:
+    """A new goal for a goal walk, commanded at ``time_s`` [s] (taken at the first step
+    start at or after it): ``goal_xy_m`` [m], heading ``goal_yaw_deg``."""
+
+    time_s: float = 0.0
+    goal_xy_m: list[float] = field(default_factory=list)
+    goal_yaw_deg: float = 0.0
+
+
+@dataclass
 class WalkCommand:
     """The step source's command (until the step planner exists).
 
     pattern: "in_place", "straight", "turn", "side" or "goal" (to ``goal_xy_m`` [m],
     heading ``goal_yaw_deg``, planned by the A* step planner among the scenario's
-    obstacles: :mod:`lola.planning.goal_walk`). steps: number of steps.
+    obstacles: :mod:`lola.planning.goal_walk`; ``goal_changes``: new goals during the
+    walk, in time order). steps: number of steps.
     step_length_m: forward step length (straight). turn_deg: total turn (turn).
     side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
     step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters;
@@ -370,6 +381,14 @@ class WalkCommand:
     remaining_steps_follow_modification: bool = False
     goal_xy_m: list[float] = field(default_factory=list)
     goal_yaw_deg: float = 0.0
+    goal_changes: list[GoalChange] = field(default_factory=list)
+
+
+def _check_goal(where: str, xy, yaw_deg) -> None:
+    if len(xy) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in xy):
+        raise ValueError(f"{where}goal_xy_m must be [x, y] (m) for the goal pattern, got {xy!r}")
+    if not (isinstance(yaw_deg, (int, float)) and math.isfinite(yaw_deg)):
+        raise ValueError(f"{where}goal_yaw_deg must be finite, got {yaw_deg!r}")
 
 
 def walking_parameters(command: WalkCommand) -> WalkingParameters:
@@ -405,13 +424,18 @@ def check_walk_command(command: WalkCommand) -> None:
     if command.pattern not in WALK_PATTERNS:
         raise ValueError(f"pattern must be one of {WALK_PATTERNS}, got {command.pattern!r}")
     if command.pattern == "goal":
-        g = command.goal_xy_m
-        if len(g) != 2 or not all(
-                isinstance(v, (int, float)) and math.isfinite(v) for v in g):
-            raise ValueError(f"goal_xy_m must be [x, y] (m) for the goal pattern, got {g!r}")
-        if not (isinstance(command.goal_yaw_deg, (int, float))
-                and math.isfinite(command.goal_yaw_deg)):
-            raise ValueError(f"goal_yaw_deg must be finite, got {command.goal_yaw_deg!r}")
+        _check_goal("", command.goal_xy_m, command.goal_yaw_deg)
+        t_before = 0.0
+        for k, change in enumerate(command.goal_changes):
+            where = f"goal_changes[{k}]."
+            if not (isinstance(change.time_s, (int, float)) and math.isfinite(change.time_s)
+                    and change.time_s >= t_before):
+                raise ValueError(f"{where}time_s must be finite, >= 0 and not before the "
+                                 f"change before it ({t_before} s), got {change.time_s!r}")
+            _check_goal(where, change.goal_xy_m, change.goal_yaw_deg)
+            t_before = float(change.time_s)
+    elif command.goal_changes:
+        raise ValueError(f"goal_changes are for the goal pattern, not {command.pattern!r}")
     if command.steps < 0:
         raise ValueError(f"steps must be >= 0, got {command.steps}")
     if not (0.0 < command.double_support_ratio < 1.0):

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.patches import Polygon  # noqa: E402
 import numpy as np  # noqa: E402
 
-from lola.evaluation.geometry import box_footprint, cylinder_footprint  # noqa: E402
+from lola.planning.global_path import blocking_footprints  # noqa: E402
 from lola.robot.parameters import FOOT_OUTLINE_M  # noqa: E402
 from lola.visualization.walk_plots import FOOT_COLORS, save_figure  # noqa: E402
 
@@ -28,19 +28,26 @@ def plot_goal_walk(walk, planner, out_dir: Path) -> list[Path]:
     :class:`lola.planning.goal_walk.GoalStepPlanner`."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    s = walk.scenario
+    env = planner.environment  # what the planner saw (E), not the plant
+    high = blocking_footprints(env, planner.config.max_step_over_height_m)
+    high_ids = {obj_id for obj_id, _ in high}
+    low = [(i, p) for i, p in blocking_footprints(env, -1.0) if i not in high_ids]
     fig, ax = plt.subplots(figsize=(10, 5.5))
-    shapes = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
-    shapes += [cylinder_footprint(c.center_m, c.radius_m) for c in s.cylinders]
-    for k, poly in enumerate(shapes):
-        ax.add_patch(Polygon(poly.vertices, closed=True, color="tab:orange", alpha=0.6,
-                             label="obstacles" if k == 0 else None))
-    for k, p in enumerate(s.platforms):
-        ax.add_patch(Polygon(box_footprint(p.center_m, p.size_m, p.yaw_deg).vertices,
-                             closed=True, fill=False, hatch="//", color="tab:brown",
-                             label="platforms" if k == 0 else None))
-    path = planner.global_path.points_xy
-    ax.plot(path[:, 0], path[:, 1], "k--", lw=1.2, label="global path (OMPL)")
+    for shapes, color, label in ((high, "tab:orange", "obstacles (E)"),
+                                 (low, "navajowhite", "obstacles to step over (E)")):
+        for k, (_, poly) in enumerate(shapes):
+            ax.add_patch(Polygon(poly.vertices, closed=True, color=color, alpha=0.6,
+                                 label=label if k == 0 else None))
+    for k, surface in enumerate(env.surfaces):
+        ax.add_patch(Polygon(np.asarray(surface.corners_m)[:, :2], closed=True, fill=False,
+                             hatch="//", color="tab:brown",
+                             label="steppable surfaces (E)" if k == 0 else None))
+    for k, global_path in enumerate(planner.paths):
+        pts = global_path.points_xy
+        last = k == len(planner.paths) - 1
+        ax.plot(pts[:, 0], pts[:, 1], "k--" if last else "k:", lw=1.2 if last else 0.8,
+                label="global path (OMPL)" if last else "earlier global paths" if k == 0
+                else None)
     for record in planner.records:
         for f in record.plan.steps:
             pts = _foot(f.x_m, f.y_m, f.yaw_rad)
@@ -58,6 +65,12 @@ def plot_goal_walk(walk, planner, out_dir: Path) -> list[Path]:
                 label=f"{side} sole (true)")
     gx, gy, gyaw = planner.goal
     ax.plot([gx], [gy], marker="*", ms=14, color="gold", mec="k", label="goal")
+    if planner.changes_taken:  # the first goal and every one changed since
+        earlier = [planner.paths[0].points_xy[-1]] + [
+            goal[:2] for _, goal in planner.goal_changes[:planner.changes_taken - 1]]
+        xy = np.asarray(earlier, dtype=float)
+        ax.plot(xy[:, 0], xy[:, 1], ls="none", marker="*", ms=11, color="none", mec="k",
+                label="earlier goals")
     ax.set_aspect("equal")
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
