@@ -1,4 +1,4 @@
-# LOLA walking on flat ground (issue: LOLA walks in simulation).
+# LOLA walking on flat ground.
 # Every field is optional; the defaults live in lola/diagram.py (Scenario).
 plant:
   time_step: 0.001

@@ -20,7 +20,7 @@ from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
 from lola.experiment import (
     add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate, write_outputs)
-from lola.evaluation.walking import goal_report, walk_report
+from lola.evaluation.walking import goal_report, obstacle_report, walk_report
 from lola.planning.goal_walk import expected_walk_time_s
 
 REPO = Path(__file__).resolve().parent.parent
@@ -86,6 +86,8 @@ def main(argv=None) -> int:
     report = walk_report(walk, sim)
     if planner is not None:
         report.update(goal_report(walk, planner))
+    elif scenario.obstacles or scenario.cylinders or scenario.platforms:
+        report.update(obstacle_report(walk))
     report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
                           "step_length_m": w.step_length_m,
                           "contact_force_control": scenario.local_control.contact_force_control.enabled,
@@ -97,6 +99,12 @@ def main(argv=None) -> int:
               f"{report['planner']['replans']} replans, "
               f"{report['planner']['time_ms']['avg']:.1f} / "
               f"{report['planner']['time_ms']['max']:.1f} ms (avg / max)")
+    if "collisions" in report:
+        c = report["collisions"]
+        print(f"collisions with obstacles: {len(c)}"
+              + (f" (first: {c[0]['body']} at {c[0]['t_s']:.3f} s)" if c else "")
+              + f"  min clearance: {report['min_obstacle_clearance_m']:.4f} m "
+              f"({report['min_obstacle_clearance_body']})")
     print(f"fell: {report['fell']}  distance: {report['distance_m']:.3f} m "
           f"(commanded {report['commanded_distance_m']:.3f} m)  "
           f"max inclination: {report['max_inclination_rad']:.4f} rad  "

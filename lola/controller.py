@@ -2,8 +2,9 @@
 are the robot's sensors.
 
 ``make_walking_controller(scenario, q_standing)`` builds a Diagram named
-``walking_controller`` holding the ideal motion planner and the local control (paper 3.2)
-and, for robust walking (``scenario.robust.enabled``), the known environment, the safe
+``walking_controller`` holding the ideal motion planner, the known environment E (the
+scenario's obstacles, which the local control's swing leg avoids, paper 4.5) and the local
+control (paper 3.2) and, for robust walking (``scenario.robust.enabled``), the safe
 regions, the state observer and the trajectory adaptation (paper 5, 6). Its exported ports:
 
 =========================================  =====  ==========================================
@@ -98,6 +99,8 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
         local = builder.AddNamedSystem("local_control", LocalControl(
             scenario.local_control, ideal.initial_plan, q0))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
+    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
+    builder.Connect(known.GetOutputPort("environment"), local.GetInputPort("environment"))
     imu_q = builder.ExportInput(local.GetInputPort("imu_orientation_wxyz"),
                                 "imu_orientation_wxyz")
     imu_w = builder.ExportInput(local.GetInputPort("imu_angular_velocity"),
@@ -110,8 +113,8 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     builder.ExportOutput(local.GetOutputPort("stabilizer_state"), "stabilizer_state")
     robust = {}
     if scenario.robust.enabled:
-        robust = _add_robust_walking(builder, scenario, env, ideal, local, imu_q, imu_w,
-                                     wrench)
+        robust = _add_robust_walking(builder, scenario, env, known, ideal, local, imu_q,
+                                     imu_w, wrench)
     diagram = builder.Build()
     diagram.set_name("walking_controller")
     return WalkingController(diagram, ideal, local, params, q0, step_planner=step_planner,
@@ -119,15 +122,14 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
 
 
 def _add_robust_walking(builder: DiagramBuilder, scenario, env: EnvironmentModel,
-                        ideal: IdealMotionPlanner,
+                        known: KnownEnvironment, ideal: IdealMotionPlanner,
                         local: LocalControl, imu_q, imu_w, wrench: dict) -> dict:
-    """Known environment, safe regions, state observer and trajectory adaptation (paper
-    Fig. 2 and 13), connected to the ideal motion, the local control and the exported
-    sensor inputs; their outputs exported."""
+    """Safe regions, state observer and trajectory adaptation (paper Fig. 2 and 13),
+    connected to the known environment, the ideal motion, the local control and the
+    exported sensor inputs; their outputs exported."""
     r = scenario.robust
     model = prediction_model_config(scenario.local_control.contact_force_control,
                                     r.adaptation.stabilizer_torque_share)
-    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
     with scenario_field("robust.safe_regions"):
         regions = builder.AddNamedSystem("safe_regions", SafeRegionsSystem(
             r.safe_regions, ideal.initial_plan, env))

@@ -47,10 +47,11 @@ from typing import NamedTuple
 from numba import njit
 import numpy as np
 
-from lola.control.ik_kernels import task_change_yield
+from lola.control.ik_kernels import point_distance_gradients, task_change_yield
 from lola.planning.types import SIDES, FootState, TaskSpaceSample
 from lola.rotations import rotation_vector_to_matrix_kernel
 
+_NO_GRADIENT = np.zeros(6)
 #: [offset (6), offset rate (6), lift-off time of the swing it belongs to (1)]; offset
 #: and rate in W as [rotation vector (3), position (3)].
 STATE_SIZE = 13
@@ -71,6 +72,8 @@ class CollisionAvoidanceConfig:
     ramp_out_share: share of the swing time over which it falls back to 0, ending
     ``early_share`` before touch-down (the real foot may land a little early, and the
     sole must be on its foothold when it does).
+    obstacles, obstacle_activation_m, obstacle_gain, obstacle_max_offset: the swing leg
+    against E's obstacles (module docstring).
     """
 
     enabled: bool = True
@@ -83,6 +86,15 @@ class CollisionAvoidanceConfig:
     ramp_in_share: float = 0.15
     ramp_out_share: float = 0.25
     early_share: float = 0.1
+    #: Obstacle avoidance (paper 4.5): the swing leg's SSVs against E's obstacles join
+    #: the cost (same form, activation ``obstacle_activation_m`` [m]) with their own gain
+    #: and bounds per heading-frame axis (as ``gain``, ``max_offset``), mostly upward.
+    obstacles: bool = True
+    obstacle_activation_m: float = 0.08
+    obstacle_gain: list[float] = field(default_factory=lambda: [
+        0.004, 0.004, 0.004, 0.003, 0.004, 0.004])
+    obstacle_max_offset: list[float] = field(default_factory=lambda: [
+        0.1, 0.1, 0.1, 0.04, 0.06, 0.08])
 
 
 class SwingPhase(NamedTuple):
@@ -172,15 +184,8 @@ def _filter_step(x, goal, om, dt):
 
 
 @njit(cache=True, nogil=True)
-def _offset_cycle(x, grad_S, R_WS, gain, bound, om, dt, w, dw, limits_on, L, J, r, q, qj_idx,
-                  vj_idx, lower, upper, band):
-    """The numerical part of :meth:`SelfCollisionAvoidance.update`: the goal offset
-    (:func:`offset_target`), its growth limited by the joint-limit bands
-    (``VelocityIK.limit_yield``), one filter step (:func:`_filter_step`) on x in place,
-    then (applied offset, applied rate) = (w x, w xdot + dw x)."""
-    yaw = math.atan2(R_WS[1, 0], R_WS[0, 0])
-    c, s = math.cos(yaw), math.sin(yaw)
-    goal = np.empty(6)
+def _goal_offset(goal, grad_S, c, s, gain, bound):
+    """goal += :func:`offset_target` (grad_S, heading cos c / sin s, gain, bound)."""
     for a in (0, 3):
         gx = c * grad_S[a] + s * grad_S[a + 1]  # R_WH^T g
         gy = -s * grad_S[a] + c * grad_S[a + 1]
@@ -188,9 +193,26 @@ def _offset_cycle(x, grad_S, R_WS, gain, bound, om, dt, w, dw, limits_on, L, J, 
         dx = min(max(-gain[a] * gx, -bound[a]), bound[a])
         dy = min(max(-gain[a + 1] * gy, -bound[a + 1]), bound[a + 1])
         dz = min(max(-gain[a + 2] * gz, -bound[a + 2]), bound[a + 2])
-        goal[a] = c * dx - s * dy  # R_WH d
-        goal[a + 1] = s * dx + c * dy
-        goal[a + 2] = dz
+        goal[a] += c * dx - s * dy  # R_WH d
+        goal[a + 1] += s * dx + c * dy
+        goal[a + 2] += dz
+
+
+@njit(cache=True, nogil=True)
+def _offset_cycle(x, grad_S, R_WS, gain, bound, om, dt, w, dw, limits_on, L, J, r, q, qj_idx,
+                  vj_idx, lower, upper, band, grad_O, gain_O, bound_O, obstacles_on):
+    """The numerical part of :meth:`SelfCollisionAvoidance.update`: the goal offset
+    (:func:`offset_target` of the self-collision gradient grad_S, plus that of the
+    obstacle gradient grad_O with its own gain and bounds when ``obstacles_on``), its
+    growth limited by the joint-limit bands (``VelocityIK.limit_yield``), one filter step
+    (:func:`_filter_step`) on x in place, then (applied offset, applied rate) =
+    (w x, w xdot + dw x)."""
+    yaw = math.atan2(R_WS[1, 0], R_WS[0, 0])
+    c, s = math.cos(yaw), math.sin(yaw)
+    goal = np.zeros(6)
+    _goal_offset(goal, grad_S, c, s, gain, bound)
+    if obstacles_on:
+        _goal_offset(goal, grad_O, c, s, gain_O, bound_O)
     if limits_on:
         step = np.zeros(J.shape[0])
         moved = False
@@ -218,6 +240,8 @@ class CollisionAvoidanceDiagnostics:
     offset: np.ndarray = field(default_factory=lambda: np.zeros(6))
     window: float = 0.0
     min_leg_distance_m: float = math.nan
+    #: The swing leg's smallest distance to an obstacle of E [m] (NaN when not evaluated).
+    min_obstacle_distance_m: float = math.nan
     active: bool = False
 
 
@@ -234,8 +258,16 @@ class SelfCollisionAvoidance:
         self.ik = ik
         self._gain = np.asarray(config.gain, dtype=float).reshape(6)
         self._bound = np.asarray(config.max_offset, dtype=float).reshape(6)
-        if np.any(self._gain < 0) or np.any(self._bound < 0):
-            raise ValueError("collision avoidance gain and max_offset must be >= 0")
+        self._gain_O = np.asarray(config.obstacle_gain, dtype=float).reshape(6)
+        self._bound_O = np.asarray(config.obstacle_max_offset, dtype=float).reshape(6)
+        if any(np.any(~(a >= 0)) for a in (self._gain, self._bound, self._gain_O,
+                                             self._bound_O)):
+            raise ValueError("collision avoidance gains and max offsets must be >= 0")
+        if not (math.isfinite(config.obstacle_activation_m)
+                and config.obstacle_activation_m > 0):
+            raise ValueError("collision avoidance obstacle_activation_m must be > 0")
+        self._environment_key = None
+        self._has_obstacles = False
         if not config.time_constant_s > 0:
             raise ValueError("collision avoidance time_constant_s must be > 0")
         shares = (config.delay_share, config.ramp_in_share, config.ramp_out_share,
@@ -256,8 +288,35 @@ class SelfCollisionAvoidance:
         grad = task_gradient(L, J, np.zeros(J.shape[1]))
         _offset_cycle(np.zeros(STATE_SIZE), grad[6:12], np.eye(3), self._gain, self._bound,
                       1.0, 1e-3, 0.0, 0.0, ik.config.w_limits > 0.0, L, J, 6, ik._q, ik._qj,
-                      ik._vj, ik._lower, ik._upper, ik._band)
+                      ik._vj, ik._lower, ik._upper, ik._band, np.zeros(6), self._gain_O,
+                      self._bound_O, False)
         rotation_vector_to_matrix_kernel(np.zeros(3))
+        if self.config.obstacles:  # the obstacle kernels: a box far below, no pair active
+            from lola.world.environment import EnvironmentModel, box_obstacle
+
+            self.set_environment(EnvironmentModel([box_obstacle(0, [0, 0, -5], [1, 1, 1])]))
+            ik.obstacle_task_gradient("right", self.config.obstacle_activation_m)
+            point_distance_gradients(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64),
+                                     ik._ssv_origin_W, ik._body_Jw, ik._body_Jv)
+            self.set_environment(None)
+
+    def set_environment(self, environment) -> None:
+        """E's obstacles (an :class:`lola.world.environment.EnvironmentModel`, or None for
+        none) for the obstacle part; a no-op for the model and version already set."""
+        key = None if environment is None else (id(environment), environment.version)
+        if key == self._environment_key:
+            return
+        self._environment_key = key
+        obstacles = () if environment is None else environment.obstacles
+        n = sum(len(o.ssvs) for o in obstacles)
+        self._has_obstacles = n > 0
+        if not self._has_obstacles:
+            self.ik.set_obstacles(np.zeros((0, 3, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+            return
+        packed = environment.packed()  # the obstacles' SSVs first, then surface edges
+        owner = np.repeat(np.arange(len(obstacles)), [len(o.ssvs) for o in obstacles])
+        self.ik.set_obstacles(packed.points_m[:n], packed.kind[:n], packed.radius_m[:n],
+                              owner)
 
     @property
     def active(self) -> bool:
@@ -279,6 +338,7 @@ class SelfCollisionAvoidance:
         diag.window = 0.0
         diag.offset = np.zeros(6)
         diag.min_leg_distance_m = math.nan
+        diag.min_obstacle_distance_m = math.nan
         if not diag.active or swing is None or swing.foot not in SIDES:
             return self.initial_state(), target
         x = np.array(state, dtype=float).reshape(STATE_SIZE)
@@ -294,11 +354,17 @@ class SelfCollisionAvoidance:
         diag.min_leg_distance_m = d_min
         r = 6 + 6 * SIDES.index(swing.foot)
         ik = self.ik
+        grad_O, obstacles_on = _NO_GRADIENT, False
+        if self.config.obstacles and self._has_obstacles:
+            g, diag.min_obstacle_distance_m = ik.obstacle_task_gradient(
+                swing.foot, self.config.obstacle_activation_m)
+            if np.any(g[r:r + 6]):
+                grad_O, obstacles_on = g[r:r + 6].copy(), True
         applied, applied_rate = _offset_cycle(
             x, grad[r:r + 6], target.feet[swing.foot].R_WS, self._gain, self._bound,
             1.0 / self.config.time_constant_s, dt_s, w, dw, ik.config.w_limits > 0.0,
             ik._jjt(), ik._kinematics()[1], r, ik._q, ik._qj, ik._vj, ik._lower, ik._upper,
-            ik._band)
+            ik._band, grad_O, self._gain_O, self._bound_O, obstacles_on)
         if w <= 0.0 or not (np.any(applied) or np.any(applied_rate)):
             return x, target
         diag.offset = applied

@@ -7,6 +7,7 @@ import math
 from numba import njit
 import numpy as np
 
+from lola.geometry.ssv_kernels import core_closest_points
 from lola.robot.kinematics import (
     momentum_matrix_kernel,
     mul33,
@@ -486,3 +487,54 @@ def body_jacobians(body_tree_index, p_WB, parent, v_index, a_W, o_W, Jw, Jv, Jtm
             for c in range(Jtmp.shape[1]):
                 Jw[k, r, c] = Jtmp[r, c]
                 Jv[k, r, c] = Jtmp[3 + r, c]
+
+
+@njit(cache=True, nogil=True)
+def leg_obstacle_distances(a0, a1, radius, kind, legs, P, obs_kind, obs_radius, owner,
+                           n_owner, d, w_leg, nrm):
+    """For each leg SSV ``legs[i]`` (end points a0, a1 (n, 3) in W, radius, kind) and each
+    obstacle o of E (its SSVs: core points P (m, 3, 3), kinds, radii, owner index in
+    [0, n_owner)): the smallest signed distance over o's SSVs d[i, o] [m], the witness
+    point on the leg SSV's core w_leg[i, o] and the unit normal from the obstacle to it
+    nrm[i, o] (zero when the cores touch). In place; d is +inf for an obstacle without
+    SSVs."""
+    Pa = np.empty((3, 3))
+    for i in range(legs.shape[0]):
+        s = legs[i]
+        for r in range(3):
+            Pa[0, r] = a0[s, r]
+            Pa[1, r] = a1[s, r]
+            Pa[2, r] = a1[s, r]
+        for o in range(n_owner):
+            d[i, o] = np.inf
+        for j in range(P.shape[0]):
+            dc, xa, xb = core_closest_points(Pa, kind[s], P[j], obs_kind[j])
+            dist = dc - radius[s] - obs_radius[j]
+            o = owner[j]
+            if dist < d[i, o]:
+                d[i, o] = dist
+                for r in range(3):
+                    w_leg[i, o, r] = xa[r]
+                    nrm[i, o, r] = (xa[r] - xb[r]) / dc if dc > 1e-12 else 0.0
+
+
+@njit(cache=True, nogil=True)
+def point_distance_gradients(points, nrm, bodies, origin_W, Jw, Jv):
+    """d(d_k)/dv (k, nv) of distances whose witness point points[k] (W) is fixed on SSV
+    body bodies[k] and moves along the unit normal nrm[k] away from a fixed obstacle:
+    ``n^T v_p``, ``v_p = v_o + w x (p - o)`` from the body Jacobians at the origins."""
+    nv = Jw.shape[2]
+    G = np.zeros((points.shape[0], nv))
+    for k in range(points.shape[0]):
+        b = bodies[k]
+        n0, n1, n2 = nrm[k, 0], nrm[k, 1], nrm[k, 2]
+        r0 = points[k, 0] - origin_W[b, 0]
+        r1 = points[k, 1] - origin_W[b, 1]
+        r2 = points[k, 2] - origin_W[b, 2]
+        c0 = r1 * n2 - r2 * n1  # r x n
+        c1 = r2 * n0 - r0 * n2
+        c2 = r0 * n1 - r1 * n0
+        for j in range(nv):
+            G[k, j] = (n0 * Jv[b, 0, j] + n1 * Jv[b, 1, j] + n2 * Jv[b, 2, j]
+                       + c0 * Jw[b, 0, j] + c1 * Jw[b, 1, j] + c2 * Jw[b, 2, j])
+    return G

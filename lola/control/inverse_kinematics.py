@@ -66,12 +66,15 @@ from lola.control.ik_kernels import (
     body_jacobians,
     ik_cycle,
     jjt_factor,
+    leg_obstacle_distances,
     pair_distance_gradients,
+    point_distance_gradients,
     ssv_points_world,
     task_change_yield,
     task_gradient,
     task_kinematics,
 )
+from lola.geometry.ssv_kernels import KIND_LINE, KIND_POINT
 from lola.planning.types import SIDES, FootState, TaskSpaceSample
 from lola.robot.kinematics import frames_in_tree, tree_from_plant
 from lola.robot.parameters import (
@@ -443,6 +446,10 @@ class VelocityIK:
         self._ssv_body = np.array([body_idx[b] for b in bodies], dtype=int)
         self._ssv_points_B = np.array(pts)  # (n, 2, 3)
         self._ssv_radius = np.array(radius)
+        self._ssv_kind = np.array([KIND_POINT if np.allclose(p[0], p[1]) else KIND_LINE
+                                   for p in pts], dtype=np.int64)
+        self._ssv_of_side = {side: np.array([i for i, s in enumerate(side_of) if s == side],
+                                            dtype=np.int64) for side in SIDES}
         pairs = [(i, j) for i in range(len(bodies)) for j in range(len(bodies))
                  if side_of[i] == "left" and side_of[j] == "right"]
         self._ssv_pairs = np.array(pairs, dtype=np.int64).reshape(-1, 2)
@@ -503,14 +510,18 @@ class VelocityIK:
         fixed on their bodies (exact since ``n^T (w x n) = 0`` for the radii)."""
         pairs = np.asarray(pairs, dtype=np.int64).reshape(-1)
         _, _, _, nrm, st = self.leg_distances()
-        if not self._body_J_done:  # every leg-SSV body's Jacobian, once per configuration
+        self._body_jacobians()
+        return pair_distance_gradients(self._ssv_pairs, pairs, nrm, st, self._ssv_a0,
+                                       self._ssv_a1, self._ssv_body, self._ssv_origin_W,
+                                       self._body_Jw, self._body_Jv)
+
+    def _body_jacobians(self) -> None:
+        """Every leg-SSV body's Jacobian at its origin, once per configuration."""
+        if not self._body_J_done:
             t = self._tree
             body_jacobians(self._ssv_body_tree, self._p_WB, t.parent, t.v_index, self._a_W,
                             self._o_W, self._body_Jw, self._body_Jv, self._Jtmp)
             self._body_J_done = True
-        return pair_distance_gradients(self._ssv_pairs, pairs, nrm, st, self._ssv_a0,
-                                       self._ssv_a1, self._ssv_body, self._ssv_origin_W,
-                                       self._body_Jw, self._body_Jv)
 
     def _collision_terms(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(active pair indices, dH/dd of those pairs [1/m], their dd/dv (n_act, 30)) over
@@ -548,6 +559,54 @@ class VelocityIK:
         if act.size == 0:
             return np.zeros(NUM_TASKS), d_min
         return task_gradient(self._jjt(), self._kinematics()[1], g_v), d_min
+
+    # -- obstacles (paper 4.5) ---------------------------------------------------
+
+    def set_obstacles(self, points_m: np.ndarray, kind: np.ndarray, radius_m: np.ndarray,
+                      owner: np.ndarray) -> None:
+        """E's obstacle SSVs for :meth:`obstacle_task_gradient`: core points (m, 3, 3) [m]
+        in W (rows beyond the kind's count repeating the last point), kind codes (m,),
+        radii (m,) [m] and each one's obstacle index (m,) in [0, number of obstacles)."""
+        P = np.ascontiguousarray(points_m, dtype=float).reshape(-1, 3, 3)
+        m = P.shape[0]
+        kind = np.ascontiguousarray(kind, dtype=np.int64).reshape(m)
+        radius = np.ascontiguousarray(radius_m, dtype=float).reshape(m)
+        owner = np.ascontiguousarray(owner, dtype=np.int64).reshape(m)
+        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(radius))):
+            raise ValueError("obstacle SSVs must be finite")
+        n_owner = int(owner.max()) + 1 if m else 0
+        if m and owner.min() < 0:
+            raise ValueError("obstacle indices must be >= 0")
+        self._obstacles = (P, kind, radius, owner, n_owner)
+
+    def obstacle_task_gradient(self, side: str, activation_m: float
+                               ) -> tuple[np.ndarray, float]:
+        """dH_obstacle/dx (18,) for the ``side`` leg's SSVs (thigh, shank, foot, toe)
+        against E's obstacles (:meth:`set_obstacles`), H as the self-collision cost
+        (:func:`lola.control.nullspace.collision_cost`) over the (leg SSV, obstacle) pairs
+        closer than ``activation_m``, each at the distance to the obstacle's nearest SSV;
+        through the minimum-norm map as :meth:`collision_task_gradient`. Also the smallest
+        such distance [m] (inf without obstacles)."""
+        obstacles = getattr(self, "_obstacles", None)
+        if obstacles is None or obstacles[4] == 0:
+            return np.zeros(NUM_TASKS), math.inf
+        P, kind, radius, owner, n_owner = obstacles
+        self.leg_distances()  # the leg SSVs' end points at q_d
+        legs = self._ssv_of_side[side]
+        d = np.empty((legs.size, n_owner))
+        w = np.zeros((legs.size, n_owner, 3))
+        nrm = np.zeros((legs.size, n_owner, 3))
+        leg_obstacle_distances(self._ssv_a0, self._ssv_a1, self._ssv_radius, self._ssv_kind,
+                               legs, P, kind, radius, owner, n_owner, d, w, nrm)
+        d_min = float(d.min())
+        act = np.nonzero(d < activation_m)
+        if act[0].size == 0:
+            return np.zeros(NUM_TASKS), d_min
+        self._body_jacobians()
+        dHdd = ns.collision_cost(d[act], activation_m)[1]
+        G = point_distance_gradients(w[act], nrm[act], self._ssv_body[legs[act[0]]],
+                                     self._ssv_origin_W, self._body_Jw, self._body_Jv)
+        return task_gradient(self._jjt(), self._kinematics()[1], dHdd @ G), d_min
 
     def limit_yield(self, dx: np.ndarray) -> float:
         """Scale in [0, 1] for a task-space change dx (18,): 1 unless its minimum-norm joint

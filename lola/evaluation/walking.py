@@ -57,6 +57,19 @@ def walk_report(walk, sim: dict) -> dict:
     }
 
 
+def obstacle_report(walk) -> dict:
+    """``collisions`` (each robot body against each obstacle, cylinder and platform of the
+    scenario, by Drake's geometry queries on the true state over the run: time, body,
+    obstacle, overlap), ``min_obstacle_clearance_m`` and ``min_obstacle_clearance_body``
+    (None without obstacles)."""
+    m, sc = walk.monitor, walk.scenario
+    clearance, clearance_body, collisions = robot_obstacle_contacts(
+        walk.diagram, walk.plant, [o.name for o in sc.obstacles + sc.cylinders],
+        np.asarray(m.t), m.q, platform_names=[p.name for p in sc.platforms])
+    return {"collisions": collisions, "min_obstacle_clearance_m": clearance,
+            "min_obstacle_clearance_body": clearance_body}
+
+
 def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
     """A goal walk's part of the report: the feet's true mid-point at the end (monitor)
     against the (last) goal, ``reached_goal`` within ``tol_m``, not fallen, without a
@@ -73,10 +86,8 @@ def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
     t = np.array([p.planning_time_s for p in plans]) * 1e3
     reached = bool(error <= tol_m and not m.fell)
     reasons = [p.reason for p in plans if p.reason]
-    sc = walk.scenario
-    clearance, clearance_body, collisions = robot_obstacle_contacts(
-        walk.diagram, walk.plant, [o.name for o in sc.obstacles + sc.cylinders],
-        np.asarray(m.t), m.q, platform_names=[p.name for p in sc.platforms])
+    obstacles = obstacle_report(walk)
+    collisions = obstacles["collisions"]
     untaken = [{"time_s": t_c, "goal": list(g)}
                for t_c, g in planner.goal_changes[planner.changes_taken:]]
     stopped = planner.stopped_reason
@@ -94,9 +105,7 @@ def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
             reasons[-1] if reasons else f"the feet's mid-point ended {error:.3f} m from the goal"),
         "goal_changes": {"taken": planner.changes_taken, "not_taken": untaken},
         "global_path_events": planner.events,
-        "collisions": collisions,
-        "min_obstacle_clearance_m": clearance,
-        "min_obstacle_clearance_body": clearance_body,
+        **obstacles,
         "global_path": {"points_xy": planner.global_path.points_xy.tolist(),
                         "length_m": planner.global_path.length_m,
                         "min_clearance_m": planner.global_path.min_clearance_m,

@@ -102,6 +102,9 @@ class LocalControl(LolaLeafSystem):
             "motion", AbstractValue.Make(motion_example))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
+        # E (EnvironmentModel; optional): the swing leg avoids its obstacles (paper 4.5).
+        self._environment_port = self.DeclareAbstractInputPort(
+            "environment", AbstractValue.Make(object()))
         self._imu_q_port = self.DeclareVectorInputPort("imu_orientation_wxyz", 4)
         self._imu_w_port = self.DeclareVectorInputPort("imu_angular_velocity", 3)
         self._wrench_ports = {
@@ -157,10 +160,12 @@ class LocalControl(LolaLeafSystem):
         sensors = np.concatenate([
             self._imu_q_port.Eval(context), self._imu_w_port.Eval(context),
             self._wrench_ports["right"].Eval(context), self._wrench_ports["left"].Eval(context)])
+        env = (self._environment_port.Eval(context)
+               if self._environment_port.HasValue(context) else None)
         return _CycleInputs(
             context.get_time(), context.get_discrete_state(self._state).get_value().copy(),
             self._motion_port.Eval(context),
-            modification_from_port(self._modification_port, context), sensors)
+            modification_from_port(self._modification_port, context), sensors, env)
 
     @timed("local_control_prepare")
     def _Prepare(self, context) -> None:
@@ -199,6 +204,7 @@ class LocalControl(LolaLeafSystem):
         target = adapted_sample(plan, inputs.modification, t)
         ik = self._ik
         ik.sync(q_d)
+        self._rca.set_environment(inputs.environment)
         # Reactive collision avoidance on the internal model at q_d (w_ad -> w_ad').
         rca, target = self._rca.update(x[self._rca_slice], target,
                                        swing_phase(plan.motion, t), t, dt)
@@ -270,11 +276,13 @@ class _CycleInputs:
     plan: object
     modification: object
     sensors: np.ndarray
+    environment: object = None
 
     def same_as(self, other: "_CycleInputs") -> bool:
         """Bit for bit (NaN included)."""
         return (self.t_s == other.t_s and self.plan is other.plan
                 and self.modification is other.modification
+                and self.environment is other.environment
                 and self.x.tobytes() == other.x.tobytes()
                 and self.sensors.tobytes() == other.sensors.tobytes())
 
