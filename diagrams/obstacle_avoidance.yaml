@@ -5,9 +5,9 @@
 # Margin (python experiments/walk.py --scenario diagrams/obstacle_avoidance.yaml
 #   --scenario-text '{obstacles: [{name: post, center_m: [0.45, Y, 0.15],
 #   size_m: [0.10, 0.10, 0.30]}]}'): with the avoidance the post is passed without contact
-# from Y = -0.21 to -0.19 (0 to 2 cm into the path; 8 mm clearance at 2 cm); without it
-# (local_control: {collision_avoidance: {obstacles: false}}) the right toe hits it already
-# at 0 cm, and the robot falls at 1 cm.
+# from Y = -0.21 to -0.19 (0 to 2 cm into the path: 26, 18 and 8 mm clearance), touched at
+# 3 cm, hit at 4 cm; without it (local_control: {collision_avoidance: {obstacles: false}})
+# the right toe hits it already at 0 cm, and the robot falls at 1 cm.
 plant:
   time_step: 0.001
   discrete_contact_approximation: sap

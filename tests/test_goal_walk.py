@@ -219,10 +219,15 @@ walk: {pattern: goal, goal_xy_m: [3.0, 0.0], swing_pitch_deg: 8.0,
 """)
     walk = build_walk_diagram(scenario)
     planner = walk.controller.step_planner
-    simulate(walk, expected_walk_time_s(planner, scenario.walk.start_delay_s))
+    sim = simulate(walk, expected_walk_time_s(planner, scenario.walk.start_delay_s))
     r = goal_report(walk, planner)
     assert not walk.monitor.fell
     assert r["goal_changes"] == {"taken": 1, "not_taken": []}
+    # the walk report's commanded steps are the last plan's: they end at the new goal
+    from lola.evaluation.walking import walk_report
+    w = walk_report(walk, sim)
+    assert w["commanded_distance_m"] == pytest.approx(math.hypot(1.2, 0.9), abs=0.05)
+    assert len(w["steps"]) > 6 and w["steps"][0]["foot"] == "right"
     assert r["goal"]["x"] == pytest.approx(1.2) and r["goal"]["y"] == pytest.approx(0.9)
     assert r["reached_goal"] and r["goal_error_m"] < 0.10, r["reason"]
     # the true feet stand turned to the new heading, side by side, and still

@@ -2,6 +2,8 @@
 state (``walk``: a :class:`lola.diagram.WalkDiagram` after a run; ``sim``: the timing
 facts of :func:`lola.experiment.simulate`)."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from lola.evaluation.geometry import robot_obstacle_contacts
@@ -15,6 +17,13 @@ def walk_report(walk, sim: dict) -> dict:
     params = walk.walking_parameters
     motion = walk.ideal_motion.motion
     starts = list(motion.step_start_times_s)
+    if walk.controller.step_planner is not None:
+        # a goal walk: the steps as the last plan holds them (those walked, then the
+        # rest), not the first plan's six; their start times are not all known
+        final = walk.ideal_motion.plan(
+            walk.ideal_motion.GetMyContextFromRoot(walk.simulator.get_context()))
+        params = replace(params, steps=tuple(final.all_steps))
+        starts = []
     steps = [{"index": i, "foot": f.foot, "x": f.x_m, "y": f.y_m, "yaw": f.yaw_rad,
               "t_start": float(starts[i]) if i < len(starts) else None}
              for i, f in enumerate(params.steps)]
@@ -126,12 +135,16 @@ def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
 
 def landed_footholds(walk, settle_s: float = 0.1) -> list[dict]:
     """Where each planned step really landed: the true sole pose of its foot (monitor)
-    ``settle_s`` after its planned touch-down, and the error to the planned foothold."""
+    ``settle_s`` after its planned touch-down, and the error to the planned foothold. The
+    first plan's steps; of a goal walk only its first step (the A*-thread replaces the
+    rest at every step, and their touch-down times are not recorded)."""
     m = walk.monitor
     t = np.asarray(m.t)
     motion = walk.ideal_motion.motion
     out = []
-    for i, (f, t_td) in enumerate(zip(walk.walking_parameters.steps, motion.step_end_times_s)):
+    last = 1 if walk.controller.step_planner is not None else len(motion.step_end_times_s)
+    for i, (f, t_td) in enumerate(zip(walk.walking_parameters.steps[:last],
+                                      motion.step_end_times_s)):
         k = int(np.searchsorted(t, float(t_td) + settle_s))
         if k >= len(t):
             break
