@@ -49,6 +49,19 @@ def test_goal_in_or_at_an_obstacle_is_a_clear_error(goal, match):
         goal_walking_parameters(env, goal, 0.0, **WALK)
 
 
+def test_goal_on_a_platform_too_high_to_step_on_is_a_clear_error():
+    from lola.world.environment import PlatformConfig, environment_from_scenery
+
+    high = PlatformConfig("stage", [2.0, 0.0, 0.25], [0.8, 0.8, 0.5])
+    with pytest.raises(ValueError, match="'stage', 0.50 m high"):
+        goal_walking_parameters(environment_from_scenery(platforms=[high]), [2.0, 0.0], 0.0,
+                                **WALK)
+    low = PlatformConfig("step", [2.0, 0.0, 0.05], [0.8, 0.8, 0.1])
+    _, planner = goal_walking_parameters(environment_from_scenery(platforms=[low]),
+                                         [2.0, 0.0], 0.0, **WALK)
+    assert planner.global_path.solved
+
+
 def test_enclosed_goal_has_no_global_path():
     ring = [tall_box(f"wall{k}", 3.0 + 1.2 * math.cos(a), 1.2 * math.sin(a), 0.8, 0.8)
             for k, a in enumerate(np.linspace(0, 2 * math.pi, 10, endpoint=False))]

@@ -51,24 +51,24 @@ def ik_and_box():
     env = EnvironmentModel([box_obstacle("box", [p[0], p[1] - 0.17, 0.125], [0.3, 0.1, 0.25])])
     rca = SelfCollisionAvoidance(CollisionAvoidanceConfig(), ik)
     rca.set_environment(env)
-    return ik, env
+    return ik, rca, env
 
 
 def test_leg_obstacle_distance_matches_the_plant_and_the_ssv_library(ik_and_box):
-    ik, env = ik_and_box
-    _, d_min = ik.obstacle_task_gradient("right", ACTIVATION_M)
+    ik, rca, env = ik_and_box
+    _, d_min = ik.obstacle_task_gradient("right", rca.obstacles, ACTIVATION_M)
     d_ref = plant_leg_distances(ik, ik.q_d, "right", env)
     assert 0.0 < d_min < ACTIVATION_M  # the box is close enough to act
     assert d_min == pytest.approx(d_ref.min(), abs=1e-9)
-    _, d_left = ik.obstacle_task_gradient("left", ACTIVATION_M)
+    _, d_left = ik.obstacle_task_gradient("left", rca.obstacles, ACTIVATION_M)
     assert d_left == pytest.approx(plant_leg_distances(ik, ik.q_d, "left", env).min(),
                                    abs=1e-9)
     assert d_left > d_min + 0.1
 
 
 def test_task_gradient_is_the_cost_change_along_the_minimum_norm_map(ik_and_box):
-    ik, env = ik_and_box
-    g, _ = ik.obstacle_task_gradient("right", ACTIVATION_M)
+    ik, rca, env = ik_and_box
+    g, _ = ik.obstacle_task_gradient("right", rca.obstacles, ACTIVATION_M)
     q0 = ik.q_d.copy()
     J = ik._kinematics()[1]
     plant, ctx = ik.plant, ik.plant.CreateDefaultContext()
@@ -97,11 +97,11 @@ def test_no_obstacle_gives_no_gradient():
     ik = VelocityIK(VelocityIKConfig())
     rca = SelfCollisionAvoidance(CollisionAvoidanceConfig(), ik)
     rca.set_environment(EnvironmentModel())
-    g, d = ik.obstacle_task_gradient("right", ACTIVATION_M)
+    g, d = ik.obstacle_task_gradient("right", rca.obstacles, ACTIVATION_M)
     assert not np.any(g) and d == math.inf
     far = EnvironmentModel([box_obstacle(0, [3.0, 0.0, 0.2], [0.2, 0.2, 0.4])])
     rca.set_environment(far)
-    g, d = ik.obstacle_task_gradient("right", ACTIVATION_M)
+    g, d = ik.obstacle_task_gradient("right", rca.obstacles, ACTIVATION_M)
     assert not np.any(g) and d > 2.0
 
 

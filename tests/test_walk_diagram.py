@@ -79,7 +79,8 @@ def test_diagram_is_a_station_a_controller_and_a_monitor_every_system_named():
     assert {"lola_station", "walking_controller", "monitor"} <= _names(walk.diagram)
     assert {"plant", "scene_graph", "imu", "foot_force_sensors",
             "joint_encoders"} <= _names(walk.station.diagram)
-    assert {"ideal_motion", "local_control"} == _names(walk.controller.diagram)
+    assert {"ideal_motion", "known_environment", "local_control"} == _names(
+        walk.controller.diagram)
     assert "push" not in _names(walk.station.diagram)  # no push: nothing is added for it
     assert walk.station.diagram.HasInputPort("applied_spatial_force")
     assert walk.plant.get_desired_state_input_port(walk.lola).size() == 48

@@ -52,6 +52,9 @@ from lola.planning.types import SIDES, FootState, TaskSpaceSample
 from lola.rotations import rotation_vector_to_matrix_kernel
 
 _NO_GRADIENT = np.zeros(6)
+#: E without obstacles, as SelfCollisionAvoidance passes obstacles to the IK.
+_NO_OBSTACLES = (np.zeros((0, 3, 3)), np.zeros(0, np.int64), np.zeros(0),
+                 np.zeros(0, np.int64), 0)
 #: [offset (6), offset rate (6), lift-off time of the swing it belongs to (1)]; offset
 #: and rate in W as [rotation vector (3), position (3)].
 STATE_SIZE = 13
@@ -268,6 +271,7 @@ class SelfCollisionAvoidance:
             raise ValueError("collision avoidance obstacle_activation_m must be > 0")
         self._environment_key = None
         self._has_obstacles = False
+        self._obstacles = _NO_OBSTACLES
         if not config.time_constant_s > 0:
             raise ValueError("collision avoidance time_constant_s must be > 0")
         shares = (config.delay_share, config.ramp_in_share, config.ramp_out_share,
@@ -295,10 +299,15 @@ class SelfCollisionAvoidance:
             from lola.world.environment import EnvironmentModel, box_obstacle
 
             self.set_environment(EnvironmentModel([box_obstacle(0, [0, 0, -5], [1, 1, 1])]))
-            ik.obstacle_task_gradient("right", self.config.obstacle_activation_m)
+            ik.obstacle_task_gradient("right", self._obstacles, self.config.obstacle_activation_m)
             point_distance_gradients(np.zeros((0, 3)), np.zeros((0, 3)), np.zeros(0, np.int64),
                                      ik._ssv_origin_W, ik._body_Jw, ik._body_Jv)
             self.set_environment(None)
+
+    @property
+    def obstacles(self) -> tuple:
+        """E's obstacles as :meth:`VelocityIK.obstacle_task_gradient` takes them."""
+        return self._obstacles
 
     def set_environment(self, environment) -> None:
         """E's obstacles (an :class:`lola.world.environment.EnvironmentModel`, or None for
@@ -311,12 +320,14 @@ class SelfCollisionAvoidance:
         n = sum(len(o.ssvs) for o in obstacles)
         self._has_obstacles = n > 0
         if not self._has_obstacles:
-            self.ik.set_obstacles(np.zeros((0, 3, 3)), np.zeros(0), np.zeros(0), np.zeros(0))
+            self._obstacles = _NO_OBSTACLES
             return
         packed = environment.packed()  # the obstacles' SSVs first, then surface edges
-        owner = np.repeat(np.arange(len(obstacles)), [len(o.ssvs) for o in obstacles])
-        self.ik.set_obstacles(packed.points_m[:n], packed.kind[:n], packed.radius_m[:n],
-                              owner)
+        owner = np.repeat(np.arange(len(obstacles), dtype=np.int64),
+                          [len(o.ssvs) for o in obstacles])
+        self._obstacles = (np.ascontiguousarray(packed.points_m[:n]),
+                           np.ascontiguousarray(packed.kind[:n], dtype=np.int64),
+                           np.ascontiguousarray(packed.radius_m[:n]), owner, len(obstacles))
 
     @property
     def active(self) -> bool:
@@ -357,7 +368,7 @@ class SelfCollisionAvoidance:
         grad_O, obstacles_on = _NO_GRADIENT, False
         if self.config.obstacles and self._has_obstacles:
             g, diag.min_obstacle_distance_m = ik.obstacle_task_gradient(
-                swing.foot, self.config.obstacle_activation_m)
+                swing.foot, self._obstacles, self.config.obstacle_activation_m)
             if np.any(g[r:r + 6]):
                 grad_O, obstacles_on = g[r:r + 6].copy(), True
         applied, applied_rate = _offset_cycle(

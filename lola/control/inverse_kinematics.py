@@ -562,35 +562,18 @@ class VelocityIK:
 
     # -- obstacles (paper 4.5) ---------------------------------------------------
 
-    def set_obstacles(self, points_m: np.ndarray, kind: np.ndarray, radius_m: np.ndarray,
-                      owner: np.ndarray) -> None:
-        """E's obstacle SSVs for :meth:`obstacle_task_gradient`: core points (m, 3, 3) [m]
-        in W (rows beyond the kind's count repeating the last point), kind codes (m,),
-        radii (m,) [m] and each one's obstacle index (m,) in [0, number of obstacles)."""
-        P = np.ascontiguousarray(points_m, dtype=float).reshape(-1, 3, 3)
-        m = P.shape[0]
-        kind = np.ascontiguousarray(kind, dtype=np.int64).reshape(m)
-        radius = np.ascontiguousarray(radius_m, dtype=float).reshape(m)
-        owner = np.ascontiguousarray(owner, dtype=np.int64).reshape(m)
-        if not (np.all(np.isfinite(P)) and np.all(np.isfinite(radius))):
-            raise ValueError("obstacle SSVs must be finite")
-        n_owner = int(owner.max()) + 1 if m else 0
-        if m and owner.min() < 0:
-            raise ValueError("obstacle indices must be >= 0")
-        self._obstacles = (P, kind, radius, owner, n_owner)
-
-    def obstacle_task_gradient(self, side: str, activation_m: float
+    def obstacle_task_gradient(self, side: str, obstacles, activation_m: float
                                ) -> tuple[np.ndarray, float]:
         """dH_obstacle/dx (18,) for the ``side`` leg's SSVs (thigh, shank, foot, toe)
-        against E's obstacles (:meth:`set_obstacles`), H as the self-collision cost
+        against obstacles (P (m, 3, 3) core points in W, kinds (m,), radii (m,), each SSV's
+        obstacle index (m,), number of obstacles), H as the self-collision cost
         (:func:`lola.control.nullspace.collision_cost`) over the (leg SSV, obstacle) pairs
         closer than ``activation_m``, each at the distance to the obstacle's nearest SSV;
         through the minimum-norm map as :meth:`collision_task_gradient`. Also the smallest
         such distance [m] (inf without obstacles)."""
-        obstacles = getattr(self, "_obstacles", None)
-        if obstacles is None or obstacles[4] == 0:
-            return np.zeros(NUM_TASKS), math.inf
         P, kind, radius, owner, n_owner = obstacles
+        if n_owner == 0:
+            return np.zeros(NUM_TASKS), math.inf
         self.leg_distances()  # the leg SSVs' end points at q_d
         legs = self._ssv_of_side[side]
         d = np.empty((legs.size, n_owner))

@@ -247,6 +247,14 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
     start_xy = 0.5 * (right.xy + left.xy)
     if global_path_config is None:
         global_path_config = GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S)
+    surface = environment.surface_at(goal[0], goal[1])
+    if surface is not None:
+        top_m = surface.height_at(goal[0], goal[1])
+        if top_m > global_path_config.max_step_over_height_m:
+            raise ValueError(
+                f"the goal ({goal[0]:.2f}, {goal[1]:.2f}) m is on {surface.name or surface.id!r}, "
+                f"{top_m:.2f} m high: higher than the robot steps up "
+                f"({global_path_config.max_step_over_height_m:.2f} m)")
     path = plan_global_path(environment, start_xy, goal_xy, global_path_config)
     if not path.solved:
         raise ValueError(f"no global path to the goal ({goal[0]:.2f}, {goal[1]:.2f}) m: "
