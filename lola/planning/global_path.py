@@ -448,15 +448,20 @@ def _nearest_on_polyline(px, py, pts):
 
 
 # ===================================================================== OMPL callbacks
+def _hold_footprints(callback, verts, starts, clearance_m) -> None:
+    """What every callback below reads: the packed footprints and the clearance [m]."""
+    callback._verts = verts
+    callback._starts = starts
+    callback._clearance_m = clearance_m
+
+
 class _ClearanceChecker(ob.StateValidityChecker):
     """Valid: distance to every footprint >= clearance_m. clearance(): that distance minus
     clearance_m (OMPL's convention: > 0 for valid states)."""
 
     def __init__(self, si, verts, starts, clearance_m):
         super().__init__(si)
-        self._verts = verts
-        self._starts = starts
-        self._clearance_m = clearance_m
+        _hold_footprints(self, verts, starts, clearance_m)
 
     def isValid(self, state):  # noqa: N802 (OMPL's name)
         return point_clearance(state[0], state[1], self._verts, self._starts)[0] \
@@ -473,9 +478,7 @@ class _SegmentValidator(ob.MotionValidator):
 
     def __init__(self, si, verts, starts, clearance_m):
         super().__init__(si)
-        self._verts = verts
-        self._starts = starts
-        self._clearance_m = clearance_m
+        _hold_footprints(self, verts, starts, clearance_m)
 
     def checkMotion(self, s1, s2):  # noqa: N802 (OMPL's name)
         return segment_clearance(s1[0], s1[1], s2[0], s2[1], self._verts, self._starts)[0] \
@@ -487,9 +490,7 @@ class _ClearanceCost(ob.OptimizationObjective):
 
     def __init__(self, si, verts, starts, clearance_m):
         super().__init__(si)
-        self._verts = verts
-        self._starts = starts
-        self._clearance_m = clearance_m
+        _hold_footprints(self, verts, starts, clearance_m)
 
     def stateCost(self, state):  # noqa: N802 (OMPL's name)
         c = point_clearance(state[0], state[1], self._verts, self._starts)[0]
