@@ -14,6 +14,8 @@ input ``imu_orientation_wxyz``              4      from the station's IMU
 input ``imu_angular_velocity_rad_per_s``    3      from the station's IMU (IMU frame)
 input ``right_foot_wrench``,                6      from the station's foot force/torque
 ``left_foot_wrench``                               sensors ([tau, f], sole frame)
+input ``joint_position_rad``                24     from the station's joint encoders (a goal
+                                                   walk's leg odometry)
 output ``desired_state``                    48     the joint commands [q_d, v_d]
 output ``ideal_motion``                     -      the current PlannedMotion
 output ``stabilizer_state``                 6      the contact force control's state
@@ -47,7 +49,7 @@ from lola.world.environment import EnvironmentModel, environment_from_scenery
 
 #: The controller's sensor inputs: (controller input, station output of the same name).
 SENSOR_INPUTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s",
-                 "right_foot_wrench", "left_foot_wrench")
+                 "right_foot_wrench", "left_foot_wrench", "joint_position_rad")
 
 
 @dataclass(frozen=True)
@@ -108,6 +110,7 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     wrench = {side: builder.ExportInput(local.GetInputPort(f"{side}_wrench"),
                                         f"{side}_foot_wrench")
               for side in ("right", "left")}
+    builder.ExportInput(ideal.GetInputPort("joint_position_rad"), "joint_position_rad")
     builder.ExportOutput(local.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(ideal.GetOutputPort("ideal_motion"), "ideal_motion")
     builder.ExportOutput(local.GetOutputPort("stabilizer_state"), "stabilizer_state")

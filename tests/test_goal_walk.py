@@ -115,6 +115,43 @@ def test_replanning_starts_from_the_modified_foothold_and_replaces_the_rest():
     assert kept.all_steps == steps
 
 
+def test_replanning_starts_from_the_foothold_measured_by_leg_odometry():
+    right, left = Footstep("right", 0.0, -0.09), Footstep("left", 0.0, 0.09)
+    steps = tuple(Footstep(f, 0.3 * (k + 1), -0.09 if f == "right" else 0.09)
+                  for k, f in enumerate(["right", "left"] * 3))
+    from lola.planning.types import WalkingParameters
+    plan = PlannedMotion(plan_ideal_motion(WalkingParameters(right, left, steps), t0_s=0.0,
+                                           initial_phase_s=0.5), 0, steps)
+    t1 = float(plan.motion.step_start_times_s[1])
+    planner = RecordingPlanner([Footstep("left", 0.6, 0.09)])
+    # the right foot (step 0, commanded to x 0.3) measured 0.31 m ahead of the left one,
+    # 0.19 m to its right and turned by -2 deg
+    replan_at_step(plan, None, t1, step_planner=planner,
+                   measured_left_in_right=(-0.31 * math.cos(math.radians(2.0))
+                                           - 0.19 * math.sin(math.radians(2.0)),
+                                           -0.31 * math.sin(math.radians(2.0))
+                                           + 0.19 * math.cos(math.radians(2.0)),
+                                           math.radians(2.0)))
+    (stance, swing, _, _), = planner.calls
+    assert stance.foot == "right" and swing == left
+    assert (stance.x_m, stance.y_m) == pytest.approx((0.31, -0.10), abs=1e-12)
+    assert stance.yaw_rad == pytest.approx(math.radians(-2.0), abs=1e-12)
+    # the left foot (step 1, commanded to (0.6, 0.09)) measured 0.29 m ahead of the right
+    # one (at its commanded (0.3, -0.09)), 0.19 m to its left, turned by 3 deg
+    planner = RecordingPlanner([Footstep("right", 0.9, -0.09)])
+    replan_at_step(plan, None, float(plan.motion.step_start_times_s[2]), step_planner=planner,
+                   measured_left_in_right=(0.29, 0.19, math.radians(3.0)))
+    (stance, _, _, _), = planner.calls
+    assert stance.foot == "left"
+    assert (stance.x_m, stance.y_m, stance.yaw_rad) == pytest.approx(
+        (0.59, 0.10, math.radians(3.0)), abs=1e-12)
+    # a measurement 0.5 m off is not believed: the commanded foothold stays
+    planner = RecordingPlanner([Footstep("left", 0.6, 0.09)])
+    replan_at_step(plan, None, t1, step_planner=planner,
+                   measured_left_in_right=(-0.8, 0.18, 0.0))
+    assert (planner.calls[0][0].x_m, planner.calls[0][0].y_m) == (0.3, -0.09)
+
+
 def test_at_goal_and_goal_error():
     planner = GoalStepPlanner(EnvironmentModel(), (2.0, 1.0, math.radians(90)), None, None)
     a, b = Footstep("right", 2.09, 1.0, yaw_rad=math.radians(90)), \
@@ -243,8 +280,18 @@ walk: {pattern: goal, goal_xy_m: [3.0, 0.0], swing_pitch_deg: 8.0,
     assert len(w["steps"]) > 6 and w["steps"][0]["foot"] == "right"
     assert r["goal"]["x"] == pytest.approx(1.2) and r["goal"]["y"] == pytest.approx(0.9)
     assert r["reached_goal"] and r["goal_error_m"] < 0.10, r["reason"]
-    # the true feet stand turned to the new heading, side by side, and still
+    # leg odometry from the encoders at the end against the plant's true soles
+    from lola.robot.leg_odometry import SoleOffset
+    ctx = walk.station.joint_encoders.GetMyContextFromRoot(walk.simulator.get_context())
+    q_j = walk.station.joint_encoders.GetOutputPort("position_rad").Eval(ctx)
+    x, y, dyaw = SoleOffset().left_in_right(q_j)
     m = walk.monitor
+    r_true, l_true = m.soles["right"][-1], m.soles["left"][-1]
+    c, s = math.cos(r_true[5]), math.sin(r_true[5])
+    d = np.asarray(l_true[:2]) - np.asarray(r_true[:2])
+    assert (x, y) == pytest.approx((c * d[0] + s * d[1], -s * d[0] + c * d[1]), abs=1e-3)
+    assert dyaw == pytest.approx(math.remainder(l_true[5] - r_true[5], 2 * math.pi), abs=2e-3)
+    # the true feet stand turned to the new heading, side by side, and still
     yaws = [m.soles[s][-1][5] for s in ("right", "left")]
     assert all(abs(math.remainder(y - math.radians(90.0), 2 * math.pi)) < math.radians(10)
                for y in yaws)

@@ -79,6 +79,26 @@ def obstacle_report(walk) -> dict:
             "min_obstacle_clearance_body": clearance_body}
 
 
+def _measured_footholds(walk, planner) -> list[dict]:
+    """Per replan at a step start: the foot that just landed as the A*-thread took it
+    (``measured``: leg odometry from the encoders, chained from the start) and the plant's
+    true sole then (``true``, from the monitor, for evaluation only), and their distance."""
+    m = walk.monitor
+    t = np.asarray(m.t)
+    out = []
+    for r in planner.records:
+        if r.t_s is None or not len(t):
+            continue
+        k = min(int(np.searchsorted(t, r.t_s)), len(t) - 1)
+        x, y, z, _, _, yaw = m.soles[r.stance.foot][k]
+        f = r.stance
+        out.append({"t_s": r.t_s, "foot": f.foot,
+                    "measured": {"x": f.x_m, "y": f.y_m, "z": f.z_m, "yaw": f.yaw_rad},
+                    "true": {"x": float(x), "y": float(y), "z": float(z), "yaw": float(yaw)},
+                    "error_m": float(np.hypot(f.x_m - x, f.y_m - y))})
+    return out
+
+
 def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
     """A goal walk's part of the report: the feet's true mid-point at the end (monitor)
     against the (last) goal, ``reached_goal`` within ``tol_m``, not fallen, without a
@@ -115,6 +135,7 @@ def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
         "goal_changes": {"taken": planner.changes_taken, "not_taken": untaken},
         "global_path_events": planner.events,
         **obstacles,
+        "footholds": _measured_footholds(walk, planner),
         "global_path": {"points_xy": planner.global_path.points_xy.tolist(),
                         "length_m": planner.global_path.length_m,
                         "min_clearance_m": planner.global_path.min_clearance_m,

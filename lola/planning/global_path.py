@@ -578,7 +578,10 @@ def _run_ompl(start, goal, verts, starts, clearance_m: float, cfg: GlobalPathCon
 
 
 # ===================================================================== planning
-def _too_close(name: str, d: float, obstacle_id: object, clearance_m: float) -> str:
+def _too_close(name: str, d: float, obstacle: object, clearance_m: float) -> str:
+    """Why ``name`` (start or goal) is not valid: ``d`` [m] from ``obstacle`` (its name,
+    else its id)."""
+    obstacle_id = obstacle
     if d <= 0.0:
         return f"{name} inside obstacle {obstacle_id!r} (clearance {clearance_m:.2f} m)"
     return (f"{name} {d:.3f} m from obstacle {obstacle_id!r}, closer than the clearance "
@@ -613,7 +616,8 @@ def plan_global_path(environment: Any, start_xy: Any, goal_xy: Any,
     start = _as_xy(start_xy, "start_xy")
     goal = _as_xy(goal_xy, "goal_xy")
     footprints = blocking_footprints(environment, cfg.max_step_over_height_m)
-    ids = [obstacle_id for obstacle_id, _ in footprints]
+    names = {o.id: o.name for o in environment.obstacles if getattr(o, "name", "")}
+    ids = [names.get(obstacle_id, obstacle_id) for obstacle_id, _ in footprints]
     verts, starts = _pack([polygon for _, polygon in footprints])
     clearance_m = max(cfg.clearance_m, 1e-9)  # a point on a footprint is never valid
 

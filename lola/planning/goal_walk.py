@@ -62,12 +62,15 @@ THREAD_STEP_LENGTHS_M = (-0.10, 0.0, 0.10, 0.20, 0.30)
 
 @dataclass(frozen=True)
 class ReplanRecord:
-    """One plan of the A*-thread: the stance and swing feet it started from, and its result
-    (steps, reached_goal, expanded nodes, budget, reason, wall time [s])."""
+    """One plan of the A*-thread: the stance and swing feet it started from (the stance
+    foot as measured: it just landed), its result (steps, reached_goal, expanded nodes,
+    budget, reason, wall time [s]) and the step start it was made at [s] (None outside a
+    walk)."""
 
     stance: Footstep
     swing: Footstep
     plan: FootstepPlan
+    t_s: float | None = None
 
 
 @dataclass
@@ -104,14 +107,16 @@ class GoalStepPlanner:
         if self.global_path is not None and not self.paths:
             self.paths.append(self.global_path)
 
-    def plan(self, stance: Footstep, swing: Footstep) -> FootstepPlan:
+    def plan(self, stance: Footstep, swing: Footstep, t_s: float | None = None
+             ) -> FootstepPlan:
         """The next footholds from ``stance`` (on the ground) and ``swing`` (to move next)
-        toward the goal (or, once stopped, to the feet side by side at the stance foot)."""
+        toward the goal (or, once stopped, to the feet side by side at the stance foot),
+        at the step start ``t_s`` [s]."""
         target = self.goal if self._stop_goal is None else self._stop_goal
         path = self.global_path if self._stop_goal is None else None
         plan = plan_footsteps(self.environment, (stance, swing), target, self.config,
                               global_path=path)
-        self.records.append(ReplanRecord(stance, swing, plan))
+        self.records.append(ReplanRecord(stance, swing, plan, t_s))
         if plan.budget_exhausted:
             _log.info("step plan from %s: budget exhausted after %d expansions; %d steps kept",
                       swing.foot, plan.expanded_nodes, len(plan.steps))
@@ -130,14 +135,14 @@ class GoalStepPlanner:
         if self._stop_goal is None:
             self._follow_corridor(stance, swing, t_s)
         if self._stop_goal is not None:
-            plan = self.plan(stance, swing)
+            plan = self.plan(stance, swing, t_s)
             if plan.reached_goal and plan.steps:
                 return plan.steps
             return (replace(swing, step_time_s=self.config.nominal_step_time_s,
                             swing_height_m=None),)
         if self.at_goal(stance, swing):
             return None
-        plan = self.plan(stance, swing)
+        plan = self.plan(stance, swing, t_s)
         short = (not plan.reached_goal and len(plan.steps) < 2
                  and len(plan.steps) < planned_before)
         if not plan.steps or short:

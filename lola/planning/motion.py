@@ -200,7 +200,8 @@ def landed_foothold(plan: PlannedMotion, modification: FootstepModification | No
 def replan_at_step(plan: PlannedMotion, modification: FootstepModification | None,
                    t_s: float, *, horizon_steps: int | None = None,
                    options: IdealMotionOptions | None = None,
-                   shift_remaining: bool = False, step_planner=None) -> PlannedMotion:
+                   shift_remaining: bool = False, step_planner=None,
+                   measured_left_in_right=None) -> PlannedMotion:
     """The plan at the start of the next step (at t_s, both feet on the ground).
 
     The feet stand where they landed (the modified foothold of the step that just ended).
@@ -213,7 +214,12 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     None: all remaining). step_planner: an object whose ``next_steps(stance, swing,
     planned_before, t_s)`` gives the footholds from the feet as they landed (the A*-thread,
     :class:`lola.planning.goal_walk.GoalStepPlanner`); they replace the remaining ones
-    (None keeps them).
+    (None keeps them). measured_left_in_right: (x_m, y_m, yaw_rad) of the left sole in the
+    right sole's frame, measured now (leg odometry from the encoders,
+    :class:`lola.robot.leg_odometry.SoleOffset`): the foot that just landed is then taken
+    to stand there relative to the other foot, unless that is more than
+    MAX_ODOMETRY_CORRECTION_M from where it was commanded (logged; the commanded one is
+    kept).
     """
     from lola.geometry.ground import reachable_polygon
 
@@ -229,6 +235,11 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
             landed[g] = f
     all_steps = plan.all_steps
     ended = next_global - 1
+    if measured_left_in_right is not None and 0 <= ended < len(all_steps):
+        f = _measured_foothold(feet, all_steps[ended].foot, measured_left_in_right, t_s)
+        if f is not None:
+            feet[f.foot] = f
+            landed[ended] = f
     if (shift_remaining and modification is not None and modification.step_index == ended
             and ended >= plan.first_step_index):
         d = modification.delta_L_W
@@ -267,6 +278,40 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     return PlannedMotion(motion, next_global, tuple(all_steps),
                          tuple(sorted(landed.items())), plan.plan_id + 1,
                          last_touchdowns(plan, t_s))
+
+
+#: A measured foothold farther than this from the commanded one is not used [m].
+MAX_ODOMETRY_CORRECTION_M = 0.10
+
+
+def _measured_foothold(feet: dict, foot: str, left_in_right, t_s: float) -> Footstep | None:
+    """The foothold of ``foot`` (it just landed) from the other foot's and the measured
+    left-in-right offset, or None (logged) when it is not finite or too far from the
+    commanded ``feet[foot]``."""
+    x, y, dyaw = (float(v) for v in left_in_right)
+    commanded = feet[foot]
+    if not all(math.isfinite(v) for v in (x, y, dyaw)):
+        _log.warning("t=%.3f s: leg odometry not finite; the commanded %s foothold is kept",
+                     t_s, foot)
+        return None
+    if foot == "left":
+        ref = feet["right"]
+        yaw = ref.yaw_rad + dyaw
+        c, s = math.cos(ref.yaw_rad), math.sin(ref.yaw_rad)
+        xy = (ref.x_m + c * x - s * y, ref.y_m + s * x + c * y)
+    else:
+        ref = feet["left"]
+        yaw = ref.yaw_rad - dyaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        xy = (ref.x_m - (c * x - s * y), ref.y_m - (s * x + c * y))
+    off_m = math.hypot(xy[0] - commanded.x_m, xy[1] - commanded.y_m)
+    if off_m > MAX_ODOMETRY_CORRECTION_M:
+        _log.warning("t=%.3f s: the %s foot measured %.3f m from its commanded foothold "
+                     "(more than %.2f m); the commanded one is kept", t_s, foot, off_m,
+                     MAX_ODOMETRY_CORRECTION_M)
+        return None
+    yaw = commanded.yaw_rad + math.remainder(yaw - commanded.yaw_rad, 2.0 * math.pi)
+    return replace(commanded, x_m=xy[0], y_m=xy[1], yaw_rad=yaw)
 
 
 def last_touchdowns(plan: PlannedMotion, t_s: float) -> tuple[float, float]:

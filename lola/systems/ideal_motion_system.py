@@ -9,12 +9,15 @@ the step that just ended) and from the previous plan's CoM state.
 import logging
 import time
 
+import numpy as np
 from pydrake.common.value import AbstractValue
 
 from lola.geometry.ground import reachable_polygon
 from lola.planning.ideal_motion import plan_ideal_motion
 from lola.planning.motion import PlannedMotion, modification_from_port, replan_at_step
 from lola.planning.types import WalkingParameters
+from lola.robot.leg_odometry import SoleOffset
+from lola.robot.parameters import JOINT_NAMES
 from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.timing import TIMING
 
@@ -31,7 +34,10 @@ class IdealMotionPlanner(LolaLeafSystem):
     shift_remaining: after a modified step the remaining footholds move with it
     (:func:`lola.planning.motion.replan_at_step`).
     step_planner: the A*-thread (:class:`lola.planning.goal_walk.GoalStepPlanner`): at
-    each step start it plans the next footholds from where the feet landed.
+    each step start it plans the next footholds from where the feet landed, the foot that
+    just landed measured relative to the other by leg odometry from the input
+    ``joint_position_rad`` (the encoders, 24; optional: unconnected, the commanded
+    foothold with its modification).
     """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
@@ -52,6 +58,11 @@ class IdealMotionPlanner(LolaLeafSystem):
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
+        # The encoders (24, JOINT_NAMES order; optional): a goal walk's A*-thread plans
+        # from the foothold measured by leg odometry.
+        self._encoder_port = self.DeclareVectorInputPort("joint_position_rad",
+                                                         len(JOINT_NAMES))
+        self._odometry = SoleOffset() if step_planner is not None else None
         self.DeclareStateOutputPort("ideal_motion", self._plan_index)
         if replan_per_step and len(params.steps) > 0:
             self.DeclarePeriodicUnrestrictedUpdateEvent(check_period_s, 0.0, self._Replan)
@@ -92,11 +103,19 @@ class IdealMotionPlanner(LolaLeafSystem):
             return
         mod = modification_from_port(self._modification_port, context)
         t0 = time.perf_counter()
+        measured = None
+        if self._odometry is not None and self._encoder_port.HasValue(context):
+            q_j = self._encoder_port.Eval(context)
+            if np.all(np.isfinite(q_j)):
+                measured = self._odometry.left_in_right(q_j)
+            else:
+                _log.warning("t=%.3f s: an encoder reads NaN; no leg odometry this step", t)
         try:
             new_plan = replan_at_step(plan, mod, float(starts[k]),
                                       horizon_steps=self._horizon_steps,
                                       shift_remaining=self._shift_remaining,
-                                      step_planner=self._step_planner)
+                                      step_planner=self._step_planner,
+                                      measured_left_in_right=measured)
         except ValueError as err:
             _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
             return
