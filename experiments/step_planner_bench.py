@@ -102,8 +102,8 @@ def main() -> None:
     ap.add_argument("--report", type=Path, help="write a JSON summary here")
     ap.add_argument("--thread", action="store_true",
                     help="the A*-thread's lattice and margin (lola.planning.goal_walk: steps "
-                         "up to 0.30 m, R_A* clearance 0.15 m) instead of the planner's "
-                         "defaults")
+                         "up to 0.30 m, R_A* clearance 0.15 m to what reaches above the knee) "
+                         "instead of the planner's defaults")
     ap.add_argument("--test", action="store_true", help="short run: 1 field of 0 and 5, horizon 2")
     args = ap.parse_args()
     counts = [0, 5] if args.test else [int(v) for v in args.obstacles.split(",")]
@@ -127,7 +127,7 @@ def main() -> None:
             fields.append((env, path, time.perf_counter() - t0))
         ompl_s = [p.solve_time_s for _, p, _ in fields]
         for w in weights:
-            lattice = (dict(step_lengths_m=THREAD_STEP_LENGTHS_M, margin_m=THREAD_MARGIN_M)
+            lattice = (dict(step_lengths_m=THREAD_STEP_LENGTHS_M, tall_margin_m=THREAD_MARGIN_M)
                        if args.thread else {})
             cfg = StepPlannerConfig(horizon_steps=horizon, time_budget_s=args.budget_s,
                                     heuristic_weight=w, **lattice)

@@ -37,10 +37,12 @@ _log = logging.getLogger(__name__)
 #: The A*-thread's heuristic weight: weighted A* (a sequence at most this many times the
 #: lattice's cheapest, found in few expansions: experiments/step_planner_bench.py).
 THREAD_HEURISTIC_WEIGHT = 3.0
-#: The A*-thread's clearance of R_A* (feet and lower legs) to E [m]: wider than the step
+#: The A*-thread's clearance of R_A* (feet and lower legs) to the obstacles of E that
+#: reach above the knee (StepPlannerConfig.tall_height_m) [m]: wider than the step
 #: planner's default, for the thighs and hips that R_A* leaves out (a thigh grazed a
 #: 0.8 m block with 0.02 m, came within 0.1 mm with 0.10 m; the paper's parameter
-#: optimization with R_coll is not built).
+#: optimization with R_coll is not built). Lower obstacles, a platform's sides among
+#: them, keep the default margin.
 THREAD_MARGIN_M = 0.15
 #: The global path's time budget [s]: long enough that OMPL's iteration cap, not the
 #: clock, ends the search (about 30 ms among 10 boxes), so that the path, and the walk,
@@ -265,7 +267,7 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
         raise ValueError(f"no global path to the goal ({goal[0]:.2f}, {goal[1]:.2f}) m: "
                          f"{path.reason}")
     config = StepPlannerConfig(step_lengths_m=THREAD_STEP_LENGTHS_M,
-                               horizon_steps=horizon_steps, margin_m=THREAD_MARGIN_M,
+                               horizon_steps=horizon_steps, tall_margin_m=THREAD_MARGIN_M,
                                time_budget_s=None,
                                max_expanded_nodes=THREAD_MAX_EXPANSIONS,
                                heuristic_weight=THREAD_HEURISTIC_WEIGHT,

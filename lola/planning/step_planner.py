@@ -105,6 +105,11 @@ class StepPlannerConfig:
     goal_step_width_m: float = lp.HIP_SPACING_M
     #: Smallest clearance of R_A* (feet and lower leg) to E.
     margin_m: float = 0.02
+    #: Smallest clearance of R_A* to the SSVs of E whose top is above ``tall_height_m``
+    #: (None: ``margin_m``): R_A* leaves out the thighs and hips, which only obstacles
+    #: above the knee can reach.
+    tall_margin_m: float | None = None
+    tall_height_m: float = 0.40
     #: Largest height change of one step.
     max_step_up_m: float = 0.16
     #: Things under the swing path higher than this above the step's higher end cannot be
@@ -150,6 +155,9 @@ class StepPlannerConfig:
             elif f.name == "time_budget_s":
                 if v is not None and not (math.isfinite(v) and v > 0):
                     raise ValueError(f"time_budget_s must be None or > 0, got {v}")
+            elif f.name == "tall_margin_m":
+                if v is not None and not (math.isfinite(v) and v >= self.margin_m):
+                    raise ValueError(f"tall_margin_m must be None or >= margin_m, got {v}")
             elif f.name == "max_expanded_nodes":
                 if int(v) != v or v < 1:
                     raise ValueError(f"max_expanded_nodes must be >= 1, got {v}")
@@ -281,6 +289,7 @@ class _Scene:
         packed = environment.packed()
         self.P, self.kind, self.rad = packed.points_m, packed.kind, packed.radius_m
         self.cen, self.bnd = packed.center_m, packed.bound_radius_m
+        self.ssv_top = np.array([ssv_top_m(s) for s in environment.all_ssvs()], dtype=float)
         polys, tops = [], []
         for o in environment.obstacles:
             ps = [ssv_ground_polygon(s).vertices for s in o.ssvs]
@@ -355,6 +364,14 @@ def _params(config: StepPlannerConfig) -> np.ndarray:
         "cost_step_over": config.cost_step_over,
     }
     return np.array([values[n] for n in P_NAMES], dtype=float)
+
+
+def _extra_margins(scene, config: StepPlannerConfig) -> np.ndarray:
+    """Per SSV of E: the clearance it needs beyond ``margin_m`` (tall ones) [m]."""
+    if config.tall_margin_m is None:
+        return np.zeros(len(scene.ssv_top))
+    return np.where(scene.ssv_top > config.tall_height_m,
+                    config.tall_margin_m - config.margin_m, 0.0)
 
 
 def _foot_lines(radius_m: float) -> np.ndarray:
@@ -446,7 +463,7 @@ def _evaluate(scene, config, stance: Footstep, swing: Footstep, cand) -> StepEva
     evaluate_footholds(cand, pose(stance), pose(swing), 1.0 if swing.foot == "left" else -1.0,
                        np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float),
                        _foot_lines(config.foot_radius_m), scene.P, scene.kind, scene.rad,
-                       scene.cen, scene.bnd, scene.obs_v, scene.obs_off, scene.obs_top,
+                       scene.cen, scene.bnd, _extra_margins(scene, config), scene.obs_v, scene.obs_off, scene.obs_top,
                        scene.surf_v, scene.surf_off, scene.surf_plane, _params(config),
                        valid, *out)
     return StepEvaluation(valid, *out)
@@ -460,7 +477,7 @@ def _blocked_goal(scene, config, goal_feet: dict) -> str:
         ev = _evaluate(scene, config, other, me, np.array([[me.x_m, me.y_m, me.yaw_rad]]))
         if not ev.valid[0]:
             c = ev.clearance_m[0]
-            why = (f"R_A* clearance {c:.3f} m < margin {config.margin_m} m" if math.isfinite(c)
+            why = (f"R_A* clearance {c:.3f} m short of its margin" if math.isfinite(c)
                    else "it lies partly on a surface or the height differs too much")
             return f"the {side} foot cannot stand at the goal: {why}"
     return ""
@@ -491,6 +508,7 @@ class _Search:
         self.scene, self.cfg, self.t0 = scene, config, t0
         self.use_h = use_heuristic
         self.params = _params(config)
+        self.extra = _extra_margins(scene, config)
         self.lattice = step_lattice(config)
         self.outline = np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float)
         self.foot_lines = _foot_lines(config.foot_radius_m)
@@ -668,7 +686,7 @@ class _Search:
         evaluate_footholds(cand, self.pose[n], self.pose[self.parent[n]],
                            1.0 if swing_side == "left" else -1.0,
                            self.outline, self.foot_lines, sc.P, sc.kind, sc.rad, sc.cen, sc.bnd,
-                           sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off,
+                           self.extra, sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off,
                            sc.surf_plane, self.params, valid, z, sw, tt, cost, clr)
         idx = np.flatnonzero(valid)
         if idx.size == 0:

@@ -10,7 +10,8 @@ foot stands now, the kernel finds
 * the height change against the stance foot (at most ``max_step_up_m``);
 * the clearance of the simplified robot model R_A* (the foot's two capsules and the lower
   leg's capsule, the lower leg rotating with the step: its knee from the two-link leg
-  between the ankle and the hip at touch-down) to E's SSVs, at least ``margin_m``;
+  between the ankle and the hip at touch-down) to E's SSVs, at least ``margin_m`` (and
+  more for tall obstacles, by a per-SSV extra margin);
 * the obstacles under the swing path (their ground polygons overlapping the convex hull of
   the old and new sole outlines): each at most ``max_step_over_height_m`` above the higher
   end of the step, and the swing apex raised to clear the highest by ``swing_clearance_m``;
@@ -128,18 +129,20 @@ def _outline_world(outline, x, y, yaw, out, o):
 
 
 @njit(cache=True)
-def _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, cutoff):
-    """Smallest signed distance between the robot SSVs S[:nS] and E's SSVs, capped at
-    CLEARANCE_CAP_M (bounding-sphere culled; stops early below ``cutoff``)."""
+def _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra, cutoff):
+    """Smallest signed distance between the robot SSVs S[:nS] and E's SSVs, each less the
+    SSV's ``extra`` margin [m], capped at CLEARANCE_CAP_M (bounding-sphere culled; stops
+    early below ``cutoff``)."""
     best = CLEARANCE_CAP_M
     for i in range(nS):
         for j in range(P.shape[0]):
             dx = cs[i, 0] - cen[j, 0]
             dy = cs[i, 1] - cen[j, 1]
             dz = cs[i, 2] - cen[j, 2]
-            if math.sqrt(dx * dx + dy * dy + dz * dz) - bs[i] - bnd[j] >= best:
+            if math.sqrt(dx * dx + dy * dy + dz * dz) - bs[i] - bnd[j] - extra[j] >= best:
                 continue
             d, _, _ = ssv_distance_kernel(S[i], ks[i], rs[i], P[j], kind[j], rad[j])
+            d -= extra[j]
             if d < best:
                 best = d
                 if best < cutoff:
@@ -202,7 +205,7 @@ def _robot_ssvs(x, y, z, yaw, hip, p, foot_lines, S, ks, rs, cs, bs):
 
 @njit(cache=True)
 def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
-                       P, kind, rad, cen, bnd,
+                       P, kind, rad, cen, bnd, extra,
                        obs_v, obs_off, obs_top,
                        surf_v, surf_off, surf_plane, params,
                        valid, z_out, swing_out, time_out, cost_out, clear_out):
@@ -211,7 +214,9 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
     stance, old: (4,) x, y, z, yaw of the stance foot and of the swing foot where it stands.
     side_sign: +1 when the swing foot is the left one (its side is the stance frame's +y).
     outline: (4, 2) sole outline (sole frame); foot_lines: (k, 2, 3) the foot's capsule
-    axes (sole frame). P, kind, rad, cen, bnd: E's packed SSVs (with bounding spheres).
+    axes (sole frame). P, kind, rad, cen, bnd: E's packed SSVs (with bounding spheres);
+    extra (n,): clearance each needs beyond ``margin_m`` [m] (R_A*'s clearance is taken
+    less it).
     obs_v (q, 2), obs_off (n_o + 1), obs_top (n_o): ground polygons (ccw) and tops of the
     things a swing must clear. surf_v, surf_off: surfaces' ccw polygons; surf_plane
     (n_s, 4): unit normal and offset d of n . p = d. params: see P_NAMES.
@@ -272,7 +277,8 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
         hip[1] = 0.5 * (y + stance[1]) + params[_HIP_HALF] * lat_y
         hip[2] = zm + params[_HIP_H]
         nS = _robot_ssvs(x, y, z, yaw, hip, params, foot_lines, S, ks, rs, cs, bs)
-        clr = _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, params[_MARGIN])
+        clr = _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra,
+                             params[_MARGIN])
         clear_out[i] = clr
         if clr < params[_MARGIN]:
             continue
