@@ -5,6 +5,8 @@
     python experiments/walk.py --pattern in_place --duration 20
     python experiments/walk.py --turn 90          # turn in place by 90 degrees
     python experiments/walk.py --side 6           # 6 side steps
+    python experiments/walk.py --scenario diagrams/walk_to_goal.yaml   # to a goal (4.3)
+    python experiments/walk.py --random-field 3   # to (5, 0) through a random box field
 """
 
 from __future__ import annotations
@@ -45,6 +47,12 @@ def main(argv=None) -> int:
     parser.add_argument("--push-impulse", type=float, help="push at the upper body (N s)")
     parser.add_argument("--push-time", type=float, help="push start time (s)")
     parser.add_argument("--push-direction", type=float, help="push direction (deg, 0 = +x)")
+    parser.add_argument("--random-field", type=int, metavar="SEED",
+                        help="walk to the goal (5, 0) through the seeded random field of boxes "
+                             "of lola.world.obstacle_fields (instead of the scenario's "
+                             "obstacles)")
+    parser.add_argument("--field-obstacles", type=int, default=10, metavar="N",
+                        help="boxes in the random field (default 10)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
@@ -72,6 +80,14 @@ def main(argv=None) -> int:
         scenario.push.time_s = args.push_time
     if args.push_direction is not None:
         scenario.push.direction_deg = args.push_direction
+    if args.random_field is not None:
+        from lola.world.obstacle_fields import ObstacleFieldConfig, random_obstacle_field
+
+        field = ObstacleFieldConfig()
+        scenario.obstacles = random_obstacle_field(args.random_field, args.field_obstacles,
+                                                   field)
+        scenario.cylinders, scenario.platforms = [], []
+        w.pattern, w.goal_xy_m, w.goal_yaw_deg = "goal", list(field.goal_xy_m), 0.0
     if args.test:
         w.steps = min(w.steps, 4)
     meshcat = meshcat_for(args)

@@ -1,0 +1,127 @@
+"""Goal walks through seeded random box fields: how often LOLA reaches the goal.
+
+Usage: python experiments/random_fields.py [--seeds 0-19] [--obstacles 10] [--jobs 2]
+           [--results FILE] [--test]
+
+Each seed runs ``experiments/walk.py --random-field SEED --no-meshcat`` in its own process
+(start (0, 0), goal (5, 0), ``--obstacles`` boxes of lola.world.obstacle_fields between
+them) and records from its report: reached_goal, the reason when not, goal error,
+collisions (every robot body against every box, Drake's queries on the true state), fall,
+smallest clearance and the planner's replans. A field without a global path is recorded as
+such (``walk.py`` exits with status 2 and says why) and not counted. The results file is
+read first and only seeds missing from it are run, so a campaign resumes where it stopped;
+it is written after every seed. Prints the summary and writes it into the results file.
+"""
+
+from __future__ import annotations
+
+import argparse
+from concurrent.futures import ThreadPoolExecutor
+import json
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+import time
+
+from lola.experiment import write_json
+from lola.machine import machine_info
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def seed_list(text: str) -> list[int]:
+    """"0-19" or "1,4,7" to a list of seeds."""
+    out: list[int] = []
+    for part in text.split(","):
+        a, _, b = part.partition("-")
+        out += list(range(int(a), int(b) + 1)) if b else [int(a)]
+    return out
+
+
+def run_seed(seed: int, obstacles: int, test: bool) -> dict:
+    """One goal walk through field ``seed``; its outcome (see the module docstring)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        report = Path(tmp) / "report.json"
+        cmd = [sys.executable, str(REPO / "experiments" / "walk.py"), "--no-meshcat",
+               "--random-field", str(seed), "--field-obstacles", str(obstacles),
+               "--report", str(report)] + (["--test"] if test else [])
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        wall_s = time.perf_counter() - t0
+        if not report.exists():
+            error = (proc.stderr.strip().splitlines() or ["no report"])[-1]
+            return {"seed": seed, "has_path": "no global path" not in error,
+                    "error": error, "wall_s": wall_s}
+        r = json.loads(report.read_text())
+    return {"seed": seed, "has_path": True, "reached_goal": r["reached_goal"],
+            "reason": r["reason"], "goal_error_m": r["goal_error_m"], "fell": r["fell"],
+            "collisions": [{k: c[k] for k in ("body", "t_s", "obstacle_name", "overlap_m")}
+                           for c in r["collisions"]],
+            "min_obstacle_clearance_m": r["min_obstacle_clearance_m"],
+            "min_obstacle_clearance_body": r["min_obstacle_clearance_body"],
+            "replans": r["planner"]["replans"],
+            "budget_exhausted": r["planner"]["budget_exhausted"],
+            "duration_s": r["duration_s"], "wall_s": wall_s}
+
+
+def summary(runs: list[dict]) -> dict:
+    with_path = [r for r in runs if r.get("has_path") and "error" not in r]
+    reached = [r for r in with_path if r["reached_goal"]]
+    return {"seeds": len(runs), "without_path": sum(not r.get("has_path") for r in runs),
+            "errors": [r for r in runs if r.get("has_path") and "error" in r],
+            "with_path": len(with_path), "reached": len(reached),
+            "with_collision": sum(bool(r["collisions"]) for r in with_path),
+            "fell": sum(r["fell"] for r in with_path),
+            "failures": [{"seed": r["seed"], "reason": r["reason"]}
+                         for r in with_path if not r["reached_goal"]]}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--seeds", default="0-19", help="seeds, e.g. 0-19 or 1,4,7")
+    ap.add_argument("--obstacles", type=int, default=10, help="boxes per field")
+    ap.add_argument("--jobs", type=int, default=2, help="walks run at once")
+    ap.add_argument("--results", type=Path, default=Path("random_fields.json"),
+                    help="results file (read first: a campaign resumes)")
+    ap.add_argument("--test", action="store_true",
+                    help="two seeds, each walk at walk.py's --test length")
+    args = ap.parse_args()
+    seeds = [0, 1] if args.test else seed_list(args.seeds)
+    if args.jobs < 1 or args.obstacles < 0:
+        ap.error("--jobs must be >= 1 and --obstacles >= 0")
+    done: dict[int, dict] = {}
+    if args.results.exists():
+        old = json.loads(args.results.read_text())
+        if old.get("obstacles") == args.obstacles and old.get("test") == args.test:
+            done = {r["seed"]: r for r in old.get("runs", [])}
+    todo = [s for s in seeds if s not in done]
+    print(f"{len(seeds)} seeds, {len(seeds) - len(todo)} in {args.results}, {len(todo)} to run")
+
+    def save() -> dict:
+        runs = [done[s] for s in sorted(done)]
+        out = {"machine": machine_info(), "obstacles": args.obstacles, "test": args.test,
+               "runs": runs, "summary": summary([r for r in runs if r["seed"] in seeds])}
+        write_json(args.results, out)
+        return out
+
+    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
+        for r in pool.map(lambda s: run_seed(s, args.obstacles, args.test), todo):
+            done[r["seed"]] = r
+            state = ("no global path" if not r.get("has_path") else
+                     f"error: {r['error']}" if "error" in r else
+                     "reached" if r["reached_goal"] else f"missed: {r['reason']}")
+            print(f"seed {r['seed']}: {state} ({r['wall_s']:.0f} s)", flush=True)
+            save()
+    s = save()["summary"]
+    print(f"fields with a path: {s['with_path']} of {s['seeds']}; reached the goal: "
+          f"{s['reached']}; with a collision: {s['with_collision']}; fell: {s['fell']}")
+    for f in s["failures"]:
+        print(f"  seed {f['seed']}: {f['reason']}")
+    for e in s["errors"]:
+        print(f"  seed {e['seed']}: {e['error']}")
+
+
+if __name__ == "__main__":
+    main()
