@@ -33,14 +33,13 @@ import functools
 import heapq
 import math
 import time
-import weakref
 
 import numpy as np
 
-from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M, ssv_ground_polygon, ssv_top_m
-from lola.geometry.polygon import ConvexPolygon, halfplane_vertices
-from lola.geometry.ssv import LineSSV
+from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
+from lola.geometry.polygon import halfplane_vertices
 from lola.planning.step_planner_kernels import P_NAMES, evaluate_footholds
+from lola.planning.step_planner_scene import kernel_scene
 from lola.planning.step_source import standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
@@ -63,8 +62,6 @@ __all__ = [
 GOAL_STEP_RANGE_M = 0.6
 #: Added to the reachable area's travel bound for the yaws between its samples [m].
 YAW_SAMPLING_MARGIN_M = 0.005
-#: Surface edges are split into pieces this long [m] for the swing's clearance.
-EDGE_PIECE_M = 0.10
 #: The horizon value's cost of the mid-point's way across the feet's heading, per metre,
 #: over its cost along it: a side-step pair moves the mid-point 0.12 m for about what a
 #: forward pair pays for 0.6 m.
@@ -276,73 +273,6 @@ def _lattice_travel_m(lattice_bytes: bytes, n: int) -> float:
     return best
 
 
-def _ccw(v: np.ndarray) -> np.ndarray:
-    return ConvexPolygon(v).vertices
-
-
-class _Scene:
-    """E in the arrays of the kernel (see :func:`evaluate_footholds`)."""
-
-    def __init__(self, environment: EnvironmentModel) -> None:
-        if not isinstance(environment, EnvironmentModel):
-            raise ValueError(f"environment must be an EnvironmentModel, got {environment!r}")
-        packed = environment.packed()
-        self.P, self.kind, self.rad = packed.points_m, packed.kind, packed.radius_m
-        self.cen, self.bnd = packed.center_m, packed.bound_radius_m
-        self.ssv_top = np.array([ssv_top_m(s) for s in environment.all_ssvs()], dtype=float)
-        polys, tops = [], []
-        for o in environment.obstacles:
-            ps = [ssv_ground_polygon(s).vertices for s in o.ssvs]
-            top = max(ssv_top_m(s) for s in o.ssvs)
-            if o.convex:
-                ps = [_ccw(np.vstack(ps))]
-            polys += ps
-            tops += [top] * len(ps)
-        for s in environment.surfaces:
-            for e in s.edge_ssvs:  # in pieces: a sloped edge is as high as where it is crossed
-                a, b = e.points_m[0], e.points_m[1]
-                n = max(1, int(math.ceil(np.linalg.norm(b - a) / EDGE_PIECE_M)))
-                for k in range(n):
-                    piece = LineSSV(a + (b - a) * k / n, a + (b - a) * (k + 1) / n, e.radius_m)
-                    polys.append(ssv_ground_polygon(piece).vertices)
-                    tops.append(ssv_top_m(piece))
-        self.obs_v, self.obs_off = _concat(polys)
-        self.obs_top = np.array(tops, dtype=float)
-        surfs = environment.surfaces
-        self.surf_v, self.surf_off = _concat([s.corners_xy_m for s in surfs])
-        self.surf_plane = np.array([[*s.normal, float(s.normal @ s.corners_m[0])] for s in surfs],
-                                   dtype=float).reshape(-1, 4)
-        self.surfaces = surfs
-
-    def height_at(self, x: float, y: float) -> float | None:
-        """The highest surface's height under (x, y), 0 on the ground."""
-        hs = [s.height_at(x, y) for s in self.surfaces if s.contains_xy(x, y)]
-        return max(hs) if hs else 0.0
-
-
-_SCENES: "weakref.WeakKeyDictionary[EnvironmentModel, tuple[int, _Scene]]" = \
-    weakref.WeakKeyDictionary()
-
-
-def _scene_of(environment: EnvironmentModel) -> _Scene:
-    """E's kernel arrays, made again only when E has changed (its version)."""
-    if not isinstance(environment, EnvironmentModel):
-        raise ValueError(f"environment must be an EnvironmentModel, got {environment!r}")
-    cached = _SCENES.get(environment)
-    if cached is None or cached[0] != environment.version:
-        cached = (environment.version, _Scene(environment))
-        _SCENES[environment] = cached
-    return cached[1]
-
-
-def _concat(polys: list) -> tuple[np.ndarray, np.ndarray]:
-    off = np.zeros(len(polys) + 1, dtype=np.int64)
-    for i, p in enumerate(polys):
-        off[i + 1] = off[i] + len(p)
-    v = np.vstack(polys).astype(float) if polys else np.zeros((0, 2))
-    return np.ascontiguousarray(v), off
-
-
 def _params(config: StepPlannerConfig) -> np.ndarray:
     values = {
         "margin_m": config.margin_m, "max_step_up_m": config.max_step_up_m,
@@ -452,7 +382,7 @@ def evaluate_steps(environment: EnvironmentModel, stance: Footstep, swing: Foots
     cand = np.ascontiguousarray(np.asarray(footholds_xy_yaw, dtype=float).reshape(-1, 3))
     if not np.all(np.isfinite(cand)):
         raise ValueError("footholds must be finite (x_m, y_m, yaw_rad) rows")
-    return _evaluate(_scene_of(environment), config, stance, swing, cand)
+    return _evaluate(kernel_scene(environment), config, stance, swing, cand)
 
 
 def _evaluate(scene, config, stance: Footstep, swing: Footstep, cand) -> StepEvaluation:
@@ -488,7 +418,7 @@ def _search(environment, start, goal, config, global_path, use_heuristic) -> Foo
     config = StepPlannerConfig() if config is None else config
     config.validate()
     stance, swing, goal = _check_start_goal(start, goal)
-    scene = _scene_of(environment)
+    scene = kernel_scene(environment)
     search = _Search(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
     blocked = _blocked_goal(scene, config, search.goal_feet)
     if blocked:
