@@ -102,7 +102,7 @@ def main() -> None:
     ap.add_argument("--report", type=Path, help="write a JSON summary here")
     ap.add_argument("--thread", action="store_true",
                     help="the A*-thread's lattice and margin (lola.planning.goal_walk: steps "
-                         "up to 0.30 m, R_A* clearance 0.15 m to what reaches above the knee) "
+                         "up to 0.30 m, R_A* clearance 0.15 m to what is too high to step over) "
                          "instead of the planner's defaults")
     ap.add_argument("--test", action="store_true", help="short run: 1 field of 0 and 5, horizon 2")
     args = ap.parse_args()

@@ -276,12 +276,13 @@ def test_config_is_validated():
 
 def test_tall_obstacles_keep_the_tall_margin_and_low_ones_the_default():
     """R_A* (feet, lower legs) 0.08 m from a box: invalid with tall_margin_m 0.15 when the
-    box reaches above tall_height_m, valid when it is low (the default margin applies)."""
+    box is too high to step over (tall_height_m), valid when it is low (the default margin
+    applies)."""
     stance = Footstep("right", 0.0, -0.09)
     swing = Footstep("left", 0.0, 0.09)
     cfg = StepPlannerConfig(tall_margin_m=0.15)
     foothold = np.array([[0.3, 0.09, 0.0]])
-    for height, valid in ((0.8, False), (0.1, True)):
+    for height, valid in ((0.8, False), (0.3, False), (0.1, True)):
         # the box's -x face 0.08 m ahead of the sole's toe (at x 0.3 + 0.17)
         env = EnvironmentModel([box_obstacle(0, [0.47 + 0.08 + 0.1, 0.09, height / 2],
                                              [0.2, 0.3, height])])

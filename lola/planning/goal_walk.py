@@ -37,12 +37,12 @@ _log = logging.getLogger(__name__)
 #: The A*-thread's heuristic weight: weighted A* (a sequence at most this many times the
 #: lattice's cheapest, found in few expansions: experiments/step_planner_bench.py).
 THREAD_HEURISTIC_WEIGHT = 3.0
-#: The A*-thread's clearance of R_A* (feet and lower legs) to the obstacles of E that
-#: reach above the knee (StepPlannerConfig.tall_height_m) [m]: wider than the step
-#: planner's default, for the thighs and hips that R_A* leaves out (a thigh grazed a
-#: 0.8 m block with 0.02 m, came within 0.1 mm with 0.10 m; the paper's parameter
-#: optimization with R_coll is not built). Lower obstacles, a platform's sides among
-#: them, keep the default margin.
+#: The A*-thread's clearance of R_A* (feet and lower legs) to the obstacles of E too high
+#: to step over (StepPlannerConfig.tall_height_m) [m]: wider than the step planner's
+#: default, for the thighs and hips that R_A* leaves out and the swing it does not check
+#: (a thigh grazed a 0.8 m block with 0.02 m, came within 0.1 mm with 0.10 m; shanks
+#: swung into 0.36 m boxes with 0.02 m; the paper's parameter optimization with R_coll is
+#: not built). What is stepped over, a platform's sides among it, keeps the default.
 THREAD_MARGIN_M = 0.15
 #: The global path's time budget [s]: long enough that OMPL's iteration cap, not the
 #: clock, ends the search (about 30 ms among 10 boxes), so that the path, and the walk,

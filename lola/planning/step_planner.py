@@ -103,10 +103,11 @@ class StepPlannerConfig:
     #: Smallest clearance of R_A* (feet and lower leg) to E.
     margin_m: float = 0.02
     #: Smallest clearance of R_A* to the SSVs of E whose top is above ``tall_height_m``
-    #: (None: ``margin_m``): R_A* leaves out the thighs and hips, which only obstacles
-    #: above the knee can reach.
+    #: (None: ``margin_m``): R_A* leaves out the thighs and hips, and it is checked where
+    #: the foot lands, not along the swing, which passes the lower leg by what is too high
+    #: to step over (the default: ``max_step_over_height_m``'s default).
     tall_margin_m: float | None = None
-    tall_height_m: float = 0.40
+    tall_height_m: float = MAX_STEP_OVER_HEIGHT_M
     #: Largest height change of one step.
     max_step_up_m: float = 0.16
     #: Things under the swing path higher than this above the step's higher end cannot be
