@@ -300,3 +300,26 @@ walk: {pattern: goal, goal_xy_m: [3.0, 0.0], swing_pitch_deg: 8.0,
     for s in ("right", "left"):
         xy = np.asarray(m.soles[s])[last, :2]
         assert np.ptp(xy, axis=0).max() < 0.005
+
+
+def test_a_walk_that_makes_no_progress_stops_with_the_reason():
+    """Step starts that find the feet where they were (a receding-horizon trap): after
+    NO_PROGRESS_STEPS of them the walk stops, the feet close, the reason says so."""
+    from lola.planning.goal_walk import NO_PROGRESS_STEPS
+
+    _, planner = goal_walking_parameters(EnvironmentModel(), [3.0, 0.0], 0.0, **WALK)
+    right, left = Footstep("right", 1.0, -0.09), Footstep("left", 0.8, 0.09)
+    for k in range(NO_PROGRESS_STEPS):
+        planner.next_steps(right, left, 6, t_s=1.0 + 0.8 * k)
+        assert planner.stopped_reason == ""
+    steps = planner.next_steps(right, left, 6, t_s=1.0 + 0.8 * NO_PROGRESS_STEPS)
+    assert "no progress" in planner.stopped_reason
+    feet = feet_after(right, left, steps)
+    assert feet["left"].xy == pytest.approx([1.0, 0.09], abs=0.05)  # closed beside
+    # progress resets the count: a walk that gains 0.3 m a step is never stopped
+    _, moving = goal_walking_parameters(EnvironmentModel(), [9.0, 0.0], 0.0, **WALK)
+    for k in range(3 * NO_PROGRESS_STEPS):
+        x = 0.3 * k
+        moving.next_steps(Footstep("right", x + 0.3, -0.09), Footstep("left", x, 0.09), 6,
+                          t_s=1.0 + 0.8 * k)
+    assert moving.stopped_reason == ""

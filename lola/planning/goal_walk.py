@@ -55,6 +55,13 @@ THREAD_MAX_EXPANSIONS = 1500
 #: The global path is planned anew when the feet's mid-point is farther than this from
 #: it [m].
 CORRIDOR_M = 0.5
+#: A walk that has not come this much closer to the goal along the global path [m] over the
+#: last NO_PROGRESS_STEPS step starts, while more than NO_PROGRESS_NEAR_GOAL_M from it,
+#: stops where it stands with the reason (a receding-horizon trap), instead of stepping
+#: on the spot until the run ends.
+NO_PROGRESS_M = 0.10
+NO_PROGRESS_STEPS = 10
+NO_PROGRESS_NEAR_GOAL_M = 0.5
 #: The A*-thread's horizon (the paper's n_step).
 THREAD_HORIZON_STEPS = 6
 #: The A*-thread's step lengths [m]: the lattice's, up to the walk's 0.30 m steps (the
@@ -87,7 +94,8 @@ class GoalStepPlanner:
     planned anew and stop, in order (dicts, for the report); paths: every global path
     followed, the first one first. stopped_reason: why the walk
     stopped short of the goal ("" while it goes on): a goal change without a path to it,
-    or a corridor without one; the robot then closes its feet where it stands.
+    a corridor without one, or no progress along the global path (NO_PROGRESS_M over
+    NO_PROGRESS_STEPS step starts); the robot then closes its feet where it stands.
     """
 
     environment: EnvironmentModel
@@ -104,6 +112,7 @@ class GoalStepPlanner:
     changes_taken: int = 0
     paths: list[GlobalPath] = field(default_factory=list)
     _stop_goal: tuple[float, float, float] | None = None
+    _remaining_m: list[float] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         if self.global_path is not None and not self.paths:
@@ -136,6 +145,8 @@ class GoalStepPlanner:
             self._take_goal_changes(stance, swing, float(t_s))
         if self._stop_goal is None:
             self._follow_corridor(stance, swing, t_s)
+        if self._stop_goal is None and t_s is not None:
+            self._check_progress(stance, swing, t_s)
         if self._stop_goal is not None:
             plan = self.plan(stance, swing, t_s)
             if plan.reached_goal and plan.steps:
@@ -170,6 +181,7 @@ class GoalStepPlanner:
             self.goal = tuple(float(v) for v in goal)
             self._stop_goal = None
             self.stopped_reason = ""
+            self._remaining_m.clear()
             _log.info("t=%.3f s: goal changed to (%.2f, %.2f) m, %.0f deg", t_s, goal[0],
                       goal[1], math.degrees(goal[2]))
             self._replan_path(stance, swing, t_s, f"goal change of {time_s:.3f} s")
@@ -192,11 +204,30 @@ class GoalStepPlanner:
         if path.solved:
             self.global_path = path
             self.paths.append(path)
+            self._remaining_m.clear()  # progress is measured along the new path
             return
-        self.stopped_reason = (f"{why}: no global path from ({mid[0]:.2f}, {mid[1]:.2f}) to "
-                               f"the goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) m: "
-                               f"{path.reason}")
-        _log.warning("%s; the robot stops where it stands", self.stopped_reason)
+        self._stop(stance, swing, f"{why}: no global path from ({mid[0]:.2f}, {mid[1]:.2f}) "
+                                  f"to the goal ({self.goal[0]:.2f}, {self.goal[1]:.2f}) m: "
+                                  f"{path.reason}")
+
+    def _check_progress(self, stance: Footstep, swing: Footstep, t_s: float) -> None:
+        remaining = self.global_path.remaining_length_m(0.5 * (stance.xy + swing.xy))
+        self._remaining_m.append(remaining)
+        n = NO_PROGRESS_STEPS
+        if (len(self._remaining_m) > n and remaining > NO_PROGRESS_NEAR_GOAL_M
+                and self._remaining_m[-1 - n] - min(self._remaining_m[-n:]) < NO_PROGRESS_M):
+            self.events.append({"time_s": t_s, "why": "no progress", "goal": list(self.goal),
+                                "from_xy": (0.5 * (stance.xy + swing.xy)).tolist(),
+                                "solved": False, "reason": "", "length_m": None})
+            self._stop(stance, swing, f"no progress at t={t_s:.2f} s: less than "
+                                      f"{NO_PROGRESS_M:.2f} m closer to the goal along the "
+                                      f"global path over {n} steps, {remaining:.2f} m left")
+
+    def _stop(self, stance: Footstep, swing: Footstep, reason: str) -> None:
+        """Stop where the robot stands, for ``reason`` (logged, reported): the swing foot
+        closes beside the stance foot."""
+        self.stopped_reason = reason
+        _log.warning("%s; the robot stops where it stands", reason)
         sign = 1.0 if swing.foot == "left" else -1.0
         c, s = math.cos(stance.yaw_rad), math.sin(stance.yaw_rad)
         half = 0.5 * sign * self.config.goal_step_width_m
