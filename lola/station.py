@@ -136,15 +136,13 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
 def add_box_obstacle(plant: MultibodyPlant, o: BoxObstacle) -> GeometryId:
     """A rigid box welded to the world (scenery),
     with the model's rigid contact properties. Returns its collision geometry's id."""
-    X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(o.yaw_deg)), o.center_m)
-    return _weld_scenery(plant, X, Box(*o.size_m), o.name, OBSTACLE_RGBA)
+    return _weld_scenery(plant, _box_pose(o), Box(*o.size_m), o.name, OBSTACLE_RGBA)
 
 
 def add_platform(plant: MultibodyPlant, p: PlatformConfig) -> GeometryId:
     """A platform: a rigid box welded to the world like :func:`add_box_obstacle`, in
     PLATFORM_RGBA. Returns its collision geometry's id."""
-    X = RigidTransform(RotationMatrix.MakeZRotation(math.radians(p.yaw_deg)), p.center_m)
-    return _weld_scenery(plant, X, Box(*p.size_m), p.name, PLATFORM_RGBA)
+    return _weld_scenery(plant, _box_pose(p), Box(*p.size_m), p.name, PLATFORM_RGBA)
 
 
 def add_cylinder_obstacle(plant: MultibodyPlant, c: CylinderObstacle) -> GeometryId:
@@ -152,6 +150,11 @@ def add_cylinder_obstacle(plant: MultibodyPlant, c: CylinderObstacle) -> Geometr
     Returns its collision geometry's id."""
     return _weld_scenery(plant, RigidTransform(c.center_m), Cylinder(c.radius_m, c.height_m),
                          c.name, OBSTACLE_RGBA)
+
+
+def _box_pose(b: BoxObstacle | PlatformConfig) -> RigidTransform:
+    """X_WB of a box on the ground: its centre, turned by its yaw about W's z axis."""
+    return RigidTransform(RotationMatrix.MakeZRotation(math.radians(b.yaw_deg)), b.center_m)
 
 
 def _weld_scenery(plant: MultibodyPlant, X_WG: RigidTransform, shape, name: str,

@@ -270,7 +270,6 @@ class SelfCollisionAvoidance:
                 and config.obstacle_activation_m > 0):
             raise ValueError("collision avoidance obstacle_activation_m must be > 0")
         self._environment_key = None
-        self._has_obstacles = False
         self._obstacles = _NO_OBSTACLES
         if not config.time_constant_s > 0:
             raise ValueError("collision avoidance time_constant_s must be > 0")
@@ -318,8 +317,7 @@ class SelfCollisionAvoidance:
         self._environment_key = key
         obstacles = () if environment is None else environment.obstacles
         n = sum(len(o.ssvs) for o in obstacles)
-        self._has_obstacles = n > 0
-        if not self._has_obstacles:
+        if n == 0:
             self._obstacles = _NO_OBSTACLES
             return
         packed = environment.packed()  # the obstacles' SSVs first, then surface edges
@@ -366,7 +364,7 @@ class SelfCollisionAvoidance:
         r = 6 + 6 * SIDES.index(swing.foot)
         ik = self.ik
         grad_O, obstacles_on = _NO_GRADIENT, False
-        if self.config.obstacles and self._has_obstacles:
+        if self.config.obstacles and self._obstacles[4] > 0:
             g, diag.min_obstacle_distance_m = ik.obstacle_task_gradient(
                 swing.foot, self._obstacles, self.config.obstacle_activation_m)
             if np.any(g[r:r + 6]):

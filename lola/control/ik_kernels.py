@@ -123,10 +123,8 @@ def damped_least_squares(
 def pair_distance_gradients(pairs, act, nrm, st, a0, a1, ssv_body, origin_W, Jw, Jv):
     """d(d_k)/dv (len(act), nv) of leg SSV pair distances: ``n^T (v_a - v_b)`` of the core
     witness points ``a0 + s (a1 - a0)`` fixed on their bodies, from the body Jacobians at
-    the body origins (Jw, Jv: (n_bodies, 3, nv) in W): ``v_p = v_o + w x (p - o)`` and
-    ``n . (w x r) = w . (r x n)``."""
-    nv = Jw.shape[2]
-    G = np.zeros((act.shape[0], nv))
+    the body origins (Jw, Jv: (n_bodies, 3, nv) in W; :func:`_add_point_gradient`)."""
+    G = np.zeros((act.shape[0], Jw.shape[2]))
     for row in range(act.shape[0]):
         k = act[row]
         n0, n1, n2 = nrm[k, 0], nrm[k, 1], nrm[k, 2]
@@ -135,16 +133,26 @@ def pair_distance_gradients(pairs, act, nrm, st, a0, a1, ssv_body, origin_W, Jw,
             sgn = 1.0 if side == 0 else -1.0
             s = st[k, side]
             b = ssv_body[ssv]
-            r0 = a0[ssv, 0] + s * (a1[ssv, 0] - a0[ssv, 0]) - origin_W[b, 0]
-            r1 = a0[ssv, 1] + s * (a1[ssv, 1] - a0[ssv, 1]) - origin_W[b, 1]
-            r2 = a0[ssv, 2] + s * (a1[ssv, 2] - a0[ssv, 2]) - origin_W[b, 2]
-            c0 = r1 * n2 - r2 * n1  # r x n
-            c1 = r2 * n0 - r0 * n2
-            c2 = r0 * n1 - r1 * n0
-            for j in range(nv):
-                G[row, j] += sgn * (n0 * Jv[b, 0, j] + n1 * Jv[b, 1, j] + n2 * Jv[b, 2, j]
-                                    + c0 * Jw[b, 0, j] + c1 * Jw[b, 1, j] + c2 * Jw[b, 2, j])
+            _add_point_gradient(G, row, sgn, a0[ssv, 0] + s * (a1[ssv, 0] - a0[ssv, 0]),
+                                a0[ssv, 1] + s * (a1[ssv, 1] - a0[ssv, 1]),
+                                a0[ssv, 2] + s * (a1[ssv, 2] - a0[ssv, 2]), n0, n1, n2, b,
+                                origin_W, Jw, Jv)
     return G
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _add_point_gradient(G, row, sgn, p0, p1, p2, n0, n1, n2, b, origin_W, Jw, Jv):
+    """G[row] += sgn n^T v_p of the point p fixed on body b: ``v_p = v_o + w x (p - o)``
+    from the body Jacobians at the origins, and ``n . (w x r) = w . (r x n)``."""
+    r0 = p0 - origin_W[b, 0]
+    r1 = p1 - origin_W[b, 1]
+    r2 = p2 - origin_W[b, 2]
+    c0 = r1 * n2 - r2 * n1  # r x n
+    c1 = r2 * n0 - r0 * n2
+    c2 = r0 * n1 - r1 * n0
+    for j in range(G.shape[1]):
+        G[row, j] += sgn * (n0 * Jv[b, 0, j] + n1 * Jv[b, 1, j] + n2 * Jv[b, 2, j]
+                            + c0 * Jw[b, 0, j] + c1 * Jw[b, 1, j] + c2 * Jw[b, 2, j])
 
 
 @njit(cache=True, nogil=True)
@@ -522,19 +530,9 @@ def leg_obstacle_distances(a0, a1, radius, kind, legs, P, obs_kind, obs_radius, 
 def point_distance_gradients(points, nrm, bodies, origin_W, Jw, Jv):
     """d(d_k)/dv (k, nv) of distances whose witness point points[k] (W) is fixed on SSV
     body bodies[k] and moves along the unit normal nrm[k] away from a fixed obstacle:
-    ``n^T v_p``, ``v_p = v_o + w x (p - o)`` from the body Jacobians at the origins."""
-    nv = Jw.shape[2]
-    G = np.zeros((points.shape[0], nv))
+    ``n^T v_p`` (:func:`_add_point_gradient`)."""
+    G = np.zeros((points.shape[0], Jw.shape[2]))
     for k in range(points.shape[0]):
-        b = bodies[k]
-        n0, n1, n2 = nrm[k, 0], nrm[k, 1], nrm[k, 2]
-        r0 = points[k, 0] - origin_W[b, 0]
-        r1 = points[k, 1] - origin_W[b, 1]
-        r2 = points[k, 2] - origin_W[b, 2]
-        c0 = r1 * n2 - r2 * n1  # r x n
-        c1 = r2 * n0 - r0 * n2
-        c2 = r0 * n1 - r1 * n0
-        for j in range(nv):
-            G[k, j] = (n0 * Jv[b, 0, j] + n1 * Jv[b, 1, j] + n2 * Jv[b, 2, j]
-                       + c0 * Jw[b, 0, j] + c1 * Jw[b, 1, j] + c2 * Jw[b, 2, j])
+        _add_point_gradient(G, k, 1.0, points[k, 0], points[k, 1], points[k, 2], nrm[k, 0],
+                            nrm[k, 1], nrm[k, 2], bodies[k], origin_W, Jw, Jv)
     return G

@@ -7,8 +7,8 @@ import math
 import numpy as np
 
 from lola.evaluation.geometry import (box_footprint, cylinder_footprint, foot_polygon,
-                                      polygon_clearance_m, robot_obstacle_contacts)
-from lola.evaluation.walking import walk_report
+                                      polygon_clearance_m)
+from lola.evaluation.walking import obstacle_report, walk_report
 from lola.planning.motion import executed_footholds
 from lola.rotations import rpy_to_matrix
 from lola.stabilization.observer import inclinations_from_orientation
@@ -31,18 +31,15 @@ def push_recovery_report(walk, sim: dict) -> dict:
     # The obstacles' footprints (a foothold on a platform's top is allowed).
     footprints = [box_footprint(o.center_m, o.size_m, o.yaw_deg) for o in s.obstacles]
     footprints += [cylinder_footprint(c.center_m, c.radius_m) for c in s.cylinders]
-    clearance, clearance_body, collisions = robot_obstacle_contacts(
-        walk.diagram, walk.plant, [o.name for o in s.obstacles + s.cylinders], t, m.q,
-        platform_names=[p.name for p in s.platforms])
+    obstacles = obstacle_report(walk)
+    collisions = obstacles["collisions"]
     incl = true_inclinations(m)
     # How upright the robot was at each collision (a limb flailing in a fall vs. a step).
     for c in collisions:
         k = int(np.searchsorted(t, c["t_s"]))
         if len(incl):
             c["inclination_rad"] = float(np.max(np.abs(incl[min(k, len(incl) - 1)])))
-    report["collisions"] = collisions
-    report["min_obstacle_clearance_m"] = clearance
-    report["min_obstacle_clearance_body"] = clearance_body
+    report.update(obstacles)
     report["max_inclination_error_rad"] = float(np.max(np.abs(incl))) if len(incl) else 0.0
     report["max_inclination_error_x_rad"] = float(np.max(np.abs(incl[:, 0]))) if len(incl) else 0.0
     report["max_inclination_error_y_rad"] = float(np.max(np.abs(incl[:, 1]))) if len(incl) else 0.0

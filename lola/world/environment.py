@@ -623,11 +623,6 @@ def environment_from_scenery(boxes: Iterable[BoxObstacle] = (),
     return env
 
 
-def environment_from_boxes(boxes: Iterable[BoxObstacle]) -> EnvironmentModel:
-    """E from the scenario's box obstacles (``Scenario.obstacles``)."""
-    return environment_from_scenery(boxes)
-
-
 def _check_vector3(name: str, value: list[float], positive: bool = False) -> None:
     ok = len(value) == 3 and all(math.isfinite(v) and (v > 0 or not positive) for v in value)
     if not ok:
@@ -642,8 +637,9 @@ def _check_on_ground(what: str, bottom_z_m: float) -> None:
             f"{ON_GROUND_TOLERANCE_M * 1e3:g} mm), got bottom z = {bottom_z_m:.4g} m")
 
 
-def check_box_obstacle(o: BoxObstacle) -> None:
-    """Raise ValueError, naming the field, for a box that cannot be built."""
+def check_box_obstacle(o: BoxObstacle | PlatformConfig) -> None:
+    """Raise ValueError, naming the field, for a box (or a platform's box) that cannot be
+    built."""
     _check_vector3("center_m", o.center_m)
     _check_vector3("size_m", o.size_m, positive=True)
     if not math.isfinite(o.yaw_deg):
@@ -653,10 +649,7 @@ def check_box_obstacle(o: BoxObstacle) -> None:
 def check_platform(p: PlatformConfig) -> None:
     """Raise ValueError, naming the field, for a platform that cannot be built or does
     not stand on the ground."""
-    _check_vector3("center_m", p.center_m)
-    _check_vector3("size_m", p.size_m, positive=True)
-    if not math.isfinite(p.yaw_deg):
-        raise ValueError(f"yaw_deg must be finite, got {p.yaw_deg}")
+    check_box_obstacle(p)
     _check_on_ground("platform", p.center_m[2] - 0.5 * p.size_m[2])
 
 
