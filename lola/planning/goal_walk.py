@@ -45,11 +45,13 @@ THREAD_HEURISTIC_WEIGHT = 3.0
 #: not built). What is stepped over, a platform's sides among it, keeps the default.
 THREAD_MARGIN_M = 0.15
 #: The global path's time budget [s]: long enough that OMPL's iteration cap, not the
-#: clock, ends the search (about 30 ms among 10 boxes), so that the path, and the walk,
-#: do not depend on the machine's speed.
+#: clock, ends a search that finds a path (about 30 ms among 10 boxes), so that the path,
+#: and the walk, do not depend on the machine's speed; a search that finds none runs to
+#: it, and whether it finds one in a hard field then depends on the machine's load
+#: (docs/planning.md, random fields).
 GLOBAL_PATH_SOLVE_TIME_S = 5.0
 #: The A*-thread's budget per replan, in expansions (not wall time, so that a simulated
-#: walk does not depend on the machine's speed; about 2 ms each among 10 obstacles:
+#: walk does not depend on the machine's speed; about 0.5 ms each among 10 obstacles:
 #: experiments/step_planner_bench.py).
 THREAD_MAX_EXPANSIONS = 1500
 #: The global path is planned anew when the feet's mid-point is farther than this from
