@@ -115,6 +115,12 @@ def main(argv=None) -> int:
               f"{report['planner']['replans']} replans, "
               f"{report['planner']['time_ms']['avg']:.1f} / "
               f"{report['planner']['time_ms']['max']:.1f} ms (avg / max)")
+    po = report.get("parameter_optimization")
+    if po and po.get("steps_checked"):
+        print(f"parameter optimization: {po['steps_checked']} steps checked, "
+              f"{po['steps_changed']} changed, {po['steps_rejected']} without a variant "
+              f"that passes; {po['time_ms']['avg']:.0f} / {po['time_ms']['max']:.0f} ms "
+              f"per step (avg / max)")
     if "collisions" in report:
         c = report["collisions"]
         print(f"collisions with obstacles: {len(c)}"

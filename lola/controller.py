@@ -36,6 +36,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from lola.control.inverse_kinematics import IkConfig, VelocityIK, settle
+from lola.control.parameter_optimization import ParameterOptimizer
 from lola.planning.goal_walk import GoalStepPlanner, goal_walking_parameters
 from lola.planning.step_source import check_walk_command, walking_parameters
 from lola.planning.types import WalkingParameters
@@ -71,6 +72,8 @@ class WalkingController:
     environment: EnvironmentModel | None = None
     #: The A*-thread's planner of a goal walk (walk.pattern "goal"), else None.
     step_planner: GoalStepPlanner | None = None
+    #: The goal walk's parameter optimization (paper 4.4), else None.
+    parameter_optimizer: ParameterOptimizer | None = None
 
 
 def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> WalkingController:
@@ -92,9 +95,17 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
                 goal_changes=[(c.time_s, c.goal_xy_m, c.goal_yaw_deg) for c in w.goal_changes])
         else:
             params = walking_parameters(w)
+    optimizer = None
+    if step_planner is not None and scenario.parameter_optimization.enabled:
+        with scenario_field("parameter_optimization"):
+            optimizer = ParameterOptimizer(env, scenario.local_control.ik, q_standing,
+                                           scenario.parameter_optimization)
+    with scenario_field("walk"):
         ideal = builder.AddNamedSystem("ideal_motion", IdealMotionPlanner(
             params, t0_s=0.0, standing_phase_s=w.start_delay_s,
-            shift_remaining=w.remaining_steps_follow_modification, step_planner=step_planner))
+            shift_remaining=w.remaining_steps_follow_modification, step_planner=step_planner,
+            parameter_optimizer=optimizer))
+        params = ideal.walking_parameters
         q0 = initial_configuration(q_standing, scenario.local_control.ik,
                                    ideal.initial_plan.sample(0.0))
     with scenario_field("local_control"):
@@ -121,7 +132,7 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     diagram = builder.Build()
     diagram.set_name("walking_controller")
     return WalkingController(diagram, ideal, local, params, q0, step_planner=step_planner,
-                             **robust)
+                             parameter_optimizer=optimizer, **robust)
 
 
 def _add_robust_walking(builder: DiagramBuilder, scenario, env: EnvironmentModel,

@@ -21,6 +21,7 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.analysis import SimulatorConfig
 from pydrake.visualization import VisualizationConfig
 
+from lola.control.parameter_optimization import ParameterOptimizationConfig
 from lola.planning.step_source import WalkCommand, check_walk_command
 from lola.robot.model import CONTACT_MODEL
 from lola.systems.environment import SafeRegionsConfig, check_safe_regions_config
@@ -78,6 +79,10 @@ class Scenario:
     encoder_rate_hz: float = 1000.0
     #: The step source's command: the walking pattern.
     walk: WalkCommand = field(default_factory=WalkCommand)
+    #: The goal walk's parameter optimization (paper 4.4): each planned step checked with
+    #: the whole kinematic model against E before it is executed.
+    parameter_optimization: ParameterOptimizationConfig = field(
+        default_factory=ParameterOptimizationConfig)
     #: Local control (paper 3.2): contact force control and inverse kinematics.
     local_control: LocalControlConfig = field(default_factory=LocalControlConfig)
     #: The push on the upper body (impulse 0: none).
@@ -155,6 +160,7 @@ def validate_scenario(s: Scenario) -> None:
         ("encoder_rate_hz", lambda: _check_positive(s.encoder_rate_hz)),
         ("walk", lambda: check_walk_command(s.walk)),
         ("local_control", lambda: check_local_control_config(s.local_control)),
+        ("parameter_optimization", lambda: s.parameter_optimization.validate()),
         ("push", lambda: check_push_config(s.push)),
         ("robust.observer", lambda: check_state_observer_config(s.robust.observer)),
         ("robust.adaptation", lambda: check_trajectory_adaptation_config(s.robust.adaptation)),

@@ -140,6 +140,9 @@ def goal_report(walk, planner, tol_m: float = 0.10) -> dict:
                         "length_m": planner.global_path.length_m,
                         "min_clearance_m": planner.global_path.min_clearance_m,
                         "solve_time_s": planner.global_path.solve_time_s},
+        "parameter_optimization": (
+            walk.controller.parameter_optimizer.summary()
+            if walk.controller.parameter_optimizer is not None else {"enabled": False}),
         "planner": {
             "replans": len(plans),
             "time_ms": {"avg": float(t.mean()), "p99": float(np.percentile(t, 99)),

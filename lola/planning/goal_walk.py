@@ -120,15 +120,16 @@ class GoalStepPlanner:
         if self.global_path is not None and not self.paths:
             self.paths.append(self.global_path)
 
-    def plan(self, stance: Footstep, swing: Footstep, t_s: float | None = None
-             ) -> FootstepPlan:
+    def plan(self, stance: Footstep, swing: Footstep, t_s: float | None = None,
+             excluded=()) -> FootstepPlan:
         """The next footholds from ``stance`` (on the ground) and ``swing`` (to move next)
         toward the goal (or, once stopped, to the feet side by side at the stance foot),
-        at the step start ``t_s`` [s]."""
+        at the step start ``t_s`` [s]; the first not at an ``excluded`` (x_m, y_m,
+        yaw_rad)."""
         target = self.goal if self._stop_goal is None else self._stop_goal
         path = self.global_path if self._stop_goal is None else None
         plan = plan_footsteps(self.environment, (stance, swing), target, self.config,
-                              global_path=path)
+                              global_path=path, excluded_first=excluded)
         self.records.append(ReplanRecord(stance, swing, plan, t_s))
         if plan.budget_exhausted:
             _log.info("step plan from %s: budget exhausted after %d expansions; %d steps kept",
@@ -136,13 +137,18 @@ class GoalStepPlanner:
         return plan
 
     def next_steps(self, stance: Footstep, swing: Footstep, planned_before: int = 0,
-                   t_s: float | None = None) -> tuple[Footstep, ...] | None:
+                   t_s: float | None = None, excluded=()) -> tuple[Footstep, ...] | None:
         """The footholds the ideal motion walks next from the step starting at ``t_s`` [s]
         (goal changes due by then are taken first), or None to keep the
         ``planned_before`` steps planned before: at the goal, or when the plan has no step,
         or when it is a partial sequence (budget exhausted) shorter than two steps and
         shorter than those (the reason logged). Once stopped: the steps that close the
-        feet where they stand, or the swing foot stepping in place if none is found."""
+        feet where they stand, or the swing foot stepping in place if none is found.
+        ``excluded``: first footholds (x_m, y_m, yaw_rad) the parameter optimization
+        rejected; with any, the plan is made again without them (None if it finds none)."""
+        if excluded:
+            plan = self.plan(stance, swing, t_s, excluded)
+            return plan.steps or None
         if t_s is not None:
             self._take_goal_changes(stance, swing, float(t_s))
         if self._stop_goal is None:

@@ -162,6 +162,9 @@ def _check_footstep(fs: Footstep, where: str) -> None:
         math.isfinite(fs.swing_height_m) and fs.swing_height_m >= 0.0
     ):
         raise ValueError(f"{where}: swing_height_m must be >= 0, got {fs.swing_height_m}")
+    if fs.swing_apex_share is not None and not 0.0 < fs.swing_apex_share < 1.0:
+        raise ValueError(f"{where}: swing_apex_share must be in (0, 1), got "
+                         f"{fs.swing_apex_share}")
 
 
 def _validate(params: WalkingParameters, t0_s: float, dt_s: float,
@@ -663,18 +666,19 @@ def _feet_and_cop(params: WalkingParameters, opts: IdealMotionOptions, times, st
         a = pose[st.foot].copy()
         b = np.array([st.x_m, st.y_m, st.z_m, a[3] + _wrap(st.yaw_rad - a[3])])
         h = params.swing_height_m if st.swing_height_m is None else st.swing_height_m
+        apex = opts.swing_apex_share if st.swing_apex_share is None else st.swing_apex_share
         swing_heights.append(h)
         i0 = int(np.searchsorted(times, lifts[k], side="left"))
         i1 = int(np.searchsorted(times, ends[k], side="left"))
         if i1 > i0:
             p, v, acc, yw, ywd, _ = swing_trajectory(
-                times[i0:i1], float(lifts[k]), float(ends[k]), a, b, h, opts.swing_apex_share)
+                times[i0:i1], float(lifts[k]), float(ends[k]), a, b, h, apex)
             fp[st.foot][i0:i1], fv[st.foot][i0:i1], fa[st.foot][i0:i1] = p, v, acc
             fyaw[st.foot][i0:i1], fyawd[st.foot][i0:i1] = yw, ywd
             if params.swing_pitch_rad != 0.0:
                 fpitch[st.foot][i0:i1], fpitchd[st.foot][i0:i1] = swing_pitch(
                     times[i0:i1], float(lifts[k]), float(ends[k]), params.swing_pitch_rad,
-                    opts.swing_apex_share)
+                    apex)
             fcontact[st.foot][i0:i1] = False
         fp[st.foot][i1:] = b[:3]
         fv[st.foot][i1:] = 0.0

@@ -201,7 +201,7 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
                    t_s: float, *, horizon_steps: int | None = None,
                    options: IdealMotionOptions | None = None,
                    shift_remaining: bool = False, step_planner=None,
-                   measured_left_in_right=None) -> PlannedMotion:
+                   measured_left_in_right=None, parameter_optimizer=None) -> PlannedMotion:
     """The plan at the start of the next step (at t_s, both feet on the ground).
 
     The feet stand where they landed (the modified foothold of the step that just ended).
@@ -219,9 +219,11 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     :class:`lola.robot.leg_odometry.SoleOffset`): the foot that just landed is then taken
     to stand there relative to the other foot, unless that is more than
     MAX_ODOMETRY_CORRECTION_M from where it was commanded (logged; the commanded one is
-    kept).
+    kept). parameter_optimizer: an object whose ``optimize(params, plan, global_index,
+    t_s)`` checks the step starting now with the whole robot and returns (params, motion,
+    accepted) with its swing parameters changed if needed (paper 4.4,
+    :class:`lola.control.parameter_optimization.ParameterOptimizer`).
     """
-    from lola.geometry.ground import reachable_polygon
 
     m = plan.motion
     local = m.gait_phase(t_s)[1]
@@ -247,6 +249,7 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
             all_steps = all_steps[:next_global] + tuple(
                 replace(st, x_m=st.x_m + float(d[0]), y_m=st.y_m + float(d[1]))
                 for st in all_steps[next_global:])
+    stance_foot = swing_foot = None
     if step_planner is not None and next_global < len(all_steps):
         swing_foot = all_steps[next_global].foot
         stance_foot = "left" if swing_foot == "right" else "right"
@@ -254,6 +257,57 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
                                       len(all_steps) - next_global, t_s)
         if new is not None:
             all_steps = tuple(all_steps[:next_global]) + tuple(new)
+    com_state = m.upper_body_state(t_s)
+
+    def plan_motion(p: WalkingParameters):
+        return plan_ideal_motion(p, t0_s=t_s, initial_com_state=com_state, dt_s=m.dt_s,
+                                 initial_phase_s=0.0,
+                                 options=options if options is not None else m.options)
+
+    params = _parameters(m.params, feet, all_steps, next_global, horizon_steps)
+    if parameter_optimizer is None or not params.steps:
+        motion = plan_motion(params)
+    else:
+        params, motion, accepted = parameter_optimizer.optimize(params, plan_motion,
+                                                                next_global, t_s)
+        excluded = []
+        first = params.steps[0]
+        # a step no swing variant makes safe: the A* is asked for another foothold
+        while (not accepted and swing_foot is not None
+               and len(excluded) < MAX_REJECTED_FOOTHOLDS):
+            excluded.append((first.x_m, first.y_m, first.yaw_rad))
+            new = step_planner.next_steps(feet[stance_foot], feet[swing_foot],
+                                          len(all_steps) - next_global, t_s,
+                                          excluded=tuple(excluded))
+            if not new:
+                break
+            p2 = _parameters(m.params, feet, tuple(all_steps[:next_global]) + tuple(new),
+                             next_global, horizon_steps)
+            first = p2.steps[0]
+            p2, motion2, accepted = parameter_optimizer.optimize(
+                p2, plan_motion, next_global, t_s, excluded=tuple(excluded))
+            if accepted:
+                params, motion = p2, motion2
+                all_steps = tuple(all_steps[:next_global]) + tuple(new)
+        all_steps = (tuple(all_steps[:next_global]) + (params.steps[0],)
+                     + tuple(all_steps[next_global + 1:]))
+    return PlannedMotion(motion, next_global, tuple(all_steps),
+                         tuple(sorted(landed.items())), plan.plan_id + 1,
+                         last_touchdowns(plan, t_s))
+
+
+#: The parameter optimization's rejections of one step's foothold before the best
+#: variant of the step planned first is walked.
+MAX_REJECTED_FOOTHOLDS = 2
+
+
+def _parameters(base: WalkingParameters, feet: dict, all_steps, next_global: int,
+                horizon_steps: int | None) -> WalkingParameters:
+    """p_wp from the feet as they stand through the next ``horizon_steps`` of
+    ``all_steps`` (all: None), each pulled into the reachable area of the foot before it
+    if needed (logged)."""
+    from lola.geometry.ground import reachable_polygon
+
     remaining = []
     last = dict(feet)
     last_global = len(all_steps) if horizon_steps is None else min(
@@ -269,15 +323,9 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
             step = replace(step, x_m=float(xy[0]), y_m=float(xy[1]))
         remaining.append(step)
         last[step.foot] = step
-    params = WalkingParameters(feet["right"], feet["left"], tuple(remaining),
-                               m.params.double_support_ratio, m.params.com_height_m,
-                               m.params.swing_height_m, m.params.swing_pitch_rad)
-    motion = plan_ideal_motion(params, t0_s=t_s, initial_com_state=m.upper_body_state(t_s),
-                               dt_s=m.dt_s, initial_phase_s=0.0,
-                               options=options if options is not None else m.options)
-    return PlannedMotion(motion, next_global, tuple(all_steps),
-                         tuple(sorted(landed.items())), plan.plan_id + 1,
-                         last_touchdowns(plan, t_s))
+    return WalkingParameters(feet["right"], feet["left"], tuple(remaining),
+                             base.double_support_ratio, base.com_height_m,
+                             base.swing_height_m, base.swing_pitch_rad)
 
 
 #: A measured foothold farther than this from the commanded one is not used [m].

@@ -336,13 +336,16 @@ def _check_start_goal(start, goal) -> tuple[Footstep, Footstep, tuple[float, flo
 
 
 def plan_footsteps(environment: EnvironmentModel, start, goal,
-                   config: StepPlannerConfig | None = None, *, global_path=None
-                   ) -> FootstepPlan:
+                   config: StepPlannerConfig | None = None, *, global_path=None,
+                   excluded_first=()) -> FootstepPlan:
     """A* footstep plan from ``start`` = (stance, swing) Footsteps to ``goal`` = (x_m, y_m,
     yaw_rad) in E. ``global_path``: an object with ``remaining_length_m(xy)`` (the OMPL
     path of :mod:`lola.planning.global_path`) that values the rest of the way at the
-    horizon; None: the straight line. See the module docstring."""
-    return _search(environment, start, goal, config, global_path, use_heuristic=True)
+    horizon; None: the straight line. ``excluded_first``: (x_m, y_m, yaw_rad) footholds the
+    first step may not take (rejected by the parameter optimization). See the module
+    docstring."""
+    return _search(environment, start, goal, config, global_path, use_heuristic=True,
+                   excluded_first=excluded_first)
 
 
 def dijkstra_footsteps(environment: EnvironmentModel, start, goal,
@@ -414,13 +417,16 @@ def _blocked_goal(scene, config, goal_feet: dict) -> str:
     return ""
 
 
-def _search(environment, start, goal, config, global_path, use_heuristic) -> FootstepPlan:
+def _search(environment, start, goal, config, global_path, use_heuristic,
+            excluded_first=()) -> FootstepPlan:
     t0 = time.perf_counter()
     config = StepPlannerConfig() if config is None else config
     config.validate()
     stance, swing, goal = _check_start_goal(start, goal)
     scene = kernel_scene(environment)
     search = _Search(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
+    search.excluded_first = np.array([[float(v) for v in e] for e in excluded_first],
+                                     dtype=float).reshape(-1, 3)
     blocked = _blocked_goal(scene, config, search.goal_feet)
     if blocked:
         return FootstepPlan((), False, 0, math.inf, False, blocked, time.perf_counter() - t0)
@@ -438,6 +444,7 @@ class _Search:
     def __init__(self, scene, config, stance, swing, goal, global_path, use_heuristic, t0):
         self.scene, self.cfg, self.t0 = scene, config, t0
         self.use_h = use_heuristic
+        self.excluded_first = np.zeros((0, 3))
         self.params = _params(config)
         self.extra = _extra_margins(scene, config)
         self.lattice = step_lattice(config)
@@ -597,10 +604,14 @@ class _Search:
         c = c[inside]
         if self.at_goal[n] and n != self.root:
             c = c[:0]  # after a goal footprint step only the other foot's goal step follows
+        if n == self.root and len(self.excluded_first):
+            c = c[~_matches(c, self.excluded_first, 0.5 * self.g)]
         gf = self.goal_feet[swing_side]
         if math.hypot(gf.x_m - pose[0], gf.y_m - pose[1]) < GOAL_STEP_RANGE_M:
             st = Footstep(self.side[n], pose[0], pose[1], pose[2], pose[3])
-            if not step_violations(st, gf):
+            if not step_violations(st, gf) and not (
+                    n == self.root and _matches(np.array([[gf.x_m, gf.y_m, gf.yaw_rad]]),
+                                                self.excluded_first, 0.5 * self.g)[0]):
                 c = np.vstack([c, [gf.x_m, gf.y_m, gf.yaw_rad]])
         return np.ascontiguousarray(c)
 
@@ -716,6 +727,15 @@ class _Search:
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "
                           f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
+
+
+def _matches(c: np.ndarray, excluded: np.ndarray, tol_m: float) -> np.ndarray:
+    """Which rows (x, y, yaw) of c are within tol_m and 0.5 deg of an excluded one."""
+    if len(excluded) == 0:
+        return np.zeros(len(c), dtype=bool)
+    dxy = np.hypot(c[:, None, 0] - excluded[None, :, 0], c[:, None, 1] - excluded[None, :, 1])
+    dyaw = np.abs(np.remainder(c[:, None, 2] - excluded[None, :, 2] + np.pi, 2 * np.pi) - np.pi)
+    return np.any((dxy <= tol_m) & (dyaw <= math.radians(0.5)), axis=1)
 
 
 def _carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,

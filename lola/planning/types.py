@@ -28,7 +28,8 @@ class Footstep:
     foot: "right" or "left". x_m, y_m, z_m: sole origin in W. yaw_rad: foot yaw in W.
     step_time_s: duration of the step that places this foot (double + single support).
     swing_height_m: apex height of the swing foot above the higher of start and end, or None
-    for the pattern's default.
+    for the pattern's default. swing_apex_share: share of the swing time at which the apex
+    is reached, in (0, 1), or None for the pattern's (IdealMotionOptions.swing_apex_share).
     """
 
     foot: str
@@ -38,6 +39,7 @@ class Footstep:
     yaw_rad: float = 0.0
     step_time_s: float = 0.8
     swing_height_m: float | None = None
+    swing_apex_share: float | None = None
 
     @property
     def xy(self) -> np.ndarray:

@@ -37,16 +37,27 @@ class IdealMotionPlanner(LolaLeafSystem):
     each step start it plans the next footholds from where the feet landed, the foot that
     just landed measured relative to the other by leg odometry from the input
     ``joint_position_rad`` (the encoders, 24; optional: unconnected, the commanded
-    foothold with its modification).
+    foothold with its modification). parameter_optimizer: the A*-thread's parameter
+    optimization (:class:`lola.control.parameter_optimization.ParameterOptimizer`): the
+    step starting at each replan (and the first step) is checked with the whole robot
+    and its swing parameters changed if needed.
     """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
                  standing_phase_s: float | None = None, *, replan_per_step: bool = True,
                  check_period_s: float = 0.005, horizon_steps: int = 4,
-                 shift_remaining: bool = False, step_planner=None):
+                 shift_remaining: bool = False, step_planner=None,
+                 parameter_optimizer=None):
         super().__init__()
         t = time.perf_counter()
-        motion = plan_ideal_motion(params, t0_s=t0_s, initial_phase_s=standing_phase_s)
+
+        def plan(p: WalkingParameters):
+            return plan_ideal_motion(p, t0_s=t0_s, initial_phase_s=standing_phase_s)
+
+        if parameter_optimizer is not None and params.steps:
+            params, motion, _ = parameter_optimizer.optimize(params, plan, 0, t0_s)
+        else:
+            motion = plan(params)
         TIMING.record("ideal_motion", (time.perf_counter() - t) * 1e6)
         self._initial = PlannedMotion(motion, 0, tuple(params.steps))
         self._params = params
@@ -55,6 +66,7 @@ class IdealMotionPlanner(LolaLeafSystem):
         self._horizon_steps = horizon_steps
         self._shift_remaining = shift_remaining
         self._step_planner = step_planner
+        self._parameter_optimizer = parameter_optimizer
         self._plan_index = self.DeclareAbstractState(AbstractValue.Make(self._initial))
         self._modification_port = self.DeclareAbstractInputPort(
             "footstep_modification", AbstractValue.Make(object()))
@@ -115,7 +127,8 @@ class IdealMotionPlanner(LolaLeafSystem):
                                       horizon_steps=self._horizon_steps,
                                       shift_remaining=self._shift_remaining,
                                       step_planner=self._step_planner,
-                                      measured_left_in_right=measured)
+                                      measured_left_in_right=measured,
+                                      parameter_optimizer=self._parameter_optimizer)
         except ValueError as err:
             _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
             return

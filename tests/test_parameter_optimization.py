@@ -1,0 +1,142 @@
+"""Parameter optimization (paper 4.4): R_coll against E by SceneGraph's queries, and the
+change of a colliding swing."""
+
+import math
+
+import numpy as np
+import pytest
+
+from lola.control.inverse_kinematics import VelocityIKConfig, build_ik_plant
+from lola.control.parameter_optimization import (
+    ParameterOptimizationConfig, ParameterOptimizer, SwingCollisionChecker,
+    candidate_changes)
+from lola.geometry.ssv import LineSSV, PointSSV, pack_ssvs
+from lola.planning.ideal_motion import plan_ideal_motion
+from lola.planning.step_source import walk_straight
+from lola.planning.types import Footstep
+from lola.robot.model import standing_configuration
+from lola.robot.ssv_model import ROBOT_SSVS
+from lola.world.environment import (
+    BoxObstacle, CylinderObstacle, EnvironmentModel, Obstacle, environment_from_scenery)
+
+
+@pytest.fixture(scope="module")
+def standing():
+    plant = build_ik_plant()
+    return plant, standing_configuration(plant, knee_bend_rad=0.5)
+
+
+def robot_ssvs_in_world(plant, q):
+    """The robot's SSV model posed at q (the planner's own model and kernels, apart from
+    Drake's collision geometry and queries)."""
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    out = []
+    for body, kind, pts, r in ROBOT_SSVS:
+        X = plant.GetBodyByName(body).EvalPoseInWorld(ctx)
+        w = np.array([X @ p for p in pts])
+        out.append(PointSSV(w[0], r) if kind == "point" else LineSSV(w[0], w[1], r))
+    return pack_ssvs(out)
+
+
+@pytest.mark.parametrize("scenery", [
+    # a box beside the right shank, a cylinder in front of the left knee, a sphere by a hand
+    ("box", dict(center_m=[0.05, -0.33, 0.4], size_m=[0.3, 0.2, 0.3], yaw_deg=20.0)),
+    ("cylinder", dict(center_m=[0.3, 0.1, 0.5], radius_m=0.08, height_m=1.0)),
+])
+def test_clearance_matches_the_ssv_distance(standing, scenery):
+    plant, q = standing
+    kind, kw = scenery
+    env = (environment_from_scenery([BoxObstacle(name="b", **kw)]) if kind == "box" else
+           environment_from_scenery(cylinders=[CylinderObstacle(name="c", **kw)]))
+    d_drake, body, name = SwingCollisionChecker(env, query_distance_m=0.5).clearance(q)
+    d_ssv = env.min_distance(robot_ssvs_in_world(plant, q))[0]
+    assert body is not None and 0.0 < d_ssv < 0.3
+    assert d_drake == pytest.approx(d_ssv, abs=2e-4)
+
+
+def test_point_ssv_obstacle_and_penetration(standing):
+    plant, q = standing
+    env = EnvironmentModel()
+    env.add_obstacle(Obstacle("ball", (PointSSV([0.25, 0.1, 0.3], 0.15),)))
+    d_drake = SwingCollisionChecker(env, query_distance_m=0.5).clearance(q)[0]
+    d_ssv = env.min_distance(robot_ssvs_in_world(plant, q))[0]
+    assert d_ssv < 0.0  # the ball reaches into the left leg
+    assert d_drake == pytest.approx(d_ssv, abs=2e-4)
+
+
+def test_empty_environment_has_no_clearance_limit(standing):
+    _, q = standing
+    assert SwingCollisionChecker(EnvironmentModel()).clearance(q) == (0.05, None, None)
+
+
+def test_candidates_start_with_the_plan_and_stay_below_the_cap():
+    cfg = ParameterOptimizationConfig(max_swing_height_m=0.12)
+    c = candidate_changes(cfg, Footstep("left", 0.3, 0.1, swing_height_m=0.06), 0.05)
+    assert c[0] == (0.06, None, 0.8)
+    assert all(h <= 0.12 + 1e-12 for h, _, _ in c)
+    assert len(set(c)) == len(c)
+    assert {T for _, _, T in c} == {0.8, 1.0}
+
+
+def test_config_rejects_bad_values():
+    with pytest.raises(ValueError, match="apex_shares"):
+        ParameterOptimizationConfig(apex_shares=[1.2]).validate()
+    with pytest.raises(ValueError, match="ik_dt_s"):
+        ParameterOptimizationConfig(ik_dt_s=0.1).validate()
+
+
+def _bar_walk():
+    """Three 0.30 m steps straight ahead over a 0.05 m bar under the second step's swing
+    (the left foot from x = 0 to 0.45), with the pattern's 0.05 m swing."""
+    env = environment_from_scenery([BoxObstacle(name="bar", center_m=[0.26, 0.2, 0.025],
+                                                size_m=[0.04, 0.3, 0.05])])
+    params = walk_straight(n_steps=3, step_length_m=0.3, swing_height_m=0.05,
+                           swing_pitch_rad=math.radians(8.0))
+    return env, params
+
+
+def test_optimization_raises_a_swing_that_hits_a_bar(standing):
+    _, q = standing
+    env, params = _bar_walk()
+    opt = ParameterOptimizer(env, VelocityIKConfig(), q)
+
+    def plan(p):
+        return plan_ideal_motion(p, t0_s=0.0, initial_phase_s=0.5)
+
+    first = plan(params)
+    check0, _ = opt.check(first, 0)  # the first (right) step passes beside the bar
+    assert check0.ok
+    # the second step, as planned: the left toe or foot goes into the bar
+    p1 = type(params)(params.steps[0], params.initial_left, params.steps[1:],
+                      params.double_support_ratio, params.com_height_m,
+                      params.swing_height_m, params.swing_pitch_rad)
+    bad, _ = opt.check(plan(p1), 0)
+    assert not bad.ok and bad.clearance_m < 0.0 and bad.obstacle == "bar"
+    new_params, motion, accepted = opt.optimize(p1, plan, 1, 0.0)
+    assert accepted
+    step = new_params.steps[0]
+    assert step.swing_height_m > 0.05 or step.step_time_s > 0.8
+    good, _ = opt.check(motion, 0)
+    assert good.ok and good.clearance_m >= 0.01
+    rec = opt.records[-1]
+    assert rec["planned"]["ok"] is False and "changed" in rec and not rec.get("rejected")
+    # the footholds are the planner's: only the swing parameters changed
+    assert (step.x_m, step.y_m, step.yaw_rad) == (p1.steps[0].x_m, p1.steps[0].y_m,
+                                                  p1.steps[0].yaw_rad)
+
+
+def test_a_step_no_variant_saves_is_rejected(standing):
+    _, q = standing
+    # a wall 0.5 m high across the way: no swing height the leg reaches clears it
+    env = environment_from_scenery([BoxObstacle(name="wall", center_m=[0.33, 0.0, 0.25],
+                                                size_m=[0.04, 1.0, 0.5])])
+    params = walk_straight(n_steps=2, step_length_m=0.6, swing_height_m=0.05)
+    opt = ParameterOptimizer(env, VelocityIKConfig(), q, ParameterOptimizationConfig(
+        swing_height_additions_m=[0.05], apex_shares=[0.5], step_time_additions_s=[0.0]))
+    new_params, motion, accepted = opt.optimize(
+        params, lambda p: plan_ideal_motion(p, t0_s=0.0, initial_phase_s=0.5), 0, 0.0)
+    assert not accepted
+    assert opt.records[-1]["rejected"] is True
+    assert len(opt.records[-1]["variants"]) == 2
+    assert math.isfinite(opt.summary()["time_ms"]["avg"])
