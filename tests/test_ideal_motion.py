@@ -228,6 +228,25 @@ def test_swing_polynomials_directly():
         swing_trajectory(t, 0.5, 0.5, np.zeros(4), np.zeros(4), 0.05)
 
 
+def test_swing_apex_held():
+    t = np.linspace(0.0, 0.6, 6001)
+    a, b = np.array([0.0, 0.1, 0.0, 0.0]), np.array([0.4, 0.12, 0.1, 0.0])
+    p, v, acc, *_ = swing_trajectory(t, 0.0, 0.6, a, b, 0.05, 0.5, 0.3)
+    held = (t >= 0.6 * 0.35) & (t <= 0.6 * 0.65)
+    np.testing.assert_allclose(p[held, 2], 0.15, atol=1e-12)  # the apex, held
+    assert np.all(p[~held, 2] < 0.15)
+    np.testing.assert_allclose(v[held, 2], 0.0, atol=1e-12)
+    # C1 at the hold's ends: the finite-difference rate matches
+    dz = np.gradient(p[:, 2], t)
+    assert np.max(np.abs(dz - v[:, 2])[1:-1]) < 2e-3
+    np.testing.assert_allclose(p[-1], b[:3], atol=1e-12)
+    # no hold: the peak of before
+    p0 = swing_trajectory(t, 0.0, 0.6, a, b, 0.05, 0.5)[0]
+    np.testing.assert_array_equal(p0, swing_trajectory(t, 0.0, 0.6, a, b, 0.05, 0.5, 0.0)[0])
+    with pytest.raises(ValueError, match="hold_share"):
+        swing_trajectory(t, 0.0, 0.6, a, b, 0.05, 0.3, 0.6)
+
+
 def test_swing_pitch_profile():
     t = np.linspace(0.0, 0.6, 601)
     th, thd = swing_pitch(t, 0.0, 0.6, 0.14, 0.4)

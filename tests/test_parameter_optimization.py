@@ -73,10 +73,11 @@ def test_empty_environment_has_no_clearance_limit(standing):
 def test_candidates_start_with_the_plan_and_stay_below_the_cap():
     cfg = ParameterOptimizationConfig(max_swing_height_m=0.12)
     c = candidate_changes(cfg, Footstep("left", 0.3, 0.1, swing_height_m=0.06), 0.05)
-    assert c[0] == (0.06, None, 0.8)
-    assert all(h <= 0.12 + 1e-12 for h, _, _ in c)
+    assert c[0] == (0.06, None, 0.0, 0.8)
+    assert all(h <= 0.12 + 1e-12 for h, _, _, _ in c)
     assert len(set(c)) == len(c)
-    assert {T for _, _, T in c} == {0.8, 1.0}
+    assert {T for _, _, _, T in c} == {0.8, 1.0}
+    assert {hold for _, _, hold, _ in c} == {0.0, 0.3}
 
 
 def test_config_rejects_bad_values():
@@ -133,7 +134,8 @@ def test_a_step_no_variant_saves_is_rejected(standing):
                                                 size_m=[0.04, 1.0, 0.5])])
     params = walk_straight(n_steps=2, step_length_m=0.6, swing_height_m=0.05)
     opt = ParameterOptimizer(env, VelocityIKConfig(), q, ParameterOptimizationConfig(
-        swing_height_additions_m=[0.05], apex_shares=[0.5], step_time_additions_s=[0.0]))
+        swing_height_additions_m=[0.05], apex_shares=[0.5], hold_shares=[],
+        step_time_additions_s=[0.0]))
     new_params, motion, accepted = opt.optimize(
         params, lambda p: plan_ideal_motion(p, t0_s=0.0, initial_phase_s=0.5), 0, 0.0)
     assert not accepted

@@ -56,7 +56,8 @@ class ParameterOptimizationConfig:
     ik_dt_s: the IK's integration step along the planned motion; query_every: the
     clearance is queried every this many IK steps of the swing. settle_iterations: IK
     cycles on the step's first target before integrating (from the previous check's end).
-    swing_height_additions_m, apex_shares, step_time_additions_s: the variants tried
+    swing_height_additions_m, apex_shares, hold_shares (the apex height held for this
+    share of the swing, around its middle), step_time_additions_s: the variants tried
     (:func:`candidate_changes`); max_swing_height_m bounds the swing height.
     max_tracking_error_m: a larger remaining IK task error (m or rad) along the step is
     a kinematic failure (the target is out of reach).
@@ -69,6 +70,7 @@ class ParameterOptimizationConfig:
     settle_iterations: int = 40
     swing_height_additions_m: list[float] = field(default_factory=lambda: [0.03, 0.06, 0.09])
     apex_shares: list[float] = field(default_factory=lambda: [0.5, 0.35, 0.65])
+    hold_shares: list[float] = field(default_factory=lambda: [0.3])
     step_time_additions_s: list[float] = field(default_factory=lambda: [0.0, 0.2])
     max_swing_height_m: float = 0.25
     max_tracking_error_m: float = 0.02
@@ -88,6 +90,8 @@ class ParameterOptimizationConfig:
                 raise ValueError(f"{name} must be a positive int, got {v}")
         if not all(0.0 < a < 1.0 for a in self.apex_shares) or not self.apex_shares:
             raise ValueError(f"apex_shares must be in (0, 1), got {self.apex_shares}")
+        if not all(0.0 <= a < 0.8 for a in self.hold_shares):
+            raise ValueError(f"hold_shares must be in [0, 0.8), got {self.hold_shares}")
         for name in ("swing_height_additions_m", "step_time_additions_s"):
             v = getattr(self, name)
             if not all(math.isfinite(a) and a >= 0.0 for a in v):
@@ -270,28 +274,27 @@ class StepCheck:
 
 def candidate_changes(config: ParameterOptimizationConfig, step: Footstep,
                       default_swing_height_m: float
-                      ) -> list[tuple[float, float | None, float]]:
+                      ) -> list[tuple[float, float | None, float, float]]:
     """The variants of ``step``'s swing parameters to try, as (swing height [m], apex share
-    or None for the pattern's, step time [s]), the planned one first, then by the size of
-    the change: step time additions outermost, then swing height additions, then apex
-    shares; swing heights above max_swing_height_m are left out."""
+    or None for the pattern's, hold share, step time [s]), the planned one first, then by
+    the size of the change: step time additions outermost, then swing height additions,
+    then the shapes (each apex share without a hold, then each hold share around the
+    swing's middle); swing heights above max_swing_height_m are left out."""
     h0 = default_swing_height_m if step.swing_height_m is None else step.swing_height_m
-    out = [(h0, step_apex(step), step.step_time_s)]
+    out = [(h0, step.swing_apex_share, step.swing_hold_share, step.step_time_s)]
+    shapes = ([(a, 0.0) for a in config.apex_shares]
+              + [(0.5, float(hold)) for hold in config.hold_shares])
     for dt in config.step_time_additions_s:
         for dh in [0.0] + list(config.swing_height_additions_m):
             h = h0 + dh
             if h > config.max_swing_height_m + 1e-12:
                 continue
-            for a in config.apex_shares:
-                c = (h, a, step.step_time_s + dt)
+            for a, hold in shapes:
+                c = (h, a, hold, step.step_time_s + dt)
                 if all(abs(c[0] - o[0]) > 1e-9 or (c[1] or 0.5) != (o[1] or 0.5)
-                       or abs(c[2] - o[2]) > 1e-9 for o in out):
+                       or c[2] != o[2] or abs(c[3] - o[3]) > 1e-9 for o in out):
                     out.append(c)
     return out
-
-
-def step_apex(step: Footstep) -> float | None:
-    return step.swing_apex_share
 
 
 @dataclass
@@ -395,17 +398,17 @@ class ParameterOptimizer:
         if excluded:
             record["instead_of"] = [list(e) for e in excluded]
         tried = []
-        for h, apex, T in candidate_changes(self.config, step, params.swing_height_m):
-            variant = _with_swing(step, h, apex, T, params.swing_height_m)
+        for h, apex, hold, T in candidate_changes(self.config, step, params.swing_height_m):
+            variant = _with_swing(step, h, apex, hold, T, params.swing_height_m)
             p = replace(params, steps=(variant,) + tuple(params.steps[1:]))
             try:
                 motion = plan(p)
             except ValueError as err:
-                _log.info("step %d variant (%.3f m, %s, %.2f s) not planned: %s",
-                          global_index, h, apex, T, err)
+                _log.info("step %d variant (%.3f m, apex %s, hold %.2f, %.2f s) not planned: "
+                          "%s", global_index, h, apex, hold, T, err)
                 continue
             check, q_end = self.check(motion, 0)
-            tried.append((check, p, motion, q_end, (h, apex, T)))
+            tried.append((check, p, motion, q_end, (h, apex, hold, T)))
             if check.ok:
                 break
         if not tried:
@@ -414,22 +417,24 @@ class ParameterOptimizer:
         record["planned"] = _check_dict(planned)
         chosen = tried[-1] if tried[-1][0].ok else max(
             tried, key=lambda v: _fallback_rank(v[0], self.config.max_tracking_error_m))
-        check, p, motion, q_end, (h, apex, T) = chosen
+        check, p, motion, q_end, (h, apex, hold, T) = chosen
         self._q_warm = q_end
         accepted = check.ok
         record["variants"] = [
-            {"swing_height_m": v[4][0], "swing_apex_share": v[4][1], "step_time_s": v[4][2],
+            {"swing_height_m": v[4][0], "swing_apex_share": v[4][1],
+             "swing_hold_share": v[4][2], "step_time_s": v[4][3],
              "clearance_m": v[0].clearance_m, "max_task_error": v[0].max_task_error,
              "min_limit_margin_rad": v[0].min_limit_margin_rad, "ok": v[0].ok}
             for v in tried]
         if chosen is not tried[0]:
             record["changed"] = {"swing_height_m": [tried[0][4][0], h],
                                  "swing_apex_share": [tried[0][4][1], apex],
-                                 "step_time_s": [tried[0][4][2], T]}
+                                 "swing_hold_share": [tried[0][4][2], hold],
+                                 "step_time_s": [tried[0][4][3], T]}
             record["walked"] = _check_dict(check)
-            _log.info("t=%.3f s: step %d (%s) %s; walked with swing %.3f m, apex %s, "
-                      "%.2f s: %s", t_s, global_index, step.foot, planned.problem(), h,
-                      apex, T, "passes" if accepted else check.problem())
+            _log.info("t=%.3f s: step %d (%s) %s; walked with swing %.3f m, apex %s, hold "
+                      "%.2f, %.2f s: %s", t_s, global_index, step.foot, planned.problem(), h,
+                      apex, hold, T, "passes" if accepted else check.problem())
         if not accepted:
             record["rejected"] = True
         if not planned.ok or not accepted or excluded:
@@ -453,13 +458,13 @@ def _static(sample):
                            sample.p_WCoP_ref, sample.support, sample.step_index, sample.phase)
 
 
-def _with_swing(step: Footstep, h: float, apex: float | None, T: float,
+def _with_swing(step: Footstep, h: float, apex: float | None, hold: float, T: float,
                 default_h: float) -> Footstep:
-    changes = {"step_time_s": float(T)}
+    changes = {"step_time_s": float(T), "swing_hold_share": float(hold)}
     h0 = default_h if step.swing_height_m is None else step.swing_height_m
     if abs(h - h0) > 1e-12 or step.swing_height_m is not None:
         changes["swing_height_m"] = float(h)
-    if apex != step_apex(step):
+    if apex != step.swing_apex_share:
         changes["swing_apex_share"] = apex
     return replace(step, **changes)
 

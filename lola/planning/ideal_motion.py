@@ -165,6 +165,9 @@ def _check_footstep(fs: Footstep, where: str) -> None:
     if fs.swing_apex_share is not None and not 0.0 < fs.swing_apex_share < 1.0:
         raise ValueError(f"{where}: swing_apex_share must be in (0, 1), got "
                          f"{fs.swing_apex_share}")
+    if not (math.isfinite(fs.swing_hold_share) and 0.0 <= fs.swing_hold_share < 1.0):
+        raise ValueError(f"{where}: swing_hold_share must be in [0, 1), got "
+                         f"{fs.swing_hold_share}")
 
 
 def _validate(params: WalkingParameters, t0_s: float, dt_s: float,
@@ -672,13 +675,14 @@ def _feet_and_cop(params: WalkingParameters, opts: IdealMotionOptions, times, st
         i1 = int(np.searchsorted(times, ends[k], side="left"))
         if i1 > i0:
             p, v, acc, yw, ywd, _ = swing_trajectory(
-                times[i0:i1], float(lifts[k]), float(ends[k]), a, b, h, apex)
+                times[i0:i1], float(lifts[k]), float(ends[k]), a, b, h, apex,
+                st.swing_hold_share)
             fp[st.foot][i0:i1], fv[st.foot][i0:i1], fa[st.foot][i0:i1] = p, v, acc
             fyaw[st.foot][i0:i1], fyawd[st.foot][i0:i1] = yw, ywd
             if params.swing_pitch_rad != 0.0:
                 fpitch[st.foot][i0:i1], fpitchd[st.foot][i0:i1] = swing_pitch(
                     times[i0:i1], float(lifts[k]), float(ends[k]), params.swing_pitch_rad,
-                    apex)
+                    apex, st.swing_hold_share)
             fcontact[st.foot][i0:i1] = False
         fp[st.foot][i1:] = b[:3]
         fv[st.foot][i1:] = 0.0

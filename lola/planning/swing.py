@@ -66,13 +66,17 @@ def swing_trajectory(
     end_xyz_yaw: np.ndarray,
     swing_height_m: float,
     apex_share: float = 0.5,
+    hold_share: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Sole-frame trajectory of a swing foot, sampled at times ``t_s`` (clipped to the swing).
 
     start_xyz_yaw, end_xyz_yaw: (4,) lift-off and touch-down sole pose (x, y, z in W, yaw;
     the yaw difference is taken as given, so unwrap it beforehand). swing_height_m: apex
     height above max(z_start, z_end). apex_share: share of the swing time at which the
-    apex is reached, in (0, 1).
+    apex is reached, in (0, 1). hold_share: share of the swing time the apex height is
+    held, centred on apex_share (0: a peak; the rise and the fall then take
+    apex_share - hold_share / 2 and 1 - apex_share - hold_share / 2 of it, each > 0), so
+    that a long foot is over an obstacle at full height.
     Returns p (n, 3), v (n, 3), a (n, 3), yaw (n,), yaw rate (n,), yaw acceleration (n,).
     """
     duration = t_touchdown_s - t_liftoff_s
@@ -82,6 +86,7 @@ def swing_trajectory(
         raise ValueError(f"swing_trajectory: apex_share must be in (0, 1), got {apex_share}")
     if not swing_height_m >= 0.0:
         raise ValueError(f"swing_trajectory: swing_height_m must be >= 0, got {swing_height_m}")
+    _check_hold(apex_share, hold_share)
     t = np.asarray(t_s, dtype=float)
     a = np.asarray(start_xyz_yaw, dtype=float)
     b = np.asarray(end_xyz_yaw, dtype=float)
@@ -96,17 +101,26 @@ def swing_trajectory(
     # height: rise to the apex, then fall
     z_apex = max(a[2], b[2]) + swing_height_m
     p[:, 2], v[:, 2], acc[:, 2] = _rise_and_fall(t, t_liftoff_s, duration, apex_share, a[2],
-                                                 z_apex, b[2])
+                                                 z_apex, b[2], hold_share)
     return p, v, acc, yaw, yaw_rate, yaw_acc
 
 
-def _rise_and_fall(t, t_liftoff_s, duration, apex_share, start, apex, end):
-    """Value, rate, acceleration of a quintic rise from ``start`` to ``apex`` over the
-    first ``apex_share`` of the swing and a quintic fall to ``end`` over the rest."""
-    t_apex = t_liftoff_s + apex_share * duration
-    rising = t < t_apex
-    r = blend(t, t_liftoff_s, apex_share * duration, start, apex)
-    f = blend(t, t_apex, (1.0 - apex_share) * duration, apex, end)
+def _check_hold(apex_share: float, hold_share: float) -> None:
+    if not (hold_share >= 0.0 and apex_share - 0.5 * hold_share > 0.0
+            and apex_share + 0.5 * hold_share < 1.0):
+        raise ValueError(f"swing hold_share must be >= 0 and leave time to rise and fall "
+                         f"around apex_share {apex_share}, got {hold_share}")
+
+
+def _rise_and_fall(t, t_liftoff_s, duration, apex_share, start, apex, end, hold_share=0.0):
+    """Value, rate, acceleration of a quintic rise from ``start`` to ``apex`` until
+    ``apex_share - hold_share / 2`` of the swing, the apex held until ``apex_share +
+    hold_share / 2``, and a quintic fall to ``end`` over the rest."""
+    t_top = t_liftoff_s + (apex_share - 0.5 * hold_share) * duration
+    t_down = t_liftoff_s + (apex_share + 0.5 * hold_share) * duration
+    rising = t < t_top
+    r = blend(t, t_liftoff_s, t_top - t_liftoff_s, start, apex)
+    f = blend(t, t_down, t_liftoff_s + duration - t_down, apex, end)
     return tuple(np.where(rising, ri, fi) for ri, fi in zip(r, f))
 
 
@@ -122,12 +136,12 @@ def max_swing_pitch_rad(swing_height_m: float, toe_m: float, heel_m: float) -> t
 
 
 def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
-                swing_pitch_rad: float, apex_share: float = 0.5
+                swing_pitch_rad: float, apex_share: float = 0.5, hold_share: float = 0.0
                 ) -> tuple[np.ndarray, np.ndarray]:
     """Pitch θ(t) [rad] (toe down positive) and its rate of a swing foot:
     ``swing_pitch_rad`` w^2 (2 - w), w the height profile of :func:`swing_trajectory`
-    normalised to 0 .. 1 (quintic rise to the apex at ``apex_share`` of the swing, quintic
-    fall). Near the ground the pitch falls like w^2, so the toe tip stays at at least half
+    normalised to 0 .. 1 (quintic rise to the apex at ``apex_share`` of the swing, held
+    for ``hold_share`` of it, quintic fall). Near the ground the pitch falls like w^2, so the toe tip stays at at least half
     the sole's height; a pitch proportional to w brings an 8° swing foot's toe tip within
     2.3 mm of the ground 60 ms before touch-down, and the foot strikes toe first, early
     (up to 1.3 kN), landing short by 4-7 mm a step.
@@ -135,7 +149,8 @@ def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
     duration = t_touchdown_s - t_liftoff_s
     if not duration > 0.0:
         raise ValueError(f"swing_pitch: touch-down must follow lift-off, got {duration} s")
+    _check_hold(apex_share, hold_share)
     w, wd, _ = _rise_and_fall(np.asarray(t_s, dtype=float), t_liftoff_s, duration,
-                              apex_share, 0.0, 1.0, 0.0)
+                              apex_share, 0.0, 1.0, 0.0, hold_share)
     shape = w * w * (2.0 - w)
     return swing_pitch_rad * shape, swing_pitch_rad * (4.0 * w - 3.0 * w * w) * wd

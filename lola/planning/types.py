@@ -30,6 +30,8 @@ class Footstep:
     swing_height_m: apex height of the swing foot above the higher of start and end, or None
     for the pattern's default. swing_apex_share: share of the swing time at which the apex
     is reached, in (0, 1), or None for the pattern's (IdealMotionOptions.swing_apex_share).
+    swing_hold_share: share of the swing time the apex height is held, centred on the apex
+    (0: a peak; ``lola.planning.swing.swing_trajectory``).
     """
 
     foot: str
@@ -40,6 +42,7 @@ class Footstep:
     step_time_s: float = 0.8
     swing_height_m: float | None = None
     swing_apex_share: float | None = None
+    swing_hold_share: float = 0.0
 
     @property
     def xy(self) -> np.ndarray:
