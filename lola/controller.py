@@ -112,8 +112,10 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
         local = builder.AddNamedSystem("local_control", LocalControl(
             scenario.local_control, ideal.initial_plan, q0))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
-    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env))
+    moving = {i: o for i, o in enumerate(scenario.obstacles) if o.moves}  # E's box ids
+    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env, moving))
     builder.Connect(known.GetOutputPort("environment"), local.GetInputPort("environment"))
+    builder.Connect(known.GetOutputPort("environment"), ideal.GetInputPort("environment"))
     imu_q = builder.ExportInput(local.GetInputPort("imu_orientation_wxyz"),
                                 "imu_orientation_wxyz")
     imu_w = builder.ExportInput(local.GetInputPort("imu_angular_velocity"),

@@ -120,10 +120,10 @@ def build_walk_diagram(scenario: Scenario, *, meshcat: Meshcat | None = None) ->
     with scenario_field("station"):
         station = make_lola_station(scenario)
     builder.AddSystem(station.diagram)
-    q_standing = standing_configuration(station.plant,
-                                        knee_bend_rad=scenario.initial_knee_bend_rad)
+    q_standing = station.plant.GetPositionsFromArray(station.lola, standing_configuration(
+        station.plant, knee_bend_rad=scenario.initial_knee_bend_rad))
     controller = make_walking_controller(scenario, q_standing)
-    station.plant.SetDefaultPositions(controller.q0)
+    station.plant.SetDefaultPositions(station.lola, controller.q0)
     # The monitor before the controller: systems publish in the order they were added, and
     # the monitor's record (Python) then runs before local control's worker cycle starts
     # (LocalControlConfig.parallel), not beside it competing for Python's lock.
@@ -229,7 +229,7 @@ def check_obstacles_clear_of_robot(diagram: Diagram, plant: MultibodyPlant, q0: 
         return
     context = diagram.CreateDefaultContext()
     plant_context = plant.GetMyMutableContextFromRoot(context)
-    plant.SetPositions(plant_context, q0)
+    plant.SetPositions(plant_context, plant.GetBodyByName(BASE_BODY).model_instance(), q0)
     query = plant.get_geometry_query_input_port().Eval(plant_context)
     inspector = query.inspector()
     for pair in query.ComputePointPairPenetration():

@@ -103,7 +103,8 @@ def start_simulator(walk: WalkDiagram) -> Simulator:
     ApplySimulatorConfig(walk.scenario.simulator, simulator)
     walk.simulator = simulator
     context = simulator.get_mutable_context()
-    walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.q0)
+    walk.plant.SetPositions(walk.plant.GetMyMutableContextFromRoot(context), walk.station.lola,
+                            walk.q0)
     simulator.Initialize()
     return simulator
 

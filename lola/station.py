@@ -2,7 +2,8 @@
 offers (the manipulation station / hardware_sim pattern).
 
 ``make_lola_station(scenario)`` builds a Diagram named ``lola_station`` holding the
-MultibodyPlant (LOLA, the ground and the scenario's box obstacles, platforms and cylinders),
+MultibodyPlant (LOLA, the ground and the scenario's box obstacles, platforms and cylinders;
+a box that moves is a servoed body of its own, ``lola.systems.moving_obstacles``),
 the SceneGraph, the sensors (IMU, foot force/torque sensors, joint encoders) and, when the
 scenario has one, the push on the upper body. Its exported ports:
 
@@ -36,12 +37,13 @@ import math
 from pydrake.geometry import Box, Cylinder, GeometryId, SceneGraph
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.multibody.tree import ModelInstanceIndex, QuaternionFloatingJoint
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from lola.robot.model import add_ground, add_lola, rigid_contact_properties
 from lola.robot.parameters import BASE_BODY
 from lola.scenario import SAP_FAMILY, Scenario
+from lola.systems.moving_obstacles import MovingObstacleTargets, add_moving_box
 from lola.systems.push import Push
 from lola.systems.sensors import (
     FootForceSensors, ImuSensor, JointEncoders, connect_foot_sensors)
@@ -90,7 +92,22 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
     scene_graph.set_name("scene_graph")
     lola = add_lola(plant)
     add_ground(plant)
-    obstacle_ids = {add_box_obstacle(plant, o): o.name for o in scenario.obstacles}
+    obstacle_ids = {}
+    moving = {}  # name -> (BoxObstacle, model instance)
+    if any(o.moves for o in scenario.obstacles):
+        # LOLA's floating joint made explicit before the moving boxes' joints: the plant
+        # then numbers LOLA's 31 positions and 30 velocities first, as the controller's
+        # and the monitor's models expect (an implicit one would come after the boxes')
+        base = plant.GetBodyByName(BASE_BODY)
+        plant.AddJoint(QuaternionFloatingJoint(BASE_BODY, plant.world_frame(),
+                                               base.body_frame()))
+    for o in scenario.obstacles:
+        if o.moves:
+            instance, g = add_moving_box(plant, o, rigid_contact_properties(0.8), OBSTACLE_RGBA)
+            moving[o.name] = (o, instance)
+        else:
+            g = add_box_obstacle(plant, o)
+        obstacle_ids[g] = o.name
     platform_ids = {add_platform(plant, p): p.name for p in scenario.platforms}
     obstacle_ids.update((add_cylinder_obstacle(plant, c), c.name) for c in scenario.cylinders)
     plant.Finalize()
@@ -106,6 +123,12 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
     connect_foot_sensors(builder, plant, fts)
     builder.Connect(plant.get_state_output_port(), enc.GetInputPort("plant_state"))
 
+    if moving:
+        targets = builder.AddNamedSystem("moving_obstacles", MovingObstacleTargets(
+            [o for o, _ in moving.values()]))
+        for name, (_, instance) in moving.items():
+            builder.Connect(targets.GetOutputPort(f"desired_state_{name}"),
+                            plant.get_desired_state_input_port(instance))
     push = Push(plant, BASE_BODY, scenario.push)  # validates the push even when it is off
     builder.ExportInput(plant.get_desired_state_input_port(lola), "desired_state")
     if scenario.push.impulse_Ns != 0.0:  # no push: the plant's step calls no Python for it

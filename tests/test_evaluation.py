@@ -69,7 +69,7 @@ def test_every_robot_body_is_checked_against_the_obstacles():
     assert hits[0]["overlap_m"] == pytest.approx(0.3 - clear0, abs=1e-6)  # the deepest
     assert hits[1]["overlap_m"] == pytest.approx(0.27 - clear0, abs=1e-6)
     assert body == "head" and clear == pytest.approx(clear0 - 0.3, abs=1e-6)
-    with pytest.raises(ValueError, match="no collision geometry"):
+    with pytest.raises(ValueError, match="no obstacle collision geometry"):
         robot_obstacle_contacts(walk.diagram, plant, ["wall"], t, q)
 
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.robot.parameters import FOOT_BODIES, FOOT_OUTLINE_M, TOE_BODIES
+from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M, TOE_BODIES
 
 #: The bodies that may stand on a platform: the feet (heel part) and the toes.
 STANDING_BODIES = frozenset(FOOT_BODIES.values()) | frozenset(TOE_BODIES.values())
@@ -65,30 +65,33 @@ def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
 
 def robot_geometry_ids(plant, inspector) -> dict:
     """{GeometryId: body name} of every proximity (collision) geometry of the robot: those
-    not on the world body (the world holds the ground and the obstacles)."""
+    on the bodies of the robot's model instance (the world holds the ground and the standing
+    obstacles; a moving obstacle is a model instance of its own)."""
     from pydrake.geometry import Role
 
-    world = plant.world_body().index()
+    robot = plant.GetBodyByName(BASE_BODY).model_instance()
     out = {}
     for g in inspector.GetAllGeometryIds(Role.kProximity):
         body = plant.GetBodyFromFrameId(inspector.GetFrameId(g))
-        if body.index() != world:
+        if body.model_instance() == robot:
             out[g] = body.name()
     return out
 
 
 def obstacle_geometry_ids(plant, inspector, names) -> list:
-    """The GeometryId of each named obstacle's collision geometry on the world body, in the
-    order of names; ValueError if one is missing."""
+    """The GeometryId of each named obstacle's collision geometry (not the robot's: on the
+    world body, or on a moving obstacle's body), in the order of names; ValueError if one
+    is missing."""
     from pydrake.geometry import Role
 
-    world_frame = plant.GetBodyFrameIdOrThrow(plant.world_body().index())
-    on_world = {inspector.GetName(g): g
-                for g in inspector.GetGeometries(world_frame, Role.kProximity)}
-    missing = [n for n in names if n not in on_world]
+    robot = robot_geometry_ids(plant, inspector)
+    others = {inspector.GetName(g).split("::")[-1]: g  # unscoped, as the scenario names it
+              for g in inspector.GetAllGeometryIds(Role.kProximity)
+              if g not in robot}
+    missing = [n for n in names if n not in others]
     if missing:
-        raise ValueError(f"no collision geometry on the world body named {missing}")
-    return [on_world[n] for n in names]
+        raise ValueError(f"no obstacle collision geometry named {missing}")
+    return [others[n] for n in names]
 
 
 def robot_obstacle_contacts(diagram, plant, obstacle_names, times_s, positions,

@@ -119,6 +119,8 @@ class GoalStepPlanner:
     def __post_init__(self) -> None:
         if self.global_path is not None and not self.paths:
             self.paths.append(self.global_path)
+        self._env_version = self.environment.version
+        self._env_changed_at: float | None = None
 
     def plan(self, stance: Footstep, swing: Footstep, t_s: float | None = None,
              excluded=()) -> FootstepPlan:
@@ -151,6 +153,9 @@ class GoalStepPlanner:
             return plan.steps or None
         if t_s is not None:
             self._take_goal_changes(stance, swing, float(t_s))
+        if self._env_changed_at is not None:
+            when, self._env_changed_at = self._env_changed_at, None
+            self._replan_path(stance, swing, t_s, f"E changed at {when:.3f} s")
         if self._stop_goal is None:
             self._follow_corridor(stance, swing, t_s)
         if self._stop_goal is None and t_s is not None:
@@ -173,6 +178,20 @@ class GoalStepPlanner:
                          planned_before)
             return None
         return plan.steps
+
+    def set_environment(self, environment: EnvironmentModel, t_s: float | None = None) -> None:
+        """Plan in ``environment`` from now on; when it differs from the E planned in
+        (another model, or the same one changed), the global path is planned anew at the
+        next step start."""
+        if environment is self.environment and environment.version == self._env_version:
+            return
+        if environment is not self.environment and _same_model(environment, self.environment):
+            self.environment = environment  # a copy of the same model
+            self._env_version = environment.version
+            return
+        self.environment = environment
+        self._env_version = environment.version
+        self._env_changed_at = t_s
 
     def at_goal(self, stance: Footstep, swing: Footstep, tol_m: float = 0.05,
                 tol_deg: float = 10.0) -> bool:
@@ -240,6 +259,16 @@ class GoalStepPlanner:
         c, s = math.cos(stance.yaw_rad), math.sin(stance.yaw_rad)
         half = 0.5 * sign * self.config.goal_step_width_m
         self._stop_goal = (stance.x_m - s * half, stance.y_m + c * half, stance.yaw_rad)
+
+
+def _same_model(a: EnvironmentModel, b: EnvironmentModel) -> bool:
+    """The two models hold the same obstacles' SSVs and the same surfaces."""
+    pa, pb = a.packed(), b.packed()
+    return (len(pa) == len(pb) and np.array_equal(pa.points_m, pb.points_m)
+            and np.array_equal(pa.radius_m, pb.radius_m)
+            and len(a.surfaces) == len(b.surfaces)
+            and all(np.array_equal(x.corners_m, y.corners_m)
+                    for x, y in zip(a.surfaces, b.surfaces)))
 
 
 def expected_walk_time_s(planner: GoalStepPlanner, start_delay_s: float) -> float:

@@ -14,6 +14,7 @@ from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.records import EMPTY_LOG
 from lola.systems.timing import TIMING
 from lola.world.environment import EnvironmentModel
+from lola.world.obstacle_motion import center_at
 
 _log = logging.getLogger(__name__)
 
@@ -58,18 +59,51 @@ def enlarged_foot_outline(margin_m: float) -> np.ndarray:
 
 class KnownEnvironment(LolaLeafSystem):
     """The scenario's environment model E (paper 7.3, experiment 1: the obstacle is given,
-    not seen). Output ``environment``: an EnvironmentModel snapshot (constant)."""
+    not seen). Output ``environment``: an EnvironmentModel snapshot.
 
-    def __init__(self, environment: EnvironmentModel):
+    moving: {obstacle id in E: BoxObstacle with ``moves``}: while one moves, E is made anew
+    every ``period_s`` with the box where the scenario's path has it then
+    (:func:`lola.world.obstacle_motion.center_at`); otherwise E is constant."""
+
+    def __init__(self, environment: EnvironmentModel, moving: dict | None = None,
+                 period_s: float = 0.01):
         super().__init__()
         self._env = environment.copy()
+        self._moving = dict(moving or {})
+        # (E, the moving boxes' centres in it): E is made anew when a box has moved
+        placed = tuple(np.asarray(o.center_m, dtype=float) for o in self._moving.values())
+        self._state = self.DeclareAbstractState(AbstractValue.Make((self._env, placed)))
         self.DeclareAbstractOutputPort(
             "environment", lambda: AbstractValue.Make(self._env),
-            lambda context, output: output.set_value(self._env))
+            lambda context, output: output.set_value(self.environment_at(context)),
+            prerequisites_of_calc={self.abstract_state_ticket(self._state)})
+        if self._moving:
+            self.DeclarePeriodicUnrestrictedUpdateEvent(period_s, 0.0, self._Move)
 
     @property
     def environment(self) -> EnvironmentModel:
+        """E at the start."""
         return self._env
+
+    def environment_at(self, context) -> EnvironmentModel:
+        """E in ``context``."""
+        return context.get_abstract_state(self._state).get_value()[0]
+
+    def _Move(self, context, state):
+        env, placed = context.get_abstract_state(self._state).get_value()
+        t = context.get_time()
+        new_env, new_placed = None, list(placed)
+        for i, (k, o) in enumerate(self._moving.items()):
+            p, _ = center_at(o.center_m, o.moves, t)
+            d = p - placed[i]
+            if float(np.max(np.abs(d))) > 1e-6:
+                if new_env is None:
+                    new_env = env.copy()
+                new_env.move_obstacle(k, np.eye(3), d)
+                new_placed[i] = p
+        if new_env is not None:
+            state.get_mutable_abstract_state(self._state).set_value(
+                (new_env, tuple(new_placed)))
 
 
 class SafeRegionsSystem(LolaLeafSystem):

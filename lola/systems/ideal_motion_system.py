@@ -75,6 +75,10 @@ class IdealMotionPlanner(LolaLeafSystem):
         self._encoder_port = self.DeclareVectorInputPort("joint_position_rad",
                                                          len(JOINT_NAMES))
         self._odometry = SoleOffset() if step_planner is not None else None
+        # E (optional): the A*-thread and the parameter optimization plan in E as it is at
+        # the step start (an obstacle that moved, a new model from the vision system).
+        self._environment_port = self.DeclareAbstractInputPort(
+            "environment", AbstractValue.Make(object()))
         self.DeclareStateOutputPort("ideal_motion", self._plan_index)
         if replan_per_step and len(params.steps) > 0:
             self.DeclarePeriodicUnrestrictedUpdateEvent(check_period_s, 0.0, self._Replan)
@@ -122,6 +126,11 @@ class IdealMotionPlanner(LolaLeafSystem):
                 measured = self._odometry.left_in_right(q_j)
             else:
                 _log.warning("t=%.3f s: an encoder reads NaN; no leg odometry this step", t)
+        if self._step_planner is not None and self._environment_port.HasValue(context):
+            env = self._environment_port.Eval(context)
+            self._step_planner.set_environment(env, t)
+            if self._parameter_optimizer is not None:
+                self._parameter_optimizer.environment = env
         try:
             new_plan = replan_at_step(plan, mod, float(starts[k]),
                                       horizon_steps=self._horizon_steps,

@@ -165,7 +165,8 @@ class Monitor(LolaLeafSystem):
         self._record_motion(plan, mod, t)
         margins = joint_limit_margins_rad(q[self._q_joint_index])
         S["joint_limit_margin_rad"].append(float(np.min(margins[self._leg_and_pelvis])))
-        S["leg_distance_m"].append(float(np.min(self._kinematics.leg_distances_at(q)[0])))
+        S["leg_distance_m"].append(float(np.min(self._kinematics.leg_distances_at(
+            q[: self._kinematics.num_positions])[0])))  # LOLA's positions come first
         if desired is not None:
             n = desired.size // 2
             q_cmd = desired[:n] - self._control_period_s * desired[n:]

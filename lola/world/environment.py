@@ -32,6 +32,7 @@ from lola.geometry.ssv import (
     min_distance_packed,
     pack_ssvs,
 )
+from lola.world.obstacle_motion import ObstacleMove, check_moves
 
 ObjectId = Union[int, str]
 
@@ -536,6 +537,8 @@ class BoxObstacle:
     size_m: list[float] = field(default_factory=lambda: [0.1, 0.4, 0.2])
     #: Rotation about W's z axis [deg].
     yaw_deg: float = 0.0
+    #: Horizontal moves during the run (lola.world.obstacle_motion); empty: it stands.
+    moves: list[ObstacleMove] = field(default_factory=list)
 
 
 @dataclass
@@ -644,6 +647,7 @@ def check_box_obstacle(o: BoxObstacle | PlatformConfig) -> None:
     _check_vector3("size_m", o.size_m, positive=True)
     if not math.isfinite(o.yaw_deg):
         raise ValueError(f"yaw_deg must be finite, got {o.yaw_deg}")
+    check_moves(o.center_m, getattr(o, "moves", []))
 
 
 def check_platform(p: PlatformConfig) -> None:
