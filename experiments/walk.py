@@ -21,8 +21,8 @@ REPO = Path(__file__).resolve().parent.parent
 from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
 from lola.experiment import (
-    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, simulate, write_outputs)
-from lola.evaluation.walking import goal_report, obstacle_report, walk_report
+    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, print_walking_summary,
+    simulate, walking_plots, walking_run_report, write_outputs)
 from lola.planning.goal_walk import expected_walk_time_s
 
 REPO = Path(__file__).resolve().parent.parent
@@ -81,13 +81,9 @@ def main(argv=None) -> int:
     if args.push_direction is not None:
         scenario.push.direction_deg = args.push_direction
     if args.random_field is not None:
-        from lola.world.obstacle_fields import ObstacleFieldConfig, random_obstacle_field
+        from lola.world.obstacle_fields import use_random_field
 
-        field = ObstacleFieldConfig()
-        scenario.obstacles = random_obstacle_field(args.random_field, args.field_obstacles,
-                                                   field)
-        scenario.cylinders, scenario.platforms = [], []
-        w.pattern, w.goal_xy_m, w.goal_yaw_deg = "goal", list(field.goal_xy_m), 0.0
+        use_random_field(scenario, args.random_field, args.field_obstacles)
     if args.test:
         w.steps = min(w.steps, 4)
     meshcat = meshcat_for(args)
@@ -99,47 +95,9 @@ def main(argv=None) -> int:
     if args.test:
         duration = min(duration, 5.0)
     sim = simulate(walk, duration, record=meshcat is not None)
-    report = walk_report(walk, sim)
-    if planner is not None:
-        report.update(goal_report(walk, planner))
-    elif scenario.obstacles or scenario.cylinders or scenario.platforms:
-        report.update(obstacle_report(walk))
-    report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
-                          "step_length_m": w.step_length_m,
-                          "contact_force_control": scenario.local_control.contact_force_control.enabled,
-                          "collision_avoidance": scenario.local_control.ik.w_collision > 0.0,
-                          "push_impulse_Ns": scenario.push.impulse_Ns}
-    if planner is not None:
-        print(f"reached goal: {report['reached_goal']}  goal error: "
-              f"{report['goal_error_m']:.3f} m  steps planned: "
-              f"{report['planner']['replans']} replans, "
-              f"{report['planner']['time_ms']['avg']:.1f} / "
-              f"{report['planner']['time_ms']['max']:.1f} ms (avg / max)")
-    po = report.get("parameter_optimization")
-    if po and po.get("steps_checked"):
-        print(f"parameter optimization: {po['steps_checked']} steps checked, "
-              f"{po['steps_changed']} changed, {po['steps_rejected']} without a variant "
-              f"that passes; {po['time_ms']['avg']:.0f} / {po['time_ms']['max']:.0f} ms "
-              f"per step (avg / max)")
-    if "collisions" in report:
-        c = report["collisions"]
-        print(f"collisions with obstacles: {len(c)}"
-              + (f" (first: {c[0]['body']} at {c[0]['t_s']:.3f} s)" if c else "")
-              + f"  min clearance: {report['min_obstacle_clearance_m']:.4f} m "
-              f"({report['min_obstacle_clearance_body']})")
-    print(f"fell: {report['fell']}  distance: {report['distance_m']:.3f} m "
-          f"(commanded {report['commanded_distance_m']:.3f} m)  "
-          f"max inclination: {report['max_inclination_rad']:.4f} rad  "
-          f"real-time factor: {report['real_time_factor']:.2f}")
-    from lola.visualization.walk_plots import plot_walk
-    def plots(w_, r_, d):
-        paths = plot_walk(w_, d)
-        if planner is not None:
-            from lola.visualization.goal_plots import plot_goal_walk
-            paths += plot_goal_walk(w_, planner, d)
-        return paths
-
-    write_outputs(args, walk, report, plots)
+    report = walking_run_report(walk, sim)
+    print_walking_summary(report)
+    write_outputs(args, walk, report, walking_plots)
     linger(args, walk)
     return exit_status(report)
 

@@ -273,3 +273,73 @@ def linger(args, walk: WalkDiagram) -> None:
                   "Press Enter to exit. ")
     except (KeyboardInterrupt, EOFError):
         print()
+
+
+def walking_run_report(walk: WalkDiagram, sim: dict) -> dict:
+    """The report of a walking run (docs/report.md): the walking part, a goal walk's part
+    or, with obstacles, their collisions, and the pushes (``push``, ``pushes``) with
+    whether each was recovered."""
+    from lola.evaluation.walking import goal_report, obstacle_report, pushes_report, walk_report
+
+    s = walk.scenario
+    planner = walk.controller.step_planner
+    report = walk_report(walk, sim)
+    if planner is not None:
+        report.update(goal_report(walk, planner))
+    elif s.obstacles or s.cylinders or s.platforms:
+        report.update(obstacle_report(walk))
+    pushes = pushes_report(walk)
+    if pushes:
+        report["pushes"] = pushes
+    w = s.walk
+    report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
+                          "step_length_m": w.step_length_m,
+                          "contact_force_control": s.local_control.contact_force_control.enabled,
+                          "collision_avoidance": s.local_control.ik.w_collision > 0.0,
+                          "push_impulse_Ns": s.push.impulse_Ns}
+    return report
+
+
+def print_walking_summary(report: dict) -> None:
+    """A walking run's report in a few lines."""
+    if "reached_goal" in report:
+        p = report["planner"]
+        print(f"reached goal: {report['reached_goal']}  goal error: "
+              f"{report['goal_error_m']:.3f} m  steps planned: {p['replans']} replans, "
+              f"{p['time_ms']['avg']:.1f} / {p['time_ms']['max']:.1f} ms (avg / max)"
+              + ("" if report["reached_goal"] else f"  ({report['reason']})"))
+    po = report.get("parameter_optimization")
+    if po and po.get("steps_checked"):
+        print(f"parameter optimization: {po['steps_checked']} steps checked, "
+              f"{po['steps_changed']} changed, {po['steps_below_margin']} walked below its "
+              f"{po['min_clearance_m'] * 1e3:.0f} mm margin, {po['steps_rejected']} rejected; "
+              f"{po['time_ms']['avg']:.0f} / {po['time_ms']['max']:.0f} ms per step (avg / max)")
+    if "collisions" in report:
+        c = report["collisions"]
+        print(f"collisions with obstacles: {len(c)}"
+              + (f" (first: {c[0]['body']} at {c[0]['t_s']:.3f} s)" if c else "")
+              + f"  min clearance: {report['min_obstacle_clearance_m']:.4f} m "
+              f"({report['min_obstacle_clearance_body']})")
+    for p in report.get("pushes", []):
+        incl = p["max_inclination_rad"]
+        print(f"push {p['impulse_Ns']:.0f} N s at {p['time_s']:.2f} s, "
+              f"{p['direction_deg']:.0f} deg: "
+              f"{'recovered' if p['recovered'] else 'not recovered'}"
+              + (f", largest inclination {incl:.3f} rad" if incl is not None else ""))
+    print(f"fell: {report['fell']}  distance: {report['distance_m']:.3f} m "
+          f"(commanded {report['commanded_distance_m']:.3f} m)  "
+          f"max inclination: {report['max_inclination_rad']:.4f} rad  "
+          f"real-time factor: {report['real_time_factor']:.2f}")
+
+
+def walking_plots(walk: WalkDiagram, report: dict, out_dir) -> list:
+    """The walking run's plots in out_dir (a goal walk's too); their paths."""
+    from lola.visualization.walk_plots import plot_walk
+
+    paths = plot_walk(walk, out_dir)
+    if walk.controller.step_planner is not None:
+        from lola.visualization.goal_plots import plot_goal_walk
+
+        paths += plot_goal_walk(walk, walk.controller.step_planner, out_dir)
+    return paths
+

@@ -87,6 +87,8 @@ class Scenario:
     local_control: LocalControlConfig = field(default_factory=LocalControlConfig)
     #: The push on the upper body (impulse 0: none).
     push: PushConfig = field(default_factory=PushConfig)
+    #: Further pushes, each like ``push`` (experiments/walk_among_obstacles.py: three).
+    pushes: list[PushConfig] = field(default_factory=list)
     #: Box obstacles on the ground: in the world, and the controller's environment model.
     obstacles: list[BoxObstacle] = field(default_factory=list)
     #: Platforms on the ground (boxes whose top is a steppable surface): in the world, and
@@ -170,6 +172,8 @@ def validate_scenario(s: Scenario) -> None:
          lambda: _check_positive(s.visualization.publish_period)),
         ("monitor_period_s", lambda: _check_positive(s.monitor_period_s)),
     ]
+    checks += [(f"pushes[{i}]", lambda p=p: check_push_config(p))
+               for i, p in enumerate(s.pushes)]
     checks += [(f"obstacles[{i}]", lambda o=o: check_box_obstacle(o))
                for i, o in enumerate(s.obstacles)]
     checks += [(f"platforms[{i}]", lambda p=p: check_platform(p))

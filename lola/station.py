@@ -72,7 +72,7 @@ class LolaStation:
     imu: ImuSensor
     foot_force_sensors: FootForceSensors
     joint_encoders: JointEncoders
-    #: The push (None when the scenario's impulse is 0).
+    #: The pushes (``push`` and ``pushes``; None when every impulse is 0).
     push: Push | None
     #: {GeometryId: obstacle name} of the box and cylinder obstacles' collision geometries.
     obstacle_geometry_ids: dict[GeometryId, str]
@@ -129,9 +129,10 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
         for name, (_, instance) in moving.items():
             builder.Connect(targets.GetOutputPort(f"desired_state_{name}"),
                             plant.get_desired_state_input_port(instance))
-    push = Push(plant, BASE_BODY, scenario.push)  # validates the push even when it is off
+    pushes = [scenario.push] + list(scenario.pushes)
+    push = Push(plant, BASE_BODY, pushes)  # validates the pushes even when they are off
     builder.ExportInput(plant.get_desired_state_input_port(lola), "desired_state")
-    if scenario.push.impulse_Ns != 0.0:  # no push: the plant's step calls no Python for it
+    if any(p.impulse_Ns != 0.0 for p in pushes):  # none: the plant's step calls no Python
         builder.AddNamedSystem("push", push)
         builder.Connect(push.GetOutputPort("applied_spatial_force"),
                         plant.get_applied_spatial_force_input_port())

@@ -55,6 +55,20 @@ def test_push_acts_in_the_steps_inside_the_pulse(time_s, first, last, monkeypatc
     assert len(calls) <= 2 + 120 * DT_S / 0.02
 
 
+def test_several_pulses_each_act_in_their_own_steps(monkeypatch):
+    configs = [PushConfig(impulse_Ns=2.0, duration_s=0.02, time_s=0.01),
+               PushConfig(impulse_Ns=0.0, duration_s=0.02, time_s=0.03),  # off
+               PushConfig(impulse_Ns=1.0, duration_s=0.01, time_s=0.06),
+               PushConfig(impulse_Ns=1.0, duration_s=0.02, time_s=0.065)]  # overlaps
+    steps, forces, _ = _pushed_steps(configs, 120, monkeypatch)
+    assert steps.tolist() == list(range(10, 30)) + list(range(60, 85))
+    assert forces[10:30] == pytest.approx(100.0)
+    assert forces[60:65] == pytest.approx(100.0)
+    assert forces[65:70] == pytest.approx(150.0)  # the two add up
+    assert forces[70:85] == pytest.approx(50.0)
+    assert forces.sum() * DT_S == pytest.approx(4.0)
+
+
 def test_push_rejects_bad_settings():
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=DT_S), builder)

@@ -290,3 +290,25 @@ def test_tall_obstacles_keep_the_tall_margin_and_low_ones_the_default():
         assert bool(ev.valid[0]) is valid, (height, ev.clearance_m[0])
         default = evaluate_steps(env, stance, swing, foothold, StepPlannerConfig())
         assert bool(default.valid[0])
+
+
+def test_the_horizon_carrot_stops_at_a_corner_ahead():
+    """The horizon aims at the path's point 1.8 m ahead, but not past a sharp corner that
+    the straight line to it would cut, until the feet are within a step of the corner."""
+    from types import SimpleNamespace
+
+    from lola.planning.step_planner import horizon_carrot
+
+    cfg = StepPlannerConfig(horizon_steps=6)
+    corner = SimpleNamespace(points_xy=np.array([[0.0, 0.0], [1.0, -1.0], [3.0, -1.0]]))
+    c, rest = horizon_carrot(corner, np.array([0.2, -0.2]), np.array([3.0, -1.0]), cfg)
+    np.testing.assert_allclose(c, [1.0, -1.0])
+    assert rest == pytest.approx(2.0)
+    # within a step of the corner: the look-ahead point beyond it
+    c, rest = horizon_carrot(corner, np.array([0.85, -0.85]), np.array([3.0, -1.0]), cfg)
+    assert c[1] == pytest.approx(-1.0) and c[0] > 1.5
+    # a gentle bend (10 degrees) is looked past
+    bend = SimpleNamespace(points_xy=np.array([[0.0, 0.0], [1.0, 0.0],
+                                               [3.0, -2.0 * np.tan(np.radians(10.0))]]))
+    c, _ = horizon_carrot(bend, np.array([0.0, 0.0]), np.array([3.0, -0.35]), cfg)
+    assert c[0] > 1.0

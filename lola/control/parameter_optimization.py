@@ -53,6 +53,10 @@ class ParameterOptimizationConfig:
     """Parameters of the step check (lengths m, times s, shares unitless).
 
     min_clearance_m: the smallest predicted clearance of R_coll to E along the swing.
+    reject_clearance_m: when no variant reaches min_clearance_m, the best trackable one is
+    still walked (logged, ``below_margin`` in the record) if its predicted clearance is at
+    least this (the reactive avoidance keeps the rest of the margin); below it the
+    foothold is rejected.
     ik_dt_s: the IK's integration step along the planned motion; query_every: the
     clearance is queried every this many IK steps of the swing. settle_iterations: IK
     cycles on the step's first target before integrating (from the previous check's end).
@@ -65,6 +69,7 @@ class ParameterOptimizationConfig:
 
     enabled: bool = True
     min_clearance_m: float = 0.01
+    reject_clearance_m: float = 0.0
     ik_dt_s: float = 0.01
     query_every: int = 2
     settle_iterations: int = 40
@@ -78,6 +83,10 @@ class ParameterOptimizationConfig:
 
     def validate(self) -> None:
         """Raise ValueError naming the field of a value the check cannot use."""
+        if not (math.isfinite(self.reject_clearance_m)
+                and self.reject_clearance_m <= self.min_clearance_m):
+            raise ValueError(f"reject_clearance_m must be finite and <= min_clearance_m, got "
+                             f"{self.reject_clearance_m}")
         for name in ("min_clearance_m", "max_swing_height_m", "query_distance_m"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0.0):
@@ -386,6 +395,7 @@ class ParameterOptimizer:
         return {"steps_checked": len(self.times_s),
                 "steps_changed": sum("changed" in r for r in self.records),
                 "steps_rejected": sum(bool(r.get("rejected")) for r in self.records),
+                "steps_below_margin": sum(bool(r.get("below_margin")) for r in self.records),
                 "time_ms": {"avg": float(t.mean()), "max": float(t.max())} if t.size else None,
                 "min_clearance_m": self.config.min_clearance_m,
                 "records": list(self.records)}
@@ -420,6 +430,11 @@ class ParameterOptimizer:
         check, p, motion, q_end, (h, apex, hold, T) = chosen
         self._q_warm = q_end
         accepted = check.ok
+        if not accepted and _fallback_rank(check, self.config.max_tracking_error_m)[0] and (
+                check.clearance_m is None
+                or check.clearance_m >= self.config.reject_clearance_m):
+            accepted = True  # no variant keeps the full margin; this one does not touch
+            record["below_margin"] = True
         record["variants"] = [
             {"swing_height_m": v[4][0], "swing_apex_share": v[4][1],
              "swing_hold_share": v[4][2], "step_time_s": v[4][3],

@@ -240,3 +240,39 @@ def commanded_distance(params) -> float:
         last[f.foot] = f.xy
     end = 0.5 * (last["right"] + last["left"])
     return float(np.linalg.norm(end - start))
+
+
+#: A push counts as recovered when the robot has not fallen and its upper body's
+#: inclination is back under PUSH_SETTLED_RAD this long after the push's start [s].
+PUSH_RECOVERY_WINDOW_S = 3.0
+PUSH_SETTLED_RAD = 0.05
+
+
+def pushes_report(walk) -> list[dict]:
+    """Per push of the scenario (``push`` and ``pushes``, those with an impulse): its
+    time, impulse and direction, the largest upper-body inclination (true state) in the
+    PUSH_RECOVERY_WINDOW_S after it, the inclination at the window's end, and
+    ``recovered``: no fall up to then and the inclination under PUSH_SETTLED_RAD (a run
+    that ends before the window does: not recovered)."""
+    m = walk.monitor
+    t = np.asarray(m.t)
+    rpy = np.asarray(m.rpy_WB) if m.rpy_WB else np.zeros((0, 3))
+    incl = np.hypot(rpy[:, 0], rpy[:, 1]) if len(rpy) else np.zeros(0)
+    out = []
+    s = walk.scenario
+    for p in [s.push] + list(s.pushes):
+        if p.impulse_Ns == 0.0:
+            continue
+        t_end = p.time_s + PUSH_RECOVERY_WINDOW_S
+        window = (t >= p.time_s) & (t <= t_end)
+        fell_before = m.fell and m.fall_time_s <= t_end
+        covered = len(t) > 0 and t[-1] >= t_end - 1e-9
+        last = float(incl[window][-1]) if window.any() else None
+        out.append({"time_s": p.time_s, "impulse_Ns": p.impulse_Ns,
+                    "direction_deg": p.direction_deg,
+                    "max_inclination_rad": float(incl[window].max()) if window.any() else None,
+                    "inclination_after_rad": last,
+                    "recovered": bool(covered and not fell_before and last is not None
+                                      and last < PUSH_SETTLED_RAD)})
+    return out
+

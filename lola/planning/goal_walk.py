@@ -44,6 +44,10 @@ THREAD_HEURISTIC_WEIGHT = 3.0
 #: swung into 0.36 m boxes with 0.02 m; the paper's parameter optimization with R_coll is
 #: not built). What is stepped over, a platform's sides among it, keeps the default.
 THREAD_MARGIN_M = 0.15
+#: The global path's clearance to what cannot be stepped over [m]: room for the feet
+#: beside the mid-point (half the hip spacing, 0.09 m, and the foot's half width and
+#: capsule, 0.07 m) and R_A*'s THREAD_MARGIN_M, so that footholds fit along it.
+GLOBAL_PATH_CLEARANCE_M = 0.35
 #: The global path's time budget [s]: long enough that OMPL's iteration cap, not the
 #: clock, ends a search that finds a path (about 30 ms among 10 boxes), so that the path,
 #: and the walk, do not depend on the machine's speed; a search that finds none runs to
@@ -66,9 +70,12 @@ NO_PROGRESS_STEPS = 10
 NO_PROGRESS_NEAR_GOAL_M = 0.5
 #: The A*-thread's horizon (the paper's n_step).
 THREAD_HORIZON_STEPS = 6
-#: The A*-thread's step lengths [m]: the lattice's, up to the walk's 0.30 m steps (the
-#: paper's experiment 2), not the reachable area's 0.36 m.
-THREAD_STEP_LENGTHS_M = (-0.10, 0.0, 0.10, 0.20, 0.30)
+#: The A*-thread's step lengths [m]: the walk's 0.30 m steps (the paper's experiment 2) and
+#: the reachable area's 0.36 m, the shortest that steps over a bar (the 0.27 m foot, the
+#: bar and R_A*'s margins on both sides), which cost THREAD_LONG_STEP_COST_PER_M per metre
+#: beyond 0.30 m so that the walk takes them only to step over something.
+THREAD_STEP_LENGTHS_M = (-0.10, 0.0, 0.10, 0.20, 0.30, 0.36)
+THREAD_LONG_STEP_COST_PER_M = 20.0
 
 
 @dataclass(frozen=True)
@@ -105,7 +112,8 @@ class GoalStepPlanner:
     config: StepPlannerConfig
     global_path: GlobalPath
     global_path_config: GlobalPathConfig = field(
-        default_factory=lambda: GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S))
+        default_factory=lambda: GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S,
+                                         clearance_m=GLOBAL_PATH_CLEARANCE_M))
     goal_changes: tuple[tuple[float, tuple[float, float, float]], ...] = ()
     corridor_m: float = CORRIDOR_M
     records: list[ReplanRecord] = field(default_factory=list)
@@ -321,7 +329,8 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
     right, left = standing_feet()
     start_xy = 0.5 * (right.xy + left.xy)
     if global_path_config is None:
-        global_path_config = GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S)
+        global_path_config = GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S,
+                                         clearance_m=GLOBAL_PATH_CLEARANCE_M)
     surface = environment.surface_at(goal[0], goal[1])
     if surface is not None:
         top_m = surface.height_at(goal[0], goal[1])
@@ -339,6 +348,7 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
                                time_budget_s=None,
                                max_expanded_nodes=THREAD_MAX_EXPANSIONS,
                                heuristic_weight=THREAD_HEURISTIC_WEIGHT,
+                               cost_long_step_per_m=THREAD_LONG_STEP_COST_PER_M,
                                nominal_step_time_s=step_time_s,
                                default_swing_height_m=swing_height_m)
     changes = []

@@ -50,6 +50,7 @@ __all__ = [
     "StepPlannerConfig",
     "StepEvaluation",
     "dijkstra_footsteps",
+    "horizon_carrot",
     "evaluate_steps",
     "lattice_foot_travel_m",
     "max_foot_travel_m",
@@ -66,6 +67,9 @@ YAW_SAMPLING_MARGIN_M = 0.005
 #: over its cost along it: a side-step pair moves the mid-point 0.12 m for about what a
 #: forward pair pays for 0.6 m.
 LATERAL_COST_FACTOR = 3.0
+#: A turn of the global path sharper than this [deg] is a corner the horizon's carrot does
+#: not look past (see horizon_carrot).
+CARROT_CORNER_DEG = 20.0
 #: Two feet count as standing on their goal footprints within this [m].
 GOAL_MATCH_TOL_M = 1e-6
 
@@ -128,7 +132,7 @@ class StepPlannerConfig:
     step_over_time_s: float = 0.2
     #: Step cost: per step, per metre the swing foot travels, per radian of yaw change,
     #: per metre off the nominal width, per metre backward, per metre of height change,
-    #: per step over an obstacle.
+    #: per step over an obstacle (and, below, per metre beyond the nominal step length).
     cost_step: float = 1.0
     cost_distance_per_m: float = 1.0
     cost_yaw_per_rad: float = 0.5
@@ -136,6 +140,9 @@ class StepPlannerConfig:
     cost_backward_per_m: float = 2.0
     cost_height_per_m: float = 2.0
     cost_step_over: float = 0.5
+    #: Per metre a step is longer (stance frame x) than ``nominal_step_length_m``: long
+    #: steps only where they are needed (to step over something), not to save steps.
+    cost_long_step_per_m: float = 0.0
     #: The nominal step length whose cost per metre of progress values the rest of the way
     #: at the horizon.
     nominal_step_length_m: float = 0.30
@@ -293,6 +300,8 @@ def _params(config: StepPlannerConfig) -> np.ndarray:
         "cost_backward_per_m": config.cost_backward_per_m,
         "cost_height_per_m": config.cost_height_per_m,
         "cost_step_over": config.cost_step_over,
+        "nominal_step_length_m": config.nominal_step_length_m,
+        "cost_long_step_per_m": config.cost_long_step_per_m,
     }
     return np.array([values[n] for n in P_NAMES], dtype=float)
 
@@ -467,8 +476,8 @@ class _Search:
         self.turn_per_rad = (config.cost_step / lp.MAX_STEP_YAW_RAD
                              + 2.0 * config.cost_yaw_per_rad)
         mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
-        self.carrot, self.carrot_rest_m = _carrot(global_path, mid0, np.array(goal[:2]),
-                                                  config)
+        self.carrot, self.carrot_rest_m = horizon_carrot(global_path, mid0,
+                                                         np.array(goal[:2]), config)
         pts = np.array([[stance.x_m, stance.y_m], [swing.x_m, swing.y_m], goal[:2]])
         self.lo = pts.min(axis=0) - config.search_margin_m
         self.hi = pts.max(axis=0) + config.search_margin_m
@@ -738,11 +747,15 @@ def _matches(c: np.ndarray, excluded: np.ndarray, tol_m: float) -> np.ndarray:
     return np.any((dxy <= tol_m) & (dyaw <= math.radians(0.5)), axis=1)
 
 
-def _carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,
+def horizon_carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,
             config: StepPlannerConfig) -> tuple[np.ndarray, float]:
     """The point the horizon aims at and the path length from it to the goal [m]: with a
     global path and a horizon, the path's point ``horizon_steps * nominal_step_length_m``
-    beyond the one nearest to ``mid_xy`` (the goal if that is past the end); else the goal."""
+    beyond the one nearest to ``mid_xy`` (the goal if that is past the end), or the first
+    corner of the path before it (a turn of more than CARROT_CORNER_DEG) farther than a
+    nominal step from ``mid_xy``: the straight line to a point beyond a corner cuts it,
+    toward what the path goes around, and the horizon's value then holds the feet there;
+    else the goal."""
     H = config.horizon_steps
     pts = None if global_path is None else np.asarray(global_path.points_xy, dtype=float)
     if H is None or pts is None or len(pts) < 2:
@@ -755,6 +768,16 @@ def _carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,
     near = pts[:-1] + t[:, None] * seg
     k = int(np.argmin(np.hypot(near[:, 0] - mid_xy[0], near[:, 1] - mid_xy[1])))
     s = s_at[k] + t[k] * seg_len[k] + H * config.nominal_step_length_m
+    # a corner of the path ahead, before the look-ahead point, that the straight line to that
+    # point would cut: the carrot stops there until the feet are within a step of it
+    heading = np.arctan2(seg[:, 1], seg[:, 0])
+    for i in range(k + 1, len(pts) - 1):
+        if s_at[i] >= s:
+            break
+        turn = abs(math.remainder(heading[i] - heading[i - 1], 2.0 * math.pi))
+        if (turn > math.radians(CARROT_CORNER_DEG)
+                and math.hypot(*(pts[i] - mid_xy)) > config.nominal_step_length_m):
+            return pts[i].copy(), float(s_at[-1] - s_at[i])
     if s >= s_at[-1]:
         return pts[-1].copy(), 0.0
     j = int(np.searchsorted(s_at, s, side="right") - 1)

@@ -39,13 +39,14 @@ P_NAMES = (
     "foot_radius_m", "nominal_step_time_s", "step_time_per_m_height_s",
     "step_over_time_s", "cost_step", "cost_distance_per_m", "cost_yaw_per_rad",
     "cost_width_per_m", "cost_backward_per_m", "cost_height_per_m", "cost_step_over",
+    "nominal_step_length_m", "cost_long_step_per_m",
 )
 P_COUNT = len(P_NAMES)
 #: Clearances above this [m] are reported as this (farther SSV pairs are not computed).
 CLEARANCE_CAP_M = 0.25
 (_MARGIN, _MAX_UP, _MAX_OVER, _SWING_CLR, _SWING_DEF, _W_NOM, _ANKLE_H, _HIP_H, _HIP_HALF,
  _THIGH, _SHANK, _SHANK_R, _FOOT_R, _T_NOM, _T_PER_H, _T_OVER, _C_STEP, _C_DIST, _C_YAW,
- _C_WIDTH, _C_BACK, _C_HEIGHT, _C_OVER) = range(P_COUNT)
+ _C_WIDTH, _C_BACK, _C_HEIGHT, _C_OVER, _L_NOM, _C_LONG) = range(P_COUNT)
 
 
 @njit(cache=True, inline="always")
@@ -307,6 +308,7 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
         cost_out[i] = (params[_C_STEP] + params[_C_DIST] * disp + params[_C_YAW] * abs(dyaw)
                        + params[_C_WIDTH] * abs(ys - params[_W_NOM])
                        + params[_C_BACK] * max(0.0, -xs) + params[_C_HEIGHT] * abs(dz)
+                       + params[_C_LONG] * max(0.0, xs - params[_L_NOM])
                        + (params[_C_OVER] if over else 0.0))
         z_out[i] = z
         valid[i] = True

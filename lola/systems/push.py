@@ -56,37 +56,47 @@ def check_push_config(config: PushConfig) -> None:
 
 
 class Push(LolaLeafSystem):
-    """Outputs ``applied_spatial_force``: the push on the upper body as a list with one
-    ExternallyAppliedSpatialForce (zero force outside the pulse).
+    """Outputs ``applied_spatial_force``: the pushes on the upper body as a list with one
+    ExternallyAppliedSpatialForce (zero force outside the pulses).
 
-    The plant's step at time t applies ``config.force_W_N(t)``: the force is on in the
-    steps that start inside [time_s, time_s + duration_s). It is held in discrete state,
-    switched by events half a plant step before the first pushed step and after the last
-    one, so that the output is computed (in Python) only when it switches: the plant's
-    other steps read it from Drake's cache, without a Python call.
+    config: one PushConfig or a list of them (all at the same point ``p_BQ_m`` of the
+    first; overlapping pulses add up). The plant's step at time t applies the sum of
+    ``force_W_N(t)``: a pulse's force is on in the steps that start inside [time_s,
+    time_s + duration_s). It is held in discrete state, switched by events half a plant
+    step before a pulse's first pushed step and after its last one, so that the output is
+    computed (in Python) only when it switches: the plant's other steps read it from
+    Drake's cache, without a Python call.
     """
 
-    def __init__(self, plant: MultibodyPlant, body_name: str, config: PushConfig):
+    def __init__(self, plant: MultibodyPlant, body_name: str, config):
         super().__init__()
-        check_push_config(config)
+        configs = list(config) if isinstance(config, (list, tuple)) else [config]
+        if not configs:
+            raise ValueError("Push needs at least one PushConfig")
+        for c in configs:
+            check_push_config(c)
         dt = plant.time_step()
         if not dt > 0.0:
             raise ValueError("Push needs a discrete plant (time_step > 0)")
-        self._config = config
+        self._config = configs[0]
         self._body_index = plant.GetBodyByName(body_name).index()
         self._no_push = [self._make(np.zeros(3))]
-        # The pushed steps: indices first .. end - 1 of the plant's steps k dt.
+        # Per pulse: its pushed steps first .. end - 1 of the plant's steps k dt, its force.
         self._dt_s = dt
-        self._first = math.ceil(config.time_s / dt - 1e-9)
-        self._end = math.ceil((config.time_s + config.duration_s) / dt - 1e-9)
-        self._force_on = config.pulse_force_W_N() if self._end > self._first \
-            else np.zeros(3)
+        self._pulses = []
+        for c in configs:
+            first = math.ceil(c.time_s / dt - 1e-9)
+            end = math.ceil((c.time_s + c.duration_s) / dt - 1e-9)
+            force = c.pulse_force_W_N() if end > first else np.zeros(3)
+            if np.any(force):
+                self._pulses.append((first, end, force))
         self._force = self.DeclareDiscreteState(3)
-        if np.any(self._force_on):
+        if self._pulses:
             self.DeclareInitializationDiscreteUpdateEvent(self._Switch)
-            switch = self._first if self._first > 0 else self._end
-            self.DeclarePeriodicDiscreteUpdateEvent(
-                (self._end - self._first) * dt, (switch - 0.5) * dt, self._Switch)
+        for first, end, _ in self._pulses:
+            switch = first if first > 0 else end
+            self.DeclarePeriodicDiscreteUpdateEvent((end - first) * dt, (switch - 0.5) * dt,
+                                                    self._Switch)
         self.DeclareAbstractOutputPort(
             "applied_spatial_force",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
@@ -102,8 +112,11 @@ class Push(LolaLeafSystem):
     def _Switch(self, context, discrete_state):
         """The force of the plant's next step (index ceil(t / dt))."""
         k = math.ceil(context.get_time() / self._dt_s - 1e-9)
-        on = self._first <= k < self._end
-        discrete_state.set_value(self._force, self._force_on if on else np.zeros(3))
+        f = np.zeros(3)
+        for first, end, force in self._pulses:
+            if first <= k < end:
+                f = f + force
+        discrete_state.set_value(self._force, f)
 
     def _CalcForce(self, context, output):
         f = context.get_discrete_state(self._force).get_value()

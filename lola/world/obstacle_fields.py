@@ -64,3 +64,16 @@ def random_obstacle_field(seed: int, n_obstacles: int,
                                [float(size[0]), float(size[1]), float(h)],
                                float(rng.uniform(-90.0, 90.0))))
     return out
+
+
+def use_random_field(scenario, seed: int, n_obstacles: int = 10,
+                     config: ObstacleFieldConfig | None = None) -> None:
+    """Make ``scenario`` (a lola.scenario.Scenario) a goal walk to the field's goal through
+    the seeded field of ``n_obstacles`` boxes, instead of its own obstacles, platforms and
+    cylinders (its pushes and other settings kept)."""
+    field = ObstacleFieldConfig() if config is None else config
+    scenario.obstacles = random_obstacle_field(seed, n_obstacles, field)
+    scenario.cylinders, scenario.platforms = [], []
+    w = scenario.walk
+    w.pattern, w.goal_xy_m, w.goal_yaw_deg = "goal", list(field.goal_xy_m), 0.0
+

@@ -1,0 +1,37 @@
+"""experiments/walk_among_obstacles.py (paper 7.3, experiment 2) at --test length: it runs,
+and its report has the goal walk's keys and one entry per push."""
+
+import json
+from pathlib import Path
+import subprocess
+import sys
+
+import pytest
+
+REPO = Path(__file__).parents[1]
+
+
+@pytest.mark.slow
+def test_the_experiment_runs_and_reports_its_pushes(tmp_path):
+    report = tmp_path / "r.json"
+    proc = subprocess.run([sys.executable, str(REPO / "experiments" / "walk_among_obstacles.py"),
+                           "--no-meshcat", "--test", "--report", str(report)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    r = json.loads(report.read_text())
+    for key in ("reached_goal", "goal_error_m", "collisions", "footholds", "planner",
+                "parameter_optimization"):
+        assert key in r
+    assert [p["direction_deg"] for p in r["pushes"]] == [0.0, 90.0, 180.0]
+    # the run (3 s) ends before the first push's recovery window: not counted as recovered
+    assert not any(p["recovered"] for p in r["pushes"])
+    assert r["parameter_optimization"]["steps_checked"] >= 1
+    assert not r["fell"]
+
+
+def test_a_scenario_that_is_no_goal_walk_is_refused():
+    proc = subprocess.run([sys.executable, str(REPO / "experiments" / "walk_among_obstacles.py"),
+                           "--no-meshcat", "--test", "--scenario",
+                           str(REPO / "diagrams" / "walk.yaml")],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2 and "goal walk" in proc.stderr
