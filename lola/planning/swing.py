@@ -116,11 +116,12 @@ def _rise_and_fall(t, t_liftoff_s, duration, apex_share, start, apex, end, hold_
     """Value, rate, acceleration of a quintic rise from ``start`` to ``apex`` until
     ``apex_share - hold_share / 2`` of the swing, the apex held until ``apex_share +
     hold_share / 2``, and a quintic fall to ``end`` over the rest."""
-    t_top = t_liftoff_s + (apex_share - 0.5 * hold_share) * duration
+    # (written so that hold_share 0 gives the peak's values to the last bit)
+    rise_s = (apex_share - 0.5 * hold_share) * duration
     t_down = t_liftoff_s + (apex_share + 0.5 * hold_share) * duration
-    rising = t < t_top
-    r = blend(t, t_liftoff_s, t_top - t_liftoff_s, start, apex)
-    f = blend(t, t_down, t_liftoff_s + duration - t_down, apex, end)
+    rising = t < t_liftoff_s + rise_s
+    r = blend(t, t_liftoff_s, rise_s, start, apex)
+    f = blend(t, t_down, (1.0 - apex_share - 0.5 * hold_share) * duration, apex, end)
     return tuple(np.where(rising, ri, fi) for ri, fi in zip(r, f))
 
 
