@@ -1,7 +1,8 @@
 # Experiment 2 of the paper (7.3, Fig. 22/23): LOLA walks to a goal 5 m ahead among obstacles
 # it knows from the environment model E: boxes of several heights and a cylinder to walk
 # around, a low bar across the way to step over, a platform to step onto and off, and it is
-# pushed on the way (experiments/walk_among_obstacles.py).
+# pushed on the way (experiments/walk_among_obstacles.py). What the robot does with it now,
+# short of the experiment's goal: docs/planning.md, "Experiment 2".
 plant:
   time_step: 0.001
   discrete_contact_approximation: sap

@@ -24,7 +24,8 @@ import numpy as np
 
 from lola.experiment import write_json
 from lola.machine import machine_info
-from lola.planning.goal_walk import THREAD_MARGIN_M, THREAD_STEP_LENGTHS_M
+from lola.planning.goal_walk import (
+    THREAD_LONG_STEP_COST_PER_M, THREAD_MARGIN_M, THREAD_STEP_LENGTHS_M)
 from lola.planning.global_path import GlobalPathConfig, plan_global_path
 from lola.planning.step_planner import StepPlannerConfig, dijkstra_footsteps, plan_footsteps
 from lola.planning.types import Footstep
@@ -101,9 +102,9 @@ def main() -> None:
                     help="expansions at most of one uniform-cost search")
     ap.add_argument("--report", type=Path, help="write a JSON summary here")
     ap.add_argument("--thread", action="store_true",
-                    help="the A*-thread's lattice and margin (lola.planning.goal_walk: steps "
-                         "up to 0.30 m, R_A* clearance 0.15 m to what is too high to step over) "
-                         "instead of the planner's defaults")
+                    help="the A*-thread's lattice and margin (lola.planning.goal_walk: 0.30 m "
+                         "steps, 0.36 m ones at a cost, R_A* clearance 0.15 m to what is too "
+                         "high to step over) instead of the planner's defaults")
     ap.add_argument("--test", action="store_true", help="short run: 1 field of 0 and 5, horizon 2")
     args = ap.parse_args()
     counts = [0, 5] if args.test else [int(v) for v in args.obstacles.split(",")]
@@ -127,7 +128,8 @@ def main() -> None:
             fields.append((env, path, time.perf_counter() - t0))
         ompl_s = [p.solve_time_s for _, p, _ in fields]
         for w in weights:
-            lattice = (dict(step_lengths_m=THREAD_STEP_LENGTHS_M, tall_margin_m=THREAD_MARGIN_M)
+            lattice = (dict(step_lengths_m=THREAD_STEP_LENGTHS_M, tall_margin_m=THREAD_MARGIN_M,
+                            cost_long_step_per_m=THREAD_LONG_STEP_COST_PER_M)
                        if args.thread else {})
             cfg = StepPlannerConfig(horizon_steps=horizon, time_budget_s=args.budget_s,
                                     heuristic_weight=w, **lattice)
