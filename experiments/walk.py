@@ -21,8 +21,9 @@ REPO = Path(__file__).resolve().parent.parent
 from lola.diagram import build_walk_diagram
 from lola.scenario import load_scenario
 from lola.experiment import (
-    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, print_walking_summary,
-    simulate, walking_plots, walking_run_report, write_outputs)
+    add_common_arguments, add_random_field_arguments, apply_random_field, clean_exits,
+    exit_status, linger, meshcat_for, print_walking_summary, simulate, walking_plots,
+    walking_run_report, write_outputs)
 from lola.planning.goal_walk import expected_walk_time_s
 
 REPO = Path(__file__).resolve().parent.parent
@@ -47,12 +48,7 @@ def main(argv=None) -> int:
     parser.add_argument("--push-impulse", type=float, help="push at the upper body (N s)")
     parser.add_argument("--push-time", type=float, help="push start time (s)")
     parser.add_argument("--push-direction", type=float, help="push direction (deg, 0 = +x)")
-    parser.add_argument("--random-field", type=int, metavar="SEED",
-                        help="walk to the goal (5, 0) through the seeded random field of boxes "
-                             "of lola.world.obstacle_fields (instead of the scenario's "
-                             "obstacles)")
-    parser.add_argument("--field-obstacles", type=int, default=10, metavar="N",
-                        help="boxes in the random field (default 10)")
+    add_random_field_arguments(parser)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
 
@@ -80,10 +76,7 @@ def main(argv=None) -> int:
         scenario.push.time_s = args.push_time
     if args.push_direction is not None:
         scenario.push.direction_deg = args.push_direction
-    if args.random_field is not None:
-        from lola.world.obstacle_fields import use_random_field
-
-        use_random_field(scenario, args.random_field, args.field_obstacles)
+    apply_random_field(args, scenario)
     if args.test:
         w.steps = min(w.steps, 4)
     meshcat = meshcat_for(args)

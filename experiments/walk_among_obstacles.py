@@ -29,8 +29,9 @@ from pathlib import Path
 
 from lola.diagram import build_walk_diagram
 from lola.experiment import (
-    add_common_arguments, clean_exits, exit_status, linger, meshcat_for, print_walking_summary,
-    simulate, walking_plots, walking_run_report, write_outputs)
+    add_common_arguments, add_random_field_arguments, apply_random_field, clean_exits,
+    exit_status, linger, meshcat_for, print_walking_summary, simulate, walking_plots,
+    walking_run_report, write_outputs)
 from lola.planning.goal_walk import expected_walk_time_s
 from lola.scenario import load_scenario
 
@@ -42,18 +43,11 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     add_common_arguments(parser, REPO / "diagrams" / "walk_among_obstacles.yaml")
-    parser.add_argument("--random-field", type=int, metavar="SEED",
-                        help="walk to (5, 0) through the seeded random field of boxes of "
-                             "lola.world.obstacle_fields instead of the scenario's obstacles")
-    parser.add_argument("--field-obstacles", type=int, default=10, metavar="N",
-                        help="boxes in the random field (default 10)")
+    add_random_field_arguments(parser)
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     scenario = load_scenario(args.scenario, text=args.scenario_text)
-    if args.random_field is not None:
-        from lola.world.obstacle_fields import use_random_field
-
-        use_random_field(scenario, args.random_field, args.field_obstacles)
+    apply_random_field(args, scenario)
     if scenario.walk.pattern != "goal":
         parser.error("the scenario must be a goal walk (walk.pattern: goal)")
     meshcat = meshcat_for(args)

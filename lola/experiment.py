@@ -46,6 +46,24 @@ def add_common_arguments(parser: argparse.ArgumentParser, default_scenario: Path
                              "the run (default: until Enter in a terminal, else 0)")
 
 
+def add_random_field_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--random-field SEED`` and ``--field-obstacles N`` (see :func:`apply_random_field`)."""
+    parser.add_argument("--random-field", type=int, metavar="SEED",
+                        help="walk to the goal (5, 0) through the seeded random field of boxes "
+                             "of lola.world.obstacle_fields (instead of the scenario's "
+                             "obstacles)")
+    parser.add_argument("--field-obstacles", type=int, default=10, metavar="N",
+                        help="boxes in the random field (default 10)")
+
+
+def apply_random_field(args, scenario) -> None:
+    """With ``--random-field``, the scenario becomes a goal walk through that field."""
+    if args.random_field is not None:
+        from lola.world.obstacle_fields import use_random_field
+
+        use_random_field(scenario, args.random_field, args.field_obstacles)
+
+
 def positive_seconds(text: str) -> float:
     """argparse type: a positive, finite time in seconds."""
     try:
