@@ -209,7 +209,7 @@ def _add_visualization(builder: DiagramBuilder, scenario: Scenario, station: Lol
         MeshcatVisualizer.AddToBuilder(builder, s.GetOutputPort("query_object"), meshcat,
                                        proximity)
     push = builder.AddNamedSystem("push_recovery_overlay", PushRecoveryOverlay(
-        meshcat, scenario.push, period_s=period_s,
+        meshcat, [scenario.push] + list(scenario.pushes), period_s=period_s,
         base_body_index=int(station.plant.GetBodyByName(BASE_BODY).index())))
     builder.Connect(c.GetOutputPort("safe_regions"), push.GetInputPort("safe_regions"))
     builder.Connect(c.GetOutputPort("footstep_modification"),

@@ -53,13 +53,15 @@ def draw_step_polygons(meshcat: Meshcat, path: str, sr) -> None:
 
 class PushRecoveryOverlay(LolaLeafSystem):
     """Inputs: ``safe_regions`` (SafeRegions), ``footstep_modification``. Draws the current
-    step's polygons, the modified foothold, and the push arrow."""
+    step's polygons, the modified foothold, and the push arrow (``push``: a PushConfig or a
+    list of them)."""
 
     def __init__(self, meshcat: Meshcat, push, period_s: float = 1.0 / 30.0,
                  body_poses_port_example=None, base_body_index: int = 0):
         super().__init__()
         self._meshcat = meshcat
-        self._push = push
+        # one PushConfig or several (scenario push and pushes): the arrow shows their sum
+        self._pushes = list(push) if isinstance(push, (list, tuple)) else [push]
         self._base = base_body_index
         self._regions_port = self.DeclareAbstractInputPort("safe_regions",
                                                            AbstractValue.Make(object()))
@@ -92,7 +94,7 @@ class PushRecoveryOverlay(LolaLeafSystem):
             xy = sr.x_id + mod.delta_L_W
             p = f"{PREFIX}/modified_foothold"
             draw_foothold(mc, p, xy, sr.foot_yaw_rad, MODIFIED_RGBA, z=0.008)
-        f = self._push.force_W_N(t)
+        f = sum((p.force_W_N(t) for p in self._pushes), np.zeros(3))
         arrow = f"{PREFIX}/push_arrow"
         if np.linalg.norm(f) > 0:
             X_WB = self._poses_port.Eval(context)[self._base]
