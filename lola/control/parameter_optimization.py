@@ -20,14 +20,15 @@ surface: neither a collision nor a clearance (as in the evaluation's collision c
 """
 
 
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 import logging
 import math
 import time
 
 import numpy as np
 
-from lola.control.inverse_kinematics import VelocityIK, VelocityIKConfig
+from lola.control.inverse_kinematics import VelocityIK, VelocityIKConfig, settle
+from lola.planning.ideal_motion import IdealMotionOptions
 from lola.planning.types import Footstep, WalkingParameters
 from lola.robot.parameters import FOOT_BODIES, TOE_BODIES
 from lola.world.environment import EnvironmentModel
@@ -44,6 +45,8 @@ MIN_SHAPE_RADIUS_M = 0.001
 #: A foot geometry's closest obstacle point within this of a steppable surface's plane
 #: (and inside its polygon by this) is on the surface [m].
 ON_SURFACE_TOL_M = 0.005
+#: The pattern's apex share (a step's ``swing_apex_share`` None).
+DEFAULT_APEX_SHARE = IdealMotionOptions().swing_apex_share
 #: The bodies that stand on surfaces.
 _STANDING_BODIES = frozenset(FOOT_BODIES.values()) | frozenset(TOE_BODIES.values())
 
@@ -162,57 +165,37 @@ class SwingCollisionChecker:
     """
 
     def __init__(self, environment: EnvironmentModel, query_distance_m: float = 0.05):
-        from pydrake.geometry import (CollisionFilterDeclaration, GeometrySet,
-                                      ProximityProperties, SceneGraph)
-        from pydrake.multibody.plant import MultibodyPlant
+        from pydrake.geometry import CollisionFilterDeclaration, GeometrySet, ProximityProperties
+        from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
         from pydrake.systems.framework import DiagramBuilder
 
-        from lola.robot.model import add_lola
+        from lola.robot.model import add_lola, robot_geometry_ids
 
         self.environment = environment
         self.version = environment.version
-        self.query_distance_m = float(query_distance_m)
         builder = DiagramBuilder()
-        plant = builder.AddSystem(MultibodyPlant(0.0))
-        scene_graph = builder.AddSystem(SceneGraph())
-        plant.RegisterAsSourceForSceneGraph(scene_graph)
-        builder.Connect(plant.get_geometry_pose_output_port(),
-                        scene_graph.get_source_pose_port(plant.get_source_id()))
-        builder.Connect(scene_graph.get_query_output_port(),
-                        plant.get_geometry_query_input_port())
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
         add_lola(plant)
-        self._obstacle = {}  # GeometryId -> (obstacle id, name, radius to subtract)
+        self._obstacle = {}  # GeometryId -> (obstacle name, radius to subtract [m])
         for o in environment.obstacles:
             for k, (shape, X, r) in enumerate(obstacle_shapes(o)):
                 g = plant.RegisterCollisionGeometry(plant.world_body(), X, shape,
                                                     f"E:{o.id}:{k}", ProximityProperties())
-                self._obstacle[g] = (o.id, o.name or str(o.id), r)
+                self._obstacle[g] = (o.name or str(o.id), r)
         plant.Finalize()
         self.plant = plant
+        # the query reaches query_distance_m beyond the largest radius still to subtract
+        self.query_distance_m = float(query_distance_m)
+        self._query_reach_m = self.query_distance_m + max(
+            (r for _, r in self._obstacle.values()), default=0.0)
         self._diagram = builder.Build()
         self._context = self._diagram.CreateDefaultContext()
         self._plant_context = plant.GetMyMutableContextFromRoot(self._context)
-        inspector = scene_graph.model_inspector()
-        from pydrake.geometry import Role
-        world = plant.world_body().index()
-        self._robot = {}
-        for g in inspector.GetAllGeometryIds(Role.kProximity):
-            body = plant.GetBodyFromFrameId(inspector.GetFrameId(g))
-            if body.index() != world:
-                self._robot[g] = body.name()
-        robot_set = GeometrySet(list(self._robot))
+        self._robot = robot_geometry_ids(plant, scene_graph.model_inspector())
         scene_graph.collision_filter_manager(
             scene_graph.GetMyMutableContextFromRoot(self._context)).Apply(
-            CollisionFilterDeclaration().ExcludeWithin(robot_set))
+            CollisionFilterDeclaration().ExcludeWithin(GeometrySet(list(self._robot))))
         self._query_port = plant.get_geometry_query_input_port()
-
-    @property
-    def num_positions(self) -> int:
-        return self.plant.num_positions()
-
-    @property
-    def num_obstacle_geometries(self) -> int:
-        return len(self._obstacle)
 
     def _on_surface(self, p_obstacle: np.ndarray, p_robot: np.ndarray) -> bool:
         s = self.environment.surface_at(float(p_obstacle[0]), float(p_obstacle[1]),
@@ -231,7 +214,7 @@ class SwingCollisionChecker:
         best = (self.query_distance_m, None, None)
         if not self._obstacle:
             return best
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints(self.query_distance_m):
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(self._query_reach_m):
             if pair.id_A in self._obstacle:
                 g_o, g_r, p_o, p_r = pair.id_A, pair.id_B, pair.p_ACa, pair.p_BCb
             elif pair.id_B in self._obstacle:
@@ -241,7 +224,7 @@ class SwingCollisionChecker:
             body = self._robot.get(g_r)
             if body is None:
                 continue
-            _, name, r = self._obstacle[g_o]
+            name, r = self._obstacle[g_o]
             d = float(pair.distance) - r
             if d >= best[0]:
                 continue
@@ -255,15 +238,18 @@ class SwingCollisionChecker:
 @dataclass(frozen=True)
 class StepCheck:
     """The check of one planned step: the smallest predicted clearance [m] of R_coll to E
-    along its swing, the body and obstacle at it and the time [s]; the smallest joint limit
-    margin [rad] and the largest IK task error (m, rad) along the step; ``ok``."""
+    along its swing (None: nothing within the query distance), the body and obstacle at it
+    and the time [s]; the smallest joint limit margin [rad] and the largest IK task error
+    (m, rad) along the step; ``trackable`` (no joint past its limit, the task error within
+    max_tracking_error_m) and ``ok`` (trackable and at least min_clearance_m clear)."""
 
-    clearance_m: float
+    clearance_m: float | None
     body: str | None
     obstacle: str | None
     t_s: float | None
     min_limit_margin_rad: float
     max_task_error: float
+    trackable: bool
     ok: bool
 
     def problem(self) -> str:
@@ -292,7 +278,7 @@ def candidate_changes(config: ParameterOptimizationConfig, step: Footstep,
     h0 = default_swing_height_m if step.swing_height_m is None else step.swing_height_m
     out = [(h0, step.swing_apex_share, step.swing_hold_share, step.step_time_s)]
     shapes = ([(a, 0.0) for a in config.apex_shares]
-              + [(0.5, float(hold)) for hold in config.hold_shares])
+              + [(DEFAULT_APEX_SHARE, float(hold)) for hold in config.hold_shares])
     for dt in config.step_time_additions_s:
         for dh in [0.0] + list(config.swing_height_additions_m):
             h = h0 + dh
@@ -300,7 +286,8 @@ def candidate_changes(config: ParameterOptimizationConfig, step: Footstep,
                 continue
             for a, hold in shapes:
                 c = (h, a, hold, step.step_time_s + dt)
-                if all(abs(c[0] - o[0]) > 1e-9 or (c[1] or 0.5) != (o[1] or 0.5)
+                if all(abs(c[0] - o[0]) > 1e-9
+                       or (c[1] or DEFAULT_APEX_SHARE) != (o[1] or DEFAULT_APEX_SHARE)
                        or c[2] != o[2] or abs(c[3] - o[3]) > 1e-9 for o in out):
                     out.append(c)
     return out
@@ -310,7 +297,8 @@ def candidate_changes(config: ParameterOptimizationConfig, step: Footstep,
 class ParameterOptimizer:
     """The A*-thread's parameter optimization (see the module docstring).
 
-    environment: E (the checker is rebuilt when its version changes). ik_config: local
+    environment: E (the checker is rebuilt when its version changes: E comes as copies of
+    one model, known_environment's, whose version counts its changes). ik_config: local
     control's IK configuration (the same IK code and gains). q_start: the configuration
     the first check starts from (31 positions). records: one dict per optimized step, in
     order (for the report): the step's global index, time, foot, the planned variant's
@@ -347,9 +335,8 @@ class ParameterOptimizer:
         t0 = float(motion.step_start_times_s[k])
         t_end = float(motion.step_end_times_s[k])
         t_lift = t0 + motion.params.double_support_ratio * motion.params.steps[k].step_time_s
-        first = motion.sample(t0)
-        for _ in range(cfg.settle_iterations):
-            ik.step(_static(first), cfg.ik_dt_s)
+        if cfg.settle_iterations:
+            settle(ik, _static(motion.sample(t0)), cfg.settle_iterations - 1, cfg.ik_dt_s)
         checker = self.checker
         best = (math.inf, None, None, None)
         margin, err = math.inf, 0.0
@@ -367,10 +354,10 @@ class ParameterOptimizer:
                 c, body, name = checker.clearance(ik.q_d)
                 if c < best[0]:
                     best = (c, body, name, t)
-        ok = (best[0] >= cfg.min_clearance_m and margin >= 0.0
-              and err <= cfg.max_tracking_error_m)
+        trackable = margin >= 0.0 and err <= cfg.max_tracking_error_m
         check = StepCheck(float(best[0]) if best[1] is not None else None, best[1], best[2],
-                          best[3], float(margin), float(err), bool(ok))
+                          best[3], float(margin), float(err), bool(trackable),
+                          bool(trackable and best[0] >= cfg.min_clearance_m))
         return check, ik.q_d.copy()
 
     def optimize(self, params: WalkingParameters, plan, global_index: int, t_s: float,
@@ -424,29 +411,26 @@ class ParameterOptimizer:
         if not tried:
             return params, plan(params), False
         planned = tried[0][0]
-        record["planned"] = _check_dict(planned)
-        chosen = tried[-1] if tried[-1][0].ok else max(
-            tried, key=lambda v: _fallback_rank(v[0], self.config.max_tracking_error_m))
+        record["planned"] = asdict(planned)
+        chosen = tried[-1] if tried[-1][0].ok else max(tried, key=lambda v: _fallback_rank(v[0]))
         check, p, motion, q_end, (h, apex, hold, T) = chosen
         self._q_warm = q_end
         accepted = check.ok
-        if not accepted and _fallback_rank(check, self.config.max_tracking_error_m)[0] and (
+        if not accepted and check.trackable and (
                 check.clearance_m is None
                 or check.clearance_m >= self.config.reject_clearance_m):
             accepted = True  # no variant keeps the full margin; this one does not touch
             record["below_margin"] = True
         record["variants"] = [
             {"swing_height_m": v[4][0], "swing_apex_share": v[4][1],
-             "swing_hold_share": v[4][2], "step_time_s": v[4][3],
-             "clearance_m": v[0].clearance_m, "max_task_error": v[0].max_task_error,
-             "min_limit_margin_rad": v[0].min_limit_margin_rad, "ok": v[0].ok}
+             "swing_hold_share": v[4][2], "step_time_s": v[4][3], **asdict(v[0])}
             for v in tried]
         if chosen is not tried[0]:
             record["changed"] = {"swing_height_m": [tried[0][4][0], h],
                                  "swing_apex_share": [tried[0][4][1], apex],
                                  "swing_hold_share": [tried[0][4][2], hold],
                                  "step_time_s": [tried[0][4][3], T]}
-            record["walked"] = _check_dict(check)
+            record["walked"] = asdict(check)
             _log.info("t=%.3f s: step %d (%s) %s; walked with swing %.3f m, apex %s, hold "
                       "%.2f, %.2f s: %s", t_s, global_index, step.foot, planned.problem(), h,
                       apex, hold, T, "passes" if accepted else check.problem())
@@ -457,20 +441,16 @@ class ParameterOptimizer:
         return p, motion, accepted
 
 
-def _fallback_rank(c: StepCheck, max_tracking_error_m: float) -> tuple:
+def _fallback_rank(c: StepCheck) -> tuple:
     """Of variants none of which passes: trackable ones first, then by clearance."""
-    trackable = c.max_task_error <= max_tracking_error_m and c.min_limit_margin_rad >= 0.0
-    return (trackable, -math.inf if c.clearance_m is None else c.clearance_m)
+    return (c.trackable, -math.inf if c.clearance_m is None else c.clearance_m)
 
 
 def _static(sample):
     """The sample with zero velocities (a static target to settle on)."""
-    from lola.planning.types import FootState, TaskSpaceSample
-
     z = np.zeros(3)
-    feet = {s: FootState(f.p_WS, f.R_WS, z, z, f.in_contact) for s, f in sample.feet.items()}
-    return TaskSpaceSample(sample.t_s, sample.p_WCoM, z, sample.R_WB, z, feet,
-                           sample.p_WCoP_ref, sample.support, sample.step_index, sample.phase)
+    return replace(sample, v_WCoM=z, w_WB=z,
+                   feet={s: replace(f, v_WS=z, w_WS=z) for s, f in sample.feet.items()})
 
 
 def _with_swing(step: Footstep, h: float, apex: float | None, hold: float, T: float,
@@ -482,9 +462,3 @@ def _with_swing(step: Footstep, h: float, apex: float | None, hold: float, T: fl
     if apex != step.swing_apex_share:
         changes["swing_apex_share"] = apex
     return replace(step, **changes)
-
-
-def _check_dict(c: StepCheck) -> dict:
-    return {"clearance_m": c.clearance_m, "body": c.body, "obstacle": c.obstacle,
-            "t_s": c.t_s, "min_limit_margin_rad": c.min_limit_margin_rad,
-            "max_task_error": c.max_task_error, "ok": c.ok}

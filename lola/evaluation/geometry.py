@@ -12,7 +12,8 @@ import math
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.robot.parameters import BASE_BODY, FOOT_BODIES, FOOT_OUTLINE_M, TOE_BODIES
+from lola.robot.model import robot_geometry_ids
+from lola.robot.parameters import FOOT_BODIES, FOOT_OUTLINE_M, TOE_BODIES
 
 #: The bodies that may stand on a platform: the feet (heel part) and the toes.
 STANDING_BODIES = frozenset(FOOT_BODIES.values()) | frozenset(TOE_BODIES.values())
@@ -61,21 +62,6 @@ def polygon_clearance_m(a: ConvexPolygon, b: ConvexPolygon) -> float:
         return -float(depth)
     return float(min([max(b.signed_distance(v), 0.0) for v in a.vertices]
                      + [max(a.signed_distance(v), 0.0) for v in b.vertices]))
-
-
-def robot_geometry_ids(plant, inspector) -> dict:
-    """{GeometryId: body name} of every proximity (collision) geometry of the robot: those
-    on the bodies of the robot's model instance (the world holds the ground and the standing
-    obstacles; a moving obstacle is a model instance of its own)."""
-    from pydrake.geometry import Role
-
-    robot = plant.GetBodyByName(BASE_BODY).model_instance()
-    out = {}
-    for g in inspector.GetAllGeometryIds(Role.kProximity):
-        body = plant.GetBodyFromFrameId(inspector.GetFrameId(g))
-        if body.model_instance() == robot:
-            out[g] = body.name()
-    return out
 
 
 def obstacle_geometry_ids(plant, inspector, names) -> list:

@@ -188,16 +188,14 @@ class GoalStepPlanner:
         return plan.steps
 
     def set_environment(self, environment: EnvironmentModel, t_s: float | None = None) -> None:
-        """Plan in ``environment`` from now on; when it differs from the E planned in
-        (another model, or the same one changed), the global path is planned anew at the
-        next step start."""
-        if environment is self.environment and environment.version == self._env_version:
-            return
-        if environment is not self.environment and _same_model(environment, self.environment):
-            self.environment = environment  # a copy of the same model
-            self._env_version = environment.version
-            return
+        """Plan in ``environment`` from now on: a copy of the model planned in (the
+        controller's known_environment hands E on as copies of one model, whose version
+        counts its changes); when its version differs, the global path is planned anew at
+        the next step start."""
+        changed = environment.version != self._env_version
         self.environment = environment
+        if not changed:
+            return
         self._env_version = environment.version
         self._env_changed_at = t_s
 
@@ -267,16 +265,6 @@ class GoalStepPlanner:
         c, s = math.cos(stance.yaw_rad), math.sin(stance.yaw_rad)
         half = 0.5 * sign * self.config.goal_step_width_m
         self._stop_goal = (stance.x_m - s * half, stance.y_m + c * half, stance.yaw_rad)
-
-
-def _same_model(a: EnvironmentModel, b: EnvironmentModel) -> bool:
-    """The two models hold the same obstacles' SSVs and the same surfaces."""
-    pa, pb = a.packed(), b.packed()
-    return (len(pa) == len(pb) and np.array_equal(pa.points_m, pb.points_m)
-            and np.array_equal(pa.radius_m, pb.radius_m)
-            and len(a.surfaces) == len(b.surfaces)
-            and all(np.array_equal(x.corners_m, y.corners_m)
-                    for x, y in zip(a.surfaces, b.surfaces)))
 
 
 def expected_walk_time_s(planner: GoalStepPlanner, start_delay_s: float) -> float:

@@ -60,8 +60,9 @@ import math
 import numpy as np
 from numba import njit
 
+from lola.geometry.min_jerk import blend
 from lola.geometry.polygon import ConvexPolygon
-from lola.planning.swing import blend, max_swing_pitch_rad, swing_pitch, swing_trajectory
+from lola.planning.swing import max_swing_pitch_rad, swing_pitch, swing_trajectory
 from lola.planning.three_mass import GRAVITY_M_PER_S2, ThreeMassModel, track_zmp_lq
 from lola.planning.types import (
     SIDES,

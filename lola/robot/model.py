@@ -294,3 +294,18 @@ def sole_contact_parameters(path: Path | None = None) -> SoleContact:
                        err)
         return SoleContact(P.SOLE_STIFFNESS_N_PER_M_ESTIMATE, P.SOLE_DAMPING_NS_PER_M_ESTIMATE,
                            "estimate (lola.robot.parameters)")
+
+
+def robot_geometry_ids(plant, inspector) -> dict:
+    """{GeometryId: body name} of every proximity (collision) geometry of the robot: those
+    on the bodies of the robot's model instance (the world holds the ground and the standing
+    obstacles; a moving obstacle is a model instance of its own)."""
+    from pydrake.geometry import Role
+
+    robot = plant.GetBodyByName(P.BASE_BODY).model_instance()
+    out = {}
+    for g in inspector.GetAllGeometryIds(Role.kProximity):
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(g))
+        if body.model_instance() == robot:
+            out[g] = body.name()
+    return out

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from lola.geometry.min_jerk import blend
+
 __all__ = ["ObstacleMove", "center_at", "check_moves", "moving_until_s"]
 
 
@@ -55,14 +57,11 @@ def center_at(center_m, moves: list[ObstacleMove], t_s: float
         if t_s < m.time_s:
             break
         goal = np.asarray(m.center_m, dtype=float)
-        s = (t_s - m.time_s) / m.duration_s
-        if s >= 1.0:
+        if t_s >= m.time_s + m.duration_s:
             p = goal
             continue
-        h = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
-        dh = 30.0 * s * s * (1.0 - 2.0 * s + s * s) / m.duration_s
-        p, v = p + h * (goal - p), dh * (goal - p)
-        break
+        value, rate, _ = blend(np.array([t_s]), m.time_s, m.duration_s, p, goal)
+        return value[0], rate[0]
     return p, v
 
 
