@@ -135,6 +135,8 @@ def main() -> None:
                                     heuristic_weight=w, **lattice)
             ref_cfg = StepPlannerConfig(horizon_steps=horizon, time_budget_s=None,
                                         max_expanded_nodes=args.dijkstra_budget, **lattice)
+            # the first plan of a config builds its tables (lola.planning.step_planner_bound)
+            plan_footsteps(environment_from_scenery(), START, (1.0, 0.0, 0.0), cfg)
             runs = []
             for env, path, _ in fields:
                 if not path.solved:

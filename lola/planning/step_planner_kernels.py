@@ -130,11 +130,11 @@ def _outline_world(outline, x, y, yaw, out, o):
 
 
 @njit(cache=True)
-def _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra, cutoff):
+def _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra, cutoff, cap):
     """Smallest signed distance between the robot SSVs S[:nS] and E's SSVs, each less the
-    SSV's ``extra`` margin [m], capped at CLEARANCE_CAP_M (bounding-sphere culled; stops
-    early below ``cutoff``)."""
-    best = CLEARANCE_CAP_M
+    SSV's ``extra`` margin [m], capped at ``cap`` (bounding-sphere culled; stops early
+    below ``cutoff``)."""
+    best = cap
     for i in range(nS):
         for j in range(P.shape[0]):
             dx = cs[i, 0] - cen[j, 0]
@@ -209,7 +209,8 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
                        P, kind, rad, cen, bnd, extra,
                        obs_v, obs_off, obs_top,
                        surf_v, surf_off, surf_plane, params,
-                       valid, z_out, swing_out, time_out, cost_out, clear_out):
+                       valid, z_out, swing_out, time_out, cost_out, clear_out,
+                       report_clearance=True):
     """Evaluate the candidate footholds ``cand`` (m, 3: x, y, yaw) of the swing foot.
 
     stance, old: (4,) x, y, z, yaw of the stance foot and of the swing foot where it stands.
@@ -222,7 +223,9 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
     things a swing must clear. surf_v, surf_off: surfaces' ccw polygons; surf_plane
     (n_s, 4): unit normal and offset d of n . p = d. params: see P_NAMES.
     Writes valid, z_out, swing_out (NaN: the default swing height), time_out, cost_out and
-    clear_out (R_A*'s clearance, m, at most CLEARANCE_CAP_M) for every candidate.
+    clear_out (R_A*'s clearance, m, at most CLEARANCE_CAP_M) for every candidate; with
+    ``report_clearance`` False, clear_out is only below ``margin_m`` where the clearance is
+    (SSV pairs farther apart than the margin are not computed: the search's case).
     """
     m = cand.shape[0]
     corners = np.empty((4, 2))
@@ -279,7 +282,8 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
         hip[2] = zm + params[_HIP_H]
         nS = _robot_ssvs(x, y, z, yaw, hip, params, foot_lines, S, ks, rs, cs, bs)
         clr = _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra,
-                             params[_MARGIN])
+                             params[_MARGIN],
+                             CLEARANCE_CAP_M if report_clearance else params[_MARGIN])
         clear_out[i] = clr
         if clr < params[_MARGIN]:
             continue

@@ -1,0 +1,151 @@
+"""The step planner's direction-aware progress bound (see :mod:`lola.planning.step_planner`).
+
+A horizon node's value is its cost plus a cost-to-go of at least ``go_per_m`` per metre
+of the feet's mid-point to the carrot. Over the ``k`` steps left below a node, with ``u``
+the unit vector from the node's mid-point to the carrot and ``r`` its distance,
+
+    value >= k cost_step + go_per_m (rest + max(0, r - sum_i Delta_i . u))
+             + sum_i extra_i
+          >= k cost_step + go_per_m rest + max(0, go_per_m r - sum_i G_i),
+
+where Delta_i is step i's mid-point displacement (half the swing foot's), extra_i the
+step's cost beyond ``cost_step`` and G_i = go_per_m Delta_i . u - extra_i. A lattice
+step's Delta and extra depend only on the two lattice steps that place the feet (the one
+that placed the stance foot and the one taken) and on the angle alpha of u in the stance
+foot's frame, which each step turns by its yaw change: the largest sum of G over m
+lattice steps is a dynamic program over (lattice step, alpha), computed once per lattice.
+Walking sideways or turning thus no longer looks as cheap as walking straight at the
+carrot. The bound holds for lattice steps only: near the goal (where a step onto a
+goal footprint may follow) the planner keeps its other bound.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+__all__ = ["ProgressGains", "progress_gains"]
+
+#: Angle samples of the gain tables [rad].
+ANGLE_STEP_RAD = math.radians(0.5)
+#: The tables' bounds of how far the carrot's direction from the terminal mid-point may
+#: turn away from u [rad]: a node takes the smallest at least its own (the last: none).
+TURN_LEVELS_RAD = tuple(math.radians(d) for d in (10.0, 25.0, 45.0)) + (math.inf,)
+
+
+class ProgressGains:
+    """The most gain m more lattice steps can make (m >= 1), by dynamic programming over
+    the lattice: ``best(side, m, j, alpha)`` bounds sum_i G_i over every sequence of m
+    lattice steps whose first is taken from a stance foot on ``side`` (0 right, 1 left)
+    that was itself placed by lattice step j, with u at the angle alpha in that stance
+    foot's frame (each step turns the next stance frame by its yaw change, so alpha
+    follows exactly)."""
+
+    def __init__(self, W: np.ndarray, slack: np.ndarray, dyaw_samples: np.ndarray,
+                 max_mid_step_m: float):
+        self.W = W  # (levels, 2, m_max + 1, k, n_angles)
+        self.levels = np.array(TURN_LEVELS_RAD)
+        self.slack = slack  # (m_max + 1,)
+        self.dyaw_samples = dyaw_samples  # (k,) yaw changes in angle samples (rounded)
+        self.max_mid_step_m = max_mid_step_m
+        self.n = W.shape[4]
+
+    def index(self, alpha: np.ndarray) -> np.ndarray:
+        """The angle sample nearest to alpha [rad] (any shape)."""
+        return np.rint(np.remainder(alpha + math.pi, 2.0 * math.pi) / ANGLE_STEP_RAD
+                       ).astype(np.int64) % self.n
+
+    def after_first(self, side: int, m: int, alpha: np.ndarray, eps_rad: np.ndarray
+                    ) -> np.ndarray:
+        """(n, k): the most the m steps after a first lattice step j' can gain, less the
+        terminal's turn beyond eps_rad (n,), the first taken from a stance foot on
+        ``side`` with u at alpha (n,) in its frame."""
+        sq = 1.0 if side == 0 else -1.0  # the first step's swing side: left from a right foot
+        k = (self.index(alpha)[:, None] - (sq * self.dyaw_samples)[None, :].astype(np.int64)
+             ) % self.n
+        level = np.searchsorted(self.levels, eps_rad - 1e-12)
+        return (self.W[level[:, None], 1 - side, m, np.arange(self.W.shape[3])[None, :], k]
+                + self.slack[m])
+
+
+@functools.lru_cache(maxsize=16)
+def _cached(lattice_bytes: bytes, n: int, costs: tuple, max_steps: int) -> ProgressGains:
+    lattice = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)
+    return _build(lattice, costs, max_steps)
+
+
+def progress_gains(lattice: np.ndarray, go_per_m: float, cost_distance_per_m: float,
+                   cost_yaw_per_rad: float, cost_width_per_m: float,
+                   cost_backward_per_m: float, cost_long_step_per_m: float,
+                   nominal_width_m: float, nominal_step_length_m: float, snap_m: float,
+                   turn_per_rad: float, max_steps: int) -> ProgressGains:
+    """The gain tables of ``lattice`` (k, 3: x_m, y_m toward the swing side, dyaw_rad) for
+    the step cost's weights, with positions snapped by up to ``snap_m``, for up to
+    ``max_steps`` steps below a node."""
+    lat = np.ascontiguousarray(lattice, dtype=float)
+    costs = (go_per_m, cost_distance_per_m, cost_yaw_per_rad, cost_width_per_m,
+             cost_backward_per_m, cost_long_step_per_m, nominal_width_m,
+             nominal_step_length_m, snap_m, turn_per_rad)
+    return _cached(lat.tobytes(), lat.shape[0], tuple(float(c) for c in costs),
+                   int(max_steps))
+
+
+def _build(lattice: np.ndarray, costs: tuple, max_steps: int) -> ProgressGains:
+    go, cd, cy, cw, cb, cl, w_nom, L, snap, turn = costs
+    x, y, dyaw = lattice[:, 0], lattice[:, 1], lattice[:, 2]
+    k = len(x)
+    # the step's own cost beyond cost_step, except the distance (below), at least; snapping
+    # moves the foothold by up to snap in the stance frame
+    own = (cy * np.abs(dyaw) + cw * np.maximum(np.abs(y - w_nom) - snap, 0.0)
+           + cb * np.maximum(-x - snap, 0.0) + cl * np.maximum(x - L - snap, 0.0))
+    n = int(round(2.0 * math.pi / ANGLE_STEP_RAD))
+    angles = np.arange(n) * ANGLE_STEP_RAD - math.pi
+    e = np.stack([np.cos(angles), np.sin(angles)])  # (2, n)
+    G = np.empty((2, k, k, n))  # side of the stance foot, j, j', alpha
+    max_mid = 0.0
+    for side, sign_p in ((0, -1.0), (1, 1.0)):  # the stance foot's side: right -1, left +1
+        sign_q = -sign_p  # the swing foot is the other one
+        # the swing foot O before the step, in the stance foot P's frame: P was placed from
+        # O by a lattice step j with P's side toward +y of O's frame (sign_p)
+        c, s = np.cos(-sign_p * dyaw), np.sin(-sign_p * dyaw)
+        ox = -(c * x - s * sign_p * y)
+        oy = -(s * x + c * sign_p * y)
+        # the new foothold N from P by a lattice step j' toward the swing side
+        dx = x[None, :] - ox[:, None]  # (j, j')
+        dy = sign_q * y[None, :] - oy[:, None]
+        disp = np.hypot(dx, dy)
+        max_mid = max(max_mid, float(disp.max()) / 2.0 + snap)
+        extra = cd * np.maximum(disp - 2.0 * snap, 0.0) + own[None, :]
+        # G = go (N - O) / 2 . e - extra, each (N - O) / 2 within snap of the lattice's
+        G[side] = (go * (0.5 * (dx[:, :, None] * e[0] + dy[:, :, None] * e[1]) + snap)
+                   - extra[:, :, None])
+    shift = dyaw / ANGLE_STEP_RAD
+    dyaw_samples = np.rint(shift)
+    half_samples = np.rint(0.5 * shift)
+    err_rad = float(max(np.max(np.abs(shift - dyaw_samples)),
+                        np.max(np.abs(0.5 * shift - half_samples)))) * ANGLE_STEP_RAD
+    idx = np.arange(n)
+    W = np.zeros((len(TURN_LEVELS_RAD), 2, max_steps + 1, k, n))
+    for level, eps in enumerate(TURN_LEVELS_RAD):
+        # the terminal: the feet's heading after the last step j' (placed a foot on side_N)
+        # is half its yaw change back from the new stance frame, alpha' + sq dyaw_j' / 2
+        for side_n in range(2):
+            sq = 1.0 if side_n == 1 else -1.0
+            e_u = angles[None, :] + sq * half_samples[:, None] * ANGLE_STEP_RAD
+            e_u = np.remainder(e_u + math.pi, 2.0 * math.pi) - math.pi
+            W[level, side_n, 0] = -turn * np.maximum(0.0, np.abs(e_u) - eps)
+        for m in range(1, max_steps + 1):
+            for side in range(2):
+                sq = 1.0 if side == 0 else -1.0
+                best = np.full((k, n), -np.inf)
+                for jp in range(k):
+                    nxt = W[level, 1 - side, m - 1, jp, (idx - int(sq * dyaw_samples[jp])) % n]
+                    best = np.maximum(best, G[side, :, jp, :] + nxt[None, :])
+                W[level, side, m] = best
+    # alpha is rounded to a sample once and each turn by up to err_rad; G changes by at
+    # most go * max |Delta| per radian of alpha, the terminal's turn by ``turn``
+    m_all = np.arange(max_steps + 1)
+    slack = (go * max_mid * m_all + turn) * (0.5 * ANGLE_STEP_RAD + (m_all + 1) * err_rad)
+    return ProgressGains(W, slack, dyaw_samples, max_mid)
