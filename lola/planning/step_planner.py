@@ -473,20 +473,15 @@ class _Search:
         # snapping moves the old and the new foothold by up to grid_m / sqrt(2) each
         self.snap_m = math.sqrt(0.5) * config.grid_m
         self.travel_lattice_m = lattice_foot_travel_m(self.lattice) + 2.0 * self.snap_m
-        # the feet of a pair one lattice step apart are at most this far from their mid-point
-        self.half_span_m = 0.5 * (float(np.max(np.hypot(self.lattice[:, 0], self.lattice[:, 1])))
-                                  + self.snap_m)
         L = config.nominal_step_length_m
         self.go_per_m = (config.cost_step + 2.0 * L * config.cost_distance_per_m) / L
         # turning: a step turns a foot at most MAX_STEP_YAW_RAD, both feet turn
         self.turn_per_rad = (config.cost_step / lp.MAX_STEP_YAW_RAD
                              + 2.0 * config.cost_yaw_per_rad)
-        self.gains = progress_gains(
-            self.lattice, self.go_per_m, config.cost_distance_per_m, config.cost_yaw_per_rad,
-            config.cost_width_per_m, config.cost_backward_per_m, config.cost_long_step_per_m,
-            config.goal_step_width_m, L, self.snap_m, self.turn_per_rad,
-            config.horizon_steps) if (config.horizon_steps is not None and use_heuristic
-                                      and config.heuristic_weight == 1.0) else None
+        self.gains = progress_gains(self.lattice, config, self.go_per_m, self.snap_m,
+                                    self.turn_per_rad) if (
+            config.horizon_steps is not None and use_heuristic
+            and config.heuristic_weight == 1.0) else None
         mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
         self.carrot, self.carrot_rest_m = horizon_carrot(global_path, mid0,
                                                          np.array(goal[:2]), config)
@@ -611,52 +606,11 @@ class _Search:
                  + self.go_per_m * (np.maximum(0.0, r - 0.5 * x) + self.carrot_rest_m))
             best = v if best is None else np.minimum(best, v)
         if self.gains is not None:
-            best = np.maximum(best, self._progress_bound(xy, yaw, other_xy, side, nx, ny, mid,
-                                                         r, steps_left))
+            best = np.maximum(best, self.gains.bound(
+                self.cfg, self.go_per_m, self.carrot, self.carrot_rest_m, self.goal_xy.values(),
+                GOAL_STEP_RANGE_M, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left))
         # the goal is a terminal below only if it can be reached in the steps left
         return np.where(goal_steps <= steps_left, np.minimum(h_adm, best), best)
-
-    def _progress_bound(self, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left: int
-                        ) -> np.ndarray:
-        """The direction-aware bound of :mod:`lola.planning.step_planner_bound` for nodes
-        whose foot ``side`` was just placed at (xy, yaw), the other at ``other_xy``, and
-        (nx, ny) the unsnapped lattice footholds of their next step; -inf where a step
-        onto a goal footprint may come within the steps left."""
-        c = self.cfg
-        pg = self.gains
-        dist_goal = np.min([np.hypot(mid[:, 0] - g[0], mid[:, 1] - g[1])
-                            for g in self.goal_xy.values()], axis=0)
-        far = dist_goal > (GOAL_STEP_RANGE_M + self.half_span_m
-                           + (steps_left - 1) * pg.max_mid_step_m)
-        if not np.any(far):
-            return np.full(len(r), -np.inf)
-        ux = (self.carrot[0] - mid[:, 0]) / np.maximum(r, 1e-12)
-        uy = (self.carrot[1] - mid[:, 1]) / np.maximum(r, 1e-12)
-        # the first step exactly: every lattice foothold of the other foot, snapped
-        gx, gy = np.round(nx / self.g) * self.g, np.round(ny / self.g) * self.g
-        ddx, ddy = gx - other_xy[0], gy - other_xy[1]
-        cy_, sy_ = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
-        sign = 1.0 if side == "right" else -1.0  # the next swing foot's side
-        rx, ry = gx - xy[:, 0:1], gy - xy[:, 1:2]
-        xs = cy_ * rx + sy_ * ry
-        ys = sign * (-sy_ * rx + cy_ * ry)
-        extra = (c.cost_distance_per_m * np.hypot(ddx, ddy)
-                 + c.cost_yaw_per_rad * np.abs(self.lattice[:, 2])[None, :]
-                 + c.cost_width_per_m * np.abs(ys - c.goal_step_width_m)
-                 + c.cost_backward_per_m * np.maximum(0.0, -xs)
-                 + c.cost_long_step_per_m * np.maximum(0.0, xs - c.nominal_step_length_m))
-        alpha = np.arctan2(uy, ux) - yaw
-        first = self.go_per_m * 0.5 * (ddx * ux[:, None] + ddy * uy[:, None]) - extra
-        # the carrot's direction from the terminal mid-point is within eps of u's; the
-        # turn counts only where every terminal is farther than a nominal step from it
-        reach = steps_left * pg.max_mid_step_m
-        eps = np.where((reach < r) & (r - reach + self.carrot_rest_m > c.nominal_step_length_m),
-                       np.arcsin(np.minimum(reach / np.maximum(r, 1e-12), 1.0)), np.inf)
-        rest = pg.after_first(0 if side == "right" else 1, steps_left - 1, alpha, eps)
-        gain = np.max(first + rest, axis=1)
-        v = (steps_left * c.cost_step + self.go_per_m * self.carrot_rest_m
-             + np.maximum(0.0, self.go_per_m * r - gain))
-        return np.where(far, v, -np.inf)
 
     def _candidates(self, n: int) -> np.ndarray:
         """World (x, y, yaw) of the lattice steps from node n's placed foot, snapped, plus

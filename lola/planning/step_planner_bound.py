@@ -44,13 +44,58 @@ class ProgressGains:
     follows exactly)."""
 
     def __init__(self, W: np.ndarray, slack: np.ndarray, dyaw_samples: np.ndarray,
-                 max_mid_step_m: float):
+                 max_mid_step_m: float, lattice: np.ndarray, snap_m: float):
         self.W = W  # (levels, 2, m_max + 1, k, n_angles)
         self.levels = np.array(TURN_LEVELS_RAD)
         self.slack = slack  # (m_max + 1,)
         self.dyaw_samples = dyaw_samples  # (k,) yaw changes in angle samples (rounded)
         self.max_mid_step_m = max_mid_step_m
+        self.abs_dyaw = np.abs(lattice[:, 2])
+        # the feet of a pair one lattice step apart are at most this far from their mid-point
+        self.half_span_m = 0.5 * (float(np.max(np.hypot(lattice[:, 0], lattice[:, 1]))) + snap_m)
         self.n = W.shape[4]
+
+    def bound(self, c, go_per_m, carrot, carrot_rest_m, goal_xys, goal_step_range_m, xy, yaw,
+              other_xy, side: str, nx, ny, mid, r, steps_left: int) -> np.ndarray:
+        """The bound of the module docstring for nodes whose foot ``side`` was just placed
+        at (xy, yaw) (n, 2), (n,), the other at ``other_xy``, (nx, ny) (n, k) the unsnapped
+        lattice footholds of their next step, ``mid`` and ``r`` their mid-points and
+        distances to the ``carrot``; config ``c``; -inf where a step onto a goal footprint
+        (within ``goal_step_range_m`` of its stance foot) may come in the steps left."""
+        dist_goal = np.min([np.hypot(mid[:, 0] - g[0], mid[:, 1] - g[1]) for g in goal_xys],
+                           axis=0)
+        far = dist_goal > (goal_step_range_m + self.half_span_m
+                           + (steps_left - 1) * self.max_mid_step_m)
+        if not np.any(far):
+            return np.full(len(r), -np.inf)
+        ux = (carrot[0] - mid[:, 0]) / np.maximum(r, 1e-12)
+        uy = (carrot[1] - mid[:, 1]) / np.maximum(r, 1e-12)
+        # the first step exactly: every lattice foothold of the other foot, snapped
+        g = c.grid_m
+        gx, gy = np.round(nx / g) * g, np.round(ny / g) * g
+        ddx, ddy = gx - other_xy[0], gy - other_xy[1]
+        cy_, sy_ = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+        sign = 1.0 if side == "right" else -1.0  # the next swing foot's side
+        rx, ry = gx - xy[:, 0:1], gy - xy[:, 1:2]
+        xs = cy_ * rx + sy_ * ry
+        ys = sign * (-sy_ * rx + cy_ * ry)
+        extra = (c.cost_distance_per_m * np.hypot(ddx, ddy)
+                 + c.cost_yaw_per_rad * self.abs_dyaw[None, :]
+                 + c.cost_width_per_m * np.abs(ys - c.goal_step_width_m)
+                 + c.cost_backward_per_m * np.maximum(0.0, -xs)
+                 + c.cost_long_step_per_m * np.maximum(0.0, xs - c.nominal_step_length_m))
+        alpha = np.arctan2(uy, ux) - yaw
+        first = go_per_m * 0.5 * (ddx * ux[:, None] + ddy * uy[:, None]) - extra
+        # the carrot's direction from the terminal mid-point is within eps of u's; the
+        # turn counts only where every terminal is farther than a nominal step from it
+        reach = steps_left * self.max_mid_step_m
+        eps = np.where((reach < r) & (r - reach + carrot_rest_m > c.nominal_step_length_m),
+                       np.arcsin(np.minimum(reach / np.maximum(r, 1e-12), 1.0)), np.inf)
+        rest = self.after_first(0 if side == "right" else 1, steps_left - 1, alpha, eps)
+        gain = np.max(first + rest, axis=1)
+        v = (steps_left * c.cost_step + go_per_m * carrot_rest_m
+             + np.maximum(0.0, go_per_m * r - gain))
+        return np.where(far, v, -np.inf)
 
     def index(self, alpha: np.ndarray) -> np.ndarray:
         """The angle sample nearest to alpha [rad] (any shape)."""
@@ -76,20 +121,19 @@ def _cached(lattice_bytes: bytes, n: int, costs: tuple, max_steps: int) -> Progr
     return _build(lattice, costs, max_steps)
 
 
-def progress_gains(lattice: np.ndarray, go_per_m: float, cost_distance_per_m: float,
-                   cost_yaw_per_rad: float, cost_width_per_m: float,
-                   cost_backward_per_m: float, cost_long_step_per_m: float,
-                   nominal_width_m: float, nominal_step_length_m: float, snap_m: float,
-                   turn_per_rad: float, max_steps: int) -> ProgressGains:
+def progress_gains(lattice: np.ndarray, config, go_per_m: float, snap_m: float,
+                   turn_per_rad: float) -> ProgressGains:
     """The gain tables of ``lattice`` (k, 3: x_m, y_m toward the swing side, dyaw_rad) for
-    the step cost's weights, with positions snapped by up to ``snap_m``, for up to
-    ``max_steps`` steps below a node."""
+    the step cost's weights of ``config`` (a StepPlannerConfig with a horizon), the
+    horizon value's ``go_per_m`` and ``turn_per_rad``, positions snapped by up to
+    ``snap_m``."""
     lat = np.ascontiguousarray(lattice, dtype=float)
-    costs = (go_per_m, cost_distance_per_m, cost_yaw_per_rad, cost_width_per_m,
-             cost_backward_per_m, cost_long_step_per_m, nominal_width_m,
-             nominal_step_length_m, snap_m, turn_per_rad)
-    return _cached(lat.tobytes(), lat.shape[0], tuple(float(c) for c in costs),
-                   int(max_steps))
+    c = config
+    costs = (go_per_m, c.cost_distance_per_m, c.cost_yaw_per_rad, c.cost_width_per_m,
+             c.cost_backward_per_m, c.cost_long_step_per_m, c.goal_step_width_m,
+             c.nominal_step_length_m, snap_m, turn_per_rad)
+    return _cached(lat.tobytes(), lat.shape[0], tuple(float(v) for v in costs),
+                   int(c.horizon_steps))
 
 
 def _build(lattice: np.ndarray, costs: tuple, max_steps: int) -> ProgressGains:
@@ -148,4 +192,4 @@ def _build(lattice: np.ndarray, costs: tuple, max_steps: int) -> ProgressGains:
     # most go * max |Delta| per radian of alpha, the terminal's turn by ``turn``
     m_all = np.arange(max_steps + 1)
     slack = (go * max_mid * m_all + turn) * (0.5 * ANGLE_STEP_RAD + (m_all + 1) * err_rad)
-    return ProgressGains(W, slack, dyaw_samples, max_mid)
+    return ProgressGains(W, slack, dyaw_samples, max_mid, lattice, snap)
