@@ -15,7 +15,8 @@ input ``imu_angular_velocity_rad_per_s``    3      from the station's IMU (IMU f
 input ``right_foot_wrench``,                6      from the station's foot force/torque
 ``left_foot_wrench``                               sensors ([tau, f], sole frame)
 input ``joint_position_rad``                24     from the station's joint encoders (a goal
-                                                   walk's leg odometry)
+                                                   walk's leg odometry, its heading from the
+                                                   IMU)
 output ``desired_state``                    48     the joint commands [q_d, v_d]
 output ``ideal_motion``                     -      the current PlannedMotion
 output ``stabilizer_state``                 6      the contact force control's state
@@ -124,6 +125,7 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
                                         f"{side}_foot_wrench")
               for side in ("right", "left")}
     builder.ExportInput(ideal.GetInputPort("joint_position_rad"), "joint_position_rad")
+    builder.ConnectInput(imu_q, ideal.GetInputPort("imu_orientation_wxyz"))
     builder.ExportOutput(local.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(ideal.GetOutputPort("ideal_motion"), "ideal_motion")
     builder.ExportOutput(local.GetOutputPort("stabilizer_state"), "stabilizer_state")

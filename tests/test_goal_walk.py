@@ -145,6 +145,27 @@ def test_replanning_starts_from_the_foothold_measured_by_leg_odometry():
     assert stance.foot == "left"
     assert (stance.x_m, stance.y_m, stance.yaw_rad) == pytest.approx(
         (0.59, 0.10, math.radians(3.0)), abs=1e-12)
+    # with the soles' headings from the IMU: both feet take them, and the offset turns
+    # with the stance foot's (the right one measured at -1 deg, the left at +2 deg)
+    planner = RecordingPlanner([Footstep("right", 0.9, -0.09)])
+    replan_at_step(plan, None, float(plan.motion.step_start_times_s[2]), step_planner=planner,
+                   measured_left_in_right=(0.29, 0.19, math.radians(3.0)),
+                   measured_sole_yaws={"right": math.radians(-1.0), "left": math.radians(2.0)})
+    (stance, swing, _, _), = planner.calls
+    c, s = math.cos(math.radians(-1.0)), math.sin(math.radians(-1.0))
+    assert (stance.x_m, stance.y_m) == pytest.approx(
+        (0.3 + c * 0.29 - s * 0.19, -0.09 + s * 0.29 + c * 0.19), abs=1e-12)
+    assert stance.yaw_rad == pytest.approx(math.radians(2.0), abs=1e-12)
+    assert swing.yaw_rad == pytest.approx(math.radians(-1.0), abs=1e-12)
+    # a heading 20 deg off is not believed (logged): the planned one stays
+    planner = RecordingPlanner([Footstep("right", 0.9, -0.09)])
+    replan_at_step(plan, None, float(plan.motion.step_start_times_s[2]), step_planner=planner,
+                   measured_left_in_right=(0.29, 0.19, math.radians(3.0)),
+                   measured_sole_yaws={"right": math.radians(20.0), "left": math.nan})
+    (stance, swing, _, _), = planner.calls
+    assert swing.yaw_rad == 0.0
+    assert (stance.x_m, stance.y_m, stance.yaw_rad) == pytest.approx(
+        (0.59, 0.10, math.radians(3.0)), abs=1e-12)
     # a measurement 0.5 m off is not believed: the commanded foothold stays
     planner = RecordingPlanner([Footstep("left", 0.6, 0.09)])
     replan_at_step(plan, None, t1, step_planner=planner,
@@ -291,6 +312,13 @@ walk: {pattern: goal, goal_xy_m: [3.0, 0.0], swing_pitch_deg: 8.0,
     d = np.asarray(l_true[:2]) - np.asarray(r_true[:2])
     assert (x, y) == pytest.approx((c * d[0] + s * d[1], -s * d[0] + c * d[1]), abs=1e-3)
     assert dyaw == pytest.approx(math.remainder(l_true[5] - r_true[5], 2 * math.pi), abs=2e-3)
+    # the soles' headings from the IMU's orientation and the encoders against the true ones
+    imu = walk.station.imu
+    quat = imu.GetOutputPort("orientation_wxyz").Eval(
+        imu.GetMyContextFromRoot(walk.simulator.get_context()))
+    yaws = SoleOffset().sole_yaws_rad(q_j, quat)
+    for side, true in (("right", r_true), ("left", l_true)):
+        assert math.remainder(yaws[side] - true[5], 2 * math.pi) == pytest.approx(0.0, abs=3e-3)
     # the true feet stand turned to the new heading, side by side, and still
     yaws = [m.soles[s][-1][5] for s in ("right", "left")]
     assert all(abs(math.remainder(y - math.radians(90.0), 2 * math.pi)) < math.radians(10)

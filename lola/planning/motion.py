@@ -201,7 +201,8 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
                    t_s: float, *, horizon_steps: int | None = None,
                    options: IdealMotionOptions | None = None,
                    shift_remaining: bool = False, step_planner=None,
-                   measured_left_in_right=None, parameter_optimizer=None) -> PlannedMotion:
+                   measured_left_in_right=None, measured_sole_yaws=None,
+                   parameter_optimizer=None) -> PlannedMotion:
     """The plan at the start of the next step (at t_s, both feet on the ground).
 
     The feet stand where they landed (the modified foothold of the step that just ended).
@@ -219,7 +220,11 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     :class:`lola.robot.leg_odometry.SoleOffset`): the foot that just landed is then taken
     to stand there relative to the other foot, unless that is more than
     MAX_ODOMETRY_CORRECTION_M from where it was commanded (logged; the commanded one is
-    kept). parameter_optimizer: an object whose ``optimize(params, plan, global_index,
+    kept). measured_sole_yaws: {"right": yaw_rad, "left": yaw_rad}, the soles' yaws in W
+    from the IMU's orientation and the encoders (:meth:`SoleOffset.sole_yaws_rad`): with
+    the leg odometry, both feet take them, and the measured offset is turned by the
+    stance foot's (a foot that turned on the ground is not seen by the legs alone, and
+    its yaw error would shift every later foothold sideways). parameter_optimizer: an object whose ``optimize(params, plan, global_index,
     t_s)`` checks the step starting now with the whole robot and returns (params, motion,
     accepted) with its swing parameters changed if needed (paper 4.4,
     :class:`lola.control.parameter_optimization.ParameterOptimizer`).
@@ -238,6 +243,8 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     all_steps = plan.all_steps
     ended = next_global - 1
     if measured_left_in_right is not None and 0 <= ended < len(all_steps):
+        if measured_sole_yaws is not None:
+            feet = _with_yaws(feet, measured_sole_yaws, t_s)
         f = _measured_foothold(feet, all_steps[ended].foot, measured_left_in_right, t_s)
         if f is not None:
             feet[f.foot] = f
@@ -330,6 +337,25 @@ def _parameters(base: WalkingParameters, feet: dict, all_steps, next_global: int
 
 #: A measured foothold farther than this from the commanded one is not used [m].
 MAX_ODOMETRY_CORRECTION_M = 0.10
+
+
+#: A sole yaw measured farther than this from the planned one is not used [rad].
+MAX_YAW_CORRECTION_RAD = math.radians(10.0)
+
+
+def _with_yaws(feet: dict, yaws: dict, t_s: float) -> dict:
+    """The feet with their measured yaws (each unless not finite or more than
+    MAX_YAW_CORRECTION_RAD from the planned one: logged, kept)."""
+    out = dict(feet)
+    for side, f in feet.items():
+        d = math.remainder(float(yaws[side]) - f.yaw_rad, 2.0 * math.pi)
+        if not math.isfinite(d) or abs(d) > MAX_YAW_CORRECTION_RAD:
+            _log.warning("t=%.3f s: the %s sole's measured yaw is %s from its planned one; the "
+                         "planned one is kept", t_s, side, f"{d:.3f} rad" if math.isfinite(d)
+                         else "not finite")
+            continue
+        out[side] = replace(f, yaw_rad=f.yaw_rad + d)
+    return out
 
 
 def _measured_foothold(feet: dict, foot: str, left_in_right, t_s: float) -> Footstep | None:

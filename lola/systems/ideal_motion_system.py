@@ -37,7 +37,8 @@ class IdealMotionPlanner(LolaLeafSystem):
     each step start it plans the next footholds from where the feet landed, the foot that
     just landed measured relative to the other by leg odometry from the input
     ``joint_position_rad`` (the encoders, 24; optional: unconnected, the commanded
-    foothold with its modification). parameter_optimizer: the A*-thread's parameter
+    foothold with its modification), the soles' headings from the input
+    ``imu_orientation_wxyz`` (4, optional) and the encoders. parameter_optimizer: the A*-thread's parameter
     optimization (:class:`lola.control.parameter_optimization.ParameterOptimizer`): the
     step starting at each replan (and the first step) is checked with the whole robot
     and its swing parameters changed if needed.
@@ -75,6 +76,8 @@ class IdealMotionPlanner(LolaLeafSystem):
         self._encoder_port = self.DeclareVectorInputPort("joint_position_rad",
                                                          len(JOINT_NAMES))
         self._odometry = SoleOffset() if step_planner is not None else None
+        # the IMU's orientation (optional): the soles' headings for the leg odometry
+        self._imu_port = self.DeclareVectorInputPort("imu_orientation_wxyz", 4)
         # E (optional): the A*-thread and the parameter optimization plan in E as it is at
         # the step start (an obstacle that moved, a new model from the vision system).
         self._environment_port = self.DeclareAbstractInputPort(
@@ -119,11 +122,16 @@ class IdealMotionPlanner(LolaLeafSystem):
             return
         mod = modification_from_port(self._modification_port, context)
         t0 = time.perf_counter()
-        measured = None
+        measured = yaws = None
         if self._odometry is not None and self._encoder_port.HasValue(context):
             q_j = self._encoder_port.Eval(context)
             if np.all(np.isfinite(q_j)):
                 measured = self._odometry.left_in_right(q_j)
+                if self._imu_port.HasValue(context):
+                    try:
+                        yaws = self._odometry.sole_yaws_rad(q_j, self._imu_port.Eval(context))
+                    except ValueError as err:
+                        _log.warning("t=%.3f s: no sole headings from the IMU (%s)", t, err)
             else:
                 _log.warning("t=%.3f s: an encoder reads NaN; no leg odometry this step", t)
         if self._step_planner is not None and self._environment_port.HasValue(context):
@@ -137,6 +145,7 @@ class IdealMotionPlanner(LolaLeafSystem):
                                       shift_remaining=self._shift_remaining,
                                       step_planner=self._step_planner,
                                       measured_left_in_right=measured,
+                                      measured_sole_yaws=yaws,
                                       parameter_optimizer=self._parameter_optimizer)
         except ValueError as err:
             _log.error("replanning at t=%.3f s failed (%s); keeping the current plan", t, err)
