@@ -161,6 +161,25 @@ def test_enclosed_goal_is_not_solved_within_bounded_time():
     assert elapsed < cfg.solve_time_s + 0.5 and r.solve_time_s <= elapsed
 
 
+def test_the_budget_is_the_searchs_not_the_footprints_preparation(monkeypatch):
+    # a cold numba cache makes the footprints' first computation take seconds (4.6 s seen in
+    # a fresh checkout): that time must not end the search before it began
+    import lola.planning.global_path as gp
+
+    real = gp.blocking_footprints
+
+    def slow(*args, **kw):
+        time.sleep(1.2)
+        return real(*args, **kw)
+
+    monkeypatch.setattr(gp, "blocking_footprints", slow)
+    walls = [((3.0, -1.0), (0.2, 4.0)), ((3.0, 3.5), (0.2, 3.0))]
+    env = EnvironmentModel([tall_box(f"wall{i}", c, s) for i, (c, s) in enumerate(walls)])
+    r = gp.plan_global_path(env, [0.0, 0.0], [6.0, 0.0], config(solve_time_s=1.0))
+    assert r.solved, r.reason
+    assert r.solve_time_s >= 1.2
+
+
 def test_same_inputs_give_the_same_path():
     env = EnvironmentModel([tall_box("b0", (2.0, 0.1), (0.8, 0.8)),
                             tall_box("b1", (3.5, -0.6), (0.6, 1.2), 0.4)])

@@ -121,7 +121,8 @@ class GlobalPathConfig:
         obstacle's ground footprint (robot half-width plus margin).
     max_step_over_height_m: obstacles whose top is at most this high are stepped over and do
         not block the path.
-    solve_time_s: time budget of :func:`plan_global_path`, counted from its start: the search
+    solve_time_s: time budget of :func:`plan_global_path`, counted from when the blocking
+        footprints are ready (their first computation in a process may compile kernels): the search
         ends at SEARCH_TIME_SHARE of it, the simplification at its end (one simplification
         pass always runs).
     bounds_margin_m: the planning rectangle is the bounding box of start, goal and the
@@ -609,7 +610,7 @@ def plan_global_path(environment: Any, start_xy: Any, goal_xy: Any,
     with z dropped) around the blocking obstacles of ``environment`` (see the module
     docstring). ValueError for non-finite points; an unreachable or blocked start or goal
     gives ``solved`` False with the reason."""
-    t0 = time.perf_counter()
+    t_call = time.perf_counter()
     cfg = GlobalPathConfig() if config is None else config
     if not isinstance(cfg, GlobalPathConfig):
         raise ValueError(f"config must be a GlobalPathConfig, got {type(cfg).__name__}")
@@ -620,9 +621,12 @@ def plan_global_path(environment: Any, start_xy: Any, goal_xy: Any,
     ids = [names.get(obstacle_id, obstacle_id) for obstacle_id, _ in footprints]
     verts, starts = _pack([polygon for _, polygon in footprints])
     clearance_m = max(cfg.clearance_m, 1e-9)  # a point on a footprint is never valid
+    # the budget starts here: the footprints' first computation in a process may compile
+    # the geometry kernels (seconds on a cold numba cache), which is no search time
+    t0 = time.perf_counter()
 
     def result(pts: np.ndarray | None, reason: str, min_clearance_m: float) -> GlobalPath:
-        elapsed = time.perf_counter() - t0
+        elapsed = time.perf_counter() - t_call
         if pts is None:
             return GlobalPath(np.zeros((0, 2)), False, reason, math.inf, math.inf, elapsed)
         length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
