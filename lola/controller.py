@@ -93,6 +93,7 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
                 env, w.goal_xy_m, w.goal_yaw_deg, step_time_s=w.step_time_s,
                 double_support_ratio=w.double_support_ratio, com_height_m=w.com_height_m,
                 swing_height_m=w.swing_height_m, swing_pitch_rad=math.radians(w.swing_pitch_deg),
+                heel_lift_rad=math.radians(w.heel_lift_deg),
                 goal_changes=[(c.time_s, c.goal_xy_m, c.goal_yaw_deg) for c in w.goal_changes])
         else:
             params = walking_parameters(w)

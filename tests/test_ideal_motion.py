@@ -16,7 +16,7 @@ from lola.planning.ideal_motion import (
     UpperBodyState,
     plan_ideal_motion,
 )
-from lola.planning.swing import swing_pitch, swing_trajectory
+from lola.planning.swing import heel_lift, swing_pitch, swing_trajectory
 from lola.planning.three_mass import ThreeMassModel, track_zmp_lq
 from lola.planning.types import Footstep, WalkingParameters, other_side
 from lola.robot import parameters as lp
@@ -288,6 +288,47 @@ def test_swing_foot_pitch_in_the_plan():
     assert lowest > -1e-12
     with pytest.raises(ValueError, match="sole corner below the ground"):
         plan_ideal_motion(dataclasses.replace(params, swing_pitch_rad=math.radians(20)))
+
+
+def test_heel_lift_pivots_the_swing_foot_about_its_toe_tip():
+    """With the heel-first lift on a turning walk, the toe tip (front of the sole, toe_m
+    ahead of the sole origin) follows the same path as without it: the foot pitches about
+    the tip, it does not slide or sink; the extra pitch reaches its value after a fifth of
+    the swing."""
+    toe_m = lp.FOOT_LENGTH_M - lp.ANKLE_FROM_HEEL_M
+    base = ss.turn(math.pi / 3)
+    plain = plan_ideal_motion(base)
+    lifted = plan_ideal_motion(dataclasses.replace(base, heel_lift_rad=math.radians(12)))
+    tip = np.array([toe_m, 0.0, 0.0])
+    largest_pitch, largest_offset = 0.0, 0.0
+    for t in np.arange(plain.t0_s, plain.t_end_s, 0.003):
+        a, b = plain.sample(t), lifted.sample(t)
+        for side in ("right", "left"):
+            fa, fb = a.feet[side], b.feet[side]
+            np.testing.assert_allclose(fb.p_WS + fb.R_WS @ tip, fa.p_WS + fa.R_WS @ tip,
+                                       atol=1e-6)
+            largest_pitch = max(largest_pitch, math.asin(-fb.R_WS[2, 0]))
+            largest_offset = max(largest_offset, float(np.linalg.norm(fb.p_WS - fa.p_WS)))
+    assert largest_pitch == pytest.approx(math.radians(12), abs=2e-3)
+    # the heel rises by toe_m sin(12 deg) at most, the origin moves no more than the chord
+    assert largest_offset == pytest.approx(2 * toe_m * math.sin(math.radians(6)), rel=2e-2)
+    with pytest.raises(ValueError, match="heel_lift_rad"):
+        plan_ideal_motion(dataclasses.replace(base, heel_lift_rad=-0.1))
+
+
+def test_heel_lift_rates_match_finite_differences():
+    """heel_lift's offset, rate and acceleration and its pitch rate against central
+    differences of its own sampled values, on a foot that turns as it swings."""
+    t = np.linspace(0.0, 0.8, 80001)
+    yaw, yaw_rate, yaw_acc = 0.5 * t ** 2, t, np.ones_like(t)
+    p, v, a, phi, phid = heel_lift(t, 0.1, 0.7, math.radians(15), 0.17, yaw, yaw_rate, yaw_acc)
+    dt = t[1] - t[0]
+    np.testing.assert_allclose(np.gradient(p, dt, axis=0)[1:-1], v[1:-1], atol=1e-5)
+    # (the jerk jumps where the quintics meet: central differences err by about jerk * dt / 4)
+    np.testing.assert_allclose(np.gradient(v, dt, axis=0)[1:-1], a[1:-1], atol=1e-2)
+    np.testing.assert_allclose(np.gradient(phi, dt)[1:-1], phid[1:-1], atol=1e-5)
+    assert phi.max() == pytest.approx(math.radians(15)) and phi[0] == phi[-1] == 0.0
+    assert t[np.argmax(phi)] == pytest.approx(0.1 + 0.2 * 0.6, abs=1e-3)
 
 
 @pytest.mark.parametrize("name", ["straight", "turn", "side_step", "stairs"])

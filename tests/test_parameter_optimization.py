@@ -6,18 +6,19 @@ import math
 import numpy as np
 import pytest
 
-from lola.control.inverse_kinematics import VelocityIKConfig, build_ik_plant
+from lola.control.inverse_kinematics import VelocityIK, VelocityIKConfig, build_ik_plant, settle
 from lola.control.parameter_optimization import (
     ParameterOptimizationConfig, ParameterOptimizer, SwingCollisionChecker,
-    candidate_changes)
+    candidate_changes, static_target)
 from lola.geometry.ssv import LineSSV, PointSSV, pack_ssvs
 from lola.planning.ideal_motion import plan_ideal_motion
 from lola.planning.step_source import walk_straight
-from lola.planning.types import Footstep
+from lola.planning.types import Footstep, WalkingParameters
 from lola.robot.model import standing_configuration
 from lola.robot.ssv_model import ROBOT_SSVS
 from lola.world.environment import (
-    BoxObstacle, CylinderObstacle, EnvironmentModel, Obstacle, environment_from_scenery)
+    BoxObstacle, CylinderObstacle, EnvironmentModel, Obstacle, PlatformConfig,
+    environment_from_scenery)
 
 
 @pytest.fixture(scope="module")
@@ -142,3 +143,64 @@ def test_a_step_no_variant_saves_is_rejected(standing):
     assert opt.records[-1]["rejected"] is True
     assert len(opt.records[-1]["variants"]) == 2
     assert math.isfinite(opt.summary()["time_ms"]["avg"])
+
+
+def test_stepping_down_from_a_platform_is_trackable(standing):
+    """Both feet on a 0.10 m platform step down to the floor with 0.30 m steps: local
+    control's IK tracks the ideal motion with no joint held at its limit (the trailing
+    ankle's dorsiflexion stayed within its limit only once the CoM is lowered after the
+    higher foot lifts off: before, that ankle was held at its limit and the swing foot
+    fell 33 mm behind its target)."""
+    plant, q = standing
+    h = 0.10
+    steps = (Footstep("right", 0.3, -0.1, 0.0), Footstep("left", 0.6, 0.1, 0.0),
+             Footstep("right", 0.9, -0.1, 0.0), Footstep("left", 0.9, 0.1, 0.0))
+    params = WalkingParameters(Footstep("right", 0.0, -0.1, h), Footstep("left", 0.0, 0.1, h),
+                               steps, 0.2, 0.9, 0.05, math.radians(8.0))
+    motion = plan_ideal_motion(params, t0_s=0.0, initial_phase_s=0.5)
+    ik = VelocityIK(VelocityIKConfig())
+    q_platform = q.copy()
+    q_platform[6] += h  # the floating base's z
+    ik.reset(q_platform)
+    settle(ik, static_target(motion.sample(0.0)), 300, 0.001)
+    worst_error_m, worst_margin_rad = 0.0, math.inf
+    t_end = float(motion.step_end_times_s[-1])
+    for i in range(1, int(round(t_end / 1e-3)) + 1):
+        ik.step(motion.sample(i * 1e-3), 1e-3)
+        d = ik.diagnostics
+        worst_error_m = max(worst_error_m, float(np.max(np.abs(d.task_error))))
+        worst_margin_rad = min(worst_margin_rad, d.min_limit_margin_rad)
+    assert worst_error_m < 0.005, worst_error_m
+    assert worst_margin_rad > 0.002, worst_margin_rad
+
+
+def test_a_step_up_the_ik_cannot_track_is_walked_with_the_heel_lift(standing):
+    """The trailing (left) foot steps from the floor onto a 0.10 m platform 0.66 m ahead:
+    as planned, its ankle reaches its dorsiflexion limit just after lift-off and the IK
+    falls behind (untrackable); the optimization walks it with the heel-first lift, which
+    the IK tracks, the foothold unchanged."""
+    _, q = standing
+    h = 0.10
+    env = environment_from_scenery(platforms=[PlatformConfig(
+        name="platform", center_m=[0.98, 0.0, h / 2], size_m=[0.9, 1.0, h])])
+    steps = (Footstep("right", 0.33, -0.1, 0.0), Footstep("left", 0.66, 0.1, h),
+             Footstep("right", 0.99, -0.1, h), Footstep("left", 0.99, 0.1, h))
+    params = WalkingParameters(Footstep("right", 0.0, -0.1), Footstep("left", 0.0, 0.1),
+                               steps, 0.2, 0.9, 0.05, math.radians(8.0))
+    opt = ParameterOptimizer(env, VelocityIKConfig(), q)
+
+    def plan(p):
+        return plan_ideal_motion(p, t0_s=0.0, initial_phase_s=0.5)
+
+    up = WalkingParameters(steps[0], params.initial_left, steps[1:], 0.2, 0.9, 0.05,
+                           math.radians(8.0))
+    new_params, motion, accepted = opt.optimize(up, plan, 1, 0.0)
+    rec = opt.records[-1]
+    assert rec["planned"]["trackable"] is False
+    assert rec["planned"]["max_task_error"] > 0.02
+    assert accepted
+    step = new_params.steps[0]
+    assert step.heel_lift_rad == pytest.approx(math.radians(10.0))
+    assert (step.x_m, step.y_m, step.z_m) == (0.66, 0.1, h)
+    walked, _ = opt.check(motion, 0)
+    assert walked.trackable and walked.max_task_error < 0.01

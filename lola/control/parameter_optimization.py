@@ -67,7 +67,10 @@ class ParameterOptimizationConfig:
     share of the swing, around its middle), step_time_additions_s: the variants tried
     (:func:`candidate_changes`); max_swing_height_m bounds the swing height.
     max_tracking_error_m: a larger remaining IK task error (m or rad) along the step is
-    a kinematic failure (the target is out of reach).
+    a kinematic failure (the target is out of reach). heel_lift_deg: a variant the IK
+    cannot track is tried again with this heel-first lift of the swing foot
+    (``lola.planning.swing.heel_lift``: a trailing foot that rises steeply otherwise
+    needs more ankle dorsiflexion than the ankle has); 0: never.
     """
 
     enabled: bool = True
@@ -83,6 +86,7 @@ class ParameterOptimizationConfig:
     max_swing_height_m: float = 0.25
     max_tracking_error_m: float = 0.02
     query_distance_m: float = 0.05
+    heel_lift_deg: float = 10.0
 
     def validate(self) -> None:
         """Raise ValueError naming the field of a value the check cannot use."""
@@ -108,6 +112,8 @@ class ParameterOptimizationConfig:
             v = getattr(self, name)
             if not all(math.isfinite(a) and a >= 0.0 for a in v):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        if not (math.isfinite(self.heel_lift_deg) and 0.0 <= self.heel_lift_deg <= 30.0):
+            raise ValueError(f"heel_lift_deg must be in [0, 30], got {self.heel_lift_deg}")
         if not (math.isfinite(self.max_tracking_error_m) and self.max_tracking_error_m > 0):
             raise ValueError(f"max_tracking_error_m must be > 0, got {self.max_tracking_error_m}")
 
@@ -336,7 +342,7 @@ class ParameterOptimizer:
         t_end = float(motion.step_end_times_s[k])
         t_lift = t0 + motion.params.double_support_ratio * motion.params.steps[k].step_time_s
         if cfg.settle_iterations:
-            settle(ik, _static(motion.sample(t0)), cfg.settle_iterations - 1, cfg.ik_dt_s)
+            settle(ik, static_target(motion.sample(t0)), cfg.settle_iterations - 1, cfg.ik_dt_s)
         checker = self.checker
         best = (math.inf, None, None, None)
         margin, err = math.inf, 0.0
@@ -395,25 +401,34 @@ class ParameterOptimizer:
         if excluded:
             record["instead_of"] = [list(e) for e in excluded]
         tried = []
+        planned_lift = params.heel_lift_rad if step.heel_lift_rad is None else step.heel_lift_rad
+        extra_lift = math.radians(self.config.heel_lift_deg)
         for h, apex, hold, T in candidate_changes(self.config, step, params.swing_height_m):
-            variant = _with_swing(step, h, apex, hold, T, params.swing_height_m)
-            p = replace(params, steps=(variant,) + tuple(params.steps[1:]))
-            try:
-                motion = plan(p)
-            except ValueError as err:
-                _log.info("step %d variant (%.3f m, apex %s, hold %.2f, %.2f s) not planned: "
-                          "%s", global_index, h, apex, hold, T, err)
-                continue
-            check, q_end = self.check(motion, 0)
-            tried.append((check, p, motion, q_end, (h, apex, hold, T)))
-            if check.ok:
+            lifts = [planned_lift] + ([extra_lift] if extra_lift > planned_lift else [])
+            for lift in lifts:
+                variant = _with_swing(step, h, apex, hold, T, params.swing_height_m)
+                if lift != planned_lift:
+                    variant = replace(variant, heel_lift_rad=lift)
+                p = replace(params, steps=(variant,) + tuple(params.steps[1:]))
+                try:
+                    motion = plan(p)
+                except ValueError as err:
+                    _log.info("step %d variant (%.3f m, apex %s, hold %.2f, %.2f s, heel lift "
+                              "%.2f rad) not planned: %s", global_index, h, apex, hold, T, lift,
+                              err)
+                    continue
+                check, q_end = self.check(motion, 0)
+                tried.append((check, p, motion, q_end, (h, apex, hold, T, lift)))
+                if check.ok or check.trackable:
+                    break  # the heel lift only for a variant the IK cannot track
+            if tried and tried[-1][0].ok:
                 break
         if not tried:
             return params, plan(params), False
         planned = tried[0][0]
         record["planned"] = asdict(planned)
         chosen = tried[-1] if tried[-1][0].ok else max(tried, key=lambda v: _fallback_rank(v[0]))
-        check, p, motion, q_end, (h, apex, hold, T) = chosen
+        check, p, motion, q_end, (h, apex, hold, T, lift) = chosen
         self._q_warm = q_end
         accepted = check.ok
         if not accepted and check.trackable and (
@@ -423,17 +438,20 @@ class ParameterOptimizer:
             record["below_margin"] = True
         record["variants"] = [
             {"swing_height_m": v[4][0], "swing_apex_share": v[4][1],
-             "swing_hold_share": v[4][2], "step_time_s": v[4][3], **asdict(v[0])}
+             "swing_hold_share": v[4][2], "step_time_s": v[4][3], "heel_lift_rad": v[4][4],
+             **asdict(v[0])}
             for v in tried]
         if chosen is not tried[0]:
             record["changed"] = {"swing_height_m": [tried[0][4][0], h],
                                  "swing_apex_share": [tried[0][4][1], apex],
                                  "swing_hold_share": [tried[0][4][2], hold],
-                                 "step_time_s": [tried[0][4][3], T]}
+                                 "step_time_s": [tried[0][4][3], T],
+                                 "heel_lift_rad": [tried[0][4][4], lift]}
             record["walked"] = asdict(check)
             _log.info("t=%.3f s: step %d (%s) %s; walked with swing %.3f m, apex %s, hold "
-                      "%.2f, %.2f s: %s", t_s, global_index, step.foot, planned.problem(), h,
-                      apex, hold, T, "passes" if accepted else check.problem())
+                      "%.2f, %.2f s, heel lift %.2f rad: %s", t_s, global_index, step.foot,
+                      planned.problem(), h, apex, hold, T, lift,
+                      "passes" if accepted else check.problem())
         if not accepted:
             record["rejected"] = True
         if not planned.ok or not accepted or excluded:
@@ -446,7 +464,7 @@ def _fallback_rank(c: StepCheck) -> tuple:
     return (c.trackable, -math.inf if c.clearance_m is None else c.clearance_m)
 
 
-def _static(sample):
+def static_target(sample):
     """The sample with zero velocities (a static target to settle on)."""
     z = np.zeros(3)
     return replace(sample, v_WCoM=z, w_WB=z,

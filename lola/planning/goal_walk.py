@@ -299,6 +299,7 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
                             step_time_s: float, double_support_ratio: float,
                             com_height_m: float, swing_height_m: float,
                             swing_pitch_rad: float, horizon_steps: int = THREAD_HORIZON_STEPS,
+                            heel_lift_rad: float = 0.0,
                             global_path_config: GlobalPathConfig | None = None,
                             goal_changes=()) -> tuple[WalkingParameters, GoalStepPlanner]:
     """p_wp of the walk's first plan (the first ``horizon_steps`` footholds toward the goal
@@ -356,5 +357,5 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
         raise ValueError(f"no first step toward the goal ({goal[0]:.2f}, {goal[1]:.2f}) m: "
                          f"{first.reason or 'the step planner found none'}")
     params = WalkingParameters(right, left, first.steps, double_support_ratio, com_height_m,
-                               swing_height_m, swing_pitch_rad)
+                               swing_height_m, swing_pitch_rad, heel_lift_rad)
     return params, planner

@@ -31,7 +31,9 @@ CoM: the upper-body point mass of the three-mass model (:mod:`lola.planning.thre
 has a height ``z_b(t) = z_ground(t) + offset`` with the offset chosen so that the whole
 CoM is ``com_height_m`` above the ground when both feet stand on it, and
 ``z_ground(t)`` blending (minimum jerk) from the previous stance sole height to the new
-one over each step (constant on flat ground). Its horizontal trajectory minimises, over
+one over each step (constant on flat ground); down onto lower ground, over the step's single
+support only, so that the CoM is still high while the trailing foot stands on the higher
+ground (lowered earlier, that ankle's dorsiflexion reaches its limit at lift-off). Its horizontal trajectory minimises, over
 the whole horizon, the squared difference between the model ZMP and the CoP reference
 plus a small jerk cost, with the final state at rest over the final feet (finite-horizon
 preview control, Kajita 2003, with the feet's ZMP contribution as a known term). The
@@ -62,7 +64,7 @@ from numba import njit
 
 from lola.geometry.min_jerk import blend
 from lola.geometry.polygon import ConvexPolygon
-from lola.planning.swing import max_swing_pitch_rad, swing_pitch, swing_trajectory
+from lola.planning.swing import heel_lift, max_swing_pitch_rad, swing_pitch, swing_trajectory
 from lola.planning.three_mass import GRAVITY_M_PER_S2, ThreeMassModel, track_zmp_lq
 from lola.planning.types import (
     SIDES,
@@ -75,6 +77,9 @@ from lola.planning.types import (
 from lola.robot.parameters import ANKLE_FROM_HEEL_M, FOOT_LENGTH_M, FOOT_OUTLINE_M
 
 logger = logging.getLogger(__name__)
+
+#: Largest heel-first lift (WalkingParameters.heel_lift_rad) [rad].
+MAX_HEEL_LIFT_RAD = math.radians(30.0)
 
 __all__ = [
     "FootTrajectory",
@@ -151,6 +156,12 @@ def _wrap(a: float) -> float:
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+def _check_heel_lift(heel_lift_rad: float, where: str) -> None:
+    if not (math.isfinite(heel_lift_rad) and 0.0 <= heel_lift_rad <= MAX_HEEL_LIFT_RAD):
+        raise ValueError(f"{where}: heel_lift_rad must be in [0, {MAX_HEEL_LIFT_RAD:.3f}], "
+                         f"got {heel_lift_rad}")
+
+
 def _check_footstep(fs: Footstep, where: str) -> None:
     if not isinstance(fs, Footstep):
         raise ValueError(f"{where}: expected a Footstep, got {type(fs).__name__}")
@@ -163,6 +174,8 @@ def _check_footstep(fs: Footstep, where: str) -> None:
         math.isfinite(fs.swing_height_m) and fs.swing_height_m >= 0.0
     ):
         raise ValueError(f"{where}: swing_height_m must be >= 0, got {fs.swing_height_m}")
+    if fs.heel_lift_rad is not None:
+        _check_heel_lift(fs.heel_lift_rad, where)
     if fs.swing_apex_share is not None and not 0.0 < fs.swing_apex_share < 1.0:
         raise ValueError(f"{where}: swing_apex_share must be in (0, 1), got "
                          f"{fs.swing_apex_share}")
@@ -192,6 +205,7 @@ def _validate(params: WalkingParameters, t0_s: float, dt_s: float,
     if not (math.isfinite(params.swing_height_m) and params.swing_height_m >= 0.0):
         raise ValueError(f"plan_ideal_motion: swing_height_m must be >= 0, got "
                          f"{params.swing_height_m}")
+    _check_heel_lift(params.heel_lift_rad, "plan_ideal_motion")
     if not math.isfinite(params.swing_pitch_rad):
         raise ValueError(f"plan_ideal_motion: swing_pitch_rad must be finite, got "
                          f"{params.swing_pitch_rad}")
@@ -664,7 +678,10 @@ def _feet_and_cop(params: WalkingParameters, opts: IdealMotionOptions, times, st
         knots_p.append(cop_point(stance, off + 0.5 * roll))
         z_st = float(pose[stance][2])
         if z_st != z_prev:
-            z_blends.append((float(starts[k]), st.step_time_s, z_st - z_prev))
+            if z_st < z_prev:  # stepping down: the trailing foot lifts off the higher ground first
+                z_blends.append((float(lifts[k]), float(ends[k] - lifts[k]), z_st - z_prev))
+            else:
+                z_blends.append((float(starts[k]), st.step_time_s, z_st - z_prev))
             z_prev = z_st
         # swing foot
         a = pose[st.foot].copy()
@@ -675,7 +692,7 @@ def _feet_and_cop(params: WalkingParameters, opts: IdealMotionOptions, times, st
         i0 = int(np.searchsorted(times, lifts[k], side="left"))
         i1 = int(np.searchsorted(times, ends[k], side="left"))
         if i1 > i0:
-            p, v, acc, yw, ywd, _ = swing_trajectory(
+            p, v, acc, yw, ywd, ywdd = swing_trajectory(
                 times[i0:i1], float(lifts[k]), float(ends[k]), a, b, h, apex,
                 st.swing_hold_share)
             fp[st.foot][i0:i1], fv[st.foot][i0:i1], fa[st.foot][i0:i1] = p, v, acc
@@ -684,6 +701,16 @@ def _feet_and_cop(params: WalkingParameters, opts: IdealMotionOptions, times, st
                 fpitch[st.foot][i0:i1], fpitchd[st.foot][i0:i1] = swing_pitch(
                     times[i0:i1], float(lifts[k]), float(ends[k]), params.swing_pitch_rad,
                     apex, st.swing_hold_share)
+            lift = params.heel_lift_rad if st.heel_lift_rad is None else st.heel_lift_rad
+            if lift != 0.0:
+                dp, dv, da, phi, phid = heel_lift(
+                    times[i0:i1], float(lifts[k]), float(ends[k]), lift,
+                    FOOT_LENGTH_M - ANKLE_FROM_HEEL_M, yw, ywd, ywdd)
+                fp[st.foot][i0:i1] += dp
+                fv[st.foot][i0:i1] += dv
+                fa[st.foot][i0:i1] += da
+                fpitch[st.foot][i0:i1] += phi
+                fpitchd[st.foot][i0:i1] += phid
             fcontact[st.foot][i0:i1] = False
         fp[st.foot][i1:] = b[:3]
         fv[st.foot][i1:] = 0.0

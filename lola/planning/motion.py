@@ -332,7 +332,7 @@ def _parameters(base: WalkingParameters, feet: dict, all_steps, next_global: int
         last[step.foot] = step
     return WalkingParameters(feet["right"], feet["left"], tuple(remaining),
                              base.double_support_ratio, base.com_height_m,
-                             base.swing_height_m, base.swing_pitch_rad)
+                             base.swing_height_m, base.swing_pitch_rad, base.heel_lift_rad)
 
 
 #: A measured foothold farther than this from the commanded one is not used [m].

@@ -360,6 +360,8 @@ class WalkCommand:
     side_step_m: lateral displacement per step pair (side); side_direction: "left"/"right".
     step_time_s, double_support_ratio, com_height_m, swing_height_m: walking parameters;
     swing_pitch_deg: the swing foot's toe-down pitch at the apex (WalkingParameters).
+    heel_lift_deg: the swing foot's heel-first lift about its toe tip after lift-off
+    (WalkingParameters.heel_lift_rad; 0: off).
     start_delay_s: standing time before the first step.
     remaining_steps_follow_modification: after a modified step, the remaining footholds
     move with it (the command is relative to the real stance foot); False keeps them
@@ -377,6 +379,7 @@ class WalkCommand:
     com_height_m: float = 0.9
     swing_height_m: float = 0.05
     swing_pitch_deg: float = 0.0
+    heel_lift_deg: float = 0.0
     start_delay_s: float = 1.0
     remaining_steps_follow_modification: bool = False
     goal_xy_m: list[float] = field(default_factory=list)
@@ -409,7 +412,8 @@ def _walking_parameters(command: WalkCommand) -> WalkingParameters:
                   double_support_ratio=command.double_support_ratio,
                   com_height_m=command.com_height_m,
                   swing_height_m=command.swing_height_m,
-                  swing_pitch_rad=math.radians(command.swing_pitch_deg))
+                  swing_pitch_rad=math.radians(command.swing_pitch_deg),
+                  heel_lift_rad=math.radians(command.heel_lift_deg))
     if command.pattern == "in_place":
         return walk_in_place(command.steps, **common)
     if command.pattern == "straight":
@@ -447,3 +451,5 @@ def check_walk_command(command: WalkCommand) -> None:
                  "swing_pitch_deg"):
         if not math.isfinite(getattr(command, name)):
             raise ValueError(f"{name} must be finite, got {getattr(command, name)}")
+    if not 0.0 <= command.heel_lift_deg <= 30.0:
+        raise ValueError(f"heel_lift_deg must be in [0, 30], got {command.heel_lift_deg}")

@@ -15,6 +15,12 @@ its toe does not touch down first. Lowering the toe in the air relieves the ankl
 at the apex LOLA's swing knee is bent by about 70 degrees and a flat foot needs the ankle
 at its flexion limit.
 
+Heel-first lift (:func:`heel_lift`, off by default): the foot leaving the ground behind the
+body first pitches toe down about its toe tip, which stays where it is while the heel
+rises, and levels again by the apex. A trailing foot that rises steeply (onto a platform,
+over a bar, off a platform's edge) otherwise needs more ankle dorsiflexion than LOLA's
+ankle has just after lift-off.
+
 All positions are in W (metres), times in seconds, yaw in radians.
 """
 
@@ -122,3 +128,47 @@ def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
                               apex_share, 0.0, 1.0, 0.0, hold_share)
     shape = w * w * (2.0 - w)
     return swing_pitch_rad * shape, swing_pitch_rad * (4.0 * w - 3.0 * w * w) * wd
+
+
+#: Heel-first lift: share of the swing time over which the extra pitch rises to its value,
+#: and the share by which it is back to zero.
+HEEL_LIFT_RISE_SHARE = 0.2
+HEEL_LIFT_END_SHARE = 0.5
+
+
+def heel_lift(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float, heel_lift_rad: float,
+              toe_m: float, yaw_rad: np.ndarray, yaw_rate_rad_s: np.ndarray,
+              yaw_acc_rad_s2: np.ndarray
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The heel-first lift added to a swing foot's trajectory, sampled at ``t_s``: an extra
+    toe-down pitch φ(t) rising (quintic) from 0 to ``heel_lift_rad`` over the first
+    HEEL_LIFT_RISE_SHARE of the swing and back to 0 by HEEL_LIFT_END_SHARE of it, about
+    the toe tip ``toe_m`` ahead of the sole origin along the foot's heading ``yaw_rad``
+    (with its rate and acceleration): the sole origin moves by toe_m (1 - cos φ) forward
+    and toe_m sin φ up. Returns the origin's offset p (n, 3), its rate v and acceleration
+    a, and φ and its rate. The toe tip is never lower than without it (the swing's own
+    pitch on top lowers it by at most what it would alone)."""
+    duration = t_touchdown_s - t_liftoff_s
+    if not duration > 0.0:
+        raise ValueError(f"heel_lift: touch-down must follow lift-off, got {duration} s")
+    t = np.asarray(t_s, dtype=float)
+    rise_s = HEEL_LIFT_RISE_SHARE * duration
+    up = blend(t, t_liftoff_s, rise_s, 0.0, heel_lift_rad)
+    down = blend(t, t_liftoff_s + rise_s, (HEEL_LIFT_END_SHARE - HEEL_LIFT_RISE_SHARE)
+                 * duration, 0.0, -heel_lift_rad)
+    phi, phid, phidd = (u + d for u, d in zip(up, down))
+    c_phi, s_phi = np.cos(phi), np.sin(phi)
+    # forward (along the heading) and vertical offset of the sole origin, with derivatives
+    f = toe_m * (1.0 - c_phi)
+    fd = toe_m * s_phi * phid
+    fdd = toe_m * (c_phi * phid ** 2 + s_phi * phidd)
+    z = toe_m * s_phi
+    zd = toe_m * c_phi * phid
+    zdd = toe_m * (c_phi * phidd - s_phi * phid ** 2)
+    c, s = np.cos(yaw_rad), np.sin(yaw_rad)
+    w, wd = np.asarray(yaw_rate_rad_s, dtype=float), np.asarray(yaw_acc_rad_s2, dtype=float)
+    p = np.column_stack([c * f, s * f, z])
+    v = np.column_stack([c * fd - s * w * f, s * fd + c * w * f, zd])
+    a = np.column_stack([c * fdd - 2.0 * s * w * fd - c * w * w * f - s * wd * f,
+                         s * fdd + 2.0 * c * w * fd - s * w * w * f + c * wd * f, zdd])
+    return p, v, a, phi, phid

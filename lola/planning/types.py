@@ -31,7 +31,9 @@ class Footstep:
     for the pattern's default. swing_apex_share: share of the swing time at which the apex
     is reached, in (0, 1), or None for the pattern's (IdealMotionOptions.swing_apex_share).
     swing_hold_share: share of the swing time the apex height is held, centred on the apex
-    (0: a peak; ``lola.planning.swing.swing_trajectory``).
+    (0: a peak; ``lola.planning.swing.swing_trajectory``). heel_lift_rad: the swing foot's
+    heel-first lift (``lola.planning.swing.heel_lift``), or None for the pattern's
+    (WalkingParameters.heel_lift_rad).
     """
 
     foot: str
@@ -43,6 +45,7 @@ class Footstep:
     swing_height_m: float | None = None
     swing_apex_share: float | None = None
     swing_hold_share: float = 0.0
+    heel_lift_rad: float | None = None
 
     @property
     def xy(self) -> np.ndarray:
@@ -63,6 +66,8 @@ class WalkingParameters:
     support, at the start of the step. com_height_m: CoM height above the mean
     stance sole height. swing_height_m: default swing apex height. swing_pitch_rad: the
     swing foot's toe-down pitch at the apex (``lola.planning.swing.swing_pitch``; 0: flat).
+    heel_lift_rad: the swing foot's heel-first lift about its toe tip just after lift-off
+    (``lola.planning.swing.heel_lift``; 0: off).
     """
 
     initial_right: Footstep
@@ -72,6 +77,7 @@ class WalkingParameters:
     com_height_m: float = 0.9
     swing_height_m: float = 0.05
     swing_pitch_rad: float = 0.0
+    heel_lift_rad: float = 0.0
 
 
 @dataclass(frozen=True)
