@@ -136,6 +136,13 @@ class FootstepModification:
                                     np.asarray(delta_L_W, dtype=float).copy(),
                                     np.asarray(du, dtype=float).copy(), mode)
 
+    def peak_acceleration_m_per_s2(self, samples: int = 21) -> float:
+        """The largest |acceleration| of the offset over [t0_s, t1_s] (sampled)."""
+        if not self.t1_s > self.t0_s:
+            return 0.0
+        return max(float(np.hypot(*self.evaluate(t)[2]))
+                   for t in np.linspace(self.t0_s, self.t1_s, samples))
+
     def evaluate(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Offset position, velocity, acceleration (each (2,), W) at t_s."""
         p = np.empty(2)

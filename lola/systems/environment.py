@@ -14,6 +14,7 @@ from lola.systems.leaf_system import LolaLeafSystem
 from lola.systems.records import EMPTY_LOG
 from lola.systems.timing import TIMING
 from lola.world.environment import EnvironmentModel
+from lola.world.foothold_surface import foothold_ssvs
 from lola.world.obstacle_motion import center_at
 
 _log = logging.getLogger(__name__)
@@ -140,7 +141,8 @@ class SafeRegionsSystem(LolaLeafSystem):
         return self._initial
 
     def compute(self, plan: PlannedMotion, environment: EnvironmentModel) -> SafeRegions | None:
-        """The safe regions of the plan's first step (None if the plan has no steps)."""
+        """The safe regions of the plan's first step (None if the plan has no steps), on
+        the level it was planned on (:func:`lola.world.foothold_surface.foothold_ssvs`)."""
         m = plan.motion
         if not m.params.steps:
             return None
@@ -148,7 +150,8 @@ class SafeRegionsSystem(LolaLeafSystem):
         stance = m.params.initial_left if step.foot == "right" else m.params.initial_right
         result = compute_safe_regions(
             plan.first_step_index, step.foot, step.xy, step.yaw_rad, stance.xy,
-            stance.yaw_rad, environment.packed(), self._config.seed_spacing_m,
+            stance.yaw_rad, foothold_ssvs(environment, step.x_m, step.y_m, step.z_m),
+            self._config.seed_spacing_m,
             max_step_over_height_m=self._config.max_step_over_height_m,
             n_circle=self._config.n_circle,
             foot_outline=enlarged_foot_outline(self._config.foot_margin_m))

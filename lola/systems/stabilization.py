@@ -148,6 +148,12 @@ class TrajectoryAdaptationConfig:
     #: A step that lands sooner than this is not modified any more (the next one is): the
     #: foot cannot follow a late jump of the target.
     min_time_to_touchdown_s: float = 0.05
+    #: A new modification of the step already being modified whose blend from the current
+    #: one would accelerate the swing foot's offset beyond this is not taken (the current
+    #: one stays): late in a swing the foot cannot follow a jump of the optimum (one of
+    #: 0.32 m 0.07 s before touch-down, from an optimum that moved to its bound, slammed a
+    #: foot onto a platform with 2.7 kN).
+    max_offset_acceleration_m_per_s2: float = 30.0
     #: Modes also run at every update on the same inputs, for the report's comparison
     #: only (e.g. [projected] in a penalty run): recorded in ``comparisons``, never
     #: applied, their time not in the timing.
@@ -191,6 +197,9 @@ def check_trajectory_adaptation_config(config: TrajectoryAdaptationConfig) -> No
         raise ValueError(f"rate_hz must be positive, got {config.rate_hz}")
     if not (config.touchdown_force_N > 0.0 and math.isfinite(config.touchdown_force_N)):
         raise ValueError(f"touchdown_force_N must be positive, got {config.touchdown_force_N}")
+    if not config.max_offset_acceleration_m_per_s2 > 0.0:
+        raise ValueError("max_offset_acceleration_m_per_s2 must be positive, got "
+                         f"{config.max_offset_acceleration_m_per_s2}")
     if not 0.0 <= config.touchdown_detect_after_share <= 1.0:
         raise ValueError("touchdown_detect_after_share must be in [0, 1], got "
                          f"{config.touchdown_detect_after_share}")
@@ -240,6 +249,9 @@ class AdaptationRecords:
     comparisons: RecordLog = EMPTY_LOG
     #: (t, step_index, foot, f_z [N]) of each step whose swing foot touched down early.
     early_touchdowns: RecordLog = EMPTY_LOG
+    #: (t, step_index, delta_L_W (2,)) of each new optimum not taken: its blend would
+    #: accelerate the swing foot's offset beyond max_offset_acceleration_m_per_s2.
+    unreachable: RecordLog = EMPTY_LOG
 
     def __deepcopy__(self, memo) -> "AdaptationRecords":
         return self  # immutable
@@ -395,5 +407,10 @@ class TrajectoryAdaptationSystem(LolaLeafSystem):
         foot = "right" if result.foot == 0 else "left"
         mod = FootstepModification.blend(step, foot, t0, result.t_touchdown_s, d0, v0, a0,
                                          dL_W, dLu_W, self._config.mode)
+        if (current is not None and current.step_index == step
+                and mod.peak_acceleration_m_per_s2()
+                > self._config.max_offset_acceleration_m_per_s2):
+            self._record(state, unreachable=(t, step, dL_W))
+            return  # the foot cannot get there in time: the current modification stays
         state.get_mutable_abstract_state(self._mod_index).set_value(mod)
         self._record(state, history=(t, step, dLu_W, dL_W, result))
