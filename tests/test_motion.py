@@ -116,3 +116,16 @@ def test_with_shift_remaining_the_plan_continues_beside_the_landed_foot():
     # no modification: nothing moves
     same = replan_at_step(plan, None, t1, horizon_steps=4, shift_remaining=True)
     assert [s.x_m for s in same.all_steps] == [s.x_m for s in plan.all_steps]
+
+
+def test_a_modifications_peak_acceleration_is_the_minimum_jerk_peak():
+    """From rest, the blend to delta over T is a minimum-jerk move: its largest
+    acceleration is 10 / sqrt(3) |delta| / T^2 (at 0.211 T), independent of the code's
+    quintic."""
+    delta = np.array([0.3, 0.4])
+    for T in (0.07, 0.5):
+        m = FootstepModification.blend(3, "right", 1.0, 1.0 + T, np.zeros(2), np.zeros(2),
+                                       np.zeros(2), delta)
+        expected = 10.0 / np.sqrt(3.0) * 0.5 / T ** 2
+        assert m.peak_acceleration_m_per_s2(201) == pytest.approx(expected, rel=1e-3)
+        assert m.peak_acceleration_m_per_s2() == pytest.approx(expected, rel=5e-3)

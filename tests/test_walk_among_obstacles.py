@@ -35,3 +35,22 @@ def test_a_scenario_that_is_no_goal_walk_is_refused():
                            str(REPO / "diagrams" / "walk.yaml")],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 2 and "goal walk" in proc.stderr
+
+
+@pytest.mark.slow
+def test_experiment_2_reaches_its_goal_recovering_every_push(tmp_path):
+    """The whole default run (about 20 s simulated): over the bar, onto and off the
+    platform, three pushes; the goal reached with no collision of any robot body (Drake's
+    queries on the true state) and every push recovered."""
+    report = tmp_path / "r.json"
+    proc = subprocess.run([sys.executable, str(REPO / "experiments" / "walk_among_obstacles.py"),
+                           "--no-meshcat", "--report", str(report)],
+                          capture_output=True, text=True, timeout=1200)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    r = json.loads(report.read_text())
+    assert r["reached_goal"]  # the true mid-point of the feet within 0.10 m of the goal
+    assert r["collisions"] == [] and not r["fell"]
+    assert [p["recovered"] for p in r["pushes"]] == [True, True, True]
+    # it went up onto the platform (0.10 m) and back down: footholds measured at both levels
+    heights = [f["true"]["z"] for f in r["footholds"]]
+    assert max(heights) > 0.09 and abs(heights[-1]) < 0.01

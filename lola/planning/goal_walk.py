@@ -269,10 +269,11 @@ class GoalStepPlanner:
 
 def expected_walk_time_s(planner: GoalStepPlanner, start_delay_s: float) -> float:
     """A generous walk time [s] to the goal: the global path's length in steps of the
-    longest forward lattice step, 1.5 times, plus 6 steps, at the nominal step time, after
+    nominal length (the longer lattice steps cost extra and are walked only to step over
+    something), 1.5 times, plus 6 steps, at the nominal step time, after
     ``start_delay_s``, plus 2 s standing; for each goal change, the same from its time over
     1.5 times the straight distance to its goal from the farthest earlier goal or start."""
-    stride_m = max(planner.config.step_lengths_m)
+    stride_m = min(max(planner.config.step_lengths_m), planner.config.nominal_step_length_m)
 
     def walk_s(length_m: float) -> float:
         return (1.5 * length_m / stride_m + 6.0) * planner.config.nominal_step_time_s + 2.0
