@@ -14,8 +14,9 @@ trajectory adaptation recover from the pushes, and the swing leg avoids the obst
 1 kHz. The report: the walking report, the goal walk's part (reached_goal, collisions,
 footholds, planner, parameter_optimization; docs/report.md) and ``pushes`` (each with
 ``recovered``). ``--plots`` writes Fig. 22 (goal_walk_xy.png: the A*-thread's sequences as
-outlines, the footholds walked on filled, the obstacles, the global path) beside the walking
-plots; Meshcat shows the obstacles and the robot. ``--random-field SEED`` replaces the
+outlines, the footholds walked on filled, the obstacles, the global path) and a filmstrip
+(filmstrip.png, in the manner of Fig. 23: the run rendered at eight moments) beside the
+walking plots; Meshcat shows the obstacles and the robot. ``--random-field SEED`` replaces the
 scenario's obstacles by a seeded random field of ``--field-obstacles`` boxes (its pushes
 kept). Exit status 0 when the run ends, 2 for a scenario that cannot be run (an unreachable
 goal among them), 130 when interrupted.

@@ -351,7 +351,8 @@ def print_walking_summary(report: dict) -> None:
 
 
 def walking_plots(walk: WalkDiagram, report: dict, out_dir) -> list:
-    """The walking run's plots in out_dir (a goal walk's too); their paths."""
+    """The walking run's plots in out_dir (a goal walk's too: Fig. 22's view and the
+    filmstrip); their paths."""
     from lola.visualization.walk_plots import plot_walk
 
     paths = plot_walk(walk, out_dir)
@@ -359,5 +360,33 @@ def walking_plots(walk: WalkDiagram, report: dict, out_dir) -> list:
         from lola.visualization.goal_plots import plot_goal_walk
 
         paths += plot_goal_walk(walk, walk.controller.step_planner, out_dir)
+        paths.append(walk_filmstrip(walk, Path(out_dir) / "filmstrip.png"))
     return paths
+
+
+def walk_filmstrip(walk: WalkDiagram, path: Path, n_frames: int = 8) -> Path:
+    """Fig. 23's kind of filmstrip of the last run: ``n_frames`` renderings over the walk
+    (each push's moment among them) of a station built anew for rendering with the
+    scenario's scenery, at the plant positions the monitor recorded."""
+    from lola.robot.parameters import BASE_BODY
+    from lola.station import make_lola_station
+    from lola.visualization.filmstrip import (
+        add_filmstrip_renderer, frame_times, render_filmstrip)
+
+    station = make_lola_station(walk.scenario)
+    add_filmstrip_renderer(station.scene_graph)
+    context = station.diagram.CreateDefaultContext()
+    m = walk.monitor
+    t_s, q = np.asarray(m.t), np.asarray(m.q)
+    base = station.plant.GetBodyByName(BASE_BODY).floating_positions_start() + 4
+    sc = walk.scenario
+    pushes = [p for p in [sc.push, *sc.pushes] if p.impulse_Ns > 0.0]
+    times = frame_times(t_s, q[:, base:base + 2], [p.time_s for p in pushes], n_frames)
+    labels = []
+    for t in times:
+        near = [p for p in pushes if 0.0 <= t - p.time_s <= 0.3]
+        labels.append(f"t = {t:.1f} s" + "".join(
+            f", pushed {p.impulse_Ns:g} N s at {p.direction_deg:g}°" for p in near))
+    return render_filmstrip(station.plant, station.scene_graph, context, t_s, q, base,
+                            times, labels, path)
 

@@ -1,5 +1,6 @@
-"""experiments/walk_among_obstacles.py (paper 7.3, experiment 2) at --test length: it runs,
-and its report has the goal walk's keys and one entry per push."""
+"""experiments/walk_among_obstacles.py (paper 7.3, experiment 2): at --test length it runs,
+writes its plots and its report has the goal walk's keys and one entry per push; the whole
+run reaches the goal."""
 
 import json
 from pathlib import Path
@@ -14,10 +15,15 @@ REPO = Path(__file__).parents[1]
 @pytest.mark.slow
 def test_the_experiment_runs_and_reports_its_pushes(tmp_path):
     report = tmp_path / "r.json"
+    plots = tmp_path / "plots"
     proc = subprocess.run([sys.executable, str(REPO / "experiments" / "walk_among_obstacles.py"),
-                           "--no-meshcat", "--test", "--report", str(report)],
+                           "--no-meshcat", "--test", "--report", str(report),
+                           "--plots", str(plots)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
+    # Fig. 22's view and the filmstrip (Drake's VTK renderer, headless) are written
+    for name in ("goal_walk_xy.png", "filmstrip.png"):
+        assert (plots / name).stat().st_size > 10_000
     r = json.loads(report.read_text())
     for key in ("reached_goal", "goal_error_m", "collisions", "footholds", "planner",
                 "parameter_optimization"):
