@@ -100,6 +100,9 @@ def push_recovery_report(walk, sim: dict) -> dict:
         report["early_touchdowns"] = [
             {"index": int(k), "foot": side, "time_s": float(t_s), "force_N": float(f_z)}
             for t_s, k, side, f_z in records.early_touchdowns]
+        report["unreachable_modifications"] = [
+            {"index": int(k), "time_s": float(t_s), "delta_L_W_m": [float(v) for v in d]}
+            for t_s, k, d in records.unreachable]
     comparisons = list(records.comparisons) if records is not None else []
     if comparisons:
         report["mode_comparison"] = mode_comparison(comparisons)
