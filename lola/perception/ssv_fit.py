@@ -1,0 +1,93 @@
+"""A conservative SSV model of one cluster (paper 4.2): every point of the cluster inside it.
+
+The cluster's points are bounded in the ground plane by their smallest-area rectangle
+(rotating calipers over the convex hull of their (x, y): one of the hull's edges is a side
+of it) and in height from the floor to their highest point (an obstacle stands on the
+floor; ground removal has cut away its lowest centimetres). That box, grown by
+``margin_m``, is the obstacle: :func:`lola.world.environment.box_obstacle`'s triangle
+SSVs of radius ``margin_m``, filled inside (every point of the box has distance <= 0), a
+convex obstacle. The camera sees an object's front only: the box bounds what was seen.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+
+import numpy as np
+
+from lola.geometry.polygon import ConvexPolygon
+from lola.world.environment import ObjectId, Obstacle, box_obstacle
+
+#: The smallest box edge [m] (a cluster seen edge-on is flat).
+MIN_EDGE_M = 0.01
+
+
+@dataclass(frozen=True)
+class FittedBox:
+    """The bounding box of a cluster: centre [m] (3,), edge lengths [m] (3,) along its own
+    axes, yaw [rad] about W's z."""
+
+    center_m: np.ndarray
+    size_m: np.ndarray
+    yaw_rad: float
+
+    def signed_distance(self, points_W: np.ndarray) -> np.ndarray:
+        """Signed distance [m] of points (n, 3) to the box (negative inside)."""
+        p = np.asarray(points_W, dtype=float).reshape(-1, 3) - self.center_m
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        local = np.column_stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1],
+                                 p[:, 2]])
+        q = np.abs(local) - 0.5 * self.size_m
+        return (np.linalg.norm(np.maximum(q, 0.0), axis=1)
+                + np.minimum(np.max(q, axis=1), 0.0))
+
+
+def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
+    """The smallest-area ground rectangle of the points, from the floor to their top.
+    ValueError for fewer than 3 points or points below the floor."""
+    p = np.asarray(points_W, dtype=float).reshape(-1, 3)
+    if len(p) < 3 or not np.all(np.isfinite(p)):
+        raise ValueError("bounding_box needs at least 3 finite points")
+    top = float(p[:, 2].max())
+    if top <= floor_z_m:
+        raise ValueError(f"points no higher than the floor ({top:.3f} m)")
+    try:
+        hull = ConvexPolygon(p[:, :2]).vertices
+    except ValueError:  # collinear in the plane: a thin wall seen edge-on
+        hull = p[:, :2]
+    best = None
+    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
+        d = b - a
+        if not np.hypot(*d) > 0.0:
+            continue
+        yaw = math.atan2(d[1], d[0])
+        c, s = math.cos(yaw), math.sin(yaw)
+        u = p[:, 0] * c + p[:, 1] * s
+        v = -p[:, 0] * s + p[:, 1] * c
+        lo, hi = np.array([u.min(), v.min()]), np.array([u.max(), v.max()])
+        area = float(np.prod(np.maximum(hi - lo, MIN_EDGE_M)))
+        if best is None or area < best[0]:
+            best = (area, yaw, lo, hi)
+    _, yaw, lo, hi = best
+    mid = 0.5 * (lo + hi)
+    c, s = math.cos(yaw), math.sin(yaw)
+    center = np.array([c * mid[0] - s * mid[1], s * mid[0] + c * mid[1],
+                       0.5 * (floor_z_m + top)])
+    size = np.r_[np.maximum(hi - lo, MIN_EDGE_M), top - floor_z_m]
+    return FittedBox(center, size, float(yaw))
+
+
+def fit_obstacle(points_W: np.ndarray, obj_id: ObjectId, margin_m: float = 0.02,
+                 floor_z_m: float = 0.0, name: str = "") -> tuple[Obstacle, FittedBox]:
+    """The conservative obstacle of a cluster (module docstring) and its box."""
+    if not margin_m > 0.0:
+        raise ValueError(f"margin_m must be > 0, got {margin_m!r}")
+    box = bounding_box(points_W, floor_z_m)
+    try:
+        obstacle = box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, margin_m,
+                                name=name)
+    except ValueError:  # too many fill slices for this margin: the grown surface only
+        obstacle = box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, margin_m,
+                                name=name, solid=False)
+    return obstacle, box
