@@ -3,7 +3,7 @@ ground removed, the rest clustered, each cluster a conservative obstacle of SSVs
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -31,14 +31,13 @@ class DetectionConfig:
 @dataclass(frozen=True)
 class Detection:
     """The obstacles found in one frame (ids ``vision{k}``, largest cluster first), their
-    boxes and the points of each (W), and the ground fit."""
+    boxes and the points of each (W), the ground fit and the cloud's size."""
 
     obstacles: tuple[Obstacle, ...]
     boxes: tuple[FittedBox, ...]
     cluster_points_W: tuple[np.ndarray, ...]
     ground: GroundFit
     n_points: int = 0
-    extras: dict = field(default_factory=dict)
 
 
 def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,

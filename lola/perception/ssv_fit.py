@@ -5,19 +5,23 @@ The cluster's points are bounded in the ground plane by their smallest-area rect
 of it) and in height from the floor to their highest point (an obstacle stands on the
 floor; ground removal has cut away its lowest centimetres). That box, grown by
 ``margin_m``, is the obstacle: :func:`lola.world.environment.box_obstacle`'s triangle
-SSVs of radius ``margin_m``, filled inside (every point of the box has distance <= 0), a
-convex obstacle. The camera sees an object's front only: the box bounds what was seen.
+SSVs of radius ``margin_m``, filled inside (every point of the box has distance <= 0: a
+cylinder's seen side lies up to 4 cm inside its box, farther than a margin from the
+faces), a convex obstacle. The camera sees an object's front only: the box bounds what was seen.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import logging
 import math
 
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
 from lola.world.environment import ObjectId, Obstacle, box_obstacle
+
+_log = logging.getLogger(__name__)
 
 #: The smallest box edge [m] (a cluster seen edge-on is flat).
 MIN_EDGE_M = 0.01
@@ -63,8 +67,9 @@ def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
             continue
         yaw = math.atan2(d[1], d[0])
         c, s = math.cos(yaw), math.sin(yaw)
-        u = p[:, 0] * c + p[:, 1] * s
-        v = -p[:, 0] * s + p[:, 1] * c
+        # a linear function's extremes over the points are at their hull's vertices
+        u = hull[:, 0] * c + hull[:, 1] * s
+        v = -hull[:, 0] * s + hull[:, 1] * c
         lo, hi = np.array([u.min(), v.min()]), np.array([u.max(), v.max()])
         area = float(np.prod(np.maximum(hi - lo, MIN_EDGE_M)))
         if best is None or area < best[0]:
@@ -88,6 +93,8 @@ def fit_obstacle(points_W: np.ndarray, obj_id: ObjectId, margin_m: float = 0.02,
         obstacle = box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, margin_m,
                                 name=name)
     except ValueError:  # too many fill slices for this margin: the grown surface only
+        _log.warning("obstacle %s: a box of %s m too thick to fill with %.3f m SSVs; its "
+                     "grown surface only", obj_id, np.round(box.size_m, 3).tolist(), margin_m)
         obstacle = box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, margin_m,
                                 name=name, solid=False)
     return obstacle, box
