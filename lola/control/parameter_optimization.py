@@ -29,6 +29,7 @@ import numpy as np
 
 from lola.control.inverse_kinematics import VelocityIK, VelocityIKConfig, settle
 from lola.planning.ideal_motion import IdealMotionOptions
+from lola.planning.swing import MAX_HEEL_LIFT_DEG
 from lola.planning.types import Footstep, WalkingParameters
 from lola.robot.parameters import FOOT_BODIES, TOE_BODIES
 from lola.world.environment import EnvironmentModel
@@ -112,8 +113,10 @@ class ParameterOptimizationConfig:
             v = getattr(self, name)
             if not all(math.isfinite(a) and a >= 0.0 for a in v):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
-        if not (math.isfinite(self.heel_lift_deg) and 0.0 <= self.heel_lift_deg <= 30.0):
-            raise ValueError(f"heel_lift_deg must be in [0, 30], got {self.heel_lift_deg}")
+        if not (math.isfinite(self.heel_lift_deg)
+                and 0.0 <= self.heel_lift_deg <= MAX_HEEL_LIFT_DEG):
+            raise ValueError(f"heel_lift_deg must be in [0, {MAX_HEEL_LIFT_DEG:g}], got "
+                             f"{self.heel_lift_deg}")
         if not (math.isfinite(self.max_tracking_error_m) and self.max_tracking_error_m > 0):
             raise ValueError(f"max_tracking_error_m must be > 0, got {self.max_tracking_error_m}")
 
@@ -406,9 +409,8 @@ class ParameterOptimizer:
         for h, apex, hold, T in candidate_changes(self.config, step, params.swing_height_m):
             lifts = [planned_lift] + ([extra_lift] if extra_lift > planned_lift else [])
             for lift in lifts:
-                variant = _with_swing(step, h, apex, hold, T, params.swing_height_m)
-                if lift != planned_lift:
-                    variant = replace(variant, heel_lift_rad=lift)
+                variant = _with_swing(step, h, apex, hold, T, params.swing_height_m,
+                                      lift if lift != planned_lift else None)
                 p = replace(params, steps=(variant,) + tuple(params.steps[1:]))
                 try:
                     motion = plan(p)
@@ -472,8 +474,11 @@ def static_target(sample):
 
 
 def _with_swing(step: Footstep, h: float, apex: float | None, hold: float, T: float,
-                default_h: float) -> Footstep:
+                default_h: float, heel_lift_rad: float | None = None) -> Footstep:
+    """``step`` with these swing parameters (a heel lift only where given)."""
     changes = {"step_time_s": float(T), "swing_hold_share": float(hold)}
+    if heel_lift_rad is not None:
+        changes["heel_lift_rad"] = float(heel_lift_rad)
     h0 = default_h if step.swing_height_m is None else step.swing_height_m
     if abs(h - h0) > 1e-12 or step.swing_height_m is not None:
         changes["swing_height_m"] = float(h)

@@ -16,13 +16,15 @@ from lola.world.environment import Obstacle
 
 @dataclass(frozen=True)
 class DetectionConfig:
-    """range_m: the sensor's [near, far] [m]. floor_z_m, ground_tolerance_m: ground
-    removal's known floor and band. voxel_m, min_cluster_points: clustering. margin_m:
+    """range_m: the sensor's [near, far] [m]. floor_z_m, ground_tolerance_m,
+    ground_search_m: ground removal's known floor, its band and the band its plane is
+    fitted in. voxel_m, min_cluster_points: clustering. margin_m:
     the obstacles' SSV radius (their inflation beyond the points' bounding box)."""
 
     range_m: tuple[float, float] = (0.3, 4.0)
     floor_z_m: float = 0.0
     ground_tolerance_m: float = 0.02
+    ground_search_m: float = 0.06
     voxel_m: float = 0.03
     min_cluster_points: int = 30
     margin_m: float = 0.02
@@ -46,7 +48,7 @@ def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np
     cfg = DetectionConfig() if config is None else config
     cloud = depth_to_points_W(depth_m, intrinsics, X_WC, cfg.range_m)
     rest, _, ground = remove_ground(cloud, cfg.floor_z_m, cfg.ground_tolerance_m,
-                                    max(3.0 * cfg.ground_tolerance_m, 0.06))
+                                    cfg.ground_search_m)
     obstacles, boxes, members = [], [], []
     for k, idx in enumerate(cluster_points(rest, cfg.voxel_m, cfg.min_cluster_points)):
         pts = rest[idx]

@@ -4,10 +4,11 @@ The cluster's points are bounded in the ground plane by their smallest-area rect
 (rotating calipers over the convex hull of their (x, y): one of the hull's edges is a side
 of it) and in height from the floor to their highest point (an obstacle stands on the
 floor; ground removal has cut away its lowest centimetres). That box, grown by
-``margin_m``, is the obstacle: :func:`lola.world.environment.box_obstacle`'s triangle
-SSVs of radius ``margin_m``, filled inside (every point of the box has distance <= 0: a
-cylinder's seen side lies up to 4 cm inside its box, farther than a margin from the
-faces), a convex obstacle. The camera sees an object's front only: the box bounds what was seen.
+``margin_m`` (more for a box too thick to fill at that radius), is the obstacle:
+:func:`lola.world.environment.box_obstacle`'s triangle SSVs of that radius, filled inside
+(every point of the box has distance <= 0: a cylinder's seen side lies up to 4 cm inside
+its box, farther than a margin from the faces), a convex obstacle. The camera sees an
+object's front only: the box bounds what was seen.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import math
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
-from lola.world.environment import ObjectId, Obstacle, box_obstacle
+from lola.world.environment import MAX_BOX_FILL_SLICES, ObjectId, Obstacle, box_obstacle
 
 _log = logging.getLogger(__name__)
 
@@ -36,16 +37,6 @@ class FittedBox:
     size_m: np.ndarray
     yaw_rad: float
 
-    def signed_distance(self, points_W: np.ndarray) -> np.ndarray:
-        """Signed distance [m] of points (n, 3) to the box (negative inside)."""
-        p = np.asarray(points_W, dtype=float).reshape(-1, 3) - self.center_m
-        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
-        local = np.column_stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1],
-                                 p[:, 2]])
-        q = np.abs(local) - 0.5 * self.size_m
-        return (np.linalg.norm(np.maximum(q, 0.0), axis=1)
-                + np.minimum(np.max(q, axis=1), 0.0))
-
 
 def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
     """The smallest-area ground rectangle of the points, from the floor to their top.
@@ -58,8 +49,9 @@ def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
         raise ValueError(f"points no higher than the floor ({top:.3f} m)")
     try:
         hull = ConvexPolygon(p[:, :2]).vertices
-    except ValueError:  # collinear in the plane: a thin wall seen edge-on
-        hull = p[:, :2]
+    except ValueError:  # collinear in the plane (a thin wall seen edge-on): its two ends
+        order = np.lexsort((p[:, 1], p[:, 0]))
+        hull = p[[order[0], order[-1]], :2]
     best = None
     for a, b in zip(hull, np.roll(hull, -1, axis=0)):
         d = b - a
@@ -89,12 +81,11 @@ def fit_obstacle(points_W: np.ndarray, obj_id: ObjectId, margin_m: float = 0.02,
     if not margin_m > 0.0:
         raise ValueError(f"margin_m must be > 0, got {margin_m!r}")
     box = bounding_box(points_W, floor_z_m)
-    try:
-        obstacle = box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, margin_m,
-                                name=name)
-    except ValueError:  # too many fill slices for this margin: the grown surface only
-        _log.warning("obstacle %s: a box of %s m too thick to fill with %.3f m SSVs; its "
-                     "grown surface only", obj_id, np.round(box.size_m, 3).tolist(), margin_m)
-        obstacle = box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, margin_m,
-                                name=name, solid=False)
-    return obstacle, box
+    # box_obstacle fills a box with at most MAX_BOX_FILL_SLICES slices, ceil((h - r) / r)
+    # for the half shortest side h: a thick box gets the radius that fills it (grown more)
+    h = 0.5 * float(np.min(box.size_m))
+    radius = max(margin_m, h / (MAX_BOX_FILL_SLICES + 1) * (1.0 + 1e-9))
+    if radius > margin_m:
+        _log.info("obstacle %s: SSV radius %.3f m (not %.3f) to fill a box of %s m", obj_id,
+                  radius, margin_m, np.round(box.size_m, 3).tolist())
+    return box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, radius, name=name), box

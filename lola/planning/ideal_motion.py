@@ -31,12 +31,13 @@ CoM: the upper-body point mass of the three-mass model (:mod:`lola.planning.thre
 has a height ``z_b(t) = z_ground(t) + offset`` with the offset chosen so that the whole
 CoM is ``com_height_m`` above the ground when both feet stand on it, and
 ``z_ground(t)`` blending (minimum jerk) from the previous stance sole height to the new
-one over each step (constant on flat ground); down onto lower ground, over the step's single
-support only, so that the CoM is still high while the trailing foot stands on the higher
-ground (lowered earlier, that ankle's dorsiflexion reaches its limit at lift-off). Its horizontal trajectory minimises, over
-the whole horizon, the squared difference between the model ZMP and the CoP reference
-plus a small jerk cost, with the final state at rest over the final feet (finite-horizon
-preview control, Kajita 2003, with the feet's ZMP contribution as a known term). The
+one over each step (constant on flat ground); down onto lower ground, over the step's
+single support only, so that the CoM is still high while the trailing foot stands on the
+higher ground (lowered earlier, that ankle's dorsiflexion reaches its limit at lift-off).
+Its horizontal trajectory minimises, over the whole horizon, the squared difference
+between the model ZMP and the CoP reference plus a small jerk cost, with the final state
+at rest over the final feet (finite-horizon preview control, Kajita 2003, with the feet's
+ZMP contribution as a known term). The
 ZMP is taken on the horizontal plane at the CoP reference's height.
 
 Start and stop: from rest, a CoM cannot follow a CoP reference that starts walking
@@ -64,7 +65,8 @@ from numba import njit
 
 from lola.geometry.min_jerk import blend
 from lola.geometry.polygon import ConvexPolygon
-from lola.planning.swing import heel_lift, max_swing_pitch_rad, swing_pitch, swing_trajectory
+from lola.planning.swing import (
+    MAX_HEEL_LIFT_DEG, heel_lift, max_swing_pitch_rad, swing_pitch, swing_trajectory)
 from lola.planning.three_mass import GRAVITY_M_PER_S2, ThreeMassModel, track_zmp_lq
 from lola.planning.types import (
     SIDES,
@@ -78,8 +80,8 @@ from lola.robot.parameters import ANKLE_FROM_HEEL_M, FOOT_LENGTH_M, FOOT_OUTLINE
 
 logger = logging.getLogger(__name__)
 
-#: Largest heel-first lift (WalkingParameters.heel_lift_rad) [rad].
-MAX_HEEL_LIFT_RAD = math.radians(30.0)
+#: Largest heel-first lift (WalkingParameters.heel_lift_rad, Footstep.heel_lift_rad) [rad].
+MAX_HEEL_LIFT_RAD = math.radians(MAX_HEEL_LIFT_DEG)
 
 __all__ = [
     "FootTrajectory",

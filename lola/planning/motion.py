@@ -22,7 +22,7 @@ import numpy as np
 
 from lola.planning.ideal_motion import IdealMotion, IdealMotionOptions, plan_ideal_motion
 from lola.planning.types import Footstep, FootState, TaskSpaceSample, WalkingParameters
-from lola.planning.quintic import quintic_coefficients, quintic_evaluate
+from lola.planning.quintic import MIN_DURATION_S, quintic_coefficients, quintic_evaluate
 
 _log = logging.getLogger(__name__)
 
@@ -137,11 +137,15 @@ class FootstepModification:
                                     np.asarray(du, dtype=float).copy(), mode)
 
     def peak_acceleration_m_per_s2(self, samples: int = 21) -> float:
-        """The largest |acceleration| of the offset over [t0_s, t1_s] (sampled)."""
-        if not self.t1_s > self.t0_s:
-            return 0.0
-        return max(float(np.hypot(*self.evaluate(t)[2]))
-                   for t in np.linspace(self.t0_s, self.t1_s, samples))
+        """The largest |acceleration| of the offset over [t0_s, t1_s] (at ``samples``
+        times): 2 c2 + 6 c3 tau + 12 c4 tau^2 + 20 c5 tau^3 of the coefficients."""
+        if self.t1_s - self.t0_s < MIN_DURATION_S:
+            return 0.0  # a constant offset (quintic_evaluate)
+        tau = np.linspace(0.0, self.t1_s - self.t0_s, samples)
+        c = self.coefficients
+        a = (2.0 * c[:, 2:3] + 6.0 * c[:, 3:4] * tau + 12.0 * c[:, 4:5] * tau ** 2
+             + 20.0 * c[:, 5:6] * tau ** 3)
+        return float(np.max(np.hypot(a[0], a[1])))
 
     def evaluate(self, t_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Offset position, velocity, acceleration (each (2,), W) at t_s."""
@@ -231,9 +235,10 @@ def replan_at_step(plan: PlannedMotion, modification: FootstepModification | Non
     from the IMU's orientation and the encoders (:meth:`SoleOffset.sole_yaws_rad`): with
     the leg odometry, both feet take them, and the measured offset is turned by the
     stance foot's (a foot that turned on the ground is not seen by the legs alone, and
-    its yaw error would shift every later foothold sideways). parameter_optimizer: an object whose ``optimize(params, plan, global_index,
-    t_s)`` checks the step starting now with the whole robot and returns (params, motion,
-    accepted) with its swing parameters changed if needed (paper 4.4,
+    its yaw error would shift every later foothold sideways). parameter_optimizer: an
+    object whose ``optimize(params, plan, global_index, t_s)`` checks the step starting
+    now with the whole robot and returns (params, motion, accepted) with its swing
+    parameters changed if needed (paper 4.4,
     :class:`lola.control.parameter_optimization.ParameterOptimizer`).
     """
 

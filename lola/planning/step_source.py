@@ -22,6 +22,7 @@ from typing import Iterable
 import numpy as np
 
 from lola.geometry.polygon import ConvexPolygon
+from lola.planning.swing import MAX_HEEL_LIFT_DEG
 from lola.planning.types import SIDES, Footstep, WalkingParameters, other_side
 from lola.robot import parameters as lp
 
@@ -451,5 +452,6 @@ def check_walk_command(command: WalkCommand) -> None:
                  "swing_pitch_deg"):
         if not math.isfinite(getattr(command, name)):
             raise ValueError(f"{name} must be finite, got {getattr(command, name)}")
-    if not 0.0 <= command.heel_lift_deg <= 30.0:
-        raise ValueError(f"heel_lift_deg must be in [0, 30], got {command.heel_lift_deg}")
+    if not 0.0 <= command.heel_lift_deg <= MAX_HEEL_LIFT_DEG:
+        raise ValueError(f"heel_lift_deg must be in [0, {MAX_HEEL_LIFT_DEG:g}], got "
+                         f"{command.heel_lift_deg}")

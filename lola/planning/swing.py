@@ -130,6 +130,8 @@ def swing_pitch(t_s: np.ndarray, t_liftoff_s: float, t_touchdown_s: float,
     return swing_pitch_rad * shape, swing_pitch_rad * (4.0 * w - 3.0 * w * w) * wd
 
 
+#: The largest heel-first lift [deg] (a walk's, a step's, the parameter optimization's).
+MAX_HEEL_LIFT_DEG = 30.0
 #: Heel-first lift: share of the swing time over which the extra pitch rises to its value,
 #: and the share by which it is back to zero.
 HEEL_LIFT_RISE_SHARE = 0.2

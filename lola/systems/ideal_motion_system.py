@@ -38,10 +38,11 @@ class IdealMotionPlanner(LolaLeafSystem):
     just landed measured relative to the other by leg odometry from the input
     ``joint_position_rad`` (the encoders, 24; optional: unconnected, the commanded
     foothold with its modification), the soles' headings from the input
-    ``imu_orientation_wxyz`` (4, optional) and the encoders. parameter_optimizer: the A*-thread's parameter
-    optimization (:class:`lola.control.parameter_optimization.ParameterOptimizer`): the
-    step starting at each replan (and the first step) is checked with the whole robot
-    and its swing parameters changed if needed.
+    ``imu_orientation_wxyz`` (4, optional) and the encoders. parameter_optimizer: the
+    A*-thread's parameter optimization
+    (:class:`lola.control.parameter_optimization.ParameterOptimizer`): the step starting
+    at each replan (and the first step) is checked with the whole robot and its swing
+    parameters changed if needed.
     """
 
     def __init__(self, params: WalkingParameters, t0_s: float = 0.0,
