@@ -17,6 +17,7 @@ input ``right_foot_wrench``,                6      from the station's foot force
 input ``joint_position_rad``                24     from the station's joint encoders (a goal
                                                    walk's leg odometry, its heading from the
                                                    IMU)
+input ``depth_image_m``, ``image_time_s``   -, 1   vision only: the head camera's frames
 output ``desired_state``                    48     the joint commands [q_d, v_d]
 output ``ideal_motion``                     -      the current PlannedMotion
 output ``stabilizer_state``                 6      the contact force control's state
@@ -25,7 +26,10 @@ output ``safe_regions``                     -      robust only: the next foothol
 output ``state_estimate``                   10     robust only: the observer's estimate
 =========================================  =====  ==========================================
 
-The controller sees the robot only through these inputs: it holds no plant.
+With ``perception.source: vision`` the environment model E is the vision system's
+(:class:`lola.systems.vision.VisionSystem`: what the head camera has seen), not the
+scenario's obstacles. The controller sees the robot only through these inputs: it holds no
+plant.
 """
 
 from __future__ import annotations
@@ -47,11 +51,15 @@ from lola.systems.ideal_motion_system import IdealMotionPlanner
 from lola.systems.local_control import LocalControl
 from lola.systems.stabilization import (
     StateObserverSystem, TrajectoryAdaptationSystem, prediction_model_config)
+from lola.systems.vision import VisionSystem
 from lola.world.environment import EnvironmentModel, environment_from_scenery
 
 #: The controller's sensor inputs: (controller input, station output of the same name).
 SENSOR_INPUTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s",
                  "right_foot_wrench", "left_foot_wrench", "joint_position_rad")
+#: The controller's camera inputs (``perception.source: vision``), the station's outputs of
+#: the same name.
+CAMERA_INPUTS = ("depth_image_m", "image_time_s")
 
 
 @dataclass(frozen=True)
@@ -75,6 +83,8 @@ class WalkingController:
     step_planner: GoalStepPlanner | None = None
     #: The goal walk's parameter optimization (paper 4.4), else None.
     parameter_optimizer: ParameterOptimizer | None = None
+    #: The vision system (``perception.source: vision``), else None.
+    vision: VisionSystem | None = None
 
 
 def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> WalkingController:
@@ -83,7 +93,10 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     with bent knees, the plant's position order). Raises ScenarioError for a value its
     systems reject, naming the scenario field."""
     builder = DiagramBuilder()
-    env = environment_from_scenery(scenario.obstacles, scenario.platforms, scenario.cylinders)
+    use_vision = scenario.perception.source == "vision"
+    # with vision, E starts empty: the robot knows only what its camera has seen
+    env = EnvironmentModel() if use_vision else environment_from_scenery(
+        scenario.obstacles, scenario.platforms, scenario.cylinders)
     step_planner = None
     with scenario_field("walk"):
         w = scenario.walk
@@ -114,10 +127,6 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
         local = builder.AddNamedSystem("local_control", LocalControl(
             scenario.local_control, ideal.initial_plan, q0))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
-    moving = {i: o for i, o in enumerate(scenario.obstacles) if o.moves}  # E's box ids
-    known = builder.AddNamedSystem("known_environment", KnownEnvironment(env, moving))
-    builder.Connect(known.GetOutputPort("environment"), local.GetInputPort("environment"))
-    builder.Connect(known.GetOutputPort("environment"), ideal.GetInputPort("environment"))
     imu_q = builder.ExportInput(local.GetInputPort("imu_orientation_wxyz"),
                                 "imu_orientation_wxyz")
     imu_w = builder.ExportInput(local.GetInputPort("imu_angular_velocity"),
@@ -125,26 +134,45 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
     wrench = {side: builder.ExportInput(local.GetInputPort(f"{side}_wrench"),
                                         f"{side}_foot_wrench")
               for side in ("right", "left")}
-    builder.ExportInput(ideal.GetInputPort("joint_position_rad"), "joint_position_rad")
+    q_in = builder.ExportInput(ideal.GetInputPort("joint_position_rad"), "joint_position_rad")
     builder.ConnectInput(imu_q, ideal.GetInputPort("imu_orientation_wxyz"))
+    vision = None
+    if use_vision:
+        with scenario_field("perception"):
+            vision = builder.AddNamedSystem("vision", VisionSystem(
+                scenario.perception, ideal.initial_plan))
+        for name in CAMERA_INPUTS:
+            builder.ExportInput(vision.GetInputPort(name), name)
+        builder.ConnectInput(q_in, vision.GetInputPort("joint_position_rad"))
+        builder.ConnectInput(imu_q, vision.GetInputPort("imu_orientation_wxyz"))
+        for side in ("right", "left"):
+            builder.ConnectInput(wrench[side], vision.GetInputPort(f"{side}_wrench"))
+        builder.Connect(ideal.GetOutputPort("ideal_motion"), vision.GetInputPort("ideal_motion"))
+        env_out = vision.GetOutputPort("environment")
+    else:
+        moving = {i: o for i, o in enumerate(scenario.obstacles) if o.moves}  # E's box ids
+        known = builder.AddNamedSystem("known_environment", KnownEnvironment(env, moving))
+        env_out = known.GetOutputPort("environment")
+    builder.Connect(env_out, local.GetInputPort("environment"))
+    builder.Connect(env_out, ideal.GetInputPort("environment"))
     builder.ExportOutput(local.GetOutputPort("desired_state"), "desired_state")
     builder.ExportOutput(ideal.GetOutputPort("ideal_motion"), "ideal_motion")
     builder.ExportOutput(local.GetOutputPort("stabilizer_state"), "stabilizer_state")
     robust = {}
     if scenario.robust.enabled:
-        robust = _add_robust_walking(builder, scenario, env, known, ideal, local, imu_q,
+        robust = _add_robust_walking(builder, scenario, env, env_out, ideal, local, imu_q,
                                      imu_w, wrench)
     diagram = builder.Build()
     diagram.set_name("walking_controller")
     return WalkingController(diagram, ideal, local, params, q0, step_planner=step_planner,
-                             parameter_optimizer=optimizer, **robust)
+                             parameter_optimizer=optimizer, vision=vision, **robust)
 
 
 def _add_robust_walking(builder: DiagramBuilder, scenario, env: EnvironmentModel,
-                        known: KnownEnvironment, ideal: IdealMotionPlanner,
+                        env_out, ideal: IdealMotionPlanner,
                         local: LocalControl, imu_q, imu_w, wrench: dict) -> dict:
     """Safe regions, state observer and trajectory adaptation (paper Fig. 2 and 13),
-    connected to the known environment, the ideal motion, the local control and the
+    connected to the environment model's output ``env_out``, the ideal motion, the local control and the
     exported sensor inputs; their outputs exported."""
     r = scenario.robust
     model = prediction_model_config(scenario.local_control.contact_force_control,
@@ -158,7 +186,7 @@ def _add_robust_walking(builder: DiagramBuilder, scenario, env: EnvironmentModel
     with scenario_field("robust.adaptation"):
         adaptation = builder.AddNamedSystem("trajectory_adaptation", TrajectoryAdaptationSystem(
             r.adaptation, model, ideal.initial_plan, regions.initial_regions))
-    builder.Connect(known.GetOutputPort("environment"), regions.GetInputPort("environment"))
+    builder.Connect(env_out, regions.GetInputPort("environment"))
     for sink in (regions, observer, adaptation):
         builder.Connect(ideal.GetOutputPort("ideal_motion"), sink.GetInputPort("ideal_motion"))
     builder.ConnectInput(imu_q, observer.GetInputPort("imu_orientation_wxyz"))

@@ -21,7 +21,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from lola.controller import SENSOR_INPUTS, WalkingController, make_walking_controller
+from lola.controller import (
+    CAMERA_INPUTS, SENSOR_INPUTS, WalkingController, make_walking_controller)
 from lola.planning.types import WalkingParameters
 from lola.robot.model import standing_configuration
 from lola.robot.parameters import BASE_BODY
@@ -160,7 +161,7 @@ def _connect(builder: DiagramBuilder, station: LolaStation, controller: WalkingC
              monitor: Monitor) -> None:
     """The controller to the station's sensors and desired state; the monitor to both."""
     s, c = station.diagram, controller.diagram
-    for name in SENSOR_INPUTS:
+    for name in SENSOR_INPUTS + (CAMERA_INPUTS if controller.vision is not None else ()):
         builder.Connect(s.GetOutputPort(name), c.GetInputPort(name))
     builder.Connect(c.GetOutputPort("desired_state"), s.GetInputPort("desired_state"))
     builder.Connect(s.GetOutputPort("plant_state"), monitor.GetInputPort("plant_state"))

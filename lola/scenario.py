@@ -29,6 +29,7 @@ from lola.systems.local_control import LocalControlConfig, check_local_control_c
 from lola.systems.monitor import FallCriteria, check_fall_criteria
 from lola.systems.push import PushConfig, check_push_config
 from lola.systems.sensors import ImuConfig, check_imu_config
+from lola.systems.vision import PerceptionConfig, check_perception_config
 from lola.systems.stabilization import (
     StateObserverConfig, TrajectoryAdaptationConfig, check_state_observer_config,
     check_trajectory_adaptation_config)
@@ -98,6 +99,9 @@ class Scenario:
     #: environment model (one capsule each).
     cylinders: list[CylinderObstacle] = field(default_factory=list)
     robust: RobustWalkingConfig = field(default_factory=RobustWalkingConfig)
+    #: Where the controller's environment model comes from: the scenario's obstacles
+    #: (``known``) or the head camera (``vision``, paper 4.2).
+    perception: PerceptionConfig = field(default_factory=PerceptionConfig)
     #: What counts as a fall (the run stops 0.5 s after one).
     fall: FallCriteria = field(default_factory=FallCriteria)
     #: Drake's visualization settings: ``publish_period`` of the Meshcat visualizers and
@@ -167,6 +171,7 @@ def validate_scenario(s: Scenario) -> None:
         ("robust.observer", lambda: check_state_observer_config(s.robust.observer)),
         ("robust.adaptation", lambda: check_trajectory_adaptation_config(s.robust.adaptation)),
         ("robust.safe_regions", lambda: check_safe_regions_config(s.robust.safe_regions)),
+        ("perception", lambda: check_perception_config(s.perception)),
         ("fall", lambda: check_fall_criteria(s.fall)),
         ("visualization.publish_period",
          lambda: _check_positive(s.visualization.publish_period)),

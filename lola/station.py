@@ -4,8 +4,9 @@ offers (the manipulation station / hardware_sim pattern).
 ``make_lola_station(scenario)`` builds a Diagram named ``lola_station`` holding the
 MultibodyPlant (LOLA, the ground and the scenario's box obstacles, platforms and cylinders;
 a box that moves is a servoed body of its own, ``lola.systems.moving_obstacles``),
-the SceneGraph, the sensors (IMU, foot force/torque sensors, joint encoders) and, when the
-scenario has one, the push on the upper body. Its exported ports:
+the SceneGraph, the sensors (IMU, foot force/torque sensors, joint encoders; with
+``perception.source: vision`` the head's depth camera, rendered by RenderEngineVtk) and,
+when the scenario has one, the push on the upper body. Its exported ports:
 
 ========================================  =====  ==========================================
 port                                       size   what
@@ -22,6 +23,8 @@ output ``right_foot_wrench``,              6      [tau, f] of the ground on the 
 ``left_foot_wrench``                              sole frame (N m, N)
 output ``joint_position_rad``,             24     joint encoders (JOINT_NAMES order)
 ``joint_velocity_rad_per_s``
+output ``depth_image_m``,                  -, 1   vision only: the head camera's last depth
+``image_time_s``                                  frame [m] and its capture time [s]
 output ``plant_state``                     nq+nv  the true state: for evaluation only
 output ``body_poses``, ``query_object``    -      for visualization and evaluation only
 ========================================  =====  ==========================================
@@ -43,6 +46,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from lola.robot.model import add_ground, add_lola, rigid_contact_properties
 from lola.robot.parameters import BASE_BODY
 from lola.scenario import SAP_FAMILY, Scenario
+from lola.systems.depth_camera import HeadDepthCamera, add_renderer
 from lola.systems.moving_obstacles import MovingObstacleTargets, add_moving_box
 from lola.systems.push import Push
 from lola.systems.sensors import (
@@ -53,6 +57,8 @@ from lola.world.environment import BoxObstacle, CylinderObstacle, PlatformConfig
 SENSOR_PORTS = ("imu_orientation_wxyz", "imu_angular_velocity_rad_per_s", "imu_rpy_rad",
                 "right_foot_wrench", "left_foot_wrench", "joint_position_rad",
                 "joint_velocity_rad_per_s")
+#: The head camera's outputs (``perception.source: vision``).
+CAMERA_PORTS = ("depth_image_m", "image_time_s")
 
 #: Colour (RGBA) of the platforms: grey-blue, apart from the obstacles' orange.
 PLATFORM_RGBA = [0.5, 0.58, 0.7, 1.0]
@@ -79,6 +85,8 @@ class LolaStation:
     #: {GeometryId: platform name} of the platforms' collision geometries (apart from the
     #: obstacles: a foot on a platform's top is contact, not a collision).
     platform_geometry_ids: dict[GeometryId, str] = field(default_factory=dict)
+    #: The head's depth camera (``perception.source: vision``), else None.
+    camera: HeadDepthCamera | None = None
 
 
 def make_lola_station(scenario: Scenario) -> LolaStation:
@@ -122,6 +130,15 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
     builder.Connect(plant.get_state_output_port(), imu.GetInputPort("plant_state"))
     connect_foot_sensors(builder, plant, fts)
     builder.Connect(plant.get_state_output_port(), enc.GetInputPort("plant_state"))
+    camera = None
+    if scenario.perception.source == "vision":
+        add_renderer(scene_graph)
+        camera = builder.AddNamedSystem("head_camera", HeadDepthCamera(
+            plant, scenario.perception.camera))
+        builder.Connect(scene_graph.get_query_output_port(),
+                        camera.GetInputPort("query_object"))
+        builder.ExportOutput(camera.GetOutputPort("depth_image_m"), "depth_image_m")
+        builder.ExportOutput(camera.GetOutputPort("image_time_s"), "image_time_s")
 
     if moving:
         targets = builder.AddNamedSystem("moving_obstacles", MovingObstacleTargets(
@@ -154,7 +171,7 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
     diagram = builder.Build()
     diagram.set_name("lola_station")
     return LolaStation(diagram, plant, scene_graph, lola, imu, fts, enc, push, obstacle_ids,
-                       platform_ids)
+                       platform_ids, camera)
 
 
 def add_box_obstacle(plant: MultibodyPlant, o: BoxObstacle) -> GeometryId:

@@ -44,6 +44,8 @@ def _convex_hull_ccw(pts: np.ndarray) -> np.ndarray:
     collinear/duplicate points removed (with a tolerance relative to the squared extent of
     ``pts``)."""
     pts = np.ascontiguousarray(pts, dtype=float)
+    if pts.shape[0] > 32:  # hull_ccw's insertion sort is linear on sorted points
+        pts = np.ascontiguousarray(pts[np.lexsort((pts[:, 1], pts[:, 0]))])
     out = np.empty((pts.shape[0] + 1, 2))
     m = hull_ccw(pts, pts.shape[0], out)
     if m < 3:

@@ -173,9 +173,13 @@ def TriangleSSV(
     """
     pts = np.array([np.asarray(x, dtype=np.float64).reshape(-1) for x in (a, b, c)])
     ssv = SSV("triangle", pts, radius_m)
+    (ax, ay, az), (bx, by, bz), (cx, cy, cz) = ssv.points_m.tolist()
+    ux, uy, uz, vx, vy, vz = bx - ax, by - ay, bz - az, cx - ax, cy - ay, cz - az
+    area2 = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2
+                      + (ux * vy - uy * vx) ** 2)
+    longest2 = max(ux * ux + uy * uy + uz * uz, vx * vx + vy * vy + vz * vz,
+                   (cx - bx) ** 2 + (cy - by) ** 2 + (cz - bz) ** 2)
     q = ssv.points_m
-    area2 = np.linalg.norm(np.cross(q[1] - q[0], q[2] - q[0]))
-    longest2 = float(np.max(np.sum((np.roll(q, -1, axis=0) - q) ** 2, axis=1)))
     if longest2 < MIN_SEGMENT_LENGTH_M**2 or area2 <= 1e-9 * longest2:
         raise ValueError(f"TriangleSSV: degenerate (collinear) corners {q.tolist()}")
     return ssv

@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import math
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -61,12 +62,36 @@ class CameraIntrinsics:
         return 2.0 * math.atan(0.5 * self.height / self.fy)
 
 
+@njit(cache=True, nogil=True)
+def _back_project(d, fx, fy, cx, cy, R, t, near, far, stride, points, pixels):
+    """Every ``stride``-th pixel's point in W into ``points``, its flat index into
+    ``pixels``; returns their count."""
+    h, w = d.shape
+    n = 0
+    for v in range(0, h, stride):
+        yc = (v + 0.5 - cy) / fy
+        for u in range(0, w, stride):
+            z = d[v, u]
+            if not (z >= near and z <= far and z > 0.0):  # NaN fails every comparison
+                continue
+            xc = (u + 0.5 - cx) / fx
+            px, py = xc * z, yc * z
+            for k in range(3):
+                points[n, k] = R[k, 0] * px + R[k, 1] * py + R[k, 2] * z + t[k]
+            pixels[n] = v * w + u
+            n += 1
+    return n
+
+
 def depth_to_points_W(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,
-                      range_m: tuple[float, float]) -> np.ndarray:
+                      range_m: tuple[float, float], return_pixels: bool = False,
+                      stride: int = 1):
     """The points (n, 3) in W of the pixels of ``depth_m`` (height, width) whose depth is
-    finite and within ``range_m`` = (near, far) [m]; ``X_WC`` the camera's pose (4, 4).
-    ValueError for an image of another size than ``intrinsics``' or a bad pose or range;
-    an image without a valid pixel gives (0, 3)."""
+    finite and within ``range_m`` = (near, far) [m], every ``stride``-th row and column;
+    ``X_WC`` the camera's pose (4, 4). With ``return_pixels``: (the points, each one's
+    pixel as the flat index v * width + u). ValueError for an image of another size than
+    ``intrinsics``' or a bad pose, range or stride; an image without a valid pixel gives
+    (0, 3)."""
     d = np.asarray(depth_m, dtype=np.float64)
     if d.ndim == 3 and d.shape[2] == 1:
         d = d[:, :, 0]
@@ -79,10 +104,14 @@ def depth_to_points_W(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: n
     near, far = (float(r) for r in range_m)
     if not (0.0 <= near < far):
         raise ValueError(f"range_m must be 0 <= near < far, got {range_m!r}")
-    with np.errstate(invalid="ignore"):
-        valid = np.isfinite(d) & (d >= near) & (d <= far) & (d > 0.0)
-    v, u = np.nonzero(valid)
-    z = d[v, u]
-    p_C = np.column_stack([(u + 0.5 - intrinsics.cx) * z / intrinsics.fx,
-                           (v + 0.5 - intrinsics.cy) * z / intrinsics.fy, z])
-    return p_C @ X[:3, :3].T + X[:3, 3]
+    if not (isinstance(stride, (int, np.integer)) and stride >= 1):
+        raise ValueError(f"stride must be an int >= 1, got {stride!r}")
+    h, w = d.shape
+    m = ((h + stride - 1) // stride) * ((w + stride - 1) // stride)
+    points, pixels = np.empty((m, 3)), np.empty(m, dtype=np.int64)
+    n = _back_project(np.ascontiguousarray(d), intrinsics.fx, intrinsics.fy, intrinsics.cx,
+                      intrinsics.cy, np.ascontiguousarray(X[:3, :3]),
+                      np.ascontiguousarray(X[:3, 3]), near, far, int(stride), points, pixels)
+    if return_pixels:
+        return points[:n], pixels[:n]
+    return points[:n]

@@ -1,5 +1,7 @@
-"""One depth frame to obstacles (paper 4.2, without tracking yet): the cloud in W, the
-ground removed, the rest clustered, each cluster a conservative obstacle of SSVs."""
+"""One depth frame to obstacles and surfaces (paper 4.2; tracking over frames is
+:mod:`lola.perception.tracking`): the cloud in W, the ground removed, the rest clustered,
+each cluster a conservative obstacle of SSVs or, when its top is steppable, a surface
+(:mod:`lola.perception.surfaces`) above an obstacle of its side walls."""
 
 from __future__ import annotations
 
@@ -10,8 +12,9 @@ import numpy as np
 from lola.perception.clustering import cluster_points
 from lola.perception.depth_cloud import CameraIntrinsics, depth_to_points_W
 from lola.perception.ground_removal import GroundFit, remove_ground
-from lola.perception.ssv_fit import FittedBox, fit_obstacle
-from lola.world.environment import Obstacle
+from lola.perception.ssv_fit import FittedBox, bounding_box, obstacle_of_box
+from lola.perception.surfaces import SurfaceConfig, fit_surface
+from lola.world.environment import Obstacle, SteppableSurface, box_obstacle
 
 
 @dataclass(frozen=True)
@@ -19,41 +22,84 @@ class DetectionConfig:
     """range_m: the sensor's [near, far] [m]. floor_z_m, ground_tolerance_m,
     ground_search_m: ground removal's known floor, its band and the band its plane is
     fitted in. voxel_m, min_cluster_points: clustering. margin_m:
-    the obstacles' SSV radius (their inflation beyond the points' bounding box)."""
+    the obstacles' SSV radius (their inflation beyond the points' bounding box).
+    surfaces: the steppable surfaces' settings; None: no surfaces, every cluster an
+    obstacle. pixel_stride: every this-th row and column of the image is used."""
 
     range_m: tuple[float, float] = (0.3, 4.0)
     floor_z_m: float = 0.0
     ground_tolerance_m: float = 0.02
     ground_search_m: float = 0.06
-    voxel_m: float = 0.03
+    voxel_m: float = 0.05
     min_cluster_points: int = 30
     margin_m: float = 0.02
+    surfaces: SurfaceConfig | None = SurfaceConfig()
+    pixel_stride: int = 2
 
 
 @dataclass(frozen=True)
 class Detection:
-    """The obstacles found in one frame (ids ``vision{k}``, largest cluster first), their
-    boxes and the points of each (W), the ground fit and the cloud's size."""
+    """What one frame shows, per cluster (ids ``vision{k}``, largest cluster first): its
+    obstacle (a platform's: its side walls), its box, its surface (None: not steppable),
+    its points (W) and their pixels (flat indices v * width + u); the ground fit and the
+    cloud's size."""
 
     obstacles: tuple[Obstacle, ...]
     boxes: tuple[FittedBox, ...]
     cluster_points_W: tuple[np.ndarray, ...]
     ground: GroundFit
     n_points: int = 0
+    surfaces: tuple[SteppableSurface | None, ...] = ()
+    cluster_pixels: tuple[np.ndarray, ...] = ()
+
+
+def box_and_surface(points_W: np.ndarray, obj_id, config: DetectionConfig
+                    ) -> tuple[FittedBox, SteppableSurface | None]:
+    """One cluster's box and its steppable top (None: not steppable; id ``obj_id``)."""
+    box = bounding_box(points_W, config.floor_z_m)
+    surface = None if config.surfaces is None else fit_surface(
+        points_W, box, obj_id, config.surfaces, config.floor_z_m)
+    return box, surface
+
+
+def obstacle_of(box: FittedBox, surface: SteppableSurface | None, obj_id,
+                config: DetectionConfig) -> Obstacle:
+    """A cluster's obstacle: its box's filled SSVs, or a platform's side walls
+    (``f"{obj_id}.sides"``), grown by the margin."""
+    if surface is None:
+        return obstacle_of_box(box, obj_id, config.margin_m)
+    return box_obstacle(f"{obj_id}.sides", box.center_m, box.size_m, box.yaw_rad,
+                        config.margin_m, sides_only=True)
+
+
+def model_of_points(points_W: np.ndarray, obj_id, config: DetectionConfig
+                    ) -> tuple[Obstacle, FittedBox, SteppableSurface | None]:
+    """The model of one cluster: (its obstacle, its box, its surface or None)."""
+    box, surface = box_and_surface(points_W, obj_id, config)
+    return obstacle_of(box, surface, obj_id, config), box, surface
 
 
 def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,
-                     config: DetectionConfig | None = None) -> Detection:
-    """The obstacles of one depth frame (module docstring)."""
+                     config: DetectionConfig | None = None,
+                     build_obstacles: bool = True) -> Detection:
+    """The obstacles of one depth frame (module docstring); without ``build_obstacles``
+    the clusters' boxes and surfaces only (``obstacles`` empty: the tracker builds the
+    SSVs of what changed)."""
     cfg = DetectionConfig() if config is None else config
-    cloud = depth_to_points_W(depth_m, intrinsics, X_WC, cfg.range_m)
-    rest, _, ground = remove_ground(cloud, cfg.floor_z_m, cfg.ground_tolerance_m,
-                                    cfg.ground_search_m)
-    obstacles, boxes, members = [], [], []
+    cloud, pixels = depth_to_points_W(depth_m, intrinsics, X_WC, cfg.range_m,
+                                      return_pixels=True, stride=cfg.pixel_stride)
+    rest, ground_mask, ground = remove_ground(cloud, cfg.floor_z_m, cfg.ground_tolerance_m,
+                                              cfg.ground_search_m)
+    rest_pixels = pixels[~ground_mask]
+    obstacles, boxes, members, surfaces, member_pixels = [], [], [], [], []
     for k, idx in enumerate(cluster_points(rest, cfg.voxel_m, cfg.min_cluster_points)):
         pts = rest[idx]
-        obstacle, box = fit_obstacle(pts, f"vision{k}", cfg.margin_m, cfg.floor_z_m)
-        obstacles.append(obstacle)
+        box, surface = box_and_surface(pts, f"vision{k}", cfg)
+        if build_obstacles:
+            obstacles.append(obstacle_of(box, surface, f"vision{k}", cfg))
         boxes.append(box)
         members.append(pts)
-    return Detection(tuple(obstacles), tuple(boxes), tuple(members), ground, len(cloud))
+        surfaces.append(surface)
+        member_pixels.append(rest_pixels[idx])
+    return Detection(tuple(obstacles), tuple(boxes), tuple(members), ground, len(cloud),
+                     tuple(surfaces), tuple(member_pixels))

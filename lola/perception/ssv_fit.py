@@ -52,21 +52,19 @@ def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
     except ValueError:  # collinear in the plane (a thin wall seen edge-on): its two ends
         order = np.lexsort((p[:, 1], p[:, 0]))
         hull = p[[order[0], order[-1]], :2]
-    best = None
-    for a, b in zip(hull, np.roll(hull, -1, axis=0)):
-        d = b - a
-        if not np.hypot(*d) > 0.0:
-            continue
-        yaw = math.atan2(d[1], d[0])
-        c, s = math.cos(yaw), math.sin(yaw)
-        # a linear function's extremes over the points are at their hull's vertices
-        u = hull[:, 0] * c + hull[:, 1] * s
-        v = -hull[:, 0] * s + hull[:, 1] * c
-        lo, hi = np.array([u.min(), v.min()]), np.array([u.max(), v.max()])
-        area = float(np.prod(np.maximum(hi - lo, MIN_EDGE_M)))
-        if best is None or area < best[0]:
-            best = (area, yaw, lo, hi)
-    _, yaw, lo, hi = best
+    # one side of the smallest rectangle lies on a hull edge (every edge's direction at
+    # once; a linear function's extremes over the points are at their hull's vertices)
+    d = np.roll(hull, -1, axis=0) - hull
+    d = d[np.hypot(d[:, 0], d[:, 1]) > 0.0]
+    yaws = np.arctan2(d[:, 1], d[:, 0])
+    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    u = hull[None, :, 0] * c + hull[None, :, 1] * s
+    v = -hull[None, :, 0] * s + hull[None, :, 1] * c
+    lo_all = np.stack([u.min(axis=1), v.min(axis=1)], axis=1)
+    hi_all = np.stack([u.max(axis=1), v.max(axis=1)], axis=1)
+    areas = np.prod(np.maximum(hi_all - lo_all, MIN_EDGE_M), axis=1)
+    best = int(np.argmin(areas))
+    yaw, lo, hi = float(yaws[best]), lo_all[best], hi_all[best]
     mid = 0.5 * (lo + hi)
     c, s = math.cos(yaw), math.sin(yaw)
     center = np.array([c * mid[0] - s * mid[1], s * mid[0] + c * mid[1],
@@ -81,6 +79,15 @@ def fit_obstacle(points_W: np.ndarray, obj_id: ObjectId, margin_m: float = 0.02,
     if not margin_m > 0.0:
         raise ValueError(f"margin_m must be > 0, got {margin_m!r}")
     box = bounding_box(points_W, floor_z_m)
+    return obstacle_of_box(box, obj_id, margin_m, name), box
+
+
+def obstacle_of_box(box: FittedBox, obj_id: ObjectId, margin_m: float = 0.02,
+                    name: str = "") -> Obstacle:
+    """The filled triangle SSVs of ``box`` grown by ``margin_m`` (more for a box too thick
+    to fill at that radius)."""
+    if not margin_m > 0.0:
+        raise ValueError(f"margin_m must be > 0, got {margin_m!r}")
     # box_obstacle fills a box with at most MAX_BOX_FILL_SLICES slices, ceil((h - r) / r)
     # for the half shortest side h: a thick box gets the radius that fills it (grown more)
     h = 0.5 * float(np.min(box.size_m))
@@ -88,4 +95,4 @@ def fit_obstacle(points_W: np.ndarray, obj_id: ObjectId, margin_m: float = 0.02,
     if radius > margin_m:
         _log.info("obstacle %s: SSV radius %.3f m (not %.3f) to fill a box of %s m", obj_id,
                   radius, margin_m, np.round(box.size_m, 3).tolist())
-    return box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, radius, name=name), box
+    return box_obstacle(obj_id, box.center_m, box.size_m, box.yaw_rad, radius, name=name)
