@@ -65,3 +65,33 @@ def test_bad_clusters_are_refused():
     wall = np.column_stack([np.linspace(0, 1, 50), np.zeros(50), np.linspace(0.1, 0.5, 50)])
     box = bounding_box(wall)
     assert box.size_m[1] == pytest.approx(0.01) and box.size_m[0] == pytest.approx(1.0)
+
+
+def test_the_fits_hull_equals_the_plain_convex_hull():
+    """The box fit's hull (the extremes' polygon thrown away, sorted by x) against
+    lola.geometry.polygon's hull, on clouds of several shapes, ties and collinear sets."""
+    from lola.geometry.polygon import ConvexPolygon
+    from lola.perception.ssv_fit import _hull
+
+    rng = np.random.default_rng(1)
+    for trial in range(200):
+        n = int(rng.integers(3, 2000))
+        shape = trial % 4
+        if shape == 0:
+            xy = rng.normal(size=(n, 2))
+        elif shape == 1:
+            xy = rng.uniform(-1, 1, size=(n, 2)) * [2.0, 0.1]
+        elif shape == 2:
+            a = rng.uniform(0, 2 * np.pi, n)
+            xy = np.column_stack([np.cos(a), np.sin(a)]) * rng.uniform(0.9, 1, (n, 1))
+        else:  # a small integer grid: many ties and collinear points
+            xy = rng.integers(0, 5, size=(n, 2)).astype(float)
+        xy = np.round(xy, 3)
+        got = _hull(np.ascontiguousarray(xy))
+        try:
+            want = ConvexPolygon(xy).vertices
+        except ValueError:  # collinear
+            assert len(got) < 3
+            continue
+        assert got.shape == want.shape
+        np.testing.assert_allclose(np.sort(got, axis=0), np.sort(want, axis=0))

@@ -42,6 +42,12 @@ class CameraPoseEstimator:
         self._imu = plant.GetFrameByName("imu")
         self._head = plant.GetBodyByName(HEAD_BODY).body_frame()
         self._X_HC = RigidTransform(X_HC_camera(mount_pitch_deg))
+        from lola.robot.ssv_model import ROBOT_SSVS
+
+        self._ssv_frames = [plant.GetBodyByName(s.body).body_frame() for s in ROBOT_SSVS]
+        self._ssv_a = np.array([s.points_m[0] for s in ROBOT_SSVS])
+        self._ssv_b = np.array([s.points_m[-1] for s in ROBOT_SSVS])
+        self._ssv_r = np.array([s.radius_m for s in ROBOT_SSVS])
 
     def X_WC(self, q_joints_rad, imu_orientation_wxyz, stance: str, p_WS_m) -> np.ndarray:
         """The camera's pose (4, 4) in W. ValueError for non-finite or wrongly sized
@@ -67,3 +73,15 @@ class CameraPoseEstimator:
         X[:3, :3] = (R_WI @ X_IC.rotation()).matrix()
         X[:3, 3] = p_WS + R_WI.matrix() @ (X_IC.translation() - X_IS.translation())
         return X
+
+    def robot_capsules_W(self, X_WC: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The robot's SSVs (:data:`lola.robot.ssv_model.ROBOT_SSVS`) in W at the joint
+        angles of the last :meth:`X_WC` call, placed by the camera pose ``X_WC``: their
+        segments' ends a, b (k, 3) and radii (k,)."""
+        X_CH = self._X_HC.inverse()
+        X = RigidTransform(np.asarray(X_WC, dtype=float)) @ X_CH
+        a, b = np.empty_like(self._ssv_a), np.empty_like(self._ssv_b)
+        for k, frame in enumerate(self._ssv_frames):
+            X_WB = X @ frame.CalcPose(self._context, self._head)
+            a[k], b[k] = X_WB @ self._ssv_a[k], X_WB @ self._ssv_b[k]
+        return a, b, self._ssv_r.copy()

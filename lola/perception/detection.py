@@ -8,13 +8,20 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from lola.perception.clustering import cluster_points
 from lola.perception.depth_cloud import CameraIntrinsics, depth_to_points_W
 from lola.perception.ground_removal import GroundFit, remove_ground
+from lola.perception.self_filter import outside_capsules
 from lola.perception.ssv_fit import FittedBox, bounding_box, obstacle_of_box
 from lola.perception.surfaces import SurfaceConfig, fit_surface
 from lola.world.environment import Obstacle, SteppableSurface, box_obstacle
+
+
+#: A full-resolution pixel belongs to its sample's surface when their depths differ by
+#: less than this [m] (see _full_resolution).
+FULL_RESOLUTION_DEPTH_STEP_M = 0.1
 
 
 @dataclass(frozen=True)
@@ -24,7 +31,8 @@ class DetectionConfig:
     fitted in. voxel_m, min_cluster_points: clustering. margin_m:
     the obstacles' SSV radius (their inflation beyond the points' bounding box).
     surfaces: the steppable surfaces' settings; None: no surfaces, every cluster an
-    obstacle. pixel_stride: every this-th row and column of the image is used."""
+    obstacle. pixel_stride: every this-th row and column of the image is used.
+    self_margin_m: a point this close to the robot's own SSVs is the robot's."""
 
     range_m: tuple[float, float] = (0.3, 4.0)
     floor_z_m: float = 0.0
@@ -35,6 +43,7 @@ class DetectionConfig:
     margin_m: float = 0.02
     surfaces: SurfaceConfig | None = SurfaceConfig()
     pixel_stride: int = 2
+    self_margin_m: float = 0.06
 
 
 @dataclass(frozen=True)
@@ -81,25 +90,84 @@ def model_of_points(points_W: np.ndarray, obj_id, config: DetectionConfig
 
 def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,
                      config: DetectionConfig | None = None,
-                     build_obstacles: bool = True) -> Detection:
+                     build_obstacles: bool = True, robot_capsules_W=None) -> Detection:
     """The obstacles of one depth frame (module docstring); without ``build_obstacles``
     the clusters' boxes and surfaces only (``obstacles`` empty: the tracker builds the
-    SSVs of what changed)."""
+    SSVs of what changed). ``robot_capsules_W``: (a, b, radii) of the robot's own SSVs in
+    W, whose points are taken out (:mod:`lola.perception.self_filter`)."""
     cfg = DetectionConfig() if config is None else config
     cloud, pixels = depth_to_points_W(depth_m, intrinsics, X_WC, cfg.range_m,
                                       return_pixels=True, stride=cfg.pixel_stride)
     rest, ground_mask, ground = remove_ground(cloud, cfg.floor_z_m, cfg.ground_tolerance_m,
                                               cfg.ground_search_m)
     rest_pixels = pixels[~ground_mask]
+    if robot_capsules_W is not None:
+        mine = ~outside_capsules(rest, *robot_capsules_W, cfg.self_margin_m)
+        rest, rest_pixels = rest[~mine], rest_pixels[~mine]
     obstacles, boxes, members, surfaces, member_pixels = [], [], [], [], []
     for k, idx in enumerate(cluster_points(rest, cfg.voxel_m, cfg.min_cluster_points)):
-        pts = rest[idx]
+        if not rest[idx, 2].max() > cfg.floor_z_m + cfg.ground_tolerance_m:
+            continue  # below the floor: a pose estimate's error, not an obstacle
+        pts, pix = rest[idx], rest_pixels[idx]
+        if cfg.pixel_stride > 1:
+            pts, pix = _full_resolution(depth_m, intrinsics, X_WC, cfg, pix, ground,
+                                        robot_capsules_W)
         box, surface = box_and_surface(pts, f"vision{k}", cfg)
         if build_obstacles:
             obstacles.append(obstacle_of(box, surface, f"vision{k}", cfg))
         boxes.append(box)
         members.append(pts)
         surfaces.append(surface)
-        member_pixels.append(rest_pixels[idx])
+        member_pixels.append(pix)
     return Detection(tuple(obstacles), tuple(boxes), tuple(members), ground, len(cloud),
                      tuple(surfaces), tuple(member_pixels))
+
+
+@njit(cache=True, nogil=True)
+def _neighbour_pixels(d, samples, n, near, far, step, seen, out):
+    """The pixels within n - 1 of each sample (flat indices) in range and within ``step``
+    of the sample's depth, each once, into ``out``; their count."""
+    h, w = d.shape
+    m = 0
+    for s in samples:
+        v0, u0 = s // w, s % w
+        z0 = d[v0, u0]
+        for v in range(max(v0 - n + 1, 0), min(v0 + n, h)):
+            for u in range(max(u0 - n + 1, 0), min(u0 + n, w)):
+                k = v * w + u
+                if seen[k]:
+                    continue
+                z = d[v, u]
+                if z >= near and z <= far and abs(z - z0) < step:
+                    seen[k] = True
+                    out[m] = k
+                    m += 1
+    return m
+
+
+def _full_resolution(depth_m, intrinsics: CameraIntrinsics, X_WC, cfg: DetectionConfig,
+                     sample_pixels: np.ndarray, ground: GroundFit, robot_capsules_W
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """A cluster found on every ``pixel_stride``-th pixel, at full resolution: the pixels
+    within ``pixel_stride - 1`` of its samples whose depth is within
+    ``FULL_RESOLUTION_DEPTH_STEP_M`` of their sample's (the same surface, not what lies
+    behind or before it), above the ground band and off the robot; (points, pixels). Its
+    box then bounds what the camera saw to a pixel, not to the stride."""
+    d = np.asarray(depth_m, dtype=np.float64)
+    d = np.ascontiguousarray(d[:, :, 0] if d.ndim == 3 else d)
+    near, far = cfg.range_m
+    flat = np.empty(len(sample_pixels) * (2 * cfg.pixel_stride - 1) ** 2, dtype=np.int64)
+    m = _neighbour_pixels(d, np.asarray(sample_pixels, dtype=np.int64), cfg.pixel_stride,
+                          float(near), float(far), FULL_RESOLUTION_DEPTH_STEP_M,
+                          np.zeros(d.size, dtype=np.bool_), flat)
+    flat = flat[:m]
+    v, u = np.divmod(flat, d.shape[1])
+    z = d[v, u]
+    X = np.asarray(X_WC, dtype=float)
+    p_C = np.column_stack([(u + 0.5 - intrinsics.cx) * z / intrinsics.fx,
+                           (v + 0.5 - intrinsics.cy) * z / intrinsics.fy, z])
+    p = p_C @ X[:3, :3].T + X[:3, 3]
+    keep = ground.height_above(p) > cfg.ground_tolerance_m
+    if robot_capsules_W is not None:
+        keep &= outside_capsules(p, *robot_capsules_W, cfg.self_margin_m)
+    return p[keep], flat[keep]

@@ -19,7 +19,9 @@ import math
 
 import numpy as np
 
-from lola.geometry.polygon import ConvexPolygon
+from numba import njit
+
+from lola.geometry.polygon import ConvexPolygon, hull_ccw
 from lola.world.environment import MAX_BOX_FILL_SLICES, ObjectId, Obstacle, box_obstacle
 
 _log = logging.getLogger(__name__)
@@ -38,6 +40,74 @@ class FittedBox:
     yaw_rad: float
 
 
+@njit(cache=True, nogil=True)
+def _hull_candidates(xy):
+    """Indices of the points (n, 2) that may be vertices of their convex hull: all but
+    those strictly inside the polygon of their extremes along x, y, x + y and x - y (its
+    corners are hull vertices, so nothing inside it is one: Akl and Toussaint's
+    throw-away step)."""
+    n = xy.shape[0]
+    ext = np.zeros(8, dtype=np.int64)
+    best = np.empty(8)
+    for k in range(8):
+        best[k] = np.inf
+    for i in range(n):
+        x, y = xy[i, 0], xy[i, 1]
+        keys = (x, -x, y, -y, x + y, -(x + y), x - y, -(x - y))
+        for k in range(8):
+            if keys[k] < best[k]:
+                best[k] = keys[k]
+                ext[k] = i
+    # the extremes in counter-clockwise order: min y, min(y - x)... by angle about their mean
+    cx, cy = 0.0, 0.0
+    for k in range(8):
+        cx += xy[ext[k], 0] / 8.0
+        cy += xy[ext[k], 1] / 8.0
+    ang = np.empty(8)
+    for k in range(8):
+        ang[k] = np.arctan2(xy[ext[k], 1] - cy, xy[ext[k], 0] - cx)
+    order = np.argsort(ang)
+    px = np.empty(8)
+    py = np.empty(8)
+    m = 0
+    for k in order:
+        x, y = xy[ext[k], 0], xy[ext[k], 1]
+        if m > 0 and x == px[m - 1] and y == py[m - 1]:
+            continue
+        px[m], py[m] = x, y
+        m += 1
+    if m > 1 and px[m - 1] == px[0] and py[m - 1] == py[0]:
+        m -= 1
+    keep = np.empty(n, dtype=np.int64)
+    count = 0
+    for i in range(n):
+        inside = m >= 3
+        for k in range(m):
+            ax, ay = px[k], py[k]
+            bx, by = px[(k + 1) % m], py[(k + 1) % m]
+            ex, ey = bx - ax, by - ay
+            cr = ex * (xy[i, 1] - ay) - ey * (xy[i, 0] - ax)
+            if not cr > 1e-9 * np.sqrt(ex * ex + ey * ey):
+                inside = False
+                break
+        if not inside:
+            keep[count] = i
+            count += 1
+    return keep[:count]
+
+
+@njit(cache=True, nogil=True)
+def _hull(xy):
+    """The convex hull's vertices (m, 2) of points (n, 2), counter-clockwise (m < 3: the
+    points are collinear); sorted by x before the monotone chain."""
+    cand = xy[_hull_candidates(xy)]
+    order = np.argsort(cand[:, 0], kind="mergesort")
+    pts = cand[order].copy()
+    out = np.empty((pts.shape[0] + 1, 2))
+    m = hull_ccw(pts, pts.shape[0], out)
+    return out[:m].copy()
+
+
 def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
     """The smallest-area ground rectangle of the points, from the floor to their top.
     ValueError for fewer than 3 points or points below the floor."""
@@ -47,9 +117,8 @@ def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
     top = float(p[:, 2].max())
     if top <= floor_z_m:
         raise ValueError(f"points no higher than the floor ({top:.3f} m)")
-    try:
-        hull = ConvexPolygon(p[:, :2]).vertices
-    except ValueError:  # collinear in the plane (a thin wall seen edge-on): its two ends
+    hull = _hull(np.ascontiguousarray(p[:, :2]))
+    if len(hull) < 3:  # collinear in the plane (a thin wall seen edge-on): its two ends
         order = np.lexsort((p[:, 1], p[:, 0]))
         hull = p[[order[0], order[-1]], :2]
     # one side of the smallest rectangle lies on a hull edge (every edge's direction at

@@ -3,8 +3,9 @@ obstacle's model following it, a vanished one removed only when its place is in 
 seen free, and no change near the next step.
 
 Each frame's clusters (:func:`lola.perception.detection.detect_obstacles`) are matched to
-the tracks whose ground rectangles they overlap (grown by ``match_gap_m``); several tracks
-one cluster overlaps are merged into the oldest. A matched track takes the cluster's model
+the track whose ground rectangle they overlap (grown by ``match_gap_m``; of several, the
+nearest: tracks are never merged, since one box around two objects would wall off the
+space between them). A matched track takes the cluster's model
 when the cluster was seen whole (none of its pixels at the image's border, at the far
 range or next to a nearer surface that may hide part of it: :meth:`CameraView.complete`);
 otherwise its model bounds both its old box and the new points (a partial view only grows
@@ -43,7 +44,8 @@ class TrackerConfig:
     this, overlap. remove_after_frames: frames a track's place must be seen free before
     it is removed. free_tolerance_m: the camera sees past a point when its pixel's depth
     exceeds the point's by this. occlusion_m, border_px: a cluster is seen whole when no
-    pixel within ``border_px`` of one of its own is nearer by more than ``occlusion_m``
+    pixel of another cluster within ``border_px`` of one of its own is nearer by more
+    than ``occlusion_m``
     and none of its pixels is that close to the image's border. no_update_radius_m: the
     no-update zone's radius around each given point (the feet). min_change_m: a track
     takes a new model only when one of its box's corners moves by more than this (E
@@ -71,10 +73,11 @@ def box_corners(box: FittedBox) -> np.ndarray:
     return np.array(out)
 
 
-def _rectangles_overlap(a: FittedBox, b: FittedBox, gap_m: float) -> bool:
+def _rectangles_overlap(a: FittedBox, b: FittedBox, gap_m: float, ra=None, rb=None) -> bool:
     """Whether the ground rectangles of two boxes, each grown by ``gap_m``, overlap
-    (separating axes: the 4 edge normals)."""
-    ra, rb = box_corners(a)[:4, :2], box_corners(b)[:4, :2]
+    (separating axes: the 4 edge normals); ``ra``, ``rb``: their corners if known."""
+    ra = box_corners(a)[:4, :2] if ra is None else ra
+    rb = box_corners(b)[:4, :2] if rb is None else rb
     for yaw in (a.yaw_rad, a.yaw_rad + 0.5 * math.pi, b.yaw_rad, b.yaw_rad + 0.5 * math.pi):
         n = np.array([math.cos(yaw), math.sin(yaw)])
         pa, pb = ra @ n, rb @ n
@@ -110,7 +113,8 @@ class CameraView:
         self.intrinsics = intrinsics
         self.X_WC = np.asarray(X_WC, dtype=float)
         self.range_m = (float(range_m[0]), float(range_m[1]))
-        self._nearest = None
+        self._labels = np.full(self.depth.shape, -1, dtype=np.int64)
+        self._clusters: list[np.ndarray] = []
 
     def project(self, points_W: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(u, v, z): each point's pixel column and row (ints, may lie outside the image)
@@ -146,11 +150,20 @@ class CameraView:
             out[ok] = (d > z[ok] + tolerance_m) | ((~np.isfinite(d)) & ~np.isnan(d))
         return out
 
-    def complete(self, pixels: np.ndarray, occlusion_m: float, border_px: int) -> bool:
-        """Whether a cluster (its pixels, flat indices) was seen whole: none near the
-        image's border or at the far range, no nearer surface beside it."""
+    def label_clusters(self, cluster_pixels) -> None:
+        """Mark each cluster's pixels (flat indices) for :meth:`complete`."""
+        self._clusters = [np.asarray(p, dtype=np.int64) for p in cluster_pixels]
+        labels = np.full(self.depth.size, -1, dtype=np.int64)
+        for k, pixels in enumerate(self._clusters):
+            labels[pixels] = k
+        self._labels = labels.reshape(self.depth.shape)
+
+    def complete(self, k: int, occlusion_m: float, border_px: int) -> bool:
+        """Whether cluster ``k`` of :meth:`label_clusters` was seen whole: none of its
+        pixels near the image's border or at the far range, none next to a nearer pixel of
+        another cluster (which may hide part of it)."""
         i = self.intrinsics
-        v, u = np.divmod(np.asarray(pixels, dtype=np.int64), i.width)
+        v, u = np.divmod(self._clusters[k], i.width)
         if len(u) == 0:
             return False
         if (u.min() < border_px or v.min() < border_px or u.max() >= i.width - border_px
@@ -159,10 +172,12 @@ class CameraView:
         d = self.depth[v, u]
         if np.any(d >= self.range_m[1] - occlusion_m):
             return False
-        if self._nearest is None:
-            valid = np.where(np.isfinite(self.depth) & (self.depth > 0.0), self.depth, np.inf)
-            self._nearest = _window_minimum(valid, border_px)
-        return not np.any(self._nearest[v, u] < d - occlusion_m)
+        v0, v1 = v.min() - border_px, v.max() + border_px + 1
+        u0, u1 = u.min() - border_px, u.max() + border_px + 1
+        lab = self._labels[v0:v1, u0:u1]
+        others = np.where((lab >= 0) & (lab != k), self.depth[v0:v1, u0:u1], np.inf)
+        nearest = _window_minimum(others, border_px)[v - v0, u - u0]
+        return not np.any(nearest < d - occlusion_m)
 
 
 @dataclass(frozen=True)
@@ -207,6 +222,14 @@ class ObstacleTracker:
         box, surface = box_and_surface(points_W, f"vision{track_id}", self.detection)
         return Track(track_id, None, box, surface, frame)
 
+    def _detected(self, track_id: int, detection: Detection, k: int) -> Track:
+        """The track of cluster ``k`` as detected (its obstacle None)."""
+        s = detection.surfaces[k] if detection.surfaces else None
+        if s is not None:
+            s = SteppableSurface(f"vision{track_id}", s.corners_m, s.normal, s.name,
+                                 s.edge_radius_m)
+        return Track(track_id, None, detection.boxes[k], s, self.frame)
+
     def _put(self, track: Track) -> None:
         """Set a track, in the tracks and in E (a model within min_change_m of the old
         one is not taken)."""
@@ -244,46 +267,40 @@ class ObstacleTracker:
         no-update zone's centres [m]."""
         cfg = self.config
         self.frame += 1
+        view.label_clusters(detection.cluster_pixels)  # full-resolution pixels
         keep = np.zeros((0, 2)) if keep_xy is None else np.asarray(keep_xy, float).reshape(-1, 2)
-        # clusters by the oldest track they overlap (-1: none)
+        # clusters by the track they overlap, the nearest of several (negative: none)
         groups: dict[int, list[int]] = {}
-        merged_into: dict[int, int] = {}
+        corners = {t.id: box_corners(t.box)[:4, :2] for t in self._tracks.values()}
         for k, box in enumerate(detection.boxes):
-            hits = sorted(t.id for t in self._tracks.values()
-                          if _rectangles_overlap(t.box, box, cfg.match_gap_m))
+            rb = box_corners(box)[:4, :2]
+            hits = [t for t in self._tracks.values()
+                    if _rectangles_overlap(t.box, box, cfg.match_gap_m, corners[t.id], rb)]
             if not hits:
                 groups.setdefault(-1 - k, []).append(k)  # a new track of its own
                 continue
-            target = hits[0]
-            for other in hits[1:]:
-                merged_into[other] = target
-            groups.setdefault(target, []).append(k)
-        for other, target in merged_into.items():
-            if other in self._tracks and target in self._tracks and not (
-                    self._frozen(self._tracks[other], keep)
-                    or self._frozen(self._tracks[target], keep)):
-                groups.setdefault(target, [])
-                old = self._drop(other)
-                t = self._tracks[target]
-                self._put(self._model(
-                    target, np.vstack([box_corners(t.box), box_corners(old.box)]), self.frame))
+            nearest = min(hits, key=lambda t: float(np.hypot(*(t.box.center_m[:2]
+                                                               - box.center_m[:2]))))
+            groups.setdefault(nearest.id, []).append(k)
         for key, members in groups.items():
             points = [detection.cluster_points_W[k] for k in members]
             if key < 0:
                 track_id, self._next_id = self._next_id, self._next_id + 1
-                self._put(self._model(track_id, np.vstack(points), self.frame))
+                self._put(self._detected(track_id, detection, members[0]))
                 continue
             track = self._tracks.get(key)
             if track is None or not members or self._frozen(track, keep):
                 continue
-            whole = all(view.complete(detection.cluster_pixels[k], cfg.occlusion_m,
-                                      cfg.border_px) for k in members)
+            whole = all(view.complete(k, cfg.occlusion_m, cfg.border_px) for k in members)
             if not whole:
                 if np.all(_distance_to_box(track.box, np.vstack(points)) <= cfg.min_change_m):
                     # a partial view inside the model: nothing new
                     self._tracks[key] = replace(track, updated_frame=self.frame, free_frames=0)
                     continue
                 points.append(box_corners(track.box))
+            elif len(members) == 1:  # seen whole: the detection's own model
+                self._put(self._detected(key, detection, members[0]))
+                continue
             self._put(self._model(key, np.vstack(points), self.frame))
         for track_id, track in list(self._tracks.items()):
             if track.updated_frame == self.frame or self._frozen(track, keep):

@@ -44,13 +44,17 @@ class PerceptionConfig:
     camera). camera: the depth camera. odometry_drift_m_per_s: [vx, vy] added to the
     camera pose's estimate over time (paper 4.2's drift). processing_offset_s: the
     vision system runs this long after each capture. min_valid_share: a frame with a
-    smaller share of pixels with a return in range is not used."""
+    smaller share of pixels with a return in range is not used. obstacle_margin_m: the
+    detected obstacles' SSV radius beyond the seen points' box. pixel_stride: every
+    this-th row and column of the image is used."""
 
     source: str = "known"
     camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
     odometry_drift_m_per_s: list[float] = field(default_factory=lambda: [0.0, 0.0])
     processing_offset_s: float = 0.002
     min_valid_share: float = 0.02
+    obstacle_margin_m: float = 0.02
+    pixel_stride: int = 2
 
 
 def check_perception_config(c: PerceptionConfig) -> None:
@@ -71,6 +75,10 @@ def check_perception_config(c: PerceptionConfig) -> None:
                          f"{c.processing_offset_s!r}")
     if not (math.isfinite(c.min_valid_share) and 0.0 <= c.min_valid_share < 1.0):
         raise ValueError(f"min_valid_share must be in [0, 1), got {c.min_valid_share!r}")
+    if not (math.isfinite(c.obstacle_margin_m) and 0.0 < c.obstacle_margin_m <= 0.2):
+        raise ValueError(f"obstacle_margin_m must be in (0, 0.2], got {c.obstacle_margin_m!r}")
+    if not (isinstance(c.pixel_stride, int) and 1 <= c.pixel_stride <= 8):
+        raise ValueError(f"pixel_stride must be an int in [1, 8], got {c.pixel_stride!r}")
 
 
 @dataclass(frozen=True)
@@ -100,8 +108,9 @@ class VisionSystem(LolaLeafSystem):
         check_perception_config(config)
         self._config = config
         self._intrinsics = config.camera.intrinsics()
-        self._detection = DetectionConfig(range_m=tuple(config.camera.range_m)) \
-            if detection is None else detection
+        self._detection = DetectionConfig(
+            range_m=tuple(config.camera.range_m), margin_m=config.obstacle_margin_m,
+            pixel_stride=config.pixel_stride) if detection is None else detection
         self._pose = CameraPoseEstimator(config.camera.mount_pitch_deg)
         blank = np.full((self._intrinsics.height, self._intrinsics.width), np.inf,
                         dtype=np.float32)
@@ -205,7 +214,8 @@ class VisionSystem(LolaLeafSystem):
         tracker = state.get_mutable_abstract_state(self._tracker).get_value()
         try:
             detection = detect_obstacles(depth, self._intrinsics, X_WC, self._detection,
-                                         build_obstacles=False)
+                                         build_obstacles=False,
+                                         robot_capsules_W=self._pose.robot_capsules_W(X_WC))
             tracker.update(detection, CameraView(depth, self._intrinsics, X_WC,
                                                  self._detection.range_m),
                            self._keep_xy(context))
