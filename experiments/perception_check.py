@@ -29,7 +29,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from lola.diagram import build_walk_diagram
-from lola.evaluation.perception import evaluate_frame, true_objects
+from lola.evaluation.perception import MAX_INCIDENCE_DEG, evaluate_frame, true_objects
 from lola.experiment import (
     add_common_arguments, clean_exits, linger, meshcat_for, start_simulator, write_json)
 from lola.perception.camera import HEAD_BODY, X_HC_camera
@@ -203,7 +203,7 @@ def main(argv=None) -> int:
         tracks = vision.tracker(vctx).tracks
         points = depth_to_points_W(depth, intr, X_WC_true, tuple(cam.range_m))
         m = evaluate_frame(points, true_objects(scenario, t_capture), env, tracks,
-                           vision.detection_config.margin_m, rng)
+                           vision.detection_config.margin_m, rng, X_WC_true[:3, 3])
         m.update(t_s=t_capture, pipeline_ms=log[-1].pipeline_ms, tracks=len(tracks),
                  camera_pose_error_m=float(np.linalg.norm(log[-1].X_WC[:3, 3]
                                                           - X_WC_true[:3, 3])),
@@ -219,6 +219,8 @@ def main(argv=None) -> int:
     last = vision.frames(vision.GetMyContextFromRoot(sim.get_context()))[-1]
     render_ms = [us / 1e3 for us in TIMING.samples("render")]
     coverages = [f["min_coverage"] for f in frames if f["min_coverage"] is not None]
+    coverages_all = [min(o["coverage_all"] for o in f["obstacles"]) for f in frames
+                     if f["obstacles"]]
     corner_errors = [max(s["corner_errors_m"]) for f in frames for s in f["surfaces"]
                      if s["detected"]]
     moving = [mv for f in frames for mv in f["moving"]]
@@ -235,6 +237,8 @@ def main(argv=None) -> int:
         "summary": {
             "min_coverage": min(coverages) if coverages else None,
             "frames_below_99_percent": sum(c < 0.99 for c in coverages),
+            "max_incidence_deg": MAX_INCIDENCE_DEG,
+            "min_coverage_all_points": min(coverages_all) if coverages_all else None,
             "missed": sorted({n for f in frames for n in f["missed"]}),
             "false_obstacles": sorted({i for f in frames for i in f["false_obstacles"]}),
             "volume_overhead": stats(f["volume_overhead"] for f in frames
@@ -257,8 +261,10 @@ def main(argv=None) -> int:
     print(f"frames: {len(frames)}  pipeline {t['pipeline']['avg']:.1f} / "
           f"{t['pipeline']['max']:.1f} ms (avg / max)  render {t['render']['avg']:.1f} / "
           f"{t['render']['max']:.1f} ms")
-    print(f"coverage: min {s['min_coverage']:.3f}, frames below 99 %: "
-          f"{s['frames_below_99_percent']}  missed: {s['missed']}  false: {s['false_obstacles']}")
+    print(f"coverage: min {s['min_coverage']:.3f} (camera-facing, incidence <= "
+          f"{MAX_INCIDENCE_DEG:.0f} deg; {s['min_coverage_all_points']:.3f} of all points), "
+          f"frames below 99 %: {s['frames_below_99_percent']}  missed: {s['missed']}  "
+          f"false: {s['false_obstacles']}")
     if s["volume_overhead"]:
         print(f"volume overhead: {s['volume_overhead']['avg']:.2f} avg, "
               f"{s['volume_overhead']['max']:.2f} max (detected / true - 1)")

@@ -3,8 +3,9 @@
 
 The true camera-facing surface points of a frame are the depth image back-projected from
 the plant's true camera pose; a point belongs to the true object it lies on (within
-``ON_SURFACE_M``). Per frame: each in-range obstacle's coverage (the share of its points
-inside E's SSVs, by the project's SSV distance), the missed obstacles (seen, but with no
+``ON_SURFACE_M``). Per frame: each in-range obstacle's coverage (the share of its
+camera-facing points, MAX_INCIDENCE_DEG, inside E's SSVs, by the project's SSV distance;
+``coverage_all`` of all its points), the missed obstacles (seen, but with no
 detected obstacle covering any of its points), the false obstacles (a detected one whose
 centre is on no true object), the volume of the detected obstacles on the seen objects
 against those objects' true volume (the overhead of the conservative fit), each
@@ -27,6 +28,11 @@ ON_SURFACE_M = 0.004
 MIN_SEEN_POINTS = 50
 #: Points sampled per obstacle for its coverage.
 COVERAGE_SAMPLES = 400
+#: A point counts as camera-facing when its surface's normal is within this of the
+#: direction to the camera [deg]: nearer edge-on (a face seen within 10 deg of its plane)
+#: a real depth sensor returns nothing, and the rendered image has a point every few
+#: centimetres along it (coverage_all counts those too).
+MAX_INCIDENCE_DEG = 80.0
 
 
 @dataclass(frozen=True)
@@ -56,6 +62,26 @@ class TrueObject:
         e = np.abs(local) - 0.5 * self.size_m
         return np.abs(np.linalg.norm(np.maximum(e, 0.0), axis=1) + np.minimum(e.max(axis=1),
                                                                               0.0))
+
+    def normals(self, points_W: np.ndarray) -> np.ndarray:
+        """The outward unit normal (n, 3) of the surface at points on it."""
+        p = np.asarray(points_W, dtype=float).reshape(-1, 3) - self.center_m
+        if self.kind == "cylinder":
+            radial = np.hypot(p[:, 0], p[:, 1])
+            top = np.abs(np.abs(p[:, 2]) - 0.5 * self.height_m) < np.abs(radial - self.radius_m)
+            n = np.column_stack([p[:, 0], p[:, 1], np.zeros(len(p))]) / np.maximum(
+                radial, 1e-9)[:, None]
+            n[top] = np.column_stack([np.zeros(top.sum()), np.zeros(top.sum()),
+                                      np.sign(p[top, 2])])
+            return n
+        c, s = math.cos(self.yaw_rad), math.sin(self.yaw_rad)
+        local = np.column_stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1],
+                                 p[:, 2]])
+        axis = np.argmax(np.abs(local) / (0.5 * self.size_m), axis=1)
+        n_local = np.zeros_like(local)
+        n_local[np.arange(len(p)), axis] = np.sign(local[np.arange(len(p)), axis])
+        return np.column_stack([c * n_local[:, 0] - s * n_local[:, 1],
+                                s * n_local[:, 0] + c * n_local[:, 1], n_local[:, 2]])
 
     @property
     def volume_m3(self) -> float:
@@ -99,9 +125,11 @@ def rounded_box_volume_m3(size_m, radius_m: float) -> float:
 
 
 def evaluate_frame(points_W: np.ndarray, objects: list[TrueObject], env: EnvironmentModel,
-                   tracks, margin_m: float, rng: np.random.Generator) -> dict:
+                   tracks, margin_m: float, rng: np.random.Generator,
+                   camera_W: np.ndarray | None = None) -> dict:
     """One frame's metrics (module docstring): ``points_W`` the true back-projected cloud,
-    ``env`` the vision system's E, ``tracks`` the tracker's tracks."""
+    ``env`` the vision system's E, ``tracks`` the tracker's tracks, ``camera_W`` the
+    camera's position (for the camera-facing points: MAX_INCIDENCE_DEG; None: all)."""
     if len(points_W) and objects:
         d = np.array([o.distance(points_W) for o in objects])
         nearest, which = d.min(axis=0), d.argmin(axis=0)
@@ -119,14 +147,22 @@ def evaluate_frame(points_W: np.ndarray, objects: list[TrueObject], env: Environ
         seen_volume += o.volume_m3
         matched.update(t.id for t in obstacles
                        if float(o.distance(t.box.center_m[None])[0]) <= reach_m(t))
-        sample = pts[rng.choice(len(pts), size=min(COVERAGE_SAMPLES, len(pts)), replace=False)]
+        facing = np.ones(len(pts), dtype=bool)
+        if camera_W is not None:
+            ray = np.asarray(camera_W, dtype=float) - pts
+            ray /= np.linalg.norm(ray, axis=1)[:, None]
+            facing = np.sum(o.normals(pts) * ray, axis=1) >= math.cos(
+                math.radians(MAX_INCIDENCE_DEG))
+        pick = rng.choice(len(pts), size=min(COVERAGE_SAMPLES, len(pts)), replace=False)
         if env.obstacles:
             inside = np.array([env.min_distance(pack_ssvs([PointSSV(p, 0.0)]))[0] <= 0.0
-                               for p in sample])
+                               for p in pts[pick]])
         else:
-            inside = np.zeros(len(sample), dtype=bool)
+            inside = np.zeros(len(pick), dtype=bool)
+        f = facing[pick]
         per_object.append({"name": o.name, "seen_points": int(len(pts)),
-                           "coverage": float(inside.mean())})
+                           "coverage": float(inside[f].mean()) if f.any() else 1.0,
+                           "coverage_all": float(inside.mean())})
     detected_volume = sum(rounded_box_volume_m3(t.box.size_m, margin_m)
                           for t in obstacles if t.id in matched)
     false = [t.id for t in obstacles if not objects or min(

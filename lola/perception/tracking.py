@@ -49,7 +49,9 @@ class TrackerConfig:
     and none of its pixels is that close to the image's border. no_update_radius_m: the
     no-update zone's radius around each given point (the feet). min_change_m: a track
     takes a new model only when one of its box's corners moves by more than this (E
-    stays the same object while nothing changed)."""
+    stays the same object while nothing changed); below the SSV radius (the detection's
+    margin), so that the model kept still covers every point of the one not taken (all
+    within this of the kept box)."""
 
     match_gap_m: float = 0.05
     remove_after_frames: int = 2
@@ -57,7 +59,7 @@ class TrackerConfig:
     occlusion_m: float = 0.10
     border_px: int = 2
     no_update_radius_m: float = 0.35
-    min_change_m: float = 0.02
+    min_change_m: float = 0.01
 
 
 def box_corners(box: FittedBox) -> np.ndarray:
@@ -200,6 +202,9 @@ class ObstacleTracker:
                  detection: DetectionConfig | None = None):
         self.config = TrackerConfig() if config is None else config
         self.detection = DetectionConfig() if detection is None else detection
+        if not 0.0 <= self.config.min_change_m < self.detection.margin_m:
+            raise ValueError(f"min_change_m ({self.config.min_change_m}) must be in [0, the "
+                             f"detection's margin_m ({self.detection.margin_m}))")
         self._tracks: dict[int, Track] = {}
         self._next_id = 0
         self.frame = 0

@@ -123,6 +123,10 @@ class VisionSystem(LolaLeafSystem):
         self._plan = self.DeclareAbstractInputPort("ideal_motion",
                                                    AbstractValue.Make(initial_plan))
         tracker0 = ObstacleTracker(tracker, self._detection)
+        # the pipeline's numba kernels loaded before the first frame, not within it
+        detect_obstacles(np.full((self._intrinsics.height, self._intrinsics.width), 2.0,
+                                 dtype=np.float32), self._intrinsics, np.eye(4),
+                         self._detection, build_obstacles=False)
         self._tracker = self.DeclareAbstractState(AbstractValue.Make(tracker0))
         self._env = self.DeclareAbstractState(AbstractValue.Make(tracker0.environment()))
         self._frames = self.DeclareAbstractState(AbstractValue.Make(EMPTY_LOG))
