@@ -202,8 +202,8 @@ def main(argv=None) -> int:
         env = vision.GetOutputPort("environment").Eval(vctx)
         tracks = vision.tracker(vctx).tracks
         points = depth_to_points_W(depth, intr, X_WC_true, tuple(cam.range_m))
-        m = evaluate_frame(points, true_objects(scenario, t_capture), env, tracks,
-                           vision.detection_config.margin_m, rng, X_WC_true[:3, 3])
+        m = evaluate_frame(points, true_objects(scenario, t_capture), env, tracks, rng,
+                           X_WC_true[:3, 3])
         m.update(t_s=t_capture, pipeline_ms=log[-1].pipeline_ms, tracks=len(tracks),
                  camera_pose_error_m=float(np.linalg.norm(log[-1].X_WC[:3, 3]
                                                           - X_WC_true[:3, 3])),

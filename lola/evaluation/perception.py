@@ -125,7 +125,7 @@ def rounded_box_volume_m3(size_m, radius_m: float) -> float:
 
 
 def evaluate_frame(points_W: np.ndarray, objects: list[TrueObject], env: EnvironmentModel,
-                   tracks, margin_m: float, rng: np.random.Generator,
+                   tracks, rng: np.random.Generator,
                    camera_W: np.ndarray | None = None) -> dict:
     """One frame's metrics (module docstring): ``points_W`` the true back-projected cloud,
     ``env`` the vision system's E, ``tracks`` the tracker's tracks, ``camera_W`` the
@@ -163,7 +163,7 @@ def evaluate_frame(points_W: np.ndarray, objects: list[TrueObject], env: Environ
         per_object.append({"name": o.name, "seen_points": int(len(pts)),
                            "coverage": float(inside[f].mean()) if f.any() else 1.0,
                            "coverage_all": float(inside.mean())})
-    detected_volume = sum(rounded_box_volume_m3(t.box.size_m, margin_m)
+    detected_volume = sum(rounded_box_volume_m3(t.box.size_m, t.margin_m)
                           for t in obstacles if t.id in matched)
     false = [t.id for t in obstacles if not objects or min(
         float(o.distance(t.box.center_m[None])[0]) for o in objects) > reach_m(t)]

@@ -28,8 +28,10 @@ FULL_RESOLUTION_DEPTH_STEP_M = 0.1
 class DetectionConfig:
     """range_m: the sensor's [near, far] [m]. floor_z_m, ground_tolerance_m,
     ground_search_m: ground removal's known floor, its band and the band its plane is
-    fitted in. voxel_m, min_cluster_points: clustering. margin_m:
-    the obstacles' SSV radius (their inflation beyond the points' bounding box).
+    fitted in. voxel_m, min_cluster_points: clustering. margin_m, margin_per_m: the
+    obstacles' SSV radius (their inflation beyond the points' bounding box), at least
+    margin_m and margin_per_m times the cluster's farthest depth (a pixel's footprint
+    grows with the depth: paper 4.2's detail decreasing with distance).
     surfaces: the steppable surfaces' settings; None: no surfaces, every cluster an
     obstacle. pixel_stride: every this-th row and column of the image is used.
     self_margin_m: a point this close to the robot's own SSVs is the robot's."""
@@ -40,7 +42,8 @@ class DetectionConfig:
     ground_search_m: float = 0.06
     voxel_m: float = 0.05
     min_cluster_points: int = 30
-    margin_m: float = 0.02
+    margin_m: float = 0.01
+    margin_per_m: float = 0.005
     surfaces: SurfaceConfig | None = SurfaceConfig()
     pixel_stride: int = 2
     self_margin_m: float = 0.06
@@ -60,6 +63,7 @@ class Detection:
     n_points: int = 0
     surfaces: tuple[SteppableSurface | None, ...] = ()
     cluster_pixels: tuple[np.ndarray, ...] = ()
+    margins_m: tuple[float, ...] = ()
 
 
 def box_and_surface(points_W: np.ndarray, obj_id, config: DetectionConfig
@@ -72,20 +76,21 @@ def box_and_surface(points_W: np.ndarray, obj_id, config: DetectionConfig
 
 
 def obstacle_of(box: FittedBox, surface: SteppableSurface | None, obj_id,
-                config: DetectionConfig) -> Obstacle:
+                margin_m: float) -> Obstacle:
     """A cluster's obstacle: its box's filled SSVs, or a platform's side walls
-    (``f"{obj_id}.sides"``), grown by the margin."""
+    (``f"{obj_id}.sides"``), grown by ``margin_m``."""
     if surface is None:
-        return obstacle_of_box(box, obj_id, config.margin_m)
+        return obstacle_of_box(box, obj_id, margin_m)
     return box_obstacle(f"{obj_id}.sides", box.center_m, box.size_m, box.yaw_rad,
-                        config.margin_m, sides_only=True)
+                        margin_m, sides_only=True)
 
 
-def model_of_points(points_W: np.ndarray, obj_id, config: DetectionConfig
-                    ) -> tuple[Obstacle, FittedBox, SteppableSurface | None]:
-    """The model of one cluster: (its obstacle, its box, its surface or None)."""
-    box, surface = box_and_surface(points_W, obj_id, config)
-    return obstacle_of(box, surface, obj_id, config), box, surface
+def margin_of(points_W: np.ndarray, X_WC: np.ndarray, config: DetectionConfig) -> float:
+    """A cluster's SSV radius [m]: the larger of ``margin_m`` and ``margin_per_m`` times
+    its farthest point's depth along the camera's optical axis."""
+    X = np.asarray(X_WC, dtype=float)
+    depth = float(np.max((np.asarray(points_W) - X[:3, 3]) @ X[:3, 2])) if len(points_W) else 0.0
+    return max(config.margin_m, config.margin_per_m * depth)
 
 
 def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np.ndarray,
@@ -104,7 +109,7 @@ def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np
     if robot_capsules_W is not None:
         mine = ~outside_capsules(rest, *robot_capsules_W, cfg.self_margin_m)
         rest, rest_pixels = rest[~mine], rest_pixels[~mine]
-    obstacles, boxes, members, surfaces, member_pixels = [], [], [], [], []
+    obstacles, boxes, members, surfaces, member_pixels, margins = [], [], [], [], [], []
     for k, idx in enumerate(cluster_points(rest, cfg.voxel_m, cfg.min_cluster_points)):
         if not rest[idx, 2].max() > cfg.floor_z_m + cfg.ground_tolerance_m:
             continue  # below the floor: a pose estimate's error, not an obstacle
@@ -113,14 +118,16 @@ def detect_obstacles(depth_m: np.ndarray, intrinsics: CameraIntrinsics, X_WC: np
             pts, pix = _full_resolution(depth_m, intrinsics, X_WC, cfg, pix, ground,
                                         robot_capsules_W)
         box, surface = box_and_surface(pts, f"vision{k}", cfg)
+        margin = margin_of(pts, X_WC, cfg)
         if build_obstacles:
-            obstacles.append(obstacle_of(box, surface, f"vision{k}", cfg))
+            obstacles.append(obstacle_of(box, surface, f"vision{k}", margin))
+        margins.append(margin)
         boxes.append(box)
         members.append(pts)
         surfaces.append(surface)
         member_pixels.append(pix)
     return Detection(tuple(obstacles), tuple(boxes), tuple(members), ground, len(cloud),
-                     tuple(surfaces), tuple(member_pixels))
+                     tuple(surfaces), tuple(member_pixels), tuple(margins))
 
 
 @njit(cache=True, nogil=True)

@@ -49,9 +49,9 @@ class TrackerConfig:
     and none of its pixels is that close to the image's border. no_update_radius_m: the
     no-update zone's radius around each given point (the feet). min_change_m: a track
     takes a new model only when one of its box's corners moves by more than this (E
-    stays the same object while nothing changed); below the SSV radius (the detection's
-    margin), so that the model kept still covers every point of the one not taken (all
-    within this of the kept box)."""
+    stays the same object while nothing changed); at most half the track's SSV radius,
+    so that the model kept still covers every point of the one not taken (all within
+    this of the kept box)."""
 
     match_gap_m: float = 0.05
     remove_after_frames: int = 2
@@ -59,7 +59,7 @@ class TrackerConfig:
     occlusion_m: float = 0.10
     border_px: int = 2
     no_update_radius_m: float = 0.35
-    min_change_m: float = 0.01
+    min_change_m: float = 0.005
 
 
 def box_corners(box: FittedBox) -> np.ndarray:
@@ -185,7 +185,8 @@ class CameraView:
 @dataclass(frozen=True)
 class Track:
     """A tracked obstacle: its stable id, model (obstacle, box, surface or None), the
-    frame it was last updated in and how many frames running its place was seen free."""
+    frame it was last updated in, how many frames running its place was seen free and
+    its SSV radius [m]."""
 
     id: int
     obstacle: Obstacle | None
@@ -193,6 +194,7 @@ class Track:
     surface: SteppableSurface | None
     updated_frame: int
     free_frames: int = 0
+    margin_m: float = 0.02
 
 
 class ObstacleTracker:
@@ -202,9 +204,9 @@ class ObstacleTracker:
                  detection: DetectionConfig | None = None):
         self.config = TrackerConfig() if config is None else config
         self.detection = DetectionConfig() if detection is None else detection
-        if not 0.0 <= self.config.min_change_m < self.detection.margin_m:
-            raise ValueError(f"min_change_m ({self.config.min_change_m}) must be in [0, the "
-                             f"detection's margin_m ({self.detection.margin_m}))")
+        if not 0.0 <= self.config.min_change_m <= 0.5 * self.detection.margin_m:
+            raise ValueError(f"min_change_m ({self.config.min_change_m}) must be in [0, half "
+                             f"the detection's margin_m ({self.detection.margin_m})]")
         self._tracks: dict[int, Track] = {}
         self._next_id = 0
         self.frame = 0
@@ -222,10 +224,11 @@ class ObstacleTracker:
     def tracks(self) -> tuple[Track, ...]:
         return tuple(self._tracks.values())
 
-    def _model(self, track_id: int, points_W: np.ndarray, frame: int) -> Track:
+    def _model(self, track_id: int, points_W: np.ndarray, frame: int,
+               margin_m: float) -> Track:
         """The track of these points (its obstacle None: built by _put when taken)."""
         box, surface = box_and_surface(points_W, f"vision{track_id}", self.detection)
-        return Track(track_id, None, box, surface, frame)
+        return Track(track_id, None, box, surface, frame, margin_m=margin_m)
 
     def _detected(self, track_id: int, detection: Detection, k: int) -> Track:
         """The track of cluster ``k`` as detected (its obstacle None)."""
@@ -233,7 +236,8 @@ class ObstacleTracker:
         if s is not None:
             s = SteppableSurface(f"vision{track_id}", s.corners_m, s.normal, s.name,
                                  s.edge_radius_m)
-        return Track(track_id, None, detection.boxes[k], s, self.frame)
+        margin = detection.margins_m[k] if detection.margins_m else self.detection.margin_m
+        return Track(track_id, None, detection.boxes[k], s, self.frame, margin_m=margin)
 
     def _put(self, track: Track) -> None:
         """Set a track, in the tracks and in E (a model within min_change_m of the old
@@ -242,18 +246,22 @@ class ObstacleTracker:
         if old is not None:
             moved = np.max(np.linalg.norm(box_corners(old.box) - box_corners(track.box),
                                           axis=1))
-            if moved <= self.config.min_change_m and (old.surface is None) == (
-                    track.surface is None):
+            if moved <= self._tolerance_m(old) and (old.surface is None) == (
+                    track.surface is None) and track.margin_m <= old.margin_m:
                 self._tracks[track.id] = replace(old, updated_frame=track.updated_frame,
                                                  free_frames=0)
                 return
             self._drop(old.id)
         track = replace(track, obstacle=obstacle_of(track.box, track.surface,
-                                                    f"vision{track.id}", self.detection))
+                                                    f"vision{track.id}", track.margin_m))
         self._tracks[track.id] = track
         self._env.add_obstacle(track.obstacle)
         if track.surface is not None:
             self._env.add_surface(track.surface)
+
+    def _tolerance_m(self, track: Track) -> float:
+        """How far a new view may lie outside a track's box and leave it as it is."""
+        return min(self.config.min_change_m, 0.5 * track.margin_m)
 
     def _drop(self, track_id: int) -> Track:
         track = self._tracks.pop(track_id)
@@ -298,7 +306,8 @@ class ObstacleTracker:
                 continue
             whole = all(view.complete(k, cfg.occlusion_m, cfg.border_px) for k in members)
             if not whole:
-                if np.all(_distance_to_box(track.box, np.vstack(points)) <= cfg.min_change_m):
+                if np.all(_distance_to_box(track.box, np.vstack(points))
+                          <= self._tolerance_m(track)):
                     # a partial view inside the model: nothing new
                     self._tracks[key] = replace(track, updated_frame=self.frame, free_frames=0)
                     continue
@@ -306,7 +315,9 @@ class ObstacleTracker:
             elif len(members) == 1:  # seen whole: the detection's own model
                 self._put(self._detected(key, detection, members[0]))
                 continue
-            self._put(self._model(key, np.vstack(points), self.frame))
+            margin = max(detection.margins_m[k] for k in members) if detection.margins_m \
+                else self.detection.margin_m
+            self._put(self._model(key, np.vstack(points), self.frame, margin))
         for track_id, track in list(self._tracks.items()):
             if track.updated_frame == self.frame or self._frozen(track, keep):
                 continue

@@ -44,8 +44,9 @@ class PerceptionConfig:
     camera). camera: the depth camera. odometry_drift_m_per_s: [vx, vy] added to the
     camera pose's estimate over time (paper 4.2's drift). processing_offset_s: the
     vision system runs this long after each capture. min_valid_share: a frame with a
-    smaller share of pixels with a return in range is not used. obstacle_margin_m: the
-    detected obstacles' SSV radius beyond the seen points' box. pixel_stride: every
+    smaller share of pixels with a return in range is not used. obstacle_margin_m,
+    obstacle_margin_per_m: the detected obstacles' SSV radius beyond the seen points'
+    box, at least the first and the second times the obstacle's depth in the image. pixel_stride: every
     this-th row and column of the image is used."""
 
     source: str = "known"
@@ -53,7 +54,8 @@ class PerceptionConfig:
     odometry_drift_m_per_s: list[float] = field(default_factory=lambda: [0.0, 0.0])
     processing_offset_s: float = 0.002
     min_valid_share: float = 0.02
-    obstacle_margin_m: float = 0.02
+    obstacle_margin_m: float = 0.01
+    obstacle_margin_per_m: float = 0.005
     pixel_stride: int = 2
 
 
@@ -77,6 +79,9 @@ def check_perception_config(c: PerceptionConfig) -> None:
         raise ValueError(f"min_valid_share must be in [0, 1), got {c.min_valid_share!r}")
     if not (math.isfinite(c.obstacle_margin_m) and 0.0 < c.obstacle_margin_m <= 0.2):
         raise ValueError(f"obstacle_margin_m must be in (0, 0.2], got {c.obstacle_margin_m!r}")
+    if not (math.isfinite(c.obstacle_margin_per_m) and 0.0 <= c.obstacle_margin_per_m <= 0.05):
+        raise ValueError(f"obstacle_margin_per_m must be in [0, 0.05], got "
+                         f"{c.obstacle_margin_per_m!r}")
     if not (isinstance(c.pixel_stride, int) and 1 <= c.pixel_stride <= 8):
         raise ValueError(f"pixel_stride must be an int in [1, 8], got {c.pixel_stride!r}")
 
@@ -110,6 +115,7 @@ class VisionSystem(LolaLeafSystem):
         self._intrinsics = config.camera.intrinsics()
         self._detection = DetectionConfig(
             range_m=tuple(config.camera.range_m), margin_m=config.obstacle_margin_m,
+            margin_per_m=config.obstacle_margin_per_m,
             pixel_stride=config.pixel_stride) if detection is None else detection
         self._pose = CameraPoseEstimator(config.camera.mount_pitch_deg)
         blank = np.full((self._intrinsics.height, self._intrinsics.width), np.inf,
