@@ -1,11 +1,12 @@
 """Goal walks through seeded random box fields: how often LOLA reaches the goal.
 
 Usage: python experiments/random_fields.py [--seeds 0-19] [--obstacles 10] [--jobs 2]
-           [--results FILE] [--test]
+           [--results FILE] [--scenario-text YAML] [--test]
 
 Each seed runs ``experiments/walk.py --random-field SEED --no-meshcat`` in its own process
 (start (0, 0), goal (5, 0), ``--obstacles`` boxes of lola.world.obstacle_fields between
-them) and records from its report: reached_goal, the reason when not, goal error,
+them; ``--scenario-text`` on top, e.g. ``'{perception: {source: vision}}'``) and records
+from its report: reached_goal, the reason when not, goal error,
 collisions (every robot body against every box, Drake's queries on the true state), fall,
 smallest clearance and the planner's replans. A field without a global path is recorded as
 such (``walk.py`` exits with status 2 and says why) and not counted. The results file is
@@ -39,13 +40,14 @@ def seed_list(text: str) -> list[int]:
     return out
 
 
-def run_seed(seed: int, obstacles: int, test: bool) -> dict:
+def run_seed(seed: int, obstacles: int, test: bool, scenario_text: str = "") -> dict:
     """One goal walk through field ``seed``; its outcome (see the module docstring)."""
     with tempfile.TemporaryDirectory() as tmp:
         report = Path(tmp) / "report.json"
         cmd = [sys.executable, str(REPO / "experiments" / "walk.py"), "--no-meshcat",
                "--random-field", str(seed), "--field-obstacles", str(obstacles),
-               "--report", str(report)] + (["--test"] if test else [])
+               "--report", str(report)] + (["--test"] if test else []) + (
+                   ["--scenario-text", scenario_text] if scenario_text else [])
         t0 = time.perf_counter()
         proc = subprocess.run(cmd, capture_output=True, text=True)
         wall_s = time.perf_counter() - t0
@@ -85,6 +87,9 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="walks run at once")
     ap.add_argument("--results", type=Path, default=Path("random_fields.json"),
                     help="results file (read first: a campaign resumes)")
+    ap.add_argument("--scenario-text", default="",
+                    help="YAML applied on top of each walk's scenario (kept in the results "
+                         "file: a campaign resumes only with the same text)")
     ap.add_argument("--test", action="store_true",
                     help="two seeds, each walk at walk.py's --test length")
     args = ap.parse_args()
@@ -94,7 +99,8 @@ def main() -> None:
     done: dict[int, dict] = {}
     if args.results.exists():
         old = json.loads(args.results.read_text())
-        if old.get("obstacles") == args.obstacles and old.get("test") == args.test:
+        if (old.get("obstacles") == args.obstacles and old.get("test") == args.test
+                and old.get("scenario_text", "") == args.scenario_text):
             done = {r["seed"]: r for r in old.get("runs", [])}
     todo = [s for s in seeds if s not in done]
     print(f"{len(seeds)} seeds, {len(seeds) - len(todo)} in {args.results}, {len(todo)} to run")
@@ -102,12 +108,14 @@ def main() -> None:
     def save() -> dict:
         runs = [done[s] for s in sorted(done)]
         out = {"machine": machine_info(), "obstacles": args.obstacles, "test": args.test,
+               "scenario_text": args.scenario_text,
                "runs": runs, "summary": summary([r for r in runs if r["seed"] in seeds])}
         write_json(args.results, out)
         return out
 
     with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        for r in pool.map(lambda s: run_seed(s, args.obstacles, args.test), todo):
+        for r in pool.map(lambda s: run_seed(s, args.obstacles, args.test, args.scenario_text),
+                          todo):
             done[r["seed"]] = r
             state = ("no global path" if not r.get("has_path") else
                      f"error: {r['error']}" if "error" in r else

@@ -309,6 +309,8 @@ def walking_run_report(walk: WalkDiagram, sim: dict) -> dict:
     pushes = pushes_report(walk)
     if pushes:
         report["pushes"] = pushes
+    if walk.controller.vision is not None:
+        report["vision"] = vision_report(walk)
     w = s.walk
     report["scenario"] = {"pattern": w.pattern, "steps": w.steps,
                           "step_length_m": w.step_length_m,
@@ -316,6 +318,24 @@ def walking_run_report(walk: WalkDiagram, sim: dict) -> dict:
                           "collision_avoidance": s.local_control.ik.w_collision > 0.0,
                           "push_impulse_Ns": s.push.impulse_Ns}
     return report
+
+
+def vision_report(walk: WalkDiagram) -> dict:
+    """The vision system's frames in the last run: how many were used and skipped (and the
+    reasons), the pipeline's time per frame (avg / max, ms), the tracks after the last."""
+    vision = walk.controller.vision
+    frames = vision.frames(walk._context_of(vision))
+    used = [f for f in frames if not f.skipped]
+    ms = [f.pipeline_ms for f in used]
+    reasons: dict[str, int] = {}
+    for f in frames:
+        if f.skipped:
+            key = f.skipped.split(" (")[0]
+            reasons[key] = reasons.get(key, 0) + 1
+    return {"frames": len(used), "skipped": len(frames) - len(used),
+            "skipped_reasons": reasons,
+            "pipeline_ms": {"avg": float(np.mean(ms)), "max": float(np.max(ms))} if ms else {},
+            "tracks": used[-1].tracks if used else 0}
 
 
 def print_walking_summary(report: dict) -> None:
@@ -338,6 +358,12 @@ def print_walking_summary(report: dict) -> None:
               + (f" (first: {c[0]['body']} at {c[0]['t_s']:.3f} s)" if c else "")
               + f"  min clearance: {report['min_obstacle_clearance_m']:.4f} m "
               f"({report['min_obstacle_clearance_body']})")
+    v = report.get("vision")
+    if v:
+        print(f"vision: {v['frames']} frames used, {v['skipped']} skipped; pipeline "
+              + (f"{v['pipeline_ms']['avg']:.1f} / {v['pipeline_ms']['max']:.1f} ms "
+                 "(avg / max)" if v["pipeline_ms"] else "-")
+              + f"; {v['tracks']} obstacles and platforms tracked at the end")
     for p in report.get("pushes", []):
         incl = p["max_inclination_rad"]
         print(f"push {p['impulse_Ns']:.0f} N s at {p['time_s']:.2f} s, "
