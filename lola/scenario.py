@@ -44,7 +44,7 @@ DIAGRAMS_DIR = REPO_ROOT / "diagrams"
 SAP_FAMILY = ("sap", "similar", "lagged")
 
 #: A check's message that starts with the field it rejects.
-_FIELD_MESSAGE = re.compile(r"^[A-Za-z_][A-Za-z0-9_]* (must|needs) ")
+_FIELD_MESSAGE = re.compile(r"^[A-Za-z_][A-Za-z0-9_.]* (must|needs) ")
 
 
 @dataclass

@@ -157,3 +157,20 @@ def test_bad_frames_and_sensor_values_keep_the_environment(walking, caplog):
             vision.GetInputPort(sensor[0]).FixValue(context, saved)
     skipped = [f.skipped for f in vision.frames(context)]
     assert sum(bool(s) for s in skipped) == len(bad), skipped
+
+
+def test_the_odometry_drift_moves_the_camera_pose_estimate(walking):
+    walk, _, _ = walking
+    vision, context, _, _ = lone_vision(walk)
+    drifting = VisionSystem(PerceptionConfig(source="vision", odometry_drift_m_per_s=[0.2, -0.1]),
+                            walk.ideal_motion.initial_plan)
+    other = drifting.CreateDefaultContext()
+    for port in range(vision.num_input_ports()):
+        name = vision.get_input_port(port).get_name()
+        if name in ("depth_image_m", "image_time_s"):
+            continue
+        drifting.GetInputPort(name).FixValue(other, vision.GetInputPort(name).Eval(context))
+    context.SetTime(2.0)
+    other.SetTime(2.0)
+    d = drifting.camera_pose(other)[:3, 3] - vision.camera_pose(context)[:3, 3]
+    np.testing.assert_allclose(d, [0.4, -0.2, 0.0], atol=1e-9)
