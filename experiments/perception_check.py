@@ -26,7 +26,7 @@ from pathlib import Path
 import sys
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 
 from lola.diagram import build_walk_diagram
 from lola.evaluation.perception import MAX_INCIDENCE_DEG, evaluate_frame, true_objects
@@ -100,9 +100,8 @@ def show(meshcat, points_W, tracks) -> None:
         size = np.asarray(t.box.size_m) + 2.0 * r
         meshcat.SetObject(path, Box(*size), Rgba(0.2, 0.8, 0.3, 0.35) if t.surface is None
                           else Rgba(0.3, 0.5, 0.9, 0.35))
-        meshcat.SetTransform(path, RigidTransform(
-            RigidTransform(np.eye(3), t.box.center_m).rotation().MakeZRotation(t.box.yaw_rad),
-            t.box.center_m))
+        meshcat.SetTransform(path, RigidTransform(RotationMatrix.MakeZRotation(t.box.yaw_rad),
+                                                  t.box.center_m))
 
 
 def plots(out_dir: Path, depth, points_W, tracks, objects, frames: list[dict]) -> list[Path]:
