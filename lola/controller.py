@@ -24,6 +24,7 @@ output ``stabilizer_state``                 6      the contact force control's s
 output ``footstep_modification``            -      robust only: the current modification
 output ``safe_regions``                     -      robust only: the next foothold's regions
 output ``state_estimate``                   10     robust only: the observer's estimate
+output ``environment``                      -      vision only: E as the camera saw it
 =========================================  =====  ==========================================
 
 With ``perception.source: vision`` the environment model E is the vision system's
@@ -149,6 +150,7 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
             builder.ConnectInput(wrench[side], vision.GetInputPort(f"{side}_wrench"))
         builder.Connect(ideal.GetOutputPort("ideal_motion"), vision.GetInputPort("ideal_motion"))
         env_out = vision.GetOutputPort("environment")
+        builder.ExportOutput(env_out, "environment")
     else:
         moving = {i: o for i, o in enumerate(scenario.obstacles) if o.moves}  # E's box ids
         known = builder.AddNamedSystem("known_environment", KnownEnvironment(env, moving))

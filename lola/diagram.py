@@ -177,8 +177,8 @@ def _connect(builder: DiagramBuilder, station: LolaStation, controller: WalkingC
 
 def _add_visualization(builder: DiagramBuilder, scenario: Scenario, station: LolaStation,
                        controller: WalkingController, meshcat: Meshcat) -> None:
-    """Meshcat: the robot and the scene (illustration), the walking overlay and, for
-    robust walking, the SSV collision model (proximity, paper Fig. 16) and the push
+    """Meshcat: the robot and the scene (illustration), the walking overlay, with vision the
+    environment model it saw and, for robust walking, the SSV collision model (proximity, paper Fig. 16) and the push
     recovery overlay (safe regions, modifications, the push)."""
     from lola.visualization.push_overlay import PushRecoveryOverlay
     from lola.visualization.walking_overlay import WalkingOverlay
@@ -200,6 +200,11 @@ def _add_visualization(builder: DiagramBuilder, scenario: Scenario, station: Lol
         builder.Connect(s.GetOutputPort(f"{side}_foot_wrench"),
                         overlay.GetInputPort(f"{side}_wrench"))
     builder.Connect(s.GetOutputPort("body_poses"), overlay.GetInputPort("body_poses"))
+    if controller.vision is not None:
+        from lola.visualization.vision_overlay import VisionOverlay
+
+        seen = builder.AddNamedSystem("vision_overlay", VisionOverlay(meshcat))
+        builder.Connect(c.GetOutputPort("environment"), seen.GetInputPort("environment"))
     if controller.adaptation is None:
         return
     if vis.publish_proximity:
