@@ -90,16 +90,20 @@ def test_diagram_is_a_station_a_controller_and_a_monitor_every_system_named():
     assert not pushed.diagram.HasInputPort("applied_spatial_force")
 
 
-def test_the_controller_reads_only_sensor_ports_and_drives_the_desired_state():
+@pytest.mark.parametrize("source", ["known", "vision"])
+def test_the_controller_reads_only_sensor_ports_and_drives_the_desired_state(source):
     """The rule that controllers see the robot only through its sensors, read off the
-    built diagram: every input of the controller comes from a station sensor output, the
-    controller holds no plant, and the station's desired state comes from the controller."""
+    built diagram: every input of the controller comes from a station sensor output (with
+    vision, the head camera's among them), the controller holds no plant, and the
+    station's desired state comes from the controller."""
     from pydrake.multibody.plant import MultibodyPlant
 
-    from lola.station import SENSOR_PORTS
+    from lola.station import CAMERA_PORTS, SENSOR_PORTS
 
-    walk = build_walk_diagram(load_scenario(DIAGRAMS_DIR / "push_recovery.yaml",
-                                            text="{walk: {steps: 2}}"))
+    walk = build_walk_diagram(load_scenario(
+        DIAGRAMS_DIR / "push_recovery.yaml",
+        text=f"{{walk: {{steps: 2}}, perception: {{source: {source}}}}}"))
+    allowed = SENSOR_PORTS + (CAMERA_PORTS if source == "vision" else ())
     controller = walk.controller.diagram
     sources = {}
     for (sink, sink_port), (source, source_port) in walk.diagram.connection_map().items():
@@ -109,13 +113,15 @@ def test_the_controller_reads_only_sensor_ports_and_drives_the_desired_state():
                          for i in range(controller.num_input_ports())]
     assert controller_inputs  # the check below is over something
     for name in controller_inputs:
-        source = sources[("walking_controller", name)]
-        assert source[0] == "lola_station" and source[1] in SENSOR_PORTS, (name, source)
+        origin = sources[("walking_controller", name)]
+        assert origin[0] == "lola_station" and origin[1] in allowed, (name, origin)
     assert not [s for s in controller.GetSystems() if isinstance(s, MultibodyPlant)]
     assert sources[("lola_station", "desired_state")] == ("walking_controller",
                                                            "desired_state")
-    assert {"known_environment", "safe_regions", "state_observer",
+    environment = "known_environment" if source == "known" else "vision"
+    assert {environment, "safe_regions", "state_observer",
             "trajectory_adaptation"} <= _names(controller)
+    assert ({"known_environment", "vision"} - {environment}).isdisjoint(_names(controller))
 
 
 SCENERY = """
