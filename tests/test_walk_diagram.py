@@ -106,9 +106,9 @@ def test_the_controller_reads_only_sensor_ports_and_drives_the_desired_state(sou
     allowed = SENSOR_PORTS + (CAMERA_PORTS if source == "vision" else ())
     controller = walk.controller.diagram
     sources = {}
-    for (sink, sink_port), (source, source_port) in walk.diagram.connection_map().items():
+    for (sink, sink_port), (origin, origin_port) in walk.diagram.connection_map().items():
         sources[(sink.get_name(), sink.get_input_port(sink_port).get_name())] = (
-            source.get_name(), source.get_output_port(source_port).get_name())
+            origin.get_name(), origin.get_output_port(origin_port).get_name())
     controller_inputs = [controller.get_input_port(i).get_name()
                          for i in range(controller.num_input_ports())]
     assert controller_inputs  # the check below is over something
