@@ -139,8 +139,9 @@ def true_corners(box):
 def test_a_platform_is_a_surface_within_2_cm_of_its_corners_and_boxes_are_not():
     bar = ([1.2, 0.0, 0.06], [0.05, 1.2, 0.12], 0.0)
     tall = ([2.8, -0.9, 0.3], [0.5, 0.5, 0.6], 0.0)
+    low = ([2.7, 0.9, 0.035], [0.3, 0.3, 0.07], 0.3)  # a foot fits, without room to spare
     tracker = ObstacleTracker(detection=DetectionConfig(range_m=RANGE_M))
-    frame(tracker, [PLATFORM, bar, tall])
+    frame(tracker, [PLATFORM, bar, tall, low])
     env = tracker.environment()
     assert len(env.surfaces) == 1
     surface = env.surfaces[0]
@@ -149,6 +150,6 @@ def test_a_platform_is_a_surface_within_2_cm_of_its_corners_and_boxes_are_not():
     errors = [float(np.min(np.linalg.norm(truth - c, axis=1))) for c in surface.corners_m]
     assert max(errors) <= 0.02, errors
     assert surface.corners_m[:, 2] == pytest.approx(0.1, abs=0.005)
-    # the platform's side walls are an obstacle, the bar and the tall box obstacles
+    # the platform's side walls are an obstacle, the bar, the tall and the low box obstacles
     ids = {o.id for o in env.obstacles}
-    assert f"{surface.id}.sides" in ids and len(ids) == 3
+    assert f"{surface.id}.sides" in ids and len(ids) == 4

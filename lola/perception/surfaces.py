@@ -29,14 +29,15 @@ class SurfaceConfig:
     the heights a platform may have [m] (lower: the floor; higher: not steppable).
     min_top_share: the top rectangle's area over the cluster's footprint at least this
     (a flat top, not a sloped or rounded one). min_length_m, min_width_m: the top's
-    sides at least these (a foot)."""
+    sides at least these (a foot and 5 cm on every side: a low box that a foot would only
+    just fit on stays an obstacle to step over or around)."""
 
     top_band_m: float = 0.015
     min_height_m: float = 0.04
     max_height_m: float = 0.20
     min_top_share: float = 0.8
-    min_length_m: float = FOOT_LENGTH_M
-    min_width_m: float = FOOT_WIDTH_M
+    min_length_m: float = FOOT_LENGTH_M + 0.10
+    min_width_m: float = FOOT_WIDTH_M + 0.10
 
 
 def fit_surface(points_W: np.ndarray, box: FittedBox, obj_id: ObjectId,
