@@ -15,6 +15,7 @@ a frame with too few returns (NaN, empty, the sky), sensor values the pose estim
 rejects (NaN), a pipeline error.
 """
 
+import copy
 from dataclasses import dataclass, field
 import logging
 import math
@@ -221,7 +222,8 @@ class VisionSystem(LolaLeafSystem):
             self._skip(state, t, f"no camera pose ({err})")
             return
         t0 = time.perf_counter()
-        tracker = state.get_mutable_abstract_state(self._tracker).get_value()
+        # a copy (cheap: the tracks are immutable), taken into the state only on success
+        tracker = copy.deepcopy(context.get_abstract_state(self._tracker).get_value())
         try:
             detection = detect_obstacles(depth, self._intrinsics, X_WC, self._detection,
                                          build_obstacles=False,
@@ -232,6 +234,7 @@ class VisionSystem(LolaLeafSystem):
         except ValueError as err:
             self._skip(state, t, f"pipeline error ({err})", X_WC)
             return
+        state.get_mutable_abstract_state(self._tracker).set_value(tracker)
         env = tracker.environment()
         ms = (time.perf_counter() - t0) * 1e3
         TIMING.record("vision", ms * 1e3)
