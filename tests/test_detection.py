@@ -6,13 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.geometry import (
-    Box, ClippingRange, Cylinder, DepthRange, DepthRenderCamera, MakeRenderEngineVtk,
-    RenderCameraCore, RenderEngineVtkParams)
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.sensors import CameraInfo
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from lola.geometry.ssv import PointSSV, pack_ssvs
 from lola.perception.depth_cloud import CameraIntrinsics, depth_to_points_W
@@ -30,29 +24,9 @@ BOXES = [  # (center, size, yaw)
 CYLINDER = ([1.8, -0.3], 0.12, 0.8)  # (center xy, radius, height)
 
 
-def render(with_objects: bool) -> np.ndarray:
-    builder = DiagramBuilder()
-    plant, sg = AddMultibodyPlantSceneGraph(builder, 0.0)
-    sg.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams()))
-    world = plant.world_body()
-    plant.RegisterVisualGeometry(world, RigidTransform([0.0, 0.0, -0.05]), Box(20, 20, 0.1),
-                                 "floor", [0.5, 0.5, 0.5, 1.0])
-    if with_objects:
-        for k, (c, s, yaw) in enumerate(BOXES):
-            plant.RegisterVisualGeometry(world, RigidTransform(RotationMatrix.MakeZRotation(yaw),
-                                                               c), Box(*s), f"box{k}",
-                                         [0.8, 0.4, 0.2, 1.0])
-        (cx, cy), r, h = CYLINDER
-        plant.RegisterVisualGeometry(world, RigidTransform([cx, cy, h / 2]), Cylinder(r, h),
-                                     "post", [0.8, 0.4, 0.2, 1.0])
-    plant.Finalize()
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    camera = DepthRenderCamera(RenderCameraCore(
-        "vtk", CameraInfo(INTRINSICS.width, INTRINSICS.height, INTRINSICS.fov_y_rad),
-        ClippingRange(0.1, 10.0), RigidTransform()), DepthRange(0.3, 4.0))
-    query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(context))
-    return np.array(query.RenderDepthImage(camera, sg.world_frame_id(), X_WC).data)
+def render(render_depth, with_objects: bool) -> np.ndarray:
+    return render_depth(X_WC, INTRINSICS, (0.3, 4.0), BOXES if with_objects else (),
+                        [CYLINDER] if with_objects else ())
 
 
 def true_distance(p):
@@ -74,8 +48,8 @@ def true_distance(p):
     return d.min(axis=0), d.argmin(axis=0)
 
 
-def test_every_seen_object_point_is_inside_the_detected_obstacles():
-    depth = render(True)
+def test_every_seen_object_point_is_inside_the_detected_obstacles(render_depth):
+    depth = render(render_depth, True)
     det = detect_obstacles(depth, INTRINSICS, X_WC.GetAsMatrix4())
     assert len(det.obstacles) == 3
     cloud = depth_to_points_W(depth, INTRINSICS, X_WC.GetAsMatrix4(), (0.3, 4.0))
@@ -93,7 +67,7 @@ def test_every_seen_object_point_is_inside_the_detected_obstacles():
         assert true_distance(box.center_m[None])[0][0] < 0.3
 
 
-def test_an_empty_scene_gives_no_obstacle():
-    det = detect_obstacles(render(False), INTRINSICS, X_WC.GetAsMatrix4())
+def test_an_empty_scene_gives_no_obstacle(render_depth):
+    det = detect_obstacles(render(render_depth, False), INTRINSICS, X_WC.GetAsMatrix4())
     assert det.obstacles == () and det.ground.fitted
     assert det.ground.c == pytest.approx(0.0, abs=2e-3)

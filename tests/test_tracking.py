@@ -7,13 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from pydrake.geometry import (
-    Box, ClippingRange, DepthRange, DepthRenderCamera, MakeRenderEngineVtk, RenderCameraCore,
-    RenderEngineVtkParams)
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.sensors import CameraInfo
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from lola.perception.depth_cloud import CameraIntrinsics
 from lola.perception.detection import DetectionConfig, detect_obstacles
@@ -29,30 +23,9 @@ def camera_pose(yaw_rad: float = 0.0, pitch_down_deg: float = 40.0, height_m: fl
                                        yaw_rad - math.pi / 2), [0.0, 0.0, height_m])
 
 
-def render(boxes, X_WC: RigidTransform) -> np.ndarray:
-    """The depth image [m] of a floor and boxes [(center, size, yaw_rad)]."""
-    builder = DiagramBuilder()
-    plant, sg = AddMultibodyPlantSceneGraph(builder, 0.0)
-    sg.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams()))
-    world = plant.world_body()
-    plant.RegisterVisualGeometry(world, RigidTransform([0.0, 0.0, -0.05]), Box(20, 20, 0.1),
-                                 "floor", [0.5, 0.5, 0.5, 1.0])
-    for k, (c, s, yaw) in enumerate(boxes):
-        plant.RegisterVisualGeometry(world, RigidTransform(RotationMatrix.MakeZRotation(yaw), c),
-                                     Box(*s), f"box{k}", [0.8, 0.4, 0.2, 1.0])
-    plant.Finalize()
-    diagram = builder.Build()
-    context = diagram.CreateDefaultContext()
-    camera = DepthRenderCamera(RenderCameraCore(
-        "vtk", CameraInfo(INTRINSICS.width, INTRINSICS.height, INTRINSICS.fov_y_rad),
-        ClippingRange(0.1, 10.0), RigidTransform()), DepthRange(*RANGE_M))
-    query = sg.get_query_output_port().Eval(sg.GetMyContextFromRoot(context))
-    return np.array(query.RenderDepthImage(camera, sg.world_frame_id(), X_WC).data)[:, :, 0]
-
-
-def frame(tracker: ObstacleTracker, boxes, X_WC=None, keep_xy=None) -> None:
+def frame(render_depth, tracker: ObstacleTracker, boxes, X_WC=None, keep_xy=None) -> None:
     X = camera_pose() if X_WC is None else X_WC
-    depth = render(boxes, X)
+    depth = render_depth(X, INTRINSICS, RANGE_M, boxes)
     det = detect_obstacles(depth, INTRINSICS, X.GetAsMatrix4(), tracker.detection,
                            build_obstacles=False)
     tracker.update(det, CameraView(depth, INTRINSICS, X.GetAsMatrix4(), RANGE_M), keep_xy)
@@ -71,16 +44,16 @@ def moving_box(y_m: float):
     return ([2.0, y_m, 0.3], [0.4, 0.4, 0.6], math.radians(20.0))
 
 
-def test_a_moving_box_keeps_its_id_and_its_model_follows_within_two_frames():
+def test_a_moving_box_keeps_its_id_and_its_model_follows_within_two_frames(render_depth):
     tracker = ObstacleTracker(detection=DetectionConfig(range_m=RANGE_M))
     step_m = 0.02  # per frame: 0.6 m/s at 30 Hz
-    frame(tracker, [moving_box(0.3), STATIC])
+    frame(render_depth, tracker, [moving_box(0.3), STATIC])
     first = track_near(tracker, [2.0, 0.3])
     static_id = track_near(tracker, STATIC[0][:2]).id
     errors = []
     for k in range(1, 9):
         y = 0.3 + step_m * k
-        frame(tracker, [moving_box(y), STATIC])
+        frame(render_depth, tracker, [moving_box(y), STATIC])
         t = track_near(tracker, [2.0, y])
         assert t.id == first.id
         assert track_near(tracker, STATIC[0][:2]).id == static_id
@@ -91,37 +64,37 @@ def test_a_moving_box_keeps_its_id_and_its_model_follows_within_two_frames():
     assert abs(t.box.center_m[1] - (0.3 + 8 * step_m)) < abs(t.box.center_m[1] - 0.3)
 
 
-def test_a_removed_box_is_dropped_only_once_its_place_is_seen_free():
+def test_a_removed_box_is_dropped_only_once_its_place_is_seen_free(render_depth):
     tracker = ObstacleTracker(detection=DetectionConfig(range_m=RANGE_M))
-    frame(tracker, [moving_box(0.3), STATIC])
+    frame(render_depth, tracker, [moving_box(0.3), STATIC])
     gone = track_near(tracker, [2.0, 0.3]).id
-    frame(tracker, [STATIC])  # its place seen free once: kept (remove_after_frames = 2)
+    frame(render_depth, tracker, [STATIC])  # its place seen free once: kept (remove_after_frames = 2)
     assert gone in [t.id for t in tracker.tracks]
-    frame(tracker, [STATIC])
+    frame(render_depth, tracker, [STATIC])
     assert gone not in [t.id for t in tracker.tracks]
     assert len(tracker.tracks) == 1
     assert tracker.environment().version > 0
 
 
-def test_a_box_out_of_view_is_kept_and_one_in_the_no_update_zone_is_not_changed():
+def test_a_box_out_of_view_is_kept_and_one_in_the_no_update_zone_is_not_changed(render_depth):
     tracker = ObstacleTracker(detection=DetectionConfig(range_m=RANGE_M))
-    frame(tracker, [moving_box(0.3), STATIC])
+    frame(render_depth, tracker, [moving_box(0.3), STATIC])
     before = {t.id: t.box for t in tracker.tracks}
     for _ in range(3):  # looking the other way at an empty floor
-        frame(tracker, [moving_box(0.3), STATIC], X_WC=camera_pose(yaw_rad=math.pi))
+        frame(render_depth, tracker, [moving_box(0.3), STATIC], X_WC=camera_pose(yaw_rad=math.pi))
     assert {t.id for t in tracker.tracks} == set(before)
     # the box moves by 0.2 m and then vanishes, next to a foot: its model stays as it was
     keep = np.array([[2.0, 0.0]])
     version = tracker.environment().version
-    frame(tracker, [moving_box(0.5), STATIC], keep_xy=keep)
+    frame(render_depth, tracker, [moving_box(0.5), STATIC], keep_xy=keep)
     for _ in range(3):
-        frame(tracker, [STATIC], keep_xy=keep)
+        frame(render_depth, tracker, [STATIC], keep_xy=keep)
     t = track_near(tracker, [2.0, 0.3])
     np.testing.assert_allclose(t.box.center_m, before[t.id].center_m)
     assert tracker.environment().version == version
     # without the zone, the same frames remove it
     for _ in range(2):
-        frame(tracker, [STATIC])
+        frame(render_depth, tracker, [STATIC])
     assert len(tracker.tracks) == 1
 
 
@@ -136,12 +109,12 @@ def true_corners(box):
                                   (-sx / 2, sy / 2))])
 
 
-def test_a_platform_is_a_surface_within_2_cm_of_its_corners_and_boxes_are_not():
+def test_a_platform_is_a_surface_within_2_cm_of_its_corners_and_boxes_are_not(render_depth):
     bar = ([1.2, 0.0, 0.06], [0.05, 1.2, 0.12], 0.0)
     tall = ([2.8, -0.9, 0.3], [0.5, 0.5, 0.6], 0.0)
     low = ([2.7, 0.9, 0.035], [0.3, 0.3, 0.07], 0.3)  # a foot fits, without room to spare
     tracker = ObstacleTracker(detection=DetectionConfig(range_m=RANGE_M))
-    frame(tracker, [PLATFORM, bar, tall, low])
+    frame(render_depth, tracker, [PLATFORM, bar, tall, low])
     env = tracker.environment()
     assert len(env.surfaces) == 1
     surface = env.surfaces[0]

@@ -15,31 +15,20 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import MultibodyPlant
 
 from lola.perception.camera import HEAD_BODY, X_HC_camera
-from lola.robot.parameters import JOINT_NAMES
+from lola.robot.leg_odometry import SoleOffset
 
 __all__ = ["CameraPoseEstimator"]
 
 
-class CameraPoseEstimator:
-    """X_WC of the head camera from the IMU, the encoders and the stance sole's position.
-    Holds its own model of the robot (``lola.robot.model.add_lola``)."""
+class CameraPoseEstimator(SoleOffset):
+    """X_WC of the head camera from the IMU, the encoders and the stance sole's position,
+    on the leg odometry's own model of the robot (:class:`lola.robot.leg_odometry.SoleOffset`)."""
 
     def __init__(self, mount_pitch_deg: float) -> None:
-        from lola.robot.model import add_lola
-
-        plant = MultibodyPlant(0.0)
-        add_lola(plant)
-        plant.Finalize()
-        self._plant = plant
-        self._context = plant.CreateDefaultContext()
-        self._q = plant.GetPositions(self._context)
-        self._q_index = np.array([plant.GetJointByName(n).position_start()
-                                  for n in JOINT_NAMES])
-        self._sole = {s: plant.GetFrameByName(f"{s}_sole") for s in ("right", "left")}
-        self._imu = plant.GetFrameByName("imu")
+        super().__init__()
+        plant = self._plant
         self._head = plant.GetBodyByName(HEAD_BODY).body_frame()
         self._X_HC = RigidTransform(X_HC_camera(mount_pitch_deg))
         from lola.robot.ssv_model import ROBOT_SSVS
@@ -52,11 +41,8 @@ class CameraPoseEstimator:
     def X_WC(self, q_joints_rad, imu_orientation_wxyz, stance: str, p_WS_m) -> np.ndarray:
         """The camera's pose (4, 4) in W. ValueError for non-finite or wrongly sized
         inputs, a quaternion far from unit length or an unknown stance side."""
-        q_j = np.asarray(q_joints_rad, dtype=float).reshape(-1)
         quat = np.asarray(imu_orientation_wxyz, dtype=float).reshape(-1)
         p_WS = np.asarray(p_WS_m, dtype=float).reshape(-1)
-        if q_j.shape != (len(JOINT_NAMES),) or not np.all(np.isfinite(q_j)):
-            raise ValueError(f"need {len(JOINT_NAMES)} finite joint angles [rad]")
         if quat.shape != (4,) or not np.all(np.isfinite(quat)) or abs(
                 float(np.linalg.norm(quat)) - 1.0) > 1e-3:
             raise ValueError(f"need a finite unit quaternion (w, x, y, z), got {quat}")
@@ -64,8 +50,7 @@ class CameraPoseEstimator:
             raise ValueError(f"need a finite stance sole position, got {p_WS}")
         if stance not in self._sole:
             raise ValueError(f"stance must be 'right' or 'left', got {stance!r}")
-        self._q[self._q_index] = q_j
-        self._plant.SetPositions(self._context, self._q)
+        self._set_joints(q_joints_rad)
         R_WI = RotationMatrix(Quaternion(quat / np.linalg.norm(quat)))
         X_IS = self._sole[stance].CalcPose(self._context, self._imu)
         X_IC = self._head.CalcPose(self._context, self._imu) @ self._X_HC
