@@ -126,7 +126,8 @@ def make_walking_controller(scenario: Scenario, q_standing: np.ndarray) -> Walki
                                    ideal.initial_plan.sample(0.0))
     with scenario_field("local_control"):
         local = builder.AddNamedSystem("local_control", LocalControl(
-            scenario.local_control, ideal.initial_plan, q0))
+            scenario.local_control, ideal.initial_plan, q0, head_look_ahead_s=(
+                scenario.perception.head_look_ahead_s if use_vision else 0.0)))
     builder.Connect(ideal.GetOutputPort("ideal_motion"), local.GetInputPort("motion"))
     imu_q = builder.ExportInput(local.GetInputPort("imu_orientation_wxyz"),
                                 "imu_orientation_wxyz")

@@ -174,3 +174,25 @@ def test_the_odometry_drift_moves_the_camera_pose_estimate(walking):
     other.SetTime(2.0)
     d = drifting.camera_pose(other)[:3, 3] - vision.camera_pose(context)[:3, 3]
     np.testing.assert_allclose(d, [0.4, -0.2, 0.0], atol=1e-9)
+
+
+def test_the_head_looks_along_the_path():
+    """The goal walk around a block turns right, then left: the head pans toward where the
+    feet will be (right, negative) before the upper body has turned as far; on the
+    straight walk it looks straight ahead."""
+    scenario = load_scenario(DIAGRAMS_DIR / "walk_to_goal.yaml",
+                             text="{perception: {source: vision}}")
+    walk = build_walk_diagram(scenario)
+    sim = start_simulator(walk)
+    sim.AdvanceTo(3.0)
+    pc = walk.plant.GetMyContextFromRoot(sim.get_context())
+    pan = walk.plant.GetJointByName("head_pan").get_angle(pc)
+    R = walk.plant.GetBodyByName("upper_body").EvalPoseInWorld(pc).rotation().matrix()
+    yaw = np.arctan2(R[1, 0], R[0, 0])
+    assert pan < np.radians(-10.0) and yaw < 0.0  # both to the right, the head ahead
+
+
+def test_on_a_straight_walk_the_head_looks_straight_ahead(walking):
+    walk, sim, _ = walking
+    pc = walk.plant.GetMyContextFromRoot(sim.get_context())
+    assert abs(walk.plant.GetJointByName("head_pan").get_angle(pc)) < np.radians(1.0)

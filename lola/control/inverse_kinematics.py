@@ -407,6 +407,14 @@ class VelocityIK:
         X = self.plant.GetFrameByName("imu").CalcPose(self.context, self._base_frame)
         return X.rotation().matrix().copy()
 
+    def set_posture_nominal(self, joint: str, angle_rad: float) -> None:
+        """The posture term's nominal angle [rad] of one joint from now on (its weight as
+        configured). ValueError for an unknown joint or a non-finite angle."""
+        if joint not in JOINT_NAMES or not math.isfinite(angle_rad):
+            raise ValueError(f"set_posture_nominal: need a joint of JOINT_NAMES and a finite "
+                             f"angle, got {joint!r}, {angle_rad!r}")
+        self._posture_nom[JOINT_NAMES.index(joint)] = float(angle_rad)
+
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """The 24 joint angles [rad] of plant positions q, in ``parameters.JOINTS`` order."""
         q = np.asarray(q, dtype=float)

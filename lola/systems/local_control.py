@@ -38,6 +38,12 @@ from lola.systems.timing import timed
 
 _log = logging.getLogger(__name__)
 
+#: The head's look-ahead (``head_look_ahead_s > 0``): the pan target's bound [rad], how often
+#: it is set [s], and the feet's travel below which it is straight ahead [m].
+HEAD_PAN_LIMIT_RAD = math.radians(45.0)
+HEAD_TARGET_PERIOD_S = 0.05
+HEAD_LOOK_MIN_M = 0.10
+
 #: The cycle's sensor vector: (name, slice) of its parts.
 _SENSOR_PARTS = (("IMU orientation", slice(0, 4)), ("IMU rate", slice(4, 7)),
                  ("right foot wrench", slice(7, 13)), ("left foot wrench", slice(13, 19)))
@@ -84,10 +90,15 @@ class LocalControl(LolaLeafSystem):
     itself (``speculation_misses`` counts those).
     """
 
-    def __init__(self, config: LocalControlConfig, motion_example, q0_full: np.ndarray):
+    def __init__(self, config: LocalControlConfig, motion_example, q0_full: np.ndarray,
+                 head_look_ahead_s: float = 0.0):
         super().__init__()
         check_local_control_config(config)
+        if not (math.isfinite(head_look_ahead_s) and head_look_ahead_s >= 0.0):
+            raise ValueError(f"head_look_ahead_s must be >= 0, got {head_look_ahead_s!r}")
         self._config = config
+        self._look_ahead_s = float(head_look_ahead_s)
+        self._head_key = None
         self._dt_s = 1.0 / config.rate_hz
         self._ik = VelocityIK(config.ik)
         self._ik.reset(q0_full)
@@ -235,6 +246,8 @@ class LocalControl(LolaLeafSystem):
             "collision_avoidance_offset": self._rca.diagnostics.offset}
         offsets = {"right": (cfc[2:5], np.array([cfc[0], cfc[1], 0.0])),
                    "left": (cfc[7:10], np.array([cfc[5], cfc[6], 0.0]))}
+        if self._look_ahead_s > 0.0:
+            self._look_ahead(plan, t, target)
         q_joints, v_joints = ik.step(target, dt, foot_offsets=offsets)
         q_new = ik.q_d
         if not (np.all(np.isfinite(q_new)) and np.all(np.isfinite(v_joints))):
@@ -242,6 +255,26 @@ class LocalControl(LolaLeafSystem):
             q_new, v_joints = q_d, np.zeros(NUM_JOINTS)
         return (np.concatenate([q_new, v_joints, cfc, rca]),
                 np.concatenate([ik.joint_positions(q_new), v_joints]))
+
+    def _look_ahead(self, plan, t_s: float, target) -> None:
+        """The head's pan posture toward where the feet will be ``head_look_ahead_s`` from
+        now (the plan's feet mid-point then, seen from now's), relative to the upper body's
+        planned heading, within HEAD_PAN_LIMIT_RAD; set every HEAD_TARGET_PERIOD_S from the
+        plan and the time alone (so that a worker's cycle and the update's agree)."""
+        key = (plan.plan_id, int(t_s / HEAD_TARGET_PERIOD_S))
+        if key == self._head_key:
+            return
+        self._head_key = key
+        ahead = plan.sample(t_s + self._look_ahead_s)
+        now = 0.5 * (target.feet["right"].p_WS + target.feet["left"].p_WS)
+        then = 0.5 * (ahead.feet["right"].p_WS + ahead.feet["left"].p_WS)
+        d = then[:2] - now[:2]
+        pan = 0.0
+        if np.hypot(*d) > HEAD_LOOK_MIN_M:
+            yaw_B = math.atan2(target.R_WB[1, 0], target.R_WB[0, 0])
+            pan = math.remainder(math.atan2(d[1], d[0]) - yaw_B, math.tau)
+        self._ik.set_posture_nominal("head_pan", float(np.clip(pan, -HEAD_PAN_LIMIT_RAD,
+                                                               HEAD_PAN_LIMIT_RAD)))
 
     def _check_sensors(self, sensors: np.ndarray, t_s: float) -> None:
         """Log where a sensor sample is not finite (once per episode, and when it ends).

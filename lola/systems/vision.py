@@ -47,8 +47,10 @@ class PerceptionConfig:
     vision system runs this long after each capture. min_valid_share: a frame with a
     smaller share of pixels with a return in range is not used. obstacle_margin_m,
     obstacle_margin_per_m: the detected obstacles' SSV radius beyond the seen points'
-    box, at least the first and the second times the obstacle's depth in the image. pixel_stride: every
-    this-th row and column of the image is used."""
+    box, at least the first and the second times the obstacle's depth in the image.
+    pixel_stride: every this-th row and column of the image is used. head_look_ahead_s: the
+    head pans toward where the feet will be this long from now (the camera looks along the
+    path; 0: straight ahead)."""
 
     source: str = "known"
     camera: DepthCameraConfig = field(default_factory=DepthCameraConfig)
@@ -57,6 +59,7 @@ class PerceptionConfig:
     min_valid_share: float = 0.02
     obstacle_margin_m: float = 0.01
     obstacle_margin_per_m: float = 0.005
+    head_look_ahead_s: float = 1.6
     pixel_stride: int = 2
 
 
@@ -80,6 +83,8 @@ def check_perception_config(c: PerceptionConfig) -> None:
         raise ValueError(f"min_valid_share must be in [0, 1), got {c.min_valid_share!r}")
     if not (math.isfinite(c.obstacle_margin_m) and 0.0 < c.obstacle_margin_m <= 0.2):
         raise ValueError(f"obstacle_margin_m must be in (0, 0.2], got {c.obstacle_margin_m!r}")
+    if not (math.isfinite(c.head_look_ahead_s) and 0.0 <= c.head_look_ahead_s <= 10.0):
+        raise ValueError(f"head_look_ahead_s must be in [0, 10], got {c.head_look_ahead_s!r}")
     if not (math.isfinite(c.obstacle_margin_per_m) and 0.0 <= c.obstacle_margin_per_m <= 0.05):
         raise ValueError(f"obstacle_margin_per_m must be in [0, 0.05], got "
                          f"{c.obstacle_margin_per_m!r}")
