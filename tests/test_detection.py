@@ -71,3 +71,25 @@ def test_an_empty_scene_gives_no_obstacle(render_depth):
     det = detect_obstacles(render(render_depth, False), INTRINSICS, X_WC.GetAsMatrix4())
     assert det.obstacles == () and det.ground.fitted
     assert det.ground.c == pytest.approx(0.0, abs=2e-3)
+
+
+def test_a_noisy_frame_with_dropouts_still_bounds_every_object(render_depth):
+    """Depth noise (2 mm at 1 m, growing with the depth squared) and 5 % dropouts: the
+    true (noise-free) camera-facing points of every object inside the detected SSVs, and
+    no obstacle away from the objects."""
+    from lola.perception.camera import add_depth_noise
+
+    clean = render(render_depth, True)
+    noisy = add_depth_noise(clean, 0.002, 0.05, np.random.default_rng(3))
+    det = detect_obstacles(noisy, INTRINSICS, X_WC.GetAsMatrix4())
+    assert len(det.obstacles) == 3
+    cloud = depth_to_points_W(clean, INTRINSICS, X_WC.GetAsMatrix4(), (0.3, 4.0))
+    d, which = true_distance(cloud)
+    env = EnvironmentModel(list(det.obstacles))
+    for k in range(3):
+        pts = cloud[(d < 0.003) & (which == k) & (cloud[:, 2] > 0.001)]
+        sample = pts[:: max(1, len(pts) // 300)]
+        inside = [env.min_distance(pack_ssvs([PointSSV(p, 0.0)]))[0] <= 0.0 for p in sample]
+        assert np.mean(inside) >= 0.99, (k, np.mean(inside))
+    for box in det.boxes:
+        assert true_distance(box.center_m[None])[0][0] < 0.3
