@@ -154,6 +154,80 @@ def plots(out_dir: Path, depth, points_W, tracks, objects, frames: list[dict]) -
     return [path]
 
 
+def check_report(scenario_path, frames: list[dict], vision, context, cam, intr) -> dict:
+    """The report (module docstring) of the evaluated ``frames``, E and the camera of the
+    last frame in ``context``."""
+    env = vision.GetOutputPort("environment").Eval(context)
+    detected_obstacles, detected_surfaces = model_json(env)
+    last = vision.frames(context)[-1]
+    render_ms = [us / 1e3 for us in TIMING.samples("render")]
+    coverages = [f["min_coverage"] for f in frames if f["min_coverage"] is not None]
+    coverages_all = [min(o["coverage_all"] for o in f["obstacles"]) for f in frames
+                     if f["obstacles"]]
+    corner_errors = [max(s["corner_errors_m"]) for f in frames for s in f["surfaces"]
+                     if s["detected"]]
+    moving = [mv for f in frames for mv in f["moving"]]
+    return {
+        "scenario": str(scenario_path),
+        "frames": len(frames),
+        "timing_ms": {"pipeline": stats(f["pipeline_ms"] for f in frames),
+                      "render": stats(render_ms)},
+        "detected_obstacles": detected_obstacles,
+        "detected_surfaces": detected_surfaces,
+        "camera": {"X_WC": np.asarray(last.X_WC).tolist(), "width": cam.width,
+                   "height": cam.height, "fov_y_deg": cam.fov_y_deg,
+                   "fov_x_deg": math.degrees(intr.fov_x_rad), "range_m": list(cam.range_m)},
+        "summary": {
+            "min_coverage": min(coverages) if coverages else None,
+            "frames_below_99_percent": sum(c < 0.99 for c in coverages),
+            "max_incidence_deg": MAX_INCIDENCE_DEG,
+            "min_coverage_all_points": min(coverages_all) if coverages_all else None,
+            "missed": sorted({n for f in frames for n in f["missed"]}),
+            "false_obstacles": sorted({i for f in frames for i in f["false_obstacles"]}),
+            "volume_overhead": stats(f["volume_overhead"] for f in frames
+                                     if f["volume_overhead"] is not None),
+            "surface_corner_error_m": stats(corner_errors),
+            "surfaces_detected_frames": sum(all(s["detected"] for s in f["surfaces"])
+                                            for f in frames),
+            "camera_pose_error_m": stats(f["camera_pose_error_m"] for f in frames),
+            "moving": {
+                "track_ids": sorted({mv["track"] for mv in moving if mv["track"] is not None}),
+                "frames_untracked": sum(mv["track"] is None for mv in moving),
+                "max_lag_frames": max((mv.get("lag_frames", 0) for mv in moving), default=0),
+                "max_center_error_m": max((mv.get("center_error_m", 0.0) for mv in moving),
+                                          default=0.0)},
+        },
+        "per_frame": frames,
+    }
+
+
+def print_report(report: dict) -> None:
+    """The report in a few lines."""
+    s = report["summary"]
+    frames = report["per_frame"]
+    t = report["timing_ms"]
+    print(f"frames: {len(frames)}  pipeline {t['pipeline']['avg']:.1f} / "
+          f"{t['pipeline']['max']:.1f} ms (avg / max)  render {t['render']['avg']:.1f} / "
+          f"{t['render']['max']:.1f} ms")
+    print(f"coverage: min {s['min_coverage']:.3f} (camera-facing, incidence <= "
+          f"{MAX_INCIDENCE_DEG:.0f} deg; {s['min_coverage_all_points']:.3f} of all points), "
+          f"frames below 99 %: {s['frames_below_99_percent']}  missed: {s['missed']}  "
+          f"false: {s['false_obstacles']}")
+    if s["volume_overhead"]:
+        print(f"volume overhead: {s['volume_overhead']['avg']:.2f} avg, "
+              f"{s['volume_overhead']['max']:.2f} max (detected / true - 1)")
+    if s["surface_corner_error_m"]:
+        print(f"platform corners: {1e3 * s['surface_corner_error_m']['avg']:.1f} / "
+              f"{1e3 * s['surface_corner_error_m']['max']:.1f} mm (avg / max), surfaces in "
+              f"{s['surfaces_detected_frames']} of {len(frames)} frames")
+    print(f"camera pose estimate: {1e3 * s['camera_pose_error_m']['max']:.1f} mm max error")
+    if s["moving"]["track_ids"] or s["moving"]["frames_untracked"]:
+        mv = s["moving"]
+        print(f"moving box: track ids {mv['track_ids']}, untracked in "
+              f"{mv['frames_untracked']} frames, lag <= {mv['max_lag_frames']} frames, centre "
+              f"error <= {1e3 * mv['max_center_error_m']:.0f} mm")
+
+
 @clean_exits
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__,
@@ -213,70 +287,9 @@ def main(argv=None) -> int:
     if not frames:
         print("no frame was processed", file=sys.stderr)
         return 1
-    env = vision.GetOutputPort("environment").Eval(vision.GetMyContextFromRoot(sim.get_context()))
-    detected_obstacles, detected_surfaces = model_json(env)
-    last = vision.frames(vision.GetMyContextFromRoot(sim.get_context()))[-1]
-    render_ms = [us / 1e3 for us in TIMING.samples("render")]
-    coverages = [f["min_coverage"] for f in frames if f["min_coverage"] is not None]
-    coverages_all = [min(o["coverage_all"] for o in f["obstacles"]) for f in frames
-                     if f["obstacles"]]
-    corner_errors = [max(s["corner_errors_m"]) for f in frames for s in f["surfaces"]
-                     if s["detected"]]
-    moving = [mv for f in frames for mv in f["moving"]]
-    report = {
-        "scenario": str(args.scenario),
-        "frames": len(frames),
-        "timing_ms": {"pipeline": stats(f["pipeline_ms"] for f in frames),
-                      "render": stats(render_ms)},
-        "detected_obstacles": detected_obstacles,
-        "detected_surfaces": detected_surfaces,
-        "camera": {"X_WC": np.asarray(last.X_WC).tolist(), "width": cam.width,
-                   "height": cam.height, "fov_y_deg": cam.fov_y_deg,
-                   "fov_x_deg": math.degrees(intr.fov_x_rad), "range_m": list(cam.range_m)},
-        "summary": {
-            "min_coverage": min(coverages) if coverages else None,
-            "frames_below_99_percent": sum(c < 0.99 for c in coverages),
-            "max_incidence_deg": MAX_INCIDENCE_DEG,
-            "min_coverage_all_points": min(coverages_all) if coverages_all else None,
-            "missed": sorted({n for f in frames for n in f["missed"]}),
-            "false_obstacles": sorted({i for f in frames for i in f["false_obstacles"]}),
-            "volume_overhead": stats(f["volume_overhead"] for f in frames
-                                     if f["volume_overhead"] is not None),
-            "surface_corner_error_m": stats(corner_errors),
-            "surfaces_detected_frames": sum(all(s["detected"] for s in f["surfaces"])
-                                            for f in frames),
-            "camera_pose_error_m": stats(f["camera_pose_error_m"] for f in frames),
-            "moving": {
-                "track_ids": sorted({mv["track"] for mv in moving if mv["track"] is not None}),
-                "frames_untracked": sum(mv["track"] is None for mv in moving),
-                "max_lag_frames": max((mv.get("lag_frames", 0) for mv in moving), default=0),
-                "max_center_error_m": max((mv.get("center_error_m", 0.0) for mv in moving),
-                                          default=0.0)},
-        },
-        "per_frame": frames,
-    }
-    s = report["summary"]
-    t = report["timing_ms"]
-    print(f"frames: {len(frames)}  pipeline {t['pipeline']['avg']:.1f} / "
-          f"{t['pipeline']['max']:.1f} ms (avg / max)  render {t['render']['avg']:.1f} / "
-          f"{t['render']['max']:.1f} ms")
-    print(f"coverage: min {s['min_coverage']:.3f} (camera-facing, incidence <= "
-          f"{MAX_INCIDENCE_DEG:.0f} deg; {s['min_coverage_all_points']:.3f} of all points), "
-          f"frames below 99 %: {s['frames_below_99_percent']}  missed: {s['missed']}  "
-          f"false: {s['false_obstacles']}")
-    if s["volume_overhead"]:
-        print(f"volume overhead: {s['volume_overhead']['avg']:.2f} avg, "
-              f"{s['volume_overhead']['max']:.2f} max (detected / true - 1)")
-    if s["surface_corner_error_m"]:
-        print(f"platform corners: {1e3 * s['surface_corner_error_m']['avg']:.1f} / "
-              f"{1e3 * s['surface_corner_error_m']['max']:.1f} mm (avg / max), surfaces in "
-              f"{s['surfaces_detected_frames']} of {len(frames)} frames")
-    print(f"camera pose estimate: {1e3 * s['camera_pose_error_m']['max']:.1f} mm max error")
-    if moving:
-        mv = s["moving"]
-        print(f"moving box: track ids {mv['track_ids']}, untracked in "
-              f"{mv['frames_untracked']} frames, lag <= {mv['max_lag_frames']} frames, centre "
-              f"error <= {1e3 * mv['max_center_error_m']:.0f} mm")
+    last_context = vision.GetMyContextFromRoot(sim.get_context())
+    report = check_report(args.scenario, frames, vision, last_context, cam, intr)
+    print_report(report)
     if args.report:
         write_json(args.report, report)
     if args.plots:

@@ -71,7 +71,7 @@ def test_the_fits_hull_equals_the_plain_convex_hull():
     """The box fit's hull (the extremes' polygon thrown away, sorted by x) against
     lola.geometry.polygon's hull, on clouds of several shapes, ties and collinear sets."""
     from lola.geometry.polygon import ConvexPolygon
-    from lola.perception.ssv_fit import _hull
+    from lola.perception.ssv_fit import convex_hull_xy
 
     rng = np.random.default_rng(1)
     for trial in range(200):
@@ -87,7 +87,7 @@ def test_the_fits_hull_equals_the_plain_convex_hull():
         else:  # a small integer grid: many ties and collinear points
             xy = rng.integers(0, 5, size=(n, 2)).astype(float)
         xy = np.round(xy, 3)
-        got = _hull(np.ascontiguousarray(xy))
+        got = convex_hull_xy(np.ascontiguousarray(xy))
         try:
             want = ConvexPolygon(xy).vertices
         except ValueError:  # collinear

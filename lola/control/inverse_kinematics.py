@@ -24,29 +24,27 @@ rotation vectors of ``R_target R^T`` in W), and
 
 ``J^+ = J^T (J J^T + lambda^2 I)^-1`` a damped pseudo-inverse. Damping (Nakamura and
 Hanafusa 1986 / Chiaverini 1997): ``lambda^2 = 0`` while the smallest singular value
-sigma_min of J is at least ``damping_threshold``; below it
-``lambda^2 = damping_max^2 (1 - (sigma_min / damping_threshold)^2)``. sigma_min is
-estimated every cycle by warm-started inverse iteration on ``J J^T`` (a few triangular
-solves with its Cholesky factor), so the undamped solution is exact away from
-singularities and stays finite at and beyond them (unreachable targets). The feedback
-term removes the residual drift: with any lambda, ``J J^+`` is positive definite and the
-error decays.
+sigma_min of J is at least ``damping_threshold``; below it ``lambda^2 = damping_max^2 (1 -
+(sigma_min / damping_threshold)^2)``. sigma_min is estimated every cycle by warm-started
+inverse iteration on ``J J^T`` (a few triangular solves with its Cholesky factor), so the
+undamped solution is exact away from singularities and stays finite at and beyond them
+(unreachable targets). The feedback term removes the residual drift: with any lambda, ``J
+J^+`` is positive definite and the error decays.
 
-``qdot_0`` is the nullspace motion (lola.control.nullspace): ``-alpha * grad H`` with
-``H = w_limits H_limits + w_posture H_posture``; then, each as its own nullspace column
-``N (.)`` with ``N = I - J^+ J``, the self-collision motion ``-alpha w_collision grad
-H_collision`` (leg SSV pairs with a thigh or shank closer than ``collision_activation_m``)
-and a velocity-level term that minimises the vertical angular momentum about the CoM with
-the shoulder-flexion joints and the pelvis rotation (Schwienbacher et al. 2011). Both
-yield to the joint limits (``nullspace.yield_to_limits``): a motion that would drive a
-joint deeper into its limit band fades out. The self-collision term has little authority
-here (with both soles, the CoM and the upper body prescribed, only the pelvis joints move
-the legs relative to each other: ``|N grad d| / |grad d|`` is about 1 % for the thigh
-pair); the swing foot's reactive collision avoidance
-(:mod:`lola.control.collision_avoidance`) modifies the swing foot's target instead and
-uses :meth:`VelocityIK.collision_task_gradient`. The kinematics (task values, task
-Jacobian, leg SSV distances and their gradients) are computed once per configuration and
-shared by both.
+``qdot_0`` is the nullspace motion (lola.control.nullspace): ``-alpha * grad H`` with ``H =
+w_limits H_limits + w_posture H_posture``; then, each as its own nullspace column ``N (.)``
+with ``N = I - J^+ J``, the self-collision motion ``-alpha w_collision grad H_collision``
+(leg SSV pairs with a thigh or shank closer than ``collision_activation_m``) and a
+velocity-level term that minimises the vertical angular momentum about the CoM with the
+shoulder-flexion joints and the pelvis rotation (Schwienbacher et al. 2011). Both yield to
+the joint limits (``nullspace.yield_to_limits``): a motion that would drive a joint deeper
+into its limit band fades out. The self-collision term has little authority here (with both
+soles, the CoM and the upper body prescribed, only the pelvis joints move the legs relative
+to each other: ``|N grad d| / |grad d|`` is about 1 % for the thigh pair); the swing foot's
+reactive collision avoidance (:mod:`lola.control.collision_avoidance`) modifies the swing
+foot's target instead and uses :meth:`VelocityIK.collision_task_gradient`. The kinematics
+(task values, task Jacobian, leg SSV distances and their gradients) are computed once per
+configuration and shared by both.
 
 The IK integrates its own desired velocities open loop in its internal model (the
 floating base of this model is virtual, as on LOLA): ``q_d <- q_d + qdot dt``
@@ -173,8 +171,8 @@ class IKDiagnostics:
     if neither the term nor diagnostics are on). min_leg_distance_m: smallest left-right
     leg SSV distance (NaN if not computed); min_thigh_shank_distance_m: the same over the
     pairs in the collision cost (with a thigh or shank). min_limit_margin_rad: smallest
-    distance of a joint to its software limit. velocity_scale: factor applied for the speed limit.
-    held: the step held q_d because of bad input.
+    distance of a joint to its software limit. velocity_scale: factor applied for the speed
+    limit. held: the step held q_d because of bad input.
     """
 
     task_error: np.ndarray
@@ -408,11 +406,10 @@ class VelocityIK:
         return X.rotation().matrix().copy()
 
     def set_posture_nominal(self, joint: str, angle_rad: float) -> None:
-        """The posture term's nominal angle [rad] of one joint from now on (its weight as
-        configured). ValueError for an unknown joint or a non-finite angle."""
+        """``joint``'s nominal angle [rad] in the posture term from now on (ValueError:
+        an unknown joint or a non-finite angle)."""
         if joint not in JOINT_NAMES or not math.isfinite(angle_rad):
-            raise ValueError(f"set_posture_nominal: need a joint of JOINT_NAMES and a finite "
-                             f"angle, got {joint!r}, {angle_rad!r}")
+            raise ValueError(f"set_posture_nominal: {joint!r}, {angle_rad!r}")
         self._posture_nom[JOINT_NAMES.index(joint)] = float(angle_rad)
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:

@@ -97,7 +97,7 @@ def _hull_candidates(xy):
 
 
 @njit(cache=True, nogil=True)
-def _hull(xy):
+def convex_hull_xy(xy):
     """The convex hull's vertices (m, 2) of points (n, 2), counter-clockwise (m < 3: the
     points are collinear); sorted by x before the monotone chain."""
     cand = xy[_hull_candidates(xy)]
@@ -117,7 +117,7 @@ def bounding_box(points_W: np.ndarray, floor_z_m: float = 0.0) -> FittedBox:
     top = float(p[:, 2].max())
     if top <= floor_z_m:
         raise ValueError(f"points no higher than the floor ({top:.3f} m)")
-    hull = _hull(np.ascontiguousarray(p[:, :2]))
+    hull = convex_hull_xy(np.ascontiguousarray(p[:, :2]))
     if len(hull) < 3:  # collinear in the plane (a thin wall seen edge-on): its two ends
         order = np.lexsort((p[:, 1], p[:, 0]))
         hull = p[[order[0], order[-1]], :2]
