@@ -329,3 +329,45 @@ def test_the_horizon_carrot_stops_at_a_corner_ahead():
                                                [3.0, -2.0 * np.tan(np.radians(10.0))]]))
     c, _ = horizon_carrot(bend, np.array([0.0, 0.0]), np.array([3.0, -0.35]), cfg)
     assert c[0] > 1.0
+
+
+def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet():
+    """The heading-aware bound (lola.planning.step_planner_bound.HeadingBound) of a pair of
+    feet whose stance foot a lattice step placed never exceeds the value the uniform-cost
+    search finds below it, toward goals all around (obstacles beside the way included);
+    and it is not vacuous: within 10 % of that value on average."""
+    import time
+
+    from lola.planning.step_planner import _Search, _place
+    from lola.planning.step_planner_scene import kernel_scene
+
+    rng = np.random.default_rng(3)
+    H = 3
+    cfg = StepPlannerConfig(horizon_steps=H, **SMALL)
+    lat = step_lattice(cfg)
+    ratios = []
+    for trial in range(12):
+        env = random_field(trial, 3, x_range=(-1.0, 1.0), y_range=(-1.0, 1.0))
+        j = int(rng.integers(len(lat)))
+        yaw0 = float(rng.uniform(-math.pi, math.pi))
+        side = ("right", "left")[trial % 2]  # of the stance foot
+        swing = Footstep("left" if side == "right" else "right", 0.0, 0.0, 0.0, yaw0)
+        sx, sy, syaw = _place(np.array([0.0, 0.0, yaw0]), -1.0 if side == "right" else 1.0,
+                              lat[j:j + 1])[0]
+        stance = Footstep(side, float(sx), float(sy), 0.0, float(syaw))
+        a = float(rng.uniform(-math.pi, math.pi))
+        goal = (4.0 * math.cos(a), 4.0 * math.sin(a), a)
+        d = dijkstra_footsteps(env, (stance, swing), goal, cfg)
+        if not d.steps:
+            continue  # boxed in by the boxes
+        assert not d.budget_exhausted and len(d.steps) == H
+        s = _Search(kernel_scene(env), cfg, stance, swing, goal, None, True, time.perf_counter())
+        xy = np.array([[stance.x_m, stance.y_m]])
+        mid = 0.5 * (xy + [swing.x_m, swing.y_m])
+        r = np.hypot(*(mid[0] - s.carrot))
+        b = s._heading_bound(xy, np.array([stance.yaw_rad]), mid, np.array([r]), side,
+                             np.array([j]), H)[0]
+        assert math.isfinite(b)
+        assert b <= d.cost + 1e-9, (trial, b, d.cost)
+        ratios.append(b / d.cost)
+    assert len(ratios) >= 8 and np.mean(ratios) > 0.9, ratios

@@ -25,7 +25,9 @@ horizon node is never below it. The first goal or horizon node taken from the qu
 then the cheapest one on the lattice: :func:`dijkstra_footsteps` (the same search with
 h = 0) checks that. Below a node with a horizon, the exact search (weight 1) also takes
 the larger direction-aware bound of :mod:`lola.planning.step_planner_bound` (how much the
-lattice's steps can gain toward the carrot, turning included), away from the goal.
+lattice's steps can gain toward the carrot, turning included) and the heading-aware bound
+of :class:`lola.planning.step_planner_bound.HeadingBound` (the horizon value's lateral
+price in the terminal heading's frame), away from the goal.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ import numpy as np
 
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
 from lola.geometry.polygon import halfplane_vertices
-from lola.planning.step_planner_bound import progress_gains
+from lola.planning.step_planner_bound import heading_bound, progress_gains
 from lola.planning.step_planner_kernels import P_NAMES, evaluate_footholds
 from lola.planning.step_planner_scene import kernel_scene
 from lola.planning.step_source import standing_feet, step_violations
@@ -482,6 +484,10 @@ class _Search:
                                     self.turn_per_rad) if (
             config.horizon_steps is not None and use_heuristic
             and config.heuristic_weight == 1.0) else None
+        self.heading = heading_bound(self.lattice, config, self.go_per_m, self.snap_m,
+                                     LATERAL_COST_FACTOR) if (
+            config.horizon_steps is not None and use_heuristic
+            and config.heuristic_weight == 1.0) else None
         mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
         self.carrot, self.carrot_rest_m = horizon_carrot(global_path, mid0,
                                                          np.array(goal[:2]), config)
@@ -571,8 +577,8 @@ class _Search:
                  + self.turn_per_rad * turn)
         return np.maximum(h_adm, value)
 
-    def _bound(self, xy, yaw, other_xy, side, h_adm, goal_steps, steps_left: int
-               ) -> np.ndarray:
+    def _bound(self, xy, yaw, other_xy, side, h_adm, goal_steps, steps_left: int,
+               j=None) -> np.ndarray:
         """A lower bound of the value of every goal or horizon node ``steps_left`` steps
         below nodes whose foot ``side`` was just placed at (xy, yaw), the other standing at
         ``other_xy`` (``h_adm``, ``goal_steps``: their :meth:`_h_goal`). Each step costs
@@ -609,8 +615,38 @@ class _Search:
             best = np.maximum(best, self.gains.bound(
                 self.cfg, self.go_per_m, self.carrot, self.carrot_rest_m, self.goal_xy.values(),
                 GOAL_STEP_RANGE_M, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left))
+        if self.heading is not None and j is not None:
+            best = np.maximum(best, self._heading_bound(xy, yaw, mid, r, side, j, steps_left))
         # the goal is a terminal below only if it can be reached in the steps left
         return np.where(goal_steps <= steps_left, np.minimum(h_adm, best), best)
+
+    def _heading_bound(self, xy, yaw, mid, r, side, j, steps_left: int) -> np.ndarray:
+        """The :class:`lola.planning.step_planner_bound.HeadingBound` of nodes placed by
+        lattice steps j (-inf where j < 0, a goal footprint step, or a goal footprint step
+        may come in the steps left)."""
+        hb, c = self.heading, self.cfg
+        out = np.full(len(r), -np.inf)
+        dist_goal = np.min([np.hypot(mid[:, 0] - g[0], mid[:, 1] - g[1])
+                            for g in self.goal_xy.values()], axis=0)
+        half_span = self.gains.half_span_m
+        ok = (j >= 0) & (dist_goal > GOAL_STEP_RANGE_M + half_span
+                         + (steps_left - 1) * hb.max_mid_step_m)
+        if not np.any(ok):
+            return out
+        dx, dy = self.carrot[0] - mid[ok, 0], self.carrot[1] - mid[ok, 1]
+        cy, sy = np.cos(yaw[ok]), np.sin(yaw[ok])
+        px, py = cy * dx + sy * dy, -sy * dx + cy * dy
+        rr = r[ok]
+        reach = steps_left * hb.max_mid_step_m
+        eps = np.where((reach < rr) & (rr - reach + self.carrot_rest_m > c.nominal_step_length_m),
+                       np.arcsin(np.minimum(reach / np.maximum(rr, 1e-12), 1.0)), np.inf)
+        alpha = np.arctan2(py, px)
+        e = np.abs(np.remainder(alpha[:, None] - hb.psi_rad[None, :] + np.pi, 2 * np.pi) - np.pi)
+        turn = self.turn_per_rad * np.maximum(0.0, e - eps[:, None])
+        v = hb.bound(0 if side == "right" else 1, j[ok], steps_left, self.go_per_m * px,
+                     self.go_per_m * py, turn)
+        out[ok] = steps_left * c.cost_step + self.go_per_m * self.carrot_rest_m + v
+        return out
 
     def _candidates(self, n: int) -> np.ndarray:
         """World (x, y, yaw) of the lattice steps from node n's placed foot, snapped, plus
@@ -621,11 +657,13 @@ class _Search:
         c = _place(np.array([pose[0], pose[1], pose[3]]), sign, self.lattice)
         c[:, :2] = np.round(c[:, :2] / self.g) * self.g
         inside = np.all((c[:, :2] >= self.lo) & (c[:, :2] <= self.hi), axis=1)
-        c = c[inside]
+        j = np.arange(len(c))
+        c, j = c[inside], j[inside]
         if self.at_goal[n] and n != self.root:
-            c = c[:0]  # after a goal footprint step only the other foot's goal step follows
+            c, j = c[:0], j[:0]  # after a goal footprint step only the other foot's follows
         if n == self.root and len(self.excluded_first):
-            c = c[~_matches(c, self.excluded_first, 0.5 * self.g)]
+            keep = ~_matches(c, self.excluded_first, 0.5 * self.g)
+            c, j = c[keep], j[keep]
         gf = self.goal_feet[swing_side]
         if math.hypot(gf.x_m - pose[0], gf.y_m - pose[1]) < GOAL_STEP_RANGE_M:
             st = Footstep(self.side[n], pose[0], pose[1], pose[2], pose[3])
@@ -633,11 +671,12 @@ class _Search:
                     n == self.root and _matches(np.array([[gf.x_m, gf.y_m, gf.yaw_rad]]),
                                                 self.excluded_first, 0.5 * self.g)[0]):
                 c = np.vstack([c, [gf.x_m, gf.y_m, gf.yaw_rad]])
-        return np.ascontiguousarray(c)
+                j = np.append(j, -1)
+        return np.ascontiguousarray(c), j
 
     def _expand(self, n: int, heap: list, counter: list) -> int:
         """Queue node n's valid children; returns how many steps from n are valid."""
-        cand = self._candidates(n)
+        cand, jl = self._candidates(n)
         m = len(cand)
         if m == 0:
             return 0
@@ -653,7 +692,7 @@ class _Search:
         idx = np.flatnonzero(valid)
         if idx.size == 0:
             return 0
-        cand, z, sw, tt = cand[idx], z[idx], sw[idx], tt[idx]
+        cand, z, sw, tt, jl = cand[idx], z[idx], sw[idx], tt[idx], jl[idx]
         g = self.cost[n] + cost[idx]
         depth = self.depth[n] + 1
         H = self.cfg.horizon_steps
@@ -669,7 +708,7 @@ class _Search:
             terminal = np.ones(len(g), dtype=bool)
         else:
             bound = self._bound(cand[:, :2], cand[:, 2], here, swing_side, h, goal_steps,
-                                H - depth if H is not None else 0)
+                                H - depth if H is not None else 0, jl)
             if not self.use_h:
                 bound = 0.0
             elif self.cfg.heuristic_weight > 1.0:

@@ -26,7 +26,7 @@ import math
 
 import numpy as np
 
-__all__ = ["ProgressGains", "progress_gains"]
+__all__ = ["HeadingBound", "ProgressGains", "heading_bound", "progress_gains"]
 
 #: Angle samples of the gain tables [rad].
 ANGLE_STEP_RAD = math.radians(0.5)
@@ -193,3 +193,128 @@ def _build(lattice: np.ndarray, costs: tuple, max_steps: int) -> ProgressGains:
     m_all = np.arange(max_steps + 1)
     slack = (go * max_mid * m_all + turn) * (0.5 * ANGLE_STEP_RAD + (m_all + 1) * err_rad)
     return ProgressGains(W, slack, dyaw_samples, max_mid, lattice, snap)
+
+
+#: HeadingBound's functionals (s1, s2): s1 fwd + s2 f_lat lat <= |fwd| + f_lat |lat|;
+#: (0, 0) bounds the steps' own costs alone.
+_SIGNS = tuple((s1, s2 * f) for s1 in (1.0, -1.0) for s2 in (1.0, -1.0)
+               for f in (1.0, 2.0 / 3.0, 1.0 / 3.0)) + ((1.0, 0.0), (-1.0, 0.0), (0.0, 0.0))
+
+
+class HeadingBound:
+    """A lower bound of a horizon node's value that sees the terminal heading: with
+    (fwd, lat) the carrot from the terminal mid-point in the feet's heading frame,
+    ``|fwd| + f_lat |lat| >= w_s . (P - sum_i Delta_i)`` for each ``w_s = (s1, f_lat s2)``
+    of ``_SIGNS`` in that frame (P the carrot from the node's mid-point). The
+    terminal heading is the node's plus a sum of the lattice's yaw changes (multiples of
+    ``unit_rad``), so grouping sequences by it,
+
+        value >= k cost_step + go rest
+                 + min_psi [turn(psi) + max_s (go w_s(psi) . P - A_s(k, j, psi))],
+
+    with A_s(k, j, psi) the most ``sum_i (go w_s(psi) . Delta_i - extra_i)`` over the k
+    lattice steps after a stance foot placed by lattice step j whose terminal heading is
+    psi from that foot's yaw: a dynamic program over (step, j, psi), exact up to snapping
+    (each Delta within ``snap_m`` of the lattice's, each cost term as in
+    :class:`ProgressGains`). turn(psi) bounds the terminal's turn toward the carrot as
+    :class:`ProgressGains` does. Grouping by the heading keeps the lateral price, which
+    one straight-line direction loses."""
+
+    def __init__(self, A: np.ndarray, psi0: int, unit_rad: float, lat_factor: float,
+                 max_mid_step_m: float):
+        self.max_mid_step_m = max_mid_step_m  # farthest the mid-point moves in a step [m]
+        self.A = A  # (functionals, 2 sides, m_max + 1, k, n_psi), snapping's slack included
+        self.psi0 = psi0  # the index of psi = 0
+        self.psi_rad = (np.arange(A.shape[4]) - psi0) * unit_rad
+        self.lat_factor = lat_factor
+        w = np.array(_SIGNS)
+        c, s = np.cos(self.psi_rad), np.sin(self.psi_rad)
+        # w_s(psi) in the stance frame: s1 (c, s) + f_lat s2 (-s, c)
+        self.wx = w[:, 0:1] * c[None, :] - lat_factor * w[:, 1:2] * s[None, :]
+        self.wy = w[:, 0:1] * s[None, :] + lat_factor * w[:, 1:2] * c[None, :]
+
+    def bound(self, side: int, j: np.ndarray, m: int, px: np.ndarray, py: np.ndarray,
+              turn_lb: np.ndarray) -> np.ndarray:
+        """(n,) min over psi of turn_lb(psi) + max_s (w_s(psi) . P - A_s) for nodes placed by
+        lattice steps j (n,) on ``side`` (0 right), m steps left, P = (px, py) go times the
+        carrot from the node's mid-point in the node's stance frame (n,), turn_lb (n, n_psi)
+        the terminal turn's bound; the caller adds k cost_step + go rest."""
+        A = self.A[:, side, m][:, j, :]  # (functionals, n, n_psi)
+        lin = (self.wx[:, None, :] * px[None, :, None] + self.wy[:, None, :] * py[None, :, None]
+               - A)
+        return np.min(np.max(lin, axis=0) + turn_lb, axis=1)
+
+
+def heading_bound(lattice: np.ndarray, config, go_per_m: float, snap_m: float,
+                  lat_factor: float) -> HeadingBound | None:
+    """The :class:`HeadingBound` tables of ``lattice`` for ``config`` (with a horizon); None
+    if the lattice's yaw changes are not multiples of 0.01 deg."""
+    lat = np.ascontiguousarray(lattice, dtype=float)
+    c = config
+    costs = (go_per_m, c.cost_distance_per_m, c.cost_yaw_per_rad, c.cost_width_per_m,
+             c.cost_backward_per_m, c.cost_long_step_per_m, c.goal_step_width_m,
+             c.nominal_step_length_m, snap_m, lat_factor)
+    return _heading_cached(lat.tobytes(), lat.shape[0], tuple(float(v) for v in costs),
+                           int(c.horizon_steps))
+
+
+@functools.lru_cache(maxsize=16)
+def _heading_cached(lattice_bytes: bytes, n: int, costs: tuple, max_steps: int):
+    lattice = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)
+    return _heading_build(lattice, costs, max_steps)
+
+
+def _heading_build(lattice: np.ndarray, costs: tuple, max_steps: int):
+    go, cd, cy, cw, cb, cl, w_nom, L, snap, f_lat = costs
+    x, y, dyaw = lattice[:, 0], lattice[:, 1], lattice[:, 2]
+    k = len(x)
+    cdeg = np.rint(np.degrees(dyaw) * 100.0).astype(np.int64)  # 0.01 deg
+    if np.max(np.abs(np.degrees(dyaw) * 100.0 - cdeg)) > 1e-6:
+        return None
+    g = int(np.gcd.reduce(np.abs(cdeg))) if np.any(cdeg) else 1
+    q = cdeg // g  # yaw changes in units of 2 unit
+    unit_rad = math.radians(0.5 * g / 100.0)
+    qmax = int(np.max(np.abs(q)))
+    n_half = qmax * (2 * max_steps + 1)
+    n_psi = 2 * n_half + 1
+    own = (cy * np.abs(dyaw) + cw * np.maximum(np.abs(y - w_nom) - snap, 0.0)
+           + cb * np.maximum(-x - snap, 0.0) + cl * np.maximum(x - L - snap, 0.0))
+    psi_rad = (np.arange(n_psi) - n_half) * unit_rad
+    w = np.array(_SIGNS)
+    cps, sps = np.cos(psi_rad), np.sin(psi_rad)
+    wx = w[:, 0:1] * cps[None, :] - f_lat * w[:, 1:2] * sps[None, :]  # (functionals, n_psi)
+    wy = w[:, 0:1] * sps[None, :] + f_lat * w[:, 1:2] * cps[None, :]
+    wn = np.hypot(wx, wy)
+    A = np.full((len(_SIGNS), 2, max_steps + 1, k, n_psi), -np.inf)
+    max_mid = 0.0
+    gain = []  # per stance side: (functionals, j, j', n_psi) go w . Delta - extra, snapped
+    for side, sign_p in ((0, -1.0), (1, 1.0)):
+        sign_q = -sign_p
+        cc, ss = np.cos(-sign_p * dyaw), np.sin(-sign_p * dyaw)
+        ox = -(cc * x - ss * sign_p * y)
+        oy = -(ss * x + cc * sign_p * y)
+        dx = x[None, :] - ox[:, None]
+        dy = sign_q * y[None, :] - oy[:, None]
+        disp = np.hypot(dx, dy)
+        max_mid = max(max_mid, float(disp.max()) / 2.0 + snap)
+        extra = cd * np.maximum(disp - 2.0 * snap, 0.0) + own[None, :]
+        gain.append(go * (0.5 * (dx[None, :, :, None] * wx[:, None, None, :]
+                                 + dy[None, :, :, None] * wy[:, None, None, :])
+                          + snap * wn[:, None, None, :]) - extra[None, :, :, None])
+        # the terminal: the pair's heading is half the placing step's yaw change back
+        A[:, side, 0, np.arange(k), n_half - int(sign_p) * q] = 0.0
+    for m in range(1, max_steps + 1):
+        for side in range(2):
+            sign_q = 1.0 if side == 0 else -1.0
+            best = np.full((len(_SIGNS), k, n_psi), -np.inf)
+            for jp in range(k):
+                r = int(sign_q) * 2 * int(q[jp])  # the child's stance frame turns by r units
+                nxt = np.full((len(_SIGNS), n_psi), -np.inf)
+                # A_{m-1}(child, psi - r)
+                if r >= 0:
+                    nxt[:, r:] = A[:, 1 - side, m - 1, jp, :n_psi - r]
+                else:
+                    nxt[:, :r] = A[:, 1 - side, m - 1, jp, -r:]
+                best = np.maximum(best, gain[side][:, :, jp, :] + nxt[:, None, :])
+            A[:, side, m] = best
+    return HeadingBound(A, n_half, unit_rad, f_lat, max_mid)
