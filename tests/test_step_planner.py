@@ -371,3 +371,45 @@ def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet
         assert b <= d.cost + 1e-9, (trial, b, d.cost)
         ratios.append(b / d.cost)
     assert len(ratios) >= 8 and np.mean(ratios) > 0.9, ratios
+
+
+@pytest.mark.parametrize("goal", [(4.0, 0.5, 0.0), (-1.0, 3.5, 2.0), (0.6, -0.3, -0.5)])
+def test_compiled_values_equal_the_numpy_reference(goal):
+    """lola.planning.step_planner_values.child_values against _Search's numpy methods
+    (_h_goal, _bound, _to_go) at a node's lattice footholds, goal footprints included."""
+    import time
+
+    from lola.planning.step_planner import _Search
+    from lola.planning.step_planner_scene import kernel_scene
+    from lola.planning.step_planner_values import child_values
+
+    env = random_field(1, 3)
+    cfg = StepPlannerConfig(horizon_steps=4, **SMALL)
+    stance, swing = START
+    s = _Search(kernel_scene(env), cfg, stance, swing, goal, None, True, time.perf_counter())
+    cand, jl = s._candidates(s.root)
+    gf = s.goal_feet["left"]
+    cand = np.vstack([cand, [gf.x_m, gf.y_m, gf.yaw_rad]])  # a goal footprint step
+    jl = np.append(jl, -1)
+    here, here_yaw = s.pose[s.root][:2], float(s.pose[s.root][3])
+    h_ref, steps_ref = s._h_goal(cand[:, :2], cand[:, 2], "left", here, here_yaw, "right")
+    for steps_left in (0, 1, 3):
+        h, steps, value = (np.empty(len(cand)) for _ in range(3))
+        child_values(s.C, s.goal_arr, s.lattice, np.ascontiguousarray(cand), jl,
+                     np.ascontiguousarray(here), here_yaw, 1, steps_left, steps_left == 0,
+                     True, *s.gains_arrays, True, *s.heading_arrays, h, steps, value)
+        np.testing.assert_allclose(h, h_ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(steps, steps_ref)
+        if steps_left == 0:
+            ref = s._to_go(cand[:, :2], here, h_ref, cand[:, 2], here_yaw)
+        else:
+            ref = s._bound(cand[:, :2], cand[:, 2], here, "left", h_ref, steps_ref,
+                           steps_left, jl)
+            # the compiled bound leaves the minimum with the goal bound to the caller
+            value = np.where(steps_ref <= steps_left, np.minimum(h, value), value)
+        np.testing.assert_allclose(value, ref, rtol=1e-9, atol=1e-9)
+    mid = 0.5 * (cand[:, :2] + here)
+    r = np.hypot(mid[:, 0] - s.carrot[0], mid[:, 1] - s.carrot[1])
+    far = math.hypot(goal[0], goal[1]) > 2.0
+    assert np.any(np.isfinite(s._heading_bound(cand[:, :2], cand[:, 2], mid, r, "left", jl,
+                                               3))) == far

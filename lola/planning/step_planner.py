@@ -42,9 +42,10 @@ import numpy as np
 
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
 from lola.geometry.polygon import halfplane_vertices
-from lola.planning.step_planner_bound import heading_bound, progress_gains
+from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
 from lola.planning.step_planner_kernels import P_NAMES, evaluate_footholds
 from lola.planning.step_planner_scene import kernel_scene
+from lola.planning.step_planner_values import C_NAMES, child_values
 from lola.planning.step_source import standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
@@ -491,6 +492,7 @@ class _Search:
         mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
         self.carrot, self.carrot_rest_m = horizon_carrot(global_path, mid0,
                                                          np.array(goal[:2]), config)
+        self._compiled_inputs()
         pts = np.array([[stance.x_m, stance.y_m], [swing.x_m, swing.y_m], goal[:2]])
         self.lo = pts.min(axis=0) - config.search_margin_m
         self.hi = pts.max(axis=0) + config.search_margin_m
@@ -511,6 +513,41 @@ class _Search:
                                                      stance.yaw_rad]),
                               self._at_goal(stance.foot, stance.x_m, stance.y_m,
                                             stance.yaw_rad), sw, 0, 0.0, (0.0, None), ())
+
+    def _compiled_inputs(self) -> None:
+        """The arrays of :func:`lola.planning.step_planner_values.child_values`."""
+        c = self.cfg
+        gains, hb = self.gains, self.heading
+        values = {
+            "cost_step": c.cost_step, "cost_distance_per_m": c.cost_distance_per_m,
+            "cost_yaw_per_rad": c.cost_yaw_per_rad, "cost_width_per_m": c.cost_width_per_m,
+            "cost_backward_per_m": c.cost_backward_per_m,
+            "cost_long_step_per_m": c.cost_long_step_per_m,
+            "goal_step_width_m": c.goal_step_width_m,
+            "nominal_step_length_m": c.nominal_step_length_m, "grid_m": c.grid_m,
+            "snap_m": self.snap_m, "go_per_m": self.go_per_m, "turn_per_rad": self.turn_per_rad,
+            "lateral_cost_factor": LATERAL_COST_FACTOR, "carrot_x_m": self.carrot[0],
+            "carrot_y_m": self.carrot[1], "carrot_rest_m": self.carrot_rest_m,
+            "goal_yaw_rad": self.goal[2], "travel_first_m": self.travel_first_m,
+            "travel_reach_m": self.travel_reach_m, "travel_lattice_m": self.travel_lattice_m,
+            "goal_step_range_m": GOAL_STEP_RANGE_M, "goal_match_tol_m": GOAL_MATCH_TOL_M,
+            "max_step_yaw_rad": lp.MAX_STEP_YAW_RAD,
+            "gains_max_mid_m": gains.max_mid_step_m if gains is not None else 0.0,
+            "gains_half_span_m": gains.half_span_m if gains is not None else 0.0,
+            "angle_step_rad": ANGLE_STEP_RAD,
+            "heading_max_mid_m": hb.max_mid_step_m if hb is not None else 0.0,
+        }
+        self.C = np.array([float(values[k]) for k in C_NAMES])
+        self.goal_arr = np.array([[f.x_m, f.y_m, f.yaw_rad] for f in
+                                  (self.goal_feet["right"], self.goal_feet["left"])])
+        e2, e5 = np.zeros((1, 1)), np.zeros((1, 1, 1, 1, 1))
+        self.gains_arrays = ((gains.W, gains.levels, gains.slack, gains.dyaw_samples,
+                              gains.abs_dyaw) if gains is not None else
+                             (e5, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
+        self.heading_arrays = ((hb.A_last, hb.wx.T.copy(), hb.wy.T.copy(), hb.psi_rad,
+                                hb.q_lo, hb.q_hi) if hb is not None else
+                               (e5, e2, e2, np.zeros(1), np.zeros(1, np.int64),
+                                np.zeros(1, np.int64)))
 
     def _at_goal(self, side, x, y, yaw) -> bool:
         gf = self.goal_feet[side]
@@ -699,23 +736,34 @@ class _Search:
         here = self.pose[n][:2]
         gxy = self.goal_xy[swing_side]
         at_goal = np.hypot(cand[:, 0] - gxy[0], cand[:, 1] - gxy[1]) < GOAL_MATCH_TOL_M
-        h, goal_steps = self._h_goal(cand[:, :2], cand[:, 2], swing_side, here,
-                                     self.pose[n][3], self.side[n])
         goal = at_goal & self.at_goal[n]
-        if H is not None and depth >= H:
-            f = g + np.where(goal, 0.0, self._to_go(cand[:, :2], here, h, cand[:, 2],
-                                                    self.pose[n][3]))
+        terminal_depth = H is not None and depth >= H
+        h, goal_steps, value = np.empty(len(g)), np.empty(len(g)), np.empty(len(g))
+        child_values(self.C, self.goal_arr, self.lattice, np.ascontiguousarray(cand), jl,
+                     np.ascontiguousarray(here), float(self.pose[n][3]),
+                     0 if swing_side == "right" else 1, H - depth if H is not None else 0,
+                     terminal_depth or H is None, self.gains is not None, *self.gains_arrays,
+                     self.heading is not None, *self.heading_arrays, h, goal_steps, value)
+        if terminal_depth:
+            f = g + np.where(goal, 0.0, value)
             terminal = np.ones(len(g), dtype=bool)
         else:
-            bound = self._bound(cand[:, :2], cand[:, 2], here, swing_side, h, goal_steps,
-                                H - depth if H is not None else 0, jl)
+            if H is None:
+                bound = h
+            else:
+                bound = np.where(goal_steps <= H - depth, np.minimum(h, value), value)
             if not self.use_h:
                 bound = 0.0
             elif self.cfg.heuristic_weight > 1.0:
                 # weighted A*: the informed estimate of the rest (the horizon value from
                 # here), inflated; not admissible, the weight forfeits optimality anyway
-                bound = self.cfg.heuristic_weight * np.maximum(
-                    bound, self._to_go(cand[:, :2], here, h, cand[:, 2], self.pose[n][3]))
+                to_go = np.empty(len(g))
+                child_values(self.C, self.goal_arr, self.lattice, np.ascontiguousarray(cand),
+                             jl, np.ascontiguousarray(here), float(self.pose[n][3]),
+                             0 if swing_side == "right" else 1, 0, True, False,
+                             *self.gains_arrays, False, *self.heading_arrays, h, goal_steps,
+                             to_go)
+                bound = self.cfg.heuristic_weight * np.maximum(bound, to_go)
             f = g + np.where(goal, 0.0, bound)
             terminal = goal
         gi = np.round(cand[:, :2] / self.g).astype(np.int64)

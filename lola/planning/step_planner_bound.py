@@ -224,6 +224,12 @@ class HeadingBound:
                  max_mid_step_m: float):
         self.max_mid_step_m = max_mid_step_m  # farthest the mid-point moves in a step [m]
         self.A = A  # (functionals, 2 sides, m_max + 1, k, n_psi), snapping's slack included
+        self.A_last = np.ascontiguousarray(np.moveaxis(A, 0, -1))  # functionals last
+        # the terminal headings m steps can reach: psi_rad[q_lo[m]:q_hi[m]]
+        live = np.any(np.isfinite(A), axis=(0, 1, 3))  # (m_max + 1, n_psi)
+        self.q_lo = np.array([np.argmax(row) if row.any() else 0 for row in live], np.int64)
+        self.q_hi = np.array([len(row) - np.argmax(row[::-1]) if row.any() else 0
+                              for row in live], np.int64)
         self.psi0 = psi0  # the index of psi = 0
         self.psi_rad = (np.arange(A.shape[4]) - psi0) * unit_rad
         self.lat_factor = lat_factor
