@@ -366,7 +366,7 @@ def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet
         mid = 0.5 * (xy + [swing.x_m, swing.y_m])
         r = np.hypot(*(mid[0] - s.carrot))
         b = s._heading_bound(xy, np.array([stance.yaw_rad]), mid, np.array([r]), side,
-                             np.array([j]), H)[0]
+                             np.array([j]), H, np.inf)[0]
         assert math.isfinite(b)
         assert b <= d.cost + 1e-9, (trial, b, d.cost)
         ratios.append(b / d.cost)
@@ -410,6 +410,5 @@ def test_compiled_values_equal_the_numpy_reference(goal):
         np.testing.assert_allclose(value, ref, rtol=1e-9, atol=1e-9)
     mid = 0.5 * (cand[:, :2] + here)
     r = np.hypot(mid[:, 0] - s.carrot[0], mid[:, 1] - s.carrot[1])
-    far = math.hypot(goal[0], goal[1]) > 2.0
-    assert np.any(np.isfinite(s._heading_bound(cand[:, :2], cand[:, 2], mid, r, "left", jl,
-                                               3))) == far
+    assert np.all(np.isfinite(s._heading_bound(cand[:, :2], cand[:, 2], mid, r, "left", jl,
+                                               3, np.inf)) == (jl >= 0))

@@ -27,7 +27,10 @@ h = 0) checks that. Below a node with a horizon, the exact search (weight 1) als
 the larger direction-aware bound of :mod:`lola.planning.step_planner_bound` (how much the
 lattice's steps can gain toward the carrot, turning included) and the heading-aware bound
 of :class:`lola.planning.step_planner_bound.HeadingBound` (the horizon value's lateral
-price in the terminal heading's frame), away from the goal.
+price in the terminal heading's frame); both hold for sequences of lattice steps, so near
+the goal, where a step onto a goal footprint may come, they enter by their minimum with h
+(consistent, and never above a horizon node's value). The children's values are computed
+in :func:`lola.planning.step_planner_values.child_values`.
 """
 
 from __future__ import annotations
@@ -651,25 +654,27 @@ class _Search:
         if self.gains is not None:
             best = np.maximum(best, self.gains.bound(
                 self.cfg, self.go_per_m, self.carrot, self.carrot_rest_m, self.goal_xy.values(),
-                GOAL_STEP_RANGE_M, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left))
+                GOAL_STEP_RANGE_M, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left, h_adm))
         if self.heading is not None and j is not None:
-            best = np.maximum(best, self._heading_bound(xy, yaw, mid, r, side, j, steps_left))
+            best = np.maximum(best, self._heading_bound(xy, yaw, mid, r, side, j, steps_left,
+                                                        h_adm))
         # the goal is a terminal below only if it can be reached in the steps left
         return np.where(goal_steps <= steps_left, np.minimum(h_adm, best), best)
 
-    def _heading_bound(self, xy, yaw, mid, r, side, j, steps_left: int) -> np.ndarray:
+    def _heading_bound(self, xy, yaw, mid, r, side, j, steps_left: int, h_adm
+                       ) -> np.ndarray:
         """The :class:`lola.planning.step_planner_bound.HeadingBound` of nodes placed by
-        lattice steps j (-inf where j < 0, a goal footprint step, or a goal footprint step
-        may come in the steps left)."""
+        lattice steps j (-inf where j < 0, a goal footprint step); where a goal footprint
+        step may come in the steps left, its minimum with the goal bound ``h_adm``."""
         hb, c = self.heading, self.cfg
         out = np.full(len(r), -np.inf)
-        dist_goal = np.min([np.hypot(mid[:, 0] - g[0], mid[:, 1] - g[1])
-                            for g in self.goal_xy.values()], axis=0)
-        half_span = self.gains.half_span_m
-        ok = (j >= 0) & (dist_goal > GOAL_STEP_RANGE_M + half_span
-                         + (steps_left - 1) * hb.max_mid_step_m)
+        ok = j >= 0
         if not np.any(ok):
             return out
+        dist_goal = np.min([np.hypot(mid[ok, 0] - g[0], mid[ok, 1] - g[1])
+                            for g in self.goal_xy.values()], axis=0)
+        near = dist_goal <= (GOAL_STEP_RANGE_M + self.gains.half_span_m
+                             + (steps_left - 1) * hb.max_mid_step_m)
         dx, dy = self.carrot[0] - mid[ok, 0], self.carrot[1] - mid[ok, 1]
         cy, sy = np.cos(yaw[ok]), np.sin(yaw[ok])
         px, py = cy * dx + sy * dy, -sy * dx + cy * dy
@@ -682,7 +687,8 @@ class _Search:
         turn = self.turn_per_rad * np.maximum(0.0, e - eps[:, None])
         v = hb.bound(0 if side == "right" else 1, j[ok], steps_left, self.go_per_m * px,
                      self.go_per_m * py, turn)
-        out[ok] = steps_left * c.cost_step + self.go_per_m * self.carrot_rest_m + v
+        v = steps_left * c.cost_step + self.go_per_m * self.carrot_rest_m + v
+        out[ok] = np.where(near, np.minimum(v, np.broadcast_to(h_adm, r.shape)[ok]), v)
         return out
 
     def _candidates(self, n: int) -> np.ndarray:

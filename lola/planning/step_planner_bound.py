@@ -15,8 +15,10 @@ that placed the stance foot and the one taken) and on the angle alpha of u in th
 foot's frame, which each step turns by its yaw change: the largest sum of G over m
 lattice steps is a dynamic program over (lattice step, alpha), computed once per lattice.
 Walking sideways or turning thus no longer looks as cheap as walking straight at the
-carrot. The bound holds for lattice steps only: near the goal (where a step onto a
-goal footprint may follow) the planner keeps its other bound.
+carrot. The bound holds for lattice steps only: near the goal, where a step onto a goal
+footprint may follow, the planner takes its minimum with the goal bound, which bounds
+every sequence with such a step (the goal bound is consistent, and a horizon node is
+worth at least its goal bound).
 """
 
 from __future__ import annotations
@@ -56,17 +58,19 @@ class ProgressGains:
         self.n = W.shape[4]
 
     def bound(self, c, go_per_m, carrot, carrot_rest_m, goal_xys, goal_step_range_m, xy, yaw,
-              other_xy, side: str, nx, ny, mid, r, steps_left: int) -> np.ndarray:
+              other_xy, side: str, nx, ny, mid, r, steps_left: int, h_adm=None
+              ) -> np.ndarray:
         """The bound of the module docstring for nodes whose foot ``side`` was just placed
         at (xy, yaw) (n, 2), (n,), the other at ``other_xy``, (nx, ny) (n, k) the unsnapped
         lattice footholds of their next step, ``mid`` and ``r`` their mid-points and
-        distances to the ``carrot``; config ``c``; -inf where a step onto a goal footprint
-        (within ``goal_step_range_m`` of its stance foot) may come in the steps left."""
+        distances to the ``carrot``; config ``c``; where a step onto a goal footprint
+        (within ``goal_step_range_m`` of its stance foot) may come in the steps left, its
+        minimum with the goal bound ``h_adm`` (n,) (None: -inf there)."""
         dist_goal = np.min([np.hypot(mid[:, 0] - g[0], mid[:, 1] - g[1]) for g in goal_xys],
                            axis=0)
         far = dist_goal > (goal_step_range_m + self.half_span_m
                            + (steps_left - 1) * self.max_mid_step_m)
-        if not np.any(far):
+        if not np.any(far) and h_adm is None:
             return np.full(len(r), -np.inf)
         ux = (carrot[0] - mid[:, 0]) / np.maximum(r, 1e-12)
         uy = (carrot[1] - mid[:, 1]) / np.maximum(r, 1e-12)
@@ -95,7 +99,7 @@ class ProgressGains:
         gain = np.max(first + rest, axis=1)
         v = (steps_left * c.cost_step + go_per_m * carrot_rest_m
              + np.maximum(0.0, go_per_m * r - gain))
-        return np.where(far, v, -np.inf)
+        return np.where(far, v, -np.inf if h_adm is None else np.minimum(v, h_adm))
 
     def index(self, alpha: np.ndarray) -> np.ndarray:
         """The angle sample nearest to alpha [rad] (any shape)."""

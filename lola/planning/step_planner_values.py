@@ -93,12 +93,11 @@ def _to_go(C, x, y, yaw, ox, oy, oyaw, h_adm):
 
 @njit(cache=True)
 def _gains_bound(C, goal, lattice, W, levels, slack, dyaw_samples, abs_dyaw, x, y, yaw,
-                 ox, oy, side, mx, my, r, steps_left):
-    """ProgressGains.bound of one node (-inf near the goal)."""
+                 ox, oy, side, mx, my, r, steps_left, h_adm):
+    """ProgressGains.bound of one node (near the goal, its minimum with h_adm)."""
     dist_goal = min(math.hypot(mx - goal[0, 0], my - goal[0, 1]),
                     math.hypot(mx - goal[1, 0], my - goal[1, 1]))
-    if dist_goal <= C[_RANGE] + C[_GSPAN] + (steps_left - 1) * C[_GMID]:
-        return -np.inf
+    near = dist_goal <= C[_RANGE] + C[_GSPAN] + (steps_left - 1) * C[_GMID]
     ux = (C[_CX] - mx) / max(r, 1e-12)
     uy = (C[_CYR] - my) / max(r, 1e-12)
     g = C[_GRID]
@@ -132,22 +131,22 @@ def _gains_bound(C, goal, lattice, W, levels, slack, dyaw_samples, abs_dyaw, x, 
         v = first + W[level, 1 - side, m, jp, k] + slack[m]
         if v > best:
             best = v
-    return (steps_left * C[_CS] + C[_GO] * C[_REST]
-            + max(0.0, C[_GO] * r - best))
+    v = steps_left * C[_CS] + C[_GO] * C[_REST] + max(0.0, C[_GO] * r - best)
+    return min(v, h_adm) if near else v
 
 
 @njit(cache=True)
 def _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y, yaw, side, j, mx, my, r,
-                   steps_left):
-    """_Search._heading_bound of one node (-inf near the goal or for j < 0); A, wx, wy as
+                   steps_left, h_adm):
+    """_Search._heading_bound of one node (-inf for j < 0; near the goal, its minimum with
+    h_adm); A, wx, wy as
     HeadingBound's with the functionals last, the terminal headings of m steps in
     psi_rad[q_lo[m]:q_hi[m]]."""
     if j < 0:
         return -np.inf
     dist_goal = min(math.hypot(mx - goal[0, 0], my - goal[0, 1]),
                     math.hypot(mx - goal[1, 0], my - goal[1, 1]))
-    if dist_goal <= C[_RANGE] + C[_GSPAN] + (steps_left - 1) * C[_HMID]:
-        return -np.inf
+    near = dist_goal <= C[_RANGE] + C[_GSPAN] + (steps_left - 1) * C[_HMID]
     dx, dy = C[_CX] - mx, C[_CYR] - my
     cy_, sy_ = math.cos(yaw), math.sin(yaw)
     px, py = cy_ * dx + sy_ * dy, -sy_ * dx + cy_ * dy
@@ -171,7 +170,8 @@ def _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y, yaw, side, j, 
                 lin = v
         if lin + turn < best:
             best = lin + turn
-    return steps_left * C[_CS] + C[_GO] * C[_REST] + best
+    v = steps_left * C[_CS] + C[_GO] * C[_REST] + best
+    return min(v, h_adm) if near else v
 
 
 @njit(cache=True)
@@ -220,8 +220,8 @@ def child_values(C, goal, lattice, cand, jl, here, here_yaw, side, steps_left, t
         if use_gains:
             best = max(best, _gains_bound(C, goal, lattice, W, levels, slack, dyaw_samples,
                                           abs_dyaw, x, y, yaw, ox, oy, side, mx, my, r,
-                                          steps_left))
+                                          steps_left, h))
         if use_heading:
             best = max(best, _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y,
-                                            yaw, side, jl[i], mx, my, r, steps_left))
+                                            yaw, side, jl[i], mx, my, r, steps_left, h))
         value_out[i] = best
