@@ -509,6 +509,9 @@ class _Search:
         self.step: list[tuple[float, float | None]] = []
         self.node_key: list[tuple] = []
         self.keys: dict[tuple, float] = {}
+        #: The least value of a queued terminal node: no child valued above it is popped
+        #: before that node, so none is queued.
+        self.upper = math.inf
         sw = self._add(swing.foot, np.array([swing.x_m, swing.y_m, swing.z_m, swing.yaw_rad]),
                        self._at_goal(swing.foot, swing.x_m, swing.y_m, swing.yaw_rad),
                        -1, -1, 0.0, (0.0, None), ())
@@ -772,6 +775,12 @@ class _Search:
                 bound = self.cfg.heuristic_weight * np.maximum(bound, to_go)
             f = g + np.where(goal, 0.0, bound)
             terminal = goal
+        keep = f <= self.upper
+        if not np.all(keep):
+            cand, z, sw, tt, g, f = cand[keep], z[keep], sw[keep], tt[keep], g[keep], f[keep]
+            at_goal, terminal, goal = at_goal[keep], terminal[keep], goal[keep]
+        if np.any(terminal):
+            self.upper = min(self.upper, float(np.min(f[terminal])))
         gi = np.round(cand[:, :2] / self.g).astype(np.int64)
         yi = np.round(np.degrees(cand[:, 2]) * 100.0).astype(np.int64)
         tail = (self.node_key[n][:4] if n != self.root else
@@ -792,6 +801,16 @@ class _Search:
             heapq.heappush(heap, (float(f[i]), -gv, counter[0], k, bool(terminal[i]),
                                   bool(goal[i])))
         return int(idx.size)
+
+    def _node_to_go(self, n: int) -> float:
+        """_to_go of node n (compiled)."""
+        other = self.pose[self.parent[n]]
+        out = np.empty((3, 1))
+        child_values(self.C, self.goal_arr, self.lattice, self.pose[n][[0, 1, 3]][None, :],
+                     np.full(1, -1, np.int64), np.ascontiguousarray(other[:2]), float(other[3]),
+                     0 if self.side[n] == "right" else 1, 0, True, False, *self.gains_arrays,
+                     False, *self.heading_arrays, out[0], out[1], out[2])
+        return float(out[2, 0])
 
     def _plan(self, n: int, value: float, reached: bool, expanded: int, exhausted: bool,
               reason: str) -> FootstepPlan:
@@ -831,12 +850,7 @@ class _Search:
             expanded += 1
             if self._expand(n, heap, counter) and n != n0:
                 # a partial sequence ends only where the search could go on (no dead end)
-                other = self.pose[self.parent[n]]
-                h, _ = self._h_goal(self.pose[n][:2], self.pose[n][3], self.side[n], other[:2],
-                                    other[3], self.side[self.parent[n]])
-                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h,
-                                                           self.pose[n][3], other[3]))
-                best = min(best, (partial, n))
+                best = min(best, (self.cost[n] + self._node_to_go(n), n))
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "
                           f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
