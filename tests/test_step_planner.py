@@ -412,3 +412,22 @@ def test_compiled_values_equal_the_numpy_reference(goal):
     r = np.hypot(mid[:, 0] - s.carrot[0], mid[:, 1] - s.carrot[1])
     assert np.all(np.isfinite(s._heading_bound(cand[:, :2], cand[:, 2], mid, r, "left", jl,
                                                3, np.inf)) == (jl >= 0))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_every_planned_step_passes_the_full_check(seed):
+    """The search checks R_A* only at the nodes it takes from the queue; every step of its
+    plans among many boxes passes evaluate_steps' full check from where the feet stood."""
+    env = random_field(seed, 8, x_range=(0.2, 1.4), y_range=(-0.5, 0.5))
+    cfg = StepPlannerConfig(horizon_steps=4, **SMALL)
+    for goal in ((2.5, 0.0, 0.0), (1.0, 1.0, 1.0)):
+        plan = plan_footsteps(env, START, goal, cfg)
+        assert plan.steps and not plan.budget_exhausted
+        feet = {START[0].foot: START[0], START[1].foot: START[1]}
+        prev = START[0].foot
+        for st in plan.steps:
+            ev = evaluate_steps(env, feet[prev], feet[st.foot], [[st.x_m, st.y_m, st.yaw_rad]],
+                                cfg)
+            assert ev.valid[0] and ev.clearance_m[0] >= cfg.margin_m, st
+            feet[st.foot] = st
+            prev = st.foot

@@ -46,7 +46,7 @@ import numpy as np
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
 from lola.geometry.polygon import halfplane_vertices
 from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
-from lola.planning.step_planner_kernels import P_NAMES, evaluate_footholds
+from lola.planning.step_planner_kernels import P_NAMES, clearance_ok, evaluate_footholds
 from lola.planning.step_planner_scene import kernel_scene
 from lola.planning.step_planner_values import C_NAMES, child_values
 from lola.planning.step_source import standing_feet, step_violations
@@ -508,6 +508,9 @@ class _Search:
         self.cost: list[float] = []
         self.step: list[tuple[float, float | None]] = []
         self.node_key: list[tuple] = []
+        #: R_A* checked at the node's foothold (inner nodes are checked when taken from
+        #: the queue, terminal ones when queued)
+        self.checked: list[bool] = []
         self.keys: dict[tuple, float] = {}
         #: The least value of a queued terminal node: no child valued above it is popped
         #: before that node, so none is queued.
@@ -569,6 +572,7 @@ class _Search:
         self.cost.append(cost)
         self.step.append(step)
         self.node_key.append(key)
+        self.checked.append(True)
         return len(self.side) - 1
 
     def _h_goal(self, xy, yaw, side, next_xy, next_yaw, next_side) -> np.ndarray:
@@ -730,23 +734,31 @@ class _Search:
         z, sw, tt, cost, clr = (np.empty(m) for _ in range(5))
         sc = self.scene
         swing_side = other_side(self.side[n])
-        evaluate_footholds(cand, self.pose[n], self.pose[self.parent[n]],
-                           1.0 if swing_side == "left" else -1.0,
+        side_sign = 1.0 if swing_side == "left" else -1.0
+        depth = self.depth[n] + 1
+        H = self.cfg.horizon_steps
+        terminal_depth = H is not None and depth >= H
+        # R_A* now for terminal children, for inner ones when they are taken from the queue
+        evaluate_footholds(cand, self.pose[n], self.pose[self.parent[n]], side_sign,
                            self.outline, self.foot_lines, sc.P, sc.kind, sc.rad, sc.cen, sc.bnd,
                            self.extra, sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off,
-                           sc.surf_plane, self.params, valid, z, sw, tt, cost, clr, False)
+                           sc.surf_plane, self.params, valid, z, sw, tt, cost, clr, False,
+                           terminal_depth)
         idx = np.flatnonzero(valid)
+        gxy = self.goal_xy[swing_side]
+        at_goal = np.hypot(cand[idx, 0] - gxy[0], cand[idx, 1] - gxy[1]) < GOAL_MATCH_TOL_M
+        goal = at_goal & self.at_goal[n]
+        if not terminal_depth and np.any(goal):
+            keep = np.array([not gl or self._clear(np.array([cand[i, 0], cand[i, 1], z[i],
+                                                              cand[i, 2]]), n, side_sign)
+                             for i, gl in zip(idx, goal)], dtype=bool)
+            idx, at_goal, goal = idx[keep], at_goal[keep], goal[keep]
+        self._last = (cand[idx], z[idx], n, side_sign, terminal_depth)
         if idx.size == 0:
             return 0
         cand, z, sw, tt, jl = cand[idx], z[idx], sw[idx], tt[idx], jl[idx]
         g = self.cost[n] + cost[idx]
-        depth = self.depth[n] + 1
-        H = self.cfg.horizon_steps
         here = self.pose[n][:2]
-        gxy = self.goal_xy[swing_side]
-        at_goal = np.hypot(cand[:, 0] - gxy[0], cand[:, 1] - gxy[1]) < GOAL_MATCH_TOL_M
-        goal = at_goal & self.at_goal[n]
-        terminal_depth = H is not None and depth >= H
         h, goal_steps, value = np.empty(len(g)), np.empty(len(g)), np.empty(len(g))
         child_values(self.C, self.goal_arr, self.lattice, np.ascontiguousarray(cand), jl,
                      np.ascontiguousarray(here), float(self.pose[n][3]),
@@ -797,10 +809,24 @@ class _Search:
             pose = np.array([cand[i, 0], cand[i, 1], z[i], cand[i, 2]])
             k = self._add(swing_side, pose, bool(ag), n, depth, gv,
                           (float(tt[i]), None if math.isnan(sw[i]) else float(sw[i])), key)
+            self.checked[k] = bool(terminal_depth or goal[i])
             counter[0] += 1
             heapq.heappush(heap, (float(f[i]), -gv, counter[0], k, bool(terminal[i]),
                                   bool(goal[i])))
         return int(idx.size)
+
+    def _clear(self, foothold: np.ndarray, stance: int, side_sign: float) -> bool:
+        """R_A*'s check of a foothold (x, y, z, yaw) from node ``stance``."""
+        sc = self.scene
+        return bool(clearance_ok(foothold, self.pose[stance], side_sign, self.foot_lines, sc.P,
+                                 sc.kind, sc.rad, sc.cen, sc.bnd, self.extra, self.params))
+
+    def _any_clear_child(self) -> bool:
+        """Whether a child of the last expansion keeps R_A*'s margin."""
+        cand, z, n, side_sign, checked = self._last
+        return checked or any(
+            self._clear(np.array([c[0], c[1], zi, c[2]]), n, side_sign)
+            for c, zi in zip(cand, z))
 
     def _node_to_go(self, n: int) -> float:
         """_to_go of node n (compiled)."""
@@ -840,6 +866,12 @@ class _Search:
                 return self._plan(n, f, goal, expanded, False, "")
             if n != n0 and self.keys[self.node_key[n]] < self.cost[n] - 1e-12:
                 continue  # a cheaper way to the same pair was found after this one
+            if not self.checked[n]:
+                self.checked[n] = True
+                if not self._clear(self.pose[n], self.parent[n],
+                                   1.0 if self.side[n] == "left" else -1.0):
+                    self.keys[self.node_key[n]] = -math.inf  # the pair is invalid
+                    continue
             over_time = (cfg.time_budget_s is not None
                          and time.perf_counter() - self.t0 > cfg.time_budget_s)
             if over_time or expanded >= cfg.max_expanded_nodes:
@@ -850,7 +882,9 @@ class _Search:
             expanded += 1
             if self._expand(n, heap, counter) and n != n0:
                 # a partial sequence ends only where the search could go on (no dead end)
-                best = min(best, (self.cost[n] + self._node_to_go(n), n))
+                partial = (self.cost[n] + self._node_to_go(n), n)
+                if partial < best and self._any_clear_child():
+                    best = partial
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "
                           f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")

@@ -29,7 +29,7 @@ import numpy as np
 
 from lola.geometry.ssv_kernels import KIND_LINE, ssv_distance_kernel
 
-__all__ = ["CLEARANCE_CAP_M", "evaluate_footholds", "P_COUNT", "P_NAMES"]
+__all__ = ["CLEARANCE_CAP_M", "clearance_ok", "evaluate_footholds", "P_COUNT", "P_NAMES"]
 
 #: Parameter vector layout of :func:`evaluate_footholds` (index, name).
 P_NAMES = (
@@ -205,12 +205,41 @@ def _robot_ssvs(x, y, z, yaw, hip, p, foot_lines, S, ks, rs, cs, bs):
 
 
 @njit(cache=True)
+def _clearance(x, y, z, yaw, stance, side_sign, foot_lines, P, kind, rad, cen, bnd, extra,
+               params, cap, hip, S, ks, rs, cs, bs):
+    """R_A*'s clearance at the foothold (x, y, z, yaw) with the hip between it and the
+    stance foot, capped at ``cap`` (hip, S .. bs: work arrays)."""
+    zm = 0.5 * (z + stance[2])
+    mean_yaw = stance[3] + 0.5 * _wrap(yaw - stance[3])
+    lat_x, lat_y = -math.sin(mean_yaw) * side_sign, math.cos(mean_yaw) * side_sign
+    hip[0] = 0.5 * (x + stance[0]) + params[_HIP_HALF] * lat_x
+    hip[1] = 0.5 * (y + stance[1]) + params[_HIP_HALF] * lat_y
+    hip[2] = zm + params[_HIP_H]
+    nS = _robot_ssvs(x, y, z, yaw, hip, params, foot_lines, S, ks, rs, cs, bs)
+    return _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra,
+                          params[_MARGIN], cap)
+
+
+@njit(cache=True)
+def clearance_ok(foothold, stance, side_sign, foot_lines, P, kind, rad, cen, bnd, extra,
+                 params):
+    """Whether R_A* keeps ``margin_m`` at ``foothold`` (4,: x, y, z, yaw) of the swing foot
+    with the stance foot at ``stance`` (4,), as :func:`evaluate_footholds` checks it."""
+    n = foot_lines.shape[0] + 1
+    clr = _clearance(foothold[0], foothold[1], foothold[2], foothold[3], stance, side_sign,
+                     foot_lines, P, kind, rad, cen, bnd, extra, params, params[_MARGIN],
+                     np.empty(3), np.empty((n, 3, 3)), np.empty(n, dtype=np.int64),
+                     np.empty(n), np.empty((n, 3)), np.empty(n))
+    return clr >= params[_MARGIN]
+
+
+@njit(cache=True)
 def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
                        P, kind, rad, cen, bnd, extra,
                        obs_v, obs_off, obs_top,
                        surf_v, surf_off, surf_plane, params,
                        valid, z_out, swing_out, time_out, cost_out, clear_out,
-                       report_clearance=True):
+                       report_clearance=True, check_clearance=True):
     """Evaluate the candidate footholds ``cand`` (m, 3: x, y, yaw) of the swing foot.
 
     stance, old: (4,) x, y, z, yaw of the stance foot and of the swing foot where it stands.
@@ -225,7 +254,8 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
     Writes valid, z_out, swing_out (NaN: the default swing height), time_out, cost_out and
     clear_out (R_A*'s clearance, m, at most CLEARANCE_CAP_M) for every candidate; with
     ``report_clearance`` False, clear_out is only below ``margin_m`` where the clearance is
-    (SSV pairs farther apart than the margin are not computed: the search's case).
+    (SSV pairs farther apart than the margin are not computed: the search's case). With
+    ``check_clearance`` False, R_A* is left out (clear_out NaN; see :func:`clearance_ok`).
     """
     m = cand.shape[0]
     corners = np.empty((4, 2))
@@ -274,19 +304,14 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
         if abs(dz) > params[_MAX_UP]:
             continue
         # --- R_A* against E
-        zm = 0.5 * (z + stance[2])
-        mean_yaw = stance[3] + 0.5 * _wrap(yaw - stance[3])
-        lat_x, lat_y = -math.sin(mean_yaw) * side_sign, math.cos(mean_yaw) * side_sign
-        hip[0] = 0.5 * (x + stance[0]) + params[_HIP_HALF] * lat_x
-        hip[1] = 0.5 * (y + stance[1]) + params[_HIP_HALF] * lat_y
-        hip[2] = zm + params[_HIP_H]
-        nS = _robot_ssvs(x, y, z, yaw, hip, params, foot_lines, S, ks, rs, cs, bs)
-        clr = _min_clearance(S, ks, rs, cs, bs, nS, P, kind, rad, cen, bnd, extra,
-                             params[_MARGIN],
-                             CLEARANCE_CAP_M if report_clearance else params[_MARGIN])
-        clear_out[i] = clr
-        if clr < params[_MARGIN]:
-            continue
+        if check_clearance:
+            clr = _clearance(x, y, z, yaw, stance, side_sign, foot_lines, P, kind, rad, cen,
+                             bnd, extra, params,
+                             CLEARANCE_CAP_M if report_clearance else params[_MARGIN],
+                             hip, S, ks, rs, cs, bs)
+            clear_out[i] = clr
+            if clr < params[_MARGIN]:
+                continue
         # --- what the swing passes over
         _outline_world(outline, x, y, yaw, hullpts, 4)
         nh = _hull8(hullpts, 8, hull)
