@@ -10,7 +10,11 @@ the same pair merge. Every expansion evaluates all lattice steps at once
 (:func:`lola.planning.step_planner_kernels.evaluate_footholds`: the surface and height of
 the foothold, the simplified robot model R_A* against E's SSVs, the swing over obstacles,
 step time and cost) and adds one step that places the swing foot exactly on its goal
-footprint when that is reachable.
+footprint when that is reachable. R_A* is checked lazily: at an inner node when it is
+taken from the queue (an invalid pair is dropped then, and its key barred), at a terminal
+node when it is queued; the same pair is valid or not whatever way reaches it, so the
+search's result is that of the eager check. Children valued above a queued terminal are
+not queued: they would be taken after it.
 
 The goal is reached when both feet stand side by side (``goal_step_width_m`` apart) at the
 goal pose. With ``horizon_steps`` set, a node of that depth ends the search too, valued by
@@ -799,20 +803,20 @@ class _Search:
                 (round(self.pose[n][0] / self.g), round(self.pose[n][1] / self.g),
                  round(math.degrees(self.pose[n][3]) * 100), self.at_goal[n]),
                 depth if H is not None else -1)
-        for i, (ix, iy), iyaw, ag in zip(range(len(g)), gi.tolist(), yi.tolist(),
-                                         at_goal.tolist()):
+        poses = np.column_stack([cand[:, 0], cand[:, 1], z, cand[:, 2]])
+        keys, push = self.keys, heapq.heappush
+        for (ix, iy), iyaw, ag, gv, fv, pose, t, swh, term, gl in zip(
+                gi.tolist(), yi.tolist(), at_goal.tolist(), g.tolist(), f.tolist(), poses,
+                tt.tolist(), sw.tolist(), terminal.tolist(), goal.tolist()):
             key = (ix, iy, iyaw, ag) + tail
-            gv = float(g[i])
-            if self.keys.get(key, math.inf) <= gv + 1e-12:
+            if keys.get(key, math.inf) <= gv + 1e-12:
                 continue
-            self.keys[key] = gv
-            pose = np.array([cand[i, 0], cand[i, 1], z[i], cand[i, 2]])
-            k = self._add(swing_side, pose, bool(ag), n, depth, gv,
-                          (float(tt[i]), None if math.isnan(sw[i]) else float(sw[i])), key)
-            self.checked[k] = bool(terminal_depth or goal[i])
+            keys[key] = gv
+            k = self._add(swing_side, pose, ag, n, depth, gv,
+                          (t, None if math.isnan(swh) else swh), key)
+            self.checked[k] = terminal_depth or gl
             counter[0] += 1
-            heapq.heappush(heap, (float(f[i]), -gv, counter[0], k, bool(terminal[i]),
-                                  bool(goal[i])))
+            push(heap, (fv, -gv, counter[0], k, term, gl))
         return int(idx.size)
 
     def _clear(self, foothold: np.ndarray, stance: int, side_sign: float) -> bool:
