@@ -338,7 +338,8 @@ def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet
     and it is not vacuous: within 10 % of that value on average."""
     import time
 
-    from lola.planning.step_planner import _Search, _place
+    from lola.planning.step_planner import StepSearch
+    from lola.planning.step_planner_lattice import place_steps
     from lola.planning.step_planner_scene import kernel_scene
 
     rng = np.random.default_rng(3)
@@ -352,8 +353,8 @@ def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet
         yaw0 = float(rng.uniform(-math.pi, math.pi))
         side = ("right", "left")[trial % 2]  # of the stance foot
         swing = Footstep("left" if side == "right" else "right", 0.0, 0.0, 0.0, yaw0)
-        sx, sy, syaw = _place(np.array([0.0, 0.0, yaw0]), -1.0 if side == "right" else 1.0,
-                              lat[j:j + 1])[0]
+        sx, sy, syaw = place_steps(np.array([0.0, 0.0, yaw0]),
+                                   -1.0 if side == "right" else 1.0, lat[j:j + 1])[0]
         stance = Footstep(side, float(sx), float(sy), 0.0, float(syaw))
         a = float(rng.uniform(-math.pi, math.pi))
         goal = (4.0 * math.cos(a), 4.0 * math.sin(a), a)
@@ -361,7 +362,8 @@ def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet
         if not d.steps:
             continue  # boxed in by the boxes
         assert not d.budget_exhausted and len(d.steps) == H
-        s = _Search(kernel_scene(env), cfg, stance, swing, goal, None, True, time.perf_counter())
+        s = StepSearch(kernel_scene(env), cfg, stance, swing, goal, None, True,
+                       time.perf_counter())
         xy = np.array([[stance.x_m, stance.y_m]])
         mid = 0.5 * (xy + [swing.x_m, swing.y_m])
         r = np.hypot(*(mid[0] - s.carrot))
@@ -375,18 +377,19 @@ def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet
 
 @pytest.mark.parametrize("goal", [(4.0, 0.5, 0.0), (-1.0, 3.5, 2.0), (0.6, -0.3, -0.5)])
 def test_compiled_values_equal_the_numpy_reference(goal):
-    """lola.planning.step_planner_values.child_values against _Search's numpy methods
+    """lola.planning.step_planner_values.child_values against StepSearch's numpy methods
     (_h_goal, _bound, _to_go) at a node's lattice footholds, goal footprints included."""
     import time
 
-    from lola.planning.step_planner import _Search
+    from lola.planning.step_planner import StepSearch
     from lola.planning.step_planner_scene import kernel_scene
     from lola.planning.step_planner_values import child_values
 
     env = random_field(1, 3)
     cfg = StepPlannerConfig(horizon_steps=4, **SMALL)
     stance, swing = START
-    s = _Search(kernel_scene(env), cfg, stance, swing, goal, None, True, time.perf_counter())
+    s = StepSearch(kernel_scene(env), cfg, stance, swing, goal, None, True,
+                   time.perf_counter())
     cand, jl = s._candidates(s.root)
     gf = s.goal_feet["left"]
     cand = np.vstack([cand, [gf.x_m, gf.y_m, gf.yaw_rad]])  # a goal footprint step

@@ -40,7 +40,6 @@ in :func:`lola.planning.step_planner_values.child_values`.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-import functools
 import heapq
 import math
 import time
@@ -48,9 +47,12 @@ import time
 import numpy as np
 
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
-from lola.geometry.polygon import halfplane_vertices
 from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
-from lola.planning.step_planner_kernels import P_NAMES, clearance_ok, evaluate_footholds
+from lola.planning.step_planner_lattice import (
+    horizon_carrot, lattice_foot_travel_m, matching_footholds, max_foot_travel_m, place_steps,
+    step_lattice)
+from lola.planning.step_planner_kernels import (
+    clearance_ok, evaluate_footholds, kernel_foot_lines, kernel_params)
 from lola.planning.step_planner_scene import kernel_scene
 from lola.planning.step_planner_values import C_NAMES, child_values
 from lola.planning.step_source import standing_feet, step_violations
@@ -74,15 +76,10 @@ __all__ = [
 #: The goal footprint is tried as a step from stance feet closer than this [m] (farther
 #: than the reachable area's farthest point).
 GOAL_STEP_RANGE_M = 0.6
-#: Added to the reachable area's travel bound for the yaws between its samples [m].
-YAW_SAMPLING_MARGIN_M = 0.005
 #: The horizon value's cost of the mid-point's way across the feet's heading, per metre,
 #: over its cost along it: a side-step pair moves the mid-point 0.12 m for about what a
 #: forward pair pays for 0.6 m.
 LATERAL_COST_FACTOR = 3.0
-#: A turn of the global path sharper than this [deg] is a corner the horizon's carrot does
-#: not look past (see horizon_carrot).
-CARROT_CORNER_DEG = 20.0
 #: Two feet count as standing on their goal footprints within this [m].
 GOAL_MATCH_TOL_M = 1e-6
 
@@ -212,128 +209,12 @@ class FootstepPlan:
     planning_time_s: float = 0.0
 
 
-def step_lattice(config: StepPlannerConfig) -> np.ndarray:
-    """(k, 3) lattice steps (x_m, y_m toward the swing side, dyaw_rad): the combinations of
-    the config's lengths, widths and yaw changes that lie inside the reachable area by
-    ``grid_m`` (so that snapping cannot leave it), within the yaw limit (turning ones no
-    longer than ``max_turning_step_length_m``), and whose sole
-    outline keeps clear of the stance foot's wherever snapping moves it."""
-    return _lattice(tuple(config.step_lengths_m), tuple(config.step_widths_m),
-                    tuple(config.yaw_changes_deg), float(config.max_turning_step_length_m),
-                    float(config.grid_m)).copy()
-
-
-@functools.lru_cache(maxsize=16)
-def _lattice(lengths, widths, yaws_deg, max_turning_m, grid_m) -> np.ndarray:
-    out = []
-    stance = Footstep("right", 0.0, 0.0)
-    g = grid_m
-    for x in lengths:
-        for y in widths:
-            if np.any(lp.REACHABLE_A @ np.array([x, y]) > lp.REACHABLE_B - g):
-                continue
-            for dyaw_deg in yaws_deg:
-                dyaw = math.radians(dyaw_deg)
-                if abs(dyaw) > lp.MAX_STEP_YAW_RAD or (dyaw != 0.0 and x > max_turning_m):
-                    continue
-                if all(not step_violations(stance, Footstep("left", x + ex, y + ey, 0.0, dyaw))
-                       for ex in (-g, g) for ey in (-g, g)):
-                    out.append((float(x), float(y), dyaw))
-    return np.array(out, dtype=float).reshape(-1, 3)
-
-
-def _place(base: np.ndarray, side_sign: float, step: np.ndarray) -> np.ndarray:
-    """World (x, y, yaw) of stance-frame steps (k, 3) from the stance pose base (x, y, yaw)."""
-    c, s = math.cos(base[2]), math.sin(base[2])
-    ys = side_sign * step[:, 1]
-    return np.column_stack([base[0] + c * step[:, 0] - s * ys, base[1] + s * step[:, 0] + c * ys,
-                            base[2] + side_sign * step[:, 2]])
-
-
-def max_foot_travel_m(start_stance: Footstep | None = None,
-                      start_swing: Footstep | None = None) -> float:
-    """The farthest a swing foot can move in one step within the reachable area and yaw
-    limit [m] (from where the stance foot's previous step left it); with a start pair, at
-    least the swing foot's distance to the stance foot plus the area's farthest point."""
-    best, far = _reach_travel_m()
-    if start_stance is not None and start_swing is not None:
-        best = max(best, float(np.hypot(start_swing.x_m - start_stance.x_m,
-                                        start_swing.y_m - start_stance.y_m)) + far)
-    return best
-
-
-@functools.lru_cache(maxsize=1)
-def _reach_travel_m() -> tuple[float, float]:
-    """(farthest travel of one step over the reachable area's corners and 41 yaws, plus
-    YAW_SAMPLING_MARGIN_M; the area's farthest point from the stance foot) [m]."""
-    reach = halfplane_vertices(lp.REACHABLE_A, lp.REACHABLE_B)
-    yaws = np.linspace(-lp.MAX_STEP_YAW_RAD, lp.MAX_STEP_YAW_RAD, 41)
-    steps = np.array([(v[0], v[1], w) for v in reach for w in yaws])
-    stances = _place(np.zeros(3), 1.0, steps)  # a left foot placed from a right one at 0
-    best = 0.0
-    for st in stances:
-        new = _place(st, -1.0, steps)
-        best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
-    return best + YAW_SAMPLING_MARGIN_M, float(np.max(np.hypot(reach[:, 0], reach[:, 1])))
-
-
-def lattice_foot_travel_m(lattice: np.ndarray) -> float:
-    """The farthest a swing foot moves in one lattice step after a lattice step [m]."""
-    lat = np.ascontiguousarray(lattice, dtype=float)
-    return _lattice_travel_m(lat.tobytes(), lat.shape[0])
-
-
-@functools.lru_cache(maxsize=16)
-def _lattice_travel_m(lattice_bytes: bytes, n: int) -> float:
-    lattice = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)
-    stances = _place(np.zeros(3), 1.0, lattice)
-    best = 0.0
-    for st in stances:
-        new = _place(st, -1.0, lattice)
-        best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
-    return best
-
-
-def _params(config: StepPlannerConfig) -> np.ndarray:
-    values = {
-        "margin_m": config.margin_m, "max_step_up_m": config.max_step_up_m,
-        "max_step_over_height_m": config.max_step_over_height_m,
-        "swing_clearance_m": config.swing_clearance_m,
-        "default_swing_height_m": config.default_swing_height_m,
-        "nominal_width_m": config.goal_step_width_m, "ankle_height_m": lp.ANKLE_HEIGHT_M,
-        "hip_height_m": config.hip_height_m, "hip_half_spacing_m": 0.5 * lp.HIP_SPACING_M,
-        "thigh_length_m": lp.THIGH_LENGTH_M, "shank_length_m": lp.SHANK_LENGTH_M,
-        "shank_radius_m": config.shank_radius_m, "foot_radius_m": config.foot_radius_m,
-        "nominal_step_time_s": config.nominal_step_time_s,
-        "step_time_per_m_height_s": config.step_time_per_m_height_s,
-        "step_over_time_s": config.step_over_time_s, "cost_step": config.cost_step,
-        "cost_distance_per_m": config.cost_distance_per_m,
-        "cost_yaw_per_rad": config.cost_yaw_per_rad,
-        "cost_width_per_m": config.cost_width_per_m,
-        "cost_backward_per_m": config.cost_backward_per_m,
-        "cost_height_per_m": config.cost_height_per_m,
-        "cost_step_over": config.cost_step_over,
-        "nominal_step_length_m": config.nominal_step_length_m,
-        "cost_long_step_per_m": config.cost_long_step_per_m,
-    }
-    return np.array([values[n] for n in P_NAMES], dtype=float)
-
-
 def _extra_margins(scene, config: StepPlannerConfig) -> np.ndarray:
     """Per SSV of E: the clearance it needs beyond ``margin_m`` (tall ones) [m]."""
     if config.tall_margin_m is None:
         return np.zeros(len(scene.ssv_top))
     return np.where(scene.ssv_top > config.tall_height_m,
                     config.tall_margin_m - config.margin_m, 0.0)
-
-
-def _foot_lines(radius_m: float) -> np.ndarray:
-    """R_A*'s foot: two capsule axes along the sole outline (sole frame), side by side."""
-    x0 = float(lp.FOOT_OUTLINE_M[:, 0].min()) + radius_m
-    x1 = float(lp.FOOT_OUTLINE_M[:, 0].max()) - radius_m
-    yh = 0.5 * lp.FOOT_WIDTH_M - radius_m
-    z = radius_m + 0.005  # just above the sole: the floor is not an obstacle
-    return np.array([[[x0, -yh, z], [x1, -yh, z]], [[x0, yh, z], [x1, yh, z]]], dtype=float)
 
 
 def _check_start_goal(start, goal) -> tuple[Footstep, Footstep, tuple[float, float, float]]:
@@ -418,9 +299,9 @@ def _evaluate(scene, config, stance: Footstep, swing: Footstep, cand) -> StepEva
     pose = lambda f: np.array([f.x_m, f.y_m, f.z_m, f.yaw_rad])  # noqa: E731
     evaluate_footholds(cand, pose(stance), pose(swing), 1.0 if swing.foot == "left" else -1.0,
                        np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float),
-                       _foot_lines(config.foot_radius_m), scene.P, scene.kind, scene.rad,
+                       kernel_foot_lines(config.foot_radius_m), scene.P, scene.kind, scene.rad,
                        scene.cen, scene.bnd, _extra_margins(scene, config), scene.obs_v, scene.obs_off, scene.obs_top,
-                       scene.surf_v, scene.surf_off, scene.surf_plane, _params(config),
+                       scene.surf_v, scene.surf_off, scene.surf_plane, kernel_params(config),
                        valid, *out)
     return StepEvaluation(valid, *out)
 
@@ -446,7 +327,7 @@ def _search(environment, start, goal, config, global_path, use_heuristic,
     config.validate()
     stance, swing, goal = _check_start_goal(start, goal)
     scene = kernel_scene(environment)
-    search = _Search(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
+    search = StepSearch(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
     search.excluded_first = np.array([[float(v) for v in e] for e in excluded_first],
                                      dtype=float).reshape(-1, 3)
     blocked = _blocked_goal(scene, config, search.goal_feet)
@@ -455,7 +336,7 @@ def _search(environment, start, goal, config, global_path, use_heuristic,
     return search.run()
 
 
-class _Search:
+class StepSearch:
     """One A* (or uniform-cost) search; nodes are kept in parallel lists.
 
     A node is the foot just placed (side, pose x y z yaw); its parent placed the other
@@ -467,11 +348,11 @@ class _Search:
         self.scene, self.cfg, self.t0 = scene, config, t0
         self.use_h = use_heuristic
         self.excluded_first = np.zeros((0, 3))
-        self.params = _params(config)
+        self.params = kernel_params(config)
         self.extra = _extra_margins(scene, config)
         self.lattice = step_lattice(config)
         self.outline = np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float)
-        self.foot_lines = _foot_lines(config.foot_radius_m)
+        self.foot_lines = kernel_foot_lines(config.foot_radius_m)
         gr, gl = standing_feet(config.goal_step_width_m, goal[0], goal[1], goal[2])
         self.goal = goal
         self.goal_feet = {f.foot: Footstep(f.foot, f.x_m, f.y_m,
@@ -708,7 +589,7 @@ class _Search:
         pose = self.pose[n]
         swing_side = other_side(self.side[n])
         sign = 1.0 if swing_side == "left" else -1.0
-        c = _place(np.array([pose[0], pose[1], pose[3]]), sign, self.lattice)
+        c = place_steps(np.array([pose[0], pose[1], pose[3]]), sign, self.lattice)
         c[:, :2] = np.round(c[:, :2] / self.g) * self.g
         inside = np.all((c[:, :2] >= self.lo) & (c[:, :2] <= self.hi), axis=1)
         j = np.arange(len(c))
@@ -716,13 +597,13 @@ class _Search:
         if self.at_goal[n] and n != self.root:
             c, j = c[:0], j[:0]  # after a goal footprint step only the other foot's follows
         if n == self.root and len(self.excluded_first):
-            keep = ~_matches(c, self.excluded_first, 0.5 * self.g)
+            keep = ~matching_footholds(c, self.excluded_first, 0.5 * self.g)
             c, j = c[keep], j[keep]
         gf = self.goal_feet[swing_side]
         if math.hypot(gf.x_m - pose[0], gf.y_m - pose[1]) < GOAL_STEP_RANGE_M:
             st = Footstep(self.side[n], pose[0], pose[1], pose[2], pose[3])
             if not step_violations(st, gf) and not (
-                    n == self.root and _matches(np.array([[gf.x_m, gf.y_m, gf.yaw_rad]]),
+                    n == self.root and matching_footholds(np.array([[gf.x_m, gf.y_m, gf.yaw_rad]]),
                                                 self.excluded_first, 0.5 * self.g)[0]):
                 c = np.vstack([c, [gf.x_m, gf.y_m, gf.yaw_rad]])
                 j = np.append(j, -1)
@@ -892,50 +773,3 @@ class _Search:
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "
                           f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
-
-
-def _matches(c: np.ndarray, excluded: np.ndarray, tol_m: float) -> np.ndarray:
-    """Which rows (x, y, yaw) of c are within tol_m and 0.5 deg of an excluded one."""
-    if len(excluded) == 0:
-        return np.zeros(len(c), dtype=bool)
-    dxy = np.hypot(c[:, None, 0] - excluded[None, :, 0], c[:, None, 1] - excluded[None, :, 1])
-    dyaw = np.abs(np.remainder(c[:, None, 2] - excluded[None, :, 2] + np.pi, 2 * np.pi) - np.pi)
-    return np.any((dxy <= tol_m) & (dyaw <= math.radians(0.5)), axis=1)
-
-
-def horizon_carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,
-            config: StepPlannerConfig) -> tuple[np.ndarray, float]:
-    """The point the horizon aims at and the path length from it to the goal [m]: with a
-    global path and a horizon, the path's point ``horizon_steps * nominal_step_length_m``
-    beyond the one nearest to ``mid_xy`` (the goal if that is past the end), or the first
-    corner of the path before it (a turn of more than CARROT_CORNER_DEG) farther than a
-    nominal step from ``mid_xy``: the straight line to a point beyond a corner cuts it,
-    toward what the path goes around, and the horizon's value then holds the feet there;
-    else the goal."""
-    H = config.horizon_steps
-    pts = None if global_path is None else np.asarray(global_path.points_xy, dtype=float)
-    if H is None or pts is None or len(pts) < 2:
-        return goal_xy, 0.0
-    seg = np.diff(pts, axis=0)
-    seg_len = np.hypot(seg[:, 0], seg[:, 1])
-    s_at = np.concatenate([[0.0], np.cumsum(seg_len)])
-    t = np.clip(np.einsum("ij,ij->i", mid_xy - pts[:-1], seg) / np.maximum(seg_len ** 2, 1e-18),
-                0.0, 1.0)
-    near = pts[:-1] + t[:, None] * seg
-    k = int(np.argmin(np.hypot(near[:, 0] - mid_xy[0], near[:, 1] - mid_xy[1])))
-    s = s_at[k] + t[k] * seg_len[k] + H * config.nominal_step_length_m
-    # a corner of the path ahead, before the look-ahead point, that the straight line to that
-    # point would cut: the carrot stops there until the feet are within a step of it
-    heading = np.arctan2(seg[:, 1], seg[:, 0])
-    for i in range(k + 1, len(pts) - 1):
-        if s_at[i] >= s:
-            break
-        turn = abs(math.remainder(heading[i] - heading[i - 1], 2.0 * math.pi))
-        if (turn > math.radians(CARROT_CORNER_DEG)
-                and math.hypot(*(pts[i] - mid_xy)) > config.nominal_step_length_m):
-            return pts[i].copy(), float(s_at[-1] - s_at[i])
-    if s >= s_at[-1]:
-        return pts[-1].copy(), 0.0
-    j = int(np.searchsorted(s_at, s, side="right") - 1)
-    u = (s - s_at[j]) / max(seg_len[j], 1e-18)
-    return pts[j] + u * seg[j], float(s_at[-1] - s)

@@ -28,8 +28,10 @@ from numba import njit
 import numpy as np
 
 from lola.geometry.ssv_kernels import KIND_LINE, ssv_distance_kernel
+from lola.robot import parameters as lp
 
-__all__ = ["CLEARANCE_CAP_M", "clearance_ok", "evaluate_footholds", "P_COUNT", "P_NAMES"]
+__all__ = ["CLEARANCE_CAP_M", "P_COUNT", "P_NAMES", "clearance_ok", "evaluate_footholds",
+           "kernel_foot_lines", "kernel_params"]
 
 #: Parameter vector layout of :func:`evaluate_footholds` (index, name).
 P_NAMES = (
@@ -341,3 +343,38 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
                        + (params[_C_OVER] if over else 0.0))
         z_out[i] = z
         valid[i] = True
+
+
+def kernel_params(config) -> np.ndarray:
+    """The parameter vector (P_NAMES) of a StepPlannerConfig."""
+    values = {
+        "margin_m": config.margin_m, "max_step_up_m": config.max_step_up_m,
+        "max_step_over_height_m": config.max_step_over_height_m,
+        "swing_clearance_m": config.swing_clearance_m,
+        "default_swing_height_m": config.default_swing_height_m,
+        "nominal_width_m": config.goal_step_width_m, "ankle_height_m": lp.ANKLE_HEIGHT_M,
+        "hip_height_m": config.hip_height_m, "hip_half_spacing_m": 0.5 * lp.HIP_SPACING_M,
+        "thigh_length_m": lp.THIGH_LENGTH_M, "shank_length_m": lp.SHANK_LENGTH_M,
+        "shank_radius_m": config.shank_radius_m, "foot_radius_m": config.foot_radius_m,
+        "nominal_step_time_s": config.nominal_step_time_s,
+        "step_time_per_m_height_s": config.step_time_per_m_height_s,
+        "step_over_time_s": config.step_over_time_s, "cost_step": config.cost_step,
+        "cost_distance_per_m": config.cost_distance_per_m,
+        "cost_yaw_per_rad": config.cost_yaw_per_rad,
+        "cost_width_per_m": config.cost_width_per_m,
+        "cost_backward_per_m": config.cost_backward_per_m,
+        "cost_height_per_m": config.cost_height_per_m,
+        "cost_step_over": config.cost_step_over,
+        "nominal_step_length_m": config.nominal_step_length_m,
+        "cost_long_step_per_m": config.cost_long_step_per_m,
+    }
+    return np.array([values[n] for n in P_NAMES], dtype=float)
+
+
+def kernel_foot_lines(radius_m: float) -> np.ndarray:
+    """R_A*'s foot: two capsule axes along the sole outline (sole frame), side by side."""
+    x0 = float(lp.FOOT_OUTLINE_M[:, 0].min()) + radius_m
+    x1 = float(lp.FOOT_OUTLINE_M[:, 0].max()) - radius_m
+    yh = 0.5 * lp.FOOT_WIDTH_M - radius_m
+    z = radius_m + 0.005  # just above the sole: the floor is not an obstacle
+    return np.array([[[x0, -yh, z], [x1, -yh, z]], [[x0, yh, z], [x1, yh, z]]], dtype=float)

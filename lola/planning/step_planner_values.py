@@ -1,7 +1,7 @@
 """Numba kernel of the A* step planner's values (:mod:`lola.planning.step_planner`): one
 call gives, for every child of one expansion, the goal bound and its step count
-(``_Search._h_goal``), the value of the rest at the horizon (``_Search._to_go``) and the
-lower bound below an inner node (``_Search._bound``: the straight-line bound, the
+(``StepSearch._h_goal``), the value of the rest at the horizon (``StepSearch._to_go``) and the
+lower bound below an inner node (``StepSearch._bound``: the straight-line bound, the
 direction-aware :class:`lola.planning.step_planner_bound.ProgressGains` and the
 heading-aware :class:`lola.planning.step_planner_bound.HeadingBound`), the same formulas
 as those methods, which stay the reference.
@@ -41,7 +41,7 @@ def _wrap(a):
 
 @njit(cache=True)
 def _h_goal(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
-    """(bound, steps) of _Search._h_goal: the foot on ``side`` just placed at (x, y, yaw),
+    """(bound, steps) of StepSearch._h_goal: the foot on ``side`` just placed at (x, y, yaw),
     the other at (nx_, ny_, nyaw) swings next; goal (2, 3) per side (0 right)."""
     dist = 0.0
     c0 = 0.0
@@ -74,7 +74,7 @@ def _h_goal(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
 
 @njit(cache=True)
 def _to_go(C, x, y, yaw, ox, oy, oyaw, h_adm):
-    """_Search._to_go of one horizon node."""
+    """StepSearch._to_go of one horizon node."""
     mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
     dx, dy = C[_CX] - mx, C[_CYR] - my
     r = math.hypot(dx, dy)
@@ -138,7 +138,7 @@ def _gains_bound(C, goal, lattice, W, levels, slack, dyaw_samples, abs_dyaw, x, 
 @njit(cache=True)
 def _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y, yaw, side, j, mx, my, r,
                    steps_left, h_adm):
-    """_Search._heading_bound of one node (-inf for j < 0; near the goal, its minimum with
+    """StepSearch._heading_bound of one node (-inf for j < 0; near the goal, its minimum with
     h_adm); A, wx, wy as
     HeadingBound's with the functionals last, the terminal headings of m steps in
     psi_rad[q_lo[m]:q_hi[m]]."""
