@@ -329,3 +329,108 @@ def test_the_horizon_carrot_stops_at_a_corner_ahead():
                                                [3.0, -2.0 * np.tan(np.radians(10.0))]]))
     c, _ = horizon_carrot(bend, np.array([0.0, 0.0]), np.array([3.0, -0.35]), cfg)
     assert c[0] > 1.0
+
+
+def test_heading_bound_is_below_the_uniform_cost_search_from_lattice_placed_feet():
+    """The heading-aware bound (lola.planning.step_planner_bound.HeadingBound) of a pair of
+    feet whose stance foot a lattice step placed never exceeds the value the uniform-cost
+    search finds below it, toward goals all around (obstacles beside the way included);
+    and it is not vacuous: within 10 % of that value on average."""
+    import time
+
+    from lola.planning.step_planner import StepSearch
+    from lola.planning.step_planner_lattice import place_steps
+    from lola.planning.step_planner_scene import kernel_scene
+
+    rng = np.random.default_rng(3)
+    H = 3
+    cfg = StepPlannerConfig(horizon_steps=H, **SMALL)
+    lat = step_lattice(cfg)
+    ratios = []
+    for trial in range(12):
+        env = random_field(trial, 3, x_range=(-1.0, 1.0), y_range=(-1.0, 1.0))
+        j = int(rng.integers(len(lat)))
+        yaw0 = float(rng.uniform(-math.pi, math.pi))
+        side = ("right", "left")[trial % 2]  # of the stance foot
+        swing = Footstep("left" if side == "right" else "right", 0.0, 0.0, 0.0, yaw0)
+        sx, sy, syaw = place_steps(np.array([0.0, 0.0, yaw0]),
+                                   -1.0 if side == "right" else 1.0, lat[j:j + 1])[0]
+        stance = Footstep(side, float(sx), float(sy), 0.0, float(syaw))
+        a = float(rng.uniform(-math.pi, math.pi))
+        goal = (4.0 * math.cos(a), 4.0 * math.sin(a), a)
+        d = dijkstra_footsteps(env, (stance, swing), goal, cfg)
+        if not d.steps:
+            continue  # boxed in by the boxes
+        assert not d.budget_exhausted and len(d.steps) == H
+        s = StepSearch(kernel_scene(env), cfg, stance, swing, goal, None, True,
+                       time.perf_counter())
+        xy = np.array([[stance.x_m, stance.y_m]])
+        mid = 0.5 * (xy + [swing.x_m, swing.y_m])
+        r = np.hypot(*(mid[0] - s.carrot))
+        b = s._heading_bound(xy, np.array([stance.yaw_rad]), mid, np.array([r]), side,
+                             np.array([j]), H, np.inf)[0]
+        assert math.isfinite(b)
+        assert b <= d.cost + 1e-9, (trial, b, d.cost)
+        ratios.append(b / d.cost)
+    assert len(ratios) >= 8 and np.mean(ratios) > 0.9, ratios
+
+
+@pytest.mark.parametrize("goal", [(4.0, 0.5, 0.0), (-1.0, 3.5, 2.0), (0.6, -0.3, -0.5)])
+def test_compiled_values_equal_the_numpy_reference(goal):
+    """lola.planning.step_planner_values.child_values against StepSearch's numpy methods
+    (_h_goal, _bound, _to_go) at a node's lattice footholds, goal footprints included."""
+    import time
+
+    from lola.planning.step_planner import StepSearch
+    from lola.planning.step_planner_scene import kernel_scene
+    from lola.planning.step_planner_values import child_values
+
+    env = random_field(1, 3)
+    cfg = StepPlannerConfig(horizon_steps=4, **SMALL)
+    stance, swing = START
+    s = StepSearch(kernel_scene(env), cfg, stance, swing, goal, None, True,
+                   time.perf_counter())
+    cand, jl = s._candidates(s.root)
+    gf = s.goal_feet["left"]
+    cand = np.vstack([cand, [gf.x_m, gf.y_m, gf.yaw_rad]])  # a goal footprint step
+    jl = np.append(jl, -1)
+    here, here_yaw = s.pose[s.root][:2], float(s.pose[s.root][3])
+    h_ref, steps_ref = s._h_goal(cand[:, :2], cand[:, 2], "left", here, here_yaw, "right")
+    for steps_left in (0, 1, 3):
+        h, steps, value = (np.empty(len(cand)) for _ in range(3))
+        child_values(s.C, s.goal_arr, s.lattice, np.ascontiguousarray(cand), jl,
+                     np.ascontiguousarray(here), here_yaw, 1, steps_left, steps_left == 0,
+                     True, *s.gains_arrays, True, *s.heading_arrays, h, steps, value)
+        np.testing.assert_allclose(h, h_ref, rtol=1e-12, atol=1e-12)
+        np.testing.assert_array_equal(steps, steps_ref)
+        if steps_left == 0:
+            ref = s._to_go(cand[:, :2], here, h_ref, cand[:, 2], here_yaw)
+        else:
+            ref = s._bound(cand[:, :2], cand[:, 2], here, "left", h_ref, steps_ref,
+                           steps_left, jl)
+            # the compiled bound leaves the minimum with the goal bound to the caller
+            value = np.where(steps_ref <= steps_left, np.minimum(h, value), value)
+        np.testing.assert_allclose(value, ref, rtol=1e-9, atol=1e-9)
+    mid = 0.5 * (cand[:, :2] + here)
+    r = np.hypot(mid[:, 0] - s.carrot[0], mid[:, 1] - s.carrot[1])
+    assert np.all(np.isfinite(s._heading_bound(cand[:, :2], cand[:, 2], mid, r, "left", jl,
+                                               3, np.inf)) == (jl >= 0))
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_every_planned_step_passes_the_full_check(seed):
+    """The search checks R_A* only at the nodes it takes from the queue; every step of its
+    plans among many boxes passes evaluate_steps' full check from where the feet stood."""
+    env = random_field(seed, 8, x_range=(0.2, 1.4), y_range=(-0.5, 0.5))
+    cfg = StepPlannerConfig(horizon_steps=4, **SMALL)
+    for goal in ((2.5, 0.0, 0.0), (1.0, 1.0, 1.0)):
+        plan = plan_footsteps(env, START, goal, cfg)
+        assert plan.steps and not plan.budget_exhausted
+        feet = {START[0].foot: START[0], START[1].foot: START[1]}
+        prev = START[0].foot
+        for st in plan.steps:
+            ev = evaluate_steps(env, feet[prev], feet[st.foot], [[st.x_m, st.y_m, st.yaw_rad]],
+                                cfg)
+            assert ev.valid[0] and ev.clearance_m[0] >= cfg.margin_m, st
+            feet[st.foot] = st
+            prev = st.foot

@@ -10,7 +10,11 @@ the same pair merge. Every expansion evaluates all lattice steps at once
 (:func:`lola.planning.step_planner_kernels.evaluate_footholds`: the surface and height of
 the foothold, the simplified robot model R_A* against E's SSVs, the swing over obstacles,
 step time and cost) and adds one step that places the swing foot exactly on its goal
-footprint when that is reachable.
+footprint when that is reachable. R_A* is checked lazily: at an inner node when it is
+taken from the queue (an invalid pair is dropped then, and its key barred), at a terminal
+node when it is queued; the same pair is valid or not whatever way reaches it, so the
+search's result is that of the eager check. Children valued above a queued terminal are
+not queued: they would be taken after it.
 
 The goal is reached when both feet stand side by side (``goal_step_width_m`` apart) at the
 goal pose. With ``horizon_steps`` set, a node of that depth ends the search too, valued by
@@ -25,13 +29,17 @@ horizon node is never below it. The first goal or horizon node taken from the qu
 then the cheapest one on the lattice: :func:`dijkstra_footsteps` (the same search with
 h = 0) checks that. Below a node with a horizon, the exact search (weight 1) also takes
 the larger direction-aware bound of :mod:`lola.planning.step_planner_bound` (how much the
-lattice's steps can gain toward the carrot, turning included), away from the goal.
+lattice's steps can gain toward the carrot, turning included) and the heading-aware bound
+of :class:`lola.planning.step_planner_bound.HeadingBound` (the horizon value's lateral
+price in the terminal heading's frame); both hold for sequences of lattice steps, so near
+the goal, where a step onto a goal footprint may come, they enter by their minimum with h
+(consistent, and never above a horizon node's value). The children's values are computed
+in :func:`lola.planning.step_planner_values.child_values`.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
-import functools
 import heapq
 import math
 import time
@@ -39,10 +47,14 @@ import time
 import numpy as np
 
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
-from lola.geometry.polygon import halfplane_vertices
-from lola.planning.step_planner_bound import progress_gains
-from lola.planning.step_planner_kernels import P_NAMES, evaluate_footholds
+from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
+from lola.planning.step_planner_lattice import (
+    horizon_carrot, lattice_foot_travel_m, matching_footholds, max_foot_travel_m, place_steps,
+    step_lattice)
+from lola.planning.step_planner_kernels import (
+    clearance_ok, evaluate_footholds, kernel_foot_lines, kernel_params)
 from lola.planning.step_planner_scene import kernel_scene
+from lola.planning.step_planner_values import C_NAMES, child_values
 from lola.planning.step_source import standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
@@ -64,15 +76,10 @@ __all__ = [
 #: The goal footprint is tried as a step from stance feet closer than this [m] (farther
 #: than the reachable area's farthest point).
 GOAL_STEP_RANGE_M = 0.6
-#: Added to the reachable area's travel bound for the yaws between its samples [m].
-YAW_SAMPLING_MARGIN_M = 0.005
 #: The horizon value's cost of the mid-point's way across the feet's heading, per metre,
 #: over its cost along it: a side-step pair moves the mid-point 0.12 m for about what a
 #: forward pair pays for 0.6 m.
 LATERAL_COST_FACTOR = 3.0
-#: A turn of the global path sharper than this [deg] is a corner the horizon's carrot does
-#: not look past (see horizon_carrot).
-CARROT_CORNER_DEG = 20.0
 #: Two feet count as standing on their goal footprints within this [m].
 GOAL_MATCH_TOL_M = 1e-6
 
@@ -202,128 +209,12 @@ class FootstepPlan:
     planning_time_s: float = 0.0
 
 
-def step_lattice(config: StepPlannerConfig) -> np.ndarray:
-    """(k, 3) lattice steps (x_m, y_m toward the swing side, dyaw_rad): the combinations of
-    the config's lengths, widths and yaw changes that lie inside the reachable area by
-    ``grid_m`` (so that snapping cannot leave it), within the yaw limit (turning ones no
-    longer than ``max_turning_step_length_m``), and whose sole
-    outline keeps clear of the stance foot's wherever snapping moves it."""
-    return _lattice(tuple(config.step_lengths_m), tuple(config.step_widths_m),
-                    tuple(config.yaw_changes_deg), float(config.max_turning_step_length_m),
-                    float(config.grid_m)).copy()
-
-
-@functools.lru_cache(maxsize=16)
-def _lattice(lengths, widths, yaws_deg, max_turning_m, grid_m) -> np.ndarray:
-    out = []
-    stance = Footstep("right", 0.0, 0.0)
-    g = grid_m
-    for x in lengths:
-        for y in widths:
-            if np.any(lp.REACHABLE_A @ np.array([x, y]) > lp.REACHABLE_B - g):
-                continue
-            for dyaw_deg in yaws_deg:
-                dyaw = math.radians(dyaw_deg)
-                if abs(dyaw) > lp.MAX_STEP_YAW_RAD or (dyaw != 0.0 and x > max_turning_m):
-                    continue
-                if all(not step_violations(stance, Footstep("left", x + ex, y + ey, 0.0, dyaw))
-                       for ex in (-g, g) for ey in (-g, g)):
-                    out.append((float(x), float(y), dyaw))
-    return np.array(out, dtype=float).reshape(-1, 3)
-
-
-def _place(base: np.ndarray, side_sign: float, step: np.ndarray) -> np.ndarray:
-    """World (x, y, yaw) of stance-frame steps (k, 3) from the stance pose base (x, y, yaw)."""
-    c, s = math.cos(base[2]), math.sin(base[2])
-    ys = side_sign * step[:, 1]
-    return np.column_stack([base[0] + c * step[:, 0] - s * ys, base[1] + s * step[:, 0] + c * ys,
-                            base[2] + side_sign * step[:, 2]])
-
-
-def max_foot_travel_m(start_stance: Footstep | None = None,
-                      start_swing: Footstep | None = None) -> float:
-    """The farthest a swing foot can move in one step within the reachable area and yaw
-    limit [m] (from where the stance foot's previous step left it); with a start pair, at
-    least the swing foot's distance to the stance foot plus the area's farthest point."""
-    best, far = _reach_travel_m()
-    if start_stance is not None and start_swing is not None:
-        best = max(best, float(np.hypot(start_swing.x_m - start_stance.x_m,
-                                        start_swing.y_m - start_stance.y_m)) + far)
-    return best
-
-
-@functools.lru_cache(maxsize=1)
-def _reach_travel_m() -> tuple[float, float]:
-    """(farthest travel of one step over the reachable area's corners and 41 yaws, plus
-    YAW_SAMPLING_MARGIN_M; the area's farthest point from the stance foot) [m]."""
-    reach = halfplane_vertices(lp.REACHABLE_A, lp.REACHABLE_B)
-    yaws = np.linspace(-lp.MAX_STEP_YAW_RAD, lp.MAX_STEP_YAW_RAD, 41)
-    steps = np.array([(v[0], v[1], w) for v in reach for w in yaws])
-    stances = _place(np.zeros(3), 1.0, steps)  # a left foot placed from a right one at 0
-    best = 0.0
-    for st in stances:
-        new = _place(st, -1.0, steps)
-        best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
-    return best + YAW_SAMPLING_MARGIN_M, float(np.max(np.hypot(reach[:, 0], reach[:, 1])))
-
-
-def lattice_foot_travel_m(lattice: np.ndarray) -> float:
-    """The farthest a swing foot moves in one lattice step after a lattice step [m]."""
-    lat = np.ascontiguousarray(lattice, dtype=float)
-    return _lattice_travel_m(lat.tobytes(), lat.shape[0])
-
-
-@functools.lru_cache(maxsize=16)
-def _lattice_travel_m(lattice_bytes: bytes, n: int) -> float:
-    lattice = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)
-    stances = _place(np.zeros(3), 1.0, lattice)
-    best = 0.0
-    for st in stances:
-        new = _place(st, -1.0, lattice)
-        best = max(best, float(np.max(np.hypot(new[:, 0], new[:, 1]))))
-    return best
-
-
-def _params(config: StepPlannerConfig) -> np.ndarray:
-    values = {
-        "margin_m": config.margin_m, "max_step_up_m": config.max_step_up_m,
-        "max_step_over_height_m": config.max_step_over_height_m,
-        "swing_clearance_m": config.swing_clearance_m,
-        "default_swing_height_m": config.default_swing_height_m,
-        "nominal_width_m": config.goal_step_width_m, "ankle_height_m": lp.ANKLE_HEIGHT_M,
-        "hip_height_m": config.hip_height_m, "hip_half_spacing_m": 0.5 * lp.HIP_SPACING_M,
-        "thigh_length_m": lp.THIGH_LENGTH_M, "shank_length_m": lp.SHANK_LENGTH_M,
-        "shank_radius_m": config.shank_radius_m, "foot_radius_m": config.foot_radius_m,
-        "nominal_step_time_s": config.nominal_step_time_s,
-        "step_time_per_m_height_s": config.step_time_per_m_height_s,
-        "step_over_time_s": config.step_over_time_s, "cost_step": config.cost_step,
-        "cost_distance_per_m": config.cost_distance_per_m,
-        "cost_yaw_per_rad": config.cost_yaw_per_rad,
-        "cost_width_per_m": config.cost_width_per_m,
-        "cost_backward_per_m": config.cost_backward_per_m,
-        "cost_height_per_m": config.cost_height_per_m,
-        "cost_step_over": config.cost_step_over,
-        "nominal_step_length_m": config.nominal_step_length_m,
-        "cost_long_step_per_m": config.cost_long_step_per_m,
-    }
-    return np.array([values[n] for n in P_NAMES], dtype=float)
-
-
 def _extra_margins(scene, config: StepPlannerConfig) -> np.ndarray:
     """Per SSV of E: the clearance it needs beyond ``margin_m`` (tall ones) [m]."""
     if config.tall_margin_m is None:
         return np.zeros(len(scene.ssv_top))
     return np.where(scene.ssv_top > config.tall_height_m,
                     config.tall_margin_m - config.margin_m, 0.0)
-
-
-def _foot_lines(radius_m: float) -> np.ndarray:
-    """R_A*'s foot: two capsule axes along the sole outline (sole frame), side by side."""
-    x0 = float(lp.FOOT_OUTLINE_M[:, 0].min()) + radius_m
-    x1 = float(lp.FOOT_OUTLINE_M[:, 0].max()) - radius_m
-    yh = 0.5 * lp.FOOT_WIDTH_M - radius_m
-    z = radius_m + 0.005  # just above the sole: the floor is not an obstacle
-    return np.array([[[x0, -yh, z], [x1, -yh, z]], [[x0, yh, z], [x1, yh, z]]], dtype=float)
 
 
 def _check_start_goal(start, goal) -> tuple[Footstep, Footstep, tuple[float, float, float]]:
@@ -408,9 +299,9 @@ def _evaluate(scene, config, stance: Footstep, swing: Footstep, cand) -> StepEva
     pose = lambda f: np.array([f.x_m, f.y_m, f.z_m, f.yaw_rad])  # noqa: E731
     evaluate_footholds(cand, pose(stance), pose(swing), 1.0 if swing.foot == "left" else -1.0,
                        np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float),
-                       _foot_lines(config.foot_radius_m), scene.P, scene.kind, scene.rad,
+                       kernel_foot_lines(config.foot_radius_m), scene.P, scene.kind, scene.rad,
                        scene.cen, scene.bnd, _extra_margins(scene, config), scene.obs_v, scene.obs_off, scene.obs_top,
-                       scene.surf_v, scene.surf_off, scene.surf_plane, _params(config),
+                       scene.surf_v, scene.surf_off, scene.surf_plane, kernel_params(config),
                        valid, *out)
     return StepEvaluation(valid, *out)
 
@@ -436,7 +327,7 @@ def _search(environment, start, goal, config, global_path, use_heuristic,
     config.validate()
     stance, swing, goal = _check_start_goal(start, goal)
     scene = kernel_scene(environment)
-    search = _Search(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
+    search = StepSearch(scene, config, stance, swing, goal, global_path, use_heuristic, t0)
     search.excluded_first = np.array([[float(v) for v in e] for e in excluded_first],
                                      dtype=float).reshape(-1, 3)
     blocked = _blocked_goal(scene, config, search.goal_feet)
@@ -445,7 +336,7 @@ def _search(environment, start, goal, config, global_path, use_heuristic,
     return search.run()
 
 
-class _Search:
+class StepSearch:
     """One A* (or uniform-cost) search; nodes are kept in parallel lists.
 
     A node is the foot just placed (side, pose x y z yaw); its parent placed the other
@@ -457,11 +348,11 @@ class _Search:
         self.scene, self.cfg, self.t0 = scene, config, t0
         self.use_h = use_heuristic
         self.excluded_first = np.zeros((0, 3))
-        self.params = _params(config)
+        self.params = kernel_params(config)
         self.extra = _extra_margins(scene, config)
         self.lattice = step_lattice(config)
         self.outline = np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float)
-        self.foot_lines = _foot_lines(config.foot_radius_m)
+        self.foot_lines = kernel_foot_lines(config.foot_radius_m)
         gr, gl = standing_feet(config.goal_step_width_m, goal[0], goal[1], goal[2])
         self.goal = goal
         self.goal_feet = {f.foot: Footstep(f.foot, f.x_m, f.y_m,
@@ -482,9 +373,14 @@ class _Search:
                                     self.turn_per_rad) if (
             config.horizon_steps is not None and use_heuristic
             and config.heuristic_weight == 1.0) else None
+        self.heading = heading_bound(self.lattice, config, self.go_per_m, self.snap_m,
+                                     LATERAL_COST_FACTOR) if (
+            config.horizon_steps is not None and use_heuristic
+            and config.heuristic_weight == 1.0) else None
         mid0 = 0.5 * np.array([stance.x_m + swing.x_m, stance.y_m + swing.y_m])
         self.carrot, self.carrot_rest_m = horizon_carrot(global_path, mid0,
                                                          np.array(goal[:2]), config)
+        self._compiled_inputs()
         pts = np.array([[stance.x_m, stance.y_m], [swing.x_m, swing.y_m], goal[:2]])
         self.lo = pts.min(axis=0) - config.search_margin_m
         self.hi = pts.max(axis=0) + config.search_margin_m
@@ -497,7 +393,13 @@ class _Search:
         self.cost: list[float] = []
         self.step: list[tuple[float, float | None]] = []
         self.node_key: list[tuple] = []
+        #: R_A* checked at the node's foothold (inner nodes are checked when taken from
+        #: the queue, terminal ones when queued)
+        self.checked: list[bool] = []
         self.keys: dict[tuple, float] = {}
+        #: The least value of a queued terminal node: no child valued above it is popped
+        #: before that node, so none is queued.
+        self.upper = math.inf
         sw = self._add(swing.foot, np.array([swing.x_m, swing.y_m, swing.z_m, swing.yaw_rad]),
                        self._at_goal(swing.foot, swing.x_m, swing.y_m, swing.yaw_rad),
                        -1, -1, 0.0, (0.0, None), ())
@@ -505,6 +407,41 @@ class _Search:
                                                      stance.yaw_rad]),
                               self._at_goal(stance.foot, stance.x_m, stance.y_m,
                                             stance.yaw_rad), sw, 0, 0.0, (0.0, None), ())
+
+    def _compiled_inputs(self) -> None:
+        """The arrays of :func:`lola.planning.step_planner_values.child_values`."""
+        c = self.cfg
+        gains, hb = self.gains, self.heading
+        values = {
+            "cost_step": c.cost_step, "cost_distance_per_m": c.cost_distance_per_m,
+            "cost_yaw_per_rad": c.cost_yaw_per_rad, "cost_width_per_m": c.cost_width_per_m,
+            "cost_backward_per_m": c.cost_backward_per_m,
+            "cost_long_step_per_m": c.cost_long_step_per_m,
+            "goal_step_width_m": c.goal_step_width_m,
+            "nominal_step_length_m": c.nominal_step_length_m, "grid_m": c.grid_m,
+            "snap_m": self.snap_m, "go_per_m": self.go_per_m, "turn_per_rad": self.turn_per_rad,
+            "lateral_cost_factor": LATERAL_COST_FACTOR, "carrot_x_m": self.carrot[0],
+            "carrot_y_m": self.carrot[1], "carrot_rest_m": self.carrot_rest_m,
+            "goal_yaw_rad": self.goal[2], "travel_first_m": self.travel_first_m,
+            "travel_reach_m": self.travel_reach_m, "travel_lattice_m": self.travel_lattice_m,
+            "goal_step_range_m": GOAL_STEP_RANGE_M, "goal_match_tol_m": GOAL_MATCH_TOL_M,
+            "max_step_yaw_rad": lp.MAX_STEP_YAW_RAD,
+            "gains_max_mid_m": gains.max_mid_step_m if gains is not None else 0.0,
+            "gains_half_span_m": gains.half_span_m if gains is not None else 0.0,
+            "angle_step_rad": ANGLE_STEP_RAD,
+            "heading_max_mid_m": hb.max_mid_step_m if hb is not None else 0.0,
+        }
+        self.C = np.array([float(values[k]) for k in C_NAMES])
+        self.goal_arr = np.array([[f.x_m, f.y_m, f.yaw_rad] for f in
+                                  (self.goal_feet["right"], self.goal_feet["left"])])
+        e2, e5 = np.zeros((1, 1)), np.zeros((1, 1, 1, 1, 1))
+        self.gains_arrays = ((gains.W, gains.levels, gains.slack, gains.dyaw_samples,
+                              gains.abs_dyaw) if gains is not None else
+                             (e5, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
+        self.heading_arrays = ((hb.A_last, hb.wx.T.copy(), hb.wy.T.copy(), hb.psi_rad,
+                                hb.q_lo, hb.q_hi) if hb is not None else
+                               (e5, e2, e2, np.zeros(1), np.zeros(1, np.int64),
+                                np.zeros(1, np.int64)))
 
     def _at_goal(self, side, x, y, yaw) -> bool:
         gf = self.goal_feet[side]
@@ -520,6 +457,7 @@ class _Search:
         self.cost.append(cost)
         self.step.append(step)
         self.node_key.append(key)
+        self.checked.append(True)
         return len(self.side) - 1
 
     def _h_goal(self, xy, yaw, side, next_xy, next_yaw, next_side) -> np.ndarray:
@@ -571,8 +509,8 @@ class _Search:
                  + self.turn_per_rad * turn)
         return np.maximum(h_adm, value)
 
-    def _bound(self, xy, yaw, other_xy, side, h_adm, goal_steps, steps_left: int
-               ) -> np.ndarray:
+    def _bound(self, xy, yaw, other_xy, side, h_adm, goal_steps, steps_left: int,
+               j=None) -> np.ndarray:
         """A lower bound of the value of every goal or horizon node ``steps_left`` steps
         below nodes whose foot ``side`` was just placed at (xy, yaw), the other standing at
         ``other_xy`` (``h_adm``, ``goal_steps``: their :meth:`_h_goal`). Each step costs
@@ -608,9 +546,42 @@ class _Search:
         if self.gains is not None:
             best = np.maximum(best, self.gains.bound(
                 self.cfg, self.go_per_m, self.carrot, self.carrot_rest_m, self.goal_xy.values(),
-                GOAL_STEP_RANGE_M, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left))
+                GOAL_STEP_RANGE_M, xy, yaw, other_xy, side, nx, ny, mid, r, steps_left, h_adm))
+        if self.heading is not None and j is not None:
+            best = np.maximum(best, self._heading_bound(xy, yaw, mid, r, side, j, steps_left,
+                                                        h_adm))
         # the goal is a terminal below only if it can be reached in the steps left
         return np.where(goal_steps <= steps_left, np.minimum(h_adm, best), best)
+
+    def _heading_bound(self, xy, yaw, mid, r, side, j, steps_left: int, h_adm
+                       ) -> np.ndarray:
+        """The :class:`lola.planning.step_planner_bound.HeadingBound` of nodes placed by
+        lattice steps j (-inf where j < 0, a goal footprint step); where a goal footprint
+        step may come in the steps left, its minimum with the goal bound ``h_adm``."""
+        hb, c = self.heading, self.cfg
+        out = np.full(len(r), -np.inf)
+        ok = j >= 0
+        if not np.any(ok):
+            return out
+        dist_goal = np.min([np.hypot(mid[ok, 0] - g[0], mid[ok, 1] - g[1])
+                            for g in self.goal_xy.values()], axis=0)
+        near = dist_goal <= (GOAL_STEP_RANGE_M + self.gains.half_span_m
+                             + (steps_left - 1) * hb.max_mid_step_m)
+        dx, dy = self.carrot[0] - mid[ok, 0], self.carrot[1] - mid[ok, 1]
+        cy, sy = np.cos(yaw[ok]), np.sin(yaw[ok])
+        px, py = cy * dx + sy * dy, -sy * dx + cy * dy
+        rr = r[ok]
+        reach = steps_left * hb.max_mid_step_m
+        eps = np.where((reach < rr) & (rr - reach + self.carrot_rest_m > c.nominal_step_length_m),
+                       np.arcsin(np.minimum(reach / np.maximum(rr, 1e-12), 1.0)), np.inf)
+        alpha = np.arctan2(py, px)
+        e = np.abs(np.remainder(alpha[:, None] - hb.psi_rad[None, :] + np.pi, 2 * np.pi) - np.pi)
+        turn = self.turn_per_rad * np.maximum(0.0, e - eps[:, None])
+        v = hb.bound(0 if side == "right" else 1, j[ok], steps_left, self.go_per_m * px,
+                     self.go_per_m * py, turn)
+        v = steps_left * c.cost_step + self.go_per_m * self.carrot_rest_m + v
+        out[ok] = np.where(near, np.minimum(v, np.broadcast_to(h_adm, r.shape)[ok]), v)
+        return out
 
     def _candidates(self, n: int) -> np.ndarray:
         """World (x, y, yaw) of the lattice steps from node n's placed foot, snapped, plus
@@ -618,26 +589,29 @@ class _Search:
         pose = self.pose[n]
         swing_side = other_side(self.side[n])
         sign = 1.0 if swing_side == "left" else -1.0
-        c = _place(np.array([pose[0], pose[1], pose[3]]), sign, self.lattice)
+        c = place_steps(np.array([pose[0], pose[1], pose[3]]), sign, self.lattice)
         c[:, :2] = np.round(c[:, :2] / self.g) * self.g
         inside = np.all((c[:, :2] >= self.lo) & (c[:, :2] <= self.hi), axis=1)
-        c = c[inside]
+        j = np.arange(len(c))
+        c, j = c[inside], j[inside]
         if self.at_goal[n] and n != self.root:
-            c = c[:0]  # after a goal footprint step only the other foot's goal step follows
+            c, j = c[:0], j[:0]  # after a goal footprint step only the other foot's follows
         if n == self.root and len(self.excluded_first):
-            c = c[~_matches(c, self.excluded_first, 0.5 * self.g)]
+            keep = ~matching_footholds(c, self.excluded_first, 0.5 * self.g)
+            c, j = c[keep], j[keep]
         gf = self.goal_feet[swing_side]
         if math.hypot(gf.x_m - pose[0], gf.y_m - pose[1]) < GOAL_STEP_RANGE_M:
             st = Footstep(self.side[n], pose[0], pose[1], pose[2], pose[3])
             if not step_violations(st, gf) and not (
-                    n == self.root and _matches(np.array([[gf.x_m, gf.y_m, gf.yaw_rad]]),
+                    n == self.root and matching_footholds(np.array([[gf.x_m, gf.y_m, gf.yaw_rad]]),
                                                 self.excluded_first, 0.5 * self.g)[0]):
                 c = np.vstack([c, [gf.x_m, gf.y_m, gf.yaw_rad]])
-        return np.ascontiguousarray(c)
+                j = np.append(j, -1)
+        return np.ascontiguousarray(c), j
 
     def _expand(self, n: int, heap: list, counter: list) -> int:
         """Queue node n's valid children; returns how many steps from n are valid."""
-        cand = self._candidates(n)
+        cand, jl = self._candidates(n)
         m = len(cand)
         if m == 0:
             return 0
@@ -645,60 +619,109 @@ class _Search:
         z, sw, tt, cost, clr = (np.empty(m) for _ in range(5))
         sc = self.scene
         swing_side = other_side(self.side[n])
-        evaluate_footholds(cand, self.pose[n], self.pose[self.parent[n]],
-                           1.0 if swing_side == "left" else -1.0,
-                           self.outline, self.foot_lines, sc.P, sc.kind, sc.rad, sc.cen, sc.bnd,
-                           self.extra, sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off,
-                           sc.surf_plane, self.params, valid, z, sw, tt, cost, clr, False)
-        idx = np.flatnonzero(valid)
-        if idx.size == 0:
-            return 0
-        cand, z, sw, tt = cand[idx], z[idx], sw[idx], tt[idx]
-        g = self.cost[n] + cost[idx]
+        side_sign = 1.0 if swing_side == "left" else -1.0
         depth = self.depth[n] + 1
         H = self.cfg.horizon_steps
-        here = self.pose[n][:2]
+        terminal_depth = H is not None and depth >= H
+        # R_A* now for terminal children, for inner ones when they are taken from the queue
+        evaluate_footholds(cand, self.pose[n], self.pose[self.parent[n]], side_sign,
+                           self.outline, self.foot_lines, sc.P, sc.kind, sc.rad, sc.cen, sc.bnd,
+                           self.extra, sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off,
+                           sc.surf_plane, self.params, valid, z, sw, tt, cost, clr, False,
+                           terminal_depth)
+        idx = np.flatnonzero(valid)
         gxy = self.goal_xy[swing_side]
-        at_goal = np.hypot(cand[:, 0] - gxy[0], cand[:, 1] - gxy[1]) < GOAL_MATCH_TOL_M
-        h, goal_steps = self._h_goal(cand[:, :2], cand[:, 2], swing_side, here,
-                                     self.pose[n][3], self.side[n])
+        at_goal = np.hypot(cand[idx, 0] - gxy[0], cand[idx, 1] - gxy[1]) < GOAL_MATCH_TOL_M
         goal = at_goal & self.at_goal[n]
-        if H is not None and depth >= H:
-            f = g + np.where(goal, 0.0, self._to_go(cand[:, :2], here, h, cand[:, 2],
-                                                    self.pose[n][3]))
+        if not terminal_depth and np.any(goal):
+            keep = np.array([not gl or self._clear(np.array([cand[i, 0], cand[i, 1], z[i],
+                                                              cand[i, 2]]), n, side_sign)
+                             for i, gl in zip(idx, goal)], dtype=bool)
+            idx, at_goal, goal = idx[keep], at_goal[keep], goal[keep]
+        self._last = (cand[idx], z[idx], n, side_sign, terminal_depth)
+        if idx.size == 0:
+            return 0
+        cand, z, sw, tt, jl = cand[idx], z[idx], sw[idx], tt[idx], jl[idx]
+        g = self.cost[n] + cost[idx]
+        here = self.pose[n][:2]
+        h, goal_steps, value = np.empty(len(g)), np.empty(len(g)), np.empty(len(g))
+        child_values(self.C, self.goal_arr, self.lattice, np.ascontiguousarray(cand), jl,
+                     np.ascontiguousarray(here), float(self.pose[n][3]),
+                     0 if swing_side == "right" else 1, H - depth if H is not None else 0,
+                     terminal_depth or H is None, self.gains is not None, *self.gains_arrays,
+                     self.heading is not None, *self.heading_arrays, h, goal_steps, value)
+        if terminal_depth:
+            f = g + np.where(goal, 0.0, value)
             terminal = np.ones(len(g), dtype=bool)
         else:
-            bound = self._bound(cand[:, :2], cand[:, 2], here, swing_side, h, goal_steps,
-                                H - depth if H is not None else 0)
+            if H is None:
+                bound = h
+            else:
+                bound = np.where(goal_steps <= H - depth, np.minimum(h, value), value)
             if not self.use_h:
                 bound = 0.0
             elif self.cfg.heuristic_weight > 1.0:
                 # weighted A*: the informed estimate of the rest (the horizon value from
                 # here), inflated; not admissible, the weight forfeits optimality anyway
-                bound = self.cfg.heuristic_weight * np.maximum(
-                    bound, self._to_go(cand[:, :2], here, h, cand[:, 2], self.pose[n][3]))
+                to_go = np.empty(len(g))
+                child_values(self.C, self.goal_arr, self.lattice, np.ascontiguousarray(cand),
+                             jl, np.ascontiguousarray(here), float(self.pose[n][3]),
+                             0 if swing_side == "right" else 1, 0, True, False,
+                             *self.gains_arrays, False, *self.heading_arrays, h, goal_steps,
+                             to_go)
+                bound = self.cfg.heuristic_weight * np.maximum(bound, to_go)
             f = g + np.where(goal, 0.0, bound)
             terminal = goal
+        keep = f <= self.upper
+        if not np.all(keep):
+            cand, z, sw, tt, g, f = cand[keep], z[keep], sw[keep], tt[keep], g[keep], f[keep]
+            at_goal, terminal, goal = at_goal[keep], terminal[keep], goal[keep]
+        if np.any(terminal):
+            self.upper = min(self.upper, float(np.min(f[terminal])))
         gi = np.round(cand[:, :2] / self.g).astype(np.int64)
         yi = np.round(np.degrees(cand[:, 2]) * 100.0).astype(np.int64)
         tail = (self.node_key[n][:4] if n != self.root else
                 (round(self.pose[n][0] / self.g), round(self.pose[n][1] / self.g),
                  round(math.degrees(self.pose[n][3]) * 100), self.at_goal[n]),
                 depth if H is not None else -1)
-        for i, (ix, iy), iyaw, ag in zip(range(len(g)), gi.tolist(), yi.tolist(),
-                                         at_goal.tolist()):
+        poses = np.column_stack([cand[:, 0], cand[:, 1], z, cand[:, 2]])
+        keys, push = self.keys, heapq.heappush
+        for (ix, iy), iyaw, ag, gv, fv, pose, t, swh, term, gl in zip(
+                gi.tolist(), yi.tolist(), at_goal.tolist(), g.tolist(), f.tolist(), poses,
+                tt.tolist(), sw.tolist(), terminal.tolist(), goal.tolist()):
             key = (ix, iy, iyaw, ag) + tail
-            gv = float(g[i])
-            if self.keys.get(key, math.inf) <= gv + 1e-12:
+            if keys.get(key, math.inf) <= gv + 1e-12:
                 continue
-            self.keys[key] = gv
-            pose = np.array([cand[i, 0], cand[i, 1], z[i], cand[i, 2]])
-            k = self._add(swing_side, pose, bool(ag), n, depth, gv,
-                          (float(tt[i]), None if math.isnan(sw[i]) else float(sw[i])), key)
+            keys[key] = gv
+            k = self._add(swing_side, pose, ag, n, depth, gv,
+                          (t, None if math.isnan(swh) else swh), key)
+            self.checked[k] = terminal_depth or gl
             counter[0] += 1
-            heapq.heappush(heap, (float(f[i]), -gv, counter[0], k, bool(terminal[i]),
-                                  bool(goal[i])))
+            push(heap, (fv, -gv, counter[0], k, term, gl))
         return int(idx.size)
+
+    def _clear(self, foothold: np.ndarray, stance: int, side_sign: float) -> bool:
+        """R_A*'s check of a foothold (x, y, z, yaw) from node ``stance``."""
+        sc = self.scene
+        return bool(clearance_ok(foothold, self.pose[stance], side_sign, self.foot_lines, sc.P,
+                                 sc.kind, sc.rad, sc.cen, sc.bnd, self.extra, self.params))
+
+    def _any_clear_child(self) -> bool:
+        """Whether a child of the last expansion keeps R_A*'s margin."""
+        cand, z, n, side_sign, checked = self._last
+        return checked or any(
+            self._clear(np.array([c[0], c[1], zi, c[2]]), n, side_sign)
+            for c, zi in zip(cand, z))
+
+    def _node_to_go(self, n: int) -> float:
+        """_to_go of node n (compiled)."""
+        other = self.pose[self.parent[n]]
+        out = np.empty((3, 1))
+        child_values(self.C, self.goal_arr, self.lattice, self.pose[n][[0, 1, 3]][None, :],
+                     np.full(1, -1, np.int64), np.ascontiguousarray(other[:2]), float(other[3]),
+                     0 if self.side[n] == "right" else 1, 0, True, False, *self.gains_arrays,
+                     False, *self.heading_arrays, out[0], out[1], out[2])
+        return float(out[2, 0])
 
     def _plan(self, n: int, value: float, reached: bool, expanded: int, exhausted: bool,
               reason: str) -> FootstepPlan:
@@ -728,6 +751,12 @@ class _Search:
                 return self._plan(n, f, goal, expanded, False, "")
             if n != n0 and self.keys[self.node_key[n]] < self.cost[n] - 1e-12:
                 continue  # a cheaper way to the same pair was found after this one
+            if not self.checked[n]:
+                self.checked[n] = True
+                if not self._clear(self.pose[n], self.parent[n],
+                                   1.0 if self.side[n] == "left" else -1.0):
+                    self.keys[self.node_key[n]] = -math.inf  # the pair is invalid
+                    continue
             over_time = (cfg.time_budget_s is not None
                          and time.perf_counter() - self.t0 > cfg.time_budget_s)
             if over_time or expanded >= cfg.max_expanded_nodes:
@@ -738,59 +767,9 @@ class _Search:
             expanded += 1
             if self._expand(n, heap, counter) and n != n0:
                 # a partial sequence ends only where the search could go on (no dead end)
-                other = self.pose[self.parent[n]]
-                h, _ = self._h_goal(self.pose[n][:2], self.pose[n][3], self.side[n], other[:2],
-                                    other[3], self.side[self.parent[n]])
-                partial = self.cost[n] + float(self._to_go(self.pose[n][:2], other[:2], h,
-                                                           self.pose[n][3], other[3]))
-                best = min(best, (partial, n))
+                partial = (self.cost[n] + self._node_to_go(n), n)
+                if partial < best and self._any_clear_child():
+                    best = partial
         return self._plan(best[1], best[0], False, expanded, False,
                           f"no step sequence on the lattice reaches the goal within "
                           f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
-
-
-def _matches(c: np.ndarray, excluded: np.ndarray, tol_m: float) -> np.ndarray:
-    """Which rows (x, y, yaw) of c are within tol_m and 0.5 deg of an excluded one."""
-    if len(excluded) == 0:
-        return np.zeros(len(c), dtype=bool)
-    dxy = np.hypot(c[:, None, 0] - excluded[None, :, 0], c[:, None, 1] - excluded[None, :, 1])
-    dyaw = np.abs(np.remainder(c[:, None, 2] - excluded[None, :, 2] + np.pi, 2 * np.pi) - np.pi)
-    return np.any((dxy <= tol_m) & (dyaw <= math.radians(0.5)), axis=1)
-
-
-def horizon_carrot(global_path, mid_xy: np.ndarray, goal_xy: np.ndarray,
-            config: StepPlannerConfig) -> tuple[np.ndarray, float]:
-    """The point the horizon aims at and the path length from it to the goal [m]: with a
-    global path and a horizon, the path's point ``horizon_steps * nominal_step_length_m``
-    beyond the one nearest to ``mid_xy`` (the goal if that is past the end), or the first
-    corner of the path before it (a turn of more than CARROT_CORNER_DEG) farther than a
-    nominal step from ``mid_xy``: the straight line to a point beyond a corner cuts it,
-    toward what the path goes around, and the horizon's value then holds the feet there;
-    else the goal."""
-    H = config.horizon_steps
-    pts = None if global_path is None else np.asarray(global_path.points_xy, dtype=float)
-    if H is None or pts is None or len(pts) < 2:
-        return goal_xy, 0.0
-    seg = np.diff(pts, axis=0)
-    seg_len = np.hypot(seg[:, 0], seg[:, 1])
-    s_at = np.concatenate([[0.0], np.cumsum(seg_len)])
-    t = np.clip(np.einsum("ij,ij->i", mid_xy - pts[:-1], seg) / np.maximum(seg_len ** 2, 1e-18),
-                0.0, 1.0)
-    near = pts[:-1] + t[:, None] * seg
-    k = int(np.argmin(np.hypot(near[:, 0] - mid_xy[0], near[:, 1] - mid_xy[1])))
-    s = s_at[k] + t[k] * seg_len[k] + H * config.nominal_step_length_m
-    # a corner of the path ahead, before the look-ahead point, that the straight line to that
-    # point would cut: the carrot stops there until the feet are within a step of it
-    heading = np.arctan2(seg[:, 1], seg[:, 0])
-    for i in range(k + 1, len(pts) - 1):
-        if s_at[i] >= s:
-            break
-        turn = abs(math.remainder(heading[i] - heading[i - 1], 2.0 * math.pi))
-        if (turn > math.radians(CARROT_CORNER_DEG)
-                and math.hypot(*(pts[i] - mid_xy)) > config.nominal_step_length_m):
-            return pts[i].copy(), float(s_at[-1] - s_at[i])
-    if s >= s_at[-1]:
-        return pts[-1].copy(), 0.0
-    j = int(np.searchsorted(s_at, s, side="right") - 1)
-    u = (s - s_at[j]) / max(seg_len[j], 1e-18)
-    return pts[j] + u * seg[j], float(s_at[-1] - s)
