@@ -434,3 +434,24 @@ def test_every_planned_step_passes_the_full_check(seed):
             assert ev.valid[0] and ev.clearance_m[0] >= cfg.margin_m, st
             feet[st.foot] = st
             prev = st.foot
+
+
+def test_the_budget_is_the_searchs_not_the_kernels_compilation(monkeypatch):
+    """On a cold numba cache the kernels compile for seconds at the first plan: that comes
+    before the budget's clock (compilation slowed to 1.2 s here, the budget 1 s)."""
+    import time
+
+    import lola.planning.step_planner as sp
+
+    compile_kernels = sp.compile_kernels
+
+    def slow_compile():
+        time.sleep(1.2)
+        compile_kernels()
+
+    monkeypatch.setattr(sp, "KERNELS_READY", False)
+    monkeypatch.setattr(sp, "compile_kernels", slow_compile)
+    plan = plan_footsteps(EnvironmentModel(), (Footstep("right", 0.0, -0.1),
+                                               Footstep("left", 0.0, 0.1)), (1.0, 0.0, 0.0),
+                          StepPlannerConfig(time_budget_s=1.0))
+    assert plan.reached_goal and not plan.budget_exhausted

@@ -58,12 +58,14 @@ from lola.planning.step_planner_values import C_NAMES, child_values
 from lola.planning.step_source import standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
-from lola.world.environment import EnvironmentModel
+from lola.world.environment import EnvironmentModel, box_obstacle
 
 __all__ = [
     "FootstepPlan",
+    "KERNELS_READY",
     "StepPlannerConfig",
     "StepEvaluation",
+    "compile_kernels",
     "dijkstra_footsteps",
     "horizon_carrot",
     "evaluate_steps",
@@ -320,8 +322,27 @@ def _blocked_goal(scene, config, goal_feet: dict) -> str:
     return ""
 
 
+#: The search's numba kernels have been compiled (or loaded from numba's cache) in this
+#: process: see compile_kernels.
+KERNELS_READY = False
+
+
+def compile_kernels() -> None:
+    """Plan a short walk once per process, before any budget's clock starts: on a cold
+    cache the kernels' first compilation takes seconds, which a search's budget is not
+    for."""
+    global KERNELS_READY
+    KERNELS_READY = True
+    env = EnvironmentModel([box_obstacle(0, [0.6, 0.4, 0.1], [0.1, 0.1, 0.2])])
+    _search(env, (Footstep("right", 0.0, -0.1), Footstep("left", 0.0, 0.1)), (0.6, 0.0, 0.0),
+            StepPlannerConfig(time_budget_s=None, horizon_steps=2, heuristic_weight=3.0),
+            None, True)
+
+
 def _search(environment, start, goal, config, global_path, use_heuristic,
             excluded_first=()) -> FootstepPlan:
+    if not KERNELS_READY:
+        compile_kernels()
     t0 = time.perf_counter()
     config = StepPlannerConfig() if config is None else config
     config.validate()
