@@ -125,6 +125,15 @@ def _cached(lattice_bytes: bytes, n: int, costs: tuple, max_steps: int) -> Progr
     return _build(lattice, costs, max_steps)
 
 
+def _cost_key(c, go_per_m: float, snap_m: float, last: float) -> tuple:
+    """The step cost's weights of config ``c``, the horizon value's ``go_per_m``, the snap
+    and one table's own factor, as the tables' cache key (floats)."""
+    return tuple(float(v) for v in (
+        go_per_m, c.cost_distance_per_m, c.cost_yaw_per_rad, c.cost_width_per_m,
+        c.cost_backward_per_m, c.cost_long_step_per_m, c.goal_step_width_m,
+        c.nominal_step_length_m, snap_m, last))
+
+
 def progress_gains(lattice: np.ndarray, config, go_per_m: float, snap_m: float,
                    turn_per_rad: float) -> ProgressGains:
     """The gain tables of ``lattice`` (k, 3: x_m, y_m toward the swing side, dyaw_rad) for
@@ -132,12 +141,8 @@ def progress_gains(lattice: np.ndarray, config, go_per_m: float, snap_m: float,
     horizon value's ``go_per_m`` and ``turn_per_rad``, positions snapped by up to
     ``snap_m``."""
     lat = np.ascontiguousarray(lattice, dtype=float)
-    c = config
-    costs = (go_per_m, c.cost_distance_per_m, c.cost_yaw_per_rad, c.cost_width_per_m,
-             c.cost_backward_per_m, c.cost_long_step_per_m, c.goal_step_width_m,
-             c.nominal_step_length_m, snap_m, turn_per_rad)
-    return _cached(lat.tobytes(), lat.shape[0], tuple(float(v) for v in costs),
-                   int(c.horizon_steps))
+    return _cached(lat.tobytes(), lat.shape[0], _cost_key(config, go_per_m, snap_m, turn_per_rad),
+                   int(config.horizon_steps))
 
 
 def _build(lattice: np.ndarray, costs: tuple, max_steps: int) -> ProgressGains:
@@ -260,12 +265,9 @@ def heading_bound(lattice: np.ndarray, config, go_per_m: float, snap_m: float,
     """The :class:`HeadingBound` tables of ``lattice`` for ``config`` (with a horizon); None
     if the lattice's yaw changes are not multiples of 0.01 deg."""
     lat = np.ascontiguousarray(lattice, dtype=float)
-    c = config
-    costs = (go_per_m, c.cost_distance_per_m, c.cost_yaw_per_rad, c.cost_width_per_m,
-             c.cost_backward_per_m, c.cost_long_step_per_m, c.goal_step_width_m,
-             c.nominal_step_length_m, snap_m, lat_factor)
-    return _heading_cached(lat.tobytes(), lat.shape[0], tuple(float(v) for v in costs),
-                           int(c.horizon_steps))
+    return _heading_cached(lat.tobytes(), lat.shape[0],
+                           _cost_key(config, go_per_m, snap_m, lat_factor),
+                           int(config.horizon_steps))
 
 
 @functools.lru_cache(maxsize=16)
