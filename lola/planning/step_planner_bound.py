@@ -141,8 +141,8 @@ def progress_gains(lattice: np.ndarray, config, go_per_m: float, snap_m: float,
     horizon value's ``go_per_m`` and ``turn_per_rad``, positions snapped by up to
     ``snap_m``."""
     lat = np.ascontiguousarray(lattice, dtype=float)
-    return _cached(lat.tobytes(), lat.shape[0], _cost_key(config, go_per_m, snap_m, turn_per_rad),
-                   int(config.horizon_steps))
+    return _cached(lat.tobytes(), lat.shape[0],
+                   _cost_key(config, go_per_m, snap_m, turn_per_rad), int(config.horizon_steps))
 
 
 def _build(lattice: np.ndarray, costs: tuple, max_steps: int) -> ProgressGains:
