@@ -20,8 +20,8 @@ from lola.robot import ssv_model as S
 #: The camera's parent body in the robot model.
 HEAD_BODY = "head"
 
-__all__ = ["HEAD_BODY", "DepthCameraConfig", "check_depth_camera_config", "X_HC_camera",
-           "add_depth_noise"]
+__all__ = ["HEAD_BODY", "DepthCameraConfig", "check_depth_camera_config", "check_in_range",
+           "X_HC_camera", "add_depth_noise"]
 
 
 @dataclass
@@ -47,25 +47,32 @@ class DepthCameraConfig:
         return CameraIntrinsics.from_fov(self.width, self.height, math.radians(self.fov_y_deg))
 
 
+def check_in_range(name: str, value, lo: float, hi: float, *, lo_open: bool = False,
+                   hi_open: bool = False) -> None:
+    """Raise ValueError naming ``name`` unless ``value`` is a finite number in [lo, hi]
+    (an end open when asked)."""
+    ok = (isinstance(value, (int, float)) and math.isfinite(value)
+          and (lo < value if lo_open else lo <= value)
+          and (value < hi if hi_open else value <= hi))
+    if not ok:
+        interval = f"{'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
+        raise ValueError(f"{name} must be in {interval}, got {value!r}")
+
+
 def check_depth_camera_config(c: DepthCameraConfig) -> None:
     """Raise ValueError, naming the field, for a camera that cannot be rendered."""
     for name in ("width", "height"):
         v = getattr(c, name)
         if not (isinstance(v, int) and 8 <= v <= 4096):
             raise ValueError(f"{name} must be an int in [8, 4096], got {v!r}")
-    if not (math.isfinite(c.fov_y_deg) and 5.0 <= c.fov_y_deg <= 120.0):
-        raise ValueError(f"fov_y_deg must be in [5, 120], got {c.fov_y_deg!r}")
+    check_in_range("fov_y_deg", c.fov_y_deg, 5.0, 120.0)
     if (len(c.range_m) != 2 or not all(math.isfinite(r) for r in c.range_m)
             or not 0.0 < c.range_m[0] < c.range_m[1]):
         raise ValueError(f"range_m must be [near, far] with 0 < near < far, got {c.range_m!r}")
-    if not (math.isfinite(c.rate_hz) and 0.0 < c.rate_hz <= 200.0):
-        raise ValueError(f"rate_hz must be in (0, 200], got {c.rate_hz!r}")
-    if not (math.isfinite(c.mount_pitch_deg) and -30.0 <= c.mount_pitch_deg <= 80.0):
-        raise ValueError(f"mount_pitch_deg must be in [-30, 80], got {c.mount_pitch_deg!r}")
-    if not (math.isfinite(c.depth_noise_std_m) and c.depth_noise_std_m >= 0.0):
-        raise ValueError(f"depth_noise_std_m must be >= 0, got {c.depth_noise_std_m!r}")
-    if not (math.isfinite(c.dropout_fraction) and 0.0 <= c.dropout_fraction < 1.0):
-        raise ValueError(f"dropout_fraction must be in [0, 1), got {c.dropout_fraction!r}")
+    check_in_range("rate_hz", c.rate_hz, 0.0, 200.0, lo_open=True)
+    check_in_range("mount_pitch_deg", c.mount_pitch_deg, -30.0, 80.0)
+    check_in_range("depth_noise_std_m", c.depth_noise_std_m, 0.0, 1.0)
+    check_in_range("dropout_fraction", c.dropout_fraction, 0.0, 1.0, hi_open=True)
 
 
 def X_HC_camera(mount_pitch_deg: float) -> np.ndarray:

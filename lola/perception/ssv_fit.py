@@ -21,7 +21,7 @@ import numpy as np
 
 from numba import njit
 
-from lola.geometry.polygon import ConvexPolygon, hull_ccw
+from lola.geometry.polygon import hull_ccw
 from lola.world.environment import MAX_BOX_FILL_SLICES, ObjectId, Obstacle, box_obstacle
 
 _log = logging.getLogger(__name__)

@@ -24,7 +24,7 @@ import time
 import numpy as np
 from pydrake.common.value import AbstractValue
 
-from lola.perception.camera import DepthCameraConfig, check_depth_camera_config
+from lola.perception.camera import DepthCameraConfig, check_depth_camera_config, check_in_range
 from lola.perception.camera_pose import CameraPoseEstimator
 from lola.perception.detection import DetectionConfig, detect_obstacles
 from lola.perception.tracking import CameraView, ObstacleTracker, TrackerConfig
@@ -75,19 +75,12 @@ def check_perception_config(c: PerceptionConfig) -> None:
             math.isfinite(v) for v in c.odometry_drift_m_per_s):
         raise ValueError(f"odometry_drift_m_per_s must be [vx, vy], got "
                          f"{c.odometry_drift_m_per_s!r}")
-    if not (math.isfinite(c.processing_offset_s)
-            and 0.0 <= c.processing_offset_s < 1.0 / c.camera.rate_hz):
-        raise ValueError(f"processing_offset_s must be in [0, 1 / camera.rate_hz), got "
-                         f"{c.processing_offset_s!r}")
-    if not (math.isfinite(c.min_valid_share) and 0.0 <= c.min_valid_share < 1.0):
-        raise ValueError(f"min_valid_share must be in [0, 1), got {c.min_valid_share!r}")
-    if not (math.isfinite(c.obstacle_margin_m) and 0.0 < c.obstacle_margin_m <= 0.2):
-        raise ValueError(f"obstacle_margin_m must be in (0, 0.2], got {c.obstacle_margin_m!r}")
-    if not (math.isfinite(c.head_look_ahead_s) and 0.0 <= c.head_look_ahead_s <= 10.0):
-        raise ValueError(f"head_look_ahead_s must be in [0, 10], got {c.head_look_ahead_s!r}")
-    if not (math.isfinite(c.obstacle_margin_per_m) and 0.0 <= c.obstacle_margin_per_m <= 0.05):
-        raise ValueError(f"obstacle_margin_per_m must be in [0, 0.05], got "
-                         f"{c.obstacle_margin_per_m!r}")
+    check_in_range("processing_offset_s", c.processing_offset_s, 0.0,
+                   1.0 / c.camera.rate_hz, hi_open=True)
+    check_in_range("min_valid_share", c.min_valid_share, 0.0, 1.0, hi_open=True)
+    check_in_range("obstacle_margin_m", c.obstacle_margin_m, 0.0, 0.2, lo_open=True)
+    check_in_range("obstacle_margin_per_m", c.obstacle_margin_per_m, 0.0, 0.05)
+    check_in_range("head_look_ahead_s", c.head_look_ahead_s, 0.0, 10.0)
     if not (isinstance(c.pixel_stride, int) and 1 <= c.pixel_stride <= 8):
         raise ValueError(f"pixel_stride must be an int in [1, 8], got {c.pixel_stride!r}")
 
