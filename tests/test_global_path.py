@@ -147,6 +147,37 @@ def test_goal_or_start_in_an_obstacle_is_reported():
     assert not near.solved and "start" in near.reason and "'box1'" in near.reason
 
 
+def test_a_start_within_the_clearance_leaves_by_the_shortest_escape_first():
+    """A robot 0.2 m from a box (clearance 0.3 m) with an escape allowed: the path first
+    goes 0.1 m straight away from the box's nearest side (the shortest way to the
+    clearance, by rectangle_distance here), then keeps the clearance to the goal; on the
+    box itself, or with no room to get out, it is not solved."""
+    env = EnvironmentModel([tall_box("box1", (3.0, 0.0), (1.0, 1.0))])
+    cfg = GlobalPathConfig(solve_time_s=SOLVE_TIME_S, start_escape_m=0.3)
+    r = plan_global_path(env, [3.0, -0.7], [3.0, -3.0], cfg)  # 0.2 m below the box
+    assert r.solved, r.reason
+    assert r.points_xy[0] == pytest.approx([3.0, -0.7])
+    assert r.points_xy[1] == pytest.approx([3.0, -0.8], abs=0.006)  # straight down
+    dense = resample(r.points_xy)
+    d = rectangle_distance(dense, (3.0, 0.0), (1.0, 1.0))
+    assert np.min(d) == pytest.approx(0.2, abs=1e-6)  # never closer than it started
+    after = rectangle_distance(resample(r.points_xy[1:]), (3.0, 0.0), (1.0, 1.0))
+    assert np.min(after) >= 0.3 - 1e-6  # from the escape point on: the clearance
+    assert r.min_clearance_m == pytest.approx(0.2, abs=1e-6)
+    # around the box, with the escape on its far side: the path still leaves first
+    around = plan_global_path(env, [2.3, 0.0], [6.0, 0.0], cfg)
+    assert around.solved and around.points_xy[1] == pytest.approx([2.2, 0.0], abs=0.006)
+    assert np.min(rectangle_distance(resample(around.points_xy[1:]), (3.0, 0.0),
+                                     (1.0, 1.0))) >= 0.3 - 1e-6
+    inside = plan_global_path(env, [3.0, 0.2], [3.0, -3.0], cfg)
+    assert not inside.solved and "inside" in inside.reason
+    # between two boxes 0.4 m apart there is no point with 0.3 m of clearance nearby
+    pinched = EnvironmentModel([tall_box("a", (3.0, 0.7), (1.0, 1.0)),
+                                tall_box("b", (3.0, -0.7), (1.0, 1.0))])
+    stuck = plan_global_path(pinched, [3.0, 0.0], [8.0, 0.0], cfg)
+    assert not stuck.solved and "no way out within 0.30 m" in stuck.reason
+
+
 def test_enclosed_goal_is_not_solved_within_bounded_time():
     n, radius = 12, 1.0
     ring = [tall_box(f"ring{k}", (2.0 + radius * math.cos(2 * math.pi * k / n),

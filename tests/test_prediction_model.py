@@ -498,3 +498,43 @@ def test_landing_compensation_follows_the_extrapolated_inclination():
         landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5))
     with pytest.raises(ValueError):
         landing_compensation_angles(tr, t, phi, (1.0, 1.0), 0.5, (math.nan, 0.0))
+
+
+@pytest.mark.parametrize("direction", ["up", "down"])
+def test_a_planned_step_up_or_down_leaves_the_model_at_rest(direction):
+    """Walking up (or down) two 0.1 m stairs as planned, with no disturbance: the rising
+    swing foot is never inside the model's ground, and the model's free response from rest
+    stays upright over every 1 s horizon (with the touch-down height as the ground from
+    lift-off on, the rising foot was 0.1 m inside a step's plane and launched the model)."""
+    import dataclasses
+
+    from lola.planning import step_source as ss
+    from lola.planning.ideal_motion import plan_ideal_motion
+    from lola.planning.prediction_trajectories import build_prediction_trajectories
+    from lola.planning.types import Footstep
+
+    p = ss.walk_straight(8, 0.3)
+    sign = 1.0 if direction == "up" else -1.0
+    steps = [dataclasses.replace(s, z_m=sign * (0.1 * (i >= 1) + 0.1 * (i >= 3)))
+             for i, s in enumerate(p.steps)]
+    motion = plan_ideal_motion(dataclasses.replace(p, steps=tuple(steps)))
+    config = PredictionModelConfig()
+    worst_pen, worst_phi, worst_z = 0.0, 0.0, 0.0
+    levels = set()
+    # as the controller does: T and the data from the decision time on (T's origin at the
+    # stance foot, so that z is not φ times a long lever arm)
+    for t0 in np.arange(motion.times_s[0] + 0.1, motion.t_end_s - 1.2, 0.25):
+        tr = build_prediction_trajectories(motion, float(t0), float(t0) + 1.2)
+        levels.update(np.round(tr.r_T[3:, :, 2][tr.in_contact] + tr.origin_W[2], 3).tolist())
+        # planned contact points on or above their ground (1 mm: the grid's interpolation)
+        worst_pen = max(worst_pen, float(np.max(tr.ground_z_T - tr.r_T[3:, :, 2])))
+        pb = PredictionProblem(tr, float(t0), 1.0, config)
+        z_rest = pb.static_sinkage_m()
+        for axis in (0, 1):
+            X = pb.simulate_planar(axis, [z_rest, 0.0, 0.0, 0.0])
+            worst_phi = max(worst_phi, float(np.max(np.abs(X[:, 1]))))
+            worst_z = max(worst_z, float(np.max(np.abs(X[:, 0] - z_rest))))
+    assert {0.0, 0.2} <= {round(abs(v), 3) for v in levels}  # the contacts change level
+    assert worst_pen < 1e-3
+    assert math.degrees(worst_phi) < 1.5
+    assert worst_z < 0.005, worst_z

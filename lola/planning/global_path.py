@@ -51,11 +51,14 @@ and checked again independently: every DENSE_CHECK_STEP_M along the polyline, an
 segment exactly, must keep ``clearance_m``; else the unsimplified path is used.
 
 Before any OMPL call, a straight segment start-goal that keeps the clearance is returned.
+A start closer than the clearance (the robot pushed toward an obstacle, or an obstacle seen
+late) may first leave along a short straight escape (``start_escape_m``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+import logging
 import math
 import time
 from typing import Any
@@ -76,8 +79,11 @@ __all__ = [
     "GlobalPath",
     "GlobalPathConfig",
     "blocking_footprints",
+    "escape_point",
     "plan_global_path",
 ]
+
+_log = logging.getLogger(__name__)
 
 # OMPL's console output: its informational messages ("BITstar: Searching for a solution
 # ...", "Found an initial solution ...") and its warnings (the rejection sampler's "The
@@ -131,6 +137,10 @@ class GlobalPathConfig:
     simplify: simplify (shortcut and smooth) OMPL's solution.
     max_iterations: the search stops after this many checks of its termination condition
         (about one per BIT* iteration) unless the time is up first.
+    start_escape_m: a start closer than ``clearance_m`` to a footprint (not on it) first
+        leaves along the shortest straight segment of at most this length that comes no
+        closer to any footprint than the start is, to a point that keeps the clearance
+        (:func:`escape_point`); 0: such a start is not solved.
     """
 
     clearance_m: float = 0.30
@@ -140,9 +150,11 @@ class GlobalPathConfig:
     seed: int = 1
     simplify: bool = True
     max_iterations: int = 500
+    start_escape_m: float = 0.0
 
     def __post_init__(self) -> None:
-        for name in ("clearance_m", "max_step_over_height_m", "bounds_margin_m"):
+        for name in ("clearance_m", "max_step_over_height_m", "bounds_margin_m",
+                     "start_escape_m"):
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0.0):
                 raise ValueError(f"GlobalPathConfig: {name} must be finite and >= 0, got {v!r}")
@@ -632,14 +644,33 @@ def plan_global_path(environment: Any, start_xy: Any, goal_xy: Any,
         length = float(np.sum(np.hypot(*np.diff(pts, axis=0).T)))
         return GlobalPath(pts, True, "", length, float(min_clearance_m), elapsed)
 
-    for name, p in (("start", start), ("goal", goal)):
-        d, k = point_clearance(p[0], p[1], verts, starts)
-        if d < clearance_m:
-            return result(None, _too_close(name, d, ids[k], cfg.clearance_m), math.inf)
+    d, k = point_clearance(goal[0], goal[1], verts, starts)
+    if d < clearance_m:
+        return result(None, _too_close("goal", d, ids[k], cfg.clearance_m), math.inf)
+    lead = np.zeros((0, 2))  # the escape segment's start, when the start is too close
+    d, k = point_clearance(start[0], start[1], verts, starts)
+    if d < clearance_m:
+        exit_xy = (escape_point(start, verts, starts, clearance_m, cfg.start_escape_m)
+                   if d > 0.0 and cfg.start_escape_m > 0.0 else None)
+        if exit_xy is None:
+            reason = _too_close("start", d, ids[k], cfg.clearance_m)
+            if d > 0.0 and cfg.start_escape_m > 0.0:
+                reason += f"; no way out within {cfg.start_escape_m:.2f} m"
+            return result(None, reason, math.inf)
+        _log.info("start (%.3f, %.3f) m is %.3f m from %r: the path first leaves to "
+                  "(%.3f, %.3f) m", start[0], start[1], d, ids[k], exit_xy[0], exit_xy[1])
+        lead, start = start[None, :], exit_xy
+
+    def with_lead(pts: np.ndarray, min_clearance_m: float) -> GlobalPath:
+        if len(lead) == 0:
+            return result(pts, "", min_clearance_m)
+        full = np.vstack((lead, pts))
+        return result(full, "", polyline_clearance(full, verts, starts)[0])
+
     straight = np.array([start, goal])
     d, _ = polyline_clearance(straight, verts, starts)
     if d >= clearance_m:
-        return result(straight, "", d)
+        return with_lead(straight, d)
     candidates, reason = _run_ompl(start, goal, verts, starts, clearance_m, cfg, t0)
     for raw in candidates:
         pts = _clean(raw, start, goal)
@@ -648,5 +679,48 @@ def plan_global_path(environment: Any, start_xy: Any, goal_xy: Any,
         exact, _ = polyline_clearance(pts, verts, starts)
         dense = dense_min_clearance(pts, verts, starts, DENSE_CHECK_STEP_M)
         if min(exact, dense) >= clearance_m - CLEARANCE_TOL_M:
-            return result(pts, "", exact)
+            return with_lead(pts, exact)
     return result(None, reason or "OMPL's path failed the clearance check", math.inf)
+
+
+#: Directions and coarse length step of :func:`escape_point`'s search; the first clear
+#: length along a direction is then refined by bisection to ESCAPE_TOL_M.
+ESCAPE_DIRECTIONS = 72
+ESCAPE_STEP_M = 0.01
+ESCAPE_TOL_M = 1e-4
+
+
+def escape_point(start: np.ndarray, verts: np.ndarray, starts: np.ndarray,
+                 clearance_m: float, max_length_m: float) -> np.ndarray | None:
+    """The nearest point (2,) at most ``max_length_m`` from ``start`` (over
+    ESCAPE_DIRECTIONS directions) that keeps ``clearance_m`` from the packed footprints,
+    reached by a straight segment that comes no closer to any footprint than ``start`` is
+    (exact segment distance); None if there is none."""
+    d0, _ = point_clearance(start[0], start[1], verts, starts)
+    target = clearance_m + 1e-6  # a valid state for OMPL's checker, with round-off
+
+    def clear(p: np.ndarray) -> bool:
+        return point_clearance(p[0], p[1], verts, starts)[0] >= target
+
+    n_len = max(1, int(math.ceil(max_length_m / ESCAPE_STEP_M)))
+    best, best_s = None, math.inf
+    for j in range(ESCAPE_DIRECTIONS):
+        a = 2.0 * math.pi * j / ESCAPE_DIRECTIONS
+        u = np.array([math.cos(a), math.sin(a)])
+        lo = 0.0
+        for i in range(1, n_len + 1):
+            hi = min(i * ESCAPE_STEP_M, max_length_m)
+            if lo >= best_s:
+                break
+            if not clear(start + hi * u):
+                lo = hi
+                continue
+            while hi - lo > ESCAPE_TOL_M:  # the first clear length along u
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if clear(start + mid * u) else (mid, hi)
+            p = start + hi * u
+            if hi < best_s and segment_clearance(start[0], start[1], p[0], p[1], verts,
+                                                 starts)[0] >= d0 - 1e-9:
+                best, best_s = p, hi
+            break  # farther along this direction is longer
+    return best

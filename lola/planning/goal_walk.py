@@ -54,6 +54,15 @@ GLOBAL_PATH_CLEARANCE_M = 0.35
 #: it, and whether it finds one in a hard field then depends on the machine's load
 #: (docs/planning.md, random fields).
 GLOBAL_PATH_SOLVE_TIME_S = 5.0
+
+
+def goal_walk_path_config() -> GlobalPathConfig:
+    """The goal walk's global path settings: GLOBAL_PATH_CLEARANCE_M, GLOBAL_PATH_SOLVE_TIME_S
+    and an escape of up to the clearance for a robot that stands closer than it to an
+    obstacle (pushed there, or the obstacle seen late): it walks out first."""
+    return GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S,
+                            clearance_m=GLOBAL_PATH_CLEARANCE_M,
+                            start_escape_m=GLOBAL_PATH_CLEARANCE_M)
 #: The A*-thread's budget per replan, in expansions (not wall time, so that a simulated
 #: walk does not depend on the machine's speed; about 0.5 ms each among 10 obstacles:
 #: experiments/step_planner_bench.py).
@@ -111,9 +120,7 @@ class GoalStepPlanner:
     goal: tuple[float, float, float]
     config: StepPlannerConfig
     global_path: GlobalPath
-    global_path_config: GlobalPathConfig = field(
-        default_factory=lambda: GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S,
-                                         clearance_m=GLOBAL_PATH_CLEARANCE_M))
+    global_path_config: GlobalPathConfig = field(default_factory=goal_walk_path_config)
     goal_changes: tuple[tuple[float, tuple[float, float, float]], ...] = ()
     corridor_m: float = CORRIDOR_M
     records: list[ReplanRecord] = field(default_factory=list)
@@ -319,8 +326,7 @@ def goal_walking_parameters(environment: EnvironmentModel, goal_xy_m, goal_yaw_d
     right, left = standing_feet()
     start_xy = 0.5 * (right.xy + left.xy)
     if global_path_config is None:
-        global_path_config = GlobalPathConfig(solve_time_s=GLOBAL_PATH_SOLVE_TIME_S,
-                                         clearance_m=GLOBAL_PATH_CLEARANCE_M)
+        global_path_config = goal_walk_path_config()
     surface = environment.surface_at(goal[0], goal[1])
     if surface is not None:
         top_m = surface.height_at(goal[0], goal[1])

@@ -18,6 +18,7 @@ __all__ = [
     "PredictionTrajectories",
     "StepChoice",
     "build_prediction_trajectories",
+    "swing_ground_m",
     "synthetic_stepping_trajectories",
 ]
 
@@ -284,16 +285,7 @@ class PredictionTrajectories:
         dt = float(t_s[1] - t_s[0])
         v_T = np.gradient(r_T, dt, axis=1, edge_order=2)
         a_T = np.gradient(v_T, dt, axis=1, edge_order=2)
-        # ground under each contact point: its height at the current or next contact,
-        # else at the last one
-        ground = np.empty((2, n))
-        for f in range(2):
-            zc = r_T[3 + f, :, 2]
-            idx = np.where(contact[f], np.arange(n), n)
-            nxt = np.minimum.accumulate(idx[::-1])[::-1]  # next contact index (n if none)
-            prv = np.maximum.accumulate(np.where(contact[f], np.arange(n), -1))
-            k = np.where(nxt < n, nxt, prv)
-            ground[f] = np.where(k >= 0, zc[np.clip(k, 0, n - 1)], 0.0)
+        ground = np.stack([swing_ground_m(r_T[3 + f, :, 2], contact[f]) for f in range(2)])
         return cls(t_s=t_s, r_T=r_T, v_T=v_T, a_T=a_T, ground_z_T=ground,
                    in_contact=contact, p_WS=p_WS[:, :, :2].copy(), yaw_WS=yaw_WS,
                    m_body_kg=mb, m_foot_kg=mf, origin_W=origin_W, yaw_W=float(yaw_W),
@@ -429,3 +421,39 @@ def synthetic_stepping_trajectories(
     return PredictionTrajectories.from_world_samples(
         t, com, pS, yaw, contact, masses=masses, yaw_W=0.0,
         origin_W=np.array([0.0, 0.0, 0.0]))
+
+
+def swing_ground_m(z_contact_m: np.ndarray, in_contact: np.ndarray) -> np.ndarray:
+    """Ground height (n,) under a foot's contact point, from its planned heights (n,) and
+    contact (n,): in contact its own height; in a swing the lift-off height until the point
+    has risen above the touch-down height, then the touch-down height (a step up does not
+    put the rising foot into the platform's plane; a step down lands on the lower ground);
+    in a swing without touch-down in the data the lift-off height, or the point's lowest
+    height if it descends below it (a step down beyond the data). A swing whose lift-off
+    lies before the data takes the point's lowest height in that swing as its lift-off
+    height; a foot never in contact has the ground at its lowest height."""
+    z = np.asarray(z_contact_m, dtype=float)
+    c = np.asarray(in_contact, dtype=bool)
+    n = z.shape[0]
+    ground = z.copy()
+    if not c.any():
+        ground[:] = float(z.min()) if n else 0.0
+        return ground
+    k = 0
+    while k < n:
+        if c[k]:
+            k += 1
+            continue
+        k_end = k
+        while k_end < n and not c[k_end]:
+            k_end += 1  # the swing is samples k .. k_end - 1
+        seg = z[k:k_end]
+        lift = float(z[k - 1]) if k > 0 else float(seg.min())
+        if k_end >= n:  # no touch-down in the data: not above the point's lowest height
+            ground[k:k_end] = min(lift, float(seg.min()))
+        else:
+            land = float(z[k_end])
+            cleared = np.maximum.accumulate(seg) >= land - 1e-9
+            ground[k:k_end] = np.where(cleared, land, lift)
+        k = k_end
+    return ground
