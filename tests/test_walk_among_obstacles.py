@@ -58,5 +58,5 @@ def test_experiment_2_reaches_its_goal_recovering_every_push(tmp_path):
     assert r["collisions"] == [] and not r["fell"]
     assert [p["recovered"] for p in r["pushes"]] == [True, True, True]
     # it went up onto the platform (0.10 m) and back down: footholds measured at both levels
-    heights = [f["true"]["z"] for f in r["footholds"]]
+    heights = [f["measured"]["z"] for f in r["footholds"]]
     assert max(heights) > 0.09 and abs(heights[-1]) < 0.01

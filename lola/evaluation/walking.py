@@ -80,22 +80,31 @@ def obstacle_report(walk) -> dict:
 
 
 def _measured_footholds(walk, planner) -> list[dict]:
-    """Per replan at a step start: the foot that just landed as the A*-thread took it
-    (``measured``: leg odometry from the encoders, chained from the start) and the plant's
-    true sole then (``true``, from the monitor, for evaluation only), and their distance."""
+    """Per replan at a step start, the foot that just landed: ``planned`` (that step in the
+    A*-thread's plan before, None for the first), ``measured`` (the plant's true sole then,
+    from the monitor, for evaluation only), ``odometry`` (the foothold as the A*-thread took
+    it: leg odometry from the encoders, chained from the start) and ``error_m`` (odometry
+    against measured, horizontal). Each pose {x, y, z, yaw} [m, rad]."""
     m = walk.monitor
     t = np.asarray(m.t)
     out = []
+    pose = lambda f: {"x": f.x_m, "y": f.y_m, "z": f.z_m, "yaw": f.yaw_rad}  # noqa: E731
+    previous = None
     for r in planner.records:
         if r.t_s is None or not len(t):
             continue
         k = min(int(np.searchsorted(t, r.t_s)), len(t) - 1)
         x, y, z, _, _, yaw = m.soles[r.stance.foot][k]
         f = r.stance
-        out.append({"t_s": r.t_s, "foot": f.foot,
-                    "measured": {"x": f.x_m, "y": f.y_m, "z": f.z_m, "yaw": f.yaw_rad},
-                    "true": {"x": float(x), "y": float(y), "z": float(z), "yaw": float(yaw)},
+        planned = None
+        if previous is not None:
+            planned = next((pose(s) for s in previous.plan.steps if s.foot == f.foot), None)
+        out.append({"t_s": r.t_s, "foot": f.foot, "planned": planned,
+                    "measured": {"x": float(x), "y": float(y), "z": float(z),
+                                 "yaw": float(yaw)},
+                    "odometry": pose(f),
                     "error_m": float(np.hypot(f.x_m - x, f.y_m - y))})
+        previous = r
     return out
 
 
