@@ -179,12 +179,35 @@ def stop_requested_on_ctrl_c():
         signal.signal(signal.SIGINT, previous)
 
 
+#: A goal walk's simulation ends once the robot has stood this long after its plan's last
+#: step [s] (:func:`goal_walk_done`).
+GOAL_STAND_S = 2.0
+
+
+def goal_walk_done(walk: WalkDiagram, context) -> bool:
+    """Whether a goal walk is over at the root ``context``: its current plan's last step
+    ended at least GOAL_STAND_S ago (the A*-thread plans no more: the robot stands at the
+    goal, or where it stopped with the reason logged) and no goal change is still to come.
+    False for a walk without a goal."""
+    planner = walk.controller.step_planner
+    if planner is None:
+        return False
+    t = context.get_time()
+    if any(time_s > t for time_s, _ in planner.goal_changes[planner.changes_taken:]):
+        return False
+    ideal = walk.ideal_motion
+    plan = ideal.plan(ideal.GetMyContextFromRoot(context))
+    return t >= plan.motion.t_end_s + GOAL_STAND_S
+
+
 def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> dict:
-    """Run the simulation for duration_s (stopping early after a fall, or at the end of the
-    current :data:`CHUNK_S` after a Ctrl-C: :func:`stop_requested_on_ctrl_c`), with the
+    """Run the simulation for duration_s (stopping early after a fall, once a goal walk is
+    over (:func:`goal_walk_done`), or at the end of the current :data:`CHUNK_S` after a
+    Ctrl-C: :func:`stop_requested_on_ctrl_c`), with the
     garbage collector paused (:func:`collector_paused`). Returns the timing facts: wall
     time, simulated time, real-time factor, the CPU time the host took from this machine
-    meanwhile (:func:`cpu_steal_s`; None where unknown) and ``interrupted``.
+    meanwhile (:func:`cpu_steal_s`; None where unknown), ``interrupted`` and
+    ``ended_at_goal_walk_end`` (a goal walk over before ``duration_s``).
 
     The first plant step is timed apart (``first_step_wall_s``) and left out of the wall
     time, the real-time factor and :data:`TIMING`: in a fresh process its callbacks load
@@ -197,6 +220,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     if record and walk.meshcat is not None:
         walk.meshcat.StartRecording(set_visualizations_while_recording=True)
     t = 0.0
+    walk_over = False
     steal0 = cpu_steal_s()
     with collector_paused(), stop_requested_on_ctrl_c() as ctrl_c:
         t_first_s = min(duration_s, walk.plant.time_step())
@@ -210,6 +234,9 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
             simulator.AdvanceTo(t)
             if walk.monitor.fell and t > walk.monitor.fall_time_s + 0.5:
                 break
+            if t < duration_s - 1e-9 and goal_walk_done(walk, context):
+                walk_over = True
+                break
         wall_s = time.perf_counter() - t_wall0
     steal1 = cpu_steal_s()
     if record and walk.meshcat is not None:
@@ -218,6 +245,7 @@ def simulate(walk: WalkDiagram, duration_s: float, *, record: bool = False) -> d
     sim_s = context.get_time()
     timed_s = sim_s - t_first_s
     return {"wall_s": wall_s, "sim_s": sim_s, "interrupted": ctrl_c["stop"],
+            "ended_at_goal_walk_end": walk_over,
             "first_step_wall_s": first_step_wall_s,
             "real_time_factor": timed_s / wall_s if wall_s > 0 and timed_s > 0 else math.inf,
             "host_steal_s": None if steal0 is None or steal1 is None else steal1 - steal0}

@@ -263,9 +263,18 @@ obstacles:
 """)
     walk = build_walk_diagram(scenario)
     planner = walk.controller.step_planner
-    simulate(walk, expected_walk_time_s(planner, scenario.walk.start_delay_s))
+    cap_s = expected_walk_time_s(planner, scenario.walk.start_delay_s)
+    sim = simulate(walk, cap_s)
     r = goal_report(walk, planner)
     assert not walk.monitor.fell
+    # the simulation ended before its cap, once the robot stood: the true soles still over
+    # the last 1.9 s (the monitor's record, not the plan)
+    assert sim["ended_at_goal_walk_end"] and sim["sim_s"] < cap_s - 1.0
+    t = np.asarray(walk.monitor.t)
+    last = t > t[-1] - 1.9
+    for side in ("right", "left"):
+        xy = np.asarray(walk.monitor.soles[side])[last, :2]
+        assert np.ptp(xy, axis=0).max() < 2e-3
     assert r["collisions"] == [], r["collisions"]
     assert r["goal_error_m"] < 0.10 and r["reached_goal"], r["reason"]
     # it went around the box: the true feet's mid-point passed beside it, not through it

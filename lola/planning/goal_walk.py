@@ -274,16 +274,26 @@ class GoalStepPlanner:
         self._stop_goal = (stance.x_m - s * half, stance.y_m + c * half, stance.yaw_rad)
 
 
+#: :func:`expected_walk_time_s`: the global path's length in nominal steps times this,
+#: plus WALK_TIME_EXTRA_STEPS steps.
+WALK_TIME_PATH_FACTOR = 2.5
+WALK_TIME_EXTRA_STEPS = 10.0
+
+
 def expected_walk_time_s(planner: GoalStepPlanner, start_delay_s: float) -> float:
-    """A generous walk time [s] to the goal: the global path's length in steps of the
-    nominal length (the longer lattice steps cost extra and are walked only to step over
-    something), 1.5 times, plus 6 steps, at the nominal step time, after
-    ``start_delay_s``, plus 2 s standing; for each goal change, the same from its time over
-    1.5 times the straight distance to its goal from the farthest earlier goal or start."""
+    """A generous walk time [s] to the goal, the simulation's cap (a goal walk's simulation
+    ends 2 s after the robot stops stepping: :func:`lola.experiment.goal_walk_done`): the
+    global path's length in steps of the nominal length (the longer lattice steps cost
+    extra and are walked only to step over something), WALK_TIME_PATH_FACTOR times, plus
+    WALK_TIME_EXTRA_STEPS steps (short steps before an obstacle seen late, detours), at the
+    nominal step time, after ``start_delay_s``, plus 2 s standing; for each goal change,
+    the same from its time over 1.5 times the straight distance to its goal from the
+    farthest earlier goal or start."""
     stride_m = min(max(planner.config.step_lengths_m), planner.config.nominal_step_length_m)
 
     def walk_s(length_m: float) -> float:
-        return (1.5 * length_m / stride_m + 6.0) * planner.config.nominal_step_time_s + 2.0
+        return ((WALK_TIME_PATH_FACTOR * length_m / stride_m + WALK_TIME_EXTRA_STEPS)
+                * planner.config.nominal_step_time_s + 2.0)
 
     t_s = start_delay_s + walk_s(planner.global_path.length_m)
     points = [planner.global_path.points_xy[0], np.asarray(planner.goal[:2])]
