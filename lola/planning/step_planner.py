@@ -55,7 +55,8 @@ from lola.planning.step_planner_kernels import (
     clearance_ok, evaluate_footholds, kernel_foot_lines, kernel_params)
 from lola.planning.step_planner_scene import kernel_scene
 from lola.planning.step_planner_values import C_NAMES, child_values
-from lola.planning.step_source import standing_feet, step_violations
+from lola.planning.step_planner_search import STATUS_BUDGET, STATUS_TERMINAL, search_kernel
+from lola.planning.step_source import LIMIT_TOL, standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
 from lola.world.environment import EnvironmentModel, box_obstacle
@@ -380,6 +381,8 @@ class StepSearch:
                                            scene.height_at(f.x_m, f.y_m), f.yaw_rad)
                           for f in (gr, gl)}
         self.goal_xy = {k: np.array([f.x_m, f.y_m]) for k, f in self.goal_feet.items()}
+        self.goal_feet_arr = np.array([[f.x_m, f.y_m, f.z_m, f.yaw_rad] for f in
+                                       (self.goal_feet["right"], self.goal_feet["left"])])
         self.travel_reach_m = max_foot_travel_m()
         self.travel_first_m = max_foot_travel_m(stance, swing)
         # snapping moves the old and the new foothold by up to grid_m / sqrt(2) each
@@ -756,7 +759,46 @@ class StepSearch:
         return FootstepPlan(tuple(reversed(steps)), reached, expanded, float(value), exhausted,
                             reason, time.perf_counter() - self.t0)
 
-    def run(self) -> FootstepPlan:
+    def run(self, lazy: bool = True) -> FootstepPlan:
+        """The search in numba (:func:`lola.planning.step_planner_search.search_kernel`);
+        ``lazy``: the tables' bounds of an inner child when it first comes to the top of the
+        queue (same result; see that module)."""
+        cfg, n0 = self.cfg, self.root
+        if self.at_goal[n0] and self.at_goal[self.parent[n0]]:
+            return self._plan(n0, 0.0, True, 0, False, "")
+        sc = self.scene
+        H = cfg.horizon_steps
+        status, value, reached, expanded, why, steps = search_kernel(
+            self.pose[n0], self.side[n0] == "left", self.at_goal[n0], self.pose[self.parent[n0]],
+            self.at_goal[self.parent[n0]], self.lattice, self.lo, self.hi, self.g,
+            self.goal_feet_arr, self.excluded_first, self.outline, self.foot_lines, sc.P,
+            sc.kind, sc.rad, sc.cen, sc.bnd, self.extra, sc.obs_v, sc.obs_off, sc.obs_top,
+            sc.surf_v, sc.surf_off, sc.surf_plane, self.params, self.C, self.goal_arr,
+            self.gains is not None, *self.gains_arrays, self.heading is not None,
+            *self.heading_arrays, -1 if H is None else int(H), self.use_h,
+            float(cfg.heuristic_weight), lazy, int(cfg.max_expanded_nodes), self.t0,
+            math.inf if cfg.time_budget_s is None else float(cfg.time_budget_s),
+            lp.REACHABLE_A, lp.REACHABLE_B, lp.MAX_STEP_YAW_RAD, LIMIT_TOL,
+            GOAL_STEP_RANGE_M, GOAL_MATCH_TOL_M)
+        plan = tuple(Footstep("left" if r[0] else "right", float(r[1]), float(r[2]),
+                              float(r[3]), float(r[4]), float(r[5]),
+                              None if math.isnan(r[6]) else float(r[6])) for r in steps)
+        if status == STATUS_TERMINAL:
+            reason, exhausted = "", False
+        elif status == STATUS_BUDGET:
+            exhausted = True
+            w = (f"time budget {cfg.time_budget_s} s" if why == 0
+                 else f"{cfg.max_expanded_nodes} expansions")
+            reason = f"search budget exhausted ({w}): best partial sequence"
+        else:
+            exhausted = False
+            reason = (f"no step sequence on the lattice reaches the goal within "
+                      f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
+        return FootstepPlan(plan, bool(reached), int(expanded), float(value), exhausted,
+                            reason, time.perf_counter() - self.t0)
+
+    def run_reference(self) -> FootstepPlan:
+        """The search in Python (heapq, dict, node lists): the reference of :meth:`run`."""
         heap: list = []
         counter = [0]
         cfg = self.cfg

@@ -30,7 +30,7 @@ import numpy as np
 from lola.geometry.ssv_kernels import KIND_LINE, ssv_distance_kernel
 from lola.robot import parameters as lp
 
-__all__ = ["CLEARANCE_CAP_M", "P_COUNT", "P_NAMES", "clearance_ok", "evaluate_footholds",
+__all__ = ["CLEARANCE_CAP_M", "P_COUNT", "P_NAMES", "SWING_BOX_GAP_M", "clearance_ok", "evaluate_footholds",
            "kernel_foot_lines", "kernel_params"]
 
 #: Parameter vector layout of :func:`evaluate_footholds` (index, name).
@@ -46,6 +46,10 @@ P_NAMES = (
 P_COUNT = len(P_NAMES)
 #: Clearances above this [m] are reported as this (farther SSV pairs are not computed).
 CLEARANCE_CAP_M = 0.25
+#: The swing's convex hull and an obstacle's ground polygon whose bounding boxes are this
+#: far apart [m] are taken as separated without their separating-axis test (which finds
+#: them separated: the gap is far above its rounding).
+SWING_BOX_GAP_M = 1e-6
 (_MARGIN, _MAX_UP, _MAX_OVER, _SWING_CLR, _SWING_DEF, _W_NOM, _ANKLE_H, _HIP_H, _HIP_HALF,
  _THIGH, _SHANK, _SHANK_R, _FOOT_R, _T_NOM, _T_PER_H, _T_OVER, _C_STEP, _C_DIST, _C_YAW,
  _C_WIDTH, _C_BACK, _C_HEIGHT, _C_OVER, _L_NOM, _C_LONG) = range(P_COUNT)
@@ -272,6 +276,17 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
     n_surf = surf_off.shape[0] - 1
     n_obs = obs_off.shape[0] - 1
     _outline_world(outline, old[0], old[1], old[3], hullpts, 0)
+    # the obstacles' ground boxes: a swing hull clear of one by SWING_BOX_GAP_M is clear of
+    # its polygon (its separating-axis test is skipped)
+    obs_box = np.empty((n_obs, 4))
+    for k in range(n_obs):
+        obs_box[k, 0], obs_box[k, 1] = np.inf, np.inf
+        obs_box[k, 2], obs_box[k, 3] = -np.inf, -np.inf
+        for q in range(obs_off[k], obs_off[k + 1]):
+            obs_box[k, 0] = min(obs_box[k, 0], obs_v[q, 0])
+            obs_box[k, 1] = min(obs_box[k, 1], obs_v[q, 1])
+            obs_box[k, 2] = max(obs_box[k, 2], obs_v[q, 0])
+            obs_box[k, 3] = max(obs_box[k, 3], obs_v[q, 1])
     cy, sy = math.cos(stance[3]), math.sin(stance[3])
     for i in range(m):
         x, y, yaw = cand[i, 0], cand[i, 1], cand[i, 2]
@@ -315,10 +330,22 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
             if clr < params[_MARGIN]:
                 continue
         # --- what the swing passes over
-        _outline_world(outline, x, y, yaw, hullpts, 4)
-        nh = _hull8(hullpts, 8, hull)
+        for q in range(4):
+            hullpts[4 + q, 0], hullpts[4 + q, 1] = corners[q, 0], corners[q, 1]
+        x0, y0 = np.inf, np.inf
+        x1, y1 = -np.inf, -np.inf
+        for q in range(8):
+            x0, y0 = min(x0, hullpts[q, 0]), min(y0, hullpts[q, 1])
+            x1, y1 = max(x1, hullpts[q, 0]), max(y1, hullpts[q, 1])
         top = -np.inf
+        nh = -1
         for k in range(n_obs):
+            if (x0 > obs_box[k, 2] + SWING_BOX_GAP_M or obs_box[k, 0] > x1 + SWING_BOX_GAP_M
+                    or y0 > obs_box[k, 3] + SWING_BOX_GAP_M
+                    or obs_box[k, 1] > y1 + SWING_BOX_GAP_M):
+                continue
+            if nh < 0:
+                nh = _hull8(hullpts, 8, hull)
             if not _separated(hull, nh, obs_v, obs_off[k], obs_off[k + 1]):
                 top = max(top, obs_top[k])
         z_hi = max(z, old[2])

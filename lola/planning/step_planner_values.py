@@ -16,7 +16,7 @@ import math
 from numba import njit
 import numpy as np
 
-__all__ = ["C_COUNT", "C_NAMES", "child_values"]
+__all__ = ["C_COUNT", "C_NAMES", "child_values", "plain_bound", "tables_bound"]
 
 #: Layout of the constants vector C of :func:`child_values`.
 C_NAMES = (
@@ -184,9 +184,6 @@ def child_values(C, goal, lattice, cand, jl, here, here_yaw, side, steps_left, t
     horizon value (``terminal``) or the bound with ``steps_left`` steps left (without the
     minimum with the goal bound where the goal can be reached in them: the caller's)."""
     ox, oy = here[0], here[1]
-    k = lattice.shape[0]
-    sign = 1.0 if side == 0 else -1.0
-    go = 1 - side
     for i in range(cand.shape[0]):
         x, y, yaw = cand[i, 0], cand[i, 1], cand[i, 2]
         h, st = _h_goal(C, goal, x, y, yaw, side, ox, oy, here_yaw)
@@ -195,33 +192,63 @@ def child_values(C, goal, lattice, cand, jl, here, here_yaw, side, steps_left, t
         if terminal:
             value_out[i] = _to_go(C, x, y, yaw, ox, oy, here_yaw, h)
             continue
+        best = plain_bound(C, goal, lattice, x, y, yaw, side, ox, oy, steps_left)
+        value_out[i] = tables_bound(C, goal, lattice, use_gains, W, levels, slack,
+                                    dyaw_samples, abs_dyaw, use_heading, A, wx, wy, psi_rad,
+                                    q_lo, q_hi, x, y, yaw, side, jl[i], ox, oy, steps_left, h,
+                                    best)
+
+
+@njit(cache=True)
+def plain_bound(C, goal, lattice, x, y, yaw, side, ox, oy, steps_left):
+    """The straight-line part of StepSearch._bound of one child (x, y, yaw) on ``side``
+    (0 right) placed from the stance foot at (ox, oy): the mid-point moving straight at
+    the carrot, each step at most as far as a foot can travel."""
+    k = lattice.shape[0]
+    sign = 1.0 if side == 0 else -1.0
+    go = 1 - side
+    mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
+    r = math.hypot(mx - C[_CX], my - C[_CYR])
+    cy_, sy_ = math.cos(yaw), math.sin(yaw)
+    nxt2 = 0.0
+    for jp in range(k):
+        lx, ly = lattice[jp, 0], sign * lattice[jp, 1]
+        ex = x + cy_ * lx - sy_ * ly - ox
+        ey = y + sy_ * lx + cy_ * ly - oy
+        nxt2 = max(nxt2, ex * ex + ey * ey)
+    nxt = math.sqrt(nxt2) + C[_SNAP]
+    d_next = math.hypot(x - goal[go, 0], y - goal[go, 1])
+    if d_next < C[_RANGE]:
+        nxt = max(nxt, math.hypot(goal[go, 0] - ox, goal[go, 1] - oy))
+    travel = nxt + (steps_left - 1) * C[_TLAT]
+    if min(d_next, math.hypot(goal[side, 0] - x, goal[side, 1] - y)) <= travel + C[_RANGE]:
+        travel += C[_TREACH] - C[_TLAT]
+    best = np.inf
+    for which in range(2):
+        xx = 0.0 if which == 0 else min(2.0 * r, travel)
+        v = (steps_left * C[_CS] + C[_CD] * xx
+             + C[_GO] * (max(0.0, r - 0.5 * xx) + C[_REST]))
+        best = min(best, v)
+    return best
+
+
+@njit(cache=True)
+def tables_bound(C, goal, lattice, use_gains, W, levels, slack, dyaw_samples, abs_dyaw,
+                 use_heading, A, wx, wy, psi_rad, q_lo, q_hi, x, y, yaw, side, j, ox, oy,
+                 steps_left, h_adm, plain):
+    """StepSearch._bound of one child placed by lattice step j (-1: a goal footprint step)
+    from (ox, oy), given its ``plain_bound`` and goal bound ``h_adm``: the largest of the
+    plain bound and the tables' bounds in use (without the minimum with h_adm where the
+    goal can be reached in the steps left: the caller's)."""
+    best = plain
+    if use_gains or use_heading:
         mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
         r = math.hypot(mx - C[_CX], my - C[_CYR])
-        cy_, sy_ = math.cos(yaw), math.sin(yaw)
-        nxt2 = 0.0
-        for jp in range(k):
-            lx, ly = lattice[jp, 0], sign * lattice[jp, 1]
-            ex = x + cy_ * lx - sy_ * ly - ox
-            ey = y + sy_ * lx + cy_ * ly - oy
-            nxt2 = max(nxt2, ex * ex + ey * ey)
-        nxt = math.sqrt(nxt2) + C[_SNAP]
-        d_next = math.hypot(x - goal[go, 0], y - goal[go, 1])
-        if d_next < C[_RANGE]:
-            nxt = max(nxt, math.hypot(goal[go, 0] - ox, goal[go, 1] - oy))
-        travel = nxt + (steps_left - 1) * C[_TLAT]
-        if min(d_next, math.hypot(goal[side, 0] - x, goal[side, 1] - y)) <= travel + C[_RANGE]:
-            travel += C[_TREACH] - C[_TLAT]
-        best = np.inf
-        for which in range(2):
-            xx = 0.0 if which == 0 else min(2.0 * r, travel)
-            v = (steps_left * C[_CS] + C[_CD] * xx
-                 + C[_GO] * (max(0.0, r - 0.5 * xx) + C[_REST]))
-            best = min(best, v)
         if use_gains:
             best = max(best, _gains_bound(C, goal, lattice, W, levels, slack, dyaw_samples,
                                           abs_dyaw, x, y, yaw, ox, oy, side, mx, my, r,
-                                          steps_left, h))
+                                          steps_left, h_adm))
         if use_heading:
             best = max(best, _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y,
-                                            yaw, side, jl[i], mx, my, r, steps_left, h))
-        value_out[i] = best
+                                            yaw, side, j, mx, my, r, steps_left, h_adm))
+    return best
