@@ -49,7 +49,7 @@ import numpy as np
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
 from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
 from lola.planning.step_planner_lattice import (
-    horizon_carrot, lattice_foot_travel_m, matching_footholds, max_foot_travel_m, place_steps,
+    horizon_carrot, lattice_foot_travel_m, lattice_hull_steps, matching_footholds, max_foot_travel_m, place_steps,
     step_lattice)
 from lola.planning.step_planner_kernels import (
     clearance_ok, evaluate_footholds, kernel_foot_lines, kernel_params)
@@ -373,6 +373,7 @@ class StepSearch:
         self.params = kernel_params(config)
         self.extra = _extra_margins(scene, config)
         self.lattice = step_lattice(config)
+        self.lattice_far = lattice_hull_steps(self.lattice)
         self.outline = np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float)
         self.foot_lines = kernel_foot_lines(config.foot_radius_m)
         gr, gl = standing_feet(config.goal_step_width_m, goal[0], goal[1], goal[2])
@@ -770,7 +771,8 @@ class StepSearch:
         H = cfg.horizon_steps
         status, value, reached, expanded, why, steps = search_kernel(
             self.pose[n0], self.side[n0] == "left", self.at_goal[n0], self.pose[self.parent[n0]],
-            self.at_goal[self.parent[n0]], self.lattice, self.lo, self.hi, self.g,
+            self.at_goal[self.parent[n0]], self.lattice, self.lattice_far, self.lo, self.hi,
+            self.g,
             self.goal_feet_arr, self.excluded_first, self.outline, self.foot_lines, sc.P,
             sc.kind, sc.rad, sc.cen, sc.bnd, self.extra, sc.obs_v, sc.obs_off, sc.obs_top,
             sc.surf_v, sc.surf_off, sc.surf_plane, self.params, self.C, self.goal_arr,

@@ -16,8 +16,8 @@ from lola.planning.types import Footstep
 from lola.robot import parameters as lp
 
 __all__ = ["CARROT_CORNER_DEG", "YAW_SAMPLING_MARGIN_M", "horizon_carrot",
-           "lattice_foot_travel_m", "matching_footholds", "max_foot_travel_m", "place_steps",
-           "step_lattice"]
+           "lattice_foot_travel_m", "lattice_hull_steps", "matching_footholds",
+           "max_foot_travel_m", "place_steps", "step_lattice"]
 
 #: Added to the reachable area's travel bound for the yaws between its samples [m].
 YAW_SAMPLING_MARGIN_M = 0.005
@@ -54,6 +54,36 @@ def _lattice(lengths, widths, yaws_deg, max_turning_m, grid_m) -> np.ndarray:
                        for ex in (-g, g) for ey in (-g, g)):
                     out.append((float(x), float(y), dyaw))
     return np.array(out, dtype=float).reshape(-1, 3)
+
+
+def lattice_hull_steps(lattice: np.ndarray) -> np.ndarray:
+    """The lattice steps (rows of ``lattice``, one per position) whose positions (x_m, y_m)
+    are vertices of the positions' convex hull: the farthest lattice position from any
+    point is one of them."""
+    lat = np.ascontiguousarray(lattice, dtype=float)
+    return lat[_hull_rows(lat.tobytes(), lat.shape[0])].copy()
+
+
+@functools.lru_cache(maxsize=16)
+def _hull_rows(lattice_bytes: bytes, n: int) -> np.ndarray:
+    xy = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)[:, :2]
+    pts = sorted({(float(a), float(b)) for a, b in xy})
+    if len(pts) < 3:
+        return np.arange(n)
+    hull = []  # strict vertices (monotone chain): interior and mid-edge points are nearer
+    for chain in (pts, pts[::-1]):
+        part = []
+        for p in chain:
+            while len(part) >= 2 and ((part[-1][0] - part[-2][0]) * (p[1] - part[-2][1])
+                                      - (part[-1][1] - part[-2][1]) * (p[0] - part[-2][0])
+                                      ) <= 0.0:
+                part.pop()
+            part.append(p)
+        hull += part[:-1]
+    first = {}
+    for i, (a, b) in enumerate(xy):
+        first.setdefault((float(a), float(b)), i)
+    return np.array(sorted(first[p] for p in set(hull)), dtype=np.int64)
 
 
 def place_steps(base: np.ndarray, side_sign: float, step: np.ndarray) -> np.ndarray:

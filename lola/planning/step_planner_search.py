@@ -117,10 +117,13 @@ def _grow_i(a, rows):
 
 @njit(cache=True, inline="always")
 def _hash(key):
-    h = np.int64(1469598103934665603)
-    for v in key:
-        h = (h ^ v) * np.int64(1099511628211)
-    return h ^ (h >> 29)
+    h = np.uint64(0x9E3779B97F4A7C15)
+    for v in key:  # each component mixed in (splitmix64's finalizer)
+        h = h ^ np.uint64(v)
+        h = (h ^ (h >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+        h = (h ^ (h >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+        h = h ^ (h >> np.uint64(31))
+    return np.int64(h >> np.uint64(1))
 
 
 @njit(cache=True)
@@ -218,7 +221,7 @@ def _excluded(x, y, yaw, excluded, tol_m, tol_rad):
 
 @njit(cache=True)
 def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal, lattice,
-                  lo, hi, grid, goal_feet, excluded, outline, foot_lines,
+                  lattice_far, lo, hi, grid, goal_feet, excluded, outline, foot_lines,
                   P, kind, rad, cen, bnd, extra, obs_v, obs_off, obs_top,
                   surf_v, surf_off, surf_plane, params,
                   C, goal_arr, use_gains, W, levels, slack, dyaw_samples, abs_dyaw,
@@ -230,7 +233,9 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
     the stance and the swing foot (root_left: the stance foot is the left one); goal_feet
     (2, 4) the goal footprints (right, left); excluded (e, 3) footholds the first step
     may not take; horizon -1: none; budget_s inf: none (clock: time.perf_counter, from
-    t0). The other arrays: those of evaluate_footholds and child_values.
+    t0); lattice_far: the lattice's steps whose positions are vertices of its convex hull
+    (the farthest from any point is one of them). The other arrays: those of
+    evaluate_footholds and child_values.
 
     Returns (status, value, reached_goal, expanded, why, steps): why 0 time, 1 expansions
     (STATUS_BUDGET); steps (m, 7) side (1 left), x, y, z, yaw, step time, swing height
@@ -418,27 +423,50 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
         # the children's values
         steps_left = horizon - depth if horizon >= 0 else 0
         t_min = np.inf
+        # terminal children first: the least value of those queued bounds the others
         for a in range(nk):
             i = kept[a]
-            x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
-            g = nf[n, _COST] + cost[i]
-            gv[a] = g
-            h, st = _h_goal(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
-            hv[a], gs[a] = h, st
+            gv[a] = nf[n, _COST] + cost[i]
+            term[a] = terminal_depth or goal[a]
             refine[a] = False
             if terminal_depth:
+                x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
+                h, st = _h_goal(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
                 val = _to_go(C, x, y, yaw, px, py, pyaw, h)
-                fv[a] = g + (0.0 if goal[a] else val)
-                term[a] = True
-            else:
+                fv[a] = gv[a] + (0.0 if goal[a] else val)
+            elif goal[a]:
+                fv[a] = gv[a] + 0.0
+            if term[a] and fv[a] <= upper:
+                t_min = min(t_min, fv[a])
+        upper_old = upper
+        upper = min(upper, t_min)
+        key[8] = depth if horizon >= 0 else -1
+        key[4], key[5], key[6], key[7] = ni[n, _K0], ni[n, _K1], ni[n, _K2], ni[n, _K3]
+        for a in range(nk):
+            if term[a] and not fv[a] <= upper_old:
+                continue
+            i = kept[a]
+            x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
+            key[0] = np.int64(np.rint(x / g_m))
+            key[1] = np.int64(np.rint(y / g_m))
+            key[2] = np.int64(np.rint(yaw * (180.0 / math.pi) * 100.0))
+            key[3] = at_goal[a]
+            slot, s = _find(table, skeys, key)
+            if s >= 0 and sg[s] <= gv[a] + 1e-12:
+                continue
+            if not term[a]:
+                # an inner child's value (only for one the closed set lets in)
+                g = gv[a]
+                h, st = _h_goal(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
+                hv[a], gs[a] = h, st
                 if horizon < 0:
                     bound = h
                 else:
-                    val = plain_bound(C, goal_arr, lattice, x, y, yaw, swing_side, px, py,
-                                      steps_left)
+                    val = plain_bound(C, goal_arr, lattice_far, x, y, yaw, swing_side, px,
+                                      py, steps_left)
                     pv[a] = val
                     if use_gains or use_heading:
-                        if lazy and use_h and not goal[a]:
+                        if lazy and use_h:
                             refine[a] = True
                         else:
                             val = tables_bound(C, goal_arr, lattice, use_gains, W, levels,
@@ -450,29 +478,10 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
                     bound = 0.0
                 elif weight > 1.0:
                     bound = weight * max(bound, _to_go(C, x, y, yaw, px, py, pyaw, h))
-                fv[a] = g + (0.0 if goal[a] else bound)
-                term[a] = goal[a]
-        for a in range(nk):
-            if fv[a] <= upper and term[a]:
-                t_min = min(t_min, fv[a])
-        upper_old = upper
-        upper = min(upper, t_min)
-        key[8] = depth if horizon >= 0 else -1
-        key[4], key[5], key[6], key[7] = ni[n, _K0], ni[n, _K1], ni[n, _K2], ni[n, _K3]
-        for a in range(nk):
-            if not fv[a] <= upper_old:
-                continue
-            i = kept[a]
-            x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
-            key[0] = np.int64(np.rint(x / g_m))
-            key[1] = np.int64(np.rint(y / g_m))
-            key[2] = np.int64(np.rint(yaw * (180.0 / math.pi) * 100.0))
-            key[3] = at_goal[a]
-            slot, s = _find(table, skeys, key)
-            if s >= 0:
-                if sg[s] <= gv[a] + 1e-12:
+                fv[a] = g + bound
+                if not fv[a] <= upper_old:
                     continue
-            else:
+            if s < 0:
                 s = n_states
                 n_states += 1
                 skeys[s] = key
