@@ -34,7 +34,9 @@ of :class:`lola.planning.step_planner_bound.HeadingBound` (the horizon value's l
 price in the terminal heading's frame); both hold for sequences of lattice steps, so near
 the goal, where a step onto a goal footprint may come, they enter by their minimum with h
 (consistent, and never above a horizon node's value). The children's values are computed
-in :func:`lola.planning.step_planner_values.child_values`.
+in :func:`lola.planning.step_planner_values.child_values`. The search loop runs in numba
+(:func:`lola.planning.step_planner_search.search_kernel`, one call per plan);
+:meth:`StepSearch.run_reference` is the Python loop whose plans it reproduces.
 """
 
 from __future__ import annotations

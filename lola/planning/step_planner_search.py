@@ -33,7 +33,7 @@ import numpy as np
 from lola.geometry.polygon import clip_halfplane
 from lola.planning.step_planner_kernels import clearance_ok, evaluate_footholds
 from lola.planning.step_planner_values import (
-    _h_goal, _to_go, plain_bound, tables_bound)
+    goal_bound, horizon_value, plain_bound, tables_bound)
 
 __all__ = ["STATUS_BUDGET", "STATUS_EMPTY", "STATUS_TERMINAL", "search_kernel",
            "step_is_valid"]
@@ -431,8 +431,8 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
             refine[a] = False
             if terminal_depth:
                 x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
-                h, st = _h_goal(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
-                val = _to_go(C, x, y, yaw, px, py, pyaw, h)
+                h, st = goal_bound(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
+                val = horizon_value(C, x, y, yaw, px, py, pyaw, h)
                 fv[a] = gv[a] + (0.0 if goal[a] else val)
             elif goal[a]:
                 fv[a] = gv[a] + 0.0
@@ -457,7 +457,7 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
             if not term[a]:
                 # an inner child's value (only for one the closed set lets in)
                 g = gv[a]
-                h, st = _h_goal(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
+                h, st = goal_bound(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
                 hv[a], gs[a] = h, st
                 if horizon < 0:
                     bound = h
@@ -477,7 +477,7 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
                 if not use_h:
                     bound = 0.0
                 elif weight > 1.0:
-                    bound = weight * max(bound, _to_go(C, x, y, yaw, px, py, pyaw, h))
+                    bound = weight * max(bound, horizon_value(C, x, y, yaw, px, py, pyaw, h))
                 fv[a] = g + bound
                 if not fv[a] <= upper_old:
                     continue
@@ -504,9 +504,9 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
             size = _push(heap_f, heap_i, size, fv[a], -gv[a], counter, c)
         if n != root:
             # a partial sequence ends only where the search could go on (no dead end)
-            h, _ = _h_goal(C, goal_arr, px, py, pyaw, ni[n, _SIDE], nf[p, _X], nf[p, _Y],
+            h, _ = goal_bound(C, goal_arr, px, py, pyaw, ni[n, _SIDE], nf[p, _X], nf[p, _Y],
                            nf[p, _YAW])
-            partial = nf[n, _COST] + _to_go(C, px, py, pyaw, nf[p, _X], nf[p, _Y],
+            partial = nf[n, _COST] + horizon_value(C, px, py, pyaw, nf[p, _X], nf[p, _Y],
                                             nf[p, _YAW], h)
             if partial < best_v or (partial == best_v and n < best_n):
                 clear = terminal_depth

@@ -16,7 +16,8 @@ import math
 from numba import njit
 import numpy as np
 
-__all__ = ["C_COUNT", "C_NAMES", "child_values", "plain_bound", "tables_bound"]
+__all__ = ["C_COUNT", "C_NAMES", "child_values", "goal_bound", "horizon_value",
+           "plain_bound", "tables_bound"]
 
 #: Layout of the constants vector C of :func:`child_values`.
 C_NAMES = (
@@ -40,7 +41,7 @@ def _wrap(a):
 
 
 @njit(cache=True)
-def _h_goal(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
+def goal_bound(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
     """(bound, steps) of StepSearch._h_goal: the foot on ``side`` just placed at (x, y, yaw),
     the other at (nx_, ny_, nyaw) swings next; goal (2, 3) per side (0 right)."""
     dist = 0.0
@@ -73,7 +74,7 @@ def _h_goal(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
 
 
 @njit(cache=True)
-def _to_go(C, x, y, yaw, ox, oy, oyaw, h_adm):
+def horizon_value(C, x, y, yaw, ox, oy, oyaw, h_adm):
     """StepSearch._to_go of one horizon node."""
     mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
     dx, dy = C[_CX] - mx, C[_CYR] - my
@@ -186,11 +187,11 @@ def child_values(C, goal, lattice, cand, jl, here, here_yaw, side, steps_left, t
     ox, oy = here[0], here[1]
     for i in range(cand.shape[0]):
         x, y, yaw = cand[i, 0], cand[i, 1], cand[i, 2]
-        h, st = _h_goal(C, goal, x, y, yaw, side, ox, oy, here_yaw)
+        h, st = goal_bound(C, goal, x, y, yaw, side, ox, oy, here_yaw)
         h_out[i] = h
         steps_out[i] = st
         if terminal:
-            value_out[i] = _to_go(C, x, y, yaw, ox, oy, here_yaw, h)
+            value_out[i] = horizon_value(C, x, y, yaw, ox, oy, here_yaw, h)
             continue
         best = plain_bound(C, goal, lattice, x, y, yaw, side, ox, oy, steps_left)
         value_out[i] = tables_bound(C, goal, lattice, use_gains, W, levels, slack,
