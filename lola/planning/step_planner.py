@@ -49,16 +49,16 @@ import time
 import numpy as np
 
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
-from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
+from lola.planning.step_planner_bound import heading_bound, progress_gains
 from lola.planning.step_planner_lattice import (
     horizon_carrot, lattice_foot_travel_m, lattice_hull_steps, matching_footholds, max_foot_travel_m, place_steps,
     step_lattice)
 from lola.planning.step_planner_kernels import (
     clearance_ok, evaluate_footholds, kernel_foot_lines, kernel_params)
 from lola.planning.step_planner_scene import kernel_scene
-from lola.planning.step_planner_values import C_NAMES, child_values
-from lola.planning.step_planner_search import STATUS_BUDGET, STATUS_TERMINAL, search_kernel
-from lola.planning.step_source import LIMIT_TOL, standing_feet, step_violations
+from lola.planning.step_planner_values import child_values, values_inputs
+from lola.planning.step_planner_search import run_search
+from lola.planning.step_source import standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
 from lola.world.environment import EnvironmentModel, box_obstacle
@@ -437,38 +437,8 @@ class StepSearch:
 
     def _compiled_inputs(self) -> None:
         """The arrays of :func:`lola.planning.step_planner_values.child_values`."""
-        c = self.cfg
-        gains, hb = self.gains, self.heading
-        values = {
-            "cost_step": c.cost_step, "cost_distance_per_m": c.cost_distance_per_m,
-            "cost_yaw_per_rad": c.cost_yaw_per_rad, "cost_width_per_m": c.cost_width_per_m,
-            "cost_backward_per_m": c.cost_backward_per_m,
-            "cost_long_step_per_m": c.cost_long_step_per_m,
-            "goal_step_width_m": c.goal_step_width_m,
-            "nominal_step_length_m": c.nominal_step_length_m, "grid_m": c.grid_m,
-            "snap_m": self.snap_m, "go_per_m": self.go_per_m, "turn_per_rad": self.turn_per_rad,
-            "lateral_cost_factor": LATERAL_COST_FACTOR, "carrot_x_m": self.carrot[0],
-            "carrot_y_m": self.carrot[1], "carrot_rest_m": self.carrot_rest_m,
-            "goal_yaw_rad": self.goal[2], "travel_first_m": self.travel_first_m,
-            "travel_reach_m": self.travel_reach_m, "travel_lattice_m": self.travel_lattice_m,
-            "goal_step_range_m": GOAL_STEP_RANGE_M, "goal_match_tol_m": GOAL_MATCH_TOL_M,
-            "max_step_yaw_rad": lp.MAX_STEP_YAW_RAD,
-            "gains_max_mid_m": gains.max_mid_step_m if gains is not None else 0.0,
-            "gains_half_span_m": gains.half_span_m if gains is not None else 0.0,
-            "angle_step_rad": ANGLE_STEP_RAD,
-            "heading_max_mid_m": hb.max_mid_step_m if hb is not None else 0.0,
-        }
-        self.C = np.array([float(values[k]) for k in C_NAMES])
-        self.goal_arr = np.array([[f.x_m, f.y_m, f.yaw_rad] for f in
-                                  (self.goal_feet["right"], self.goal_feet["left"])])
-        e2, e5 = np.zeros((1, 1)), np.zeros((1, 1, 1, 1, 1))
-        self.gains_arrays = ((gains.W, gains.levels, gains.slack, gains.dyaw_samples,
-                              gains.abs_dyaw) if gains is not None else
-                             (e5, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
-        self.heading_arrays = ((hb.A_last, hb.wx.T.copy(), hb.wy.T.copy(), hb.psi_rad,
-                                hb.q_lo, hb.q_hi) if hb is not None else
-                               (e5, e2, e2, np.zeros(1), np.zeros(1, np.int64),
-                                np.zeros(1, np.int64)))
+        self.C, self.goal_arr, self.gains_arrays, self.heading_arrays = values_inputs(
+            self, LATERAL_COST_FACTOR, GOAL_STEP_RANGE_M, GOAL_MATCH_TOL_M)
 
     def _at_goal(self, side, x, y, yaw) -> bool:
         gf = self.goal_feet[side]
@@ -769,37 +739,7 @@ class StepSearch:
         cfg, n0 = self.cfg, self.root
         if self.at_goal[n0] and self.at_goal[self.parent[n0]]:
             return self._plan(n0, 0.0, True, 0, False, "")
-        sc = self.scene
-        H = cfg.horizon_steps
-        status, value, reached, expanded, why, steps = search_kernel(
-            self.pose[n0], self.side[n0] == "left", self.at_goal[n0], self.pose[self.parent[n0]],
-            self.at_goal[self.parent[n0]], self.lattice, self.lattice_far, self.lo, self.hi,
-            self.g,
-            self.goal_feet_arr, self.excluded_first, self.outline, self.foot_lines, sc.P,
-            sc.kind, sc.rad, sc.cen, sc.bnd, self.extra, sc.obs_v, sc.obs_off, sc.obs_top,
-            sc.surf_v, sc.surf_off, sc.surf_plane, self.params, self.C, self.goal_arr,
-            self.gains is not None, *self.gains_arrays, self.heading is not None,
-            *self.heading_arrays, -1 if H is None else int(H), self.use_h,
-            float(cfg.heuristic_weight), lazy, int(cfg.max_expanded_nodes), self.t0,
-            math.inf if cfg.time_budget_s is None else float(cfg.time_budget_s),
-            lp.REACHABLE_A, lp.REACHABLE_B, lp.MAX_STEP_YAW_RAD, LIMIT_TOL,
-            GOAL_STEP_RANGE_M, GOAL_MATCH_TOL_M)
-        plan = tuple(Footstep("left" if r[0] else "right", float(r[1]), float(r[2]),
-                              float(r[3]), float(r[4]), float(r[5]),
-                              None if math.isnan(r[6]) else float(r[6])) for r in steps)
-        if status == STATUS_TERMINAL:
-            reason, exhausted = "", False
-        elif status == STATUS_BUDGET:
-            exhausted = True
-            w = (f"time budget {cfg.time_budget_s} s" if why == 0
-                 else f"{cfg.max_expanded_nodes} expansions")
-            reason = f"search budget exhausted ({w}): best partial sequence"
-        else:
-            exhausted = False
-            reason = (f"no step sequence on the lattice reaches the goal within "
-                      f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
-        return FootstepPlan(plan, bool(reached), int(expanded), float(value), exhausted,
-                            reason, time.perf_counter() - self.t0)
+        return run_search(self, lazy)
 
     def run_reference(self) -> FootstepPlan:
         """The search in Python (heapq, dict, node lists): the reference of :meth:`run`."""

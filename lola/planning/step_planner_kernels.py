@@ -30,7 +30,8 @@ import numpy as np
 from lola.geometry.ssv_kernels import KIND_LINE, ssv_distance_kernel
 from lola.robot import parameters as lp
 
-__all__ = ["CLEARANCE_CAP_M", "P_COUNT", "P_NAMES", "SWING_BOX_GAP_M", "clearance_ok", "evaluate_footholds",
+__all__ = ["CLEARANCE_CAP_M", "P_COUNT", "P_NAMES", "SWING_BOX_GAP_M", "clearance_ok",
+           "evaluate_footholds",
            "kernel_foot_lines", "kernel_params"]
 
 #: Parameter vector layout of :func:`evaluate_footholds` (index, name).
@@ -240,6 +241,44 @@ def clearance_ok(foothold, stance, side_sign, foot_lines, P, kind, rad, cen, bnd
 
 
 @njit(cache=True)
+def _boxes(V, off):
+    """(n, 4) x_min, y_min, x_max, y_max of the polygons V[off[k]:off[k + 1]]."""
+    out = np.empty((off.shape[0] - 1, 4))
+    for k in range(off.shape[0] - 1):
+        out[k, 0], out[k, 1] = np.inf, np.inf
+        out[k, 2], out[k, 3] = -np.inf, -np.inf
+        for q in range(off[k], off[k + 1]):
+            out[k, 0] = min(out[k, 0], V[q, 0])
+            out[k, 1] = min(out[k, 1], V[q, 1])
+            out[k, 2] = max(out[k, 2], V[q, 0])
+            out[k, 3] = max(out[k, 3], V[q, 1])
+    return out
+
+
+@njit(cache=True)
+def _swing_top(pts, hull, obs_box, obs_v, obs_off, obs_top):
+    """The highest top of the obstacles whose ground polygon meets the convex hull of the
+    old and new sole outlines ``pts`` (8, 2) (-inf: none); an obstacle whose bounding box
+    ``obs_box`` is SWING_BOX_GAP_M clear of the points' is clear of the hull."""
+    x0, y0 = np.inf, np.inf
+    x1, y1 = -np.inf, -np.inf
+    for q in range(8):
+        x0, y0 = min(x0, pts[q, 0]), min(y0, pts[q, 1])
+        x1, y1 = max(x1, pts[q, 0]), max(y1, pts[q, 1])
+    top = -np.inf
+    nh = -1
+    for k in range(obs_top.shape[0]):
+        if (x0 > obs_box[k, 2] + SWING_BOX_GAP_M or obs_box[k, 0] > x1 + SWING_BOX_GAP_M
+                or y0 > obs_box[k, 3] + SWING_BOX_GAP_M or obs_box[k, 1] > y1 + SWING_BOX_GAP_M):
+            continue
+        if nh < 0:
+            nh = _hull8(pts, 8, hull)
+        if not _separated(hull, nh, obs_v, obs_off[k], obs_off[k + 1]):
+            top = max(top, obs_top[k])
+    return top
+
+
+@njit(cache=True)
 def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
                        P, kind, rad, cen, bnd, extra,
                        obs_v, obs_off, obs_top,
@@ -274,19 +313,8 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
     bs = np.empty(foot_lines.shape[0] + 1)
     hip = np.empty(3)
     n_surf = surf_off.shape[0] - 1
-    n_obs = obs_off.shape[0] - 1
     _outline_world(outline, old[0], old[1], old[3], hullpts, 0)
-    # the obstacles' ground boxes: a swing hull clear of one by SWING_BOX_GAP_M is clear of
-    # its polygon (its separating-axis test is skipped)
-    obs_box = np.empty((n_obs, 4))
-    for k in range(n_obs):
-        obs_box[k, 0], obs_box[k, 1] = np.inf, np.inf
-        obs_box[k, 2], obs_box[k, 3] = -np.inf, -np.inf
-        for q in range(obs_off[k], obs_off[k + 1]):
-            obs_box[k, 0] = min(obs_box[k, 0], obs_v[q, 0])
-            obs_box[k, 1] = min(obs_box[k, 1], obs_v[q, 1])
-            obs_box[k, 2] = max(obs_box[k, 2], obs_v[q, 0])
-            obs_box[k, 3] = max(obs_box[k, 3], obs_v[q, 1])
+    obs_box = _boxes(obs_v, obs_off)
     cy, sy = math.cos(stance[3]), math.sin(stance[3])
     for i in range(m):
         x, y, yaw = cand[i, 0], cand[i, 1], cand[i, 2]
@@ -332,22 +360,7 @@ def evaluate_footholds(cand, stance, old, side_sign, outline, foot_lines,
         # --- what the swing passes over
         for q in range(4):
             hullpts[4 + q, 0], hullpts[4 + q, 1] = corners[q, 0], corners[q, 1]
-        x0, y0 = np.inf, np.inf
-        x1, y1 = -np.inf, -np.inf
-        for q in range(8):
-            x0, y0 = min(x0, hullpts[q, 0]), min(y0, hullpts[q, 1])
-            x1, y1 = max(x1, hullpts[q, 0]), max(y1, hullpts[q, 1])
-        top = -np.inf
-        nh = -1
-        for k in range(n_obs):
-            if (x0 > obs_box[k, 2] + SWING_BOX_GAP_M or obs_box[k, 0] > x1 + SWING_BOX_GAP_M
-                    or y0 > obs_box[k, 3] + SWING_BOX_GAP_M
-                    or obs_box[k, 1] > y1 + SWING_BOX_GAP_M):
-                continue
-            if nh < 0:
-                nh = _hull8(hullpts, 8, hull)
-            if not _separated(hull, nh, obs_v, obs_off[k], obs_off[k + 1]):
-                top = max(top, obs_top[k])
+        top = _swing_top(hullpts, hull, obs_box, obs_v, obs_off, obs_top)
         z_hi = max(z, old[2])
         if top - z_hi > params[_MAX_OVER]:
             continue

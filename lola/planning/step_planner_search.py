@@ -34,8 +34,11 @@ from lola.geometry.polygon import clip_halfplane
 from lola.planning.step_planner_kernels import clearance_ok, evaluate_footholds
 from lola.planning.step_planner_values import (
     goal_bound, horizon_value, plain_bound, tables_bound)
+from lola.planning.step_source import LIMIT_TOL
+from lola.planning.types import Footstep
+from lola.robot import parameters as lp
 
-__all__ = ["STATUS_BUDGET", "STATUS_EMPTY", "STATUS_TERMINAL", "search_kernel",
+__all__ = ["STATUS_BUDGET", "STATUS_EMPTY", "STATUS_TERMINAL", "run_search", "search_kernel",
            "step_is_valid"]
 
 #: search_kernel's outcomes: a goal or horizon node taken from the queue; the time or
@@ -536,3 +539,36 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
         steps[q, 5], steps[q, 6] = nf[e, _T], nf[e, _SWH]
         e = ni[e, _PARENT]
     return status, value, reached, expanded, why, steps
+
+
+def run_search(search, lazy: bool = True):
+    """The FootstepPlan of :func:`search_kernel` on a
+    :class:`lola.planning.step_planner.StepSearch` (its root not at the goal)."""
+    from lola.planning.step_planner import GOAL_MATCH_TOL_M, GOAL_STEP_RANGE_M, FootstepPlan
+    s, cfg, sc, n0 = search, search.cfg, search.scene, search.root
+    H = cfg.horizon_steps
+    status, value, reached, expanded, why, steps = search_kernel(
+        s.pose[n0], s.side[n0] == "left", s.at_goal[n0], s.pose[s.parent[n0]],
+        s.at_goal[s.parent[n0]], s.lattice, s.lattice_far, s.lo, s.hi, s.g, s.goal_feet_arr,
+        s.excluded_first, s.outline, s.foot_lines, sc.P, sc.kind, sc.rad, sc.cen, sc.bnd,
+        s.extra, sc.obs_v, sc.obs_off, sc.obs_top, sc.surf_v, sc.surf_off, sc.surf_plane,
+        s.params, s.C, s.goal_arr, s.gains is not None, *s.gains_arrays,
+        s.heading is not None, *s.heading_arrays, -1 if H is None else int(H), s.use_h,
+        float(cfg.heuristic_weight), lazy, int(cfg.max_expanded_nodes), s.t0,
+        math.inf if cfg.time_budget_s is None else float(cfg.time_budget_s),
+        lp.REACHABLE_A, lp.REACHABLE_B, lp.MAX_STEP_YAW_RAD, LIMIT_TOL, GOAL_STEP_RANGE_M,
+        GOAL_MATCH_TOL_M)
+    plan = tuple(Footstep("left" if r[0] else "right", float(r[1]), float(r[2]), float(r[3]),
+                          float(r[4]), float(r[5]), None if math.isnan(r[6]) else float(r[6]))
+                 for r in steps)
+    exhausted, reason = False, ""
+    if status == STATUS_BUDGET:
+        exhausted = True
+        w = (f"time budget {cfg.time_budget_s} s" if why == 0
+             else f"{cfg.max_expanded_nodes} expansions")
+        reason = f"search budget exhausted ({w}): best partial sequence"
+    elif status == STATUS_EMPTY:
+        reason = (f"no step sequence on the lattice reaches the goal within "
+                  f"{cfg.search_margin_m} m of start and goal ({expanded} expansions)")
+    return FootstepPlan(plan, bool(reached), int(expanded), float(value), exhausted, reason,
+                        time.perf_counter() - s.t0)

@@ -16,8 +16,11 @@ import math
 from numba import njit
 import numpy as np
 
+from lola.planning.step_planner_bound import ANGLE_STEP_RAD
+from lola.robot import parameters as lp
+
 __all__ = ["C_COUNT", "C_NAMES", "child_values", "goal_bound", "horizon_value",
-           "plain_bound", "tables_bound"]
+           "plain_bound", "tables_bound", "values_inputs"]
 
 #: Layout of the constants vector C of :func:`child_values`.
 C_NAMES = (
@@ -253,3 +256,44 @@ def tables_bound(C, goal, lattice, use_gains, W, levels, slack, dyaw_samples, ab
             best = max(best, _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y,
                                             yaw, side, j, mx, my, r, steps_left, h_adm))
     return best
+
+
+def values_inputs(search, lateral_cost_factor: float, goal_step_range_m: float,
+                  goal_match_tol_m: float) -> tuple:
+    """(C, goal, gains arrays, heading arrays) of :func:`child_values` for a
+    :class:`lola.planning.step_planner.StepSearch` (its constants, goal footprints and
+    bound tables; placeholders for tables not in use)."""
+    self = search
+    c = self.cfg
+    gains, hb = self.gains, self.heading
+    values = {
+        "cost_step": c.cost_step, "cost_distance_per_m": c.cost_distance_per_m,
+        "cost_yaw_per_rad": c.cost_yaw_per_rad, "cost_width_per_m": c.cost_width_per_m,
+        "cost_backward_per_m": c.cost_backward_per_m,
+        "cost_long_step_per_m": c.cost_long_step_per_m,
+        "goal_step_width_m": c.goal_step_width_m,
+        "nominal_step_length_m": c.nominal_step_length_m, "grid_m": c.grid_m,
+        "snap_m": self.snap_m, "go_per_m": self.go_per_m, "turn_per_rad": self.turn_per_rad,
+        "lateral_cost_factor": lateral_cost_factor, "carrot_x_m": self.carrot[0],
+        "carrot_y_m": self.carrot[1], "carrot_rest_m": self.carrot_rest_m,
+        "goal_yaw_rad": self.goal[2], "travel_first_m": self.travel_first_m,
+        "travel_reach_m": self.travel_reach_m, "travel_lattice_m": self.travel_lattice_m,
+        "goal_step_range_m": goal_step_range_m, "goal_match_tol_m": goal_match_tol_m,
+        "max_step_yaw_rad": lp.MAX_STEP_YAW_RAD,
+        "gains_max_mid_m": gains.max_mid_step_m if gains is not None else 0.0,
+        "gains_half_span_m": gains.half_span_m if gains is not None else 0.0,
+        "angle_step_rad": ANGLE_STEP_RAD,
+        "heading_max_mid_m": hb.max_mid_step_m if hb is not None else 0.0,
+    }
+    C = np.array([float(values[k]) for k in C_NAMES])
+    goal = np.array([[f.x_m, f.y_m, f.yaw_rad] for f in
+                              (self.goal_feet["right"], self.goal_feet["left"])])
+    e2, e5 = np.zeros((1, 1)), np.zeros((1, 1, 1, 1, 1))
+    gains_arrays = ((gains.W, gains.levels, gains.slack, gains.dyaw_samples,
+                          gains.abs_dyaw) if gains is not None else
+                         (e5, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
+    heading_arrays = ((hb.A_last, hb.wx.T.copy(), hb.wy.T.copy(), hb.psi_rad,
+                            hb.q_lo, hb.q_hi) if hb is not None else
+                           (e5, e2, e2, np.zeros(1), np.zeros(1, np.int64),
+                            np.zeros(1, np.int64)))
+    return C, goal, gains_arrays, heading_arrays
