@@ -223,6 +223,294 @@ def _excluded(x, y, yaw, excluded, tol_m, tol_rad):
 
 
 @njit(cache=True)
+def _clock():
+    """time.perf_counter() [s]."""
+    with objmode(now="float64"):
+        now = time.perf_counter()
+    return now
+
+
+@njit(cache=True)
+def _start_nodes(nf, ni, root_pose, root_left, root_at_goal, swing_pose, swing_at_goal, g_m):
+    """Node 0: the swing foot, node 1: the stance foot (the root)."""
+    for q in range(4):
+        nf[0, q] = swing_pose[q]
+        nf[1, q] = root_pose[q]
+    for nd in range(2):
+        nf[nd, _COST] = 0.0
+        nf[nd, _T] = 0.0
+        nf[nd, _SWH] = np.nan
+        ni[nd, _CHECKED] = 1
+        ni[nd, _STATE] = -1
+    ni[0, _SIDE], ni[1, _SIDE] = 1 - root_left, root_left
+    ni[0, _ATGOAL], ni[1, _ATGOAL] = swing_at_goal, root_at_goal
+    ni[0, _PARENT], ni[1, _PARENT] = -1, 0
+    ni[0, _DEPTH], ni[1, _DEPTH] = -1, 0
+    root = 1
+    ni[root, _K0] = np.int64(np.rint(root_pose[0] / g_m))
+    ni[root, _K1] = np.int64(np.rint(root_pose[1] / g_m))
+    ni[root, _K2] = np.int64(np.rint(root_pose[3] * (180.0 / math.pi) * 100.0))
+    ni[root, _K3] = root_at_goal
+
+
+@njit(cache=True)
+def _refined_value(n, nf, ni, horizon, C, goal_arr, lattice, use_gains, W, levels, slack,
+                   dyaw_samples, abs_dyaw, use_heading, A, wx, wy, psi_rad, q_lo, q_hi):
+    """The value of node n with its tables' bounds (a lazily queued child)."""
+    p = ni[n, _PARENT]
+    left = horizon - ni[n, _DEPTH]
+    v = tables_bound(C, goal_arr, lattice, use_gains, W, levels, slack, dyaw_samples,
+                     abs_dyaw, use_heading, A, wx, wy, psi_rad, q_lo, q_hi,
+                     nf[n, _X], nf[n, _Y], nf[n, _YAW], ni[n, _SIDE], ni[n, _J],
+                     nf[p, _X], nf[p, _Y], left, nf[n, _H], nf[n, _PLAIN])
+    if nf[n, _GSTEPS] <= left:
+        v = min(nf[n, _H], v)
+    f = nf[n, _COST] + v
+    return f
+
+
+@njit(cache=True)
+def _candidates(n, root, nf, ni, lattice, lo, hi, g_m, excluded, goal_feet, outline, reach_A,
+                reach_B, max_yaw_rad, limit_tol, goal_step_range_m, cand, jl):
+    """StepSearch._candidates of node n into cand, jl (lattice step, -1: the goal
+    footprint); returns their count."""
+    k = lattice.shape[0]
+    px, py, pyaw = nf[n, _X], nf[n, _Y], nf[n, _YAW]
+    swing_side = 1 - ni[n, _SIDE]
+    tol_yaw = math.radians(0.5)
+    sign = 1.0 if swing_side == 1 else -1.0
+    cc, ss = math.cos(pyaw), math.sin(pyaw)
+    m = 0
+    if not (ni[n, _ATGOAL] and n != root):
+        for j in range(k):
+            ys = sign * lattice[j, 1]
+            x = px + cc * lattice[j, 0] - ss * ys
+            y = py + ss * lattice[j, 0] + cc * ys
+            yaw = pyaw + sign * lattice[j, 2]
+            x = np.rint(x / g_m) * g_m
+            y = np.rint(y / g_m) * g_m
+            if not (x >= lo[0] and y >= lo[1] and x <= hi[0] and y <= hi[1]):
+                continue
+            if n == root and _excluded(x, y, yaw, excluded, 0.5 * g_m, tol_yaw):
+                continue
+            cand[m, 0], cand[m, 1], cand[m, 2] = x, y, yaw
+            jl[m] = j
+            m += 1
+    gx, gy, gyaw = goal_feet[swing_side, 0], goal_feet[swing_side, 1], \
+        goal_feet[swing_side, 3]
+    if math.hypot(gx - px, gy - py) < goal_step_range_m:
+        if step_is_valid(px, py, pyaw, ni[n, _SIDE] == 1, gx, gy, gyaw, outline, reach_A,
+                         reach_B, max_yaw_rad, limit_tol) and not (
+                n == root and _excluded(gx, gy, gyaw, excluded, 0.5 * g_m, tol_yaw)):
+            cand[m, 0], cand[m, 1], cand[m, 2] = gx, gy, gyaw
+            jl[m] = -1
+            m += 1
+    return m
+
+
+@njit(cache=True)
+def _steps_to(end, root, nf, ni):
+    """The steps (m, 7) from the root to node ``end`` (see search_kernel)."""
+    count = 0
+    e = end
+    while e != root and ni[e, _DEPTH] > 0:
+        count += 1
+        e = ni[e, _PARENT]
+    steps = np.empty((count, 7))
+    e = end
+    for q in range(count - 1, -1, -1):
+        steps[q, 0] = ni[e, _SIDE]
+        steps[q, 1], steps[q, 2], steps[q, 3], steps[q, 4] = \
+            nf[e, _X], nf[e, _Y], nf[e, _Z], nf[e, _YAW]
+        steps[q, 5], steps[q, 6] = nf[e, _T], nf[e, _SWH]
+        e = ni[e, _PARENT]
+    return steps
+
+
+@njit(cache=True)
+def _grown(nf, ni, heap_f, heap_i, skeys, sg, table, n_nodes, size, n_states, k):
+    """The arrays, doubled where one more expansion may not fit."""
+    if n_nodes + k + 2 > nf.shape[0]:
+        nf = _grow_f(nf, 2 * nf.shape[0])
+        ni = _grow_i(ni, 2 * ni.shape[0])
+    if size + 2 * (k + 2) > heap_f.shape[0]:
+        heap_f = _grow_f(heap_f, 2 * heap_f.shape[0])
+        heap_i = _grow_i(heap_i, 2 * heap_i.shape[0])
+    if n_states + k + 2 > skeys.shape[0]:
+        skeys = _grow_i(skeys, 2 * skeys.shape[0])
+        sg2 = np.empty(2 * sg.shape[0])
+        sg2[:n_states] = sg[:n_states]
+        sg = sg2
+        table = _rehash(skeys, n_states, 2 * skeys.shape[0])
+    return nf, ni, heap_f, heap_i, skeys, sg, table
+
+
+@njit(cache=True)
+def _valid_children(n, p, m, cand, nf, ni, horizon, goal_feet, outline, foot_lines, P, kind,
+                    rad, cen, bnd, extra, obs_v, obs_off, obs_top, surf_v, surf_off,
+                    surf_plane, params, goal_match_tol_m, stance, old, foothold, kept,
+                    at_goal, goal):
+    """The valid children of node n among cand[:m] (StepSearch._expand): kept[:nk] their
+    rows, at_goal and goal their flags; returns (nk, the candidates, z, swing height, step
+    time, cost)."""
+    swing_side = 1 - ni[n, _SIDE]
+    cm = cand[:m].copy()
+    valid = np.zeros(m, dtype=np.bool_)
+    z, sw, tt, cost, clr = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
+    depth = ni[n, _DEPTH] + 1
+    terminal_depth = horizon >= 0 and depth >= horizon
+    for q in range(4):
+        stance[q] = nf[n, q]
+        old[q] = nf[p, q]
+    side_sign = 1.0 if swing_side == 1 else -1.0
+    evaluate_footholds(cm, stance, old, side_sign, outline, foot_lines, P, kind, rad, cen,
+                       bnd, extra, obs_v, obs_off, obs_top, surf_v, surf_off, surf_plane,
+                       params, valid, z, sw, tt, cost, clr, False, terminal_depth)
+    gxy0, gxy1 = goal_feet[swing_side, 0], goal_feet[swing_side, 1]
+    nk = 0
+    for i in range(m):
+        if not valid[i]:
+            continue
+        ag = math.hypot(cm[i, 0] - gxy0, cm[i, 1] - gxy1) < goal_match_tol_m
+        gl = ag and ni[n, _ATGOAL] != 0
+        if gl and not terminal_depth:
+            foothold[0], foothold[1], foothold[2], foothold[3] = \
+                cm[i, 0], cm[i, 1], z[i], cm[i, 2]
+            if not clearance_ok(foothold, stance, side_sign, foot_lines, P, kind, rad,
+                                cen, bnd, extra, params):
+                continue
+        kept[nk] = i
+        at_goal[nk] = ag
+        goal[nk] = gl
+        nk += 1
+    return nk, cm, z, sw, tt, cost
+
+
+@njit(cache=True)
+def _best_partial(n, p, nf, ni, C, goal_arr, best_v, best_n, terminal_depth, nk, kept, cm, z,
+                  stance, side_sign, foothold, foot_lines, P, kind, rad, cen, bnd, extra,
+                  params):
+    """(value, node) of the best partial sequence after expanding node n (not the root): n's
+    cost plus its horizon value if below best_v and a child of n keeps R_A*'s margin."""
+    px, py, pyaw = nf[n, _X], nf[n, _Y], nf[n, _YAW]
+    # a partial sequence ends only where the search could go on (no dead end)
+    h, _ = goal_bound(C, goal_arr, px, py, pyaw, ni[n, _SIDE], nf[p, _X], nf[p, _Y],
+                      nf[p, _YAW])
+    partial = nf[n, _COST] + horizon_value(C, px, py, pyaw, nf[p, _X], nf[p, _Y], nf[p, _YAW],
+                                           h)
+    if partial < best_v or (partial == best_v and n < best_n):
+        clear = terminal_depth
+        a = 0
+        while not clear and a < nk:
+            i = kept[a]
+            foothold[0], foothold[1], foothold[2], foothold[3] = \
+                cm[i, 0], cm[i, 1], z[i], cm[i, 2]
+            clear = clearance_ok(foothold, stance, side_sign, foot_lines, P, kind, rad, cen,
+                                 bnd, extra, params)
+            a += 1
+        if clear:
+            best_v, best_n = partial, n
+    return best_v, best_n
+
+
+@njit(cache=True)
+def _queue_children(n, nk, kept, cm, z, sw, tt, cost, jl, at_goal, goal, depth, terminal_depth,
+                    nf, ni, heap_f, heap_i, skeys, sg, table, size, n_nodes, n_states,
+                    counter, upper, horizon, use_h, weight, lazy, g_m, C, goal_arr, lattice,
+                    lattice_far, use_gains, W, levels, slack, dyaw_samples, abs_dyaw,
+                    use_heading, A, wx, wy, psi_rad, q_lo, q_hi, key, fv, gv, term, hv, gs,
+                    pv, refine):
+    """Value the valid children of node n, and queue those no dearer than a queued terminal
+    that the closed set lets in (StepSearch._expand); returns (size, n_nodes, n_states,
+    counter, upper, table)."""
+    px, py, pyaw = nf[n, _X], nf[n, _Y], nf[n, _YAW]
+    swing_side = 1 - ni[n, _SIDE]
+    # the children's values
+    steps_left = horizon - depth if horizon >= 0 else 0
+    t_min = np.inf
+    # terminal children first: the least value of those queued bounds the others
+    for a in range(nk):
+        i = kept[a]
+        gv[a] = nf[n, _COST] + cost[i]
+        term[a] = terminal_depth or goal[a]
+        refine[a] = False
+        if terminal_depth:
+            x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
+            h, st = goal_bound(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
+            val = horizon_value(C, x, y, yaw, px, py, pyaw, h)
+            fv[a] = gv[a] + (0.0 if goal[a] else val)
+        elif goal[a]:
+            fv[a] = gv[a] + 0.0
+        if term[a] and fv[a] <= upper:
+            t_min = min(t_min, fv[a])
+    upper_old = upper
+    upper = min(upper, t_min)
+    key[8] = depth if horizon >= 0 else -1
+    key[4], key[5], key[6], key[7] = ni[n, _K0], ni[n, _K1], ni[n, _K2], ni[n, _K3]
+    for a in range(nk):
+        if term[a] and not fv[a] <= upper_old:
+            continue
+        i = kept[a]
+        x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
+        key[0] = np.int64(np.rint(x / g_m))
+        key[1] = np.int64(np.rint(y / g_m))
+        key[2] = np.int64(np.rint(yaw * (180.0 / math.pi) * 100.0))
+        key[3] = at_goal[a]
+        slot, s = _find(table, skeys, key)
+        if s >= 0 and sg[s] <= gv[a] + 1e-12:
+            continue
+        if not term[a]:
+            # an inner child's value (only for one the closed set lets in)
+            g = gv[a]
+            h, st = goal_bound(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
+            hv[a], gs[a] = h, st
+            if horizon < 0:
+                bound = h
+            else:
+                val = plain_bound(C, goal_arr, lattice_far, x, y, yaw, swing_side, px,
+                                  py, steps_left)
+                pv[a] = val
+                if use_gains or use_heading:
+                    if lazy and use_h:
+                        refine[a] = True
+                    else:
+                        val = tables_bound(C, goal_arr, lattice, use_gains, W, levels,
+                                           slack, dyaw_samples, abs_dyaw, use_heading, A,
+                                           wx, wy, psi_rad, q_lo, q_hi, x, y, yaw,
+                                           swing_side, jl[i], px, py, steps_left, h, val)
+                bound = min(h, val) if st <= steps_left else val
+            if not use_h:
+                bound = 0.0
+            elif weight > 1.0:
+                bound = weight * max(bound, horizon_value(C, x, y, yaw, px, py, pyaw, h))
+            fv[a] = g + bound
+            if not fv[a] <= upper_old:
+                continue
+        if s < 0:
+            s = n_states
+            n_states += 1
+            skeys[s] = key
+            table[slot] = s
+            if 2 * n_states > table.shape[0]:
+                table = _rehash(skeys, n_states, 2 * table.shape[0])
+        sg[s] = gv[a]
+        c = n_nodes
+        n_nodes += 1
+        nf[c, _X], nf[c, _Y], nf[c, _Z], nf[c, _YAW] = x, y, z[i], yaw
+        nf[c, _COST] = gv[a]
+        nf[c, _T], nf[c, _SWH] = tt[i], sw[i]
+        nf[c, _H], nf[c, _GSTEPS], nf[c, _PLAIN] = hv[a], gs[a], pv[a]
+        ni[c, _SIDE], ni[c, _ATGOAL], ni[c, _PARENT] = swing_side, at_goal[a], n
+        ni[c, _DEPTH], ni[c, _STATE], ni[c, _J] = depth, s, jl[i]
+        ni[c, _CHECKED] = terminal_depth or goal[a]
+        ni[c, _TERM], ni[c, _GOAL], ni[c, _REFINE] = term[a], goal[a], refine[a]
+        ni[c, _K0], ni[c, _K1], ni[c, _K2], ni[c, _K3] = key[0], key[1], key[2], key[3]
+        counter += 1
+        size = _push(heap_f, heap_i, size, fv[a], -gv[a], counter, c)
+    return size, n_nodes, n_states, counter, upper, table
+
+
+@njit(cache=True)
 def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal, lattice,
                   lattice_far, lo, hi, grid, goal_feet, excluded, outline, foot_lines,
                   P, kind, rad, cen, bnd, extra, obs_v, obs_off, obs_top,
@@ -245,36 +533,13 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
     (NaN: the default) of the sequence to the terminal node or the best partial one."""
     k = lattice.shape[0]
     g_m = grid
-    cap = 4096
-    nf = np.empty((cap, _NF))
-    ni = np.zeros((cap, _NI), dtype=np.int64)
-    hcap = 8192
-    heap_f = np.empty((hcap, 2))
-    heap_i = np.empty((hcap, 2), dtype=np.int64)
-    scap = 4096
-    skeys = np.empty((scap, _KEY), dtype=np.int64)
-    sg = np.empty(scap)
-    table = np.full(2 * scap, -1, dtype=np.int64)
+    nf, ni = np.empty((4096, _NF)), np.zeros((4096, _NI), dtype=np.int64)
+    heap_f, heap_i = np.empty((8192, 2)), np.empty((8192, 2), dtype=np.int64)
+    skeys, sg = np.empty((4096, _KEY), dtype=np.int64), np.empty(4096)
+    table = np.full(8192, -1, dtype=np.int64)
     n_states = 0
-    # node 0: the swing foot, node 1: the stance foot (the root)
-    for q in range(4):
-        nf[0, q] = swing_pose[q]
-        nf[1, q] = root_pose[q]
-    for nd in range(2):
-        nf[nd, _COST] = 0.0
-        nf[nd, _T] = 0.0
-        nf[nd, _SWH] = np.nan
-        ni[nd, _CHECKED] = 1
-        ni[nd, _STATE] = -1
-    ni[0, _SIDE], ni[1, _SIDE] = 1 - root_left, root_left
-    ni[0, _ATGOAL], ni[1, _ATGOAL] = swing_at_goal, root_at_goal
-    ni[0, _PARENT], ni[1, _PARENT] = -1, 0
-    ni[0, _DEPTH], ni[1, _DEPTH] = -1, 0
     root = 1
-    ni[root, _K0] = np.int64(np.rint(root_pose[0] / g_m))
-    ni[root, _K1] = np.int64(np.rint(root_pose[1] / g_m))
-    ni[root, _K2] = np.int64(np.rint(root_pose[3] * (180.0 / math.pi) * 100.0))
-    ni[root, _K3] = root_at_goal
+    _start_nodes(nf, ni, root_pose, root_left, root_at_goal, swing_pose, swing_at_goal, g_m)
     n_nodes = 2
     size = _push(heap_f, heap_i, 0, 0.0, 0.0, 0, root)
     counter = 0
@@ -283,23 +548,13 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
     expanded = 0
     status, value, reached, why, end = STATUS_EMPTY, 0.0, False, 0, root
     # work arrays of one expansion
-    cand = np.empty((k + 1, 3))
-    jl = np.empty(k + 1, dtype=np.int64)
-    stance = np.empty(4)
-    old = np.empty(4)
-    foothold = np.empty(4)
+    cand, jl, kept = np.empty((k + 1, 3)), np.empty(k + 1, np.int64), np.empty(k + 1, np.int64)
+    stance, old, foothold = np.empty(4), np.empty(4), np.empty(4)
     key = np.empty(_KEY, dtype=np.int64)
-    fv = np.empty(k + 1)
-    gv = np.empty(k + 1)
-    term = np.zeros(k + 1, dtype=np.bool_)
-    goal = np.zeros(k + 1, dtype=np.bool_)
-    at_goal = np.zeros(k + 1, dtype=np.bool_)
-    kept = np.empty(k + 1, dtype=np.int64)
-    hv = np.empty(k + 1)
-    gs = np.empty(k + 1)
-    pv = np.empty(k + 1)
-    refine = np.zeros(k + 1, dtype=np.bool_)
-    tol_yaw = math.radians(0.5)
+    fv, gv, hv, gs, pv = (np.empty(k + 1), np.empty(k + 1), np.empty(k + 1), np.empty(k + 1),
+                          np.empty(k + 1))
+    term, goal = np.zeros(k + 1, np.bool_), np.zeros(k + 1, np.bool_)
+    at_goal, refine = np.zeros(k + 1, np.bool_), np.zeros(k + 1, np.bool_)
     while size > 0:
         size = _pop(heap_f, heap_i, size)
         f, n = heap_f[size, 0], heap_i[size, 1]
@@ -308,15 +563,9 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
             ni[n, _REFINE] = 0
             if sg[ni[n, _STATE]] < nf[n, _COST] - 1e-12:
                 continue  # a cheaper way to the same pair was found after this one
-            p = ni[n, _PARENT]
-            left = horizon - ni[n, _DEPTH]
-            v = tables_bound(C, goal_arr, lattice, use_gains, W, levels, slack, dyaw_samples,
-                             abs_dyaw, use_heading, A, wx, wy, psi_rad, q_lo, q_hi,
-                             nf[n, _X], nf[n, _Y], nf[n, _YAW], ni[n, _SIDE], ni[n, _J],
-                             nf[p, _X], nf[p, _Y], left, nf[n, _H], nf[n, _PLAIN])
-            if nf[n, _GSTEPS] <= left:
-                v = min(nf[n, _H], v)
-            f = nf[n, _COST] + v
+            f = _refined_value(n, nf, ni, horizon, C, goal_arr, lattice, use_gains, W, levels,
+                               slack, dyaw_samples, abs_dyaw, use_heading, A, wx, wy,
+                               psi_rad, q_lo, q_hi)
             if f > upper:
                 continue
             size = _push(heap_f, heap_i, size, f, heap_f[size, 1], heap_i[size, 0], n)
@@ -337,207 +586,44 @@ def search_kernel(root_pose, root_left, root_at_goal, swing_pose, swing_at_goal,
                                 bnd, extra, params):
                 sg[ni[n, _STATE]] = -np.inf  # the pair is invalid
                 continue
-        over_time = False
-        if budget_s < np.inf and expanded % 4 == 0:
-            with objmode(now="float64"):
-                now = time.perf_counter()
-            over_time = now - t0 > budget_s
+        over_time = budget_s < np.inf and expanded % 4 == 0 and _clock() - t0 > budget_s
         if over_time or expanded >= max_expanded:
             status, why = STATUS_BUDGET, 0 if over_time else 1
             break
         expanded += 1
         # --- the candidates (StepSearch._candidates)
-        if n_nodes + k + 2 > cap:
-            cap *= 2
-            nf = _grow_f(nf, cap)
-            ni = _grow_i(ni, cap)
-        if size + 2 * (k + 2) > heap_f.shape[0]:
-            heap_f = _grow_f(heap_f, 2 * heap_f.shape[0])
-            heap_i = _grow_i(heap_i, 2 * heap_i.shape[0])
-        if n_states + k + 2 > skeys.shape[0]:
-            skeys = _grow_i(skeys, 2 * skeys.shape[0])
-            sg2 = np.empty(2 * sg.shape[0])
-            sg2[:n_states] = sg[:n_states]
-            sg = sg2
-            table = _rehash(skeys, n_states, 2 * skeys.shape[0])
+        nf, ni, heap_f, heap_i, skeys, sg, table = _grown(nf, ni, heap_f, heap_i, skeys, sg,
+                                                           table, n_nodes, size, n_states, k)
+        m = _candidates(n, root, nf, ni, lattice, lo, hi, g_m, excluded, goal_feet, outline,
+                        reach_A, reach_B, max_yaw_rad, limit_tol, goal_step_range_m, cand, jl)
         px, py, pyaw = nf[n, _X], nf[n, _Y], nf[n, _YAW]
         swing_side = 1 - ni[n, _SIDE]
-        sign = 1.0 if swing_side == 1 else -1.0
-        cc, ss = math.cos(pyaw), math.sin(pyaw)
-        m = 0
-        if not (ni[n, _ATGOAL] and n != root):
-            for j in range(k):
-                ys = sign * lattice[j, 1]
-                x = px + cc * lattice[j, 0] - ss * ys
-                y = py + ss * lattice[j, 0] + cc * ys
-                yaw = pyaw + sign * lattice[j, 2]
-                x = np.rint(x / g_m) * g_m
-                y = np.rint(y / g_m) * g_m
-                if not (x >= lo[0] and y >= lo[1] and x <= hi[0] and y <= hi[1]):
-                    continue
-                if n == root and _excluded(x, y, yaw, excluded, 0.5 * g_m, tol_yaw):
-                    continue
-                cand[m, 0], cand[m, 1], cand[m, 2] = x, y, yaw
-                jl[m] = j
-                m += 1
-        gx, gy, gyaw = goal_feet[swing_side, 0], goal_feet[swing_side, 1], \
-            goal_feet[swing_side, 3]
-        if math.hypot(gx - px, gy - py) < goal_step_range_m:
-            if step_is_valid(px, py, pyaw, ni[n, _SIDE] == 1, gx, gy, gyaw, outline, reach_A,
-                             reach_B, max_yaw_rad, limit_tol) and not (
-                    n == root and _excluded(gx, gy, gyaw, excluded, 0.5 * g_m, tol_yaw)):
-                cand[m, 0], cand[m, 1], cand[m, 2] = gx, gy, gyaw
-                jl[m] = -1
-                m += 1
         if m == 0:
             continue
         # --- the children (StepSearch._expand)
-        cm = cand[:m].copy()
-        valid = np.zeros(m, dtype=np.bool_)
-        z, sw, tt, cost, clr = np.empty(m), np.empty(m), np.empty(m), np.empty(m), np.empty(m)
         depth = ni[n, _DEPTH] + 1
         terminal_depth = horizon >= 0 and depth >= horizon
-        for q in range(4):
-            stance[q] = nf[n, q]
-            old[q] = nf[p, q]
         side_sign = 1.0 if swing_side == 1 else -1.0
-        evaluate_footholds(cm, stance, old, side_sign, outline, foot_lines, P, kind, rad, cen,
-                           bnd, extra, obs_v, obs_off, obs_top, surf_v, surf_off, surf_plane,
-                           params, valid, z, sw, tt, cost, clr, False, terminal_depth)
-        gxy0, gxy1 = goal_feet[swing_side, 0], goal_feet[swing_side, 1]
-        nk = 0
-        for i in range(m):
-            if not valid[i]:
-                continue
-            ag = math.hypot(cm[i, 0] - gxy0, cm[i, 1] - gxy1) < goal_match_tol_m
-            gl = ag and ni[n, _ATGOAL] != 0
-            if gl and not terminal_depth:
-                foothold[0], foothold[1], foothold[2], foothold[3] = \
-                    cm[i, 0], cm[i, 1], z[i], cm[i, 2]
-                if not clearance_ok(foothold, stance, side_sign, foot_lines, P, kind, rad,
-                                    cen, bnd, extra, params):
-                    continue
-            kept[nk] = i
-            at_goal[nk] = ag
-            goal[nk] = gl
-            nk += 1
+        nk, cm, z, sw, tt, cost = _valid_children(
+            n, p, m, cand, nf, ni, horizon, goal_feet, outline, foot_lines, P, kind, rad, cen,
+            bnd, extra, obs_v, obs_off, obs_top, surf_v, surf_off, surf_plane, params,
+            goal_match_tol_m, stance, old, foothold, kept, at_goal, goal)
         if nk == 0:
             continue
-        # the children's values
-        steps_left = horizon - depth if horizon >= 0 else 0
-        t_min = np.inf
-        # terminal children first: the least value of those queued bounds the others
-        for a in range(nk):
-            i = kept[a]
-            gv[a] = nf[n, _COST] + cost[i]
-            term[a] = terminal_depth or goal[a]
-            refine[a] = False
-            if terminal_depth:
-                x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
-                h, st = goal_bound(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
-                val = horizon_value(C, x, y, yaw, px, py, pyaw, h)
-                fv[a] = gv[a] + (0.0 if goal[a] else val)
-            elif goal[a]:
-                fv[a] = gv[a] + 0.0
-            if term[a] and fv[a] <= upper:
-                t_min = min(t_min, fv[a])
-        upper_old = upper
-        upper = min(upper, t_min)
-        key[8] = depth if horizon >= 0 else -1
-        key[4], key[5], key[6], key[7] = ni[n, _K0], ni[n, _K1], ni[n, _K2], ni[n, _K3]
-        for a in range(nk):
-            if term[a] and not fv[a] <= upper_old:
-                continue
-            i = kept[a]
-            x, y, yaw = cm[i, 0], cm[i, 1], cm[i, 2]
-            key[0] = np.int64(np.rint(x / g_m))
-            key[1] = np.int64(np.rint(y / g_m))
-            key[2] = np.int64(np.rint(yaw * (180.0 / math.pi) * 100.0))
-            key[3] = at_goal[a]
-            slot, s = _find(table, skeys, key)
-            if s >= 0 and sg[s] <= gv[a] + 1e-12:
-                continue
-            if not term[a]:
-                # an inner child's value (only for one the closed set lets in)
-                g = gv[a]
-                h, st = goal_bound(C, goal_arr, x, y, yaw, swing_side, px, py, pyaw)
-                hv[a], gs[a] = h, st
-                if horizon < 0:
-                    bound = h
-                else:
-                    val = plain_bound(C, goal_arr, lattice_far, x, y, yaw, swing_side, px,
-                                      py, steps_left)
-                    pv[a] = val
-                    if use_gains or use_heading:
-                        if lazy and use_h:
-                            refine[a] = True
-                        else:
-                            val = tables_bound(C, goal_arr, lattice, use_gains, W, levels,
-                                               slack, dyaw_samples, abs_dyaw, use_heading, A,
-                                               wx, wy, psi_rad, q_lo, q_hi, x, y, yaw,
-                                               swing_side, jl[i], px, py, steps_left, h, val)
-                    bound = min(h, val) if st <= steps_left else val
-                if not use_h:
-                    bound = 0.0
-                elif weight > 1.0:
-                    bound = weight * max(bound, horizon_value(C, x, y, yaw, px, py, pyaw, h))
-                fv[a] = g + bound
-                if not fv[a] <= upper_old:
-                    continue
-            if s < 0:
-                s = n_states
-                n_states += 1
-                skeys[s] = key
-                table[slot] = s
-                if 2 * n_states > table.shape[0]:
-                    table = _rehash(skeys, n_states, 2 * table.shape[0])
-            sg[s] = gv[a]
-            c = n_nodes
-            n_nodes += 1
-            nf[c, _X], nf[c, _Y], nf[c, _Z], nf[c, _YAW] = x, y, z[i], yaw
-            nf[c, _COST] = gv[a]
-            nf[c, _T], nf[c, _SWH] = tt[i], sw[i]
-            nf[c, _H], nf[c, _GSTEPS], nf[c, _PLAIN] = hv[a], gs[a], pv[a]
-            ni[c, _SIDE], ni[c, _ATGOAL], ni[c, _PARENT] = swing_side, at_goal[a], n
-            ni[c, _DEPTH], ni[c, _STATE], ni[c, _J] = depth, s, jl[i]
-            ni[c, _CHECKED] = terminal_depth or goal[a]
-            ni[c, _TERM], ni[c, _GOAL], ni[c, _REFINE] = term[a], goal[a], refine[a]
-            ni[c, _K0], ni[c, _K1], ni[c, _K2], ni[c, _K3] = key[0], key[1], key[2], key[3]
-            counter += 1
-            size = _push(heap_f, heap_i, size, fv[a], -gv[a], counter, c)
+        size, n_nodes, n_states, counter, upper, table = _queue_children(
+            n, nk, kept, cm, z, sw, tt, cost, jl, at_goal, goal, depth, terminal_depth, nf, ni,
+            heap_f, heap_i, skeys, sg, table, size, n_nodes, n_states, counter, upper, horizon,
+            use_h, weight, lazy, g_m, C, goal_arr, lattice, lattice_far, use_gains, W, levels,
+            slack, dyaw_samples, abs_dyaw, use_heading, A, wx, wy, psi_rad, q_lo, q_hi, key,
+            fv, gv, term, hv, gs, pv, refine)
         if n != root:
-            # a partial sequence ends only where the search could go on (no dead end)
-            h, _ = goal_bound(C, goal_arr, px, py, pyaw, ni[n, _SIDE], nf[p, _X], nf[p, _Y],
-                           nf[p, _YAW])
-            partial = nf[n, _COST] + horizon_value(C, px, py, pyaw, nf[p, _X], nf[p, _Y],
-                                            nf[p, _YAW], h)
-            if partial < best_v or (partial == best_v and n < best_n):
-                clear = terminal_depth
-                a = 0
-                while not clear and a < nk:
-                    i = kept[a]
-                    foothold[0], foothold[1], foothold[2], foothold[3] = \
-                        cm[i, 0], cm[i, 1], z[i], cm[i, 2]
-                    clear = clearance_ok(foothold, stance, side_sign, foot_lines, P, kind,
-                                         rad, cen, bnd, extra, params)
-                    a += 1
-                if clear:
-                    best_v, best_n = partial, n
+            best_v, best_n = _best_partial(n, p, nf, ni, C, goal_arr, best_v, best_n,
+                                           terminal_depth, nk, kept, cm, z, stance, side_sign,
+                                           foothold, foot_lines, P, kind, rad, cen, bnd,
+                                           extra, params)
     if status != STATUS_TERMINAL:
         value, reached, end = best_v, False, best_n
-    count = 0
-    e = end
-    while e != root and ni[e, _DEPTH] > 0:
-        count += 1
-        e = ni[e, _PARENT]
-    steps = np.empty((count, 7))
-    e = end
-    for q in range(count - 1, -1, -1):
-        steps[q, 0] = ni[e, _SIDE]
-        steps[q, 1], steps[q, 2], steps[q, 3], steps[q, 4] = \
-            nf[e, _X], nf[e, _Y], nf[e, _Z], nf[e, _YAW]
-        steps[q, 5], steps[q, 6] = nf[e, _T], nf[e, _SWH]
-        e = ni[e, _PARENT]
+    steps = _steps_to(end, root, nf, ni)
     return status, value, reached, expanded, why, steps
 
 
