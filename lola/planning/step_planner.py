@@ -34,7 +34,9 @@ of :class:`lola.planning.step_planner_bound.HeadingBound` (the horizon value's l
 price in the terminal heading's frame); both hold for sequences of lattice steps, so near
 the goal, where a step onto a goal footprint may come, they enter by their minimum with h
 (consistent, and never above a horizon node's value). The children's values are computed
-in :func:`lola.planning.step_planner_values.child_values`.
+in :func:`lola.planning.step_planner_values.child_values`. The search loop runs in numba
+(:func:`lola.planning.step_planner_search.search_kernel`, one call per plan);
+:meth:`StepSearch.run_reference` is the Python loop whose plans it reproduces.
 """
 
 from __future__ import annotations
@@ -47,14 +49,15 @@ import time
 import numpy as np
 
 from lola.geometry.ground import MAX_STEP_OVER_HEIGHT_M
-from lola.planning.step_planner_bound import ANGLE_STEP_RAD, heading_bound, progress_gains
+from lola.planning.step_planner_bound import heading_bound, progress_gains
 from lola.planning.step_planner_lattice import (
-    horizon_carrot, lattice_foot_travel_m, matching_footholds, max_foot_travel_m, place_steps,
+    horizon_carrot, lattice_foot_travel_m, lattice_hull_steps, matching_footholds, max_foot_travel_m, place_steps,
     step_lattice)
 from lola.planning.step_planner_kernels import (
     clearance_ok, evaluate_footholds, kernel_foot_lines, kernel_params)
 from lola.planning.step_planner_scene import kernel_scene
-from lola.planning.step_planner_values import C_NAMES, child_values
+from lola.planning.step_planner_values import child_values, values_inputs
+from lola.planning.step_planner_search import run_search
 from lola.planning.step_source import standing_feet, step_violations
 from lola.planning.types import Footstep, other_side
 from lola.robot import parameters as lp
@@ -372,6 +375,7 @@ class StepSearch:
         self.params = kernel_params(config)
         self.extra = _extra_margins(scene, config)
         self.lattice = step_lattice(config)
+        self.lattice_far = lattice_hull_steps(self.lattice)
         self.outline = np.ascontiguousarray(lp.FOOT_OUTLINE_M, dtype=float)
         self.foot_lines = kernel_foot_lines(config.foot_radius_m)
         gr, gl = standing_feet(config.goal_step_width_m, goal[0], goal[1], goal[2])
@@ -380,6 +384,8 @@ class StepSearch:
                                            scene.height_at(f.x_m, f.y_m), f.yaw_rad)
                           for f in (gr, gl)}
         self.goal_xy = {k: np.array([f.x_m, f.y_m]) for k, f in self.goal_feet.items()}
+        self.goal_feet_arr = np.array([[f.x_m, f.y_m, f.z_m, f.yaw_rad] for f in
+                                       (self.goal_feet["right"], self.goal_feet["left"])])
         self.travel_reach_m = max_foot_travel_m()
         self.travel_first_m = max_foot_travel_m(stance, swing)
         # snapping moves the old and the new foothold by up to grid_m / sqrt(2) each
@@ -431,38 +437,8 @@ class StepSearch:
 
     def _compiled_inputs(self) -> None:
         """The arrays of :func:`lola.planning.step_planner_values.child_values`."""
-        c = self.cfg
-        gains, hb = self.gains, self.heading
-        values = {
-            "cost_step": c.cost_step, "cost_distance_per_m": c.cost_distance_per_m,
-            "cost_yaw_per_rad": c.cost_yaw_per_rad, "cost_width_per_m": c.cost_width_per_m,
-            "cost_backward_per_m": c.cost_backward_per_m,
-            "cost_long_step_per_m": c.cost_long_step_per_m,
-            "goal_step_width_m": c.goal_step_width_m,
-            "nominal_step_length_m": c.nominal_step_length_m, "grid_m": c.grid_m,
-            "snap_m": self.snap_m, "go_per_m": self.go_per_m, "turn_per_rad": self.turn_per_rad,
-            "lateral_cost_factor": LATERAL_COST_FACTOR, "carrot_x_m": self.carrot[0],
-            "carrot_y_m": self.carrot[1], "carrot_rest_m": self.carrot_rest_m,
-            "goal_yaw_rad": self.goal[2], "travel_first_m": self.travel_first_m,
-            "travel_reach_m": self.travel_reach_m, "travel_lattice_m": self.travel_lattice_m,
-            "goal_step_range_m": GOAL_STEP_RANGE_M, "goal_match_tol_m": GOAL_MATCH_TOL_M,
-            "max_step_yaw_rad": lp.MAX_STEP_YAW_RAD,
-            "gains_max_mid_m": gains.max_mid_step_m if gains is not None else 0.0,
-            "gains_half_span_m": gains.half_span_m if gains is not None else 0.0,
-            "angle_step_rad": ANGLE_STEP_RAD,
-            "heading_max_mid_m": hb.max_mid_step_m if hb is not None else 0.0,
-        }
-        self.C = np.array([float(values[k]) for k in C_NAMES])
-        self.goal_arr = np.array([[f.x_m, f.y_m, f.yaw_rad] for f in
-                                  (self.goal_feet["right"], self.goal_feet["left"])])
-        e2, e5 = np.zeros((1, 1)), np.zeros((1, 1, 1, 1, 1))
-        self.gains_arrays = ((gains.W, gains.levels, gains.slack, gains.dyaw_samples,
-                              gains.abs_dyaw) if gains is not None else
-                             (e5, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
-        self.heading_arrays = ((hb.A_last, hb.wx.T.copy(), hb.wy.T.copy(), hb.psi_rad,
-                                hb.q_lo, hb.q_hi) if hb is not None else
-                               (e5, e2, e2, np.zeros(1), np.zeros(1, np.int64),
-                                np.zeros(1, np.int64)))
+        self.C, self.goal_arr, self.gains_arrays, self.heading_arrays = values_inputs(
+            self, LATERAL_COST_FACTOR, GOAL_STEP_RANGE_M, GOAL_MATCH_TOL_M)
 
     def _at_goal(self, side, x, y, yaw) -> bool:
         gf = self.goal_feet[side]
@@ -756,7 +732,17 @@ class StepSearch:
         return FootstepPlan(tuple(reversed(steps)), reached, expanded, float(value), exhausted,
                             reason, time.perf_counter() - self.t0)
 
-    def run(self) -> FootstepPlan:
+    def run(self, lazy: bool = True) -> FootstepPlan:
+        """The search in numba (:func:`lola.planning.step_planner_search.search_kernel`);
+        ``lazy``: the tables' bounds of an inner child when it first comes to the top of the
+        queue (same result; see that module)."""
+        cfg, n0 = self.cfg, self.root
+        if self.at_goal[n0] and self.at_goal[self.parent[n0]]:
+            return self._plan(n0, 0.0, True, 0, False, "")
+        return run_search(self, lazy)
+
+    def run_reference(self) -> FootstepPlan:
+        """The search in Python (heapq, dict, node lists): the reference of :meth:`run`."""
         heap: list = []
         counter = [0]
         cfg = self.cfg

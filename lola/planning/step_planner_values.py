@@ -16,7 +16,11 @@ import math
 from numba import njit
 import numpy as np
 
-__all__ = ["C_COUNT", "C_NAMES", "child_values"]
+from lola.planning.step_planner_bound import ANGLE_STEP_RAD
+from lola.robot import parameters as lp
+
+__all__ = ["C_COUNT", "C_NAMES", "child_values", "goal_bound", "horizon_value",
+           "plain_bound", "tables_bound", "values_inputs"]
 
 #: Layout of the constants vector C of :func:`child_values`.
 C_NAMES = (
@@ -40,7 +44,7 @@ def _wrap(a):
 
 
 @njit(cache=True)
-def _h_goal(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
+def goal_bound(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
     """(bound, steps) of StepSearch._h_goal: the foot on ``side`` just placed at (x, y, yaw),
     the other at (nx_, ny_, nyaw) swings next; goal (2, 3) per side (0 right)."""
     dist = 0.0
@@ -73,7 +77,7 @@ def _h_goal(C, goal, x, y, yaw, side, nx_, ny_, nyaw):
 
 
 @njit(cache=True)
-def _to_go(C, x, y, yaw, ox, oy, oyaw, h_adm):
+def horizon_value(C, x, y, yaw, ox, oy, oyaw, h_adm):
     """StepSearch._to_go of one horizon node."""
     mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
     dx, dy = C[_CX] - mx, C[_CYR] - my
@@ -184,44 +188,112 @@ def child_values(C, goal, lattice, cand, jl, here, here_yaw, side, steps_left, t
     horizon value (``terminal``) or the bound with ``steps_left`` steps left (without the
     minimum with the goal bound where the goal can be reached in them: the caller's)."""
     ox, oy = here[0], here[1]
-    k = lattice.shape[0]
-    sign = 1.0 if side == 0 else -1.0
-    go = 1 - side
     for i in range(cand.shape[0]):
         x, y, yaw = cand[i, 0], cand[i, 1], cand[i, 2]
-        h, st = _h_goal(C, goal, x, y, yaw, side, ox, oy, here_yaw)
+        h, st = goal_bound(C, goal, x, y, yaw, side, ox, oy, here_yaw)
         h_out[i] = h
         steps_out[i] = st
         if terminal:
-            value_out[i] = _to_go(C, x, y, yaw, ox, oy, here_yaw, h)
+            value_out[i] = horizon_value(C, x, y, yaw, ox, oy, here_yaw, h)
             continue
+        best = plain_bound(C, goal, lattice, x, y, yaw, side, ox, oy, steps_left)
+        value_out[i] = tables_bound(C, goal, lattice, use_gains, W, levels, slack,
+                                    dyaw_samples, abs_dyaw, use_heading, A, wx, wy, psi_rad,
+                                    q_lo, q_hi, x, y, yaw, side, jl[i], ox, oy, steps_left, h,
+                                    best)
+
+
+@njit(cache=True)
+def plain_bound(C, goal, lattice, x, y, yaw, side, ox, oy, steps_left):
+    """The straight-line part of StepSearch._bound of one child (x, y, yaw) on ``side``
+    (0 right) placed from the stance foot at (ox, oy): the mid-point moving straight at
+    the carrot, each step at most as far as a foot can travel."""
+    k = lattice.shape[0]
+    sign = 1.0 if side == 0 else -1.0
+    go = 1 - side
+    mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
+    r = math.hypot(mx - C[_CX], my - C[_CYR])
+    cy_, sy_ = math.cos(yaw), math.sin(yaw)
+    nxt2 = 0.0
+    for jp in range(k):
+        lx, ly = lattice[jp, 0], sign * lattice[jp, 1]
+        ex = x + cy_ * lx - sy_ * ly - ox
+        ey = y + sy_ * lx + cy_ * ly - oy
+        nxt2 = max(nxt2, ex * ex + ey * ey)
+    nxt = math.sqrt(nxt2) + C[_SNAP]
+    d_next = math.hypot(x - goal[go, 0], y - goal[go, 1])
+    if d_next < C[_RANGE]:
+        nxt = max(nxt, math.hypot(goal[go, 0] - ox, goal[go, 1] - oy))
+    travel = nxt + (steps_left - 1) * C[_TLAT]
+    if min(d_next, math.hypot(goal[side, 0] - x, goal[side, 1] - y)) <= travel + C[_RANGE]:
+        travel += C[_TREACH] - C[_TLAT]
+    best = np.inf
+    for which in range(2):
+        xx = 0.0 if which == 0 else min(2.0 * r, travel)
+        v = (steps_left * C[_CS] + C[_CD] * xx
+             + C[_GO] * (max(0.0, r - 0.5 * xx) + C[_REST]))
+        best = min(best, v)
+    return best
+
+
+@njit(cache=True)
+def tables_bound(C, goal, lattice, use_gains, W, levels, slack, dyaw_samples, abs_dyaw,
+                 use_heading, A, wx, wy, psi_rad, q_lo, q_hi, x, y, yaw, side, j, ox, oy,
+                 steps_left, h_adm, plain):
+    """StepSearch._bound of one child placed by lattice step j (-1: a goal footprint step)
+    from (ox, oy), given its ``plain_bound`` and goal bound ``h_adm``: the largest of the
+    plain bound and the tables' bounds in use (without the minimum with h_adm where the
+    goal can be reached in the steps left: the caller's)."""
+    best = plain
+    if use_gains or use_heading:
         mx, my = 0.5 * (x + ox), 0.5 * (y + oy)
         r = math.hypot(mx - C[_CX], my - C[_CYR])
-        cy_, sy_ = math.cos(yaw), math.sin(yaw)
-        nxt2 = 0.0
-        for jp in range(k):
-            lx, ly = lattice[jp, 0], sign * lattice[jp, 1]
-            ex = x + cy_ * lx - sy_ * ly - ox
-            ey = y + sy_ * lx + cy_ * ly - oy
-            nxt2 = max(nxt2, ex * ex + ey * ey)
-        nxt = math.sqrt(nxt2) + C[_SNAP]
-        d_next = math.hypot(x - goal[go, 0], y - goal[go, 1])
-        if d_next < C[_RANGE]:
-            nxt = max(nxt, math.hypot(goal[go, 0] - ox, goal[go, 1] - oy))
-        travel = nxt + (steps_left - 1) * C[_TLAT]
-        if min(d_next, math.hypot(goal[side, 0] - x, goal[side, 1] - y)) <= travel + C[_RANGE]:
-            travel += C[_TREACH] - C[_TLAT]
-        best = np.inf
-        for which in range(2):
-            xx = 0.0 if which == 0 else min(2.0 * r, travel)
-            v = (steps_left * C[_CS] + C[_CD] * xx
-                 + C[_GO] * (max(0.0, r - 0.5 * xx) + C[_REST]))
-            best = min(best, v)
         if use_gains:
             best = max(best, _gains_bound(C, goal, lattice, W, levels, slack, dyaw_samples,
                                           abs_dyaw, x, y, yaw, ox, oy, side, mx, my, r,
-                                          steps_left, h))
+                                          steps_left, h_adm))
         if use_heading:
             best = max(best, _heading_bound(C, goal, A, wx, wy, psi_rad, q_lo, q_hi, x, y,
-                                            yaw, side, jl[i], mx, my, r, steps_left, h))
-        value_out[i] = best
+                                            yaw, side, j, mx, my, r, steps_left, h_adm))
+    return best
+
+
+def values_inputs(search, lateral_cost_factor: float, goal_step_range_m: float,
+                  goal_match_tol_m: float) -> tuple:
+    """(C, goal, gains arrays, heading arrays) of :func:`child_values` for a
+    :class:`lola.planning.step_planner.StepSearch` (its constants, goal footprints and
+    bound tables; placeholders for tables not in use)."""
+    self = search
+    c = self.cfg
+    gains, hb = self.gains, self.heading
+    values = {
+        "cost_step": c.cost_step, "cost_distance_per_m": c.cost_distance_per_m,
+        "cost_yaw_per_rad": c.cost_yaw_per_rad, "cost_width_per_m": c.cost_width_per_m,
+        "cost_backward_per_m": c.cost_backward_per_m,
+        "cost_long_step_per_m": c.cost_long_step_per_m,
+        "goal_step_width_m": c.goal_step_width_m,
+        "nominal_step_length_m": c.nominal_step_length_m, "grid_m": c.grid_m,
+        "snap_m": self.snap_m, "go_per_m": self.go_per_m, "turn_per_rad": self.turn_per_rad,
+        "lateral_cost_factor": lateral_cost_factor, "carrot_x_m": self.carrot[0],
+        "carrot_y_m": self.carrot[1], "carrot_rest_m": self.carrot_rest_m,
+        "goal_yaw_rad": self.goal[2], "travel_first_m": self.travel_first_m,
+        "travel_reach_m": self.travel_reach_m, "travel_lattice_m": self.travel_lattice_m,
+        "goal_step_range_m": goal_step_range_m, "goal_match_tol_m": goal_match_tol_m,
+        "max_step_yaw_rad": lp.MAX_STEP_YAW_RAD,
+        "gains_max_mid_m": gains.max_mid_step_m if gains is not None else 0.0,
+        "gains_half_span_m": gains.half_span_m if gains is not None else 0.0,
+        "angle_step_rad": ANGLE_STEP_RAD,
+        "heading_max_mid_m": hb.max_mid_step_m if hb is not None else 0.0,
+    }
+    C = np.array([float(values[k]) for k in C_NAMES])
+    goal = np.array([[f.x_m, f.y_m, f.yaw_rad] for f in
+                              (self.goal_feet["right"], self.goal_feet["left"])])
+    e2, e5 = np.zeros((1, 1)), np.zeros((1, 1, 1, 1, 1))
+    gains_arrays = ((gains.W, gains.levels, gains.slack, gains.dyaw_samples,
+                          gains.abs_dyaw) if gains is not None else
+                         (e5, np.zeros(1), np.zeros(1), np.zeros(1), np.zeros(1)))
+    heading_arrays = ((hb.A_last, hb.wx.T.copy(), hb.wy.T.copy(), hb.psi_rad,
+                            hb.q_lo, hb.q_hi) if hb is not None else
+                           (e5, e2, e2, np.zeros(1), np.zeros(1, np.int64),
+                            np.zeros(1, np.int64)))
+    return C, goal, gains_arrays, heading_arrays
