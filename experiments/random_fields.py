@@ -1,7 +1,7 @@
 """Goal walks through seeded random box fields: how often LOLA reaches the goal.
 
-Usage: python experiments/random_fields.py [--seeds 0-19] [--obstacles 10] [--jobs 2]
-           [--results FILE] [--scenario-text YAML] [--test]
+Usage: python experiments/random_fields.py [--seeds 0-19] [--obstacles 10] [--workers 2]
+           [--scheduler ADDRESS] [--results FILE] [--scenario-text YAML] [--test]
 
 Each seed runs ``experiments/walk.py --random-field SEED --no-meshcat`` in its own process
 (start (0, 0), goal (5, 0), ``--obstacles`` boxes of lola.world.obstacle_fields between
@@ -9,15 +9,18 @@ them; ``--scenario-text`` on top, e.g. ``'{perception: {source: vision}}'``) and
 from its report: reached_goal, the reason when not, goal error,
 collisions (every robot body against every box, Drake's queries on the true state), fall,
 smallest clearance and the planner's replans. A field without a global path is recorded as
-such (``walk.py`` exits with status 2 and says why) and not counted. The results file is
-read first and only seeds missing from it are run, so a campaign resumes where it stopped;
-it is written after every seed. Prints the summary and writes it into the results file.
+such (``walk.py`` exits with status 2 and says why) and not counted. The walks run on Dask
+(:mod:`lola.evaluation.campaign`: a LocalCluster of ``--workers`` processes, or the
+cluster at ``--scheduler``); each one's line is appended to the results file (JSON lines)
+when it ends, the file is read first and only the seeds missing from it are run, so a
+campaign resumes where it stopped, even after a ``kill -9``. Prints the summary and writes
+it beside the results (``FILE.summary.json``).
 """
 
 from __future__ import annotations
 
 import argparse
-from concurrent.futures import ThreadPoolExecutor
+import functools
 import json
 from pathlib import Path
 import subprocess
@@ -25,6 +28,7 @@ import sys
 import tempfile
 import time
 
+from lola.evaluation.campaign import CampaignError, read_results, run_campaign
 from lola.experiment import write_json
 from lola.machine import machine_info
 
@@ -70,8 +74,9 @@ def run_seed(seed: int, obstacles: int, test: bool, scenario_text: str = "") -> 
 def summary(runs: list[dict]) -> dict:
     with_path = [r for r in runs if r.get("has_path") and "error" not in r]
     reached = [r for r in with_path if r["reached_goal"]]
-    return {"seeds": len(runs), "without_path": sum(not r.get("has_path") for r in runs),
-            "errors": [r for r in runs if r.get("has_path") and "error" in r],
+    return {"seeds": len(runs),
+            "without_path": sum(r.get("has_path") is False for r in runs),
+            "errors": [r for r in runs if r.get("has_path", True) and "error" in r],
             "with_path": len(with_path), "reached": len(reached),
             "with_collision": sum(bool(r["collisions"]) for r in with_path),
             "fell": sum(r["fell"] for r in with_path),
@@ -79,57 +84,69 @@ def summary(runs: list[dict]) -> dict:
                          for r in with_path if not r["reached_goal"]]}
 
 
-def main() -> None:
+def state_of(r: dict) -> str:
+    """One run's outcome in words."""
+    if "error" in r:
+        return ("no global path" if r.get("has_path") is False else f"error: {r['error']}")
+    return "reached" if r["reached_goal"] else f"missed: {r['reason']}"
+
+
+def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--seeds", default="0-19", help="seeds, e.g. 0-19 or 1,4,7")
     ap.add_argument("--obstacles", type=int, default=10, help="boxes per field")
-    ap.add_argument("--jobs", type=int, default=2, help="walks run at once")
-    ap.add_argument("--results", type=Path, default=Path("random_fields.json"),
-                    help="results file (read first: a campaign resumes)")
+    ap.add_argument("--workers", "--jobs", dest="workers", type=int, default=2,
+                    help="walks run at once (the LocalCluster's worker processes)")
+    ap.add_argument("--scheduler", default=None,
+                    help="a Dask scheduler's address (tcp://host:8786) instead of a "
+                         "LocalCluster")
+    ap.add_argument("--results", type=Path, default=Path("random_fields.jsonl"),
+                    help="results file, JSON lines (read first: a campaign resumes)")
     ap.add_argument("--scenario-text", default="",
-                    help="YAML applied on top of each walk's scenario (kept in the results "
-                         "file: a campaign resumes only with the same text)")
+                    help="YAML applied on top of each walk's scenario (the campaign's "
+                         "identity with --obstacles and --test: a file resumes only the "
+                         "same campaign)")
     ap.add_argument("--test", action="store_true",
                     help="two seeds, each walk at walk.py's --test length")
     args = ap.parse_args()
     seeds = [0, 1] if args.test else seed_list(args.seeds)
-    if args.jobs < 1 or args.obstacles < 0:
-        ap.error("--jobs must be >= 1 and --obstacles >= 0")
-    done: dict[int, dict] = {}
-    if args.results.exists():
-        old = json.loads(args.results.read_text())
-        if (old.get("obstacles") == args.obstacles and old.get("test") == args.test
-                and old.get("scenario_text", "") == args.scenario_text):
-            done = {r["seed"]: r for r in old.get("runs", [])}
-    todo = [s for s in seeds if s not in done]
-    print(f"{len(seeds)} seeds, {len(seeds) - len(todo)} in {args.results}, {len(todo)} to run")
+    if args.workers < 1 or args.obstacles < 0:
+        ap.error("--workers must be >= 1 and --obstacles >= 0")
+    campaign = {"obstacles": args.obstacles, "test": args.test,
+                "scenario_text": args.scenario_text}
+    tasks = {f"seed-{s}": s for s in seeds}
+    count = [0]
 
-    def save() -> dict:
-        runs = [done[s] for s in sorted(done)]
-        out = {"machine": machine_info(), "obstacles": args.obstacles, "test": args.test,
-               "scenario_text": args.scenario_text,
-               "runs": runs, "summary": summary([r for r in runs if r["seed"] in seeds])}
-        write_json(args.results, out)
-        return out
+    def show(r: dict) -> None:
+        count[0] += 1
+        print(f"[{count[0]}/{len(seeds)}] seed {r.get('seed', r['run_id'])}: {state_of(r)} "
+              f"({r.get('wall_s', 0.0):.0f} s)", flush=True)
 
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        for r in pool.map(lambda s: run_seed(s, args.obstacles, args.test, args.scenario_text),
-                          todo):
-            done[r["seed"]] = r
-            state = ("no global path" if not r.get("has_path") else
-                     f"error: {r['error']}" if "error" in r else
-                     "reached" if r["reached_goal"] else f"missed: {r['reason']}")
-            print(f"seed {r['seed']}: {state} ({r['wall_s']:.0f} s)", flush=True)
-            save()
-    s = save()["summary"]
+    run = functools.partial(run_seed, obstacles=args.obstacles, test=args.test,
+                            scenario_text=args.scenario_text)
+    try:
+        known = read_results(args.results, campaign)
+        count[0] = sum(rid in known for rid in tasks)
+        print(f"{len(seeds)} seeds, {count[0]} in {args.results}, "
+              f"{len(seeds) - count[0]} to run", flush=True)
+        runs = run_campaign(tasks, run, args.results, campaign=campaign,
+                            scheduler=args.scheduler, workers=args.workers,
+                            progress=False, on_result=show)
+    except CampaignError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    s = summary([runs[t] for t in tasks])
+    write_json(args.results.with_name(args.results.name + ".summary.json"),
+               {"machine": machine_info(), **campaign, "summary": s})
     print(f"fields with a path: {s['with_path']} of {s['seeds']}; reached the goal: "
           f"{s['reached']}; with a collision: {s['with_collision']}; fell: {s['fell']}")
     for f in s["failures"]:
         print(f"  seed {f['seed']}: {f['reason']}")
     for e in s["errors"]:
-        print(f"  seed {e['seed']}: {e['error']}")
+        print(f"  {e.get('seed', e['run_id'])}: {e['error']}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())
