@@ -8,7 +8,10 @@ survives, found by bisection, per adaptation mode and push direction.
 
 Each evaluation is a full push-recovery simulation (walking in place, push at
 ``--push-time``, simulated to the end of the scenario, or ``--after`` seconds after the
-push); "recovered" means no fall. Runs in parallel on ``--jobs`` processes.
+push); "recovered" means no fall. The cells (a bisection each, or each scanned impulse)
+run on Dask (:mod:`lola.evaluation.campaign`: a LocalCluster of ``--workers`` processes, or
+the cluster at ``--scheduler``), each appended to ``--results`` (JSON lines) as it ends: a
+campaign started again with the same file runs only what is missing.
 ``--push-times`` repeats the whole envelope for several push times (gait phases).
 ``--impulses`` evaluates a list of impulses instead of bisecting: recovery is not always
 monotonic in the impulse (a harder push can land the first step at a better moment), so
@@ -26,14 +29,15 @@ lands, so the first step that can be modified lands 0.8 s later).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import math
 import subprocess
 import sys
 import tempfile
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
+from lola.evaluation.campaign import run_campaign
 from lola.experiment import clean_exits, positive_seconds, write_json
 from lola.stabilization.constrained import MODES
 from lola.planning.three_mass import GRAVITY_M_PER_S2
@@ -109,15 +113,43 @@ def bisect(mode: str, direction: float, push_time: float, args) -> dict:
             "recovered_Ns": lo, "failed_Ns": hi, "trials": trials}
 
 
-def scan(cases, impulses, args) -> list[dict]:
-    """Every case (mode, direction, push time) at every impulse, in parallel."""
-    jobs = [(c, i) for c in cases for i in sorted(impulses)]
-    with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-        ok = list(pool.map(lambda j: survives(j[0][0], j[1], j[0][1], j[0][2], args), jobs))
+def _survives_task(task, args) -> dict:
+    mode, direction, push_time, impulse = task
+    return {"recovered": survives(mode, impulse, direction, push_time, args)}
+
+
+def _bisect_task(task, args) -> dict:
+    return bisect(*task, args)
+
+
+def run_cells(cases, args) -> list[dict]:
+    """Every case (mode, direction, push time) bisected, or scanned at every impulse of
+    ``args.impulses``, as one campaign (see the module docstring)."""
+    campaign = {"low": args.low, "high": args.high, "iterations": args.iterations,
+                "impulses": sorted(args.impulses or []), "after_s": args.after,
+                "obstacle": args.obstacle, "scenario_text": args.scenario_text}
+    if args.impulses:
+        tasks = {f"{m}/{d:g}deg/{t:g}s/{i:g}Ns": (m, d, t, i)
+                 for m, d, t in cases for i in sorted(args.impulses)}
+        run = functools.partial(_survives_task, args=args)
+    else:
+        tasks = {f"{m}/{d:g}deg/{t:g}s": (m, d, t) for m, d, t in cases}
+        run = functools.partial(_bisect_task, args=args)
+    with tempfile.TemporaryDirectory() as tmp:
+        path = args.results or Path(tmp) / "cells.jsonl"
+        runs = run_campaign(tasks, run, path, campaign=campaign, scheduler=args.scheduler,
+                            workers=args.workers)
+    bad = [rid for rid, r in runs.items() if "error" in r]
+    if bad:
+        raise RuntimeError(f"{len(bad)} runs failed, first {bad[0]}: {runs[bad[0]]['error']}")
+    if not args.impulses:
+        return [{k: v for k, v in runs[f"{m}/{d:g}deg/{t:g}s"].items()
+                 if k not in ("run_id", "campaign")} for m, d, t in cases]
     results = []
     for mode, direction, push_time in cases:
-        trials = [{"impulse_Ns": i, "recovered": r} for (c, i), r in zip(jobs, ok)
-                  if c == (mode, direction, push_time)]
+        trials = [{"impulse_Ns": i,
+                   "recovered": runs[f"{mode}/{direction:g}deg/{push_time:g}s/{i:g}Ns"]
+                   ["recovered"]} for i in sorted(args.impulses)]
         first_fail = next((t["impulse_Ns"] for t in trials if not t["recovered"]), math.inf)
         below = [t["impulse_Ns"] for t in trials if t["impulse_Ns"] < first_fail]
         recovered = [t["impulse_Ns"] for t in trials if t["recovered"]]
@@ -164,8 +196,8 @@ def check_arguments(parser: argparse.ArgumentParser, args) -> None:
         parser.error(f"need 0 <= --low < --high, got {args.low} and {args.high}")
     if args.iterations < 0:
         parser.error(f"--iterations must be >= 0, got {args.iterations}")
-    if args.jobs < 1:
-        parser.error(f"--jobs must be >= 1, got {args.jobs}")
+    if args.workers < 1:
+        parser.error(f"--workers must be >= 1, got {args.workers}")
     if not finite(args.directions):
         parser.error(f"--directions must be finite, got {args.directions}")
     times = args.push_times or [args.push_time]
@@ -199,18 +231,21 @@ def main(argv=None) -> int:
                    help="keep the scenario's obstacles (default: without them)")
     p.add_argument("--scenario-text", default="",
                    help="YAML applied on top of the scenario (as in push_recovery.py)")
-    p.add_argument("--jobs", type=int, default=2)
+    p.add_argument("--workers", "--jobs", dest="workers", type=int, default=2,
+                   help="simulations run at once (the LocalCluster's worker processes)")
+    p.add_argument("--scheduler", default=None,
+                   help="a Dask scheduler's address (tcp://host:8786) instead of a "
+                        "LocalCluster")
+    p.add_argument("--results", type=Path, default=None,
+                   help="results file, JSON lines, read first: a campaign resumes "
+                        "(default: none kept)")
     p.add_argument("--report", type=Path)
     args = p.parse_args(argv)
     check_arguments(p, args)
     facts = plan_facts(args)  # loads the scenario: a bad --scenario-text fails here
     push_times = args.push_times or [args.push_time]
     cases = [(m, d, t) for t in push_times for d in args.directions for m in args.modes]
-    if args.impulses:
-        results = scan(cases, args.impulses, args)
-    else:
-        with ThreadPoolExecutor(max_workers=args.jobs) as pool:
-            results = list(pool.map(lambda c: bisect(*c, args), cases))
+    results = run_cells(cases, args)
     add_ratios(results, facts)
     print(f"{'push [s]':>8} {'mode':<14} {'direction':>9} {'recovered [N s]':>16} "
           f"{'fails at [N s]':>15} {'x off':>6} {'LIPM bound':>10}")
