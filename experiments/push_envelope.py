@@ -145,19 +145,22 @@ def run_cells(cases, args) -> list[dict]:
     if not args.impulses:
         return [{k: v for k, v in runs[f"{m}/{d:g}deg/{t:g}s"].items()
                  if k not in ("run_id", "campaign")} for m, d, t in cases]
-    results = []
-    for mode, direction, push_time in cases:
-        trials = [{"impulse_Ns": i,
-                   "recovered": runs[f"{mode}/{direction:g}deg/{push_time:g}s/{i:g}Ns"]
-                   ["recovered"]} for i in sorted(args.impulses)]
-        first_fail = next((t["impulse_Ns"] for t in trials if not t["recovered"]), math.inf)
-        below = [t["impulse_Ns"] for t in trials if t["impulse_Ns"] < first_fail]
-        recovered = [t["impulse_Ns"] for t in trials if t["recovered"]]
-        results.append({"mode": mode, "direction_deg": direction, "push_time_s": push_time,
-                        "recovered_Ns": max(below, default=0.0), "failed_Ns": first_fail,
-                        "largest_recovered_Ns": max(recovered, default=None),
-                        "trials": trials})
-    return results
+    return [scan_result(mode, direction, push_time, [
+        {"impulse_Ns": i,
+         "recovered": runs[f"{mode}/{direction:g}deg/{push_time:g}s/{i:g}Ns"]["recovered"]}
+        for i in sorted(args.impulses)]) for mode, direction, push_time in cases]
+
+
+def scan_result(mode: str, direction: float, push_time: float, trials: list[dict]) -> dict:
+    """A scanned case's result from its trials (``impulse_Ns``, ``recovered``, in impulse
+    order): the envelope (the largest impulse below the first fall), the first fall and
+    the largest recovered."""
+    first_fail = next((t["impulse_Ns"] for t in trials if not t["recovered"]), math.inf)
+    below = [t["impulse_Ns"] for t in trials if t["impulse_Ns"] < first_fail]
+    recovered = [t["impulse_Ns"] for t in trials if t["recovered"]]
+    return {"mode": mode, "direction_deg": direction, "push_time_s": push_time,
+            "recovered_Ns": max(below, default=0.0), "failed_Ns": first_fail,
+            "largest_recovered_Ns": max(recovered, default=None), "trials": trials}
 
 
 def _middle(r: dict) -> float:

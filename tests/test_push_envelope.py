@@ -52,19 +52,16 @@ def test_plan_facts_of_the_push_scenario(envelope):
     assert facts["push_duration_s"] == pytest.approx(0.1)
 
 
-def test_the_scan_reports_the_envelope_below_the_first_fall(envelope, monkeypatch):
-    import argparse
+def test_the_scan_reports_the_envelope_below_the_first_fall(envelope):
     recovered = {20.0: True, 22.0: True, 24.0: False, 26.0: True, 28.0: False}
-    monkeypatch.setattr(envelope, "survives",
-                        lambda mode, impulse, direction, push_time, args: recovered[impulse])
-    (r,) = envelope.scan([("projected", 0.0, 5.35)], list(recovered),
-                         argparse.Namespace(jobs=2))
+    trials = [{"impulse_Ns": i, "recovered": ok} for i, ok in sorted(recovered.items())]
+    r = envelope.scan_result("projected", 0.0, 5.35, trials)
     assert r["recovered_Ns"] == 22.0 and r["failed_Ns"] == 24.0
     assert r["largest_recovered_Ns"] == 26.0
     assert [t["impulse_Ns"] for t in r["trials"]] == sorted(recovered)
 
 
-@pytest.mark.parametrize("flags", [["--jobs", "0"], ["--low", "30", "--high", "20"],
+@pytest.mark.parametrize("flags", [["--workers", "0"], ["--low", "30", "--high", "20"],
                                    ["--iterations", "-1"], ["--modes", "fly"],
                                    ["--directions", "nan"], ["--impulses", "-5"],
                                    ["--after", "0"]])
