@@ -74,3 +74,7 @@ def test_tick_profile_writes_its_report(tmp_path):
     # 50 plant steps alone after each 0.1 s of the 0.2 s recorded
     assert r["plant_step_alone_us"]["steps"] == 100
     assert 0.0 < r["plant_step_alone_us"]["median"] < r["tick_us"]["mean"] * 10
+    # the overhead keys: the median tick beyond the plant's step alone, both as measured
+    assert r["tick_median_us"] == r["tick_us"]["median"]
+    assert r["plant_alone_median_us"] == r["plant_step_alone_us"]["median"]
+    assert r["overhead_us"] == pytest.approx(r["tick_median_us"] - r["plant_alone_median_us"])

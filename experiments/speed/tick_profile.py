@@ -95,12 +95,18 @@ def main() -> None:
            "plant_step_alone_us": {**median_mean(alone), "steps": len(alone)} if alone else {},
            **tick_anatomy(calls, threading.main_thread().ident, exclude=paused)}
     t = out["tick_us"]
+    # the project's overhead: the median tick beyond the plant's own step (issue's keys)
+    out["tick_median_us"] = t["median"]
+    out["plant_alone_median_us"] = out["plant_step_alone_us"].get("median")
+    out["overhead_us"] = (None if out["plant_alone_median_us"] is None
+                          else t["median"] - out["plant_alone_median_us"])
     print(f"{out['ticks']} ticks: median {t['median']:.0f} us, mean {t['mean']:.0f} us "
           f"(real-time factor {out['real_time_factor']:.2f})")
     if alone:
         a = out["plant_step_alone_us"]
         print(f"  the plant's step alone, {a['steps']} steps from copies of the context: "
-              f"median {a['median']:.0f} us, mean {a['mean']:.0f} us")
+              f"median {a['median']:.0f} us, mean {a['mean']:.0f} us; overhead (median "
+              f"tick minus it) {out['overhead_us']:.0f} us")
     b = out["between_callbacks_us"]
     print(f"  {'between callbacks (plant step, framework)':45s} {b['median']:7.0f} "
           f"{b['mean']:7.0f}")
