@@ -20,20 +20,7 @@ from lola.planning.types import Footstep
 from lola.robot import parameters as lp
 from lola.world.environment import EnvironmentModel, box_obstacle
 
-START = (Footstep("right", 0.0, -0.09), Footstep("left", 0.0, 0.09))
-SMALL = dict(step_lengths_m=(0.0, 0.15, 0.30), step_widths_m=(0.18, 0.26),
-             yaw_changes_deg=(-15.0, 0.0, 15.0), time_budget_s=None)
-
-
-def random_field(seed: int, n: int, x_range=(0.3, 1.6), y_range=(-0.6, 0.6)) -> EnvironmentModel:
-    rng = np.random.default_rng(seed)
-    env = EnvironmentModel()
-    for k in range(n):
-        c = rng.uniform([x_range[0], y_range[0]], [x_range[1], y_range[1]])
-        h = float(rng.choice([0.08, 0.3]))
-        env.add_obstacle(box_obstacle(k, [c[0], c[1], h / 2], [0.15, 0.2, h],
-                                      float(rng.uniform(-1, 1))))
-    return env
+from planner_fixtures import SMALL, START, random_field
 
 
 def test_step_check_equals_step_violations_on_random_steps():
