@@ -336,10 +336,18 @@ def compile_kernels() -> None:
     for."""
     global KERNELS_READY
     KERNELS_READY = True
+    from lola.planning.global_path import GlobalPath
+
     env = EnvironmentModel([box_obstacle(0, [0.6, 0.4, 0.1], [0.1, 0.1, 0.2])])
-    _search(env, (Footstep("right", 0.0, -0.1), Footstep("left", 0.0, 0.1)), (0.6, 0.0, 0.0),
-            StepPlannerConfig(time_budget_s=None, horizon_steps=2, heuristic_weight=3.0),
-            None, True)
+    start = (Footstep("right", 0.0, -0.1), Footstep("left", 0.0, 0.1))
+    # the argument types of a walk's searches (a global path's read-only points, a first
+    # foothold excluded, the exact and the weighted search), so that none compiles mid-walk
+    path = GlobalPath(np.array([[0.0, 0.0], [0.6, 0.0]]), True, "", 0.6, math.inf, 0.0)
+    for weight, excluded in ((3.0, ()), (3.0, ((0.3, -0.1, 0.0),)), (1.0, ())):
+        config = StepPlannerConfig(time_budget_s=None, horizon_steps=2,
+                                   heuristic_weight=weight)
+        for global_path in (None, path):
+            _search(env, start, (0.6, 0.0, 0.0), config, global_path, True, excluded)
 
 
 def _search(environment, start, goal, config, global_path, use_heuristic,

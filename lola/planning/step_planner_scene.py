@@ -33,8 +33,11 @@ class KernelScene:
         if not isinstance(environment, EnvironmentModel):
             raise ValueError(f"environment must be an EnvironmentModel, got {environment!r}")
         packed = environment.packed()
-        self.P, self.kind, self.rad = packed.points_m, packed.kind, packed.radius_m
-        self.cen, self.bnd = packed.center_m, packed.bound_radius_m
+        # read-only views: E's packed arrays are read-only or not depending on how E was
+        # made, and numba compiles the kernels once per flag (once more mid-walk)
+        self.P, self.kind, self.rad = (_read_only(packed.points_m), _read_only(packed.kind),
+                                       _read_only(packed.radius_m))
+        self.cen, self.bnd = _read_only(packed.center_m), _read_only(packed.bound_radius_m)
         self.ssv_top = np.array([ssv_top_m(s) for s in environment.all_ssvs()], dtype=float)
         polys, tops = [], []
         for o in environment.obstacles:
@@ -79,6 +82,13 @@ def kernel_scene(environment: EnvironmentModel) -> KernelScene:
         cached = (environment.version, KernelScene(environment))
         _SCENES[environment] = cached
     return cached[1]
+
+
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only, C-contiguous view of ``a`` (no copy when it is contiguous)."""
+    v = np.ascontiguousarray(a).view()
+    v.setflags(write=False)
+    return v
 
 
 def _concat(polys: list) -> tuple[np.ndarray, np.ndarray]:
