@@ -25,6 +25,7 @@ output ``joint_position_rad``,             24     joint encoders (JOINT_NAMES or
 ``joint_velocity_rad_per_s``
 output ``depth_image_m``,                  -, 1   vision only: the head camera's last depth
 ``image_time_s``                                  frame [m] and its capture time [s]
+output ``color_image``                     -      vision only: the RgbdSensor's RGBA image
 output ``plant_state``                     nq+nv  the true state: for evaluation only
 output ``body_poses``, ``query_object``    -      for visualization and evaluation only
 ========================================  =====  ==========================================
@@ -139,6 +140,7 @@ def make_lola_station(scenario: Scenario) -> LolaStation:
                         camera.GetInputPort("query_object"))
         builder.ExportOutput(camera.GetOutputPort("depth_image_m"), "depth_image_m")
         builder.ExportOutput(camera.GetOutputPort("image_time_s"), "image_time_s")
+        builder.ExportOutput(camera.GetOutputPort("color_image"), "color_image")
 
     if moving:
         targets = builder.AddNamedSystem("moving_obstacles", MovingObstacleTargets(
