@@ -406,10 +406,10 @@ class VelocityIK:
         return X.rotation().matrix().copy()
 
     def set_posture_nominal(self, joint: str, angle_rad: float) -> None:
-        """``joint``'s nominal angle [rad] in the posture term from now on (ValueError:
-        an unknown joint or a non-finite angle)."""
+        """``joint``'s nominal angle [rad] in the posture term from now on."""
         if joint not in JOINT_NAMES or not math.isfinite(angle_rad):
-            raise ValueError(f"set_posture_nominal: {joint!r}, {angle_rad!r}")
+            raise ValueError(f"set_posture_nominal: need a joint of JOINT_NAMES and a "
+                             f"finite angle, got {joint!r}, {angle_rad!r}")
         self._posture_nom[JOINT_NAMES.index(joint)] = float(angle_rad)
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:

@@ -79,6 +79,11 @@ def obstacle_report(walk) -> dict:
             "min_obstacle_clearance_body": clearance_body}
 
 
+def _pose(f) -> dict:
+    """A Footstep's {x, y, z, yaw} [m, rad]."""
+    return {"x": f.x_m, "y": f.y_m, "z": f.z_m, "yaw": f.yaw_rad}
+
+
 def _measured_footholds(walk, planner) -> list[dict]:
     """Per replan at a step start, the foot that just landed: ``planned`` (that step in the
     A*-thread's plan before, None for the first), ``measured`` (the plant's true sole then,
@@ -88,7 +93,6 @@ def _measured_footholds(walk, planner) -> list[dict]:
     m = walk.monitor
     t = np.asarray(m.t)
     out = []
-    pose = lambda f: {"x": f.x_m, "y": f.y_m, "z": f.z_m, "yaw": f.yaw_rad}  # noqa: E731
     previous = None
     for r in planner.records:
         if r.t_s is None or not len(t):
@@ -98,11 +102,11 @@ def _measured_footholds(walk, planner) -> list[dict]:
         f = r.stance
         planned = None
         if previous is not None:
-            planned = next((pose(s) for s in previous.plan.steps if s.foot == f.foot), None)
+            planned = next((_pose(s) for s in previous.plan.steps if s.foot == f.foot), None)
         out.append({"t_s": r.t_s, "foot": f.foot, "planned": planned,
                     "measured": {"x": float(x), "y": float(y), "z": float(z),
                                  "yaw": float(yaw)},
-                    "odometry": pose(f),
+                    "odometry": _pose(f),
                     "error_m": float(np.hypot(f.x_m - x, f.y_m - y))})
         previous = r
     return out

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from lola.geometry.polygon import halfplane_vertices
+from lola.geometry.polygon import halfplane_vertices, hull_ccw
 from lola.planning.step_source import step_violations
 from lola.planning.types import Footstep
 from lola.robot import parameters as lp
@@ -66,24 +66,13 @@ def lattice_hull_steps(lattice: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=16)
 def _hull_rows(lattice_bytes: bytes, n: int) -> np.ndarray:
-    xy = np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)[:, :2]
-    pts = sorted({(float(a), float(b)) for a, b in xy})
-    if len(pts) < 3:
+    xy = np.ascontiguousarray(np.frombuffer(lattice_bytes, dtype=float).reshape(n, 3)[:, :2])
+    out = np.empty((n + 1, 2))
+    m = hull_ccw(xy, n, out)  # strict vertices: interior and mid-edge points are nearer
+    if m < 3:
         return np.arange(n)
-    hull = []  # strict vertices (monotone chain): interior and mid-edge points are nearer
-    for chain in (pts, pts[::-1]):
-        part = []
-        for p in chain:
-            while len(part) >= 2 and ((part[-1][0] - part[-2][0]) * (p[1] - part[-2][1])
-                                      - (part[-1][1] - part[-2][1]) * (p[0] - part[-2][0])
-                                      ) <= 0.0:
-                part.pop()
-            part.append(p)
-        hull += part[:-1]
-    first = {}
-    for i, (a, b) in enumerate(xy):
-        first.setdefault((float(a), float(b)), i)
-    return np.array(sorted(first[p] for p in set(hull)), dtype=np.int64)
+    rows = {int(np.flatnonzero((xy[:, 0] == x) & (xy[:, 1] == y))[0]) for x, y in out[:m]}
+    return np.array(sorted(rows), dtype=np.int64)
 
 
 def place_steps(base: np.ndarray, side_sign: float, step: np.ndarray) -> np.ndarray:
